@@ -1,0 +1,21 @@
+# Debian's aarch64 cross compiler (g++-aarch64-linux-gnu). Baseline flags only (armv8-a);
+# the NEON dot-product kernels get their flags per object library. Tests run under qemu-aarch64.
+set(CMAKE_SYSTEM_NAME Linux)
+set(CMAKE_SYSTEM_PROCESSOR aarch64)
+set(CMAKE_C_COMPILER aarch64-linux-gnu-gcc)
+set(CMAKE_CXX_COMPILER aarch64-linux-gnu-g++)
+set(CMAKE_C_FLAGS_INIT "-march=armv8-a")
+set(CMAKE_CXX_FLAGS_INIT "-march=armv8-a")
+if(DEFINED ENV{DEEPTAM_SYSROOT})
+  set(CMAKE_SYSROOT $ENV{DEEPTAM_SYSROOT})
+endif()
+set(CMAKE_FIND_ROOT_PATH /usr/aarch64-linux-gnu)
+set(CMAKE_FIND_ROOT_PATH_MODE_PROGRAM NEVER)
+set(CMAKE_FIND_ROOT_PATH_MODE_LIBRARY ONLY)
+set(CMAKE_FIND_ROOT_PATH_MODE_INCLUDE BOTH)
+set(CMAKE_FIND_ROOT_PATH_MODE_PACKAGE BOTH)
+# DEEPTAM_QEMU_CPU picks the emulated core: cortex-a53 (plain NEON) or max (dot product).
+if(NOT DEFINED DEEPTAM_QEMU_CPU)
+  set(DEEPTAM_QEMU_CPU max)
+endif()
+set(CMAKE_CROSSCOMPILING_EMULATOR qemu-aarch64;-L;/usr/aarch64-linux-gnu;-cpu;${DEEPTAM_QEMU_CPU})

@@ -1,0 +1,71 @@
+// Memory planner: kernel choice per op, zero-copy aliasing (concat slices, reshape views),
+// tensor lifetimes and greedy-by-size offsets. Runs on fixed arrays (no heap), shared by
+// required_arena_bytes() and Engine::init() so both report the same numbers.
+#ifndef DEEPTAM_CORE_PLANNER_H_
+#define DEEPTAM_CORE_PLANNER_H_
+
+#include <cstddef>
+#include <cstdint>
+
+#include "deeptam/engine.h"
+#include "deeptam/kernel_abi.h"
+#include "deeptam/model.h"
+
+namespace deeptam {
+namespace internal {
+
+/// Where a tensor's bytes live.
+enum class Storage : uint8_t {
+  kArena = 0,   ///< planned offset in the scratch region
+  kConstant,    ///< in the model blob (read-only)
+  kInput,       ///< caller's input buffer io_index
+  kOutput,      ///< caller's output buffer io_index
+};
+
+struct PlanTensor {
+  int32_t parent = -1;           ///< aliasing: tensor whose bytes contain this one, or -1
+  int64_t offset_in_parent = 0;  ///< bytes
+  bool is_slice = false;         ///< a channel slice of a zero-copy concat
+  bool has_views = false;        ///< a reshape view aliases it
+  // Resolved (after aliasing) fields:
+  int32_t root = -1;
+  int64_t offset_in_root = 0;  ///< bytes
+  int32_t pixel_stride = 1;    ///< elements (the root's channel count)
+  Storage storage = Storage::kArena;
+  int32_t io_index = -1;
+  // Root-only fields:
+  int32_t first = -1, last = -1;  ///< op lifetime [first, last]
+  size_t bytes = 0;
+  int64_t offset = -1;  ///< in the scratch region; -1 when not planned
+};
+
+struct PlanOp {
+  const KernelEntry* kernel = nullptr;  ///< null when elided
+  bool elided = false;
+  size_t workspace_bytes = 0;
+  int64_t workspace_offset = -1;
+};
+
+struct Plan {
+  int32_t num_tensors = 0;
+  int32_t num_ops = 0;
+  PlanTensor tensors[kMaxPlanTensors];
+  PlanOp ops[kMaxPlanOps];
+  ArenaRequirements req;
+};
+
+/// Persistent bytes of an engine for a model with these counts (bookkeeping in the arena).
+size_t persistent_bytes(int32_t num_tensors, int32_t num_ops);
+
+/// The view of tensor `t` with planned strides; data is null for activations (resolved later).
+TensorView planned_view(const ModelView& model, const Plan& plan, int32_t t);
+
+/// Builds the full plan. `isa` is the set kernels may come from (already intersected with
+/// what the caller allows).
+Status make_plan(const ModelView& model, const KernelTable& kernels, IsaSet isa,
+                 const EngineOptions& options, Plan* plan, ErrorInfo* err);
+
+}  // namespace internal
+}  // namespace deeptam
+
+#endif  // DEEPTAM_CORE_PLANNER_H_

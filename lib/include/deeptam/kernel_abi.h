@@ -1,0 +1,70 @@
+// The kernel ABI: how the executor calls a kernel, and how kernels are registered in tables.
+// Port translation units include this header, lib/kernels/params/*.h and lib/kernels/requant.h
+// only; everything here is types and constants (no external-linkage inline code).
+#ifndef DEEPTAM_KERNEL_ABI_H_
+#define DEEPTAM_KERNEL_ABI_H_
+
+#include <cstddef>
+#include <cstdint>
+
+#include "deeptam/isa.h"
+#include "deeptam/ops.h"
+#include "deeptam/status.h"
+#include "deeptam/tensor.h"
+
+namespace deeptam {
+
+/// Everything one op invocation sees. Input views are read-only; output views are written.
+/// During planning (supports / workspace queries) the data pointers of activations are null.
+struct KernelCall {
+  const TensorView* inputs = nullptr;
+  int32_t num_inputs = 0;
+  const TensorView* outputs = nullptr;
+  int32_t num_outputs = 0;
+  const int32_t* attrs = nullptr;  ///< kMaxOpAttrs words, meaning per OpType (deeptam/ops.h)
+  void* workspace = nullptr;       ///< 64-byte aligned scratch of workspace() bytes, or null
+  size_t workspace_bytes = 0;
+};
+
+using KernelFn = Status (*)(const KernelCall& call);
+/// True when the kernel handles this call's shapes, dtypes and attributes.
+using KernelSupportsFn = bool (*)(const KernelCall& call);
+/// Scratch bytes the kernel needs for this call (0 for none). Pure function of shapes/attrs.
+using KernelWorkspaceFn = size_t (*)(const KernelCall& call);
+
+/// One implementation of one op: `<op>_<dtype>[_<variant>]_<isa>`.
+struct KernelEntry {
+  const char* name;
+  Isa isa;
+  KernelSupportsFn supports;
+  KernelWorkspaceFn workspace;
+  KernelFn run;
+};
+
+/// Entries of one (op, domain) in preference order; the reference entry is last and accepts
+/// every valid call.
+struct KernelList {
+  const KernelEntry* entries = nullptr;
+  int32_t count = 0;
+};
+
+/// Arithmetic domain of an op: float32 when its first input and first output are f32, else the
+/// integer domain (s8 kernels also own quantize/dequantize and s8 -> f32 heads).
+enum class KernelDomain : uint8_t { kS8 = 0, kF32 = 1 };
+constexpr int kNumDomains = 2;
+
+/// All kernels available to an engine, indexed by op type and domain. Built once (constexpr or
+/// static) by ports/cpu; the engine never copies it.
+struct KernelTable {
+  KernelList lists[static_cast<int>(OpType::kCount)][kNumDomains];
+  IsaSet compiled;  ///< paths this table holds kernels for
+  IsaSet runnable;  ///< compiled paths this machine executes (what Engine::init may choose)
+
+  const KernelList& list(OpType op, KernelDomain d) const {
+    return lists[static_cast<int>(op)][static_cast<int>(d)];
+  }
+};
+
+}  // namespace deeptam
+
+#endif  // DEEPTAM_KERNEL_ABI_H_

@@ -1,0 +1,56 @@
+// tconv2d_f32_reference: transposed 2-D convolution (scatter form of deeptam/ops.h) in float32.
+// Layouts: x NHWC f32 (pixel_stride >= Cin), weights OHWI [Cout, kh, kw, Cin] f32, bias f32
+// [Cout], y NHWC f32 (pixel_stride >= Cout); the output size is the output view's.
+// ISA: reference. y[o, sh*i + u - pt, sw*j + v - pl] += w[o,u,v,c] * x[c,i,j] (outside: dropped),
+// then + bias, then the activation; computed as a gather (see tconv2d_s8_reference.cc), float
+// accumulation starting from the bias, taps u, v, c ascending.
+// supports(): strides >= 1, pad_top/left >= 0, pad_bottom == pad_right == 0.
+// Workspace: 0 bytes. Float: requant.h does not apply.
+#include "lib/kernels/params/common.h"
+#include "lib/kernels/params/conv.h"
+#include "lib/kernels/reference_kernels.h"
+
+namespace deeptam {
+
+bool tconv2d_f32_reference_supports(const KernelCall& call) {
+  ConvGeometry g;
+  return conv_geometry(call, /*transposed=*/true, /*s8=*/false, &g) && conv_f32_types_ok(call);
+}
+
+size_t tconv2d_f32_reference_workspace(const KernelCall&) { return 0; }
+
+Status tconv2d_f32_reference(const KernelCall& call) {
+  ConvGeometry g;
+  if (!conv_geometry(call, true, false, &g) || !conv_f32_types_ok(call)) {
+    return Status::kInvalidArgument;
+  }
+  const TensorView& x = call.inputs[0];
+  const TensorView& y = call.outputs[0];
+  const float* weights = call.inputs[1].as<const float>();
+  const float* bias = call.inputs[2].as<const float>();
+  for (int32_t b = 0; b < g.batch; ++b) {
+    for (int32_t oy = 0; oy < g.out_h; ++oy) {
+      for (int32_t ox = 0; ox < g.out_w; ++ox) {
+        float* out = y.pixel<float>(b, oy, ox);
+        for (int32_t o = 0; o < g.out_c; ++o) {
+          float acc = bias[o];
+          for (int32_t u = 0; u < g.kernel_h; ++u) {
+            const int32_t iy = tconv_source_index(oy, u, g.stride_h, g.pad_top, g.in_h);
+            if (iy < 0) continue;
+            for (int32_t v = 0; v < g.kernel_w; ++v) {
+              const int32_t ix = tconv_source_index(ox, v, g.stride_w, g.pad_left, g.in_w);
+              if (ix < 0) continue;
+              const float* px = x.pixel<const float>(b, iy, ix);
+              const float* w = weights + ((int64_t{o} * g.kernel_h + u) * g.kernel_w + v) * g.in_c;
+              for (int32_t c = 0; c < g.in_c; ++c) acc += w[c] * px[c];
+            }
+          }
+          out[o] = apply_activation_f32(acc, g.activation, g.alpha);
+        }
+      }
+    }
+  }
+  return Status::kOk;
+}
+
+}  // namespace deeptam

@@ -1,0 +1,24 @@
+#!/usr/bin/env bash
+# Installs the Debian packages deeptam-edge needs (idempotent: only missing ones, apt-get update
+# only when something is missing). Run as root or with sudo.
+set -euo pipefail
+PACKAGES=(
+  cmake ninja-build g++ clang libclang-rt-14-dev
+  libeigen3-dev libcli11-dev libgtest-dev googletest libbenchmark-dev
+  libpng-dev libjpeg-dev zlib1g-dev libsnappy-dev
+  g++-aarch64-linux-gnu g++-arm-linux-gnueabihf qemu-user
+  python3 python3-numpy python3-torch pybind11-dev python3-pybind11
+)
+missing=()
+for p in "${PACKAGES[@]}"; do
+  dpkg-query -W -f='${Status}' "$p" 2>/dev/null | grep -q "install ok installed" || missing+=("$p")
+done
+if ((${#missing[@]})); then
+  echo "install-deps: installing ${missing[*]}"
+  SUDO=""
+  [[ $(id -u) -ne 0 ]] && SUDO="sudo"
+  $SUDO apt-get update -qq
+  DEBIAN_FRONTEND=noninteractive $SUDO apt-get install -y -qq --no-install-recommends "${missing[@]}"
+else
+  echo "install-deps: all ${#PACKAGES[@]} packages present"
+fi

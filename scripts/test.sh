@@ -1,0 +1,50 @@
+#!/usr/bin/env bash
+# The test command (README, .ci/run): installs what is missing, then builds and runs
+#   1. host-release: the whole suite (ctest)
+#   2. host-asan: core + kernel tests under AddressSanitizer + UndefinedBehaviorSanitizer
+#   3. aarch64: core + kernel tests cross-compiled and run under qemu-aarch64
+#   4. fuzz: every libFuzzer target for DEEPTAM_FUZZ_SECONDS (default 20 s each, ~1 min total)
+# Stages can be chosen: scripts/test.sh release asan aarch64 fuzz (default: all).
+set -euo pipefail
+cd "$(dirname "$0")/.."
+bash scripts/install-deps.sh
+JOBS=${JOBS:-$(nproc)}
+STAGES=("$@")
+((${#STAGES[@]})) || STAGES=(release asan aarch64 fuzz)
+export DEEPTAM_FUZZ_SECONDS=${DEEPTAM_FUZZ_SECONDS:-20}
+start=$(date +%s)
+stage() { echo; echo "=== $1 ($(($(date +%s) - start)) s elapsed) ==="; }
+
+for s in "${STAGES[@]}"; do
+  case "$s" in
+    release)
+      stage "host-release: build + full test suite"
+      cmake --preset host-release >/dev/null
+      cmake --build --preset host-release -j "$JOBS"
+      ctest --preset host-release -j "$JOBS"
+      ;;
+    asan)
+      stage "host-asan: core and kernel tests under ASan+UBSan"
+      cmake --preset host-asan >/dev/null
+      targets=$(find tests/core tests/kernels -name '*_test.cc' -exec basename {} .cc \; | sort)
+      cmake --build --preset host-asan -j "$JOBS" --target $targets
+      ASAN_OPTIONS=detect_leaks=1:abort_on_error=1 UBSAN_OPTIONS=print_stacktrace=1:halt_on_error=1 \
+        ctest --preset host-asan -j "$JOBS"
+      ;;
+    aarch64)
+      stage "aarch64: core and kernel tests under qemu-aarch64"
+      cmake --preset aarch64 >/dev/null
+      targets=$(find tests/core tests/kernels -name '*_test.cc' -exec basename {} .cc \; | sort)
+      cmake --build --preset aarch64 -j "$JOBS" --target $targets
+      ctest --preset aarch64 -j "$JOBS"
+      ;;
+    fuzz)
+      stage "fuzz: libFuzzer targets, ${DEEPTAM_FUZZ_SECONDS} s each"
+      cmake --preset fuzz >/dev/null
+      cmake --build --preset fuzz -j "$JOBS" --target deeptam_fuzzers
+      ctest --preset fuzz
+      ;;
+    *) echo "unknown stage $s (release asan aarch64 fuzz)"; exit 2 ;;
+  esac
+done
+stage "all stages passed"

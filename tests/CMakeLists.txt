@@ -1,0 +1,47 @@
+# Every tests/<label>/*_test.cc is one GoogleTest executable, registered with CTest under the
+# label <label> (unit, kernels, golden, data, fuzz, ...). Helpers shared by tests live in
+# tests/support/.
+if(CMAKE_CROSSCOMPILING OR DEEPTAM_SANITIZE)
+  # Cross builds (and sanitizer builds) compile GoogleTest from Debian's sources.
+  set(INSTALL_GTEST OFF CACHE BOOL "" FORCE)
+  set(BUILD_GMOCK OFF CACHE BOOL "" FORCE)
+  add_subdirectory(/usr/src/googletest ${CMAKE_BINARY_DIR}/googletest EXCLUDE_FROM_ALL)
+  set(DEEPTAM_GTEST_MAIN GTest::gtest_main)
+  if(NOT TARGET GTest::gtest_main)
+    add_library(GTest::gtest_main ALIAS gtest_main)
+    add_library(GTest::gtest ALIAS gtest)
+  endif()
+else()
+  find_package(GTest REQUIRED)
+endif()
+include(GoogleTest)
+
+file(GLOB support_srcs CONFIGURE_DEPENDS ${CMAKE_CURRENT_SOURCE_DIR}/support/*.cc)
+add_library(deeptam_test_support STATIC ${support_srcs} ${CMAKE_CURRENT_SOURCE_DIR}/support/empty.cc)
+target_include_directories(deeptam_test_support PUBLIC ${CMAKE_CURRENT_SOURCE_DIR} ${PROJECT_SOURCE_DIR})
+target_link_libraries(deeptam_test_support PUBLIC deeptam deeptam_quant GTest::gtest)
+
+set(DEEPTAM_DATA_DIR_DEFAULT ${PROJECT_SOURCE_DIR}/../shared/data)
+
+# deeptam_add_test_dir(<label>): one executable per *_test.cc in tests/<label>/.
+function(deeptam_add_test_dir label)
+  file(GLOB tests CONFIGURE_DEPENDS ${CMAKE_CURRENT_SOURCE_DIR}/${label}/*_test.cc)
+  foreach(src ${tests})
+    get_filename_component(name ${src} NAME_WE)
+    add_executable(${name} ${src})
+    target_link_libraries(${name} PRIVATE deeptam_test_support GTest::gtest_main ${ARGN})
+    target_compile_definitions(${name} PRIVATE
+      DEEPTAM_SOURCE_DIR="${PROJECT_SOURCE_DIR}"
+      DEEPTAM_DATA_DIR_DEFAULT="${DEEPTAM_DATA_DIR_DEFAULT}")
+    gtest_discover_tests(${name} PROPERTIES LABELS ${label} DISCOVERY_TIMEOUT 120)
+  endforeach()
+endfunction()
+
+foreach(label core kernels quant golden data capture tools)
+  if(IS_DIRECTORY ${CMAKE_CURRENT_SOURCE_DIR}/${label})
+    deeptam_add_test_dir(${label})
+  endif()
+endforeach()
+if(EXISTS ${CMAKE_CURRENT_SOURCE_DIR}/fuzz/CMakeLists.txt)
+  add_subdirectory(fuzz)
+endif()

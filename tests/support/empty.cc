@@ -1,0 +1,1 @@
+// Keeps deeptam_test_support non-empty.

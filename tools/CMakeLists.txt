@@ -1,0 +1,12 @@
+# The `deeptam` command: one program, one source file per subcommand (cmd_<name>.cc).
+find_package(CLI11 REQUIRED)
+file(GLOB srcs CONFIGURE_DEPENDS ${CMAKE_CURRENT_SOURCE_DIR}/*.cc)
+add_executable(deeptam_cli ${srcs})
+set_target_properties(deeptam_cli PROPERTIES OUTPUT_NAME deeptam RUNTIME_OUTPUT_DIRECTORY ${PROJECT_BINARY_DIR})
+target_compile_definitions(deeptam_cli PRIVATE DEEPTAM_VERSION_STRING="${PROJECT_VERSION}")
+target_link_libraries(deeptam_cli PRIVATE deeptam deeptam_quant CLI11::CLI11)
+if(TARGET deeptam_capture_synthetic)
+  target_link_libraries(deeptam_cli PRIVATE deeptam_capture_synthetic)
+endif()
+deeptam_set_warnings(deeptam_cli)
+install(TARGETS deeptam_cli RUNTIME DESTINATION ${CMAKE_INSTALL_BINDIR})

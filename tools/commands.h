@@ -1,0 +1,18 @@
+// Subcommands of the `deeptam` program. Each cmd_<name>.cc defines one add_<name>_command().
+#ifndef DEEPTAM_TOOLS_COMMANDS_H_
+#define DEEPTAM_TOOLS_COMMANDS_H_
+
+namespace CLI {
+class App;
+}
+
+namespace deeptam {
+namespace tools {
+
+void add_info_command(CLI::App& app);
+void add_demo_command(CLI::App& app);
+
+}  // namespace tools
+}  // namespace deeptam
+
+#endif  // DEEPTAM_TOOLS_COMMANDS_H_

@@ -1,0 +1,24 @@
+// The `deeptam` command-line program.
+#include <CLI/CLI.hpp>
+
+#include <cstdio>
+#include <exception>
+
+#include "tools/commands.h"
+
+int main(int argc, char** argv) {
+  CLI::App app{"deeptam: int8 DeepTAM tracking and mapping for edge boards"};
+  app.set_version_flag("--version", std::string("deeptam ") + DEEPTAM_VERSION_STRING);
+  app.require_subcommand(1);
+  deeptam::tools::add_info_command(app);
+  deeptam::tools::add_demo_command(app);
+  try {
+    app.parse(argc, argv);
+  } catch (const CLI::ParseError& e) {
+    return app.exit(e);
+  } catch (const std::exception& e) {
+    std::fprintf(stderr, "deeptam: error: %s\n", e.what());
+    return 1;
+  }
+  return 0;
+}
