@@ -172,13 +172,13 @@ class TFSemanticsTest(unittest.TestCase):
         x = np.arange(16, dtype=np.float64).reshape(4, 4)
         hand = np.array([[x[0:3, 0:3].sum(), x[0:3, 2:4].sum()],
                          [x[2:4, 0:3].sum(), x[2:4, 2:4].sum()]])
-        self.assertEqual(hand.tolist(), [[45.0, 39.0], [81.0, 63.0]])
+        self.assertEqual(hand.tolist(), [[45.0, 39.0], [66.0, 50.0]])
         layer = D.Conv2dTF('t/conv', 1, 1, (3, 3), (2, 2), 'SAME', act=None).double()
         with torch.no_grad():
             layer.set_tf_kernel(torch.ones(3, 3, 1, 1, dtype=torch.float64))
             layer.bias.zero_()
         self.assertEqual(layer.pads(4, 4), (0, 1, 0, 1))
-        y = layer(torch.from_numpy(x)[None, None])[0, 0].numpy()
+        y = layer(torch.from_numpy(x)[None, None])[0, 0].detach().numpy()
         np.testing.assert_array_equal(y, hand)
         # PyTorch's symmetric padding=1 would give a different answer (sanity of the test itself)
         sym = torch.nn.functional.conv2d(torch.from_numpy(x)[None, None], torch.ones(1, 1, 3, 3, dtype=torch.float64),
@@ -245,7 +245,7 @@ class TFSemanticsTest(unittest.TestCase):
         self.assertTrue(torch.equal(c[:, 0:1], a[:, :, 0:15]))     # top 15 rows kept
 
     def test_lrelu_slope(self):
-        self.assertEqual(D.lrelu(torch.tensor([-2.0, 3.0])).tolist(), [-0.2, 3.0])
+        self.assertEqual(D.lrelu(torch.tensor([-2.0, 3.0], dtype=torch.float64)).tolist(), [-0.2, 3.0])
 
     def test_width_rounding(self):
         self.assertEqual(D.scaled_channels(24, 1.0), 24)
@@ -393,7 +393,7 @@ class ForwardTest(unittest.TestCase):
         fi, di = m.example_inputs(generator=g)
         with torch.no_grad():
             out = m(fi, di)
-        self.assertEqual(tuple(out['concat2'].shape), (1, 12 + 32 + 4, 15, 20))   # 16->15 row crop
+        self.assertEqual(tuple(out['concat2'].shape), (1, 32 + 32 + 4, 15, 20))   # 16->15 row crop
         self.assertEqual(tuple(out['concat0'].shape), (1, 28, 60, 80))
         self.assertEqual(tuple(out['predict_flow3_near'].shape), (1, 2, 8, 10))
         self.assertEqual(tuple(out['predict_flow0_far'].shape), (1, 2, 60, 80))

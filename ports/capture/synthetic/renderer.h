@@ -1,0 +1,108 @@
+// CPU renderer for Scene: z-buffered rasterisation of planar faces into a visibility buffer, then
+// deferred shading per pixel (exact depth from the face plane, perspective-correct texture
+// coordinates, trilinear mipmapping with a per-pixel LOD from the analytic UV derivatives,
+// ambient + directional light) and optional sensor effects. Row bands are independent tasks, so
+// the output is identical for any thread count.
+#ifndef DEEPTAM_PORTS_CAPTURE_SYNTHETIC_RENDERER_H_
+#define DEEPTAM_PORTS_CAPTURE_SYNTHETIC_RENDERER_H_
+
+#include <cstdint>
+
+#include <Eigen/Geometry>
+
+#include "deeptam/status.h"
+#include "ports/capture/synthetic/executor.h"
+#include "ports/capture/synthetic/heap_array.h"
+#include "ports/capture/synthetic/scene.h"
+
+namespace deeptam {
+namespace synthetic {
+
+/// Pinhole intrinsics in pixels, ARCHITECTURE.md 2.3 convention: pixel (x, y) has its centre at
+/// continuous coordinates (x + 0.5, y + 0.5); cx = W/2 is the image centre.
+struct Intrinsics {
+  double fx = 0, fy = 0, cx = 0, cy = 0;
+  int width = 0, height = 0;
+};
+
+/// The networks' canonical intrinsics [0.89115971, 1.18821287, 0.5, 0.5] scaled to w x h
+/// (320 x 240: fx = fy = 285.1711, cx = 160, cy = 120).
+Intrinsics canonical_intrinsics(int width, int height);
+
+/// Rendering and sensor options. The defaults are the "default options" of the benchmark.
+struct RenderOptions {
+  bool mipmap = true;    ///< trilinear mipmapping; false = bilinear on level 0
+  bool shading = true;   ///< ambient + directional light; false = albedo only
+  // Colour sensor.
+  float gain = 1.0f;           ///< exposure x gain (multiplied by the per-frame exposure)
+  float vignetting = 0.25f;    ///< relative fall-off at the image corners (0 = none)
+  float read_noise = 1.0f;     ///< std of additive noise, u8 units (0 = none)
+  float shot_noise = 0.04f;    ///< signal-dependent noise: var += shot_noise * value (u8 units)
+  // Depth sensor (off by default: depth is the exact ground truth).
+  bool depth_noise = false;    ///< Kinect-like axial noise and disparity quantisation
+  bool depth_holes = false;    ///< holes at depth edges, grazing angles, out of range, random
+  float min_depth = 0.0f;      ///< depths below this become 0 (invalid); 0 = no limit
+  float max_depth = 0.0f;      ///< depths above this become 0; 0 = no limit
+  float near_plane = 0.01f;    ///< metres
+};
+
+/// Sensor options all off, mipmapping on: geometry and texture only (tests, ground truth).
+RenderOptions clean_render_options();
+
+/// Caller-owned output of one frame, row-major, tightly packed. Any pointer may be null.
+struct FrameView {
+  uint8_t* rgb = nullptr;     ///< W*H*3, R G B
+  float* depth = nullptr;     ///< W*H metres along the optical axis (z); 0 = no surface/invalid
+  int32_t* face = nullptr;    ///< W*H visible face index, -1 = none (debugging and tests)
+};
+
+/// Renders frames of one scene at one set of intrinsics. prepare() allocates every buffer;
+/// render() allocates nothing. One render() at a time per Renderer (it owns the scratch).
+class Renderer {
+ public:
+  /// Sets scene and intrinsics and allocates scratch. The scene must outlive the renderer (or the
+  /// next prepare). Returns kInvalidArgument for non-positive sizes or focal lengths.
+  Status prepare(const Scene* scene, const Intrinsics& k);
+
+  /// Renders the camera-to-world pose T_c2w. `exposure` multiplies options.gain; `noise_key`
+  /// seeds the per-pixel noise (hash of scene/frame), so noise is reproducible and independent
+  /// of the thread split. `executor` may be null (serial).
+  Status render(const Eigen::Isometry3d& T_c2w, const RenderOptions& options, float exposure,
+                uint64_t noise_key, const FrameView& out, Executor* executor);
+
+  const Intrinsics& intrinsics() const { return k_; }
+
+  /// Rows per task: fixed, so the split is the same for any executor.
+  static constexpr int kBandRows = 8;
+
+  struct FaceCam;      // per-frame face constants (camera frame)
+  struct ScreenTri;    // projected, clipped triangle
+
+ private:
+  void setup_frame(const Eigen::Isometry3d& T_c2w);
+  void raster_band(int y0, int y1);
+  void shade_band(int y0, int y1, const FrameView& out);
+  void depth_band(int y0, int y1, const FrameView& out);
+  static void band_task(void* ctx, int task);
+  static void depth_task(void* ctx, int task);
+
+  const Scene* scene_ = nullptr;
+  Intrinsics k_;
+  HeapArray<FaceCam> face_cam_;
+  HeapArray<ScreenTri> tris_;
+  int tri_count_ = 0;
+  HeapArray<float> ray_x_, ray_y_;   // (x + 0.5 - cx) / fx, (y + 0.5 - cy) / fy
+  HeapArray<float> inv_z_;           // z-buffer: 1/z, 0 = empty
+  HeapArray<int32_t> id_;            // visibility buffer
+  // Per-call state read by the band tasks.
+  const RenderOptions* opt_ = nullptr;
+  const FrameView* out_ = nullptr;
+  float exposure_ = 1.0f;
+  uint64_t noise_key_ = 0;
+  Eigen::Vector3f light_cam_ = Eigen::Vector3f::Zero();
+};
+
+}  // namespace synthetic
+}  // namespace deeptam
+
+#endif  // DEEPTAM_PORTS_CAPTURE_SYNTHETIC_RENDERER_H_
