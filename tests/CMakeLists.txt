@@ -45,3 +45,14 @@ endforeach()
 if(EXISTS ${CMAKE_CURRENT_SOURCE_DIR}/fuzz/CMakeLists.txt)
   add_subdirectory(fuzz)
 endif()
+
+# PyTorch twins (tools/train): run with Debian's Python, which has python3-torch.
+set(DEEPTAM_PYTHON /usr/bin/python3 CACHE FILEPATH "Python with torch and numpy for tools/train")
+if(NOT CMAKE_CROSSCOMPILING AND NOT DEEPTAM_SANITIZE AND EXISTS ${DEEPTAM_PYTHON}
+   AND EXISTS ${PROJECT_SOURCE_DIR}/tools/train/test_deeptam_nets.py)
+  add_test(NAME python_twins
+           COMMAND ${DEEPTAM_PYTHON} -m unittest -v test_deeptam_nets
+           WORKING_DIRECTORY ${PROJECT_SOURCE_DIR}/tools/train)
+  set_tests_properties(python_twins PROPERTIES LABELS python TIMEOUT 600
+                       ENVIRONMENT "OMP_NUM_THREADS=2;PYTHONDONTWRITEBYTECODE=1")
+endif()

@@ -19,6 +19,8 @@ using dtq::SectionKind;
 using test::AlignedBlob;
 using test::parse_bytes;
 
+constexpr uint64_t kMax64 = std::numeric_limits<uint64_t>::max();
+
 template <typename T>
 void write_at(std::vector<uint8_t>* b, uint64_t off, const T& v) {
   std::memcpy(b->data() + off, &v, sizeof v);
@@ -130,7 +132,6 @@ TEST(ModelCorruption, BitFlipsBehindValidCrcsNeverCrash) {
 
 TEST(ModelCorruption, OversizedHeaderAndSectionFieldsAreRejected) {
   const std::vector<uint8_t> g = test::make_tiny_conv_model_s8();
-  constexpr uint64_t kMax64 = std::numeric_limits<uint64_t>::max();
   expect_rejected(g, [](std::vector<uint8_t>* b) { write_at<uint32_t>(b, 24, 0xFFFFFFFFu); },
                   "header: section_count 4294967295 outside [1, 16]");
   expect_rejected(g, [](std::vector<uint8_t>* b) { write_at<uint64_t>(b, 16, kMax64); },
@@ -253,7 +254,14 @@ TEST(ModelCorruption, OversizedTensorFieldsAreRejected) {
                   "tensor 'x': flags 0x1");
   expect_rejected(g, [&](std::vector<uint8_t>* b) { (*b)[t0 + 60] = 1; }, "tensor 'x': reserved");
   expect_rejected(g, [&](std::vector<uint8_t>* b) { (*b)[t0 + 8] = 0; },
-                  "tensor 'x': quant_axis/quant_offset set without quant params");
+                  "tensor 'x': s8 activation without quantization parameters");
+  expect_rejected(
+      g,
+      [&](std::vector<uint8_t>* b) {
+        (*b)[t0 + 8] = 0;
+        (*b)[t0 + 7] = 1;
+      },
+      "tensor 'x': quant_axis/quant_offset set without quant params");
 }
 
 TEST(ModelCorruption, OversizedOpAndIoFieldsAreRejected) {

@@ -857,3 +857,56 @@ def summarize(model):
 
 def count_params(model):
     return sum(p.numel() for p in model.parameters())
+
+
+# ---------------------------------------------------------------------------------------------------------
+# Command line: the Python side of `deeptam info --arch NAME` (for cross-checking the C++ numbers)
+# ---------------------------------------------------------------------------------------------------------
+
+def _info(arch, width, labels, resolution):
+    if arch == 'tracking':
+        if resolution is not None:
+            raise ValueError('--resolution applies to a single tracking level (tracking1/2/3)')
+        levels = [summarize(TrackingLevel(l, width)) for l in (1, 2, 3)]
+        total = {k: sum(s[k] for s in levels) for k in levels[0]}
+        total['levels'] = levels
+        return total
+    if arch.startswith('tracking'):
+        return summarize(TrackingLevel(int(arch[-1]), width, resolution))
+    cls = {'mapping_fb': MappingFB, 'mapping_nb': MappingNB, 'mapping_refine': MappingRefine}[arch]
+    return summarize(cls(width, labels, resolution or (320, 240)))
+
+
+def main(argv=None):
+    import argparse
+    import json
+    ap = argparse.ArgumentParser(description='params / MACs of the DeepTAM PyTorch twins')
+    ap.add_argument('--arch', required=True, choices=['tracking', 'tracking1', 'tracking2', 'tracking3',
+                                                      'mapping_fb', 'mapping_nb', 'mapping_refine'])
+    ap.add_argument('--width', type=float, default=1.0)
+    ap.add_argument('--labels', type=int, default=32)
+    ap.add_argument('--resolution', default=None, help='WxH')
+    ap.add_argument('--table', action='store_true', help='print the per-layer table instead')
+    args = ap.parse_args(argv)
+    res = tuple(int(v) for v in args.resolution.lower().split('x')) if args.resolution else None
+    if args.table:
+        if args.arch == 'tracking':
+            models = [TrackingLevel(l, args.width) for l in (1, 2, 3)]
+        else:
+            models = [TrackingLevel(int(args.arch[-1]), args.width, res)] if args.arch.startswith('tracking') \
+                else [{'mapping_fb': MappingFB, 'mapping_nb': MappingNB, 'mapping_refine': MappingRefine}[
+                    args.arch](args.width, args.labels, res or (320, 240))]
+        for m in models:
+            for r in layer_table(m):
+                geo = r.get('pad', r.get('crop'))
+                geo = ('pad %d,%d,%d,%d' if 'pad' in r else 'crop %d,%d,%d,%d') % geo if geo else '-'
+                print('%-75s %-6s %-5s %-16s in %-8s out %-8s %-18s %10d %14d%s' % (
+                    r['name'], r['op'], r.get('padding', ''), geo, '%dx%d' % r['in_hw'], '%dx%d' % r['out'],
+                    list(r['kernel_shape']), r['params'], r['macs'], '' if r['used'] else '  (unused)'))
+        return 0
+    print(json.dumps(_info(args.arch, args.width, args.labels, res), indent=2))
+    return 0
+
+
+if __name__ == '__main__':
+    raise SystemExit(main())

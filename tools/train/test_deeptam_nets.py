@@ -539,6 +539,25 @@ class ExportImportTest(unittest.TestCase):
             self.assertTrue(torch.equal(m.motion_fc1.weight, stack.levels[0].motion_fc1.weight))
 
 
+class MiscTest(unittest.TestCase):
+    def test_backward(self):
+        m = D.TrackingLevel(1, width=0.25)
+        out = m(*m.example_inputs(generator=torch.Generator().manual_seed(40)))
+        loss = out['predict_motion'].abs().sum() + out['predict_flow0_near'].abs().mean()
+        loss.backward()
+        self.assertTrue(all(p.grad is not None for p in m.parameters()))
+
+    def test_cli(self):
+        buf = io.StringIO()
+        old, sys.stdout = sys.stdout, buf
+        try:
+            self.assertEqual(D.main(['--arch', 'mapping_refine']), 0)
+        finally:
+            sys.stdout = old
+        info = json.loads(buf.getvalue())
+        self.assertEqual((info['params'], info['macs_needed']), (8291537, 13435084800))
+
+
 class GoldenFixtureTest(unittest.TestCase):
     """The stored fixtures are reproduced by the current code (make_golden.py regenerates them)."""
 

@@ -75,8 +75,22 @@ class Renderer {
   /// Rows per task: fixed, so the split is the same for any executor.
   static constexpr int kBandRows = 8;
 
-  struct FaceCam;      // per-frame face constants (camera frame)
-  struct ScreenTri;    // projected, clipped triangle
+  /// Per-frame constants of one face, camera frame, float for the per-pixel path.
+  struct FaceCam {
+    float kx = 0, ky = 0, kz = 0;                  ///< 1/z = k . (rx, ry, 1)
+    float au[3] = {0, 0, 0}, bu = 0;              ///< u = z * au . ray + bu
+    float av[3] = {0, 0, 0}, bv = 0;
+    float colour[3] = {0, 0, 0};                  ///< tint x flat shading
+    float axis_p[3] = {0, 0, 0}, axis_d[3] = {0, 0, 0};  ///< smooth faces: axis, camera frame
+    const Texture* tex = nullptr;
+    bool visible = false, smooth = false;
+  };
+  /// A projected, near-clipped triangle with its edge functions (pixel units, double).
+  struct ScreenTri {
+    double a[3], b[3], c[3];  ///< edge i: a x + b y + c >= 0 inside (ties: see raster_band)
+    int xmin, xmax, ymin, ymax;
+    int face;
+  };
 
  private:
   void setup_frame(const Eigen::Isometry3d& T_c2w);

@@ -1,0 +1,44 @@
+# ports/capture: frame sources. synthetic/ is the renderer (training data, tests, demo).
+find_package(Eigen3 3.3 REQUIRED NO_MODULE)
+find_package(PNG)
+find_package(JPEG)
+find_package(Threads REQUIRED)
+
+if(PNG_FOUND AND JPEG_FOUND)
+  file(GLOB synthetic_srcs CONFIGURE_DEPENDS ${CMAKE_CURRENT_SOURCE_DIR}/synthetic/*.cc)
+  add_library(deeptam_capture_synthetic STATIC ${synthetic_srcs})
+  add_library(deeptam::capture_synthetic ALIAS deeptam_capture_synthetic)
+  target_include_directories(deeptam_capture_synthetic PUBLIC
+    $<BUILD_INTERFACE:${PROJECT_SOURCE_DIR}>
+    $<BUILD_INTERFACE:${PROJECT_SOURCE_DIR}/lib/include>)
+  target_link_libraries(deeptam_capture_synthetic PUBLIC Eigen3::Eigen deeptam
+                        PRIVATE PNG::PNG JPEG::JPEG Threads::Threads)
+  deeptam_embedded_flags(deeptam_capture_synthetic)
+  # Same results on every build of one machine: no FMA contraction differences between TUs.
+  target_compile_options(deeptam_capture_synthetic PRIVATE -ffp-contract=off)
+
+  # The capture tests (tests/capture/*_test.cc) are created by tests/CMakeLists.txt after this
+  # directory; link them to the renderer once the whole project has been read.
+  if(DEEPTAM_BUILD_TESTS)
+    function(deeptam_capture_link_tests)
+      file(GLOB tests CONFIGURE_DEPENDS ${PROJECT_SOURCE_DIR}/tests/capture/*_test.cc)
+      foreach(src ${tests})
+        get_filename_component(name ${src} NAME_WE)
+        if(TARGET ${name})
+          target_link_libraries(${name} PRIVATE deeptam_capture_synthetic)
+        endif()
+      endforeach()
+    endfunction()
+    cmake_language(DEFER DIRECTORY ${PROJECT_SOURCE_DIR} CALL deeptam_capture_link_tests)
+  endif()
+
+  find_package(benchmark QUIET)
+  if(benchmark_FOUND)
+    add_executable(deeptam_render_bench ${CMAKE_CURRENT_SOURCE_DIR}/bench/render_bench.cc)
+    target_link_libraries(deeptam_render_bench PRIVATE deeptam_capture_synthetic benchmark::benchmark)
+    set_target_properties(deeptam_render_bench PROPERTIES RUNTIME_OUTPUT_DIRECTORY ${PROJECT_BINARY_DIR})
+    deeptam_set_warnings(deeptam_render_bench)
+  endif()
+else()
+  message(STATUS "deeptam: libpng or libjpeg not found; the synthetic renderer is not built")
+endif()

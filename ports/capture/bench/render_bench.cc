@@ -1,0 +1,53 @@
+// Frames per second of the synthetic renderer at 320x240 with the default options.
+#include <benchmark/benchmark.h>
+
+#include <cstdint>
+#include <memory>
+
+#include "ports/capture/synthetic/synthetic_source.h"
+
+namespace {
+
+using deeptam::synthetic::Frame;
+using deeptam::synthetic::SyntheticConfig;
+using deeptam::synthetic::SyntheticSource;
+
+void BM_Render(benchmark::State& state) {
+  SyntheticConfig cfg;
+  cfg.seed = 1;
+  cfg.scenes = 8;
+  cfg.frames = 64;
+  cfg.threads = static_cast<int>(state.range(0));
+  SyntheticSource src;
+  if (src.open(cfg) != deeptam::Status::kOk) {
+    state.SkipWithError("open failed");
+    return;
+  }
+  const size_t n = static_cast<size_t>(cfg.width) * static_cast<size_t>(cfg.height);
+  auto rgb = std::make_unique<uint8_t[]>(n * 3);
+  auto depth = std::make_unique<float[]>(n);
+  Frame f;
+  f.rgb = rgb.get();
+  f.depth = depth.get();
+  // Build every scene once outside the timing; then cycle frames within scene 0..7.
+  int scene = 0, index = 0;
+  for (auto _ : state) {
+    state.PauseTiming();
+    if (index == cfg.frames) {
+      index = 0;
+      scene = (scene + 1) % cfg.scenes;
+    }
+    const bool switching = src.current_scene() != scene;
+    if (switching) (void)src.load_scene(scene);
+    state.ResumeTiming();
+    if (src.render(scene, index, &f) != deeptam::Status::kOk) state.SkipWithError("render failed");
+    benchmark::DoNotOptimize(rgb[n / 2]);
+    ++index;
+  }
+  state.counters["frames/s"] = benchmark::Counter(static_cast<double>(state.iterations()), benchmark::Counter::kIsRate);
+}
+
+}  // namespace
+
+BENCHMARK(BM_Render)->Arg(1)->Arg(2)->UseRealTime()->Unit(benchmark::kMillisecond);
+BENCHMARK_MAIN();

@@ -1,0 +1,399 @@
+// Renderer: visibility-buffer rasterisation, deferred shading, sensor model.
+#include "ports/capture/synthetic/renderer.h"
+
+#include <algorithm>
+#include <cmath>
+#include <cstring>
+
+#include "ports/capture/synthetic/rng.h"
+
+namespace deeptam {
+namespace synthetic {
+
+using Eigen::Matrix3d;
+using Eigen::Vector3d;
+
+Intrinsics canonical_intrinsics(int width, int height) {
+  Intrinsics k;
+  k.fx = 0.89115971 * width;
+  k.fy = 1.18821287 * height;
+  k.cx = 0.5 * width;
+  k.cy = 0.5 * height;
+  k.width = width;
+  k.height = height;
+  return k;
+}
+
+RenderOptions clean_render_options() {
+  RenderOptions o;
+  o.vignetting = 0.0f;
+  o.read_noise = 0.0f;
+  o.shot_noise = 0.0f;
+  return o;
+}
+
+Status Renderer::prepare(const Scene* scene, const Intrinsics& k) {
+  if (!scene || k.width <= 0 || k.height <= 0 || !(k.fx > 0) || !(k.fy > 0)) {
+    return Status::kInvalidArgument;
+  }
+  scene_ = scene;
+  k_ = k;
+  face_cam_.resize(static_cast<size_t>(scene->face_count()));
+  tris_.resize(static_cast<size_t>(scene->triangle_count()) * 2);
+  const size_t n = static_cast<size_t>(k.width) * static_cast<size_t>(k.height);
+  inv_z_.resize(n);
+  id_.resize(n);
+  ray_x_.resize(static_cast<size_t>(k.width));
+  ray_y_.resize(static_cast<size_t>(k.height));
+  for (int x = 0; x < k.width; ++x) ray_x_[static_cast<size_t>(x)] = static_cast<float>((x + 0.5 - k.cx) / k.fx);
+  for (int y = 0; y < k.height; ++y) ray_y_[static_cast<size_t>(y)] = static_cast<float>((y + 0.5 - k.cy) / k.fy);
+  return Status::kOk;
+}
+
+namespace {
+
+inline void store3(float* dst, const Vector3d& v) {
+  dst[0] = static_cast<float>(v.x());
+  dst[1] = static_cast<float>(v.y());
+  dst[2] = static_cast<float>(v.z());
+}
+
+// log2 for positive normal floats, to ~0.01: exponent plus a quadratic in the mantissa.
+// Bit arithmetic only, so identical everywhere.
+inline float fast_log2(float v) {
+  uint32_t bits;
+  std::memcpy(&bits, &v, sizeof bits);
+  const int e = static_cast<int>((bits >> 23) & 0xFFu) - 127;
+  const float m = static_cast<float>(bits & 0x7FFFFFu) * (1.0f / 8388608.0f);
+  return static_cast<float>(e) + m * (1.3465552f - 0.3465552f * m);
+}
+
+inline uint8_t to_u8(float v) {
+  const float r = v + 0.5f;
+  if (!(r > 0.0f)) return 0;
+  if (r >= 255.0f) return 255;
+  return static_cast<uint8_t>(r);
+}
+
+}  // namespace
+
+void Renderer::setup_frame(const Eigen::Isometry3d& T_c2w) {
+  const Matrix3d Rwc = T_c2w.linear().transpose();  // world -> camera
+  const Vector3d c = T_c2w.translation();
+  const Scene& s = *scene_;
+  const Vector3d L = s.to_light();
+  light_cam_ = (Rwc * L).cast<float>();
+  for (int i = 0; i < s.face_count(); ++i) {
+    const Face& f = s.face(i);
+    FaceCam& fc = face_cam_[static_cast<size_t>(i)];
+    const double dc = f.d - f.n.dot(c);
+    fc.visible = dc < -1e-9;  // camera strictly on the visible side
+    if (!fc.visible) continue;
+    const Vector3d kn = (Rwc * f.n) / dc;
+    fc.kx = static_cast<float>(kn.x());
+    fc.ky = static_cast<float>(kn.y());
+    fc.kz = static_cast<float>(kn.z());
+    store3(fc.au, Rwc * f.su);
+    store3(fc.av, Rwc * f.sv);
+    fc.bu = static_cast<float>(f.su.dot(c) + f.ou);
+    fc.bv = static_cast<float>(f.sv.dot(c) + f.ov);
+    const double shade = s.ambient() + s.diffuse() * std::max(0.0, f.n.dot(L));
+    fc.smooth = f.smooth;
+    for (int k = 0; k < 3; ++k) fc.colour[k] = f.tint[k] * static_cast<float>(f.smooth ? 1.0 : shade);
+    if (f.smooth) {
+      store3(fc.axis_p, Rwc * (f.axis_point - c));
+      store3(fc.axis_d, Rwc * f.axis_dir);
+    }
+    fc.tex = &s.textures().get(f.texture);
+  }
+
+  // Transform, near-clip and project the triangles of visible faces.
+  const double nearz = opt_->near_plane > 0 ? opt_->near_plane : 1e-3;
+  const int W = k_.width, H = k_.height;
+  tri_count_ = 0;
+  for (int t = 0; t < s.triangle_count(); ++t) {
+    const Triangle& tri = s.triangle(t);
+    if (!face_cam_[static_cast<size_t>(tri.face)].visible) continue;
+    Vector3d v[3];
+    bool in[3];
+    int n_in = 0;
+    for (int j = 0; j < 3; ++j) {
+      v[j] = Rwc * (tri.v[j] - c);
+      in[j] = v[j].z() > nearz;
+      n_in += in[j];
+    }
+    if (n_in == 0) continue;
+    // Clipped polygon (at most 4 vertices). Intersections are always computed from the inside
+    // vertex, so a shared edge clips to the same point in both of its triangles.
+    Vector3d poly[4];
+    int np = 0;
+    for (int j = 0; j < 3; ++j) {
+      const int k = (j + 1) % 3;
+      if (in[j]) poly[np++] = v[j];
+      if (in[j] != in[k]) {
+        const Vector3d& a = in[j] ? v[j] : v[k];
+        const Vector3d& b = in[j] ? v[k] : v[j];
+        const double u = (nearz - a.z()) / (b.z() - a.z());
+        poly[np++] = a + u * (b - a);
+      }
+    }
+    double px[4], py[4];
+    for (int j = 0; j < np; ++j) {
+      px[j] = k_.fx * poly[j].x() / poly[j].z() + k_.cx;
+      py[j] = k_.fy * poly[j].y() / poly[j].z() + k_.cy;
+    }
+    for (int f0 = 1; f0 + 1 < np; ++f0) {
+      int idx[3] = {0, f0, f0 + 1};
+      const double area = (px[idx[1]] - px[idx[0]]) * (py[idx[2]] - py[idx[0]]) -
+                          (py[idx[1]] - py[idx[0]]) * (px[idx[2]] - px[idx[0]]);
+      if (!(std::fabs(area) > 1e-12)) continue;
+      if (area < 0) std::swap(idx[1], idx[2]);
+      double xmn = 1e300, xmx = -1e300, ymn = 1e300, ymx = -1e300;
+      for (int j : idx) {
+        xmn = std::min(xmn, px[j]);
+        xmx = std::max(xmx, px[j]);
+        ymn = std::min(ymn, py[j]);
+        ymx = std::max(ymx, py[j]);
+      }
+      if (xmx < 0 || ymx < 0 || xmn > W || ymn > H) continue;
+      ScreenTri& st = tris_[static_cast<size_t>(tri_count_)];
+      for (int e = 0; e < 3; ++e) {
+        const int i0 = idx[e], i1 = idx[(e + 1) % 3];
+        st.a[e] = py[i0] - py[i1];
+        st.b[e] = px[i1] - px[i0];
+        st.c[e] = px[i0] * py[i1] - px[i1] * py[i0];
+      }
+      st.xmin = std::max(0, static_cast<int>(std::floor(xmn)));
+      st.xmax = std::min(W - 1, static_cast<int>(std::ceil(xmx)));
+      st.ymin = std::max(0, static_cast<int>(std::floor(ymn)));
+      st.ymax = std::min(H - 1, static_cast<int>(std::ceil(ymx)));
+      st.face = tri.face;
+      ++tri_count_;
+    }
+  }
+}
+
+void Renderer::raster_band(int y0, int y1) {
+  const int W = k_.width;
+  for (int y = y0; y < y1; ++y) {
+    float* z = inv_z_.data() + static_cast<size_t>(y) * static_cast<size_t>(W);
+    int32_t* id = id_.data() + static_cast<size_t>(y) * static_cast<size_t>(W);
+    std::fill(z, z + W, 0.0f);
+    std::fill(id, id + W, -1);
+  }
+  const float* rx = ray_x_.data();
+  for (int t = 0; t < tri_count_; ++t) {
+    const ScreenTri& st = tris_[static_cast<size_t>(t)];
+    const int ya = std::max(st.ymin, y0), yb = std::min(st.ymax, y1 - 1);
+    if (ya > yb) continue;
+    const FaceCam& fc = face_cam_[static_cast<size_t>(st.face)];
+    for (int y = ya; y <= yb; ++y) {
+      const double yc = y + 0.5;
+      // Span of pixel centres inside all three edges. Top-left style tie rule: on an edge with
+      // a > 0 a centre exactly on the edge is inside, with a < 0 outside; a shared edge has
+      // exactly negated coefficients in its two triangles, so every centre goes to exactly one.
+      double lo = st.xmin, hi = st.xmax;
+      bool empty = false;
+      for (int e = 0; e < 3; ++e) {
+        const double a = st.a[e];
+        const double w0 = st.b[e] * yc + st.c[e];
+        if (a == 0.0) {
+          if (w0 < 0.0 || (w0 == 0.0 && !(st.b[e] > 0.0))) empty = true;
+          continue;
+        }
+        const double xe = std::clamp(-w0 / a, -1e7, 1e7);
+        const double edge = std::ceil(xe - 0.5);
+        if (a > 0) lo = std::max(lo, edge);
+        else hi = std::min(hi, edge - 1.0);
+      }
+      if (empty || lo > hi) continue;
+      const int xa = static_cast<int>(lo), xb = static_cast<int>(hi);
+      float* z = inv_z_.data() + static_cast<size_t>(y) * static_cast<size_t>(k_.width);
+      int32_t* id = id_.data() + static_cast<size_t>(y) * static_cast<size_t>(k_.width);
+      const float row = fc.ky * ray_y_[static_cast<size_t>(y)] + fc.kz;
+      for (int x = xa; x <= xb; ++x) {
+        const float iz = fc.kx * rx[x] + row;
+        if (iz > z[x]) {
+          z[x] = iz;
+          id[x] = st.face;
+        }
+      }
+    }
+  }
+}
+
+void Renderer::shade_band(int y0, int y1, const FrameView& out) {
+  const int W = k_.width;
+  const RenderOptions& o = *opt_;
+  const Scene& s = *scene_;
+  const float inv_fx = static_cast<float>(1.0 / k_.fx), inv_fy = static_cast<float>(1.0 / k_.fy);
+  const float amb = static_cast<float>(s.ambient()), dif = static_cast<float>(s.diffuse());
+  const float gain = o.gain * exposure_;
+  const bool sensor = gain != 1.0f || o.vignetting != 0.0f || o.read_noise > 0.0f || o.shot_noise > 0.0f;
+  const bool noise = o.read_noise > 0.0f || o.shot_noise > 0.0f;
+  const float read_var = o.read_noise * o.read_noise;
+  const double r2n = 1.0 / (k_.cx * k_.cx + k_.cy * k_.cy);
+  const bool depth_direct = !(o.depth_noise || o.depth_holes || o.min_depth > 0 || o.max_depth > 0);
+  for (int y = y0; y < y1; ++y) {
+    const size_t row = static_cast<size_t>(y) * static_cast<size_t>(W);
+    const float ry = ray_y_[static_cast<size_t>(y)];
+    const float dy2 = static_cast<float>((y + 0.5 - k_.cy) * (y + 0.5 - k_.cy) * r2n);
+    for (int x = 0; x < W; ++x) {
+      const size_t p = row + static_cast<size_t>(x);
+      const int32_t f = id_[p];
+      if (out.face) out.face[p] = f;
+      if (f < 0) {
+        if (out.rgb) out.rgb[3 * p] = out.rgb[3 * p + 1] = out.rgb[3 * p + 2] = 0;
+        if (out.depth && depth_direct) out.depth[p] = 0.0f;
+        continue;
+      }
+      const FaceCam& fc = face_cam_[static_cast<size_t>(f)];
+      const float z = 1.0f / inv_z_[p];
+      if (out.depth && depth_direct) out.depth[p] = z;
+      if (!out.rgb) continue;
+      const float rx = ray_x_[static_cast<size_t>(x)];
+      const float A = fc.au[0] * rx + fc.au[1] * ry + fc.au[2];
+      const float B = fc.av[0] * rx + fc.av[1] * ry + fc.av[2];
+      const float u = z * A + fc.bu, v = z * B + fc.bv;
+      Rgb c;
+      if (o.mipmap) {
+        // d(u)/d(pixel x) = z/fx * (au.x - A * kx * z), from u = z A + bu and dz/drx = -kx z^2.
+        const float zx = z * inv_fx, zy = z * inv_fy;
+        const float dudx = zx * (fc.au[0] - A * fc.kx * z), dvdx = zx * (fc.av[0] - B * fc.kx * z);
+        const float dudy = zy * (fc.au[1] - A * fc.ky * z), dvdy = zy * (fc.av[1] - B * fc.ky * z);
+        const float rho2 = std::max(dudx * dudx + dvdx * dvdx, dudy * dudy + dvdy * dvdy);
+        const float lod = rho2 > 1.0f ? 0.5f * fast_log2(rho2) : 0.0f;
+        c = fc.tex->trilinear(u, v, lod);
+      } else {
+        c = fc.tex->bilinear(u, v, 0);
+      }
+      float shade = 1.0f;
+      if (fc.smooth && o.shading) {
+        const float P[3] = {z * rx - fc.axis_p[0], z * ry - fc.axis_p[1], z - fc.axis_p[2]};
+        const float t = P[0] * fc.axis_d[0] + P[1] * fc.axis_d[1] + P[2] * fc.axis_d[2];
+        const float n[3] = {P[0] - t * fc.axis_d[0], P[1] - t * fc.axis_d[1], P[2] - t * fc.axis_d[2]};
+        const float nn = n[0] * n[0] + n[1] * n[1] + n[2] * n[2];
+        const float nl = n[0] * light_cam_.x() + n[1] * light_cam_.y() + n[2] * light_cam_.z();
+        shade = amb + (nl > 0.0f && nn > 0.0f ? dif * nl / std::sqrt(nn) : 0.0f);
+      }
+      float col[3];
+      if (o.shading) {
+        col[0] = c.r * fc.colour[0] * shade;
+        col[1] = c.g * fc.colour[1] * shade;
+        col[2] = c.b * fc.colour[2] * shade;
+      } else {
+        const Face& face = s.face(f);
+        col[0] = c.r * face.tint[0];
+        col[1] = c.g * face.tint[1];
+        col[2] = c.b * face.tint[2];
+      }
+      if (sensor) {
+        const float dx = static_cast<float>((x + 0.5 - k_.cx) * (x + 0.5 - k_.cx) * r2n);
+        const float g = gain * (1.0f - o.vignetting * (dx + dy2));
+        uint64_t h = noise ? mix64(noise_key_ ^ (static_cast<uint64_t>(p) * 0x9E3779B97F4A7C15ull)) : 0;
+        for (float& ch : col) {
+          ch *= g;
+          if (noise) {
+            const float var = read_var + o.shot_noise * std::max(ch, 0.0f);
+            ch += std::sqrt(var) * gauss_from_bits(h);
+            h = mix64(h);
+          }
+        }
+      }
+      out.rgb[3 * p] = to_u8(col[0]);
+      out.rgb[3 * p + 1] = to_u8(col[1]);
+      out.rgb[3 * p + 2] = to_u8(col[2]);
+    }
+  }
+}
+
+void Renderer::depth_band(int y0, int y1, const FrameView& out) {
+  const RenderOptions& o = *opt_;
+  const int W = k_.width, H = k_.height;
+  auto zat = [&](int x, int y) -> float {
+    if (x < 0 || y < 0 || x >= W || y >= H) return 0.0f;
+    const float iz = inv_z_[static_cast<size_t>(y) * static_cast<size_t>(W) + static_cast<size_t>(x)];
+    return iz > 0.0f ? 1.0f / iz : 0.0f;
+  };
+  const float fx = static_cast<float>(k_.fx);
+  const uint64_t key = mix64(noise_key_ ^ 0xDE97Bull);
+  for (int y = y0; y < y1; ++y) {
+    for (int x = 0; x < W; ++x) {
+      const size_t p = static_cast<size_t>(y) * static_cast<size_t>(W) + static_cast<size_t>(x);
+      float z = zat(x, y);
+      const uint64_t h = mix64(key + p * 0xD6E8FEB86659FD93ull);
+      if (z > 0.0f && o.depth_holes) {
+        const float zl = zat(x - 1, y), zr = zat(x + 1, y), zu = zat(x, y - 1), zd = zat(x, y + 1);
+        // Projector shadow: the IR pattern misses pixels just right of a closer surface.
+        const int reach = 1 + static_cast<int>((h >> 8) % 3u);
+        bool hole = false;
+        for (int k = 1; k <= reach && !hole; ++k) {
+          const float zn = zat(x - k, y);
+          hole = zn > 0.0f && zn < 0.93f * z;
+        }
+        // Mixed pixels at any depth edge drop out half the time.
+        const float jump = 0.05f * z;
+        const bool edge = std::fabs(zl - z) > jump || std::fabs(zr - z) > jump ||
+                          std::fabs(zu - z) > jump || std::fabs(zd - z) > jump;
+        if (edge && (h & 1u)) hole = true;
+        // Grazing angle: |grad z| * f / z beyond tan(80 deg).
+        if (!edge && zl > 0 && zr > 0 && zu > 0 && zd > 0) {
+          const float gx = 0.5f * (zr - zl), gy = 0.5f * (zd - zu);
+          const float slope = std::sqrt(gx * gx + gy * gy) * fx / z;
+          if (slope > 5.67f) hole = true;
+        }
+        // Random dropouts (specular/dark surfaces).
+        if (((h >> 16) & 0x3FFu) < 5u) hole = true;
+        if (hole) z = 0.0f;
+      }
+      if (z > 0.0f && o.depth_noise) {
+        // Axial noise of a Kinect v1 (Nguyen et al. 2012), then 1/8-pixel disparity steps.
+        const float zz = std::max(z, 0.4f) - 0.4f;
+        const float sigma = 0.0012f + 0.0019f * zz * zz;
+        z += sigma * gauss_from_bits(mix64(h));
+        const float bf8 = 348.0f;  // baseline 7.5 cm x f 580 px x 8 subpixel steps
+        const float q = std::floor(bf8 / z + 0.5f);
+        z = q > 0.0f ? bf8 / q : 0.0f;
+      }
+      if ((o.min_depth > 0.0f && z < o.min_depth) || (o.max_depth > 0.0f && z > o.max_depth)) z = 0.0f;
+      out.depth[p] = z;
+    }
+  }
+}
+
+void Renderer::band_task(void* ctx, int task) {
+  Renderer* r = static_cast<Renderer*>(ctx);
+  const int y0 = task * kBandRows, y1 = std::min(r->k_.height, y0 + kBandRows);
+  r->raster_band(y0, y1);
+  r->shade_band(y0, y1, *r->out_);
+}
+
+void Renderer::depth_task(void* ctx, int task) {
+  Renderer* r = static_cast<Renderer*>(ctx);
+  const int y0 = task * kBandRows, y1 = std::min(r->k_.height, y0 + kBandRows);
+  r->depth_band(y0, y1, *r->out_);
+}
+
+Status Renderer::render(const Eigen::Isometry3d& T_c2w, const RenderOptions& options,
+                        float exposure, uint64_t noise_key, const FrameView& out,
+                        Executor* executor) {
+  if (!scene_) return Status::kInvalidArgument;
+  opt_ = &options;
+  out_ = &out;
+  exposure_ = exposure;
+  noise_key_ = noise_key;
+  setup_frame(T_c2w);
+  SerialExecutor serial;
+  Executor* ex = executor ? executor : &serial;
+  const int bands = (k_.height + kBandRows - 1) / kBandRows;
+  ex->parallel_for(bands, &Renderer::band_task, this);
+  const bool depth_post = options.depth_noise || options.depth_holes || options.min_depth > 0 ||
+                          options.max_depth > 0;
+  if (out.depth && depth_post) ex->parallel_for(bands, &Renderer::depth_task, this);
+  opt_ = nullptr;
+  out_ = nullptr;
+  return Status::kOk;
+}
+
+}  // namespace synthetic
+}  // namespace deeptam

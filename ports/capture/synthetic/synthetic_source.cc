@@ -1,0 +1,84 @@
+#include "ports/capture/synthetic/synthetic_source.h"
+
+#include "ports/capture/synthetic/rng.h"
+
+namespace deeptam {
+namespace synthetic {
+
+uint64_t scene_seed(uint64_t seed, int scene) { return hash3(seed, 1, static_cast<uint64_t>(scene)); }
+uint64_t trajectory_seed(uint64_t seed, int scene) { return hash3(seed, 2, static_cast<uint64_t>(scene)); }
+uint64_t frame_noise_key(uint64_t seed, int scene, int index) {
+  return hash3(hash3(seed, 3, static_cast<uint64_t>(scene)), static_cast<uint64_t>(index), 0);
+}
+
+Status SyntheticSource::open(const SyntheticConfig& config) {
+  if (config.width <= 0 || config.height <= 0 || config.scenes < 0 || config.frames < 0 ||
+      config.procedural_textures < 1 || config.procedural_size < 16 ||
+      (config.procedural_size & (config.procedural_size - 1)) != 0 || !(config.trajectory.fps > 0)) {
+    return Status::kInvalidArgument;
+  }
+  config_ = config;
+  k_ = config.intrinsics.fx > 0 ? config.intrinsics : canonical_intrinsics(config.width, config.height);
+  k_.width = config.width;
+  k_.height = config.height;
+  textures_ = std::make_unique<TextureLibrary>();
+  textures_->add_procedural(hash3(config.seed, 0, 0), config.procedural_textures, config.procedural_size);
+  if (!config.texture_dir.empty()) {
+    int loaded = 0;
+    DEEPTAM_RETURN_IF_ERROR(textures_->add_folder(config.texture_dir.c_str(), config.photo_size, &loaded, &photos_skipped_));
+  }
+  if (config.threads > 1) {
+    executor_ = std::make_unique<ThreadPool>(config.threads);
+  } else {
+    executor_ = std::make_unique<SerialExecutor>();
+  }
+  scene_.reset();
+  current_ = -1;
+  next_scene_ = next_index_ = 0;
+  return Status::kOk;
+}
+
+Status SyntheticSource::load_scene(int scene) {
+  if (!textures_ || scene < 0) return Status::kInvalidArgument;
+  if (scene == current_) return Status::kOk;
+  scene_ = std::make_unique<Scene>(textures_.get());
+  generate_scene(scene_seed(config_.seed, scene), config_.scene, scene_.get());
+  generate_trajectory(trajectory_seed(config_.seed, scene), *scene_, config_.trajectory, config_.frames, &trajectory_);
+  DEEPTAM_RETURN_IF_ERROR(renderer_.prepare(scene_.get(), k_));
+  current_ = scene;
+  return Status::kOk;
+}
+
+Status SyntheticSource::render(int scene, int index, Frame* frame) {
+  if (!frame || !frame->rgb || !frame->depth || index < 0 || index >= config_.frames) {
+    return Status::kInvalidArgument;
+  }
+  DEEPTAM_RETURN_IF_ERROR(load_scene(scene));
+  const size_t i = static_cast<size_t>(index);
+  frame->scene = scene;
+  frame->index = index;
+  frame->timestamp = trajectory_.timestamp[i];
+  frame->T_c2w = trajectory_.c2w[i];
+  frame->intrinsics = k_;
+  frame->exposure = trajectory_.exposure[i];
+  FrameView view;
+  view.rgb = frame->rgb;
+  view.depth = frame->depth;
+  view.face = frame->face;
+  return renderer_.render(frame->T_c2w, config_.render, frame->exposure,
+                          frame_noise_key(config_.seed, scene, index), view, executor_.get());
+}
+
+bool SyntheticSource::next(Frame* frame) {
+  if (next_index_ >= config_.frames) {
+    next_index_ = 0;
+    ++next_scene_;
+  }
+  if (next_scene_ >= config_.scenes || config_.frames == 0) return false;
+  if (render(next_scene_, next_index_, frame) != Status::kOk) return false;
+  ++next_index_;
+  return true;
+}
+
+}  // namespace synthetic
+}  // namespace deeptam

@@ -1,0 +1,41 @@
+# Fuzzing of the .dtq reader.
+#  - dtq_fuzz_seeds: writes the seed corpus (tests/fuzz/corpus) from tests/support/model_fixtures.
+#  - dtq_reader_fuzz: libFuzzer target, only with DEEPTAM_BUILD_FUZZERS=ON and clang. The reader
+#    sources are compiled into it directly so they carry the fuzzer's coverage instrumentation.
+#  - CTest `dtq_reader_fuzz` (label fuzz) runs it for DEEPTAM_FUZZ_SECONDS on a copy of the corpus.
+add_executable(dtq_fuzz_seeds dtq_fuzz_seeds.cc)
+target_link_libraries(dtq_fuzz_seeds PRIVATE deeptam_test_support)
+target_compile_definitions(dtq_fuzz_seeds PRIVATE DEEPTAM_SOURCE_DIR="${PROJECT_SOURCE_DIR}")
+
+if(NOT DEEPTAM_BUILD_FUZZERS)
+  return()
+endif()
+if(NOT CMAKE_CXX_COMPILER_ID MATCHES "Clang")
+  message(WARNING "deeptam: DEEPTAM_BUILD_FUZZERS needs clang (have ${CMAKE_CXX_COMPILER_ID}); skipping fuzzers")
+  return()
+endif()
+
+set(DEEPTAM_FUZZ_SECONDS 30 CACHE STRING "Seconds each fuzz CTest entry runs")
+set(fuzz_flags -fsanitize=fuzzer,address,undefined -fno-sanitize-recover=all -fno-omit-frame-pointer)
+
+add_executable(dtq_reader_fuzz
+  dtq_reader_fuzz.cc
+  ${PROJECT_SOURCE_DIR}/lib/core/model.cc
+  ${PROJECT_SOURCE_DIR}/lib/core/op_validate.cc
+  ${PROJECT_SOURCE_DIR}/lib/core/crc32.cc
+  ${PROJECT_SOURCE_DIR}/lib/core/error.cc
+  ${PROJECT_SOURCE_DIR}/lib/core/names.cc)
+target_include_directories(dtq_reader_fuzz PRIVATE ${PROJECT_SOURCE_DIR}/lib/include ${PROJECT_SOURCE_DIR})
+target_compile_options(dtq_reader_fuzz PRIVATE ${fuzz_flags} $<$<COMPILE_LANGUAGE:CXX>:-fno-exceptions>)
+target_link_options(dtq_reader_fuzz PRIVATE ${fuzz_flags})
+deeptam_set_warnings(dtq_reader_fuzz)
+
+# libFuzzer adds new inputs to its first corpus directory: keep that one in the build tree.
+set(work_corpus ${CMAKE_CURRENT_BINARY_DIR}/dtq_reader_corpus)
+file(MAKE_DIRECTORY ${work_corpus})
+add_test(NAME dtq_reader_fuzz
+         COMMAND dtq_reader_fuzz -max_total_time=${DEEPTAM_FUZZ_SECONDS} -timeout=10
+                 -rss_limit_mb=2048 -print_final_stats=1
+                 ${work_corpus} ${CMAKE_CURRENT_SOURCE_DIR}/corpus)
+math(EXPR fuzz_timeout "${DEEPTAM_FUZZ_SECONDS} + 120")
+set_tests_properties(dtq_reader_fuzz PROPERTIES LABELS fuzz TIMEOUT ${fuzz_timeout})
