@@ -1,7 +1,7 @@
 #!/usr/bin/env bash
 # The test command (README, .ci/run): installs what is missing, then builds and runs
 #   1. host-release: the whole suite (ctest)
-#   2. host-asan: core + kernel tests under AddressSanitizer + UndefinedBehaviorSanitizer
+#   2. host-asan: core, kernel and weight-loader tests under AddressSanitizer + UndefinedBehaviorSanitizer
 #   3. aarch64: core + kernel tests cross-compiled and run under qemu-aarch64
 #   4. fuzz: every libFuzzer target for DEEPTAM_FUZZ_SECONDS (default 20 s each, ~1 min total)
 # Stages can be chosen: scripts/test.sh release asan aarch64 fuzz (default: all).
@@ -24,9 +24,10 @@ for s in "${STAGES[@]}"; do
       ctest --preset host-release -j "$JOBS"
       ;;
     asan)
-      stage "host-asan: core and kernel tests under ASan+UBSan"
+      stage "host-asan: core, kernel and weight-loader tests under ASan+UBSan"
       cmake --preset host-asan >/dev/null
-      targets=$(find tests/core tests/kernels -name '*_test.cc' -exec basename {} .cc \; | sort)
+      targets=$( (find tests/core tests/kernels -name '*_test.cc'; ls tests/quant/*reader*_test.cc \
+                  tests/quant/tf_checkpoint_test.cc 2>/dev/null || true) | xargs -n1 basename | sed 's/\.cc$//' | sort -u)
       cmake --build --preset host-asan -j "$JOBS" --target $targets
       ASAN_OPTIONS=detect_leaks=1:abort_on_error=1 UBSAN_OPTIONS=print_stacktrace=1:halt_on_error=1 \
         ctest --preset host-asan -j "$JOBS"
@@ -40,7 +41,7 @@ for s in "${STAGES[@]}"; do
       ;;
     fuzz)
       stage "fuzz: libFuzzer targets, ${DEEPTAM_FUZZ_SECONDS} s each"
-      cmake --preset fuzz >/dev/null
+      cmake --preset fuzz -DDEEPTAM_FUZZ_SECONDS="$DEEPTAM_FUZZ_SECONDS" >/dev/null
       cmake --build --preset fuzz -j "$JOBS" --target deeptam_fuzzers
       ctest --preset fuzz
       ;;

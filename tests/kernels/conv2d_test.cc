@@ -36,8 +36,11 @@ TEST(Conv2dTest, S8DeepTamShapes) {
   DEEPTAM_TRACE_SEED(seed);
   test::Rng rng(seed);
   const KernelEntry& k = test::reference_entry(OpType::kConv2d, KernelDomain::kS8);
-  // 3x1 s2 on even and odd heights (SAME pads 0,1 and 1,1), 1x7 s2, 1x1, 3x3 s1 (ARCHITECTURE §3.1).
-  struct Geo { int kh, kw, sh, sw, h, w; };
+  // 3x1 s2 on even and odd heights (SAME pads 0,1 and 1,1), 1x7 s2, 1x1, 3x3 s1 (ARCHITECTURE
+  // §3.1).
+  struct Geo {
+    int kh, kw, sh, sw, h, w;
+  };
   for (const Geo g : {Geo{3, 1, 2, 1, 16, 5}, Geo{3, 1, 2, 1, 15, 4}, Geo{1, 7, 1, 2, 3, 20},
                       Geo{1, 1, 1, 1, 4, 4}, Geo{3, 3, 1, 1, 6, 7}, Geo{5, 1, 4, 1, 9, 3}}) {
     ConvShape s;
@@ -130,7 +133,8 @@ TEST(Conv2dTest, S8WithinBoundOfF32) {
     // Input range [a, b] containing 0, quantized asymmetrically per tensor.
     const double a = -rng.real(0.05, 1.5), bmax = rng.real(0.05, 1.5);
     const float s_in = static_cast<float>((bmax - a) / 255.0);
-    const int32_t zp_in = std::clamp(static_cast<int32_t>(std::lround(-128.0 - a / s_in)), -128, 127);
+    const int32_t zp_in =
+        std::clamp(static_cast<int32_t>(std::lround(-128.0 - a / s_in)), -128, 127);
     std::vector<float> xf(nx), wf(nw), bf(static_cast<size_t>(s.out_c));
     std::vector<int8_t> xq(nx), wq(nw);
     std::vector<int32_t> bq(static_cast<size_t>(s.out_c));
@@ -153,14 +157,15 @@ TEST(Conv2dTest, S8WithinBoundOfF32) {
         wq[ou * taps + t] = static_cast<int8_t>(std::lround(wf[ou * taps + t] / s_w[ou]));
       }
       bf[ou] = static_cast<float>(rng.real(-0.2, 0.2));
-      bq[ou] = static_cast<int32_t>(std::lround(static_cast<double>(bf[ou]) /
-                                                (static_cast<double>(s_in) * s_w[ou])));
+      bq[ou] = static_cast<int32_t>(
+          std::lround(static_cast<double>(bf[ou]) / (static_cast<double>(s_in) * s_w[ou])));
     }
     // Float conv on the original floats, and on the dequantized operands.
     auto run_f32 = [&](const std::vector<float>& xv, const std::vector<float>& wv,
                        const std::vector<float>& bv) {
-      test::HostTensor x(DType::kF32, s.n, s.in_h, s.in_w, s.in_c), w(DType::kF32, s.out_c, s.k_h, s.k_w, s.in_c),
-          b(DType::kF32, 1, 1, 1, s.out_c), y(DType::kF32, s.n, s.out_h, s.out_w, s.out_c);
+      test::HostTensor x(DType::kF32, s.n, s.in_h, s.in_w, s.in_c),
+          w(DType::kF32, s.out_c, s.k_h, s.k_w, s.in_c), b(DType::kF32, 1, 1, 1, s.out_c),
+          y(DType::kF32, s.n, s.out_h, s.out_w, s.out_c);
       x.assign(xv);
       w.assign(wv);
       b.assign(bv);
@@ -176,7 +181,8 @@ TEST(Conv2dTest, S8WithinBoundOfF32) {
     std::vector<float> xd(nx), wd(nw), bd(static_cast<size_t>(s.out_c));
     for (size_t i = 0; i < nx; ++i) xd[i] = s_in * static_cast<float>(xq[i] - zp_in);
     for (size_t i = 0; i < nw; ++i) wd[i] = s_w[i / taps] * static_cast<float>(wq[i]);
-    for (size_t o = 0; o < bd.size(); ++o) bd[o] = static_cast<float>(static_cast<double>(bq[o]) * s_in * s_w[o]);
+    for (size_t o = 0; o < bd.size(); ++o)
+      bd[o] = static_cast<float>(static_cast<double>(bq[o]) * s_in * s_w[o]);
     const std::vector<float> y_deq = run_f32(xd, wd, bd);
     // Output quantization from the float range (containing 0).
     float lo = 0.0f, hi = 0.0f;
@@ -185,7 +191,8 @@ TEST(Conv2dTest, S8WithinBoundOfF32) {
       hi = std::max(hi, v);
     }
     const float s_out = std::max(hi - lo, 1e-3f) / 255.0f;
-    const int32_t zp_out = std::clamp(static_cast<int32_t>(std::lround(-128.0 - lo / s_out)), -128, 127);
+    const int32_t zp_out =
+        std::clamp(static_cast<int32_t>(std::lround(-128.0 - lo / s_out)), -128, 127);
     std::vector<int32_t> table(static_cast<size_t>(4 * s.out_c));
     for (size_t o = 0; o < s_w.size(); ++o) {
       const double m = static_cast<double>(s_in) * s_w[o] / s_out;
@@ -193,9 +200,9 @@ TEST(Conv2dTest, S8WithinBoundOfF32) {
       ASSERT_TRUE(test::quantize_multiplier(act == Activation::kLeakyRelu ? m * 0.1 : m,
                                             &table[4 * o + 2], &table[4 * o + 3]));
     }
-    test::HostTensor x(DType::kS8, s.n, s.in_h, s.in_w, s.in_c), w(DType::kS8, s.out_c, s.k_h, s.k_w, s.in_c),
-        b(DType::kS32, 1, 1, 1, s.out_c), rq(DType::kS32, 1, 1, s.out_c, 4),
-        y(DType::kS8, s.n, s.out_h, s.out_w, s.out_c);
+    test::HostTensor x(DType::kS8, s.n, s.in_h, s.in_w, s.in_c),
+        w(DType::kS8, s.out_c, s.k_h, s.k_w, s.in_c), b(DType::kS32, 1, 1, 1, s.out_c),
+        rq(DType::kS32, 1, 1, s.out_c, 4), y(DType::kS8, s.n, s.out_h, s.out_w, s.out_c);
     x.set_quant(s_in, zp_in);
     y.set_quant(s_out, zp_out);
     x.assign(xq);
@@ -209,7 +216,8 @@ TEST(Conv2dTest, S8WithinBoundOfF32) {
     cb.attr(attr::kActivation, static_cast<int32_t>(act));
     ASSERT_EQ(ks8.run(cb.call()), Status::kOk);
     // Propagated rounding bound (b), per output element, from the double model on magnitudes.
-    std::vector<double> half_step_x(nx, 0.5 * s_in), abs_w(nw), abs_x(nx), half_step_w(nw), zero(bd.size(), 0.0);
+    std::vector<double> half_step_x(nx, 0.5 * s_in), abs_w(nw), abs_x(nx), half_step_w(nw),
+        zero(bd.size(), 0.0);
     for (size_t i = 0; i < nw; ++i) {
       abs_w[i] = std::fabs(static_cast<double>(wf[i]));
       half_step_w[i] = 0.5 * s_w[i / taps];
@@ -219,11 +227,11 @@ TEST(Conv2dTest, S8WithinBoundOfF32) {
     const std::vector<double> e2 = test::naive_conv_f64(s, abs_x, half_step_w, zero);
     const std::vector<double> e3 = test::naive_conv_f64(s, half_step_x, half_step_w, zero);
     for (size_t i = 0; i < y_deq.size(); ++i) {
-      const double deq = static_cast<double>(s_out) * (y.flat<int8_t>(static_cast<int64_t>(i)) - zp_out);
+      const double deq =
+          static_cast<double>(s_out) * (y.flat<int8_t>(static_cast<int64_t>(i)) - zp_out);
       const double bound_a = 1.0 * s_out + 1e-5;
       ASSERT_LE(std::fabs(deq - static_cast<double>(y_deq[i])), bound_a) << "element " << i;
-      const double bound_b = bound_a + e1[i] + e2[i] + e3[i] +
-                             0.5 * s_in * s_w[i % s_w.size()];
+      const double bound_b = bound_a + e1[i] + e2[i] + e3[i] + 0.5 * s_in * s_w[i % s_w.size()];
       ASSERT_LE(std::fabs(deq - static_cast<double>(y_orig[i])), bound_b) << "element " << i;
     }
   }

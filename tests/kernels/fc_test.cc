@@ -31,9 +31,8 @@ FcShape random_fc_shape(test::Rng& rng) {
 }
 
 size_t flat_index(const FcShape& s, int y, int x, int c) {
-  return s.order == FlattenOrder::kChannelMajor
-             ? (static_cast<size_t>(c) * s.h + y) * s.w + x
-             : (static_cast<size_t>(y) * s.w + x) * s.c + c;
+  return s.order == FlattenOrder::kChannelMajor ? (static_cast<size_t>(c) * s.h + y) * s.w + x
+                                                : (static_cast<size_t>(y) * s.w + x) * s.c + c;
 }
 
 TEST(FcTest, S8MatchesExactModel) {
@@ -50,12 +49,14 @@ TEST(FcTest, S8MatchesExactModel) {
     const bool per_channel = rng.chance(0.3);
     std::vector<int32_t> zp(static_cast<size_t>(s.c));
     const int32_t zp0 = rng.pick(std::vector<int32_t>{-128, 127, rng.uniform(-128, 127)});
-    for (int32_t& z : zp) z = per_channel ? rng.pick(std::vector<int32_t>{-128, 127, rng.uniform(-128, 127)}) : zp0;
+    for (int32_t& z : zp)
+      z = per_channel ? rng.pick(std::vector<int32_t>{-128, 127, rng.uniform(-128, 127)}) : zp0;
     const int xmode = rng.uniform(0, 4);
     const int32_t xps = s.c + (rng.chance(0.3) ? rng.uniform(1, 3) : 0);
     const int32_t yps = s.nout + (rng.chance(0.3) ? rng.uniform(1, 3) : 0);
     test::HostTensor x(DType::kS8, s.n, s.h, s.w, s.c, xps), w(DType::kS8, s.nout, 1, 1, nin),
-        b(DType::kS32, 1, 1, 1, s.nout), rq(DType::kS32, 1, 1, s.nout, 4), y(DType::kS8, s.n, 1, 1, s.nout, yps);
+        b(DType::kS32, 1, 1, 1, s.nout), rq(DType::kS32, 1, 1, s.nout, 4),
+        y(DType::kS8, s.n, 1, 1, s.nout, yps);
     if (per_channel) {
       x.set_quant(std::vector<float>(zp.size(), 0.1f), zp, 3);
     } else {
@@ -73,9 +74,11 @@ TEST(FcTest, S8MatchesExactModel) {
     const Activation act = static_cast<Activation>(rng.uniform(0, 2));
     for (size_t o = 0; o < bv.size(); ++o) {
       const int64_t lim = std::numeric_limits<int32_t>::max() - max_sum;
-      bv[o] = near ? static_cast<int32_t>(rng.chance(0.5) ? lim : -lim) : rng.uniform(-100000, 100000);
-      const double real = (near ? 100.0 / 2147483647.0 : 100.0 / (std::sqrt(double(nin)) * 127 * 90)) *
-                          std::pow(2.0, rng.real(-2, 2));
+      bv[o] =
+          near ? static_cast<int32_t>(rng.chance(0.5) ? lim : -lim) : rng.uniform(-100000, 100000);
+      const double real =
+          (near ? 100.0 / 2147483647.0 : 100.0 / (std::sqrt(double(nin)) * 127 * 90)) *
+          std::pow(2.0, rng.real(-2, 2));
       if (rng.chance(0.1)) {
         table[4 * o] = table[4 * o + 2] = std::numeric_limits<int32_t>::max();
         table[4 * o + 1] = table[4 * o + 3] = rng.pick(std::vector<int32_t>{-31, 30});
@@ -91,7 +94,8 @@ TEST(FcTest, S8MatchesExactModel) {
     rq.assign(table);
     test::CallBuilder cb;
     cb.in(x).in(w).in(b).in(rq).out(y);
-    cb.attr(attr::kFlattenOrder, static_cast<int32_t>(s.order)).attr(attr::kFcActivation, static_cast<int32_t>(act));
+    cb.attr(attr::kFlattenOrder, static_cast<int32_t>(s.order))
+        .attr(attr::kFcActivation, static_cast<int32_t>(act));
     std::vector<TensorView> pi, po;
     ASSERT_TRUE(k.supports(cb.plan_call(&pi, &po)));
     ASSERT_EQ(k.run(cb.call()), Status::kOk);
@@ -109,8 +113,10 @@ TEST(FcTest, S8MatchesExactModel) {
           }
         }
         const size_t r = 4 * static_cast<size_t>(o) + (acc < 0 ? 2 : 0);
-        const int32_t expected = test::naive_requant(acc, table[r], table[r + 1], zp_out, qmin, 127);
-        ASSERT_EQ(int32_t{y.at<int8_t>(bi, 0, 0, o)}, expected) << "batch " << bi << " out " << o << " acc " << acc;
+        const int32_t expected =
+            test::naive_requant(acc, table[r], table[r + 1], zp_out, qmin, 127);
+        ASSERT_EQ(int32_t{y.at<int8_t>(bi, 0, 0, o)}, expected)
+            << "batch " << bi << " out " << o << " acc " << acc;
       }
     }
     EXPECT_TRUE(y.canaries_intact());
@@ -130,8 +136,8 @@ TEST(FcTest, F32MatchesDoubleModel) {
     test::HostTensor x(DType::kF32, s.n, s.h, s.w, s.c, s.c + rng.uniform(0, 2)),
         w(DType::kF32, s.nout, 1, 1, nin), b(DType::kF32, 1, 1, 1, s.nout),
         y(DType::kF32, s.n, 1, 1, s.nout, s.nout + rng.uniform(0, 2));
-    std::vector<float> xv(static_cast<size_t>(x.view().elements())), wv(static_cast<size_t>(s.nout) * nin),
-        bv(static_cast<size_t>(s.nout));
+    std::vector<float> xv(static_cast<size_t>(x.view().elements())),
+        wv(static_cast<size_t>(s.nout) * nin), bv(static_cast<size_t>(s.nout));
     for (float& v : xv) v = static_cast<float>(rng.real(-1, 1));
     for (float& v : wv) v = static_cast<float>(rng.real(-1, 1));
     for (float& v : bv) v = static_cast<float>(rng.real(-1, 1));
@@ -150,8 +156,9 @@ TEST(FcTest, F32MatchesDoubleModel) {
         for (int yy = 0; yy < s.h; ++yy) {
           for (int xx = 0; xx < s.w; ++xx) {
             for (int c = 0; c < s.c; ++c) {
-              const double term = double(wv[static_cast<size_t>(o) * nin + flat_index(s, yy, xx, c)]) *
-                                  double(xv[((static_cast<size_t>(bi) * s.h + yy) * s.w + xx) * s.c + c]);
+              const double term =
+                  double(wv[static_cast<size_t>(o) * nin + flat_index(s, yy, xx, c)]) *
+                  double(xv[((static_cast<size_t>(bi) * s.h + yy) * s.w + xx) * s.c + c]);
               acc += term;
               mag += std::fabs(term);
             }

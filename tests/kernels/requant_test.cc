@@ -36,11 +36,11 @@ TEST(RequantTest, TiesRoundHalfTowardPlusInfinity) {
 TEST(RequantTest, NegativeValuesAndNonTies) {
   // M = 0.75 (mult 3 * 2^29, shift 0).
   const int32_t m75 = 3 << 29;
-  EXPECT_EQ(requant_round(10, m75, 0), 8);    // 7.5 -> 8
-  EXPECT_EQ(requant_round(-10, m75, 0), -7);  // -7.5 -> -7
-  EXPECT_EQ(requant_round(-11, m75, 0), -8);  // -8.25 -> -8
-  EXPECT_EQ(requant_round(-9, m75, 0), -7);   // -6.75 -> -7
-  EXPECT_EQ(requant_round(100, m75, 2), 300); // M = 3
+  EXPECT_EQ(requant_round(10, m75, 0), 8);     // 7.5 -> 8
+  EXPECT_EQ(requant_round(-10, m75, 0), -7);   // -7.5 -> -7
+  EXPECT_EQ(requant_round(-11, m75, 0), -8);   // -8.25 -> -8
+  EXPECT_EQ(requant_round(-9, m75, 0), -7);    // -6.75 -> -7
+  EXPECT_EQ(requant_round(100, m75, 2), 300);  // M = 3
   EXPECT_EQ(requant_round(-100, m75, 2), -300);
 }
 
@@ -49,19 +49,18 @@ TEST(RequantTest, ShiftRangeEnds) {
   EXPECT_EQ(requant_round(1, kHalf, 30), int64_t{1} << 29);
   EXPECT_EQ(requant_round(-1, kHalf, 30), -(int64_t{1} << 29));
   EXPECT_EQ(requant_round(3, 1 << 30, 30), int64_t{3} << 29);
-  EXPECT_EQ(requant_round(kI32Max, kMaxMult, -31), 1);  // (2^31-1)^2 / 2^62 ~ 0.99999 -> 1
-  EXPECT_EQ(requant_round(kI32Min, kMaxMult, -31), -1);  // -(2^31 (2^31-1)) / 2^62 ~ -0.5 - tiny
-  EXPECT_EQ(requant_round(kI32Min, kHalf, -31), 0);      // -2^61 / 2^62 = -0.5 -> 0
-  EXPECT_EQ(requant_round(kI32Max, kHalf, -31), 0);      // just below 0.5 -> 0
+  EXPECT_EQ(requant_round(kI32Max, kMaxMult, -31), 1);    // (2^31-1)^2 / 2^62 ~ 0.99999 -> 1
+  EXPECT_EQ(requant_round(kI32Min, kMaxMult, -31), -1);   // -(2^31 (2^31-1)) / 2^62 ~ -0.5 - tiny
+  EXPECT_EQ(requant_round(kI32Min, kHalf, -31), 0);       // -2^61 / 2^62 = -0.5 -> 0
+  EXPECT_EQ(requant_round(kI32Max, kHalf, -31), 0);       // just below 0.5 -> 0
   EXPECT_EQ(requant_round(kI32Min + 0, kHalf, -30), -1);  // -1 exactly
 }
 
 TEST(RequantTest, Int32Extremes) {
   // shift 30 (total 1): acc * mult / 2, exact for even products.
-  EXPECT_EQ(requant_round(kI32Min, kMaxMult, 30),
-            -(int64_t{1} << 30) * int64_t{kMaxMult});
+  EXPECT_EQ(requant_round(kI32Min, kMaxMult, 30), -(int64_t{1} << 30) * int64_t{kMaxMult});
   EXPECT_EQ(requant_round(kI32Max, kMaxMult, 30),
-            (int64_t{kI32Max} * kMaxMult + 1) / 2);  // odd product: x.5 rounds up
+            (int64_t{kI32Max} * kMaxMult + 1) / 2);                 // odd product: x.5 rounds up
   EXPECT_EQ(requant_round(kI32Max, kHalf, 0), (int64_t{1} << 30));  // 1073741823.5 -> 2^30
   EXPECT_EQ(requant_round(kI32Min, kHalf, 0), -(int64_t{1} << 30));
 }
@@ -137,15 +136,16 @@ TEST(RequantTest, MatchesIndependentModel) {
   DEEPTAM_TRACE_SEED(seed);
   test::Rng rng(seed);
   const std::vector<int32_t> special_acc = {kI32Min, kI32Min + 1, -65536, -3, -2, -1, 0, 1, 2, 3,
-                                            65535, kI32Max - 1, kI32Max};
+                                            65535,   kI32Max - 1, kI32Max};
   for (int i = 0; i < test::iterations(200000); ++i) {
     const int32_t acc = rng.chance(0.2) ? rng.pick(special_acc)
                                         : static_cast<int32_t>(rng.uniform64(kI32Min, kI32Max));
     const int32_t mult = rng.chance(0.1) ? rng.pick(std::vector<int32_t>{1 << 30, kMaxMult, 0})
                                          : rng.uniform(1 << 30, kMaxMult);
-    const int32_t shift = rng.chance(0.2) ? rng.pick(std::vector<int32_t>{-31, 30, 0})
-                                          : rng.uniform(-31, 30);
-    const int32_t zp = rng.chance(0.2) ? rng.pick(std::vector<int32_t>{-128, 127}) : rng.uniform(-128, 127);
+    const int32_t shift =
+        rng.chance(0.2) ? rng.pick(std::vector<int32_t>{-31, 30, 0}) : rng.uniform(-31, 30);
+    const int32_t zp =
+        rng.chance(0.2) ? rng.pick(std::vector<int32_t>{-128, 127}) : rng.uniform(-128, 127);
     ASSERT_EQ(requant_round(acc, mult, shift), test::naive_round(acc, mult, shift))
         << acc << " " << mult << " " << shift;
     ASSERT_EQ(int32_t{requant_s8(acc, mult, shift, zp, -128, 127)},

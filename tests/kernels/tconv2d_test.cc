@@ -39,13 +39,19 @@ TEST(TConv2dTest, F32MatchesDoubleModel) {
 // ARCHITECTURE §3.3: k4 s2 SAME, even output row 2m takes (i, u) = (m, 1), (m - 1, 3).
 TEST(TConv2dTest, F32GatherTapsOfDeepTamUpconv) {
   const KernelEntry& k = test::reference_entry(OpType::kTConv2d, KernelDomain::kF32);
-  test::HostTensor x(DType::kF32, 1, 3, 1, 1), w(DType::kF32, 1, 4, 1, 1), b(DType::kF32, 1, 1, 1, 1),
-      y(DType::kF32, 1, 6, 1, 1);
+  test::HostTensor x(DType::kF32, 1, 3, 1, 1), w(DType::kF32, 1, 4, 1, 1),
+      b(DType::kF32, 1, 1, 1, 1), y(DType::kF32, 1, 6, 1, 1);
   x.assign<float>({1.0f, 10.0f, 100.0f});
   w.assign<float>({1.0f, 2.0f, 3.0f, 4.0f});  // w[u] for u = 0..3
   b.assign<float>({0.0f});
   test::CallBuilder cb;
-  cb.in(x).in(w).in(b).out(y).attr(attr::kStrideH, 2).attr(attr::kStrideW, 1).attr(attr::kPadTop, 1);
+  cb.in(x)
+      .in(w)
+      .in(b)
+      .out(y)
+      .attr(attr::kStrideH, 2)
+      .attr(attr::kStrideW, 1)
+      .attr(attr::kPadTop, 1);
   ASSERT_EQ(k.run(cb.call()), Status::kOk);
   const std::vector<float> got = y.to_vector<float>();
   // Y=0: (0,1) -> 2; Y=1: (1,0),(0,2) -> 10+3; Y=2: (1,1),(0,3) -> 20+4; Y=3: (2,0),(1,2) -> 100+30
@@ -56,8 +62,8 @@ TEST(TConv2dTest, F32GatherTapsOfDeepTamUpconv) {
 
 TEST(TConv2dTest, RejectsBottomRightPads) {
   const KernelEntry& k = test::reference_entry(OpType::kTConv2d, KernelDomain::kF32);
-  test::HostTensor x(DType::kF32, 1, 3, 3, 2), w(DType::kF32, 2, 4, 4, 2), b(DType::kF32, 1, 1, 1, 2),
-      y(DType::kF32, 1, 6, 6, 2);
+  test::HostTensor x(DType::kF32, 1, 3, 3, 2), w(DType::kF32, 2, 4, 4, 2),
+      b(DType::kF32, 1, 1, 1, 2), y(DType::kF32, 1, 6, 6, 2);
   test::CallBuilder cb;
   cb.in(x).in(w).in(b).out(y).attr(attr::kStrideH, 2).attr(attr::kStrideW, 2);
   EXPECT_TRUE(k.supports(cb.call()));

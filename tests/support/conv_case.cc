@@ -22,7 +22,8 @@ int random_stride(Rng& rng) { return rng.pick(std::vector<int>{1, 1, 2, 2, 4}); 
 int random_channels(Rng& rng, int max_channels) {
   static const std::vector<int> kChannels = {1, 2, 3, 4, 5, 7, 8, 9, 15, 16, 17, 31, 32, 33};
   int c = 0;
-  do c = rng.pick(kChannels); while (c > max_channels);
+  do c = rng.pick(kChannels);
+  while (c > max_channels);
   return c;
 }
 
@@ -93,8 +94,8 @@ ConvShape random_tconv_shape(Rng& rng, int max_channels) {
 std::string ConvS8Case::describe() const {
   std::ostringstream s;
   s << shape.describe() << " x " << dtype_name(x_dtype) << (zp_per_channel ? " zp/ch" : " zp")
-    << " " << zp_in[0] << " zp_out " << zp_out << " act " << static_cast<int>(activation)
-    << " ps " << x_pixel_stride << "/" << y_pixel_stride;
+    << " " << zp_in[0] << " zp_out " << zp_out << " act " << static_cast<int>(activation) << " ps "
+    << x_pixel_stride << "/" << y_pixel_stride;
   return s.str();
 }
 
@@ -106,10 +107,12 @@ ConvS8Case random_conv_s8_case(Rng& rng, const ConvShape& shape) {
   const bool u8 = c.x_dtype == DType::kU8;
   const int32_t lo = u8 ? 0 : -128, hi = u8 ? 255 : 127;
   c.zp_per_channel = rng.chance(0.3);
-  const int32_t zp0 = rng.chance(0.5) ? rng.pick(std::vector<int32_t>{lo, hi}) : rng.uniform(lo, hi);
+  const int32_t zp0 =
+      rng.chance(0.5) ? rng.pick(std::vector<int32_t>{lo, hi}) : rng.uniform(lo, hi);
   c.zp_in.assign(static_cast<size_t>(s.in_c), zp0);
   if (c.zp_per_channel) {
-    for (int32_t& z : c.zp_in) z = rng.chance(0.3) ? rng.pick(std::vector<int32_t>{lo, hi}) : rng.uniform(lo, hi);
+    for (int32_t& z : c.zp_in)
+      z = rng.chance(0.3) ? rng.pick(std::vector<int32_t>{lo, hi}) : rng.uniform(lo, hi);
   }
   const size_t nx = static_cast<size_t>(s.n) * s.in_h * s.in_w * s.in_c;
   const int x_mode = rng.uniform(0, 5);  // 0: all min, 1: all max, else random
@@ -182,7 +185,8 @@ void check_conv_s8(const KernelEntry& kernel, const ConvS8Case& c) {
     }
   }
   HostTensor w(DType::kS8, s.out_c, s.k_h, s.k_w, s.in_c);
-  for (size_t k = 0; k < c.w.size(); ++k) w.flat<int8_t>(static_cast<int64_t>(k)) = static_cast<int8_t>(c.w[k]);
+  for (size_t k = 0; k < c.w.size(); ++k)
+    w.flat<int8_t>(static_cast<int64_t>(k)) = static_cast<int8_t>(c.w[k]);
   HostTensor b(DType::kS32, 1, 1, 1, s.out_c);
   std::vector<int32_t> bias32(c.bias.begin(), c.bias.end());
   fill_view_s32(&b, bias32);

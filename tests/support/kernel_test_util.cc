@@ -13,7 +13,8 @@ namespace test {
 uint64_t test_seed() {
   static const uint64_t seed = [] {
     const char* env = std::getenv("DEEPTAM_TEST_SEED");
-    if (env != nullptr && *env != '\0') return static_cast<uint64_t>(std::strtoull(env, nullptr, 0));
+    if (env != nullptr && *env != '\0')
+      return static_cast<uint64_t>(std::strtoull(env, nullptr, 0));
     std::random_device rd;
     return (static_cast<uint64_t>(rd()) << 32) ^ rd();
   }();
@@ -40,8 +41,8 @@ HostTensor::HostTensor(DType dtype, int32_t n, int32_t h, int32_t w, int32_t c,
   view_.w = w;
   view_.c = c;
   view_.pixel_stride = pixel_stride > 0 ? pixel_stride : c;
-  const size_t bytes = static_cast<size_t>(int64_t{n} * h * w * view_.pixel_stride) *
-                           dtype_size(dtype) + 64;
+  const size_t bytes =
+      static_cast<size_t>(int64_t{n} * h * w * view_.pixel_stride) * dtype_size(dtype) + 64;
   bytes_.assign(bytes, kCanary);
   view_.data = bytes_.data();
 }

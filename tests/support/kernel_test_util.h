@@ -38,7 +38,9 @@ class Rng {
   int64_t uniform64(int64_t lo, int64_t hi) {
     return std::uniform_int_distribution<int64_t>(lo, hi)(engine_);
   }
-  double real(double lo, double hi) { return std::uniform_real_distribution<double>(lo, hi)(engine_); }
+  double real(double lo, double hi) {
+    return std::uniform_real_distribution<double>(lo, hi)(engine_);
+  }
   bool chance(double p) { return real(0.0, 1.0) < p; }
   template <typename T>
   T pick(const std::vector<T>& values) {
@@ -48,7 +50,8 @@ class Rng {
   int32_t size(int32_t max = 13) {
     static const std::vector<int32_t> kSizes = {1, 2, 3, 4, 5, 6, 7, 8, 9, 11, 13, 17, 31};
     int32_t s = 0;
-    do s = pick(kSizes); while (s > max);
+    do s = pick(kSizes);
+    while (s > max);
     return s;
   }
 

@@ -7,10 +7,10 @@ namespace test {
 
 std::string ConvShape::describe() const {
   std::ostringstream s;
-  s << (transposed ? "tconv" : "conv") << " n" << n << " in " << in_h << "x" << in_w << "x"
-    << in_c << " k " << k_h << "x" << k_w << " s " << s_h << "x" << s_w << " pads t" << pad_top
-    << " b" << pad_bottom << " l" << pad_left << " r" << pad_right << " out " << out_h << "x"
-    << out_w << "x" << out_c;
+  s << (transposed ? "tconv" : "conv") << " n" << n << " in " << in_h << "x" << in_w << "x" << in_c
+    << " k " << k_h << "x" << k_w << " s " << s_h << "x" << s_w << " pads t" << pad_top << " b"
+    << pad_bottom << " l" << pad_left << " r" << pad_right << " out " << out_h << "x" << out_w
+    << "x" << out_c;
   return s.str();
 }
 
