@@ -76,6 +76,7 @@ class TensorBits {
   TensorBits() { std::memset(words_, 0, sizeof words_); }
   void set(uint32_t i) { words_[i >> 6] |= uint64_t{1} << (i & 63u); }
   bool test(uint32_t i) const { return (words_[i >> 6] >> (i & 63u)) & 1u; }
+  uint64_t* words() { return words_; }
 
  private:
   uint64_t words_[dtq::kMaxTensors / 64];
@@ -673,7 +674,9 @@ Status ModelParser::ops(const ModelView& m) {
       }
       defined.set(id);
     }
-    DEEPTAM_RETURN_IF_ERROR(internal::validate_op(m, i, m.op(i), e_));
+    // Constants never enter `defined` (they are not op outputs or graph inputs), so their bits
+    // double as the memo of already scanned requant tables.
+    DEEPTAM_RETURN_IF_ERROR(internal::validate_op(m, i, m.op(i), e_, defined.words()));
   }
   for (int32_t i = 0; i < m.num_outputs(); ++i) {
     const uint32_t id = static_cast<uint32_t>(m.output(i));

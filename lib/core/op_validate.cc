@@ -24,6 +24,7 @@ struct Ctx {
   ErrorInfo* err;
   TensorInfo in[kMaxOpInputs];
   TensorInfo out[kMaxOpOutputs];
+  uint64_t* table_memo;
 };
 
 Status fail(const Ctx& c, const char* fmt, ...) __attribute__((format(printf, 2, 3)));
@@ -167,8 +168,10 @@ Status check_activation(const Ctx& c, int act_word, int alpha_word) {
 }
 
 // s32 constant [rows, pairs*2] of (mult, shift) pairs, each passing requant_valid().
-Status check_requant_table(const Ctx& c, const TensorInfo& t, int64_t rows, int32_t cols,
+Status check_requant_table(const Ctx& c, int32_t slot, int64_t rows, int32_t cols,
                            const char* what) {
+  const TensorInfo& t = c.in[slot];
+  const uint32_t id = static_cast<uint32_t>(c.op.inputs[slot]);
   DEEPTAM_RETURN_IF_ERROR(need_constant(c, t, what));
   DEEPTAM_RETURN_IF_ERROR(need_dtype(c, t, what, DType::kS32));
   DEEPTAM_RETURN_IF_ERROR(need_rank(c, t, what, 2));
@@ -176,6 +179,7 @@ Status check_requant_table(const Ctx& c, const TensorInfo& t, int64_t rows, int3
     return fail(c, "%s '%.48s' dims %s (expected [%lld,%d])", what, t.name, DimsStr(t).s,
                 static_cast<long long>(rows), cols);
   }
+  if (c.table_memo != nullptr && ((c.table_memo[id >> 6] >> (id & 63u)) & 1u)) return Status::kOk;
   const uint8_t* p = static_cast<const uint8_t*>(t.data);
   for (int64_t r = 0; r < rows; ++r) {
     for (int32_t k = 0; k < cols; k += 2) {
@@ -187,6 +191,7 @@ Status check_requant_table(const Ctx& c, const TensorInfo& t, int64_t rows, int3
       }
     }
   }
+  if (c.table_memo != nullptr) c.table_memo[id >> 6] |= uint64_t{1} << (id & 63u);
   return Status::kOk;
 }
 
@@ -215,7 +220,7 @@ Status check_weighted_dtypes(const Ctx& c, bool allow_u8_input, int64_t cout) {
   DEEPTAM_RETURN_IF_ERROR(need_dtype(c, y, "output", DType::kS8));
   DEEPTAM_RETURN_IF_ERROR(check_io_counts(c, 4, 4, 1));
   DEEPTAM_RETURN_IF_ERROR(need_per_tensor_s8_out(c, y));
-  return check_requant_table(c, c.in[3], cout, 4, "requant");
+  return check_requant_table(c, 3, cout, 4, "requant");
 }
 
 Status check_conv(const Ctx& c, bool transposed) {
@@ -339,7 +344,7 @@ Status check_add(const Ctx& c) {
     summands -= 1;
     DEEPTAM_RETURN_IF_ERROR(need_per_tensor_s8_out(c, y));
     DEEPTAM_RETURN_IF_ERROR(
-        check_requant_table(c, c.in[summands], summands + 1, 2, "rescale table"));
+        check_requant_table(c, summands, summands + 1, 2, "rescale table"));
   } else {
     return fail(c, "input '%.48s' dtype %s not supported", x.name, dtype_name(x.dtype));
   }
@@ -386,7 +391,9 @@ Status check_concat(const Ctx& c) {
       if (x.quant.count > 1 && x.quant.axis != axis) {
         return fail(c, "input %d per-channel quantization must be on the channel axis", i);
       }
-      for (int64_t k = 0; k < x.dims[axis]; ++k) {
+      // Both per tensor: one comparison (a hostile channel count must not cost a loop).
+      const int64_t n = x.quant.count == 1 && y.quant.count == 1 ? 1 : x.dims[axis];
+      for (int64_t k = 0; k < n; ++k) {
         const int64_t j = sum + k < y.dims[axis] ? sum + k : 0;
         const float sx = q_scale(x.quant, k), sy = q_scale(y.quant, y.quant.count == 1 ? 0 : j);
         if (std::memcmp(&sx, &sy, sizeof sx) != 0 ||
@@ -568,8 +575,9 @@ Status check_reshape(const Ctx& c) {
 
 }  // namespace
 
-Status validate_op(const ModelView& model, int32_t index, const OpInfo& op, ErrorInfo* err) {
-  Ctx c{model, index, op, err, {}, {}};
+Status validate_op(const ModelView& model, int32_t index, const OpInfo& op, ErrorInfo* err,
+                   uint64_t* table_memo) {
+  Ctx c{model, index, op, err, {}, {}, table_memo};
   for (int32_t i = 0; i < op.num_inputs; ++i) c.in[i] = model.tensor(op.inputs[i]);
   for (int32_t i = 0; i < op.num_outputs; ++i) c.out[i] = model.tensor(op.outputs[i]);
   if (op.num_inputs < 1) return fail(c, "no inputs");

@@ -7,6 +7,7 @@
 #include <cstring>
 
 #include "deeptam/model.h"
+#include "lib/core/dtq_format.h"
 
 namespace {
 
@@ -39,7 +40,7 @@ void walk(const deeptam::ModelView& m) {
   }
   for (int32_t i = 0; i < m.num_inputs(); ++i) acc += static_cast<uint64_t>(m.input(i));
   for (int32_t i = 0; i < m.num_outputs(); ++i) acc += static_cast<uint64_t>(m.output(i));
-  for (int32_t i = 0; i < m.num_meta(); ++i) {
+  for (int32_t i = 0; i < m.num_meta() && i < 64; ++i) {  // meta_at is O(i)
     const char* k = nullptr;
     const char* v = nullptr;
     m.meta_at(i, &k, &v);
@@ -49,13 +50,34 @@ void walk(const deeptam::ModelView& m) {
   g_sink = acc;
 }
 
-}  // namespace
+// Recomputes the section, section-table and header CRCs in place (where the table is in range), so
+// mutations reach the checks behind the CRCs instead of all dying at the first CRC compare.
+void fix_crcs(uint8_t* b, size_t size) {
+  using deeptam::dtq::FileHeader;
+  using deeptam::dtq::SectionEntry;
+  if (size < sizeof(FileHeader)) return;
+  FileHeader h;
+  std::memcpy(&h, b, sizeof h);
+  const uint64_t count = h.section_count;
+  if (count <= deeptam::dtq::kMaxSections && sizeof h + count * sizeof(SectionEntry) <= size) {
+    for (uint64_t i = 0; i < count; ++i) {
+      SectionEntry s;
+      uint8_t* at = b + sizeof h + i * sizeof s;
+      std::memcpy(&s, at, sizeof s);
+      if (s.offset <= size && s.bytes <= size - s.offset) {
+        s.crc32 = deeptam::dtq::crc32(b + s.offset, static_cast<size_t>(s.bytes));
+        std::memcpy(at, &s, sizeof s);
+      }
+    }
+    h.section_table_crc32 =
+        deeptam::dtq::crc32(b + sizeof h, static_cast<size_t>(count * sizeof(SectionEntry)));
+  }
+  std::memcpy(b, &h, sizeof h);
+  h.header_crc32 = deeptam::dtq::crc32(b, 36);
+  std::memcpy(b, &h, sizeof h);
+}
 
-extern "C" int LLVMFuzzerTestOneInput(const uint8_t* data, size_t size) {
-  // Exactly `size` bytes at a 64-byte aligned address, so ASan flags any read past the end.
-  void* blob = nullptr;
-  if (posix_memalign(&blob, 64, size > 0 ? size : 1) != 0) return 0;
-  if (size > 0) std::memcpy(blob, data, size);
+void parse_one(const void* blob, size_t size) {
   deeptam::ModelView m;
   deeptam::ErrorInfo err;
   const deeptam::Status s = deeptam::ModelView::parse(blob, size, &m, &err);
@@ -64,6 +86,18 @@ extern "C" int LLVMFuzzerTestOneInput(const uint8_t* data, size_t size) {
   } else if (err.message()[0] == '\0' || err.status() != s) {
     std::abort();  // every rejection carries a message
   }
+}
+
+}  // namespace
+
+extern "C" int LLVMFuzzerTestOneInput(const uint8_t* data, size_t size) {
+  // Exactly `size` bytes at a 64-byte aligned address, so ASan flags any read past the end.
+  void* blob = nullptr;
+  if (posix_memalign(&blob, 64, size > 0 ? size : 1) != 0) return 0;
+  if (size > 0) std::memcpy(blob, data, size);
+  parse_one(blob, size);  // as given: exercises the CRC checks
+  fix_crcs(static_cast<uint8_t*>(blob), size);
+  parse_one(blob, size);  // CRCs made consistent: exercises every check behind them
   std::free(blob);
   return 0;
 }
