@@ -12,6 +12,7 @@ int main(int argc, char** argv) {
   app.require_subcommand(1);
   deeptam::tools::add_info_command(app);
   deeptam::tools::add_demo_command(app);
+  deeptam::tools::add_render_command(app);
   try {
     app.parse(argc, argv);
   } catch (const CLI::ParseError& e) {

@@ -108,7 +108,7 @@ void Renderer::setup_frame(const Eigen::Isometry3d& T_c2w) {
   }
 
   // Transform, near-clip and project the triangles of visible faces.
-  const double nearz = opt_->near_plane > 0 ? opt_->near_plane : 1e-3;
+  const double nearz = opt_->near_plane > 0 ? static_cast<double>(opt_->near_plane) : 1e-3;
   const int W = k_.width, H = k_.height;
   tri_count_ = 0;
   for (int t = 0; t < s.triangle_count(); ++t) {

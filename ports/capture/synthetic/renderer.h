@@ -34,7 +34,7 @@ struct RenderOptions {
   bool mipmap = true;    ///< trilinear mipmapping; false = bilinear on level 0
   bool shading = true;   ///< ambient + directional light; false = albedo only
   // Colour sensor.
-  float gain = 1.0f;           ///< exposure x gain (multiplied by the per-frame exposure)
+  float gain = 1.3f;           ///< exposure x gain (multiplied by the per-frame exposure)
   float vignetting = 0.25f;    ///< relative fall-off at the image corners (0 = none)
   float read_noise = 1.0f;     ///< std of additive noise, u8 units (0 = none)
   float shot_noise = 0.04f;    ///< signal-dependent noise: var += shot_noise * value (u8 units)

@@ -1,5 +1,8 @@
 #include "ports/capture/synthetic/synthetic_source.h"
 
+#include <cmath>
+#include <utility>
+
 #include "ports/capture/synthetic/rng.h"
 
 namespace deeptam {
@@ -11,22 +14,53 @@ uint64_t frame_noise_key(uint64_t seed, int scene, int index) {
   return hash3(hash3(seed, 3, static_cast<uint64_t>(scene)), static_cast<uint64_t>(index), 0);
 }
 
-Status SyntheticSource::open(const SyntheticConfig& config) {
-  if (config.width <= 0 || config.height <= 0 || config.scenes < 0 || config.frames < 0 ||
-      config.procedural_textures < 1 || config.procedural_size < 16 ||
-      (config.procedural_size & (config.procedural_size - 1)) != 0 || !(config.trajectory.fps > 0)) {
-    return Status::kInvalidArgument;
+namespace {
+
+bool valid(const SyntheticConfig& c) {
+  return c.width > 0 && c.height > 0 && c.scenes >= 0 && c.frames >= 0 &&
+         c.procedural_textures >= 1 && c.procedural_size >= 16 &&
+         (c.procedural_size & (c.procedural_size - 1)) == 0 && c.trajectory.fps > 0 &&
+         (c.intrinsics.fx == 0 || (c.intrinsics.fx > 0 && c.intrinsics.fy > 0));
+}
+
+}  // namespace
+
+void depth_to_u16(const float* depth, size_t n, double factor, uint16_t* out) {
+  for (size_t p = 0; p < n; ++p) {
+    const double v = std::floor(static_cast<double>(depth[p]) * factor + 0.5);
+    out[p] = (depth[p] > 0.0f && v <= 65535.0) ? static_cast<uint16_t>(v) : 0;
   }
+}
+
+Status SyntheticSource::build_textures(const SyntheticConfig& config, TextureLibrary* out,
+                                       int* skipped) {
+  if (!valid(config) || !out) return Status::kInvalidArgument;
+  out->add_procedural(hash3(config.seed, 0, 0), config.procedural_textures, config.procedural_size);
+  if (!config.texture_dir.empty()) {
+    int loaded = 0;
+    DEEPTAM_RETURN_IF_ERROR(out->add_folder(config.texture_dir.c_str(), config.photo_size, &loaded, skipped));
+  }
+  return Status::kOk;
+}
+
+Status SyntheticSource::open(const SyntheticConfig& config) {
+  auto lib = std::make_unique<TextureLibrary>();
+  int skipped = 0;
+  DEEPTAM_RETURN_IF_ERROR(build_textures(config, lib.get(), &skipped));
+  DEEPTAM_RETURN_IF_ERROR(open(config, lib.get()));
+  own_textures_ = std::move(lib);
+  photos_skipped_ = skipped;
+  return Status::kOk;
+}
+
+Status SyntheticSource::open(const SyntheticConfig& config, const TextureLibrary* textures) {
+  if (!valid(config) || !textures || textures->size() == 0) return Status::kInvalidArgument;
   config_ = config;
   k_ = config.intrinsics.fx > 0 ? config.intrinsics : canonical_intrinsics(config.width, config.height);
   k_.width = config.width;
   k_.height = config.height;
-  textures_ = std::make_unique<TextureLibrary>();
-  textures_->add_procedural(hash3(config.seed, 0, 0), config.procedural_textures, config.procedural_size);
-  if (!config.texture_dir.empty()) {
-    int loaded = 0;
-    DEEPTAM_RETURN_IF_ERROR(textures_->add_folder(config.texture_dir.c_str(), config.photo_size, &loaded, &photos_skipped_));
-  }
+  own_textures_.reset();
+  textures_ = textures;
   if (config.threads > 1) {
     executor_ = std::make_unique<ThreadPool>(config.threads);
   } else {
@@ -41,7 +75,7 @@ Status SyntheticSource::open(const SyntheticConfig& config) {
 Status SyntheticSource::load_scene(int scene) {
   if (!textures_ || scene < 0) return Status::kInvalidArgument;
   if (scene == current_) return Status::kOk;
-  scene_ = std::make_unique<Scene>(textures_.get());
+  scene_ = std::make_unique<Scene>(textures_);
   generate_scene(scene_seed(config_.seed, scene), config_.scene, scene_.get());
   generate_trajectory(trajectory_seed(config_.seed, scene), *scene_, config_.trajectory, config_.frames, &trajectory_);
   DEEPTAM_RETURN_IF_ERROR(renderer_.prepare(scene_.get(), k_));

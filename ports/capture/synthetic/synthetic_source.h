@@ -54,6 +54,11 @@ class SyntheticSource {
   /// Validates the configuration and builds the texture library (loads the folder if set).
   /// Allocates. kInvalidArgument for bad sizes or an unreadable texture folder.
   Status open(const SyntheticConfig& config);
+  /// As open(), but borrows a texture library built by build_textures() with the same config
+  /// (shared read-only between sources on several threads). `textures` must outlive the source.
+  Status open(const SyntheticConfig& config, const TextureLibrary* textures);
+  /// Builds the texture library open() would build. *skipped counts unreadable photos.
+  static Status build_textures(const SyntheticConfig& config, TextureLibrary* out, int* skipped);
 
   /// Renders the next frame (scene-major order) into *frame. Returns false after the last one.
   /// Builds each scene (allocation) when its first frame is requested; the frames themselves
@@ -78,7 +83,8 @@ class SyntheticSource {
  private:
   SyntheticConfig config_;
   Intrinsics k_;
-  std::unique_ptr<TextureLibrary> textures_;
+  std::unique_ptr<TextureLibrary> own_textures_;
+  const TextureLibrary* textures_ = nullptr;
   std::unique_ptr<Scene> scene_;
   std::unique_ptr<Executor> executor_;
   Trajectory trajectory_;
@@ -87,6 +93,13 @@ class SyntheticSource {
   int next_scene_ = 0, next_index_ = 0;
   int photos_skipped_ = 0;
 };
+
+/// TUM depth factor: PNG value / 5000 = metres (13.1 m at most).
+constexpr double kTumDepthFactor = 5000.0;
+
+/// Metres to 16-bit TUM depth: round(z * factor); 0 for invalid (z <= 0) or unrepresentable
+/// depth. The one conversion used by the CLI and the Python module.
+void depth_to_u16(const float* depth, size_t n, double factor, uint16_t* out);
 
 /// Seeds derived from the run seed (documented so other implementations can match them).
 uint64_t scene_seed(uint64_t seed, int scene);

@@ -139,7 +139,7 @@ Col hsv(double h, double s, double v) {
 // A plausible indoor colour: mostly muted, sometimes saturated.
 Col random_colour(Pcg32& rng) {
   const double s = rng.chance(0.25) ? rng.uniform(0.4, 0.9) : rng.uniform(0.0, 0.35);
-  return hsv(rng.uniform(), s, rng.uniform(0.15, 0.95));
+  return hsv(rng.uniform(), s, rng.uniform(0.3, 0.95));
 }
 
 // Periodic value noise: lattice period `period` (divides size), smoothstep interpolation.

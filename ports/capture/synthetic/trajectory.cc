@@ -165,7 +165,29 @@ void generate_trajectory(uint64_t seed, const Scene& scene, const TrajectoryPara
     const double roll = 0.12 * rng.gauss() * (kind == TrajectoryKind::kForward ? 0.3 : 1.0);
     return Vector3d(yaw_now, pitch, roll);
   };
-  ang.add(next_angles(yaw));
+  // Handheld cameras look at things: an object (70 %) or a random point of the room.
+  auto look_at = [&](const Vector3d& from, double yaw_prev) {
+    Vector3d target;
+    if (scene.obstacle_count() > 0 && rng.chance(0.7)) {
+      const Aabb& b = scene.obstacle(rng.below(scene.obstacle_count()));
+      target = 0.5 * (b.lo + b.hi);
+    } else {
+      target = Vector3d(rng.uniform(room.lo.x(), room.hi.x()), rng.uniform(room.lo.y(), room.hi.y()),
+                        rng.uniform(0.0, room.hi.z()));
+    }
+    const Vector3d d = target - from;
+    const double horiz = std::max(0.3, std::hypot(d.x(), d.y()));
+    double y = std::atan2(d.y(), d.x()) + 0.2 * rng.gauss();
+    while (y - yaw_prev > M_PI) y -= 2 * M_PI;
+    while (y - yaw_prev < -M_PI) y += 2 * M_PI;
+    const double pitch = std::clamp(std::atan2(d.z(), horiz) + 0.15 * rng.gauss(), -1.0, 0.5);
+    return Vector3d(y, pitch, 0.1 * rng.gauss());
+  };
+  {
+    const Vector3d a0 = look_at(p0, yaw);
+    yaw = a0.x();
+    ang.add(a0);
+  }
 
   double rate = 1.0;
   for (int round = 0; round < 12; ++round) {
@@ -208,8 +230,9 @@ void generate_trajectory(uint64_t seed, const Scene& scene, const TrajectoryPara
         a.y() = 0.15 * rng.gauss();
         ang.add(a);
       } else {
-        yaw += rng.uniform(-1.6, 1.6);
-        ang.add(next_angles(yaw));
+        const Vector3d a = look_at(p, yaw);
+        yaw = a.x();
+        ang.add(a);
       }
       pos.add(p);
     }
