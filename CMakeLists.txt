@@ -32,6 +32,10 @@ if(DEEPTAM_SANITIZE)
   add_link_options(-fsanitize=${DEEPTAM_SANITIZE})
 endif()
 
+if(DEEPTAM_BUILD_TESTS)
+  enable_testing()  # before any add_subdirectory: tools/ and ports/ register tests too
+endif()
+
 add_subdirectory(lib)
 add_subdirectory(ports)
 add_subdirectory(quant)
@@ -42,7 +46,6 @@ if(DEEPTAM_BUILD_EXAMPLES)
   add_subdirectory(examples)
 endif()
 if(DEEPTAM_BUILD_TESTS)
-  enable_testing()
   add_subdirectory(tests)
 endif()
 

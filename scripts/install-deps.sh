@@ -7,7 +7,7 @@ PACKAGES=(
   libeigen3-dev libcli11-dev libgtest-dev googletest libbenchmark-dev
   libpng-dev libjpeg-dev zlib1g-dev libsnappy-dev
   g++-aarch64-linux-gnu g++-arm-linux-gnueabihf qemu-user
-  python3 python3-numpy python3-torch pybind11-dev python3-pybind11
+  python3 python3-dev python3-numpy python3-torch pybind11-dev python3-pybind11
 )
 missing=()
 for p in "${PACKAGES[@]}"; do

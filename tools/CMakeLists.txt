@@ -1,6 +1,7 @@
 # The `deeptam` command: one program, one source file per subcommand (cmd_<name>.cc).
 find_package(CLI11 REQUIRED)
 file(GLOB srcs CONFIGURE_DEPENDS ${CMAKE_CURRENT_SOURCE_DIR}/*.cc)
+add_subdirectory(python)
 add_executable(deeptam_cli ${srcs})
 set_target_properties(deeptam_cli PROPERTIES OUTPUT_NAME deeptam RUNTIME_OUTPUT_DIRECTORY ${PROJECT_BINARY_DIR})
 target_compile_definitions(deeptam_cli PRIVATE DEEPTAM_VERSION_STRING="${PROJECT_VERSION}")

@@ -11,7 +11,7 @@ import sys
 def main():
     cli, module_dir, out = sys.argv[1], sys.argv[2], sys.argv[3]
     sys.path.insert(0, module_dir)
-    import deeptam_synthetic as ds
+    import deeptam_py as ds
 
     shutil.rmtree(out, ignore_errors=True)
     args = dict(scenes=2, frames=4, seed=12345, depth_noise=True, depth_holes=True)

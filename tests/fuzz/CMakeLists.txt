@@ -39,3 +39,24 @@ add_test(NAME dtq_reader_fuzz
                  ${work_corpus} ${CMAKE_CURRENT_SOURCE_DIR}/corpus)
 math(EXPR fuzz_timeout "${DEEPTAM_FUZZ_SECONDS} + 120")
 set_tests_properties(dtq_reader_fuzz PROPERTIES LABELS fuzz TIMEOUT ${fuzz_timeout})
+
+# Fuzzing of the TensorFlow checkpoint .index parser (quant/tf_checkpoint.cc, compiled in for
+# coverage), seeded with the .index files of shared/data/tf_checkpoints when present.
+find_library(DEEPTAM_FUZZ_SNAPPY_LIBRARY snappy REQUIRED)
+add_executable(tf_index_fuzz tf_index_fuzz.cc ${PROJECT_SOURCE_DIR}/quant/tf_checkpoint.cc)
+target_include_directories(tf_index_fuzz PRIVATE ${PROJECT_SOURCE_DIR}/lib/include ${PROJECT_SOURCE_DIR})
+target_compile_options(tf_index_fuzz PRIVATE ${fuzz_flags})
+target_link_options(tf_index_fuzz PRIVATE ${fuzz_flags})
+target_link_libraries(tf_index_fuzz PRIVATE ${DEEPTAM_FUZZ_SNAPPY_LIBRARY})
+deeptam_set_warnings(tf_index_fuzz)
+set(tf_work_corpus ${CMAKE_CURRENT_BINARY_DIR}/tf_index_corpus)
+file(MAKE_DIRECTORY ${tf_work_corpus})
+file(GLOB_RECURSE tf_seeds ${PROJECT_SOURCE_DIR}/../shared/data/tf_checkpoints/*.index)
+foreach(seed ${tf_seeds})
+  string(MD5 seed_name "${seed}")
+  configure_file(${seed} ${tf_work_corpus}/seed-${seed_name} COPYONLY)
+endforeach()
+add_test(NAME tf_index_fuzz
+         COMMAND tf_index_fuzz -max_total_time=${DEEPTAM_FUZZ_SECONDS} -timeout=10
+                 -rss_limit_mb=2048 -print_final_stats=1 ${tf_work_corpus})
+set_tests_properties(tf_index_fuzz PROPERTIES LABELS fuzz TIMEOUT ${fuzz_timeout})

@@ -1,4 +1,4 @@
-// Python module `deeptam_synthetic`: the synthetic renderer in memory, for the training scripts.
+// Python bindings of the synthetic renderer (module deeptam_py), for the training scripts.
 // Frames are bit-identical to `deeptam render` for the same settings (both go through
 // SyntheticSettings -> make_config -> SyntheticSource). Arrays are exposed through the buffer
 // protocol, so numpy.asarray(frame.rgb) is zero-copy and numpy is not required.
@@ -15,6 +15,7 @@
 #include "ports/capture/synthetic/image_io.h"
 #include "ports/capture/synthetic/settings.h"
 #include "ports/capture/synthetic/synthetic_source.h"
+#include "tools/python/bindings.h"
 
 namespace py = pybind11;
 
@@ -164,9 +165,8 @@ std::shared_ptr<Array> png_gray16(const std::string& path) {
 }  // namespace synthetic
 }  // namespace deeptam
 
-PYBIND11_MODULE(deeptam_synthetic, m) {
+void deeptam::python::register_synthetic(py::module_& m) {
   using namespace deeptam::synthetic;
-  m.doc() = "deeptam synthetic RGB-D renderer (bit-identical to `deeptam render`)";
   py::class_<Array, std::shared_ptr<Array>>(m, "Array", py::buffer_protocol())
       .def_buffer([](Array& a) { return a.info(); })
       .def_property_readonly("shape", [](const Array& a) { return py::tuple(py::cast(a.shape)); })

@@ -1,0 +1,28 @@
+# Python module deeptam_py (pybind11 from Debian), built into <build>/python.
+# CMake's FindPython first (pybind11's legacy FindPythonLibsNew fails hard on some setups).
+# Debian's interpreter by default: it is the one with python3-torch for tools/train.
+if(NOT DEFINED Python_EXECUTABLE AND EXISTS /usr/bin/python3)
+  set(Python_EXECUTABLE /usr/bin/python3)
+endif()
+find_package(Python COMPONENTS Interpreter Development.Module QUIET)
+if(Python_FOUND)
+  set(PYBIND11_FINDPYTHON ON)
+  find_package(pybind11 CONFIG QUIET)
+endif()
+if(NOT (Python_FOUND AND pybind11_FOUND AND TARGET deeptam_capture_synthetic))
+  message(STATUS "deeptam: pybind11, Python or the renderer missing; deeptam_py is not built")
+  return()
+endif()
+file(GLOB srcs CONFIGURE_DEPENDS ${CMAKE_CURRENT_SOURCE_DIR}/*.cc)
+pybind11_add_module(deeptam_py MODULE ${srcs})
+target_include_directories(deeptam_py PRIVATE ${PROJECT_SOURCE_DIR})
+target_link_libraries(deeptam_py PRIVATE deeptam_capture_synthetic deeptam)
+set_target_properties(deeptam_py PROPERTIES LIBRARY_OUTPUT_DIRECTORY ${PROJECT_BINARY_DIR}/python)
+set(DEEPTAM_PY_PYTHON ${Python_EXECUTABLE} CACHE INTERNAL "Python that deeptam_py was built for")
+if(DEEPTAM_BUILD_TESTS)
+  add_test(NAME capture.python_module_matches_cli
+           COMMAND ${Python_EXECUTABLE} ${PROJECT_SOURCE_DIR}/tests/capture/python_module_test.py
+                   $<TARGET_FILE:deeptam_cli> $<TARGET_FILE_DIR:deeptam_py>
+                   ${PROJECT_BINARY_DIR}/capture_python_module_test_out)
+  set_tests_properties(capture.python_module_matches_cli PROPERTIES LABELS capture TIMEOUT 300)
+endif()

@@ -1,0 +1,15 @@
+// The Python module deeptam_py: one register_<part>() per bindings file.
+#ifndef DEEPTAM_TOOLS_PYTHON_BINDINGS_H_
+#define DEEPTAM_TOOLS_PYTHON_BINDINGS_H_
+
+#include <pybind11/pybind11.h>
+
+namespace deeptam {
+namespace python {
+
+void register_synthetic(pybind11::module_& m);  // synthetic_bindings.cc: the renderer
+
+}  // namespace python
+}  // namespace deeptam
+
+#endif  // DEEPTAM_TOOLS_PYTHON_BINDINGS_H_

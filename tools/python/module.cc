@@ -1,0 +1,10 @@
+// deeptam_py: the project's C++ exposed to the training scripts (tools/train), so that training
+// uses the implementation that ships: renderer, keyframe rendering, cost volumes.
+#include <pybind11/pybind11.h>
+
+#include "tools/python/bindings.h"
+
+PYBIND11_MODULE(deeptam_py, m) {
+  m.doc() = "deeptam-edge C++ for training: synthetic renderer, geometry, cost volumes";
+  deeptam::python::register_synthetic(m);
+}
