@@ -3,6 +3,7 @@
 // Selection among them happens at plan time (lib/core/planner.cc), not here.
 #include "deeptam/dispatch.h"
 #include "lib/kernels/reference_kernels.h"
+#include "ports/cpu/port_kernels.h"
 
 namespace deeptam {
 namespace {
@@ -28,7 +29,26 @@ void build(TableStorage* sp) {
     for (int d = 0; d < kNumDomains; ++d) {
       s.table.lists[op][d].entries = s.entries[op][d];
       s.table.lists[op][d].count = 0;
-      // Port kernels (ports/x86, ports/arm) are appended here, best ISA first.
+      const auto o = static_cast<OpType>(op);
+      const auto dom = static_cast<KernelDomain>(d);
+      // Port kernels, best ISA first; the planner skips those the CPU lacks.
+#if DEEPTAM_HAVE_AVX512VNNI
+      append(sp, op, d, ports::avx512vnni_kernels(o, dom));
+#endif
+#if DEEPTAM_HAVE_AVX2
+      append(sp, op, d, ports::avx2_kernels(o, dom));
+#endif
+#if DEEPTAM_HAVE_SSE41
+      append(sp, op, d, ports::sse41_kernels(o, dom));
+#endif
+#if DEEPTAM_HAVE_NEON_DOT
+      append(sp, op, d, ports::neon_dot_kernels(o, dom));
+#endif
+#if DEEPTAM_HAVE_NEON
+      append(sp, op, d, ports::neon_kernels(o, dom));
+#endif
+      static_cast<void>(o);
+      static_cast<void>(dom);
       append(sp, op, d, reference_kernels(static_cast<OpType>(op), static_cast<KernelDomain>(d)));
     }
   }
