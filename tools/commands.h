@@ -12,6 +12,7 @@ namespace tools {
 void add_info_command(CLI::App& app);
 void add_demo_command(CLI::App& app);
 void add_render_command(CLI::App& app);
+void add_convert_command(CLI::App& app);
 
 }  // namespace tools
 }  // namespace deeptam

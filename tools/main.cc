@@ -13,6 +13,7 @@ int main(int argc, char** argv) {
   deeptam::tools::add_info_command(app);
   deeptam::tools::add_demo_command(app);
   deeptam::tools::add_render_command(app);
+  deeptam::tools::add_convert_command(app);
   try {
     app.parse(argc, argv);
   } catch (const CLI::ParseError& e) {

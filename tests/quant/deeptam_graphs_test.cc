@@ -2,6 +2,7 @@
 // ARCHITECTURE.md §1, layer rows (pads, sizes, concat orders), planning, weight-layout
 // conversions through the float engine, and the PyTorch golden fixtures (tests/golden/fixtures).
 #include "quant/deeptam_graphs.h"
+#include "quant/weight_sources.h"
 
 #include <gtest/gtest.h>
 
@@ -527,68 +528,26 @@ struct Npy {
   std::vector<float> data;
 };
 
-// Minimal reader of numpy's uncompressed .npz (zip, method 0) with little-endian float32 arrays.
-bool read_npz(const std::string& path, std::map<std::string, Npy>* out, std::string* why) {
-  std::ifstream f(path, std::ios::binary);
-  if (!f) return *why = "cannot open " + path, false;
-  const std::string z((std::istreambuf_iterator<char>(f)), std::istreambuf_iterator<char>());
-  const auto u16 = [&z](size_t p) {
-    return static_cast<uint32_t>(static_cast<uint8_t>(z[p]) | static_cast<uint8_t>(z[p + 1]) << 8);
-  };
-  const auto u32 = [&](size_t p) { return u16(p) | u16(p + 2) << 16; };
-  size_t eocd = z.size() >= 22 ? z.size() - 22 : 0;
-  while (eocd > 0 && u32(eocd) != 0x06054b50u) --eocd;
-  if (u32(eocd) != 0x06054b50u) return *why = "no zip directory", false;
-  size_t cd = u32(eocd + 16);
-  const uint32_t entries = u16(eocd + 10);
-  for (uint32_t e = 0; e < entries; ++e) {
-    if (cd + 46 > z.size() || u32(cd) != 0x02014b50u) return *why = "bad zip entry", false;
-    if (u16(cd + 10) != 0) return *why = "compressed npz member", false;
-    const uint32_t size = u32(cd + 24), nlen = u16(cd + 28), xlen = u16(cd + 30),
-                   clen = u16(cd + 32), local = u32(cd + 42);
-    std::string name = z.substr(cd + 46, nlen);
-    cd += 46 + nlen + xlen + clen;
-    const size_t data = local + 30 + u16(local + 26) + u16(local + 28);
-    if (name.size() > 4) name.resize(name.size() - 4);  // ".npy"
-    if (data + size > z.size() || z.compare(data, 6, "\x93NUMPY") != 0) {
-      return *why = "bad npy member " + name, false;
-    }
-    const bool v1 = z[data + 6] == 1;
-    const size_t hlen = v1 ? u16(data + 8) : u32(data + 8);
-    const std::string header = z.substr(data + (v1 ? 10 : 12), hlen);
-    if (header.find("'<f4'") == std::string::npos) continue;  // meta/config_json (uint8)
-    if (header.find("'fortran_order': False") == std::string::npos) return *why = "fortran", false;
+// The fixture's float arrays (weights under their TF names, inputs/, outputs/), read with the
+// project's .npz reader; the weights go to the graph builder through npz_weight_source.
+struct Fixture {
+  NpzFile npz;
+  std::map<std::string, Npy> arrays;
+  const Npy& operator[](const std::string& name) const { return arrays.at(name); }
+  WeightSource weights() const {
+    return npz_weight_source(&npz, std::make_shared<std::set<std::string>>());
+  }
+};
+
+bool read_fixture(const std::string& path, Fixture* f, std::string* why) {
+  if (read_npz(path, &f->npz, why) != Status::kOk) return false;
+  for (const std::string& name : f->npz.names) {
     Npy a;
-    const size_t open = header.find('(', header.find("'shape'"));
-    const size_t close = header.find(')', open);
-    std::string dims = header.substr(open + 1, close - open - 1);
-    for (size_t p = 0; p < dims.size();) {
-      const size_t q = dims.find(',', p);
-      const std::string tok = dims.substr(p, q == std::string::npos ? std::string::npos : q - p);
-      if (tok.find_first_of("0123456789") != std::string::npos) a.shape.push_back(std::stoll(tok));
-      if (q == std::string::npos) break;
-      p = q + 1;
-    }
-    int64_t n = 1;
-    for (int64_t d : a.shape) n *= d;
-    a.data.resize(static_cast<size_t>(n));
-    const size_t body = data + (v1 ? 10 : 12) + hlen;
-    if (body + a.data.size() * 4 > z.size()) return *why = "truncated " + name, false;
-    std::memcpy(a.data.data(), z.data() + body, a.data.size() * 4);
-    (*out)[name] = std::move(a);
+    if (f->npz.find(name)->dtype != NpyDType::kFloat32) continue;  // meta/config_json (uint8)
+    if (f->npz.get_float(name, &a.data, &a.shape, why) != Status::kOk) return false;
+    f->arrays[name] = std::move(a);
   }
   return true;
-}
-
-WeightSource npz_weights(const std::map<std::string, Npy>* npz) {
-  return [npz](const std::string& name, const std::vector<int64_t>& shape,
-               std::vector<float>* values, std::string* why) {
-    const auto it = npz->find(name);
-    if (it == npz->end()) return *why = "missing variable " + name, Status::kInvalidArgument;
-    if (it->second.shape != shape) return *why = "shape mismatch " + name, Status::kInvalidArgument;
-    *values = it->second.data;
-    return Status::kOk;
-  };
 }
 
 // NCHW [1,C,H,W] arrays -> one NHWC buffer with their channels concatenated in order.
@@ -640,16 +599,16 @@ std::string fixture(const char* name) {
 constexpr double kGoldenTol = 1e-4;
 
 TEST(DeeptamGraphsGolden, TrackingLevel1) {
-  std::map<std::string, Npy> z;
+  Fixture z;
   std::string why;
-  if (!read_npz(fixture("tracking_level1.npz"), &z, &why)) GTEST_SKIP() << why;
+  if (!read_fixture(fixture("tracking_level1.npz"), &z, &why)) GTEST_SKIP() << why;
   NetConfig cfg;
   cfg.arch = "tracking1";
   cfg.width = 0.125;
   cfg.include_unused = true;
   cfg.tracking_flow3_output = true;
   Built b;
-  ASSERT_NO_FATAL_FAILURE(build(cfg, npz_weights(&z), &b));
+  ASSERT_NO_FATAL_FAILURE(build(cfg, z.weights(), &b));
   Runner r;
   std::vector<std::vector<float>> out;
   ASSERT_NO_FATAL_FAILURE(r.run(b.model, {nhwc_concat({&z["inputs/flow_input"]}),
@@ -675,9 +634,9 @@ TEST(DeeptamGraphsGolden, TrackingLevel1) {
 }
 
 TEST(DeeptamGraphsGolden, MappingFixedBand) {
-  std::map<std::string, Npy> z;
+  Fixture z;
   std::string why;
-  if (!read_npz(fixture("mapping_fb.npz"), &z, &why)) GTEST_SKIP() << why;
+  if (!read_fixture(fixture("mapping_fb.npz"), &z, &why)) GTEST_SKIP() << why;
   NetConfig cfg;
   cfg.arch = "mapping_fb";
   cfg.width = 0.0625;
@@ -685,7 +644,7 @@ TEST(DeeptamGraphsGolden, MappingFixedBand) {
   cfg.width_px = 64;
   cfg.height_px = 48;
   Built b;
-  ASSERT_NO_FATAL_FAILURE(build(cfg, npz_weights(&z), &b));
+  ASSERT_NO_FATAL_FAILURE(build(cfg, z.weights(), &b));
   Runner r;
   std::vector<std::vector<float>> out;
   ASSERT_NO_FATAL_FAILURE(r.run(b.model, {nhwc_concat({&z["inputs/image"], &z["inputs/cv"]})}, &out));
@@ -697,9 +656,9 @@ TEST(DeeptamGraphsGolden, MappingFixedBand) {
 }
 
 TEST(DeeptamGraphsGolden, MappingNarrowBand) {
-  std::map<std::string, Npy> z;
+  Fixture z;
   std::string why;
-  if (!read_npz(fixture("mapping_nb.npz"), &z, &why)) GTEST_SKIP() << why;
+  if (!read_fixture(fixture("mapping_nb.npz"), &z, &why)) GTEST_SKIP() << why;
   NetConfig cfg;
   cfg.arch = "mapping_nb";
   cfg.width = 0.125;
@@ -708,7 +667,7 @@ TEST(DeeptamGraphsGolden, MappingNarrowBand) {
   cfg.height_px = 48;
   cfg.include_unused = true;
   Built b;
-  ASSERT_NO_FATAL_FAILURE(build(cfg, npz_weights(&z), &b));
+  ASSERT_NO_FATAL_FAILURE(build(cfg, z.weights(), &b));
   const Npy& labels = z["inputs/depth_labels"];  // D_prev * lambda_l, lambda_0 = 0.8
   std::vector<float> d_prev = channels(nhwc_concat({&labels}), 8, 0, 1);
   for (float& v : d_prev) v /= 0.8f;
@@ -724,9 +683,9 @@ TEST(DeeptamGraphsGolden, MappingNarrowBand) {
 }
 
 TEST(DeeptamGraphsGolden, MappingRefinement) {
-  std::map<std::string, Npy> z;
+  Fixture z;
   std::string why;
-  if (!read_npz(fixture("mapping_refine.npz"), &z, &why)) GTEST_SKIP() << why;
+  if (!read_fixture(fixture("mapping_refine.npz"), &z, &why)) GTEST_SKIP() << why;
   NetConfig cfg;
   cfg.arch = "mapping_refine";
   cfg.width = 0.0625;
@@ -734,7 +693,7 @@ TEST(DeeptamGraphsGolden, MappingRefinement) {
   cfg.width_px = 64;
   cfg.height_px = 48;
   Built b;
-  ASSERT_NO_FATAL_FAILURE(build(cfg, npz_weights(&z), &b));
+  ASSERT_NO_FATAL_FAILURE(build(cfg, z.weights(), &b));
   Runner r;
   std::vector<std::vector<float>> out;
   ASSERT_NO_FATAL_FAILURE(r.run(
