@@ -60,3 +60,6 @@ add_test(NAME tf_index_fuzz
          COMMAND tf_index_fuzz -max_total_time=${DEEPTAM_FUZZ_SECONDS} -timeout=10
                  -rss_limit_mb=2048 -print_final_stats=1 ${tf_work_corpus})
 set_tests_properties(tf_index_fuzz PROPERTIES LABELS fuzz TIMEOUT ${fuzz_timeout})
+
+# Every fuzz target, for scripts/test.sh (`--target deeptam_fuzzers`).
+add_custom_target(deeptam_fuzzers DEPENDS dtq_reader_fuzz tf_index_fuzz)
