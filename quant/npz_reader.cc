@@ -295,9 +295,20 @@ Status parse_npy(const uint8_t* data, size_t size, NpyArray* out, std::string* e
   if (!have_descr || !have_fortran || !have_shape) {
     return bad("missing descr, fortran_order or shape");
   }
+  // |b1 reads as 0/1 bytes (kUInt8); |S<n> (fixed-width bytes) as kUInt8 with a trailing
+  // dimension n, so 0-d string attributes such as b'angleaxis3' become a byte vector.
+  int64_t str_len = 0;
+  if (descr == "|b1") {
+    descr = "|u1";
+  } else if (descr.size() > 2 && descr.size() < 12 && descr[0] == '|' && descr[1] == 'S' &&
+             descr.find_first_not_of("0123456789", 2) == std::string::npos) {
+    str_len = std::stoll(descr.substr(2));
+    descr = "|u1";
+  }
   std::string why;
   Status s = Status::kOk;
   if (!parse_descr(descr, &out->dtype, &why, &s)) return fail(s, error, why);
+  if (str_len > 0) out->shape.push_back(str_len);
   if (fortran) {
     return fail(Status::kUnsupported, error,
                 "fortran_order=True arrays are not supported (save with C order)");

@@ -1,7 +1,8 @@
 // Reader for numpy .npz archives (numpy.savez: zip entries STORED; numpy.savez_compressed:
 // DEFLATE, decoded with zlib) of .npy arrays (format versions 1.0, 2.0 and 3.0).
 //
-// Supported dtypes: <f4, <f8, <i4, <i8, |u1, |i1 (C order). Big-endian arrays, fortran_order=True,
+// Supported dtypes: <f4, <f8, <i4, <i8, |u1, |i1 (C order); |b1 reads as |u1 (0/1) and |S<n>
+// as |u1 with a trailing dimension n. Big-endian arrays, fortran_order=True,
 // structured/object/other dtypes are rejected with a message naming the entry and the reason.
 // Zip64 records (numpy writes zip64 local headers) are understood; every entry's CRC-32 and
 // sizes are verified.

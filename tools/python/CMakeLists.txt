@@ -25,4 +25,8 @@ if(DEEPTAM_BUILD_TESTS)
                    $<TARGET_FILE:deeptam_cli> $<TARGET_FILE_DIR:deeptam_py>
                    ${PROJECT_BINARY_DIR}/capture_python_module_test_out)
   set_tests_properties(capture.python_module_matches_cli PROPERTIES LABELS capture TIMEOUT 300)
+  add_test(NAME geometry.python_bindings
+           COMMAND ${Python_EXECUTABLE} ${PROJECT_SOURCE_DIR}/tests/geometry/python_geometry_test.py
+                   $<TARGET_FILE_DIR:deeptam_py> ${PROJECT_SOURCE_DIR}/../shared/deeptam/fixtures)
+  set_tests_properties(geometry.python_bindings PROPERTIES LABELS geometry TIMEOUT 300)
 endif()

@@ -8,6 +8,7 @@ namespace deeptam {
 namespace python {
 
 void register_synthetic(pybind11::module_& m);  // synthetic_bindings.cc: the renderer
+void register_geometry(pybind11::module_& m);   // geometry_bindings.cc: lib/geometry
 
 }  // namespace python
 }  // namespace deeptam

@@ -1,0 +1,206 @@
+// TransferKeyFrame2, DepthToFlow and the bilinear backward warp (ARCHITECTURE.md §4.1-§4.3).
+// float32, sequential, reference evaluation order; built with -ffp-contract=off so that the
+// outputs equal the lmbspecialops CPU kernels bit for bit (shared/deeptam/fixtures).
+#include "deeptam/geometry/render.h"
+
+#include <cmath>
+#include <cstdint>
+#include <limits>
+
+#include "lib/geometry/projection.h"
+
+namespace deeptam {
+namespace geometry {
+namespace {
+
+// Footprint anchor and in-image test. The float→int conversion truncates toward zero (the
+// reference's (int) cast); positions that cannot touch the image are rejected before the cast,
+// which also keeps huge values from overflowing.
+struct Footprint {
+  int i0, j0;
+  float a, b;
+};
+
+inline bool footprint(float u, float v, int32_t w, int32_t h, Footprint* f) {
+  const float um = u - 0.5f, vm = v - 0.5f;
+  if (!(um > -2.0f && um < static_cast<float>(w) && vm > -2.0f && vm < static_cast<float>(h))) {
+    return false;
+  }
+  f->i0 = static_cast<int>(um);
+  f->j0 = static_cast<int>(vm);
+  const float a = um - static_cast<float>(f->i0), b = vm - static_cast<float>(f->j0);
+  f->a = a > 0.0f ? a : 0.0f;
+  f->b = b > 0.0f ? b : 0.0f;
+  return true;
+}
+
+}  // namespace
+
+size_t transfer_keyframe_scratch_bytes(int32_t width, int32_t height) {
+  if (width < 1 || height < 1) return 0;
+  return static_cast<size_t>(width) * static_cast<size_t>(height) * sizeof(float);
+}
+
+Status transfer_keyframe(const float* image, int32_t channels, const float* depth, int32_t width,
+                         int32_t height, const NormalizedIntrinsics& k, const Eigen::Matrix3f& R,
+                         const Eigen::Vector3f& t, const TransferOptions& options, float* image2,
+                         float* depth2, void* scratch, size_t scratch_bytes) {
+  if (image == nullptr || depth == nullptr || image2 == nullptr || depth2 == nullptr ||
+      scratch == nullptr || channels < 1 || width < 1 || height < 1 ||
+      scratch_bytes < transfer_keyframe_scratch_bytes(width, height) ||
+      reinterpret_cast<uintptr_t>(scratch) % alignof(float) != 0) {
+    return Status::kInvalidArgument;
+  }
+  const PinholeCamera cam = PinholeCamera::from_normalized(k, width, height);
+  const size_t plane = static_cast<size_t>(width) * static_cast<size_t>(height);
+  const float tau = options.depth_visible_threshold;
+  // The z-buffer holds the output representation: inverse depth 1/Zc, or metric Zc. "Nearest"
+  // is the largest inverse depth or the smallest metric depth, so metric flips the comparisons.
+  const bool inverse = options.inverse_depth;
+  const bool keep_max = options.pass_near == inverse;
+  float* zbuf = depth2;
+  float* wsum = static_cast<float*>(scratch);
+  const float init = keep_max ? 0.0f : std::numeric_limits<float>::infinity();
+  for (size_t q = 0; q < plane; ++q) {
+    zbuf[q] = init;
+    wsum[q] = 0.0f;
+  }
+  for (size_t i = 0; i < plane * static_cast<size_t>(channels); ++i) image2[i] = 0.0f;
+
+  // Pass 1: z-buffer over the full 2x2 footprint.
+  for (int32_t y = 0; y < height; ++y) {
+    for (int32_t x = 0; x < width; ++x) {
+      float d;
+      if (!detail::metric_depth(depth[y * width + x], options.inverse_depth, &d)) continue;
+      const detail::Projected p = detail::project_pixel(cam, x, y, d, R, t);
+      if (!std::isfinite(p.u) || !std::isfinite(p.v) || !std::isfinite(p.z)) continue;
+      Footprint f;
+      if (!footprint(p.u, p.v, width, height, &f)) continue;
+      const float z2 = inverse ? 1.0f / p.z : p.z;
+      for (int n = 0; n < 4; ++n) {
+        const int qx = f.i0 + (n & 1), qy = f.j0 + (n >> 1);
+        if (qx < 0 || qx >= width || qy < 0 || qy >= height) continue;
+        float& z = zbuf[qy * width + qx];
+        if (keep_max ? z2 > z : z2 < z) z = z2;
+      }
+    }
+  }
+  // Pass 2: visibility-tested bilinear splatting, source raster order, footprint order.
+  for (int32_t y = 0; y < height; ++y) {
+    for (int32_t x = 0; x < width; ++x) {
+      float d;
+      if (!detail::metric_depth(depth[y * width + x], options.inverse_depth, &d)) continue;
+      const detail::Projected p = detail::project_pixel(cam, x, y, d, R, t);
+      if (!std::isfinite(p.u) || !std::isfinite(p.v) || !std::isfinite(p.z)) continue;
+      Footprint f;
+      if (!footprint(p.u, p.v, width, height, &f)) continue;
+      const float z2 = inverse ? 1.0f / p.z : p.z;
+      const float wts[4] = {(1.0f - f.a) * (1.0f - f.b), f.a * (1.0f - f.b), (1.0f - f.a) * f.b,
+                            f.a * f.b};
+      for (int n = 0; n < 4; ++n) {
+        const int qx = f.i0 + (n & 1), qy = f.j0 + (n >> 1);
+        if (qx < 0 || qx >= width || qy < 0 || qy >= height) continue;
+        const size_t q = static_cast<size_t>(qy) * static_cast<size_t>(width) +
+                         static_cast<size_t>(qx);
+        const float old = zbuf[q];
+        const bool visible = keep_max ? z2 >= tau * old : tau * z2 <= old;
+        if (!visible) continue;
+        wsum[q] += wts[n];
+        const size_t src = static_cast<size_t>(y) * static_cast<size_t>(width) +
+                           static_cast<size_t>(x);
+        for (int32_t c = 0; c < channels; ++c) {
+          image2[static_cast<size_t>(c) * plane + q] += wts[n] * image[static_cast<size_t>(c) * plane + src];
+        }
+      }
+    }
+  }
+  const float nan = std::numeric_limits<float>::quiet_NaN();
+  for (size_t q = 0; q < plane; ++q) {
+    const float s = wsum[q];
+    for (int32_t c = 0; c < channels; ++c) {
+      float& v = image2[static_cast<size_t>(c) * plane + q];
+      v = s != 0.0f ? v / s : nan;
+    }
+  }
+  return Status::kOk;
+}
+
+Status depth_to_flow(const float* depth, int32_t width, int32_t height,
+                     const NormalizedIntrinsics& k, const Eigen::Matrix3f& R,
+                     const Eigen::Vector3f& t, bool inverse_depth, bool normalize_flow,
+                     float* flow) {
+  if (depth == nullptr || flow == nullptr || width < 1 || height < 1) {
+    return Status::kInvalidArgument;
+  }
+  const PinholeCamera cam = PinholeCamera::from_normalized(k, width, height);
+  const size_t plane = static_cast<size_t>(width) * static_cast<size_t>(height);
+  const auto sx = static_cast<float>(1.0 / width), sy = static_cast<float>(1.0 / height);
+  const float nan = std::numeric_limits<float>::quiet_NaN();
+  for (int32_t y = 0; y < height; ++y) {
+    for (int32_t x = 0; x < width; ++x) {
+      const size_t q = static_cast<size_t>(y) * static_cast<size_t>(width) +
+                       static_cast<size_t>(x);
+      float d;
+      if (!detail::metric_depth(depth[q], inverse_depth, &d)) {
+        flow[q] = nan;
+        flow[plane + q] = nan;
+        continue;
+      }
+      const detail::Projected p = detail::project_pixel(cam, x, y, d, R, t);
+      float fx = p.u - (static_cast<float>(x) + 0.5f);
+      float fy = p.v - (static_cast<float>(y) + 0.5f);
+      if (normalize_flow) {
+        fx *= sx;
+        fy *= sy;
+      }
+      flow[q] = fx;
+      flow[plane + q] = fy;
+    }
+  }
+  return Status::kOk;
+}
+
+Status warp_bilinear(const float* in, int32_t channels, int32_t in_w, int32_t in_h,
+                     const float* flow, int32_t out_w, int32_t out_h, float* out) {
+  if (in == nullptr || flow == nullptr || out == nullptr || channels < 1 || in_w < 1 ||
+      in_h < 1 || out_w < 1 || out_h < 1) {
+    return Status::kInvalidArgument;
+  }
+  const size_t in_plane = static_cast<size_t>(in_w) * static_cast<size_t>(in_h);
+  const size_t out_plane = static_cast<size_t>(out_w) * static_cast<size_t>(out_h);
+  const auto W = static_cast<float>(in_w), H = static_cast<float>(in_h);
+  for (int32_t y = 0; y < out_h; ++y) {
+    for (int32_t x = 0; x < out_w; ++x) {
+      const size_t q = static_cast<size_t>(y) * static_cast<size_t>(out_w) +
+                       static_cast<size_t>(x);
+      const float sx = static_cast<float>(x) + flow[q];
+      const float sy = static_cast<float>(y) + flow[out_plane + q];
+      if (!(sx > -1.0f && sy > -1.0f && sx < W && sy < H)) {
+        for (int32_t c = 0; c < channels; ++c) out[static_cast<size_t>(c) * out_plane + q] = 0.0f;
+        continue;
+      }
+      const float ffx = std::floor(sx), ffy = std::floor(sy);
+      const int fx = static_cast<int>(ffx), fy = static_cast<int>(ffy);
+      const int cx = fx + 1, cy = fy + 1;
+      const float dx = static_cast<float>(cx) - sx, dy = static_cast<float>(cy) - sy;
+      const bool fx_in = fx >= 0, fy_in = fy >= 0, cx_in = cx <= in_w - 1, cy_in = cy <= in_h - 1;
+      for (int32_t c = 0; c < channels; ++c) {
+        const float* p = in + static_cast<size_t>(c) * in_plane;
+        const auto at = [&](int i, int j) {
+          return p[static_cast<size_t>(j) * static_cast<size_t>(in_w) + static_cast<size_t>(i)];
+        };
+        const float v_ff = fx_in && fy_in ? at(fx, fy) : 0.0f;
+        const float v_cc = cx_in && cy_in ? at(cx, cy) : 0.0f;
+        const float v_fc = fx_in && cy_in ? at(fx, cy) : 0.0f;
+        const float v_cf = cx_in && fy_in ? at(cx, fy) : 0.0f;
+        out[static_cast<size_t>(c) * out_plane + q] =
+            dx * dy * v_ff + (1.0f - dx) * (1.0f - dy) * v_cc + dx * (1.0f - dy) * v_fc +
+            (1.0f - dx) * dy * v_cf;
+      }
+    }
+  }
+  return Status::kOk;
+}
+
+}  // namespace geometry
+}  // namespace deeptam

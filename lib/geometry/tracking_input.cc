@@ -1,0 +1,112 @@
+// One tracking level's network inputs (ARCHITECTURE.md §5.1 A/B): decimation, three renderings,
+// 14 + 2 channel NHWC packing with non-finite → 0. Scratch layout (floats, level size P = W_l·H_l):
+// key image 3P | key depth P | 1.2·depth P | near img 3P | near dep P | far img 3P | far dep P |
+// near2 img 3P | near2 dep P | splat weights P  = 18P.
+#include "deeptam/geometry/tracking_input.h"
+
+#include <cmath>
+
+#include "deeptam/geometry/image_ops.h"
+#include "deeptam/geometry/render.h"
+
+namespace deeptam {
+namespace geometry {
+namespace {
+
+constexpr size_t kScratchPlanes = 18;
+
+bool level_size(int32_t width, int32_t height, int32_t level, int32_t* w, int32_t* h) {
+  const int32_t steps = tracking_level_steps(level);
+  if (steps < 0 || width < 1 || height < 1) return false;
+  if (width % (1 << steps) != 0 || height % (1 << steps) != 0) return false;
+  *w = width >> steps;
+  *h = height >> steps;
+  return true;
+}
+
+Status decimate_image(const ImageRef& im, int32_t steps, float* out_chw) {
+  if (im.format == ImageFormat::kRgbU8Hwc) {
+    return decimate_rgb_u8(static_cast<const uint8_t*>(im.data), im.width, im.height, steps,
+                           out_chw);
+  }
+  return decimate(static_cast<const float*>(im.data), 3, im.width, im.height, steps, out_chw);
+}
+
+inline float finite_or_zero(float v) { return std::isfinite(v) ? v : 0.0f; }
+
+}  // namespace
+
+int32_t tracking_level_steps(int32_t level) { return level >= 1 && level <= 3 ? 3 - level : -1; }
+
+size_t tracking_input_scratch_bytes(int32_t width, int32_t height, int32_t level) {
+  int32_t w, h;
+  if (!level_size(width, height, level, &w, &h)) return 0;
+  return kScratchPlanes * static_cast<size_t>(w) * static_cast<size_t>(h) * sizeof(float);
+}
+
+Status build_tracking_input(const ImageRef& key_image, const float* key_inverse_depth,
+                            const ImageRef& current_image, const NormalizedIntrinsics& k,
+                            const RelativePose& guess, int32_t level, float* flow_input,
+                            float* depth_input, void* scratch, size_t scratch_bytes) {
+  int32_t w, h;
+  if (key_image.data == nullptr || current_image.data == nullptr ||
+      key_inverse_depth == nullptr || flow_input == nullptr || scratch == nullptr ||
+      key_image.width != current_image.width || key_image.height != current_image.height ||
+      !level_size(key_image.width, key_image.height, level, &w, &h) ||
+      scratch_bytes < tracking_input_scratch_bytes(key_image.width, key_image.height, level) ||
+      reinterpret_cast<uintptr_t>(scratch) % alignof(float) != 0) {
+    return Status::kInvalidArgument;
+  }
+  const int32_t steps = tracking_level_steps(level);
+  const size_t P = static_cast<size_t>(w) * static_cast<size_t>(h);
+  float* s = static_cast<float*>(scratch);
+  float* key_img = s;
+  float* key_dep = key_img + 3 * P;
+  float* key_dep12 = key_dep + P;
+  float* near_img = key_dep12 + P;
+  float* near_dep = near_img + 3 * P;
+  float* far_img = near_dep + P;
+  float* far_dep = far_img + 3 * P;
+  float* near2_img = far_dep + P;
+  float* near2_dep = near2_img + 3 * P;
+  float* wsum = near2_dep + P;
+  const size_t wsum_bytes = P * sizeof(float);
+
+  DEEPTAM_RETURN_IF_ERROR(decimate_image(key_image, steps, key_img));
+  DEEPTAM_RETURN_IF_ERROR(
+      decimate(key_inverse_depth, 1, key_image.width, key_image.height, steps, key_dep));
+  for (size_t i = 0; i < P; ++i) key_dep12[i] = 1.2f * key_dep[i];  // TF: depth_key * 1.2 (f32)
+
+  const Eigen::Matrix3f R = angle_axis_to_rotation_matrix(guess.r);
+  TransferOptions near_opt, far_opt;
+  far_opt.pass_near = false;
+  DEEPTAM_RETURN_IF_ERROR(transfer_keyframe(key_img, 3, key_dep, w, h, k, R, guess.t, near_opt,
+                                            near_img, near_dep, wsum, wsum_bytes));
+  DEEPTAM_RETURN_IF_ERROR(transfer_keyframe(key_img, 3, key_dep, w, h, k, R, guess.t, far_opt,
+                                            far_img, far_dep, wsum, wsum_bytes));
+  DEEPTAM_RETURN_IF_ERROR(transfer_keyframe(key_img, 3, key_dep12, w, h, k, R, guess.t, near_opt,
+                                            near2_img, near2_dep, wsum, wsum_bytes));
+  // The current image goes through the key-image slot, which is no longer needed.
+  DEEPTAM_RETURN_IF_ERROR(decimate_image(current_image, steps, key_img));
+  const float* cur_img = key_img;
+
+  for (size_t q = 0; q < P; ++q) {
+    float* o = flow_input + q * 14;
+    for (size_t c = 0; c < 3; ++c) {
+      o[c] = finite_or_zero(near_img[c * P + q]);
+      o[3 + c] = finite_or_zero(far_img[c * P + q]);
+      o[6 + c] = finite_or_zero(near2_img[c * P + q]);
+      o[11 + c] = finite_or_zero(cur_img[c * P + q]);
+    }
+    o[9] = finite_or_zero(near_dep[q]);
+    o[10] = finite_or_zero(far_dep[q]);
+    if (depth_input != nullptr) {
+      depth_input[q * 2] = o[9];
+      depth_input[q * 2 + 1] = o[10];
+    }
+  }
+  return Status::kOk;
+}
+
+}  // namespace geometry
+}  // namespace deeptam

@@ -1,0 +1,368 @@
+// lib/geometry beyond the fixtures: SE(3) conventions, increment composition, decimation vs a
+// naive implementation, a synthetic plane with analytic flow / warp / rendering, the tracking
+// input layout, argument checks and zero heap allocations per call.
+#include <gtest/gtest.h>
+
+#include <cmath>
+#include <cstdint>
+#include <limits>
+#include <random>
+#include <vector>
+
+#include <Eigen/Geometry>
+
+#include "deeptam/geometry/camera.h"
+#include "deeptam/geometry/image_ops.h"
+#include "deeptam/geometry/render.h"
+#include "deeptam/geometry/resample.h"
+#include "deeptam/geometry/rotation.h"
+#include "deeptam/geometry/se3.h"
+#include "deeptam/geometry/tracking_input.h"
+#include "tests/support/alloc_counter.h"
+
+namespace deeptam {
+namespace geometry {
+namespace {
+
+constexpr float kNan = std::numeric_limits<float>::quiet_NaN();
+
+TEST(Se3, ConventionsOfArchitecture24) {
+  const Se3 K = Se3::from_angle_axis({0.1, -0.2, 0.05}, {0.3, 0.1, -0.2});
+  const Se3 C = Se3::from_angle_axis({-0.05, 0.15, 0.2}, {-0.1, 0.4, 0.25});
+  const Se3 KC = relative_pose(K, C);
+  // X_C = R_KC·X_K + t_KC for every world point.
+  const Eigen::Vector3d Xw(0.7, -1.1, 2.3);
+  EXPECT_LT((KC.apply(K.apply(Xw)) - C.apply(Xw)).norm(), 1e-12);
+  EXPECT_LT((KC.R - C.R * K.R.transpose()).norm(), 1e-12);
+  EXPECT_LT((KC.t - (C.t - KC.R * K.t)).norm(), 1e-12);
+  const Se3 C2 = absolute_from_relative(K, KC);
+  EXPECT_LT((C2.R - C.R).norm(), 1e-12);
+  EXPECT_LT((C2.t - C.t).norm(), 1e-12);
+  EXPECT_LT((C.camera_centre() - (-C.R.transpose() * C.t)).norm(), 1e-15);
+  EXPECT_LT((C.inverse().apply(C.apply(Xw)) - Xw).norm(), 1e-12);
+  // TUM camera-to-world round trip.
+  Eigen::Vector3d t;
+  Eigen::Vector4d q;
+  C.to_tum_camera_to_world(&t, &q);
+  EXPECT_LT((t - C.camera_centre()).norm(), 1e-12);
+  const Se3 back = Se3::from_tum_camera_to_world(t, q);
+  EXPECT_LT((back.R - C.R).norm(), 1e-12);
+  EXPECT_LT((back.t - C.t).norm(), 1e-12);
+  // Angle-axis round trip (double) and agreement with Eigen.
+  const Eigen::Vector3d aa(0.3, -0.4, 0.5);
+  const Eigen::Matrix3d R = angle_axis_to_rotation_matrix(aa);
+  EXPECT_LT((R - Eigen::AngleAxisd(aa.norm(), aa.normalized()).toRotationMatrix()).norm(), 1e-14);
+  EXPECT_LT((rotation_matrix_to_angle_axis(R) - aa).norm(), 1e-12);
+}
+
+TEST(ComposeIncrement, LeftMultiplicationInGuessFrame) {
+  RelativePose prev, inc;
+  prev.r = {0.02f, -0.01f, 0.03f};
+  prev.t = {0.1f, -0.05f, 0.02f};
+  inc.r = {-0.004f, 0.006f, 0.002f};
+  inc.t = {0.003f, 0.001f, -0.002f};
+  const RelativePose next = compose_increment(prev, inc);
+  const Se3 expect = from_relative_pose(inc) * from_relative_pose(prev);  // δT ∘ T_prev
+  EXPECT_LT((next.r.cast<double>() - expect.angle_axis()).norm(), 1e-6);
+  EXPECT_LT((next.t.cast<double>() - expect.t).norm(), 1e-6);
+  // A zero increment is the identity up to the angle-axis round trip.
+  const RelativePose same = compose_increment(prev, RelativePose{});
+  EXPECT_LT((same.r - prev.r).norm(), 1e-6f);
+  EXPECT_EQ(same.t, prev.t);
+}
+
+TEST(Camera, NormalizedIntrinsicsAtEveryLevel) {
+  const PinholeCamera c3 = PinholeCamera::from_normalized(kCanonicalIntrinsics, 320, 240);
+  EXPECT_FLOAT_EQ(c3.fx, 285.171107f);
+  EXPECT_FLOAT_EQ(c3.fy, 285.171089f);
+  EXPECT_EQ(c3.cx, 160.0f);
+  EXPECT_EQ(c3.cy, 120.0f);
+  const PinholeCamera c1 = PinholeCamera::from_normalized(kCanonicalIntrinsics, 80, 60);
+  EXPECT_FLOAT_EQ(c1.fx * 4, c3.fx);
+  // The pixel centre (x+0.5) projects back onto itself.
+  const Eigen::Vector3f p = c3.unproject(17, 200, 2.5f);
+  const Eigen::Vector2f uv = c3.project(p);
+  EXPECT_NEAR(uv[0], 17.5f, 1e-4f);
+  EXPECT_NEAR(uv[1], 200.5f, 1e-4f);
+}
+
+TEST(Decimation, MatchesNaiveTopLeftSampling) {
+  std::mt19937 rng(5);
+  std::uniform_real_distribution<float> U(-0.5f, 0.5f);
+  for (const auto& [w, h] : {std::pair<int, int>{320, 240}, {160, 120}, {8, 6}, {7, 5}, {2, 2}}) {
+    std::vector<float> in(static_cast<size_t>(3 * w * h));
+    for (float& v : in) v = U(rng);
+    in[5] = kNan;
+    const int ow = w / 2, oh = h / 2;
+    std::vector<float> out(static_cast<size_t>(3 * ow * oh));
+    ASSERT_EQ(decimate2(in.data(), 3, w, h, out.data()), Status::kOk);
+    for (int c = 0; c < 3; ++c)
+      for (int y = 0; y < oh; ++y)
+        for (int x = 0; x < ow; ++x) {
+          // TF resize_nearest (align_corners=false): floor(y·h/oh), = 2y for even sizes.
+          const int sy = std::min(static_cast<int>(std::floor(static_cast<float>(y) * (static_cast<float>(h) / static_cast<float>(oh)))), h - 1);
+          const int sx = std::min(static_cast<int>(std::floor(static_cast<float>(x) * (static_cast<float>(w) / static_cast<float>(ow)))), w - 1);
+          if (w % 2 == 0) ASSERT_EQ(sx, 2 * x);
+          const float want = in[static_cast<size_t>((c * h + sy) * w + sx)];
+          const float got = out[static_cast<size_t>((c * oh + y) * ow + x)];
+          ASSERT_TRUE(got == want || (std::isnan(got) && std::isnan(want))) << w << " " << x << "," << y;
+        }
+  }
+  // 320x240 → 80x60 reads full-res pixel (4x, 4y) (§2.5), and equals two single steps.
+  std::vector<float> in(320 * 240), two(80 * 60), mid(160 * 120), twice(80 * 60);
+  for (size_t i = 0; i < in.size(); ++i) in[i] = static_cast<float>(i);
+  ASSERT_EQ(decimate(in.data(), 1, 320, 240, 2, two.data()), Status::kOk);
+  ASSERT_EQ(decimate2(in.data(), 1, 320, 240, mid.data()), Status::kOk);
+  ASSERT_EQ(decimate2(mid.data(), 1, 160, 120, twice.data()), Status::kOk);
+  EXPECT_EQ(two, twice);
+  EXPECT_EQ(two[static_cast<size_t>(7 * 80 + 9)], in[static_cast<size_t>(28 * 320 + 36)]);
+  // u8 path: decimate then convert == convert then decimate.
+  std::vector<uint8_t> rgb(320 * 240 * 3);
+  for (size_t i = 0; i < rgb.size(); ++i) rgb[i] = static_cast<uint8_t>(i * 7);
+  std::vector<float> chw(3 * 320 * 240), ref(3 * 80 * 60), got(3 * 80 * 60);
+  for (int y = 0; y < 240; ++y)
+    for (int x = 0; x < 320; ++x)
+      for (int c = 0; c < 3; ++c)
+        chw[static_cast<size_t>((c * 240 + y) * 320 + x)] = u8_to_unit(rgb[static_cast<size_t>((y * 320 + x) * 3 + c)]);
+  ASSERT_EQ(decimate(chw.data(), 3, 320, 240, 2, ref.data()), Status::kOk);
+  ASSERT_EQ(decimate_rgb_u8(rgb.data(), 320, 240, 2, got.data()), Status::kOk);
+  EXPECT_EQ(ref, got);
+  EXPECT_EQ(decimate(in.data(), 1, 320, 240, -1, two.data()), Status::kInvalidArgument);
+}
+
+// A fronto-parallel plane at z = Z0 seen at 320x240 with the canonical camera.
+struct Plane {
+  static constexpr int W = 320, H = 240;
+  static constexpr float Z0 = 2.0f;
+  PinholeCamera cam = PinholeCamera::from_normalized(kCanonicalIntrinsics, W, H);
+  std::vector<float> inv_depth = std::vector<float>(W * H, 1.0f / Z0);
+  // Analytic target position (double) of source pixel (x, y) for motion (R, t).
+  Eigen::Vector2d target(int x, int y, const Eigen::Matrix3d& R, const Eigen::Vector3d& t) const {
+    const double fx = cam.fx, fy = cam.fy, cx = cam.cx, cy = cam.cy;
+    const Eigen::Vector3d X(Z0 * (x + 0.5 - cx) / fx, Z0 * (y + 0.5 - cy) / fy, Z0);
+    const Eigen::Vector3d Y = R * X + t;
+    return {fx * Y[0] / Y[2] + cx, fy * Y[1] / Y[2] + cy};
+  }
+};
+
+double smooth(double u, double v) { return 0.3 * std::sin(0.05 * u) * std::cos(0.04 * v); }
+
+TEST(SyntheticPlane, AnalyticFlowAndWarpedImage) {
+  const Plane pl;
+  const Eigen::Vector3d r(0.01, -0.015, 0.005), t(0.05, -0.02, 0.03);
+  const Eigen::Matrix3d R = angle_axis_to_rotation_matrix(r);
+  std::vector<float> flow(2 * Plane::W * Plane::H);
+  ASSERT_EQ(depth_to_flow(pl.inv_depth.data(), Plane::W, Plane::H, kCanonicalIntrinsics,
+                          R.cast<float>(), t.cast<float>(), true, false, flow.data()),
+            Status::kOk);
+  const size_t P = Plane::W * Plane::H;
+  double max_flow_err = 0;
+  for (int y = 0; y < Plane::H; ++y)
+    for (int x = 0; x < Plane::W; ++x) {
+      const Eigen::Vector2d uv = pl.target(x, y, R, t);
+      const size_t q = static_cast<size_t>(y * Plane::W + x);
+      max_flow_err = std::max({max_flow_err, std::fabs(flow[q] - (uv[0] - (x + 0.5))),
+                               std::fabs(flow[P + q] - (uv[1] - (y + 0.5)))});
+    }
+  EXPECT_LT(max_flow_err, 1e-3);  // the fixtures README's flow tolerance
+  // Current image = smooth(u, v) at pixel centres; warping it with the flow gives the keyframe
+  // view smooth(u(x, y), v(x, y)) wherever the sample lies inside the image.
+  std::vector<float> cur(P), warped(P);
+  for (int y = 0; y < Plane::H; ++y)
+    for (int x = 0; x < Plane::W; ++x) cur[static_cast<size_t>(y * Plane::W + x)] = static_cast<float>(smooth(x + 0.5, y + 0.5));
+  ASSERT_EQ(warp_bilinear(cur.data(), 1, Plane::W, Plane::H, flow.data(), Plane::W, Plane::H,
+                          warped.data()),
+            Status::kOk);
+  double max_err = 0;
+  int checked = 0;
+  for (int y = 0; y < Plane::H; ++y)
+    for (int x = 0; x < Plane::W; ++x) {
+      const Eigen::Vector2d uv = pl.target(x, y, R, t);
+      if (uv[0] < 1 || uv[1] < 1 || uv[0] > Plane::W - 1 || uv[1] > Plane::H - 1) continue;
+      max_err = std::max(max_err, std::fabs(warped[static_cast<size_t>(y * Plane::W + x)] - smooth(uv[0], uv[1])));
+      ++checked;
+    }
+  EXPECT_GT(checked, 60000);
+  EXPECT_LT(max_err, 2e-4);  // bilinear interpolation error of the smooth pattern
+}
+
+TEST(SyntheticPlane, RenderingAnIntegerShiftMovesTheImage) {
+  // t_x = 2·Z0/fx shifts the plane by exactly 2 px (up to float rounding of the projection).
+  const Plane pl;
+  const float tx = 2.0f * Plane::Z0 / pl.cam.fx;
+  const size_t P = Plane::W * Plane::H;
+  std::vector<float> img(3 * P);
+  for (size_t i = 0; i < img.size(); ++i) img[i] = static_cast<float>((i * 37) % 255) / 255.0f - 0.5f;
+  std::vector<float> img2(3 * P), dep2(P);
+  std::vector<uint8_t> scratch(transfer_keyframe_scratch_bytes(Plane::W, Plane::H));
+  ASSERT_EQ(transfer_keyframe(img.data(), 3, pl.inv_depth.data(), Plane::W, Plane::H,
+                              kCanonicalIntrinsics, Eigen::Matrix3f::Identity(), {tx, 0, 0}, {},
+                              img2.data(), dep2.data(), scratch.data(), scratch.size()),
+            Status::kOk);
+  int holes = 0;
+  double max_err = 0, max_dep = 0;
+  for (int c = 0; c < 3; ++c)
+    for (int y = 0; y < Plane::H; ++y)
+      for (int x = 0; x < Plane::W; ++x) {
+        const float v = img2[static_cast<size_t>(c) * P + static_cast<size_t>(y * Plane::W + x)];
+        if (x < 2) {
+          holes += std::isnan(v) ? 1 : 0;  // nothing lands left of the shifted plane...
+          continue;
+        }
+        if (x < 3) continue;  // ...and column 2 mixes with zero-weight border taps
+        max_err = std::max(max_err, static_cast<double>(std::fabs(v - img[static_cast<size_t>(c) * P + static_cast<size_t>(y * Plane::W + x - 2)])));
+        if (c == 0) max_dep = std::max(max_dep, static_cast<double>(std::fabs(dep2[static_cast<size_t>(y * Plane::W + x)] - 1.0f / Plane::Z0)));
+      }
+  EXPECT_EQ(holes, 3 * 2 * Plane::H);
+  EXPECT_LT(max_err, 2e-3);   // fixtures README image2 tolerance
+  EXPECT_LT(max_dep, 1e-6);
+}
+
+TEST(Warp, BorderFadesToZeroAndOutsideIsZero) {
+  const float in[4] = {1, 2, 3, 4};  // 2x2
+  // Displacements: (−0.5, 0) at (0,0) → sample (−0.5, 0): half of P(0,0), half of the zero tap.
+  const float flow[2 * 4] = {-0.5f, 0.0f, kNan, 5.0f, 0.0f, 0.0f, 0.0f, 0.0f};
+  float out[4];
+  ASSERT_EQ(warp_bilinear(in, 1, 2, 2, flow, 2, 2, out), Status::kOk);
+  EXPECT_FLOAT_EQ(out[0], 0.5f);
+  EXPECT_EQ(out[1], 2.0f);  // integer position: exact
+  EXPECT_EQ(out[2], 0.0f);  // NaN position
+  EXPECT_EQ(out[3], 0.0f);  // x = 6 > W
+}
+
+TEST(TrackingInput, ChannelLayoutOfArchitecture51) {
+  const int W = 320, H = 240;
+  const size_t P = W * H;
+  std::mt19937 rng(11);
+  std::uniform_int_distribution<int> U8(0, 255);
+  std::vector<uint8_t> key(P * 3), cur(P * 3);
+  for (auto& v : key) v = static_cast<uint8_t>(U8(rng));
+  for (auto& v : cur) v = static_cast<uint8_t>(U8(rng));
+  std::vector<float> inv(P);
+  for (size_t i = 0; i < P; ++i) inv[i] = 0.4f + 0.3f * static_cast<float>((i * 13) % 97) / 97.0f;
+  inv[1000] = kNan;
+  RelativePose guess;
+  guess.r = {0.01f, -0.02f, 0.005f};
+  guess.t = {0.02f, 0.01f, 0.08f};  // moving back shrinks the view: border holes
+  for (int level = 1; level <= 3; ++level) {
+    const int steps = tracking_level_steps(level), w = W >> steps, h = H >> steps;
+    const size_t p = static_cast<size_t>(w * h);
+    std::vector<float> flow_in(p * 14), depth_in(p * 2);
+    std::vector<uint8_t> scratch(tracking_input_scratch_bytes(W, H, level));
+    ASSERT_EQ(build_tracking_input({key.data(), ImageFormat::kRgbU8Hwc, W, H}, inv.data(),
+                                   {cur.data(), ImageFormat::kRgbU8Hwc, W, H},
+                                   kCanonicalIntrinsics, guess, level, flow_in.data(),
+                                   depth_in.data(), scratch.data(), scratch.size()),
+              Status::kOk);
+    // Reference composition from the individual ops.
+    std::vector<float> kimg(3 * p), kdep(p), kdep12(p), cimg(3 * p);
+    ASSERT_EQ(decimate_rgb_u8(key.data(), W, H, steps, kimg.data()), Status::kOk);
+    ASSERT_EQ(decimate_rgb_u8(cur.data(), W, H, steps, cimg.data()), Status::kOk);
+    ASSERT_EQ(decimate(inv.data(), 1, W, H, steps, kdep.data()), Status::kOk);
+    for (size_t i = 0; i < p; ++i) kdep12[i] = 1.2f * kdep[i];
+    const Eigen::Matrix3f R = angle_axis_to_rotation_matrix(guess.r);
+    std::vector<float> ni(3 * p), nd(p), fi(3 * p), fd(p), n2i(3 * p), n2d(p);
+    std::vector<uint8_t> ts(transfer_keyframe_scratch_bytes(w, h));
+    TransferOptions far;
+    far.pass_near = false;
+    ASSERT_EQ(transfer_keyframe(kimg.data(), 3, kdep.data(), w, h, kCanonicalIntrinsics, R, guess.t, {}, ni.data(), nd.data(), ts.data(), ts.size()), Status::kOk);
+    ASSERT_EQ(transfer_keyframe(kimg.data(), 3, kdep.data(), w, h, kCanonicalIntrinsics, R, guess.t, far, fi.data(), fd.data(), ts.data(), ts.size()), Status::kOk);
+    ASSERT_EQ(transfer_keyframe(kimg.data(), 3, kdep12.data(), w, h, kCanonicalIntrinsics, R, guess.t, {}, n2i.data(), n2d.data(), ts.data(), ts.size()), Status::kOk);
+    const auto z = [](float v) { return std::isfinite(v) ? v : 0.0f; };
+    int holes = 0;
+    for (size_t q = 0; q < p; ++q) {
+      const float* o = &flow_in[q * 14];
+      for (size_t c = 0; c < 3; ++c) {
+        ASSERT_EQ(o[c], z(ni[c * p + q]));
+        ASSERT_EQ(o[3 + c], z(fi[c * p + q]));
+        ASSERT_EQ(o[6 + c], z(n2i[c * p + q]));
+        ASSERT_EQ(o[11 + c], cimg[c * p + q]);
+      }
+      ASSERT_EQ(o[9], z(nd[q]));
+      ASSERT_EQ(o[10], z(fd[q]));
+      ASSERT_EQ(depth_in[q * 2], o[9]);
+      ASSERT_EQ(depth_in[q * 2 + 1], o[10]);
+      for (int c = 0; c < 14; ++c) ASSERT_TRUE(std::isfinite(o[c]));
+      holes += o[9] == 0.0f ? 1 : 0;
+    }
+    EXPECT_GT(holes, 0) << level;  // the motion opens holes at the border
+    // Float CHW input gives the same tensors as u8 input.
+    std::vector<float> kchw(3 * P), cchw(3 * P);
+    for (size_t i = 0; i < P; ++i)
+      for (size_t c = 0; c < 3; ++c) {
+        kchw[c * P + i] = u8_to_unit(key[i * 3 + c]);
+        cchw[c * P + i] = u8_to_unit(cur[i * 3 + c]);
+      }
+    std::vector<float> flow_f(p * 14);
+    ASSERT_EQ(build_tracking_input({kchw.data(), ImageFormat::kRgbF32Chw, W, H}, inv.data(),
+                                   {cchw.data(), ImageFormat::kRgbF32Chw, W, H},
+                                   kCanonicalIntrinsics, guess, level, flow_f.data(), nullptr,
+                                   scratch.data(), scratch.size()),
+              Status::kOk);
+    EXPECT_EQ(flow_f, flow_in) << level;
+    EXPECT_EQ(build_tracking_input({key.data(), ImageFormat::kRgbU8Hwc, W, H}, inv.data(),
+                                   {cur.data(), ImageFormat::kRgbU8Hwc, W, H},
+                                   kCanonicalIntrinsics, guess, level, flow_in.data(), nullptr,
+                                   scratch.data(), scratch.size() - 1),
+              Status::kInvalidArgument);
+  }
+  EXPECT_EQ(tracking_input_scratch_bytes(W, H, 0), 0u);
+  EXPECT_EQ(tracking_input_scratch_bytes(322, 240, 1), 0u);  // not divisible by 4
+}
+
+TEST(TransferKeyFrame, RejectsBadArguments) {
+  float img[12] = {}, dep[4] = {}, o[12], d[4];
+  alignas(4) uint8_t s[16];
+  const Eigen::Matrix3f I = Eigen::Matrix3f::Identity();
+  EXPECT_EQ(transfer_keyframe(img, 3, dep, 2, 2, kCanonicalIntrinsics, I, {0, 0, 0}, {}, o, d, s, 15), Status::kInvalidArgument);
+  EXPECT_EQ(transfer_keyframe(nullptr, 3, dep, 2, 2, kCanonicalIntrinsics, I, {0, 0, 0}, {}, o, d, s, 16), Status::kInvalidArgument);
+  EXPECT_EQ(transfer_keyframe(img, 3, dep, 2, 2, kCanonicalIntrinsics, I, {0, 0, 0}, {}, o, d, s + 1, 15), Status::kInvalidArgument);
+  EXPECT_EQ(transfer_keyframe(img, 3, dep, 2, 2, kCanonicalIntrinsics, I, {0, 0, 0}, {}, o, d, s, 16), Status::kOk);
+}
+
+TEST(Memory, NoHeapAllocationPerCall) {
+  if (!test::alloc_counter_active()) GTEST_SKIP() << "allocation counter inactive (sanitizer build)";
+  const int W = 320, H = 240;
+  const size_t P = W * H;
+  std::vector<uint8_t> key(P * 3, 100), cur(P * 3, 120), rgb640(640 * 480 * 3, 90), rgb_out(P * 3);
+  std::vector<float> inv(P, 0.5f), img(3 * P, 0.1f), img2(3 * P), dep2(P), flow(2 * P),
+      warped(3 * P), flow_in(14 * P), depth_in(2 * P), depth640(640 * 480, 1.5f), depth_out(P);
+  std::vector<uint8_t> ts(transfer_keyframe_scratch_bytes(W, H));
+  std::vector<uint8_t> tis(tracking_input_scratch_bytes(W, H, 3));
+  CameraCalibration cal;
+  cal.fx = cal.fy = 525;
+  cal.cx = 319.5;
+  cal.cy = 239.5;
+  cal.width = 640;
+  cal.height = 480;
+  cal.has_distortion = true;
+  cal.k1 = 0.05;
+  ResamplePlan plan;
+  ASSERT_EQ(plan_canonical_resample(cal, kCanonicalIntrinsics, W, H, &plan), Status::kOk);
+  std::vector<uint64_t> rs(resample_rgb_scratch_bytes(plan) / 8 + 1), ds(resample_depth_scratch_bytes(plan) / 8 + 1);
+  RelativePose guess;
+  guess.r = {0.01f, 0.0f, 0.0f};
+  guess.t = {0.01f, 0.0f, 0.0f};
+  const Eigen::Matrix3f R = angle_axis_to_rotation_matrix(guess.r);
+  const int64_t before = test::allocation_count();
+  for (int level = 1; level <= 3; ++level) {
+    ASSERT_EQ(build_tracking_input({key.data(), ImageFormat::kRgbU8Hwc, W, H}, inv.data(),
+                                   {cur.data(), ImageFormat::kRgbU8Hwc, W, H},
+                                   kCanonicalIntrinsics, guess, level, flow_in.data(),
+                                   depth_in.data(), tis.data(), tis.size()),
+              Status::kOk);
+  }
+  ASSERT_EQ(transfer_keyframe(img.data(), 3, inv.data(), W, H, kCanonicalIntrinsics, R, guess.t, {}, img2.data(), dep2.data(), ts.data(), ts.size()), Status::kOk);
+  ASSERT_EQ(depth_to_flow(inv.data(), W, H, kCanonicalIntrinsics, R, guess.t, true, false, flow.data()), Status::kOk);
+  ASSERT_EQ(warp_bilinear(img.data(), 3, W, H, flow.data(), W, H, warped.data()), Status::kOk);
+  replace_nonfinite(img2.data(), img2.size(), 0.0f, img2.data());
+  ASSERT_EQ(resample_rgb_u8(plan, rgb640.data(), 640 * 3, rgb_out.data(), rs.data(), rs.size() * 8), Status::kOk);
+  ASSERT_EQ(resample_depth(plan, depth640.data(), depth_out.data(), ds.data(), ds.size() * 8), Status::kOk);
+  const RelativePose next = compose_increment(guess, guess);
+  EXPECT_EQ(test::allocation_count(), before);
+  EXPECT_GT(next.t[0], 0.0f);
+}
+
+}  // namespace
+}  // namespace geometry
+}  // namespace deeptam
