@@ -1,0 +1,138 @@
+// conv2d_s8_6x64c4_avx512vnni: 2-D convolution, int8 in/out, exact int32 accumulation with
+// vpdpbusd (AVX-512 VNNI). Same contract as conv2d_s8_reference.
+// Layouts: x NHWC s8 or u8 (pixel_stride >= C), per-tensor or per-channel zero points; weights
+// OHWI s8, bias s32 [Cout], requant s32 [Cout, 4]; y NHWC s8 (pixel_stride >= Cout).
+// Tile: up to 6 output pixels x 64 output channels (4 blocks of 16 lanes; 8 x 48, 12 x 32 and
+// 12 x 16 for narrower groups), c4: each int32 lane takes 4 consecutive input channels.
+// Packing (in the workspace, every run; no init hook yet): weights [Cout/16][kh][kw][Cin/4][16][4],
+// corrected bias, requant constants; input rows converted to u8 (+128) with zp-filled pads in a
+// row cache of kh rows, so borders are exact and the microkernel has no branches.
+// supports(): everything conv2d_s8_reference accepts with kh <= 16 and weights < 2^31 bytes.
+// Workspace: align64(nocb*kh*kw*k4*64) + align64(nocb*64) + nocb*256 + align64(k4*4)
+//            + (kh + 1) * align64(Wp * k4 * 4) + 64, Wp = in_w + pad_left + pad_right.
+// Requantization matches lib/kernels/requant.h (bit-exact, see conv_s8_core_avx512vnni.h).
+#include "ports/x86/conv_s8_core_avx512vnni.h"
+
+namespace deeptam {
+namespace ports {
+namespace avx512vnni {
+namespace {
+
+struct ConvLayout {
+  InputCoding ic;
+  int32_t nocb = 0, wp = 0, slots = 0;
+  size_t weights = 0, bias = 0, rq = 0, zpu = 0, rows = 0, row_bytes = 0, total = 0;
+};
+
+ConvLayout conv_layout(const ConvGeometry& g, const TensorView& x) {
+  ConvLayout l;
+  l.ic.flip = x.dtype == DType::kS8;
+  l.ic.cin = g.in_c;
+  l.ic.k4 = (g.in_c + 3) / 4;
+  l.ic.cin4 = 4 * l.ic.k4;
+  l.nocb = (g.out_c + kLanes - 1) / kLanes;
+  l.wp = g.in_w + g.pad_left + g.pad_right;
+  l.slots = g.kernel_h;
+  const size_t packed = static_cast<size_t>(int64_t{l.nocb} * g.kernel_h * g.kernel_w * l.ic.k4 *
+                                            kBlockBytes);
+  l.row_bytes = align_up(static_cast<size_t>(int64_t{l.wp} * l.ic.cin4));
+  l.weights = 0;
+  l.bias = l.weights + align_up(packed);
+  l.rq = l.bias + align_up(static_cast<size_t>(l.nocb * kLanes * 4));
+  l.zpu = l.rq + static_cast<size_t>(l.nocb) * sizeof(RequantBlock);
+  l.rows = l.zpu + align_up(static_cast<size_t>(l.ic.cin4));
+  l.total = l.rows + static_cast<size_t>(l.slots + 1) * l.row_bytes + kAlign;
+  return l;
+}
+
+bool geometry_ok(const KernelCall& call, ConvGeometry* g) {
+  if (!conv_geometry(call, /*transposed=*/false, /*s8=*/true, g) || !conv_s8_types_ok(call)) {
+    return false;
+  }
+  if (!input_zero_points_ok(call.inputs[0])) return false;
+  if (g->kernel_h > 16 || g->out_h < 1 || g->out_w < 1) return false;
+  return call.inputs[1].elements() < (int64_t{1} << 31) - 64;
+}
+
+}  // namespace
+
+bool conv2d_s8_6x64c4_avx512vnni_supports(const KernelCall& call) {
+  ConvGeometry g;
+  return geometry_ok(call, &g);
+}
+
+size_t conv2d_s8_6x64c4_avx512vnni_workspace(const KernelCall& call) {
+  ConvGeometry g;
+  if (!geometry_ok(call, &g)) return 0;
+  return conv_layout(g, call.inputs[0]).total;
+}
+
+Status conv2d_s8_6x64c4_avx512vnni(const KernelCall& call) {
+  ConvGeometry g;
+  if (!geometry_ok(call, &g)) return Status::kInvalidArgument;
+  const TensorView& x = call.inputs[0];
+  const TensorView& y = call.outputs[0];
+  const ConvLayout l = conv_layout(g, x);
+  if (call.workspace == nullptr || call.workspace_bytes < l.total) return Status::kInvalidArgument;
+  uint8_t* ws = static_cast<uint8_t*>(call.workspace);
+  int8_t* packed = reinterpret_cast<int8_t*>(ws + l.weights);
+  int32_t* bias = reinterpret_cast<int32_t*>(ws + l.bias);
+  RequantBlock* rq = reinterpret_cast<RequantBlock*>(ws + l.rq);
+  uint8_t* zpu = ws + l.zpu;
+  for (int32_t c = 0; c < l.ic.cin4; ++c) {
+    zpu[c] = static_cast<uint8_t>(c < g.in_c ? zpu_of(x, c) : 0);
+  }
+
+  const int32_t taps = g.kernel_h * g.kernel_w;
+  PackSpec ps;
+  ps.w = call.inputs[1].as<const int8_t>();
+  ps.cout = g.out_c;
+  ps.cin = g.in_c;
+  ps.taps = taps;
+  ps.sub_taps = taps;
+  pack_weights(ps, l.ic, zpu, call.inputs[2].as<const int32_t>(), packed, bias);
+  pack_requant(call.inputs[3].as<const int32_t>(), g.out_c, rq);
+
+  RowCache rc;
+  rc.base = ws + l.rows;
+  rc.row_bytes = static_cast<int64_t>(l.row_bytes);
+  rc.slots = l.slots;
+  rc.src_pix_stride = x.pixel_stride;
+  rc.src_row_stride = int64_t{x.w} * x.pixel_stride;
+  rc.in_h = g.in_h;
+  rc.in_w = g.in_w;
+  rc.left = g.pad_left;
+  rc.ic = l.ic;
+  init_rows(&rc, zpu, l.wp);
+
+  TileArgs t;
+  t.th = g.kernel_h;
+  t.tw = g.kernel_w;
+  t.k4 = l.ic.k4;
+  t.tap_step = l.ic.cin4;
+  t.pix_step = int64_t{g.stride_w} * l.ic.cin4;
+  t.weights = packed;
+  t.block_stride = int64_t{taps} * l.ic.k4 * kBlockBytes;
+  t.bias = bias;
+  t.rq = rq;
+  t.out_step = y.pixel_stride;
+  const int32_t zp_out = y.zero_point();
+  t.zp2p1 = 2 * zp_out + 1;
+  t.qmin = activation_qmin(g.activation, zp_out);
+  const int64_t taps_rows = g.kernel_h;
+  for (int32_t b = 0; b < g.batch; ++b) {
+    rc.reset(x.pixel<const uint8_t>(b, 0, 0));
+    for (int32_t oy = 0; oy < g.out_h; ++oy) {
+      for (int64_t u = 0; u < taps_rows; ++u) {
+        t.rows[u] = rc.row(oy * g.stride_h + static_cast<int32_t>(u) - g.pad_top);
+      }
+      t.out = y.pixel<int8_t>(b, oy, 0);
+      run_all_blocks(t, g.out_c, g.out_w);
+    }
+  }
+  return Status::kOk;
+}
+
+}  // namespace avx512vnni
+}  // namespace ports
+}  // namespace deeptam
