@@ -8,6 +8,7 @@ target_compile_definitions(deeptam_cli PRIVATE DEEPTAM_VERSION_STRING="${PROJECT
 target_link_libraries(deeptam_cli PRIVATE deeptam deeptam_quant CLI11::CLI11)
 if(TARGET deeptam_capture_synthetic)
   target_link_libraries(deeptam_cli PRIVATE deeptam_capture_synthetic)
+  target_link_libraries(deeptam_cli PRIVATE deeptam_capture_dataset)
 endif()
 deeptam_set_warnings(deeptam_cli)
 install(TARGETS deeptam_cli RUNTIME DESTINATION ${CMAKE_INSTALL_BINDIR})

@@ -2,7 +2,7 @@
 // tracking and mapping pipelines exist. Builds a float32 model (separable 3x1/1x3 convs with
 // per-axis strides, a transposed conv, a zero-copy concat and a head, as in the flow block of
 // ARCHITECTURE.md §5.2) with seeded random weights, calibrates activation ranges with the float
-// engine, writes float and int8 .dtq files, maps them back read-only, runs both in arenas of
+// engine and quantizes with quant/ (calibrate.h, quantize.h), writes float and int8 .dtq files, maps them back read-only, runs both in arenas of
 // exactly required_arena_bytes(), and prints accuracy (int8 vs float SQNR) and speed.
 #include <CLI/CLI.hpp>
 
@@ -21,8 +21,9 @@
 #include "deeptam/engine.h"
 #include "deeptam/model.h"
 #include "deeptam/model_stats.h"
+#include "quant/calibrate.h"
 #include "quant/dtq_writer.h"
-#include "quant/multiplier.h"
+#include "quant/quantize.h"
 #include "tools/commands.h"
 #include "tools/mapped_file.h"
 
@@ -49,7 +50,6 @@ struct Layer {
   int pad_t = 0, pad_b = 0, pad_l = 0, pad_r = 0;
   std::vector<float> weights;  // OHWI
   std::vector<float> bias;
-  float lo = 0.f, hi = 0.f;
 };
 
 // TF SAME padding along one axis.
@@ -175,78 +175,6 @@ quant::DtqWriter float_model(const std::vector<Layer>& layers, int h, int w, int
   return wr;
 }
 
-// Asymmetric int8 params covering [lo, hi] (and 0).
-void act_params(float lo, float hi, float* scale, int32_t* zp) {
-  lo = std::min(lo, 0.f);
-  hi = std::max(hi, lo + 1e-6f);
-  *scale = (hi - lo) / 255.f;
-  *zp = static_cast<int32_t>(std::lround(-128.0 - static_cast<double>(lo) / static_cast<double>(*scale)));
-  *zp = std::min(127, std::max(-128, *zp));
-}
-
-quant::DtqWriter int8_model(const std::vector<Layer>& layers, int h, int w, int c, float in_lo,
-                            float in_hi, std::string* error) {
-  quant::DtqWriter wr;
-  wr.set_meta("role", "demo");
-  wr.set_meta("quantization", "int8 per-channel weights, per-tensor min/max activations");
-  float sx = 0;
-  int32_t zx = 0;
-  act_params(in_lo, in_hi, &sx, &zx);
-  const int32_t xf = wr.add_activation("image", DType::kF32, {1, h, w, c});
-  const int32_t x = wr.add_activation("image_q", DType::kS8, {1, h, w, c}, quant::QuantSpec::per_tensor(sx, zx));
-  wr.add_op(OpType::kQuantize, "quantize", {xf}, {x});
-  std::vector<int32_t> ids;
-  std::vector<float> scales;
-  for (const Layer& l : layers) {
-    float s = 0;
-    int32_t zp = 0;
-    act_params(l.lo, l.hi, &s, &zp);
-    const int32_t y = wr.add_activation(l.name, DType::kS8, {1, l.h, l.w, l.c}, quant::QuantSpec::per_tensor(s, zp));
-    std::vector<int32_t> in;
-    for (int src : l.inputs) in.push_back(src < 0 ? x : ids[static_cast<size_t>(src)]);
-    if (l.type == OpType::kConcat) {
-      wr.add_op(OpType::kConcat, l.name, in, {y}, {3});
-    } else {
-      const float s_in = l.inputs[0] < 0 ? sx : scales[static_cast<size_t>(l.inputs[0])];
-      const int per_out = static_cast<int>(l.weights.size()) / l.cout;
-      const int ic = per_out / (l.k_h * l.k_w);
-      std::vector<int8_t> q(l.weights.size());
-      std::vector<float> ws(static_cast<size_t>(l.cout));
-      std::vector<int32_t> bias(static_cast<size_t>(l.cout)), rq;
-      for (int o = 0; o < l.cout; ++o) {
-        float amax = 1e-8f;
-        for (int k = 0; k < per_out; ++k) amax = std::max(amax, std::fabs(l.weights[static_cast<size_t>(o * per_out + k)]));
-        const float sw = amax / 127.f;
-        ws[static_cast<size_t>(o)] = sw;
-        for (int k = 0; k < per_out; ++k) {
-          const size_t i = static_cast<size_t>(o * per_out + k);
-          q[i] = static_cast<int8_t>(std::lround(l.weights[i] / sw));
-        }
-        bias[static_cast<size_t>(o)] =
-            static_cast<int32_t>(std::lround(static_cast<double>(l.bias[static_cast<size_t>(o)]) / (static_cast<double>(s_in) * static_cast<double>(sw))));
-        RequantChannel ch{};
-        if (quant::requant_channel(static_cast<double>(s_in) * static_cast<double>(sw) / static_cast<double>(s), l.leaky ? 0.1 : 1.0, &ch) != Status::kOk) {
-          *error = l.name + ": requantization multiplier out of range";
-        }
-        rq.insert(rq.end(), {ch.mult_pos, ch.shift_pos, ch.mult_neg, ch.shift_neg});
-      }
-      in.push_back(wr.add_constant_s8(l.name + "/kernel", {l.cout, l.k_h, l.k_w, ic}, q,
-                                      quant::QuantSpec{ws, std::vector<int32_t>(ws.size(), 0), 0}));
-      in.push_back(wr.add_constant_s32(l.name + "/bias", {l.cout}, bias));
-      in.push_back(wr.add_constant_s32(l.name + "/requant", {l.cout, 4}, rq));
-      wr.add_op(l.type, l.name, in, {y}, conv_attrs(l));
-    }
-    ids.push_back(y);
-    scales.push_back(s);
-  }
-  const Layer& last = layers.back();
-  const int32_t out = wr.add_activation("flow", DType::kF32, {1, last.h, last.w, last.c});
-  wr.add_op(OpType::kDequantize, "dequantize", {ids.back()}, {out});
-  wr.set_inputs({xf});
-  wr.set_outputs({out});
-  return wr;
-}
-
 // A model file mapped read-only, parsed, with an engine over an exact arena.
 struct LoadedModel {
   MappedFile file;
@@ -326,33 +254,25 @@ int run_demo(const DemoOptions& o) {
     return 1;
   }
   std::string error;
-  const std::string calib_path = o.out + "/demo_calib_f32.dtq";
   const std::string f32_path = o.out + "/demo_f32.dtq";
   const std::string s8_path = o.out + "/demo_int8.dtq";
-  if (float_model(layers, h, w, c, true).write_file(calib_path, &error) != Status::kOk ||
-      float_model(layers, h, w, c, false).write_file(f32_path, &error) != Status::kOk) {
+  if (float_model(layers, h, w, c, false).write_file(f32_path, &error) != Status::kOk) {
     std::fprintf(stderr, "deeptam demo: write: %s\n", error.c_str());
     return 1;
   }
-  // Calibrate: min/max of every layer over a few inputs; a concat and its inputs share a range.
-  LoadedModel calib;
-  if (!calib.load(calib_path)) return 1;
-  float in_lo = 0.f, in_hi = 0.f;
-  for (uint32_t s = 0; s < 4; ++s) {
-    const std::vector<float> img = random_image(h, w, c, 100 + s);
-    for (float v : img) in_lo = std::min(in_lo, v), in_hi = std::max(in_hi, v);
-    std::vector<std::vector<float>> outs;
-    if (!calib.run(img, &outs)) return 1;
-    for (size_t i = 0; i < layers.size(); ++i) {
-      for (float v : outs[i]) layers[i].lo = std::min(layers[i].lo, v), layers[i].hi = std::max(layers[i].hi, v);
-    }
-  }
-  for (Layer& l : layers) {
-    if (l.type != OpType::kConcat) continue;
-    for (int src : l.inputs) l.lo = std::min(l.lo, layers[static_cast<size_t>(src)].lo), l.hi = std::max(l.hi, layers[static_cast<size_t>(src)].hi);
-    for (int src : l.inputs) layers[static_cast<size_t>(src)].lo = l.lo, layers[static_cast<size_t>(src)].hi = l.hi;
-  }
-  if (int8_model(layers, h, w, c, in_lo, in_hi, &error).write_file(s8_path, &error) != Status::kOk || !error.empty()) {
+  // Calibrate on a few inputs and quantize with the quant/ library (min/max ranges; the concat
+  // and its inputs share one scale, so the int8 concat is zero-copy).
+  quant::Graph graph;
+  std::vector<quant::CalibSample> calib(4);
+  for (uint32_t s = 0; s < 4; ++s) calib[s].inputs["image"] = random_image(h, w, c, 100 + s);
+  quant::Calibration cal;
+  quant::QuantizedModel q;
+  quant::DtqWriter int8_writer;
+  if (quant::graph_from_file(f32_path, &graph, &error) != Status::kOk ||
+      quant::calibrate(graph, calib, {}, &cal, &error) != Status::kOk ||
+      quant::quantize_model(graph, cal, {}, &q, &error) != Status::kOk ||
+      quant::graph_to_writer(q.graph, &int8_writer, &error) != Status::kOk ||
+      int8_writer.write_file(s8_path, &error) != Status::kOk) {
     std::fprintf(stderr, "deeptam demo: int8 model: %s\n", error.c_str());
     return 1;
   }

@@ -12,7 +12,10 @@ namespace tools {
 void add_info_command(CLI::App& app);
 void add_demo_command(CLI::App& app);
 void add_render_command(CLI::App& app);
+void add_eval_command(CLI::App& app);
 void add_convert_command(CLI::App& app);
+void add_quantize_command(CLI::App& app);
+void add_run_command(CLI::App& app);
 
 }  // namespace tools
 }  // namespace deeptam

@@ -13,7 +13,10 @@ int main(int argc, char** argv) {
   deeptam::tools::add_info_command(app);
   deeptam::tools::add_demo_command(app);
   deeptam::tools::add_render_command(app);
+  deeptam::tools::add_eval_command(app);
   deeptam::tools::add_convert_command(app);
+  deeptam::tools::add_quantize_command(app);
+  deeptam::tools::add_run_command(app);
   try {
     app.parse(argc, argv);
   } catch (const CLI::ParseError& e) {

@@ -23,6 +23,7 @@ struct Engine::OpPlan {
   const KernelEntry* kernel;  // null when elided
   void* workspace;
   size_t workspace_bytes;
+  const void* packed;  // the kernel's init-time packed weights, or null
 };
 
 namespace internal {
@@ -116,6 +117,20 @@ Status Engine::init(const ModelView& model, const KernelTable& kernels, ByteSpan
     p->kernel = po.elided ? nullptr : po.kernel;
     p->workspace = po.workspace_offset >= 0 ? scratch + po.workspace_offset : nullptr;
     p->workspace_bytes = po.workspace_bytes;
+    p->packed = nullptr;
+    if (po.pack_offset >= 0) {
+      void* dst = arena_ + po.pack_offset;
+      TensorView in[kMaxOpInputs];
+      TensorView out[kMaxOpOutputs];
+      KernelCall call = make_call(p->op, in, out);
+      const Status s = po.kernel->pack(call, dst);
+      if (s != Status::kOk) {
+        error_op_ = i;
+        return error_.set(s, "op %d '%s': kernel %s could not pack its weights", i, p->op.name,
+                          po.kernel->name);
+      }
+      p->packed = dst;
+    }
   }
   ready_ = true;
   return Status::kOk;
@@ -156,16 +171,10 @@ Status Engine::run(const ConstByteSpan* inputs, int32_t num_inputs, const ByteSp
   for (int32_t i = 0; i < num_ops_; ++i) {
     const OpPlan& p = plans_[i];
     if (p.kernel == nullptr) continue;  // elided: zero-copy concat or reshape view
-    for (int32_t k = 0; k < p.op.num_inputs; ++k) in[k] = slots_[p.op.inputs[k]].view;
-    for (int32_t k = 0; k < p.op.num_outputs; ++k) out[k] = slots_[p.op.outputs[k]].view;
-    KernelCall call;
-    call.inputs = in;
-    call.num_inputs = p.op.num_inputs;
-    call.outputs = out;
-    call.num_outputs = p.op.num_outputs;
-    call.attrs = p.op.attrs;
+    KernelCall call = make_call(p.op, in, out);
     call.workspace = p.workspace;
     call.workspace_bytes = p.workspace_bytes;
+    call.packed = p.packed;
     const Status s = p.kernel->run(call);
     if (s != Status::kOk) {
       error_op_ = i;
@@ -174,6 +183,18 @@ Status Engine::run(const ConstByteSpan* inputs, int32_t num_inputs, const ByteSp
     }
   }
   return Status::kOk;
+}
+
+KernelCall Engine::make_call(const OpInfo& op, TensorView* in, TensorView* out) const {
+  for (int32_t k = 0; k < op.num_inputs; ++k) in[k] = slots_[op.inputs[k]].view;
+  for (int32_t k = 0; k < op.num_outputs; ++k) out[k] = slots_[op.outputs[k]].view;
+  KernelCall call;
+  call.inputs = in;
+  call.num_inputs = op.num_inputs;
+  call.outputs = out;
+  call.num_outputs = op.num_outputs;
+  call.attrs = op.attrs;
+  return call;
 }
 
 TensorView Engine::input_view(int32_t i) const {

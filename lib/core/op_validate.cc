@@ -477,8 +477,18 @@ Status check_abs_tanh(const Ctx& c) {
   return attrs_zero_from(c, 0);
 }
 
+// The s8 softmax / soft-argmin exp table: an s32 constant [256] (docs/quantization.md).
+Status check_exp_table(const Ctx& c, const TensorInfo& t) {
+  DEEPTAM_RETURN_IF_ERROR(need_constant(c, t, "exp table"));
+  DEEPTAM_RETURN_IF_ERROR(need_dtype(c, t, "exp table", DType::kS32));
+  if (t.rank != 1 || t.dims[0] != 256) return fail(c, "exp table dims %s (expected [256])", DimsStr(t).s);
+  return Status::kOk;
+}
+
 Status check_softmax(const Ctx& c) {
-  DEEPTAM_RETURN_IF_ERROR(check_io_counts(c, 1, 1, 1));
+  const bool s8 = c.in[0].dtype == DType::kS8;
+  DEEPTAM_RETURN_IF_ERROR(check_io_counts(c, s8 ? 2 : 1, s8 ? 2 : 1, 1));
+  if (s8) DEEPTAM_RETURN_IF_ERROR(check_exp_table(c, c.in[1]));
   const TensorInfo& x = c.in[0];
   const TensorInfo& y = c.out[0];
   if (x.rank < 1) return fail(c, "input '%.48s' has rank 0", x.name);
@@ -504,7 +514,11 @@ Status check_softmax(const Ctx& c) {
 }
 
 Status check_soft_argmin(const Ctx& c) {
-  DEEPTAM_RETURN_IF_ERROR(check_io_counts(c, 2, 3, 1));
+  // f32: L, labels[, m]; s8: L, labels[, m], exp table.
+  const bool s8 = c.in[0].dtype == DType::kS8;
+  DEEPTAM_RETURN_IF_ERROR(check_io_counts(c, s8 ? 3 : 2, s8 ? 4 : 3, 1));
+  if (s8) DEEPTAM_RETURN_IF_ERROR(check_exp_table(c, c.in[c.op.num_inputs - 1]));
+  const bool has_m = c.op.num_inputs == (s8 ? 4 : 3);
   const TensorInfo& l = c.in[0];
   const TensorInfo& labels = c.in[1];
   const TensorInfo& y = c.out[0];
@@ -519,7 +533,7 @@ Status check_soft_argmin(const Ctx& c) {
   }
   const int64_t want[4] = {l.dims[0], l.dims[1], l.dims[2], 1};
   const DType want_dt[2] = {DType::kF32, l.dtype};
-  const TensorInfo* checks[2] = {&y, c.op.num_inputs == 3 ? &c.in[2] : nullptr};
+  const TensorInfo* checks[2] = {&y, has_m ? &c.in[2] : nullptr};
   const char* what[2] = {"output", "multiplier"};
   for (int i = 0; i < 2; ++i) {
     if (checks[i] == nullptr) continue;

@@ -163,6 +163,9 @@ Status choose_kernels(const ModelView& model, const KernelTable& kernels, IsaSet
       return Status::kUnsupported;
     }
     po.workspace_bytes = po.kernel->workspace(call);
+    if (po.kernel->pack_bytes != nullptr && po.kernel->pack != nullptr) {
+      po.pack_bytes = po.kernel->pack_bytes(call);
+    }
   }
   return Status::kOk;
 }
@@ -263,7 +266,16 @@ Status make_plan(const ModelView& model, const KernelTable& kernels, IsaSet isa,
   place(plan, buffers, n);
 
   ArenaRequirements& req = plan->req;
-  req.persistent_bytes = align_up(persistent_bytes(plan->num_tensors, plan->num_ops));
+  // Persistent region: bookkeeping, then each kernel's packed weights (64-byte aligned).
+  size_t persistent = align_up(persistent_bytes(plan->num_tensors, plan->num_ops));
+  for (int32_t i = 0; i < plan->num_ops; ++i) {
+    PlanOp& po = plan->ops[i];
+    if (po.pack_bytes == 0) continue;
+    po.pack_offset = static_cast<int64_t>(persistent);
+    persistent += align_up(po.pack_bytes);
+    req.packed_bytes += align_up(po.pack_bytes);
+  }
+  req.persistent_bytes = persistent;
   req.total_bytes = req.persistent_bytes + req.scratch_bytes;
   req.init_peak_bytes = req.total_bytes;
   req.alignment = kAlign;

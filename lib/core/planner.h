@@ -44,6 +44,8 @@ struct PlanOp {
   bool elided = false;
   size_t workspace_bytes = 0;
   int64_t workspace_offset = -1;
+  size_t pack_bytes = 0;
+  int64_t pack_offset = -1;  ///< from the start of the arena (persistent region)
 };
 
 struct Plan {

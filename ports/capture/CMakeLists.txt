@@ -17,6 +17,14 @@ if(PNG_FOUND AND JPEG_FOUND)
   # Same results on every build of one machine: no FMA contraction differences between TUs.
   target_compile_options(deeptam_capture_synthetic PRIVATE -ffp-contract=off)
 
+  # FrameSource playback of TUM RGB-D / 7-Scenes folders, trajectory evaluation, and the
+  # FrameSource adapter of the renderer.
+  file(GLOB dataset_srcs CONFIGURE_DEPENDS ${CMAKE_CURRENT_SOURCE_DIR}/dataset/*.cc)
+  add_library(deeptam_capture_dataset STATIC ${dataset_srcs}
+              ${CMAKE_CURRENT_SOURCE_DIR}/synthetic_frame_source.cc)
+  target_link_libraries(deeptam_capture_dataset PUBLIC deeptam_capture_synthetic)
+  deeptam_embedded_flags(deeptam_capture_dataset)
+
   find_package(benchmark QUIET)
   if(benchmark_FOUND)
     add_executable(deeptam_render_bench ${CMAKE_CURRENT_SOURCE_DIR}/bench/render_bench.cc)

@@ -217,7 +217,18 @@ TEST_F(EngineTest, ZeroCopyConcatGivesTheSameBytesAsCopying) {
   ASSERT_EQ(required_arena_bytes(model_, default_kernels(), default_kernels().runnable, copy,
                                  &req_copy),
             Status::kOk);
-  EXPECT_GT(req_copy.scratch_bytes, req_.scratch_bytes);
+  // Without kernel workspaces in the picture (reference kernels), aliasing saves the concat's
+  // input buffers.
+  EngineOptions ref, ref_copy;
+  ref.allowed = ref_copy.allowed = IsaSet::of(Isa::kReference);
+  ref_copy.zero_copy = false;
+  ArenaRequirements r_alias, r_copy;
+  ASSERT_EQ(required_arena_bytes(model_, default_kernels(), default_kernels().runnable, ref, &r_alias),
+            Status::kOk);
+  ASSERT_EQ(required_arena_bytes(model_, default_kernels(), default_kernels().runnable, ref_copy,
+                                 &r_copy),
+            Status::kOk);
+  EXPECT_GT(r_copy.scratch_bytes, r_alias.scratch_bytes);
   ASSERT_EQ(run_once(req_copy.total_bytes, 0, &buf, 64, &b0, &b1, copy), Status::kOk);
   EXPECT_EQ(a0, b0);
   EXPECT_EQ(a1, b1);
@@ -333,6 +344,72 @@ TEST_F(EngineTest, ForcingAnIsaTheBuildOrCpuLacksIsUnsupported) {
   EXPECT_EQ(required_arena_bytes(model_, default_kernels(), default_kernels().runnable, options,
                                  &req, &err),
             Status::kOk);
+}
+
+}  // namespace
+}  // namespace deeptam
+
+namespace deeptam {
+namespace {
+
+// A conv2d kernel with an init-time pack step: pack() copies the weights into the arena and
+// run() uses only that copy (delegating to the reference with the packed weights).
+size_t g_pack_calls = 0;
+size_t packing_conv_pack_bytes(const KernelCall& call) { return call.inputs[1].span_bytes(); }
+Status packing_conv_pack(const KernelCall& call, void* packed) {
+  ++g_pack_calls;
+  std::memcpy(packed, call.inputs[1].data, call.inputs[1].span_bytes());
+  return Status::kOk;
+}
+const KernelEntry* reference_conv_s8() {
+  const KernelList& l = default_kernels().list(OpType::kConv2d, KernelDomain::kS8);
+  return &l.entries[l.count - 1];
+}
+bool packing_conv_supports(const KernelCall& call) { return reference_conv_s8()->supports(call); }
+size_t packing_conv_workspace(const KernelCall&) { return 0; }
+Status packing_conv_run(const KernelCall& call) {
+  if (call.packed == nullptr) return Status::kInternal;
+  TensorView in[kMaxOpInputs];
+  for (int32_t k = 0; k < call.num_inputs; ++k) in[k] = call.inputs[k];
+  in[1].data = const_cast<void*>(call.packed);  // the weights as packed at init
+  KernelCall c = call;
+  c.inputs = in;
+  return reference_conv_s8()->run(c);
+}
+
+TEST_F(EngineTest, PackedWeightsLiveInThePersistentRegionAndArePackedOnce) {
+  static KernelEntry entries[2];
+  entries[0] = KernelEntry{"conv2d_s8_packtest_reference", Isa::kReference, packing_conv_supports,
+                           packing_conv_workspace, packing_conv_run, packing_conv_pack_bytes,
+                           packing_conv_pack};
+  entries[1] = *reference_conv_s8();
+  KernelTable table = default_kernels();
+  table.lists[static_cast<int>(OpType::kConv2d)][static_cast<int>(KernelDomain::kS8)] = {entries, 2};
+  ArenaRequirements req;
+  ASSERT_EQ(required_arena_bytes(model_, table, table.runnable, {}, &req), Status::kOk);
+  EXPECT_GT(req.packed_bytes, 0u);
+  EXPECT_EQ(req.persistent_bytes, req_.persistent_bytes + req.packed_bytes);
+  EXPECT_EQ(req.total_bytes, req_.total_bytes + req.packed_bytes);
+
+  std::vector<uint8_t> arena(req.total_bytes + 64);
+  uint8_t* p = arena.data() + (64 - reinterpret_cast<uintptr_t>(arena.data()) % 64) % 64;
+  Engine engine;
+  g_pack_calls = 0;
+  ASSERT_EQ(engine.init(model_, table, {p, req.total_bytes}), Status::kOk);
+  EXPECT_EQ(g_pack_calls, 4u);  // one per conv2d op
+  EXPECT_STREQ(engine.kernel_name(0), "conv2d_s8_packtest_reference");
+  std::vector<int8_t> o0(engine.output_bytes(0)), o1(engine.output_bytes(1));
+  const ConstByteSpan in{input_.data(), input_.size()};
+  const ByteSpan outs[2] = {{o0.data(), o0.size()}, {o1.data(), o1.size()}};
+  ASSERT_EQ(engine.run(&in, 1, outs, 2), Status::kOk);
+  ASSERT_EQ(engine.run(&in, 1, outs, 2), Status::kOk);
+  EXPECT_EQ(g_pack_calls, 4u) << "pack runs at init only";
+  // Same bytes as the plain reference.
+  std::vector<uint8_t> buf;
+  std::vector<int8_t> r0, r1;
+  ASSERT_EQ(run_once(req_.total_bytes, 0, &buf, 64, &r0, &r1), Status::kOk);
+  EXPECT_EQ(o0, r0);
+  EXPECT_EQ(o1, r1);
 }
 
 }  // namespace

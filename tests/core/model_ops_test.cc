@@ -323,10 +323,24 @@ TEST(ModelOps, ActivationsAndHeads) {
   EXPECT_INVALID(build(abs_tanh_s8(255)), "lookup table 'lut' dims [255] (expected [256])");
 
   EXPECT_VALID(build(unary(OpType::kSoftmax, f32, {1, 4, 4, 32}, f32, {1, 4, 4, 32}, {3})));
-  EXPECT_VALID(build(unary(OpType::kSoftmax, s8, {1, 4, 4, 32}, s8, {1, 4, 4, 32}, {3},
-                           qs(1.0f / 256.0f, -128))));
-  EXPECT_INVALID(build(unary(OpType::kSoftmax, s8, {1, 4, 4, 32}, s8, {1, 4, 4, 32}, {3})),
-                 "must have scale 1/256 and zero point -128");
+  // The s8 softmax takes its exp table as a second input: an s32 constant [256].
+  const auto softmax_s8 = [&](int32_t table_len, QuantSpec out_q) {
+    return [=](DtqWriter& w) {
+      const int32_t x = w.add_activation("x", s8, {1, 4, 4, 32}, qs());
+      const int32_t y = w.add_activation("y", s8, {1, 4, 4, 32}, out_q);
+      const int32_t t = w.add_constant_s32("exp", {table_len},
+                                           std::vector<int32_t>(static_cast<size_t>(table_len), 1));
+      w.add_op(OpType::kSoftmax, "op", {x, t}, {y}, {3});
+      w.set_inputs({x});
+      w.set_outputs({y});
+    };
+  };
+  EXPECT_VALID(build(softmax_s8(256, qs(1.0f / 256.0f, -128))));
+  EXPECT_INVALID(build(softmax_s8(256, qs())), "must have scale 1/256 and zero point -128");
+  EXPECT_INVALID(build(softmax_s8(255, qs(1.0f / 256.0f, -128))), "exp table dims [255] (expected [256])");
+  EXPECT_INVALID(build(unary(OpType::kSoftmax, s8, {1, 4, 4, 32}, s8, {1, 4, 4, 32}, {3},
+                             qs(1.0f / 256.0f, -128))),
+                 "1 inputs (expected 2)");
   EXPECT_INVALID(build(unary(OpType::kSoftmax, f32, {1, 4, 4, 32}, f32, {1, 4, 4, 32}, {0})),
                  "axis 0 (softmax over the channel axis: expected 3)");
 

@@ -29,4 +29,8 @@ if(DEEPTAM_BUILD_TESTS)
            COMMAND ${Python_EXECUTABLE} ${PROJECT_SOURCE_DIR}/tests/geometry/python_geometry_test.py
                    $<TARGET_FILE_DIR:deeptam_py> ${PROJECT_SOURCE_DIR}/../shared/deeptam/fixtures)
   set_tests_properties(geometry.python_bindings PROPERTIES LABELS geometry TIMEOUT 300)
+  add_test(NAME mapping.python_bindings
+           COMMAND ${Python_EXECUTABLE} ${PROJECT_SOURCE_DIR}/tests/mapping/python_mapping_test.py
+                   $<TARGET_FILE_DIR:deeptam_py>)
+  set_tests_properties(mapping.python_bindings PROPERTIES LABELS mapping TIMEOUT 300)
 endif()

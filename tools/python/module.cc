@@ -8,4 +8,5 @@ PYBIND11_MODULE(deeptam_py, m) {
   m.doc() = "deeptam-edge C++ for training: synthetic renderer, geometry, cost volumes";
   deeptam::python::register_synthetic(m);
   deeptam::python::register_geometry(m);
+  deeptam::python::register_mapping(m);
 }

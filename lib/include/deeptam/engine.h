@@ -49,7 +49,8 @@ struct EngineOptions {
 /// Arena bytes one model needs, known before init. All sizes are multiples of `alignment`
 /// except total_bytes, which is exact (the high-water mark of a run).
 struct ArenaRequirements {
-  size_t persistent_bytes = 0;  ///< engine bookkeeping (tensor slots, op plans)
+  size_t persistent_bytes = 0;  ///< engine bookkeeping (tensor slots, op plans) + packed_bytes
+  size_t packed_bytes = 0;      ///< kernels' init-time packed weights (part of persistent)
   size_t scratch_bytes = 0;     ///< activations and kernel workspaces, planned by lifetime
   size_t init_peak_bytes = 0;   ///< peak during init (planning runs on the stack, so == total)
   size_t total_bytes = 0;       ///< what init() needs: persistent (aligned) + scratch
@@ -108,6 +109,8 @@ class Engine {
   struct OpPlan;
 
  private:
+  KernelCall make_call(const OpInfo& op, TensorView* in, TensorView* out) const;
+
   const ModelView* model_ = nullptr;
   const KernelTable* kernels_ = nullptr;
   uint8_t* arena_ = nullptr;

@@ -24,6 +24,9 @@ struct KernelCall {
   const int32_t* attrs = nullptr;  ///< kMaxOpAttrs words, meaning per OpType (deeptam/ops.h)
   void* workspace = nullptr;       ///< 64-byte aligned scratch of workspace() bytes, or null
   size_t workspace_bytes = 0;
+  /// 64-byte aligned constant data the kernel's pack() prepared at init (e.g. weights in its
+  /// register-tile order), or null when the kernel has no pack step. Read-only during run().
+  const void* packed = nullptr;
 };
 
 using KernelFn = Status (*)(const KernelCall& call);
@@ -31,6 +34,11 @@ using KernelFn = Status (*)(const KernelCall& call);
 using KernelSupportsFn = bool (*)(const KernelCall& call);
 /// Scratch bytes the kernel needs for this call (0 for none). Pure function of shapes/attrs.
 using KernelWorkspaceFn = size_t (*)(const KernelCall& call);
+/// Bytes of packed constant data the kernel wants for this call (0 for none). Pure.
+using KernelPackBytesFn = size_t (*)(const KernelCall& call);
+/// Fills `packed` (pack_bytes() bytes, 64-byte aligned, in the arena's persistent region) from
+/// the call's constant inputs. Runs once, at Engine::init; activations are null then.
+using KernelPackFn = Status (*)(const KernelCall& call, void* packed);
 
 /// One implementation of one op: `<op>_<dtype>[_<variant>]_<isa>`.
 struct KernelEntry {
@@ -39,6 +47,8 @@ struct KernelEntry {
   KernelSupportsFn supports;
   KernelWorkspaceFn workspace;
   KernelFn run;
+  KernelPackBytesFn pack_bytes = nullptr;  ///< optional: init-time weight packing
+  KernelPackFn pack = nullptr;             ///< set together with pack_bytes
 };
 
 /// Entries of one (op, domain) in preference order; the reference entry is last and accepts

@@ -34,10 +34,12 @@ enum class OpType : uint16_t {
   kResizeNearest = 7,
   /// y = |tanh(x)| (fixed-band output). s8: input 1 is an s8 lookup table [256] indexed by q + 128.
   kAbsTanh = 8,
-  /// Softmax over the channel (label) axis. s8 output scale 1/256, zero point -128.
+  /// Softmax over the channel (label) axis. s8 output scale 1/256, zero point -128; the s8 form
+  /// takes a second input, the s32 exp table [256] (docs/quantization.md).
   kSoftmax = 9,
   /// out = m * sum_l softmax(-L)_l * labels[l] over the channel axis of L.
-  /// inputs: L [N,H,W,K], labels f32 [K] (constant), optional per-pixel multiplier m [N,H,W,1].
+  /// inputs: L [N,H,W,K], labels f32 [K] (constant), optional per-pixel multiplier m [N,H,W,1],
+  /// and for s8 L a last input, the s32 exp table [256].
   kSoftArgmin = 10,
   /// f32 (or u8/s8 with other params) -> s8 with the output tensor's params.
   kQuantize = 11,

@@ -1,0 +1,673 @@
+// Cost volumes of the mapper (ARCHITECTURE.md §7.1, §7.2): the float32 reference built on
+// lib/geometry's DepthToFlow and warp, and the fixed-point fast path that writes the int8
+// network input. Formats and bounds: docs/mapping.md.
+#include "deeptam/mapping/cost_volume.h"
+
+#include <cmath>
+#include <cstring>
+#include <limits>
+
+#include "deeptam/geometry/image_ops.h"
+#include "deeptam/geometry/render.h"
+#include "deeptam/geometry/rotation.h"
+#include "lib/geometry/projection.h"
+#include "lib/kernels/requant.h"
+
+namespace deeptam {
+namespace mapping {
+namespace {
+
+using geometry::NormalizedIntrinsics;
+using geometry::PinholeCamera;
+
+constexpr size_t kAlign = 64;
+constexpr float kWeightR = 0.15625f, kWeightG = 0.5f, kWeightB = 0.34375f;  // 5/32 16/32 11/32
+constexpr float kConfidenceAlpha = 10.0f;
+// Fixed point: bilinear weights Q15 per axis; the exp table has one entry per 2^15 cost units,
+// i.e. a step of exactly 1/4590 in ρ (denominator = 4590 · 2^15).
+constexpr int32_t kWeightOne = 1 << 15;
+constexpr int32_t kExpStepBits = 15;
+constexpr int32_t kExpEntries = static_cast<int32_t>(kCostVolumeCostDenominator >> kExpStepBits) + 2;
+static_assert((kCostVolumeCostDenominator & ((1 << kExpStepBits) - 1)) == 0, "table step");
+
+size_t align_up(size_t n) { return (n + kAlign - 1) / kAlign * kAlign; }
+size_t plane_of(const CostVolumeConfig& c) {
+  return static_cast<size_t>(c.cv_width()) * static_cast<size_t>(c.cv_height());
+}
+bool aligned(const void* p) { return (reinterpret_cast<uintptr_t>(p) % kAlign) == 0; }
+
+// Bump allocator over caller scratch (layout only; sizes match the *_scratch_bytes queries).
+class Carve {
+ public:
+  explicit Carve(void* base) : p_(static_cast<uint8_t*>(base)) {}
+  template <typename T>
+  T* take(size_t count) {
+    T* r = reinterpret_cast<T*>(p_ + used_);
+    used_ += align_up(count * sizeof(T));
+    return r;
+  }
+  size_t used() const { return used_; }
+
+ private:
+  uint8_t* p_;
+  size_t used_ = 0;
+};
+
+// M0 of §7.1: interior at border radius 2.
+inline bool interior(int32_t x, int32_t y, int32_t w, int32_t h) {
+  return x >= 2 && x <= w - 3 && y >= 2 && y <= h - 3;
+}
+
+Status check_pose_args(const CostVolumeConfig& config, const void* a, const void* b) {
+  DEEPTAM_RETURN_IF_ERROR(validate_cost_volume_config(config));
+  if (a == nullptr || b == nullptr) return Status::kInvalidArgument;
+  return Status::kOk;
+}
+
+// ---- fixed-point sampling ---------------------------------------------------------------
+
+struct FrameState {
+  const uint8_t* rgb;  // at the cost-volume size, interleaved
+  Eigen::Matrix3f R;
+  Eigen::Vector3f t;
+};
+
+// One row `y` of the per-pixel weighted differences A (in units of Q10·v, v = 2·u8 − 255) for
+// all labels, label-major into `a` (N × w), and the all-labels validity M into `mask` (w).
+// The sample position is computed with the same float operations as geometry::depth_to_flow
+// followed by geometry::warp_bilinear, so the mask decisions equal the float reference's.
+void sample_row(const CostVolumeConfig& config, const PinholeCamera& cam, const uint8_t* key,
+                const FrameState& f, const float* base, const float* lambda, int32_t y,
+                uint32_t* a, uint8_t* mask) {
+  const int32_t w = config.cv_width(), h = config.cv_height(), n = config.labels;
+  const bool narrow = config.band == CostVolumeBand::kNarrow;
+  const auto W = static_cast<float>(w), H = static_cast<float>(h);
+  const auto fy0 = static_cast<float>(y);
+  for (int32_t x = 0; x < w; ++x) {
+    const size_t p = static_cast<size_t>(y) * static_cast<size_t>(w) + static_cast<size_t>(x);
+    const uint8_t* kp = key + 3 * p;
+    const int32_t k10[3] = {(2 * int32_t{kp[0]} - 255) * 1024, (2 * int32_t{kp[1]} - 255) * 1024,
+                            (2 * int32_t{kp[2]} - 255) * 1024};
+    const float b = narrow ? base[p] : 1.0f;
+    const auto fx0 = static_cast<float>(x);
+    bool all_valid = interior(x, y, w, h);
+    for (int32_t l = 0; l < n; ++l) {
+      int32_t i10[3] = {0, 0, 0};
+      bool valid = false;
+      float d;
+      const float z = b * lambda[l];
+      if (geometry::detail::metric_depth(z, true, &d)) {
+        const geometry::detail::Projected pr = geometry::detail::project_pixel(cam, x, y, d, f.R, f.t);
+        const float flx = pr.u - (fx0 + 0.5f), fly = pr.v - (fy0 + 0.5f);
+        const float sx = fx0 + flx, sy = fy0 + fly;
+        if (sx > -1.0f && sy > -1.0f && sx < W && sy < H) {
+          const auto ix = static_cast<int32_t>(std::floor(sx)), iy = static_cast<int32_t>(std::floor(sy));
+          const int32_t cx = ix + 1, cy = iy + 1;
+          const float dx = static_cast<float>(cx) - sx, dy = static_cast<float>(cy) - sy;
+          const bool fx_in = ix >= 0, fy_in = iy >= 0, cx_in = cx <= w - 1, cy_in = cy <= h - 1;
+          // warp(M0) != 0, as the reference's sampler sums it.
+          const float m_ff = fx_in && fy_in && interior(ix, iy, w, h) ? 1.0f : 0.0f;
+          const float m_cc = cx_in && cy_in && interior(cx, cy, w, h) ? 1.0f : 0.0f;
+          const float m_fc = fx_in && cy_in && interior(ix, cy, w, h) ? 1.0f : 0.0f;
+          const float m_cf = cx_in && fy_in && interior(cx, iy, w, h) ? 1.0f : 0.0f;
+          const float m = dx * dy * m_ff + (1.0f - dx) * (1.0f - dy) * m_cc +
+                          dx * (1.0f - dy) * m_fc + (1.0f - dx) * dy * m_cf;
+          valid = m != 0.0f;
+          // Q15 weights of the floor taps; dx, dy in (0, 1].
+          const auto wx = static_cast<int32_t>(dx * 32768.0f + 0.5f);
+          const auto wy = static_cast<int32_t>(dy * 32768.0f + 0.5f);
+          const uint8_t* row_f = f.rgb + (fy_in ? 3 * static_cast<size_t>(iy) * static_cast<size_t>(w) : 0);
+          const uint8_t* row_c = f.rgb + (cy_in ? 3 * static_cast<size_t>(cy) * static_cast<size_t>(w) : 0);
+          for (int c = 0; c < 3; ++c) {
+            const auto tap = [&](bool in, const uint8_t* row, int32_t i) {
+              return in ? 2 * int32_t{row[3 * static_cast<size_t>(i) + static_cast<size_t>(c)]} - 255
+                        : 0;
+            };
+            const int32_t top = wx * tap(fx_in && fy_in, row_f, ix) +
+                                (kWeightOne - wx) * tap(cx_in && fy_in, row_f, cx);
+            const int32_t bot = wx * tap(fx_in && cy_in, row_c, ix) +
+                                (kWeightOne - wx) * tap(cx_in && cy_in, row_c, cx);
+            const int32_t top7 = (top + 128) >> 8, bot7 = (bot + 128) >> 8;  // Q7
+            const int32_t v = wy * top7 + (kWeightOne - wy) * bot7;            // Q22, < 2^30
+            i10[c] = (v + 2048) >> 12;                                         // Q10
+          }
+        }
+      }
+      all_valid = all_valid && valid;
+      const auto ad = [](int32_t u) { return static_cast<uint32_t>(u < 0 ? -u : u); };
+      a[static_cast<size_t>(l) * static_cast<size_t>(w) + static_cast<size_t>(x)] =
+          5u * ad(k10[0] - i10[0]) + 16u * ad(k10[1] - i10[1]) + 11u * ad(k10[2] - i10[2]);
+    }
+    mask[x] = all_valid ? 1 : 0;
+  }
+}
+
+// φ(r) = (1 − exp(−10·r²)) / r² (φ(0) = 10) in Q26 at r = i/4590, i.e. one entry per 2^15
+// cost units. With g = 1 − exp(−10Δ²) = Δ²·φ(Δ), g keeps full absolute precision near Δ = 0.
+void fill_phi_table(int32_t* table) {
+  for (int32_t i = 0; i < kExpEntries; ++i) {
+    const double r = static_cast<double>(i) / static_cast<double>(kExpEntries - 2);
+    const double phi = i == 0 ? 10.0 : -std::expm1(-10.0 * r * r) / (r * r);
+    table[i] = static_cast<int32_t>(std::floor(phi * 67108864.0 + 0.5));
+  }
+}
+
+// g(Δ) = 1 − exp(−10·Δ²) in Q30 for Δ = ds / denominator: Δ²·2^30 = ds² / 4590² exactly
+// (denominator = 4590·2^15), rounded; φ linearly interpolated from the table.
+inline uint64_t one_minus_exp_q30(const int32_t* table, uint32_t ds) {
+  const auto i = static_cast<size_t>(ds >> kExpStepBits);
+  const auto frac = static_cast<int64_t>(ds & ((1u << kExpStepBits) - 1));
+  const int64_t t0 = table[i], t1 = table[i + 1];
+  const auto phi = static_cast<uint64_t>(t0 + (((t1 - t0) * frac + (1 << (kExpStepBits - 1))) >> kExpStepBits));
+  constexpr uint64_t kSq = uint64_t{4590} * 4590;
+  const uint64_t d2 = (uint64_t{ds} * ds + kSq / 2) / kSq;  // Q30, <= 2^30
+  return (d2 * phi + (uint64_t{1} << 25)) >> 26;               // Q30
+}
+
+struct S8Layout {
+  int32_t* table;
+  uint8_t* key_ds;     // half resolution only
+  uint8_t* frames_ds;  // half resolution only: frames × plane × 3
+  uint32_t* ring;      // frames × 3 × N × w
+  uint8_t* mask;       // frames × 3 × w
+  uint32_t* cost;      // N × w (box-filtered row of one frame)
+  uint64_t* num;       // N × w
+  uint64_t* den;       // w
+  size_t bytes;
+};
+
+S8Layout s8_layout(const CostVolumeConfig& c, void* base) {
+  const size_t w = static_cast<size_t>(c.cv_width()), n = static_cast<size_t>(c.labels);
+  const size_t f = static_cast<size_t>(c.frames);
+  const bool half = c.resolution == CostVolumeResolution::kHalf;
+  Carve cv(base);
+  S8Layout s{};
+  s.table = cv.take<int32_t>(static_cast<size_t>(kExpEntries));
+  s.key_ds = half ? cv.take<uint8_t>(plane_of(c) * 3) : nullptr;
+  s.frames_ds = half ? cv.take<uint8_t>(f * plane_of(c) * 3) : nullptr;
+  s.ring = cv.take<uint32_t>(f * 3 * n * w);
+  s.mask = cv.take<uint8_t>(f * 3 * w);
+  s.cost = cv.take<uint32_t>(n * w);
+  s.num = cv.take<uint64_t>(n * w);
+  s.den = cv.take<uint64_t>(w);
+  s.bytes = cv.used();
+  return s;
+}
+
+size_t f32_frame_bytes(const CostVolumeConfig& c) { return align_up(12 * plane_of(c) * sizeof(float)); }
+
+struct F32Layout {
+  uint8_t* key_ds;
+  uint8_t* frame_ds;
+  float* key_chw;
+  float* frame_chw;
+  float* rho;
+  float* conf;
+  float* den;
+  void* frame_scratch;
+  size_t bytes;
+};
+
+F32Layout f32_layout(const CostVolumeConfig& c, void* base) {
+  const size_t plane = plane_of(c), n = static_cast<size_t>(c.labels);
+  const bool half = c.resolution == CostVolumeResolution::kHalf;
+  Carve cv(base);
+  F32Layout s{};
+  s.key_ds = half ? cv.take<uint8_t>(plane * 3) : nullptr;
+  s.frame_ds = half ? cv.take<uint8_t>(plane * 3) : nullptr;
+  s.key_chw = cv.take<float>(3 * plane);
+  s.frame_chw = cv.take<float>(3 * plane);
+  s.rho = cv.take<float>(n * plane);
+  s.conf = cv.take<float>(plane);
+  s.den = cv.take<float>(plane);
+  s.frame_scratch = cv.take<uint8_t>(f32_frame_bytes(c));
+  s.bytes = cv.used();
+  return s;
+}
+
+int8_t quantize_f32(float x, float scale, int32_t zp) {  // lib/kernels quantize_s8 rounding
+  const float v = x / scale;
+  float r = std::nearbyint(v);
+  const auto lo = static_cast<float>(-128 - zp), hi = static_cast<float>(127 - zp);
+  r = r < lo ? lo : (r > hi ? hi : r);
+  return static_cast<int8_t>(zp + static_cast<int32_t>(r));
+}
+
+}  // namespace
+
+// ---- configuration -----------------------------------------------------------------------
+
+Status validate_cost_volume_config(const CostVolumeConfig& c) {
+  if (c.labels < 2 || c.labels > kMaxCostVolumeLabels) return Status::kInvalidArgument;
+  if (c.frames < 1 || c.frames > kMaxCostVolumeFrames) return Status::kInvalidArgument;
+  if (c.band != CostVolumeBand::kFixed && c.band != CostVolumeBand::kNarrow) {
+    return Status::kInvalidArgument;
+  }
+  if (c.resolution == CostVolumeResolution::kHalf) {
+    if (c.width < 2 || c.height < 2 || (c.width % 2) != 0 || (c.height % 2) != 0) {
+      return Status::kInvalidArgument;
+    }
+  } else if (c.resolution != CostVolumeResolution::kFull || c.width < 1 || c.height < 1) {
+    return Status::kInvalidArgument;
+  }
+  if (c.width > 16384 || c.height > 16384) return Status::kInvalidArgument;
+  return Status::kOk;
+}
+
+float cost_volume_label_scale(const CostVolumeConfig& config, int32_t l) {
+  const bool fixed = config.band == CostVolumeBand::kFixed;
+  const double start = fixed ? 0.01 : 0.8, stop = fixed ? 2.5 : 1.2;
+  const int32_t n = config.labels;
+  if (l >= n - 1) return static_cast<float>(stop);
+  const double step = (stop - start) / static_cast<double>(n - 1);
+  return static_cast<float>(static_cast<double>(l) * step + start);
+}
+
+void cost_volume_frame_pose(const geometry::Se3& world_to_key, const geometry::Se3& world_to_frame,
+                            Eigen::Matrix3f* R, Eigen::Vector3f* t) {
+  const geometry::RelativePose rp =
+      geometry::to_relative_pose(geometry::relative_pose(world_to_key, world_to_frame));
+  *R = geometry::angle_axis_to_rotation_matrix(rp.r);
+  *t = rp.t;
+}
+
+Status downsample2_rgb_u8(const uint8_t* rgb, int32_t width, int32_t height, uint8_t* out) {
+  if (rgb == nullptr || out == nullptr || width < 2 || height < 2) return Status::kInvalidArgument;
+  const int32_t w2 = width / 2, h2 = height / 2;
+  const auto W = static_cast<size_t>(width);
+  for (int32_t y = 0; y < h2; ++y) {
+    const uint8_t* r0 = rgb + 3 * W * static_cast<size_t>(2 * y);
+    const uint8_t* r1 = r0 + 3 * W;
+    uint8_t* o = out + 3 * static_cast<size_t>(w2) * static_cast<size_t>(y);
+    for (int32_t x = 0; x < w2; ++x) {
+      for (size_t c = 0; c < 3; ++c) {
+        const size_t i = 6 * static_cast<size_t>(x) + c;
+        const uint32_t s = uint32_t{r0[i]} + r0[i + 3] + r1[i] + r1[i + 3];
+        o[3 * static_cast<size_t>(x) + c] = static_cast<uint8_t>((s + 2) >> 2);
+      }
+    }
+  }
+  return Status::kOk;
+}
+
+CostVolumeOps cost_volume_ops(const CostVolumeConfig& config, int32_t n) {
+  CostVolumeOps ops;
+  ops.label_pixels = int64_t{config.labels} * config.cv_width() * config.cv_height() * n;
+  // Per label-pixel and frame: projection 12, 4-tap sampling of 3 channels 12, weighted
+  // difference 3, separable 3x3 box 4, confidence term 2, aggregation 1 (docs/mapping.md).
+  ops.mac_equivalent = ops.label_pixels * 34;
+  return ops;
+}
+
+// ---- float32 reference -------------------------------------------------------------------
+
+Status cost_volume_labels_f32(const CostVolumeConfig& config, const float* base, float* Z) {
+  DEEPTAM_RETURN_IF_ERROR(validate_cost_volume_config(config));
+  const bool narrow = config.band == CostVolumeBand::kNarrow;
+  if (Z == nullptr || (narrow && base == nullptr)) return Status::kInvalidArgument;
+  const size_t plane = plane_of(config);
+  for (int32_t l = 0; l < config.labels; ++l) {
+    const float lambda = cost_volume_label_scale(config, l);
+    float* z = Z + static_cast<size_t>(l) * plane;
+    for (size_t p = 0; p < plane; ++p) z[p] = narrow ? base[p] * lambda : lambda;
+  }
+  return Status::kOk;
+}
+
+size_t cost_volume_frame_f32_scratch_bytes(const CostVolumeConfig& config) {
+  if (validate_cost_volume_config(config) != Status::kOk) return 0;
+  return f32_frame_bytes(config);
+}
+
+Status cost_volume_frame_f32(const CostVolumeConfig& config, const NormalizedIntrinsics& k,
+                             const float* key_chw, const float* frame_chw,
+                             const Eigen::Matrix3f& R, const Eigen::Vector3f& t, const float* base,
+                             float* rho, float* conf, void* scratch, size_t scratch_bytes) {
+  DEEPTAM_RETURN_IF_ERROR(check_pose_args(config, key_chw, frame_chw));
+  const bool narrow = config.band == CostVolumeBand::kNarrow;
+  if (rho == nullptr || conf == nullptr || scratch == nullptr || (narrow && base == nullptr)) {
+    return Status::kInvalidArgument;
+  }
+  if (!aligned(scratch)) return Status::kMisaligned;
+  if (scratch_bytes < f32_frame_bytes(config)) return Status::kInvalidArgument;
+  const int32_t w = config.cv_width(), h = config.cv_height(), n = config.labels;
+  const size_t plane = plane_of(config);
+  float* stacked = static_cast<float*>(scratch);  // [I_f R, G, B; M0]
+  float* warped = stacked + 4 * plane;
+  float* flow = warped + 4 * plane;
+  float* z = flow + 2 * plane;
+  float* a = z + plane;
+  std::memcpy(stacked, frame_chw, 3 * plane * sizeof(float));
+  for (int32_t y = 0; y < h; ++y) {
+    for (int32_t x = 0; x < w; ++x) {
+      const size_t p = static_cast<size_t>(y) * static_cast<size_t>(w) + static_cast<size_t>(x);
+      const float m0 = interior(x, y, w, h) ? 1.0f : 0.0f;
+      stacked[3 * plane + p] = m0;
+      conf[p] = m0;  // the mask M while the labels are swept
+    }
+  }
+  const float inv9 = 1.0f / 9.0f;
+  for (int32_t l = 0; l < n; ++l) {
+    const float lambda = cost_volume_label_scale(config, l);
+    for (size_t p = 0; p < plane; ++p) z[p] = narrow ? base[p] * lambda : lambda;
+    DEEPTAM_RETURN_IF_ERROR(geometry::depth_to_flow(z, w, h, k, R, t, true, false, flow));
+    DEEPTAM_RETURN_IF_ERROR(geometry::warp_bilinear(stacked, 4, w, h, flow, w, h, warped));
+    for (size_t p = 0; p < plane; ++p) {
+      a[p] = kWeightR * std::fabs(key_chw[p] - warped[p]) +
+             kWeightG * std::fabs(key_chw[plane + p] - warped[plane + p]) +
+             kWeightB * std::fabs(key_chw[2 * plane + p] - warped[2 * plane + p]);
+      if (warped[3 * plane + p] == 0.0f) conf[p] = 0.0f;
+    }
+    float* r = rho + static_cast<size_t>(l) * plane;
+    for (int32_t y = 0; y < h; ++y) {
+      for (int32_t x = 0; x < w; ++x) {
+        float s = 0.0f;
+        for (int32_t dy = -1; dy <= 1; ++dy) {
+          const int32_t yy = y + dy;
+          if (yy < 0 || yy >= h) continue;
+          for (int32_t dx = -1; dx <= 1; ++dx) {
+            const int32_t xx = x + dx;
+            if (xx < 0 || xx >= w) continue;
+            s += a[static_cast<size_t>(yy) * static_cast<size_t>(w) + static_cast<size_t>(xx)];
+          }
+        }
+        r[static_cast<size_t>(y) * static_cast<size_t>(w) + static_cast<size_t>(x)] = s * inv9;
+      }
+    }
+  }
+  const auto nm1 = static_cast<float>(n - 1);
+  for (size_t p = 0; p < plane; ++p) {
+    float best = rho[p];
+    for (int32_t l = 1; l < n; ++l) best = std::fmin(best, rho[static_cast<size_t>(l) * plane + p]);
+    float sum = 0.0f;
+    for (int32_t l = 0; l < n; ++l) {
+      const float d = rho[static_cast<size_t>(l) * plane + p] - best;
+      sum += std::exp(-kConfidenceAlpha * (d * d));
+    }
+    conf[p] = conf[p] * (1.0f - (sum - 1.0f) / nm1);
+  }
+  return Status::kOk;
+}
+
+Status cost_volume_clear_f32(const CostVolumeConfig& config, float* num, float* den) {
+  DEEPTAM_RETURN_IF_ERROR(validate_cost_volume_config(config));
+  if (num == nullptr || den == nullptr) return Status::kInvalidArgument;
+  const size_t plane = plane_of(config);
+  std::memset(num, 0, static_cast<size_t>(config.labels) * plane * sizeof(float));
+  std::memset(den, 0, plane * sizeof(float));
+  return Status::kOk;
+}
+
+Status cost_volume_accumulate_f32(const CostVolumeConfig& config, const float* rho,
+                                  const float* conf, float* num, float* den) {
+  DEEPTAM_RETURN_IF_ERROR(validate_cost_volume_config(config));
+  if (rho == nullptr || conf == nullptr || num == nullptr || den == nullptr) {
+    return Status::kInvalidArgument;
+  }
+  const size_t plane = plane_of(config);
+  for (int32_t l = 0; l < config.labels; ++l) {
+    const size_t o = static_cast<size_t>(l) * plane;
+    for (size_t p = 0; p < plane; ++p) num[o + p] += conf[p] * rho[o + p];
+  }
+  for (size_t p = 0; p < plane; ++p) den[p] += conf[p];
+  return Status::kOk;
+}
+
+Status cost_volume_finish_f32(const CostVolumeConfig& config, const float* num, const float* den,
+                              float* C) {
+  DEEPTAM_RETURN_IF_ERROR(validate_cost_volume_config(config));
+  if (num == nullptr || den == nullptr || C == nullptr) return Status::kInvalidArgument;
+  const size_t plane = plane_of(config);
+  for (int32_t l = 0; l < config.labels; ++l) {
+    const size_t o = static_cast<size_t>(l) * plane;
+    for (size_t p = 0; p < plane; ++p) {
+      const float v = num[o + p] / den[p];
+      C[o + p] = std::isfinite(v) ? v : 0.0f;
+    }
+  }
+  return Status::kOk;
+}
+
+size_t cost_volume_f32_scratch_bytes(const CostVolumeConfig& config) {
+  if (validate_cost_volume_config(config) != Status::kOk) return 0;
+  return f32_layout(config, nullptr).bytes;
+}
+
+Status cost_volume_f32(const CostVolumeConfig& config, const NormalizedIntrinsics& k,
+                       const uint8_t* key_rgb, const CostVolumeFrame* frames, int32_t n,
+                       const float* base, float* C, float* Z, void* scratch, size_t scratch_bytes) {
+  DEEPTAM_RETURN_IF_ERROR(check_pose_args(config, key_rgb, frames));
+  if (n < 1 || n > config.frames || C == nullptr || scratch == nullptr) {
+    return Status::kInvalidArgument;
+  }
+  if (config.band == CostVolumeBand::kNarrow && base == nullptr) return Status::kInvalidArgument;
+  if (!aligned(scratch)) return Status::kMisaligned;
+  const F32Layout s = f32_layout(config, scratch);
+  if (scratch_bytes < s.bytes) return Status::kInvalidArgument;
+  for (int32_t i = 0; i < n; ++i) {
+    if (frames[i].rgb == nullptr) return Status::kInvalidArgument;
+  }
+  const bool half = config.resolution == CostVolumeResolution::kHalf;
+  const int32_t w = config.cv_width(), h = config.cv_height();
+  const uint8_t* key = key_rgb;
+  if (half) {
+    DEEPTAM_RETURN_IF_ERROR(downsample2_rgb_u8(key_rgb, config.width, config.height, s.key_ds));
+    key = s.key_ds;
+  }
+  DEEPTAM_RETURN_IF_ERROR(geometry::decimate_rgb_u8(key, w, h, 0, s.key_chw));
+  DEEPTAM_RETURN_IF_ERROR(cost_volume_clear_f32(config, C, s.den));
+  for (int32_t i = 0; i < n; ++i) {
+    const uint8_t* img = frames[i].rgb;
+    if (half) {
+      DEEPTAM_RETURN_IF_ERROR(downsample2_rgb_u8(img, config.width, config.height, s.frame_ds));
+      img = s.frame_ds;
+    }
+    DEEPTAM_RETURN_IF_ERROR(geometry::decimate_rgb_u8(img, w, h, 0, s.frame_chw));
+    DEEPTAM_RETURN_IF_ERROR(cost_volume_frame_f32(config, k, s.key_chw, s.frame_chw, frames[i].R,
+                                                  frames[i].t, base, s.rho, s.conf,
+                                                  s.frame_scratch, f32_frame_bytes(config)));
+    DEEPTAM_RETURN_IF_ERROR(cost_volume_accumulate_f32(config, s.rho, s.conf, C, s.den));
+  }
+  DEEPTAM_RETURN_IF_ERROR(cost_volume_finish_f32(config, C, s.den, C));
+  if (Z != nullptr) DEEPTAM_RETURN_IF_ERROR(cost_volume_labels_f32(config, base, Z));
+  return Status::kOk;
+}
+
+// ---- fixed-point fast path ---------------------------------------------------------------
+
+Status cost_volume_prepare_s8(const CostVolumeConfig& config, const QuantParams& quant,
+                              int32_t channels, int32_t cost_channel, bool write_rgb,
+                              CostVolumeQuant* out) {
+  DEEPTAM_RETURN_IF_ERROR(validate_cost_volume_config(config));
+  if (out == nullptr || quant.scale == nullptr || quant.zero_point == nullptr) {
+    return Status::kInvalidArgument;
+  }
+  if (cost_channel < 0 || cost_channel + config.labels > channels ||
+      (write_rgb && cost_channel < 3)) {
+    return Status::kInvalidArgument;
+  }
+  if (quant.count != 1 && !(quant.count == channels && quant.axis == 3)) {
+    return Status::kInvalidArgument;
+  }
+  const auto at = [&](int32_t c, float* s, int32_t* zp) {
+    const int32_t i = quant.count == 1 ? 0 : c;
+    *s = quant.scale[i];
+    *zp = quant.zero_point[i];
+    return *s > 0.0f && std::isfinite(*s) && *zp >= -128 && *zp <= 127;
+  };
+  CostVolumeQuant q;
+  q.labels = config.labels;
+  q.channels = channels;
+  q.cost_channel = cost_channel;
+  q.write_rgb = write_rgb;
+  if (write_rgb) {
+    for (int32_t c = 0; c < 3; ++c) {
+      float s;
+      int32_t zp;
+      if (!at(c, &s, &zp)) return Status::kInvalidArgument;
+      for (int32_t v = 0; v < 256; ++v) {
+        q.rgb_lut[c][v] = quantize_f32(geometry::u8_to_unit(static_cast<uint8_t>(v)), s, zp);
+      }
+    }
+  }
+  for (int32_t l = 0; l < config.labels; ++l) {
+    float s;
+    int32_t zp;
+    if (!at(cost_channel + l, &s, &zp)) return Status::kInvalidArgument;
+    // M = 1 / (denominator · s) = mult · 2^(shift − 31), docs/quantization.md's derivation.
+    const double m = 1.0 / (static_cast<double>(kCostVolumeCostDenominator) * double{s});
+    int e = 0;
+    const double f = std::frexp(m, &e);
+    auto mult = static_cast<int64_t>(std::llround(f * 2147483648.0));
+    if (mult == (int64_t{1} << 31)) {
+      mult = int64_t{1} << 30;
+      ++e;
+    }
+    if (e > kRequantMaxShift) return Status::kInvalidArgument;
+    if (e < kRequantMinShift) {
+      mult = 0;
+      e = 0;
+    }
+    q.mult[l] = static_cast<int32_t>(mult);
+    q.shift[l] = e;
+    q.zero_point[l] = zp;
+  }
+  *out = q;
+  return Status::kOk;
+}
+
+size_t cost_volume_scratch_bytes(const CostVolumeConfig& config) {
+  if (validate_cost_volume_config(config) != Status::kOk) return 0;
+  return s8_layout(config, nullptr).bytes;
+}
+
+Status cost_volume_s8(const CostVolumeConfig& config, const CostVolumeQuant& q,
+                      const NormalizedIntrinsics& k, const uint8_t* key_rgb,
+                      const CostVolumeFrame* frames, int32_t n, const float* base,
+                      const TensorView& out, void* scratch, size_t scratch_bytes) {
+  DEEPTAM_RETURN_IF_ERROR(check_pose_args(config, key_rgb, frames));
+  const int32_t w = config.cv_width(), h = config.cv_height(), nl = config.labels;
+  if (n < 1 || n > config.frames || scratch == nullptr || q.labels != nl) {
+    return Status::kInvalidArgument;
+  }
+  if (config.band == CostVolumeBand::kNarrow && base == nullptr) return Status::kInvalidArgument;
+  if (out.data == nullptr || out.dtype != DType::kS8 || out.n != 1 || out.h != h || out.w != w ||
+      out.c != q.channels || out.pixel_stride < out.c) {
+    return Status::kInvalidArgument;
+  }
+  for (int32_t i = 0; i < n; ++i) {
+    if (frames[i].rgb == nullptr) return Status::kInvalidArgument;
+  }
+  if (!aligned(scratch)) return Status::kMisaligned;
+  const S8Layout s = s8_layout(config, scratch);
+  if (scratch_bytes < s.bytes) return Status::kInvalidArgument;
+
+  const bool half = config.resolution == CostVolumeResolution::kHalf;
+  const size_t plane = plane_of(config), W = static_cast<size_t>(w);
+  const size_t ring_frame = 3 * static_cast<size_t>(nl) * W;
+  fill_phi_table(s.table);
+  const uint8_t* key = key_rgb;
+  if (half) {
+    DEEPTAM_RETURN_IF_ERROR(downsample2_rgb_u8(key_rgb, config.width, config.height, s.key_ds));
+    key = s.key_ds;
+  }
+  FrameState fs[kMaxCostVolumeFrames];
+  for (int32_t i = 0; i < n; ++i) {
+    fs[i].rgb = frames[i].rgb;
+    if (half) {
+      uint8_t* dst = s.frames_ds + static_cast<size_t>(i) * plane * 3;
+      DEEPTAM_RETURN_IF_ERROR(downsample2_rgb_u8(frames[i].rgb, config.width, config.height, dst));
+      fs[i].rgb = dst;
+    }
+    fs[i].R = frames[i].R;
+    fs[i].t = frames[i].t;
+  }
+  float lambda[kMaxCostVolumeLabels];
+  for (int32_t l = 0; l < nl; ++l) lambda[l] = cost_volume_label_scale(config, l);
+  const PinholeCamera cam = PinholeCamera::from_normalized(k, w, h);
+  const auto row_a = [&](int32_t i, int32_t y) {
+    return s.ring + static_cast<size_t>(i) * ring_frame +
+           static_cast<size_t>(y % 3) * static_cast<size_t>(nl) * W;
+  };
+  const auto row_m = [&](int32_t i, int32_t y) {
+    return s.mask + (static_cast<size_t>(i) * 3 + static_cast<size_t>(y % 3)) * W;
+  };
+  for (int32_t i = 0; i < n; ++i) {
+    sample_row(config, cam, key, fs[i], base, lambda, 0, row_a(i, 0), row_m(i, 0));
+  }
+  const auto nm1 = static_cast<uint64_t>(nl - 1);
+  for (int32_t y = 0; y < h; ++y) {
+    std::memset(s.num, 0, static_cast<size_t>(nl) * W * sizeof(uint64_t));
+    std::memset(s.den, 0, W * sizeof(uint64_t));
+    for (int32_t i = 0; i < n; ++i) {
+      if (y + 1 < h) {
+        sample_row(config, cam, key, fs[i], base, lambda, y + 1, row_a(i, y + 1), row_m(i, y + 1));
+      }
+      // 3×3 box sum with zero padding: S = Σ rows Σ columns A (exact, < 2^28).
+      const uint32_t* r0 = y > 0 ? row_a(i, y - 1) : nullptr;
+      const uint32_t* r1 = row_a(i, y);
+      const uint32_t* r2 = y + 1 < h ? row_a(i, y + 1) : nullptr;
+      for (int32_t l = 0; l < nl; ++l) {
+        const size_t o = static_cast<size_t>(l) * W;
+        uint32_t* c = s.cost + o;
+        for (size_t x = 0; x < W; ++x) {
+          c[x] = r1[o + x] + (r0 != nullptr ? r0[o + x] : 0u) + (r2 != nullptr ? r2[o + x] : 0u);
+        }
+        uint32_t prev = 0;
+        for (size_t x = 0; x < W; ++x) {
+          const uint32_t cur = c[x];
+          const uint32_t next = x + 1 < W ? c[x + 1] : 0u;
+          c[x] = prev + cur + next;
+          prev = cur;
+        }
+      }
+      // Confidence (Q30) and the aggregation sums (exact in uint64: < 16 · 2^30 · 2^27.2).
+      const uint8_t* m = row_m(i, y);
+      for (size_t x = 0; x < W; ++x) {
+        if (m[x] == 0) continue;  // conf = 0: adds nothing
+        uint32_t best = s.cost[x];
+        for (int32_t l = 1; l < nl; ++l) {
+          const uint32_t v = s.cost[static_cast<size_t>(l) * W + x];
+          best = v < best ? v : best;
+        }
+        // conf = (Σ_l g_l) / (N − 1): the minimum's own term g(0) = 0 is the "− 1".
+        uint64_t g = 0;
+        for (int32_t l = 0; l < nl; ++l) {
+          g += one_minus_exp_q30(s.table, s.cost[static_cast<size_t>(l) * W + x] - best);
+        }
+        const uint64_t conf = (g + nm1 / 2) / nm1;  // Q30, < 2^30
+        if (conf == 0) continue;
+        s.den[x] += conf;
+        for (int32_t l = 0; l < nl; ++l) {
+          const size_t o = static_cast<size_t>(l) * W + x;
+          s.num[o] += conf * s.cost[o];
+        }
+      }
+    }
+    // Quantize the row into the network input: S̄ = round(num / den) (< 2^28), then the
+    // normative requantization with M = 1/(denominator · s_l).
+    for (size_t x = 0; x < W; ++x) {
+      int8_t* px = out.pixel<int8_t>(0, y, static_cast<int32_t>(x));
+      if (q.write_rgb) {
+        const uint8_t* kp = key + 3 * (static_cast<size_t>(y) * W + x);
+        px[0] = q.rgb_lut[0][kp[0]];
+        px[1] = q.rgb_lut[1][kp[1]];
+        px[2] = q.rgb_lut[2][kp[2]];
+      }
+      int8_t* pc = px + q.cost_channel;
+      const uint64_t d = s.den[x];
+      if (d == 0) {
+        for (int32_t l = 0; l < nl; ++l) pc[l] = static_cast<int8_t>(q.zero_point[l]);
+        continue;
+      }
+      for (int32_t l = 0; l < nl; ++l) {
+        const uint64_t v = (s.num[static_cast<size_t>(l) * W + x] + d / 2) / d;
+        pc[l] = requant_s8(static_cast<int32_t>(v), q.mult[l], q.shift[l], q.zero_point[l], -128, 127);
+      }
+    }
+  }
+  return Status::kOk;
+}
+
+}  // namespace mapping
+}  // namespace deeptam

@@ -1,0 +1,103 @@
+// Playback of recorded RGB-D sequences as a FrameSource: the TUM RGB-D layout (rgb.txt,
+// depth.txt, optional associations.txt and groundtruth.txt, intrinsics.txt) and the native
+// 7-Scenes layout (frames/frame-NNNNNN.color.{png,jpg}, .depth.png, .pose.txt,
+// camera-intrinsics.txt). docs/datasets.md describes both and their conventions.
+#ifndef DEEPTAM_PORTS_CAPTURE_DATASET_DATASET_SOURCE_H_
+#define DEEPTAM_PORTS_CAPTURE_DATASET_DATASET_SOURCE_H_
+
+#include <cstdint>
+#include <string>
+
+#include <Eigen/Geometry>
+
+#include "deeptam/status.h"
+#include "ports/capture/dataset/trajectory.h"
+#include "ports/capture/frame_source.h"
+#include "ports/capture/synthetic/heap_array.h"
+
+namespace deeptam {
+namespace capture {
+namespace dataset {
+
+enum class Layout : uint8_t {
+  kAuto,         ///< TUM when rgb.txt or associations.txt exists, else 7-Scenes
+  kTum,          ///< rgb.txt / depth.txt / associations.txt / groundtruth.txt / intrinsics.txt
+  kSevenScenes,  ///< frames/frame-NNNNNN.{color.png|color.jpg, depth.png, pose.txt}
+};
+
+/// "auto", "tum", "7scenes". Returns false for another name.
+bool parse_layout(const std::string& name, Layout* out);
+const char* layout_name(Layout layout);
+
+/// An inclusive range of frame indices (0-based, in rgb.txt / frame-number order).
+struct FrameRange {
+  int64_t first = 0;
+  int64_t last = -1;  ///< -1: to the end of the sequence
+};
+
+/// Parses "A:B" (inclusive, A <= B), "A:" (to the end) or "" (everything).
+bool parse_frame_range(const std::string& text, FrameRange* out, std::string* error);
+
+struct DatasetOptions {
+  Layout layout = Layout::kAuto;
+  FrameRange range;
+  /// Explicit calibration (`--intrinsics FILE`: fx fy cx cy width height [k1 k2 p1 p2 k3]).
+  /// Required when the folder has no intrinsics.txt / camera-intrinsics.txt; overrides them
+  /// otherwise.
+  std::string intrinsics_file;
+  /// Depth factor used with intrinsics_file. 0: the layout's (TUM 5000, 7-Scenes 1000).
+  double depth_factor = 0;
+  /// Timestamp association limit for rgb-depth and rgb-groundtruth (TUM default 0.02 s).
+  double max_difference = kTumMaxDifference;
+};
+
+/// One frame of the sequence index (setup-time table).
+struct FrameEntry {
+  double timestamp = 0;
+  std::string rgb_path;    ///< absolute or relative to the working directory
+  std::string depth_path;  ///< empty: no depth for this frame
+  double depth_timestamp = 0;
+  bool has_pose = false;
+  Eigen::Isometry3d T_c2w = Eigen::Isometry3d::Identity();
+};
+
+class DatasetSource final : public FrameSource {
+ public:
+  /// Parses the folder's index files and calibration and decodes the first frame of the range
+  /// to learn the image size. Allocates. kInvalidArgument with last_error() = "file:line: what"
+  /// for malformed files, a missing calibration or an out-of-range frame range.
+  Status open(const std::string& dir, const DatasetOptions& options);
+
+  const SourceInfo& info() const override { return info_; }
+  Status next(Frame* frame) override;
+  Status rewind() override;
+  const char* last_error() const override { return error_.c_str(); }
+
+  /// Random access within the range: frame `index` (a Frame::index value).
+  Status read(int64_t index, Frame* frame);
+
+  Layout layout() const { return layout_; }
+  /// Frames in the whole sequence (before the range is applied).
+  size_t sequence_size() const { return entries_.size(); }
+  /// The index entry of frame `index` (0 <= index < sequence_size()).
+  const FrameEntry& entry(size_t index) const { return entries_[index]; }
+
+ private:
+  Status open_tum(const std::string& dir, const DatasetOptions& o);
+  Status open_7scenes(const std::string& dir, const DatasetOptions& o);
+  Status fail(Status s, std::string message);
+
+  Layout layout_ = Layout::kAuto;
+  SourceInfo info_;
+  List<FrameEntry> entries_;
+  int64_t first_ = 0, last_ = -1, cursor_ = 0;
+  synthetic::HeapArray<uint8_t> rgb_scratch_;
+  synthetic::HeapArray<uint16_t> depth_scratch_;
+  std::string error_;
+};
+
+}  // namespace dataset
+}  // namespace capture
+}  // namespace deeptam
+
+#endif  // DEEPTAM_PORTS_CAPTURE_DATASET_DATASET_SOURCE_H_

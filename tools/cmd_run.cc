@@ -1,0 +1,348 @@
+// deeptam run: track a recorded sequence (TUM RGB-D or 7-Scenes layout).
+//
+//   deeptam run --sequence DIR [--frames A:B] --model DIR --tracking-only [--isa NAME] --out OUT
+//
+// --tracking-only: keyframes take their depth from the sequence (the paper's isolated tracking
+// evaluation, ARCHITECTURE.md §6.3/§6.5); the initial pose is the ground truth of the first
+// frame when the sequence has one (identity otherwise). --model DIR holds tracking1.dtq,
+// tracking2.dtq and tracking3.dtq (as `deeptam convert --arch tracking` / `deeptam quantize`
+// write them). Without --model, --random-width W builds float graphs with random weights (a
+// plumbing check only). Writes OUT/trajectory.txt (TUM: timestamp tx ty tz qx qy qz qw,
+// camera-to-world, one line per input frame) and OUT/summary.json.
+#include <CLI/CLI.hpp>
+
+#include <sys/stat.h>
+
+#include <chrono>
+#include <cmath>
+#include <cstdint>
+#include <cstdio>
+#include <cstdlib>
+#include <memory>
+#include <string>
+#include <vector>
+
+#include "deeptam/dispatch.h"
+#include "deeptam/geometry/resample.h"
+#include "deeptam/tracking/tracker.h"
+#include "ports/capture/dataset/dataset_source.h"
+#include "ports/capture/dataset/trajectory.h"
+#include "quant/deeptam_graphs.h"
+#include "tools/commands.h"
+#include "tools/mapped_file.h"
+
+namespace deeptam {
+namespace tools {
+namespace {
+
+struct RunOptions {
+  std::string sequence, frames, model, out, isa, intrinsics, layout = "auto";
+  double depth_factor = 0;
+  bool tracking_only = false;
+  double random_width = 0;
+  int iterations = 1;
+  bool quiet = false;
+};
+
+struct AlignedFree {
+  void operator()(void* p) const { std::free(p); }
+};
+template <typename T>
+std::unique_ptr<T, AlignedFree> aligned_array(size_t n) {
+  const size_t bytes = (n * sizeof(T) + 63) / 64 * 64;
+  return std::unique_ptr<T, AlignedFree>(static_cast<T*>(std::aligned_alloc(64, bytes)));
+}
+
+using Clock = std::chrono::steady_clock;
+double ms_since(Clock::time_point t0) {
+  return std::chrono::duration<double, std::milli>(Clock::now() - t0).count();
+}
+
+std::string json_str(const std::string& s) {
+  std::string o = "\"";
+  for (char c : s) {
+    if (c == '"' || c == '\\') o += '\\';
+    o += c;
+  }
+  return o + "\"";
+}
+
+std::string num(double v) {
+  if (!std::isfinite(v)) return "null";
+  char b[40];
+  std::snprintf(b, sizeof b, "%.6g", v);
+  return b;
+}
+
+int fail(const char* what, const std::string& msg) {
+  std::fprintf(stderr, "deeptam run: %s: %s\n", what, msg.c_str());
+  return 1;
+}
+
+int run_sequence(const RunOptions& o) {
+  if (!o.tracking_only) {
+    return fail("mode", "only --tracking-only is implemented so far (keyframe depth from the "
+                        "sequence); the mapping-based keyframe depth comes with lib/system");
+  }
+  // ---- models ----
+  ModelView models[tracking::kNumLevels];
+  MappedFile files[tracking::kNumLevels];
+  quant::ModelBlob blobs[tracking::kNumLevels];
+  std::string model_desc;
+  for (int l = 0; l < tracking::kNumLevels; ++l) {
+    const std::string arch = "tracking" + std::to_string(l + 1);
+    std::string error;
+    const void* data = nullptr;
+    size_t size = 0;
+    if (!o.model.empty()) {
+      const std::string path = o.model + "/" + arch + ".dtq";
+      if (files[l].open(path, &error) != Status::kOk) return fail("model", error);
+      data = files[l].data();
+      size = files[l].size();
+      model_desc = o.model;
+    } else if (o.random_width > 0) {
+      quant::NetConfig cfg;
+      cfg.arch = arch;
+      cfg.width = o.random_width;
+      quant::DtqWriter w;
+      if (quant::build_network(cfg, quant::random_weights(1), &w, &error) != Status::kOk ||
+          blobs[l].assign(w, &error) != Status::kOk) {
+        return fail("random model", error);
+      }
+      data = blobs[l].data();
+      size = blobs[l].size();
+      model_desc = "random float32 weights, width " + num(o.random_width);
+    } else {
+      return fail("model", "give --model DIR (tracking1.dtq, tracking2.dtq, tracking3.dtq) or "
+                           "--random-width W");
+    }
+    ErrorInfo err;
+    if (ModelView::parse(data, size, &models[l], &err) != Status::kOk) {
+      return fail(arch.c_str(), err.message());
+    }
+  }
+  // ---- engine options ----
+  tracking::TrackerOptions topt;
+  topt.iterations = o.iterations;
+  char why[256] = {0};
+  if (isa_options_from_env(&topt.engine, why, sizeof why) != Status::kOk) {
+    return fail("DEEPTAM_ISA", why);
+  }
+  if (!o.isa.empty()) {
+    Isa isa;
+    if (!parse_isa(o.isa.c_str(), &isa)) return fail("--isa", "unknown path '" + o.isa + "'");
+    topt.engine.force_isa = true;
+    topt.engine.forced = isa;
+  }
+  const KernelTable& kernels = default_kernels();
+  size_t arena_bytes = 0;
+  ErrorInfo err;
+  if (tracking::Tracker::required_arena_bytes(models, kernels, kernels.runnable, topt,
+                                              &arena_bytes, &err) != Status::kOk) {
+    return fail("model", err.message());
+  }
+  auto arena = aligned_array<uint8_t>(arena_bytes);
+  tracking::Tracker tracker;
+  if (tracker.init(models, kernels, ByteSpan{arena.get(), arena_bytes}, topt) != Status::kOk) {
+    return fail("tracker", tracker.last_error().message());
+  }
+  // ---- sequence ----
+  capture::dataset::DatasetOptions dopt;
+  std::string error;
+  if (!capture::dataset::parse_frame_range(o.frames, &dopt.range, &error)) {
+    return fail("--frames", error);
+  }
+  if (!capture::dataset::parse_layout(o.layout, &dopt.layout)) {
+    return fail("--layout", "unknown layout '" + o.layout + "' (auto, tum, 7scenes)");
+  }
+  dopt.intrinsics_file = o.intrinsics;
+  dopt.depth_factor = o.depth_factor;
+  capture::dataset::DatasetSource src;
+  if (src.open(o.sequence, dopt) != Status::kOk) return fail("sequence", src.last_error());
+  const capture::SourceInfo& info = src.info();
+  const capture::Calibration& c = info.calibration;
+  geometry::CameraCalibration cam;
+  cam.fx = c.fx;
+  cam.fy = c.fy;
+  cam.cx = c.cx;
+  cam.cy = c.cy;
+  cam.width = c.width;
+  cam.height = c.height;
+  if (c.num_distortion > 0) {
+    cam.has_distortion = true;
+    cam.k1 = c.distortion[0];
+    cam.k2 = c.distortion[1];
+    cam.p1 = c.distortion[2];
+    cam.p2 = c.distortion[3];
+    cam.k3 = c.distortion[4];
+  }
+  geometry::ResamplePlan plan;
+  const int W = topt.width, H = topt.height;
+  if (geometry::plan_canonical_resample(cam, topt.intrinsics, W, H, &plan) != Status::kOk) {
+    return fail("calibration", "cannot map the camera to the canonical intrinsics");
+  }
+  if (plan.needs_padding) {
+    std::fprintf(stderr, "deeptam run: warning: the canonical crop leaves the image; the border "
+                         "is padded (grey / invalid depth)\n");
+  }
+  auto src_rgb = aligned_array<uint8_t>(info.rgb_bytes());
+  auto src_depth = aligned_array<float>(info.depth_elements());
+  const size_t P = static_cast<size_t>(W) * static_cast<size_t>(H);
+  std::vector<uint8_t> rgb(P * 3);
+  std::vector<float> depth(P), inv_depth(P);
+  // Resampler scratch: 8-byte aligned.
+  std::vector<uint64_t> rgb_scratch64(geometry::resample_rgb_scratch_bytes(plan) / 8 + 1);
+  std::vector<uint64_t> rs_depth_scratch(geometry::resample_depth_scratch_bytes(plan) / 8 + 1);
+  void* rgb_scratch = rgb_scratch64.data();
+  const size_t rgb_scratch_bytes = rgb_scratch64.size() * 8;
+
+  ::mkdir(o.out.c_str(), 0755);
+  tracking::SequenceTracker seq;
+  tracking::SequenceOptions sopt;
+  bool init_pose_set = false;
+  if (seq.init(&tracker, sopt) != Status::kOk) return fail("tracker", "sequence init failed");
+
+  std::vector<capture::dataset::StampedPose> trajectory;
+  int64_t frames = 0, tracked = 0, failures = 0, skipped_kf = 0;
+  double t_read = 0, t_resample = 0, t_track = 0;
+  double quality_sum = 0;
+  const Clock::time_point t_start = Clock::now();
+  capture::Frame frame;
+  frame.rgb = src_rgb.get();
+  frame.rgb_capacity = info.rgb_bytes();
+  frame.depth_m = src_depth.get();
+  frame.depth_capacity = info.depth_elements();
+  const int64_t total = info.frame_count;
+  for (;;) {
+    Clock::time_point t0 = Clock::now();
+    if (src.next(&frame) != Status::kOk) return fail("sequence", src.last_error());
+    if (frame.end_of_stream) break;
+    t_read += ms_since(t0);
+    t0 = Clock::now();
+    if (geometry::resample_rgb_u8(plan, frame.rgb, static_cast<size_t>(frame.width) * 3,
+                                  rgb.data(), rgb_scratch, rgb_scratch_bytes) != Status::kOk) {
+      return fail("resample", "rgb resampling failed");
+    }
+    const float* key_depth = nullptr;
+    if (frame.has_depth) {
+      if (geometry::resample_depth(plan, frame.depth_m, depth.data(), rs_depth_scratch.data(),
+                                   rs_depth_scratch.size() * 8) != Status::kOk) {
+        return fail("resample", "depth resampling failed");
+      }
+      geometry::depth_to_inverse(depth.data(), P, inv_depth.data());
+      key_depth = inv_depth.data();
+    }
+    t_resample += ms_since(t0);
+    if (!seq.initialised() && !init_pose_set && frame.has_pose) {
+      // The trajectory starts in the ground-truth frame (the reference example's init_pose).
+      sopt.init_pose.R = frame.T_w2c.linear();
+      sopt.init_pose.t = frame.T_w2c.translation();
+      if (seq.init(&tracker, sopt) != Status::kOk) return fail("tracker", "init failed");
+      init_pose_set = true;
+    }
+    t0 = Clock::now();
+    tracking::FrameResult fr;
+    const geometry::ImageRef im{rgb.data(), geometry::ImageFormat::kRgbU8Hwc, W, H};
+    if (seq.feed_frame(im, key_depth, &fr) != Status::kOk) {
+      return fail("track", tracker.last_error().message());
+    }
+    t_track += ms_since(t0);
+    ++frames;
+    if (fr.tracked) {
+      ++tracked;
+      quality_sum += fr.track.quality;
+      if (fr.track.failed) ++failures;
+    }
+    if (fr.keyframe_skipped_no_depth) ++skipped_kf;
+    capture::dataset::StampedPose sp;
+    sp.t = frame.timestamp;
+    const geometry::Se3 c2w = fr.world_to_camera.inverse();
+    sp.p = c2w.t;
+    sp.q = Eigen::Quaterniond(c2w.R).normalized();
+    trajectory.push_back(sp);
+    if (!o.quiet) {
+      const double el = ms_since(t_start) / 1000.0;
+      std::fprintf(stderr, "\rframe %lld/%lld  %.1f fps  keyframes %d  failures %lld  q %.3f   ",
+                   static_cast<long long>(frames), static_cast<long long>(total),
+                   el > 0 ? static_cast<double>(frames) / el : 0.0, seq.keyframes(),
+                   static_cast<long long>(failures), fr.tracked ? fr.track.quality : 1.0);
+    }
+  }
+  if (!o.quiet) std::fprintf(stderr, "\n");
+  const double wall_s = ms_since(t_start) / 1000.0;
+  if (capture::dataset::write_tum_trajectory(o.out + "/trajectory.txt", trajectory.data(),
+                                             trajectory.size(), &error) != Status::kOk) {
+    return fail("output", error);
+  }
+  const double n = frames > 0 ? static_cast<double>(frames) : 1.0;
+  std::string kn;
+  for (int l = 1; l <= tracking::kNumLevels; ++l) {
+    const Engine* e = tracker.engine(l);
+    kn += (l > 1 ? ", " : "") + json_str(e != nullptr && e->num_ops() > 0 ? e->kernel_name(0) : "");
+  }
+  std::string js = "{\n";
+  js += "  \"sequence\": " + json_str(o.sequence) + ",\n";
+  js += "  \"frames_range\": " + json_str(o.frames) + ",\n";
+  js += "  \"mode\": \"tracking-only\",\n";
+  js += "  \"model\": " + json_str(model_desc) + ",\n";
+  js += "  \"frames\": " + std::to_string(frames) + ",\n";
+  js += "  \"tracked\": " + std::to_string(tracked) + ",\n";
+  js += "  \"keyframes\": " + std::to_string(seq.keyframes()) + ",\n";
+  js += "  \"keyframes_skipped_no_depth\": " + std::to_string(skipped_kf) + ",\n";
+  js += "  \"failures_flagged\": " + std::to_string(failures) + ",\n";
+  js += "  \"mean_quality\": " + num(tracked > 0 ? quality_sum / static_cast<double>(tracked) : 0) +
+        ",\n";
+  js += "  \"fps\": " + num(wall_s > 0 ? static_cast<double>(frames) / wall_s : 0) + ",\n";
+  js += "  \"ms_per_frame\": {\"read\": " + num(t_read / n) + ", \"resample\": " +
+        num(t_resample / n) + ", \"track\": " + num(t_track / n) + ", \"total\": " +
+        num(wall_s * 1000.0 / n) + "},\n";
+  js += "  \"arena_bytes\": " + std::to_string(arena_bytes) + ",\n";
+  js += "  \"iterations\": " + std::to_string(o.iterations) + ",\n";
+  js += "  \"first_op_kernels\": [" + kn + "]\n";
+  js += "}\n";
+  FILE* f = std::fopen((o.out + "/summary.json").c_str(), "w");
+  if (f == nullptr || std::fputs(js.c_str(), f) < 0) {
+    if (f != nullptr) std::fclose(f);
+    return fail("output", "cannot write " + o.out + "/summary.json");
+  }
+  std::fclose(f);
+  std::printf("%lld frames, %d keyframes, %lld flagged failures, %.1f fps; wrote %s/trajectory.txt "
+              "and summary.json\n",
+              static_cast<long long>(frames), seq.keyframes(), static_cast<long long>(failures),
+              wall_s > 0 ? static_cast<double>(frames) / wall_s : 0.0, o.out.c_str());
+  return 0;
+}
+
+}  // namespace
+
+void add_run_command(CLI::App& app) {
+  auto o = std::make_shared<RunOptions>();
+  CLI::App* cmd = app.add_subcommand("run", "Track a recorded sequence (TUM RGB-D or 7-Scenes)");
+  cmd->add_option("--sequence", o->sequence, "Sequence folder")->required();
+  cmd->add_option("--frames", o->frames, "Inclusive 0-based range A:B in rgb.txt order (A: = to "
+                                         "the end)");
+  cmd->add_option("--model", o->model, "Folder with tracking1.dtq, tracking2.dtq, tracking3.dtq");
+  cmd->add_option("--random-width", o->random_width,
+                  "Without --model: float graphs with random weights at this width (plumbing)");
+  cmd->add_flag("--tracking-only", o->tracking_only,
+                "Keyframe depth from the sequence (isolated tracking evaluation)");
+  cmd->add_option("--isa", o->isa, "Force a kernel path (reference, sse41, avx2, avx512vnni, "
+                                   "neon, neon_dot)");
+  cmd->add_option("--layout", o->layout, "auto | tum | 7scenes")->capture_default_str();
+  cmd->add_option("--intrinsics", o->intrinsics,
+                  "Calibration file: fx fy cx cy width height [k1 k2 p1 p2 k3]");
+  cmd->add_option("--depth-factor", o->depth_factor,
+                  "u16 depth / factor = metres, with --intrinsics (default: the layout's)");
+  cmd->add_option("--iterations", o->iterations, "Passes of the three levels per frame")
+      ->capture_default_str()
+      ->check(CLI::Range(1, 16));
+  cmd->add_flag("--quiet", o->quiet, "No progress line");
+  cmd->add_option("--out", o->out, "Output folder (trajectory.txt, summary.json)")->required();
+  cmd->callback([o] {
+    const int rc = run_sequence(*o);
+    if (rc != 0) throw CLI::RuntimeError(rc);
+  });
+}
+
+}  // namespace tools
+}  // namespace deeptam
