@@ -8,13 +8,24 @@ target_include_directories(deeptam_quant PUBLIC
 target_link_libraries(deeptam_quant PUBLIC deeptam)
 deeptam_set_warnings(deeptam_quant)
 
-# Weight readers (tf_checkpoint.cc, npz_reader.cc): snappy for TF .index blocks, zlib for .npz.
-find_package(ZLIB REQUIRED)
+# Weight readers (tf_checkpoint.cc, npz_reader.cc, and weight_sources.cc on top of them): snappy
+# for TF .index blocks, zlib for .npz. Required on the host (scripts/install-deps.sh installs
+# them); a cross build, where the target's copies are usually absent, leaves the readers out
+# (the converters run on the host).
+find_package(ZLIB)
 find_path(DEEPTAM_SNAPPY_INCLUDE_DIR snappy.h)
 find_library(DEEPTAM_SNAPPY_LIBRARY snappy)
-if(NOT DEEPTAM_SNAPPY_INCLUDE_DIR OR NOT DEEPTAM_SNAPPY_LIBRARY)
-  message(FATAL_ERROR "deeptam: snappy not found; it is required by the TensorFlow checkpoint "
-                      "reader (quant/tf_checkpoint.cc). Install libsnappy-dev.")
+if(ZLIB_FOUND AND DEEPTAM_SNAPPY_INCLUDE_DIR AND DEEPTAM_SNAPPY_LIBRARY)
+  target_include_directories(deeptam_quant PRIVATE ${DEEPTAM_SNAPPY_INCLUDE_DIR})
+  target_link_libraries(deeptam_quant PRIVATE ${DEEPTAM_SNAPPY_LIBRARY} ZLIB::ZLIB)
+elseif(CMAKE_CROSSCOMPILING)
+  message(STATUS "deeptam: zlib/snappy for the target not found; weight readers not built")
+  foreach(f tf_checkpoint.cc npz_reader.cc weight_sources.cc)
+    get_target_property(s deeptam_quant SOURCES)
+    list(REMOVE_ITEM s ${CMAKE_CURRENT_SOURCE_DIR}/${f})
+    set_target_properties(deeptam_quant PROPERTIES SOURCES "${s}")
+  endforeach()
+else()
+  message(FATAL_ERROR "deeptam: zlib and snappy are required by the weight readers "
+                      "(quant/tf_checkpoint.cc, quant/npz_reader.cc). Install zlib1g-dev libsnappy-dev.")
 endif()
-target_include_directories(deeptam_quant PRIVATE ${DEEPTAM_SNAPPY_INCLUDE_DIR})
-target_link_libraries(deeptam_quant PRIVATE ${DEEPTAM_SNAPPY_LIBRARY} ZLIB::ZLIB)

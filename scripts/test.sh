@@ -2,7 +2,8 @@
 # The test command (README, .ci/run): installs what is missing, then builds and runs
 #   1. host-release: the whole suite (ctest)
 #   2. host-asan: core, kernel and weight-loader tests under AddressSanitizer + UndefinedBehaviorSanitizer
-#   3. aarch64: core + kernel tests cross-compiled and run under qemu-aarch64
+#   3. aarch64: core + kernel tests cross-compiled and run under qemu-aarch64 (-cpu max), then
+#      the ARM kernel test again under -cpu cortex-a53 (plain NEON, no dot product)
 #   4. fuzz: every libFuzzer target for DEEPTAM_FUZZ_SECONDS (default 20 s each, ~1 min total)
 # Stages can be chosen: scripts/test.sh release asan aarch64 fuzz (default: all).
 set -euo pipefail
@@ -38,6 +39,10 @@ for s in "${STAGES[@]}"; do
       targets=$(find tests/core tests/kernels -name '*_test.cc' -exec basename {} .cc \; | sort)
       cmake --build --preset aarch64 -j "$JOBS" --target $targets
       ctest --preset aarch64 -j "$JOBS"
+      # The same ARM kernel test binary on a core without the dot product (STYLE.md 3 item 11):
+      # ctest ran it under -cpu max (neon_dot chosen); cortex-a53 must pick the plain NEON paths.
+      qemu-aarch64 -L /usr/aarch64-linux-gnu -cpu cortex-a53 build/aarch64/tests/arm_kernels_test \
+        --gtest_brief=1
       ;;
     fuzz)
       stage "fuzz: libFuzzer targets, ${DEEPTAM_FUZZ_SECONDS} s each"

@@ -388,8 +388,10 @@ TEST_F(EngineTest, PackedWeightsLiveInThePersistentRegionAndArePackedOnce) {
   ArenaRequirements req;
   ASSERT_EQ(required_arena_bytes(model_, table, table.runnable, {}, &req), Status::kOk);
   EXPECT_GT(req.packed_bytes, 0u);
-  EXPECT_EQ(req.persistent_bytes, req_.persistent_bytes + req.packed_bytes);
-  EXPECT_EQ(req.total_bytes, req_.total_bytes + req.packed_bytes);
+  // Bookkeeping is the same; the packed weights come on top (the default table's port kernels
+  // may pack too, so compare without each plan's packed bytes).
+  EXPECT_EQ(req.persistent_bytes - req.packed_bytes, req_.persistent_bytes - req_.packed_bytes);
+  EXPECT_EQ(req.total_bytes, req.persistent_bytes + req.scratch_bytes);
 
   std::vector<uint8_t> arena(req.total_bytes + 64);
   uint8_t* p = arena.data() + (64 - reinterpret_cast<uintptr_t>(arena.data()) % 64) % 64;

@@ -89,11 +89,21 @@ int64_t naive_round(int64_t acc, int32_t mult, int32_t shift) {
   // value = acc * mult / 2^total; result = floor(value + 1/2) = floor((2 acc mult + 2^total) /
   // 2^(total + 1)), with floor division of a possibly negative numerator.
   const int total = 31 - shift;
+#if defined(__SIZEOF_INT128__)
   const __int128 num = static_cast<__int128>(acc) * mult * 2 + (static_cast<__int128>(1) << total);
   const __int128 den = static_cast<__int128>(1) << (total + 1);
   __int128 q = num / den;
   if ((num % den) != 0 && num < 0) q -= 1;
   return static_cast<int64_t>(q);
+#else
+  // 32-bit targets (armhf) have no __int128: the same floor division, halved, in int64
+  // (|acc| < 2^31 and mult < 2^31, so acc * mult + 2^(total-1) stays below 2^63).
+  const int64_t num = acc * mult + (int64_t{1} << (total - 1));
+  const int64_t den = int64_t{1} << total;
+  int64_t q = num / den;
+  if ((num % den) != 0 && num < 0) q -= 1;
+  return q;
+#endif
 }
 
 int32_t naive_requant(int64_t acc, int32_t mult, int32_t shift, int32_t zp, int32_t qmin,

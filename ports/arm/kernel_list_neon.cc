@@ -1,0 +1,64 @@
+// The plain NEON kernels of the default table (ports/cpu/kernel_table.cc calls this when
+// DEEPTAM_HAVE_NEON). This object gets the NEON flags, so it only returns constant tables: no
+// vector code may run here before the HWCAP check (the armv7 baseline has no NEON).
+#include "deeptam/kernel_abi.h"
+#include "ports/cpu/port_kernels.h"
+
+namespace deeptam {
+namespace ports {
+namespace neon {
+
+bool conv2d_s8_neon_supports(const KernelCall& call);
+size_t conv2d_s8_neon_workspace(const KernelCall& call);
+Status conv2d_s8_neon(const KernelCall& call);
+size_t conv2d_s8_neon_pack_bytes(const KernelCall& call);
+Status conv2d_s8_neon_pack(const KernelCall& call, void* packed);
+bool tconv2d_s8_neon_supports(const KernelCall& call);
+size_t tconv2d_s8_neon_workspace(const KernelCall& call);
+Status tconv2d_s8_neon(const KernelCall& call);
+size_t tconv2d_s8_neon_pack_bytes(const KernelCall& call);
+Status tconv2d_s8_neon_pack(const KernelCall& call, void* packed);
+bool fc_s8_neon_supports(const KernelCall& call);
+size_t fc_s8_neon_workspace(const KernelCall& call);
+Status fc_s8_neon(const KernelCall& call);
+
+}  // namespace neon
+
+namespace {
+
+constexpr KernelEntry kConv2dS8[] = {
+    {"conv2d_s8_neon", Isa::kNeon, neon::conv2d_s8_neon_supports, neon::conv2d_s8_neon_workspace,
+     neon::conv2d_s8_neon, neon::conv2d_s8_neon_pack_bytes, neon::conv2d_s8_neon_pack},
+};
+constexpr KernelEntry kTConv2dS8[] = {
+    {"tconv2d_s8_neon", Isa::kNeon, neon::tconv2d_s8_neon_supports, neon::tconv2d_s8_neon_workspace,
+     neon::tconv2d_s8_neon, neon::tconv2d_s8_neon_pack_bytes, neon::tconv2d_s8_neon_pack},
+};
+constexpr KernelEntry kFcS8[] = {
+    {"fc_s8_neon", Isa::kNeon, neon::fc_s8_neon_supports, neon::fc_s8_neon_workspace,
+     neon::fc_s8_neon},
+};
+
+template <size_t N>
+constexpr KernelList list_of(const KernelEntry (&entries)[N]) {
+  return KernelList{entries, static_cast<int32_t>(N)};
+}
+
+}  // namespace
+
+KernelList neon_kernels(OpType op, KernelDomain domain) {
+  if (domain != KernelDomain::kS8) return KernelList{};
+  switch (op) {
+    case OpType::kConv2d:
+      return list_of(kConv2dS8);
+    case OpType::kTConv2d:
+      return list_of(kTConv2dS8);
+    case OpType::kFullyConnected:
+      return list_of(kFcS8);
+    default:
+      return KernelList{};
+  }
+}
+
+}  // namespace ports
+}  // namespace deeptam

@@ -1,0 +1,66 @@
+// The NEON dot-product (SDOT) kernels of the default table (ports/cpu/kernel_table.cc calls this
+// when DEEPTAM_HAVE_NEON_DOT). This object gets -march=armv8.2-a+dotprod but runs on every
+// aarch64 core, so it only returns constant tables (checked: baseline instructions only).
+#include "deeptam/kernel_abi.h"
+#include "ports/cpu/port_kernels.h"
+
+namespace deeptam {
+namespace ports {
+namespace neon_dot {
+
+bool conv2d_s8_neon_dot_supports(const KernelCall& call);
+size_t conv2d_s8_neon_dot_workspace(const KernelCall& call);
+Status conv2d_s8_neon_dot(const KernelCall& call);
+size_t conv2d_s8_neon_dot_pack_bytes(const KernelCall& call);
+Status conv2d_s8_neon_dot_pack(const KernelCall& call, void* packed);
+bool tconv2d_s8_neon_dot_supports(const KernelCall& call);
+size_t tconv2d_s8_neon_dot_workspace(const KernelCall& call);
+Status tconv2d_s8_neon_dot(const KernelCall& call);
+size_t tconv2d_s8_neon_dot_pack_bytes(const KernelCall& call);
+Status tconv2d_s8_neon_dot_pack(const KernelCall& call, void* packed);
+bool fc_s8_neon_dot_supports(const KernelCall& call);
+size_t fc_s8_neon_dot_workspace(const KernelCall& call);
+Status fc_s8_neon_dot(const KernelCall& call);
+
+}  // namespace neon_dot
+
+namespace {
+
+constexpr KernelEntry kConv2dS8[] = {
+    {"conv2d_s8_neon_dot", Isa::kNeonDot, neon_dot::conv2d_s8_neon_dot_supports,
+     neon_dot::conv2d_s8_neon_dot_workspace, neon_dot::conv2d_s8_neon_dot,
+     neon_dot::conv2d_s8_neon_dot_pack_bytes, neon_dot::conv2d_s8_neon_dot_pack},
+};
+constexpr KernelEntry kTConv2dS8[] = {
+    {"tconv2d_s8_neon_dot", Isa::kNeonDot, neon_dot::tconv2d_s8_neon_dot_supports,
+     neon_dot::tconv2d_s8_neon_dot_workspace, neon_dot::tconv2d_s8_neon_dot,
+     neon_dot::tconv2d_s8_neon_dot_pack_bytes, neon_dot::tconv2d_s8_neon_dot_pack},
+};
+constexpr KernelEntry kFcS8[] = {
+    {"fc_s8_neon_dot", Isa::kNeonDot, neon_dot::fc_s8_neon_dot_supports,
+     neon_dot::fc_s8_neon_dot_workspace, neon_dot::fc_s8_neon_dot},
+};
+
+template <size_t N>
+constexpr KernelList list_of(const KernelEntry (&entries)[N]) {
+  return KernelList{entries, static_cast<int32_t>(N)};
+}
+
+}  // namespace
+
+KernelList neon_dot_kernels(OpType op, KernelDomain domain) {
+  if (domain != KernelDomain::kS8) return KernelList{};
+  switch (op) {
+    case OpType::kConv2d:
+      return list_of(kConv2dS8);
+    case OpType::kTConv2d:
+      return list_of(kTConv2dS8);
+    case OpType::kFullyConnected:
+      return list_of(kFcS8);
+    default:
+      return KernelList{};
+  }
+}
+
+}  // namespace ports
+}  // namespace deeptam

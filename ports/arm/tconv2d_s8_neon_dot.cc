@@ -1,0 +1,409 @@
+// tconv2d_s8_neon_dot: transposed 2-D convolution (scatter form of deeptam/ops.h), int8 in/out,
+// exact int32 accumulator, aarch64 dot product (SDOT, -march=armv8.2-a+dotprod on this object
+// only; chosen only when HWCAP_ASIMDDP is set). Per-channel weights (OHWI, quant axis 0).
+// Layouts: x NHWC s8 or u8 (pixel_stride >= Cin; zero points per tensor or per channel), weights
+// OHWI [Cout, kh, kw, Cin] s8, bias s32 [Cout], requant s32 [Cout, 4], y NHWC s8 (pixel_stride >=
+// Cout); the output size is the output view's.
+// Method: the gather form splits by output phase (ry, rx) = ((Y + pt) mod sh, (X + pl) mod sw).
+// Output row Y reads input rows by - t (by = (Y + pt) / sh) with taps u = ry + sh t; output
+// pixels of x-phase rx read the contiguous input pixels bx - nv + 1 .. bx with taps
+// v = rx + sw (nv - 1 - j), so weights packed per phase in that order reduce over one contiguous
+// vector of K = nv * Cin bytes, exactly like conv2d_s8_neon_dot. Rows and pixels outside the
+// input hold the input zero point, and the per-phase correction bias - sum w * zp (folded into
+// the packed biases) makes them contribute nothing. u8 inputs are flipped to s8.
+// Register tile: 4 output pixels of one phase x 16 output channels, SDOT by lane.
+// supports(): tconv2d_s8_reference's contract, with zero points present at plan time and in range.
+// Packed (pack_bytes(), filled once by pack() at init): ceil(Cout/16) * 16 * (sum_ry nu(ry)) *
+// (sum_rx Kp(rx)) bytes of weights (nu(r) = ceil((kh - r) / sh), Kp = round_up(nv * Cin, 4)),
+// then (sh * sw + 4) * ceil(Cout/16) * 64 bytes of per-phase biases and requant arrays.
+// Workspace: zero-point pixel (Cin bytes) and row buffer (ceil(kh / sh) * row_w * Cin + 64
+// bytes), plus the packed size again so that run() can pack itself when call.packed is null.
+// Requantization matches lib/kernels/requant.h (SRSHL: exact round half toward +inf).
+#include <arm_neon.h>
+
+#include <cstddef>
+#include <cstdint>
+#include <cstring>
+#include <type_traits>
+
+#include "deeptam/kernel_abi.h"
+#include "lib/kernels/params/common.h"
+#include "lib/kernels/params/conv.h"
+#include "lib/kernels/requant.h"
+
+namespace deeptam {
+namespace ports {
+namespace neon_dot {
+namespace {
+
+constexpr int32_t kNr = 16;  // output channels per block
+constexpr int32_t kMr = 4;   // output pixels per tile
+
+size_t align64(size_t v) { return (v + 63) & ~size_t{63}; }
+
+// Taps of phase r on one axis: r, r + s, ... < k.
+int32_t phase_taps(int32_t r, int32_t k, int32_t s) { return r < k ? (k - r + s - 1) / s : 0; }
+int32_t round4(int32_t v) { return (v + 3) & ~3; }
+
+struct Layout {
+  int32_t blocks = 0, nu_total = 0, kp_total = 0, nu_max = 0, nv_max = 0, ix0 = 0, row_w = 0;
+  size_t weights = 0, params = 0, packed = 0;       // packed region: offsets, size
+  size_t zp = 0, rows = 0, scratch = 0, total = 0;  // scratch region; total = scratch + packed
+};
+
+Layout layout(const ConvGeometry& g) {
+  Layout l;
+  l.blocks = (g.out_c + kNr - 1) / kNr;
+  for (int32_t r = 0; r < g.stride_h; ++r) l.nu_total += phase_taps(r, g.kernel_h, g.stride_h);
+  for (int32_t r = 0; r < g.stride_w; ++r) {
+    l.kp_total += round4(phase_taps(r, g.kernel_w, g.stride_w) * g.in_c);
+  }
+  l.nu_max = phase_taps(0, g.kernel_h, g.stride_h);
+  l.nv_max = phase_taps(0, g.kernel_w, g.stride_w);
+  l.ix0 = g.pad_left / g.stride_w - l.nv_max + 1;
+  l.row_w = (g.out_w - 1 + g.pad_left) / g.stride_w - l.ix0 + 1;
+  const size_t w_bytes = size_t(l.blocks) * kNr * size_t(l.nu_total) * size_t(l.kp_total);
+  const size_t p_bytes =
+      size_t(g.stride_h * g.stride_w + 4) * size_t(l.blocks) * kNr * sizeof(int32_t);
+  const size_t row_bytes = size_t(l.nu_max) * size_t(l.row_w) * size_t(g.in_c) + 64;
+  l.weights = 0;
+  l.params = align64(l.weights + w_bytes);
+  l.packed = align64(l.params + p_bytes);
+  l.zp = 0;
+  l.rows = align64(l.zp + size_t(g.in_c));
+  l.scratch = align64(l.rows + row_bytes);
+  l.total = l.scratch + l.packed;
+  return l;
+}
+
+// Byte offset of phase (ry, rx) in the packed weights:
+// [ry][rx][block][t][Kp(rx)][16].
+size_t phase_offset(const ConvGeometry& g, const Layout& l, int32_t ry, int32_t rx) {
+  int32_t nu_before = 0, kp_before = 0;
+  for (int32_t r = 0; r < ry; ++r) nu_before += phase_taps(r, g.kernel_h, g.stride_h);
+  for (int32_t r = 0; r < rx; ++r)
+    kp_before += round4(phase_taps(r, g.kernel_w, g.stride_w) * g.in_c);
+  const int32_t nu = phase_taps(ry, g.kernel_h, g.stride_h);
+  return size_t(l.blocks) * kNr *
+         (size_t(nu_before) * size_t(l.kp_total) + size_t(nu) * size_t(kp_before));
+}
+
+bool zero_points_ok(const TensorView& x) {
+  const QuantParams& q = x.quant;
+  if (q.zero_point == nullptr) return false;
+  const int32_t lo = x.dtype == DType::kU8 ? 0 : -128;
+  for (int32_t c = 0; c < q.count; ++c) {
+    if (q.zero_point[c] < lo || q.zero_point[c] > lo + 255) return false;
+  }
+  return true;
+}
+
+bool accepts(const KernelCall& call, ConvGeometry* g) {
+  if (!conv_geometry(call, /*transposed=*/true, /*s8=*/true, g) || !conv_s8_types_ok(call)) {
+    return false;
+  }
+  return zero_points_ok(call.inputs[0]);
+}
+
+// Requantizes 4 accumulators; sp/sn hold shift - 31 (a right shift by 31 -
+// shift in SRSHL).
+__attribute__((always_inline)) inline int32x4_t requant4(int32x4_t acc, const int32_t* mp,
+                                                         const int32_t* sp, const int32_t* mn,
+                                                         const int32_t* sn, int32x4_t zp,
+                                                         int32x4_t qmin, int32x4_t qmax) {
+  const uint32x4_t neg = vcltzq_s32(acc);
+  const int32x4_t m = vbslq_s32(neg, vld1q_s32(mn), vld1q_s32(mp));
+  const int32x4_t s = vbslq_s32(neg, vld1q_s32(sn), vld1q_s32(sp));
+  const int64x2_t lo =
+      vrshlq_s64(vmull_s32(vget_low_s32(acc), vget_low_s32(m)), vmovl_s32(vget_low_s32(s)));
+  const int64x2_t hi = vrshlq_s64(vmull_high_s32(acc, m), vmovl_high_s32(s));
+  // Saturating to int32 first is exact: zp is in [-128, 127] and the clamp is
+  // within int8.
+  const int32x4_t q = vqaddq_s32(vcombine_s32(vqmovn_s64(lo), vqmovn_s64(hi)), zp);
+  return vminq_s32(vmaxq_s32(q, qmin), qmax);
+}
+
+// The s8 zero point of channel c as the row buffer holds it (u8 inputs are flipped by -128).
+int32_t zp_s8(const TensorView& x, int32_t c) {
+  return quant_zero_point(x.quant, c) - (x.dtype == DType::kU8 ? 128 : 0);
+}
+
+void pack(const KernelCall& call, const ConvGeometry& g, const Layout& l, uint8_t* ws) {
+  const int8_t* w = call.inputs[1].as<const int8_t>();
+  const int32_t* bias = call.inputs[2].as<const int32_t>();
+  const int32_t* table = call.inputs[3].as<const int32_t>();
+  const int32_t n = l.blocks * kNr;
+  int32_t* p = reinterpret_cast<int32_t*>(ws + l.params);
+  const int32_t cin = g.in_c;
+  auto wat = [&](int32_t o, int32_t u, int32_t v) {
+    return w + ((int64_t{o} * g.kernel_h + u) * g.kernel_w + v) * cin;
+  };
+  for (int32_t ry = 0; ry < g.stride_h; ++ry) {
+    const int32_t nu = phase_taps(ry, g.kernel_h, g.stride_h);
+    for (int32_t rx = 0; rx < g.stride_w; ++rx) {
+      const int32_t nv = phase_taps(rx, g.kernel_w, g.stride_w);
+      const int32_t kdim = nv * cin, kp = round4(kdim);
+      int8_t* pw = reinterpret_cast<int8_t*>(ws + l.weights + phase_offset(g, l, ry, rx));
+      for (int32_t ob = 0; ob < l.blocks; ++ob) {
+        for (int32_t t = 0; t < nu; ++t) {
+          const int32_t u = ry + g.stride_h * t;
+          for (int32_t k0 = 0; k0 < kp; k0 += 4) {
+            for (int32_t j = 0; j < kNr; ++j) {
+              const int32_t o = ob * kNr + j;
+              for (int32_t k = k0; k < k0 + 4; ++k) {
+                if (o >= g.out_c || k >= kdim) {
+                  *pw++ = 0;
+                  continue;
+                }
+                const int32_t v = rx + g.stride_w * (nv - 1 - k / cin);
+                *pw++ = wat(o, u, v)[k % cin];
+              }
+            }
+          }
+        }
+      }
+      // Per-phase bias: the zero-point-filled taps of this phase are all
+      // counted.
+      int32_t* pb = p + (ry * g.stride_w + rx) * n;
+      for (int32_t o = 0; o < n; ++o) {
+        if (o >= g.out_c) {
+          pb[o] = 0;
+          continue;
+        }
+        int64_t corr = 0;
+        for (int32_t t = 0; t < nu; ++t) {
+          for (int32_t j = 0; j < nv; ++j) {
+            const int8_t* src = wat(o, ry + g.stride_h * t, rx + g.stride_w * j);
+            for (int32_t c = 0; c < cin; ++c) corr += int32_t{src[c]} * zp_s8(call.inputs[0], c);
+          }
+        }
+        pb[o] = wrap_s32(int64_t{bias[o]} - corr);
+      }
+    }
+  }
+  int32_t* q = p + g.stride_h * g.stride_w * n;
+  for (int32_t o = 0; o < n; ++o) {
+    const bool live = o < g.out_c;
+    const RequantChannel rc = live ? requant_channel(table, o) : RequantChannel{0, 31, 0, 31};
+    q[o] = rc.mult_pos;
+    q[n + o] = rc.shift_pos - 31;
+    q[2 * n + o] = rc.mult_neg;
+    q[3 * n + o] = rc.shift_neg - 31;
+  }
+}
+
+template <typename T>
+void fill_rows(const TensorView& x, const ConvGeometry& g, const Layout& l, int32_t b, int32_t by,
+               int32_t nu, const int8_t* zp8, int8_t* rows) {
+  const size_t cin = size_t(g.in_c);
+  for (int32_t t = 0; t < nu; ++t) {
+    int8_t* dst = rows + size_t(t) * size_t(l.row_w) * cin;
+    const int32_t iy = by - t;
+    for (int32_t p = 0; p < l.row_w; ++p, dst += cin) {
+      const int32_t ix = p + l.ix0;
+      if (iy < 0 || iy >= g.in_h || ix < 0 || ix >= g.in_w) {
+        std::memcpy(dst, zp8, cin);
+      } else if (std::is_signed<T>::value) {
+        std::memcpy(dst, x.pixel<const T>(b, iy, ix), cin);
+      } else {
+        const uint8_t* src = reinterpret_cast<const uint8_t*>(x.pixel<const T>(b, iy, ix));
+        size_t c = 0;
+        for (; c + 16 <= cin; c += 16) {
+          vst1q_s8(dst + c, vreinterpretq_s8_u8(veorq_u8(vld1q_u8(src + c), vdupq_n_u8(0x80))));
+        }
+        for (; c < cin; ++c) dst[c] = static_cast<int8_t>(src[c] ^ 0x80u);
+      }
+    }
+  }
+  std::memset(rows + size_t(nu) * size_t(l.row_w) * cin, 0, 64);
+}
+
+#define DEEPTAM_DOT_LANE(L)                                 \
+  do {                                                      \
+    const int8x16_t w0 = vld1q_s8(wp + 64 * (L));           \
+    const int8x16_t w1 = vld1q_s8(wp + 64 * (L) + 16);      \
+    const int8x16_t w2 = vld1q_s8(wp + 64 * (L) + 32);      \
+    const int8x16_t w3 = vld1q_s8(wp + 64 * (L) + 48);      \
+    for (int m = 0; m < kMr; ++m) {                         \
+      acc[m][0] = vdotq_laneq_s32(acc[m][0], w0, xv[m], L); \
+      acc[m][1] = vdotq_laneq_s32(acc[m][1], w1, xv[m], L); \
+      acc[m][2] = vdotq_laneq_s32(acc[m][2], w2, xv[m], L); \
+      acc[m][3] = vdotq_laneq_s32(acc[m][3], w3, xv[m], L); \
+    }                                                       \
+  } while (0)
+
+// One tile: kMr pixels (x pointers into the row buffer for kernel row 0) x 16
+// channels.
+__attribute__((always_inline)) inline void tile(const int8_t* const* xp0, size_t row_step,
+                                                const int8_t* wblock, int32_t kh, int32_t kpad,
+                                                const int32_t* bias, int32x4_t acc[kMr][4]) {
+  for (int m = 0; m < kMr; ++m) {
+    for (int j = 0; j < 4; ++j) acc[m][j] = vld1q_s32(bias + 4 * j);
+  }
+  const int8_t* wp = wblock;
+  for (int32_t u = 0; u < kh; ++u) {
+    const int8_t* xp[kMr];
+    for (int m = 0; m < kMr; ++m) xp[m] = xp0[m] + size_t(u) * row_step;
+    int32_t k = 0;
+    for (; k + 16 <= kpad; k += 16, wp += 256) {
+      int8x16_t xv[kMr];
+      for (int m = 0; m < kMr; ++m) xv[m] = vld1q_s8(xp[m] + k);
+      DEEPTAM_DOT_LANE(0);
+      DEEPTAM_DOT_LANE(1);
+      DEEPTAM_DOT_LANE(2);
+      DEEPTAM_DOT_LANE(3);
+    }
+    for (; k < kpad; k += 4, wp += 64) {
+      int8x16_t xv[kMr];
+      for (int m = 0; m < kMr; ++m) {
+        int32_t t;
+        std::memcpy(&t, xp[m] + k, sizeof t);
+        xv[m] = vreinterpretq_s8_s32(vdupq_n_s32(t));
+      }
+      const int8x16_t w0 = vld1q_s8(wp), w1 = vld1q_s8(wp + 16), w2 = vld1q_s8(wp + 32),
+                      w3 = vld1q_s8(wp + 48);
+      for (int m = 0; m < kMr; ++m) {
+        acc[m][0] = vdotq_s32(acc[m][0], w0, xv[m]);
+        acc[m][1] = vdotq_s32(acc[m][1], w1, xv[m]);
+        acc[m][2] = vdotq_s32(acc[m][2], w2, xv[m]);
+        acc[m][3] = vdotq_s32(acc[m][3], w3, xv[m]);
+      }
+    }
+  }
+}
+
+#undef DEEPTAM_DOT_LANE
+
+template <typename T>
+void run_typed(const KernelCall& call, const ConvGeometry& g, const Layout& l, const uint8_t* pk,
+               uint8_t* ws) {
+  const TensorView& x = call.inputs[0];
+  const TensorView& y = call.outputs[0];
+  int8_t* zp8 = reinterpret_cast<int8_t*>(ws + l.zp);
+  for (int32_t c = 0; c < g.in_c; ++c) {
+    const int32_t z = quant_zero_point(x.quant, c);
+    zp8[c] = static_cast<int8_t>(std::is_signed<T>::value ? z : z - 128);
+  }
+  const int32_t n = l.blocks * kNr;
+  const int32_t* p = reinterpret_cast<const int32_t*>(pk + l.params);
+  const int32_t* q = p + g.stride_h * g.stride_w * n;
+  int8_t* rows = reinterpret_cast<int8_t*>(ws + l.rows);
+  const size_t cin = size_t(g.in_c);
+  const size_t row_step = size_t(l.row_w) * cin;
+  const int32_t zp_out = y.zero_point();
+  const int32x4_t vzp = vdupq_n_s32(zp_out);
+  const int32x4_t vqmin = vdupq_n_s32(activation_qmin(g.activation, zp_out));
+  const int32x4_t vqmax = vdupq_n_s32(127);
+  for (int32_t b = 0; b < g.batch; ++b) {
+    for (int32_t oy = 0; oy < g.out_h; ++oy) {
+      const int32_t ry = (oy + g.pad_top) % g.stride_h, by = (oy + g.pad_top) / g.stride_h;
+      const int32_t nu = phase_taps(ry, g.kernel_h, g.stride_h);
+      fill_rows<T>(x, g, l, b, by, nu, zp8, rows);
+      for (int32_t rx = 0; rx < g.stride_w; ++rx) {
+        const int32_t x_first = ((rx - g.pad_left) % g.stride_w + g.stride_w) % g.stride_w;
+        if (x_first >= g.out_w) continue;
+        const int32_t count = (g.out_w - 1 - x_first) / g.stride_w + 1;
+        const int32_t nv = phase_taps(rx, g.kernel_w, g.stride_w);
+        const int32_t kp = round4(nv * g.in_c);
+        const int8_t* pw =
+            reinterpret_cast<const int8_t*>(pk + l.weights + phase_offset(g, l, ry, rx));
+        const int32_t* pb = p + (ry * g.stride_w + rx) * n;
+        for (int32_t ob = 0; ob < l.blocks; ++ob) {
+          const int32_t c0 = ob * kNr;
+          const int32_t nc = g.out_c - c0 < kNr ? g.out_c - c0 : kNr;
+          for (int32_t i0 = 0; i0 < count; i0 += kMr) {
+            const int32_t mr = count - i0 < kMr ? count - i0 : kMr;
+            const int8_t* xp0[kMr];
+            for (int m = 0; m < kMr; ++m) {
+              const int32_t ox = x_first + g.stride_w * (i0 + (m < mr ? m : mr - 1));
+              const int32_t start = (ox + g.pad_left) / g.stride_w - nv + 1 - l.ix0;
+              xp0[m] = rows + size_t(start) * cin;
+            }
+            int32x4_t acc[kMr][4];
+            tile(xp0, row_step, pw + size_t(ob) * size_t(nu) * size_t(kp) * kNr, nu, kp, pb + c0,
+                 acc);
+            for (int m = 0; m < mr; ++m) {
+              int32x4_t r[4];
+              for (int j = 0; j < 4; ++j) {
+                const int32_t o = c0 + 4 * j;
+                r[j] = requant4(acc[m][j], q + o, q + n + o, q + 2 * n + o, q + 3 * n + o, vzp,
+                                vqmin, vqmax);
+              }
+              const int16x8_t h0 = vcombine_s16(vmovn_s32(r[0]), vmovn_s32(r[1]));
+              const int16x8_t h1 = vcombine_s16(vmovn_s32(r[2]), vmovn_s32(r[3]));
+              const int8x16_t v = vcombine_s8(vmovn_s16(h0), vmovn_s16(h1));
+              int8_t* dst = y.pixel<int8_t>(b, oy, x_first + g.stride_w * (i0 + m)) + c0;
+              if (nc == kNr) {
+                vst1q_s8(dst, v);
+              } else {
+                int8_t tmp[kNr];
+                vst1q_s8(tmp, v);
+                std::memcpy(dst, tmp, size_t(nc));
+              }
+            }
+          }
+        }
+      }
+    }
+  }
+}
+
+}  // namespace
+
+bool tconv2d_s8_neon_dot_supports(const KernelCall& call) {
+  ConvGeometry g;
+  return accepts(call, &g);
+}
+
+// Scratch plus room to pack into when the caller did not run the init-time pack step.
+size_t tconv2d_s8_neon_dot_workspace(const KernelCall& call) {
+  ConvGeometry g;
+  if (!accepts(call, &g)) return 0;
+  return layout(g).total;
+}
+
+size_t tconv2d_s8_neon_dot_pack_bytes(const KernelCall& call) {
+  ConvGeometry g;
+  if (!accepts(call, &g)) return 0;
+  return layout(g).packed;
+}
+
+Status tconv2d_s8_neon_dot_pack(const KernelCall& call, void* packed) {
+  ConvGeometry g;
+  if (!accepts(call, &g) || packed == nullptr) return Status::kInvalidArgument;
+  if (call.inputs[1].data == nullptr || call.inputs[2].data == nullptr ||
+      call.inputs[3].data == nullptr) {
+    return Status::kInvalidArgument;
+  }
+  if ((reinterpret_cast<uintptr_t>(packed) & 63u) != 0) return Status::kMisaligned;
+  pack(call, g, layout(g), static_cast<uint8_t*>(packed));
+  return Status::kOk;
+}
+
+Status tconv2d_s8_neon_dot(const KernelCall& call) {
+  ConvGeometry g;
+  if (!accepts(call, &g)) return Status::kInvalidArgument;
+  const Layout l = layout(g);
+  const uint8_t* pk = static_cast<const uint8_t*>(call.packed);
+  const size_t need = pk != nullptr ? l.scratch : l.total;
+  if (call.workspace == nullptr || call.workspace_bytes < need) return Status::kInvalidArgument;
+  if ((reinterpret_cast<uintptr_t>(call.workspace) & 63u) != 0 ||
+      (reinterpret_cast<uintptr_t>(pk) & 63u) != 0) {
+    return Status::kMisaligned;
+  }
+  uint8_t* ws = static_cast<uint8_t*>(call.workspace);
+  if (pk == nullptr) {  // no init-time pack: pack behind the scratch region, every run
+    pack(call, g, l, ws + l.scratch);
+    pk = ws + l.scratch;
+  }
+  if (call.inputs[0].dtype == DType::kU8) {
+    run_typed<uint8_t>(call, g, l, pk, ws);
+  } else {
+    run_typed<int8_t>(call, g, l, pk, ws);
+  }
+  return Status::kOk;
+}
+
+}  // namespace neon_dot
+}  // namespace ports
+}  // namespace deeptam
