@@ -1,6 +1,8 @@
 // deeptam_kernels_bench: per DeepTAM layer shape (conv2d / tconv2d / fc of the graphs that
 // quant/deeptam_graphs.h builds), single thread, every s8 kernel of the default table that this
-// host runs (reference included), through Google Benchmark. After the run a table prints, per
+// host runs (reference included), through Google Benchmark. Layers, data, packing, the peak loops
+// and memcpy come from bench/layer_bench.h (shared with `deeptam bench --layers`); kernels with a
+// pack hook are packed once before timing, as Engine::init does. After the run a table prints, per
 // layer: MACs, ms (best repetition), GMAC/s, % of the vpdpbusd peak measured at start-up, and the
 // ratio against the reference; for fc also GB/s of weights against memcpy on the same bytes.
 //
@@ -22,53 +24,12 @@
 #include "deeptam/dispatch.h"
 #include "deeptam/kernel_abi.h"
 #include "deeptam/model.h"
-#include "quant/deeptam_graphs.h"
+#include "bench/layer_bench.h"
 
 namespace deeptam {
 namespace bench {
 
-#if DEEPTAM_BENCH_HAVE_AVX512VNNI
-double vnni_peak_gmacs();
-#endif
-
 namespace {
-
-struct AlignedBuf {
-  std::unique_ptr<uint8_t, void (*)(void*)> p{nullptr, std::free};
-  size_t n = 0;
-  explicit AlignedBuf(size_t bytes) : n(bytes) {
-    p.reset(static_cast<uint8_t*>(std::aligned_alloc(64, (bytes + 63) / 64 * 64 + 64)));
-  }
-  uint8_t* data() { return p.get(); }
-};
-
-struct Layer {
-  std::string net, name;
-  OpType op = OpType::kInvalid;
-  int32_t attrs[kMaxOpAttrs] = {};
-  TensorView x, w, b, rq, y;
-  int64_t macs = 0;
-  size_t weight_bytes = 0;
-  // Owned data.
-  std::unique_ptr<AlignedBuf> xb, wb, bb, rqb, yb;
-  float x_scale = 0.02f, y_scale = 0.05f;
-  int32_t x_zp = -3, y_zp = 5;
-  KernelCall call() const {
-    static thread_local TensorView in[4], out[1];
-    in[0] = x;
-    in[1] = w;
-    in[2] = b;
-    in[3] = rq;
-    out[0] = y;
-    KernelCall c;
-    c.inputs = in;
-    c.num_inputs = 4;
-    c.outputs = out;
-    c.num_outputs = 1;
-    c.attrs = attrs;
-    return c;
-  }
-};
 
 struct Result {
   double best_ms = 1e30;
@@ -80,120 +41,16 @@ double g_peak = 0.0;
 
 std::string key_of(const Layer& l) { return l.net + "/" + l.name; }
 
-TensorView make_view(DType t, int n, int h, int w, int c, AlignedBuf* buf) {
-  TensorView v;
-  v.data = buf->data();
-  v.dtype = t;
-  v.n = n;
-  v.h = h;
-  v.w = w;
-  v.c = c;
-  v.pixel_stride = c;
-  return v;
-}
-
-void fill_random(AlignedBuf* b, std::mt19937* rng, int lo, int hi) {
-  std::uniform_int_distribution<int> d(lo, hi);
-  for (size_t i = 0; i < b->n; ++i) b->data()[i] = static_cast<uint8_t>(static_cast<int8_t>(d(*rng)));
-}
-
-bool collect(const std::string& arch) {
-  quant::NetConfig cfg;
-  cfg.arch = arch;
-  quant::DtqWriter writer;
-  std::string error;
-  if (quant::build_network(cfg, quant::zero_weights(), &writer, &error) != Status::kOk) {
-    std::fprintf(stderr, "%s: %s\n", arch.c_str(), error.c_str());
-    return false;
-  }
-  static std::vector<std::unique_ptr<quant::ModelBlob>> blobs;
-  static std::vector<std::unique_ptr<ModelView>> models;
-  blobs.push_back(std::make_unique<quant::ModelBlob>());
-  if (blobs.back()->assign(writer, &error) != Status::kOk) return false;
-  models.push_back(std::make_unique<ModelView>());
-  ModelView& m = *models.back();
-  if (ModelView::parse(blobs.back()->data(), blobs.back()->size(), &m) != Status::kOk) return false;
-  std::mt19937 rng(42);
-  for (int32_t i = 0; i < m.num_ops(); ++i) {
-    const OpInfo op = m.op(i);
-    if (op.type != OpType::kConv2d && op.type != OpType::kTConv2d &&
-        op.type != OpType::kFullyConnected) {
-      continue;
-    }
-    auto l = std::make_unique<Layer>();
-    l->net = arch;
-    l->name = op.name;
-    l->op = op.type;
-    for (int a = 0; a < kMaxOpAttrs; ++a) l->attrs[a] = op.attrs[a];
-    const TensorView xv = m.tensor(op.inputs[0]).view();
-    const TensorView wv = m.tensor(op.inputs[1]).view();
-    const TensorView yv = m.tensor(op.outputs[0]).view();
-    const int cout = op.type == OpType::kFullyConnected ? yv.c : wv.n;
-    l->xb = std::make_unique<AlignedBuf>(static_cast<size_t>(xv.elements()));
-    l->wb = std::make_unique<AlignedBuf>(static_cast<size_t>(wv.elements()));
-    l->bb = std::make_unique<AlignedBuf>(static_cast<size_t>(cout) * 4);
-    l->rqb = std::make_unique<AlignedBuf>(static_cast<size_t>(cout) * 16);
-    l->yb = std::make_unique<AlignedBuf>(static_cast<size_t>(yv.elements()));
-    fill_random(l->xb.get(), &rng, -128, 127);
-    fill_random(l->wb.get(), &rng, -127, 127);
-    l->x = make_view(DType::kS8, xv.n, xv.h, xv.w, xv.c, l->xb.get());
-    l->w = make_view(DType::kS8, wv.n, wv.h, wv.w, wv.c, l->wb.get());
-    l->b = make_view(DType::kS32, 1, 1, 1, cout, l->bb.get());
-    l->rq = make_view(DType::kS32, 1, 1, cout, 4, l->rqb.get());
-    l->y = make_view(DType::kS8, yv.n, yv.h, yv.w, yv.c, l->yb.get());
-    l->x.quant = QuantParams{&l->x_scale, &l->x_zp, 1, 0};
-    l->y.quant = QuantParams{&l->y_scale, &l->y_zp, 1, 0};
-    int32_t* bias = reinterpret_cast<int32_t*>(l->bb->data());
-    int32_t* rq = reinterpret_cast<int32_t*>(l->rqb->data());
-    std::uniform_int_distribution<int32_t> bd(-5000, 5000), md(1 << 30, 0x7fffffff);
-    for (int o = 0; o < cout; ++o) {
-      bias[o] = bd(rng);
-      rq[4 * o] = md(rng);
-      rq[4 * o + 1] = -12;
-      rq[4 * o + 2] = md(rng);
-      rq[4 * o + 3] = -15;
-    }
-    l->weight_bytes = static_cast<size_t>(wv.elements());
-    if (op.type == OpType::kConv2d) {
-      l->macs = yv.elements() * wv.h * wv.w * wv.c;
-    } else if (op.type == OpType::kTConv2d) {
-      // Taps that land inside the output (exact count of the gather form).
-      int64_t taps_h = 0, taps_w = 0;
-      const int sh = l->attrs[0], sw = l->attrs[1], pt = l->attrs[2], pl = l->attrs[4];
-      for (int oy = 0; oy < yv.h; ++oy)
-        for (int u = 0; u < wv.h; ++u) {
-          const int t = oy + pt - u;
-          taps_h += (t >= 0 && t % sh == 0 && t / sh < xv.h) ? 1 : 0;
-        }
-      for (int ox = 0; ox < yv.w; ++ox)
-        for (int v = 0; v < wv.w; ++v) {
-          const int t = ox + pl - v;
-          taps_w += (t >= 0 && t % sw == 0 && t / sw < xv.w) ? 1 : 0;
-        }
-      l->macs = taps_h * taps_w * wv.n * wv.c;
-    } else {
-      l->macs = wv.elements();
-    }
-    g_layers.push_back(std::move(l));
-  }
-  return true;
-}
-
 void run_kernel(benchmark::State& state, const Layer* l, const KernelEntry* k) {
-  const KernelCall plan = l->call();
-  const size_t ws = k->workspace(plan);
-  AlignedBuf wsb(ws + 64);
-  KernelCall call = l->call();
-  call.workspace = ws ? wsb.data() : nullptr;
-  call.workspace_bytes = ws;
-  if (k->run(call) != Status::kOk) {
+  const PreparedKernel pk(*l, *k);
+  if (!pk.ok()) {
     state.SkipWithError("kernel failed");
     return;
   }
   int64_t iters = 0;
   const auto t0 = std::chrono::steady_clock::now();
   for (auto _ : state) {
-    benchmark::DoNotOptimize(k->run(call));
+    benchmark::DoNotOptimize(pk.run());
     benchmark::ClobberMemory();
     ++iters;
   }
@@ -203,21 +60,6 @@ void run_kernel(benchmark::State& state, const Layer* l, const KernelEntry* k) {
   r.best_ms = std::min(r.best_ms, ms);
   state.counters["GMACs"] = static_cast<double>(l->macs) / (ms * 1e6);
   if (g_peak > 0) state.counters["pct_peak"] = 100.0 * static_cast<double>(l->macs) / (ms * 1e6) / g_peak;
-  state.counters["ws_KiB"] = static_cast<double>(ws) / 1024.0;
-}
-
-double memcpy_gbs(size_t bytes) {
-  std::vector<uint8_t> a(bytes, 1), b(bytes, 2);
-  double best = 0;
-  for (int rep = 0; rep < 20; ++rep) {
-    const auto t0 = std::chrono::steady_clock::now();
-    std::memcpy(b.data(), a.data(), bytes);
-    benchmark::ClobberMemory();
-    const double s = std::chrono::duration<double>(std::chrono::steady_clock::now() - t0).count();
-    best = std::max(best, 2.0 * static_cast<double>(bytes) / s * 1e-9);  // read + write
-    std::swap(a, b);
-  }
-  return best;
 }
 
 void print_tables(bool with_reference) {
@@ -318,16 +160,9 @@ int main(int argc, char** argv) {
     }
   }
   int bargc = static_cast<int>(args.size());
-#if DEEPTAM_BENCH_HAVE_AVX512VNNI
-  if (host_isa().contains(Isa::kAvx512Vnni)) bench::g_peak = bench::vnni_peak_gmacs();
-#endif
-  size_t pos = 0;
-  while (pos <= nets.size()) {
-    const size_t comma = nets.find(',', pos);
-    const std::string arch = nets.substr(pos, comma == std::string::npos ? std::string::npos : comma - pos);
-    if (!arch.empty() && !bench::collect(arch)) return 1;
-    if (comma == std::string::npos) break;
-    pos = comma + 1;
+  bench::g_peak = bench::measured_peak_gmacs(Isa::kAvx512Vnni);
+  for (const std::string& arch : bench::split_list(nets)) {
+    if (!bench::collect_layers(arch, &bench::g_layers)) return 1;
   }
   const OpType ops[] = {OpType::kConv2d, OpType::kTConv2d, OpType::kFullyConnected};
   for (const auto& l : bench::g_layers) {
@@ -338,7 +173,8 @@ int main(int argc, char** argv) {
         const KernelEntry* k = &list.entries[i];
         const bool is_ref = k->isa == Isa::kReference;
         if (is_ref && !with_reference) continue;
-        if (!host_isa().contains(k->isa) || !k->supports(l->call())) continue;
+        TensorView in[4], out[1];
+        if (!host_isa().contains(k->isa) || !k->supports(l->call(in, out))) continue;
         auto* b = benchmark::RegisterBenchmark((l->net + "/" + l->name + "/" + k->name).c_str(),
                                                bench::run_kernel, l.get(), k);
         b->Unit(benchmark::kMillisecond)->Repetitions(is_ref ? 1 : 3)->ReportAggregatesOnly(false);

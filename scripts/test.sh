@@ -4,7 +4,7 @@
 #   2. host-asan: core, kernel and weight-loader tests under AddressSanitizer + UndefinedBehaviorSanitizer
 #   3. aarch64: core + kernel tests cross-compiled and run under qemu-aarch64 (-cpu max), then
 #      the ARM kernel test again under -cpu cortex-a53 (plain NEON, no dot product)
-#   4. fuzz: every libFuzzer target for DEEPTAM_FUZZ_SECONDS (default 20 s each, ~1 min total)
+#   4. fuzz: every libFuzzer target for DEEPTAM_FUZZ_SECONDS (default 10 s each; 6 targets, ~1 min)
 # Stages can be chosen: scripts/test.sh release asan aarch64 fuzz (default: all).
 set -euo pipefail
 cd "$(dirname "$0")/.."
@@ -12,7 +12,7 @@ bash scripts/install-deps.sh
 JOBS=${JOBS:-$(nproc)}
 STAGES=("$@")
 ((${#STAGES[@]})) || STAGES=(release asan aarch64 fuzz)
-export DEEPTAM_FUZZ_SECONDS=${DEEPTAM_FUZZ_SECONDS:-20}
+export DEEPTAM_FUZZ_SECONDS=${DEEPTAM_FUZZ_SECONDS:-10}
 start=$(date +%s)
 stage() { echo; echo "=== $1 ($(($(date +%s) - start)) s elapsed) ==="; }
 

@@ -1,4 +1,5 @@
 // deeptam eval traj: trajectory accuracy with the TUM RGB-D benchmark definitions.
+// deeptam eval depth: keyframe depth metrics (below, run_eval_depth).
 //
 //   deeptam eval traj --gt FILE --est FILE [--json] [--plot out.png]
 //
@@ -17,6 +18,12 @@
 #include <string>
 #include <vector>
 
+#include <dirent.h>
+
+#include "deeptam/geometry/camera.h"
+#include "deeptam/geometry/resample.h"
+#include "deeptam/mapping/mapper.h"
+#include "ports/capture/dataset/dataset_source.h"
 #include "ports/capture/dataset/trajectory.h"
 #include "ports/capture/dataset/trajectory_eval.h"
 #include "ports/capture/synthetic/image_io.h"
@@ -334,6 +341,166 @@ int run_eval_traj(const EvalTrajOptions& o) {
   return 0;
 }
 
+// ---- eval depth ------------------------------------------------------------------------------
+//
+//   deeptam eval depth --gt SEQUENCE_DIR --est KEYFRAME_DIR [--json] [--layout L]
+//
+// For every KEYFRAME_DIR/NNNNNN.depth.png (16-bit mm, 0 = invalid; NNNNNN = the frame's 0-based
+// index in rgb.txt order) the sequence's depth of frame NNNNNN is brought to the estimate's grid
+// by the canonical resampler (nearest for depth, the one `deeptam run` uses), and the §10.2
+// metrics are computed over pixels valid in both (mapping::compute_depth_metrics). Per keyframe
+// and the mean over keyframes. GT depth is used as the dataset delivers it: 7-Scenes depth is not
+// registered to colour (shared/data/README.md) and is NOT re-projected here (stated in the output).
+
+struct EvalDepthOptions {
+  std::string gt, est, layout = "auto", intrinsics;
+  bool json = false;
+};
+
+std::string metrics_json(const mapping::DepthMetrics& m) {
+  return "{\"pixels\": " + std::to_string(m.count) + ", \"sc_inv\": " + num(m.sc_inv) +
+         ", \"l1_rel\": " + num(m.l1_rel) + ", \"l1_inv\": " + num(m.l1_inv) + ", \"l1\": " +
+         num(m.l1) + ", \"rmse\": " + num(m.rmse) + ", \"rmse_log\": " + num(m.rmse_log) +
+         ", \"sq_rel\": " + num(m.sq_rel) + ", \"log10\": " + num(m.log10) + ", \"delta1\": " +
+         num(m.delta1) + ", \"delta2\": " + num(m.delta2) + ", \"delta3\": " + num(m.delta3) + "}";
+}
+
+int run_eval_depth(const EvalDepthOptions& o) {
+  const auto fail = [](const std::string& m) {
+    std::fprintf(stderr, "deeptam eval depth: %s\n", m.c_str());
+    return 1;
+  };
+  DIR* dir = ::opendir(o.est.c_str());
+  if (dir == nullptr) return fail("cannot open " + o.est);
+  std::vector<int64_t> indices;
+  while (dirent* e = ::readdir(dir)) {
+    const std::string n = e->d_name;
+    const std::string suffix = ".depth.png";
+    if (n.size() > suffix.size() && n.compare(n.size() - suffix.size(), suffix.size(), suffix) == 0) {
+      indices.push_back(std::atoll(n.substr(0, n.size() - suffix.size()).c_str()));
+    }
+  }
+  ::closedir(dir);
+  std::sort(indices.begin(), indices.end());
+  if (indices.empty()) return fail("no NNNNNN.depth.png in " + o.est);
+  std::vector<std::pair<int64_t, mapping::DepthMetrics>> rows;
+  std::string layout_name;
+  for (int64_t idx : indices) {
+    char name[64];
+    std::snprintf(name, sizeof name, "/%06lld.depth.png", static_cast<long long>(idx));
+    synthetic::HeapArray<uint16_t> est;
+    int w = 0, h = 0;
+    if (synthetic::read_png_gray16((o.est + name).c_str(), &est, &w, &h) != Status::kOk) {
+      return fail(std::string("cannot read ") + o.est + name);
+    }
+    capture::dataset::DatasetOptions dopt;
+    std::string error;
+    const std::string range = std::to_string(idx) + ":" + std::to_string(idx);
+    if (!capture::dataset::parse_frame_range(range, &dopt.range, &error)) return fail(error);
+    if (!capture::dataset::parse_layout(o.layout, &dopt.layout)) return fail("unknown layout");
+    dopt.intrinsics_file = o.intrinsics;
+    capture::dataset::DatasetSource src;
+    if (src.open(o.gt, dopt) != Status::kOk) return fail(src.last_error());
+    layout_name = dopt.layout == capture::dataset::Layout::kSevenScenes ? "7scenes" : o.layout;
+    const capture::SourceInfo& info = src.info();
+    std::vector<float> raw(info.depth_elements());
+    std::vector<uint8_t> rgb(info.rgb_bytes() + 64);
+    // 64-byte aligned buffers for the source.
+    std::unique_ptr<float, void (*)(void*)> draw(
+        static_cast<float*>(std::aligned_alloc(64, (raw.size() * 4 + 63) / 64 * 64)), std::free);
+    std::unique_ptr<uint8_t, void (*)(void*)> crgb(
+        static_cast<uint8_t*>(std::aligned_alloc(64, (rgb.size() + 63) / 64 * 64)), std::free);
+    capture::Frame f;
+    f.rgb = crgb.get();
+    f.rgb_capacity = info.rgb_bytes();
+    f.depth_m = draw.get();
+    f.depth_capacity = info.depth_elements();
+    if (src.next(&f) != Status::kOk || f.end_of_stream) return fail("no frame " + range + " in " + o.gt);
+    if (!f.has_depth) return fail("frame " + std::to_string(idx) + " has no depth");
+    const capture::Calibration& c = info.calibration;
+    geometry::CameraCalibration cam;
+    cam.fx = c.fx;
+    cam.fy = c.fy;
+    cam.cx = c.cx;
+    cam.cy = c.cy;
+    cam.width = c.width;
+    cam.height = c.height;
+    if (c.num_distortion > 0) {
+      cam.has_distortion = true;
+      cam.k1 = c.distortion[0];
+      cam.k2 = c.distortion[1];
+      cam.p1 = c.distortion[2];
+      cam.p2 = c.distortion[3];
+      cam.k3 = c.distortion[4];
+    }
+    geometry::ResamplePlan plan;
+    if (geometry::plan_canonical_resample(cam, geometry::kCanonicalIntrinsics, w, h, &plan) !=
+        Status::kOk) {
+      return fail("cannot map the camera to the canonical intrinsics");
+    }
+    std::vector<float> gt(static_cast<size_t>(w) * static_cast<size_t>(h));
+    std::vector<uint64_t> scratch(geometry::resample_depth_scratch_bytes(plan) / 8 + 1);
+    if (geometry::resample_depth(plan, f.depth_m, gt.data(), scratch.data(), scratch.size() * 8) !=
+        Status::kOk) {
+      return fail("depth resampling failed");
+    }
+    std::vector<float> d(gt.size());
+    for (size_t i = 0; i < d.size(); ++i) d[i] = est[i] > 0 ? static_cast<float>(est[i]) / 1000.0f : 0.0f;
+    rows.emplace_back(idx, mapping::compute_depth_metrics(d.data(), gt.data(), d.size()));
+  }
+  mapping::DepthMetrics mean;
+  int used = 0;
+  for (const auto& r : rows) {
+    const mapping::DepthMetrics& m = r.second;
+    if (m.count == 0) continue;
+    ++used;
+    mean.count += m.count;
+    mean.sc_inv += m.sc_inv;
+    mean.l1_rel += m.l1_rel;
+    mean.l1_inv += m.l1_inv;
+    mean.l1 += m.l1;
+    mean.rmse += m.rmse;
+    mean.rmse_log += m.rmse_log;
+    mean.sq_rel += m.sq_rel;
+    mean.log10 += m.log10;
+    mean.delta1 += m.delta1;
+    mean.delta2 += m.delta2;
+    mean.delta3 += m.delta3;
+  }
+  if (used > 0) {
+    const double u = used;
+    mean.sc_inv /= u; mean.l1_rel /= u; mean.l1_inv /= u; mean.l1 /= u; mean.rmse /= u;
+    mean.rmse_log /= u; mean.sq_rel /= u; mean.log10 /= u; mean.delta1 /= u; mean.delta2 /= u;
+    mean.delta3 /= u;
+  }
+  const char* note = "GT depth as the dataset delivers it, resampled to the estimate's canonical "
+                     "grid (nearest); 7-Scenes depth is not registered to colour and is not "
+                     "re-projected";
+  if (o.json) {
+    std::string s = "{\n  \"keyframes\": [";
+    for (size_t i = 0; i < rows.size(); ++i) {
+      s += std::string(i ? ",\n" : "\n") + "    {\"frame_index\": " + std::to_string(rows[i].first) +
+           ", \"metrics\": " + metrics_json(rows[i].second) + "}";
+    }
+    s += "\n  ],\n  \"mean_over_keyframes\": " + metrics_json(mean) + ",\n";
+    s += "  \"keyframes_evaluated\": " + std::to_string(used) + ",\n";
+    s += std::string("  \"note\": \"") + note + "\"\n}\n";
+    std::fputs(s.c_str(), stdout);
+  } else {
+    std::printf("%-8s %9s %8s %8s %8s %8s %8s\n", "frame", "pixels", "sc-inv", "L1-rel", "L1-inv",
+                "rmse", "d<1.25");
+    for (const auto& r : rows) {
+      const mapping::DepthMetrics& m = r.second;
+      std::printf("%-8lld %9lld %8.4f %8.4f %8.4f %8.4f %8.4f\n", static_cast<long long>(r.first),
+                  static_cast<long long>(m.count), m.sc_inv, m.l1_rel, m.l1_inv, m.rmse, m.delta1);
+    }
+    std::printf("mean     %9lld %8.4f %8.4f %8.4f %8.4f %8.4f  (%d keyframes)\n%s\n",
+                static_cast<long long>(mean.count), mean.sc_inv, mean.l1_rel, mean.l1_inv,
+                mean.rmse, mean.delta1, used, note);
+  }
+  return 0;
+}
+
 }  // namespace
 
 void add_eval_command(CLI::App& app) {
@@ -355,6 +522,18 @@ void add_eval_command(CLI::App& app) {
       ->check(CLI::PositiveNumber);
   traj->callback([o] {
     const int rc = run_eval_traj(*o);
+    if (rc != 0) throw CLI::RuntimeError(rc);
+  });
+  auto d = std::make_shared<EvalDepthOptions>();
+  CLI::App* depth = eval->add_subcommand(
+      "depth", "Keyframe depth errors (sc-inv, L1-rel, L1-inv and the other ARCHITECTURE.md 10.2 metrics)");
+  depth->add_option("--gt", d->gt, "Sequence folder (TUM RGB-D or 7-Scenes layout) with depth")->required();
+  depth->add_option("--est", d->est, "Folder of NNNNNN.depth.png (16-bit mm), e.g. OUT/keyframes")->required();
+  depth->add_option("--layout", d->layout, "auto | tum | 7scenes")->capture_default_str();
+  depth->add_option("--intrinsics", d->intrinsics, "Calibration file of the sequence");
+  depth->add_flag("--json", d->json, "Print JSON");
+  depth->callback([d] {
+    const int rc = run_eval_depth(*d);
     if (rc != 0) throw CLI::RuntimeError(rc);
   });
 }

@@ -1,6 +1,16 @@
-// deeptam run: track a recorded sequence (TUM RGB-D or 7-Scenes layout).
+// deeptam run: track (and map) a recorded sequence (TUM RGB-D or 7-Scenes layout).
 //
-//   deeptam run --sequence DIR [--frames A:B] --model DIR --tracking-only [--isa NAME] --out OUT
+//   deeptam run --sequence DIR [--frames A:B] --model DIR [--tracking-only] [--isa NAME] --out OUT
+//
+// Without --tracking-only: the full loop of lib/system (DeepTamSystem: tracking, keyframe
+// policy, mapping of every new keyframe from the buffered frames; bootstrap from the first
+// frame's sensor depth when the sequence has depth, else the small-motion bootstrap; lost
+// tracking re-tracks against previous keyframes, then bootstraps again). --model DIR then also
+// holds mapping_fb.dtq, mapping_nb.dtq and mapping_refine.dtq (labels and resolution are read
+// from their metadata). Writes OUT/keyframes/NNNNNN.depth.png (16-bit, millimetres, 0 =
+// invalid or beyond 65.535 m; NNNNNN = the keyframe's 0-based index in rgb.txt order) and
+// NNNNNN.preview.png (colour-mapped inverse depth), rewritten when a keyframe is re-mapped,
+// besides trajectory.txt and summary.json (with per-keyframe entries). docs/mapping.md.
 //
 // --tracking-only: keyframes take their depth from the sequence (the paper's isolated tracking
 // evaluation, ARCHITECTURE.md §6.3/§6.5); the initial pose is the ground truth of the first
@@ -17,6 +27,7 @@
 #include <cmath>
 #include <cstdint>
 #include <cstdio>
+#include <algorithm>
 #include <cstdlib>
 #include <memory>
 #include <string>
@@ -24,10 +35,13 @@
 
 #include "deeptam/dispatch.h"
 #include "deeptam/geometry/resample.h"
+#include "deeptam/system/deeptam_system.h"
 #include "deeptam/tracking/tracker.h"
 #include "ports/capture/dataset/dataset_source.h"
 #include "ports/capture/dataset/trajectory.h"
+#include "ports/capture/synthetic/image_io.h"
 #include "quant/deeptam_graphs.h"
+#include "tools/camera_source.h"
 #include "tools/commands.h"
 #include "tools/mapped_file.h"
 
@@ -37,11 +51,18 @@ namespace {
 
 struct RunOptions {
   std::string sequence, frames, model, out, isa, intrinsics, layout = "auto";
+  std::string camera;  // --camera v4l2:/dev/videoN | libcamera[:ID] (tools/camera_source.h)
   double depth_factor = 0;
   bool tracking_only = false;
   double random_width = 0;
   int iterations = 1;
   bool quiet = false;
+  // Full loop.
+  int nb_iterations = mapping::kDefaultNarrowBandIterations;
+  int refine_every = 0;
+  int random_labels = 8;
+  bool sensor_depth_all = false;
+  bool no_sensor_depth = false;
 };
 
 struct AlignedFree {
@@ -79,11 +100,10 @@ int fail(const char* what, const std::string& msg) {
   return 1;
 }
 
+int run_full(const RunOptions& o);
+
 int run_sequence(const RunOptions& o) {
-  if (!o.tracking_only) {
-    return fail("mode", "only --tracking-only is implemented so far (keyframe depth from the "
-                        "sequence); the mapping-based keyframe depth comes with lib/system");
-  }
+  if (!o.tracking_only) return run_full(o);
   // ---- models ----
   ModelView models[tracking::kNumLevels];
   MappedFile files[tracking::kNumLevels];
@@ -157,8 +177,18 @@ int run_sequence(const RunOptions& o) {
   }
   dopt.intrinsics_file = o.intrinsics;
   dopt.depth_factor = o.depth_factor;
-  capture::dataset::DatasetSource src;
-  if (src.open(o.sequence, dopt) != Status::kOk) return fail("sequence", src.last_error());
+  capture::dataset::DatasetSource dataset;
+  std::unique_ptr<capture::FrameSource> camera;
+  if (!o.camera.empty()) {
+    if (open_camera_source(o.camera, o.intrinsics, dopt.range.first, dopt.range.last, &camera,
+                           &error) != Status::kOk) {
+      return fail("camera", error);
+    }
+    install_camera_stop_handler();  // Ctrl-C ends the run and writes the outputs
+  } else if (dataset.open(o.sequence, dopt) != Status::kOk) {
+    return fail("sequence", dataset.last_error());
+  }
+  capture::FrameSource& src = camera ? *camera : static_cast<capture::FrameSource&>(dataset);
   const capture::SourceInfo& info = src.info();
   const capture::Calibration& c = info.calibration;
   geometry::CameraCalibration cam;
@@ -214,6 +244,7 @@ int run_sequence(const RunOptions& o) {
   frame.depth_capacity = info.depth_elements();
   const int64_t total = info.frame_count;
   for (;;) {
+    if (camera_stop_requested()) break;
     Clock::time_point t0 = Clock::now();
     if (src.next(&frame) != Status::kOk) return fail("sequence", src.last_error());
     if (frame.end_of_stream) break;
@@ -313,15 +344,358 @@ int run_sequence(const RunOptions& o) {
   return 0;
 }
 
+// ---- full loop (lib/system) -------------------------------------------------------------------
+
+int meta_int(const ModelView& m, const char* key, int fallback) {
+  const char* v = m.meta(key);
+  return v != nullptr ? std::atoi(v) : fallback;
+}
+
+// Inverse depth (m⁻¹) → u16 millimetres; 0 for invalid and for depth beyond 65.535 m.
+uint16_t inverse_depth_to_mm(float inv) {
+  if (!(inv > 0) || !std::isfinite(inv)) return 0;
+  const double mm = 1000.0 / static_cast<double>(inv);
+  if (!(mm >= 0.5) || mm > 65535.0) return 0;
+  return static_cast<uint16_t>(std::lround(mm));
+}
+
+// A jet-like colour map of inverse depth over [0, max]: near = red, far = blue, invalid = black.
+void colour_map(const float* inv, size_t n, std::vector<uint8_t>* rgb) {
+  float hi = 0;
+  for (size_t i = 0; i < n; ++i) {
+    if (std::isfinite(inv[i]) && inv[i] > hi) hi = inv[i];
+  }
+  if (hi <= 0) hi = 1;
+  rgb->assign(n * 3, 0);
+  for (size_t i = 0; i < n; ++i) {
+    if (!(inv[i] > 0) || !std::isfinite(inv[i])) continue;
+    const double v = std::min(1.0, static_cast<double>(inv[i] / hi));
+    const double r = std::clamp(1.5 - std::fabs(4.0 * v - 3.0), 0.0, 1.0);
+    const double g = std::clamp(1.5 - std::fabs(4.0 * v - 2.0), 0.0, 1.0);
+    const double b = std::clamp(1.5 - std::fabs(4.0 * v - 1.0), 0.0, 1.0);
+    (*rgb)[3 * i] = static_cast<uint8_t>(255 * r);
+    (*rgb)[3 * i + 1] = static_cast<uint8_t>(255 * g);
+    (*rgb)[3 * i + 2] = static_cast<uint8_t>(255 * b);
+  }
+}
+
+struct KeyframeEntry {
+  int32_t id = 0;
+  int64_t frame_index = 0;  // rgb.txt order
+  double timestamp = 0;
+  std::string source;
+  int mappings = 0;
+  double map_ms = 0;  // last mapping
+  int mapper_frames = 0;
+};
+
+int run_full(const RunOptions& o) {
+  static const char* const kArch[6] = {"tracking1", "tracking2", "tracking3",
+                                       "mapping_fb", "mapping_nb", "mapping_refine"};
+  ModelView views[6];
+  MappedFile files[6];
+  quant::ModelBlob blobs[6];
+  std::string model_desc;
+  for (int i = 0; i < 6; ++i) {
+    std::string error;
+    const void* data = nullptr;
+    size_t size = 0;
+    if (!o.model.empty()) {
+      const std::string path = o.model + "/" + kArch[i] + ".dtq";
+      if (files[i].open(path, &error) != Status::kOk) return fail("model", error);
+      data = files[i].data();
+      size = files[i].size();
+      model_desc = o.model;
+    } else if (o.random_width > 0) {
+      quant::NetConfig cfg;
+      cfg.arch = kArch[i];
+      cfg.width = o.random_width;
+      cfg.labels = o.random_labels;
+      quant::DtqWriter w;
+      if (quant::build_network(cfg, quant::random_weights(1), &w, &error) != Status::kOk ||
+          blobs[i].assign(w, &error) != Status::kOk) {
+        return fail("random model", error);
+      }
+      data = blobs[i].data();
+      size = blobs[i].size();
+      model_desc = "random float32 weights, width " + num(o.random_width);
+    } else {
+      return fail("model", "give --model DIR (tracking1.dtq tracking2.dtq tracking3.dtq "
+                           "mapping_fb.dtq mapping_nb.dtq mapping_refine.dtq) or --random-width W");
+    }
+    ErrorInfo err;
+    if (ModelView::parse(data, size, &views[i], &err) != Status::kOk) {
+      return fail(kArch[i], err.message());
+    }
+  }
+  system::SystemOptions sopt;
+  sopt.tracker.iterations = o.iterations;
+  char why[256] = {0};
+  if (isa_options_from_env(&sopt.tracker.engine, why, sizeof why) != Status::kOk) {
+    return fail("DEEPTAM_ISA", why);
+  }
+  if (!o.isa.empty()) {
+    Isa isa;
+    if (!parse_isa(o.isa.c_str(), &isa)) return fail("--isa", "unknown path '" + o.isa + "'");
+    sopt.tracker.engine.force_isa = true;
+    sopt.tracker.engine.forced = isa;
+  }
+  sopt.mapper.engine = sopt.tracker.engine;
+  // Labels and resolution from the fixed-band model.
+  sopt.mapper.cost_volume.labels = meta_int(views[3], "labels", 32);
+  const char* res = views[3].meta("resolution");
+  int mw = 0, mh = 0;
+  if (res != nullptr) std::sscanf(res, "%dx%d", &mw, &mh);
+  sopt.mapper.cost_volume.resolution = (mw * 2 == sopt.tracker.width && mh * 2 == sopt.tracker.height)
+                                           ? mapping::CostVolumeResolution::kHalf
+                                           : mapping::CostVolumeResolution::kFull;
+  sopt.mapper.cost_volume.frames = mapping::kReferenceKeepFrames;
+  sopt.nb_iterations = o.nb_iterations;
+  sopt.refine_every = o.refine_every;
+  sopt.sensor_depth_for_all_keyframes = o.sensor_depth_all;
+  const KernelTable& kernels = default_kernels();
+  size_t arena_bytes = 0;
+  ErrorInfo err;
+  // init_pose is set once the first frame's ground truth is known (before init below).
+  // ---- sequence ----
+  capture::dataset::DatasetOptions dopt;
+  std::string error;
+  if (!capture::dataset::parse_frame_range(o.frames, &dopt.range, &error)) {
+    return fail("--frames", error);
+  }
+  if (!capture::dataset::parse_layout(o.layout, &dopt.layout)) {
+    return fail("--layout", "unknown layout '" + o.layout + "' (auto, tum, 7scenes)");
+  }
+  dopt.intrinsics_file = o.intrinsics;
+  dopt.depth_factor = o.depth_factor;
+  capture::dataset::DatasetSource src;
+  if (src.open(o.sequence, dopt) != Status::kOk) return fail("sequence", src.last_error());
+  const capture::SourceInfo& info = src.info();
+  const capture::Calibration& c = info.calibration;
+  geometry::CameraCalibration cam;
+  cam.fx = c.fx;
+  cam.fy = c.fy;
+  cam.cx = c.cx;
+  cam.cy = c.cy;
+  cam.width = c.width;
+  cam.height = c.height;
+  if (c.num_distortion > 0) {
+    cam.has_distortion = true;
+    cam.k1 = c.distortion[0];
+    cam.k2 = c.distortion[1];
+    cam.p1 = c.distortion[2];
+    cam.p2 = c.distortion[3];
+    cam.k3 = c.distortion[4];
+  }
+  geometry::ResamplePlan plan;
+  const int W = sopt.tracker.width, H = sopt.tracker.height;
+  if (geometry::plan_canonical_resample(cam, sopt.tracker.intrinsics, W, H, &plan) != Status::kOk) {
+    return fail("calibration", "cannot map the camera to the canonical intrinsics");
+  }
+  auto src_rgb = aligned_array<uint8_t>(info.rgb_bytes());
+  auto src_depth = aligned_array<float>(info.depth_elements());
+  const size_t P = static_cast<size_t>(W) * static_cast<size_t>(H);
+  std::vector<uint8_t> rgb(P * 3);
+  std::vector<float> depth(P), inv_depth(P);
+  std::vector<uint64_t> rgb_scratch64(geometry::resample_rgb_scratch_bytes(plan) / 8 + 1);
+  std::vector<uint64_t> rs_depth_scratch(geometry::resample_depth_scratch_bytes(plan) / 8 + 1);
+  ::mkdir(o.out.c_str(), 0755);
+  const std::string kf_dir = o.out + "/keyframes";
+  ::mkdir(kf_dir.c_str(), 0755);
+
+  std::unique_ptr<system::DeepTamSystem> sys(new system::DeepTamSystem);
+  std::unique_ptr<uint8_t, AlignedFree> arena;
+  bool initialised = false;
+  std::vector<capture::dataset::StampedPose> trajectory;
+  std::vector<int64_t> frame_index;  // system frame number → rgb.txt index
+  std::vector<double> frame_time;
+  std::vector<KeyframeEntry> keyframes;
+  int64_t frames = 0, failures = 0, retracked = 0, lost = 0;
+  double t_read = 0, t_resample = 0, t_system = 0, t_map_total = 0;
+  int64_t mappings = 0;
+  std::vector<uint16_t> mm(P);
+  std::vector<uint8_t> preview;
+  const Clock::time_point t_start = Clock::now();
+  capture::Frame frame;
+  frame.rgb = src_rgb.get();
+  frame.rgb_capacity = info.rgb_bytes();
+  frame.depth_m = src_depth.get();
+  frame.depth_capacity = info.depth_elements();
+  const int64_t total = info.frame_count;
+  for (;;) {
+    Clock::time_point t0 = Clock::now();
+    if (src.next(&frame) != Status::kOk) return fail("sequence", src.last_error());
+    if (frame.end_of_stream) break;
+    t_read += ms_since(t0);
+    if (!initialised) {
+      if (frame.has_pose) {
+        sopt.init_pose.R = frame.T_w2c.linear();
+        sopt.init_pose.t = frame.T_w2c.translation();
+      }
+      if (system::DeepTamSystem::required_arena_bytes(views, views + 3, kernels, kernels.runnable,
+                                                      sopt, &arena_bytes, &err) != Status::kOk) {
+        return fail("model", err.message());
+      }
+      arena = aligned_array<uint8_t>(arena_bytes);
+      if (sys->init(views, views + 3, kernels, ByteSpan{arena.get(), arena_bytes}, sopt) !=
+          Status::kOk) {
+        return fail("system", sys->last_error().message());
+      }
+      initialised = true;
+    }
+    t0 = Clock::now();
+    if (geometry::resample_rgb_u8(plan, frame.rgb, static_cast<size_t>(frame.width) * 3,
+                                  rgb.data(), rgb_scratch64.data(), rgb_scratch64.size() * 8) !=
+        Status::kOk) {
+      return fail("resample", "rgb resampling failed");
+    }
+    const float* sensor = nullptr;
+    if (frame.has_depth && !o.no_sensor_depth) {
+      if (geometry::resample_depth(plan, frame.depth_m, depth.data(), rs_depth_scratch.data(),
+                                   rs_depth_scratch.size() * 8) != Status::kOk) {
+        return fail("resample", "depth resampling failed");
+      }
+      geometry::depth_to_inverse(depth.data(), P, inv_depth.data());
+      sensor = inv_depth.data();
+    }
+    t_resample += ms_since(t0);
+    frame_index.push_back(frame.index);
+    frame_time.push_back(frame.timestamp);
+    t0 = Clock::now();
+    system::SystemFrameResult fr;
+    if (sys->feed_frame(rgb.data(), sensor, &fr) != Status::kOk) {
+      return fail("system", sys->last_error().message());
+    }
+    const double ms = ms_since(t0);
+    t_system += ms;
+    ++frames;
+    failures += fr.tracking_failed;
+    retracked += fr.retracked;
+    lost += fr.lost;
+    if (fr.keyframe_mapped) {
+      ++mappings;
+      t_map_total += ms;
+    }
+    if (fr.new_keyframe || fr.keyframe_mapped) {
+      // Write (or rewrite) the active keyframe's depth at the tracker / network resolution.
+      const size_t kfn = static_cast<size_t>(fr.keyframe_frame);
+      KeyframeEntry* e = nullptr;
+      for (KeyframeEntry& k : keyframes) {
+        if (k.id == fr.keyframe_id) e = &k;
+      }
+      if (e == nullptr) {
+        keyframes.push_back(KeyframeEntry{});
+        e = &keyframes.back();
+        e->id = fr.keyframe_id;
+        e->frame_index = frame_index[kfn];
+        e->timestamp = frame_time[kfn];
+      }
+      e->source = system::keyframe_depth_source_name(fr.depth_source);
+      if (fr.keyframe_mapped) {
+        ++e->mappings;
+        e->map_ms = ms;
+        e->mapper_frames = fr.mapper_frames;
+      }
+      const float* d = sys->keyframe_depth();
+      for (size_t i = 0; i < P; ++i) mm[i] = inverse_depth_to_mm(d[i]);
+      char name[64];
+      std::snprintf(name, sizeof name, "/%06lld", static_cast<long long>(e->frame_index));
+      if (synthetic::write_png_gray16((kf_dir + name + ".depth.png").c_str(), mm.data(), W, H,
+                                      3) != Status::kOk) {
+        return fail("output", "cannot write " + kf_dir + name + ".depth.png");
+      }
+      colour_map(d, P, &preview);
+      if (synthetic::write_png_rgb8((kf_dir + name + ".preview.png").c_str(), preview.data(), W,
+                                    H, 3) != Status::kOk) {
+        return fail("output", "cannot write " + kf_dir + name + ".preview.png");
+      }
+    }
+    capture::dataset::StampedPose sp;
+    sp.t = frame.timestamp;
+    const geometry::Se3 c2w = fr.world_to_camera.inverse();
+    sp.p = c2w.t;
+    sp.q = Eigen::Quaterniond(c2w.R).normalized();
+    trajectory.push_back(sp);
+    if (!o.quiet) {
+      const double el = ms_since(t_start) / 1000.0;
+      std::fprintf(stderr, "\rframe %lld/%lld  %.2f fps  %s  keyframes %d  failed %lld  lost %lld   ",
+                   static_cast<long long>(frames), static_cast<long long>(total),
+                   el > 0 ? static_cast<double>(frames) / el : 0.0,
+                   system::system_state_name(fr.state), fr.keyframes,
+                   static_cast<long long>(failures), static_cast<long long>(lost));
+    }
+  }
+  if (!o.quiet) std::fprintf(stderr, "\n");
+  const double wall_s = ms_since(t_start) / 1000.0;
+  if (capture::dataset::write_tum_trajectory(o.out + "/trajectory.txt", trajectory.data(),
+                                             trajectory.size(), &error) != Status::kOk) {
+    return fail("output", error);
+  }
+  const double n = frames > 0 ? static_cast<double>(frames) : 1.0;
+  std::string js = "{\n";
+  js += "  \"sequence\": " + json_str(o.sequence) + ",\n";
+  js += "  \"frames_range\": " + json_str(o.frames) + ",\n";
+  js += "  \"mode\": \"tracking-and-mapping\",\n";
+  js += "  \"model\": " + json_str(model_desc) + ",\n";
+  js += "  \"labels\": " + std::to_string(sopt.mapper.cost_volume.labels) + ",\n";
+  js += std::string("  \"cost_volume_resolution\": ") +
+        (sopt.mapper.cost_volume.resolution == mapping::CostVolumeResolution::kHalf ? "\"half\""
+                                                                                    : "\"full\"") +
+        ",\n";
+  js += "  \"nb_iterations\": " + std::to_string(sopt.nb_iterations) + ",\n";
+  js += "  \"refine_every\": " + std::to_string(sopt.refine_every) + ",\n";
+  js += "  \"frames\": " + std::to_string(frames) + ",\n";
+  js += "  \"keyframes_created\": " + std::to_string(sys->keyframes()) + ",\n";
+  js += "  \"failures_flagged\": " + std::to_string(failures) + ",\n";
+  js += "  \"retracked\": " + std::to_string(retracked) + ",\n";
+  js += "  \"lost\": " + std::to_string(lost) + ",\n";
+  js += "  \"mappings\": " + std::to_string(mappings) + ",\n";
+  js += "  \"fps\": " + num(wall_s > 0 ? static_cast<double>(frames) / wall_s : 0) + ",\n";
+  js += "  \"ms_per_frame\": {\"read\": " + num(t_read / n) + ", \"resample\": " +
+        num(t_resample / n) + ", \"system\": " + num(t_system / n) + ", \"total\": " +
+        num(wall_s * 1000.0 / n) + "},\n";
+  js += "  \"ms_per_mapping_frame\": " +
+        num(mappings > 0 ? t_map_total / static_cast<double>(mappings) : 0) + ",\n";
+  js += "  \"arena_bytes\": " + std::to_string(arena_bytes) + ",\n";
+  js += "  \"keyframes\": [";
+  for (size_t i = 0; i < keyframes.size(); ++i) {
+    const KeyframeEntry& k = keyframes[i];
+    js += std::string(i ? ",\n" : "\n") + "    {\"id\": " + std::to_string(k.id) +
+          ", \"frame_index\": " + std::to_string(k.frame_index) + ", \"timestamp\": " +
+          num(k.timestamp) + ", \"depth_source\": " + json_str(k.source) + ", \"mappings\": " +
+          std::to_string(k.mappings) + ", \"mapper_frames\": " + std::to_string(k.mapper_frames) +
+          ", \"last_mapping_frame_ms\": " + num(k.map_ms) + "}";
+  }
+  js += "\n  ]\n}\n";
+  FILE* f = std::fopen((o.out + "/summary.json").c_str(), "w");
+  if (f == nullptr || std::fputs(js.c_str(), f) < 0) {
+    if (f != nullptr) std::fclose(f);
+    return fail("output", "cannot write " + o.out + "/summary.json");
+  }
+  std::fclose(f);
+  std::printf("%lld frames, %d keyframes (%lld mappings), %lld flagged failures, %lld re-tracked, "
+              "%lld lost; %.2f fps; wrote %s/trajectory.txt, summary.json, keyframes/\n",
+              static_cast<long long>(frames), sys->keyframes(), static_cast<long long>(mappings),
+              static_cast<long long>(failures), static_cast<long long>(retracked),
+              static_cast<long long>(lost), wall_s > 0 ? static_cast<double>(frames) / wall_s : 0.0,
+              o.out.c_str());
+  return 0;
+}
+
 }  // namespace
 
 void add_run_command(CLI::App& app) {
   auto o = std::make_shared<RunOptions>();
-  CLI::App* cmd = app.add_subcommand("run", "Track a recorded sequence (TUM RGB-D or 7-Scenes)");
-  cmd->add_option("--sequence", o->sequence, "Sequence folder")->required();
+  CLI::App* cmd = app.add_subcommand("run", "Track and map a recorded sequence (TUM RGB-D or 7-Scenes)");
+  auto* seq_opt = cmd->add_option("--sequence", o->sequence, "Sequence folder");
+  cmd->add_option("--camera", o->camera, "Live camera instead of --sequence: v4l2:/dev/videoN or "
+                                         "libcamera[:ID] (needs --intrinsics)")
+      ->excludes(seq_opt);
   cmd->add_option("--frames", o->frames, "Inclusive 0-based range A:B in rgb.txt order (A: = to "
                                          "the end)");
-  cmd->add_option("--model", o->model, "Folder with tracking1.dtq, tracking2.dtq, tracking3.dtq");
+  cmd->add_option("--model", o->model, "Folder with tracking1.dtq, tracking2.dtq, tracking3.dtq "
+                                       "(+ mapping_fb.dtq, mapping_nb.dtq, mapping_refine.dtq "
+                                       "without --tracking-only)");
   cmd->add_option("--random-width", o->random_width,
                   "Without --model: float graphs with random weights at this width (plumbing)");
   cmd->add_flag("--tracking-only", o->tracking_only,
@@ -337,8 +711,25 @@ void add_run_command(CLI::App& app) {
       ->capture_default_str()
       ->check(CLI::Range(1, 16));
   cmd->add_flag("--quiet", o->quiet, "No progress line");
+  cmd->add_option("--nb-iterations", o->nb_iterations,
+                  "Full loop: narrow-band iterations per mapping")
+      ->capture_default_str()
+      ->check(CLI::Range(0, mapping::kMaxNarrowBandIterations));
+  cmd->add_option("--refine-every", o->refine_every,
+                  "Full loop: re-map the active keyframe every N buffered frames (0 = once)")
+      ->capture_default_str();
+  cmd->add_option("--random-labels", o->random_labels,
+                  "With --random-width: depth labels of the random mapping graphs")
+      ->capture_default_str();
+  cmd->add_flag("--sensor-depth-keyframes", o->sensor_depth_all,
+                "Full loop: every keyframe with sensor depth takes it (default: only the first)");
+  cmd->add_flag("--no-sensor-depth", o->no_sensor_depth,
+                "Full loop: ignore the sequence's depth (small-motion bootstrap)");
   cmd->add_option("--out", o->out, "Output folder (trajectory.txt, summary.json)")->required();
   cmd->callback([o] {
+    if (o->sequence.empty() == o->camera.empty()) {
+      throw CLI::RequiredError("exactly one of --sequence DIR and --camera SPEC");
+    }
     const int rc = run_sequence(*o);
     if (rc != 0) throw CLI::RuntimeError(rc);
   });

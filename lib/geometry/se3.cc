@@ -4,6 +4,7 @@
 #include <cmath>
 
 #include <Eigen/Geometry>
+#include <Eigen/SVD>
 
 namespace deeptam {
 namespace geometry {
@@ -72,6 +73,33 @@ RelativePose to_relative_pose(const Se3& key_to_current) {
 
 Se3 from_relative_pose(const RelativePose& p) {
   return Se3::from_angle_axis(p.r.cast<double>(), p.t.cast<double>());
+}
+
+const char* pose_error_message(PoseError e) {
+  switch (e) {
+    case PoseError::kNone: return "valid";
+    case PoseError::kNonFinite: return "a rotation or translation entry is NaN or Inf";
+    case PoseError::kNotOrthonormal: return "the rotation is not orthonormal (|R^T R - I| > 1e-3)";
+    case PoseError::kReflection: return "the rotation has det <= 0 (a reflection)";
+  }
+  return "?";
+}
+
+PoseError sanitize_rotation(Eigen::Matrix3d* R, double tolerance) {
+  if (!R->allFinite()) return PoseError::kNonFinite;
+  const double dev = (R->transpose() * *R - Eigen::Matrix3d::Identity()).cwiseAbs().maxCoeff();
+  if (!(dev <= tolerance)) return PoseError::kNotOrthonormal;
+  if (!(R->determinant() > 0)) return PoseError::kReflection;
+  if (dev > 1e-12) {
+    const Eigen::JacobiSVD<Eigen::Matrix3d> svd(*R, Eigen::ComputeFullU | Eigen::ComputeFullV);
+    *R = svd.matrixU() * svd.matrixV().transpose();  // det > 0 was checked: no sign fix needed
+  }
+  return PoseError::kNone;
+}
+
+PoseError sanitize_pose(Se3* pose, double tolerance) {
+  if (!pose->t.allFinite()) return PoseError::kNonFinite;
+  return sanitize_rotation(&pose->R, tolerance);
 }
 
 }  // namespace geometry

@@ -404,6 +404,12 @@ Status Tracker::set_keyframe(const geometry::ImageRef& image, const float* inver
                       options_.width, options_.height, image.width, image.height,
                       inverse_depth == nullptr ? ", no depth" : "");
   }
+  geometry::Se3 key_pose = world_to_key;
+  const geometry::PoseError pose_error = geometry::sanitize_pose(&key_pose);
+  if (pose_error != geometry::PoseError::kNone) {
+    return error_.set(Status::kInvalidArgument, "tracker: keyframe pose rejected: %s",
+                      geometry::pose_error_message(pose_error));
+  }
   const size_t P = static_cast<size_t>(options_.width) * static_cast<size_t>(options_.height);
   if (image.format == geometry::ImageFormat::kRgbU8Hwc) {
     const uint8_t* rgb = static_cast<const uint8_t*>(image.data);
@@ -419,7 +425,7 @@ Status Tracker::set_keyframe(const geometry::ImageRef& image, const float* inver
     if (std::isfinite(key_depth_[p]) && key_depth_[p] > 0.0f) ++valid;
   }
   key_valid_pixels_ = valid;
-  key_pose_ = world_to_key;
+  key_pose_ = key_pose;
   has_keyframe_ = true;
   return Status::kOk;
 }
@@ -509,10 +515,16 @@ Status Tracker::track(const geometry::ImageRef& image, const geometry::Se3& worl
     return error_.set(Status::kInvalidArgument, "tracker: frame must be %dx%d (got %dx%d)",
                       options_.width, options_.height, image.width, image.height);
   }
+  geometry::Se3 guess = world_to_guess;
+  const geometry::PoseError pose_error = geometry::sanitize_pose(&guess);
+  if (pose_error != geometry::PoseError::kNone) {
+    return error_.set(Status::kInvalidArgument, "tracker: guess pose rejected: %s",
+                      geometry::pose_error_message(pose_error));
+  }
   const geometry::ImageRef key{key_image_, geometry::ImageFormat::kRgbF32Chw, options_.width,
                                options_.height};
   const geometry::RelativePose start =
-      geometry::to_relative_pose(geometry::relative_pose(key_pose_, world_to_guess));
+      geometry::to_relative_pose(geometry::relative_pose(key_pose_, guess));
   geometry::RelativePose rel = start;
   float hyp[kNumHypotheses * 6];
   int64_t rendered = 0;
@@ -588,7 +600,7 @@ Status Tracker::track(const geometry::ImageRef& image, const geometry::Se3& worl
   }
   if (finite) {
     const geometry::Se3 moved =
-        geometry::relative_pose(world_to_guess, out->world_to_current);  // guess → estimate
+        geometry::relative_pose(guess, out->world_to_current);  // guess → estimate
     const double dt = moved.t.norm();
     const double dr = moved.angle_axis().norm();
     if ((q.max_frame_translation_m > 0 && dt > q.max_frame_translation_m) ||

@@ -4,12 +4,16 @@
 // OHWI s8, bias s32 [Cout], requant s32 [Cout, 4]; y NHWC s8 (pixel_stride >= Cout).
 // Tile: up to 6 output pixels x 64 output channels (4 blocks of 16 lanes; 8 x 48, 12 x 32 and
 // 12 x 16 for narrower groups), c4: each int32 lane takes 4 consecutive input channels.
-// Packing (in the workspace, every run; no init hook yet): weights [Cout/16][kh][kw][Cin/4][16][4],
-// corrected bias, requant constants; input rows converted to u8 (+128) with zp-filled pads in a
-// row cache of kh rows, so borders are exact and the microkernel has no branches.
+// Packed constants (pack hook, once at Engine::init into the persistent arena; when run() gets
+// call.packed == null, e.g. a direct call in a test, it packs them into its workspace first):
+//   weights [Cout/16][kh][kw][Cin/4][16][4], corrected bias, requant constants, padded-tap u8 zp.
+// Per run: input rows converted to u8 (+128) with zp-filled pads in a row cache of kh rows, so
+// borders are exact and the microkernel has no branches.
 // supports(): everything conv2d_s8_reference accepts with kh <= 16 and weights < 2^31 bytes.
-// Workspace: align64(nocb*kh*kw*k4*64) + align64(nocb*64) + nocb*256 + align64(k4*4)
-//            + (kh + 1) * align64(Wp * k4 * 4) + 64, Wp = in_w + pad_left + pad_right.
+// pack_bytes: P = align64(nocb*kh*kw*k4*64) + align64(nocb*64) + nocb*256 + align64(k4*4).
+// Workspace: P + (kh + 1) * align64(Wp * k4 * 4) + 64, Wp = in_w + pad_left + pad_right. It
+//   always includes P (the no-pack case): the ABI gives workspace() no way to know that the
+//   engine will pack, so under the engine P bytes of scratch stay unused.
 // Requantization matches lib/kernels/requant.h (bit-exact, see conv_s8_core_avx512vnni.h).
 #include "ports/x86/conv_s8_core_avx512vnni.h"
 
@@ -21,7 +25,9 @@ namespace {
 struct ConvLayout {
   InputCoding ic;
   int32_t nocb = 0, wp = 0, slots = 0;
-  size_t weights = 0, bias = 0, rq = 0, zpu = 0, rows = 0, row_bytes = 0, total = 0;
+  // Packed region [0, pack_total): weights, bias, rq, zpu; then the per-run row cache.
+  size_t weights = 0, bias = 0, rq = 0, zpu = 0, pack_total = 0, rows = 0, row_bytes = 0,
+         total = 0;
 };
 
 ConvLayout conv_layout(const ConvGeometry& g, const TensorView& x) {
@@ -40,7 +46,8 @@ ConvLayout conv_layout(const ConvGeometry& g, const TensorView& x) {
   l.bias = l.weights + align_up(packed);
   l.rq = l.bias + align_up(static_cast<size_t>(l.nocb * kLanes * 4));
   l.zpu = l.rq + static_cast<size_t>(l.nocb) * sizeof(RequantBlock);
-  l.rows = l.zpu + align_up(static_cast<size_t>(l.ic.cin4));
+  l.pack_total = l.zpu + align_up(static_cast<size_t>(l.ic.cin4));
+  l.rows = l.pack_total;
   l.total = l.rows + static_cast<size_t>(l.slots + 1) * l.row_bytes + kAlign;
   return l;
 }
@@ -67,6 +74,42 @@ size_t conv2d_s8_6x64c4_avx512vnni_workspace(const KernelCall& call) {
   return conv_layout(g, call.inputs[0]).total;
 }
 
+size_t conv2d_s8_6x64c4_avx512vnni_pack_bytes(const KernelCall& call) {
+  ConvGeometry g;
+  if (!geometry_ok(call, &g)) return 0;
+  return conv_layout(g, call.inputs[0]).pack_total;
+}
+
+namespace {
+
+void pack_conv(const KernelCall& call, const ConvGeometry& g, const ConvLayout& l, uint8_t* dst) {
+  const TensorView& x = call.inputs[0];
+  uint8_t* zpu = dst + l.zpu;
+  for (int32_t c = 0; c < l.ic.cin4; ++c) {
+    zpu[c] = static_cast<uint8_t>(c < g.in_c ? zpu_of(x, c) : 0);
+  }
+  const int32_t taps = g.kernel_h * g.kernel_w;
+  PackSpec ps;
+  ps.w = call.inputs[1].as<const int8_t>();
+  ps.cout = g.out_c;
+  ps.cin = g.in_c;
+  ps.taps = taps;
+  ps.sub_taps = taps;
+  pack_weights(ps, l.ic, zpu, call.inputs[2].as<const int32_t>(),
+               reinterpret_cast<int8_t*>(dst + l.weights), reinterpret_cast<int32_t*>(dst + l.bias));
+  pack_requant(call.inputs[3].as<const int32_t>(), g.out_c,
+               reinterpret_cast<RequantBlock*>(dst + l.rq));
+}
+
+}  // namespace
+
+Status conv2d_s8_6x64c4_avx512vnni_pack(const KernelCall& call, void* packed) {
+  ConvGeometry g;
+  if (!geometry_ok(call, &g) || packed == nullptr) return Status::kInvalidArgument;
+  pack_conv(call, g, conv_layout(g, call.inputs[0]), static_cast<uint8_t*>(packed));
+  return Status::kOk;
+}
+
 Status conv2d_s8_6x64c4_avx512vnni(const KernelCall& call) {
   ConvGeometry g;
   if (!geometry_ok(call, &g)) return Status::kInvalidArgument;
@@ -75,23 +118,16 @@ Status conv2d_s8_6x64c4_avx512vnni(const KernelCall& call) {
   const ConvLayout l = conv_layout(g, x);
   if (call.workspace == nullptr || call.workspace_bytes < l.total) return Status::kInvalidArgument;
   uint8_t* ws = static_cast<uint8_t*>(call.workspace);
-  int8_t* packed = reinterpret_cast<int8_t*>(ws + l.weights);
-  int32_t* bias = reinterpret_cast<int32_t*>(ws + l.bias);
-  RequantBlock* rq = reinterpret_cast<RequantBlock*>(ws + l.rq);
-  uint8_t* zpu = ws + l.zpu;
-  for (int32_t c = 0; c < l.ic.cin4; ++c) {
-    zpu[c] = static_cast<uint8_t>(c < g.in_c ? zpu_of(x, c) : 0);
+  const uint8_t* pk = static_cast<const uint8_t*>(call.packed);
+  if (pk == nullptr) {
+    pack_conv(call, g, l, ws);
+    pk = ws;
   }
-
+  const int8_t* packed = reinterpret_cast<const int8_t*>(pk + l.weights);
+  const int32_t* bias = reinterpret_cast<const int32_t*>(pk + l.bias);
+  const RequantBlock* rq = reinterpret_cast<const RequantBlock*>(pk + l.rq);
+  const uint8_t* zpu = pk + l.zpu;
   const int32_t taps = g.kernel_h * g.kernel_w;
-  PackSpec ps;
-  ps.w = call.inputs[1].as<const int8_t>();
-  ps.cout = g.out_c;
-  ps.cin = g.in_c;
-  ps.taps = taps;
-  ps.sub_taps = taps;
-  pack_weights(ps, l.ic, zpu, call.inputs[2].as<const int32_t>(), packed, bias);
-  pack_requant(call.inputs[3].as<const int32_t>(), g.out_c, rq);
 
   RowCache rc;
   rc.base = ws + l.rows;

@@ -10,9 +10,13 @@ namespace avx512vnni {
 bool conv2d_s8_6x64c4_avx512vnni_supports(const KernelCall& call);
 size_t conv2d_s8_6x64c4_avx512vnni_workspace(const KernelCall& call);
 Status conv2d_s8_6x64c4_avx512vnni(const KernelCall& call);
+size_t conv2d_s8_6x64c4_avx512vnni_pack_bytes(const KernelCall& call);
+Status conv2d_s8_6x64c4_avx512vnni_pack(const KernelCall& call, void* packed);
 bool tconv2d_s8_avx512vnni_supports(const KernelCall& call);
 size_t tconv2d_s8_avx512vnni_workspace(const KernelCall& call);
 Status tconv2d_s8_avx512vnni(const KernelCall& call);
+size_t tconv2d_s8_avx512vnni_pack_bytes(const KernelCall& call);
+Status tconv2d_s8_avx512vnni_pack(const KernelCall& call, void* packed);
 bool fc_s8_avx512vnni_supports(const KernelCall& call);
 size_t fc_s8_avx512vnni_workspace(const KernelCall& call);
 Status fc_s8_avx512vnni(const KernelCall& call);
@@ -21,11 +25,13 @@ namespace {
 
 constexpr KernelEntry kConv2dS8[] = {
     {"conv2d_s8_6x64c4_avx512vnni", Isa::kAvx512Vnni, conv2d_s8_6x64c4_avx512vnni_supports,
-     conv2d_s8_6x64c4_avx512vnni_workspace, conv2d_s8_6x64c4_avx512vnni},
+     conv2d_s8_6x64c4_avx512vnni_workspace, conv2d_s8_6x64c4_avx512vnni,
+     conv2d_s8_6x64c4_avx512vnni_pack_bytes, conv2d_s8_6x64c4_avx512vnni_pack},
 };
 constexpr KernelEntry kTConv2dS8[] = {
     {"tconv2d_s8_avx512vnni", Isa::kAvx512Vnni, tconv2d_s8_avx512vnni_supports,
-     tconv2d_s8_avx512vnni_workspace, tconv2d_s8_avx512vnni},
+     tconv2d_s8_avx512vnni_workspace, tconv2d_s8_avx512vnni, tconv2d_s8_avx512vnni_pack_bytes,
+     tconv2d_s8_avx512vnni_pack},
 };
 constexpr KernelEntry kFcS8[] = {
     {"fc_s8_avx512vnni", Isa::kAvx512Vnni, fc_s8_avx512vnni_supports, fc_s8_avx512vnni_workspace,

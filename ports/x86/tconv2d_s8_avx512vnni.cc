@@ -9,10 +9,14 @@
 // (JH = ceil(kh/sh), JW = ceil(kw/sw); tap (a, b) is w[ry + (JH-1-a) sh, rx + (JW-1-b) sw], zero
 // past the kernel). Out-of-range input rows/columns hold zp_in, so they contribute nothing.
 // The 6x64c4 microkernel of conv2d_s8_6x64c4_avx512vnni runs every class (output pixel step sw).
+// Packed constants (pack hook, once at Engine::init; packed into the workspace by run() when
+// call.packed is null): the sh*sw sub-kernels, their corrected biases, requant constants, zpu.
 // supports(): everything tconv2d_s8_reference accepts with JH <= 16 and weights < 2^31 bytes.
-// Workspace: align64(sh*sw*nocb*JH*JW*k4*64) + align64(sh*sw*nocb*64) + nocb*256 + align64(4*k4)
-//            + (JH + 1) * align64(Wp * 4 * k4) + 64, Wp = JW - 1 + max(in_w, mmax + 1),
-//            mmax = (out_w - 1 + pl) / sw.
+// pack_bytes: P = align64(sh*sw*nocb*JH*JW*k4*64) + align64(sh*sw*nocb*64) + nocb*256
+//            + align64(4*k4).
+// Workspace: P + (JH + 1) * align64(Wp * 4 * k4) + 64, Wp = JW - 1 + max(in_w, mmax + 1),
+//            mmax = (out_w - 1 + pl) / sw. P is always included (the no-pack case; see
+//            conv2d_s8_6x64c4_avx512vnni.cc).
 // Requantization matches lib/kernels/requant.h (bit-exact, see conv_s8_core_avx512vnni.h).
 #include "ports/x86/conv_s8_core_avx512vnni.h"
 
@@ -25,7 +29,8 @@ struct TconvLayout {
   InputCoding ic;
   int32_t nocb = 0, jh = 0, jw = 0, classes = 0, left = 0, wp = 0;
   size_t class_weights = 0;  // bytes of one class's packed sub-kernel
-  size_t weights = 0, bias = 0, rq = 0, zpu = 0, rows = 0, row_bytes = 0, total = 0;
+  size_t weights = 0, bias = 0, rq = 0, zpu = 0, pack_total = 0, rows = 0, row_bytes = 0,
+         total = 0;
 };
 
 TconvLayout tconv_layout(const ConvGeometry& g, const TensorView& x) {
@@ -47,7 +52,8 @@ TconvLayout tconv_layout(const ConvGeometry& g, const TensorView& x) {
   l.bias = align_up(l.class_weights * static_cast<size_t>(l.classes));
   l.rq = l.bias + align_up(static_cast<size_t>(int64_t{l.classes} * l.nocb * kLanes * 4));
   l.zpu = l.rq + static_cast<size_t>(l.nocb) * sizeof(RequantBlock);
-  l.rows = l.zpu + align_up(static_cast<size_t>(l.ic.cin4));
+  l.pack_total = l.zpu + align_up(static_cast<size_t>(l.ic.cin4));
+  l.rows = l.pack_total;
   l.total = l.rows + static_cast<size_t>(l.jh + 1) * l.row_bytes + kAlign;
   return l;
 }
@@ -75,22 +81,23 @@ size_t tconv2d_s8_avx512vnni_workspace(const KernelCall& call) {
   return tconv_layout(g, call.inputs[0]).total;
 }
 
-Status tconv2d_s8_avx512vnni(const KernelCall& call) {
+size_t tconv2d_s8_avx512vnni_pack_bytes(const KernelCall& call) {
   ConvGeometry g;
-  if (!geometry_ok(call, &g)) return Status::kInvalidArgument;
+  if (!geometry_ok(call, &g)) return 0;
+  return tconv_layout(g, call.inputs[0]).pack_total;
+}
+
+namespace {
+
+void pack_tconv(const KernelCall& call, const ConvGeometry& g, const TconvLayout& l,
+                uint8_t* dst) {
   const TensorView& x = call.inputs[0];
-  const TensorView& y = call.outputs[0];
-  const TconvLayout l = tconv_layout(g, x);
-  if (call.workspace == nullptr || call.workspace_bytes < l.total) return Status::kInvalidArgument;
-  uint8_t* ws = static_cast<uint8_t*>(call.workspace);
-  int8_t* packed = reinterpret_cast<int8_t*>(ws + l.weights);
-  int32_t* bias = reinterpret_cast<int32_t*>(ws + l.bias);
-  RequantBlock* rq = reinterpret_cast<RequantBlock*>(ws + l.rq);
-  uint8_t* zpu = ws + l.zpu;
+  int8_t* packed = reinterpret_cast<int8_t*>(dst + l.weights);
+  int32_t* bias = reinterpret_cast<int32_t*>(dst + l.bias);
+  uint8_t* zpu = dst + l.zpu;
   for (int32_t c = 0; c < l.ic.cin4; ++c) {
     zpu[c] = static_cast<uint8_t>(c < g.in_c ? zpu_of(x, c) : 0);
   }
-
   // One sub-kernel per phase class.
   int32_t src_tap[4096];
   PackSpec ps;
@@ -111,10 +118,40 @@ Status tconv2d_s8_avx512vnni(const KernelCall& call) {
       }
       const int32_t cls = ry * g.stride_w + rx;
       pack_weights(ps, l.ic, zpu, call.inputs[2].as<const int32_t>(),
-                   packed + l.class_weights * static_cast<size_t>(cls), bias + int64_t{cls} * l.nocb * kLanes);
+                   packed + l.class_weights * static_cast<size_t>(cls),
+                   bias + int64_t{cls} * l.nocb * kLanes);
     }
   }
-  pack_requant(call.inputs[3].as<const int32_t>(), g.out_c, rq);
+  pack_requant(call.inputs[3].as<const int32_t>(), g.out_c,
+               reinterpret_cast<RequantBlock*>(dst + l.rq));
+}
+
+}  // namespace
+
+Status tconv2d_s8_avx512vnni_pack(const KernelCall& call, void* packed) {
+  ConvGeometry g;
+  if (!geometry_ok(call, &g) || packed == nullptr) return Status::kInvalidArgument;
+  pack_tconv(call, g, tconv_layout(g, call.inputs[0]), static_cast<uint8_t*>(packed));
+  return Status::kOk;
+}
+
+Status tconv2d_s8_avx512vnni(const KernelCall& call) {
+  ConvGeometry g;
+  if (!geometry_ok(call, &g)) return Status::kInvalidArgument;
+  const TensorView& x = call.inputs[0];
+  const TensorView& y = call.outputs[0];
+  const TconvLayout l = tconv_layout(g, x);
+  if (call.workspace == nullptr || call.workspace_bytes < l.total) return Status::kInvalidArgument;
+  uint8_t* ws = static_cast<uint8_t*>(call.workspace);
+  const uint8_t* pk = static_cast<const uint8_t*>(call.packed);
+  if (pk == nullptr) {
+    pack_tconv(call, g, l, ws);
+    pk = ws;
+  }
+  const int8_t* packed = reinterpret_cast<const int8_t*>(pk + l.weights);
+  const int32_t* bias = reinterpret_cast<const int32_t*>(pk + l.bias);
+  const RequantBlock* rq = reinterpret_cast<const RequantBlock*>(pk + l.rq);
+  const uint8_t* zpu = pk + l.zpu;
 
   RowCache rc;
   rc.base = ws + l.rows;

@@ -1,5 +1,5 @@
 // Writes the fuzz seed corpus (small valid models from tests/support/model_fixtures) into a
-// directory: `dtq_fuzz_seeds [DIR]`, default tests/fuzz/corpus in the source tree.
+// directory: `dtq_fuzz_seeds [DIR]`, default tests/fuzz/corpus/dtq_reader_fuzz in the source tree.
 #include <cstdio>
 #include <string>
 #include <vector>
@@ -18,7 +18,7 @@ bool write(const std::string& path, const std::vector<uint8_t>& bytes) {
 }  // namespace
 
 int main(int argc, char** argv) {
-  const std::string dir = argc > 1 ? argv[1] : std::string(DEEPTAM_SOURCE_DIR) + "/tests/fuzz/corpus";
+  const std::string dir = argc > 1 ? argv[1] : std::string(DEEPTAM_SOURCE_DIR) + "/tests/fuzz/corpus/dtq_reader_fuzz";
   const struct {
     const char* name;
     std::vector<uint8_t> bytes;

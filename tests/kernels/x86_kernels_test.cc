@@ -2,7 +2,10 @@
 // kernel, byte for byte (memcmp of the whole output buffer, gaps and tail canaries included), on
 // random shapes (STYLE.md 2.7), with workspace canaries; and an engine-level check that a
 // DeepTAM-shaped int8 graph gives identical bytes with the reference forced and with the default
-// kernel choice. Entries the host cannot run are skipped by name.
+// kernel choice. Entries the host cannot run are skipped by name. Every entry with a pack hook is
+// also run with init-time packed constants (packed from the planning call, activations null, as
+// Engine::init does) and must give the same bytes as its direct (pack-into-workspace) call; the
+// engine-level test forces each x86 path in turn and compares packed vs unpacked tables too.
 #include <gtest/gtest.h>
 
 #include <algorithm>
@@ -67,8 +70,11 @@ struct Workspace {
 };
 
 // Runs `k` with a canary-guarded workspace of exactly workspace(plan) bytes; the planning query
-// sees null activation pointers. Returns false (with a failure) when something is off.
-void run_entry(const KernelEntry& k, const test::CallBuilder& cb, bool expect_supported) {
+// sees null activation pointers. With `use_pack` (k has a pack hook) the constants are packed
+// first from the planning call into a canary-guarded buffer of pack_bytes(plan) bytes and passed
+// as call.packed; otherwise call.packed is null and the kernel packs into its workspace.
+void run_entry(const KernelEntry& k, const test::CallBuilder& cb, bool expect_supported,
+               bool use_pack = false) {
   std::vector<TensorView> pi, po;
   const KernelCall plan = cb.plan_call(&pi, &po, {1, 2, 3});
   const bool sup = k.supports(plan);
@@ -80,13 +86,23 @@ void run_entry(const KernelEntry& k, const test::CallBuilder& cb, bool expect_su
   KernelCall call = cb.call();
   call.workspace = ws > 0 ? w.data() : nullptr;
   call.workspace_bytes = ws;
+  const bool packs = use_pack && k.pack_bytes != nullptr && k.pack != nullptr;
+  const size_t pb = packs ? k.pack_bytes(plan) : 0;
+  if (packs) ASSERT_EQ(pb, k.pack_bytes(cb.call())) << k.name;
+  Workspace pk(pb);
+  if (packs && pb > 0) {
+    ASSERT_EQ(k.pack(plan, pk.data()), Status::kOk) << k.name;
+    EXPECT_TRUE(pk.guards_intact()) << k.name << " packed outside pack_bytes()";
+    call.packed = pk.data();
+  }
   ASSERT_EQ(k.run(call), Status::kOk) << k.name;
   EXPECT_TRUE(w.guards_intact()) << k.name << " wrote outside its workspace";
+  if (packs) EXPECT_TRUE(pk.guards_intact()) << k.name << " wrote to its packed constants";
 }
 
 struct ConvTensors {
-  HostTensor x, w, b, rq, y_ref, y;
-  test::CallBuilder cb_ref, cb;
+  HostTensor x, w, b, rq, y_ref, y, y_pk;
+  test::CallBuilder cb_ref, cb, cb_pk;
 };
 
 void build_conv(const ConvS8Case& c, ConvTensors* t) {
@@ -113,10 +129,13 @@ void build_conv(const ConvS8Case& c, ConvTensors* t) {
   t->rq.assign<int32_t>(c.requant);
   t->y_ref = HostTensor(DType::kS8, s.n, s.out_h, s.out_w, s.out_c, c.y_pixel_stride);
   t->y = HostTensor(DType::kS8, s.n, s.out_h, s.out_w, s.out_c, c.y_pixel_stride);
+  t->y_pk = HostTensor(DType::kS8, s.n, s.out_h, s.out_w, s.out_c, c.y_pixel_stride);
   t->y_ref.set_quant(0.05f, c.zp_out);
   t->y.set_quant(0.05f, c.zp_out);
-  for (test::CallBuilder* cb : {&t->cb_ref, &t->cb}) {
-    cb->in(t->x).in(t->w).in(t->b).in(t->rq).out(cb == &t->cb ? t->y : t->y_ref);
+  t->y_pk.set_quant(0.05f, c.zp_out);
+  for (test::CallBuilder* cb : {&t->cb_ref, &t->cb, &t->cb_pk}) {
+    cb->in(t->x).in(t->w).in(t->b).in(t->rq)
+        .out(cb == &t->cb ? t->y : (cb == &t->cb_pk ? t->y_pk : t->y_ref));
     cb->attr(attr::kStrideH, s.s_h).attr(attr::kStrideW, s.s_w);
     cb->attr(attr::kPadTop, s.pad_top).attr(attr::kPadBottom, s.transposed ? 0 : s.pad_bottom);
     cb->attr(attr::kPadLeft, s.pad_left).attr(attr::kPadRight, s.transposed ? 0 : s.pad_right);
@@ -140,6 +159,10 @@ int compare_conv(const KernelEntry& ref, const KernelEntry& k, const ConvS8Case&
   run_entry(ref, t.cb_ref, true);
   run_entry(k, t.cb, true);
   EXPECT_TRUE(same_bytes(t.y_ref, t.y)) << k.name << " differs from " << ref.name;
+  if (k.pack != nullptr) {
+    run_entry(k, t.cb_pk, true, /*use_pack=*/true);
+    EXPECT_TRUE(same_bytes(t.y_ref, t.y_pk)) << k.name << " with packed constants differs";
+  }
   if (!same_bytes(t.y_ref, t.y)) {
     int shown = 0;
     for (int64_t e = 0; e < t.y.view().elements() && shown < 5; ++e) {
@@ -190,6 +213,22 @@ void conv_family_test(OpType op, bool transposed, int base_iterations) {
     std::printf("[ %-8s ] %s: %d of %d random cases supported and byte-identical\n", "CASES",
                 k->name, ran, n);
     EXPECT_GT(ran, n / 2) << k->name << " supports too few cases";
+  }
+}
+
+// The table lists every compiled path; all those this host runs are tested above one by one
+// (not only the engine's first choice). Make sure none is missing from the table.
+TEST(X86KernelsTest, EveryRunnableX86PathHasConvAndTConvEntries) {
+  for (const Isa isa : {Isa::kSse41, Isa::kAvx2, Isa::kAvx512Vnni}) {
+    if (!default_kernels().compiled.contains(isa)) {
+      std::printf("[  SKIPPED ] %s (not compiled)\n", isa_name(isa));
+      continue;
+    }
+    for (const OpType op : {OpType::kConv2d, OpType::kTConv2d}) {
+      bool found = false;
+      for (const KernelEntry* e : port_entries(op)) found = found || e->isa == isa;
+      EXPECT_TRUE(found || !host_isa().contains(isa)) << isa_name(isa) << " has no " << op_type_name(op);
+    }
   }
 }
 
@@ -471,15 +510,17 @@ std::vector<uint8_t> deeptam_like_model() {
   return bytes;
 }
 
-// Runs the model once with `options`; returns the concatenated output bytes.
+// Runs the model once with `options` through `table`; returns the concatenated output bytes.
 std::vector<uint8_t> run_model(const ModelView& model, const EngineOptions& options,
-                               const std::vector<uint8_t>& input, std::vector<std::string>* names) {
+                               const std::vector<uint8_t>& input, std::vector<std::string>* names,
+                               const KernelTable& table = default_kernels(),
+                               size_t* packed_bytes = nullptr) {
   ArenaRequirements req;
-  EXPECT_EQ(required_arena_bytes(model, default_kernels(), host_isa(), options, &req), Status::kOk);
+  EXPECT_EQ(required_arena_bytes(model, table, host_isa(), options, &req), Status::kOk);
+  if (packed_bytes != nullptr) *packed_bytes = req.packed_bytes;
   test::AlignedBlob arena(std::vector<uint8_t>(req.total_bytes, 0));
   Engine e;
-  EXPECT_EQ(e.init(model, default_kernels(), {arena.data(), req.total_bytes}, options),
-            Status::kOk);
+  EXPECT_EQ(e.init(model, table, {arena.data(), req.total_bytes}, options), Status::kOk);
   EXPECT_EQ(input.size(), e.input_bytes(0));
   ConstByteSpan in{input.data(), input.size()};
   std::vector<std::vector<uint8_t>> outs(static_cast<size_t>(model.num_outputs()));
@@ -494,6 +535,83 @@ std::vector<uint8_t> run_model(const ModelView& model, const EngineOptions& opti
   std::vector<uint8_t> all;
   for (const auto& o : outs) all.insert(all.end(), o.begin(), o.end());
   return all;
+}
+
+// A copy of the default table whose entries have no pack hook (every kernel packs into its
+// workspace on each run). Entries live in static storage: the table points into it.
+const KernelTable& table_without_packing() {
+  static KernelEntry storage[static_cast<int>(OpType::kCount)][kNumDomains][16];
+  static KernelTable table = [] {
+    KernelTable t = default_kernels();
+    for (int op = 0; op < static_cast<int>(OpType::kCount); ++op) {
+      for (int d = 0; d < kNumDomains; ++d) {
+        KernelList& l = t.lists[op][d];
+        for (int32_t i = 0; i < l.count && i < 16; ++i) {
+          storage[op][d][i] = l.entries[i];
+          storage[op][d][i].pack_bytes = nullptr;
+          storage[op][d][i].pack = nullptr;
+        }
+        l.entries = storage[op][d];
+      }
+    }
+    return t;
+  }();
+  return table;
+}
+
+std::vector<uint8_t> test_input(test::Rng& rng, int mode) {
+  std::vector<uint8_t> input(60 * 80 * 14);
+  for (auto& v : input) {
+    v = static_cast<uint8_t>(mode == 0 ? rng.uniform(0, 255) : (mode == 1 ? 0x80 : 0x7F));
+  }
+  return input;
+}
+
+// Each x86 path forced in turn (its kernels plus the reference fallback), with the table's pack
+// hooks and without them: identical bytes to the reference, and packing really happened.
+TEST(X86KernelsTest, EngineEachX86PathPackedAndUnpackedIdentical) {
+  const std::vector<uint8_t> bytes = deeptam_like_model();
+  test::AlignedBlob blob;
+  ModelView model;
+  ErrorInfo err;
+  ASSERT_EQ(test::parse_bytes(bytes, &blob, &model, &err), Status::kOk) << err.message();
+  test::Rng rng(test::test_seed());
+  const std::vector<uint8_t> input = test_input(rng, 0);
+  EngineOptions ref_opts;
+  ref_opts.allowed = IsaSet::of(Isa::kReference);
+  std::vector<std::string> ref_names;
+  const std::vector<uint8_t> expected = run_model(model, ref_opts, input, &ref_names);
+  for (const Isa isa : {Isa::kSse41, Isa::kAvx2, Isa::kAvx512Vnni}) {
+    if (!default_kernels().runnable.contains(isa)) {
+      std::printf("[  SKIPPED ] engine with %s (not compiled or not on this host)\n", isa_name(isa));
+      continue;
+    }
+    SCOPED_TRACE(isa_name(isa));
+    EngineOptions opts;
+    opts.force_isa = true;
+    opts.forced = isa;
+    std::vector<std::string> names, names_np;
+    size_t packed = 0, packed_np = 0;
+    const std::vector<uint8_t> got = run_model(model, opts, input, &names, default_kernels(), &packed);
+    const std::vector<uint8_t> got_np =
+        run_model(model, opts, input, &names_np, table_without_packing(), &packed_np);
+    ASSERT_EQ(expected.size(), got.size());
+    ASSERT_EQ(expected.size(), got_np.size());
+    EXPECT_TRUE(std::memcmp(expected.data(), got.data(), got.size()) == 0)
+        << isa_name(isa) << " (packed at init) differs from the reference";
+    EXPECT_TRUE(std::memcmp(got_np.data(), got.data(), got.size()) == 0)
+        << isa_name(isa) << ": packed and unpacked runs differ";
+    EXPECT_EQ(names, names_np);
+    int ported = 0;
+    for (const std::string& n : names) {
+      ported += n.find(std::string("_") + isa_name(isa)) != std::string::npos ? 1 : 0;
+    }
+    EXPECT_GE(ported, 9) << "conv2d/tconv2d ops should run on " << isa_name(isa);
+    EXPECT_GT(packed, 0u);
+    EXPECT_EQ(packed_np, 0u);
+    std::printf("  %s: %d ops on the path, %zu packed bytes, identical packed/unpacked/reference\n",
+                isa_name(isa), ported, packed);
+  }
 }
 
 TEST(X86KernelsTest, EngineReferenceVsDefaultIdentical) {

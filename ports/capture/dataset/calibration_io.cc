@@ -4,6 +4,8 @@
 
 #include <Eigen/SVD>
 
+#include "deeptam/geometry/se3.h"
+
 namespace deeptam {
 namespace capture {
 namespace dataset {
@@ -206,9 +208,11 @@ Status read_pose_matrix(TextFile* file, Eigen::Isometry3d* T_c2w, std::string* e
     return Status::kInvalidArgument;
   }
   const Eigen::Matrix3d r = m.topLeftCorner<3, 3>();
-  if ((r.transpose() * r - Eigen::Matrix3d::Identity()).cwiseAbs().maxCoeff() > 1e-2 ||
-      r.determinant() <= 0) {
-    *error = file->path() + ": the rotation part is not a rotation (|R^T R - I| > 0.01 or det <= 0)";
+  Eigen::Matrix3d checked = r;
+  const geometry::PoseError pose_error = geometry::sanitize_rotation(&checked);
+  if (pose_error != geometry::PoseError::kNone) {
+    *error = file->path() + ": the rotation part is not a rotation: " +
+             geometry::pose_error_message(pose_error);
     return Status::kInvalidArgument;
   }
   Eigen::Isometry3d t = Eigen::Isometry3d::Identity();

@@ -36,7 +36,8 @@ Status read_camera_matrix(const std::string& path, Calibration* out, std::string
 
 /// 7-Scenes pose file: a 4x4 camera-to-world matrix (rows of 4 numbers; the last row 0 0 0 1
 /// may be omitted). The rotation is re-orthonormalised (7-Scenes matrices have det ~0.9996).
-/// Rejects a matrix that is far from a rigid motion (|R^T R - I| > 0.01 or det < 0).
+/// Rejects a matrix that is far from a rigid motion (|R^T R - I| > geometry::kRotationTolerance
+/// = 1e-3, or det <= 0).
 Status read_pose_matrix(TextFile* file, Eigen::Isometry3d* T_c2w, std::string* error);
 Status read_pose_matrix(const std::string& path, Eigen::Isometry3d* T_c2w, std::string* error);
 

@@ -3,6 +3,7 @@
 #include <dirent.h>
 
 #include <algorithm>
+#include <cstdio>
 #include <cstring>
 #include <map>
 #include <utility>
@@ -22,34 +23,73 @@ constexpr double kTumDepthFactor = 5000.0;
 constexpr double kSevenScenesDepthFactor = 1000.0;
 constexpr double kSevenScenesFps = 30.0;  // 7-Scenes has no timestamps: frame_no / 30 s
 
-struct IndexLine {
-  double t = 0;
-  std::string file;
-  int line = 0;
-};
-
-// `timestamp filename` lines of rgb.txt / depth.txt, in file order.
-Status read_index(const std::string& path, List<IndexLine>* out, std::string* error) {
+Status read_index_file(const std::string& path, List<IndexLine>* out, std::string* error) {
   TextFile f;
   DEEPTAM_RETURN_IF_ERROR(f.open(path, error));
-  TextLine line;
-  while (f.next(&line)) {
-    if (line.count != 2) {
-      *error = f.error_at(line.number, "expected 2 fields (timestamp filename), found " +
-                                           std::to_string(line.count) + (line.overflow ? "+" : ""));
-      return Status::kInvalidArgument;
-    }
-    IndexLine& e = out->emplace_back();
-    if (!parse_doubles(f, line, 0, 1, &e.t, error)) return Status::kInvalidArgument;
-    e.file = std::string(line.field[1]);
-    e.line = line.number;
-  }
-  return Status::kOk;
+  return read_index(&f, out, error);
+}
+
+// False with "path:line: timestamp T is not after P on line L (...)" unless t > prev.
+bool check_increasing(const TextFile& f, int line, double t, double prev, int prev_line,
+                      std::string* error) {
+  if (prev_line == 0 || t > prev) return true;
+  char buf[160];
+  std::snprintf(buf, sizeof buf,
+                "timestamp %.6f is not after %.6f on line %d (timestamps out of order)", t, prev,
+                prev_line);
+  *error = f.error_at(line, buf);
+  return false;
 }
 
 std::string size_string(int w, int h) { return std::to_string(w) + "x" + std::to_string(h); }
 
 }  // namespace
+
+Status read_index(TextFile* file, List<IndexLine>* out, std::string* error) {
+  TextLine line;
+  while (file->next(&line)) {
+    if (line.count != 2) {
+      *error = file->error_at(line.number, "expected 2 fields (timestamp filename), found " +
+                                               std::to_string(line.count) + (line.overflow ? "+" : ""));
+      return Status::kInvalidArgument;
+    }
+    IndexLine& e = out->emplace_back();
+    if (!parse_doubles(*file, line, 0, 1, &e.t, error)) return Status::kInvalidArgument;
+    e.file = std::string(line.field[1]);
+    e.line = line.number;
+    if (out->size() > 1) {
+      const IndexLine& p = (*out)[out->size() - 2];
+      if (!check_increasing(*file, e.line, e.t, p.t, p.line, error)) return Status::kInvalidArgument;
+    }
+  }
+  return Status::kOk;
+}
+
+Status read_associations(TextFile* file, List<AssociationLine>* out, std::string* error) {
+  TextLine line;
+  while (file->next(&line)) {
+    if (line.count != 4) {
+      *error = file->error_at(line.number, "expected 4 fields (t_rgb rgb_file t_depth depth_file), found " +
+                                               std::to_string(line.count));
+      return Status::kInvalidArgument;
+    }
+    AssociationLine& e = out->emplace_back();
+    if (!parse_doubles(*file, line, 0, 1, &e.t_rgb, error) ||
+        !parse_doubles(*file, line, 2, 1, &e.t_depth, error)) {
+      return Status::kInvalidArgument;
+    }
+    e.rgb_file = std::string(line.field[1]);
+    e.depth_file = std::string(line.field[3]);
+    e.line = line.number;
+    if (out->size() > 1) {
+      const AssociationLine& p = (*out)[out->size() - 2];
+      if (!check_increasing(*file, e.line, e.t_rgb, p.t_rgb, p.line, error)) {
+        return Status::kInvalidArgument;
+      }
+    }
+  }
+  return Status::kOk;
+}
 
 bool parse_layout(const std::string& name, Layout* out) {
   if (name == "auto") {
@@ -152,9 +192,11 @@ Status DatasetSource::open(const std::string& dir, const DatasetOptions& options
 
   // Image size from the first frame of the range.
   int w = 0, h = 0;
+  const char* why = "";
   const std::string& first_rgb = entries_[static_cast<size_t>(first_)].rgb_path;
-  if (synthetic::read_image_rgb8(first_rgb.c_str(), &rgb_scratch_, &w, &h) != Status::kOk) {
-    return fail(Status::kInvalidArgument, first_rgb + ": cannot decode (PNG or JPEG expected)");
+  if (synthetic::read_image_rgb8(first_rgb.c_str(), &rgb_scratch_, &w, &h, &why) != Status::kOk) {
+    return fail(Status::kInvalidArgument,
+                first_rgb + ": cannot decode (PNG or JPEG expected): " + why);
   }
   Calibration& c = info_.calibration;
   if (c.width == 0) {
@@ -177,60 +219,45 @@ Status DatasetSource::open_tum(const std::string& dir, const DatasetOptions& o) 
     return fail(Status::kInvalidArgument, dir + ": neither rgb.txt nor associations.txt (TUM layout)");
   }
   List<IndexLine> rgb;
-  if (have_rgb) DEEPTAM_RETURN_IF_ERROR(read_index(rgb_txt, &rgb, &error_));
+  if (have_rgb) DEEPTAM_RETURN_IF_ERROR(read_index_file(rgb_txt, &rgb, &error_));
 
   if (have_assoc) {
     // t_rgb rgb_file t_depth depth_file, one line per frame.
     TextFile f;
     DEEPTAM_RETURN_IF_ERROR(f.open(assoc_txt, &error_));
+    List<AssociationLine> assoc;
+    DEEPTAM_RETURN_IF_ERROR(read_associations(&f, &assoc, &error_));
     std::map<std::string, size_t> by_name;
     for (size_t i = 0; i < rgb.size(); ++i) by_name.emplace(rgb[i].file, i);
     if (!have_rgb) {
       // Frames are the associations' rgb entries.
-      TextLine line;
-      while (f.next(&line)) {
-        if (line.count != 4) {
-          return fail(Status::kInvalidArgument,
-                      f.error_at(line.number, "expected 4 fields (t_rgb rgb_file t_depth depth_file), found " +
-                                                  std::to_string(line.count)));
-        }
+      for (size_t i = 0; i < assoc.size(); ++i) {
         IndexLine& e = rgb.emplace_back();
-        if (!parse_doubles(f, line, 0, 1, &e.t, &error_)) return Status::kInvalidArgument;
-        e.file = std::string(line.field[1]);
-        e.line = line.number;
+        e.t = assoc[i].t_rgb;
+        e.file = assoc[i].rgb_file;
+        e.line = assoc[i].line;
         by_name.emplace(e.file, rgb.size() - 1);
       }
-      f.assign(assoc_txt, std::string());
-      DEEPTAM_RETURN_IF_ERROR(f.open(assoc_txt, &error_));
     }
     for (size_t i = 0; i < rgb.size(); ++i) {
       FrameEntry& e = entries_.emplace_back();
       e.timestamp = rgb[i].t;
       e.rgb_path = join_path(dir, rgb[i].file);
     }
-    TextLine line;
-    while (f.next(&line)) {
-      if (line.count != 4) {
-        return fail(Status::kInvalidArgument,
-                    f.error_at(line.number, "expected 4 fields (t_rgb rgb_file t_depth depth_file), found " +
-                                                std::to_string(line.count)));
-      }
-      double t[2];
-      if (!parse_doubles(f, line, 0, 1, &t[0], &error_) || !parse_doubles(f, line, 2, 1, &t[1], &error_)) {
-        return Status::kInvalidArgument;
-      }
-      const auto it = by_name.find(std::string(line.field[1]));
+    for (size_t i = 0; i < assoc.size(); ++i) {
+      const AssociationLine& a = assoc[i];
+      const auto it = by_name.find(a.rgb_file);
       if (it == by_name.end()) {
         return fail(Status::kInvalidArgument,
-                    f.error_at(line.number, "rgb file '" + std::string(line.field[1]) + "' is not in rgb.txt"));
+                    f.error_at(a.line, "rgb file '" + a.rgb_file + "' is not in rgb.txt"));
       }
       FrameEntry& e = entries_[it->second];
       if (!e.depth_path.empty()) {
         return fail(Status::kInvalidArgument,
-                    f.error_at(line.number, "rgb file '" + std::string(line.field[1]) + "' is associated twice"));
+                    f.error_at(a.line, "rgb file '" + a.rgb_file + "' is associated twice"));
       }
-      e.depth_path = join_path(dir, std::string(line.field[3]));
-      e.depth_timestamp = t[1];
+      e.depth_path = join_path(dir, a.depth_file);
+      e.depth_timestamp = a.t_depth;
     }
   } else {
     for (size_t i = 0; i < rgb.size(); ++i) {
@@ -240,7 +267,7 @@ Status DatasetSource::open_tum(const std::string& dir, const DatasetOptions& o) 
     }
     if (is_file(depth_txt)) {
       List<IndexLine> depth;
-      DEEPTAM_RETURN_IF_ERROR(read_index(depth_txt, &depth, &error_));
+      DEEPTAM_RETURN_IF_ERROR(read_index_file(depth_txt, &depth, &error_));
       List<double> ta, tb;
       for (size_t i = 0; i < rgb.size(); ++i) ta.push_back(rgb[i].t);
       for (size_t i = 0; i < depth.size(); ++i) tb.push_back(depth[i].t);
@@ -367,8 +394,10 @@ Status DatasetSource::read(int64_t index, Frame* frame) {
   const FrameEntry& e = entries_[static_cast<size_t>(index)];
   const Calibration& c = info_.calibration;
   int w = 0, h = 0;
-  if (synthetic::read_image_rgb8(e.rgb_path.c_str(), &rgb_scratch_, &w, &h) != Status::kOk) {
-    return fail(Status::kInvalidArgument, e.rgb_path + ": cannot decode (PNG or JPEG expected)");
+  const char* why = "";
+  if (synthetic::read_image_rgb8(e.rgb_path.c_str(), &rgb_scratch_, &w, &h, &why) != Status::kOk) {
+    return fail(Status::kInvalidArgument,
+                e.rgb_path + ": cannot decode (PNG or JPEG expected): " + why);
   }
   if (w != c.width || h != c.height) {
     return fail(Status::kInvalidArgument, e.rgb_path + ": image is " + size_string(w, h) +
@@ -378,8 +407,9 @@ Status DatasetSource::read(int64_t index, Frame* frame) {
   frame->has_depth = false;
   const bool want_depth = frame->depth_u16 != nullptr || frame->depth_m != nullptr;
   if (want_depth && !e.depth_path.empty()) {
-    if (synthetic::read_png_gray16(e.depth_path.c_str(), &depth_scratch_, &w, &h) != Status::kOk) {
-      return fail(Status::kInvalidArgument, e.depth_path + ": cannot decode (16-bit greyscale PNG expected)");
+    if (synthetic::read_png_gray16(e.depth_path.c_str(), &depth_scratch_, &w, &h, &why) != Status::kOk) {
+      return fail(Status::kInvalidArgument,
+                  e.depth_path + ": cannot decode (16-bit greyscale PNG expected): " + why);
     }
     if (w != c.width || h != c.height) {
       return fail(Status::kInvalidArgument, e.depth_path + ": depth is " + size_string(w, h) +

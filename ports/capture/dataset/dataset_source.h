@@ -11,6 +11,7 @@
 #include <Eigen/Geometry>
 
 #include "deeptam/status.h"
+#include "ports/capture/dataset/text_file.h"
 #include "ports/capture/dataset/trajectory.h"
 #include "ports/capture/frame_source.h"
 #include "ports/capture/synthetic/heap_array.h"
@@ -60,6 +61,27 @@ struct FrameEntry {
   bool has_pose = false;
   Eigen::Isometry3d T_c2w = Eigen::Isometry3d::Identity();
 };
+
+/// One `timestamp filename` line of rgb.txt / depth.txt.
+struct IndexLine {
+  double t = 0;
+  std::string file;
+  int line = 0;  ///< 1-based line number
+};
+
+/// Parses rgb.txt / depth.txt from memory (`file`): '#' comments, then `timestamp filename`
+/// lines, timestamps strictly increasing. kInvalidArgument with "path:line: what" otherwise.
+Status read_index(TextFile* file, List<IndexLine>* out, std::string* error);
+
+/// One `t_rgb rgb_file t_depth depth_file` line of associations.txt.
+struct AssociationLine {
+  double t_rgb = 0, t_depth = 0;
+  std::string rgb_file, depth_file;
+  int line = 0;
+};
+
+/// Parses associations.txt (4 fields per line, t_rgb strictly increasing). Errors as read_index.
+Status read_associations(TextFile* file, List<AssociationLine>* out, std::string* error);
 
 class DatasetSource final : public FrameSource {
  public:

@@ -31,6 +31,10 @@ Status read_tum_trajectory(TextFile* file, List<StampedPose>* out, std::string* 
       *error = file->error_at(line.number, "zero quaternion");
       return Status::kInvalidArgument;
     }
+    if (!std::isfinite(n)) {
+      *error = file->error_at(line.number, "quaternion norm overflows (not finite)");
+      return Status::kInvalidArgument;
+    }
     s.q = Eigen::Quaterniond(q.coeffs() / n);
     line_of.push_back(line.number);
   }

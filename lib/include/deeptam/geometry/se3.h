@@ -4,6 +4,8 @@
 #ifndef DEEPTAM_GEOMETRY_SE3_H_
 #define DEEPTAM_GEOMETRY_SE3_H_
 
+#include <cstdint>
+
 #include <Eigen/Core>
 
 #include "deeptam/geometry/rotation.h"
@@ -43,6 +45,27 @@ Se3 absolute_from_relative(const Se3& world_to_key, const Se3& key_to_current);
 /// Float32 network form (angle-axis + translation) of a relative pose, and back.
 RelativePose to_relative_pose(const Se3& key_to_current);
 Se3 from_relative_pose(const RelativePose& p);
+
+/// Largest |(RᵀR − I)_ij| accepted in a rotation from outside (pose files, callers). Within it
+/// sanitize_rotation() replaces R by the nearest rotation (7-Scenes matrices are off by up to
+/// 2.7e-4); beyond it the pose is rejected.
+constexpr double kRotationTolerance = 1e-3;
+
+enum class PoseError : uint8_t {
+  kNone = 0,
+  kNonFinite,        ///< a NaN or Inf in R or t
+  kNotOrthonormal,   ///< max |RᵀR − I| > tolerance
+  kReflection,       ///< det R <= 0
+};
+/// A short lower-case description ("a rotation or translation entry is NaN or Inf", ...).
+const char* pose_error_message(PoseError e);
+
+/// Checks *R (finite, orthonormal within `tolerance`, det > 0) and, when it deviates from
+/// orthonormality by more than 1e-12, replaces it by the nearest rotation (SVD). *R is left
+/// untouched on error. Pure, no allocation.
+PoseError sanitize_rotation(Eigen::Matrix3d* R, double tolerance = kRotationTolerance);
+/// As sanitize_rotation() for pose->R, and pose->t must be finite.
+PoseError sanitize_pose(Se3* pose, double tolerance = kRotationTolerance);
 
 }  // namespace geometry
 }  // namespace deeptam

@@ -1,0 +1,427 @@
+// DeepTamSystem (ARCHITECTURE.md §8.4, DESIGN.md "The full loop"). Arena layout (64-byte
+// aligned): tracker | mapper | keyframe store (stored_keyframes × (u8 W·H·3 + float W·H)) |
+// mapper output (cost-volume size) | bootstrap plane W·H.
+#include "deeptam/system/deeptam_system.h"
+
+#include <algorithm>
+#include <cmath>
+#include <cstring>
+
+namespace deeptam {
+namespace system {
+namespace {
+
+constexpr size_t kAlign = 64;
+size_t align_up(size_t v) { return (v + kAlign - 1) / kAlign * kAlign; }
+
+Status check_options(const SystemOptions& o, ErrorInfo* err) {
+  if (o.stored_keyframes < 1 || o.stored_keyframes > kMaxStoredKeyframes) {
+    return err->set(Status::kInvalidArgument, "system: stored_keyframes %d outside 1..%d",
+                    o.stored_keyframes, kMaxStoredKeyframes);
+  }
+  if (o.nb_iterations < 0 || o.nb_iterations > mapping::kMaxNarrowBandIterations) {
+    return err->set(Status::kInvalidArgument, "system: nb_iterations %d outside 0..%d",
+                    o.nb_iterations, mapping::kMaxNarrowBandIterations);
+  }
+  if (!(o.bootstrap_plane_depth_m > 0) || o.bootstrap_frames < 1 || o.refine_every < 0) {
+    return err->set(Status::kInvalidArgument,
+                    "system: bootstrap_plane_depth_m must be > 0, bootstrap_frames >= 1, "
+                    "refine_every >= 0");
+  }
+  return Status::kOk;
+}
+
+mapping::MapperOptions mapper_options(const SystemOptions& o) {
+  mapping::MapperOptions m = o.mapper;
+  m.cost_volume.width = o.tracker.width;
+  m.cost_volume.height = o.tracker.height;
+  m.intrinsics = o.tracker.intrinsics;
+  return m;
+}
+
+}  // namespace
+
+const char* system_state_name(SystemState s) {
+  switch (s) {
+    case SystemState::kUninitialised: return "uninitialised";
+    case SystemState::kBootstrapping: return "bootstrapping";
+    case SystemState::kTracking: return "tracking";
+  }
+  return "?";
+}
+
+const char* keyframe_depth_source_name(KeyframeDepthSource s) {
+  switch (s) {
+    case KeyframeDepthSource::kNone: return "none";
+    case KeyframeDepthSource::kSensor: return "sensor";
+    case KeyframeDepthSource::kBootstrapPlane: return "bootstrap_plane";
+    case KeyframeDepthSource::kMapped: return "mapped";
+  }
+  return "?";
+}
+
+struct DeepTamSystem::Layout {
+  size_t tracker_bytes = 0, mapper_bytes = 0;
+  size_t store_off = 0, rgb_bytes = 0, depth_bytes = 0;
+  size_t mapped_off = 0, plane_off = 0, total = 0;
+};
+
+namespace {
+
+void layout_rest(const SystemOptions& o, DeepTamSystem::Layout* l) {
+  const mapping::MapperOptions m = mapper_options(o);
+  const size_t P = static_cast<size_t>(o.tracker.width) * static_cast<size_t>(o.tracker.height);
+  const size_t Pm = static_cast<size_t>(m.cost_volume.cv_width()) *
+                    static_cast<size_t>(m.cost_volume.cv_height());
+  size_t c = align_up(l->tracker_bytes) + align_up(l->mapper_bytes);
+  l->store_off = c;
+  l->rgb_bytes = align_up(3 * P);
+  l->depth_bytes = align_up(P * sizeof(float));
+  c += (l->rgb_bytes + l->depth_bytes) * static_cast<size_t>(o.stored_keyframes);
+  l->mapped_off = c;
+  c += align_up(Pm * sizeof(float));
+  l->plane_off = c;
+  c += align_up(P * sizeof(float));
+  l->total = c;
+}
+
+}  // namespace
+
+Status DeepTamSystem::required_arena_bytes(const ModelView tracking_models[tracking::kNumLevels],
+                                           const ModelView mapping_models[mapping::kMapperNets],
+                                           const KernelTable& kernels, IsaSet isa,
+                                           const SystemOptions& options, size_t* bytes,
+                                           ErrorInfo* err) {
+  ErrorInfo local;
+  if (err == nullptr) err = &local;
+  if (bytes == nullptr) return err->set(Status::kInvalidArgument, "system: null bytes");
+  DEEPTAM_RETURN_IF_ERROR(check_options(options, err));
+  Layout l;
+  DEEPTAM_RETURN_IF_ERROR(tracking::Tracker::required_arena_bytes(
+      tracking_models, kernels, isa, options.tracker, &l.tracker_bytes, err));
+  DEEPTAM_RETURN_IF_ERROR(mapping::Mapper::required_arena_bytes(
+      mapping_models, kernels, isa, mapper_options(options), &l.mapper_bytes, err));
+  layout_rest(options, &l);
+  *bytes = l.total;
+  return Status::kOk;
+}
+
+Status DeepTamSystem::required_arena_bytes(const SystemOptions& options, size_t* bytes,
+                                           ErrorInfo* err) {
+  ErrorInfo local;
+  if (err == nullptr) err = &local;
+  if (bytes == nullptr) return err->set(Status::kInvalidArgument, "system: null bytes");
+  DEEPTAM_RETURN_IF_ERROR(check_options(options, err));
+  Layout l;
+  DEEPTAM_RETURN_IF_ERROR(
+      tracking::Tracker::required_arena_bytes(options.tracker, &l.tracker_bytes, err));
+  DEEPTAM_RETURN_IF_ERROR(
+      mapping::Mapper::required_arena_bytes(mapper_options(options), &l.mapper_bytes, err));
+  layout_rest(options, &l);
+  *bytes = l.total;
+  return Status::kOk;
+}
+
+Status DeepTamSystem::init_store(ByteSpan arena, size_t offset, const Layout& l) {
+  (void)offset;
+  uint8_t* a = static_cast<uint8_t*>(arena.data);
+  for (int32_t i = 0; i < kMaxStoredKeyframes; ++i) store_[i] = StoredKeyframe{};
+  for (int32_t i = 0; i < options_.stored_keyframes; ++i) {
+    const size_t off = l.store_off + static_cast<size_t>(i) * (l.rgb_bytes + l.depth_bytes);
+    store_[i].rgb = a + off;
+    store_[i].depth = reinterpret_cast<float*>(a + off + l.rgb_bytes);
+  }
+  mapped_ = reinterpret_cast<float*>(a + l.mapped_off);
+  plane_ = reinterpret_cast<float*>(a + l.plane_off);
+  const size_t P =
+      static_cast<size_t>(options_.tracker.width) * static_cast<size_t>(options_.tracker.height);
+  const float inv = static_cast<float>(1.0 / options_.bootstrap_plane_depth_m);
+  for (size_t p = 0; p < P; ++p) plane_[p] = inv;
+  policy_ = tracking::KeyframePolicy(options_.policy);
+  reset();
+  ready_ = true;
+  return Status::kOk;
+}
+
+namespace {
+Status check_arena(ByteSpan arena, size_t total, ErrorInfo* err) {
+  if (arena.data == nullptr || reinterpret_cast<uintptr_t>(arena.data) % kAlign != 0) {
+    return err->set(Status::kMisaligned, "system: arena %p is not 64-byte aligned", arena.data);
+  }
+  if (arena.bytes < total) {
+    return err->set(Status::kArenaTooSmall, "system: arena has %zu bytes, needs %zu (%zu missing)",
+                    arena.bytes, total, total - arena.bytes);
+  }
+  return Status::kOk;
+}
+}  // namespace
+
+Status DeepTamSystem::init(const ModelView tracking_models[tracking::kNumLevels],
+                           const ModelView mapping_models[mapping::kMapperNets],
+                           const KernelTable& kernels, ByteSpan arena,
+                           const SystemOptions& options) {
+  ready_ = false;
+  error_.clear();
+  Layout l;
+  DEEPTAM_RETURN_IF_ERROR(check_options(options, &error_));
+  DEEPTAM_RETURN_IF_ERROR(tracking::Tracker::required_arena_bytes(
+      tracking_models, kernels, kernels.runnable, options.tracker, &l.tracker_bytes, &error_));
+  DEEPTAM_RETURN_IF_ERROR(mapping::Mapper::required_arena_bytes(
+      mapping_models, kernels, kernels.runnable, mapper_options(options), &l.mapper_bytes,
+      &error_));
+  options_ = options;
+  layout_rest(options_, &l);
+  DEEPTAM_RETURN_IF_ERROR(check_arena(arena, l.total, &error_));
+  uint8_t* a = static_cast<uint8_t*>(arena.data);
+  Status s = tracker_.init(tracking_models, kernels, ByteSpan{a, align_up(l.tracker_bytes)},
+                           options.tracker);
+  if (s != Status::kOk) return error_.set(s, "%s", tracker_.last_error().message());
+  s = mapper_.init(mapping_models, kernels,
+                   ByteSpan{a + align_up(l.tracker_bytes), align_up(l.mapper_bytes)},
+                   mapper_options(options));
+  if (s != Status::kOk) return error_.set(s, "%s", mapper_.last_error().message());
+  return init_store(arena, 0, l);
+}
+
+Status DeepTamSystem::init(tracking::MotionEstimator* motion, mapping::DepthEstimator* depth,
+                           ByteSpan arena, const SystemOptions& options) {
+  ready_ = false;
+  error_.clear();
+  Layout l;
+  DEEPTAM_RETURN_IF_ERROR(check_options(options, &error_));
+  DEEPTAM_RETURN_IF_ERROR(
+      tracking::Tracker::required_arena_bytes(options.tracker, &l.tracker_bytes, &error_));
+  DEEPTAM_RETURN_IF_ERROR(
+      mapping::Mapper::required_arena_bytes(mapper_options(options), &l.mapper_bytes, &error_));
+  options_ = options;
+  layout_rest(options_, &l);
+  DEEPTAM_RETURN_IF_ERROR(check_arena(arena, l.total, &error_));
+  uint8_t* a = static_cast<uint8_t*>(arena.data);
+  Status s = tracker_.init(motion, ByteSpan{a, align_up(l.tracker_bytes)}, options.tracker);
+  if (s != Status::kOk) return error_.set(s, "%s", tracker_.last_error().message());
+  s = mapper_.init(depth, ByteSpan{a + align_up(l.tracker_bytes), align_up(l.mapper_bytes)},
+                   mapper_options(options));
+  if (s != Status::kOk) return error_.set(s, "%s", mapper_.last_error().message());
+  return init_store(arena, 0, l);
+}
+
+void DeepTamSystem::reset() {
+  state_ = SystemState::kUninitialised;
+  last_pose_ = options_.init_pose;
+  frame_counter_ = 0;
+  next_keyframe_id_ = 0;
+  lost_count_ = 0;
+  frames_since_keyframe_ = 0;
+  active_ = -1;
+  newest_ = -1;
+  for (int32_t i = 0; i < options_.stored_keyframes; ++i) store_[i].id = -1;
+  mapper_.clear();
+}
+
+const uint8_t* DeepTamSystem::keyframe_image() const {
+  return active_ >= 0 ? store_[active_].rgb : nullptr;
+}
+const float* DeepTamSystem::keyframe_depth() const {
+  return active_ >= 0 ? store_[active_].depth : nullptr;
+}
+const geometry::Se3& DeepTamSystem::keyframe_pose() const {
+  return active_ >= 0 ? store_[active_].pose : options_.init_pose;
+}
+int32_t DeepTamSystem::keyframe_id() const { return active_ >= 0 ? store_[active_].id : -1; }
+int64_t DeepTamSystem::keyframe_frame() const {
+  return active_ >= 0 ? store_[active_].frame : -1;
+}
+KeyframeDepthSource DeepTamSystem::keyframe_depth_source() const {
+  return active_ >= 0 ? store_[active_].source : KeyframeDepthSource::kNone;
+}
+
+// ---------------------------------------------------------------------------------------------
+
+Status DeepTamSystem::activate(int32_t slot) {
+  const StoredKeyframe& k = store_[slot];
+  const geometry::ImageRef im{k.rgb, geometry::ImageFormat::kRgbU8Hwc, options_.tracker.width,
+                              options_.tracker.height};
+  const Status s = tracker_.set_keyframe(im, k.depth, k.pose);
+  if (s != Status::kOk) return error_.set(s, "%s", tracker_.last_error().message());
+  active_ = slot;
+  return Status::kOk;
+}
+
+Status DeepTamSystem::map_active_keyframe() {
+  StoredKeyframe& k = store_[active_];
+  Status s = mapper_.compute_depth(options_.nb_iterations, mapped_);
+  if (s != Status::kOk) return error_.set(s, "%s", mapper_.last_error().message());
+  const int32_t W = options_.tracker.width, H = options_.tracker.height;
+  const int32_t w = mapper_.depth_width(), h = mapper_.depth_height();
+  if (w == W && h == H) {
+    std::memcpy(k.depth, mapped_, static_cast<size_t>(W) * static_cast<size_t>(H) * sizeof(float));
+  } else {
+    // Half resolution: nearest 2× upsampling to the tracker's size.
+    for (int32_t y = 0; y < H; ++y) {
+      const int32_t sy = std::min(h - 1, y * h / H);
+      for (int32_t x = 0; x < W; ++x) {
+        const int32_t sx = std::min(w - 1, x * w / W);
+        k.depth[static_cast<size_t>(y) * static_cast<size_t>(W) + static_cast<size_t>(x)] =
+            mapped_[static_cast<size_t>(sy) * static_cast<size_t>(w) + static_cast<size_t>(sx)];
+      }
+    }
+  }
+  k.source = KeyframeDepthSource::kMapped;
+  return activate(active_);
+}
+
+Status DeepTamSystem::new_keyframe(const uint8_t* rgb, const float* inverse_depth,
+                                   const geometry::Se3& pose, SystemFrameResult* out) {
+  const int32_t slot = (newest_ + 1) % options_.stored_keyframes;
+  StoredKeyframe& k = store_[slot];
+  const size_t P =
+      static_cast<size_t>(options_.tracker.width) * static_cast<size_t>(options_.tracker.height);
+  std::memcpy(k.rgb, rgb, 3 * P);
+  k.pose = pose;
+  k.id = next_keyframe_id_++;
+  k.frame = frame_counter_ - 1;
+  newest_ = slot;
+  active_ = slot;
+  frames_since_keyframe_ = 0;
+  Status s = mapper_.set_keyframe(rgb, pose);  // the buffer stays (§8.1)
+  if (s != Status::kOk) return error_.set(s, "%s", mapper_.last_error().message());
+  out->new_keyframe = true;
+  const bool use_sensor =
+      inverse_depth != nullptr && (state_ != SystemState::kTracking ||
+                                   options_.sensor_depth_for_all_keyframes);
+  if (use_sensor) {
+    std::memcpy(k.depth, inverse_depth, P * sizeof(float));
+    k.source = KeyframeDepthSource::kSensor;
+    return activate(slot);
+  }
+  if (state_ == SystemState::kTracking && mapper_.num_frames() > 0) {
+    DEEPTAM_RETURN_IF_ERROR(map_active_keyframe());
+    out->keyframe_mapped = true;
+    return Status::kOk;
+  }
+  std::memcpy(k.depth, plane_, P * sizeof(float));
+  k.source = KeyframeDepthSource::kBootstrapPlane;
+  return activate(slot);
+}
+
+Status DeepTamSystem::start_bootstrap(const uint8_t* rgb, const float* inverse_depth,
+                                      const geometry::Se3& pose, SystemFrameResult* out) {
+  mapper_.clear();
+  state_ = SystemState::kBootstrapping;
+  last_pose_ = pose;
+  DEEPTAM_RETURN_IF_ERROR(new_keyframe(rgb, inverse_depth, pose, out));
+  if (store_[active_].source == KeyframeDepthSource::kSensor) state_ = SystemState::kTracking;
+  return Status::kOk;
+}
+
+void DeepTamSystem::fill_result(SystemFrameResult* out) const {
+  out->world_to_camera = last_pose_;
+  out->state = state_;
+  out->depth_source = keyframe_depth_source();
+  out->keyframe_id = keyframe_id();
+  out->keyframe_frame = keyframe_frame();
+  out->keyframes = next_keyframe_id_;
+  out->lost_count = lost_count_;
+  out->mapper_frames = mapper_.num_frames();
+}
+
+Status DeepTamSystem::feed_frame(const uint8_t* rgb, const float* inverse_depth,
+                                 SystemFrameResult* out) {
+  if (!ready_) return error_.set(Status::kInvalidArgument, "system: not initialised");
+  if (rgb == nullptr || out == nullptr) {
+    return error_.set(Status::kInvalidArgument, "system: null image or result");
+  }
+  *out = SystemFrameResult{};
+  ++frame_counter_;
+  if (state_ == SystemState::kUninitialised) {
+    DEEPTAM_RETURN_IF_ERROR(start_bootstrap(rgb, inverse_depth, options_.init_pose, out));
+    fill_result(out);
+    return Status::kOk;
+  }
+  const geometry::ImageRef im{rgb, geometry::ImageFormat::kRgbU8Hwc, options_.tracker.width,
+                              options_.tracker.height};
+  Status s = tracker_.track(im, last_pose_, &out->track);
+  if (s != Status::kOk) return error_.set(s, "%s", tracker_.last_error().message());
+  out->tracked = true;
+  if (out->track.failed) {
+    out->tracking_failed = true;
+    bool recovered = false;
+    if (options_.retrack_previous_keyframes && state_ == SystemState::kTracking) {
+      const int32_t failed_slot = active_;
+      const int32_t K = options_.stored_keyframes;
+      for (int32_t i = 0; i < K && !recovered; ++i) {
+        const int32_t slot = (newest_ - i + K) % K;
+        if (slot == failed_slot || store_[slot].id < 0 ||
+            store_[slot].source == KeyframeDepthSource::kBootstrapPlane) {
+          continue;
+        }
+        DEEPTAM_RETURN_IF_ERROR(activate(slot));
+        tracking::TrackResult r;
+        s = tracker_.track(im, last_pose_, &r);
+        if (s != Status::kOk) return error_.set(s, "%s", tracker_.last_error().message());
+        if (!r.failed) {
+          recovered = true;
+          out->retracked = true;
+          out->retracked_keyframe = store_[slot].id;
+          out->track = r;
+          // The mapper refines the keyframe tracking continues against.
+          s = mapper_.set_keyframe(store_[slot].rgb, store_[slot].pose);
+          if (s != Status::kOk) return error_.set(s, "%s", mapper_.last_error().message());
+          frames_since_keyframe_ = 0;
+        }
+      }
+      if (!recovered) DEEPTAM_RETURN_IF_ERROR(activate(failed_slot));
+    }
+    if (!recovered) {
+      // Lost: a new bootstrap at this frame, at the last good pose (the trajectory continues
+      // from there; its scale may differ from before).
+      ++lost_count_;
+      out->lost = true;
+      DEEPTAM_RETURN_IF_ERROR(start_bootstrap(rgb, inverse_depth, last_pose_, out));
+      fill_result(out);
+      return Status::kOk;
+    }
+  }
+  last_pose_ = out->track.world_to_current;
+  if (state_ == SystemState::kBootstrapping) {
+    s = mapper_.add_frame(rgb, last_pose_);
+    if (s != Status::kOk) return error_.set(s, "%s", mapper_.last_error().message());
+    ++frames_since_keyframe_;
+    double baseline = 0;
+    for (int32_t i = 0; i < mapper_.num_frames(); ++i) {
+      baseline = std::max(baseline, tracking::KeyframePolicy::centre_distance(
+                                        mapper_.keyframe_pose(), mapper_.frame_pose(i)));
+    }
+    const bool enough = frames_since_keyframe_ >= options_.bootstrap_frames &&
+                        baseline >= options_.bootstrap_min_baseline_m;
+    if (enough || mapper_.num_frames() >= mapper_.capacity()) {
+      DEEPTAM_RETURN_IF_ERROR(map_active_keyframe());
+      state_ = SystemState::kTracking;
+      out->keyframe_mapped = true;
+      out->bootstrap_completed = true;
+    }
+    fill_result(out);
+    return Status::kOk;
+  }
+  const tracking::KeyframeReason reason =
+      policy_.evaluate(keyframe_pose(), last_pose_, out->track.rendered_pixels,
+                       out->track.key_valid_pixels);
+  out->reason = reason;
+  if (reason != tracking::KeyframeReason::kNone) {
+    DEEPTAM_RETURN_IF_ERROR(new_keyframe(rgb, inverse_depth, last_pose_, out));
+  } else {
+    s = mapper_.add_frame(rgb, last_pose_);
+    if (s != Status::kOk) return error_.set(s, "%s", mapper_.last_error().message());
+    ++frames_since_keyframe_;
+    if (options_.refine_every > 0 && frames_since_keyframe_ % options_.refine_every == 0 &&
+        store_[active_].source != KeyframeDepthSource::kSensor) {
+      DEEPTAM_RETURN_IF_ERROR(map_active_keyframe());
+      out->keyframe_mapped = true;
+    }
+  }
+  fill_result(out);
+  return Status::kOk;
+}
+
+}  // namespace system
+}  // namespace deeptam

@@ -1,0 +1,42 @@
+// conv2d_s8_avx2: 2-D convolution, int8 in/out, AVX2. Same contract as conv2d_s8_reference.
+// Layouts: x NHWC s8 or u8 (pixel_stride >= Cin), per-tensor or per-channel zero points; weights
+// OHWI s8 (per output channel), bias s32 [Cout], requant s32 [Cout, 4]; y NHWC s8
+// (pixel_stride >= Cout).
+// Arithmetic: x - zp_in and w widened to int16, (v)pmaddwd into exact int32 lanes (never a
+// saturating int16 sum, STYLE.md 2.5); 8 int32 lanes (ymm), tile up to 4 px x 24 oc (6 x 16, 8 x 8 for narrower groups); see conv_s8_core_madd_x86.h.
+// Packed constants (pack hook, once at Engine::init; packed into the workspace by run() when
+// call.packed is null): weights [Cout/L][taps][Cin/2][L][2] int16, bias, requant, zp_in.
+// supports(): everything conv2d_s8_reference accepts with kh <= 16, weights < 2^29 elements.
+// pack_bytes: P = align64(nocb*kh*kw*k2*4L) + align64(nocb*4L) + nocb*16L + align64(2*cin2).
+// Workspace: P + (kh + 1) * align64(Wp * 2 * cin2) + 64, Wp = in_w + pad_left + pad_right, cin2 = 2*ceil(Cin/2). P is always included (the no-pack case; the ABI gives workspace() no way to
+//   know that the engine packs).
+// Requantization matches lib/kernels/requant.h (bit-exact, see conv_s8_core_madd_x86.h).
+#define DEEPTAM_MADD_NS avx2
+#include "ports/x86/conv_s8_core_madd_x86.h"
+
+namespace deeptam {
+namespace ports {
+namespace avx2 {
+
+bool conv2d_s8_avx2_supports(const KernelCall& call) {
+  ConvGeometry g;
+  return madd_geometry_ok(call, /*transposed=*/false, &g);
+}
+
+size_t conv2d_s8_avx2_workspace(const KernelCall& call) {
+  return madd_workspace<Avx2>(call, /*transposed=*/false);
+}
+
+size_t conv2d_s8_avx2_pack_bytes(const KernelCall& call) {
+  return madd_pack_bytes<Avx2>(call, /*transposed=*/false);
+}
+
+Status conv2d_s8_avx2_pack(const KernelCall& call, void* packed) {
+  return madd_pack<Avx2>(call, /*transposed=*/false, packed);
+}
+
+Status conv2d_s8_avx2(const KernelCall& call) { return madd_run<Avx2>(call, /*transposed=*/false); }
+
+}  // namespace avx2
+}  // namespace ports
+}  // namespace deeptam

@@ -1,0 +1,50 @@
+// The AVX2 kernels of the default table (ports/cpu/kernel_table.cc), in preference order per
+// (op, domain). Compiled with the AVX2 flags, but holds only data and one function that runs
+// no AVX2 instruction (it is called on every CPU while the table is built).
+#include "deeptam/kernel_abi.h"
+
+namespace deeptam {
+namespace ports {
+namespace avx2 {
+
+bool conv2d_s8_avx2_supports(const KernelCall& call);
+size_t conv2d_s8_avx2_workspace(const KernelCall& call);
+Status conv2d_s8_avx2(const KernelCall& call);
+size_t conv2d_s8_avx2_pack_bytes(const KernelCall& call);
+Status conv2d_s8_avx2_pack(const KernelCall& call, void* packed);
+bool tconv2d_s8_avx2_supports(const KernelCall& call);
+size_t tconv2d_s8_avx2_workspace(const KernelCall& call);
+Status tconv2d_s8_avx2(const KernelCall& call);
+size_t tconv2d_s8_avx2_pack_bytes(const KernelCall& call);
+Status tconv2d_s8_avx2_pack(const KernelCall& call, void* packed);
+
+namespace {
+
+constexpr KernelEntry kConv2dS8[] = {
+    {"conv2d_s8_avx2", Isa::kAvx2, conv2d_s8_avx2_supports, conv2d_s8_avx2_workspace,
+     conv2d_s8_avx2, conv2d_s8_avx2_pack_bytes, conv2d_s8_avx2_pack},
+};
+constexpr KernelEntry kTConv2dS8[] = {
+    {"tconv2d_s8_avx2", Isa::kAvx2, tconv2d_s8_avx2_supports, tconv2d_s8_avx2_workspace,
+     tconv2d_s8_avx2, tconv2d_s8_avx2_pack_bytes, tconv2d_s8_avx2_pack},
+};
+
+template <size_t N>
+KernelList list_of(const KernelEntry (&e)[N]) {
+  return KernelList{e, static_cast<int32_t>(N)};
+}
+
+}  // namespace
+}  // namespace avx2
+
+KernelList avx2_kernels(OpType op, KernelDomain domain) {
+  if (domain != KernelDomain::kS8) return KernelList{};
+  switch (op) {
+    case OpType::kConv2d: return avx2::list_of(avx2::kConv2dS8);
+    case OpType::kTConv2d: return avx2::list_of(avx2::kTConv2dS8);
+    default: return KernelList{};
+  }
+}
+
+}  // namespace ports
+}  // namespace deeptam

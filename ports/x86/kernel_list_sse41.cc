@@ -1,0 +1,50 @@
+// The SSE4.1 kernels of the default table (ports/cpu/kernel_table.cc), in preference order per
+// (op, domain). Compiled with the SSE4.1 flags, but holds only data and one function that runs
+// no SSE4.1 instruction (it is called on every CPU while the table is built).
+#include "deeptam/kernel_abi.h"
+
+namespace deeptam {
+namespace ports {
+namespace sse41 {
+
+bool conv2d_s8_sse41_supports(const KernelCall& call);
+size_t conv2d_s8_sse41_workspace(const KernelCall& call);
+Status conv2d_s8_sse41(const KernelCall& call);
+size_t conv2d_s8_sse41_pack_bytes(const KernelCall& call);
+Status conv2d_s8_sse41_pack(const KernelCall& call, void* packed);
+bool tconv2d_s8_sse41_supports(const KernelCall& call);
+size_t tconv2d_s8_sse41_workspace(const KernelCall& call);
+Status tconv2d_s8_sse41(const KernelCall& call);
+size_t tconv2d_s8_sse41_pack_bytes(const KernelCall& call);
+Status tconv2d_s8_sse41_pack(const KernelCall& call, void* packed);
+
+namespace {
+
+constexpr KernelEntry kConv2dS8[] = {
+    {"conv2d_s8_sse41", Isa::kSse41, conv2d_s8_sse41_supports, conv2d_s8_sse41_workspace,
+     conv2d_s8_sse41, conv2d_s8_sse41_pack_bytes, conv2d_s8_sse41_pack},
+};
+constexpr KernelEntry kTConv2dS8[] = {
+    {"tconv2d_s8_sse41", Isa::kSse41, tconv2d_s8_sse41_supports, tconv2d_s8_sse41_workspace,
+     tconv2d_s8_sse41, tconv2d_s8_sse41_pack_bytes, tconv2d_s8_sse41_pack},
+};
+
+template <size_t N>
+KernelList list_of(const KernelEntry (&e)[N]) {
+  return KernelList{e, static_cast<int32_t>(N)};
+}
+
+}  // namespace
+}  // namespace sse41
+
+KernelList sse41_kernels(OpType op, KernelDomain domain) {
+  if (domain != KernelDomain::kS8) return KernelList{};
+  switch (op) {
+    case OpType::kConv2d: return sse41::list_of(sse41::kConv2dS8);
+    case OpType::kTConv2d: return sse41::list_of(sse41::kTConv2dS8);
+    default: return KernelList{};
+  }
+}
+
+}  // namespace ports
+}  // namespace deeptam

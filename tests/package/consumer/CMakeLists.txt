@@ -1,0 +1,12 @@
+# An out-of-tree project using the installed package, as a user's would.
+cmake_minimum_required(VERSION 3.21)
+project(deeptam_consumer LANGUAGES CXX)
+set(CMAKE_CXX_STANDARD 17)
+find_package(deeptam 0.1 REQUIRED OPTIONAL_COMPONENTS capture_v4l2)
+add_executable(consumer main.cc)
+target_link_libraries(consumer PRIVATE deeptam::deeptam)
+if(deeptam_capture_v4l2_FOUND)
+  target_link_libraries(consumer PRIVATE deeptam::capture_v4l2)
+  target_compile_definitions(consumer PRIVATE CONSUMER_HAVE_V4L2=1)
+endif()
+message(STATUS "consumer: deeptam ${deeptam_VERSION}, capture_v4l2: ${deeptam_capture_v4l2_FOUND}")
