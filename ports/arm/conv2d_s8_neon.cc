@@ -29,21 +29,17 @@
 #include "lib/kernels/params/common.h"
 #include "lib/kernels/params/conv.h"
 #include "lib/kernels/requant.h"
+#include "ports/arm/conv_s8_core_neon.h"
+#include "ports/arm/conv_s8_entry_arm.h"
 
 namespace deeptam {
 namespace ports {
 namespace neon {
 namespace {
 
-constexpr int32_t kNr = 8;  // output channels per block
-#if defined(__aarch64__)
-constexpr int32_t kMr = 8;  // output pixels per tile (32 vector registers)
-#else
-constexpr int32_t kMr = 4;  // 16 quad registers on armv7
-#endif
-constexpr int32_t kSlack = 16;  // int16 elements after the row buffer (Kp over-read is <= 3)
 
-size_t align64(size_t v) { return (v + 63) & ~size_t{63}; }
+using arm_entry::align64;
+using arm_entry::zero_points_ok;
 
 struct Layout {
   int32_t kdim = 0, kpad = 0, blocks = 0, row_w = 0;
@@ -70,40 +66,11 @@ Layout layout(const ConvGeometry& g) {
   return l;
 }
 
-bool zero_points_ok(const TensorView& x) {
-  const QuantParams& q = x.quant;
-  if (q.zero_point == nullptr) return false;
-  const int32_t lo = x.dtype == DType::kU8 ? 0 : -128;
-  for (int32_t c = 0; c < q.count; ++c) {
-    if (q.zero_point[c] < lo || q.zero_point[c] > lo + 255) return false;
-  }
-  return true;
-}
-
 bool accepts(const KernelCall& call, ConvGeometry* g) {
   if (!conv_geometry(call, /*transposed=*/false, /*s8=*/true, g) || !conv_s8_types_ok(call)) {
     return false;
   }
   return zero_points_ok(call.inputs[0]);
-}
-
-// Requantizes 4 accumulators; sp/sn hold shift - 31 (a right shift by 31 -
-// shift in VRSHL).
-__attribute__((always_inline)) inline int32x4_t requant4(int32x4_t acc, const int32_t* mp,
-                                                         const int32_t* sp, const int32_t* mn,
-                                                         const int32_t* sn, int32x4_t zp,
-                                                         int32x4_t qmin, int32x4_t qmax) {
-  const uint32x4_t neg = vcltq_s32(acc, vdupq_n_s32(0));
-  const int32x4_t m = vbslq_s32(neg, vld1q_s32(mn), vld1q_s32(mp));
-  const int32x4_t s = vbslq_s32(neg, vld1q_s32(sn), vld1q_s32(sp));
-  const int64x2_t lo =
-      vrshlq_s64(vmull_s32(vget_low_s32(acc), vget_low_s32(m)), vmovl_s32(vget_low_s32(s)));
-  const int64x2_t hi =
-      vrshlq_s64(vmull_s32(vget_high_s32(acc), vget_high_s32(m)), vmovl_s32(vget_high_s32(s)));
-  // Saturating to int32 first is exact: zp is in [-128, 127] and the clamp is
-  // within int8.
-  const int32x4_t q = vqaddq_s32(vcombine_s32(vqmovn_s64(lo), vqmovn_s64(hi)), zp);
-  return vminq_s32(vmaxq_s32(q, qmin), qmax);
 }
 
 void pack(const KernelCall& call, const ConvGeometry& g, const Layout& l, uint8_t* ws) {
@@ -149,58 +116,11 @@ void fill_rows(const TensorView& x, const ConvGeometry& g, const Layout& l, int3
         std::memset(dst, 0, cin * sizeof(int16_t));
         continue;
       }
-      const T* src = x.pixel<const T>(b, iy, ix);
-      size_t c = 0;
-      for (; c + 8 <= cin; c += 8) {
-        int16x8_t v;
-        if (std::is_signed<T>::value) {
-          v = vmovl_s8(vld1_s8(reinterpret_cast<const int8_t*>(src + c)));
-        } else {
-          v = vreinterpretq_s16_u16(vmovl_u8(vld1_u8(reinterpret_cast<const uint8_t*>(src + c))));
-        }
-        vst1q_s16(dst + c, vsubq_s16(v, vld1q_s16(zp + c)));
-      }
-      for (; c < cin; ++c) dst[c] = static_cast<int16_t>(int32_t{src[c]} - int32_t{zp[c]});
+      widen_pixel(x.pixel<const T>(b, iy, ix), zp, cin, dst);
     }
   }
   std::memset(rows + size_t(g.kernel_h) * size_t(l.row_w) * cin, 0, kSlack * sizeof(int16_t));
 }
-
-#define DEEPTAM_MLAL_LANE(L)                                       \
-  do {                                                             \
-    const int16x8_t wv = vld1q_s16(wp + 8 * (L));                  \
-    const int16x4_t wl = vget_low_s16(wv), wh = vget_high_s16(wv); \
-    for (int m = 0; m < kMr; ++m) {                                \
-      acc[m][0] = vmlal_lane_s16(acc[m][0], wl, xv[m], L);         \
-      acc[m][1] = vmlal_lane_s16(acc[m][1], wh, xv[m], L);         \
-    }                                                              \
-  } while (0)
-
-// One tile: kMr pixels (x pointers into the row buffer for kernel row 0) x 8
-// channels.
-__attribute__((always_inline)) inline void tile(const int16_t* const* xp0, size_t row_step,
-                                                const int16_t* wblock, int32_t kh, int32_t kpad,
-                                                const int32_t* bias, int32x4_t acc[kMr][2]) {
-  for (int m = 0; m < kMr; ++m) {
-    acc[m][0] = vld1q_s32(bias);
-    acc[m][1] = vld1q_s32(bias + 4);
-  }
-  const int16_t* wp = wblock;
-  for (int32_t u = 0; u < kh; ++u) {
-    const int16_t* xp[kMr];
-    for (int m = 0; m < kMr; ++m) xp[m] = xp0[m] + size_t(u) * row_step;
-    for (int32_t k = 0; k < kpad; k += 4, wp += 32) {
-      int16x4_t xv[kMr];
-      for (int m = 0; m < kMr; ++m) xv[m] = vld1_s16(xp[m] + k);
-      DEEPTAM_MLAL_LANE(0);
-      DEEPTAM_MLAL_LANE(1);
-      DEEPTAM_MLAL_LANE(2);
-      DEEPTAM_MLAL_LANE(3);
-    }
-  }
-}
-
-#undef DEEPTAM_MLAL_LANE
 
 template <typename T>
 void run_typed(const KernelCall& call, const ConvGeometry& g, const Layout& l, const uint8_t* pk,
@@ -235,20 +155,8 @@ void run_typed(const KernelCall& call, const ConvGeometry& g, const Layout& l, c
           int32x4_t acc[kMr][2];
           tile(xp0, row_step, pw + size_t(ob) * wblock, g.kernel_h, l.kpad, p + c0, acc);
           for (int m = 0; m < mr; ++m) {
-            const int32x4_t q0 = requant4(acc[m][0], p + n + c0, p + 2 * n + c0, p + 3 * n + c0,
-                                          p + 4 * n + c0, vzp, vqmin, vqmax);
-            const int32x4_t q1 =
-                requant4(acc[m][1], p + n + c0 + 4, p + 2 * n + c0 + 4, p + 3 * n + c0 + 4,
-                         p + 4 * n + c0 + 4, vzp, vqmin, vqmax);
-            const int8x8_t v = vmovn_s16(vcombine_s16(vmovn_s32(q0), vmovn_s32(q1)));
-            int8_t* dst = y.pixel<int8_t>(b, oy, ox0 + m) + c0;
-            if (nc == kNr) {
-              vst1_s8(dst, v);
-            } else {
-              int8_t tmp[kNr];
-              vst1_s8(tmp, v);
-              std::memcpy(dst, tmp, size_t(nc));
-            }
+            store_pixel(acc[m], p + n + c0, n, vzp, vqmin, vqmax,
+                        y.pixel<int8_t>(b, oy, ox0 + m) + c0, nc);
           }
         }
       }
@@ -259,57 +167,23 @@ void run_typed(const KernelCall& call, const ConvGeometry& g, const Layout& l, c
 }  // namespace
 
 bool conv2d_s8_neon_supports(const KernelCall& call) {
-  ConvGeometry g;
-  return accepts(call, &g);
+  return arm_entry::conv_supports(call, accepts);
 }
 
-// Scratch plus room to pack into when the caller did not run the init-time pack step.
 size_t conv2d_s8_neon_workspace(const KernelCall& call) {
-  ConvGeometry g;
-  if (!accepts(call, &g)) return 0;
-  return layout(g).total;
+  return arm_entry::conv_workspace(call, accepts, layout);
 }
 
 size_t conv2d_s8_neon_pack_bytes(const KernelCall& call) {
-  ConvGeometry g;
-  if (!accepts(call, &g)) return 0;
-  return layout(g).packed;
+  return arm_entry::conv_pack_bytes(call, accepts, layout);
 }
 
 Status conv2d_s8_neon_pack(const KernelCall& call, void* packed) {
-  ConvGeometry g;
-  if (!accepts(call, &g) || packed == nullptr) return Status::kInvalidArgument;
-  if (call.inputs[1].data == nullptr || call.inputs[2].data == nullptr ||
-      call.inputs[3].data == nullptr) {
-    return Status::kInvalidArgument;
-  }
-  if ((reinterpret_cast<uintptr_t>(packed) & 63u) != 0) return Status::kMisaligned;
-  pack(call, g, layout(g), static_cast<uint8_t*>(packed));
-  return Status::kOk;
+  return arm_entry::conv_pack(call, packed, accepts, layout, pack);
 }
 
 Status conv2d_s8_neon(const KernelCall& call) {
-  ConvGeometry g;
-  if (!accepts(call, &g)) return Status::kInvalidArgument;
-  const Layout l = layout(g);
-  const uint8_t* pk = static_cast<const uint8_t*>(call.packed);
-  const size_t need = pk != nullptr ? l.scratch : l.total;
-  if (call.workspace == nullptr || call.workspace_bytes < need) return Status::kInvalidArgument;
-  if ((reinterpret_cast<uintptr_t>(call.workspace) & 63u) != 0 ||
-      (reinterpret_cast<uintptr_t>(pk) & 63u) != 0) {
-    return Status::kMisaligned;
-  }
-  uint8_t* ws = static_cast<uint8_t*>(call.workspace);
-  if (pk == nullptr) {  // no init-time pack: pack behind the scratch region, every run
-    pack(call, g, l, ws + l.scratch);
-    pk = ws + l.scratch;
-  }
-  if (call.inputs[0].dtype == DType::kU8) {
-    run_typed<uint8_t>(call, g, l, pk, ws);
-  } else {
-    run_typed<int8_t>(call, g, l, pk, ws);
-  }
-  return Status::kOk;
+  return arm_entry::conv_run(call, accepts, layout, pack, run_typed<uint8_t>, run_typed<int8_t>);
 }
 
 }  // namespace neon

@@ -21,23 +21,15 @@
 #include "lib/kernels/params/conv.h"
 #include "lib/kernels/params/fc.h"
 #include "lib/kernels/requant.h"
+#include "ports/arm/conv_s8_entry_arm.h"
 
 namespace deeptam {
 namespace ports {
 namespace neon_dot {
 namespace {
 
-size_t align64(size_t v) { return (v + 63) & ~size_t{63}; }
-
-bool zero_points_ok(const TensorView& x) {
-  const QuantParams& q = x.quant;
-  if (q.zero_point == nullptr) return false;
-  const int32_t lo = x.dtype == DType::kU8 ? 0 : -128;
-  for (int32_t c = 0; c < q.count; ++c) {
-    if (q.zero_point[c] < lo || q.zero_point[c] > lo + 255) return false;
-  }
-  return true;
-}
+using arm_entry::align64;
+using arm_entry::zero_points_ok;
 
 bool accepts(const KernelCall& call, FcGeometry* g) {
   return fc_geometry(call, /*s8=*/true, g) && conv_s8_types_ok(call) &&

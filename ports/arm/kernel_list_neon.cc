@@ -2,6 +2,7 @@
 // DEEPTAM_HAVE_NEON). This object gets the NEON flags, so it only returns constant tables: no
 // vector code may run here before the HWCAP check (the armv7 baseline has no NEON).
 #include "deeptam/kernel_abi.h"
+#include "ports/arm/kernel_list_arm.h"
 #include "ports/cpu/port_kernels.h"
 
 namespace deeptam {
@@ -39,25 +40,10 @@ constexpr KernelEntry kFcS8[] = {
      neon::fc_s8_neon},
 };
 
-template <size_t N>
-constexpr KernelList list_of(const KernelEntry (&entries)[N]) {
-  return KernelList{entries, static_cast<int32_t>(N)};
-}
-
 }  // namespace
 
 KernelList neon_kernels(OpType op, KernelDomain domain) {
-  if (domain != KernelDomain::kS8) return KernelList{};
-  switch (op) {
-    case OpType::kConv2d:
-      return list_of(kConv2dS8);
-    case OpType::kTConv2d:
-      return list_of(kTConv2dS8);
-    case OpType::kFullyConnected:
-      return list_of(kFcS8);
-    default:
-      return KernelList{};
-  }
+  return s8_kernel_list(op, domain, kConv2dS8, kTConv2dS8, kFcS8);
 }
 
 }  // namespace ports

@@ -30,16 +30,17 @@
 #include "lib/kernels/params/common.h"
 #include "lib/kernels/params/conv.h"
 #include "lib/kernels/requant.h"
+#include "ports/arm/conv_s8_core_neon_dot.h"
+#include "ports/arm/conv_s8_entry_arm.h"
 
 namespace deeptam {
 namespace ports {
 namespace neon_dot {
 namespace {
 
-constexpr int32_t kNr = 16;  // output channels per block
-constexpr int32_t kMr = 4;   // output pixels per tile
 
-size_t align64(size_t v) { return (v + 63) & ~size_t{63}; }
+using arm_entry::align64;
+using arm_entry::zero_points_ok;
 
 // Taps of phase r on one axis: r, r + s, ... < k.
 int32_t phase_taps(int32_t r, int32_t k, int32_t s) { return r < k ? (k - r + s - 1) / s : 0; }
@@ -88,39 +89,11 @@ size_t phase_offset(const ConvGeometry& g, const Layout& l, int32_t ry, int32_t 
          (size_t(nu_before) * size_t(l.kp_total) + size_t(nu) * size_t(kp_before));
 }
 
-bool zero_points_ok(const TensorView& x) {
-  const QuantParams& q = x.quant;
-  if (q.zero_point == nullptr) return false;
-  const int32_t lo = x.dtype == DType::kU8 ? 0 : -128;
-  for (int32_t c = 0; c < q.count; ++c) {
-    if (q.zero_point[c] < lo || q.zero_point[c] > lo + 255) return false;
-  }
-  return true;
-}
-
 bool accepts(const KernelCall& call, ConvGeometry* g) {
   if (!conv_geometry(call, /*transposed=*/true, /*s8=*/true, g) || !conv_s8_types_ok(call)) {
     return false;
   }
   return zero_points_ok(call.inputs[0]);
-}
-
-// Requantizes 4 accumulators; sp/sn hold shift - 31 (a right shift by 31 -
-// shift in SRSHL).
-__attribute__((always_inline)) inline int32x4_t requant4(int32x4_t acc, const int32_t* mp,
-                                                         const int32_t* sp, const int32_t* mn,
-                                                         const int32_t* sn, int32x4_t zp,
-                                                         int32x4_t qmin, int32x4_t qmax) {
-  const uint32x4_t neg = vcltzq_s32(acc);
-  const int32x4_t m = vbslq_s32(neg, vld1q_s32(mn), vld1q_s32(mp));
-  const int32x4_t s = vbslq_s32(neg, vld1q_s32(sn), vld1q_s32(sp));
-  const int64x2_t lo =
-      vrshlq_s64(vmull_s32(vget_low_s32(acc), vget_low_s32(m)), vmovl_s32(vget_low_s32(s)));
-  const int64x2_t hi = vrshlq_s64(vmull_high_s32(acc, m), vmovl_high_s32(s));
-  // Saturating to int32 first is exact: zp is in [-128, 127] and the clamp is
-  // within int8.
-  const int32x4_t q = vqaddq_s32(vcombine_s32(vqmovn_s64(lo), vqmovn_s64(hi)), zp);
-  return vminq_s32(vmaxq_s32(q, qmin), qmax);
 }
 
 // The s8 zero point of channel c as the row buffer holds it (u8 inputs are flipped by -128).
@@ -203,76 +176,13 @@ void fill_rows(const TensorView& x, const ConvGeometry& g, const Layout& l, int3
       const int32_t ix = p + l.ix0;
       if (iy < 0 || iy >= g.in_h || ix < 0 || ix >= g.in_w) {
         std::memcpy(dst, zp8, cin);
-      } else if (std::is_signed<T>::value) {
-        std::memcpy(dst, x.pixel<const T>(b, iy, ix), cin);
       } else {
-        const uint8_t* src = reinterpret_cast<const uint8_t*>(x.pixel<const T>(b, iy, ix));
-        size_t c = 0;
-        for (; c + 16 <= cin; c += 16) {
-          vst1q_s8(dst + c, vreinterpretq_s8_u8(veorq_u8(vld1q_u8(src + c), vdupq_n_u8(0x80))));
-        }
-        for (; c < cin; ++c) dst[c] = static_cast<int8_t>(src[c] ^ 0x80u);
+        copy_pixel(x.pixel<const T>(b, iy, ix), cin, dst);
       }
     }
   }
   std::memset(rows + size_t(nu) * size_t(l.row_w) * cin, 0, 64);
 }
-
-#define DEEPTAM_DOT_LANE(L)                                 \
-  do {                                                      \
-    const int8x16_t w0 = vld1q_s8(wp + 64 * (L));           \
-    const int8x16_t w1 = vld1q_s8(wp + 64 * (L) + 16);      \
-    const int8x16_t w2 = vld1q_s8(wp + 64 * (L) + 32);      \
-    const int8x16_t w3 = vld1q_s8(wp + 64 * (L) + 48);      \
-    for (int m = 0; m < kMr; ++m) {                         \
-      acc[m][0] = vdotq_laneq_s32(acc[m][0], w0, xv[m], L); \
-      acc[m][1] = vdotq_laneq_s32(acc[m][1], w1, xv[m], L); \
-      acc[m][2] = vdotq_laneq_s32(acc[m][2], w2, xv[m], L); \
-      acc[m][3] = vdotq_laneq_s32(acc[m][3], w3, xv[m], L); \
-    }                                                       \
-  } while (0)
-
-// One tile: kMr pixels (x pointers into the row buffer for kernel row 0) x 16
-// channels.
-__attribute__((always_inline)) inline void tile(const int8_t* const* xp0, size_t row_step,
-                                                const int8_t* wblock, int32_t kh, int32_t kpad,
-                                                const int32_t* bias, int32x4_t acc[kMr][4]) {
-  for (int m = 0; m < kMr; ++m) {
-    for (int j = 0; j < 4; ++j) acc[m][j] = vld1q_s32(bias + 4 * j);
-  }
-  const int8_t* wp = wblock;
-  for (int32_t u = 0; u < kh; ++u) {
-    const int8_t* xp[kMr];
-    for (int m = 0; m < kMr; ++m) xp[m] = xp0[m] + size_t(u) * row_step;
-    int32_t k = 0;
-    for (; k + 16 <= kpad; k += 16, wp += 256) {
-      int8x16_t xv[kMr];
-      for (int m = 0; m < kMr; ++m) xv[m] = vld1q_s8(xp[m] + k);
-      DEEPTAM_DOT_LANE(0);
-      DEEPTAM_DOT_LANE(1);
-      DEEPTAM_DOT_LANE(2);
-      DEEPTAM_DOT_LANE(3);
-    }
-    for (; k < kpad; k += 4, wp += 64) {
-      int8x16_t xv[kMr];
-      for (int m = 0; m < kMr; ++m) {
-        int32_t t;
-        std::memcpy(&t, xp[m] + k, sizeof t);
-        xv[m] = vreinterpretq_s8_s32(vdupq_n_s32(t));
-      }
-      const int8x16_t w0 = vld1q_s8(wp), w1 = vld1q_s8(wp + 16), w2 = vld1q_s8(wp + 32),
-                      w3 = vld1q_s8(wp + 48);
-      for (int m = 0; m < kMr; ++m) {
-        acc[m][0] = vdotq_s32(acc[m][0], w0, xv[m]);
-        acc[m][1] = vdotq_s32(acc[m][1], w1, xv[m]);
-        acc[m][2] = vdotq_s32(acc[m][2], w2, xv[m]);
-        acc[m][3] = vdotq_s32(acc[m][3], w3, xv[m]);
-      }
-    }
-  }
-}
-
-#undef DEEPTAM_DOT_LANE
 
 template <typename T>
 void run_typed(const KernelCall& call, const ConvGeometry& g, const Layout& l, const uint8_t* pk,
@@ -323,23 +233,8 @@ void run_typed(const KernelCall& call, const ConvGeometry& g, const Layout& l, c
             tile(xp0, row_step, pw + size_t(ob) * size_t(nu) * size_t(kp) * kNr, nu, kp, pb + c0,
                  acc);
             for (int m = 0; m < mr; ++m) {
-              int32x4_t r[4];
-              for (int j = 0; j < 4; ++j) {
-                const int32_t o = c0 + 4 * j;
-                r[j] = requant4(acc[m][j], q + o, q + n + o, q + 2 * n + o, q + 3 * n + o, vzp,
-                                vqmin, vqmax);
-              }
-              const int16x8_t h0 = vcombine_s16(vmovn_s32(r[0]), vmovn_s32(r[1]));
-              const int16x8_t h1 = vcombine_s16(vmovn_s32(r[2]), vmovn_s32(r[3]));
-              const int8x16_t v = vcombine_s8(vmovn_s16(h0), vmovn_s16(h1));
-              int8_t* dst = y.pixel<int8_t>(b, oy, x_first + g.stride_w * (i0 + m)) + c0;
-              if (nc == kNr) {
-                vst1q_s8(dst, v);
-              } else {
-                int8_t tmp[kNr];
-                vst1q_s8(tmp, v);
-                std::memcpy(dst, tmp, size_t(nc));
-              }
+              store_pixel(acc[m], q + c0, n, vzp, vqmin, vqmax,
+                          y.pixel<int8_t>(b, oy, x_first + g.stride_w * (i0 + m)) + c0, nc);
             }
           }
         }
@@ -351,57 +246,23 @@ void run_typed(const KernelCall& call, const ConvGeometry& g, const Layout& l, c
 }  // namespace
 
 bool tconv2d_s8_neon_dot_supports(const KernelCall& call) {
-  ConvGeometry g;
-  return accepts(call, &g);
+  return arm_entry::conv_supports(call, accepts);
 }
 
-// Scratch plus room to pack into when the caller did not run the init-time pack step.
 size_t tconv2d_s8_neon_dot_workspace(const KernelCall& call) {
-  ConvGeometry g;
-  if (!accepts(call, &g)) return 0;
-  return layout(g).total;
+  return arm_entry::conv_workspace(call, accepts, layout);
 }
 
 size_t tconv2d_s8_neon_dot_pack_bytes(const KernelCall& call) {
-  ConvGeometry g;
-  if (!accepts(call, &g)) return 0;
-  return layout(g).packed;
+  return arm_entry::conv_pack_bytes(call, accepts, layout);
 }
 
 Status tconv2d_s8_neon_dot_pack(const KernelCall& call, void* packed) {
-  ConvGeometry g;
-  if (!accepts(call, &g) || packed == nullptr) return Status::kInvalidArgument;
-  if (call.inputs[1].data == nullptr || call.inputs[2].data == nullptr ||
-      call.inputs[3].data == nullptr) {
-    return Status::kInvalidArgument;
-  }
-  if ((reinterpret_cast<uintptr_t>(packed) & 63u) != 0) return Status::kMisaligned;
-  pack(call, g, layout(g), static_cast<uint8_t*>(packed));
-  return Status::kOk;
+  return arm_entry::conv_pack(call, packed, accepts, layout, pack);
 }
 
 Status tconv2d_s8_neon_dot(const KernelCall& call) {
-  ConvGeometry g;
-  if (!accepts(call, &g)) return Status::kInvalidArgument;
-  const Layout l = layout(g);
-  const uint8_t* pk = static_cast<const uint8_t*>(call.packed);
-  const size_t need = pk != nullptr ? l.scratch : l.total;
-  if (call.workspace == nullptr || call.workspace_bytes < need) return Status::kInvalidArgument;
-  if ((reinterpret_cast<uintptr_t>(call.workspace) & 63u) != 0 ||
-      (reinterpret_cast<uintptr_t>(pk) & 63u) != 0) {
-    return Status::kMisaligned;
-  }
-  uint8_t* ws = static_cast<uint8_t*>(call.workspace);
-  if (pk == nullptr) {  // no init-time pack: pack behind the scratch region, every run
-    pack(call, g, l, ws + l.scratch);
-    pk = ws + l.scratch;
-  }
-  if (call.inputs[0].dtype == DType::kU8) {
-    run_typed<uint8_t>(call, g, l, pk, ws);
-  } else {
-    run_typed<int8_t>(call, g, l, pk, ws);
-  }
-  return Status::kOk;
+  return arm_entry::conv_run(call, accepts, layout, pack, run_typed<uint8_t>, run_typed<int8_t>);
 }
 
 }  // namespace neon_dot
