@@ -27,6 +27,7 @@
 #include "ports/capture/dataset/trajectory.h"
 #include "ports/capture/dataset/trajectory_eval.h"
 #include "ports/capture/synthetic/image_io.h"
+#include "tools/calib_util.h"
 #include "tools/commands.h"
 
 namespace deeptam {
@@ -417,22 +418,7 @@ int run_eval_depth(const EvalDepthOptions& o) {
     f.depth_capacity = info.depth_elements();
     if (src.next(&f) != Status::kOk || f.end_of_stream) return fail("no frame " + range + " in " + o.gt);
     if (!f.has_depth) return fail("frame " + std::to_string(idx) + " has no depth");
-    const capture::Calibration& c = info.calibration;
-    geometry::CameraCalibration cam;
-    cam.fx = c.fx;
-    cam.fy = c.fy;
-    cam.cx = c.cx;
-    cam.cy = c.cy;
-    cam.width = c.width;
-    cam.height = c.height;
-    if (c.num_distortion > 0) {
-      cam.has_distortion = true;
-      cam.k1 = c.distortion[0];
-      cam.k2 = c.distortion[1];
-      cam.p1 = c.distortion[2];
-      cam.p2 = c.distortion[3];
-      cam.k3 = c.distortion[4];
-    }
+    const geometry::CameraCalibration cam = camera_calibration(info.calibration);
     geometry::ResamplePlan plan;
     if (geometry::plan_canonical_resample(cam, geometry::kCanonicalIntrinsics, w, h, &plan) !=
         Status::kOk) {

@@ -41,6 +41,7 @@
 #include "ports/capture/dataset/trajectory.h"
 #include "ports/capture/synthetic/image_io.h"
 #include "quant/deeptam_graphs.h"
+#include "tools/calib_util.h"
 #include "tools/camera_source.h"
 #include "tools/commands.h"
 #include "tools/mapped_file.h"
@@ -102,6 +103,156 @@ int fail(const char* what, const std::string& msg) {
 
 int run_full(const RunOptions& o);
 
+// OUT.model/ARCH.dtq mapped into *file, or (--random-width) ARCH built with random weights into
+// *blob (random_labels: the mapping graphs' labels, nullptr to keep the default); parsed into
+// *view. Returns 0, or fail()'s 1 after printing the error.
+int load_model(const RunOptions& o, const std::string& arch, const int* random_labels,
+               const char* no_model_msg, MappedFile* file, quant::ModelBlob* blob, ModelView* view,
+               std::string* model_desc) {
+  std::string error;
+  const void* data = nullptr;
+  size_t size = 0;
+  if (!o.model.empty()) {
+    const std::string path = o.model + "/" + arch + ".dtq";
+    if (file->open(path, &error) != Status::kOk) return fail("model", error);
+    data = file->data();
+    size = file->size();
+    *model_desc = o.model;
+  } else if (o.random_width > 0) {
+    quant::NetConfig cfg;
+    cfg.arch = arch;
+    cfg.width = o.random_width;
+    if (random_labels != nullptr) cfg.labels = *random_labels;
+    quant::DtqWriter w;
+    if (quant::build_network(cfg, quant::random_weights(1), &w, &error) != Status::kOk ||
+        blob->assign(w, &error) != Status::kOk) {
+      return fail("random model", error);
+    }
+    data = blob->data();
+    size = blob->size();
+    *model_desc = "random float32 weights, width " + num(o.random_width);
+  } else {
+    return fail("model", no_model_msg);
+  }
+  ErrorInfo err;
+  if (ModelView::parse(data, size, view, &err) != Status::kOk) {
+    return fail(arch.c_str(), err.message());
+  }
+  return 0;
+}
+
+// DEEPTAM_ISA, then --isa, into the engine options. Returns 0, or fail()'s 1.
+int engine_isa_options(const RunOptions& o, EngineOptions* engine) {
+  char why[256] = {0};
+  if (isa_options_from_env(engine, why, sizeof why) != Status::kOk) {
+    return fail("DEEPTAM_ISA", why);
+  }
+  if (!o.isa.empty()) {
+    Isa isa;
+    if (!parse_isa(o.isa.c_str(), &isa)) return fail("--isa", "unknown path '" + o.isa + "'");
+    engine->force_isa = true;
+    engine->forced = isa;
+  }
+  return 0;
+}
+
+// --frames, --layout, --intrinsics, --depth-factor. Returns 0, or fail()'s 1.
+int dataset_options(const RunOptions& o, capture::dataset::DatasetOptions* dopt) {
+  std::string error;
+  if (!capture::dataset::parse_frame_range(o.frames, &dopt->range, &error)) {
+    return fail("--frames", error);
+  }
+  if (!capture::dataset::parse_layout(o.layout, &dopt->layout)) {
+    return fail("--layout", "unknown layout '" + o.layout + "' (auto, tum, 7scenes)");
+  }
+  dopt->intrinsics_file = o.intrinsics;
+  dopt->depth_factor = o.depth_factor;
+  return 0;
+}
+
+void bind_frame_buffers(const capture::SourceInfo& info, uint8_t* rgb, float* depth,
+                        capture::Frame* frame) {
+  frame->rgb = rgb;
+  frame->rgb_capacity = info.rgb_bytes();
+  frame->depth_m = depth;
+  frame->depth_capacity = info.depth_elements();
+}
+
+// A trajectory entry: camera-to-world at time t.
+capture::dataset::StampedPose stamped_pose(double t, const geometry::Se3& world_to_camera) {
+  capture::dataset::StampedPose sp;
+  sp.t = t;
+  const geometry::Se3 c2w = world_to_camera.inverse();
+  sp.p = c2w.t;
+  sp.q = Eigen::Quaterniond(c2w.R).normalized();
+  return sp;
+}
+
+// The source's frames resampled to the networks' canonical W×H camera.
+struct CanonicalFrames {
+  geometry::ResamplePlan plan;
+  size_t pixels = 0;
+  std::vector<uint8_t> rgb;
+  std::vector<float> depth, inv_depth;
+  std::vector<uint64_t> rgb_scratch, depth_scratch;  // resampler scratch: 8-byte aligned
+
+  // Returns 0, or fail()'s 1.
+  int init(const geometry::CameraCalibration& cam, const geometry::NormalizedIntrinsics& k, int W,
+           int H) {
+    if (geometry::plan_canonical_resample(cam, k, W, H, &plan) != Status::kOk) {
+      return fail("calibration", "cannot map the camera to the canonical intrinsics");
+    }
+    pixels = static_cast<size_t>(W) * static_cast<size_t>(H);
+    rgb.resize(pixels * 3);
+    depth.resize(pixels);
+    inv_depth.resize(pixels);
+    rgb_scratch.resize(geometry::resample_rgb_scratch_bytes(plan) / 8 + 1);
+    depth_scratch.resize(geometry::resample_depth_scratch_bytes(plan) / 8 + 1);
+    return 0;
+  }
+
+  // Resamples f's colour into rgb and, when f has depth and use_depth, its depth into inv_depth
+  // (*inv = inv_depth.data(); nullptr otherwise). Returns 0, or fail()'s 1.
+  int resample(const capture::Frame& f, bool use_depth, const float** inv) {
+    *inv = nullptr;
+    if (geometry::resample_rgb_u8(plan, f.rgb, static_cast<size_t>(f.width) * 3, rgb.data(),
+                                  rgb_scratch.data(), rgb_scratch.size() * 8) != Status::kOk) {
+      return fail("resample", "rgb resampling failed");
+    }
+    if (f.has_depth && use_depth) {
+      if (geometry::resample_depth(plan, f.depth_m, depth.data(), depth_scratch.data(),
+                                   depth_scratch.size() * 8) != Status::kOk) {
+        return fail("resample", "depth resampling failed");
+      }
+      geometry::depth_to_inverse(depth.data(), pixels, inv_depth.data());
+      *inv = inv_depth.data();
+    }
+    return 0;
+  }
+};
+
+// OUT/trajectory.txt (TUM). Returns 0, or fail()'s 1.
+int write_trajectory(const RunOptions& o,
+                     const std::vector<capture::dataset::StampedPose>& trajectory) {
+  std::string error;
+  if (capture::dataset::write_tum_trajectory(o.out + "/trajectory.txt", trajectory.data(),
+                                             trajectory.size(), &error) != Status::kOk) {
+    return fail("output", error);
+  }
+  return 0;
+}
+
+// OUT/summary.json. Returns 0, or fail()'s 1.
+int write_summary(const RunOptions& o, const std::string& js) {
+  FILE* f = std::fopen((o.out + "/summary.json").c_str(), "w");
+  if (f == nullptr || std::fputs(js.c_str(), f) < 0) {
+    if (f != nullptr) std::fclose(f);
+    return fail("output", "cannot write " + o.out + "/summary.json");
+  }
+  std::fclose(f);
+  return 0;
+}
+
 int run_sequence(const RunOptions& o) {
   if (!o.tracking_only) return run_full(o);
   // ---- models ----
@@ -111,49 +262,17 @@ int run_sequence(const RunOptions& o) {
   std::string model_desc;
   for (int l = 0; l < tracking::kNumLevels; ++l) {
     const std::string arch = "tracking" + std::to_string(l + 1);
-    std::string error;
-    const void* data = nullptr;
-    size_t size = 0;
-    if (!o.model.empty()) {
-      const std::string path = o.model + "/" + arch + ".dtq";
-      if (files[l].open(path, &error) != Status::kOk) return fail("model", error);
-      data = files[l].data();
-      size = files[l].size();
-      model_desc = o.model;
-    } else if (o.random_width > 0) {
-      quant::NetConfig cfg;
-      cfg.arch = arch;
-      cfg.width = o.random_width;
-      quant::DtqWriter w;
-      if (quant::build_network(cfg, quant::random_weights(1), &w, &error) != Status::kOk ||
-          blobs[l].assign(w, &error) != Status::kOk) {
-        return fail("random model", error);
-      }
-      data = blobs[l].data();
-      size = blobs[l].size();
-      model_desc = "random float32 weights, width " + num(o.random_width);
-    } else {
-      return fail("model", "give --model DIR (tracking1.dtq, tracking2.dtq, tracking3.dtq) or "
-                           "--random-width W");
-    }
-    ErrorInfo err;
-    if (ModelView::parse(data, size, &models[l], &err) != Status::kOk) {
-      return fail(arch.c_str(), err.message());
+    if (load_model(o, arch, nullptr,
+                   "give --model DIR (tracking1.dtq, tracking2.dtq, tracking3.dtq) or "
+                   "--random-width W",
+                   &files[l], &blobs[l], &models[l], &model_desc) != 0) {
+      return 1;
     }
   }
   // ---- engine options ----
   tracking::TrackerOptions topt;
   topt.iterations = o.iterations;
-  char why[256] = {0};
-  if (isa_options_from_env(&topt.engine, why, sizeof why) != Status::kOk) {
-    return fail("DEEPTAM_ISA", why);
-  }
-  if (!o.isa.empty()) {
-    Isa isa;
-    if (!parse_isa(o.isa.c_str(), &isa)) return fail("--isa", "unknown path '" + o.isa + "'");
-    topt.engine.force_isa = true;
-    topt.engine.forced = isa;
-  }
+  if (engine_isa_options(o, &topt.engine) != 0) return 1;
   const KernelTable& kernels = default_kernels();
   size_t arena_bytes = 0;
   ErrorInfo err;
@@ -169,14 +288,7 @@ int run_sequence(const RunOptions& o) {
   // ---- sequence ----
   capture::dataset::DatasetOptions dopt;
   std::string error;
-  if (!capture::dataset::parse_frame_range(o.frames, &dopt.range, &error)) {
-    return fail("--frames", error);
-  }
-  if (!capture::dataset::parse_layout(o.layout, &dopt.layout)) {
-    return fail("--layout", "unknown layout '" + o.layout + "' (auto, tum, 7scenes)");
-  }
-  dopt.intrinsics_file = o.intrinsics;
-  dopt.depth_factor = o.depth_factor;
+  if (dataset_options(o, &dopt) != 0) return 1;
   capture::dataset::DatasetSource dataset;
   std::unique_ptr<capture::FrameSource> camera;
   if (!o.camera.empty()) {
@@ -190,41 +302,16 @@ int run_sequence(const RunOptions& o) {
   }
   capture::FrameSource& src = camera ? *camera : static_cast<capture::FrameSource&>(dataset);
   const capture::SourceInfo& info = src.info();
-  const capture::Calibration& c = info.calibration;
-  geometry::CameraCalibration cam;
-  cam.fx = c.fx;
-  cam.fy = c.fy;
-  cam.cx = c.cx;
-  cam.cy = c.cy;
-  cam.width = c.width;
-  cam.height = c.height;
-  if (c.num_distortion > 0) {
-    cam.has_distortion = true;
-    cam.k1 = c.distortion[0];
-    cam.k2 = c.distortion[1];
-    cam.p1 = c.distortion[2];
-    cam.p2 = c.distortion[3];
-    cam.k3 = c.distortion[4];
-  }
-  geometry::ResamplePlan plan;
+  const geometry::CameraCalibration cam = camera_calibration(info.calibration);
   const int W = topt.width, H = topt.height;
-  if (geometry::plan_canonical_resample(cam, topt.intrinsics, W, H, &plan) != Status::kOk) {
-    return fail("calibration", "cannot map the camera to the canonical intrinsics");
-  }
-  if (plan.needs_padding) {
+  CanonicalFrames canon;
+  if (canon.init(cam, topt.intrinsics, W, H) != 0) return 1;
+  if (canon.plan.needs_padding) {
     std::fprintf(stderr, "deeptam run: warning: the canonical crop leaves the image; the border "
                          "is padded (grey / invalid depth)\n");
   }
   auto src_rgb = aligned_array<uint8_t>(info.rgb_bytes());
   auto src_depth = aligned_array<float>(info.depth_elements());
-  const size_t P = static_cast<size_t>(W) * static_cast<size_t>(H);
-  std::vector<uint8_t> rgb(P * 3);
-  std::vector<float> depth(P), inv_depth(P);
-  // Resampler scratch: 8-byte aligned.
-  std::vector<uint64_t> rgb_scratch64(geometry::resample_rgb_scratch_bytes(plan) / 8 + 1);
-  std::vector<uint64_t> rs_depth_scratch(geometry::resample_depth_scratch_bytes(plan) / 8 + 1);
-  void* rgb_scratch = rgb_scratch64.data();
-  const size_t rgb_scratch_bytes = rgb_scratch64.size() * 8;
 
   ::mkdir(o.out.c_str(), 0755);
   tracking::SequenceTracker seq;
@@ -238,10 +325,7 @@ int run_sequence(const RunOptions& o) {
   double quality_sum = 0;
   const Clock::time_point t_start = Clock::now();
   capture::Frame frame;
-  frame.rgb = src_rgb.get();
-  frame.rgb_capacity = info.rgb_bytes();
-  frame.depth_m = src_depth.get();
-  frame.depth_capacity = info.depth_elements();
+  bind_frame_buffers(info, src_rgb.get(), src_depth.get(), &frame);
   const int64_t total = info.frame_count;
   for (;;) {
     if (camera_stop_requested()) break;
@@ -250,19 +334,8 @@ int run_sequence(const RunOptions& o) {
     if (frame.end_of_stream) break;
     t_read += ms_since(t0);
     t0 = Clock::now();
-    if (geometry::resample_rgb_u8(plan, frame.rgb, static_cast<size_t>(frame.width) * 3,
-                                  rgb.data(), rgb_scratch, rgb_scratch_bytes) != Status::kOk) {
-      return fail("resample", "rgb resampling failed");
-    }
     const float* key_depth = nullptr;
-    if (frame.has_depth) {
-      if (geometry::resample_depth(plan, frame.depth_m, depth.data(), rs_depth_scratch.data(),
-                                   rs_depth_scratch.size() * 8) != Status::kOk) {
-        return fail("resample", "depth resampling failed");
-      }
-      geometry::depth_to_inverse(depth.data(), P, inv_depth.data());
-      key_depth = inv_depth.data();
-    }
+    if (canon.resample(frame, true, &key_depth) != 0) return 1;
     t_resample += ms_since(t0);
     if (!seq.initialised() && !init_pose_set && frame.has_pose) {
       // The trajectory starts in the ground-truth frame (the reference example's init_pose).
@@ -273,7 +346,7 @@ int run_sequence(const RunOptions& o) {
     }
     t0 = Clock::now();
     tracking::FrameResult fr;
-    const geometry::ImageRef im{rgb.data(), geometry::ImageFormat::kRgbU8Hwc, W, H};
+    const geometry::ImageRef im{canon.rgb.data(), geometry::ImageFormat::kRgbU8Hwc, W, H};
     if (seq.feed_frame(im, key_depth, &fr) != Status::kOk) {
       return fail("track", tracker.last_error().message());
     }
@@ -285,12 +358,7 @@ int run_sequence(const RunOptions& o) {
       if (fr.track.failed) ++failures;
     }
     if (fr.keyframe_skipped_no_depth) ++skipped_kf;
-    capture::dataset::StampedPose sp;
-    sp.t = frame.timestamp;
-    const geometry::Se3 c2w = fr.world_to_camera.inverse();
-    sp.p = c2w.t;
-    sp.q = Eigen::Quaterniond(c2w.R).normalized();
-    trajectory.push_back(sp);
+    trajectory.push_back(stamped_pose(frame.timestamp, fr.world_to_camera));
     if (!o.quiet) {
       const double el = ms_since(t_start) / 1000.0;
       std::fprintf(stderr, "\rframe %lld/%lld  %.1f fps  keyframes %d  failures %lld  q %.3f   ",
@@ -301,10 +369,7 @@ int run_sequence(const RunOptions& o) {
   }
   if (!o.quiet) std::fprintf(stderr, "\n");
   const double wall_s = ms_since(t_start) / 1000.0;
-  if (capture::dataset::write_tum_trajectory(o.out + "/trajectory.txt", trajectory.data(),
-                                             trajectory.size(), &error) != Status::kOk) {
-    return fail("output", error);
-  }
+  if (write_trajectory(o, trajectory) != 0) return 1;
   const double n = frames > 0 ? static_cast<double>(frames) : 1.0;
   std::string kn;
   for (int l = 1; l <= tracking::kNumLevels; ++l) {
@@ -331,12 +396,7 @@ int run_sequence(const RunOptions& o) {
   js += "  \"iterations\": " + std::to_string(o.iterations) + ",\n";
   js += "  \"first_op_kernels\": [" + kn + "]\n";
   js += "}\n";
-  FILE* f = std::fopen((o.out + "/summary.json").c_str(), "w");
-  if (f == nullptr || std::fputs(js.c_str(), f) < 0) {
-    if (f != nullptr) std::fclose(f);
-    return fail("output", "cannot write " + o.out + "/summary.json");
-  }
-  std::fclose(f);
+  if (write_summary(o, js) != 0) return 1;
   std::printf("%lld frames, %d keyframes, %lld flagged failures, %.1f fps; wrote %s/trajectory.txt "
               "and summary.json\n",
               static_cast<long long>(frames), seq.keyframes(), static_cast<long long>(failures),
@@ -397,49 +457,16 @@ int run_full(const RunOptions& o) {
   quant::ModelBlob blobs[6];
   std::string model_desc;
   for (int i = 0; i < 6; ++i) {
-    std::string error;
-    const void* data = nullptr;
-    size_t size = 0;
-    if (!o.model.empty()) {
-      const std::string path = o.model + "/" + kArch[i] + ".dtq";
-      if (files[i].open(path, &error) != Status::kOk) return fail("model", error);
-      data = files[i].data();
-      size = files[i].size();
-      model_desc = o.model;
-    } else if (o.random_width > 0) {
-      quant::NetConfig cfg;
-      cfg.arch = kArch[i];
-      cfg.width = o.random_width;
-      cfg.labels = o.random_labels;
-      quant::DtqWriter w;
-      if (quant::build_network(cfg, quant::random_weights(1), &w, &error) != Status::kOk ||
-          blobs[i].assign(w, &error) != Status::kOk) {
-        return fail("random model", error);
-      }
-      data = blobs[i].data();
-      size = blobs[i].size();
-      model_desc = "random float32 weights, width " + num(o.random_width);
-    } else {
-      return fail("model", "give --model DIR (tracking1.dtq tracking2.dtq tracking3.dtq "
-                           "mapping_fb.dtq mapping_nb.dtq mapping_refine.dtq) or --random-width W");
-    }
-    ErrorInfo err;
-    if (ModelView::parse(data, size, &views[i], &err) != Status::kOk) {
-      return fail(kArch[i], err.message());
+    if (load_model(o, kArch[i], &o.random_labels,
+                   "give --model DIR (tracking1.dtq tracking2.dtq tracking3.dtq "
+                   "mapping_fb.dtq mapping_nb.dtq mapping_refine.dtq) or --random-width W",
+                   &files[i], &blobs[i], &views[i], &model_desc) != 0) {
+      return 1;
     }
   }
   system::SystemOptions sopt;
   sopt.tracker.iterations = o.iterations;
-  char why[256] = {0};
-  if (isa_options_from_env(&sopt.tracker.engine, why, sizeof why) != Status::kOk) {
-    return fail("DEEPTAM_ISA", why);
-  }
-  if (!o.isa.empty()) {
-    Isa isa;
-    if (!parse_isa(o.isa.c_str(), &isa)) return fail("--isa", "unknown path '" + o.isa + "'");
-    sopt.tracker.engine.force_isa = true;
-    sopt.tracker.engine.forced = isa;
-  }
+  if (engine_isa_options(o, &sopt.tracker.engine) != 0) return 1;
   sopt.mapper.engine = sopt.tracker.engine;
   // Labels and resolution from the fixed-band model.
   sopt.mapper.cost_volume.labels = meta_int(views[3], "labels", 32);
@@ -459,46 +486,17 @@ int run_full(const RunOptions& o) {
   // init_pose is set once the first frame's ground truth is known (before init below).
   // ---- sequence ----
   capture::dataset::DatasetOptions dopt;
-  std::string error;
-  if (!capture::dataset::parse_frame_range(o.frames, &dopt.range, &error)) {
-    return fail("--frames", error);
-  }
-  if (!capture::dataset::parse_layout(o.layout, &dopt.layout)) {
-    return fail("--layout", "unknown layout '" + o.layout + "' (auto, tum, 7scenes)");
-  }
-  dopt.intrinsics_file = o.intrinsics;
-  dopt.depth_factor = o.depth_factor;
+  if (dataset_options(o, &dopt) != 0) return 1;
   capture::dataset::DatasetSource src;
   if (src.open(o.sequence, dopt) != Status::kOk) return fail("sequence", src.last_error());
   const capture::SourceInfo& info = src.info();
-  const capture::Calibration& c = info.calibration;
-  geometry::CameraCalibration cam;
-  cam.fx = c.fx;
-  cam.fy = c.fy;
-  cam.cx = c.cx;
-  cam.cy = c.cy;
-  cam.width = c.width;
-  cam.height = c.height;
-  if (c.num_distortion > 0) {
-    cam.has_distortion = true;
-    cam.k1 = c.distortion[0];
-    cam.k2 = c.distortion[1];
-    cam.p1 = c.distortion[2];
-    cam.p2 = c.distortion[3];
-    cam.k3 = c.distortion[4];
-  }
-  geometry::ResamplePlan plan;
+  const geometry::CameraCalibration cam = camera_calibration(info.calibration);
   const int W = sopt.tracker.width, H = sopt.tracker.height;
-  if (geometry::plan_canonical_resample(cam, sopt.tracker.intrinsics, W, H, &plan) != Status::kOk) {
-    return fail("calibration", "cannot map the camera to the canonical intrinsics");
-  }
+  CanonicalFrames canon;
+  if (canon.init(cam, sopt.tracker.intrinsics, W, H) != 0) return 1;
   auto src_rgb = aligned_array<uint8_t>(info.rgb_bytes());
   auto src_depth = aligned_array<float>(info.depth_elements());
-  const size_t P = static_cast<size_t>(W) * static_cast<size_t>(H);
-  std::vector<uint8_t> rgb(P * 3);
-  std::vector<float> depth(P), inv_depth(P);
-  std::vector<uint64_t> rgb_scratch64(geometry::resample_rgb_scratch_bytes(plan) / 8 + 1);
-  std::vector<uint64_t> rs_depth_scratch(geometry::resample_depth_scratch_bytes(plan) / 8 + 1);
+  const size_t P = canon.pixels;
   ::mkdir(o.out.c_str(), 0755);
   const std::string kf_dir = o.out + "/keyframes";
   ::mkdir(kf_dir.c_str(), 0755);
@@ -517,10 +515,7 @@ int run_full(const RunOptions& o) {
   std::vector<uint8_t> preview;
   const Clock::time_point t_start = Clock::now();
   capture::Frame frame;
-  frame.rgb = src_rgb.get();
-  frame.rgb_capacity = info.rgb_bytes();
-  frame.depth_m = src_depth.get();
-  frame.depth_capacity = info.depth_elements();
+  bind_frame_buffers(info, src_rgb.get(), src_depth.get(), &frame);
   const int64_t total = info.frame_count;
   for (;;) {
     Clock::time_point t0 = Clock::now();
@@ -544,26 +539,14 @@ int run_full(const RunOptions& o) {
       initialised = true;
     }
     t0 = Clock::now();
-    if (geometry::resample_rgb_u8(plan, frame.rgb, static_cast<size_t>(frame.width) * 3,
-                                  rgb.data(), rgb_scratch64.data(), rgb_scratch64.size() * 8) !=
-        Status::kOk) {
-      return fail("resample", "rgb resampling failed");
-    }
     const float* sensor = nullptr;
-    if (frame.has_depth && !o.no_sensor_depth) {
-      if (geometry::resample_depth(plan, frame.depth_m, depth.data(), rs_depth_scratch.data(),
-                                   rs_depth_scratch.size() * 8) != Status::kOk) {
-        return fail("resample", "depth resampling failed");
-      }
-      geometry::depth_to_inverse(depth.data(), P, inv_depth.data());
-      sensor = inv_depth.data();
-    }
+    if (canon.resample(frame, !o.no_sensor_depth, &sensor) != 0) return 1;
     t_resample += ms_since(t0);
     frame_index.push_back(frame.index);
     frame_time.push_back(frame.timestamp);
     t0 = Clock::now();
     system::SystemFrameResult fr;
-    if (sys->feed_frame(rgb.data(), sensor, &fr) != Status::kOk) {
+    if (sys->feed_frame(canon.rgb.data(), sensor, &fr) != Status::kOk) {
       return fail("system", sys->last_error().message());
     }
     const double ms = ms_since(t0);
@@ -610,12 +593,7 @@ int run_full(const RunOptions& o) {
         return fail("output", "cannot write " + kf_dir + name + ".preview.png");
       }
     }
-    capture::dataset::StampedPose sp;
-    sp.t = frame.timestamp;
-    const geometry::Se3 c2w = fr.world_to_camera.inverse();
-    sp.p = c2w.t;
-    sp.q = Eigen::Quaterniond(c2w.R).normalized();
-    trajectory.push_back(sp);
+    trajectory.push_back(stamped_pose(frame.timestamp, fr.world_to_camera));
     if (!o.quiet) {
       const double el = ms_since(t_start) / 1000.0;
       std::fprintf(stderr, "\rframe %lld/%lld  %.2f fps  %s  keyframes %d  failed %lld  lost %lld   ",
@@ -627,10 +605,7 @@ int run_full(const RunOptions& o) {
   }
   if (!o.quiet) std::fprintf(stderr, "\n");
   const double wall_s = ms_since(t_start) / 1000.0;
-  if (capture::dataset::write_tum_trajectory(o.out + "/trajectory.txt", trajectory.data(),
-                                             trajectory.size(), &error) != Status::kOk) {
-    return fail("output", error);
-  }
+  if (write_trajectory(o, trajectory) != 0) return 1;
   const double n = frames > 0 ? static_cast<double>(frames) : 1.0;
   std::string js = "{\n";
   js += "  \"sequence\": " + json_str(o.sequence) + ",\n";
@@ -667,12 +642,7 @@ int run_full(const RunOptions& o) {
           ", \"last_mapping_frame_ms\": " + num(k.map_ms) + "}";
   }
   js += "\n  ]\n}\n";
-  FILE* f = std::fopen((o.out + "/summary.json").c_str(), "w");
-  if (f == nullptr || std::fputs(js.c_str(), f) < 0) {
-    if (f != nullptr) std::fclose(f);
-    return fail("output", "cannot write " + o.out + "/summary.json");
-  }
-  std::fclose(f);
+  if (write_summary(o, js) != 0) return 1;
   std::printf("%lld frames, %d keyframes (%lld mappings), %lld flagged failures, %lld re-tracked, "
               "%lld lost; %.2f fps; wrote %s/trajectory.txt, summary.json, keyframes/\n",
               static_cast<long long>(frames), sys->keyframes(), static_cast<long long>(mappings),

@@ -12,44 +12,27 @@
 #include <cstring>
 
 #include "deeptam/geometry/image_ops.h"
+#include "lib/core/model_lookup.h"
 
 namespace deeptam {
 namespace mapping {
 namespace {
 
-constexpr size_t kAlign = 64;
 constexpr int32_t kMaxOutputs = 4;
 
-size_t align_up(size_t v) { return (v + kAlign - 1) / kAlign * kAlign; }
+using internal::dims_are;
+using internal::graph_input_index;
+using internal::tensor_bytes;
+size_t align_up(size_t v) { return internal::arena_align_up(v); }
 
 const char* const kArch[kMapperNets] = {"mapping_fb", "mapping_nb", "mapping_refine"};
 const char* const kInputName[kMapperNets] = {"fb_input", "nb_input", "refine_input"};
 
-int32_t graph_input_index(const ModelView& m, const char* name) {
-  const int32_t t = m.find_tensor(name);
-  if (t < 0) return -1;
-  for (int32_t i = 0; i < m.num_inputs(); ++i) {
-    if (m.input(i) == t) return i;
-  }
-  return -1;
-}
-
 int32_t output_containing(const ModelView& m, const char* name) {
-  for (int32_t i = 0; i < m.num_outputs(); ++i) {
-    if (std::strstr(m.tensor(m.output(i)).name, name) != nullptr) return i;
-  }
-  return -1;
-}
-
-bool dims_are(const TensorInfo& t, int32_t d0, int32_t d1, int32_t d2, int32_t d3) {
-  return t.rank == 4 && t.dims[0] == d0 && t.dims[1] == d1 && t.dims[2] == d2 && t.dims[3] == d3;
+  return internal::graph_output_containing(m, name);
 }
 
 bool io_dtype(DType t) { return t == DType::kF32 || t == DType::kS8; }
-
-size_t tensor_bytes(const TensorInfo& t) {
-  return static_cast<size_t>(t.elements()) * dtype_size(t.dtype);
-}
 
 // The output each net's pipeline reads: FB s (or r), NB D_nb1 (or -1: host soft-argmin from L),
 // refine D_nb2.
@@ -389,14 +372,7 @@ Status Mapper::required_arena_bytes(const MapperOptions& options, size_t* bytes,
 // Init
 
 Status Mapper::init_common(ByteSpan arena, const Layout& l) {
-  if (arena.data == nullptr || reinterpret_cast<uintptr_t>(arena.data) % kAlign != 0) {
-    return error_.set(Status::kMisaligned, "mapper: arena %p is not 64-byte aligned", arena.data);
-  }
-  if (arena.bytes < l.total) {
-    return error_.set(Status::kArenaTooSmall,
-                      "mapper: arena has %zu bytes, needs %zu (%zu missing)", arena.bytes,
-                      l.total, l.total - arena.bytes);
-  }
+  DEEPTAM_RETURN_IF_ERROR(internal::check_arena(arena, l.total, "mapper", &error_));
   arena_ = static_cast<uint8_t*>(arena.data);
   key_rgb_ = arena_ + l.key_rgb_off;
   frames_rgb_ = arena_ + l.frames_off;

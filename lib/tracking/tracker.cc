@@ -10,15 +10,18 @@
 #include <cstring>
 
 #include "deeptam/geometry/image_ops.h"
+#include "lib/core/model_lookup.h"
 
 namespace deeptam {
 namespace tracking {
 namespace {
 
-constexpr size_t kAlign = 64;
 constexpr int32_t kMaxOutputs = 4;
 
-size_t align_up(size_t v) { return (v + kAlign - 1) / kAlign * kAlign; }
+using internal::dims_are;
+using internal::graph_input_index;
+using internal::tensor_bytes;
+size_t align_up(size_t v) { return internal::arena_align_up(v); }
 
 bool is_input_dtype(DType t) { return t == DType::kF32 || t == DType::kS8 || t == DType::kU8; }
 bool is_output_dtype(DType t) { return t == DType::kF32 || t == DType::kS8; }
@@ -39,30 +42,10 @@ Status check_options(const TrackerOptions& o, ErrorInfo* err) {
   return Status::kOk;
 }
 
-int32_t graph_input_index(const ModelView& m, const char* name) {
-  const int32_t t = m.find_tensor(name);
-  if (t < 0) return -1;
-  for (int32_t i = 0; i < m.num_inputs(); ++i) {
-    if (m.input(i) == t) return i;
-  }
-  return -1;
-}
-
 // The graph output whose tensor name contains `name` (the graph builders call it
 // "net_M<l>/motion/motion_predict"; the quantizer may append a suffix to its dequantized copy).
 int32_t graph_output_index(const ModelView& m, const char* name) {
-  for (int32_t i = 0; i < m.num_outputs(); ++i) {
-    if (std::strstr(m.tensor(m.output(i)).name, name) != nullptr) return i;
-  }
-  return -1;
-}
-
-bool dims_are(const TensorInfo& t, int32_t d0, int32_t d1, int32_t d2, int32_t d3) {
-  return t.rank == 4 && t.dims[0] == d0 && t.dims[1] == d1 && t.dims[2] == d2 && t.dims[3] == d3;
-}
-
-size_t tensor_bytes(const TensorInfo& t) {
-  return static_cast<size_t>(t.elements()) * dtype_size(t.dtype);
+  return internal::graph_output_containing(m, name);
 }
 
 int32_t level_w(const TrackerOptions& o, int32_t level) { return o.width >> (3 - level); }
@@ -316,15 +299,7 @@ Status Tracker::required_arena_bytes(const TrackerOptions& options, size_t* byte
 // Init
 
 Status Tracker::init_common(ByteSpan arena, const Layout& l) {
-  if (arena.data == nullptr || reinterpret_cast<uintptr_t>(arena.data) % kAlign != 0) {
-    return error_.set(Status::kMisaligned, "tracker: arena %p is not 64-byte aligned",
-                      arena.data);
-  }
-  if (arena.bytes < l.total) {
-    return error_.set(Status::kArenaTooSmall,
-                      "tracker: arena has %zu bytes, needs %zu (%zu missing)", arena.bytes,
-                      l.total, l.total - arena.bytes);
-  }
+  DEEPTAM_RETURN_IF_ERROR(internal::check_arena(arena, l.total, "tracker", &error_));
   arena_ = static_cast<uint8_t*>(arena.data);
   arena_bytes_ = arena.bytes;
   key_image_ = reinterpret_cast<float*>(arena_ + l.key_image_off);

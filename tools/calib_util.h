@@ -1,0 +1,30 @@
+// tools/: a capture calibration as the geometry library's camera model (shared by run and eval).
+#pragma once
+
+#include "deeptam/geometry/resample.h"
+#include "ports/capture/frame_source.h"
+
+namespace deeptam {
+namespace tools {
+
+inline geometry::CameraCalibration camera_calibration(const capture::Calibration& c) {
+  geometry::CameraCalibration cam;
+  cam.fx = c.fx;
+  cam.fy = c.fy;
+  cam.cx = c.cx;
+  cam.cy = c.cy;
+  cam.width = c.width;
+  cam.height = c.height;
+  if (c.num_distortion > 0) {
+    cam.has_distortion = true;
+    cam.k1 = c.distortion[0];
+    cam.k2 = c.distortion[1];
+    cam.p1 = c.distortion[2];
+    cam.p2 = c.distortion[3];
+    cam.k3 = c.distortion[4];
+  }
+  return cam;
+}
+
+}  // namespace tools
+}  // namespace deeptam
