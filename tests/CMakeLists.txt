@@ -24,10 +24,17 @@ target_link_libraries(deeptam_test_support PUBLIC deeptam deeptam_quant GTest::g
 set(DEEPTAM_DATA_DIR_DEFAULT ${PROJECT_SOURCE_DIR}/../shared/data)
 
 # deeptam_add_test_dir(<label>): one executable per *_test.cc in tests/<label>/.
+# Tests that need quant/'s weight readers (left out of cross builds without target zlib/snappy).
+set(DEEPTAM_READER_TESTS npz_reader_test tf_checkpoint_test weight_sources_test deeptam_graphs_test
+    fixtures_test model_errors_test)
+
 function(deeptam_add_test_dir label)
   file(GLOB tests CONFIGURE_DEPENDS ${CMAKE_CURRENT_SOURCE_DIR}/${label}/*_test.cc)
   foreach(src ${tests})
     get_filename_component(name ${src} NAME_WE)
+    if(NOT DEEPTAM_HAVE_WEIGHT_READERS AND name IN_LIST DEEPTAM_READER_TESTS)
+      continue()
+    endif()
     add_executable(${name} ${src})
     target_link_libraries(${name} PRIVATE deeptam_test_support GTest::gtest_main ${ARGN})
     target_compile_definitions(${name} PRIVATE
