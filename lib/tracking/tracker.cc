@@ -32,6 +32,10 @@ Status check_options(const TrackerOptions& o, ErrorInfo* err) {
                     "tracker: frame size %dx%d is not a positive multiple of 4", o.width,
                     o.height);
   }
+  if (o.levels < 1 || o.levels > kNumLevels) {
+    return err->set(Status::kInvalidArgument, "tracker: levels %d outside 1..%d", o.levels,
+                    kNumLevels);
+  }
   if (o.iterations < 1 || o.iterations > 16) {
     return err->set(Status::kInvalidArgument, "tracker: iterations %d outside 1..16",
                     o.iterations);
@@ -218,7 +222,7 @@ Status layout_networks(const ModelView models[kNumLevels], const KernelTable& ke
                        ErrorInfo* err) {
   DEEPTAM_RETURN_IF_ERROR(check_options(o, err));
   size_t c = 0;
-  for (int32_t i = 0; i < kNumLevels; ++i) {
+  for (int32_t i = 0; i < o.levels; ++i) {
     DEEPTAM_RETURN_IF_ERROR(validate_tracking_model(models[i], i + 1, o.width, o.height, err));
     ArenaRequirements req;
     ErrorInfo eerr;
@@ -232,7 +236,7 @@ Status layout_networks(const ModelView models[kNumLevels], const KernelTable& ke
     c += align_up(req.total_bytes);
   }
   layout_common(o, &c, l);
-  for (int32_t i = 0; i < kNumLevels; ++i) {
+  for (int32_t i = 0; i < o.levels; ++i) {
     const ModelView& m = models[i];
     for (int32_t k = 0; k < 2; ++k) {
       const TensorInfo t =
@@ -246,7 +250,7 @@ Status layout_networks(const ModelView models[kNumLevels], const KernelTable& ke
     l->qin_off[k] = c;
     c += align_up(l->qin_bytes[k]);
   }
-  for (int32_t i = 0; i < kNumLevels; ++i) {
+  for (int32_t i = 0; i < o.levels; ++i) {
     const ModelView& m = models[i];
     l->num_outputs[i] = m.num_outputs();
     for (int32_t k = 0; k < m.num_outputs(); ++k) {
@@ -325,7 +329,7 @@ Status Tracker::init(const ModelView models[kNumLevels], const KernelTable& kern
   estimator_ = nullptr;
   kernels_ = &kernels;
   for (int32_t k = 0; k < 2; ++k) qin_[k] = l.qin_bytes[k] > 0 ? arena_ + l.qin_off[k] : nullptr;
-  for (int32_t i = 0; i < kNumLevels; ++i) {
+  for (int32_t i = 0; i < options.levels; ++i) {
     models_[i] = models[i];
     const Status s = engines_[i].init(
         models_[i], kernels,
@@ -362,7 +366,7 @@ Status Tracker::init(MotionEstimator* estimator, ByteSpan arena, const TrackerOp
 }
 
 const Engine* Tracker::engine(int32_t level) const {
-  if (estimator_ != nullptr || !ready_ || level < 1 || level > kNumLevels) return nullptr;
+  if (estimator_ != nullptr || !ready_ || level < 1 || level > options_.levels) return nullptr;
   return &engines_[level - 1];
 }
 
@@ -504,7 +508,7 @@ Status Tracker::track(const geometry::ImageRef& image, const geometry::Se3& worl
   float hyp[kNumHypotheses * 6];
   int64_t rendered = 0;
   for (int32_t pass = 0; pass < options_.iterations; ++pass) {
-    for (int32_t li = 0; li < kNumLevels; ++li) {
+    for (int32_t li = 0; li < options_.levels; ++li) {
       const int32_t level = li + 1;
       LevelInputs in;
       in.level = level;
@@ -519,16 +523,18 @@ Status Tracker::track(const geometry::ImageRef& image, const geometry::Se3& worl
       if (s != Status::kOk) {
         return error_.set(s, "tracker: level-%d input could not be built", level);
       }
-      if (level == kNumLevels) {
+      if (level == options_.levels) {
         // Valid-pixel rule input (§6.4 rule 3, fixed): pixels of the near rendering that
-        // received a colour (holes are 0 in all three channels).
+        // received a colour (holes are 0 in all three channels), counted at the last level and
+        // scaled to the frame size when that level is coarser than the frame.
         const size_t P = static_cast<size_t>(in.width) * static_cast<size_t>(in.height);
         int64_t n = 0;
         for (size_t p = 0; p < P; ++p) {
           const float* px = flow_f32_ + 14 * p;
           if (px[0] != 0.0f || px[1] != 0.0f || px[2] != 0.0f) ++n;
         }
-        rendered = n;
+        const int64_t frame_pixels = static_cast<int64_t>(options_.width) * options_.height;
+        rendered = n * (frame_pixels / static_cast<int64_t>(P));
       }
       if (estimator_ != nullptr) {
         s = estimator_->estimate(in, hyp);
@@ -550,13 +556,19 @@ Status Tracker::track(const geometry::ImageRef& image, const geometry::Se3& worl
   }
   out->key_to_current = geometry::from_relative_pose(rel);
   out->world_to_current = geometry::absolute_from_relative(key_pose_, out->key_to_current);
-  out->covariance = out->levels[kNumLevels - 1].covariance;
+  // Levels not run pass the pose through unchanged.
+  for (int32_t li = options_.levels; li < kNumLevels; ++li) {
+    out->levels[li] = LevelResult{};
+    out->levels[li].guess = rel;
+    out->levels[li].result = rel;
+  }
+  out->covariance = out->levels[options_.levels - 1].covariance;
   out->rendered_pixels = rendered;
   out->key_valid_pixels = key_valid_pixels_;
 
   // Quality and failure rule (docs/tracking.md).
   const QualityOptions& q = options_.quality;
-  const LevelResult& l3 = out->levels[kNumLevels - 1];
+  const LevelResult& l3 = out->levels[options_.levels - 1];
   uint32_t reasons = kFailureNone;
   bool finite = out->covariance.allFinite() && rel.r.allFinite() && rel.t.allFinite() &&
                 out->world_to_current.R.allFinite() && out->world_to_current.t.allFinite();

@@ -195,6 +195,58 @@ TEST_F(NetworkTrackerTest, ArenaTooSmall) {
   EXPECT_EQ(tracker.init(m, k, ByteSpan{arena.get(), bytes}), Status::kOk);
 }
 
+// TrackerOptions::levels: a two-level tracker runs levels 1 and 2 exactly as the three-level one
+// does, passes level 3 through, needs no level-3 model and a smaller arena; bad counts are errors.
+TEST_F(NetworkTrackerTest, FewerLevelsSkipsTheFinestLevels) {
+  const KernelTable& k = default_kernels();
+  ModelView full[3];
+  models(0, 1, 2, full);
+  ModelView two[3];
+  models(0, 1, 2, two);
+  two[2] = ModelView{};  // not read with levels = 2
+  TrackerOptions o2;
+  o2.levels = 2;
+  size_t bytes3 = 0, bytes2 = 0;
+  ErrorInfo err;
+  ASSERT_EQ(Tracker::required_arena_bytes(full, k, k.runnable, {}, &bytes3, &err), Status::kOk);
+  ASSERT_EQ(Tracker::required_arena_bytes(two, k, k.runnable, o2, &bytes2, &err), Status::kOk)
+      << err.message();
+  EXPECT_LT(bytes2, bytes3);
+  Arena a3 = make_arena(bytes3), a2 = make_arena(bytes2);
+  Tracker t3, t2;
+  ASSERT_EQ(t3.init(full, k, ByteSpan{a3.get(), bytes3}), Status::kOk);
+  ASSERT_EQ(t2.init(two, k, ByteSpan{a2.get(), bytes2}, o2), Status::kOk)
+      << t2.last_error().message();
+  EXPECT_NE(t2.engine(2), nullptr);
+  EXPECT_EQ(t2.engine(3), nullptr);
+  const ImageRef key{frames_->rgb[0].data(), ImageFormat::kRgbU8Hwc, kW, kH};
+  const ImageRef cur{frames_->rgb[1].data(), ImageFormat::kRgbU8Hwc, kW, kH};
+  for (Tracker* t : {&t3, &t2}) {
+    ASSERT_EQ(t->set_keyframe(key, frames_->inverse_depth[0].data(), frames_->pose[0]),
+              Status::kOk);
+  }
+  TrackResult r3, r2;
+  ASSERT_EQ(t3.track(cur, frames_->pose[0], &r3), Status::kOk);
+  ASSERT_EQ(t2.track(cur, frames_->pose[0], &r2), Status::kOk);
+  for (int l = 0; l < 2; ++l) {
+    EXPECT_EQ(r2.levels[l].increment.r, r3.levels[l].increment.r) << l;
+    EXPECT_EQ(r2.levels[l].increment.t, r3.levels[l].increment.t) << l;
+  }
+  EXPECT_EQ(r2.levels[2].result.r, r2.levels[1].result.r);  // level 3 passes through
+  EXPECT_EQ(r2.levels[2].result.t, r2.levels[1].result.t);
+  EXPECT_EQ(r2.covariance, r2.levels[1].covariance);
+  EXPECT_GT(r2.rendered_pixels, 0);
+  // levels outside 1..3
+  for (int bad : {0, 4}) {
+    TrackerOptions ob;
+    ob.levels = bad;
+    size_t b = 0;
+    EXPECT_EQ(Tracker::required_arena_bytes(full, k, k.runnable, ob, &b, &err),
+              Status::kInvalidArgument);
+    EXPECT_NE(std::string(err.message()).find("levels"), std::string::npos) << err.message();
+  }
+}
+
 // Expects init and required_arena_bytes to reject `m` with a message containing `needle`.
 void expect_rejected(const ModelView* m, const char* needle, const TrackerOptions& opt = {}) {
   const KernelTable& k = default_kernels();

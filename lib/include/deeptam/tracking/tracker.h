@@ -110,6 +110,10 @@ struct TrackerOptions {
   geometry::NormalizedIntrinsics intrinsics = geometry::kCanonicalIntrinsics;
   /// Passes of the three-level stack per frame (§12.13: 1, the reference driver's setting).
   int32_t iterations = 1;
+  /// Levels run per pass, coarse first (1..3). Fewer than 3 skips the finest levels (a coarse
+  /// tracker: cheaper, less precise); models[levels..2] are then not read and may be empty.
+  /// Quality, spread and overlap rules use the last level run.
+  int32_t levels = kNumLevels;
   QualityOptions quality;
   /// Options of the three engines (ISA choice).
   EngineOptions engine;
