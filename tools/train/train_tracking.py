@@ -150,6 +150,26 @@ def sgdr_factor(step, total, cycles=3, warmup=300, min_factor=0.02, peak_decay=0
 # Batches -> torch
 # ---------------------------------------------------------------------------------------------------------
 
+def transfer_lower_level(model, level, path):
+    """Copy the layers of another level's weights (scopes net_F<l>/, net_M<l>/ renamed to this level)
+    into `model` where the shapes agree. The levels share one architecture except motion_fc1."""
+    import re
+    from deeptam_nets import _layers_of
+    with np.load(path, allow_pickle=False) as z:
+        src = {re.sub(r'^net_([FM])\d/', r'net_\g<1>%d/' % level, k): z[k] for k in z.files}
+    n, skipped = 0, []
+    with torch.no_grad():
+        for l in _layers_of(model):
+            k, b = src.get(l.tf_name + '/kernel'), src.get(l.tf_name + '/bias')
+            if k is None or b is None or tuple(k.shape) != tuple(l.tf_kernel_from_shape()):
+                skipped.append(l.tf_name)
+                continue
+            l.set_tf_kernel(torch.as_tensor(k.astype(np.float32)))
+            l.bias.copy_(torch.as_tensor(b.astype(np.float32)))
+            n += 1
+    return n, skipped
+
+
 def to_torch(batch, channels_last):
     fi = torch.from_numpy(batch['flow_input']).permute(0, 3, 1, 2)      # NHWC memory = channels_last view
     di = torch.from_numpy(batch['depth_input']).permute(0, 3, 1, 2)
@@ -365,6 +385,9 @@ def parse_args(argv=None):
     ap.add_argument('--out', required=True)
     ap.add_argument('--resume', action='store_true')
     ap.add_argument('--init-from', default=None, help='.npz (TF names, fp16 or fp32) to initialise the weights')
+    ap.add_argument('--transfer-from', default=None,
+                    help='.npz of a lower level (e.g. tracking1.npz): initialise every layer whose shape matches '
+                         '(all but motion_fc1, whose input size depends on the resolution) from it')
     ap.add_argument('--prev-levels', default=None,
                     help='.npz with the lower levels (for the tracking-drift validation of levels 2 and 3)')
     ap.add_argument('--lr', type=float, default=2e-4)
@@ -419,6 +442,9 @@ def main(argv=None):
     if args.init_from:
         load_npz(model, args.init_from, allow_unknown=True)
         log('initialised from %s' % args.init_from)
+    elif args.transfer_from:
+        n, skipped = transfer_lower_level(model, args.level, args.transfer_from)
+        log('transferred %d layers from %s (kept random: %s)' % (n, args.transfer_from, ', '.join(skipped)))
     if args.channels_last:
         model = model.to(memory_format=torch.channels_last)
     opt = torch.optim.Adam(model.parameters(), lr=args.lr)
