@@ -318,6 +318,15 @@ def export_fp16(model, path, info):
         json.dump(info, f, indent=1, sort_keys=True)
 
 
+def best_drift(npz_path):
+    """Validation drift recorded beside a best-so-far export (inf if none)."""
+    try:
+        with open(os.path.splitext(npz_path)[0] + '.json') as f:
+            return float(json.load(f)['validation']['drift'])
+    except (OSError, KeyError, ValueError):
+        return float('inf')
+
+
 def plot_curves(out_dir, train_csv, val_csv):
     try:
         import matplotlib
@@ -426,6 +435,7 @@ def main(argv=None):
     os.makedirs(args.out, exist_ok=True)
     run = args.run_name or os.path.basename(os.path.normpath(args.out))
     milestone_path = os.path.join(ROOT, 'models', '_training', run, 'tracking%d.npz' % args.level)
+    best_path = os.path.join(ROOT, 'models', '_training', run, 'best', 'tracking%d.npz' % args.level)
     ckpt_path = os.path.join(args.out, 'checkpoint.pt')
     train_csv, val_csv = os.path.join(args.out, 'train.csv'), os.path.join(args.out, 'val.csv')
     log_f = open(os.devnull if args.validate_only else os.path.join(args.out, 'train.log'), 'a')
@@ -525,6 +535,10 @@ def main(argv=None):
         append_csv(val_csv, r)
         last_val['r'] = r
         log('validation step %d: ' % step + ' '.join('%s=%.4g' % kv for kv in r.items() if kv[0] != 'step'))
+        # Model selection (selection split only): keep the weights with the lowest drift seen so far.
+        if 'drift' in r and step > 0 and r['drift'] < best_drift(best_path):
+            export_fp16(model, best_path, dict(step=step, args=vars(args), validation=r, selected_by='drift'))
+            log('best drift so far: %.4f m/s at step %d -> %s' % (r['drift'], step, best_path))
         return r
 
     def save(final=False):
