@@ -1,0 +1,37 @@
+// `deeptam bench --project BOARD`: projected single-core time of the edge default model on a
+// Cortex-A board through the performance model that `deeptam simulate` uses
+// (bench/perf_model.h). Options and run live here; tools/cmd_bench.cc calls them.
+#ifndef DEEPTAM_TOOLS_BENCH_PROJECT_H_
+#define DEEPTAM_TOOLS_BENCH_PROJECT_H_
+
+#include <string>
+
+#include "bench/perf_model.h"
+
+namespace CLI {
+class App;
+}
+
+namespace deeptam {
+namespace tools {
+
+struct ProjectBenchOptions {
+  std::string board;  ///< empty: --project not given
+  perf::EdgeConfig edge;
+};
+
+void add_bench_project_options(CLI::App* cmd, ProjectBenchOptions* o);
+
+/// Prints the projection (a table, or one JSON object). Returns the exit code.
+int run_bench_project(const ProjectBenchOptions& o, bool json);
+
+/// The float graph of `arch` (tracking1..3, mapping_fb / _nb / _refine) at `e`'s width, labels
+/// and mapping resolution, projected on `board` as its int8 model. Returns 0, or 1 after
+/// printing the error with `tool` as prefix.
+int project_edge_network(const std::string& arch, const perf::EdgeConfig& e,
+                         const perf::Board& board, const char* tool, perf::NetProjection* out);
+
+}  // namespace tools
+}  // namespace deeptam
+
+#endif  // DEEPTAM_TOOLS_BENCH_PROJECT_H_
