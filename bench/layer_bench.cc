@@ -8,6 +8,8 @@
 #include <cstring>
 #include <random>
 
+#include <time.h>
+
 #include "deeptam/dispatch.h"
 #include "deeptam/model.h"
 #include "quant/deeptam_graphs.h"
@@ -182,17 +184,45 @@ PreparedKernel::PreparedKernel(const Layer& layer, const KernelEntry& kernel) : 
 
 Status PreparedKernel::run() const { return kernel_->run(call_); }
 
+namespace {
+
+// The calling thread's CPU time (ms) unless DEEPTAM_BENCH_CLOCK=wall. Every timed call runs on
+// this one thread (ours, and oneDNN with one OpenMP thread: the master runs the region), and on
+// this shared 2-core machine (load average 10-15) wall time mostly measured time spent
+// descheduled: one run gave mapping_fb conv0x 80 ms wall for 1.9 ms of work.
+bool use_wall_clock() {
+  static const bool wall = [] {
+    const char* e = std::getenv("DEEPTAM_BENCH_CLOCK");
+    return e != nullptr && std::strcmp(e, "wall") == 0;
+  }();
+  return wall;
+}
+
+double now_ms() {
+  if (use_wall_clock()) {
+    return std::chrono::duration<double, std::milli>(
+               std::chrono::steady_clock::now().time_since_epoch())
+        .count();
+  }
+  timespec ts{};
+  clock_gettime(CLOCK_THREAD_CPUTIME_ID, &ts);
+  return static_cast<double>(ts.tv_sec) * 1e3 + static_cast<double>(ts.tv_nsec) * 1e-6;
+}
+
+}  // namespace
+
+const char* timing_clock() { return use_wall_clock() ? "wall" : "thread_cputime"; }
+
 double median_ms_impl(void (*fn)(void*), void* ctx, int min_iters, double min_ms) {
-  using clock = std::chrono::steady_clock;
   fn(ctx);  // warm-up
   std::vector<double> t;
-  const auto start = clock::now();
+  const double start = now_ms();
   for (;;) {
-    const auto t0 = clock::now();
+    const double t0 = now_ms();
     fn(ctx);
-    const auto t1 = clock::now();
-    t.push_back(std::chrono::duration<double, std::milli>(t1 - t0).count());
-    const double total = std::chrono::duration<double, std::milli>(t1 - start).count();
+    const double t1 = now_ms();
+    t.push_back(t1 - t0);
+    const double total = t1 - start;
     if (static_cast<int>(t.size()) >= min_iters && total >= min_ms) break;
     if (t.size() >= 100000) break;
   }

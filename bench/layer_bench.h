@@ -74,10 +74,12 @@ class PreparedKernel {
 };
 
 /// Median milliseconds of one call of `fn` over at least `min_iters` calls and `min_ms` total
-/// (after one warm-up call).
+/// (after one warm-up call), on timing_clock(): the thread's CPU time by default,
+/// steady_clock with DEEPTAM_BENCH_CLOCK=wall.
 template <class F>
 double median_ms(F&& fn, int min_iters, double min_ms);
 double median_ms_impl(void (*fn)(void*), void* ctx, int min_iters, double min_ms);
+const char* timing_clock();
 template <class F>
 double median_ms(F&& fn, int min_iters, double min_ms) {
   return median_ms_impl([](void* c) { (*static_cast<F*>(c))(); }, &fn, min_iters, min_ms);
@@ -92,6 +94,11 @@ const KernelEntry* choose_kernel(const Layer& layer, IsaSet allowed);
 /// 0 when the path is not compiled into the bench or the host lacks it. Best of several runs.
 double measured_peak_gmacs(Isa isa);
 
+/// Core clock (GHz) measured now: a chain of dependent integer adds (x86; 0 elsewhere).
+/// measured_peak_gmacs(kAvx512Vnni) / (64 * clock_ghz()) is vpdpbusd zmm per cycle (2 on
+/// cores with two 512-bit VNNI ports, e.g. Sapphire Rapids).
+double clock_ghz();
+
 /// memcpy bandwidth (read + write GB/s) on `bytes`, best of 20.
 double memcpy_gbs(size_t bytes);
 
@@ -102,6 +109,12 @@ bool onednn_available();
 double onednn_ms(const Layer& layer, bool int8, int min_iters, double min_ms, std::string* note);
 bool xnnpack_available();
 double xnnpack_ms(const Layer& layer, int min_iters, double min_ms, std::string* note);
+
+/// `deeptam bench --e2e` (e2e_bench.cc): whole-network int8 Engine runs of the tracking and
+/// mapping networks vs oneDNN fp32 (and s8) on their conv / tconv / fc layers, single thread,
+/// per network and per tracking frame / mapping keyframe. Prints a table (or one JSON object);
+/// returns the exit code.
+int run_e2e(bool json, int rounds, double min_ms);
 
 }  // namespace bench
 }  // namespace deeptam

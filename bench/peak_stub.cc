@@ -4,6 +4,7 @@ namespace bench {
 
 double avx2_peak_gmacs() { return 0.0; }
 double sse41_peak_gmacs() { return 0.0; }
+double clock_ghz() { return 0.0; }
 
 }  // namespace bench
 }  // namespace deeptam

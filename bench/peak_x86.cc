@@ -26,6 +26,32 @@ double best_gmacs(Body body, int64_t iters, double macs_per_iter) {
 
 }  // namespace
 
+double clock_ghz() {
+  // 16 dependent integer adds per iteration (1 cycle latency each on every x86 core since
+  // P6): iterations * 16 / seconds is the core clock while this runs; the loop counter is a
+  // separate chain. Lets the bench check the VNNI peak against vpdpbusd per cycle.
+  double best = 0.0;
+  constexpr int64_t kIters = 10000000;
+  for (int rep = 0; rep < 7; ++rep) {
+    int64_t n = kIters, acc = 0;
+    const auto t0 = std::chrono::steady_clock::now();
+    __asm__ volatile(
+        "1:\n\t"
+#define A "add %2, %1\n\t"
+        A A A A A A A A A A A A A A A A
+#undef A
+        "dec %0\n\t"
+        "jnz 1b\n\t"
+        : "+r"(n), "+r"(acc)
+        : "r"(int64_t{1})
+        : "cc");
+    const double s = std::chrono::duration<double>(std::chrono::steady_clock::now() - t0).count();
+    const double g = static_cast<double>(kIters) * 16.0 / s * 1e-9;
+    if (g > best) best = g;
+  }
+  return best;
+}
+
 double avx2_peak_gmacs() {
   // 12 vpmaddwd per iteration into 6 temporaries, each added into one of 6 accumulators.
   return best_gmacs(

@@ -27,12 +27,31 @@ bool onednn_available() { return true; }
 
 namespace {
 
+// oneDNN picks AMX int8 tiles (avx512_core_amx, 1024 MACs per cycle) on Sapphire Rapids class
+// cores, which made its int8 figures 3x above the vpdpbusd peak that our kernels (and the
+// %-of-peak column) are measured against. The peer is therefore capped to the same instruction
+// set, avx512_core_vnni, unless DNNL_MAX_CPU_ISA is set (DNNL_MAX_CPU_ISA=ALL: oneDNN's best).
 dnnl::engine& eng() {
   static dnnl::engine e = [] {
     omp_set_num_threads(1);
+    if (std::getenv("DNNL_MAX_CPU_ISA") == nullptr) {
+      dnnl::set_max_cpu_isa(dnnl::cpu_isa::avx512_core_vnni);
+    }
     return dnnl::engine(dnnl::engine::kind::cpu, 0);
   }();
   return e;
+}
+
+const char* isa_label() {
+  switch (dnnl::get_effective_cpu_isa()) {
+    case dnnl::cpu_isa::avx512_core_vnni: return "avx512_core_vnni";
+    case dnnl::cpu_isa::avx512_core_bf16: return "avx512_core_bf16";
+    case dnnl::cpu_isa::avx512_core_amx: return "avx512_core_amx";
+    case dnnl::cpu_isa::avx512_core: return "avx512_core";
+    case dnnl::cpu_isa::avx2_vnni: return "avx2_vnni";
+    case dnnl::cpu_isa::avx2: return "avx2";
+    default: return "other isa";
+  }
 }
 
 struct Prim {
@@ -162,6 +181,7 @@ double onednn_ms(const Layer& l, bool int8, int min_iters, double min_ms, std::s
       } else {
         *note = "fp32";
       }
+      *note += std::string(", ") + isa_label();
       return ms;
     }
     *note = "no primitive";

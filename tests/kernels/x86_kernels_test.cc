@@ -302,6 +302,59 @@ TEST(X86KernelsTest, TConv2dS8DeepTamShapes) {
   }
 }
 
+// Shift classes per 16-channel block, which random cases mix only by chance: a port epilogue that
+// specializes on them (e.g. a 32-bit path when every live pair has shift <= -2, total - 1 >= 32:
+// hi32(p) >> (total - 33)) must stay exact. Forced: (0) every live pair with shift <= -2,
+// including the ends -2 and -31; (1) the same with one pair of one channel moved to shift -1..30;
+// (2) every shift exactly -2. (A 32-bit VNNI epilogue with an off-by-one shift fails these while
+// the random-shape tests passed it.)
+void requant_path_test(OpType op, bool transposed, int base_iterations) {
+  const uint64_t seed = test::test_seed();
+  DEEPTAM_TRACE_SEED(seed);
+  const KernelEntry& ref = test::reference_entry(op, KernelDomain::kS8);
+  for (const KernelEntry* k : port_entries(op)) {
+    test::Rng rng(seed);
+    int ran = 0;
+    const int n = test::iterations(base_iterations);
+    for (int i = 0; i < n; ++i) {
+      SCOPED_TRACE(i);
+      const ConvShape s = random_shape(rng, transposed);
+      ConvS8Case c = test::random_conv_s8_case(rng, s);
+      const int variant = i % 3;
+      for (int o = 0; o < s.out_c; ++o) {
+        for (int side = 0; side < 2; ++side) {
+          int32_t& shift = c.requant[static_cast<size_t>(4 * o + 2 * side + 1)];
+          if (variant == 2) {
+            shift = -2;
+          } else if (shift > -2) {
+            shift = rng.pick(std::vector<int32_t>{-2, -31, rng.uniform(-31, -2)});
+          }
+        }
+      }
+      if (variant == 1) {
+        const int o = rng.uniform(0, s.out_c - 1), side = rng.uniform(0, 1);
+        int32_t& mult = c.requant[static_cast<size_t>(4 * o + 2 * side)];
+        if (mult == 0) mult = 1 << 30;
+        c.requant[static_cast<size_t>(4 * o + 2 * side + 1)] =
+            rng.pick(std::vector<int32_t>{-1, 0, 30, rng.uniform(-1, 30)});
+      }
+      ran += compare_conv(ref, *k, c);
+      if (testing::Test::HasFailure()) return;
+    }
+    std::printf("[ %-8s ] %s: %d of %d forced-shift cases byte-identical\n", "CASES",
+                k->name, ran, n);
+    EXPECT_GT(ran, n / 2) << k->name << " supports too few cases";
+  }
+}
+
+TEST(X86KernelsTest, Conv2dS8RequantEpiloguePaths) {
+  requant_path_test(OpType::kConv2d, false, 300);
+}
+
+TEST(X86KernelsTest, TConv2dS8RequantEpiloguePaths) {
+  requant_path_test(OpType::kTConv2d, true, 200);
+}
+
 // ------------------------------------------------------------------------------------------------
 // fc
 // ------------------------------------------------------------------------------------------------

@@ -1,0 +1,225 @@
+// `deeptam bench --e2e`: whole-network int8 inference through the Engine (every op, the kernels
+// the planner chooses, packed at init) against oneDNN fp32 running the network's conv2d /
+// tconv2d / fc layers, single thread, in the same process. See layer_bench.h.
+//
+// Models: quant::build_network with seeded random weights, calibrated on one random input
+// sample (min/max) and quantized by quant::quantize_model, as `deeptam quantize` does; timing
+// does not depend on the weight values. oneDNN's side is the sum of its per-layer times over the
+// same conv / tconv / fc shapes (bench::onednn_ms, NHWC, fp32), i.e. it leaves out the other ops
+// (concat, add, resize, softmax, ...) that our figure includes: the ratio is a lower bound.
+// A tracking frame = tracking1 + tracking2 + tracking3 (one iteration each, docs/tracking.md);
+// a mapping keyframe = mapping_fb + 3 x mapping_nb (the default narrow-band iterations,
+// docs/mapping.md; refinement is off by default). The cost volumes are outside the networks
+// and outside both figures.
+#include <algorithm>
+#include <cstdio>
+#include <cstdlib>
+#include <map>
+#include <memory>
+#include <random>
+#include <string>
+#include <vector>
+
+#include "bench/layer_bench.h"
+#include "deeptam/dispatch.h"
+#include "deeptam/engine.h"
+#include "deeptam/model.h"
+#include "quant/calibrate.h"
+#include "quant/deeptam_graphs.h"
+#include "quant/quantize.h"
+
+namespace deeptam {
+namespace bench {
+
+namespace {
+
+double median(std::vector<double> v) {
+  v.erase(std::remove_if(v.begin(), v.end(), [](double x) { return !(x > 0); }), v.end());
+  if (v.empty()) return -1.0;
+  std::sort(v.begin(), v.end());
+  return v[v.size() / 2];
+}
+
+// The int8 model of `arch`, ready to run; false with *error.
+struct Int8Net {
+  quant::ModelBlob blob;
+  ModelView model;
+  std::unique_ptr<AlignedBuf> arena;
+  Engine engine;
+  std::vector<std::vector<uint8_t>> in, out;
+  std::vector<ConstByteSpan> in_spans;
+  std::vector<ByteSpan> out_spans;
+
+  bool build(const std::string& arch, std::string* error) {
+    quant::NetConfig cfg;
+    cfg.arch = arch;
+    quant::DtqWriter fw;
+    if (quant::build_network(cfg, quant::random_weights(7), &fw, error) != Status::kOk) return false;
+    quant::ModelBlob fblob;
+    ModelView fm;
+    quant::Graph g;
+    if (fblob.assign(fw, error) != Status::kOk) return false;
+    if (ModelView::parse(fblob.data(), fblob.size(), &fm) != Status::kOk) {
+      *error = "cannot parse the float model";
+      return false;
+    }
+    if (quant::graph_from_model(fm, &g, error) != Status::kOk) return false;
+    // One random calibration sample in [0, 1) (positive, so d_prev is a valid inverse depth).
+    std::mt19937 rng(11);
+    std::uniform_real_distribution<float> u(0.f, 1.f);
+    std::vector<quant::CalibSample> samples(1);
+    for (int32_t i = 0; i < fm.num_inputs(); ++i) {
+      const TensorInfo t = fm.tensor(fm.input(i));
+      std::vector<float> v(static_cast<size_t>(t.elements()));
+      for (float& x : v) x = u(rng);
+      samples[0].inputs[t.name] = std::move(v);
+    }
+    quant::Calibration cal;
+    quant::QuantizedModel qm;
+    quant::DtqWriter qw;
+    if (quant::calibrate(g, samples, {}, &cal, error) != Status::kOk ||
+        quant::quantize_model(g, cal, {}, &qm, error) != Status::kOk ||
+        quant::graph_to_writer(qm.graph, &qw, error) != Status::kOk ||
+        blob.assign(qw, error) != Status::kOk) {
+      return false;
+    }
+    ErrorInfo err;
+    ArenaRequirements req;
+    if (ModelView::parse(blob.data(), blob.size(), &model, &err) != Status::kOk ||
+        required_arena_bytes(model, default_kernels(), default_kernels().runnable, {}, &req, &err) !=
+            Status::kOk) {
+      *error = err.message();
+      return false;
+    }
+    arena = std::make_unique<AlignedBuf>(req.total_bytes);
+    if (engine.init(model, default_kernels(), {arena->data(), req.total_bytes}) != Status::kOk) {
+      *error = engine.last_error().message();
+      return false;
+    }
+    std::uniform_int_distribution<int> byte(0, 255);
+    for (int32_t i = 0; i < model.num_inputs(); ++i) {
+      in.emplace_back(engine.input_bytes(i));
+      // Random bytes are valid s8/u8 activations; float inputs (if any) get [0, 1).
+      if (engine.input_view(i).dtype == DType::kF32) {
+        float* f = reinterpret_cast<float*>(in.back().data());
+        for (size_t k = 0; k < in.back().size() / 4; ++k) f[k] = u(rng);
+      } else {
+        for (uint8_t& b : in.back()) b = static_cast<uint8_t>(byte(rng));
+      }
+    }
+    for (int32_t i = 0; i < model.num_outputs(); ++i) out.emplace_back(engine.output_bytes(i));
+    for (auto& v : in) in_spans.push_back({v.data(), v.size()});
+    for (auto& v : out) out_spans.push_back({v.data(), v.size()});
+    return true;
+  }
+  Status run() {
+    return engine.run(in_spans.data(), static_cast<int32_t>(in_spans.size()), out_spans.data(),
+                      static_cast<int32_t>(out_spans.size()));
+  }
+};
+
+std::string num(double v) {
+  if (!(v > 0)) return "null";
+  char b[32];
+  std::snprintf(b, sizeof b, "%.4g", v);
+  return b;
+}
+
+}  // namespace
+
+int run_e2e(bool json, int rounds, double min_ms) {
+  struct Net {
+    std::string arch;
+    int times = 1;  // runs per tracking frame / mapping keyframe
+    double ours = -1, f32 = -1, s8 = -1;
+    int64_t macs = 0;
+  };
+  std::vector<Net> nets = {{"tracking1", 1}, {"tracking2", 1}, {"tracking3", 1},
+                           {"mapping_fb", 1}, {"mapping_nb", 3}};
+  const bool have_dnnl = onednn_available();
+  if (!have_dnnl) std::fprintf(stderr, "deeptam bench --e2e: oneDNN not built in (libdnnl-dev)\n");
+  for (Net& n : nets) {
+    std::string error;
+    Int8Net net;
+    if (!net.build(n.arch, &error)) {
+      std::fprintf(stderr, "deeptam bench --e2e: %s: %s\n", n.arch.c_str(), error.c_str());
+      return 1;
+    }
+    if (net.run() != Status::kOk) {
+      std::fprintf(stderr, "deeptam bench --e2e: %s: run: %s\n", n.arch.c_str(),
+                   net.engine.last_error().message());
+      return 1;
+    }
+    std::vector<std::unique_ptr<Layer>> layers;
+    if (!collect_layers(n.arch, &layers)) return 1;
+    for (const auto& l : layers) n.macs += l->macs;
+    std::vector<double> ours, f32, s8;
+    for (int r = 0; r < rounds; ++r) {
+      ours.push_back(median_ms([&]() { static_cast<void>(net.run()); }, 3, min_ms));
+      if (!have_dnnl) continue;
+      double sum32 = 0, sum8 = 0;
+      for (const auto& l : layers) {
+        std::string note;
+        const double a = onednn_ms(*l, false, 3, min_ms / 4, &note);
+        const double b = onednn_ms(*l, true, 3, min_ms / 4, &note);
+        sum32 = a > 0 && sum32 >= 0 ? sum32 + a : -1;
+        sum8 = b > 0 && sum8 >= 0 ? sum8 + b : -1;
+      }
+      f32.push_back(sum32);
+      s8.push_back(sum8);
+    }
+    n.ours = median(ours);
+    n.f32 = median(f32);
+    n.s8 = median(s8);
+    if (!json) {
+      std::fprintf(stderr, "  %s: ours %.3f ms, oneDNN f32 %s ms, s8 %s ms\n", n.arch.c_str(), n.ours,
+                   num(n.f32).c_str(), num(n.s8).c_str());
+    }
+  }
+  struct Total {
+    const char* name;
+    double ours = 0, f32 = 0, s8 = 0;
+  } totals[2] = {{"tracking_frame"}, {"mapping_keyframe"}};
+  for (const Net& n : nets) {
+    Total& t = totals[n.arch.rfind("tracking", 0) == 0 ? 0 : 1];
+    t.ours += n.times * n.ours;
+    t.f32 = n.f32 > 0 && t.f32 >= 0 ? t.f32 + n.times * n.f32 : -1;
+    t.s8 = n.s8 > 0 && t.s8 >= 0 ? t.s8 + n.times * n.s8 : -1;
+  }
+  if (json) {
+    std::printf("{\"threads\": 1, \"rounds\": %d, \"nets\": [\n", rounds);
+    for (size_t i = 0; i < nets.size(); ++i) {
+      const Net& n = nets[i];
+      std::printf("  {\"arch\": \"%s\", \"runs_per_unit\": %d, \"conv_macs\": %lld, \"ms\": %s, "
+                  "\"onednn_f32_layers_ms\": %s, \"onednn_s8_layers_ms\": %s}%s\n",
+                  n.arch.c_str(), n.times, static_cast<long long>(n.macs), num(n.ours).c_str(),
+                  num(n.f32).c_str(), num(n.s8).c_str(), i + 1 < nets.size() ? "," : "");
+    }
+    std::printf("]");
+    for (const Total& t : totals) {
+      std::printf(", \"%s\": {\"ms\": %s, \"onednn_f32_ms\": %s, \"ratio_vs_onednn_f32\": %s, "
+                  "\"onednn_s8_ms\": %s, \"ratio_vs_onednn_s8\": %s}",
+                  t.name, num(t.ours).c_str(), num(t.f32).c_str(),
+                  num(t.f32 > 0 ? t.f32 / t.ours : -1).c_str(), num(t.s8).c_str(),
+                  num(t.s8 > 0 ? t.s8 / t.ours : -1).c_str());
+    }
+    std::printf("}\n");
+    return 0;
+  }
+  std::printf("| net | runs | conv/tconv/fc MMAC | ours int8 ms (whole net) | oneDNN f32 ms (conv/tconv/fc sum) | oneDNN s8 ms (same) |\n");
+  std::printf("|---|---|---|---|---|---|\n");
+  for (const Net& n : nets) {
+    std::printf("| %s | %d | %.1f | %.3f | %s | %s |\n", n.arch.c_str(), n.times,
+                static_cast<double>(n.macs) * 1e-6, n.ours, num(n.f32).c_str(), num(n.s8).c_str());
+  }
+  std::printf("\n");
+  for (const Total& t : totals) {
+    std::printf("%s: ours %.2f ms, oneDNN f32 %s ms (%sx), oneDNN s8 %s ms (%sx)\n", t.name, t.ours,
+                num(t.f32).c_str(), num(t.f32 > 0 ? t.f32 / t.ours : -1).c_str(), num(t.s8).c_str(),
+                num(t.s8 > 0 ? t.s8 / t.ours : -1).c_str());
+  }
+  return 0;
+}
+
+}  // namespace bench
+}  // namespace deeptam
