@@ -573,7 +573,9 @@ Status build_network(const NetConfig& cfg, const WeightSource& weights, DtqWrite
   }
   if (r.level == 0 && (r.w % 16 != 0 || r.h % 16 != 0)) {
     return invalid(error, "mapping networks need W and H divisible by 16, got " +
-                              std::to_string(r.w) + "x" + std::to_string(r.h));
+                              std::to_string(r.w) + "x" + std::to_string(r.h) +
+                              " (build them at CostVolumeConfig::net_width() x net_height(), "
+                              "e.g. 160x128 for a 160x120 cost volume: the Mapper pads it)");
   }
   Builder b(weights, out);
   int values_per_hyp = 0;

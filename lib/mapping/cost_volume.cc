@@ -83,6 +83,15 @@ void sample_row(const CostVolumeConfig& config, const PinholeCamera& cam, const 
   const bool narrow = config.band == CostVolumeBand::kNarrow;
   const auto W = static_cast<float>(w), H = static_cast<float>(h);
   const auto fy0 = static_cast<float>(y);
+  // Fixed band: z = 1·λ_l is the same at every pixel, so its metric depth 1/z (the same float
+  // division metric_depth does) is computed once per label, not once per label-pixel.
+  float fixed_d[kMaxCostVolumeLabels];
+  bool fixed_ok[kMaxCostVolumeLabels];
+  if (!narrow) {
+    for (int32_t l = 0; l < n; ++l) {
+      fixed_ok[l] = geometry::detail::metric_depth(1.0f * lambda[l], true, &fixed_d[l]);
+    }
+  }
   for (int32_t x = 0; x < w; ++x) {
     const size_t p = static_cast<size_t>(y) * static_cast<size_t>(w) + static_cast<size_t>(x);
     const uint8_t* kp = key + 3 * p;
@@ -94,9 +103,15 @@ void sample_row(const CostVolumeConfig& config, const PinholeCamera& cam, const 
     for (int32_t l = 0; l < n; ++l) {
       int32_t i10[3] = {0, 0, 0};
       bool valid = false;
-      float d;
-      const float z = b * lambda[l];
-      if (geometry::detail::metric_depth(z, true, &d)) {
+      float d = 0.0f;
+      bool d_ok;
+      if (narrow) {
+        d_ok = geometry::detail::metric_depth(b * lambda[l], true, &d);
+      } else {
+        d = fixed_d[l];
+        d_ok = fixed_ok[l];
+      }
+      if (d_ok) {
         const geometry::detail::Projected pr = geometry::detail::project_pixel(cam, x, y, d, f.R, f.t);
         const float flx = pr.u - (fx0 + 0.5f), fly = pr.v - (fy0 + 0.5f);
         const float sx = fx0 + flx, sy = fy0 + fly;

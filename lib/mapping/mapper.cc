@@ -84,6 +84,26 @@ int8_t quantize_value(float x, const QuantParams& q, int32_t channel) {
 
 float finite_or_zero(float v) { return std::isfinite(v) ? v : 0.0f; }
 
+// The network input's rows below the cost volume (net_height() > cv_height(), half resolution
+// at 320x240) hold real 0 in every channel: zero points for s8, 0.0f for f32 — what the SAME
+// convolutions pad with anyway. `from` = cv pixels already written; v is the graph input view.
+void pad_input_rows(const TensorView& v, void* data, size_t from) {
+  const size_t total = static_cast<size_t>(v.h) * static_cast<size_t>(v.w);
+  const size_t ch = static_cast<size_t>(v.c);
+  if (from >= total) return;
+  if (v.dtype == DType::kF32) {
+    std::memset(static_cast<float*>(data) + from * ch, 0, (total - from) * ch * sizeof(float));
+    return;
+  }
+  int8_t* o = static_cast<int8_t*>(data);
+  for (size_t p = from; p < total; ++p) {
+    for (size_t c = 0; c < ch; ++c) {
+      const int32_t qi = v.quant.count > 1 ? static_cast<int32_t>(c) : 0;
+      o[p * ch + c] = static_cast<int8_t>(v.quant.count > 0 ? v.quant.zero_point[qi] : 0);
+    }
+  }
+}
+
 Status check_options(const MapperOptions& o, ErrorInfo* err) {
   if (validate_cost_volume_config(o.cost_volume) != Status::kOk) {
     return err->set(Status::kInvalidArgument,
@@ -120,7 +140,13 @@ Status validate_mapping_model(const ModelView& m, MapperNet net, const CostVolum
                     static_cast<int>(net), role != nullptr ? role : "(none)",
                     arch != nullptr ? arch : "(none)", want);
   }
-  const int32_t N = config.labels, w = config.cv_width(), h = config.cv_height();
+  const int32_t N = config.labels, w = config.net_width(), h = config.net_height();
+  if (w != config.cv_width()) {
+    return err->set(Status::kInvalidArgument,
+                    "mapper: cost-volume width %d is not a multiple of %d (only the height is "
+                    "padded for the networks)",
+                    config.cv_width(), kMappingNetAlign);
+  }
   char buf[48];
   std::snprintf(buf, sizeof buf, "%d", static_cast<int>(N));
   const char* labels = m.meta("labels");
@@ -134,9 +160,10 @@ Status validate_mapping_model(const ModelView& m, MapperNet net, const CostVolum
   if (res == nullptr || std::strcmp(res, buf) != 0) {
     return err->set(Status::kInvalidArgument,
                     "mapper: %s model has resolution '%s', expected '%s' (the cost volume of "
-                    "%dx%d input at %s resolution)",
+                    "%dx%d input at %s resolution, height padded to a multiple of %d)",
                     want, res != nullptr ? res : "(none)", buf, config.width, config.height,
-                    config.resolution == CostVolumeResolution::kHalf ? "half" : "full");
+                    config.resolution == CostVolumeResolution::kHalf ? "half" : "full",
+                    kMappingNetAlign);
   }
   const int32_t ii = graph_input_index(m, kInputName[net]);
   if (ii < 0) {
@@ -592,9 +619,12 @@ Status Mapper::run_fb(int32_t n) {
   }
   Engine& e = engines_[kMapperFb];
   const int32_t ii = in_index_[kMapperFb];
-  TensorView v = e.input_view(ii);
+  const TensorView nv = e.input_view(ii);
+  TensorView v = nv;
   v.data = net_input_;
   v.pixel_stride = v.c;
+  v.h = c.cv_height();  // the cost volume fills the top rows
+  pad_input_rows(nv, net_input_, P);
   if (s8_input_[kMapperFb]) {
     CostVolumeConfig cfg = c;
     cfg.band = CostVolumeBand::kFixed;
@@ -639,9 +669,12 @@ Status Mapper::run_nb_iteration(int32_t iteration, int32_t n) {
   {
     Engine& e = engines_[kMapperNb];
     const int32_t ii = in_index_[kMapperNb];
-    TensorView v = e.input_view(ii);
+    const TensorView nv = e.input_view(ii);
+    TensorView v = nv;
     v.data = net_input_;
     v.pixel_stride = v.c;
+    v.h = c.cv_height();
+    pad_input_rows(nv, net_input_, P);
     if (s8_input_[kMapperNb]) {
       const Status s = cost_volume_s8(nb, cvq_[kMapperNb], options_.intrinsics, key_rgb_,
                                       cv_frames_, n, depth_, v, cv_scratch_, cv_scratch_bytes_);
@@ -662,6 +695,7 @@ Status Mapper::run_nb_iteration(int32_t iteration, int32_t n) {
         int8_t* d = static_cast<int8_t*>(dprev_input_);
         for (size_t p = 0; p < P; ++p) d[p] = quantize_value(depth_[p], dv.quant, 0);
       }
+      pad_input_rows(dv, dprev_input_, P);
       ins[dprev_index_] = ConstByteSpan{dprev_input_, e.input_bytes(dprev_index_)};
       num_in = 2;
     }
@@ -683,9 +717,12 @@ Status Mapper::run_nb_iteration(int32_t iteration, int32_t n) {
   // ---- refine ----
   Engine& e = engines_[kMapperRefine];
   const int32_t ii = in_index_[kMapperRefine];
-  TensorView v = e.input_view(ii);
+  const TensorView nv = e.input_view(ii);
+  TensorView v = nv;
   v.data = net_input_;
   v.pixel_stride = v.c;
+  v.h = c.cv_height();
+  pad_input_rows(nv, net_input_, P);
   if (s8_input_[kMapperRefine]) {
     const Status s = cost_volume_s8(nb, cvq_[kMapperRefine], options_.intrinsics, key_rgb_,
                                     cv_frames_, n, depth_, v, cv_scratch_, cv_scratch_bytes_);

@@ -190,6 +190,57 @@ TEST(MapperNetworks, HalfResolution) {
   for (float v : d) ASSERT_TRUE(std::isfinite(v));
 }
 
+// A cost volume whose height is not a multiple of 16 (input 64x56 -> half 32x28, as 320x240 ->
+// 160x120): the networks are built at net_width() x net_height() = 32x32 and the Mapper pads the
+// input rows 28..31 with real 0. Two arenas filled differently must give identical depth: a pad
+// row left unwritten would leak arena garbage through the convolutions.
+TEST(MapperNetworks, HalfResolutionPaddedHeight) {
+  const Seq s = render(64, 56, 4, 4, 3);
+  const MapperOptions o = options(8, 64, 56, CostVolumeResolution::kHalf, 10);
+  ASSERT_EQ(o.cost_volume.cv_height(), 28);
+  ASSERT_EQ(o.cost_volume.net_width(), 32);
+  ASSERT_EQ(o.cost_volume.net_height(), 32);
+  const KernelTable& k = default_kernels();
+  size_t bytes = 0;
+  ErrorInfo err;
+  {
+    Nets unpadded;  // built at the cost-volume size itself: not buildable
+    quant::NetConfig c;
+    c.arch = "mapping_fb";
+    c.width = 0.0625;
+    c.labels = 8;
+    c.width_px = 32;
+    c.height_px = 28;
+    quant::DtqWriter wr;
+    std::string error;
+    EXPECT_NE(quant::build_network(c, quant::zero_weights(), &wr, &error), Status::kOk);
+    EXPECT_NE(error.find("160x128"), std::string::npos) << error;
+  }
+  Nets wrong;  // 32x48: not the padded size
+  build_nets(8, 32, 48, 0.0625, 0, &wrong);
+  EXPECT_EQ(Mapper::required_arena_bytes(wrong.view, k, k.runnable, o, &bytes, &err),
+            Status::kInvalidArgument);
+  EXPECT_NE(std::string(err.message()).find("expected '32x32'"), std::string::npos)
+      << err.message();
+  Nets nets;
+  build_nets(8, 32, 32, 0.0625, 7, &nets);
+  ASSERT_EQ(Mapper::required_arena_bytes(nets.view, k, k.runnable, o, &bytes, &err), Status::kOk)
+      << err.message();
+  Arena a1 = make_arena(bytes), a2 = make_arena(bytes);
+  std::memset(a1.get(), 0, bytes);
+  std::memset(a2.get(), 0x5A, bytes);
+  Mapper m1, m2;
+  ASSERT_EQ(m1.init(nets.view, k, {a1.get(), bytes}, o), Status::kOk) << m1.last_error().message();
+  ASSERT_EQ(m2.init(nets.view, k, {a2.get(), bytes}, o), Status::kOk) << m2.last_error().message();
+  EXPECT_EQ(m1.depth_width(), 32);
+  EXPECT_EQ(m1.depth_height(), 28);
+  const std::vector<float> d1 = map_sequence(&m1, s, 2);
+  const std::vector<float> d2 = map_sequence(&m2, s, 2);
+  ASSERT_EQ(d1.size(), 32u * 28u);
+  for (float v : d1) ASSERT_TRUE(std::isfinite(v));
+  EXPECT_EQ(std::memcmp(d1.data(), d2.data(), d1.size() * sizeof(float)), 0);
+}
+
 TEST(MapperNetworks, RejectsWrongModels) {
   const KernelTable& k = default_kernels();
   const MapperOptions o = options(8, 64, 48, CostVolumeResolution::kFull, 10);
@@ -221,7 +272,8 @@ TEST(MapperNetworks, RejectsWrongModels) {
     const MapperOptions half = options(8, 64, 48, CostVolumeResolution::kHalf, 10);
     EXPECT_EQ(Mapper::required_arena_bytes(nets.view, k, k.runnable, half, &bytes, &err),
               Status::kInvalidArgument);
-    EXPECT_NE(std::strstr(err.message(), "resolution '64x48', expected '32x24'"), nullptr)
+    // The 32x24 cost volume's networks are 32x32 (height padded to a multiple of 16).
+    EXPECT_NE(std::strstr(err.message(), "resolution '64x48', expected '32x32'"), nullptr)
         << err.message();
   }
   {
@@ -627,16 +679,12 @@ TEST(MapperArena, BytesPerConfiguration) {
   for (const auto& in : inputs) {
     for (int labels : {32, 16, 8}) {
       for (int half = 0; half < 2; ++half) {
-        const int w = half ? in[0] / 2 : in[0], h = half ? in[1] / 2 : in[1];
-        if (w % 16 != 0 || h % 16 != 0) {
-          std::printf("| %d | %s | %dx%d | %dx%d | not buildable (networks need W, H divisible by 16) | |\n",
-                      labels, half ? "half" : "full", in[0], in[1], w, h);
-          continue;
-        }
-        Nets nets;
-        build_nets(labels, w, h, 1.0, 0, &nets);
         const MapperOptions o = options(labels, in[0], in[1],
                                         half ? CostVolumeResolution::kHalf : CostVolumeResolution::kFull, 10);
+        // Networks at the padded size (160x120 cost volume -> 160x128 networks).
+        const int w = o.cost_volume.net_width(), h = o.cost_volume.net_height();
+        Nets nets;
+        build_nets(labels, w, h, 1.0, 0, &nets);
         size_t bytes = 0;
         ErrorInfo err;
         ASSERT_EQ(Mapper::required_arena_bytes(nets.view, k, k.runnable, o, &bytes, &err), Status::kOk)

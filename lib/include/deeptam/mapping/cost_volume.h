@@ -63,7 +63,22 @@ struct CostVolumeConfig {
   int32_t cv_height() const {
     return resolution == CostVolumeResolution::kHalf ? height / 2 : height;
   }
+  /// Size the mapping networks are built for: the cost-volume size rounded up to a multiple of
+  /// kMappingNetAlign (their encoders need it, ARCHITECTURE.md §2.1). 320×240 → 320×240,
+  /// half 160×120 → 160×128: the Mapper writes the 120 rows into the top of the input and
+  /// pads the rest with real 0 (docs/mapping.md "Half resolution at 320×240").
+  int32_t net_width() const;
+  int32_t net_height() const;
 };
+
+/// The mapping networks' spatial alignment (four stride-2 stages).
+constexpr int32_t kMappingNetAlign = 16;
+inline int32_t CostVolumeConfig::net_width() const {
+  return (cv_width() + kMappingNetAlign - 1) / kMappingNetAlign * kMappingNetAlign;
+}
+inline int32_t CostVolumeConfig::net_height() const {
+  return (cv_height() + kMappingNetAlign - 1) / kMappingNetAlign * kMappingNetAlign;
+}
 
 /// kOk when the configuration is usable: labels in [2, 64], frames in [1, 16], cost-volume
 /// size at least 1×1 (half resolution: even input sizes), else kInvalidArgument.

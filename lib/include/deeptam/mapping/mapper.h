@@ -208,8 +208,10 @@ class Mapper {
   ErrorInfo error_;
 };
 
-/// Checks that `model` is mapping network `net` for `config` (labels, cv size): metadata role
-/// and arch mapping_fb / mapping_nb / mapping_refine, labels "<N>", resolution "<w>x<h>", graph
+/// Checks that `model` is mapping network `net` for `config` (labels, network size = the cost
+/// volume's with its height padded to a multiple of 16, config.net_width() × net_height() =
+/// w × h): metadata role and arch mapping_fb / mapping_nb / mapping_refine, labels "<N>",
+/// resolution "<w>x<h>", graph
 /// input fb_input [1,h,w,3+N] / nb_input [1,h,w,3+N] (+ optional d_prev [1,h,w,1]) /
 /// refine_input [1,h,w,4+N] (f32 or s8), outputs s [1,h,w,1] / D_nb1 [1,h,w,1] or L
 /// [1,h,w,N] / [1,h,w,1] (f32 or s8). kInvalidArgument with a message in *err.
