@@ -225,6 +225,82 @@ std::string report_svg(const QuantReport& r) {
   return s + "</svg>\n";
 }
 
+double end_task_score(const EndTaskFigures& row, const EndTaskFigures& f) {
+  double s = 0;
+  const auto ratio = [](double a, double b) { return a / std::max(b, 1e-12); };
+  if (row.has_tracking && f.has_tracking) s += ratio(row.rpe_trans_vs_float_m, f.rpe_trans_m);
+  if (row.has_mapping && f.has_mapping) s += ratio(row.depth_l1_rel_vs_float, f.depth_l1_rel);
+  return s;
+}
+
+namespace {
+const EndTaskFigures* float_row(const std::vector<EndTaskFigures>& rows) {
+  for (const EndTaskFigures& r : rows) {
+    if (r.model == "float32") return &r;
+  }
+  return nullptr;
+}
+}  // namespace
+
+int32_t best_end_task_row(const std::vector<EndTaskFigures>& rows) {
+  const EndTaskFigures* f = float_row(rows);
+  if (f == nullptr) return -1;
+  int32_t best = -1;
+  double best_score = 0;
+  for (size_t i = 0; i < rows.size(); ++i) {
+    if (rows[i].model == "float32") continue;
+    const double sc = end_task_score(rows[i], *f);
+    if (best < 0 || sc < best_score) best = static_cast<int32_t>(i), best_score = sc;  // ties: first
+  }
+  return best;
+}
+
+std::string end_task_text(const std::vector<EndTaskFigures>& rows) {
+  const EndTaskFigures* f = float_row(rows);
+  const int32_t best = best_end_task_row(rows);
+  std::string s = "end task: tracking-only RPE (1 frame, GT-depth keyframes), mapping-only depth "
+                  "(GT poses)\n";
+  char line[400];
+  std::snprintf(line, sizeof line, "%-11s %7s %11s %11s %13s %13s %9s %11s %8s\n", "model",
+                "frames", "RPE t (m)", "RPE r (deg)", "vs float t", "vs float r", "L1-rel",
+                "L1-rel/flt", "score");
+  s += line;
+  for (size_t i = 0; i < rows.size(); ++i) {
+    const EndTaskFigures& r = rows[i];
+    std::snprintf(line, sizeof line, "%-11s %7lld %11.5f %11.4f %13.6f %13.5f %9.4f %11.5f %8.4f%s\n",
+                  r.model.c_str(), static_cast<long long>(r.frames), r.rpe_trans_m, r.rpe_rot_deg,
+                  r.rpe_trans_vs_float_m, r.rpe_rot_vs_float_deg, r.depth_l1_rel,
+                  r.depth_l1_rel_vs_float, f != nullptr ? end_task_score(r, *f) : 0.0,
+                  static_cast<int32_t>(i) == best ? "  <- best" : "");
+    s += line;
+  }
+  s += "score = RPE_t(int8 vs float) / RPE_t(float vs GT) + L1-rel(int8 vs float) / "
+       "L1-rel(float vs GT); lower is better\n";
+  return s;
+}
+
+std::string end_task_json(const std::vector<EndTaskFigures>& rows) {
+  const EndTaskFigures* f = float_row(rows);
+  const int32_t best = best_end_task_row(rows);
+  std::string s = "{\n  \"rows\": [\n";
+  for (size_t i = 0; i < rows.size(); ++i) {
+    const EndTaskFigures& r = rows[i];
+    s += "    {\"model\": " + json_str(r.model) + ", \"frames\": " + std::to_string(r.frames) +
+         ", \"keyframes\": " + std::to_string(r.keyframes) +
+         ", \"has_tracking\": " + (r.has_tracking ? "true" : "false") +
+         ", \"has_mapping\": " + (r.has_mapping ? "true" : "false") +
+         ", \"rpe_trans_m\": " + json_num(r.rpe_trans_m) + ", \"rpe_rot_deg\": " + json_num(r.rpe_rot_deg) +
+         ", \"rpe_trans_vs_float_m\": " + json_num(r.rpe_trans_vs_float_m) +
+         ", \"rpe_rot_vs_float_deg\": " + json_num(r.rpe_rot_vs_float_deg) +
+         ", \"depth_l1_rel\": " + json_num(r.depth_l1_rel) +
+         ", \"depth_l1_rel_vs_float\": " + json_num(r.depth_l1_rel_vs_float) +
+         ", \"score\": " + json_num(f != nullptr ? end_task_score(r, *f) : 0.0) + "}" +
+         (i + 1 < rows.size() ? ",\n" : "\n");
+  }
+  s += "  ],\n  \"best\": " + json_str(best >= 0 ? rows[static_cast<size_t>(best)].model : "") + "\n}\n";
+  return s;
+}
+
 Status write_report(const QuantReport& r, const std::string& dir, std::string* error) {
   std::string path;
   for (size_t i = 0; i <= dir.size(); ++i) {  // mkdir -p

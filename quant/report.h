@@ -50,6 +50,32 @@ std::string report_svg(const QuantReport& r);
 /// Writes report.txt, report.json and sqnr.svg into `dir` (created if missing).
 Status write_report(const QuantReport& r, const std::string& dir, std::string* error);
 
+// ---------------------------------------------------------------------------------------------
+// End-task figures (issue 7): what quantization does to the pipeline's outputs. Computed by the
+// caller (tools/quant_pipeline.h: tracking-only RPE with ground-truth-depth keyframes, mapping-
+// only depth with ground-truth poses); formatted and ranked here.
+
+struct EndTaskFigures {
+  std::string model;  ///< "float32" or the estimator ("minmax", "percentile", "mse")
+  bool has_tracking = false, has_mapping = false;
+  int64_t frames = 0, keyframes = 0;
+  /// RPE (1-frame delta) RMSE against the ground truth, and against the float32 trajectory.
+  double rpe_trans_m = 0, rpe_rot_deg = 0;
+  double rpe_trans_vs_float_m = 0, rpe_rot_vs_float_deg = 0;
+  /// Mean over keyframes of the depth L1-rel against the ground truth, and against float32.
+  double depth_l1_rel = 0, depth_l1_rel_vs_float = 0;
+};
+
+/// Quantization cost of one int8 row relative to the float32 row (the model's own error):
+/// rpe_trans_vs_float / rpe_trans(float) + depth_l1_rel_vs_float / depth_l1_rel(float), over
+/// the parts both rows have. Lower is better; 0 for the float row itself.
+double end_task_score(const EndTaskFigures& row, const EndTaskFigures& float_row);
+/// Index of the int8 row (model != "float32") with the lowest score, or -1.
+int32_t best_end_task_row(const std::vector<EndTaskFigures>& rows);
+/// Table (one line per row, the best estimator marked) / JSON {"rows": [...], "best": name}.
+std::string end_task_text(const std::vector<EndTaskFigures>& rows);
+std::string end_task_json(const std::vector<EndTaskFigures>& rows);
+
 }  // namespace quant
 }  // namespace deeptam
 
