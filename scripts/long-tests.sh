@@ -1,14 +1,22 @@
 #!/usr/bin/env bash
-# The long runs that do not fit CI's 30 minutes (README): every preset's build and tests, the
-# whole suite under ASan+UBSan, and long fuzzing (DEEPTAM_FUZZ_RUNS executions per target).
-# Usage: scripts/long-tests.sh [presets] [asan-full] [fuzz-long]   (default: all)
+# The long runs that do not fit CI's 30 minutes (README, docs/reliability.md):
+#   presets      every preset's build and tests
+#   asan-full    the whole suite (all labels) under ASan+UBSan
+#   valgrind     the core label's test programs under valgrind memcheck (host-debug tree)
+#   soak         scripts/soak.sh: 10,000 synthetic frames through the int8 full loop (RSS, arena
+#                guards, heap use in feed_frame, non-finite poses)
+#   determinism  scripts/determinism.sh: int8 full-loop outputs hashed on every ISA path
+#                (x86 natively, aarch64 under qemu)
+#   fuzz-long    DEEPTAM_FUZZ_RUNS executions per fuzz target
+# Usage: scripts/long-tests.sh [presets] [asan-full] [valgrind] [soak] [determinism] [fuzz-long]
+#        (default: all)
 set -euo pipefail
 cd "$(dirname "$0")/.."
 bash scripts/install-deps.sh
 JOBS=${JOBS:-$(nproc)}
 RUNS=${DEEPTAM_FUZZ_RUNS:-1000000}
 STAGES=("$@")
-((${#STAGES[@]})) || STAGES=(presets asan-full fuzz-long)
+((${#STAGES[@]})) || STAGES=(presets asan-full valgrind soak determinism fuzz-long)
 start=$(date +%s)
 stage() { echo; echo "=== $1 ($(($(date +%s) - start)) s elapsed) ==="; }
 for s in "${STAGES[@]}"; do
@@ -28,6 +36,35 @@ for s in "${STAGES[@]}"; do
       ASAN_OPTIONS=detect_leaks=1:abort_on_error=1 UBSAN_OPTIONS=print_stacktrace=1:halt_on_error=1 \
         ctest --test-dir build/host-asan -j "$JOBS" --output-on-failure
       ;;
+    valgrind)
+      stage "valgrind memcheck: the core tests (host-debug)"
+      cmake --preset host-debug >/dev/null
+      core=()
+      for src in tests/core/*_test.cc; do core+=("$(basename "$src" .cc)"); done
+      cmake --build --preset host-debug -j "$JOBS" --target "${core[@]}"
+      for t in "${core[@]}"; do
+        echo "--- $t"
+        # Definite and indirect leaks count as errors; the summary lines are quoted. valgrind's
+        # malloc replaces tests/support/alloc_counter's hooks, so the heap-counting tests are
+        # left out here (they run in every other tree); death tests' children crash on purpose.
+        rc=0
+        valgrind --error-exitcode=1 --leak-check=full --errors-for-leak-kinds=definite,indirect \
+          --track-origins=yes "build/host-debug/tests/$t" --gtest_brief=1 \
+          --gtest_filter='-*NoHeapAllocation*' 2>&1 |
+          { grep -E "ERROR SUMMARY|definitely lost|indirectly lost|All heap blocks|PASSED|FAILED" || true; } ||
+          rc=$?
+        echo "$t: valgrind exit $rc"
+        ((rc == 0)) || exit 1
+      done
+      ;;
+    soak)
+      stage "soak: scripts/soak.sh"
+      bash scripts/soak.sh
+      ;;
+    determinism)
+      stage "determinism: scripts/determinism.sh"
+      bash scripts/determinism.sh
+      ;;
     fuzz-long)
       stage "fuzz: $RUNS executions per target"
       cmake --preset fuzz >/dev/null
@@ -42,7 +79,7 @@ for s in "${STAGES[@]}"; do
           $( [[ -d $corpus ]] && echo "$corpus") 2>&1 | grep -E "^(#[0-9]+ +DONE|stat::number_of_executed_units|Done)" || true
       done
       ;;
-    *) echo "unknown stage $s (presets asan-full fuzz-long)"; exit 2 ;;
+    *) echo "unknown stage $s (presets asan-full valgrind soak determinism fuzz-long)"; exit 2 ;;
   esac
 done
 stage "long tests done"

@@ -1,0 +1,59 @@
+#!/usr/bin/env bash
+# Determinism (issue #11): the int8 full loop (tracking + mapping, lib/system) on one synthetic
+# sequence must write bit-identical trajectories and keyframe depth maps on every kernel path:
+# reference, sse41, avx2, avx512vnni natively (paths this CPU lacks are listed as n/a), and the
+# aarch64 build's reference, neon, neon_dot under qemu-aarch64 (-cpu max). Outputs are compared
+# by sha256 (tests/reliability/reliability_driver.cc writes them; docs/reliability.md).
+# The engine has no thread pool (EngineOptions has no thread count), so every run is 1 thread.
+# Usage: scripts/determinism.sh        env: BUILD (host tree, default build/host-release),
+#        ARM_BUILD (default build/aarch64), FRAMES (default 40), JOBS
+set -euo pipefail
+cd "$(dirname "$0")/.."
+BUILD=${BUILD:-build/host-release}
+ARM_BUILD=${ARM_BUILD:-build/aarch64}
+FRAMES=${FRAMES:-40}
+JOBS=${JOBS:-$(nproc)}
+WORK=$BUILD/determinism
+[[ -f $BUILD/build.ninja ]] || cmake --preset host-release -B "$BUILD" >/dev/null
+[[ -f $ARM_BUILD/build.ninja ]] || cmake --preset aarch64 -B "$ARM_BUILD" >/dev/null
+cmake --build "$BUILD" -j "$JOBS" --target reliability_driver >/dev/null
+cmake --build "$ARM_BUILD" -j "$JOBS" --target reliability_driver >/dev/null
+HOST=$BUILD/tests/reliability/reliability_driver
+ARM=$ARM_BUILD/tests/reliability/reliability_driver
+rm -rf "$WORK"
+mkdir -p "$WORK"
+"$HOST" prepare --out "$WORK/data" --frames "$FRAMES"
+
+declare -A TRAJ DEPTH
+ref=""
+status=0
+printf '\n%-8s %-10s %-7s %-16s %-16s %-4s %s\n' arch path threads trajectory_sha256 depth_sha256 kfs note
+row() {  # arch isa command...
+  local arch=$1 isa=$2; shift 2
+  local out=$WORK/out_${arch}_$isa log=$WORK/${arch}_$isa.log
+  if ! DEEPTAM_ISA=$isa "$@" run --data "$WORK/data" --out "$out" >"$log" 2>&1; then
+    if grep -q "DEEPTAM_ISA" "$log"; then
+      printf '%-8s %-10s %-7s %-16s %-16s %-4s %s\n' "$arch" "$isa" 1 n/a n/a - "$(tail -1 "$log" | cut -c1-90)"
+      return
+    fi
+    echo "run failed ($arch $isa):"; cat "$log"; status=1; return
+  fi
+  local t d n
+  t=$(sha256sum <"$out/trajectory.txt" | cut -c1-16)
+  d=$(cd "$out/keyframes" && sha256sum -- * | sha256sum | cut -c1-16)
+  n=$(ls "$out/keyframes" | wc -l)
+  printf '%-8s %-10s %-7s %-16s %-16s %-4s %s\n' "$arch" "$isa" 1 "$t" "$d" "$n" "$(sed -n 's/.*first conv kernel \([^;]*\);.*/\1/p' "$log")"
+  if [[ -z $ref ]]; then ref="$t $d"; refname="$arch/$isa"
+  elif [[ "$t $d" != "$ref" ]]; then
+    echo "MISMATCH: $arch/$isa differs from $refname"; status=1
+    diff <(cut -d' ' -f1-13 "$WORK/out_${refname/\//_}/trajectory.txt") \
+         <(cut -d' ' -f1-13 "$out/trajectory.txt") | head -4 || true
+  fi
+}
+for isa in reference sse41 avx2 avx512vnni; do row x86_64 "$isa" "$HOST"; done
+QEMU=(qemu-aarch64 -L /usr/aarch64-linux-gnu -cpu max)
+for isa in reference neon neon_dot; do row aarch64 "$isa" "${QEMU[@]}" "$ARM"; done
+echo
+sed -n 1p "$WORK/x86_64_reference.log"
+if ((status == 0)); then echo "all identical"; else echo "NOT identical"; fi
+exit $status
