@@ -36,6 +36,7 @@ if(DEEPTAM_BUILD_TESTS)
   enable_testing()  # before any add_subdirectory: tools/ and ports/ register tests too
 endif()
 
+include(${CMAKE_CURRENT_SOURCE_DIR}/ports/opencv/find_opencv.cmake)  # optional OpenCV (docs/opencv.md)
 add_subdirectory(lib)
 add_subdirectory(ports)
 add_subdirectory(quant)

@@ -2,7 +2,7 @@
 # (tools/cmd_bench.cc) and deeptam_kernels_bench: DeepTAM layer shapes (quant/'s graph builders),
 # median timing, the per-path int8 peak loops, memcpy bandwidth, and the optional in-process
 # peers oneDNN (Debian libdnnl-dev) and XNNPACK (libxnnpack-dev + libpthreadpool-dev).
-add_library(deeptam_bench_layers STATIC layer_bench.cc)
+add_library(deeptam_bench_layers STATIC layer_bench.cc e2e_bench.cc)
 target_include_directories(deeptam_bench_layers PUBLIC ${PROJECT_SOURCE_DIR})
 target_link_libraries(deeptam_bench_layers PUBLIC deeptam deeptam_quant)
 deeptam_set_warnings(deeptam_bench_layers)
@@ -42,9 +42,16 @@ else()
   message(STATUS "deeptam: bench peer XNNPACK: OFF (apt-get install libxnnpack-dev libpthreadpool-dev)")
 endif()
 
+# deeptam_perf_model: the ARM performance model shared by `deeptam bench --project`,
+# `deeptam simulate` and examples/simulate_board.cc (docs/performance-arm.md).
+add_library(deeptam_perf_model STATIC perf_model.cc)
+target_include_directories(deeptam_perf_model PUBLIC ${PROJECT_SOURCE_DIR})
+target_link_libraries(deeptam_perf_model PUBLIC deeptam)
+deeptam_set_warnings(deeptam_perf_model)
+
 # `deeptam bench` (tools/cmd_bench.cc, compiled into deeptam_cli by tools/'s glob) needs it.
 if(TARGET deeptam_cli)
-  target_link_libraries(deeptam_cli PRIVATE deeptam_bench_layers)
+  target_link_libraries(deeptam_cli PRIVATE deeptam_bench_layers deeptam_perf_model)
 endif()
 
 # deeptam_kernels_bench: Google Benchmark of every compiled path per layer (built only when

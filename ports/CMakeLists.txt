@@ -29,3 +29,8 @@ endforeach()
 if(EXISTS ${CMAKE_CURRENT_SOURCE_DIR}/capture/CMakeLists.txt)
   add_subdirectory(capture)
 endif()
+
+# The optional cv::Mat adapter (docs/opencv.md): only OpenCV core is needed.
+if(DEEPTAM_HAVE_OPENCV_CORE)
+  add_subdirectory(opencv)
+endif()

@@ -9,6 +9,13 @@ PACKAGES=(
   g++-aarch64-linux-gnu g++-arm-linux-gnueabihf qemu-user
   python3 python3-dev python3-numpy python3-torch pybind11-dev python3-pybind11
 )
+# Optional (docs/opencv.md): the cv::Mat adapter (OpenCV core) and the cv::rgbd tracking peer
+# (contrib). The build and the tests do not need them; `install-deps.sh --optional` (or
+# DEEPTAM_OPTIONAL_DEPS=1) adds them.
+OPTIONAL_PACKAGES=(libopencv-core-dev libopencv-contrib-dev)
+if [[ ${1:-} == --optional || ${DEEPTAM_OPTIONAL_DEPS:-0} == 1 ]]; then
+  PACKAGES+=("${OPTIONAL_PACKAGES[@]}")
+fi
 missing=()
 for p in "${PACKAGES[@]}"; do
   dpkg-query -W -f='${Status}' "$p" 2>/dev/null | grep -q "install ok installed" || missing+=("$p")

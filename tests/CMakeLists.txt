@@ -68,20 +68,43 @@ if(TARGET deeptam_capture_synthetic)
   deeptam_add_test_dir(tracking deeptam_capture_synthetic)
   deeptam_add_test_dir(system deeptam_capture_synthetic)
 endif()
+# The quantization accuracy test (tests/quant) reads sequences through ports/capture/dataset.
+if(TARGET quant_accuracy_test)
+  if(TARGET deeptam_capture_dataset)
+    target_link_libraries(quant_accuracy_test PRIVATE deeptam_capture_dataset)
+  else()
+    set_target_properties(quant_accuracy_test PROPERTIES EXCLUDE_FROM_ALL ON)
+  endif()
+endif()
 if(TARGET deeptam_capture_dataset)
   deeptam_add_test_dir(data deeptam_capture_dataset)
   deeptam_add_test_dir(tools deeptam_capture_dataset)
+  # The ARM performance model (bench/, built with the tools).
+  if(TARGET perf_model_test)
+    if(TARGET deeptam_perf_model)
+      target_link_libraries(perf_model_test PRIVATE deeptam_perf_model)
+    else()
+      set_target_properties(perf_model_test PROPERTIES EXCLUDE_FROM_ALL ON)
+    endif()
+  endif()
   # The bad-input catalogue: tests/errors/*_test.cc, and the docs/errors.md freshness check.
   if(IS_DIRECTORY ${CMAKE_CURRENT_SOURCE_DIR}/errors)
     deeptam_add_test_dir(errors deeptam_capture_dataset)
     add_subdirectory(errors)
   endif()
 endif()
+# The optional cv::Mat adapter (ports/opencv, label capture): only when OpenCV core is found.
+if(TARGET deeptam_opencv AND EXISTS ${CMAKE_CURRENT_SOURCE_DIR}/opencv/CMakeLists.txt)
+  add_subdirectory(opencv)
+endif()
 if(EXISTS ${CMAKE_CURRENT_SOURCE_DIR}/package/CMakeLists.txt)
   add_subdirectory(package)
 endif()
 if(EXISTS ${CMAKE_CURRENT_SOURCE_DIR}/fuzz/CMakeLists.txt)
   add_subdirectory(fuzz)
+endif()
+if(EXISTS ${CMAKE_CURRENT_SOURCE_DIR}/reliability/CMakeLists.txt)
+  add_subdirectory(reliability)  # soak / determinism driver (scripts/), not a ctest
 endif()
 
 # PyTorch twins (tools/train): run with Debian's Python, which has python3-torch.
@@ -93,4 +116,20 @@ if(NOT CMAKE_CROSSCOMPILING AND NOT DEEPTAM_SANITIZE AND EXISTS ${DEEPTAM_PYTHON
            WORKING_DIRECTORY ${PROJECT_SOURCE_DIR}/tools/train)
   set_tests_properties(python_twins PROPERTIES LABELS python TIMEOUT 600
                        ENVIRONMENT "OMP_NUM_THREADS=2;PYTHONDONTWRITEBYTECODE=1")
+  # mapping training data/losses/export: needs this build's deeptam_py (cost volumes) and CLI (convert)
+  if(TARGET deeptam_py AND TARGET deeptam_cli AND EXISTS ${PROJECT_SOURCE_DIR}/tools/train/test_mapping.py)
+    add_test(NAME python_mapping_training
+             COMMAND ${DEEPTAM_PYTHON} -m unittest -v test_mapping
+             WORKING_DIRECTORY ${PROJECT_SOURCE_DIR}/tools/train)
+    set_tests_properties(python_mapping_training PROPERTIES LABELS python TIMEOUT 1500
+                         ENVIRONMENT "OMP_NUM_THREADS=2;PYTHONDONTWRITEBYTECODE=1;DEEPTAM_PY_DIR=$<TARGET_FILE_DIR:deeptam_py>;DEEPTAM_CLI=$<TARGET_FILE:deeptam_cli>")
+  endif()
+  # fake quantization in the twins, bit-exact against the C++ int8 executor (deeptam_py.quant)
+  if(TARGET deeptam_py AND EXISTS ${PROJECT_SOURCE_DIR}/tools/train/test_fakequant.py)
+    add_test(NAME python_fakequant
+             COMMAND ${DEEPTAM_PYTHON} -m unittest -v test_fakequant
+             WORKING_DIRECTORY ${PROJECT_SOURCE_DIR}/tools/train)
+    set_tests_properties(python_fakequant PROPERTIES LABELS "python;quant" TIMEOUT 600
+                         ENVIRONMENT "OMP_NUM_THREADS=2;PYTHONDONTWRITEBYTECODE=1;DEEPTAM_PY_DIR=$<TARGET_FILE_DIR:deeptam_py>")
+  endif()
 endif()

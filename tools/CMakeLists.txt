@@ -4,7 +4,8 @@ file(GLOB srcs CONFIGURE_DEPENDS ${CMAKE_CURRENT_SOURCE_DIR}/*.cc)
 add_subdirectory(python)
 add_executable(deeptam_cli ${srcs})
 set_target_properties(deeptam_cli PROPERTIES OUTPUT_NAME deeptam RUNTIME_OUTPUT_DIRECTORY ${PROJECT_BINARY_DIR})
-target_compile_definitions(deeptam_cli PRIVATE DEEPTAM_VERSION_STRING="${PROJECT_VERSION}")
+target_compile_definitions(deeptam_cli PRIVATE DEEPTAM_VERSION_STRING="${PROJECT_VERSION}"
+                           DEEPTAM_MODELS_DIR_DEFAULT="${PROJECT_SOURCE_DIR}/models")
 target_link_libraries(deeptam_cli PRIVATE deeptam deeptam_quant CLI11::CLI11)
 if(TARGET deeptam_capture_synthetic)
   target_link_libraries(deeptam_cli PRIVATE deeptam_capture_synthetic)
@@ -21,3 +22,8 @@ if(TARGET deeptam_capture_libcamera)
 endif()
 deeptam_set_warnings(deeptam_cli)
 install(TARGETS deeptam_cli RUNTIME DESTINATION ${CMAKE_INSTALL_BINDIR})
+
+# The optional cv::rgbd odometry peer (docs/opencv.md), with OpenCV contrib's rgbd module.
+if(DEEPTAM_HAVE_OPENCV_RGBD AND DEEPTAM_HAVE_OPENCV_IMGPROC AND TARGET deeptam_capture_dataset)
+  add_subdirectory(peers)
+endif()

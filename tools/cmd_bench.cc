@@ -1,4 +1,6 @@
 // deeptam bench --layers [--isa NAME] [--peers] [--json] [--nets a,b] [--rounds N] [--min-ms T]
+// deeptam bench --e2e [--json] [--rounds N] [--min-ms T]  (bench/e2e_bench.cc)
+// deeptam bench --project BOARD [--json]  (tools/bench_project.cc, bench/perf_model.h)
 // Per DeepTAM conv2d / tconv2d / fc layer (quant/'s graph builders, random data), single
 // thread: the kernel the engine would choose (or the --isa path's), packed once as at init;
 // ms (median), GMAC/s and % of that path's int8 peak measured now in this process. With --peers
@@ -17,6 +19,8 @@
 
 #include "bench/layer_bench.h"
 #include "deeptam/dispatch.h"
+#include "tools/bench_mapping.h"
+#include "tools/bench_project.h"
 #include "tools/commands.h"
 
 namespace deeptam {
@@ -25,6 +29,7 @@ namespace {
 
 struct BenchOptions {
   bool layers = false;
+  bool e2e = false;
   std::string isa;
   bool peers = false;
   bool json = false;
@@ -88,6 +93,7 @@ int run_layers(const BenchOptions& o) {
     if (!default_kernels().runnable.contains(isa)) continue;
     peaks.push_back({isa, bench::measured_peak_gmacs(isa)});
   }
+  const double ghz = bench::clock_ghz();  // to check the VNNI peak against vpdpbusd per cycle
   auto peak_of = [&](Isa isa) {
     for (const Peak& p : peaks)
       if (p.isa == isa) return p.gmacs;
@@ -150,7 +156,10 @@ int run_layers(const BenchOptions& o) {
     for (size_t i = 0; i < peaks.size(); ++i) {
       std::printf("%s\"%s\": %s", i ? ", " : "", isa_name(peaks[i].isa), num(peaks[i].gmacs).c_str());
     }
-    std::printf("}, \"threads\": 1, \"rounds\": %d, \"layers\": [\n", o.rounds);
+    std::printf("}, \"clock_ghz\": %s, \"vpdpbusd_zmm_per_cycle\": %s", num(ghz).c_str(),
+                num(peak_of(Isa::kAvx512Vnni) / (64.0 * ghz)).c_str());
+    std::printf(", \"clock\": \"%s\", \"threads\": 1, \"rounds\": %d, \"layers\": [\n",
+                bench::timing_clock(), o.rounds);
     for (size_t i = 0; i < rows.size(); ++i) {
       const Row& r = rows[i];
       const bench::Layer& l = *r.layer;
@@ -181,6 +190,8 @@ int run_layers(const BenchOptions& o) {
   }
   std::printf("peak (GMAC/s, 1 thread, measured now):");
   for (const Peak& p : peaks) std::printf(" %s %.1f", isa_name(p.isa), p.gmacs);
+  std::printf("; clock %.2f GHz = %.2f vpdpbusd zmm per cycle", ghz,
+              peak_of(Isa::kAvx512Vnni) / (64.0 * ghz));
   std::printf("\n\n| net | layer | op | in HxWxC | k | s | cout | MMAC | kernel | ms | GMAC/s | %% peak |%s\n",
               o.peers ? " oneDNN s8 ms | oneDNN f32 ms | XNNPACK s8 ms | x oneDNN s8 |" : "");
   std::printf("|---|---|---|---|---|---|---|---|---|---|---|---|%s\n", o.peers ? "---|---|---|---|" : "");
@@ -207,6 +218,8 @@ void add_bench_command(CLI::App& app) {
   auto opts = std::make_shared<BenchOptions>();
   CLI::App* cmd = app.add_subcommand("bench", "benchmark the int8 kernels per DeepTAM layer (single thread)");
   cmd->add_flag("--layers", opts->layers, "per-layer conv2d / tconv2d / fc benchmark");
+  cmd->add_flag("--e2e", opts->e2e,
+                "whole-network int8 tracking frame / mapping keyframe vs oneDNN fp32 (bench/e2e_bench.cc)");
   cmd->add_option("--isa", opts->isa, "force one path (reference, sse41, avx2, avx512vnni, ...)");
   cmd->add_flag("--peers", opts->peers, "also run oneDNN (int8, fp32) and XNNPACK (int8) in-process");
   cmd->add_flag("--json", opts->json, "print one JSON object");
@@ -216,7 +229,26 @@ void add_bench_command(CLI::App& app) {
       ->capture_default_str();
   cmd->add_option("--min-ms", opts->min_ms, "time per measurement (median over its calls)")
       ->capture_default_str();
-  cmd->callback([opts]() {
+  auto mapping_opts = std::make_shared<MappingBenchOptions>();
+  add_bench_mapping_options(cmd, mapping_opts.get());  // tools/bench_mapping.cc
+  auto project_opts = std::make_shared<ProjectBenchOptions>();
+  add_bench_project_options(cmd, project_opts.get());  // tools/bench_project.cc
+  cmd->callback([opts, mapping_opts, project_opts]() {
+    if (!project_opts->board.empty()) {
+      const int rc = run_bench_project(*project_opts, opts->json);
+      if (rc != 0) throw CLI::RuntimeError(rc);
+      return;
+    }
+    if (mapping_opts->enabled) {
+      const int rc = run_bench_mapping(*mapping_opts, opts->json, opts->isa);
+      if (rc != 0) throw CLI::RuntimeError(rc);
+      if (!opts->layers && !opts->e2e) return;
+    }
+    if (opts->e2e) {
+      const int rc = bench::run_e2e(opts->json, opts->rounds, opts->min_ms);
+      if (rc != 0) throw CLI::RuntimeError(rc);
+      if (!opts->layers) return;
+    }
     if (!opts->layers) {
       std::fprintf(stderr, "deeptam bench: only --layers is implemented so far\n");
       throw CLI::RuntimeError(2);

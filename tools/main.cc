@@ -18,6 +18,7 @@ int main(int argc, char** argv) {
   deeptam::tools::add_quantize_command(app);
   deeptam::tools::add_run_command(app);
   deeptam::tools::add_bench_command(app);
+  deeptam::tools::add_simulate_command(app);
   try {
     app.parse(argc, argv);
   } catch (const CLI::ParseError& e) {

@@ -9,4 +9,5 @@ PYBIND11_MODULE(deeptam_py, m) {
   deeptam::python::register_synthetic(m);
   deeptam::python::register_geometry(m);
   deeptam::python::register_mapping(m);
+  deeptam::python::register_quant(m);
 }
