@@ -177,6 +177,7 @@ bool parse_descr(const std::string& d, NpyDType* t, std::string* why, Status* s)
     *t = d[1] == 'u' ? NpyDType::kUInt8 : NpyDType::kInt8;
     return true;
   }
+  if (d == "<f2") { *t = NpyDType::kFloat16; return true; }
   if (d == "<f4") { *t = NpyDType::kFloat32; return true; }
   if (d == "<f8") { *t = NpyDType::kFloat64; return true; }
   if (d == "<i4") { *t = NpyDType::kInt32; return true; }
@@ -184,7 +185,7 @@ bool parse_descr(const std::string& d, NpyDType* t, std::string* why, Status* s)
   if (!d.empty() && d[0] == '>') {
     *why = "big-endian dtype '" + printable(d) + "' is not supported (save it little-endian)";
   } else {
-    *why = "unsupported dtype '" + printable(d) + "' (supported: <f4 <f8 <i4 <i8 |u1 |i1)";
+    *why = "unsupported dtype '" + printable(d) + "' (supported: <f2 <f4 <f8 <i4 <i8 |u1 |i1)";
   }
   return false;
 }
@@ -193,6 +194,7 @@ bool parse_descr(const std::string& d, NpyDType* t, std::string* why, Status* s)
 
 const char* npy_dtype_name(NpyDType t) {
   switch (t) {
+    case NpyDType::kFloat16: return "<f2";
     case NpyDType::kFloat32: return "<f4";
     case NpyDType::kFloat64: return "<f8";
     case NpyDType::kInt32: return "<i4";
@@ -205,6 +207,7 @@ const char* npy_dtype_name(NpyDType t) {
 
 size_t npy_dtype_size(NpyDType t) {
   switch (t) {
+    case NpyDType::kFloat16: return 2;
     case NpyDType::kFloat32: case NpyDType::kInt32: return 4;
     case NpyDType::kFloat64: case NpyDType::kInt64: return 8;
     case NpyDType::kUInt8: case NpyDType::kInt8: return 1;
@@ -337,12 +340,51 @@ Status parse_npy(const uint8_t* data, size_t size, NpyArray* out, std::string* e
   return Status::kOk;
 }
 
+namespace {
+
+// IEEE 754 binary16 -> binary32, exact (every half is a float): the training scripts store
+// weights as fp16 milestones.
+float half_to_float(uint16_t h) {
+  const uint32_t sign = static_cast<uint32_t>(h & 0x8000u) << 16;
+  const uint32_t exp = (h >> 10) & 0x1Fu;
+  uint32_t mant = h & 0x3FFu;
+  uint32_t bits = 0;
+  if (exp == 0x1Fu) {
+    bits = sign | 0x7F800000u | (mant << 13);  // inf / NaN
+  } else if (exp != 0) {
+    bits = sign | ((exp + 112u) << 23) | (mant << 13);
+  } else if (mant != 0) {  // subnormal: normalise
+    uint32_t e = 113;
+    while ((mant & 0x400u) == 0) {
+      mant <<= 1;
+      --e;
+    }
+    bits = sign | (e << 23) | ((mant & 0x3FFu) << 13);
+  } else {
+    bits = sign;
+  }
+  float f = 0.0f;
+  std::memcpy(&f, &bits, 4);
+  return f;
+}
+
+}  // namespace
+
 Status npy_to_float(const NpyArray& a, std::vector<float>* values, std::string* error) {
   values->clear();
   const auto n = static_cast<size_t>(a.num_elements());
   if (a.dtype == NpyDType::kFloat32) {
     values->resize(n);
     if (n != 0) std::memcpy(values->data(), a.bytes.data(), n * 4);
+    return Status::kOk;
+  }
+  if (a.dtype == NpyDType::kFloat16) {
+    values->resize(n);
+    for (size_t i = 0; i < n; ++i) {
+      uint16_t h = 0;
+      std::memcpy(&h, a.bytes.data() + 2 * i, 2);
+      (*values)[i] = half_to_float(h);
+    }
     return Status::kOk;
   }
   if (a.dtype == NpyDType::kFloat64) {
@@ -356,7 +398,7 @@ Status npy_to_float(const NpyArray& a, std::vector<float>* values, std::string* 
   }
   return fail(Status::kUnsupported, error,
               std::string("array has dtype ") + npy_dtype_name(a.dtype) +
-                  "; a float32 value needs <f4 or <f8");
+                  "; a float32 value needs <f2, <f4 or <f8");
 }
 
 const NpyArray* NpzFile::find(const std::string& name) const {

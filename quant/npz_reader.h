@@ -23,11 +23,11 @@ namespace deeptam {
 namespace quant {
 
 /// Element type of an .npy array.
-enum class NpyDType : uint8_t { kFloat32, kFloat64, kInt32, kInt64, kUInt8, kInt8 };
+enum class NpyDType : uint8_t { kFloat32, kFloat64, kInt32, kInt64, kUInt8, kInt8, kFloat16 };
 
 /// The numpy descr string ("<f4", "|u1", ...) of a dtype.
 const char* npy_dtype_name(NpyDType t);
-/// Bytes per element (1, 4 or 8).
+/// Bytes per element (1, 2, 4 or 8).
 size_t npy_dtype_size(NpyDType t);
 
 /// One array: shape outermost first (empty for a 0-d array), bytes little-endian in C order,

@@ -153,7 +153,7 @@ TEST(NpzReader, EmbeddedCompressedArchive) {
   EXPECT_EQ(v, (std::vector<float>{3.5f}));
   EXPECT_TRUE(shape.empty());
   EXPECT_EQ(f.get_float("i4", &v, &shape, &err), Status::kUnsupported);
-  EXPECT_NE(err.find("array 'i4': array has dtype <i4; a float32 value needs <f4 or <f8"),
+  EXPECT_NE(err.find("array 'i4': array has dtype <i4; a float32 value needs <f2, <f4 or <f8"),
             std::string::npos) << err;
   EXPECT_EQ(f.get_float("missing", &v, &shape, &err), Status::kInvalidArgument);
   EXPECT_NE(err.find("no array 'missing'"), std::string::npos) << err;
@@ -247,6 +247,33 @@ std::vector<uint8_t> npy(const std::string& header_dict, size_t data_bytes, int 
   b.insert(b.end(), h.begin(), h.end());
   b.resize(b.size() + data_bytes, 0);
   return b;
+}
+
+// fp16 arrays (the training milestones) widen exactly: normal, subnormal, zero, inf and NaN.
+TEST(NpyParser, Float16WidensExactly) {
+  const uint16_t halves[] = {0x3C00, 0xC000, 0x3555, 0x0001, 0x03FF, 0x8000, 0x7BFF, 0x7C00, 0x7E00};
+  std::vector<uint8_t> b = npy("{'descr': '<f2', 'fortran_order': False, 'shape': (9,), }", 0);
+  for (uint16_t h : halves) {
+    b.push_back(static_cast<uint8_t>(h));
+    b.push_back(static_cast<uint8_t>(h >> 8));
+  }
+  NpyArray a;
+  std::string err;
+  ASSERT_EQ(parse_npy(b.data(), b.size(), &a, &err), Status::kOk) << err;
+  EXPECT_EQ(a.dtype, NpyDType::kFloat16);
+  std::vector<float> v;
+  ASSERT_EQ(npy_to_float(a, &v, &err), Status::kOk) << err;
+  ASSERT_EQ(v.size(), 9u);
+  EXPECT_EQ(v[0], 1.0f);
+  EXPECT_EQ(v[1], -2.0f);
+  EXPECT_EQ(v[2], 0.333251953125f);           // 0x3555
+  EXPECT_EQ(v[3], std::ldexp(1.0f, -24));     // smallest subnormal
+  EXPECT_EQ(v[4], std::ldexp(1023.0f, -24));  // largest subnormal
+  EXPECT_EQ(v[5], 0.0f);
+  EXPECT_TRUE(std::signbit(v[5]));
+  EXPECT_EQ(v[6], 65504.0f);
+  EXPECT_TRUE(std::isinf(v[7]));
+  EXPECT_TRUE(std::isnan(v[8]));
 }
 
 TEST(NpyParser, HeadersAndRejections) {
