@@ -15,13 +15,16 @@ endfunction()
 deeptam_lib_folder(deeptam_core core)
 deeptam_lib_folder(deeptam_kernels kernels)
 set(DEEPTAM_LIB_OBJECT_TARGETS deeptam_core deeptam_kernels)
+target_compile_options(deeptam_core PRIVATE -ffp-contract=off)     # see below
+target_compile_options(deeptam_kernels PRIVATE -ffp-contract=off)
 foreach(folder geometry tracking mapping system)
   file(GLOB probe CONFIGURE_DEPENDS ${CMAKE_CURRENT_SOURCE_DIR}/${folder}/*.cc)
   if(probe)
     deeptam_lib_folder(deeptam_${folder} ${folder})
-    if(folder STREQUAL "geometry")  # bit-exact with the reference kernels: no FMA contraction
-      target_compile_options(deeptam_geometry PRIVATE -ffp-contract=off)
-    endif()
+    # Same float results on every target: no FMA contraction (aarch64 GCC fuses a*b+c by
+    # default, x86-64 baseline cannot; docs/reliability.md). Eigen's NEON packets still use
+    # explicit vfmaq (pmadd), which this flag cannot remove: see the determinism script.
+    target_compile_options(deeptam_${folder} PRIVATE -ffp-contract=off)
     list(APPEND DEEPTAM_LIB_OBJECT_TARGETS deeptam_${folder})
   endif()
 endforeach()
