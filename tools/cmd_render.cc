@@ -1,6 +1,7 @@
 // deeptam render: synthetic RGB-D sequences in TUM RGB-D layout (ports/capture/synthetic).
 //
 //   deeptam render --scenes N --frames M --size 320x240 --out DIR [--seed S] [--textures DIR]
+//                  [--motion-blur F --blur-samples K] [--ao] [--supersample S]
 //
 // One folder per scene (DIR/scene_0000, ...), each with rgb/*.png, depth/*.png (16-bit,
 // depth_factor 5000), rgb.txt, depth.txt, associations.txt, groundtruth.txt (camera-to-world,
@@ -416,6 +417,10 @@ void add_render_command(CLI::App& app) {
   cmd->add_flag("--depth-holes", opt->set.depth_holes, "Kinect-like depth holes (edges, grazing angles, dropouts)");
   cmd->add_option("--min-depth", opt->set.min_depth, "Depth below this is invalid (0 = no limit)");
   cmd->add_option("--max-depth", opt->set.max_depth, "Depth above this is invalid (0 = no limit)");
+  cmd->add_option("--motion-blur", opt->set.motion_blur, "Motion blur: exposure as a fraction of the frame interval (0 = off)")->check(CLI::Range(0.0, 1.0));
+  cmd->add_option("--blur-samples", opt->set.blur_samples, "Sub-frame renders averaged per frame with --motion-blur")->check(CLI::Range(2, 64));
+  cmd->add_flag("--ao", opt->set.ao, "Screen-space ambient occlusion (darkens creases and corners)");
+  cmd->add_option("--supersample", opt->set.supersample, "Edge anti-aliasing: SxS colour samples per pixel (1 = off)")->check(CLI::Range(1, 4));
   cmd->add_option("--png-level", opt->png_level, "zlib level for PNG output")->check(CLI::Range(0, 9));
   cmd->add_flag("--quiet", opt->quiet, "No progress bar");
   cmd->add_option("--contact-sheet", opt->contact_sheet, "Write a PNG of frames and depth maps of each scene instead of a dataset");

@@ -47,6 +47,24 @@ def main():
             checked += 1
     print("python module matches the CLI on %d frames (rgb, depth, poses)" % checked)
 
+    # The optional effects are wired the same way in both (and change the image, not depth).
+    fx = os.path.join(out, "effects")
+    subprocess.run([cli, "render", "--scenes", "1", "--frames", "2", "--seed", "12345", "--motion-blur", "0.5",
+                    "--blur-samples", "3", "--ao", "--supersample", "2", "--threads", "2", "--quiet", "--out", fx],
+                   check=True, stdout=subprocess.DEVNULL)
+    fsrc = ds.Source(scenes=1, frames=2, seed=12345, motion_blur=0.5, blur_samples=3, ao=True, supersample=2)
+    plain = ds.Source(scenes=1, frames=2, seed=12345)
+    with open(os.path.join(fx, "scene_0000", "associations.txt")) as f:
+        assoc = [line.split() for line in f if line.strip()]
+    for i in range(2):
+        fr = fsrc.render(0, i)
+        assert fr.rgb.tobytes() == ds.read_png_rgb8(os.path.join(fx, "scene_0000", assoc[i][1])).tobytes(), \
+            "rgb with effects differs: frame %d" % i
+        assert fr.depth_u16.tobytes() == ds.read_png_gray16(os.path.join(fx, "scene_0000", assoc[i][3])).tobytes()
+        p = plain.render(0, i)
+        assert fr.rgb.tobytes() != p.rgb.tobytes() and fr.depth.tobytes() == p.depth.tobytes()
+    print("python module matches the CLI with --motion-blur --ao --supersample")
+
 
 if __name__ == "__main__":
     main()

@@ -1,4 +1,5 @@
-// Frames per second of the synthetic renderer at 320x240 with the default options.
+// Frames per second of the synthetic renderer at 320x240 with the default options, and with
+// each optional effect.
 #include <benchmark/benchmark.h>
 
 #include <cstdint>
@@ -12,8 +13,14 @@ using deeptam::synthetic::Frame;
 using deeptam::synthetic::SyntheticConfig;
 using deeptam::synthetic::SyntheticSource;
 
+// range(0): threads; range(1): 0 = default options, 1 = --motion-blur 0.5 (5 samples),
+// 2 = --ao, 3 = --supersample 2 (the cost of each optional effect).
 void BM_Render(benchmark::State& state) {
   SyntheticConfig cfg;
+  const int64_t effect = state.range(1);
+  if (effect == 1) cfg.render.motion_blur = 0.5f;
+  if (effect == 2) cfg.render.ao = true;
+  if (effect == 3) cfg.render.supersample = 2;
   cfg.seed = 1;
   cfg.scenes = 8;
   cfg.frames = 64;
@@ -49,5 +56,12 @@ void BM_Render(benchmark::State& state) {
 
 }  // namespace
 
-BENCHMARK(BM_Render)->Arg(1)->Arg(2)->UseRealTime()->Unit(benchmark::kMillisecond);
+BENCHMARK(BM_Render)
+    ->Args({1, 0})
+    ->Args({2, 0})
+    ->Args({2, 1})
+    ->Args({2, 2})
+    ->Args({2, 3})
+    ->ArgNames({"threads", "effect"})
+    ->UseRealTime()->Unit(benchmark::kMillisecond);
 BENCHMARK_MAIN();

@@ -32,8 +32,20 @@ RenderOptions clean_render_options() {
   return o;
 }
 
+bool uses_effects(const RenderOptions& o) {
+  return o.motion_blur > 0.0f || o.ao || o.supersample != 1;
+}
+
 Status Renderer::prepare(const Scene* scene, const Intrinsics& k) {
+  return prepare(scene, k, RenderOptions());
+}
+
+Status Renderer::prepare(const Scene* scene, const Intrinsics& k, const RenderOptions& options) {
   if (!scene || k.width <= 0 || k.height <= 0 || !(k.fx > 0) || !(k.fy > 0)) {
+    return Status::kInvalidArgument;
+  }
+  if (options.supersample < 1 || options.supersample > 4 || !(options.motion_blur >= 0.0f) ||
+      options.motion_blur > 1.0f || (options.motion_blur > 0.0f && (options.blur_samples < 2 || options.blur_samples > 64))) {
     return Status::kInvalidArgument;
   }
   scene_ = scene;
@@ -47,6 +59,23 @@ Status Renderer::prepare(const Scene* scene, const Intrinsics& k) {
   ray_y_.resize(static_cast<size_t>(k.height));
   for (int x = 0; x < k.width; ++x) ray_x_[static_cast<size_t>(x)] = static_cast<float>((x + 0.5 - k.cx) / k.fx);
   for (int y = 0; y < k.height; ++y) ray_y_[static_cast<size_t>(y)] = static_cast<float>((y + 0.5 - k.cy) / k.fy);
+  sub_.reset();
+  sub_scale_ = 0;
+  if (uses_effects(options)) {
+    // Colour goes through a child renderer at S x the resolution (S = 1 too), writing
+    // pre-sensor colour that this renderer averages; depth stays on the plain path.
+    const int S = options.supersample;
+    Intrinsics ks = k;
+    ks.fx *= S, ks.fy *= S, ks.cx *= S, ks.cy *= S;
+    ks.width *= S, ks.height *= S;
+    sub_ = std::make_unique<Renderer>();
+    sub_->linear_ = true;
+    DEEPTAM_RETURN_IF_ERROR(sub_->prepare(scene, ks));
+    sub_->lin_.resize(static_cast<size_t>(ks.width) * static_cast<size_t>(ks.height) * 3);
+    acc_.resize(n * 3);
+    cov_.resize(n);
+    sub_scale_ = S;
+  }
   return Status::kOk;
 }
 
@@ -66,6 +95,43 @@ inline float fast_log2(float v) {
   const int e = static_cast<int>((bits >> 23) & 0xFFu) - 127;
   const float m = static_cast<float>(bits & 0x7FFFFFu) * (1.0f / 8388608.0f);
   return static_cast<float>(e) + m * (1.3465552f - 0.3465552f * m);
+}
+
+// Per-band constants of the colour sensor model.
+struct Sensor {
+  bool on = false, noise = false;
+  float gain = 1, vignetting = 0, read_var = 0, shot = 0;
+  double r2n = 0, cx = 0;
+};
+
+Sensor make_sensor(const RenderOptions& o, float exposure, double cx, double cy) {
+  Sensor s;
+  s.gain = o.gain * exposure;
+  s.on = s.gain != 1.0f || o.vignetting != 0.0f || o.read_noise > 0.0f || o.shot_noise > 0.0f;
+  s.noise = o.read_noise > 0.0f || o.shot_noise > 0.0f;
+  s.vignetting = o.vignetting;
+  s.read_var = o.read_noise * o.read_noise;
+  s.shot = o.shot_noise;
+  s.r2n = 1.0 / (cx * cx + cy * cy);
+  s.cx = cx;
+  return s;
+}
+
+// Gain x exposure x vignetting, then read + shot noise from a hash of (key, pixel).
+inline void apply_sensor(const Sensor& s, float* col, int x, float dy2, size_t p, uint64_t key) {
+  if (!s.on) return;
+  const float dx = static_cast<float>((x + 0.5 - s.cx) * (x + 0.5 - s.cx) * s.r2n);
+  const float g = s.gain * (1.0f - s.vignetting * (dx + dy2));
+  uint64_t h = s.noise ? mix64(key ^ (static_cast<uint64_t>(p) * 0x9E3779B97F4A7C15ull)) : 0;
+  for (int c = 0; c < 3; ++c) {
+    float& ch = col[c];
+    ch *= g;
+    if (s.noise) {
+      const float var = s.read_var + s.shot * std::max(ch, 0.0f);
+      ch += std::sqrt(var) * gauss_from_bits(h);
+      h = mix64(h);
+    }
+  }
 }
 
 inline uint8_t to_u8(float v) {
@@ -98,6 +164,7 @@ void Renderer::setup_frame(const Eigen::Isometry3d& T_c2w) {
     fc.bu = static_cast<float>(f.su.dot(c) + f.ou);
     fc.bv = static_cast<float>(f.sv.dot(c) + f.ov);
     const double shade = s.ambient() + s.diffuse() * std::max(0.0, f.n.dot(L));
+    fc.ambient_share = static_cast<float>(s.ambient() / std::max(shade, 1e-9));
     fc.smooth = f.smooth;
     for (int k = 0; k < 3; ++k) fc.colour[k] = f.tint[k] * static_cast<float>(f.smooth ? 1.0 : shade);
     if (f.smooth) {
@@ -228,11 +295,9 @@ void Renderer::shade_band(int y0, int y1, const FrameView& out) {
   const Scene& s = *scene_;
   const float inv_fx = static_cast<float>(1.0 / k_.fx), inv_fy = static_cast<float>(1.0 / k_.fy);
   const float amb = static_cast<float>(s.ambient()), dif = static_cast<float>(s.diffuse());
-  const float gain = o.gain * exposure_;
-  const bool sensor = gain != 1.0f || o.vignetting != 0.0f || o.read_noise > 0.0f || o.shot_noise > 0.0f;
-  const bool noise = o.read_noise > 0.0f || o.shot_noise > 0.0f;
-  const float read_var = o.read_noise * o.read_noise;
-  const double r2n = 1.0 / (k_.cx * k_.cx + k_.cy * k_.cy);
+  const Sensor sensor = make_sensor(o, exposure_, k_.cx, k_.cy);
+  const double r2n = sensor.r2n;
+  const bool ao = linear_ && o.ao && o.shading;
   const bool depth_direct = !(o.depth_noise || o.depth_holes || o.min_depth > 0 || o.max_depth > 0);
   for (int y = y0; y < y1; ++y) {
     const size_t row = static_cast<size_t>(y) * static_cast<size_t>(W);
@@ -243,6 +308,7 @@ void Renderer::shade_band(int y0, int y1, const FrameView& out) {
       const int32_t f = id_[p];
       if (out.face) out.face[p] = f;
       if (f < 0) {
+        if (linear_) lin_[3 * p] = -1.0f;  // no surface: not averaged in
         if (out.rgb) out.rgb[3 * p] = out.rgb[3 * p + 1] = out.rgb[3 * p + 2] = 0;
         if (out.depth && depth_direct) out.depth[p] = 0.0f;
         continue;
@@ -250,7 +316,7 @@ void Renderer::shade_band(int y0, int y1, const FrameView& out) {
       const FaceCam& fc = face_cam_[static_cast<size_t>(f)];
       const float z = 1.0f / inv_z_[p];
       if (out.depth && depth_direct) out.depth[p] = z;
-      if (!out.rgb) continue;
+      if (!out.rgb && !linear_) continue;
       const float rx = ray_x_[static_cast<size_t>(x)];
       const float A = fc.au[0] * rx + fc.au[1] * ry + fc.au[2];
       const float B = fc.av[0] * rx + fc.av[1] * ry + fc.av[2];
@@ -287,19 +353,17 @@ void Renderer::shade_band(int y0, int y1, const FrameView& out) {
         col[1] = c.g * face.tint[1];
         col[2] = c.b * face.tint[2];
       }
-      if (sensor) {
-        const float dx = static_cast<float>((x + 0.5 - k_.cx) * (x + 0.5 - k_.cx) * r2n);
-        const float g = gain * (1.0f - o.vignetting * (dx + dy2));
-        uint64_t h = noise ? mix64(noise_key_ ^ (static_cast<uint64_t>(p) * 0x9E3779B97F4A7C15ull)) : 0;
-        for (float& ch : col) {
-          ch *= g;
-          if (noise) {
-            const float var = read_var + o.shot_noise * std::max(ch, 0.0f);
-            ch += std::sqrt(var) * gauss_from_bits(h);
-            h = mix64(h);
-          }
+      if (linear_) {
+        if (ao) {
+          // Occlusion darkens the ambient share of the light only.
+          const float share = fc.smooth ? amb / std::max(shade, 1e-6f) : fc.ambient_share;
+          const float a = 1.0f - share * (1.0f - occlusion(x, y, z, fc));
+          for (float& ch : col) ch *= a;
         }
+        std::memcpy(&lin_[3 * p], col, sizeof col);
+        continue;
       }
+      apply_sensor(sensor, col, x, dy2, p, noise_key_);
       out.rgb[3 * p] = to_u8(col[0]);
       out.rgb[3 * p + 1] = to_u8(col[1]);
       out.rgb[3 * p + 2] = to_u8(col[2]);
@@ -376,8 +440,23 @@ void Renderer::depth_task(void* ctx, int task) {
 
 Status Renderer::render(const Eigen::Isometry3d& T_c2w, const RenderOptions& options,
                         float exposure, uint64_t noise_key, const FrameView& out,
-                        Executor* executor) {
+                        Executor* executor, const Eigen::Isometry3d* sub_poses, int sub_count) {
   if (!scene_) return Status::kInvalidArgument;
+  if (uses_effects(options) && !linear_) {
+    if (!sub_ || sub_scale_ != options.supersample) return Status::kInvalidArgument;  // not prepared
+    if (out.depth || out.face) {
+      // Depth and face ids: the plain path at the mid-exposure pose, so they stay exact.
+      RenderOptions plain = options;
+      plain.motion_blur = 0.0f, plain.ao = false, plain.supersample = 1;
+      FrameView dv = out;
+      dv.rgb = nullptr;
+      DEEPTAM_RETURN_IF_ERROR(render(T_c2w, plain, exposure, noise_key, dv, executor));
+    }
+    if (!out.rgb) return Status::kOk;
+    SerialExecutor serial;
+    Executor* ex = executor ? executor : &serial;
+    return render_effects(T_c2w, options, exposure, noise_key, out, ex, sub_poses, sub_count);
+  }
   opt_ = &options;
   out_ = &out;
   exposure_ = exposure;
@@ -390,6 +469,166 @@ Status Renderer::render(const Eigen::Isometry3d& T_c2w, const RenderOptions& opt
   const bool depth_post = options.depth_noise || options.depth_holes || options.min_depth > 0 ||
                           options.max_depth > 0;
   if (out.depth && depth_post) ex->parallel_for(bands, &Renderer::depth_task, this);
+  opt_ = nullptr;
+  out_ = nullptr;
+  return Status::kOk;
+}
+
+// Screen-space ambient occlusion (Alchemy-style, McGuire et al. 2011) from the z-buffer: 16
+// samples on a disc of 0.25 m world radius around the pixel's 3D point; a neighbour above the
+// tangent plane and within the radius occludes. A flat open surface gets exactly 1.
+float Renderer::occlusion(int x, int y, float z, const FaceCam& fc) const {
+  constexpr float kRadius = 0.25f, kBias = 0.05f, kStrength = 1.6f;
+  constexpr int kDirs = 8;
+  const int W = k_.width, H = k_.height;
+  const float rx = ray_x_[static_cast<size_t>(x)], ry = ray_y_[static_cast<size_t>(y)];
+  const float P[3] = {z * rx, z * ry, z};
+  // Face normal towards the camera: the plane satisfies k . X = 1 with k = -n / dist.
+  const float kn = std::sqrt(fc.kx * fc.kx + fc.ky * fc.ky + fc.kz * fc.kz);
+  const float n[3] = {-fc.kx / kn, -fc.ky / kn, -fc.kz / kn};
+  const float rpix = std::clamp(kRadius * static_cast<float>(k_.fx) / z, 2.0f, 64.0f);
+  // Per-pixel rotation of the pattern (4x4 interleave) so the 16 samples do not band; the
+  // directions are tabulated once (sin/cos per sample dominated the cost).
+  struct Dirs {
+    float c[16][kDirs], s[16][kDirs];
+    Dirs() {
+      for (int r = 0; r < 16; ++r)
+        for (int d = 0; d < kDirs; ++d) {
+          const double ang = 6.283185307179586 * (r / (16.0 * kDirs) + d / static_cast<double>(kDirs));
+          c[r][d] = static_cast<float>(std::cos(ang));
+          s[r][d] = static_cast<float>(std::sin(ang));
+        }
+    }
+  };
+  static const Dirs dirs;
+  const int rot = (x & 3) * 4 + (y & 3);
+  float occ = 0.0f;
+  int count = 0;
+  for (int d = 0; d < kDirs; ++d) {
+    const float cs = dirs.c[rot][d], sn = dirs.s[rot][d];
+    for (int r = 0; r < 2; ++r) {
+      const float rad = rpix * (r == 0 ? 0.4f : 1.0f);
+      const int qx = x + static_cast<int>(std::lround(cs * rad)), qy = y + static_cast<int>(std::lround(sn * rad));
+      ++count;
+      if (qx < 0 || qy < 0 || qx >= W || qy >= H) continue;
+      const float iz = inv_z_[static_cast<size_t>(qy) * static_cast<size_t>(W) + static_cast<size_t>(qx)];
+      if (!(iz > 0.0f)) continue;
+      const float zq = 1.0f / iz;
+      const float v[3] = {zq * ray_x_[static_cast<size_t>(qx)] - P[0], zq * ray_y_[static_cast<size_t>(qy)] - P[1], zq - P[2]};
+      const float d2 = v[0] * v[0] + v[1] * v[1] + v[2] * v[2];
+      if (!(d2 > 1e-12f) || d2 >= kRadius * kRadius) continue;
+      const float cosang = (n[0] * v[0] + n[1] * v[1] + n[2] * v[2]) / std::sqrt(d2);
+      occ += std::max(0.0f, cosang - kBias) * (1.0f - d2 / (kRadius * kRadius));
+    }
+  }
+  return std::clamp(1.0f - kStrength * occ / static_cast<float>(count), 0.0f, 1.0f);
+}
+
+void Renderer::raster_task(void* ctx, int task) {
+  Renderer* r = static_cast<Renderer*>(ctx);
+  const int y0 = task * kBandRows, y1 = std::min(r->k_.height, y0 + kBandRows);
+  r->raster_band(y0, y1);
+}
+
+void Renderer::shade_task(void* ctx, int task) {
+  Renderer* r = static_cast<Renderer*>(ctx);
+  const int y0 = task * kBandRows, y1 = std::min(r->k_.height, y0 + kBandRows);
+  r->shade_band(y0, y1, *r->out_);
+}
+
+// Pre-sensor colour of one pose into lin_ (child renderer). AO reads neighbours of other bands,
+// so it rasterises the whole frame before shading.
+Status Renderer::render_linear(const Eigen::Isometry3d& T_c2w, const RenderOptions& options, Executor* ex) {
+  static const FrameView kNone;
+  opt_ = &options;
+  out_ = &kNone;
+  setup_frame(T_c2w);
+  const int bands = (k_.height + kBandRows - 1) / kBandRows;
+  if (options.ao) {
+    ex->parallel_for(bands, &Renderer::raster_task, this);
+    ex->parallel_for(bands, &Renderer::shade_task, this);
+  } else {
+    ex->parallel_for(bands, &Renderer::band_task, this);
+  }
+  opt_ = nullptr;
+  out_ = nullptr;
+  return Status::kOk;
+}
+
+// Adds the S x S samples of each pixel of the child's lin_ to acc_ (sums) and cov_ (counts).
+void Renderer::accumulate_task(void* ctx, int task) {
+  Renderer* r = static_cast<Renderer*>(ctx);
+  const int y0 = task * kBandRows, y1 = std::min(r->k_.height, y0 + kBandRows);
+  r->accumulate_band(*r->sub_, y0, y1);
+}
+
+void Renderer::accumulate_band(const Renderer& sub, int y0, int y1) {
+  const int W = k_.width, S = sub_scale_, SW = sub.k_.width;
+  for (int y = y0; y < y1; ++y) {
+    for (int x = 0; x < W; ++x) {
+      const size_t p = static_cast<size_t>(y) * static_cast<size_t>(W) + static_cast<size_t>(x);
+      double c[3] = {0, 0, 0};
+      int n = 0;
+      for (int sy = 0; sy < S; ++sy) {
+        const float* l = &sub.lin_[3 * (static_cast<size_t>(y * S + sy) * static_cast<size_t>(SW) + static_cast<size_t>(x * S))];
+        for (int sx = 0; sx < S; ++sx, l += 3) {
+          if (l[0] < 0.0f) continue;
+          c[0] += static_cast<double>(l[0]), c[1] += static_cast<double>(l[1]), c[2] += static_cast<double>(l[2]);
+          ++n;
+        }
+      }
+      acc_[3 * p] += c[0], acc_[3 * p + 1] += c[1], acc_[3 * p + 2] += c[2];
+      cov_[p] += static_cast<float>(n);
+    }
+  }
+}
+
+void Renderer::finish_task(void* ctx, int task) {
+  Renderer* r = static_cast<Renderer*>(ctx);
+  const int y0 = task * kBandRows, y1 = std::min(r->k_.height, y0 + kBandRows);
+  r->finish_band(y0, y1);
+}
+
+// Mean of the covered samples, then the sensor model once (noise is not averaged away).
+void Renderer::finish_band(int y0, int y1) {
+  const int W = k_.width;
+  const Sensor sensor = make_sensor(*opt_, exposure_, k_.cx, k_.cy);
+  uint8_t* rgb = out_->rgb;
+  for (int y = y0; y < y1; ++y) {
+    const float dy2 = static_cast<float>((y + 0.5 - k_.cy) * (y + 0.5 - k_.cy) * sensor.r2n);
+    for (int x = 0; x < W; ++x) {
+      const size_t p = static_cast<size_t>(y) * static_cast<size_t>(W) + static_cast<size_t>(x);
+      if (!(cov_[p] > 0.0f)) {
+        rgb[3 * p] = rgb[3 * p + 1] = rgb[3 * p + 2] = 0;
+        continue;
+      }
+      const double n = cov_[p];
+      float col[3] = {static_cast<float>(acc_[3 * p] / n), static_cast<float>(acc_[3 * p + 1] / n),
+                      static_cast<float>(acc_[3 * p + 2] / n)};
+      apply_sensor(sensor, col, x, dy2, p, noise_key_);
+      rgb[3 * p] = to_u8(col[0]);
+      rgb[3 * p + 1] = to_u8(col[1]);
+      rgb[3 * p + 2] = to_u8(col[2]);
+    }
+  }
+}
+
+Status Renderer::render_effects(const Eigen::Isometry3d& T_c2w, const RenderOptions& options,
+                                float exposure, uint64_t noise_key, const FrameView& out, Executor* ex,
+                                const Eigen::Isometry3d* sub_poses, int sub_count) {
+  std::fill(acc_.data(), acc_.data() + acc_.size(), 0.0);
+  std::fill(cov_.data(), cov_.data() + cov_.size(), 0.0f);
+  const bool blur = options.motion_blur > 0.0f && sub_poses && sub_count > 0;
+  const int count = blur ? sub_count : 1;
+  for (int j = 0; j < count; ++j) {
+    DEEPTAM_RETURN_IF_ERROR(sub_->render_linear(blur ? sub_poses[j] : T_c2w, options, ex));
+    ex->parallel_for((k_.height + kBandRows - 1) / kBandRows, &Renderer::accumulate_task, this);
+  }
+  opt_ = &options;
+  out_ = &out;
+  exposure_ = exposure;
+  noise_key_ = noise_key;
+  ex->parallel_for((k_.height + kBandRows - 1) / kBandRows, &Renderer::finish_task, this);
   opt_ = nullptr;
   out_ = nullptr;
   return Status::kOk;

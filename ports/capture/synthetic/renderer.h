@@ -7,6 +7,7 @@
 #define DEEPTAM_PORTS_CAPTURE_SYNTHETIC_RENDERER_H_
 
 #include <cstdint>
+#include <memory>
 
 #include <Eigen/Geometry>
 
@@ -44,7 +45,16 @@ struct RenderOptions {
   float min_depth = 0.0f;      ///< depths below this become 0 (invalid); 0 = no limit
   float max_depth = 0.0f;      ///< depths above this become 0; 0 = no limit
   float near_plane = 0.01f;    ///< metres
+  // Optional effects, all off by default; with them off the output is the same bytes as without
+  // them. Depth is never changed by them: it is rendered by the plain path at the centre pose.
+  float motion_blur = 0.0f;    ///< exposure time as a fraction of the frame interval (0 = off)
+  int blur_samples = 5;        ///< sub-frame renders averaged over the exposure (>= 2)
+  bool ao = false;             ///< screen-space ambient occlusion (darkens the ambient term)
+  int supersample = 1;         ///< S x S colour samples per pixel, box-filtered (1 = off, <= 4)
 };
+
+/// True when any optional effect is on (the accumulating colour path is used).
+bool uses_effects(const RenderOptions& o);
 
 /// Sensor options all off, mipmapping on: geometry and texture only (tests, ground truth).
 RenderOptions clean_render_options();
@@ -63,12 +73,22 @@ class Renderer {
   /// Sets scene and intrinsics and allocates scratch. The scene must outlive the renderer (or the
   /// next prepare). Returns kInvalidArgument for non-positive sizes or focal lengths.
   Status prepare(const Scene* scene, const Intrinsics& k);
+  /// As above, and allocates the scratch of the optional effects `options` asks for (the
+  /// supersampled buffers, colour accumulator). kInvalidArgument for out-of-range effects.
+  Status prepare(const Scene* scene, const Intrinsics& k, const RenderOptions& options);
 
   /// Renders the camera-to-world pose T_c2w. `exposure` multiplies options.gain; `noise_key`
   /// seeds the per-pixel noise (hash of scene/frame), so noise is reproducible and independent
   /// of the thread split. `executor` may be null (serial).
+  ///
+  /// With optional effects on (uses_effects), prepare() must have been given options with the
+  /// same supersample factor (else kInvalidArgument). Motion blur averages the colour of the
+  /// `sub_count` camera poses `sub_poses` (the caller samples its trajectory over the
+  /// exposure; null = no blur); depth and face ids are those of T_c2w, the mid-exposure pose.
+  /// Sensor gain, vignetting and noise are applied once to the averaged colour.
   Status render(const Eigen::Isometry3d& T_c2w, const RenderOptions& options, float exposure,
-                uint64_t noise_key, const FrameView& out, Executor* executor);
+                uint64_t noise_key, const FrameView& out, Executor* executor,
+                const Eigen::Isometry3d* sub_poses = nullptr, int sub_count = 0);
 
   const Intrinsics& intrinsics() const { return k_; }
 
@@ -82,6 +102,7 @@ class Renderer {
     float av[3] = {0, 0, 0}, bv = 0;
     float colour[3] = {0, 0, 0};                  ///< tint x flat shading
     float axis_p[3] = {0, 0, 0}, axis_d[3] = {0, 0, 0};  ///< smooth faces: axis, camera frame
+    float ambient_share = 0;                      ///< ambient / (ambient + diffuse n.L), for AO
     const Texture* tex = nullptr;
     bool visible = false, smooth = false;
   };
@@ -99,6 +120,17 @@ class Renderer {
   void depth_band(int y0, int y1, const FrameView& out);
   static void band_task(void* ctx, int task);
   static void depth_task(void* ctx, int task);
+  static void raster_task(void* ctx, int task);
+  static void shade_task(void* ctx, int task);
+  static void finish_task(void* ctx, int task);
+  float occlusion(int x, int y, float z, const FaceCam& fc) const;
+  static void accumulate_task(void* ctx, int task);
+  void accumulate_band(const Renderer& sub, int y0, int y1);
+  void finish_band(int y0, int y1);
+  Status render_linear(const Eigen::Isometry3d& T_c2w, const RenderOptions& options, Executor* ex);
+  Status render_effects(const Eigen::Isometry3d& T_c2w, const RenderOptions& options,
+                        float exposure, uint64_t noise_key, const FrameView& out, Executor* ex, const Eigen::Isometry3d* sub_poses,
+                        int sub_count);
 
   const Scene* scene_ = nullptr;
   Intrinsics k_;
@@ -114,6 +146,14 @@ class Renderer {
   float exposure_ = 1.0f;
   uint64_t noise_key_ = 0;
   Eigen::Vector3f light_cam_ = Eigen::Vector3f::Zero();
+  // Optional effects. lin_ (W*H*3, pre-sensor colour; -1 in channel 0 = no surface) is written
+  // instead of u8 when linear_ is set; the supersampled child renders at S x the intrinsics.
+  bool linear_ = false;
+  HeapArray<float> lin_;
+  HeapArray<double> acc_;            // sum of weighted colour (double: exact for equal samples)
+  HeapArray<float> cov_;             // covered fraction of each pixel
+  std::unique_ptr<Renderer> sub_;
+  int sub_scale_ = 0;                // S the child was prepared for (0 = none)
 };
 
 }  // namespace synthetic

@@ -44,6 +44,22 @@ Status make_config(const SyntheticSettings& s, SyntheticConfig* out, std::string
   cfg.render.depth_holes = s.depth_holes;
   cfg.render.min_depth = s.min_depth;
   cfg.render.max_depth = s.max_depth;
+  if (!(s.motion_blur >= 0.0f && s.motion_blur <= 1.0f)) {
+    if (error) *error = "motion-blur must be an exposure fraction in [0, 1]";
+    return Status::kInvalidArgument;
+  }
+  if (s.blur_samples < 2 || s.blur_samples > 64) {
+    if (error) *error = "blur-samples must be in [2, 64]";
+    return Status::kInvalidArgument;
+  }
+  if (s.supersample < 1 || s.supersample > 4) {
+    if (error) *error = "supersample must be 1, 2, 3 or 4";
+    return Status::kInvalidArgument;
+  }
+  cfg.render.motion_blur = s.motion_blur;
+  cfg.render.blur_samples = s.blur_samples;
+  cfg.render.ao = s.ao;
+  cfg.render.supersample = s.supersample;
   *out = cfg;
   return Status::kOk;
 }

@@ -36,10 +36,15 @@ struct SyntheticSettings {
   bool depth_holes = false;
   float min_depth = 0.0f;
   float max_depth = 0.0f;
+  // Optional effects (off by default; depth is unchanged by them).
+  float motion_blur = 0.0f;        ///< exposure as a fraction of the frame interval, [0, 1]
+  int blur_samples = 5;            ///< sub-frame renders per frame with motion blur, [2, 64]
+  bool ao = false;                 ///< screen-space ambient occlusion
+  int supersample = 1;             ///< S x S colour samples per pixel, [1, 4]
 };
 
 /// Builds the configuration. kInvalidArgument (with a message in *error) for a bad size,
-/// intrinsics string or trajectory name.
+/// intrinsics string, trajectory name or out-of-range effect option.
 Status make_config(const SyntheticSettings& s, SyntheticConfig* out, std::string* error);
 
 }  // namespace synthetic

@@ -32,6 +32,28 @@ void depth_to_u16(const float* depth, size_t n, double factor, uint16_t* out) {
   }
 }
 
+void exposure_poses(const Trajectory& trajectory, int index, double fraction, int count,
+                    Eigen::Isometry3d* out) {
+  const int frames = static_cast<int>(trajectory.c2w.size());
+  const Eigen::Isometry3d& Ti = trajectory.c2w[static_cast<size_t>(index)];
+  for (int j = 0; j < count; ++j) {
+    const double s = fraction * ((j + 0.5) / count - 0.5);
+    int n = s >= 0 ? index + 1 : index - 1;
+    if (n < 0 || n >= frames) n = 2 * index - n;  // the other neighbour: extrapolate
+    if (n < 0 || n >= frames) {                   // a single frame: nothing to blur along
+      out[j] = Ti;
+      continue;
+    }
+    const double a = s / static_cast<double>(n - index);  // step towards frame n, in frames
+    const Eigen::Isometry3d& Tn = trajectory.c2w[static_cast<size_t>(n)];
+    const Eigen::AngleAxisd rel(Ti.linear().transpose() * Tn.linear());
+    Eigen::Isometry3d T = Eigen::Isometry3d::Identity();
+    T.linear() = Ti.linear() * Eigen::AngleAxisd(a * rel.angle(), rel.axis()).toRotationMatrix();
+    T.translation() = Ti.translation() + a * (Tn.translation() - Ti.translation());
+    out[j] = T;
+  }
+}
+
 Status SyntheticSource::build_textures(const SyntheticConfig& config, TextureLibrary* out,
                                        int* skipped) {
   if (!valid(config) || !out) return Status::kInvalidArgument;
@@ -66,6 +88,9 @@ Status SyntheticSource::open(const SyntheticConfig& config, const TextureLibrary
   } else {
     executor_ = std::make_unique<SerialExecutor>();
   }
+  if (config.render.motion_blur > 0.0f && config.render.blur_samples > 0) {
+    sub_poses_.resize(static_cast<size_t>(config.render.blur_samples));
+  }
   scene_.reset();
   current_ = -1;
   next_scene_ = next_index_ = 0;
@@ -78,7 +103,7 @@ Status SyntheticSource::load_scene(int scene) {
   scene_ = std::make_unique<Scene>(textures_);
   generate_scene(scene_seed(config_.seed, scene), config_.scene, scene_.get());
   generate_trajectory(trajectory_seed(config_.seed, scene), *scene_, config_.trajectory, config_.frames, &trajectory_);
-  DEEPTAM_RETURN_IF_ERROR(renderer_.prepare(scene_.get(), k_));
+  DEEPTAM_RETURN_IF_ERROR(renderer_.prepare(scene_.get(), k_, config_.render));
   current_ = scene;
   return Status::kOk;
 }
@@ -99,8 +124,11 @@ Status SyntheticSource::render(int scene, int index, Frame* frame) {
   view.rgb = frame->rgb;
   view.depth = frame->depth;
   view.face = frame->face;
+  const bool blur = config_.render.motion_blur > 0.0f && sub_poses_.size() > 0;
+  if (blur) exposure_poses(trajectory_, index, config_.render.motion_blur, static_cast<int>(sub_poses_.size()), sub_poses_.data());
   return renderer_.render(frame->T_c2w, config_.render, frame->exposure,
-                          frame_noise_key(config_.seed, scene, index), view, executor_.get());
+                          frame_noise_key(config_.seed, scene, index), view, executor_.get(),
+                          blur ? sub_poses_.data() : nullptr, blur ? static_cast<int>(sub_poses_.size()) : 0);
 }
 
 bool SyntheticSource::next(Frame* frame) {

@@ -89,10 +89,19 @@ class SyntheticSource {
   std::unique_ptr<Executor> executor_;
   Trajectory trajectory_;
   Renderer renderer_;
+  HeapArray<Eigen::Isometry3d> sub_poses_;  // motion blur: poses over the exposure
   int current_ = -1;
   int next_scene_ = 0, next_index_ = 0;
   int photos_skipped_ = 0;
 };
+
+/// Motion blur: `count` camera poses spread evenly over an exposure of `fraction` frame
+/// intervals centred on frame `index` (offsets fraction * ((j + 0.5) / count - 0.5)). Between
+/// sampled frames the rotation is interpolated on the geodesic and the translation linearly
+/// (towards the next frame for positive offsets, the previous one for negative; extrapolated
+/// from the one neighbour at the ends of the sequence).
+void exposure_poses(const Trajectory& trajectory, int index, double fraction, int count,
+                    Eigen::Isometry3d* out);
 
 /// TUM depth factor: PNG value / 5000 = metres (13.1 m at most).
 constexpr double kTumDepthFactor = 5000.0;
