@@ -323,7 +323,8 @@ Status layout_networks(const ModelView nets[kMapperNets], const KernelTable& ker
   DEEPTAM_RETURN_IF_ERROR(check_options(o, err));
   size_t c = 0;
   bool needs_f32 = false, needs_s8 = false, needs_tmp = false;
-  for (int32_t i = 0; i < kMapperNets; ++i) {
+  const int32_t num_nets = o.fixed_band_only ? 1 : kMapperNets;
+  for (int32_t i = 0; i < num_nets; ++i) {
     const MapperNet net = static_cast<MapperNet>(i);
     DEEPTAM_RETURN_IF_ERROR(validate_mapping_model(nets[i], net, o.cost_volume, err));
     ArenaRequirements req;
@@ -434,7 +435,9 @@ Status Mapper::init(const ModelView nets[kMapperNets], const KernelTable& kernel
   DEEPTAM_RETURN_IF_ERROR(init_common(arena, l));
   estimator_ = nullptr;
   const int32_t N = options.cost_volume.labels;
-  for (int32_t i = 0; i < kMapperNets; ++i) {
+  const int32_t num_nets = options.fixed_band_only ? 1 : kMapperNets;
+  for (int32_t i = num_nets; i < kMapperNets; ++i) models_[i] = ModelView{};
+  for (int32_t i = 0; i < num_nets; ++i) {
     models_[i] = nets[i];
     const Status s =
         engines_[i].init(models_[i], kernels,
@@ -458,8 +461,8 @@ Status Mapper::init(const ModelView nets[kMapperNets], const KernelTable& kernel
     }
     out_index_[i] = primary_output(models_[i], static_cast<MapperNet>(i), N, nullptr);
   }
-  dprev_index_ = graph_input_index(models_[kMapperNb], "d_prev");
-  nb_cost_output_ = nb_cost_output(models_[kMapperNb], N);
+  dprev_index_ = options.fixed_band_only ? -1 : graph_input_index(models_[kMapperNb], "d_prev");
+  nb_cost_output_ = options.fixed_band_only ? -1 : nb_cost_output(models_[kMapperNb], N);
   ready_ = true;
   return Status::kOk;
 }
@@ -479,6 +482,7 @@ Status Mapper::init(DepthEstimator* estimator, ByteSpan arena, const MapperOptio
 
 const Engine* Mapper::engine(int32_t net) const {
   if (estimator_ != nullptr || !ready_ || net < 0 || net >= kMapperNets) return nullptr;
+  if (options_.fixed_band_only && net != kMapperFb) return nullptr;
   return &engines_[net];
 }
 
@@ -753,6 +757,11 @@ Status Mapper::compute_depth(int32_t nb_iterations, float* inverse_depth) {
   if (nb_iterations < 0 || nb_iterations > kMaxNarrowBandIterations) {
     return error_.set(Status::kInvalidArgument, "mapper: %d narrow-band iterations outside 0..%d",
                       nb_iterations, kMaxNarrowBandIterations);
+  }
+  if (nb_iterations > 0 && options_.fixed_band_only && estimator_ == nullptr) {
+    return error_.set(Status::kInvalidArgument,
+                      "mapper: %d narrow-band iterations asked of a fixed-band-only mapper",
+                      nb_iterations);
   }
   stats_ = MapperStats{};
   const int32_t n = count_;

@@ -171,6 +171,40 @@ TEST(MapperNetworks, RunsEndToEndAndIsDeterministic) {
               static_cast<double>(d1[0]));
 }
 
+// MapperOptions::fixed_band_only: only the FB network is read (the others may be empty), the FB
+// depth equals the full mapper's at 0 iterations, the arena is smaller, and narrow-band
+// iterations are refused.
+TEST(MapperNetworks, FixedBandOnly) {
+  const Seq s = render(64, 48, 5, 4, 3);
+  Nets nets;
+  build_nets(8, 64, 48, 0.0625, 7, &nets);
+  MapperOptions full = options(8, 64, 48, CostVolumeResolution::kFull, 10);
+  MapperOptions fb = full;
+  fb.fixed_band_only = true;
+  ModelView only_fb[kMapperNets] = {nets.view[0], ModelView{}, ModelView{}};
+  const KernelTable& k = default_kernels();
+  size_t b_full = 0, b_fb = 0;
+  ErrorInfo err;
+  ASSERT_EQ(Mapper::required_arena_bytes(nets.view, k, k.runnable, full, &b_full, &err), Status::kOk);
+  ASSERT_EQ(Mapper::required_arena_bytes(only_fb, k, k.runnable, fb, &b_fb, &err), Status::kOk)
+      << err.message();
+  EXPECT_LT(b_fb, b_full);
+  Arena a1 = make_arena(b_full), a2 = make_arena(b_fb);
+  Mapper m_full, m_fb;
+  ASSERT_EQ(m_full.init(nets.view, k, {a1.get(), b_full}, full), Status::kOk);
+  ASSERT_EQ(m_fb.init(only_fb, k, {a2.get(), b_fb}, fb), Status::kOk) << m_fb.last_error().message();
+  EXPECT_NE(m_fb.engine(kMapperFb), nullptr);
+  EXPECT_EQ(m_fb.engine(kMapperNb), nullptr);
+  const std::vector<float> d_full = map_sequence(&m_full, s, 0);
+  const std::vector<float> d_fb = map_sequence(&m_fb, s, 0);
+  ASSERT_EQ(d_full.size(), d_fb.size());
+  EXPECT_EQ(std::memcmp(d_full.data(), d_fb.data(), d_fb.size() * sizeof(float)), 0);
+  std::vector<float> d(d_fb.size());
+  EXPECT_EQ(m_fb.compute_depth(1, d.data()), Status::kInvalidArgument);
+  EXPECT_NE(std::string(m_fb.last_error().message()).find("fixed-band-only"), std::string::npos)
+      << m_fb.last_error().message();
+}
+
 TEST(MapperNetworks, HalfResolution) {
   const Seq s = render(128, 96, 4, 4, 3);
   Nets nets;

@@ -56,6 +56,10 @@ struct MapperOptions {
   geometry::NormalizedIntrinsics intrinsics = geometry::kCanonicalIntrinsics;
   /// Options of the three engines (ISA choice).
   EngineOptions engine;
+  /// Only the fixed-band network (nets[0]); nets[1], nets[2] are not read and may be empty, and
+  /// compute_depth() accepts 0 narrow-band iterations only. For a model whose narrow-band
+  /// networks are not trained (yet), or the cheapest mapping.
+  bool fixed_band_only = false;
 };
 
 /// The stage a DepthEstimator is asked for.
