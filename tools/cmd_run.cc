@@ -19,6 +19,16 @@
 // write them). Without --model, --random-width W builds float graphs with random weights (a
 // plumbing check only). Writes OUT/trajectory.txt (TUM: timestamp tx ty tz qx qy qz qw,
 // camera-to-world, one line per input frame) and OUT/summary.json.
+//
+// --mapping-only --poses gt: no tracking; keyframes every --keyframe-every K frames are mapped
+// from the --mapping-frames M frames after them (every --frame-step S-th) at their ground-truth
+// poses (the paper's isolated mapping evaluation, ARCHITECTURE.md §10.4: length-10 sequences,
+// dataset poses). --model DIR holds the three mapping models; --random-width W builds random
+// float graphs; --argmin-oracle replaces the networks by the cost-volume argmin. Writes
+// OUT/keyframes/ as the full loop does, and OUT/summary.json.
+//
+// --export-ply DIR (both mapping modes): DIR/NNNNNN.ply per keyframe, a binary little-endian
+// coloured point cloud in world coordinates (lib/include/deeptam/mapping/point_cloud.h).
 #include <CLI/CLI.hpp>
 
 #include <sys/stat.h>
@@ -29,12 +39,15 @@
 #include <cstdio>
 #include <algorithm>
 #include <cstdlib>
+#include <cstring>
 #include <memory>
 #include <string>
 #include <vector>
 
 #include "deeptam/dispatch.h"
 #include "deeptam/geometry/resample.h"
+#include "deeptam/mapping/mapper.h"
+#include "deeptam/mapping/point_cloud.h"
 #include "deeptam/system/deeptam_system.h"
 #include "deeptam/tracking/tracker.h"
 #include "ports/capture/dataset/dataset_source.h"
@@ -45,6 +58,8 @@
 #include "tools/camera_source.h"
 #include "tools/commands.h"
 #include "tools/mapped_file.h"
+#include "tools/model_dir.h"
+#include "tools/sequence_helpers.h"
 
 namespace deeptam {
 namespace tools {
@@ -52,6 +67,9 @@ namespace {
 
 struct RunOptions {
   std::string sequence, frames, model, out, isa, intrinsics, layout = "auto";
+  std::string precision = "int8";
+  int tracking_levels = tracking::kNumLevels;  // from the model folder (tracking_levels_in)
+  bool fixed_band_only = false;  // the model folder has mapping_fb.dtq but no mapping_nb.dtq
   std::string camera;  // --camera v4l2:/dev/videoN | libcamera[:ID] (tools/camera_source.h)
   double depth_factor = 0;
   bool tracking_only = false;
@@ -64,21 +82,20 @@ struct RunOptions {
   int random_labels = 8;
   bool sensor_depth_all = false;
   bool no_sensor_depth = false;
+  std::string random_resolution = "full";  // full | half: the random mapping graphs' cost volume
+  std::string export_ply;                  // folder of NNNNNN.ply, empty = none
+  // Mapping only.
+  bool mapping_only = false;
+  std::string poses;
+  int keyframe_every = 10;
+  int mapping_frames = 9;
+  int frame_step = 1;
+  bool argmin_oracle = false;
 };
 
-struct AlignedFree {
-  void operator()(void* p) const { std::free(p); }
-};
-template <typename T>
-std::unique_ptr<T, AlignedFree> aligned_array(size_t n) {
-  const size_t bytes = (n * sizeof(T) + 63) / 64 * 64;
-  return std::unique_ptr<T, AlignedFree>(static_cast<T*>(std::aligned_alloc(64, bytes)));
-}
-
-using Clock = std::chrono::steady_clock;
-double ms_since(Clock::time_point t0) {
-  return std::chrono::duration<double, std::milli>(Clock::now() - t0).count();
-}
+// Aligned buffers, ms_since, bind_frame_buffers, stamped_pose and CanonicalFrames are shared with
+// `deeptam simulate` (tools/sequence_helpers.h).
+using Clock = SteadyClock;
 
 std::string json_str(const std::string& s) {
   std::string o = "\"";
@@ -122,7 +139,15 @@ int load_model(const RunOptions& o, const std::string& arch, const int* random_l
     quant::NetConfig cfg;
     cfg.arch = arch;
     cfg.width = o.random_width;
-    if (random_labels != nullptr) cfg.labels = *random_labels;
+    if (random_labels != nullptr && arch.compare(0, 7, "mapping") == 0) {
+      cfg.labels = *random_labels;
+      // The cost volume of the canonical input at --random-resolution; the networks at its
+      // padded size (160x120 -> 160x128, CostVolumeConfig::net_width/net_height).
+      mapping::CostVolumeConfig cv;
+      if (o.random_resolution == "half") cv.resolution = mapping::CostVolumeResolution::kHalf;
+      cfg.width_px = cv.net_width();
+      cfg.height_px = cv.net_height();
+    }
     quant::DtqWriter w;
     if (quant::build_network(cfg, quant::random_weights(1), &w, &error) != Status::kOk ||
         blob->assign(w, &error) != Status::kOk) {
@@ -170,67 +195,6 @@ int dataset_options(const RunOptions& o, capture::dataset::DatasetOptions* dopt)
   return 0;
 }
 
-void bind_frame_buffers(const capture::SourceInfo& info, uint8_t* rgb, float* depth,
-                        capture::Frame* frame) {
-  frame->rgb = rgb;
-  frame->rgb_capacity = info.rgb_bytes();
-  frame->depth_m = depth;
-  frame->depth_capacity = info.depth_elements();
-}
-
-// A trajectory entry: camera-to-world at time t.
-capture::dataset::StampedPose stamped_pose(double t, const geometry::Se3& world_to_camera) {
-  capture::dataset::StampedPose sp;
-  sp.t = t;
-  const geometry::Se3 c2w = world_to_camera.inverse();
-  sp.p = c2w.t;
-  sp.q = Eigen::Quaterniond(c2w.R).normalized();
-  return sp;
-}
-
-// The source's frames resampled to the networks' canonical W×H camera.
-struct CanonicalFrames {
-  geometry::ResamplePlan plan;
-  size_t pixels = 0;
-  std::vector<uint8_t> rgb;
-  std::vector<float> depth, inv_depth;
-  std::vector<uint64_t> rgb_scratch, depth_scratch;  // resampler scratch: 8-byte aligned
-
-  // Returns 0, or fail()'s 1.
-  int init(const geometry::CameraCalibration& cam, const geometry::NormalizedIntrinsics& k, int W,
-           int H) {
-    if (geometry::plan_canonical_resample(cam, k, W, H, &plan) != Status::kOk) {
-      return fail("calibration", "cannot map the camera to the canonical intrinsics");
-    }
-    pixels = static_cast<size_t>(W) * static_cast<size_t>(H);
-    rgb.resize(pixels * 3);
-    depth.resize(pixels);
-    inv_depth.resize(pixels);
-    rgb_scratch.resize(geometry::resample_rgb_scratch_bytes(plan) / 8 + 1);
-    depth_scratch.resize(geometry::resample_depth_scratch_bytes(plan) / 8 + 1);
-    return 0;
-  }
-
-  // Resamples f's colour into rgb and, when f has depth and use_depth, its depth into inv_depth
-  // (*inv = inv_depth.data(); nullptr otherwise). Returns 0, or fail()'s 1.
-  int resample(const capture::Frame& f, bool use_depth, const float** inv) {
-    *inv = nullptr;
-    if (geometry::resample_rgb_u8(plan, f.rgb, static_cast<size_t>(f.width) * 3, rgb.data(),
-                                  rgb_scratch.data(), rgb_scratch.size() * 8) != Status::kOk) {
-      return fail("resample", "rgb resampling failed");
-    }
-    if (f.has_depth && use_depth) {
-      if (geometry::resample_depth(plan, f.depth_m, depth.data(), depth_scratch.data(),
-                                   depth_scratch.size() * 8) != Status::kOk) {
-        return fail("resample", "depth resampling failed");
-      }
-      geometry::depth_to_inverse(depth.data(), pixels, inv_depth.data());
-      *inv = inv_depth.data();
-    }
-    return 0;
-  }
-};
-
 // OUT/trajectory.txt (TUM). Returns 0, or fail()'s 1.
 int write_trajectory(const RunOptions& o,
                      const std::vector<capture::dataset::StampedPose>& trajectory) {
@@ -253,14 +217,45 @@ int write_summary(const RunOptions& o, const std::string& js) {
   return 0;
 }
 
-int run_sequence(const RunOptions& o) {
+int run_mapping_only(const RunOptions& o);
+
+int run_sequence(RunOptions o) {
+  // --model NAME|DIR (default: the shipped deeptam-edge) -> a folder of .dtq files.
+  if (o.random_width > 0 && !o.model.empty()) return fail("--random-width", "excludes --model");
+  if (o.random_width <= 0 && !o.argmin_oracle) {
+    std::string dir, error;
+    if (!resolve_model_dir(o.model.empty() ? kDefaultModelName : o.model, o.precision, &dir,
+                           &error)) {
+      return fail("model", error);
+    }
+    o.model = dir;
+    o.tracking_levels = tracking_levels_in(dir);
+    if (o.tracking_levels == 0 && !o.mapping_only) {
+      return fail("model", dir + " has no tracking1.dtq");
+    }
+    if (is_file(dir + "/mapping_fb.dtq") && !is_file(dir + "/mapping_nb.dtq")) {
+      o.fixed_band_only = true;
+      if (o.nb_iterations != 0 && !o.quiet) {
+        std::fprintf(stderr, "deeptam run: %s has no narrow-band networks: fixed band only "
+                             "(--nb-iterations 0)\n", dir.c_str());
+      }
+      o.nb_iterations = 0;
+    }
+  }
+  if (o.random_resolution != "full" && o.random_resolution != "half") {
+    return fail("--random-resolution", "'" + o.random_resolution + "' is not full or half");
+  }
+  if (o.mapping_only) {
+    if (o.tracking_only) return fail("--mapping-only", "excludes --tracking-only");
+    return run_mapping_only(o);
+  }
   if (!o.tracking_only) return run_full(o);
   // ---- models ----
   ModelView models[tracking::kNumLevels];
   MappedFile files[tracking::kNumLevels];
   quant::ModelBlob blobs[tracking::kNumLevels];
   std::string model_desc;
-  for (int l = 0; l < tracking::kNumLevels; ++l) {
+  for (int l = 0; l < o.tracking_levels; ++l) {
     const std::string arch = "tracking" + std::to_string(l + 1);
     if (load_model(o, arch, nullptr,
                    "give --model DIR (tracking1.dtq, tracking2.dtq, tracking3.dtq) or "
@@ -272,6 +267,7 @@ int run_sequence(const RunOptions& o) {
   // ---- engine options ----
   tracking::TrackerOptions topt;
   topt.iterations = o.iterations;
+  topt.levels = o.tracking_levels;
   if (engine_isa_options(o, &topt.engine) != 0) return 1;
   const KernelTable& kernels = default_kernels();
   size_t arena_bytes = 0;
@@ -305,6 +301,7 @@ int run_sequence(const RunOptions& o) {
   const geometry::CameraCalibration cam = camera_calibration(info.calibration);
   const int W = topt.width, H = topt.height;
   CanonicalFrames canon;
+  canon.tool = "deeptam run";
   if (canon.init(cam, topt.intrinsics, W, H) != 0) return 1;
   if (canon.plan.needs_padding) {
     std::fprintf(stderr, "deeptam run: warning: the canonical crop leaves the image; the border "
@@ -381,6 +378,7 @@ int run_sequence(const RunOptions& o) {
   js += "  \"frames_range\": " + json_str(o.frames) + ",\n";
   js += "  \"mode\": \"tracking-only\",\n";
   js += "  \"model\": " + json_str(model_desc) + ",\n";
+  js += "  \"tracking_levels\": " + std::to_string(o.tracking_levels) + ",\n";
   js += "  \"frames\": " + std::to_string(frames) + ",\n";
   js += "  \"tracked\": " + std::to_string(tracked) + ",\n";
   js += "  \"keyframes\": " + std::to_string(seq.keyframes()) + ",\n";
@@ -449,6 +447,66 @@ struct KeyframeEntry {
   int mapper_frames = 0;
 };
 
+// Labels and cost-volume resolution of a W×H input from the fixed-band model's metadata: half
+// when its resolution is the half-resolution cost volume's network size (160x128 at 320x240).
+void cost_volume_from_model(const ModelView& fb, int W, int H, mapping::CostVolumeConfig* cv) {
+  cv->labels = meta_int(fb, "labels", 32);
+  cv->width = W;
+  cv->height = H;
+  const char* res = fb.meta("resolution");
+  int mw = 0, mh = 0;
+  if (res != nullptr) std::sscanf(res, "%dx%d", &mw, &mh);
+  mapping::CostVolumeConfig half = *cv;
+  half.resolution = mapping::CostVolumeResolution::kHalf;
+  cv->resolution = (mw == half.net_width() && mh == half.net_height())
+                       ? mapping::CostVolumeResolution::kHalf
+                       : mapping::CostVolumeResolution::kFull;
+}
+
+// Writes keyframe `frame_index`'s outputs: KF_DIR/NNNNNN.depth.png (u16 mm), NNNNNN.preview.png
+// and, with --export-ply, PLY_DIR/NNNNNN.ply. inv: W×H inverse depth, rgb: W×H×3, its pose.
+// Returns 0, or fail()'s 1.
+int write_keyframe(const RunOptions& o, const std::string& kf_dir, int64_t frame_index,
+                   const float* inv, const uint8_t* rgb, const geometry::Se3& world_to_camera,
+                   const geometry::NormalizedIntrinsics& k, int W, int H) {
+  const size_t P = static_cast<size_t>(W) * static_cast<size_t>(H);
+  std::vector<uint16_t> mm(P);
+  std::vector<uint8_t> preview;
+  for (size_t i = 0; i < P; ++i) mm[i] = inverse_depth_to_mm(inv[i]);
+  char name[64];
+  std::snprintf(name, sizeof name, "/%06lld", static_cast<long long>(frame_index));
+  if (synthetic::write_png_gray16((kf_dir + name + ".depth.png").c_str(), mm.data(), W, H, 3) !=
+      Status::kOk) {
+    return fail("output", "cannot write " + kf_dir + name + ".depth.png");
+  }
+  colour_map(inv, P, &preview);
+  if (synthetic::write_png_rgb8((kf_dir + name + ".preview.png").c_str(), preview.data(), W, H,
+                                3) != Status::kOk) {
+    return fail("output", "cannot write " + kf_dir + name + ".preview.png");
+  }
+  if (o.export_ply.empty()) return 0;
+  // The PNG's validity: depth up to 65.535 m.
+  std::vector<mapping::ColouredPoint> pts(P);
+  size_t n = 0;
+  if (mapping::keyframe_point_cloud(inv, rgb, W, H, k, world_to_camera, 65.535f, pts.data(), pts.size(),
+                                    &n) != Status::kOk) {
+    return fail("ply", "point cloud failed");
+  }
+  std::vector<uint8_t> buf(mapping::ply_bytes(n));
+  size_t bytes = 0;
+  if (mapping::write_ply(pts.data(), n, buf.data(), buf.size(), &bytes) != Status::kOk) {
+    return fail("ply", "serialization failed");
+  }
+  const std::string path = o.export_ply + name + ".ply";
+  FILE* f = std::fopen(path.c_str(), "wb");
+  if (f == nullptr || std::fwrite(buf.data(), 1, bytes, f) != bytes) {
+    if (f != nullptr) std::fclose(f);
+    return fail("ply", "cannot write " + path);
+  }
+  std::fclose(f);
+  return 0;
+}
+
 int run_full(const RunOptions& o) {
   static const char* const kArch[6] = {"tracking1", "tracking2", "tracking3",
                                        "mapping_fb", "mapping_nb", "mapping_refine"};
@@ -457,6 +515,8 @@ int run_full(const RunOptions& o) {
   quant::ModelBlob blobs[6];
   std::string model_desc;
   for (int i = 0; i < 6; ++i) {
+    if (i < 3 && i >= o.tracking_levels) continue;  // a coarse tracking model
+    if (i > 3 && o.fixed_band_only) continue;
     if (load_model(o, kArch[i], &o.random_labels,
                    "give --model DIR (tracking1.dtq tracking2.dtq tracking3.dtq "
                    "mapping_fb.dtq mapping_nb.dtq mapping_refine.dtq) or --random-width W",
@@ -466,18 +526,15 @@ int run_full(const RunOptions& o) {
   }
   system::SystemOptions sopt;
   sopt.tracker.iterations = o.iterations;
+  sopt.tracker.levels = o.tracking_levels;
   if (engine_isa_options(o, &sopt.tracker.engine) != 0) return 1;
   sopt.mapper.engine = sopt.tracker.engine;
   // Labels and resolution from the fixed-band model.
-  sopt.mapper.cost_volume.labels = meta_int(views[3], "labels", 32);
-  const char* res = views[3].meta("resolution");
-  int mw = 0, mh = 0;
-  if (res != nullptr) std::sscanf(res, "%dx%d", &mw, &mh);
-  sopt.mapper.cost_volume.resolution = (mw * 2 == sopt.tracker.width && mh * 2 == sopt.tracker.height)
-                                           ? mapping::CostVolumeResolution::kHalf
-                                           : mapping::CostVolumeResolution::kFull;
+  cost_volume_from_model(views[3], sopt.tracker.width, sopt.tracker.height,
+                         &sopt.mapper.cost_volume);
   sopt.mapper.cost_volume.frames = mapping::kReferenceKeepFrames;
   sopt.nb_iterations = o.nb_iterations;
+  sopt.mapper.fixed_band_only = o.fixed_band_only;
   sopt.refine_every = o.refine_every;
   sopt.sensor_depth_for_all_keyframes = o.sensor_depth_all;
   const KernelTable& kernels = default_kernels();
@@ -493,13 +550,14 @@ int run_full(const RunOptions& o) {
   const geometry::CameraCalibration cam = camera_calibration(info.calibration);
   const int W = sopt.tracker.width, H = sopt.tracker.height;
   CanonicalFrames canon;
+  canon.tool = "deeptam run";
   if (canon.init(cam, sopt.tracker.intrinsics, W, H) != 0) return 1;
   auto src_rgb = aligned_array<uint8_t>(info.rgb_bytes());
   auto src_depth = aligned_array<float>(info.depth_elements());
-  const size_t P = canon.pixels;
   ::mkdir(o.out.c_str(), 0755);
   const std::string kf_dir = o.out + "/keyframes";
   ::mkdir(kf_dir.c_str(), 0755);
+  if (!o.export_ply.empty()) ::mkdir(o.export_ply.c_str(), 0755);
 
   std::unique_ptr<system::DeepTamSystem> sys(new system::DeepTamSystem);
   std::unique_ptr<uint8_t, AlignedFree> arena;
@@ -511,8 +569,6 @@ int run_full(const RunOptions& o) {
   int64_t frames = 0, failures = 0, retracked = 0, lost = 0;
   double t_read = 0, t_resample = 0, t_system = 0, t_map_total = 0;
   int64_t mappings = 0;
-  std::vector<uint16_t> mm(P);
-  std::vector<uint8_t> preview;
   const Clock::time_point t_start = Clock::now();
   capture::Frame frame;
   bind_frame_buffers(info, src_rgb.get(), src_depth.get(), &frame);
@@ -579,18 +635,10 @@ int run_full(const RunOptions& o) {
         e->map_ms = ms;
         e->mapper_frames = fr.mapper_frames;
       }
-      const float* d = sys->keyframe_depth();
-      for (size_t i = 0; i < P; ++i) mm[i] = inverse_depth_to_mm(d[i]);
-      char name[64];
-      std::snprintf(name, sizeof name, "/%06lld", static_cast<long long>(e->frame_index));
-      if (synthetic::write_png_gray16((kf_dir + name + ".depth.png").c_str(), mm.data(), W, H,
-                                      3) != Status::kOk) {
-        return fail("output", "cannot write " + kf_dir + name + ".depth.png");
-      }
-      colour_map(d, P, &preview);
-      if (synthetic::write_png_rgb8((kf_dir + name + ".preview.png").c_str(), preview.data(), W,
-                                    H, 3) != Status::kOk) {
-        return fail("output", "cannot write " + kf_dir + name + ".preview.png");
+      if (write_keyframe(o, kf_dir, e->frame_index, sys->keyframe_depth(),
+                         sys->keyframe_image(), sys->keyframe_pose(), sopt.tracker.intrinsics, W,
+                         H) != 0) {
+        return 1;
       }
     }
     trajectory.push_back(stamped_pose(frame.timestamp, fr.world_to_camera));
@@ -652,6 +700,203 @@ int run_full(const RunOptions& o) {
   return 0;
 }
 
+// ---- mapping only (--mapping-only --poses gt) -------------------------------------------------
+
+// The network-free baseline through the Mapper's seam: FB and NB take the label of the smallest
+// aggregated cost (mapping::cost_volume_argmin_depth), refine passes D_nb1 on. Its numbers say
+// what the cost volumes alone give on the data, not what a trained network gives.
+class ArgminOracle : public mapping::DepthEstimator {
+ public:
+  Status estimate(const mapping::DepthStageInputs& in, float* out) override {
+    const int32_t P = in.width * in.height;
+    if (in.stage == mapping::DepthStage::kRefine) {
+      std::memcpy(out, in.depth, static_cast<size_t>(P) * sizeof(float));
+      return Status::kOk;
+    }
+    mapping::cost_volume_argmin_depth(in.cost, in.label_depth, in.labels, P, out);
+    return Status::kOk;
+  }
+};
+
+int run_mapping_only(const RunOptions& o) {
+  if (o.poses != "gt") {
+    return fail("--poses", o.poses.empty()
+                               ? "--mapping-only needs --poses gt (the sequence's ground truth)"
+                               : "'" + o.poses + "' is not supported (only gt)");
+  }
+  if (o.keyframe_every < 1) return fail("--keyframe-every", "must be >= 1");
+  if (o.mapping_frames < 1 || o.mapping_frames > mapping::kReferenceKeepFrames) {
+    return fail("--mapping-frames", "must be in 1.." + std::to_string(mapping::kReferenceKeepFrames));
+  }
+  if (o.frame_step < 1) return fail("--frame-step", "must be >= 1");
+  const int W = geometry::kCanonicalWidth, H = geometry::kCanonicalHeight;
+  // ---- models (or the oracle) ----
+  static const char* const kArch[3] = {"mapping_fb", "mapping_nb", "mapping_refine"};
+  ModelView views[3];
+  MappedFile files[3];
+  quant::ModelBlob blobs[3];
+  std::string model_desc;
+  mapping::MapperOptions mopt;
+  mopt.cost_volume.frames = mapping::kReferenceKeepFrames;
+  if (engine_isa_options(o, &mopt.engine) != 0) return 1;
+  if (o.argmin_oracle) {
+    if (!o.model.empty()) return fail("--argmin-oracle", "excludes --model");
+    model_desc = "argmin oracle (no networks)";
+    mopt.cost_volume.labels = o.random_labels;
+    mopt.cost_volume.resolution = o.random_resolution == "half"
+                                      ? mapping::CostVolumeResolution::kHalf
+                                      : mapping::CostVolumeResolution::kFull;
+  } else {
+    mopt.fixed_band_only = o.fixed_band_only;
+    for (int i = 0; i < (o.fixed_band_only ? 1 : 3); ++i) {
+      if (load_model(o, kArch[i], &o.random_labels,
+                     "give --model DIR (mapping_fb.dtq mapping_nb.dtq mapping_refine.dtq), "
+                     "--random-width W or --argmin-oracle",
+                     &files[i], &blobs[i], &views[i], &model_desc) != 0) {
+        return 1;
+      }
+    }
+    cost_volume_from_model(views[0], W, H, &mopt.cost_volume);
+  }
+  // ---- sequence: every frame in range, canonical, with its ground-truth pose ----
+  capture::dataset::DatasetOptions dopt;
+  if (dataset_options(o, &dopt) != 0) return 1;
+  capture::dataset::DatasetSource src;
+  if (src.open(o.sequence, dopt) != Status::kOk) return fail("sequence", src.last_error());
+  const capture::SourceInfo& info = src.info();
+  CanonicalFrames canon;
+  canon.tool = "deeptam run";
+  if (canon.init(camera_calibration(info.calibration), mopt.intrinsics, W, H) != 0) return 1;
+  auto src_rgb = aligned_array<uint8_t>(info.rgb_bytes());
+  auto src_depth = aligned_array<float>(info.depth_elements());
+  capture::Frame frame;
+  bind_frame_buffers(info, src_rgb.get(), src_depth.get(), &frame);
+  std::vector<std::vector<uint8_t>> images;
+  std::vector<geometry::Se3> poses;
+  std::vector<int64_t> index;
+  std::vector<double> stamp;
+  for (;;) {
+    if (src.next(&frame) != Status::kOk) return fail("sequence", src.last_error());
+    if (frame.end_of_stream) break;
+    if (!frame.has_pose) {
+      return fail("--poses gt", "frame " + std::to_string(frame.index) +
+                                    " has no ground-truth pose in the sequence");
+    }
+    const float* unused = nullptr;
+    if (canon.resample(frame, false, &unused) != 0) return 1;
+    images.push_back(canon.rgb);
+    geometry::Se3 T;
+    T.R = frame.T_w2c.linear();
+    T.t = frame.T_w2c.translation();
+    poses.push_back(T);
+    index.push_back(frame.index);
+    stamp.push_back(frame.timestamp);
+  }
+  if (images.size() < 2) return fail("sequence", "needs at least 2 frames in range");
+  // ---- mapper ----
+  size_t arena_bytes = 0;
+  ErrorInfo err;
+  ArgminOracle oracle;
+  const KernelTable& kernels = default_kernels();
+  const Status rs = o.argmin_oracle
+                        ? mapping::Mapper::required_arena_bytes(mopt, &arena_bytes, &err)
+                        : mapping::Mapper::required_arena_bytes(views, kernels, kernels.runnable,
+                                                                mopt, &arena_bytes, &err);
+  if (rs != Status::kOk) return fail("model", err.message());
+  auto arena = aligned_array<uint8_t>(arena_bytes);
+  std::unique_ptr<mapping::Mapper> mapper(new mapping::Mapper);
+  const ByteSpan span{arena.get(), arena_bytes};
+  const Status is = o.argmin_oracle ? mapper->init(&oracle, span, mopt)
+                                    : mapper->init(views, kernels, span, mopt);
+  if (is != Status::kOk) return fail("mapper", mapper->last_error().message());
+  ::mkdir(o.out.c_str(), 0755);
+  const std::string kf_dir = o.out + "/keyframes";
+  ::mkdir(kf_dir.c_str(), 0755);
+  if (!o.export_ply.empty()) ::mkdir(o.export_ply.c_str(), 0755);
+  // ---- keyframes: every K-th frame, mapped from the M frames after it (step S) ----
+  const int32_t w = mapper->depth_width(), h = mapper->depth_height();
+  std::vector<float> d(static_cast<size_t>(w) * static_cast<size_t>(h));
+  std::vector<float> full(static_cast<size_t>(W) * static_cast<size_t>(H));
+  const size_t n = images.size();
+  const auto step = static_cast<size_t>(o.frame_step);  // >= 1, checked above
+  std::string kjs;
+  int keyframes = 0;
+  double ms_total = 0;
+  for (size_t k = 0; k + step < n; k += static_cast<size_t>(o.keyframe_every)) {
+    mapper->clear();
+    if (mapper->set_keyframe(images[k].data(), poses[k]) != Status::kOk) {
+      return fail("mapper", mapper->last_error().message());
+    }
+    size_t used = 0;
+    for (int j = 1; j <= o.mapping_frames; ++j) {
+      const size_t f = k + static_cast<size_t>(j) * step;
+      if (f >= n) break;
+      if (mapper->add_frame(images[f].data(), poses[f]) != Status::kOk) {
+        return fail("mapper", mapper->last_error().message());
+      }
+      ++used;
+    }
+    const Clock::time_point t0 = Clock::now();
+    if (mapper->compute_depth(o.nb_iterations, d.data()) != Status::kOk) {
+      return fail("mapper", mapper->last_error().message());
+    }
+    const double ms = ms_since(t0);
+    ms_total += ms;
+    // Half resolution: nearest 2x upsampling to the 320x240 output grid (as lib/system does).
+    for (int y = 0; y < H; ++y) {
+      const int sy = std::min(h - 1, y * h / H);
+      for (int x = 0; x < W; ++x) {
+        const int sx = std::min(w - 1, x * w / W);
+        full[static_cast<size_t>(y) * static_cast<size_t>(W) + static_cast<size_t>(x)] =
+            d[static_cast<size_t>(sy) * static_cast<size_t>(w) + static_cast<size_t>(sx)];
+      }
+    }
+    if (write_keyframe(o, kf_dir, index[k], full.data(), images[k].data(), poses[k],
+                       mopt.intrinsics, W, H) != 0) {
+      return 1;
+    }
+    kjs += std::string(keyframes ? ",\n" : "\n") + "    {\"frame_index\": " +
+           std::to_string(index[k]) + ", \"timestamp\": " + num(stamp[k]) +
+           ", \"mapper_frames\": " + std::to_string(used) + ", \"frame_indices\": [" +
+           std::to_string(index[k + step]) + ", " +
+           std::to_string(index[std::min(n - 1, k + used * step)]) +
+           "], \"valid_pixels\": " + std::to_string(mapper->stats().valid_pixels) +
+           ", \"ms\": " + num(ms) + "}";
+    ++keyframes;
+    if (!o.quiet) {
+      std::fprintf(stderr, "\rkeyframe %d (frame %lld, %d frames)  %.0f ms   ", keyframes,
+                   static_cast<long long>(index[k]), static_cast<int>(used), ms);
+    }
+  }
+  if (!o.quiet) std::fprintf(stderr, "\n");
+  const mapping::CostVolumeConfig& cv = mopt.cost_volume;
+  std::string js = "{\n";
+  js += "  \"sequence\": " + json_str(o.sequence) + ",\n";
+  js += "  \"frames_range\": " + json_str(o.frames) + ",\n";
+  js += "  \"mode\": \"mapping-only\",\n";
+  js += "  \"poses\": \"gt\",\n";
+  js += "  \"model\": " + json_str(model_desc) + ",\n";
+  js += "  \"labels\": " + std::to_string(cv.labels) + ",\n";
+  js += std::string("  \"cost_volume_resolution\": ") +
+        (cv.resolution == mapping::CostVolumeResolution::kHalf ? "\"half\"" : "\"full\"") + ",\n";
+  js += "  \"nb_iterations\": " + std::to_string(o.nb_iterations) + ",\n";
+  js += "  \"keyframe_every\": " + std::to_string(o.keyframe_every) + ",\n";
+  js += "  \"mapping_frames\": " + std::to_string(o.mapping_frames) + ",\n";
+  js += "  \"frame_step\": " + std::to_string(o.frame_step) + ",\n";
+  js += "  \"frames\": " + std::to_string(n) + ",\n";
+  js += "  \"arena_bytes\": " + std::to_string(arena_bytes) + ",\n";
+  js += "  \"ms_per_keyframe\": " + num(keyframes > 0 ? ms_total / keyframes : 0) + ",\n";
+  js += "  \"keyframes\": [" + kjs + "\n  ]\n}\n";
+  if (write_summary(o, js) != 0) return 1;
+  std::printf("%lld frames, %d keyframes mapped at ground-truth poses (%s, %d labels, %s "
+              "resolution, %d NB iterations), %.0f ms per keyframe; wrote %s/keyframes/, "
+              "summary.json\n",
+              static_cast<long long>(n), keyframes, model_desc.c_str(), cv.labels,
+              cv.resolution == mapping::CostVolumeResolution::kHalf ? "half" : "full",
+              o.nb_iterations, keyframes > 0 ? ms_total / keyframes : 0.0, o.out.c_str());
+  return 0;
+}
+
 }  // namespace
 
 void add_run_command(CLI::App& app) {
@@ -663,9 +908,12 @@ void add_run_command(CLI::App& app) {
       ->excludes(seq_opt);
   cmd->add_option("--frames", o->frames, "Inclusive 0-based range A:B in rgb.txt order (A: = to "
                                          "the end)");
-  cmd->add_option("--model", o->model, "Folder with tracking1.dtq, tracking2.dtq, tracking3.dtq "
-                                       "(+ mapping_fb.dtq, mapping_nb.dtq, mapping_refine.dtq "
-                                       "without --tracking-only)");
+  cmd->add_option("--model", o->model, "Shipped model NAME (models/NAME/PRECISION/; default "
+                                       "deeptam-edge) or a folder with tracking1.dtq [tracking2.dtq "
+                                       "tracking3.dtq] (+ mapping_fb.dtq, mapping_nb.dtq, "
+                                       "mapping_refine.dtq without --tracking-only)");
+  cmd->add_option("--precision", o->precision, "int8 | float: which files of a shipped model")
+      ->capture_default_str();
   cmd->add_option("--random-width", o->random_width,
                   "Without --model: float graphs with random weights at this width (plumbing)");
   cmd->add_flag("--tracking-only", o->tracking_only,
@@ -695,6 +943,28 @@ void add_run_command(CLI::App& app) {
                 "Full loop: every keyframe with sensor depth takes it (default: only the first)");
   cmd->add_flag("--no-sensor-depth", o->no_sensor_depth,
                 "Full loop: ignore the sequence's depth (small-motion bootstrap)");
+  cmd->add_option("--random-resolution", o->random_resolution,
+                  "With --random-width / --argmin-oracle: cost volume full | half (the networks "
+                  "at 320x240 or 160x128)")
+      ->capture_default_str();
+  cmd->add_option("--export-ply", o->export_ply,
+                  "Mapping modes: write each keyframe as DIR/NNNNNN.ply (binary coloured point "
+                  "cloud, world frame)");
+  cmd->add_flag("--mapping-only", o->mapping_only,
+                "No tracking: map keyframes at given poses (isolated mapping evaluation)");
+  cmd->add_option("--poses", o->poses, "With --mapping-only: gt (the sequence's ground truth)");
+  cmd->add_option("--keyframe-every", o->keyframe_every,
+                  "Mapping only: a keyframe every K frames")
+      ->capture_default_str();
+  cmd->add_option("--mapping-frames", o->mapping_frames,
+                  "Mapping only: frames after the keyframe in its cost volume (1..10)")
+      ->capture_default_str();
+  cmd->add_option("--frame-step", o->frame_step,
+                  "Mapping only: take every S-th frame after the keyframe")
+      ->capture_default_str();
+  cmd->add_flag("--argmin-oracle", o->argmin_oracle,
+                "Mapping only: cost-volume argmin instead of networks (labels from "
+                "--random-labels, resolution from --random-resolution)");
   cmd->add_option("--out", o->out, "Output folder (trajectory.txt, summary.json)")->required();
   cmd->callback([o] {
     if (o->sequence.empty() == o->camera.empty()) {

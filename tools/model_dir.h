@@ -1,0 +1,75 @@
+// Model selection shared by the commands: `--model NAME|DIR --precision int8|float`.
+//
+// DIR: a folder holding the networks' .dtq files (tracking1.dtq ... mapping_refine.dtq).
+// NAME (no '/', not an existing folder): a shipped model, models/NAME/<precision>/ under
+// $DEEPTAM_MODELS_DIR or, by default, the source tree's models/ (docs/models.md).
+#ifndef DEEPTAM_TOOLS_MODEL_DIR_H_
+#define DEEPTAM_TOOLS_MODEL_DIR_H_
+
+#include <sys/stat.h>
+
+#include <cstdlib>
+#include <string>
+
+#ifndef DEEPTAM_MODELS_DIR_DEFAULT
+#define DEEPTAM_MODELS_DIR_DEFAULT "models"
+#endif
+
+namespace deeptam {
+namespace tools {
+
+/// The model the commands use when none is given.
+constexpr const char* kDefaultModelName = "deeptam-edge";
+
+inline bool is_directory(const std::string& p) {
+  struct stat st;
+  return ::stat(p.c_str(), &st) == 0 && S_ISDIR(st.st_mode);
+}
+
+inline bool is_file(const std::string& p) {
+  struct stat st;
+  return ::stat(p.c_str(), &st) == 0 && S_ISREG(st.st_mode);
+}
+
+inline std::string models_root() {
+  const char* env = std::getenv("DEEPTAM_MODELS_DIR");
+  return env != nullptr && env[0] != '\0' ? env : DEEPTAM_MODELS_DIR_DEFAULT;
+}
+
+/// `model` (NAME or DIR) and `precision` (int8 | float) -> *dir. Returns false with *error set.
+inline bool resolve_model_dir(const std::string& model, const std::string& precision,
+                              std::string* dir, std::string* error) {
+  if (precision != "int8" && precision != "float") {
+    *error = "--precision '" + precision + "' is not int8 or float";
+    return false;
+  }
+  if (model.find('/') != std::string::npos || is_directory(model)) {
+    if (!is_directory(model)) {
+      *error = "model folder '" + model + "' does not exist";
+      return false;
+    }
+    *dir = model;
+    return true;
+  }
+  const std::string named = models_root() + "/" + model + "/" + precision;
+  if (!is_directory(named)) {
+    *error = "no model named '" + model + "' with precision " + precision + " (looked for " +
+             named + "; set DEEPTAM_MODELS_DIR or give a folder)";
+    return false;
+  }
+  *dir = named;
+  return true;
+}
+
+/// Tracking levels a model folder holds: 1..3 consecutive tracking<L>.dtq from level 1, 0 if
+/// tracking1.dtq is missing. A coarse model (no tracking3.dtq) runs TrackerOptions::levels < 3.
+inline int tracking_levels_in(const std::string& dir) {
+  int n = 0;
+  while (n < 3 && is_file(dir + "/tracking" + std::to_string(n + 1) + ".dtq")) ++n;
+  return n;
+}
+
+}  // namespace tools
+}  // namespace deeptam
+
+#endif  // DEEPTAM_TOOLS_MODEL_DIR_H_
