@@ -557,6 +557,7 @@ Status Quantizer::run() {
   q.set_meta("quant_calibration_samples", std::to_string(cal.num_samples));
   q.set_meta("quant_keep_float", keep);
   q.set_meta("quant_inputs", inputs);
+  q.set_meta("precision", keep.empty() ? "int8" : "int8+float32");  // not the float model's
   out->graph = std::move(q);
   out->method = o.range.method;
   return Status::kOk;

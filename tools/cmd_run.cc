@@ -70,6 +70,7 @@ struct RunOptions {
   std::string precision = "int8";
   int tracking_levels = tracking::kNumLevels;  // from the model folder (tracking_levels_in)
   bool fixed_band_only = false;  // the model folder has mapping_fb.dtq but no mapping_nb.dtq
+  std::string frame_log;  // --tracking-only: per-frame quality signals (CSV)
   std::string camera;  // --camera v4l2:/dev/videoN | libcamera[:ID] (tools/camera_source.h)
   double depth_factor = 0;
   bool tracking_only = false;
@@ -317,6 +318,14 @@ int run_sequence(RunOptions o) {
   if (seq.init(&tracker, sopt) != Status::kOk) return fail("tracker", "sequence init failed");
 
   std::vector<capture::dataset::StampedPose> trajectory;
+  FILE* frame_log = nullptr;
+  if (!o.frame_log.empty()) {
+    frame_log = std::fopen(o.frame_log.c_str(), "w");
+    if (frame_log == nullptr) return fail("--frame-log", "cannot write " + o.frame_log);
+    std::fprintf(frame_log, "frame,timestamp,tracked,new_keyframe,failed,failure_reasons,quality,"
+                            "translation_spread_m,rotation_spread_rad,rendered_pixels,"
+                            "key_valid_pixels\n");
+  }
   int64_t frames = 0, tracked = 0, failures = 0, skipped_kf = 0;
   double t_read = 0, t_resample = 0, t_track = 0;
   double quality_sum = 0;
@@ -356,6 +365,16 @@ int run_sequence(RunOptions o) {
     }
     if (fr.keyframe_skipped_no_depth) ++skipped_kf;
     trajectory.push_back(stamped_pose(frame.timestamp, fr.world_to_camera));
+    if (frame_log != nullptr) {
+      const tracking::LevelResult& last = fr.track.levels[o.tracking_levels - 1];
+      std::fprintf(frame_log, "%lld,%.6f,%d,%d,%d,%u,%.9g,%.9g,%.9g,%lld,%lld\n",
+                   static_cast<long long>(frame.index), frame.timestamp, fr.tracked ? 1 : 0,
+                   fr.new_keyframe ? 1 : 0, fr.tracked && fr.track.failed ? 1 : 0,
+                   fr.track.failure_reasons, fr.tracked ? fr.track.quality : 1.0,
+                   last.translation_spread_m, last.rotation_spread_rad,
+                   static_cast<long long>(fr.track.rendered_pixels),
+                   static_cast<long long>(fr.track.key_valid_pixels));
+    }
     if (!o.quiet) {
       const double el = ms_since(t_start) / 1000.0;
       std::fprintf(stderr, "\rframe %lld/%lld  %.1f fps  keyframes %d  failures %lld  q %.3f   ",
@@ -365,6 +384,9 @@ int run_sequence(RunOptions o) {
     }
   }
   if (!o.quiet) std::fprintf(stderr, "\n");
+  if (frame_log != nullptr && std::fclose(frame_log) != 0) {
+    return fail("--frame-log", "cannot write " + o.frame_log);
+  }
   const double wall_s = ms_since(t_start) / 1000.0;
   if (write_trajectory(o, trajectory) != 0) return 1;
   const double n = frames > 0 ? static_cast<double>(frames) : 1.0;
@@ -914,6 +936,8 @@ void add_run_command(CLI::App& app) {
                                        "mapping_refine.dtq without --tracking-only)");
   cmd->add_option("--precision", o->precision, "int8 | float: which files of a shipped model")
       ->capture_default_str();
+  cmd->add_option("--frame-log", o->frame_log, "--tracking-only: write per-frame quality signals "
+                                               "(quality, spreads, failure bits) as CSV");
   cmd->add_option("--random-width", o->random_width,
                   "Without --model: float graphs with random weights at this width (plumbing)");
   cmd->add_flag("--tracking-only", o->tracking_only,
