@@ -34,7 +34,7 @@ for s in "${STAGES[@]}"; do
         ctest --preset host-asan -j "$JOBS"
       ;;
     aarch64)
-      stage "aarch64: core and kernel tests under qemu-aarch64"
+      stage "aarch64: core and kernel tests and one end-to-end run under qemu-aarch64"
       cmake --preset aarch64 >/dev/null
       targets=$(find tests/core tests/kernels -name '*_test.cc' -exec basename {} .cc \; | sort)
       cmake --build --preset aarch64 -j "$JOBS" --target $targets
@@ -43,6 +43,18 @@ for s in "${STAGES[@]}"; do
       # ctest ran it under -cpu max (neon_dot chosen); cortex-a53 must pick the plain NEON paths.
       qemu-aarch64 -L /usr/aarch64-linux-gnu -cpu cortex-a53 build/aarch64/tests/arm_kernels_test \
         --gtest_brief=1
+      # One end-to-end run on the board's code path: the full loop (int8 tracking and mapping,
+      # random-weight models) over 12 rendered frames, prepared on the host, run under qemu
+      # (tests/reliability/reliability_driver; it fails on any error or a damaged arena guard).
+      cmake --preset host-release >/dev/null
+      cmake --build --preset host-release -j "$JOBS" --target reliability_driver
+      cmake --build --preset aarch64 -j "$JOBS" --target reliability_driver
+      e2e=build/aarch64/e2e
+      rm -rf "$e2e" && mkdir -p "$e2e"
+      build/host-release/tests/reliability/reliability_driver prepare --out "$e2e/data" --frames 12
+      qemu-aarch64 -L /usr/aarch64-linux-gnu -cpu max build/aarch64/tests/reliability/reliability_driver \
+        run --data "$e2e/data" --out "$e2e/out"
+      [[ $(wc -l <"$e2e/out/trajectory.txt") -eq 12 ]] || { echo "e2e: expected 12 poses"; exit 1; }
       ;;
     fuzz)
       stage "fuzz: libFuzzer targets, ${DEEPTAM_FUZZ_SECONDS} s each"
