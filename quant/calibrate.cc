@@ -71,6 +71,23 @@ std::string Graph::meta_value(const std::string& key) const {
   return "";
 }
 
+bool make_graph_input_s8(Graph* g, const std::string& name) {
+  const int32_t t = g->find(name);
+  for (size_t i = 0; t >= 0 && i < g->ops.size(); ++i) {
+    const GraphOp& op = g->ops[i];
+    if (op.type != OpType::kQuantize || op.inputs.empty() || op.inputs[0] != t) continue;
+    const int32_t q = op.outputs[0];
+    for (int32_t& in : g->inputs) {
+      if (in == t) in = q;
+    }
+    g->ops.erase(g->ops.begin() + static_cast<long>(i));
+    g->tensors[static_cast<size_t>(t)].name = name + "/float_unused";
+    g->tensors[static_cast<size_t>(q)].name = name;
+    return true;
+  }
+  return false;
+}
+
 void Graph::set_meta(const std::string& key, const std::string& value) {
   for (auto& kv : meta) {
     if (kv.first == key) {

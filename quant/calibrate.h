@@ -66,6 +66,12 @@ struct Graph {
   void set_meta(const std::string& key, const std::string& value);
 };
 
+/// The quantizer keeps graph inputs float32 behind a quantize op (docs/quantization.md "Graph
+/// edges"). For the mapper's fixed-point cost-volume path the s8 tensor after that op becomes the
+/// graph input `name` itself (the float tensor is renamed NAME/float_unused). False when `name`
+/// is no graph input or no quantize op reads it.
+bool make_graph_input_s8(Graph* g, const std::string& name);
+
 /// Copies a parsed model into *out (replacing it). Never fails on a model that parsed.
 Status graph_from_model(const ModelView& model, Graph* out, std::string* error);
 /// Parses `blob` (any alignment: it is copied) and copies it into *out. kModelCorrupt etc. with

@@ -74,27 +74,6 @@ double median(std::vector<double> v) {
   return n % 2 ? v[n / 2] : 0.5 * (v[n / 2 - 1] + v[n / 2]);
 }
 
-// The quantizer keeps a graph input float32 behind a quantize op (docs/quantization.md "Graph
-// edges"); for the fast path the s8 tensor after that op becomes the graph input itself (as
-// tests/mapping/mapper_test.cc does).
-bool make_input_s8(quant::Graph* g, const std::string& name) {
-  const int32_t t = g->find(name);
-  if (t < 0) return false;
-  for (size_t i = 0; i < g->ops.size(); ++i) {
-    const quant::GraphOp& op = g->ops[i];
-    if (op.type != OpType::kQuantize || op.inputs.empty() || op.inputs[0] != t) continue;
-    const int32_t q = op.outputs[0];
-    for (int32_t& in : g->inputs) {
-      if (in == t) in = q;
-    }
-    g->ops.erase(g->ops.begin() + static_cast<long>(i));
-    g->tensors[static_cast<size_t>(t)].name = name + "/float_unused";
-    g->tensors[static_cast<size_t>(q)].name = name;
-    return true;
-  }
-  return false;
-}
-
 // The three int8 mapping networks of one (labels, resolution) at width w, plus their MACs.
 struct Nets {
   quant::ModelBlob blob[mapping::kMapperNets];
@@ -158,7 +137,7 @@ int build_int8_nets(const mapping::CostVolumeConfig& cv, double width, Nets* net
         quant::quantize_model(g, cal, qo, &qm, &error) != Status::kOk) {
       return fail(std::string(kArch[i]) + ": " + error);
     }
-    if (!make_input_s8(&qm.graph, kIn[i])) {
+    if (!quant::make_graph_input_s8(&qm.graph, kIn[i])) {
       return fail(std::string(kArch[i]) + ": no quantize op after " + kIn[i]);
     }
     if (quant::graph_to_writer(qm.graph, &qw, &error) != Status::kOk ||

@@ -552,26 +552,6 @@ TEST(MapperOracle, ArgminDepthIsCloseToTheTruthOnTexturedPixels) {
 
 // ---- int8 models: the fixed-point cost volume straight into the input tensors -----------------
 
-// The quantizer keeps graph inputs float32 behind a quantize op (docs/quantization.md "Graph
-// edges"). For the fast path the s8 tensor after that op becomes the graph input itself.
-void make_input_s8(quant::Graph* g, const std::string& name) {
-  const int32_t t = g->find(name);
-  ASSERT_GE(t, 0) << name;
-  for (size_t i = 0; i < g->ops.size(); ++i) {
-    const quant::GraphOp& op = g->ops[i];
-    if (op.type != OpType::kQuantize || op.inputs.empty() || op.inputs[0] != t) continue;
-    const int32_t q = op.outputs[0];
-    for (int32_t& in : g->inputs) {
-      if (in == t) in = q;
-    }
-    g->ops.erase(g->ops.begin() + static_cast<long>(i));
-    g->tensors[static_cast<size_t>(t)].name = name + "/float_unused";
-    g->tensors[static_cast<size_t>(q)].name = name;
-    return;
-  }
-  FAIL() << "no quantize op after " << name;
-}
-
 TEST(MapperInt8, QuantizedModelsRunEndToEnd) {
   const Seq s = render(64, 48, 5, 4, 3);
   Nets fnets;
@@ -635,7 +615,8 @@ TEST(MapperInt8, QuantizedModelsRunEndToEnd) {
     qo.int8_softmax = true;
     ASSERT_EQ(quant::quantize_model(g, cal, qo, &qm, &error), Status::kOk) << error;
     static const char* const kIn[3] = {"fb_input", "nb_input", "refine_input"};
-    make_input_s8(&qm.graph, kIn[i]);
+    ASSERT_TRUE(quant::make_graph_input_s8(&qm.graph, kIn[i]))
+        << "no quantize op after " << kIn[i];
     quant::DtqWriter qw;
     ASSERT_EQ(quant::graph_to_writer(qm.graph, &qw, &error), Status::kOk) << error;
     ASSERT_EQ(qnets.blob[i].assign(qw, &error), Status::kOk) << error;

@@ -238,25 +238,6 @@ Status render_frames(int n, int scene_frames, Frames* out, std::string* error) {
   return Status::kOk;
 }
 
-// The quantizer keeps graph inputs float32 behind a quantize op; the mapper's fixed-point cost
-// volume path wants the s8 tensor as the graph input (as tests/mapping/mapper_test.cc does).
-bool make_input_s8(quant::Graph* g, const std::string& name) {
-  const int32_t t = g->find(name);
-  for (size_t i = 0; t >= 0 && i < g->ops.size(); ++i) {
-    const quant::GraphOp& op = g->ops[i];
-    if (op.type != OpType::kQuantize || op.inputs.empty() || op.inputs[0] != t) continue;
-    const int32_t q = op.outputs[0];
-    for (int32_t& in : g->inputs) {
-      if (in == t) in = q;
-    }
-    g->ops.erase(g->ops.begin() + static_cast<long>(i));
-    g->tensors[static_cast<size_t>(t)].name = name + "/float_unused";
-    g->tensors[static_cast<size_t>(q)].name = name;
-    return true;
-  }
-  return false;
-}
-
 // Calibration samples of the three tracking levels: keyframe 0 against frames 1..K (guess: the
 // previous frame's true pose), as the tracker builds its inputs.
 Status tracking_samples(const Frames& fr, int level, std::vector<quant::CalibSample>* out) {
@@ -390,7 +371,7 @@ Status build_int8_models(const Args& a, const Frames& fr, Models* m, std::string
     quant::QuantizedModel qm;
     DEEPTAM_RETURN_IF_ERROR(quant::quantize_model(g, cal, {}, &qm, error));
     static const char* const kIn[3] = {"fb_input", "nb_input", "refine_input"};
-    if (i >= 3 && !make_input_s8(&qm.graph, kIn[i - 3])) {
+    if (i >= 3 && !quant::make_graph_input_s8(&qm.graph, kIn[i - 3])) {
       *error = std::string("no quantize op after ") + kIn[i - 3];
       return Status::kInternal;
     }
