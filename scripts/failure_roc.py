@@ -11,6 +11,7 @@
    noise  the image replaced by uniform random noise;
    jump   12 frames dropped before the frame (a large, sudden motion).
    Depth is left as rendered, so keyframes still get depth.
+   (Needs deeptam_py, built with the binary: BUILD/python, or DEEPTAM_PY_DIR.)
 3. `deeptam run --tracking-only --frame-log` tracks it; every tracked frame is a sample. The score
    is 1 - quality (the hypothesis spread of the last level, docs/tracking.md). The binary flag is
    TrackResult::failed.
@@ -27,49 +28,6 @@ import sys
 import zlib
 
 import numpy as np
-
-
-def read_png_rgb8(path):
-    """Minimal PNG reader for the renderer's 8-bit RGB output (all five row filters)."""
-    data = open(path, 'rb').read()
-    assert data[:8] == b'\x89PNG\r\n\x1a\n', path
-    pos, idat, w, h = 8, b'', 0, 0
-    while pos < len(data):
-        n, typ = struct.unpack('>I4s', data[pos:pos + 8])
-        body = data[pos + 8:pos + 8 + n]
-        if typ == b'IHDR':
-            w, h, depth, ctype = struct.unpack('>IIBB', body[:10])
-            assert depth == 8 and ctype == 2, '%s: not 8-bit RGB' % path
-        elif typ == b'IDAT':
-            idat += body
-        pos += 12 + n
-    raw = zlib.decompress(idat)
-    stride, bpp = w * 3, 3
-    out = np.zeros((h, stride), np.uint8)
-    prev = np.zeros(stride, np.int32)
-    for y in range(h):
-        f = raw[y * (stride + 1)]
-        line = np.frombuffer(raw, np.uint8, stride, y * (stride + 1) + 1).astype(np.int32)
-        cur = np.zeros(stride, np.int32)
-        for x in range(stride):
-            a = cur[x - bpp] if x >= bpp else 0
-            b = prev[x]
-            c = prev[x - bpp] if x >= bpp else 0
-            if f == 0:
-                p = 0
-            elif f == 1:
-                p = a
-            elif f == 2:
-                p = b
-            elif f == 3:
-                p = (a + b) // 2
-            else:
-                pa, pb, pc = abs(b - c), abs(a - c), abs(a + b - 2 * c)
-                p = a if pa <= pb and pa <= pc else (b if pb <= pc else c)
-            cur[x] = (line[x] + p) & 255
-        out[y] = cur
-        prev = cur
-    return out.reshape(h, w, 3)
 
 
 def write_png_rgb8(path, img):
@@ -103,6 +61,9 @@ def main():
     a = ap.parse_args()
     if not os.path.exists(a.deeptam):
         sys.exit('failure_roc: no deeptam binary at %s (build deeptam_cli, or give --deeptam)' % a.deeptam)
+    # The project's PNG decoder: deeptam_py, built beside the binary (BUILD/python) with it.
+    sys.path.insert(0, os.environ.get('DEEPTAM_PY_DIR') or os.path.join(os.path.dirname(a.deeptam), 'python'))
+    import deeptam_py  # noqa: E402
     os.makedirs(a.out, exist_ok=True)
     src = os.path.join(a.out, 'render')
     if not os.path.exists(os.path.join(src, 'scene_0000', 'groundtruth.txt')):
@@ -127,7 +88,7 @@ def main():
         if k == 'jump':
             continue
         path = os.path.join(seq, assoc[f][1])
-        img = read_png_rgb8(path)
+        img = np.array(deeptam_py.read_png_rgb8(path), dtype=np.uint8)
         if k == 'blank':
             img[:] = 128
         elif k == 'occlusion':
