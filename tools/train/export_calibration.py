@@ -17,6 +17,7 @@ import numpy as np
 
 sys.path.insert(0, os.path.dirname(os.path.abspath(__file__)))
 import tracking_data as td  # noqa: E402
+import train_tracking as tt  # noqa: E402
 
 
 def main():
@@ -30,18 +31,11 @@ def main():
     dp = td.import_deeptam_py()
     data = td.load_7scenes('select', dp=dp, cache_dir=a.cache)   # asserts 400-499
     store = td.seven_scenes_store(a.level, 'select', a.cache, dp=dp, data=data)
-    rng = np.random.default_rng(a.seed)
-    k = td.canonical_intrinsics(dp)
-    F_ = store.rgb.shape[1]
-    fi, di = [], []
-    for _ in range(a.samples):
-        i = int(rng.integers(0, F_ - 10))
-        j = i + int(rng.integers(1, 11))
-        s = td.make_sample(dp, store, 0, i, j, rng, td.GUESS_NOISE[a.level], k)
-        fi.append(s['flow_input'])
-        di.append(s['depth_input'])
-    np.savez(a.out, flow_input=np.stack(fi).astype(np.float32), depth_input=np.stack(di).astype(np.float32))
-    print('%s: %d tracking%d samples, flow_input %s' % (a.out, a.samples, a.level, np.stack(fi).shape))
+    # The same pairs and guesses as the trainer's validation set (with this seed).
+    b = tt.make_val_set(dp, a.level, store, n=a.samples, seed=a.seed)
+    fi, di = b['flow_input'], b['depth_input']
+    np.savez(a.out, flow_input=fi.astype(np.float32), depth_input=di.astype(np.float32))
+    print('%s: %d tracking%d samples, flow_input %s' % (a.out, a.samples, a.level, fi.shape))
 
 
 if __name__ == '__main__':
