@@ -403,6 +403,9 @@ def parse_args(argv=None):
     ap.add_argument('--cycles', type=int, default=3)
     ap.add_argument('--warmup', type=int, default=300)
     ap.add_argument('--alpha', type=float, default=2.0)
+    ap.add_argument('--noise-scale-max', type=float, default=None,
+                    help='upper end of the per-sample guess-noise scale (default: tracking_data.GUESS_NOISE); '
+                         'lower values train on the small residuals that sequence tracking sees')
     ap.add_argument('--w-motion', type=float, default=1.0)
     ap.add_argument('--w-flow', type=float, default=1.0)
     ap.add_argument('--w-unc', type=float, default=0.01)
@@ -488,7 +491,11 @@ def main(argv=None):
         print(json.dumps(r))
         return
     meta = td.build_synthetic_cache(args.cache, log=log)   # no-op when the cache exists
-    kw = dict(level=args.level, batch=args.batch, cache_dir=args.cache, real_fraction=args.real_fraction)
+    noise = dict(td.GUESS_NOISE[args.level])
+    if args.noise_scale_max is not None:
+        noise['scale_max'] = max(noise['scale_min'], args.noise_scale_max)
+    kw = dict(level=args.level, batch=args.batch, cache_dir=args.cache, real_fraction=args.real_fraction,
+              noise=noise)
     if args.bench:
         it = td.TrackingBatches(seed=args.seed, dp=dp, **kw)
         b = to_torch(next(it), args.channels_last)
@@ -555,7 +562,7 @@ def main(argv=None):
 
     log('level %d width %g batch %d steps %d (from %d), params %d, synthetic %d pairs, noise %s' % (
         args.level, args.width, args.batch, args.steps, step, sum(p.numel() for p in model.parameters()),
-        sum(len(p) for p in meta['pairs']), td.GUESS_NOISE[args.level]))
+        sum(len(p) for p in meta['pairs']), noise))
     if step == 0:
         validate()
     cycle_end_steps = set(sgdr_cycle_ends(args.steps, args.cycles))
