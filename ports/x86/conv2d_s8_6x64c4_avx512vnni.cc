@@ -8,9 +8,11 @@
 // call.packed == null, e.g. a direct call in a test, it packs them into its workspace first):
 //   weights [Cout/16][kh][kw][Cin/4][16][4], corrected bias, requant constants, padded-tap u8 zp.
 // Per run: input rows converted to u8 (+128) with zp-filled pads in a row cache of kh rows, so
-// borders are exact and the microkernel has no branches.
+// borders are exact and the microkernel has no branches. A 1x1 stride-1 unpadded conv on an
+// image narrower than 64 pixels (and at most 256 KiB of converted input) runs as one row of
+// h * w pixels (in_w := h * w, in_h := 1 in the formulas below).
 // supports(): everything conv2d_s8_reference accepts with kh <= 16 and weights < 2^31 bytes.
-// pack_bytes: P = align64(nocb*kh*kw*k4*64) + align64(nocb*64) + nocb*256 + align64(k4*4).
+// pack_bytes: P = align64(nocb*kh*kw*k4*64) + align64(nocb*64) + nocb*320 + align64(k4*4).
 // Workspace: P + (kh + 1) * align64(Wp * k4 * 4) + 64, Wp = in_w + pad_left + pad_right. It
 //   always includes P (the no-pack case): the ABI gives workspace() no way to know that the
 //   engine will pack, so under the engine P bytes of scratch stay unused.
@@ -58,7 +60,19 @@ bool geometry_ok(const KernelCall& call, ConvGeometry* g) {
   }
   if (!input_zero_points_ok(call.inputs[0])) return false;
   if (g->kernel_h > 16 || g->out_h < 1 || g->out_w < 1) return false;
-  return call.inputs[1].elements() < (int64_t{1} << 31) - 64;
+  if (call.inputs[1].elements() >= (int64_t{1} << 31) - 64) return false;
+  // A 1x1, stride-1, unpadded conv maps pixel p to pixel p, and NHWC pixels of an image are
+  // uniformly spaced (tensor.h), so narrow images run as one row of h * w pixels: full tiles
+  // instead of one short row per tile (bounded, since the row cache then holds the image).
+  const int64_t image_bytes = int64_t{g->in_h} * g->in_w * 4 * ((g->in_c + 3) / 4);
+  if (g->kernel_h == 1 && g->kernel_w == 1 && g->stride_h == 1 && g->stride_w == 1 &&
+      g->pad_top == 0 && g->pad_bottom == 0 && g->pad_left == 0 && g->pad_right == 0 &&
+      g->in_h > 1 && g->in_w < 64 && image_bytes <= (int64_t{1} << 18)) {
+    g->in_w *= g->in_h;
+    g->out_w = g->in_w;
+    g->in_h = g->out_h = 1;
+  }
+  return true;
 }
 
 }  // namespace
@@ -145,7 +159,6 @@ Status conv2d_s8_6x64c4_avx512vnni(const KernelCall& call) {
   t.th = g.kernel_h;
   t.tw = g.kernel_w;
   t.k4 = l.ic.k4;
-  t.tap_step = l.ic.cin4;
   t.pix_step = int64_t{g.stride_w} * l.ic.cin4;
   t.weights = packed;
   t.block_stride = int64_t{taps} * l.ic.k4 * kBlockBytes;

@@ -12,7 +12,7 @@
 // Packed constants (pack hook, once at Engine::init; packed into the workspace by run() when
 // call.packed is null): the sh*sw sub-kernels, their corrected biases, requant constants, zpu.
 // supports(): everything tconv2d_s8_reference accepts with JH <= 16 and weights < 2^31 bytes.
-// pack_bytes: P = align64(sh*sw*nocb*JH*JW*k4*64) + align64(sh*sw*nocb*64) + nocb*256
+// pack_bytes: P = align64(sh*sw*nocb*JH*JW*k4*64) + align64(sh*sw*nocb*64) + nocb*320
 //            + align64(4*k4).
 // Workspace: P + (JH + 1) * align64(Wp * 4 * k4) + 64, Wp = JW - 1 + max(in_w, mmax + 1),
 //            mmax = (out_w - 1 + pl) / sw. P is always included (the no-pack case; see
@@ -169,7 +169,6 @@ Status tconv2d_s8_avx512vnni(const KernelCall& call) {
   t.th = l.jh;
   t.tw = l.jw;
   t.k4 = l.ic.k4;
-  t.tap_step = l.ic.cin4;
   t.pix_step = l.ic.cin4;
   t.block_stride = int64_t{l.jh} * l.jw * l.ic.k4 * kBlockBytes;
   t.rq = rq;

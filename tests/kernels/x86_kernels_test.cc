@@ -276,6 +276,61 @@ TEST(X86KernelsTest, Conv2dS8DeepTamShapes) {
   }
 }
 
+// 1x1 stride-1 unpadded convs, which the VNNI kernel runs as one row of h * w pixels when the
+// image is narrow; also wide images (not flattened), batch 2 and channel-slice views in and out.
+TEST(X86KernelsTest, Conv2dS8PointwiseShapes) {
+  const uint64_t seed = test::test_seed();
+  DEEPTAM_TRACE_SEED(seed);
+  const KernelEntry& ref = test::reference_entry(OpType::kConv2d, KernelDomain::kS8);
+  for (const KernelEntry* k : port_entries(OpType::kConv2d)) {
+    test::Rng rng(seed);
+    for (int i = 0; i < test::iterations(120); ++i) {
+      SCOPED_TRACE(i);
+      ConvShape s;
+      s.n = rng.chance(0.25) ? 2 : 1;
+      s.in_h = rng.uniform(1, 70);
+      s.in_w = rng.chance(0.2) ? rng.uniform(60, 80) : rng.uniform(1, 9);
+      s.in_c = rng.chance(0.5) ? edge_channels(rng) : rng.uniform(1, 40);
+      s.out_c = rng.chance(0.5) ? edge_channels(rng) : rng.uniform(1, 40);
+      s.k_h = s.k_w = 1;
+      s.out_h = s.in_h;
+      s.out_w = s.in_w;
+      EXPECT_EQ(compare_conv(ref, *k, test::random_conv_s8_case(rng, s)), 1) << k->name;
+      if (testing::Test::HasFailure()) return;
+    }
+  }
+}
+
+// Rows wide enough for the VNNI kernel's vectorized row conversion (16 pixels of 1 or 2
+// channels per vector, dense rows in 64-byte runs), with 1-4 input channels, strides up to 4
+// (the motion net's 5x1 stride-4 flow conv) and SAME padding; the tail pixels of a row take the
+// per-pixel path.
+TEST(X86KernelsTest, Conv2dS8WideRowsFewChannels) {
+  const uint64_t seed = test::test_seed();
+  DEEPTAM_TRACE_SEED(seed);
+  const KernelEntry& ref = test::reference_entry(OpType::kConv2d, KernelDomain::kS8);
+  for (const KernelEntry* k : port_entries(OpType::kConv2d)) {
+    test::Rng rng(seed);
+    for (int i = 0; i < test::iterations(120); ++i) {
+      SCOPED_TRACE(i);
+      ConvShape s;
+      s.n = rng.chance(0.2) ? 2 : 1;
+      s.in_h = rng.uniform(1, 12);
+      s.in_w = rng.uniform(14, 70);
+      s.in_c = rng.uniform(1, 4);
+      s.out_c = rng.pick(std::vector<int>{1, 6, 16, 17, 24, 32});
+      s.k_h = rng.uniform(1, 5);
+      s.k_w = rng.uniform(1, 5);
+      s.s_h = rng.uniform(1, 4);
+      s.s_w = rng.uniform(1, 4);
+      test::tf_same_padding(s.in_h, s.k_h, s.s_h, &s.out_h, &s.pad_top, &s.pad_bottom);
+      test::tf_same_padding(s.in_w, s.k_w, s.s_w, &s.out_w, &s.pad_left, &s.pad_right);
+      EXPECT_EQ(compare_conv(ref, *k, test::random_conv_s8_case(rng, s)), 1) << k->name;
+      if (testing::Test::HasFailure()) return;
+    }
+  }
+}
+
 TEST(X86KernelsTest, TConv2dS8DeepTamShapes) {
   const uint64_t seed = test::test_seed();
   DEEPTAM_TRACE_SEED(seed);
