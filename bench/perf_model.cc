@@ -29,6 +29,18 @@ namespace {
 //   fc neon_dot: 8 SDOT, 16 in x 4 rows             17        4.06         -          29.0
 //   fc neon: 16 SMLAL, 16 in x 4 rows               33       16.1        16.1         38.0
 //
+// The cost volume's sampling row (ports/arm/cost_volume_row_neon.cc, -march=armv8-a, 4 label-
+// pixels per iteration of the label loop): the path of a label whose 4 pixels all sample inside
+// the image (both `any()` branches taken), its blocks concatenated in execution order from the
+// .s (internal branches dropped). Per iteration:
+//   row, narrow band (3 FDIV)                      380      187.1       322.2        468.0
+//   row, fixed band (2 FDIV)                       371      179.1       299.1        443.0
+// The model prices every cost volume at the narrow-band figure / 4 per label-pixel (6 of the 7
+// cost volumes of a keyframe are narrow band). The rest of cost_volume_s8 (3x3 box, confidence,
+// aggregation, requantization) is scalar; it took 10 % of the scalar fast path's time on the
+// x86 host (perf), and is priced at 10 % of the former scalar assumption (34 MAC-eq x 3 / 4 / 6
+// cycles on A76 / A72 / A55).
+//
 // Cortex-A76 uses the neoverse-n1 model (the same core design; LLVM's cortex-a76 target
 // schedules with an older, coarser model). Cortex-A72 has no dot product, so it runs neon.
 constexpr LoopTiming kDotN1{Isa::kNeonDot, 4, 16, 16, 34.1, 4, 10.0, 30.6, 16, 4, 4.06};
@@ -47,7 +59,8 @@ std::vector<Board> make_boards() {
   b[0].ram_mb = 4096;
   b[0].budget_mb = 1024;
   b[0].loops = kDotN1;
-  b[0].cost_volume_cycles = 3.0;
+  b[0].cost_volume_row_cycles = 187.1 / 4;
+  b[0].cost_volume_rest_cycles = 10.2;
   b[0].tracking_input_cycles = 60;
   // Raspberry Pi 4: BCM2711, 4x Cortex-A72 at 1.8 GHz (boards since 2020), LPDDR4-3200, 32-bit
   // (12.8 GB/s peak), about 4 GB/s for one core.
@@ -59,7 +72,8 @@ std::vector<Board> make_boards() {
   b[1].ram_mb = 4096;
   b[1].budget_mb = 1024;
   b[1].loops = kNeonA72;
-  b[1].cost_volume_cycles = 4.0;
+  b[1].cost_volume_row_cycles = 322.2 / 4;
+  b[1].cost_volume_rest_cycles = 13.6;
   b[1].tracking_input_cycles = 80;
   // A typical Cortex-A55 board (e.g. RK3568 at 2.0 GHz, 2 GB LPDDR4; the RK3566 runs at 1.8),
   // in-order core: about 3 GB/s for one core.
@@ -74,7 +88,8 @@ std::vector<Board> make_boards() {
   b[2].bytes_per_cycle = 8;  // in-order: a q load + store every second cycle
   b[2].elementwise_cycles = 2;
   b[2].softmax_cycles = 16;
-  b[2].cost_volume_cycles = 6.0;
+  b[2].cost_volume_row_cycles = 468.0 / 4;
+  b[2].cost_volume_rest_cycles = 20.4;
   b[2].tracking_input_cycles = 120;
   return b;
 }
@@ -281,9 +296,8 @@ int64_t cost_volume_mac_eq(int32_t labels, int32_t width, int32_t height, int32_
 
 double cost_volume_ms(const Board& b, int32_t labels, int32_t width, int32_t height,
                       int32_t frames) {
-  return ms_of(static_cast<double>(cost_volume_mac_eq(labels, width, height, frames)) *
-                   b.cost_volume_cycles,
-               b);
+  const double label_pixels = static_cast<double>(labels) * width * height * frames;
+  return ms_of(label_pixels * (b.cost_volume_row_cycles + b.cost_volume_rest_cycles), b);
 }
 
 double tracking_input_ms(const Board& b, int32_t width, int32_t height) {

@@ -57,7 +57,10 @@ struct Board {
   double bytes_per_cycle = 16;       ///< copies and element-wise passes in cache (one q load+store)
   double elementwise_cycles = 1;     ///< per element of add / quantize / dequantize / abs_tanh
   double softmax_cycles = 8;         ///< per element of softmax / soft_argmin (table exp + sums)
-  double cost_volume_cycles = 3.0;   ///< per MAC-equivalent of the (scalar) cost volume
+  /// Cost volume, per label, pixel and frame: the NEON sampling row (cost_volume_row_neon,
+  /// llvm-mca, narrow band) and the scalar rest (box filter, confidence, aggregation; assumed).
+  double cost_volume_row_cycles = 46.8;
+  double cost_volume_rest_cycles = 10.2;
   double tracking_input_cycles = 60; ///< per pixel and level: virtual keyframe + warp + pyramid
 };
 
@@ -113,6 +116,7 @@ Status project_model(const std::string& name, const ModelView& model, bool as_in
 /// MAC-equivalents of one cost volume: 34 per label, pixel and frame (docs/mapping.md "Cost
 /// rows": projection 12, sampling 12, difference 3, box 4, confidence 2, aggregation 1).
 int64_t cost_volume_mac_eq(int32_t labels, int32_t width, int32_t height, int32_t frames);
+/// labels x width x height x frames x (cost_volume_row_cycles + cost_volume_rest_cycles).
 double cost_volume_ms(const Board& board, int32_t labels, int32_t width, int32_t height,
                       int32_t frames);
 /// Per-frame work of the tracker outside the networks: tracking inputs of the three levels

@@ -11,7 +11,9 @@
 #include "deeptam/geometry/render.h"
 #include "deeptam/geometry/rotation.h"
 #include "lib/geometry/projection.h"
+#include "lib/kernels/params/cost_volume_row.h"
 #include "lib/kernels/requant.h"
+#include "lib/mapping/cost_volume_row.h"
 
 namespace deeptam {
 namespace mapping {
@@ -66,38 +68,37 @@ Status check_pose_args(const CostVolumeConfig& config, const void* a, const void
 
 // ---- fixed-point sampling ---------------------------------------------------------------
 
-struct FrameState {
-  const uint8_t* rgb;  // at the cost-volume size, interleaved
-  Eigen::Matrix3f R;
-  Eigen::Vector3f t;
-};
+}  // namespace
 
 // One row `y` of the per-pixel weighted differences A (in units of Q10·v, v = 2·u8 − 255) for
 // all labels, label-major into `a` (N × w), and the all-labels validity M into `mask` (w).
 // The sample position is computed with the same float operations as geometry::depth_to_flow
 // followed by geometry::warp_bilinear, so the mask decisions equal the float reference's.
-void sample_row(const CostVolumeConfig& config, const PinholeCamera& cam, const uint8_t* key,
-                const FrameState& f, const float* base, const float* lambda, int32_t y,
-                uint32_t* a, uint8_t* mask) {
-  const int32_t w = config.cv_width(), h = config.cv_height(), n = config.labels;
-  const bool narrow = config.band == CostVolumeBand::kNarrow;
+// The normative form of lib/kernels/params/cost_volume_row.h: every port kernel matches it.
+void cost_volume_row_reference(const CostVolumeRowArgs& g) {
+  const int32_t w = g.width, h = g.height, n = g.labels, y = g.y;
+  const bool narrow = g.base_row != nullptr;
+  PinholeCamera cam;
+  cam.fx = g.fx;
+  cam.fy = g.fy;
+  cam.cx = g.cx;
+  cam.cy = g.cy;
+  cam.inv_fx = g.inv_fx;
+  cam.inv_fy = g.inv_fy;
+  cam.width = w;
+  cam.height = h;
+  Eigen::Matrix3f R;
+  for (int i = 0; i < 3; ++i) {
+    for (int j = 0; j < 3; ++j) R(i, j) = g.r[3 * i + j];
+  }
+  const Eigen::Vector3f t(g.t[0], g.t[1], g.t[2]);
   const auto W = static_cast<float>(w), H = static_cast<float>(h);
   const auto fy0 = static_cast<float>(y);
-  // Fixed band: z = 1·λ_l is the same at every pixel, so its metric depth 1/z (the same float
-  // division metric_depth does) is computed once per label, not once per label-pixel.
-  float fixed_d[kMaxCostVolumeLabels];
-  bool fixed_ok[kMaxCostVolumeLabels];
-  if (!narrow) {
-    for (int32_t l = 0; l < n; ++l) {
-      fixed_ok[l] = geometry::detail::metric_depth(1.0f * lambda[l], true, &fixed_d[l]);
-    }
-  }
   for (int32_t x = 0; x < w; ++x) {
-    const size_t p = static_cast<size_t>(y) * static_cast<size_t>(w) + static_cast<size_t>(x);
-    const uint8_t* kp = key + 3 * p;
+    const uint8_t* kp = g.key_row + 3 * static_cast<size_t>(x);
     const int32_t k10[3] = {(2 * int32_t{kp[0]} - 255) * 1024, (2 * int32_t{kp[1]} - 255) * 1024,
                             (2 * int32_t{kp[2]} - 255) * 1024};
-    const float b = narrow ? base[p] : 1.0f;
+    const float b = narrow ? g.base_row[x] : 1.0f;
     const auto fx0 = static_cast<float>(x);
     bool all_valid = interior(x, y, w, h);
     for (int32_t l = 0; l < n; ++l) {
@@ -106,13 +107,13 @@ void sample_row(const CostVolumeConfig& config, const PinholeCamera& cam, const 
       float d = 0.0f;
       bool d_ok;
       if (narrow) {
-        d_ok = geometry::detail::metric_depth(b * lambda[l], true, &d);
+        d_ok = geometry::detail::metric_depth(b * g.lambda[l], true, &d);
       } else {
-        d = fixed_d[l];
-        d_ok = fixed_ok[l];
+        d = g.depth[l];
+        d_ok = g.depth_ok[l] != 0;
       }
       if (d_ok) {
-        const geometry::detail::Projected pr = geometry::detail::project_pixel(cam, x, y, d, f.R, f.t);
+        const geometry::detail::Projected pr = geometry::detail::project_pixel(cam, x, y, d, R, t);
         const float flx = pr.u - (fx0 + 0.5f), fly = pr.v - (fy0 + 0.5f);
         const float sx = fx0 + flx, sy = fy0 + fly;
         if (sx > -1.0f && sy > -1.0f && sx < W && sy < H) {
@@ -131,8 +132,8 @@ void sample_row(const CostVolumeConfig& config, const PinholeCamera& cam, const 
           // Q15 weights of the floor taps; dx, dy in (0, 1].
           const auto wx = static_cast<int32_t>(dx * 32768.0f + 0.5f);
           const auto wy = static_cast<int32_t>(dy * 32768.0f + 0.5f);
-          const uint8_t* row_f = f.rgb + (fy_in ? 3 * static_cast<size_t>(iy) * static_cast<size_t>(w) : 0);
-          const uint8_t* row_c = f.rgb + (cy_in ? 3 * static_cast<size_t>(cy) * static_cast<size_t>(w) : 0);
+          const uint8_t* row_f = g.frame + (fy_in ? 3 * static_cast<size_t>(iy) * static_cast<size_t>(w) : 0);
+          const uint8_t* row_c = g.frame + (cy_in ? 3 * static_cast<size_t>(cy) * static_cast<size_t>(w) : 0);
           for (int c = 0; c < 3; ++c) {
             const auto tap = [&](bool in, const uint8_t* row, int32_t i) {
               return in ? 2 * int32_t{row[3 * static_cast<size_t>(i) + static_cast<size_t>(c)]} - 255
@@ -150,12 +151,14 @@ void sample_row(const CostVolumeConfig& config, const PinholeCamera& cam, const 
       }
       all_valid = all_valid && valid;
       const auto ad = [](int32_t u) { return static_cast<uint32_t>(u < 0 ? -u : u); };
-      a[static_cast<size_t>(l) * static_cast<size_t>(w) + static_cast<size_t>(x)] =
+      g.a[static_cast<size_t>(l) * static_cast<size_t>(w) + static_cast<size_t>(x)] =
           5u * ad(k10[0] - i10[0]) + 16u * ad(k10[1] - i10[1]) + 11u * ad(k10[2] - i10[2]);
     }
-    mask[x] = all_valid ? 1 : 0;
+    g.mask[x] = all_valid ? 1 : 0;
   }
 }
+
+namespace {
 
 // φ(r) = (1 − exp(−10·r²)) / r² (φ(0) = 10) in Q26 at r = i/4590, i.e. one entry per 2^15
 // cost units. With g = 1 − exp(−10Δ²) = Δ²·φ(Δ), g keeps full absolute precision near Δ = 0.
@@ -551,6 +554,22 @@ Status cost_volume_prepare_s8(const CostVolumeConfig& config, const QuantParams&
   return Status::kOk;
 }
 
+void cost_volume_select_kernel(IsaSet runnable, const EngineOptions& options, CostVolumeQuant* q) {
+  if (q == nullptr) return;
+  q->row_kernel = nullptr;
+  q->row_kernel_name = "cost_volume_row_reference";
+  const uint32_t usable = runnable.bits() & options.allowed.bits();
+  const CostVolumeRowKernels list = cost_volume_row_kernels();
+  for (int32_t i = 0; i < list.count; ++i) {
+    const CostVolumeRowEntry& e = list.entries[i];
+    if ((usable & static_cast<uint32_t>(e.isa)) == 0) continue;
+    if (options.force_isa && e.isa != options.forced) continue;
+    q->row_kernel = e.run;
+    q->row_kernel_name = e.name;
+    return;
+  }
+}
+
 size_t cost_volume_scratch_bytes(const CostVolumeConfig& config) {
   if (validate_cost_volume_config(config) != Status::kOk) return 0;
   return s8_layout(config, nullptr).bytes;
@@ -586,20 +605,45 @@ Status cost_volume_s8(const CostVolumeConfig& config, const CostVolumeQuant& q,
     DEEPTAM_RETURN_IF_ERROR(downsample2_rgb_u8(key_rgb, config.width, config.height, s.key_ds));
     key = s.key_ds;
   }
-  FrameState fs[kMaxCostVolumeFrames];
+  float lambda[kMaxCostVolumeLabels];
+  for (int32_t l = 0; l < nl; ++l) lambda[l] = cost_volume_label_scale(config, l);
+  // Fixed band: z = 1·λ_l is the same at every pixel, so its metric depth 1/z (the same float
+  // division metric_depth does) is computed once per label, not once per label-pixel.
+  const bool narrow = config.band == CostVolumeBand::kNarrow;
+  float fixed_d[kMaxCostVolumeLabels];
+  uint8_t fixed_ok[kMaxCostVolumeLabels];
+  for (int32_t l = 0; l < nl; ++l) {
+    fixed_d[l] = 0.0f;
+    fixed_ok[l] = !narrow && geometry::detail::metric_depth(1.0f * lambda[l], true, &fixed_d[l]);
+  }
+  const PinholeCamera cam = PinholeCamera::from_normalized(k, w, h);
+  const CostVolumeRowFn row_fn = q.row_kernel != nullptr ? q.row_kernel : cost_volume_row_reference;
+  CostVolumeRowArgs fa[kMaxCostVolumeFrames];
   for (int32_t i = 0; i < n; ++i) {
-    fs[i].rgb = frames[i].rgb;
+    CostVolumeRowArgs& g = fa[i];
+    g.frame = frames[i].rgb;
     if (half) {
       uint8_t* dst = s.frames_ds + static_cast<size_t>(i) * plane * 3;
       DEEPTAM_RETURN_IF_ERROR(downsample2_rgb_u8(frames[i].rgb, config.width, config.height, dst));
-      fs[i].rgb = dst;
+      g.frame = dst;
     }
-    fs[i].R = frames[i].R;
-    fs[i].t = frames[i].t;
+    g.fx = cam.fx;
+    g.fy = cam.fy;
+    g.cx = cam.cx;
+    g.cy = cam.cy;
+    g.inv_fx = cam.inv_fx;
+    g.inv_fy = cam.inv_fy;
+    for (int r = 0; r < 3; ++r) {
+      for (int c = 0; c < 3; ++c) g.r[3 * r + c] = frames[i].R(r, c);
+      g.t[r] = frames[i].t[r];
+    }
+    g.width = w;
+    g.height = h;
+    g.labels = nl;
+    g.lambda = lambda;
+    g.depth = fixed_d;
+    g.depth_ok = fixed_ok;
   }
-  float lambda[kMaxCostVolumeLabels];
-  for (int32_t l = 0; l < nl; ++l) lambda[l] = cost_volume_label_scale(config, l);
-  const PinholeCamera cam = PinholeCamera::from_normalized(k, w, h);
   const auto row_a = [&](int32_t i, int32_t y) {
     return s.ring + static_cast<size_t>(i) * ring_frame +
            static_cast<size_t>(y % 3) * static_cast<size_t>(nl) * W;
@@ -607,17 +651,22 @@ Status cost_volume_s8(const CostVolumeConfig& config, const CostVolumeQuant& q,
   const auto row_m = [&](int32_t i, int32_t y) {
     return s.mask + (static_cast<size_t>(i) * 3 + static_cast<size_t>(y % 3)) * W;
   };
-  for (int32_t i = 0; i < n; ++i) {
-    sample_row(config, cam, key, fs[i], base, lambda, 0, row_a(i, 0), row_m(i, 0));
-  }
+  const auto sample_row = [&](int32_t i, int32_t y) {
+    CostVolumeRowArgs& g = fa[i];
+    g.y = y;
+    g.base_row = narrow ? base + static_cast<size_t>(y) * W : nullptr;
+    g.key_row = key + 3 * static_cast<size_t>(y) * W;
+    g.a = row_a(i, y);
+    g.mask = row_m(i, y);
+    row_fn(g);
+  };
+  for (int32_t i = 0; i < n; ++i) sample_row(i, 0);
   const auto nm1 = static_cast<uint64_t>(nl - 1);
   for (int32_t y = 0; y < h; ++y) {
     std::memset(s.num, 0, static_cast<size_t>(nl) * W * sizeof(uint64_t));
     std::memset(s.den, 0, W * sizeof(uint64_t));
     for (int32_t i = 0; i < n; ++i) {
-      if (y + 1 < h) {
-        sample_row(config, cam, key, fs[i], base, lambda, y + 1, row_a(i, y + 1), row_m(i, y + 1));
-      }
+      if (y + 1 < h) sample_row(i, y + 1);
       // 3×3 box sum with zero padding: S = Σ rows Σ columns A (exact, < 2^28).
       const uint32_t* r0 = y > 0 ? row_a(i, y - 1) : nullptr;
       const uint32_t* r1 = row_a(i, y);

@@ -113,9 +113,13 @@ TEST(PerfModel, ModelShapesAndTotal) {
 }
 
 TEST(PerfModel, KeyframeAndCostVolume) {
-  // 34 MAC-eq per label-pixel-frame; 3 cycles each on the A76 profile.
+  // 34 MAC-eq per label-pixel-frame; the A76 profile prices a label-pixel-frame at the NEON
+  // row's llvm-mca cycles plus the scalar rest.
   EXPECT_EQ(cost_volume_mac_eq(32, 320, 240, 10), int64_t{34} * 32 * 320 * 240 * 10);
-  EXPECT_NEAR(cost_volume_ms(a76(), 8, 10, 10, 2), 34.0 * 8 * 100 * 2 * 3.0 / 2.4e6, 1e-12);
+  EXPECT_NEAR(cost_volume_ms(a76(), 8, 10, 10, 2),
+              8.0 * 100 * 2 * (a76().cost_volume_row_cycles + a76().cost_volume_rest_cycles) / 2.4e6,
+              1e-12);
+  EXPECT_LT(a76().cost_volume_row_cycles + a76().cost_volume_rest_cycles, 34.0 * 3.0);
   NetProjection fb, nb, rf;
   fb.ms = 10;
   nb.ms = 4;

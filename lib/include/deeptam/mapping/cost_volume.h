@@ -30,12 +30,17 @@
 
 #include <Eigen/Core>
 
+#include "deeptam/engine.h"
 #include "deeptam/geometry/camera.h"
 #include "deeptam/geometry/se3.h"
+#include "deeptam/isa.h"
 #include "deeptam/status.h"
 #include "deeptam/tensor.h"
 
 namespace deeptam {
+
+struct CostVolumeRowArgs;  // lib/kernels/params/cost_volume_row.h (internal)
+
 namespace mapping {
 
 /// Label range: fixed band B ≡ 1, λ = linspace(0.01, 2.5, N); narrow band B = D_prev,
@@ -170,6 +175,10 @@ struct CostVolumeQuant {
   int32_t mult[kMaxCostVolumeLabels] = {};   ///< C_l: q = zp + round(S̄·mult·2^(shift−31))
   int32_t shift[kMaxCostVolumeLabels] = {};  ///< (S̄ = aggregated cost in 1/denominator units)
   int32_t zero_point[kMaxCostVolumeLabels] = {};
+  /// The sampling-row kernel (cost_volume_select_kernel); null: the scalar reference. Every
+  /// kernel gives the same bytes.
+  void (*row_kernel)(const CostVolumeRowArgs&) = nullptr;
+  const char* row_kernel_name = "cost_volume_row_reference";
 };
 
 /// Prepares `*out` for a tensor of `channels` channels quantized by `quant` (per tensor,
@@ -180,6 +189,13 @@ struct CostVolumeQuant {
 Status cost_volume_prepare_s8(const CostVolumeConfig& config, const QuantParams& quant,
                               int32_t channels, int32_t cost_channel, bool write_rgb,
                               CostVolumeQuant* out);
+
+/// Chooses q's sampling-row kernel as the planner chooses op kernels: the first port kernel
+/// (cost_volume_row_kernels(), ports/cpu; AVX2, SSE4.1, aarch64 NEON) whose ISA is in
+/// `runnable` (e.g. default_kernels().runnable) and options.allowed and, with
+/// options.force_isa, equals options.forced; else the scalar reference. Call it after
+/// cost_volume_prepare_s8 (which resets the choice). The output bytes do not depend on it.
+void cost_volume_select_kernel(IsaSet runnable, const EngineOptions& options, CostVolumeQuant* q);
 
 /// Scratch of cost_volume_s8 (the exp table, rows of costs per frame, the aggregation row, and
 /// at half resolution the downsampled images).

@@ -1,0 +1,229 @@
+// cost_volume_row_neon: the mapper's cost-volume sampling row
+// (lib/kernels/params/cost_volume_row.h), aarch64 NEON (Advanced SIMD), 4 pixels of one label per
+// step (x outer, labels inner). Layouts: key row and frame u8 RGB interleaved; a label-major uint32
+// [labels][w]; mask u8 [w]. supports(): every row the reference takes. Workspace: none (stack
+// only). Float32: the reference's operations in its order (FDIV, FRINTM, FCVTZS), compiled without
+// FMA contraction (ports/CMakeLists.txt), so sample positions and mask decisions are bit-identical.
+// The 4 taps are 32-bit scalar loads per lane (no gather in NEON; the last pixel is read from one
+// byte earlier). Integer sampling uses wx·a + (2^15 − wx)·b = wx·(a − b) + 2^15·b (exact). Matches
+// cost_volume_row_reference (and so lib/kernels/requant.h downstream) bit for bit.
+// armv7 NEON lacks vector FDIV / FRINTM: there this file is empty and the reference runs.
+#if defined(__aarch64__)
+#include <arm_neon.h>
+
+#include <cstddef>
+#include <cstdint>
+#include <cstring>
+
+#include "lib/kernels/params/cost_volume_row.h"
+
+namespace deeptam {
+namespace ports {
+namespace neon {
+namespace {
+
+constexpr int kLanes = 4;
+
+inline uint32x4_t in_range(int32x4_t v, int32_t lo, int32_t hi) {  // lo <= v <= hi
+  return vandq_u32(vcgeq_s32(v, vdupq_n_s32(lo)), vcleq_s32(v, vdupq_n_s32(hi)));
+}
+
+inline bool any(uint32x4_t m) { return vmaxvq_u32(m) != 0; }
+
+inline float32x4_t mask_one(uint32x4_t m, float32x4_t one) {
+  return vreinterpretq_f32_u32(vandq_u32(m, vreinterpretq_u32_f32(one)));
+}
+
+// Q10 of one channel: ((wy·(top7 − bot7) + 2^15·bot7) + 2048) >> 12 with top7, bot7 the
+// rounded Q7 horizontal passes.
+inline int32x4_t lerp_q10(int32x4_t wx, int32x4_t wy, int32x4_t ff, int32x4_t cf, int32x4_t fc,
+                          int32x4_t cc) {
+  const int32x4_t top = vmlaq_s32(vshlq_n_s32(cf, 15), wx, vsubq_s32(ff, cf));
+  const int32x4_t bot = vmlaq_s32(vshlq_n_s32(cc, 15), wx, vsubq_s32(fc, cc));
+  const int32x4_t top7 = vshrq_n_s32(vaddq_s32(top, vdupq_n_s32(128)), 8);
+  const int32x4_t bot7 = vshrq_n_s32(vaddq_s32(bot, vdupq_n_s32(128)), 8);
+  const int32x4_t v = vmlaq_s32(vshlq_n_s32(bot7, 15), wy, vsubq_s32(top7, bot7));
+  return vshrq_n_s32(vaddq_s32(v, vdupq_n_s32(2048)), 12);
+}
+
+// 32 bits at byte 3·idx of the frame for the lanes of `in` (byte 0 elsewhere, masked by the
+// caller); the last pixel is read from one byte earlier and shifted, so nothing past the image
+// is touched.
+inline uint32x4_t load_px(const uint8_t* frame, int32x4_t idx, uint32x4_t in, int32x4_t last) {
+  const uint32x4_t is_last = vceqq_s32(idx, last);
+  int32x4_t off = vaddq_s32(vmulq_n_s32(idx, 3), vreinterpretq_s32_u32(is_last));
+  off = vreinterpretq_s32_u32(vandq_u32(vreinterpretq_u32_s32(off), in));
+  int32_t o[kLanes];
+  vst1q_s32(o, off);
+  uint32_t px[kLanes];
+  for (int j = 0; j < kLanes; ++j) std::memcpy(&px[j], frame + o[j], sizeof(uint32_t));
+  const int32x4_t sh = vreinterpretq_s32_u32(vandq_u32(is_last, vdupq_n_u32(8)));
+  return vshlq_u32(vld1q_u32(px), vnegq_s32(sh));
+}
+
+// v = 2·u8 − 255 of byte `c` of each lane, 0 where the tap is outside the image.
+inline int32x4_t tap(uint32x4_t px, int c, uint32x4_t in) {
+  const uint32x4_t u = vandq_u32(vshlq_u32(px, vdupq_n_s32(-8 * c)), vdupq_n_u32(0xff));
+  const int32x4_t v = vsubq_s32(vreinterpretq_s32_u32(vaddq_u32(u, u)), vdupq_n_s32(255));
+  return vreinterpretq_s32_u32(vandq_u32(vreinterpretq_u32_s32(v), in));
+}
+
+}  // namespace
+
+void cost_volume_row_neon(const CostVolumeRowArgs& g) {
+  const int32_t w = g.width, h = g.height, n = g.labels, y = g.y;
+  const bool narrow = g.base_row != nullptr;
+  const size_t W = static_cast<size_t>(w);
+  // A 1-pixel image has fewer than 4 bytes: load from a padded copy of it (then no lane takes
+  // the last-pixel path).
+  uint8_t tiny[8] = {};
+  const uint8_t* frame = g.frame;
+  if (static_cast<int64_t>(w) * h < 2) {
+    std::memcpy(tiny, g.frame, 3);
+    frame = tiny;
+  }
+  const int32x4_t last = vdupq_n_s32(frame == tiny ? -1 : w * h - 1);
+  const int32x4_t vw = vdupq_n_s32(w);
+  const float32x4_t one = vdupq_n_f32(1.0f), half = vdupq_n_f32(0.5f);
+  const float32x4_t zero = vdupq_n_f32(0.0f), minus_one = vdupq_n_f32(-1.0f);
+  const float32x4_t inf = vdupq_n_f32(__builtin_inff());
+  const float32x4_t fW = vdupq_n_f32(static_cast<float>(w)),
+                    fH = vdupq_n_f32(static_cast<float>(h));
+  const float32x4_t q15 = vdupq_n_f32(32768.0f);
+  const auto fy0 = static_cast<float>(y);
+  const float32x4_t vfy0 = vdupq_n_f32(fy0), vcy_px = vdupq_n_f32(fy0 + 0.5f);
+  const float32x4_t ny = vdupq_n_f32((fy0 + 0.5f - g.cy) * g.inv_fy);
+  const float32x4_t cx = vdupq_n_f32(g.cx), cy = vdupq_n_f32(g.cy);
+  const float32x4_t fx = vdupq_n_f32(g.fx), fy = vdupq_n_f32(g.fy), inv_fx = vdupq_n_f32(g.inv_fx);
+  float32x4_t R[9];
+  for (int i = 0; i < 9; ++i) R[i] = vdupq_n_f32(g.r[i]);
+  const float32x4_t t0 = vdupq_n_f32(g.t[0]), t1 = vdupq_n_f32(g.t[1]), t2 = vdupq_n_f32(g.t[2]);
+  const bool row_interior = y >= 2 && y <= h - 3;
+  const int32_t lane_init[kLanes] = {0, 1, 2, 3};
+  const int32x4_t lane = vld1q_s32(lane_init);
+
+  for (int32_t x0 = 0; x0 < w; x0 += kLanes) {
+    const int32_t rem = w - x0 < kLanes ? w - x0 : kLanes;
+    const int32x4_t xs = vaddq_s32(vdupq_n_s32(x0), lane);
+    const uint32x4_t active = vcltq_s32(xs, vw);
+    // Key row in Q10 of v, per channel (scalar deinterleave; reused by every label).
+    int32_t kq[3][kLanes] = {};
+    float bq[kLanes];
+    for (int j = 0; j < kLanes; ++j) {
+      bq[j] = 1.0f;
+      if (j >= rem) continue;
+      const uint8_t* kp = g.key_row + 3 * (static_cast<size_t>(x0) + static_cast<size_t>(j));
+      for (int c = 0; c < 3; ++c) kq[c][j] = (2 * int32_t{kp[c]} - 255) * 1024;
+      if (narrow) bq[j] = g.base_row[x0 + j];
+    }
+    const int32x4_t k0 = vld1q_s32(kq[0]), k1 = vld1q_s32(kq[1]), k2 = vld1q_s32(kq[2]);
+    const float32x4_t b = vld1q_f32(bq);
+    const float32x4_t fx0 = vcvtq_f32_s32(xs);
+    const float32x4_t vcx_px = vaddq_f32(fx0, half);
+    const float32x4_t nx = vmulq_f32(vsubq_f32(vcx_px, cx), inv_fx);
+    uint32x4_t all_valid =
+        row_interior ? vandq_u32(in_range(xs, 2, w - 3), active) : vdupq_n_u32(0);
+    for (int32_t l = 0; l < n; ++l) {
+      float32x4_t d;
+      uint32x4_t ok;
+      if (narrow) {
+        d = vdivq_f32(one, vmulq_f32(b, vdupq_n_f32(g.lambda[l])));
+        ok = vandq_u32(vandq_u32(vcgtq_f32(d, zero), vcltq_f32(d, inf)), active);
+      } else {
+        d = vdupq_n_f32(g.depth[l]);
+        ok = g.depth_ok[l] != 0 ? active : vdupq_n_u32(0);
+      }
+      int32x4_t i0 = vdupq_n_s32(0), i1 = i0, i2 = i0;
+      uint32x4_t valid = vdupq_n_u32(0);
+      if (any(ok)) {
+        // geometry::detail::project_pixel, operation for operation.
+        const float32x4_t X0 = vmulq_f32(d, nx), X1 = vmulq_f32(d, ny), X2 = d;
+        const float32x4_t Y0 = vaddq_f32(
+            vaddq_f32(vmulq_f32(R[0], X0), vaddq_f32(vmulq_f32(R[1], X1), vmulq_f32(R[2], X2))),
+            t0);
+        const float32x4_t Y1 = vaddq_f32(
+            vaddq_f32(vmulq_f32(R[3], X0), vaddq_f32(vmulq_f32(R[4], X1), vmulq_f32(R[5], X2))),
+            t1);
+        const float32x4_t Y2 = vaddq_f32(
+            vaddq_f32(vmulq_f32(R[6], X0), vaddq_f32(vmulq_f32(R[7], X1), vmulq_f32(R[8], X2))),
+            t2);
+        const float32x4_t u = vaddq_f32(vmulq_f32(fx, vdivq_f32(Y0, Y2)), cx);
+        const float32x4_t v = vaddq_f32(vmulq_f32(fy, vdivq_f32(Y1, Y2)), cy);
+        const float32x4_t sx = vaddq_f32(fx0, vsubq_f32(u, vcx_px));
+        const float32x4_t sy = vaddq_f32(vfy0, vsubq_f32(v, vcy_px));
+        const uint32x4_t inside =
+            vandq_u32(vandq_u32(vcgtq_f32(sx, minus_one), vcgtq_f32(sy, minus_one)),
+                      vandq_u32(vcltq_f32(sx, fW), vcltq_f32(sy, fH)));
+        const uint32x4_t inb = vandq_u32(ok, inside);
+        if (any(inb)) {
+          // Lanes outside `inb` may hold any float here; every use below is masked by inb.
+          const int32x4_t ix = vcvtq_s32_f32(vrndmq_f32(sx));
+          const int32x4_t iy = vcvtq_s32_f32(vrndmq_f32(sy));
+          const int32x4_t ixc = vaddq_s32(ix, vdupq_n_s32(1)), iyc = vaddq_s32(iy, vdupq_n_s32(1));
+          const float32x4_t dx = vsubq_f32(vcvtq_f32_s32(ixc), sx);
+          const float32x4_t dy = vsubq_f32(vcvtq_f32_s32(iyc), sy);
+          const uint32x4_t fx_in = vcgeq_s32(ix, vdupq_n_s32(0));
+          const uint32x4_t fy_in = vcgeq_s32(iy, vdupq_n_s32(0));
+          const uint32x4_t cx_in = vcltq_s32(ixc, vw);
+          const uint32x4_t cy_in = vcltq_s32(iyc, vdupq_n_s32(h));
+          // interior() of each tap (it implies the tap is in the image).
+          const uint32x4_t col_f = in_range(ix, 2, w - 3), col_c = in_range(ixc, 2, w - 3);
+          const uint32x4_t row_f = in_range(iy, 2, h - 3), row_c = in_range(iyc, 2, h - 3);
+          const float32x4_t m_ff = mask_one(vandq_u32(col_f, row_f), one);
+          const float32x4_t m_cc = mask_one(vandq_u32(col_c, row_c), one);
+          const float32x4_t m_fc = mask_one(vandq_u32(col_f, row_c), one);
+          const float32x4_t m_cf = mask_one(vandq_u32(col_c, row_f), one);
+          const float32x4_t omdx = vsubq_f32(one, dx), omdy = vsubq_f32(one, dy);
+          const float32x4_t m =
+              vaddq_f32(vaddq_f32(vaddq_f32(vmulq_f32(vmulq_f32(dx, dy), m_ff),
+                                            vmulq_f32(vmulq_f32(omdx, omdy), m_cc)),
+                                  vmulq_f32(vmulq_f32(dx, omdy), m_fc)),
+                        vmulq_f32(vmulq_f32(omdx, dy), m_cf));
+          valid = vandq_u32(inb, vmvnq_u32(vceqq_f32(m, zero)));
+          const int32x4_t wx = vcvtq_s32_f32(vaddq_f32(vmulq_f32(dx, q15), half));
+          const int32x4_t wy = vcvtq_s32_f32(vaddq_f32(vmulq_f32(dy, q15), half));
+          const uint32x4_t in_ff = vandq_u32(inb, vandq_u32(fx_in, fy_in));
+          const uint32x4_t in_cf = vandq_u32(inb, vandq_u32(cx_in, fy_in));
+          const uint32x4_t in_fc = vandq_u32(inb, vandq_u32(fx_in, cy_in));
+          const uint32x4_t in_cc = vandq_u32(inb, vandq_u32(cx_in, cy_in));
+          const int32x4_t rf = vmulq_s32(iy, vw), rc = vaddq_s32(rf, vw);
+          const uint32x4_t p_ff = load_px(frame, vaddq_s32(rf, ix), in_ff, last);
+          const uint32x4_t p_cf = load_px(frame, vaddq_s32(rf, ixc), in_cf, last);
+          const uint32x4_t p_fc = load_px(frame, vaddq_s32(rc, ix), in_fc, last);
+          const uint32x4_t p_cc = load_px(frame, vaddq_s32(rc, ixc), in_cc, last);
+          i0 = lerp_q10(wx, wy, tap(p_ff, 0, in_ff), tap(p_cf, 0, in_cf), tap(p_fc, 0, in_fc),
+                        tap(p_cc, 0, in_cc));
+          i1 = lerp_q10(wx, wy, tap(p_ff, 1, in_ff), tap(p_cf, 1, in_cf), tap(p_fc, 1, in_fc),
+                        tap(p_cc, 1, in_cc));
+          i2 = lerp_q10(wx, wy, tap(p_ff, 2, in_ff), tap(p_cf, 2, in_cf), tap(p_fc, 2, in_fc),
+                        tap(p_cc, 2, in_cc));
+          // Lanes without inb sampled nothing: their Ĩ is 0, as in the reference.
+          i0 = vreinterpretq_s32_u32(vandq_u32(vreinterpretq_u32_s32(i0), inb));
+          i1 = vreinterpretq_s32_u32(vandq_u32(vreinterpretq_u32_s32(i1), inb));
+          i2 = vreinterpretq_s32_u32(vandq_u32(vreinterpretq_u32_s32(i2), inb));
+        }
+      }
+      all_valid = vandq_u32(all_valid, valid);
+      const uint32x4_t d0 = vreinterpretq_u32_s32(vabsq_s32(vsubq_s32(k0, i0)));
+      const uint32x4_t d1 = vreinterpretq_u32_s32(vabsq_s32(vsubq_s32(k1, i1)));
+      const uint32x4_t d2 = vreinterpretq_u32_s32(vabsq_s32(vsubq_s32(k2, i2)));
+      const uint32x4_t a = vmlaq_n_u32(vmlaq_n_u32(vmulq_n_u32(d0, 5u), d1, 16u), d2, 11u);
+      uint32_t* dst = g.a + static_cast<size_t>(l) * W + static_cast<size_t>(x0);
+      if (rem == kLanes) {
+        vst1q_u32(dst, a);
+      } else {
+        uint32_t tmp[kLanes];
+        vst1q_u32(tmp, a);
+        std::memcpy(dst, tmp, static_cast<size_t>(rem) * sizeof(uint32_t));
+      }
+    }
+    uint32_t mv[kLanes];
+    vst1q_u32(mv, all_valid);
+    for (int j = 0; j < rem; ++j) g.mask[x0 + j] = mv[j] != 0 ? 1 : 0;
+  }
+}
+
+}  // namespace neon
+}  // namespace ports
+}  // namespace deeptam
+#endif  // __aarch64__
