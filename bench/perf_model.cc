@@ -306,13 +306,15 @@ double tracking_input_ms(const Board& b, int32_t width, int32_t height) {
 }
 
 TrackingProjection project_tracking(const NetProjection levels[3], const Board& board,
-                                    int32_t width, int32_t height, int32_t iterations) {
+                                    int32_t width, int32_t height, int32_t iterations,
+                                    int32_t levels_run) {
   TrackingProjection t;
   t.iterations = std::max(1, iterations);
+  t.levels_run = std::min(3, std::max(1, levels_run));
   double nets = 0;
   for (int l = 0; l < 3; ++l) {
     t.levels[l] = levels[l];
-    nets += levels[l].ms;
+    if (l < t.levels_run) nets += levels[l].ms;
   }
   t.input_ms = tracking_input_ms(board, width, height);
   t.ms = t.iterations * (nets + t.input_ms);

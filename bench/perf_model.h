@@ -123,12 +123,14 @@ double cost_volume_ms(const Board& board, int32_t labels, int32_t width, int32_t
 /// (levels at W x H, W/2 x H/2, W/4 x H/4).
 double tracking_input_ms(const Board& board, int32_t width, int32_t height);
 
-/// Tracking frame: the three levels (`iterations` passes) plus their inputs.
+/// Tracking frame: the first `levels_run` levels (`iterations` passes) plus their inputs (the
+/// inputs of all three levels are counted: conservative for a coarse model).
 struct TrackingProjection {
   NetProjection levels[3];
   double input_ms = 0;
   int32_t iterations = 1;
-  double ms = 0;  ///< iterations * (levels + inputs)
+  int32_t levels_run = 3;
+  double ms = 0;  ///< iterations * (levels run + inputs)
 };
 /// One mapped keyframe: fixed band, nb_iterations x (narrow band + refinement), and the cost
 /// volumes (cost_volumes of them at labels x cv_width x cv_height x frames).
@@ -140,7 +142,8 @@ struct KeyframeProjection {
   double ms = 0;
 };
 TrackingProjection project_tracking(const NetProjection levels[3], const Board& board,
-                                    int32_t width, int32_t height, int32_t iterations);
+                                    int32_t width, int32_t height, int32_t iterations,
+                                    int32_t levels_run = 3);
 KeyframeProjection project_keyframe(const NetProjection& fb, const NetProjection& nb,
                                     const NetProjection& refine, const Board& board,
                                     int32_t nb_iterations, int32_t cost_volumes, int32_t labels,
@@ -153,6 +156,7 @@ struct EdgeConfig {
   double width = 0.5;
   int32_t labels = 32;
   int32_t frames = 10;
+  int32_t tracking_levels = 3;  ///< levels the tracker runs (a coarse model: fewer)
   int32_t iterations = 1;
   int32_t nb_iterations = 3;
   int32_t width_px = 320, height_px = 240;

@@ -1,7 +1,7 @@
-// deeptam bench --project BOARD [--json] [--project-width W] [--project-labels L]
-//                          [--project-nb-iterations N]
+// deeptam bench --project BOARD [--json] [--project-model NAME|DIR] [--project-width W]
+//                          [--project-labels L] [--project-iterations N] [--project-nb-iterations N]
 // Projected single-core time of the edge default model (bench/perf_model.h EdgeConfig) on
-// cortex-a76 | cortex-a72 | cortex-a55: tracking frame (three levels) ms and fps, one mapped
+// cortex-a76 | cortex-a72 | cortex-a55: tracking frame (the levels the model has) ms and fps, one mapped
 // keyframe (fixed band + N x (narrow band + refinement) + the cost volumes), per network. The
 // graphs are quant/'s builders with zero weights (only the shapes matter), priced as their int8
 // models; the performance model is the one `deeptam simulate` uses.
@@ -15,6 +15,7 @@
 
 #include "deeptam/isa.h"
 #include "quant/deeptam_graphs.h"
+#include "tools/model_dir.h"
 
 namespace deeptam {
 namespace tools {
@@ -104,9 +105,18 @@ void add_bench_project_options(CLI::App* cmd, ProjectBenchOptions* o) {
       ->capture_default_str();
   cmd->add_option("--project-labels", o->edge.labels, "--project: depth labels of the mapping")
       ->capture_default_str();
-  cmd->add_option("--project-nb-iterations", o->edge.nb_iterations,
-                  "--project: narrow-band iterations per keyframe")
+  cmd->add_option("--project-model", o->model,
+                  "--project: shipped model NAME or folder whose pipeline is projected: its "
+                  "tracking levels, passes (ceil(3 / levels)) and, without mapping_nb.dtq, no "
+                  "narrow band (empty: the full three-level pipeline)")
       ->capture_default_str();
+  o->iterations_option =
+      cmd->add_option("--project-iterations", o->edge.iterations,
+                      "--project: tracking passes per frame (default: the model's)");
+  o->nb_iterations_option =
+      cmd->add_option("--project-nb-iterations", o->edge.nb_iterations,
+                      "--project: narrow-band iterations per keyframe (default: the model's, "
+                      "else 3)");
 }
 
 int run_bench_project(const ProjectBenchOptions& o, bool json) {
@@ -117,7 +127,27 @@ int run_bench_project(const ProjectBenchOptions& o, bool json) {
                  perf::board_names().c_str());
     return 2;
   }
-  const perf::EdgeConfig& e = o.edge;
+  perf::EdgeConfig e = o.edge;
+  std::string model_desc = "the full pipeline";
+  if (!o.model.empty()) {
+    std::string dir, error;
+    if (!resolve_model_dir(o.model, "int8", &dir, &error)) {
+      std::fprintf(stderr, "%s: --project-model: %s\n", tool, error.c_str());
+      return 2;
+    }
+    e.tracking_levels = tracking_levels_in(dir);
+    if (e.tracking_levels == 0) {
+      std::fprintf(stderr, "%s: --project-model: %s has no tracking1.dtq\n", tool, dir.c_str());
+      return 2;
+    }
+    const bool given_passes = o.iterations_option != nullptr && o.iterations_option->count() > 0;
+    const bool given_nb = o.nb_iterations_option != nullptr && o.nb_iterations_option->count() > 0;
+    if (!given_passes) e.iterations = default_tracking_passes(e.tracking_levels);
+    if (!given_nb && fixed_band_only_in(dir)) e.nb_iterations = 0;
+    model_desc = dir + " (" + std::to_string(e.tracking_levels) + " tracking level" +
+                 (e.tracking_levels == 1 ? "" : "s") +
+                 (fixed_band_only_in(dir) ? ", fixed band only)" : ")");
+  }
   perf::NetProjection levels[3], fb, nb, refine;
   for (int l = 0; l < 3; ++l) {
     if (project_edge_network("tracking" + std::to_string(l + 1), e, *board, tool, &levels[l]) !=
@@ -131,26 +161,29 @@ int run_bench_project(const ProjectBenchOptions& o, bool json) {
     return 1;
   }
   const perf::TrackingProjection tr =
-      perf::project_tracking(levels, *board, e.width_px, e.height_px, e.iterations);
+      perf::project_tracking(levels, *board, e.width_px, e.height_px, e.iterations,
+                             e.tracking_levels);
   const perf::KeyframeProjection kf =
       perf::project_keyframe(fb, nb, refine, *board, e.nb_iterations, e.cost_volumes(), e.labels,
                              e.width_px, e.height_px, e.frames);
   const double fps = tr.ms > 0 ? 1000.0 / tr.ms : 0;
+  const auto runs = [&](int l) { return l < e.tracking_levels ? e.iterations : 0; };
   const double kf_nets = kf.ms - kf.cost_volume_ms;
   if (json) {
     std::printf("{\"board\": \"%s\", \"example\": \"%s\", \"mca_cpu\": \"%s\", \"ghz\": %s, "
                 "\"dram_gbs\": %s, \"path\": \"%s\", \"cores\": 1,\n",
                 board->name, board->example, board->mca_cpu, num(board->ghz).c_str(),
                 num(board->dram_gbs).c_str(), isa_name(board->loops.isa));
-    std::printf(" \"model\": {\"width\": %s, \"labels\": %d, \"cost_volume\": \"%dx%d\", "
-                "\"frames\": %d, \"iterations\": %d, \"nb_iterations\": %d},\n",
-                num(e.width).c_str(), e.labels, e.width_px, e.height_px, e.frames, e.iterations,
-                e.nb_iterations);
+    std::printf(" \"model\": {\"source\": \"%s\", \"width\": %s, \"labels\": %d, "
+                "\"cost_volume\": \"%dx%d\", \"frames\": %d, \"tracking_levels\": %d, "
+                "\"iterations\": %d, \"nb_iterations\": %d},\n",
+                model_desc.c_str(), num(e.width).c_str(), e.labels, e.width_px, e.height_px,
+                e.frames, e.tracking_levels, e.iterations, e.nb_iterations);
     std::printf(" \"tracking\": {\"ms\": %s, \"fps\": %s, \"input_ms\": %s, \"nets\": [%s, %s, "
                 "%s]},\n",
                 num(tr.ms).c_str(), num(fps).c_str(), num(tr.input_ms).c_str(),
-                net_json(levels[0], e.iterations).c_str(), net_json(levels[1], e.iterations).c_str(),
-                net_json(levels[2], e.iterations).c_str());
+                net_json(levels[0], runs(0)).c_str(), net_json(levels[1], runs(1)).c_str(),
+                net_json(levels[2], runs(2)).c_str());
     std::printf(" \"keyframe\": {\"ms\": %s, \"networks_ms\": %s, \"cost_volumes\": %d, "
                 "\"cost_volume_ms\": %s, \"nets\": [%s, %s, %s]},\n",
                 num(kf.ms).c_str(), num(kf_nets).c_str(), kf.cost_volumes,
@@ -164,12 +197,13 @@ int run_bench_project(const ProjectBenchOptions& o, bool json) {
               "DRAM %.1f GB/s\n",
               board->name, board->example, isa_name(board->loops.isa), board->mca_cpu,
               board->dram_gbs);
-  std::printf("edge default model: width %g, %d labels, cost volume %dx%d x %d frames, %d "
-              "tracking pass, %d narrow-band iterations\n\n",
-              e.width, e.labels, e.width_px, e.height_px, e.frames, e.iterations, e.nb_iterations);
+  std::printf("edge default model: %s: width %g, %d labels, cost volume %dx%d x %d frames, %d "
+              "tracking level(s) x %d pass(es), %d narrow-band iterations\n\n",
+              model_desc.c_str(), e.width, e.labels, e.width_px, e.height_px, e.frames,
+              e.tracking_levels, e.iterations, e.nb_iterations);
   std::printf("| network | runs | MMAC | tile MMAC | compute ms | memory ms | ms per run |\n");
   std::printf("|---|---|---|---|---|---|---|\n");
-  for (const perf::NetProjection& l : levels) net_row(l, e.iterations);
+  for (int l = 0; l < 3; ++l) net_row(levels[l], runs(l));
   net_row(fb, 1);
   net_row(nb, e.nb_iterations);
   net_row(refine, e.nb_iterations);

@@ -10,6 +10,7 @@
 
 namespace CLI {
 class App;
+class Option;
 }
 
 namespace deeptam {
@@ -17,7 +18,12 @@ namespace tools {
 
 struct ProjectBenchOptions {
   std::string board;  ///< empty: --project not given
+  /// Shipped model NAME or folder whose pipeline shape (tracking levels, passes, fixed band
+  /// only) is projected; empty: the full three-level pipeline of `edge`.
+  std::string model = "deeptam-edge";
   perf::EdgeConfig edge;
+  CLI::Option* iterations_option = nullptr;  ///< to tell a given value from the default
+  CLI::Option* nb_iterations_option = nullptr;
 };
 
 void add_bench_project_options(CLI::App* cmd, ProjectBenchOptions* o);

@@ -128,6 +128,18 @@ TEST(PerfModel, KeyframeAndCostVolume) {
   EXPECT_NEAR(k.ms, 10 + 3 * (4 + 6) + 7 * cost_volume_ms(a76(), 8, 10, 10, 2), 1e-9);
 }
 
+// A coarse model runs only its first levels, each pass; the inputs are counted per pass.
+TEST(PerfModel, TrackingRunsOnlyTheModelsLevels) {
+  NetProjection levels[3];
+  levels[0].ms = 1;
+  levels[1].ms = 10;
+  levels[2].ms = 100;
+  const double in = tracking_input_ms(a76(), 320, 240);
+  EXPECT_NEAR(project_tracking(levels, a76(), 320, 240, 1).ms, 111 + in, 1e-9);
+  EXPECT_NEAR(project_tracking(levels, a76(), 320, 240, 3, 1).ms, 3 * (1 + in), 1e-9);
+  EXPECT_NEAR(project_tracking(levels, a76(), 320, 240, 2, 2).ms, 2 * (11 + in), 1e-9);
+}
+
 // 50 ms per frame at 30 Hz: frame 0 busy until 50 ms, frame 1 (33.3 ms) dropped, frame 2
 // (66.7 ms) taken, ... every other frame is dropped.
 TEST(RealTimeReplay, FiftyMsAtThirtyHzDropsEveryOtherFrame) {
