@@ -46,12 +46,20 @@ int32_t output_containing(const Graph& g, const char* part) {
 
 float finite_or_zero(float v) { return std::isfinite(v) ? v : 0.0f; }
 
+Status check_levels(const PipelineOptions& o, std::string* error) {
+  if (o.tracking_levels < 1 || o.tracking_levels > tracking::kNumLevels) {
+    return fail(error, Status::kInvalidArgument,
+                "tracking_levels " + std::to_string(o.tracking_levels) + " is not in 1..3");
+  }
+  return Status::kOk;
+}
+
 // ---- tracking --------------------------------------------------------------------------------
 
 class RecordingMotion : public tracking::MotionEstimator {
  public:
-  Status init(const Graph levels[3], std::string* error) {
-    for (int l = 0; l < 3; ++l) {
+  Status init(const Graph levels[3], int32_t num_levels, std::string* error) {
+    for (int l = 0; l < num_levels; ++l) {
       const Graph& g = levels[l];
       motion_[l] = output_containing(g, "motion_predict");
       if (motion_[l] < 0 || g.inputs.size() != 2) {
@@ -162,10 +170,11 @@ void pack_input(const float* key, const float* extra, const float* C, size_t P, 
 
 class RecordingDepth : public mapping::DepthEstimator {
  public:
-  Status init(const Graph nets[3], const mapping::CostVolumeConfig& cfg, std::string* error) {
+  Status init(const Graph nets[3], const mapping::CostVolumeConfig& cfg, bool fixed_band_only,
+              std::string* error) {
     cfg_ = cfg;
     static const char* const kInput[3] = {"fb_input", "nb_input", "refine_input"};
-    for (int k = 0; k < 3; ++k) {
+    for (int k = 0; k < (fixed_band_only ? 1 : 3); ++k) {
       graphs_[k] = &nets[k];
       DEEPTAM_RETURN_IF_ERROR(runners_[k].load(nets[k], error));
       bool found = false;
@@ -184,6 +193,12 @@ class RecordingDepth : public mapping::DepthEstimator {
       fb_out_ = output_containing(nets[0], "refine1/conv2");
       fb_raw_ = true;
     }
+    if (fixed_band_only) {
+      if (fb_out_ < 0) {
+        return fail(error, Status::kInvalidArgument, "mapping_fb lacks the expected output");
+      }
+      return Status::kOk;
+    }
     nb_out_ = output_containing(nets[1], "soft_argmin");
     for (size_t i = 0; i < nets[1].outputs.size() && nb_out_ < 0 && nb_cost_ < 0; ++i) {
       const GraphTensor& t = nets[1].tensors[static_cast<size_t>(nets[1].outputs[i])];
@@ -201,6 +216,10 @@ class RecordingDepth : public mapping::DepthEstimator {
     const size_t P = static_cast<size_t>(in.width) * static_cast<size_t>(in.height);
     const int k = in.stage == mapping::DepthStage::kFixedBand ? 0
                   : in.stage == mapping::DepthStage::kNarrowBand ? 1 : 2;
+    if (graphs_[k] == nullptr) {
+      error_ = "no network for this mapping stage (fixed band only)";
+      return Status::kInvalidArgument;
+    }
     const Graph& g = *graphs_[k];
     std::vector<float> main, dprev;
     pack_input(in.key_image, k == 2 ? in.depth : nullptr, in.cost, P, in.labels, &main);
@@ -255,7 +274,9 @@ class RecordingDepth : public mapping::DepthEstimator {
 };
 
 // Labels and resolution from the fb model's metadata (as `deeptam run` reads them).
-Status mapper_options(const Graph& fb, mapping::MapperOptions* o, std::string* error) {
+Status mapper_options(const Graph& fb, bool fixed_band_only, mapping::MapperOptions* o,
+                      std::string* error) {
+  o->fixed_band_only = fixed_band_only;
   const std::string labels = fb.meta_value("labels");
   const std::string res = fb.meta_value("resolution");
   int mw = 0, mh = 0;
@@ -304,7 +325,8 @@ Status drive_mapper(mapping::Mapper* mapper, const std::vector<PipelineFrame>& f
     m.width = w;
     m.height = h;
     m.inverse_depth.resize(P);
-    const Status s = mapper->compute_depth(po.nb_iterations, m.inverse_depth.data());
+    const int32_t nb = po.fixed_band_only ? 0 : po.nb_iterations;
+    const Status s = mapper->compute_depth(nb, m.inverse_depth.data());
     if (s != Status::kOk) {
       return fail(error, s, "keyframe " + std::to_string(key.index) + ": " + mapper->last_error().message());
     }
@@ -355,9 +377,11 @@ Status collect_tracking_samples(const Graph levels[3], const std::vector<Pipelin
                                 const PipelineOptions& options, std::vector<CalibSample> out[3],
                                 std::string* error, const ProgressFn& progress,
                                 std::vector<geometry::Se3>* world_to_camera) {
+  DEEPTAM_RETURN_IF_ERROR(check_levels(options, error));
   RecordingMotion est;
-  DEEPTAM_RETURN_IF_ERROR(est.init(levels, error));
+  DEEPTAM_RETURN_IF_ERROR(est.init(levels, options.tracking_levels, error));
   tracking::TrackerOptions topt;
+  topt.levels = options.tracking_levels;
   size_t bytes = 0;
   DEEPTAM_RETURN_IF_ERROR(tracking::Tracker::required_arena_bytes(topt, &bytes));
   Arena arena = make_arena(bytes);
@@ -377,13 +401,16 @@ Status collect_tracking_samples(const Graph levels[3], const std::vector<Pipelin
 }
 
 Status track_sequence(const Graph levels[3], const std::vector<PipelineFrame>& frames,
+                      const PipelineOptions& options,
                       std::vector<geometry::Se3>* world_to_camera, std::string* error,
                       const ProgressFn& progress) {
+  DEEPTAM_RETURN_IF_ERROR(check_levels(options, error));
   std::vector<ModelBlob> blobs;
   ModelView views[3];
-  DEEPTAM_RETURN_IF_ERROR(views_of(levels, 3, &blobs, views, error));
+  DEEPTAM_RETURN_IF_ERROR(views_of(levels, options.tracking_levels, &blobs, views, error));
   const KernelTable& k = default_kernels();
   tracking::TrackerOptions topt;
+  topt.levels = options.tracking_levels;
   size_t bytes = 0;
   ErrorInfo err;
   if (tracking::Tracker::required_arena_bytes(views, k, k.runnable, topt, &bytes, &err) != Status::kOk) {
@@ -403,9 +430,9 @@ Status collect_mapping_samples(const Graph nets[3], const std::vector<PipelineFr
                                std::string* error, const ProgressFn& progress,
                                std::vector<MappedKeyframe>* keyframes) {
   mapping::MapperOptions mo;
-  DEEPTAM_RETURN_IF_ERROR(mapper_options(nets[0], &mo, error));
+  DEEPTAM_RETURN_IF_ERROR(mapper_options(nets[0], options.fixed_band_only, &mo, error));
   RecordingDepth est;
-  DEEPTAM_RETURN_IF_ERROR(est.init(nets, mo.cost_volume, error));
+  DEEPTAM_RETURN_IF_ERROR(est.init(nets, mo.cost_volume, options.fixed_band_only, error));
   est.record = out;
   size_t bytes = 0;
   ErrorInfo err;
@@ -427,10 +454,10 @@ Status map_sequence(const Graph nets[3], const std::vector<PipelineFrame>& frame
                     const PipelineOptions& options, std::vector<MappedKeyframe>* out,
                     std::string* error, const ProgressFn& progress) {
   mapping::MapperOptions mo;
-  DEEPTAM_RETURN_IF_ERROR(mapper_options(nets[0], &mo, error));
+  DEEPTAM_RETURN_IF_ERROR(mapper_options(nets[0], options.fixed_band_only, &mo, error));
   std::vector<ModelBlob> blobs;
   ModelView views[3];
-  DEEPTAM_RETURN_IF_ERROR(views_of(nets, 3, &blobs, views, error));
+  DEEPTAM_RETURN_IF_ERROR(views_of(nets, options.fixed_band_only ? 1 : 3, &blobs, views, error));
   const KernelTable& k = default_kernels();
   size_t bytes = 0;
   ErrorInfo err;

@@ -39,6 +39,13 @@ struct PipelineOptions {
   /// (at most the cost volume's frame count), with ground-truth poses.
   int32_t keyframe_every = 8;
   int32_t nb_iterations = 2;
+  /// Tracking levels run (1..3, coarse first): levels[0 .. tracking_levels-1] are used, the
+  /// others are not read and may be empty (a coarse model: TrackerOptions::levels).
+  int32_t tracking_levels = 3;
+  /// Mapping with the fixed-band network only (nets[0]); nets[1], nets[2] are not read and may
+  /// be empty, and no narrow-band iteration runs (nb_iterations is ignored):
+  /// MapperOptions::fixed_band_only.
+  bool fixed_band_only = false;
 };
 
 /// One mapped keyframe: its frame index and inverse depth at the cost-volume size, with the
@@ -50,7 +57,8 @@ struct MappedKeyframe {
   std::vector<float> inverse_depth, gt_inverse_depth;
 };
 
-/// The tracker with float networks `levels[0..2]` (tracking1..3) over `frames` (tracking-only:
+/// The tracker with float networks `levels[0 .. options.tracking_levels-1]` (tracking1..3) over
+/// `frames` (tracking-only:
 /// the first frame with depth is the keyframe at its ground-truth pose, the keyframe policy
 /// picks later keyframes, which take their frame's depth). The two inputs of each level at every
 /// tracking_sample_every-th frame are appended to out[level - 1]. kInvalidArgument (message in
@@ -62,23 +70,26 @@ Status collect_tracking_samples(const Graph levels[3], const std::vector<Pipelin
                                 std::string* error, const ProgressFn& progress = nullptr,
                                 std::vector<geometry::Se3>* world_to_camera = nullptr);
 
-/// The mapper with float networks nets[0..2] (mapping_fb, mapping_nb, mapping_refine; labels
-/// and resolution from the fb model's metadata) over the keyframes of `frames` (ground-truth
-/// poses): the fb_input of every fixed band, the nb_input (and d_prev) of every narrow-band
-/// iteration and the refine_input of every refinement are appended to out[0..2]. `keyframes`
+/// The mapper with float networks nets[0..2] (mapping_fb, mapping_nb, mapping_refine; only
+/// nets[0] with options.fixed_band_only; labels and resolution from the fb model's metadata)
+/// over the keyframes of `frames` (ground-truth poses): the fb_input of every fixed band, the
+/// nb_input (and d_prev) of every narrow-band iteration and the refine_input of every refinement
+/// are appended to out[0..2] (out[1], out[2] stay empty with fixed_band_only). `keyframes`
 /// (may be null) receives the float32 keyframe depths (as map_sequence gives them).
 Status collect_mapping_samples(const Graph nets[3], const std::vector<PipelineFrame>& frames,
                                const PipelineOptions& options, std::vector<CalibSample> out[3],
                                std::string* error, const ProgressFn& progress = nullptr,
                                std::vector<MappedKeyframe>* keyframes = nullptr);
 
-/// Tracking-only run (as collect_tracking_samples) with any precision: the estimated
-/// world-to-camera pose of every frame.
+/// Tracking-only run (as collect_tracking_samples, options.tracking_levels levels) with any
+/// precision: the estimated world-to-camera pose of every frame.
 Status track_sequence(const Graph levels[3], const std::vector<PipelineFrame>& frames,
+                      const PipelineOptions& options,
                       std::vector<geometry::Se3>* world_to_camera, std::string* error,
                       const ProgressFn& progress = nullptr);
 
-/// Mapping-only run with ground-truth poses (as collect_mapping_samples) with any precision.
+/// Mapping-only run with ground-truth poses (as collect_mapping_samples, fixed band only with
+/// options.fixed_band_only) with any precision.
 Status map_sequence(const Graph nets[3], const std::vector<PipelineFrame>& frames,
                     const PipelineOptions& options, std::vector<MappedKeyframe>* out,
                     std::string* error, const ProgressFn& progress = nullptr);

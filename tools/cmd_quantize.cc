@@ -1,7 +1,7 @@
 // deeptam quantize: float32 .dtq + calibration samples -> int8 .dtq, with a per-layer report.
 //
 //   deeptam quantize --model FLOAT.dtq --calib a.npz b.npz ... --out INT8.dtq
-//                    [--method mse|percentile|minmax] [--percentile 99.99]
+//                    [--method percentile|mse|minmax] [--percentile 99.99]
 //                    [--keep-float LAYER,...] [--input-quant auto|per_tensor] [--report DIR]
 //
 // Each .npz holds one array per graph input, named like the input (numpy.savez(f, flow_input=a,
@@ -9,15 +9,24 @@
 // Every graph input must be present in every file.
 //
 //   deeptam quantize --model-dir FLOAT_DIR --calib SEQ_DIR[:A:B]... --out INT8_DIR
-//                    [--method mse] [--report DIR] [--eval SEQ_DIR[:A:B]...]
+//                    [--method percentile] [--report DIR] [--eval SEQ_DIR[:A:B]...]
 //
-// A whole model directory (tracking1-3 and/or mapping_fb/nb/refine .dtq). The calibration
+// The default estimator is percentile (99.99 %): the best end-task figures on the trained
+// deeptam-edge model (docs/quantization.md section 8, scripts/estimator_table.py).
+//
+// A whole model directory: the networks present, by the rules of `deeptam run`
+// (tools/model_dir.h): tracking1..N.dtq (1-3 levels) and/or mapping_fb.dtq with mapping_nb.dtq
+// and mapping_refine.dtq, or mapping_fb.dtq alone (fixed band only). The calibration
 // samples are the inputs the networks receive while the float32 tracker (tracking-only,
 // ground-truth-depth keyframes) and mapper (ground-truth poses) run over the sequences
 // (quant/calibrate_pipeline.h). 7-Scenes RedKitchen frames 500-599 (acceptance) are refused.
 // --report DIR writes DIR/<net>/report.* (per-layer SQNR) and the end-task comparison of the
 // float32 pipeline with the int8 pipeline of every estimator (DIR/end_task.txt, .json, .png),
-// on the --eval sequences (default: the calibration sequences).
+// on the --eval sequences (default: the calibration sequences), and every estimator's int8 models
+// in DIR/models/<method>/. The mapping networks are written
+// with an s8 main input (fb_input, nb_input, refine_input: make_graph_input_s8), so the mapper
+// computes their cost volumes in fixed point straight into the input tensor (the int8 fast path);
+// the end-task rows run these written models.
 #include <CLI/CLI.hpp>
 
 #include <cstdio>
@@ -38,7 +47,7 @@ namespace tools {
 namespace {
 
 struct QuantizeCliOptions {
-  std::string model, model_dir, out, report, method = "mse", input_quant = "auto";
+  std::string model, model_dir, out, report, method = "percentile", input_quant = "auto";
   std::vector<std::string> calib, eval;
   quant::PipelineOptions pipeline;
   std::vector<std::string> keep_float;
@@ -187,16 +196,25 @@ struct NetJob {
   std::vector<quant::CalibSample> samples;
   quant::Calibration cal;
   quant::QuantizedModel q[3];  ///< by RangeMethod
+  quant::Graph shipped[3];     ///< q[m].graph as written (mapping: s8 main input)
 };
+
+constexpr const char* kMappingInputs[3] = {"fb_input", "nb_input", "refine_input"};
 
 int run_quantize_dir(const QuantizeCliOptions& o) {
   quant::Graph tracking[3], mapping[3];
-  bool have_t = false, have_m = false;
+  ModelDirNets nets;
   std::string error;
-  if (!load_model_dir(o.model_dir, tracking, mapping, &have_t, &have_m, &error)) {
+  if (!load_model_dir(o.model_dir, tracking, mapping, &nets, &error)) {
     std::fprintf(stderr, "deeptam quantize: %s\n", error.c_str());
     return 1;
   }
+  const bool have_t = nets.tracking_levels > 0, have_m = nets.mapping;
+  quant::PipelineOptions po = o.pipeline;
+  nets.apply(&po);
+  std::fprintf(stderr, "deeptam quantize: %s: %d tracking level(s), mapping %s\n",
+               o.model_dir.c_str(), nets.tracking_levels,
+               !have_m ? "none" : nets.fixed_band_only ? "fixed band only" : "fb + nb + refine");
   quant::QuantizeOptions qo;
   if (!quant::parse_range_method(o.method, &qo.range.method)) {
     std::fprintf(stderr, "deeptam quantize: unknown --method '%s'\n", o.method.c_str());
@@ -211,9 +229,9 @@ int run_quantize_dir(const QuantizeCliOptions& o) {
   std::vector<NetJob> jobs(6);
   for (int i = 0; i < 3; ++i) {
     jobs[static_cast<size_t>(i)].name = kTrackingNames[i];
-    jobs[static_cast<size_t>(i)].graph = have_t ? &tracking[i] : nullptr;
+    jobs[static_cast<size_t>(i)].graph = nets.has(i) ? &tracking[i] : nullptr;
     jobs[static_cast<size_t>(3 + i)].name = kMappingNames[i];
-    jobs[static_cast<size_t>(3 + i)].graph = have_m ? &mapping[i] : nullptr;
+    jobs[static_cast<size_t>(3 + i)].graph = nets.has(3 + i) ? &mapping[i] : nullptr;
   }
   // The recording runs are the float32 pipeline: their results are the float end-task row
   // when the evaluation sequences are the calibration ones.
@@ -222,9 +240,9 @@ int run_quantize_dir(const QuantizeCliOptions& o) {
   for (size_t c = 0; c < calib.size(); ++c) {
     const auto& frames = calib[c];
     std::vector<quant::CalibSample> t[3], m[3];
-    if ((have_t && quant::collect_tracking_samples(tracking, frames, o.pipeline, t, &error,
+    if ((have_t && quant::collect_tracking_samples(tracking, frames, po, t, &error,
                                                    progress_bar, &float_poses[c]) != Status::kOk) ||
-        (have_m && quant::collect_mapping_samples(mapping, frames, o.pipeline, m, &error,
+        (have_m && quant::collect_mapping_samples(mapping, frames, po, m, &error,
                                                   progress_bar, &float_depth[c]) != Status::kOk)) {
       std::fprintf(stderr, "\ndeeptam quantize: float pipeline: %s\n", error.c_str());
       return 1;
@@ -237,7 +255,8 @@ int run_quantize_dir(const QuantizeCliOptions& o) {
   // With --report every estimator is built for the end-task comparison; else only --method.
   const bool compare = !o.report.empty();
   ::mkdir(o.out.c_str(), 0755);
-  for (NetJob& j : jobs) {
+  for (size_t ji = 0; ji < jobs.size(); ++ji) {
+    NetJob& j = jobs[ji];
     if (j.graph == nullptr) continue;
     std::fprintf(stderr, "deeptam quantize: %s: %zu ops, %zu calibration samples\n", j.name.c_str(),
                  j.graph->ops.size(), j.samples.size());
@@ -257,10 +276,27 @@ int run_quantize_dir(const QuantizeCliOptions& o) {
         return 1;
       }
     }
+    // Mapping: the s8 main input (the mapper's fixed-point cost volume) in every written /
+    // evaluated model; q.graph itself keeps the float input for the per-layer report.
+    if (ji >= 3) {
+      for (quant::RangeMethod m : kAllMethods) {
+        const int mi = static_cast<int>(m);
+        if (!compare && m != qo.range.method) continue;
+        j.shipped[mi] = j.q[mi].graph;
+        if (!quant::make_graph_input_s8(&j.shipped[mi], kMappingInputs[ji - 3])) {
+          std::fprintf(stderr, "deeptam quantize: %s: no quantize op after %s\n", j.name.c_str(),
+                       kMappingInputs[ji - 3]);
+          return 1;
+        }
+      }
+    } else {
+      for (int mi = 0; mi < 3; ++mi) j.shipped[mi] = j.q[mi].graph;
+    }
     const quant::QuantizedModel& q = j.q[static_cast<int>(qo.range.method)];
     quant::DtqWriter w;
     const std::string path = o.out + "/" + j.name + ".dtq";
-    if (quant::graph_to_writer(q.graph, &w, &error) != Status::kOk ||
+    const quant::Graph& written = j.shipped[static_cast<int>(qo.range.method)];
+    if (quant::graph_to_writer(written, &w, &error) != Status::kOk ||
         w.write_file(path, &error) != Status::kOk) {
       std::fprintf(stderr, "deeptam quantize: %s: %s\n", path.c_str(), error.c_str());
       return 1;
@@ -279,6 +315,24 @@ int run_quantize_dir(const QuantizeCliOptions& o) {
     }
   }
   if (!compare) return 0;
+  // Every estimator's int8 folder, as it would be written with --method (REPORT/models/<method>/),
+  // so that the end task can also be measured with `deeptam run` (scripts/estimator_table.py).
+  ::mkdir(o.report.c_str(), 0755);
+  ::mkdir((o.report + "/models").c_str(), 0755);
+  for (quant::RangeMethod m : kAllMethods) {
+    const std::string dir = o.report + "/models/" + quant::range_method_name(m);
+    ::mkdir(dir.c_str(), 0755);
+    for (const NetJob& j : jobs) {
+      if (j.graph == nullptr) continue;
+      quant::DtqWriter w;
+      const std::string path = dir + "/" + j.name + ".dtq";
+      if (quant::graph_to_writer(j.shipped[static_cast<int>(m)], &w, &error) != Status::kOk ||
+          w.write_file(path, &error) != Status::kOk) {
+        std::fprintf(stderr, "deeptam quantize: %s: %s\n", path.c_str(), error.c_str());
+        return 1;
+      }
+    }
+  }
   // ---- end task: float32 and each estimator over the evaluation sequences ----
   const bool reuse = o.eval.empty();
   if (reuse) {
@@ -295,8 +349,8 @@ int run_quantize_dir(const QuantizeCliOptions& o) {
     for (size_t e = 0; e < eval.size(); ++e) {
       quant::Graph t[3], m[3];
       for (int i = 0; i < 3; ++i) {
-        t[i] = v < 0 ? tracking[i] : jobs[static_cast<size_t>(i)].q[v].graph;
-        m[i] = v < 0 ? mapping[i] : jobs[static_cast<size_t>(3 + i)].q[v].graph;
+        t[i] = v < 0 ? tracking[i] : jobs[static_cast<size_t>(i)].shipped[v];
+        m[i] = v < 0 ? mapping[i] : jobs[static_cast<size_t>(3 + i)].shipped[v];
       }
       std::vector<geometry::Se3> poses;
       std::vector<quant::MappedKeyframe> depth;
@@ -304,7 +358,7 @@ int run_quantize_dir(const QuantizeCliOptions& o) {
       const bool ok =
           v < 0 && reuse
               ? end_task_figures(eval[e], float_poses[e], float_depth[e], nullptr, nullptr, &row, &error)
-              : end_task_row(have_t ? t : nullptr, have_m ? m : nullptr, eval[e], o.pipeline,
+              : end_task_row(have_t ? t : nullptr, have_m ? m : nullptr, eval[e], po,
                              v < 0 ? nullptr : &float_poses[e], v < 0 ? nullptr : &float_depth[e],
                              &row, v < 0 ? &float_poses[e] : &poses, v < 0 ? &float_depth[e] : &depth,
                              &error, progress_bar);
@@ -347,8 +401,9 @@ int run_quantize_dir(const QuantizeCliOptions& o) {
     std::fprintf(stderr, "deeptam quantize: cannot write %s/end_task.*\n", o.report.c_str());
     return 1;
   }
-  std::printf("report: %s/<net>/report.{txt,json}, sqnr.svg; %s/end_task.{txt,json,png}\n",
-              o.report.c_str(), o.report.c_str());
+  std::printf("report: %s/<net>/report.{txt,json}, sqnr.svg; %s/end_task.{txt,json,png}; "
+              "%s/models/<method>/ (every estimator's int8 models)\n",
+              o.report.c_str(), o.report.c_str(), o.report.c_str());
   return 0;
 }
 
@@ -361,7 +416,8 @@ void add_quantize_command(CLI::App& app) {
                   "through the float pipeline on sequences) and write int8 models");
   CLI::Option* model = cmd->add_option("--model", opts->model, "float32 .dtq model");
   CLI::Option* dir = cmd->add_option("--model-dir", opts->model_dir,
-                                     "float32 model directory (tracking1-3, mapping_fb/nb/refine)");
+                                     "float32 model directory (tracking1[-3], "
+                                     "mapping_fb[/nb/refine])");
   model->excludes(dir);
   cmd->add_option("--calib", opts->calib,
                   "--model: .npz files, one array per graph input named like the input; "
@@ -379,7 +435,7 @@ void add_quantize_command(CLI::App& app) {
   cmd->add_option("--nb-iterations", opts->pipeline.nb_iterations,
                   "--model-dir: narrow-band iterations per keyframe")
       ->capture_default_str();
-  cmd->add_option("--method", opts->method, "range estimator: minmax | percentile | mse")
+  cmd->add_option("--method", opts->method, "range estimator: percentile | mse | minmax")
       ->capture_default_str();
   cmd->add_option("--percentile", opts->percentile, "percentile for --method percentile")
       ->capture_default_str();

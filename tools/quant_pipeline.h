@@ -2,7 +2,8 @@
 // by `deeptam quantize --model-dir` and tests/quant/quant_accuracy_test.cc:
 //   - SEQ_DIR[:A:B] specs, with the 7-Scenes RedKitchen acceptance frames (500-599) refused;
 //   - frames read with DatasetSource and resampled to the networks' canonical camera;
-//   - a model directory's float32 / int8 networks;
+//   - a model directory's float32 / int8 networks (1-3 tracking levels, fixed band only or all
+//     three mapping networks: the rules of tools/model_dir.h);
 //   - end-task figures (RPE with the TUM definitions of trajectory_eval.h, depth L1-rel) and the
 //     PNG bar chart (the project's PNG writer).
 #pragma once
@@ -25,6 +26,7 @@
 #include "quant/calibrate_pipeline.h"
 #include "quant/report.h"
 #include "tools/calib_util.h"
+#include "tools/model_dir.h"
 
 namespace deeptam {
 namespace tools {
@@ -135,33 +137,54 @@ inline bool load_pipeline_frames(const SequenceSpec& spec, std::vector<quant::Pi
   return true;
 }
 
-/// The networks of a model directory: tracking1-3 and mapping_fb / nb / refine, each set all or
-/// none. *have_tracking / *have_mapping say which were found.
+/// What a model directory holds, by the rules of tools/model_dir.h (the ones `deeptam run`
+/// uses): tracking1..N.dtq for N = tracking_levels_in(dir) levels (0: no tracking), and
+/// mapping_fb.dtq with mapping_nb.dtq and mapping_refine.dtq, or without mapping_nb.dtq the
+/// fixed band only (fixed_band_only_in(dir)).
+struct ModelDirNets {
+  int32_t tracking_levels = 0;
+  bool mapping = false;
+  bool fixed_band_only = false;
+  /// The pipeline options for these networks (tracking_levels, fixed_band_only).
+  void apply(quant::PipelineOptions* po) const {
+    if (tracking_levels > 0) po->tracking_levels = tracking_levels;
+    po->fixed_band_only = fixed_band_only;
+  }
+  /// Networks of the 6-slot order tracking1-3, mapping_fb/nb/refine that are present.
+  bool has(int slot) const {
+    return slot < 3 ? slot < tracking_levels : mapping && (slot == 3 || !fixed_band_only);
+  }
+};
+
+/// Loads the networks of a model directory (ModelDirNets says which: tracking[0..levels-1],
+/// mapping[0] or mapping[0..2]; the other slots are left empty).
 inline bool load_model_dir(const std::string& dir, quant::Graph tracking[3], quant::Graph mapping[3],
-                           bool* have_tracking, bool* have_mapping, std::string* error) {
-  static const char* const kTracking[3] = {"tracking1", "tracking2", "tracking3"};
-  static const char* const kMapping[3] = {"mapping_fb", "mapping_nb", "mapping_refine"};
-  const auto load_set = [&](const char* const names[3], quant::Graph* g, bool* have) {
-    int found = 0;
-    struct stat st;
-    for (int i = 0; i < 3; ++i) found += ::stat((dir + "/" + names[i] + ".dtq").c_str(), &st) == 0;
-    *have = found == 3;
-    if (found != 0 && found != 3) {
-      *error = dir + ": has " + std::to_string(found) + " of " + names[0] + ", " + names[1] + ", " +
-               names[2] + " (.dtq); a set is all or none";
-      return false;
-    }
-    for (int i = 0; i < 3 && *have; ++i) {
-      if (quant::graph_from_file(dir + "/" + names[i] + ".dtq", &g[i], error) != Status::kOk) return false;
-    }
-    return true;
-  };
-  if (!load_set(kTracking, tracking, have_tracking) || !load_set(kMapping, mapping, have_mapping)) {
+                           ModelDirNets* nets, std::string* error) {
+  static const char* const kNames[6] = {"tracking1", "tracking2", "tracking3",
+                                        "mapping_fb", "mapping_nb", "mapping_refine"};
+  *nets = ModelDirNets{};
+  nets->tracking_levels = tracking_levels_in(dir);
+  nets->mapping = is_file(dir + "/mapping_fb.dtq");
+  nets->fixed_band_only = fixed_band_only_in(dir);
+  if (!nets->mapping &&
+      (is_file(dir + "/mapping_nb.dtq") || is_file(dir + "/mapping_refine.dtq"))) {
+    *error = dir + ": has mapping_nb/refine.dtq but no mapping_fb.dtq";
     return false;
   }
-  if (!*have_tracking && !*have_mapping) {
-    *error = dir + ": no tracking1-3.dtq and no mapping_fb/nb/refine.dtq";
+  if (nets->mapping && !nets->fixed_band_only && !is_file(dir + "/mapping_refine.dtq")) {
+    *error = dir + ": has mapping_fb.dtq and mapping_nb.dtq but no mapping_refine.dtq (the "
+                   "narrow band needs all three; without mapping_nb.dtq: fixed band only)";
     return false;
+  }
+  if (nets->tracking_levels == 0 && !nets->mapping) {
+    *error = dir + ": no tracking1.dtq and no mapping_fb.dtq";
+    return false;
+  }
+  for (int i = 0; i < 6; ++i) {
+    if (!nets->has(i)) continue;
+    quant::Graph* g = i < 3 ? &tracking[i] : &mapping[i - 3];
+    const std::string path = dir + "/" + kNames[i] + ".dtq";
+    if (quant::graph_from_file(path, g, error) != Status::kOk) return false;
   }
   return true;
 }
@@ -181,16 +204,23 @@ inline capture::dataset::List<capture::dataset::StampedPose> stamped(
   return l;
 }
 
+/// The TUM evaluation (ATE, RPE 1 frame and 1 s, drift in m/s: trajectory_eval.h) of `est`
+/// against `ref` (ref == nullptr: the frames' ground truth), as `deeptam eval traj` gives it.
+inline bool evaluate_poses(const std::vector<quant::PipelineFrame>& frames,
+                           const std::vector<geometry::Se3>& est,
+                           const std::vector<geometry::Se3>* ref, capture::dataset::EvalResult* r,
+                           std::string* error) {
+  return capture::dataset::evaluate_trajectory(stamped(frames, ref), stamped(frames, &est), {}, r,
+                                               error) == Status::kOk;
+}
+
 /// RPE (1-frame delta) translational RMSE (m) and rotational RMSE (deg) of `est` against `ref`
 /// (ref == nullptr: the frames' ground truth).
 inline bool rpe_1frame(const std::vector<quant::PipelineFrame>& frames, const std::vector<geometry::Se3>& est,
                        const std::vector<geometry::Se3>* ref, double* trans_m, double* rot_deg,
                        std::string* error) {
   capture::dataset::EvalResult r;
-  if (capture::dataset::evaluate_trajectory(stamped(frames, ref), stamped(frames, &est), {}, &r, error) !=
-      Status::kOk) {
-    return false;
-  }
+  if (!evaluate_poses(frames, est, ref, &r, error)) return false;
   *trans_m = r.rpe_frame.trans.rmse;
   *rot_deg = r.rpe_frame.rot_deg.rmse;
   return true;
@@ -258,7 +288,7 @@ inline bool end_task_row(const quant::Graph* tracking, const quant::Graph* mappi
   poses->clear();
   depth->clear();
   if (tracking != nullptr &&
-      quant::track_sequence(tracking, frames, poses, error, progress) != Status::kOk) {
+      quant::track_sequence(tracking, frames, po, poses, error, progress) != Status::kOk) {
     return false;
   }
   if (mapping != nullptr &&
