@@ -30,7 +30,17 @@ include(DeeptamIsa)
 if(DEEPTAM_SANITIZE)
   add_compile_options(-fsanitize=${DEEPTAM_SANITIZE} -fno-omit-frame-pointer -fno-sanitize-recover=all)
   add_link_options(-fsanitize=${DEEPTAM_SANITIZE})
+  if(DEEPTAM_SANITIZE MATCHES "undefined")
+    # The library is built without RTTI (embedded flags), so UBSan's vptr check cannot work on
+    # its classes, and an RTTI user of them (the OpenCV peer) would fail to link (typeinfo).
+    add_compile_options(-fno-sanitize=vptr)
+  endif()
 endif()
+
+# Same float results on every target (issue #11 determinism, docs/reliability.md): no FMA
+# contraction (aarch64 GCC fuses a*b+c by default, x86-64 baseline cannot). Eigen's own SIMD
+# is off for the same reason (lib/CMakeLists.txt).
+add_compile_options(-ffp-contract=off)
 
 if(DEEPTAM_BUILD_TESTS)
   enable_testing()  # before any add_subdirectory: tools/ and ports/ register tests too

@@ -1,6 +1,12 @@
 # libdeeptam: one OBJECT library per folder, combined into the static library `deeptam`.
 # Sources are globbed per folder (CONFIGURE_DEPENDS) so a new kernel file needs no CMake edit.
 find_package(Eigen3 3.3 REQUIRED NO_MODULE)
+# Eigen's scalar code on every target: its NEON packets fuse with explicit vfmaq (pmadd) and its
+# SSE and NEON reductions sum in different orders, so vectorized Eigen gives poses that differ
+# in the last bit between x86 and ARM. The poses are a few 3x3/4x4 products per frame, so the
+# scalar code costs nothing measurable. PUBLIC: it changes Eigen's alignment (ABI), so every
+# user of the library must see it.
+set(DEEPTAM_EIGEN_DEFINITIONS EIGEN_DONT_VECTORIZE)
 
 function(deeptam_lib_folder target folder)
   file(GLOB srcs CONFIGURE_DEPENDS ${CMAKE_CURRENT_SOURCE_DIR}/${folder}/*.cc)
@@ -9,22 +15,17 @@ function(deeptam_lib_folder target folder)
     $<BUILD_INTERFACE:${CMAKE_CURRENT_SOURCE_DIR}/include>
     $<BUILD_INTERFACE:${PROJECT_SOURCE_DIR}>)
   target_link_libraries(${target} PUBLIC Eigen3::Eigen)
+  target_compile_definitions(${target} PUBLIC ${DEEPTAM_EIGEN_DEFINITIONS})
   deeptam_embedded_flags(${target})
 endfunction()
 
 deeptam_lib_folder(deeptam_core core)
 deeptam_lib_folder(deeptam_kernels kernels)
 set(DEEPTAM_LIB_OBJECT_TARGETS deeptam_core deeptam_kernels)
-target_compile_options(deeptam_core PRIVATE -ffp-contract=off)     # see below
-target_compile_options(deeptam_kernels PRIVATE -ffp-contract=off)
 foreach(folder geometry tracking mapping system)
   file(GLOB probe CONFIGURE_DEPENDS ${CMAKE_CURRENT_SOURCE_DIR}/${folder}/*.cc)
   if(probe)
     deeptam_lib_folder(deeptam_${folder} ${folder})
-    # Same float results on every target: no FMA contraction (aarch64 GCC fuses a*b+c by
-    # default, x86-64 baseline cannot; docs/reliability.md). Eigen's NEON packets still use
-    # explicit vfmaq (pmadd), which this flag cannot remove: see the determinism script.
-    target_compile_options(deeptam_${folder} PRIVATE -ffp-contract=off)
     list(APPEND DEEPTAM_LIB_OBJECT_TARGETS deeptam_${folder})
   endif()
 endforeach()
@@ -40,4 +41,5 @@ target_include_directories(deeptam PUBLIC
   $<BUILD_INTERFACE:${CMAKE_CURRENT_SOURCE_DIR}/include>
   $<INSTALL_INTERFACE:${CMAKE_INSTALL_INCLUDEDIR}>)
 target_link_libraries(deeptam PUBLIC Eigen3::Eigen)
+target_compile_definitions(deeptam PUBLIC ${DEEPTAM_EIGEN_DEFINITIONS})
 set_target_properties(deeptam PROPERTIES LINKER_LANGUAGE CXX)

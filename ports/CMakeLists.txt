@@ -7,13 +7,6 @@ function(deeptam_port_objects target flags)
   add_library(${target} OBJECT ${srcs})
   target_include_directories(${target} PRIVATE ${PROJECT_SOURCE_DIR}/lib/include ${PROJECT_SOURCE_DIR})
   target_compile_options(${target} PRIVATE ${flags})
-  # The cost-volume rows reproduce lib/mapping's float32 sample positions: no FMA contraction
-  # there (lib/ folders build with the same flag).
-  foreach(src ${srcs})
-    if(src MATCHES "/cost_volume_[^/]*\\.cc$")
-      set_source_files_properties(${src} PROPERTIES COMPILE_OPTIONS -ffp-contract=off)
-    endif()
-  endforeach()
   deeptam_embedded_flags(${target})
   target_sources(deeptam PRIVATE $<TARGET_OBJECTS:${target}>)
 endfunction()

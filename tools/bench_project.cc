@@ -107,12 +107,12 @@ void add_bench_project_options(CLI::App* cmd, ProjectBenchOptions* o) {
       ->capture_default_str();
   cmd->add_option("--project-model", o->model,
                   "--project: shipped model NAME or folder whose pipeline is projected: its "
-                  "tracking levels, passes (ceil(3 / levels)) and, without mapping_nb.dtq, no "
-                  "narrow band (empty: the full three-level pipeline)")
+                  "tracking levels and, without mapping_nb.dtq, no narrow band (empty: the full "
+                  "three-level pipeline)")
       ->capture_default_str();
-  o->iterations_option =
-      cmd->add_option("--project-iterations", o->edge.iterations,
-                      "--project: tracking passes per frame (default: the model's)");
+  cmd->add_option("--project-iterations", o->edge.iterations,
+                  "--project: tracking passes per frame")
+      ->capture_default_str();
   o->nb_iterations_option =
       cmd->add_option("--project-nb-iterations", o->edge.nb_iterations,
                       "--project: narrow-band iterations per keyframe (default: the model's, "
@@ -140,9 +140,7 @@ int run_bench_project(const ProjectBenchOptions& o, bool json) {
       std::fprintf(stderr, "%s: --project-model: %s has no tracking1.dtq\n", tool, dir.c_str());
       return 2;
     }
-    const bool given_passes = o.iterations_option != nullptr && o.iterations_option->count() > 0;
     const bool given_nb = o.nb_iterations_option != nullptr && o.nb_iterations_option->count() > 0;
-    if (!given_passes) e.iterations = default_tracking_passes(e.tracking_levels);
     if (!given_nb && fixed_band_only_in(dir)) e.nb_iterations = 0;
     model_desc = dir + " (" + std::to_string(e.tracking_levels) + " tracking level" +
                  (e.tracking_levels == 1 ? "" : "s") +

@@ -22,8 +22,7 @@ struct ProjectBenchOptions {
   /// only) is projected; empty: the full three-level pipeline of `edge`.
   std::string model = "deeptam-edge";
   perf::EdgeConfig edge;
-  CLI::Option* iterations_option = nullptr;  ///< to tell a given value from the default
-  CLI::Option* nb_iterations_option = nullptr;
+  CLI::Option* nb_iterations_option = nullptr;  ///< to tell a given value from the default
 };
 
 void add_bench_project_options(CLI::App* cmd, ProjectBenchOptions* o);

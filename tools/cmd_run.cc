@@ -75,7 +75,7 @@ struct RunOptions {
   double depth_factor = 0;
   bool tracking_only = false;
   double random_width = 0;
-  int iterations = 0;  // 0: default_tracking_passes(tracking_levels)
+  int iterations = 1;
   bool quiet = false;
   // Full loop.
   int nb_iterations = mapping::kDefaultNarrowBandIterations;
@@ -243,7 +243,6 @@ int run_sequence(RunOptions o) {
       o.nb_iterations = 0;
     }
   }
-  if (o.iterations == 0) o.iterations = default_tracking_passes(o.tracking_levels);
   if (o.random_resolution != "full" && o.random_resolution != "half") {
     return fail("--random-resolution", "'" + o.random_resolution + "' is not full or half");
   }
@@ -950,9 +949,8 @@ void add_run_command(CLI::App& app) {
                   "Calibration file: fx fy cx cy width height [k1 k2 p1 p2 k3]");
   cmd->add_option("--depth-factor", o->depth_factor,
                   "u16 depth / factor = metres, with --intrinsics (default: the layout's)");
-  cmd->add_option("--iterations", o->iterations,
-                  "Passes of the tracking levels per frame (default: 1 for a three-level model, "
-                  "3 for a one-level model: ceil(3 / levels))")
+  cmd->add_option("--iterations", o->iterations, "Passes of the tracking levels per frame")
+      ->capture_default_str()
       ->check(CLI::Range(1, 16));
   cmd->add_flag("--quiet", o->quiet, "No progress line");
   cmd->add_option("--nb-iterations", o->nb_iterations,

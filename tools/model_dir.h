@@ -69,13 +69,6 @@ inline int tracking_levels_in(const std::string& dir) {
   return n;
 }
 
-/// Default tracking passes per frame for a model of `levels` tracking levels: ceil(3 / levels),
-/// so every frame gets the three network refinements that the three-level stack gives (1 pass
-/// for three levels, as the reference driver, §12.13; 3 passes of level 1 for a coarse model).
-/// On 7-Scenes 400-499 (selection split) deeptam-edge int8 drifted 0.127 m/s with 1 pass, 0.084
-/// with 3 and 0.081 with 5 (docs/tracking.md).
-inline int default_tracking_passes(int levels) { return levels <= 0 ? 1 : (3 + levels - 1) / levels; }
-
 /// A model folder whose mapping is the fixed band only: mapping_fb.dtq without mapping_nb.dtq
 /// (MapperOptions::fixed_band_only, no narrow-band iterations).
 inline bool fixed_band_only_in(const std::string& dir) {
