@@ -29,6 +29,8 @@
 // the end-task rows run these written models.
 #include <CLI/CLI.hpp>
 
+#include <unistd.h>
+
 #include <cstdio>
 #include <memory>
 #include <sstream>
@@ -54,7 +56,14 @@ struct QuantizeCliOptions {
   double percentile = 99.99;
 };
 
+// A bar redrawn in place on a terminal; in a log (not a TTY) only the final count, since
+// every redraw there would be a line of its own.
 void progress_bar(const char* stage, int done, int total) {
+  static const bool tty = isatty(fileno(stderr)) != 0;
+  if (!tty) {
+    if (done >= total) std::fprintf(stderr, "%-10s %d/%d\n", stage, done, total);
+    return;
+  }
   const int width = 30;
   const int fill = total > 0 ? done * width / total : width;
   std::fprintf(stderr, "\r%-10s [%s%s] %d/%d", stage, std::string(static_cast<size_t>(fill), '#').c_str(),
