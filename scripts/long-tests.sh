@@ -75,8 +75,15 @@ for s in "${STAGES[@]}"; do
         work=build/fuzz/long_corpus/$name
         mkdir -p "$work"
         echo "--- $name"
-        "$f" -runs="$RUNS" -timeout=10 -rss_limit_mb=2048 -print_final_stats=1 "$work" \
-          $( [[ -d $corpus ]] && echo "$corpus") 2>&1 | grep -E "^(#[0-9]+ +DONE|stat::number_of_executed_units|Done)" || true
+        # The full log is kept; a crash, leak or timeout makes the fuzzer exit non-zero and
+        # fails the stage (its reproducer is build/fuzz/long_corpus/NAME-crash-*).
+        log=build/fuzz/long_corpus/$name.log
+        rc=0
+        "$f" -runs="$RUNS" -timeout=10 -rss_limit_mb=2048 -print_final_stats=1 \
+          -artifact_prefix="build/fuzz/long_corpus/$name-" "$work" $( [[ -d $corpus ]] && echo "$corpus") >"$log" 2>&1 || rc=$?
+        grep -E "^(#[0-9]+ +DONE|stat::number_of_executed_units|stat::peak_rss_mb)" "$log" || true
+        echo "$name: exit $rc"
+        ((rc == 0)) || { tail -30 "$log"; exit 1; }
       done
       ;;
     *) echo "unknown stage $s (presets asan-full valgrind soak determinism fuzz-long)"; exit 2 ;;

@@ -2,8 +2,6 @@
 // -> float32 .dtq models of the DeepTAM networks (quantize them with `deeptam quantize`).
 #include <CLI/CLI.hpp>
 
-#include <sys/stat.h>
-#include <unistd.h>
 
 #include <cstdio>
 #include <memory>
@@ -13,6 +11,7 @@
 
 #include "quant/deeptam_graphs.h"
 #include "quant/weight_sources.h"
+#include "tools/cli_util.h"
 #include "tools/commands.h"
 
 namespace deeptam {
@@ -28,29 +27,6 @@ struct ConvertOptions {
   int labels = 32;
   std::string resolution;
   bool allow_unknown = false;
-};
-
-// Progress on stderr: one line per layer would be noise; a bar over the variables read.
-class Progress {
- public:
-  explicit Progress(size_t total) : total_(total), tty_(isatty(fileno(stderr)) != 0) {}
-  void tick(const std::string& name) {
-    ++done_;
-    if (!tty_) {
-      if (done_ == total_) std::fprintf(stderr, "  %zu/%zu variables read\n", done_, total_);
-      return;
-    }
-    const int width = 30;
-    const int filled = total_ > 0 ? static_cast<int>(width * done_ / total_) : width;
-    std::fprintf(stderr, "\r  [%-*.*s] %zu/%zu %-50.50s", width, filled,
-                 "##############################", done_, total_, name.c_str());
-    if (done_ == total_) std::fprintf(stderr, "\n");
-  }
-
- private:
-  size_t total_;
-  bool tty_;
-  size_t done_ = 0;
 };
 
 bool parse_resolution(const std::string& s, int* w, int* h) {
@@ -92,11 +68,11 @@ int convert_one(const ConvertOptions& o, const std::string& arch, const quant::W
   }
   std::fprintf(stderr, "deeptam convert: %s (%zu variables) from %s\n", arch.c_str(), count,
                o.input.c_str());
-  Progress progress(count);
+  size_t done = 0;
   const quant::WeightSource with_progress = [&](const std::string& n, const std::vector<int64_t>& s,
                                                 std::vector<float>* v, std::string* e) {
     const Status st = source(n, s, v, e);
-    if (st == Status::kOk) progress.tick(n);
+    if (st == Status::kOk) progress_bar("convert", static_cast<long long>(++done), static_cast<long long>(count), n);
     return st;
   };
   quant::DtqWriter writer;
@@ -153,7 +129,7 @@ int run_convert(const ConvertOptions& o) {
   }
   if (o.arch != "tracking") return convert_one(o, o.arch, source, used, names, o.out);
   // The tracker is three networks: one file per level in the --out folder.
-  ::mkdir(o.out.c_str(), 0755);
+  if (!make_output_dir("deeptam convert", o.out)) return 1;
   for (const char* level : {"tracking1", "tracking2", "tracking3"}) {
     ConvertOptions lo = o;
     lo.resolution.clear();  // each level has its own fixed size

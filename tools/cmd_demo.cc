@@ -24,6 +24,7 @@
 #include "quant/calibrate.h"
 #include "quant/dtq_writer.h"
 #include "quant/quantize.h"
+#include "tools/cli_util.h"
 #include "tools/commands.h"
 #include "tools/mapped_file.h"
 
@@ -249,10 +250,7 @@ int run_demo(const DemoOptions& o) {
   std::mt19937 rng(o.seed);
   std::vector<Layer> layers = demo_layers(c);
   infer_shapes(&layers, h, w, c, &rng);
-  if (std::system(("mkdir -p '" + o.out + "'").c_str()) != 0) {
-    std::fprintf(stderr, "deeptam demo: cannot create %s\n", o.out.c_str());
-    return 1;
-  }
+  if (!make_output_dir("deeptam demo", o.out)) return 1;
   std::string error;
   const std::string f32_path = o.out + "/demo_f32.dtq";
   const std::string s8_path = o.out + "/demo_int8.dtq";

@@ -29,7 +29,6 @@
 // the end-task rows run these written models.
 #include <CLI/CLI.hpp>
 
-#include <unistd.h>
 
 #include <cstdio>
 #include <memory>
@@ -41,6 +40,7 @@
 #include "quant/npz_reader.h"
 #include "quant/quantize.h"
 #include "quant/report.h"
+#include "tools/cli_util.h"
 #include "tools/commands.h"
 #include "tools/quant_pipeline.h"
 
@@ -56,20 +56,8 @@ struct QuantizeCliOptions {
   double percentile = 99.99;
 };
 
-// A bar redrawn in place on a terminal; in a log (not a TTY) only the final count, since
-// every redraw there would be a line of its own.
-void progress_bar(const char* stage, int done, int total) {
-  static const bool tty = isatty(fileno(stderr)) != 0;
-  if (!tty) {
-    if (done >= total) std::fprintf(stderr, "%-10s %d/%d\n", stage, done, total);
-    return;
-  }
-  const int width = 30;
-  const int fill = total > 0 ? done * width / total : width;
-  std::fprintf(stderr, "\r%-10s [%s%s] %d/%d", stage, std::string(static_cast<size_t>(fill), '#').c_str(),
-               std::string(static_cast<size_t>(width - fill), ' ').c_str(), done, total);
-  if (done >= total) std::fprintf(stderr, "\n");
-}
+// quant::ProgressFn takes int counts.
+void quant_progress(const char* stage, int done, int total) { progress_bar(stage, done, total); }
 
 // Appends the samples of one .npz file (one array per graph input, optionally batched).
 bool load_samples(const quant::Graph& g, const std::string& path,
@@ -147,7 +135,7 @@ int run_quantize(const QuantizeCliOptions& o) {
                o.model.c_str(), g.ops.size(), samples.size(), o.calib.size());
   quant::Calibration cal;
   quant::QuantizedModel q;
-  if (quant::calibrate(g, samples, qo.range, &cal, &error, progress_bar) != Status::kOk ||
+  if (quant::calibrate(g, samples, qo.range, &cal, &error, quant_progress) != Status::kOk ||
       quant::quantize_model(g, cal, qo, &q, &error) != Status::kOk) {
     std::fprintf(stderr, "\ndeeptam quantize: %s\n", error.c_str());
     return 1;
@@ -162,7 +150,7 @@ int run_quantize(const QuantizeCliOptions& o) {
               quant::range_method_name(qo.range.method), q.layers.size(), o.keep_float.size());
   if (!o.report.empty()) {
     quant::QuantReport r;
-    if (quant::evaluate_quantization(g, q, samples, &r, &error, progress_bar) != Status::kOk ||
+    if (quant::evaluate_quantization(g, q, samples, &r, &error, quant_progress) != Status::kOk ||
         quant::write_report(r, o.report, &error) != Status::kOk) {
       std::fprintf(stderr, "deeptam quantize: report: %s\n", error.c_str());
       return 1;
@@ -219,6 +207,10 @@ int run_quantize_dir(const QuantizeCliOptions& o) {
     return 1;
   }
   const bool have_t = nets.tracking_levels > 0, have_m = nets.mapping;
+  if (!make_output_dir("deeptam quantize", o.out) ||
+      (!o.report.empty() && !make_output_dir("deeptam quantize", o.report))) {
+    return 1;
+  }
   quant::PipelineOptions po = o.pipeline;
   nets.apply(&po);
   std::fprintf(stderr, "deeptam quantize: %s: %d tracking level(s), mapping %s\n",
@@ -250,9 +242,9 @@ int run_quantize_dir(const QuantizeCliOptions& o) {
     const auto& frames = calib[c];
     std::vector<quant::CalibSample> t[3], m[3];
     if ((have_t && quant::collect_tracking_samples(tracking, frames, po, t, &error,
-                                                   progress_bar, &float_poses[c]) != Status::kOk) ||
+                                                   quant_progress, &float_poses[c]) != Status::kOk) ||
         (have_m && quant::collect_mapping_samples(mapping, frames, po, m, &error,
-                                                  progress_bar, &float_depth[c]) != Status::kOk)) {
+                                                  quant_progress, &float_depth[c]) != Status::kOk)) {
       std::fprintf(stderr, "\ndeeptam quantize: float pipeline: %s\n", error.c_str());
       return 1;
     }
@@ -263,7 +255,6 @@ int run_quantize_dir(const QuantizeCliOptions& o) {
   }
   // With --report every estimator is built for the end-task comparison; else only --method.
   const bool compare = !o.report.empty();
-  ::mkdir(o.out.c_str(), 0755);
   for (size_t ji = 0; ji < jobs.size(); ++ji) {
     NetJob& j = jobs[ji];
     if (j.graph == nullptr) continue;
@@ -271,7 +262,7 @@ int run_quantize_dir(const QuantizeCliOptions& o) {
                  j.graph->ops.size(), j.samples.size());
     quant::RangeOptions ro = qo.range;
     if (compare) ro.method = quant::RangeMethod::kMse;  // any histogram method: histograms kept
-    if (quant::calibrate(*j.graph, j.samples, ro, &j.cal, &error, progress_bar) != Status::kOk) {
+    if (quant::calibrate(*j.graph, j.samples, ro, &j.cal, &error, quant_progress) != Status::kOk) {
       std::fprintf(stderr, "\ndeeptam quantize: %s: %s\n", j.name.c_str(), error.c_str());
       return 1;
     }
@@ -314,7 +305,7 @@ int run_quantize_dir(const QuantizeCliOptions& o) {
                 quant::range_method_name(qo.range.method), q.layers.size());
     if (compare) {
       quant::QuantReport r;
-      if (quant::evaluate_quantization(*j.graph, q, j.samples, &r, &error, progress_bar) != Status::kOk ||
+      if (quant::evaluate_quantization(*j.graph, q, j.samples, &r, &error, quant_progress) != Status::kOk ||
           quant::write_report(r, o.report + "/" + j.name, &error) != Status::kOk) {
         std::fprintf(stderr, "deeptam quantize: %s report: %s\n", j.name.c_str(), error.c_str());
         return 1;
@@ -326,11 +317,9 @@ int run_quantize_dir(const QuantizeCliOptions& o) {
   if (!compare) return 0;
   // Every estimator's int8 folder, as it would be written with --method (REPORT/models/<method>/),
   // so that the end task can also be measured with `deeptam run` (scripts/estimator_table.py).
-  ::mkdir(o.report.c_str(), 0755);
-  ::mkdir((o.report + "/models").c_str(), 0755);
   for (quant::RangeMethod m : kAllMethods) {
     const std::string dir = o.report + "/models/" + quant::range_method_name(m);
-    ::mkdir(dir.c_str(), 0755);
+    if (!make_output_dir("deeptam quantize", dir)) return 1;
     for (const NetJob& j : jobs) {
       if (j.graph == nullptr) continue;
       quant::DtqWriter w;
@@ -370,7 +359,7 @@ int run_quantize_dir(const QuantizeCliOptions& o) {
               : end_task_row(have_t ? t : nullptr, have_m ? m : nullptr, eval[e], po,
                              v < 0 ? nullptr : &float_poses[e], v < 0 ? nullptr : &float_depth[e],
                              &row, v < 0 ? &float_poses[e] : &poses, v < 0 ? &float_depth[e] : &depth,
-                             &error, progress_bar);
+                             &error, quant_progress);
       if (!ok) {
         std::fprintf(stderr, "\ndeeptam quantize: end task (%s): %s\n", total.model.c_str(), error.c_str());
         return 1;

@@ -9,7 +9,6 @@
 // Scenes run in parallel (each frame is rendered with a fixed row split, so the output does not
 // depend on --threads). Statistics of the whole set are printed at the end.
 #include <CLI/CLI.hpp>
-#include <sys/stat.h>
 
 #include <algorithm>
 #include <atomic>
@@ -26,6 +25,7 @@
 #include "ports/capture/synthetic/image_io.h"
 #include "ports/capture/synthetic/settings.h"
 #include "ports/capture/synthetic/synthetic_source.h"
+#include "tools/cli_util.h"
 #include "tools/commands.h"
 
 namespace deeptam {
@@ -85,21 +85,6 @@ struct Stats {
   }
 };
 constexpr double Stats::kDepthEdges[Stats::kDepthBins];
-
-bool make_dir(const std::string& path) {
-  if (mkdir(path.c_str(), 0755) == 0) return true;
-  struct stat st;
-  return stat(path.c_str(), &st) == 0 && S_ISDIR(st.st_mode);
-}
-
-bool make_dirs(const std::string& path) {
-  for (size_t i = 1; i <= path.size(); ++i) {
-    if (i == path.size() || path[i] == '/') {
-      if (!make_dir(path.substr(0, i))) return false;
-    }
-  }
-  return true;
-}
 
 std::string scene_dir(const std::string& out, int scene) {
   char buf[32];
@@ -350,17 +335,17 @@ int run_render(const RenderCliOptions& o) {
     });
   }
   const int total = cfg.scenes * cfg.frames;
+  // The reporter redraws only unfinished counts; the final line is drawn once after the join.
   auto progress = [&](bool final_line) {
     const int d = done.load();
+    if (!final_line && d >= total) return;
     const double secs = std::chrono::duration<double>(std::chrono::steady_clock::now() - t0).count();
     const double rate = d / std::max(secs, 1e-9);
-    const int width = 40;
-    const int filled = total ? static_cast<int>(static_cast<double>(width) * d / total) : width;
-    std::fprintf(stderr, "\r[%s%s] %d/%d frames  %.1f frames/s  ETA %.0f s   ",
-                 std::string(static_cast<size_t>(filled), '#').c_str(),
-                 std::string(static_cast<size_t>(width - filled), '.').c_str(), d, total, rate,
-                 rate > 0 ? (total - d) / rate : 0.0);
-    if (final_line) std::fprintf(stderr, "\n");
+    char detail[64];
+    std::snprintf(detail, sizeof(detail), "frames  %.1f frames/s  ETA %.0f s", rate,
+                  rate > 0 ? (total - d) / rate : 0.0);
+    progress_bar("render", d, total, detail);
+    if (final_line && d < total) std::fprintf(stderr, "\nrender     %d/%d frames written\n", d, total);
   };
   std::atomic<bool> finished{false};
   std::thread reporter([&] {

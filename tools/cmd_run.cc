@@ -31,7 +31,6 @@
 // coloured point cloud in world coordinates (lib/include/deeptam/mapping/point_cloud.h).
 #include <CLI/CLI.hpp>
 
-#include <sys/stat.h>
 
 #include <chrono>
 #include <cmath>
@@ -56,6 +55,7 @@
 #include "quant/deeptam_graphs.h"
 #include "tools/calib_util.h"
 #include "tools/camera_source.h"
+#include "tools/cli_util.h"
 #include "tools/commands.h"
 #include "tools/mapped_file.h"
 #include "tools/model_dir.h"
@@ -311,7 +311,7 @@ int run_sequence(RunOptions o) {
   auto src_rgb = aligned_array<uint8_t>(info.rgb_bytes());
   auto src_depth = aligned_array<float>(info.depth_elements());
 
-  ::mkdir(o.out.c_str(), 0755);
+  if (!make_output_dir("deeptam run", o.out)) return 1;
   tracking::SequenceTracker seq;
   tracking::SequenceOptions sopt;
   bool init_pose_set = false;
@@ -576,10 +576,11 @@ int run_full(const RunOptions& o) {
   if (canon.init(cam, sopt.tracker.intrinsics, W, H) != 0) return 1;
   auto src_rgb = aligned_array<uint8_t>(info.rgb_bytes());
   auto src_depth = aligned_array<float>(info.depth_elements());
-  ::mkdir(o.out.c_str(), 0755);
   const std::string kf_dir = o.out + "/keyframes";
-  ::mkdir(kf_dir.c_str(), 0755);
-  if (!o.export_ply.empty()) ::mkdir(o.export_ply.c_str(), 0755);
+  if (!make_output_dir("deeptam run", kf_dir) ||
+      (!o.export_ply.empty() && !make_output_dir("deeptam run", o.export_ply))) {
+    return 1;
+  }
 
   std::unique_ptr<system::DeepTamSystem> sys(new system::DeepTamSystem);
   std::unique_ptr<uint8_t, AlignedFree> arena;
@@ -831,10 +832,11 @@ int run_mapping_only(const RunOptions& o) {
   const Status is = o.argmin_oracle ? mapper->init(&oracle, span, mopt)
                                     : mapper->init(views, kernels, span, mopt);
   if (is != Status::kOk) return fail("mapper", mapper->last_error().message());
-  ::mkdir(o.out.c_str(), 0755);
   const std::string kf_dir = o.out + "/keyframes";
-  ::mkdir(kf_dir.c_str(), 0755);
-  if (!o.export_ply.empty()) ::mkdir(o.export_ply.c_str(), 0755);
+  if (!make_output_dir("deeptam run", kf_dir) ||
+      (!o.export_ply.empty() && !make_output_dir("deeptam run", o.export_ply))) {
+    return 1;
+  }
   // ---- keyframes: every K-th frame, mapped from the M frames after it (step S) ----
   const int32_t w = mapper->depth_width(), h = mapper->depth_height();
   std::vector<float> d(static_cast<size_t>(w) * static_cast<size_t>(h));

@@ -287,6 +287,33 @@ TEST(Simulate, UnknownBoardIsAClearError) {
       << out;
 }
 
+// ---- deeptam run: the output folder -----------------------------------------------------
+
+// --out may be a path whose parents do not exist yet (mkdir -p); one that cannot be created is
+// an error naming the folder (checked before the first frame, tools/cli_util.h).
+TEST(RunCommand, CreatesNestedOutputFolderOrFailsBeforeWork) {
+  const std::string bin = deeptam_binary();
+  if (access(bin.c_str(), X_OK) != 0) GTEST_SKIP() << "deeptam program not built: " << bin;
+  ASSERT_FALSE(sequence_dir().empty()) << "deeptam render failed";
+  char tmpl[] = "/tmp/deeptam_run_out_XXXXXX";
+  const char* d = mkdtemp(tmpl);
+  ASSERT_NE(d, nullptr);
+  const std::string nested = std::string(d) + "/a/b/c";
+  const std::string run = bin + " run --sequence " + sequence_dir() +
+                          " --random-width 0.125 --tracking-only --quiet --out ";
+  ASSERT_EQ(std::system((run + nested + " > /dev/null 2>&1").c_str()), 0);
+  EXPECT_FALSE(read_text(nested + "/trajectory.txt").empty());
+
+  // A regular file where a parent folder should be.
+  const std::string blocker = std::string(d) + "/file";
+  std::ofstream(blocker) << "x";
+  const std::string bad = blocker + "/out";
+  const std::string err = std::string(d) + "/err.txt";
+  EXPECT_NE(std::system((run + bad + " > /dev/null 2> " + err).c_str()), 0);
+  const std::string msg = read_text(err);
+  EXPECT_NE(msg.find("deeptam run: cannot create output folder " + bad), std::string::npos) << msg;
+}
+
 }  // namespace
 }  // namespace perf
 }  // namespace deeptam
