@@ -627,19 +627,7 @@ Status cost_volume_s8(const CostVolumeConfig& config, const CostVolumeQuant& q,
       DEEPTAM_RETURN_IF_ERROR(downsample2_rgb_u8(frames[i].rgb, config.width, config.height, dst));
       g.frame = dst;
     }
-    g.fx = cam.fx;
-    g.fy = cam.fy;
-    g.cx = cam.cx;
-    g.cy = cam.cy;
-    g.inv_fx = cam.inv_fx;
-    g.inv_fy = cam.inv_fy;
-    for (int r = 0; r < 3; ++r) {
-      for (int c = 0; c < 3; ++c) g.r[3 * r + c] = frames[i].R(r, c);
-      g.t[r] = frames[i].t[r];
-    }
-    g.width = w;
-    g.height = h;
-    g.labels = nl;
+    set_row_frame(cam, frames[i].R, frames[i].t, w, h, nl, &g);
     g.lambda = lambda;
     g.depth = fixed_d;
     g.depth_ok = fixed_ok;

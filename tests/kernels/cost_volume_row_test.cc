@@ -160,19 +160,7 @@ RowCase random_row_case(Rng* rng) {
 CostVolumeRowArgs row_args(const RowCase& c) {
   const geometry::PinholeCamera cam = geometry::PinholeCamera::from_normalized(c.k, c.w, c.h);
   CostVolumeRowArgs g;
-  g.fx = cam.fx;
-  g.fy = cam.fy;
-  g.cx = cam.cx;
-  g.cy = cam.cy;
-  g.inv_fx = cam.inv_fx;
-  g.inv_fy = cam.inv_fy;
-  for (int r = 0; r < 3; ++r) {
-    for (int k = 0; k < 3; ++k) g.r[3 * r + k] = c.pose.R(r, k);
-    g.t[r] = c.pose.t[r];
-  }
-  g.width = c.w;
-  g.height = c.h;
-  g.labels = c.labels;
+  mapping::set_row_frame(cam, c.pose.R, c.pose.t, c.w, c.h, c.labels, &g);
   g.y = c.y;
   g.lambda = c.lambda.data();
   g.depth = c.depth.data();
