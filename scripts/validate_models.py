@@ -66,6 +66,7 @@ def evaluate(binary, out_dir, model, precision, set_name, seq, frames):
             "--quiet"] + (["--frames", frames] if frames else [])
     row = {"model": model, "precision": precision, "set": set_name, "frames": frames}
     t0 = time.time()
+    os.makedirs(os.path.join(out_dir, tag), exist_ok=True)
     tdir = os.path.join(out_dir, tag, "tracking")
     run(base + ["--tracking-only", "--out", tdir], tdir + ".log")
     traj = json.loads(run([binary, "eval", "traj", "--gt", os.path.join(DATA, seq, "groundtruth.txt"),
