@@ -233,7 +233,11 @@ TEST(SyntheticRenderOptions, SupersamplingGivesIntermediateEdgeValuesAndKeepsDep
   EXPECT_TRUE(plain.depth == ss.depth);
   EXPECT_TRUE(plain.face == ss.face);
   // Box silhouette pixels: the 4-neighbourhood shows the floor and the box.
-  auto is_box = [&](int x, int y) { return s.scene.face(plain.face[static_cast<size_t>(y * kW + x)]).tint[0] < 0.5f; };
+  // face -1: no surface there (the view passes the floor's far edge); found by ASan.
+  auto is_box = [&](int x, int y) {
+    const int32_t f = plain.face[static_cast<size_t>(y * kW + x)];
+    return f >= 0 && s.scene.face(f).tint[0] < 0.5f;
+  };
   auto g = [](const Buffers& b, size_t p) { return b.rgb[3 * p]; };
   const size_t floor_p = 5 * kW + 5;
   const uint8_t floor_v = g(plain, floor_p);

@@ -33,4 +33,16 @@ if(DEEPTAM_BUILD_TESTS)
            COMMAND ${Python_EXECUTABLE} ${PROJECT_SOURCE_DIR}/tests/mapping/python_mapping_test.py
                    $<TARGET_FILE_DIR:deeptam_py>)
   set_tests_properties(mapping.python_bindings PROPERTIES LABELS mapping TIMEOUT 300)
+  if(DEEPTAM_SANITIZE MATCHES "address")
+    # An ASan-built module in an uninstrumented interpreter: the runtime must come first in the
+    # library list, and libstdc++ with it (else ASan's __cxa_throw interceptor has nothing to
+    # forward to: a pybind11 exception aborts). CPython never frees its globals: no leak check.
+    execute_process(COMMAND ${CMAKE_CXX_COMPILER} -print-file-name=libasan.so
+                    OUTPUT_VARIABLE asan_rt OUTPUT_STRIP_TRAILING_WHITESPACE)
+    execute_process(COMMAND ${CMAKE_CXX_COMPILER} -print-file-name=libstdc++.so
+                    OUTPUT_VARIABLE stdcxx_rt OUTPUT_STRIP_TRAILING_WHITESPACE)
+    set_tests_properties(capture.python_module_matches_cli geometry.python_bindings
+                         mapping.python_bindings PROPERTIES
+                         ENVIRONMENT "LD_PRELOAD=${asan_rt} ${stdcxx_rt};ASAN_OPTIONS=detect_leaks=0")
+  endif()
 endif()
