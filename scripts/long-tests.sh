@@ -7,7 +7,7 @@
 #                guards, heap use in feed_frame, non-finite poses)
 #   determinism  scripts/determinism.sh: int8 full-loop outputs hashed on every ISA path
 #                (x86 natively, aarch64 under qemu)
-#   fuzz-long    DEEPTAM_FUZZ_RUNS executions per fuzz target
+#   fuzz-long    DEEPTAM_FUZZ_RUNS executions per fuzz target (FUZZ_TARGETS="a_fuzz b_fuzz": only those)
 # Usage: scripts/long-tests.sh [presets] [asan-full] [valgrind] [soak] [determinism] [fuzz-long]
 #        (default: all)
 set -euo pipefail
@@ -71,17 +71,24 @@ for s in "${STAGES[@]}"; do
       cmake --build --preset fuzz -j "$JOBS" --target deeptam_fuzzers
       for f in build/fuzz/tests/fuzz/*_fuzz; do
         name=$(basename "$f")
-        corpus=tests/fuzz/corpus/$name
+        [[ -z ${FUZZ_TARGETS:-} || " $FUZZ_TARGETS " == *" $name "* ]] || continue
         work=build/fuzz/long_corpus/$name
         mkdir -p "$work"
-        echo "--- $name"
+        # Seeds: the committed corpus and the CTest run's corpus (tf_index_fuzz's seeds are the
+        # checkpoint fixtures that tests/fuzz/CMakeLists.txt copies there).
+        seeds=()
+        for d in "tests/fuzz/corpus/$name" "build/fuzz/tests/fuzz/${name}_corpus" \
+                 "build/fuzz/tests/fuzz/${name%_fuzz}_corpus"; do
+          [[ -d $d ]] && seeds+=("$d")
+        done
+        echo "--- $name (seeds: ${seeds[*]:-none})"
         # The full log is kept; a crash, leak or timeout makes the fuzzer exit non-zero and
         # fails the stage (its reproducer is build/fuzz/long_corpus/NAME-crash-*).
         log=build/fuzz/long_corpus/$name.log
         rc=0
         "$f" -runs="$RUNS" -timeout=10 -rss_limit_mb=2048 -print_final_stats=1 \
-          -artifact_prefix="build/fuzz/long_corpus/$name-" "$work" $( [[ -d $corpus ]] && echo "$corpus") >"$log" 2>&1 || rc=$?
-        grep -E "^(#[0-9]+ +DONE|stat::number_of_executed_units|stat::peak_rss_mb)" "$log" || true
+          -artifact_prefix="build/fuzz/long_corpus/$name-" "$work" "${seeds[@]}" >"$log" 2>&1 || rc=$?
+        grep -E "^(#[0-9]+[[:space:]]+DONE|stat::(number_of_executed_units|average_exec_per_sec|peak_rss_mb))" "$log" || true
         echo "$name: exit $rc"
         ((rc == 0)) || { tail -30 "$log"; exit 1; }
       done
