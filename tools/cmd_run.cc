@@ -85,6 +85,8 @@ struct RunOptions {
   bool no_sensor_depth = false;
   std::string random_resolution = "full";  // full | half: the random mapping graphs' cost volume
   std::string export_ply;                  // folder of NNNNNN.ply, empty = none
+  // New-keyframe rules (tracking-only and full loop; KeyframePolicyOptions' defaults: the paper's).
+  tracking::KeyframePolicyOptions policy;
   // Mapping only.
   bool mapping_only = false;
   std::string poses;
@@ -314,6 +316,7 @@ int run_sequence(RunOptions o) {
   if (!make_output_dir("deeptam run", o.out)) return 1;
   tracking::SequenceTracker seq;
   tracking::SequenceOptions sopt;
+  sopt.policy = o.policy;
   bool init_pose_set = false;
   if (seq.init(&tracker, sopt) != Status::kOk) return fail("tracker", "sequence init failed");
 
@@ -414,6 +417,8 @@ int run_sequence(RunOptions o) {
         num(wall_s * 1000.0 / n) + "},\n";
   js += "  \"arena_bytes\": " + std::to_string(arena_bytes) + ",\n";
   js += "  \"iterations\": " + std::to_string(o.iterations) + ",\n";
+  js += "  \"keyframe_distance_m\": " + num(o.policy.distance_threshold_m) + ",\n";
+  js += "  \"keyframe_angle_deg\": " + num(o.policy.angle_threshold_deg) + ",\n";
   js += "  \"first_op_kernels\": [" + kn + "]\n";
   js += "}\n";
   if (write_summary(o, js) != 0) return 1;
@@ -547,6 +552,7 @@ int run_full(const RunOptions& o) {
     }
   }
   system::SystemOptions sopt;
+  sopt.policy = o.policy;
   sopt.tracker.iterations = o.iterations;
   sopt.tracker.levels = o.tracking_levels;
   if (engine_isa_options(o, &sopt.tracker.engine) != 0) return 1;
@@ -954,6 +960,14 @@ void add_run_command(CLI::App& app) {
   cmd->add_option("--iterations", o->iterations, "Passes of the tracking levels per frame")
       ->capture_default_str()
       ->check(CLI::Range(1, 16));
+  cmd->add_option("--keyframe-distance", o->policy.distance_threshold_m,
+                  "New keyframe when the camera moved more than this from it (m)")
+      ->capture_default_str()
+      ->check(CLI::PositiveNumber);
+  cmd->add_option("--keyframe-angle", o->policy.angle_threshold_deg,
+                  "New keyframe when the optical axis turned more than this (degrees)")
+      ->capture_default_str()
+      ->check(CLI::PositiveNumber);
   cmd->add_flag("--quiet", o->quiet, "No progress line");
   cmd->add_option("--nb-iterations", o->nb_iterations,
                   "Full loop: narrow-band iterations per mapping")

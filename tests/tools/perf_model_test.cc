@@ -291,7 +291,7 @@ TEST(Simulate, UnknownBoardIsAClearError) {
 
 // --out may be a path whose parents do not exist yet (mkdir -p); one that cannot be created is
 // an error naming the folder (checked before the first frame, tools/cli_util.h).
-TEST(RunCommand, CreatesNestedOutputFolderOrFailsBeforeWork) {
+TEST(RunCommand, OutputFolderAndKeyframeOptions) {
   const std::string bin = deeptam_binary();
   if (access(bin.c_str(), X_OK) != 0) GTEST_SKIP() << "deeptam program not built: " << bin;
   ASSERT_FALSE(sequence_dir().empty()) << "deeptam render failed";
@@ -303,6 +303,14 @@ TEST(RunCommand, CreatesNestedOutputFolderOrFailsBeforeWork) {
                           " --random-width 0.125 --tracking-only --quiet --out ";
   ASSERT_EQ(std::system((run + nested + " > /dev/null 2>&1").c_str()), 0);
   EXPECT_FALSE(read_text(nested + "/trajectory.txt").empty());
+
+  // The keyframe rules are options (recorded in summary.json); a non-positive one is refused.
+  const std::string kf = std::string(d) + "/kf";
+  ASSERT_EQ(std::system((run + kf + " --keyframe-distance 0.05 --keyframe-angle 2.5 > /dev/null 2>&1").c_str()), 0);
+  const std::string summary = read_text(kf + "/summary.json");
+  EXPECT_NE(summary.find("\"keyframe_distance_m\": 0.05"), std::string::npos) << summary;
+  EXPECT_NE(summary.find("\"keyframe_angle_deg\": 2.5"), std::string::npos) << summary;
+  EXPECT_NE(std::system((run + kf + " --keyframe-distance 0 > /dev/null 2>&1").c_str()), 0);
 
   // A regular file where a parent folder should be.
   const std::string blocker = std::string(d) + "/file";
