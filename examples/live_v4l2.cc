@@ -9,9 +9,8 @@
 #include <cstdio>
 #include <cstdlib>
 #include <string>
-#include <vector>
 
-#include "deeptam/geometry/resample.h"
+#include "examples/live_loop.h"
 #include "ports/capture/dataset/calibration_io.h"
 #include "ports/capture/v4l2/v4l2_source.h"
 
@@ -41,56 +40,5 @@ int main(int argc, char** argv) {
   std::fprintf(stderr, "%s (%s): %s %dx%d, %d buffers\n", cam.card(), cam.driver(),
                capture::pixel_format_name(cam.layout().format), cam.layout().width,
                cam.layout().height, cam.buffer_count());
-  // The canonical resampler (with the lens distortion, if the calibration has it).
-  geometry::CameraCalibration src;
-  src.fx = calib.fx, src.fy = calib.fy, src.cx = calib.cx, src.cy = calib.cy;
-  src.width = calib.width, src.height = calib.height;
-  if (calib.num_distortion > 0) {
-    src.has_distortion = true;
-    src.k1 = calib.distortion[0], src.k2 = calib.distortion[1], src.p1 = calib.distortion[2];
-    src.p2 = calib.distortion[3], src.k3 = calib.distortion[4];
-  }
-  geometry::ResamplePlan plan;
-  if (geometry::plan_canonical_resample(src, geometry::kCanonicalIntrinsics,
-                                        geometry::kCanonicalWidth, geometry::kCanonicalHeight,
-                                        &plan) != Status::kOk) {
-    std::fprintf(stderr, "calibration cannot be mapped to the canonical camera\n");
-    return 1;
-  }
-  // Every buffer is allocated here, once; the loop allocates nothing.
-  const size_t rgb_bytes = cam.info().rgb_bytes();
-  uint8_t* rgb = static_cast<uint8_t*>(std::aligned_alloc(64, (rgb_bytes + 63) / 64 * 64));
-  std::vector<uint8_t> canonical(static_cast<size_t>(plan.out_width) * plan.out_height * 3);
-  std::vector<uint64_t> scratch(geometry::resample_rgb_scratch_bytes(plan) / 8 + 1);
-  capture::Frame frame;
-  frame.rgb = rgb;
-  frame.rgb_capacity = rgb_bytes;
-  double t0 = -1;
-  for (int i = 0; i < frames; ++i) {
-    const Status s = cam.next(&frame);
-    if (s != Status::kOk) {  // kTimeout, or kDeviceError when the camera was unplugged
-      std::fprintf(stderr, "\n%s\n", cam.last_error());
-      break;
-    }
-    if (geometry::resample_rgb_u8(plan, frame.rgb, static_cast<size_t>(frame.width) * 3,
-                                  canonical.data(), scratch.data(),
-                                  scratch.size() * 8) != Status::kOk) {
-      return 1;
-    }
-    if (t0 < 0) t0 = frame.timestamp;
-    const double dt = frame.timestamp - t0;
-    std::fprintf(stderr, "\rframe %lld  t %.3f s  %.1f fps  dropped %lld   ",
-                 static_cast<long long>(frame.index), frame.timestamp,
-                 dt > 0 ? static_cast<double>(frame.index) / dt : 0.0,
-                 static_cast<long long>(cam.dropped_frames()));
-  }
-  std::fprintf(stderr, "\n");
-  if (FILE* f = std::fopen("last_frame.ppm", "wb")) {
-    std::fprintf(f, "P6\n%d %d\n255\n", plan.out_width, plan.out_height);
-    std::fwrite(canonical.data(), 1, canonical.size(), f);
-    std::fclose(f);
-  }
-  cam.close();
-  std::free(rgb);
-  return 0;
+  return examples::run_live_loop(&cam, calib, frames);
 }
