@@ -34,6 +34,8 @@ import os
 import subprocess
 import sys
 
+from doc_block import replace_block
+
 BEGIN = "<!-- estimator-table:begin -->"
 END = "<!-- estimator-table:end -->"
 METHODS = ("minmax", "percentile", "mse")
@@ -155,12 +157,7 @@ def main():
               open(os.path.join(a.work, "estimators.json"), "w"), indent=1)
     print(t)
     if a.update:
-        text = open(a.update).read()
-        if BEGIN not in text or END not in text:
-            sys.exit("estimator_table.py: %s lacks the %s / %s markers" % (a.update, BEGIN, END))
-        head, rest = text.split(BEGIN, 1)
-        _, tail = rest.split(END, 1)
-        open(a.update, "w").write(head + BEGIN + "\n" + t + "\n" + END + tail)
+        replace_block(a.update, BEGIN, END, t, "estimator_table.py")
 
 
 if __name__ == "__main__":

@@ -17,6 +17,8 @@ import argparse
 import json
 import sys
 
+from doc_block import replace_block
+
 BEGIN = "<!-- mapping-cost-table:begin -->"
 END = "<!-- mapping-cost-table:end -->"
 
@@ -71,12 +73,7 @@ def main():
     if not a.update:
         print(t)
         return
-    text = open(a.update).read()
-    if BEGIN not in text or END not in text:
-        sys.exit("mapping_cost_table.py: %s lacks the %s / %s markers" % (a.update, BEGIN, END))
-    head, rest = text.split(BEGIN, 1)
-    _, tail = rest.split(END, 1)
-    open(a.update, "w").write(head + BEGIN + "\n" + t + "\n" + END + tail)
+    replace_block(a.update, BEGIN, END, t, "mapping_cost_table.py")
 
 
 if __name__ == "__main__":

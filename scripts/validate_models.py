@@ -24,6 +24,8 @@ import subprocess
 import sys
 import time
 
+from doc_block import replace_block
+
 ROOT = os.path.dirname(os.path.dirname(os.path.abspath(__file__)))
 DATA = os.environ.get("DEEPTAM_DATA_DIR", os.path.join(ROOT, "..", "shared", "data"))
 SETS = [  # name, sequence folder (under DATA), --frames
@@ -46,17 +48,15 @@ def run(cmd, log):
 
 
 def model_meta(binary, model_dir):
-    """width / labels / resolution of the model's networks, from `deeptam info`."""
+    """The mapping network's metadata (width, labels, resolution), from `deeptam info`."""
     meta = {}
-    for net in ("mapping_fb", "tracking1"):
-        path = os.path.join(model_dir, net + ".dtq")
-        if not os.path.exists(path):
-            continue
+    path = os.path.join(model_dir, "mapping_fb.dtq")
+    if os.path.exists(path):
         out = subprocess.run([binary, "info", path], stdout=subprocess.PIPE, text=True).stdout
         for line in out.splitlines():
             parts = line.split()
             if len(parts) >= 4 and parts[0] == "meta" and parts[2] == "=":
-                meta.setdefault(net, {})[parts[1]] = " ".join(parts[3:])
+                meta.setdefault("mapping_fb", {})[parts[1]] = " ".join(parts[3:])
     return meta
 
 
@@ -123,15 +123,6 @@ def mapping_accuracy_table(res):
     return "\n".join(out)
 
 
-def update(path, begin, end, text):
-    doc = open(path).read()
-    if begin not in doc or end not in doc:
-        sys.exit("validate_models.py: %s lacks the %s / %s markers" % (path, begin, end))
-    a = doc.index(begin) + len(begin)
-    b = doc.index(end)
-    open(path, "w").write(doc[:a] + "\n" + text + "\n" + doc[b:])
-
-
 def main():
     ap = argparse.ArgumentParser(description=__doc__, formatter_class=argparse.RawDescriptionHelpFormatter)
     ap.add_argument("--bin", default=os.path.join(ROOT, "build", "host-release", "deeptam"))
@@ -166,8 +157,8 @@ def main():
     vt, mt = validation_table(res), mapping_accuracy_table(res)
     print(vt + "\n\n" + mt)
     if a.update:
-        update(os.path.join(ROOT, "docs", "validation.md"), BEGIN, END, vt)
-        update(os.path.join(ROOT, "docs", "mapping.md"), MAP_BEGIN, MAP_END, mt)
+        replace_block(os.path.join(ROOT, "docs", "validation.md"), BEGIN, END, vt, "validate_models.py")
+        replace_block(os.path.join(ROOT, "docs", "mapping.md"), MAP_BEGIN, MAP_END, mt, "validate_models.py")
 
 
 if __name__ == "__main__":
