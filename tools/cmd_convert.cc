@@ -2,7 +2,6 @@
 // -> float32 .dtq models of the DeepTAM networks (quantize them with `deeptam quantize`).
 #include <CLI/CLI.hpp>
 
-
 #include <cstdio>
 #include <memory>
 #include <set>
@@ -72,7 +71,9 @@ int convert_one(const ConvertOptions& o, const std::string& arch, const quant::W
   const quant::WeightSource with_progress = [&](const std::string& n, const std::vector<int64_t>& s,
                                                 std::vector<float>* v, std::string* e) {
     const Status st = source(n, s, v, e);
-    if (st == Status::kOk) progress_bar("convert", static_cast<long long>(++done), static_cast<long long>(count), n);
+    if (st == Status::kOk) {
+      progress_bar("convert", static_cast<long long>(++done), static_cast<long long>(count), n);
+    }
     return st;
   };
   quant::DtqWriter writer;

@@ -29,7 +29,6 @@
 // the end-task rows run these written models.
 #include <CLI/CLI.hpp>
 
-
 #include <cstdio>
 #include <memory>
 #include <sstream>
