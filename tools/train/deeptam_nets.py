@@ -90,6 +90,24 @@ def tf_deconv_same(size, k=4, s=2):
     return out, total // 2, total - total // 2
 
 
+def conv_transpose_subpixel(x, weight, bias, stride):
+    """The full scatter of F.conv_transpose2d(x, weight [Cin, Cout, kh, kw], bias, stride), uncropped, computed
+    as one stride-1 convolution and a pixel shuffle (needs kh % sh == kw % sw == 0).
+
+    Output row o = s*q + r gets x[q - m] * W[s*m + r] for m < k/s: a correlation of x, padded by k/s - 1, with
+    the phase kernel W[s*(k/s - 1 - j) + r]. The same sums as the scatter in another order; torch 1.13 runs
+    conv_transpose2d and its backward outside oneDNN on the CPU, 5-10x slower than this convolution."""
+    (sh, sw), (cin, cout, kh, kw) = stride, weight.shape
+    mh, mw = kh // sh, kw // sw
+    if sh != sw:
+        raise ValueError('conv_transpose_subpixel: pixel_shuffle needs equal strides, got %s' % (stride,))
+    k = weight.reshape(cin, cout, mh, sh, mw, sw).flip(2, 4)        # [Cin, Cout, j_h, r_h, j_w, r_w]
+    k = k.permute(1, 3, 5, 0, 2, 4).reshape(cout * sh * sw, cin, mh, mw)
+    b = None if bias is None else bias[:, None].expand(cout, sh * sw).reshape(-1)
+    y = F.conv2d(F.pad(x, (mw - 1, mw - 1, mh - 1, mh - 1)), k, b)
+    return F.pixel_shuffle(y, sh)
+
+
 def lrelu(x):
     return F.leaky_relu(x, LEAK)
 
@@ -221,7 +239,10 @@ class Deconv2dTF(TFLayer):
 
     def forward(self, x):
         ct, cb, cl, cr = self.crops(x.shape[2], x.shape[3])
-        if ct == cb and cl == cr:
+        if self.kernel[0] % self.stride[0] == 0 and self.kernel[1] % self.stride[1] == 0:
+            y = conv_transpose_subpixel(x, self.weight, self.bias, self.stride)
+            y = y[:, :, ct:y.shape[2] - cb, cl:y.shape[3] - cr]
+        elif ct == cb and cl == cr:
             y = F.conv_transpose2d(x, self.weight, self.bias, self.stride, padding=(ct, cl))
         else:
             y = F.conv_transpose2d(x, self.weight, self.bias, self.stride)

@@ -19,6 +19,7 @@ import unittest
 
 import numpy as np
 import torch
+import torch.nn.functional as F
 
 HERE = os.path.dirname(os.path.abspath(__file__))
 sys.path.insert(0, HERE)
@@ -226,6 +227,23 @@ class TFSemanticsTest(unittest.TestCase):
             ref += layer.bias.detach().numpy()[:, None, None]
             ref = np.where(ref > 0, ref, 0.1 * ref)
             np.testing.assert_allclose(layer(x)[0].detach().numpy(), ref, rtol=1e-12, atol=1e-12)
+
+    def test_deconv_subpixel_matches_conv_transpose(self):
+        # values and all three gradients of the stride-1 conv + pixel-shuffle form vs F.conv_transpose2d
+        g = torch.Generator().manual_seed(3)
+        for cin, cout, H, W, k in ((3, 5, 4, 7, 4), (2, 1, 1, 1, 4), (6, 4, 9, 5, 4), (2, 3, 3, 3, 2)):
+            ins = [torch.randn(2, cin, H, W, generator=g, dtype=torch.float64, requires_grad=True),
+                   torch.randn(cin, cout, k, k, generator=g, dtype=torch.float64, requires_grad=True),
+                   torch.randn(cout, generator=g, dtype=torch.float64, requires_grad=True)]
+            gy = torch.randn(2, cout, 2 * (H - 1) + k, 2 * (W - 1) + k, generator=g, dtype=torch.float64)
+            outs = []
+            for f in (lambda x, w, b: F.conv_transpose2d(x, w, b, 2),
+                      lambda x, w, b: D.conv_transpose_subpixel(x, w, b, (2, 2))):
+                y = f(*ins)
+                grads = torch.autograd.grad(y, ins, gy)
+                outs.append([y] + list(grads))
+            for a, b in zip(*outs):
+                np.testing.assert_allclose(b.detach().numpy(), a.detach().numpy(), rtol=1e-12, atol=1e-12)
 
     def test_dense_channel_major(self):
         layer = D.DenseTF('t/fc', 2 * 2 * 3, 1, act=None).double()
