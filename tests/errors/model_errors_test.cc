@@ -212,12 +212,16 @@ TEST(ArenaErrors, EngineArenaOneByteShort) {
   test::AlignedBlob blob;
   ModelView m;
   ASSERT_EQ(test::parse_bytes(test::make_tiny_conv_model_s8(), &blob, &m), Status::kOk);
+  // The reference kernels, so that the byte counts in docs/errors.md do not depend on the CPU
+  // (each SIMD path packs its own weight layout into the arena).
+  EngineOptions opts;
+  opts.allowed = IsaSet::of(Isa::kReference);
   ArenaRequirements req;
-  ASSERT_EQ(required_arena_bytes(m, default_kernels(), host_isa(), {}, &req), Status::kOk);
+  ASSERT_EQ(required_arena_bytes(m, default_kernels(), host_isa(), opts, &req), Status::kOk);
   void* arena = nullptr;
   ASSERT_EQ(posix_memalign(&arena, 64, req.total_bytes), 0);
   Engine engine;
-  const Status s = engine.init(m, default_kernels(), ByteSpan{arena, req.total_bytes - 1});
+  const Status s = engine.init(m, default_kernels(), ByteSpan{arena, req.total_bytes - 1}, opts);
   expect_error("Engine::init with an arena one byte smaller than required_arena_bytes()",
                Status::kArenaTooSmall, s, engine.last_error().message(),
                "arena has " + std::to_string(req.total_bytes - 1) + " bytes, the model needs " +

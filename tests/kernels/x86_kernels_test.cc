@@ -2,7 +2,9 @@
 // kernel, byte for byte (memcmp of the whole output buffer, gaps and tail canaries included), on
 // random shapes (STYLE.md 2.7), with workspace canaries; and an engine-level check that a
 // DeepTAM-shaped int8 graph gives identical bytes with the reference forced and with the default
-// kernel choice. Entries the host cannot run are skipped by name. Every entry with a pack hook is
+// kernel choice. Entries the host cannot run are printed by name as "[ NOT RUN  ]" (not gtest's
+// SKIPPED marker, which ctest reads as a skip of the whole test); a test none of whose entries
+// runs here is skipped. Every entry with a pack hook is
 // also run with init-time packed constants (packed from the planning call, activations null, as
 // Engine::init does) and must give the same bytes as its direct (pack-into-workspace) call; the
 // engine-level test forces each x86 path in turn and compares packed vs unpacked tables too.
@@ -43,7 +45,7 @@ std::vector<const KernelEntry*> port_entries(OpType op) {
     const KernelEntry& e = list.entries[i];
     if (e.isa == Isa::kReference) continue;
     if (!host_isa().contains(e.isa)) {
-      std::printf("[  SKIPPED ] %s (host lacks %s)\n", e.name, isa_name(e.isa));
+      std::printf("[ NOT RUN  ] %s (host lacks %s)\n", e.name, isa_name(e.isa));
       continue;
     }
     out.push_back(&e);
@@ -200,7 +202,9 @@ void conv_family_test(OpType op, bool transposed, int base_iterations) {
   const uint64_t seed = test::test_seed();
   DEEPTAM_TRACE_SEED(seed);
   const KernelEntry& ref = test::reference_entry(op, KernelDomain::kS8);
-  for (const KernelEntry* k : port_entries(op)) {
+  const std::vector<const KernelEntry*> ports = port_entries(op);
+  if (ports.empty()) GTEST_SKIP() << "no x86 port of " << op_type_name(op) << " s8 runs here";
+  for (const KernelEntry* k : ports) {
     test::Rng rng(seed);
     int ran = 0;
     const int n = test::iterations(base_iterations);
@@ -221,7 +225,7 @@ void conv_family_test(OpType op, bool transposed, int base_iterations) {
 TEST(X86KernelsTest, EveryRunnableX86PathHasConvAndTConvEntries) {
   for (const Isa isa : {Isa::kSse41, Isa::kAvx2, Isa::kAvx512Vnni}) {
     if (!default_kernels().compiled.contains(isa)) {
-      std::printf("[  SKIPPED ] %s (not compiled)\n", isa_name(isa));
+      std::printf("[ NOT RUN  ] %s (not compiled)\n", isa_name(isa));
       continue;
     }
     for (const OpType op : {OpType::kConv2d, OpType::kTConv2d}) {
@@ -254,7 +258,9 @@ TEST(X86KernelsTest, Conv2dS8DeepTamShapes) {
                       {3, 3, 1, 1, 8, 8, 88, 24},     {3, 3, 1, 1, 8, 8, 24, 1},
                       {1, 1, 1, 1, 4, 4, 128, 6},     {9, 1, 2, 1, 17, 5, 36, 32},
                       {5, 5, 4, 4, 17, 13, 14, 32},   {3, 1, 1, 1, 5, 3, 96, 96}};
-  for (const KernelEntry* k : port_entries(OpType::kConv2d)) {
+  const std::vector<const KernelEntry*> ports = port_entries(OpType::kConv2d);
+  if (ports.empty()) GTEST_SKIP() << "no x86 port of " << op_type_name(OpType::kConv2d) << " s8 runs here";
+  for (const KernelEntry* k : ports) {
     test::Rng rng(seed);
     for (const Geo& g : geos) {
       ConvShape s;
@@ -282,7 +288,9 @@ TEST(X86KernelsTest, Conv2dS8PointwiseShapes) {
   const uint64_t seed = test::test_seed();
   DEEPTAM_TRACE_SEED(seed);
   const KernelEntry& ref = test::reference_entry(OpType::kConv2d, KernelDomain::kS8);
-  for (const KernelEntry* k : port_entries(OpType::kConv2d)) {
+  const std::vector<const KernelEntry*> ports = port_entries(OpType::kConv2d);
+  if (ports.empty()) GTEST_SKIP() << "no x86 port of " << op_type_name(OpType::kConv2d) << " s8 runs here";
+  for (const KernelEntry* k : ports) {
     test::Rng rng(seed);
     for (int i = 0; i < test::iterations(120); ++i) {
       SCOPED_TRACE(i);
@@ -309,7 +317,9 @@ TEST(X86KernelsTest, Conv2dS8WideRowsFewChannels) {
   const uint64_t seed = test::test_seed();
   DEEPTAM_TRACE_SEED(seed);
   const KernelEntry& ref = test::reference_entry(OpType::kConv2d, KernelDomain::kS8);
-  for (const KernelEntry* k : port_entries(OpType::kConv2d)) {
+  const std::vector<const KernelEntry*> ports = port_entries(OpType::kConv2d);
+  if (ports.empty()) GTEST_SKIP() << "no x86 port of " << op_type_name(OpType::kConv2d) << " s8 runs here";
+  for (const KernelEntry* k : ports) {
     test::Rng rng(seed);
     for (int i = 0; i < test::iterations(120); ++i) {
       SCOPED_TRACE(i);
@@ -335,7 +345,9 @@ TEST(X86KernelsTest, TConv2dS8DeepTamShapes) {
   const uint64_t seed = test::test_seed();
   DEEPTAM_TRACE_SEED(seed);
   const KernelEntry& ref = test::reference_entry(OpType::kTConv2d, KernelDomain::kS8);
-  for (const KernelEntry* k : port_entries(OpType::kTConv2d)) {
+  const std::vector<const KernelEntry*> ports = port_entries(OpType::kTConv2d);
+  if (ports.empty()) GTEST_SKIP() << "no x86 port of " << op_type_name(OpType::kTConv2d) << " s8 runs here";
+  for (const KernelEntry* k : ports) {
     test::Rng rng(seed);
     for (const int* g : {(const int[]){3, 4, 512, 256}, (const int[]){5, 7, 384, 128},
                          (const int[]){8, 10, 128, 64}, (const int[]){6, 5, 4, 4},
@@ -367,7 +379,9 @@ void requant_path_test(OpType op, bool transposed, int base_iterations) {
   const uint64_t seed = test::test_seed();
   DEEPTAM_TRACE_SEED(seed);
   const KernelEntry& ref = test::reference_entry(op, KernelDomain::kS8);
-  for (const KernelEntry* k : port_entries(op)) {
+  const std::vector<const KernelEntry*> ports = port_entries(op);
+  if (ports.empty()) GTEST_SKIP() << "no x86 port of " << op_type_name(op) << " s8 runs here";
+  for (const KernelEntry* k : ports) {
     test::Rng rng(seed);
     int ran = 0;
     const int n = test::iterations(base_iterations);
@@ -496,7 +510,9 @@ TEST(X86KernelsTest, FcS8MatchesReference) {
   const uint64_t seed = test::test_seed();
   DEEPTAM_TRACE_SEED(seed);
   const KernelEntry& ref = test::reference_entry(OpType::kFullyConnected, KernelDomain::kS8);
-  for (const KernelEntry* k : port_entries(OpType::kFullyConnected)) {
+  const std::vector<const KernelEntry*> ports = port_entries(OpType::kFullyConnected);
+  if (ports.empty()) GTEST_SKIP() << "no x86 port of " << op_type_name(OpType::kFullyConnected) << " s8 runs here";
+  for (const KernelEntry* k : ports) {
     test::Rng rng(seed);
     int ran = 0;
     const int n = test::iterations(600);
@@ -691,7 +707,7 @@ TEST(X86KernelsTest, EngineEachX86PathPackedAndUnpackedIdentical) {
   const std::vector<uint8_t> expected = run_model(model, ref_opts, input, &ref_names);
   for (const Isa isa : {Isa::kSse41, Isa::kAvx2, Isa::kAvx512Vnni}) {
     if (!default_kernels().runnable.contains(isa)) {
-      std::printf("[  SKIPPED ] engine with %s (not compiled or not on this host)\n", isa_name(isa));
+      std::printf("[ NOT RUN  ] engine with %s (not compiled or not on this host)\n", isa_name(isa));
       continue;
     }
     SCOPED_TRACE(isa_name(isa));
