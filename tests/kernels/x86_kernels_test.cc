@@ -53,6 +53,12 @@ std::vector<const KernelEntry*> port_entries(OpType op) {
   return out;
 }
 
+// Declares `var`, the ports of `op` this host runs; when there are none, returns from the enclosing
+// function with a gtest skip (nothing at all can be compared here).
+#define DEEPTAM_PORTS_OR_SKIP(var, op)                                     \
+  const std::vector<const KernelEntry*> var = port_entries(op);            \
+  if (var.empty()) GTEST_SKIP() << "no x86 port of " << op_type_name(op) << " s8 runs here"
+
 struct Workspace {
   std::vector<uint8_t> bytes;
   size_t size = 0;
@@ -202,8 +208,7 @@ void conv_family_test(OpType op, bool transposed, int base_iterations) {
   const uint64_t seed = test::test_seed();
   DEEPTAM_TRACE_SEED(seed);
   const KernelEntry& ref = test::reference_entry(op, KernelDomain::kS8);
-  const std::vector<const KernelEntry*> ports = port_entries(op);
-  if (ports.empty()) GTEST_SKIP() << "no x86 port of " << op_type_name(op) << " s8 runs here";
+  DEEPTAM_PORTS_OR_SKIP(ports, op);
   for (const KernelEntry* k : ports) {
     test::Rng rng(seed);
     int ran = 0;
@@ -231,7 +236,8 @@ TEST(X86KernelsTest, EveryRunnableX86PathHasConvAndTConvEntries) {
     for (const OpType op : {OpType::kConv2d, OpType::kTConv2d}) {
       bool found = false;
       for (const KernelEntry* e : port_entries(op)) found = found || e->isa == isa;
-      EXPECT_TRUE(found || !host_isa().contains(isa)) << isa_name(isa) << " has no " << op_type_name(op);
+      EXPECT_TRUE(found || !host_isa().contains(isa))
+          << isa_name(isa) << " has no " << op_type_name(op);
     }
   }
 }
@@ -258,8 +264,7 @@ TEST(X86KernelsTest, Conv2dS8DeepTamShapes) {
                       {3, 3, 1, 1, 8, 8, 88, 24},     {3, 3, 1, 1, 8, 8, 24, 1},
                       {1, 1, 1, 1, 4, 4, 128, 6},     {9, 1, 2, 1, 17, 5, 36, 32},
                       {5, 5, 4, 4, 17, 13, 14, 32},   {3, 1, 1, 1, 5, 3, 96, 96}};
-  const std::vector<const KernelEntry*> ports = port_entries(OpType::kConv2d);
-  if (ports.empty()) GTEST_SKIP() << "no x86 port of " << op_type_name(OpType::kConv2d) << " s8 runs here";
+  DEEPTAM_PORTS_OR_SKIP(ports, OpType::kConv2d);
   for (const KernelEntry* k : ports) {
     test::Rng rng(seed);
     for (const Geo& g : geos) {
@@ -288,8 +293,7 @@ TEST(X86KernelsTest, Conv2dS8PointwiseShapes) {
   const uint64_t seed = test::test_seed();
   DEEPTAM_TRACE_SEED(seed);
   const KernelEntry& ref = test::reference_entry(OpType::kConv2d, KernelDomain::kS8);
-  const std::vector<const KernelEntry*> ports = port_entries(OpType::kConv2d);
-  if (ports.empty()) GTEST_SKIP() << "no x86 port of " << op_type_name(OpType::kConv2d) << " s8 runs here";
+  DEEPTAM_PORTS_OR_SKIP(ports, OpType::kConv2d);
   for (const KernelEntry* k : ports) {
     test::Rng rng(seed);
     for (int i = 0; i < test::iterations(120); ++i) {
@@ -317,8 +321,7 @@ TEST(X86KernelsTest, Conv2dS8WideRowsFewChannels) {
   const uint64_t seed = test::test_seed();
   DEEPTAM_TRACE_SEED(seed);
   const KernelEntry& ref = test::reference_entry(OpType::kConv2d, KernelDomain::kS8);
-  const std::vector<const KernelEntry*> ports = port_entries(OpType::kConv2d);
-  if (ports.empty()) GTEST_SKIP() << "no x86 port of " << op_type_name(OpType::kConv2d) << " s8 runs here";
+  DEEPTAM_PORTS_OR_SKIP(ports, OpType::kConv2d);
   for (const KernelEntry* k : ports) {
     test::Rng rng(seed);
     for (int i = 0; i < test::iterations(120); ++i) {
@@ -345,8 +348,7 @@ TEST(X86KernelsTest, TConv2dS8DeepTamShapes) {
   const uint64_t seed = test::test_seed();
   DEEPTAM_TRACE_SEED(seed);
   const KernelEntry& ref = test::reference_entry(OpType::kTConv2d, KernelDomain::kS8);
-  const std::vector<const KernelEntry*> ports = port_entries(OpType::kTConv2d);
-  if (ports.empty()) GTEST_SKIP() << "no x86 port of " << op_type_name(OpType::kTConv2d) << " s8 runs here";
+  DEEPTAM_PORTS_OR_SKIP(ports, OpType::kTConv2d);
   for (const KernelEntry* k : ports) {
     test::Rng rng(seed);
     for (const int* g : {(const int[]){3, 4, 512, 256}, (const int[]){5, 7, 384, 128},
@@ -379,8 +381,7 @@ void requant_path_test(OpType op, bool transposed, int base_iterations) {
   const uint64_t seed = test::test_seed();
   DEEPTAM_TRACE_SEED(seed);
   const KernelEntry& ref = test::reference_entry(op, KernelDomain::kS8);
-  const std::vector<const KernelEntry*> ports = port_entries(op);
-  if (ports.empty()) GTEST_SKIP() << "no x86 port of " << op_type_name(op) << " s8 runs here";
+  DEEPTAM_PORTS_OR_SKIP(ports, op);
   for (const KernelEntry* k : ports) {
     test::Rng rng(seed);
     int ran = 0;
@@ -510,8 +511,7 @@ TEST(X86KernelsTest, FcS8MatchesReference) {
   const uint64_t seed = test::test_seed();
   DEEPTAM_TRACE_SEED(seed);
   const KernelEntry& ref = test::reference_entry(OpType::kFullyConnected, KernelDomain::kS8);
-  const std::vector<const KernelEntry*> ports = port_entries(OpType::kFullyConnected);
-  if (ports.empty()) GTEST_SKIP() << "no x86 port of " << op_type_name(OpType::kFullyConnected) << " s8 runs here";
+  DEEPTAM_PORTS_OR_SKIP(ports, OpType::kFullyConnected);
   for (const KernelEntry* k : ports) {
     test::Rng rng(seed);
     int ran = 0;
@@ -707,7 +707,8 @@ TEST(X86KernelsTest, EngineEachX86PathPackedAndUnpackedIdentical) {
   const std::vector<uint8_t> expected = run_model(model, ref_opts, input, &ref_names);
   for (const Isa isa : {Isa::kSse41, Isa::kAvx2, Isa::kAvx512Vnni}) {
     if (!default_kernels().runnable.contains(isa)) {
-      std::printf("[ NOT RUN  ] engine with %s (not compiled or not on this host)\n", isa_name(isa));
+      std::printf("[ NOT RUN  ] engine with %s (not compiled or not on this host)\n",
+                  isa_name(isa));
       continue;
     }
     SCOPED_TRACE(isa_name(isa));
@@ -716,7 +717,8 @@ TEST(X86KernelsTest, EngineEachX86PathPackedAndUnpackedIdentical) {
     opts.forced = isa;
     std::vector<std::string> names, names_np;
     size_t packed = 0, packed_np = 0;
-    const std::vector<uint8_t> got = run_model(model, opts, input, &names, default_kernels(), &packed);
+    const std::vector<uint8_t> got =
+        run_model(model, opts, input, &names, default_kernels(), &packed);
     const std::vector<uint8_t> got_np =
         run_model(model, opts, input, &names_np, table_without_packing(), &packed_np);
     ASSERT_EQ(expected.size(), got.size());
