@@ -13,8 +13,8 @@
    Depth is left as rendered, so keyframes still get depth.
    (Needs deeptam_py, built with the binary: BUILD/python, or DEEPTAM_PY_DIR.)
 3. `deeptam run --tracking-only --frame-log` tracks it; every tracked frame is a sample. The score
-   is 1 - quality (the hypothesis spread of the last level, docs/tracking.md). The binary flag is
-   TrackResult::failed.
+   is 1 - quality (the hypothesis spreads of all levels, docs/tracking.md). The binary flag is
+   TrackResult::failed. It also prints the AUC of each level's spread alone.
 4. The script prints the ROC AUC of the score and the flag's true- and false-positive rates
    (AUC: Mann-Whitney, ties counted half), and writes roc.json.
 """
@@ -114,6 +114,7 @@ def main():
                     '--precision', a.precision, '--out', run, '--frame-log', log, '--quiet'], check=True)
     rows = [l.split(',') for l in open(log).read().splitlines()[1:]]
     pos, neg, flag_pos, flag_neg = [], [], [], []
+    level_pos, level_neg = [], []  # per frame: each level's normalized spread sigma_t/0.01 + sigma_r/0.01
     per_kind = {k: [] for k in kinds}
     for r in rows:
         idx, tracked, failed, quality = int(r[0]), int(r[2]), int(r[4]), float(r[6])
@@ -121,6 +122,8 @@ def main():
             continue
         original = kept[idx]
         score = 1.0 - quality
+        spreads = [(float(r[c]) + float(r[c + 1])) / 0.01 for c in range(11, len(r), 2)]
+        (level_pos if original in inject else level_neg).append(spreads)
         if original in inject:
             pos.append(score)
             flag_pos.append(failed)
@@ -132,11 +135,16 @@ def main():
                auc=auc(pos, neg), flag_tpr=float(np.mean(flag_pos)) if flag_pos else None,
                flag_fpr=float(np.mean(flag_neg)) if flag_neg else None,
                auc_per_kind={k: auc(v, neg) for k, v in per_kind.items()})
+    # What each level's spread alone would give (levels the model lacks log 0 and score 0.5).
+    res['auc_per_level'] = [auc([p[l] for p in level_pos], [n[l] for n in level_neg])
+                            for l in range(len(level_pos[0]))] if level_pos and level_neg else []
     json.dump(res, open(os.path.join(a.out, 'roc.json'), 'w'), indent=1)
     print('failure signal on %d tracked frames (%d injected failures, %d normal), %s %s:' % (
         len(pos) + len(neg), len(pos), len(neg), a.model, a.precision))
     print('  ROC AUC of 1 - quality: %.3f   (%s)' % (res['auc'], ', '.join(
         '%s %.3f' % kv for kv in res['auc_per_kind'].items())))
+    print('  each level\'s spread alone: %s' % ', '.join(
+        'level %d %.3f' % (l + 1, v) for l, v in enumerate(res['auc_per_level'])))
     print('  failure flag: true-positive rate %.3f, false-positive rate %.3f' % (res['flag_tpr'], res['flag_fpr']))
 
 

@@ -327,7 +327,12 @@ int run_sequence(RunOptions o) {
     if (frame_log == nullptr) return fail("--frame-log", "cannot write " + o.frame_log);
     std::fprintf(frame_log, "frame,timestamp,tracked,new_keyframe,failed,failure_reasons,quality,"
                             "translation_spread_m,rotation_spread_rad,rendered_pixels,"
-                            "key_valid_pixels\n");
+                            "key_valid_pixels");
+    // Every level's spread (0 for levels the model lacks): the quality signal's raw inputs.
+    for (int32_t l = 1; l <= tracking::kNumLevels; ++l) {
+      std::fprintf(frame_log, ",translation_spread_m_l%d,rotation_spread_rad_l%d", l, l);
+    }
+    std::fputc('\n', frame_log);
   }
   int64_t frames = 0, tracked = 0, failures = 0, skipped_kf = 0;
   double t_read = 0, t_resample = 0, t_track = 0;
@@ -370,13 +375,17 @@ int run_sequence(RunOptions o) {
     trajectory.push_back(stamped_pose(frame.timestamp, fr.world_to_camera));
     if (frame_log != nullptr) {
       const tracking::LevelResult& last = fr.track.levels[o.tracking_levels - 1];
-      std::fprintf(frame_log, "%lld,%.6f,%d,%d,%d,%u,%.9g,%.9g,%.9g,%lld,%lld\n",
+      std::fprintf(frame_log, "%lld,%.6f,%d,%d,%d,%u,%.9g,%.9g,%.9g,%lld,%lld",
                    static_cast<long long>(frame.index), frame.timestamp, fr.tracked ? 1 : 0,
                    fr.new_keyframe ? 1 : 0, fr.tracked && fr.track.failed ? 1 : 0,
                    fr.track.failure_reasons, fr.tracked ? fr.track.quality : 1.0,
                    last.translation_spread_m, last.rotation_spread_rad,
                    static_cast<long long>(fr.track.rendered_pixels),
                    static_cast<long long>(fr.track.key_valid_pixels));
+      for (const tracking::LevelResult& l : fr.track.levels) {
+        std::fprintf(frame_log, ",%.9g,%.9g", l.translation_spread_m, l.rotation_spread_rad);
+      }
+      std::fputc('\n', frame_log);
     }
     if (!o.quiet) {
       const double el = ms_since(t_start) / 1000.0;

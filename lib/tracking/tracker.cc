@@ -568,13 +568,13 @@ Status Tracker::track(const geometry::ImageRef& image, const geometry::Se3& worl
 
   // Quality and failure rule (docs/tracking.md).
   const QualityOptions& q = options_.quality;
-  const LevelResult& l3 = out->levels[options_.levels - 1];
+  const LevelResult& last = out->levels[options_.levels - 1];
   uint32_t reasons = kFailureNone;
   bool finite = out->covariance.allFinite() && rel.r.allFinite() && rel.t.allFinite() &&
                 out->world_to_current.R.allFinite() && out->world_to_current.t.allFinite();
   for (int32_t i = 0; i < kNumHypotheses * 6 && finite; ++i) finite = std::isfinite(hyp[i]);
   if (!finite) reasons |= kFailureNonFinite;
-  const double st = l3.translation_spread_m, sr = l3.rotation_spread_rad;
+  const double st = last.translation_spread_m, sr = last.rotation_spread_rad;
   if ((q.max_translation_spread_m > 0 && st > q.max_translation_spread_m) ||
       (q.max_rotation_spread_rad > 0 && sr > q.max_rotation_spread_rad)) {
     reasons |= kFailureSpread;
@@ -594,9 +594,19 @@ Status Tracker::track(const geometry::ImageRef& image, const geometry::Se3& worl
         (q.max_frame_rotation_rad > 0 && dr > q.max_frame_rotation_rad)) {
       reasons |= kFailureLargeMotion;
     }
-    const double nt = q.reference_translation_spread_m > 0 ? st / q.reference_translation_spread_m : 0;
-    const double nr = q.reference_rotation_spread_rad > 0 ? sr / q.reference_rotation_spread_rad : 0;
-    out->quality = 1.0 / (1.0 + nt + nr);
+    // The spreads of every level that ran: the coarse levels' hypotheses react to a failure far
+    // more than the last level's (docs/tracking.md, ROC).
+    double normalized = 0;
+    for (int32_t li = 0; li < options_.levels; ++li) {
+      const LevelResult& l = out->levels[li];
+      if (q.reference_translation_spread_m > 0) {
+        normalized += l.translation_spread_m / q.reference_translation_spread_m;
+      }
+      if (q.reference_rotation_spread_rad > 0) {
+        normalized += l.rotation_spread_rad / q.reference_rotation_spread_rad;
+      }
+    }
+    out->quality = 1.0 / (1.0 + normalized);
     if (!std::isfinite(out->quality)) out->quality = 0;
   } else {
     out->quality = 0;

@@ -237,8 +237,10 @@ TEST_F(OracleTrackerTest, ReproducesTrueTrajectoryWithKeyframeSwitching) {
     EXPECT_NEAR(r.levels[2].translation_spread_m,
                 std::sqrt(cov.bottomRightCorner<3, 3>().trace()), 1e-6);
     EXPECT_FALSE(r.failed) << "reasons " << r.failure_reasons;
-    EXPECT_GT(r.quality, 0.0);
-    EXPECT_LE(r.quality, 1.0);
+    // Quality sums the normalized spreads of all three levels (reference spreads 0.01).
+    const double spreads = std::sqrt(cov.bottomRightCorner<3, 3>().trace()) / 0.01 +
+                           std::sqrt(cov.topLeftCorner<3, 3>().trace()) / 0.01;
+    EXPECT_NEAR(r.quality, 1.0 / (1.0 + 3.0 * spreads), 1e-6);  // Σ matches to 1e-9, /0.01
     EXPECT_GT(r.rendered_pixels, 0);
     EXPECT_EQ(r.key_valid_pixels, tracker.keyframe_valid_pixels());
   }

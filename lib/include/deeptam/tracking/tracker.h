@@ -77,7 +77,7 @@ class MotionEstimator {
 /// placeholders until they are selected on the "select" split with a trained model
 /// (TODO(#5): ROC evaluation with injected failures).
 struct QualityOptions {
-  /// Reference spreads of quality(): q = 1 / (1 + σ_t/ref_t + σ_r/ref_r).
+  /// Reference spreads of the quality: q = 1 / (1 + Σ_levels (σ_t/ref_t + σ_r/ref_r)).
   double reference_translation_spread_m = 0.01;
   double reference_rotation_spread_rad = 0.01;
   /// Failure when the level-3 hypothesis spread exceeds these (σ_t = sqrt(tr Σ_tt), m;
@@ -136,7 +136,8 @@ struct TrackResult {
   LevelResult levels[kNumLevels];  ///< index 0 = level 1 (coarse)
   /// Level-3 covariance (= levels[2].covariance), without the epsilon.
   Matrix6d covariance = Matrix6d::Zero();
-  /// In (0, 1]: 1 / (1 + σ_t/ref_t + σ_r/ref_r) of level 3; 0 when non-finite.
+  /// In (0, 1]: 1 / (1 + Σ_levels (σ_t/ref_t + σ_r/ref_r)) over the levels that ran; 0 when
+  /// non-finite.
   double quality = 0;
   bool failed = false;
   uint32_t failure_reasons = kFailureNone;  ///< FailureReason bits
