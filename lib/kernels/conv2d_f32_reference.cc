@@ -2,7 +2,8 @@
 // Layouts: x NHWC f32 (pixel_stride >= C), weights OHWI [Cout, kh, kw, Cin] f32, bias f32
 // [Cout], y NHWC f32 (pixel_stride >= Cout). ISA: reference (scalar).
 //   y[o] = act(bias[o] + sum_{u,v,c} w[o,u,v,c] * x[c, oy*sh + u - pt, ox*sw + v - pl])
-// Padded taps are zero. Accumulation in float, order: bias, then u, v, c ascending.
+// Padded taps are zero. Accumulation in float, order: bias, then u, v, c ascending (eight
+// outputs at a time, each in that order: params/conv.h conv_f32_pixel).
 // act: none, relu, or leaky (alpha = float bits of attrs[kAlphaBits]).
 // supports(): strides >= 1, pads >= 0, output size = floor((in + pads - k) / s) + 1.
 // Workspace: 0 bytes. No requantization (float), so requant.h does not apply.
@@ -31,22 +32,13 @@ Status conv2d_f32_reference(const KernelCall& call) {
   for (int32_t b = 0; b < g.batch; ++b) {
     for (int32_t oy = 0; oy < g.out_h; ++oy) {
       for (int32_t ox = 0; ox < g.out_w; ++ox) {
-        float* out = y.pixel<float>(b, oy, ox);
-        for (int32_t o = 0; o < g.out_c; ++o) {
-          float acc = bias[o];
-          for (int32_t u = 0; u < g.kernel_h; ++u) {
-            const int32_t iy = oy * g.stride_h + u - g.pad_top;
-            if (iy < 0 || iy >= g.in_h) continue;
-            for (int32_t v = 0; v < g.kernel_w; ++v) {
-              const int32_t ix = ox * g.stride_w + v - g.pad_left;
-              if (ix < 0 || ix >= g.in_w) continue;
-              const float* px = x.pixel<const float>(b, iy, ix);
-              const float* w = weights + ((int64_t{o} * g.kernel_h + u) * g.kernel_w + v) * g.in_c;
-              for (int32_t c = 0; c < g.in_c; ++c) acc += w[c] * px[c];
-            }
-          }
-          out[o] = apply_activation_f32(acc, g.activation, g.alpha);
-        }
+        const auto source = [&](int32_t u, int32_t v) -> const float* {
+          const int32_t iy = oy * g.stride_h + u - g.pad_top;
+          const int32_t ix = ox * g.stride_w + v - g.pad_left;
+          if (iy < 0 || iy >= g.in_h || ix < 0 || ix >= g.in_w) return nullptr;
+          return x.pixel<const float>(b, iy, ix);
+        };
+        conv_f32_pixel(g, weights, bias, source, y.pixel<float>(b, oy, ox));
       }
     }
   }

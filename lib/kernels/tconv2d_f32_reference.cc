@@ -3,7 +3,7 @@
 // [Cout], y NHWC f32 (pixel_stride >= Cout); the output size is the output view's.
 // ISA: reference. y[o, sh*i + u - pt, sw*j + v - pl] += w[o,u,v,c] * x[c,i,j] (outside: dropped),
 // then + bias, then the activation; computed as a gather (see tconv2d_s8_reference.cc), float
-// accumulation starting from the bias, taps u, v, c ascending.
+// accumulation starting from the bias, taps u, v, c ascending (params/conv.h conv_f32_pixel).
 // supports(): strides >= 1, pad_top/left >= 0, pad_bottom == pad_right == 0.
 // Workspace: 0 bytes. Float: requant.h does not apply.
 #include "lib/kernels/params/common.h"
@@ -31,22 +31,13 @@ Status tconv2d_f32_reference(const KernelCall& call) {
   for (int32_t b = 0; b < g.batch; ++b) {
     for (int32_t oy = 0; oy < g.out_h; ++oy) {
       for (int32_t ox = 0; ox < g.out_w; ++ox) {
-        float* out = y.pixel<float>(b, oy, ox);
-        for (int32_t o = 0; o < g.out_c; ++o) {
-          float acc = bias[o];
-          for (int32_t u = 0; u < g.kernel_h; ++u) {
-            const int32_t iy = tconv_source_index(oy, u, g.stride_h, g.pad_top, g.in_h);
-            if (iy < 0) continue;
-            for (int32_t v = 0; v < g.kernel_w; ++v) {
-              const int32_t ix = tconv_source_index(ox, v, g.stride_w, g.pad_left, g.in_w);
-              if (ix < 0) continue;
-              const float* px = x.pixel<const float>(b, iy, ix);
-              const float* w = weights + ((int64_t{o} * g.kernel_h + u) * g.kernel_w + v) * g.in_c;
-              for (int32_t c = 0; c < g.in_c; ++c) acc += w[c] * px[c];
-            }
-          }
-          out[o] = apply_activation_f32(acc, g.activation, g.alpha);
-        }
+        const auto source = [&](int32_t u, int32_t v) -> const float* {
+          const int32_t iy = tconv_source_index(oy, u, g.stride_h, g.pad_top, g.in_h);
+          const int32_t ix = tconv_source_index(ox, v, g.stride_w, g.pad_left, g.in_w);
+          if (iy < 0 || ix < 0) return nullptr;
+          return x.pixel<const float>(b, iy, ix);
+        };
+        conv_f32_pixel(g, weights, bias, source, y.pixel<float>(b, oy, ox));
       }
     }
   }

@@ -112,6 +112,41 @@ static inline int32_t tconv_source_index(int32_t out, int32_t k, int32_t stride,
   return i < in_size ? i : -1;
 }
 
+
+/// Outputs [o0, o0 + N) of one pixel of the float32 reference convolution (conv2d and tconv2d):
+/// out[o] = act(bias[o] + sum over the taps (u, v ascending) that have a source pixel, c
+/// ascending, of w[o,u,v,c] * x[c]); `source(u, v)` is the tap's input pixel or nullptr
+/// (padding). N independent sums (a fixed N keeps them in registers) instead of one serial
+/// chain: several times faster, and each output's additions stay in exactly the documented order.
+template <int32_t N, typename Source>
+inline void conv_f32_outputs(const ConvGeometry& g, const float* weights, const float* bias,
+                             int32_t o0, Source source, float* out) {
+  const int64_t o_stride = int64_t{g.kernel_h} * g.kernel_w * g.in_c;
+  float acc[N];
+  for (int32_t k = 0; k < N; ++k) acc[k] = bias[o0 + k];
+  for (int32_t u = 0; u < g.kernel_h; ++u) {
+    for (int32_t v = 0; v < g.kernel_w; ++v) {
+      const float* px = source(u, v);
+      if (px == nullptr) continue;
+      const float* w = weights + o0 * o_stride + (int64_t{u} * g.kernel_w + v) * g.in_c;
+      for (int32_t c = 0; c < g.in_c; ++c) {
+        const float xc = px[c];
+        for (int32_t k = 0; k < N; ++k) acc[k] += w[k * o_stride + c] * xc;
+      }
+    }
+  }
+  for (int32_t k = 0; k < N; ++k) out[o0 + k] = apply_activation_f32(acc[k], g.activation, g.alpha);
+}
+
+/// One output pixel: blocks of 8 outputs, the remainder one at a time.
+template <typename Source>
+inline void conv_f32_pixel(const ConvGeometry& g, const float* weights, const float* bias,
+                           Source source, float* out) {
+  int32_t o = 0;
+  for (; o + 8 <= g.out_c; o += 8) conv_f32_outputs<8>(g, weights, bias, o, source, out);
+  for (; o < g.out_c; ++o) conv_f32_outputs<1>(g, weights, bias, o, source, out);
+}
+
 }  // namespace deeptam
 
 #endif  // DEEPTAM_KERNELS_PARAMS_CONV_H_
