@@ -4,6 +4,7 @@
 
 #include <algorithm>
 #include <cmath>
+#include <cstring>
 #include <limits>
 #include <sstream>
 
@@ -243,9 +244,11 @@ void check_conv_f32(const KernelEntry& kernel, Rng& rng, const ConvShape& s) {
   const std::vector<double> xv = random_values(static_cast<size_t>(x.view().elements()), 1.0);
   const std::vector<double> wv = random_values(static_cast<size_t>(w.view().elements()), 0.5);
   const std::vector<double> bv = random_values(static_cast<size_t>(s.out_c), 0.3);
-  x.assign<float>(std::vector<float>(xv.begin(), xv.end()));
-  w.assign<float>(std::vector<float>(wv.begin(), wv.end()));
-  b.assign<float>(std::vector<float>(bv.begin(), bv.end()));
+  const std::vector<float> xf(xv.begin(), xv.end()), wf(wv.begin(), wv.end()),
+      bf(bv.begin(), bv.end());
+  x.assign<float>(xf);
+  w.assign<float>(wf);
+  b.assign<float>(bf);
   const Activation act = static_cast<Activation>(rng.uniform(0, 2));
   const float alpha = rng.chance(0.5) ? 0.1f : static_cast<float>(rng.real(0.0, 0.5));
 
@@ -277,6 +280,20 @@ void check_conv_f32(const KernelEntry& kernel, Rng& rng, const ConvShape& s) {
     }
   }
   EXPECT_EQ(mismatches, 0);
+  // Bit for bit the documented summation order (float, bias then u, v, c ascending), whatever
+  // blocking the kernel uses: float results must not change with a faster loop.
+  const std::vector<float> ordered = naive_conv_f32_ordered(s, xf, wf, bf);
+  int order_mismatches = 0;
+  for (size_t k = 0; k < ordered.size(); ++k) {
+    float e = ordered[k];
+    if (act == Activation::kRelu && e < 0.0f) e = 0.0f;
+    if (act == Activation::kLeakyRelu && e < 0.0f) e = alpha * e;
+    const float got = y.flat<float>(static_cast<int64_t>(k));
+    if (std::memcmp(&got, &e, sizeof(float)) != 0 && ++order_mismatches <= 5) {
+      ADD_FAILURE() << kernel.name << " element " << k << " serial float " << e << " got " << got;
+    }
+  }
+  EXPECT_EQ(order_mismatches, 0);
   EXPECT_TRUE(y.canaries_intact());
 }
 

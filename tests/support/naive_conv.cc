@@ -73,6 +73,15 @@ std::vector<double> naive_conv_f64(const ConvShape& s, const std::vector<double>
   return y;
 }
 
+std::vector<float> naive_conv_f32_ordered(const ConvShape& s, const std::vector<float>& x,
+                                         const std::vector<float>& w,
+                                         const std::vector<float>& b) {
+  std::vector<float> y(static_cast<size_t>(s.n) * s.out_h * s.out_w * s.out_c);
+  for (size_t i = 0; i < y.size(); ++i) y[i] = b[i % static_cast<size_t>(s.out_c)];
+  for_each_tap(s, [&](size_t yi, size_t xi, size_t wi, int) { y[yi] += w[wi] * x[xi]; });
+  return y;
+}
+
 std::vector<int64_t> naive_conv_acc(const ConvShape& s, const std::vector<int32_t>& x,
                                     const std::vector<int32_t>& zp_in,
                                     const std::vector<int32_t>& w,
