@@ -65,22 +65,27 @@ void for_each_tap(const ConvShape& s, F&& f) {
 
 }  // namespace
 
-std::vector<double> naive_conv_f64(const ConvShape& s, const std::vector<double>& x,
-                                   const std::vector<double>& w, const std::vector<double>& b) {
-  std::vector<double> y(static_cast<size_t>(s.n) * s.out_h * s.out_w * s.out_c);
+// bias, then y += w * x in for_each_tap's order, in T.
+template <typename T>
+std::vector<T> naive_conv_in(const ConvShape& s, const std::vector<T>& x, const std::vector<T>& w,
+                             const std::vector<T>& b) {
+  std::vector<T> y(static_cast<size_t>(s.n) * s.out_h * s.out_w * s.out_c);
   for (size_t i = 0; i < y.size(); ++i) y[i] = b[i % static_cast<size_t>(s.out_c)];
   for_each_tap(s, [&](size_t yi, size_t xi, size_t wi, int) { y[yi] += w[wi] * x[xi]; });
   return y;
 }
 
+std::vector<double> naive_conv_f64(const ConvShape& s, const std::vector<double>& x,
+                                   const std::vector<double>& w, const std::vector<double>& b) {
+  return naive_conv_in(s, x, w, b);
+}
+
 std::vector<float> naive_conv_f32_ordered(const ConvShape& s, const std::vector<float>& x,
                                          const std::vector<float>& w,
                                          const std::vector<float>& b) {
-  std::vector<float> y(static_cast<size_t>(s.n) * s.out_h * s.out_w * s.out_c);
-  for (size_t i = 0; i < y.size(); ++i) y[i] = b[i % static_cast<size_t>(s.out_c)];
-  for_each_tap(s, [&](size_t yi, size_t xi, size_t wi, int) { y[yi] += w[wi] * x[xi]; });
-  return y;
+  return naive_conv_in(s, x, w, b);
 }
+
 
 std::vector<int64_t> naive_conv_acc(const ConvShape& s, const std::vector<int32_t>& x,
                                     const std::vector<int32_t>& zp_in,

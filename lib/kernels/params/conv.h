@@ -112,7 +112,6 @@ static inline int32_t tconv_source_index(int32_t out, int32_t k, int32_t stride,
   return i < in_size ? i : -1;
 }
 
-
 /// Outputs [o0, o0 + N) of one pixel of the float32 reference convolution (conv2d and tconv2d):
 /// out[o] = act(bias[o] + sum over the taps (u, v ascending) that have a source pixel, c
 /// ascending, of w[o,u,v,c] * x[c]); `source(u, v)` is the tap's input pixel or nullptr
@@ -122,7 +121,7 @@ template <int32_t N, typename Source>
 inline void conv_f32_outputs(const ConvGeometry& g, const float* weights, const float* bias,
                              int32_t o0, Source source, float* out) {
   const int64_t o_stride = int64_t{g.kernel_h} * g.kernel_w * g.in_c;
-  float acc[N];
+  float acc[static_cast<size_t>(N)];
   for (int32_t k = 0; k < N; ++k) acc[k] = bias[o0 + k];
   for (int32_t u = 0; u < g.kernel_h; ++u) {
     for (int32_t v = 0; v < g.kernel_w; ++v) {
