@@ -28,6 +28,20 @@ set(DEEPTAM_DATA_DIR_DEFAULT ${PROJECT_SOURCE_DIR}/../shared/data)
 set(DEEPTAM_READER_TESTS npz_reader_test tf_checkpoint_test weight_sources_test deeptam_graphs_test
     fixtures_test model_errors_test)
 
+# quant_accuracy_test's checks share two float32 runs (one per subsequence, minutes each), computed
+# once per process: each group of checks is one CTest test, so each run happens once.
+function(deeptam_add_grouped_quant_tests name label)
+  foreach(group "Shipped:QuantAccuracy.Shipped*" "Pipeline:-QuantAccuracy.Shipped*")
+    string(REPLACE ":" ";" parts "${group}")
+    list(GET parts 0 suffix)
+    list(GET parts 1 filter)
+    add_test(NAME QuantAccuracy.${suffix} COMMAND ${name} --gtest_filter=${filter})
+    # COST: the two longest tests of the suite start first under ctest -j.
+    set_tests_properties(QuantAccuracy.${suffix} PROPERTIES LABELS ${label} COST 1000
+                         SKIP_REGULAR_EXPRESSION "\\[  SKIPPED \\]")
+  endforeach()
+endfunction()
+
 function(deeptam_add_test_dir label)
   file(GLOB tests CONFIGURE_DEPENDS ${CMAKE_CURRENT_SOURCE_DIR}/${label}/*_test.cc)
   foreach(src ${tests})
@@ -40,7 +54,9 @@ function(deeptam_add_test_dir label)
     target_compile_definitions(${name} PRIVATE
       DEEPTAM_SOURCE_DIR="${PROJECT_SOURCE_DIR}"
       DEEPTAM_DATA_DIR_DEFAULT="${DEEPTAM_DATA_DIR_DEFAULT}")
-    gtest_discover_tests(${name} PROPERTIES LABELS ${label} DISCOVERY_TIMEOUT 120)
+    if(NOT name STREQUAL "quant_accuracy_test")  # registered below, in groups
+      gtest_discover_tests(${name} PROPERTIES LABELS ${label} DISCOVERY_TIMEOUT 120)
+    endif()
   endforeach()
 endfunction()
 
@@ -72,6 +88,7 @@ endif()
 if(TARGET quant_accuracy_test)
   if(TARGET deeptam_capture_dataset)
     target_link_libraries(quant_accuracy_test PRIVATE deeptam_capture_dataset)
+    deeptam_add_grouped_quant_tests(quant_accuracy_test quant)
   else()
     set_target_properties(quant_accuracy_test PROPERTIES EXCLUDE_FROM_ALL ON)
   endif()
