@@ -9,6 +9,12 @@
       Pair errors of one level alone (fixed pairs, guesses from the level's training noise) on
       7-Scenes 0-399 (training), 400-499 (selection) and the synthetic cache.
       Needs deeptam_py (DEEPTAM_PY_DIR).
+  diagnose_tracking.py response --level L --npz WEIGHTS.npz [--width 0.5] [--pairs 96]
+      How much of the residual motion one level recovers, on 7-Scenes 400-499 with guesses at
+      0.0001, 0.1, 0.3 and 1 times the level's training noise: per component the least-squares
+      slope of the predicted increment against the true one (1 = all of it, 0 = none), the mean
+      predicted translation (its bias) and the RMS of the predicted and remaining translation.
+      At 0.0001 the truth is the guess, so the prediction is the level's own noise.
 """
 import argparse
 import json
@@ -64,17 +70,21 @@ def traj(a):
             1000 * np.sqrt(np.mean((e - t) ** 2)), 1000 * np.sqrt(np.mean(t ** 2))))
 
 
-def pairs(a):
+class Opts:
+    channels_last, bf16 = 1, 0
+
+
+def load_level(a):
     import torch
     import tracking_data as td
-
-    class Opts:
-        channels_last, bf16 = 1, 0
     torch.set_num_threads(1)
-    dp = td.import_deeptam_py()
     model = tt.TrackingLevel(a.level, a.width)
     tt.load_npz(model, a.npz, allow_unknown=True)
-    model = model.to(memory_format=torch.channels_last)
+    return td, td.import_deeptam_py(), model.to(memory_format=torch.channels_last)
+
+
+def pairs(a):
+    td, dp, model = load_level(a)
     stores = {}
     for split in ('train', 'select'):
         data = td.load_7scenes(split, dp=dp, cache_dir=td.DEFAULT_CACHE)
@@ -83,6 +93,26 @@ def pairs(a):
     for name, store in stores.items():
         r = tt.evaluate_pairs(model, tt.make_val_set(dp, a.level, store, n=a.pairs), Opts)
         print('level %d %-16s %s' % (a.level, name, json.dumps({k: round(v, 4) for k, v in r.items()})))
+
+
+def response(a):
+    import torch
+    td, dp, model = load_level(a)
+    model.eval()
+    store = td.seven_scenes_store(a.level, 'select', td.DEFAULT_CACHE, dp=dp)
+    print('level %d: slope of predicted vs true increment (rx ry rz | tx ty tz), bias and RMS in mm' % a.level)
+    for scale in (1e-4, 0.1, 0.3, 1.0):
+        noise = dict(td.GUESS_NOISE[a.level], scale_min=scale, scale_max=scale)
+        val = tt.make_val_set(dp, a.level, store, n=a.pairs, noise=noise)
+        with torch.no_grad():
+            pred = tt.forward(model, tt.to_torch(val, Opts.channels_last), Opts)['predict_motion'].numpy()
+        true = val['target']
+        # no slope where the truth is the guess (nothing to recover)
+        slope = ['%5.2f' % v for v in (pred * true).sum(0) / (true * true).sum(0)] if scale > 1e-3 else ['  -  '] * 6
+        rms = lambda x: 1e3 * np.sqrt(np.mean(x[:, 3:] ** 2))  # noqa: E731
+        print('  level %d, guess %6.4f x noise: slope %s | %s  bias t %s  true t %5.2f  predicted t %5.2f  left t %5.2f' % (
+            a.level, scale, ' '.join(slope[:3]), ' '.join(slope[3:]),
+            ' '.join('%5.2f' % v for v in 1e3 * pred[:, 3:].mean(0)), rms(true), rms(pred), rms(pred - true)))
 
 
 def main():
@@ -96,8 +126,13 @@ def main():
     p.add_argument('--npz', required=True)
     p.add_argument('--width', type=float, default=0.5)
     p.add_argument('--pairs', type=int, default=128)
+    r = sub.add_parser('response', help='share of the residual motion one level recovers')
+    r.add_argument('--level', type=int, required=True, choices=(1, 2, 3))
+    r.add_argument('--npz', required=True)
+    r.add_argument('--width', type=float, default=0.5)
+    r.add_argument('--pairs', type=int, default=96)
     a = ap.parse_args()
-    traj(a) if a.cmd == 'traj' else pairs(a)
+    {'traj': traj, 'pairs': pairs, 'response': response}[a.cmd](a)
 
 
 if __name__ == '__main__':
