@@ -526,8 +526,15 @@ const ShippedFloat& shipped_float() {
   return *s;
 }
 
+// What shipped_check covers: the tracking networks (SQNR, drift), the mapping ones (SQNR,
+// L1-rel), or both.
+enum CheckScope { kCheckTracking = 1, kCheckMapping = 2, kCheckBoth = 3 };
+
 // The check of the shipped int8 models `int8` against the float32 ones; failures listed.
-std::vector<std::string> shipped_check(const Graph int8[6], const tools::ModelDirNets& present) {
+std::vector<std::string> shipped_check(const Graph int8[6], const tools::ModelDirNets& present,
+                                       CheckScope scope = kCheckBoth) {
+  const bool tracking = (scope & kCheckTracking) != 0;
+  const bool mapping = (scope & kCheckMapping) != 0;
   const ShippedFloat& s = shipped_float();
   std::vector<std::string> failures;
   std::string error;
@@ -541,7 +548,7 @@ std::vector<std::string> shipped_check(const Graph int8[6], const tools::ModelDi
             (s.present.mapping ? "yes" : "no") + ")"};
   }
   for (int i = 0; i < 6; ++i) {
-    if (!present.has(i)) continue;
+    if (!present.has(i) || !(i < 3 ? tracking : mapping)) continue;
     double sqnr = 0;
     if (!output_sqnr_db(s.nets[i], s.outputs[i], int8[i], s.samples[i], &sqnr, &error)) {
       failures.push_back(std::string(kNames[i]) + ": " + error);
@@ -556,7 +563,7 @@ std::vector<std::string> shipped_check(const Graph int8[6], const tools::ModelDi
     }
   }
   const auto relative = [](double a, double b) { return std::fabs(a - b) / b; };
-  if (present.tracking_levels > 0) {
+  if (tracking && present.tracking_levels > 0) {
     std::vector<geometry::Se3> poses;
     capture::dataset::EvalResult ev;
     if (track_sequence(int8, s.frames, s.po, &poses, &error) != Status::kOk ||
@@ -574,7 +581,7 @@ std::vector<std::string> shipped_check(const Graph int8[6], const tools::ModelDi
       }
     }
   }
-  if (present.mapping) {
+  if (mapping && present.mapping) {
     std::vector<MappedKeyframe> depth;
     if (map_sequence(int8 + 3, s.frames, s.po, &depth, &error) != Status::kOk) {
       failures.push_back("mapping: " + error);
@@ -644,15 +651,17 @@ TEST(QuantAccuracy, ShippedDoubledLayerScaleFailsTheCheck) {
   Graph int8[6];
   tools::ModelDirNets present;
   ASSERT_TRUE(load_shipped_int8(int8, &present));
-  // One layer in the middle of each shipped network (flow encoder / depth encoder).
-  const struct { int net; const char* layer; } kFaults[] = {
-      {0, "net_F1/flowdepth/conv2_1x"}, {3, "net_D_fb/depth_encoder/conv2y"}};
+  // One layer in the middle of each shipped network (flow encoder / depth encoder); each fault
+  // is checked on the side of the pipeline it is in (the other side is ShippedEdge's check).
+  const struct { int net; const char* layer; CheckScope scope; } kFaults[] = {
+      {0, "net_F1/flowdepth/conv2_1x", kCheckTracking},
+      {3, "net_D_fb/depth_encoder/conv2y", kCheckMapping}};
   for (const auto& f : kFaults) {
     if (!present.has(f.net)) continue;
     Graph faulty[6];
     for (int i = 0; i < 6; ++i) faulty[i] = int8[i];
     ASSERT_TRUE(double_output_scale(&faulty[f.net], f.layer)) << f.layer;
-    const std::vector<std::string> failures = shipped_check(faulty, present);
+    const std::vector<std::string> failures = shipped_check(faulty, present, f.scope);
     std::printf("%s scale x2: check reports\n%s", f.layer, joined(failures).c_str());
     EXPECT_FALSE(failures.empty()) << f.layer;
   }
