@@ -29,17 +29,12 @@ set(DEEPTAM_READER_TESTS npz_reader_test tf_checkpoint_test weight_sources_test 
     fixtures_test model_errors_test)
 
 # quant_accuracy_test's checks share two float32 runs (one per subsequence, minutes each), computed
-# once per process: each group of checks is one CTest test, so each run happens once.
-function(deeptam_add_grouped_quant_tests name label)
-  foreach(group "Shipped:QuantAccuracy.Shipped*" "Pipeline:-QuantAccuracy.Shipped*")
-    string(REPLACE ":" ";" parts "${group}")
-    list(GET parts 0 suffix)
-    list(GET parts 1 filter)
-    add_test(NAME QuantAccuracy.${suffix} COMMAND ${name} --gtest_filter=${filter})
-    # COST: the two longest tests of the suite start first under ctest -j.
-    set_tests_properties(QuantAccuracy.${suffix} PROPERTIES LABELS ${label} COST 1000
-                         SKIP_REGULAR_EXPRESSION "\\[  SKIPPED \\]")
-  endforeach()
+# once per process: each group of checks (a gtest filter) is one CTest test, so each run happens
+# once. COST: the two longest tests of the suite start first under ctest -j.
+function(deeptam_add_quant_test_group suffix filter)
+  add_test(NAME QuantAccuracy.${suffix} COMMAND quant_accuracy_test --gtest_filter=${filter})
+  set_tests_properties(QuantAccuracy.${suffix} PROPERTIES LABELS quant COST 1000
+                       SKIP_REGULAR_EXPRESSION "\\[  SKIPPED \\]")
 endfunction()
 
 function(deeptam_add_test_dir label)
@@ -88,7 +83,8 @@ endif()
 if(TARGET quant_accuracy_test)
   if(TARGET deeptam_capture_dataset)
     target_link_libraries(quant_accuracy_test PRIVATE deeptam_capture_dataset)
-    deeptam_add_grouped_quant_tests(quant_accuracy_test quant)
+    deeptam_add_quant_test_group(Shipped "QuantAccuracy.Shipped*")
+    deeptam_add_quant_test_group(Pipeline "-QuantAccuracy.Shipped*")
   else()
     set_target_properties(quant_accuracy_test PROPERTIES EXCLUDE_FROM_ALL ON)
   endif()

@@ -86,7 +86,6 @@ std::vector<float> naive_conv_f32_ordered(const ConvShape& s, const std::vector<
   return naive_conv_in(s, x, w, b);
 }
 
-
 std::vector<int64_t> naive_conv_acc(const ConvShape& s, const std::vector<int32_t>& x,
                                     const std::vector<int32_t>& zp_in,
                                     const std::vector<int32_t>& w,

@@ -95,6 +95,10 @@ def pairs(a):
         print('level %d %-16s %s' % (a.level, name, json.dumps({k: round(v, 4) for k, v in r.items()})))
 
 
+def translation_rms_mm(x):
+    return 1e3 * np.sqrt(np.mean(x[:, 3:] ** 2))
+
+
 def response(a):
     import torch
     td, dp, model = load_level(a)
@@ -109,10 +113,10 @@ def response(a):
         true = val['target']
         # no slope where the truth is the guess (nothing to recover)
         slope = ['%5.2f' % v for v in (pred * true).sum(0) / (true * true).sum(0)] if scale > 1e-3 else ['  -  '] * 6
-        rms = lambda x: 1e3 * np.sqrt(np.mean(x[:, 3:] ** 2))  # noqa: E731
         print('  level %d, guess %6.4f x noise: slope %s | %s  bias t %s  true t %5.2f  predicted t %5.2f  left t %5.2f' % (
             a.level, scale, ' '.join(slope[:3]), ' '.join(slope[3:]),
-            ' '.join('%5.2f' % v for v in 1e3 * pred[:, 3:].mean(0)), rms(true), rms(pred), rms(pred - true)))
+            ' '.join('%5.2f' % v for v in 1e3 * pred[:, 3:].mean(0)), translation_rms_mm(true), translation_rms_mm(pred),
+            translation_rms_mm(pred - true)))
 
 
 def main():
@@ -121,16 +125,13 @@ def main():
     t = sub.add_parser('traj', help='drift decomposition of a tracked trajectory')
     t.add_argument('--gt', required=True)
     t.add_argument('--est', required=True)
-    p = sub.add_parser('pairs', help='pair errors of one level per split')
-    p.add_argument('--level', type=int, required=True, choices=(1, 2, 3))
-    p.add_argument('--npz', required=True)
-    p.add_argument('--width', type=float, default=0.5)
-    p.add_argument('--pairs', type=int, default=128)
-    r = sub.add_parser('response', help='share of the residual motion one level recovers')
-    r.add_argument('--level', type=int, required=True, choices=(1, 2, 3))
-    r.add_argument('--npz', required=True)
-    r.add_argument('--width', type=float, default=0.5)
-    r.add_argument('--pairs', type=int, default=96)
+    for name, help_text, default_pairs in (('pairs', 'pair errors of one level per split', 128),
+                                           ('response', 'share of the residual motion one level recovers', 96)):
+        p = sub.add_parser(name, help=help_text)
+        p.add_argument('--level', type=int, required=True, choices=(1, 2, 3))
+        p.add_argument('--npz', required=True)
+        p.add_argument('--width', type=float, default=0.5)
+        p.add_argument('--pairs', type=int, default=default_pairs)
     a = ap.parse_args()
     {'traj': traj, 'pairs': pairs, 'response': response}[a.cmd](a)
 
