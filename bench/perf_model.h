@@ -24,6 +24,7 @@
 #include "deeptam/isa.h"
 #include "deeptam/model.h"
 #include "deeptam/status.h"
+#include "deeptam/tracking/tracker.h"
 
 namespace deeptam {
 namespace perf {
@@ -151,13 +152,13 @@ KeyframeProjection project_keyframe(const NetProjection& fb, const NetProjection
 
 /// The edge default model's configuration, until a trained edge model ships (docs/training.md
 /// trains the width-0.5 candidate): width 0.5 of every network, the original 32 labels at the
-/// full 320x240 cost volume over 10 frames, one tracking pass, 3 narrow-band iterations.
+/// full 320x240 cost volume over 10 frames, the tracker's default passes, 3 narrow-band iterations.
 struct EdgeConfig {
   double width = 0.5;
   int32_t labels = 32;
   int32_t frames = 10;
   int32_t tracking_levels = 3;  ///< levels the tracker runs (a coarse model: fewer)
-  int32_t iterations = 1;
+  int32_t iterations = tracking::kDefaultPasses;
   int32_t nb_iterations = 3;
   int32_t width_px = 320, height_px = 240;
   /// int8 mapping: one cost volume for the fixed band, two per narrow-band iteration (NB and

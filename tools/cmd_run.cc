@@ -75,7 +75,7 @@ struct RunOptions {
   double depth_factor = 0;
   bool tracking_only = false;
   double random_width = 0;
-  int iterations = 1;
+  int iterations = tracking::kDefaultPasses;
   bool quiet = false;
   // Full loop.
   int nb_iterations = mapping::kDefaultNarrowBandIterations;

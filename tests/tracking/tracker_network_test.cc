@@ -204,17 +204,19 @@ TEST_F(NetworkTrackerTest, FewerLevelsSkipsTheFinestLevels) {
   ModelView two[3];
   models(0, 1, 2, two);
   two[2] = ModelView{};  // not read with levels = 2
-  TrackerOptions o2;
+  TrackerOptions o3;
+  o3.iterations = 1;  // with more passes, pass 2 starts from different level-3 results
+  TrackerOptions o2 = o3;
   o2.levels = 2;
   size_t bytes3 = 0, bytes2 = 0;
   ErrorInfo err;
-  ASSERT_EQ(Tracker::required_arena_bytes(full, k, k.runnable, {}, &bytes3, &err), Status::kOk);
+  ASSERT_EQ(Tracker::required_arena_bytes(full, k, k.runnable, o3, &bytes3, &err), Status::kOk);
   ASSERT_EQ(Tracker::required_arena_bytes(two, k, k.runnable, o2, &bytes2, &err), Status::kOk)
       << err.message();
   EXPECT_LT(bytes2, bytes3);
   Arena a3 = make_arena(bytes3), a2 = make_arena(bytes2);
   Tracker t3, t2;
-  ASSERT_EQ(t3.init(full, k, ByteSpan{a3.get(), bytes3}), Status::kOk);
+  ASSERT_EQ(t3.init(full, k, ByteSpan{a3.get(), bytes3}, o3), Status::kOk);
   ASSERT_EQ(t2.init(two, k, ByteSpan{a2.get(), bytes2}, o2), Status::kOk)
       << t2.last_error().message();
   EXPECT_NE(t2.engine(2), nullptr);

@@ -173,6 +173,7 @@ TEST_F(OracleTrackerTest, ReproducesTrueTrajectoryWithKeyframeSwitching) {
   ASSERT_EQ(static_cast<int>(seq_->rgb.size()), kFrames);
   Oracle oracle;
   TrackerOptions opt;
+  opt.iterations = 1;  // the oracle scripts the guesses of one pass
   opt.quality.max_frame_translation_m = 0;  // the oracle is exact: only check the plumbing
   size_t bytes = 0;
   ASSERT_EQ(Tracker::required_arena_bytes(opt, &bytes), Status::kOk);
@@ -264,6 +265,7 @@ TEST_F(OracleTrackerTest, SingleFrameLeftComposition) {
   oracle.fraction[0] = 0.5;
   oracle.fraction[1] = 0.5;
   TrackerOptions opt;
+  opt.iterations = 1;  // the oracle scripts the guesses of one pass
   size_t bytes = 0;
   ASSERT_EQ(Tracker::required_arena_bytes(opt, &bytes), Status::kOk);
   Arena arena = make_arena(bytes);

@@ -15,6 +15,12 @@
       slope of the predicted increment against the true one (1 = all of it, 0 = none), the mean
       predicted translation (its bias) and the RMS of the predicted and remaining translation.
       At 0.0001 the truth is the guess, so the prediction is the level's own noise.
+  diagnose_tracking.py fit --level L --npz WEIGHTS.npz [--pairs 256] [--online] [--steps 400]
+      Can the motion block learn from the flow block's features? The flow block is frozen and only
+      the motion block is trained (motion loss, Adam), starting from WEIGHTS, on --pairs fixed
+      samples of 7-Scenes frames 0-299 (memorisation) or, with --online, on fresh samples every
+      step. Every --every steps: translation error, rotation error and per-axis translation slope
+      on the training samples and on 128 held-out samples of frames 320-399. Writes no file.
 """
 import argparse
 import json
@@ -119,6 +125,65 @@ def response(a):
             translation_rms_mm(pred - true)))
 
 
+def fit(a):
+    import torch
+    td, dp, model = load_level(a)
+    torch.set_num_threads(2)
+    model.eval()                                     # no dropout or batch norm: eval == train here
+    data = td.load_7scenes('train', dp=dp, cache_dir=td.DEFAULT_CACHE)
+    store = td.seven_scenes_store(a.level, 'train', td.DEFAULT_CACHE, dp=dp, data=data)
+    k, rng = td.canonical_intrinsics(dp), np.random.default_rng(a.seed)
+    noise = dict(td.GUESS_NOISE[a.level], scale_max=1.0)
+
+    def draw(n, lo, hi):
+        inside = [p for p in store.pairs if lo <= p[1] < hi and lo <= p[2] < hi]
+        picks = [inside[i] for i in rng.integers(len(inside), size=n)]
+        return td.collate([td.make_sample(dp, store, int(q), int(i), int(j), rng, noise, k) for q, i, j in picks])
+
+    def features(batch):                             # frozen flow block -> (concat0, depth_input, target)
+        b = tt.to_torch(batch, Opts.channels_last)
+        with torch.no_grad():
+            c0 = torch.cat([model(b['flow_input'][s:s + 16], b['depth_input'][s:s + 16], with_aux=False)['concat0']
+                            for s in range(0, len(b['target']), 16)])
+        return c0, b['depth_input'], b['target']
+
+    def motion(c0, dep):                             # the motion block of TrackingLevel.forward
+        m = model
+        x = torch.cat([m.motion_conv2_a(m.motion_conv1_a(c0)), m.motion_conv2_b(m.motion_conv1_b(dep))], 1)
+        fc1 = m.motion_fc1(m.motion_conv5(m.motion_conv4(m.motion_conv3(x))))
+        o = m.motion_predict(m.motion_conv7(m.motion_conv6(fc1.reshape(len(fc1), m.values_per_hypothesis, 64, 1))))
+        return 0.1 * o.reshape(len(fc1), 6, 64).mean(2)
+
+    def report(name, c0, dep, y):
+        with torch.no_grad():
+            p = torch.cat([motion(c0[s:s + 32], dep[s:s + 32]) for s in range(0, len(y), 32)]).numpy()
+        y = y.numpy()
+        slope = (p[:, 3:] * y[:, 3:]).sum(0) / (y[:, 3:] ** 2).sum(0)
+        return '%s t %.5f (guess %.5f) r %.5f slope t %s' % (
+            name, np.linalg.norm(p[:, 3:] - y[:, 3:], axis=1).mean(), np.linalg.norm(y[:, 3:], axis=1).mean(),
+            np.linalg.norm(p[:, :3] - y[:, :3], axis=1).mean(), ' '.join('%.2f' % v for v in slope))
+
+    fixed, held = features(draw(a.pairs, 0, 300)), features(draw(128, 320, 400))
+    params = [p for n, p in model.named_parameters() if n.startswith('motion_')]
+    opt = torch.optim.Adam(params, lr=a.lr)
+    for step in range(a.steps + 1):
+        if step % a.every == 0:
+            print('step %4d samples %6d | %s | %s' % (step, step * a.batch, report('train', *fixed),
+                                                      report('held-out', *held)), flush=True)
+        if step == a.steps:
+            break
+        if a.online:
+            c0, dep, y = features(draw(a.batch, 0, 300))
+        else:
+            idx = torch.from_numpy(rng.integers(a.pairs, size=a.batch))
+            c0, dep, y = fixed[0][idx], fixed[1][idx], fixed[2][idx]
+        p = motion(c0, dep)
+        loss = (torch.linalg.norm(p[:, :3] - y[:, :3], dim=1) + torch.linalg.norm(p[:, 3:] - y[:, 3:], dim=1)).mean()
+        opt.zero_grad()
+        loss.backward()
+        opt.step()
+
+
 def main():
     ap = argparse.ArgumentParser(description=__doc__, formatter_class=argparse.RawDescriptionHelpFormatter)
     sub = ap.add_subparsers(dest='cmd', required=True)
@@ -126,14 +191,21 @@ def main():
     t.add_argument('--gt', required=True)
     t.add_argument('--est', required=True)
     for name, help_text, default_pairs in (('pairs', 'pair errors of one level per split', 128),
-                                           ('response', 'share of the residual motion one level recovers', 96)):
+                                           ('response', 'share of the residual motion one level recovers', 96),
+                                           ('fit', 'train the motion block alone on frozen flow features', 256)):
         p = sub.add_parser(name, help=help_text)
         p.add_argument('--level', type=int, required=True, choices=(1, 2, 3))
         p.add_argument('--npz', required=True)
         p.add_argument('--width', type=float, default=0.5)
         p.add_argument('--pairs', type=int, default=default_pairs)
+    p.add_argument('--online', action='store_true', help='fresh samples every step instead of --pairs fixed ones')
+    p.add_argument('--steps', type=int, default=400)
+    p.add_argument('--batch', type=int, default=32)
+    p.add_argument('--lr', type=float, default=5e-4)
+    p.add_argument('--every', type=int, default=50)
+    p.add_argument('--seed', type=int, default=5)
     a = ap.parse_args()
-    {'traj': traj, 'pairs': pairs, 'response': response}[a.cmd](a)
+    {'traj': traj, 'pairs': pairs, 'response': response, 'fit': fit}[a.cmd](a)
 
 
 if __name__ == '__main__':

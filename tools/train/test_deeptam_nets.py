@@ -435,6 +435,17 @@ class ForwardTest(unittest.TestCase):
         with self.assertRaises(ValueError):
             m(fi[:, :, :, :40], di[:, :, :, :40])
 
+    def test_motion_predict_bias_shifts_the_increment_exactly(self):
+        # tools/train/debias_tracking.py removes an output offset through motion_predict's bias
+        m = _randomize(D.TrackingLevel(1, width=0.5), 5)
+        fi, di = m.example_inputs(generator=torch.Generator().manual_seed(6))
+        delta = torch.tensor([0.3, -0.2, 0.1, 0.05, -0.4, 0.25])
+        with torch.no_grad():
+            before = m(fi, di)['predict_motion'][0].double()
+            m.motion_predict.bias += delta
+            after = m(fi, di)['predict_motion'][0].double()
+        np.testing.assert_allclose((after - before).numpy(), D.MOTION_SCALE * delta.double().numpy(), atol=1e-6)
+
     def test_tracking_level3_full_resolution_forward(self):
         # one real forward at 320x240 and full width (about 3.9 GMAC)
         m = D.TrackingLevel(3)

@@ -39,6 +39,11 @@ namespace tracking {
 
 /// Tracking levels (1: coarse, 80×60 … 3: fine, 320×240 for 320×240 frames).
 constexpr int32_t kNumLevels = 3;
+/// Passes of the level stack per frame by default. The reference driver ran 1 (§12.13). The
+/// shipped levels have their output offset removed (tools/train/debias_tracking.py), and for them
+/// a second pass recovers more of the residual motion: drift 0.070 -> 0.052 m/s on 7-Scenes
+/// 400-499, int8 (docs/training.md, session 8).
+constexpr int32_t kDefaultPasses = 2;
 /// Pose hypotheses per level (§5.4).
 constexpr int32_t kNumHypotheses = 64;
 /// The network's raw motion_predict is multiplied by this to give δξ_j = (r, t) (§5.4).
@@ -108,8 +113,8 @@ struct TrackerOptions {
   int32_t height = geometry::kCanonicalHeight;
   /// Normalized intrinsics of every level (§2.3).
   geometry::NormalizedIntrinsics intrinsics = geometry::kCanonicalIntrinsics;
-  /// Passes of the three-level stack per frame (§12.13: 1, the reference driver's setting).
-  int32_t iterations = 1;
+  /// Passes of the three-level stack per frame (§12.13: the reference driver ran 1).
+  int32_t iterations = kDefaultPasses;
   /// Levels run per pass, coarse first (1..3). Fewer than 3 skips the finest levels (a coarse
   /// tracker: cheaper, less precise); models[levels..2] are then not read and may be empty.
   /// Quality, spread and overlap rules use the last level run.
