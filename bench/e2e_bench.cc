@@ -7,7 +7,8 @@
 // does not depend on the weight values. oneDNN's side is the sum of its per-layer times over the
 // same conv / tconv / fc shapes (bench::onednn_ms, NHWC, fp32), i.e. it leaves out the other ops
 // (concat, add, resize, softmax, ...) that our figure includes: the ratio is a lower bound.
-// A tracking frame = tracking1 + tracking2 + tracking3 (one iteration each, docs/tracking.md);
+// A tracking frame = tracking1 + tracking2 + tracking3, one pass (the tracker's default two
+// passes double both sides alike, docs/tracking.md);
 // a mapping keyframe = mapping_fb + 3 x mapping_nb (the default narrow-band iterations,
 // docs/mapping.md; refinement is off by default). The cost volumes are outside the networks
 // and outside both figures.
