@@ -5,6 +5,8 @@ accuracy rows of the cost table in docs/mapping.md, generated, not typed.
     scripts/validate_models.py                      # run everything, print the tables
     scripts/validate_models.py --update             # ... and rewrite the marked blocks of the docs
     scripts/validate_models.py --from results.json --update   # re-render from an earlier run
+    scripts/validate_models.py --models deeptam-full --out build/validation-full   # one model
+    scripts/validate_models.py --from build/validation/results.json,build/validation-full/results.json --update
 
 For every shipped model in models/ (deeptam-edge, deeptam-full: whichever exist) and precision
 (int8, float), on every evaluation set (7-Scenes redkitchen 400-599 and 500-599, SUN3D frag1):
@@ -129,11 +131,19 @@ def main():
     ap.add_argument("--models", default=",".join(MODELS))
     ap.add_argument("--precisions", default=",".join(PRECISIONS))
     ap.add_argument("--out", default=os.path.join(ROOT, "build", "validation"))
-    ap.add_argument("--from", dest="from_json", help="render the tables from an earlier results.json")
+    ap.add_argument("--from", dest="from_json",
+                    help="render the tables from earlier results.json files (comma-separated: rows merged)")
     ap.add_argument("--update", action="store_true", help="rewrite docs/validation.md and docs/mapping.md")
     a = ap.parse_args()
     if a.from_json:
-        res = json.load(open(a.from_json))
+        parts = [json.load(open(f)) for f in a.from_json.split(",")]
+        res = {"date": max(r["date"] for r in parts), "binary": parts[0]["binary"],
+               "rows": [row for r in parts for row in r["rows"]], "meta": {}, "missing": []}
+        for r in parts:
+            res["meta"].update(r["meta"])
+        done = {(row["model"], row["precision"]) for row in res["rows"]}
+        res["missing"] = sorted({m for r in parts for m in r["missing"]
+                                 if tuple(m.split("/")) not in done})
     else:
         if not os.access(a.bin, os.X_OK):
             sys.exit("validate_models.py: %s is not built (cmake --build --preset host-release)" % a.bin)

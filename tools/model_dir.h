@@ -53,8 +53,12 @@ inline bool resolve_model_dir(const std::string& model, const std::string& preci
   }
   const std::string named = models_root() + "/" + model + "/" + precision;
   if (!is_directory(named)) {
+    // A shipped model may come without a precision folder that its card says how to make
+    // (deeptam-full/float is generated, not committed, to keep the repository lean).
+    const std::string card = models_root() + "/" + model + "/README.md";
     *error = "no model named '" + model + "' with precision " + precision + " (looked for " +
-             named + "; set DEEPTAM_MODELS_DIR or give a folder)";
+             named + (is_file(card) ? "; " + card + " says how to make it" : "") +
+             "; set DEEPTAM_MODELS_DIR or give a folder)";
     return false;
   }
   *dir = named;

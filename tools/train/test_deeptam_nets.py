@@ -587,6 +587,44 @@ class MiscTest(unittest.TestCase):
         self.assertEqual((info['params'], info['macs_needed']), (8291537, 13435084800))
 
 
+class WidenTest(unittest.TestCase):
+    """tools/train/widen.py: the widened network computes the narrow one's function, in float32."""
+
+    def _check(self, narrow, wide):
+        import widen
+        torch.manual_seed(3)
+        for l in narrow.tf_layers():            # non-zero biases, so that bias copying is exercised
+            with torch.no_grad():
+                l.bias.normal_(0.0, 0.1)
+        widen.widen(narrow, wide, split=0.3, seed=5)
+        worst = widen.max_output_difference(narrow, wide)
+        self.assertTrue(worst)
+        for k, d in worst.items():
+            self.assertLess(d, 2e-5, k)
+        # the split gives the two copies of a channel different outgoing weights
+        w = wide.tf_layers()[1].weight.detach()          # consumer of the first widened layer
+        self.assertGreater(float((w[:, 0] - w[:, 1]).abs().max()), 0.0)
+        self.assertTrue(torch.allclose(w[::2, 0] + w[::2, 1], narrow.tf_layers()[1].weight.detach()[:, 0],
+                                       atol=1e-6))
+
+    def test_tracking_level1(self):
+        self._check(D.TrackingLevel(1, 0.5), D.TrackingLevel(1, 1.0))
+
+    def test_tracking_level2(self):
+        self._check(D.TrackingLevel(2, 0.5), D.TrackingLevel(2, 1.0))
+
+    def test_mapping_fb(self):
+        self._check(D.MappingFB(0.5, 8, (64, 48)), D.MappingFB(1.0, 8, (64, 48)))
+
+    def test_channel_map(self):
+        import widen
+        old, sign = widen.channel_map(3, 5)       # 2 widened channels, 1 fixed
+        self.assertEqual(old.tolist(), [0, 0, 1, 1, 2])
+        self.assertEqual(sign.tolist(), [1, -1, 1, -1, 0])
+        with self.assertRaises(ValueError):
+            widen.channel_map(3, 7)
+
+
 class GoldenFixtureTest(unittest.TestCase):
     """The stored fixtures are reproduced by the current code (make_golden.py regenerates them)."""
 

@@ -436,6 +436,9 @@ def main(argv=None):
     args = parse_args(argv)
     torch.set_num_threads(args.threads)
     os.makedirs(args.out, exist_ok=True)
+    if not (args.validate_only or args.bench):
+        with open(os.path.join(args.out, 'pid'), 'w') as f:     # for kill -TERM (docs/training.md)
+            f.write('%d\n' % os.getpid())
     run = args.run_name or os.path.basename(os.path.normpath(args.out))
     milestone_path = os.path.join(ROOT, 'models', '_training', run, 'tracking%d.npz' % args.level)
     best_path = os.path.join(ROOT, 'models', '_training', run, 'best', 'tracking%d.npz' % args.level)
