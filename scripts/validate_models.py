@@ -140,7 +140,8 @@ def main():
         res = {"date": max(r["date"] for r in parts), "binary": parts[0]["binary"],
                "rows": [row for r in parts for row in r["rows"]], "meta": {}, "missing": []}
         for r in parts:
-            res["meta"].update(r["meta"])
+            for model, by_precision in r["meta"].items():
+                res["meta"].setdefault(model, {}).update(by_precision)
         done = {(row["model"], row["precision"]) for row in res["rows"]}
         res["missing"] = sorted({m for r in parts for m in r["missing"]
                                  if tuple(m.split("/")) not in done})
