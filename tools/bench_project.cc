@@ -11,15 +11,35 @@
 
 #include <cmath>
 #include <cstdio>
+#include <cstdlib>
 #include <string>
 
 #include "deeptam/isa.h"
+#include "deeptam/model.h"
 #include "quant/deeptam_graphs.h"
+#include "tools/mapped_file.h"
 #include "tools/model_dir.h"
 
 namespace deeptam {
 namespace tools {
 namespace {
+
+// Metadata `key` of the .dtq at `path` into *value ("" when absent). False with *error set when
+// the file cannot be mapped or parsed.
+bool read_model_meta(const std::string& path, const char* key, std::string* value,
+                     std::string* error) {
+  MappedFile file;
+  if (file.open(path, error) != Status::kOk) return false;
+  ModelView view;
+  ErrorInfo err;
+  if (ModelView::parse(file.data(), file.size(), &view, &err) != Status::kOk) {
+    *error = path + ": " + err.message();
+    return false;
+  }
+  const char* v = view.meta(key);
+  *value = v != nullptr ? v : "";
+  return true;
+}
 
 std::string num(double v) {
   if (!std::isfinite(v)) return "null";
@@ -101,10 +121,12 @@ void add_bench_project_options(CLI::App* cmd, ProjectBenchOptions* o) {
   cmd->add_option("--project", o->board,
                   "projected single-core time of the edge default model on a board (" +
                       perf::board_names() + ")");
-  cmd->add_option("--project-width", o->edge.width, "--project: network width multiplier")
-      ->capture_default_str();
-  cmd->add_option("--project-labels", o->edge.labels, "--project: depth labels of the mapping")
-      ->capture_default_str();
+  o->width_option = cmd->add_option("--project-width", o->edge.width,
+                                    "--project: network width multiplier (default: the "
+                                    "--project-model's, else 0.5)");
+  o->labels_option = cmd->add_option("--project-labels", o->edge.labels,
+                                     "--project: depth labels of the mapping (default: the "
+                                     "--project-model's, else 32)");
   cmd->add_option("--project-model", o->model,
                   "--project: shipped model NAME or folder whose pipeline is projected: its "
                   "tracking levels and, without mapping_nb.dtq, no narrow band (empty: the full "
@@ -140,6 +162,30 @@ int run_bench_project(const ProjectBenchOptions& o, bool json) {
       std::fprintf(stderr, "%s: --project-model: %s has no tracking1.dtq\n", tool, dir.c_str());
       return 2;
     }
+    // The projected graphs take the model's width and labels; a different explicit value is a
+    // contradiction, not an override.
+    const auto take = [&](const char* file, const char* key, const char* flag,
+                          const CLI::Option* option, double* value) {
+      std::string text;
+      if (!is_file(dir + "/" + file)) return true;
+      if (!read_model_meta(dir + "/" + file, key, &text, &error)) return false;
+      if (text.empty()) return true;
+      const double v = std::atof(text.c_str());
+      if (option != nullptr && option->count() > 0 && *value != v) {
+        error = std::string(flag) + " " + num(*value) + " contradicts " + file + "'s " + key +
+                " = " + text;
+        return false;
+      }
+      *value = v;
+      return true;
+    };
+    double labels = e.labels;
+    if (!take("tracking1.dtq", "width", "--project-width", o.width_option, &e.width) ||
+        !take("mapping_fb.dtq", "labels", "--project-labels", o.labels_option, &labels)) {
+      std::fprintf(stderr, "%s: --project-model %s: %s\n", tool, o.model.c_str(), error.c_str());
+      return 2;
+    }
+    e.labels = static_cast<int>(labels);
     const bool given_nb = o.nb_iterations_option != nullptr && o.nb_iterations_option->count() > 0;
     if (!given_nb && fixed_band_only_in(dir)) e.nb_iterations = 0;
     model_desc = dir + " (" + std::to_string(e.tracking_levels) + " tracking level" +

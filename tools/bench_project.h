@@ -23,6 +23,8 @@ struct ProjectBenchOptions {
   std::string model = "deeptam-edge";
   perf::EdgeConfig edge;
   CLI::Option* nb_iterations_option = nullptr;  ///< to tell a given value from the default
+  CLI::Option* width_option = nullptr;          ///< (width and labels come from the model)
+  CLI::Option* labels_option = nullptr;
 };
 
 void add_bench_project_options(CLI::App* cmd, ProjectBenchOptions* o);

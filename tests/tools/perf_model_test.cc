@@ -322,6 +322,43 @@ TEST(RunCommand, OutputFolderAndKeyframeOptions) {
   EXPECT_NE(msg.find("deeptam run: cannot create output folder " + bad), std::string::npos) << msg;
 }
 
+
+// ---- deeptam bench --project --project-model ---------------------------------------------
+
+// `deeptam bench --project cortex-a76 ARGS --json`: stdout and stderr together; the exit status.
+int bench_project(const std::string& args, std::string* out) {
+  char tmpl[] = "/tmp/deeptam_project_XXXXXX";
+  const char* d = mkdtemp(tmpl);
+  const std::string file = std::string(d ? d : "/tmp") + "/out.txt";
+  const int rc = std::system((deeptam_binary() + " bench --project cortex-a76 --json " + args +
+                              " > " + file + " 2>&1").c_str());
+  *out = read_text(file);
+  return rc;
+}
+
+TEST(BenchProject, TakesWidthAndLabelsFromTheModel) {
+  if (access(deeptam_binary().c_str(), X_OK) != 0) GTEST_SKIP() << "deeptam program not built";
+  const std::string full = std::string(DEEPTAM_SOURCE_DIR) + "/models/deeptam-full/int8";
+  const std::string edge = std::string(DEEPTAM_SOURCE_DIR) + "/models/deeptam-edge/int8";
+  if (access((full + "/tracking1.dtq").c_str(), R_OK) != 0) GTEST_SKIP() << "no " << full;
+  std::string js_full, js_edge, msg;
+  ASSERT_EQ(bench_project("--project-model " + full, &js_full), 0) << js_full;
+  ASSERT_EQ(bench_project("--project-model " + edge, &js_edge), 0) << js_edge;
+  EXPECT_NE(js_full.find("\"width\": 1, \"labels\": 32"), std::string::npos) << js_full;
+  EXPECT_NE(js_edge.find("\"width\": 0.5, \"labels\": 32"), std::string::npos) << js_edge;
+  // width 1.0 has four times the MACs of width 0.5 in the hidden layers
+  EXPECT_GT(json_int(js_full, "macs"), 3 * json_int(js_edge, "macs"));
+  // an explicit value that contradicts the model is an error, not an override
+  EXPECT_NE(bench_project("--project-model " + full + " --project-width 0.5", &msg), 0);
+  EXPECT_NE(msg.find("--project-width 0.5 contradicts tracking1.dtq's width = 1"),
+            std::string::npos) << msg;
+  EXPECT_NE(bench_project("--project-model " + edge + " --project-labels 8", &msg), 0);
+  EXPECT_NE(msg.find("--project-labels 8 contradicts mapping_fb.dtq's labels = 32"),
+            std::string::npos) << msg;
+  // agreeing explicit values are accepted
+  EXPECT_EQ(bench_project("--project-model " + full + " --project-width 1", &msg), 0) << msg;
+}
+
 }  // namespace
 }  // namespace perf
 }  // namespace deeptam
