@@ -119,7 +119,7 @@ int project_edge_network(const std::string& arch, const perf::EdgeConfig& e,
 
 void add_bench_project_options(CLI::App* cmd, ProjectBenchOptions* o) {
   cmd->add_option("--project", o->board,
-                  "projected single-core time of the edge default model on a board (" +
+                  "projected single-core time of --project-model (default deeptam-edge) on a board (" +
                       perf::board_names() + ")");
   o->width_option = cmd->add_option("--project-width", o->edge.width,
                                     "--project: network width multiplier (default: the "
@@ -241,7 +241,7 @@ int run_bench_project(const ProjectBenchOptions& o, bool json) {
               "DRAM %.1f GB/s\n",
               board->name, board->example, isa_name(board->loops.isa), board->mca_cpu,
               board->dram_gbs);
-  std::printf("edge default model: %s: width %g, %d labels, cost volume %dx%d x %d frames, %d "
+  std::printf("model: %s: width %g, %d labels, cost volume %dx%d x %d frames, %d "
               "tracking level(s) x %d pass(es), %d narrow-band iterations\n\n",
               model_desc.c_str(), e.width, e.labels, e.width_px, e.height_px, e.frames,
               e.tracking_levels, e.iterations, e.nb_iterations);
