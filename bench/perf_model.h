@@ -150,9 +150,10 @@ KeyframeProjection project_keyframe(const NetProjection& fb, const NetProjection
                                     int32_t nb_iterations, int32_t cost_volumes, int32_t labels,
                                     int32_t cv_width, int32_t cv_height, int32_t frames);
 
-/// The edge default model's configuration, until a trained edge model ships (docs/training.md
-/// trains the width-0.5 candidate): width 0.5 of every network, the original 32 labels at the
-/// full 320x240 cost volume over 10 frames, the tracker's default passes, 3 narrow-band iterations.
+/// The edge default model's configuration: width 0.5 of every network, the original 32 labels at
+/// the full 320x240 cost volume over 10 frames, the tracker's default passes, 3 narrow-band
+/// iterations. `deeptam bench --project --project-model` takes width, labels, levels and narrow
+/// band from the model's files instead.
 struct EdgeConfig {
   double width = 0.5;
   int32_t labels = 32;

@@ -322,7 +322,6 @@ TEST(RunCommand, OutputFolderAndKeyframeOptions) {
   EXPECT_NE(msg.find("deeptam run: cannot create output folder " + bad), std::string::npos) << msg;
 }
 
-
 // ---- deeptam bench --project --project-model ---------------------------------------------
 
 // `deeptam bench --project cortex-a76 ARGS --json`: stdout and stderr together; the exit status.

@@ -29,16 +29,9 @@ import os
 import numpy as np
 import torch
 
-from deeptam_nets import (DenseTF, MappingFB, NUM_HYPOTHESES, TrackingLevel, load_npz, scaled_channels,
-                          tf_variables)
+from deeptam_nets import NETWORKS, NUM_HYPOTHESES, DenseTF, load_npz, scaled_channels, tf_variables
 
-ARCHS = ('tracking1', 'tracking2', 'tracking3', 'mapping_fb')
-
-
-def build(arch, width):
-    if arch.startswith('tracking'):
-        return TrackingLevel(int(arch[-1]), width)
-    return MappingFB(width, 32, (320, 240))
+ARCHS = ('tracking1', 'tracking2', 'tracking3', 'mapping_fb')   # the networks deeptam-full ships
 
 
 def channel_map(n_old, n_new):
@@ -117,7 +110,7 @@ def main(argv=None):
                     help='copy-split noise d relative to a layer weight spread (symmetry breaking)')
     ap.add_argument('--seed', type=int, default=0)
     args = ap.parse_args(argv)
-    narrow, wide = build(args.arch, args.from_width), build(args.arch, args.to_width)
+    narrow, wide = NETWORKS[args.arch](width=args.from_width), NETWORKS[args.arch](width=args.to_width)
     load_npz(narrow, args.npz, allow_unknown=True)
     widen(narrow, wide, args.split, args.seed)
     v = {k: a.astype(np.float16) for k, a in tf_variables(wide).items()}
