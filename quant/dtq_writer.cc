@@ -3,16 +3,12 @@
 // uninitialized padding, sections always in the same order.
 #include "quant/dtq_writer.h"
 
-#include <fcntl.h>
-#include <sys/stat.h>
-#include <unistd.h>
-
-#include <cerrno>
 #include <cstdio>
 #include <cstring>
 #include <map>
 
 #include "lib/core/dtq_format.h"
+#include "ports/capture/io/durable_file.h"
 
 namespace deeptam {
 namespace quant {
@@ -304,31 +300,9 @@ Status DtqWriter::serialize(std::vector<uint8_t>* out, std::string* error) const
 Status DtqWriter::write_file(const std::string& path, std::string* error) const {
   std::vector<uint8_t> bytes;
   DEEPTAM_RETURN_IF_ERROR(serialize(&bytes, error));
-  const std::string tmp = path + ".tmp." + std::to_string(static_cast<long>(getpid()));
-  const auto io_fail = [&](const char* what, int fd) {
-    const int e = errno;
-    if (fd >= 0) close(fd);
-    unlink(tmp.c_str());
-    if (error != nullptr) *error = std::string(what) + " '" + tmp + "': " + std::strerror(e);
-    return Status::kDeviceError;
-  };
-  const int fd = open(tmp.c_str(), O_WRONLY | O_CREAT | O_TRUNC | O_CLOEXEC, 0644);
-  if (fd < 0) return io_fail("cannot create", -1);
-  size_t done = 0;
-  while (done < bytes.size()) {
-    const ssize_t n = ::write(fd, bytes.data() + done, bytes.size() - done);
-    if (n < 0) {
-      if (errno == EINTR) continue;
-      return io_fail("cannot write", fd);
-    }
-    done += static_cast<size_t>(n);
-  }
-  if (fsync(fd) != 0) return io_fail("cannot fsync", fd);
-  if (close(fd) != 0) return io_fail("cannot close", -1);
-  if (rename(tmp.c_str(), path.c_str()) != 0) {
-    const int e = errno;
-    unlink(tmp.c_str());
-    if (error != nullptr) *error = "cannot rename '" + tmp + "' to '" + path + "': " + std::strerror(e);
+  std::string why;
+  if (io::write_file_atomic(path, bytes.data(), bytes.size(), &why) != Status::kOk) {
+    if (error != nullptr) *error = why;
     return Status::kDeviceError;
   }
   return Status::kOk;

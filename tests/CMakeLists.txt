@@ -146,3 +146,25 @@ if(NOT CMAKE_CROSSCOMPILING AND NOT DEEPTAM_SANITIZE AND EXISTS ${DEEPTAM_PYTHON
                          ENVIRONMENT "OMP_NUM_THREADS=2;PYTHONDONTWRITEBYTECODE=1;DEEPTAM_PY_DIR=$<TARGET_FILE_DIR:deeptam_py>")
   endif()
 endif()
+
+# `deeptam run` writes as it goes (issue #22): stops by signal, bad frames, a full disk
+# (tests/tools/run_outputs_test.py), and a short form of the SIGKILL test whose long form
+# (50 kills) is scripts/long-tests.sh's `kill` stage.
+if(NOT CMAKE_CROSSCOMPILING AND NOT DEEPTAM_SANITIZE AND TARGET deeptam_cli AND EXISTS ${DEEPTAM_PYTHON})
+  add_test(NAME tools.run_outputs
+           COMMAND ${DEEPTAM_PYTHON} -m unittest -v run_outputs_test.RunOutputs
+           WORKING_DIRECTORY ${CMAKE_CURRENT_SOURCE_DIR}/tools)
+  add_test(NAME data.run_outputs_truncated_jpeg
+           COMMAND ${DEEPTAM_PYTHON} -m unittest -v run_outputs_test.KitchenTruncatedJpeg
+           WORKING_DIRECTORY ${CMAKE_CURRENT_SOURCE_DIR}/tools)
+  add_test(NAME reliability.kill_run
+           COMMAND ${DEEPTAM_PYTHON} ${CMAKE_CURRENT_SOURCE_DIR}/reliability/kill_test.py
+                   --cli $<TARGET_FILE:deeptam_cli> --kills 8 --frames 24)
+  set_tests_properties(tools.run_outputs data.run_outputs_truncated_jpeg reliability.kill_run
+                       PROPERTIES TIMEOUT 900
+                       ENVIRONMENT "PYTHONDONTWRITEBYTECODE=1;DEEPTAM_CLI=$<TARGET_FILE:deeptam_cli>")
+  set_tests_properties(tools.run_outputs PROPERTIES LABELS tools)
+  set_tests_properties(data.run_outputs_truncated_jpeg PROPERTIES LABELS data
+                       SKIP_REGULAR_EXPRESSION "skipped 'needs")
+  set_tests_properties(reliability.kill_run PROPERTIES LABELS tools)
+endif()

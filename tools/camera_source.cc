@@ -1,7 +1,5 @@
 #include "tools/camera_source.h"
 
-#include <csignal>
-
 #include "ports/capture/dataset/calibration_io.h"
 #if DEEPTAM_HAVE_V4L2
 #include "ports/capture/v4l2/v4l2_source.h"
@@ -13,16 +11,6 @@
 namespace deeptam {
 namespace tools {
 namespace {
-
-volatile std::sig_atomic_t g_stop = 0;
-
-void on_signal(int sig) {
-  if (g_stop) {
-    std::signal(sig, SIG_DFL);
-    std::raise(sig);
-  }
-  g_stop = 1;
-}
 
 // Skips frames before `first` and ends the stream after `last` (Frame::index renumbered from
 // `first`, as a recorded range would be).
@@ -126,13 +114,6 @@ Status open_camera_source(const std::string& spec_text, const std::string& intri
   }
   return Status::kOk;
 }
-
-void install_camera_stop_handler() {
-  std::signal(SIGINT, on_signal);
-  std::signal(SIGTERM, on_signal);
-}
-
-bool camera_stop_requested() { return g_stop != 0; }
 
 }  // namespace tools
 }  // namespace deeptam

@@ -32,11 +32,6 @@ Status open_camera_source(const std::string& spec, const std::string& intrinsics
                           int64_t first, int64_t last, std::unique_ptr<capture::FrameSource>* out,
                           std::string* error);
 
-/// Ctrl-C handling for live runs: the first SIGINT/SIGTERM asks the loop to stop (the run then
-/// writes its outputs); a second one kills the process.
-void install_camera_stop_handler();
-bool camera_stop_requested();
-
 }  // namespace tools
 }  // namespace deeptam
 

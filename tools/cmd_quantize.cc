@@ -42,6 +42,7 @@
 #include "tools/cli_util.h"
 #include "tools/commands.h"
 #include "tools/quant_pipeline.h"
+#include "tools/stop_signal.h"
 
 namespace deeptam {
 namespace tools {
@@ -251,12 +252,21 @@ int run_quantize_dir(const QuantizeCliOptions& o) {
       for (auto& s : t[i]) jobs[static_cast<size_t>(i)].samples.push_back(std::move(s));
       for (auto& s : m[i]) jobs[static_cast<size_t>(3 + i)].samples.push_back(std::move(s));
     }
+    if (stop_signal() != 0) {
+      return stopped_exit("deeptam quantize", "during calibration (" + std::to_string(c + 1) +
+                                                  " of " + std::to_string(calib.size()) +
+                                                  " sequences); no model written");
+    }
   }
   // With --report every estimator is built for the end-task comparison; else only --method.
   const bool compare = !o.report.empty();
   for (size_t ji = 0; ji < jobs.size(); ++ji) {
     NetJob& j = jobs[ji];
     if (j.graph == nullptr) continue;
+    if (stop_signal() != 0) {
+      return stopped_exit("deeptam quantize", "before " + j.name + "; the models written so far "
+                                              "in " + o.out + " are whole");
+    }
     std::fprintf(stderr, "deeptam quantize: %s: %zu ops, %zu calibration samples\n", j.name.c_str(),
                  j.graph->ops.size(), j.samples.size());
     quant::RangeOptions ro = qo.range;
@@ -448,6 +458,7 @@ void add_quantize_command(CLI::App& app) {
       std::fprintf(stderr, "deeptam quantize: give --model FILE.dtq or --model-dir DIR\n");
       throw CLI::RuntimeError(2);
     }
+    install_stop_handler();  // SIGINT / SIGTERM: stop between sequences and networks
     const int rc = opts->model_dir.empty() ? run_quantize(*opts) : run_quantize_dir(*opts);
     if (rc != 0) throw CLI::RuntimeError(rc);
   });

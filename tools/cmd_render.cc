@@ -27,6 +27,7 @@
 #include "ports/capture/synthetic/synthetic_source.h"
 #include "tools/cli_util.h"
 #include "tools/commands.h"
+#include "tools/stop_signal.h"
 
 namespace deeptam {
 namespace tools {
@@ -141,7 +142,7 @@ std::string render_scene(SyntheticSource* src, int scene, const RenderCliOptions
   stats->kinds[static_cast<int>(traj.kind)]++;
   std::string err;
   Eigen::Isometry3d prev = Eigen::Isometry3d::Identity();
-  for (int i = 0; i < cfg.frames && err.empty(); ++i) {
+  for (int i = 0; i < cfg.frames && err.empty() && stop_signal() == 0; ++i) {
     if (src->render(scene, i, &f) != Status::kOk) {
       err = "render failed";
       break;
@@ -149,9 +150,10 @@ std::string render_scene(SyntheticSource* src, int scene, const RenderCliOptions
     char name[64];
     std::snprintf(name, sizeof name, "%.6f.png", f.timestamp);
     synthetic::depth_to_u16(depth.data(), n, kDepthFactor, depth16.data());
-    if (synthetic::write_png_rgb8((dir + "/rgb/" + name).c_str(), rgb.data(), cfg.width, cfg.height, o.png_level) != Status::kOk ||
-        synthetic::write_png_gray16((dir + "/depth/" + name).c_str(), depth16.data(), cfg.width, cfg.height, o.png_level) != Status::kOk) {
-      err = "cannot write PNG in " + dir;
+    if (synthetic::write_png_rgb8((dir + "/rgb/" + name).c_str(), rgb.data(), cfg.width, cfg.height, o.png_level,
+                                  &err) != Status::kOk ||
+        synthetic::write_png_gray16((dir + "/depth/" + name).c_str(), depth16.data(), cfg.width, cfg.height,
+                                    o.png_level, &err) != Status::kOk) {
       break;
     }
     std::fprintf(frgb, "%.6f rgb/%s\n", f.timestamp, name);
@@ -170,6 +172,8 @@ std::string render_scene(SyntheticSource* src, int scene, const RenderCliOptions
       stats->rot.push_back(Eigen::AngleAxisd(d.linear()).angle() * 180.0 / M_PI);
     }
     prev = f.T_c2w;
+    // The index files name only frames whose PNGs are whole on disk, whenever the run stops.
+    for (FILE* fp : {frgb, fdep, fass, fgt}) std::fflush(fp);
     done->fetch_add(1, std::memory_order_relaxed);
   }
   close_all();
@@ -320,6 +324,7 @@ int run_render(const RenderCliOptions& o) {
     return 1;
   }
 
+  install_stop_handler();  // SIGINT / SIGTERM: finish the frames in hand, close the index files
   std::atomic<int> next_scene{0};
   std::atomic<int> done{0};
   std::vector<Stats> stats(static_cast<size_t>(cfg.scenes));
@@ -329,7 +334,7 @@ int run_render(const RenderCliOptions& o) {
     pool.emplace_back([&] {
       SyntheticSource src;
       if (src.open(cfg, &lib) != Status::kOk) return;
-      for (int s; (s = next_scene.fetch_add(1)) < cfg.scenes;) {
+      for (int s; stop_signal() == 0 && (s = next_scene.fetch_add(1)) < cfg.scenes;) {
         errors[static_cast<size_t>(s)] = render_scene(&src, s, o, &done, &stats[static_cast<size_t>(s)]);
       }
     });
@@ -370,7 +375,9 @@ int run_render(const RenderCliOptions& o) {
     all.merge(stats[static_cast<size_t>(s)]);
   }
   print_stats(all, o.set.fps, done.load(), secs);
-  return failures ? 1 : 0;
+  if (failures) return 1;
+  return stopped_exit("deeptam render", "after " + std::to_string(done.load()) +
+                                            " frames; each scene's index files list the frames written");
 }
 
 }  // namespace

@@ -39,6 +39,7 @@
 #include <algorithm>
 #include <cstdlib>
 #include <cstring>
+#include <functional>
 #include <memory>
 #include <string>
 #include <vector>
@@ -51,6 +52,7 @@
 #include "deeptam/tracking/tracker.h"
 #include "ports/capture/dataset/dataset_source.h"
 #include "ports/capture/dataset/trajectory.h"
+#include "ports/capture/io/durable_file.h"
 #include "ports/capture/synthetic/image_io.h"
 #include "quant/deeptam_graphs.h"
 #include "tools/calib_util.h"
@@ -59,7 +61,9 @@
 #include "tools/commands.h"
 #include "tools/mapped_file.h"
 #include "tools/model_dir.h"
+#include "tools/run_output.h"
 #include "tools/sequence_helpers.h"
+#include "tools/stop_signal.h"
 
 namespace deeptam {
 namespace tools {
@@ -77,6 +81,8 @@ struct RunOptions {
   double random_width = 0;
   int iterations = tracking::kDefaultPasses;
   bool quiet = false;
+  std::string on_bad_frame = "skip";  // skip | stop (recorded sequences)
+  double max_bad_share = BadFramePolicy{}.max_share;
   // Full loop.
   int nb_iterations = mapping::kDefaultNarrowBandIterations;
   int refine_every = 0;
@@ -195,34 +201,51 @@ int dataset_options(const RunOptions& o, capture::dataset::DatasetOptions* dopt)
   }
   dopt->intrinsics_file = o.intrinsics;
   dopt->depth_factor = o.depth_factor;
+  dopt->pose_errors_at_read = o.on_bad_frame != "stop";  // a bad pose file: that frame only
   return 0;
 }
 
-// OUT/trajectory.txt (TUM). Returns 0, or fail()'s 1.
-int write_trajectory(const RunOptions& o,
-                     const std::vector<capture::dataset::StampedPose>& trajectory) {
-  std::string error;
-  if (capture::dataset::write_tum_trajectory(o.out + "/trajectory.txt", trajectory.data(),
-                                             trajectory.size(), &error) != Status::kOk) {
-    return fail("output", error);
-  }
-  return 0;
+// summary.json for a run's status ("running", "complete", "interrupted", "error: ...").
+using SummaryFn = std::function<std::string(const std::string& status)>;
+
+BadFramePolicy bad_frame_policy(const RunOptions& o) {
+  BadFramePolicy p;
+  p.stop = o.on_bad_frame == "stop";
+  p.max_share = o.max_bad_share;
+  return p;
 }
 
-// OUT/summary.json. Returns 0, or fail()'s 1.
-int write_summary(const RunOptions& o, const std::string& js) {
-  FILE* f = std::fopen((o.out + "/summary.json").c_str(), "w");
-  if (f == nullptr || std::fputs(js.c_str(), f) < 0) {
-    if (f != nullptr) std::fclose(f);
-    return fail("output", "cannot write " + o.out + "/summary.json");
+// Ends a run of any mode: closes trajectory.txt, writes summary.json with the run's status and
+// returns the exit code: 0 complete, 128 + the signal when a signal stopped it, 1 after an
+// error. An error (`what`: `msg`) is printed here, as one line that also says when summary.json
+// could not be updated (a full disk refuses both).
+int end_run(RunOutput* out, const SummaryFn& summary, int64_t frames, int sig,
+            const std::string& what = "", const std::string& msg = "") {
+  std::string error = what.empty() ? "" : what + ": " + msg;
+  std::string werr;
+  if (out->close(&werr) != Status::kOk && error.empty()) error = "output: " + werr;
+  const std::string status = !error.empty() ? "error: " + error
+                             : sig != 0     ? "interrupted"
+                                            : "complete";
+  std::string note;
+  if (out->write_summary(summary(status), &werr) != Status::kOk) {
+    note = error.empty() ? "" : " (summary.json not updated either)";
+    if (error.empty()) error = "output: " + werr;
   }
-  std::fclose(f);
-  return 0;
+  if (!error.empty()) {
+    std::fprintf(stderr, "deeptam run: %s%s\n", error.c_str(), note.c_str());
+    return 1;
+  }
+  if (sig == 0) return 0;
+  return stopped_exit("deeptam run", "after " + std::to_string(frames) +
+                                         " frames; wrote what was done and " + out->dir() +
+                                         "/summary.json (status interrupted)");
 }
 
 int run_mapping_only(const RunOptions& o);
 
 int run_sequence(RunOptions o) {
+  install_stop_handler();  // SIGINT / SIGTERM: finish the frame, write everything, exit 130 / 143
   // --model NAME|DIR (default: the shipped deeptam-edge) -> a folder of .dtq files.
   if (o.random_width > 0 && !o.model.empty()) return fail("--random-width", "excludes --model");
   if (o.random_width <= 0 && !o.argmin_oracle) {
@@ -244,6 +267,9 @@ int run_sequence(RunOptions o) {
       }
       o.nb_iterations = 0;
     }
+  }
+  if (o.on_bad_frame != "skip" && o.on_bad_frame != "stop") {
+    return fail("--on-bad-frame", "'" + o.on_bad_frame + "' is not skip or stop");
   }
   if (o.random_resolution != "full" && o.random_resolution != "half") {
     return fail("--random-resolution", "'" + o.random_resolution + "' is not full or half");
@@ -295,7 +321,6 @@ int run_sequence(RunOptions o) {
                            &error) != Status::kOk) {
       return fail("camera", error);
     }
-    install_camera_stop_handler();  // Ctrl-C ends the run and writes the outputs
   } else if (dataset.open(o.sequence, dopt) != Status::kOk) {
     return fail("sequence", dataset.last_error());
   }
@@ -313,26 +338,28 @@ int run_sequence(RunOptions o) {
   auto src_rgb = aligned_array<uint8_t>(info.rgb_bytes());
   auto src_depth = aligned_array<float>(info.depth_elements());
 
-  if (!make_output_dir("deeptam run", o.out)) return 1;
+  RunOutput out;
+  if (!out.open(o.out, /*trajectory=*/true, /*keyframes=*/false)) return 1;
   tracking::SequenceTracker seq;
   tracking::SequenceOptions sopt;
   sopt.policy = o.policy;
   bool init_pose_set = false;
   if (seq.init(&tracker, sopt) != Status::kOk) return fail("tracker", "sequence init failed");
 
-  std::vector<capture::dataset::StampedPose> trajectory;
-  FILE* frame_log = nullptr;
+  io::LineAppender frame_log;
   if (!o.frame_log.empty()) {
-    frame_log = std::fopen(o.frame_log.c_str(), "w");
-    if (frame_log == nullptr) return fail("--frame-log", "cannot write " + o.frame_log);
-    std::fprintf(frame_log, "frame,timestamp,tracked,new_keyframe,failed,failure_reasons,quality,"
-                            "translation_spread_m,rotation_spread_rad,rendered_pixels,"
-                            "key_valid_pixels");
+    std::string head =
+        "frame,timestamp,tracked,new_keyframe,failed,failure_reasons,quality,"
+        "translation_spread_m,rotation_spread_rad,rendered_pixels,key_valid_pixels";
     // Every level's spread (0 for levels the model lacks): the quality signal's raw inputs.
     for (int32_t l = 1; l <= tracking::kNumLevels; ++l) {
-      std::fprintf(frame_log, ",translation_spread_m_l%d,rotation_spread_rad_l%d", l, l);
+      head += ",translation_spread_m_l" + std::to_string(l) + ",rotation_spread_rad_l" +
+              std::to_string(l);
     }
-    std::fputc('\n', frame_log);
+    if (frame_log.open(o.frame_log, &error) != Status::kOk ||
+        frame_log.append(head + "\n", &error) != Status::kOk) {
+      return fail("--frame-log", error);
+    }
   }
   int64_t frames = 0, tracked = 0, failures = 0, skipped_kf = 0;
   double t_read = 0, t_resample = 0, t_track = 0;
@@ -341,28 +368,77 @@ int run_sequence(RunOptions o) {
   capture::Frame frame;
   bind_frame_buffers(info, src_rgb.get(), src_depth.get(), &frame);
   const int64_t total = info.frame_count;
+  BadFrames bad(bad_frame_policy(o), total, !o.quiet);
+  const SummaryFn summary = [&](const std::string& status) {
+    const double wall_s = ms_since(t_start) / 1000.0;
+    const double n = frames > 0 ? static_cast<double>(frames) : 1.0;
+    std::string kn;
+    for (int l = 1; l <= tracking::kNumLevels; ++l) {
+      const Engine* e = tracker.engine(l);
+      kn += (l > 1 ? ", " : "") +
+            json_str(e != nullptr && e->num_ops() > 0 ? e->kernel_name(0) : "");
+    }
+    std::string js = "{\n" + summary_status_fields(status, frames, bad);
+    js += "  \"sequence\": " + json_str(o.sequence) + ",\n";
+    js += "  \"frames_range\": " + json_str(o.frames) + ",\n";
+    js += "  \"mode\": \"tracking-only\",\n";
+    js += "  \"model\": " + json_str(model_desc) + ",\n";
+    js += "  \"tracking_levels\": " + std::to_string(o.tracking_levels) + ",\n";
+    js += "  \"frames\": " + std::to_string(frames) + ",\n";
+    js += "  \"tracked\": " + std::to_string(tracked) + ",\n";
+    js += "  \"keyframes\": " + std::to_string(seq.keyframes()) + ",\n";
+    js += "  \"keyframes_skipped_no_depth\": " + std::to_string(skipped_kf) + ",\n";
+    js += "  \"failures_flagged\": " + std::to_string(failures) + ",\n";
+    js += "  \"mean_quality\": " +
+          num(tracked > 0 ? quality_sum / static_cast<double>(tracked) : 0) + ",\n";
+    js += "  \"fps\": " + num(wall_s > 0 ? static_cast<double>(frames) / wall_s : 0) + ",\n";
+    js += "  \"ms_per_frame\": {\"read\": " + num(t_read / n) + ", \"resample\": " +
+          num(t_resample / n) + ", \"track\": " + num(t_track / n) + ", \"total\": " +
+          num(wall_s * 1000.0 / n) + "},\n";
+    js += "  \"arena_bytes\": " + std::to_string(arena_bytes) + ",\n";
+    js += "  \"iterations\": " + std::to_string(o.iterations) + ",\n";
+    js += "  \"keyframe_distance_m\": " + num(o.policy.distance_threshold_m) + ",\n";
+    js += "  \"keyframe_angle_deg\": " + num(o.policy.angle_threshold_deg) + ",\n";
+    js += "  \"first_op_kernels\": [" + kn + "]\n";
+    return js + "}\n";
+  };
+  const auto abort_run = [&](const char* what, const std::string& msg) {
+    if (!o.quiet) std::fprintf(stderr, "\n");
+    return end_run(&out, summary, frames, 0, what, msg);
+  };
+  if (out.write_summary(summary("running"), &error) != Status::kOk) {
+    return abort_run("output", error);
+  }
   for (;;) {
-    if (camera_stop_requested()) break;
+    if (stop_signal() != 0) break;
     Clock::time_point t0 = Clock::now();
-    if (src.next(&frame) != Status::kOk) return fail("sequence", src.last_error());
+    if (src.next(&frame) != Status::kOk) {
+      // A live camera ends the run (unplugged, stalled); a recording skips the bad frame.
+      if (camera || !bad.skip(src.last_error(), &error)) {
+        return abort_run("sequence", camera ? src.last_error() : error);
+      }
+      continue;
+    }
     if (frame.end_of_stream) break;
     t_read += ms_since(t0);
     t0 = Clock::now();
     const float* key_depth = nullptr;
-    if (canon.resample(frame, true, &key_depth) != 0) return 1;
+    if (canon.resample(frame, true, &key_depth) != 0) {
+      return abort_run("sequence", "frame " + std::to_string(frame.index) + " cannot be resampled");
+    }
     t_resample += ms_since(t0);
     if (!seq.initialised() && !init_pose_set && frame.has_pose) {
       // The trajectory starts in the ground-truth frame (the reference example's init_pose).
       sopt.init_pose.R = frame.T_w2c.linear();
       sopt.init_pose.t = frame.T_w2c.translation();
-      if (seq.init(&tracker, sopt) != Status::kOk) return fail("tracker", "init failed");
+      if (seq.init(&tracker, sopt) != Status::kOk) return abort_run("tracker", "init failed");
       init_pose_set = true;
     }
     t0 = Clock::now();
     tracking::FrameResult fr;
     const geometry::ImageRef im{canon.rgb.data(), geometry::ImageFormat::kRgbU8Hwc, W, H};
     if (seq.feed_frame(im, key_depth, &fr) != Status::kOk) {
-      return fail("track", tracker.last_error().message());
+      return abort_run("track", tracker.last_error().message());
     }
     t_track += ms_since(t0);
     ++frames;
@@ -372,20 +448,29 @@ int run_sequence(RunOptions o) {
       if (fr.track.failed) ++failures;
     }
     if (fr.keyframe_skipped_no_depth) ++skipped_kf;
-    trajectory.push_back(stamped_pose(frame.timestamp, fr.world_to_camera));
-    if (frame_log != nullptr) {
+    if (out.append_pose(stamped_pose(frame.timestamp, fr.world_to_camera), &error) !=
+        Status::kOk) {
+      return abort_run("output", error);
+    }
+    if (frame_log.is_open()) {
       const tracking::LevelResult& last = fr.track.levels[o.tracking_levels - 1];
-      std::fprintf(frame_log, "%lld,%.6f,%d,%d,%d,%u,%.9g,%.9g,%.9g,%lld,%lld",
-                   static_cast<long long>(frame.index), frame.timestamp, fr.tracked ? 1 : 0,
-                   fr.new_keyframe ? 1 : 0, fr.tracked && fr.track.failed ? 1 : 0,
-                   fr.track.failure_reasons, fr.tracked ? fr.track.quality : 1.0,
-                   last.translation_spread_m, last.rotation_spread_rad,
-                   static_cast<long long>(fr.track.rendered_pixels),
-                   static_cast<long long>(fr.track.key_valid_pixels));
+      char line[512];
+      std::snprintf(line, sizeof line, "%lld,%.6f,%d,%d,%d,%u,%.9g,%.9g,%.9g,%lld,%lld",
+                    static_cast<long long>(frame.index), frame.timestamp, fr.tracked ? 1 : 0,
+                    fr.new_keyframe ? 1 : 0, fr.tracked && fr.track.failed ? 1 : 0,
+                    fr.track.failure_reasons, fr.tracked ? fr.track.quality : 1.0,
+                    last.translation_spread_m, last.rotation_spread_rad,
+                    static_cast<long long>(fr.track.rendered_pixels),
+                    static_cast<long long>(fr.track.key_valid_pixels));
+      std::string row = line;
       for (const tracking::LevelResult& l : fr.track.levels) {
-        std::fprintf(frame_log, ",%.9g,%.9g", l.translation_spread_m, l.rotation_spread_rad);
+        std::snprintf(line, sizeof line, ",%.9g,%.9g", l.translation_spread_m,
+                      l.rotation_spread_rad);
+        row += line;
       }
-      std::fputc('\n', frame_log);
+      if (frame_log.append(row + "\n", &error) != Status::kOk) {
+        return abort_run("--frame-log", error);
+      }
     }
     if (!o.quiet) {
       const double el = ms_since(t_start) / 1000.0;
@@ -396,41 +481,10 @@ int run_sequence(RunOptions o) {
     }
   }
   if (!o.quiet) std::fprintf(stderr, "\n");
-  if (frame_log != nullptr && std::fclose(frame_log) != 0) {
-    return fail("--frame-log", "cannot write " + o.frame_log);
-  }
+  if (frame_log.close(&error) != Status::kOk) return abort_run("--frame-log", error);
+  const int rc = end_run(&out, summary, frames, stop_signal());
+  if (rc != 0) return rc;
   const double wall_s = ms_since(t_start) / 1000.0;
-  if (write_trajectory(o, trajectory) != 0) return 1;
-  const double n = frames > 0 ? static_cast<double>(frames) : 1.0;
-  std::string kn;
-  for (int l = 1; l <= tracking::kNumLevels; ++l) {
-    const Engine* e = tracker.engine(l);
-    kn += (l > 1 ? ", " : "") + json_str(e != nullptr && e->num_ops() > 0 ? e->kernel_name(0) : "");
-  }
-  std::string js = "{\n";
-  js += "  \"sequence\": " + json_str(o.sequence) + ",\n";
-  js += "  \"frames_range\": " + json_str(o.frames) + ",\n";
-  js += "  \"mode\": \"tracking-only\",\n";
-  js += "  \"model\": " + json_str(model_desc) + ",\n";
-  js += "  \"tracking_levels\": " + std::to_string(o.tracking_levels) + ",\n";
-  js += "  \"frames\": " + std::to_string(frames) + ",\n";
-  js += "  \"tracked\": " + std::to_string(tracked) + ",\n";
-  js += "  \"keyframes\": " + std::to_string(seq.keyframes()) + ",\n";
-  js += "  \"keyframes_skipped_no_depth\": " + std::to_string(skipped_kf) + ",\n";
-  js += "  \"failures_flagged\": " + std::to_string(failures) + ",\n";
-  js += "  \"mean_quality\": " + num(tracked > 0 ? quality_sum / static_cast<double>(tracked) : 0) +
-        ",\n";
-  js += "  \"fps\": " + num(wall_s > 0 ? static_cast<double>(frames) / wall_s : 0) + ",\n";
-  js += "  \"ms_per_frame\": {\"read\": " + num(t_read / n) + ", \"resample\": " +
-        num(t_resample / n) + ", \"track\": " + num(t_track / n) + ", \"total\": " +
-        num(wall_s * 1000.0 / n) + "},\n";
-  js += "  \"arena_bytes\": " + std::to_string(arena_bytes) + ",\n";
-  js += "  \"iterations\": " + std::to_string(o.iterations) + ",\n";
-  js += "  \"keyframe_distance_m\": " + num(o.policy.distance_threshold_m) + ",\n";
-  js += "  \"keyframe_angle_deg\": " + num(o.policy.angle_threshold_deg) + ",\n";
-  js += "  \"first_op_kernels\": [" + kn + "]\n";
-  js += "}\n";
-  if (write_summary(o, js) != 0) return 1;
   std::printf("%lld frames, %d keyframes, %lld flagged failures, %.1f fps; wrote %s/trajectory.txt "
               "and summary.json\n",
               static_cast<long long>(frames), seq.keyframes(), static_cast<long long>(failures),
@@ -499,48 +553,44 @@ void cost_volume_from_model(const ModelView& fb, int W, int H, mapping::CostVolu
                        : mapping::CostVolumeResolution::kFull;
 }
 
-// Writes keyframe `frame_index`'s outputs: KF_DIR/NNNNNN.depth.png (u16 mm), NNNNNN.preview.png
-// and, with --export-ply, PLY_DIR/NNNNNN.ply. inv: W×H inverse depth, rgb: W×H×3, its pose.
-// Returns 0, or fail()'s 1.
-int write_keyframe(const RunOptions& o, const std::string& kf_dir, int64_t frame_index,
-                   const float* inv, const uint8_t* rgb, const geometry::Se3& world_to_camera,
-                   const geometry::NormalizedIntrinsics& k, int W, int H) {
+// Writes keyframe `frame_index`'s outputs, each file atomically: KF_DIR/NNNNNN.depth.png (u16
+// mm), NNNNNN.preview.png and, with --export-ply, PLY_DIR/NNNNNN.ply. inv: W×H inverse depth,
+// rgb: W×H×3, its pose. False with "PATH: reason" in *error.
+bool write_keyframe(const RunOptions& o, const std::string& kf_dir, int64_t frame_index,
+                    const float* inv, const uint8_t* rgb, const geometry::Se3& world_to_camera,
+                    const geometry::NormalizedIntrinsics& k, int W, int H, std::string* error) {
   const size_t P = static_cast<size_t>(W) * static_cast<size_t>(H);
   std::vector<uint16_t> mm(P);
   std::vector<uint8_t> preview;
   for (size_t i = 0; i < P; ++i) mm[i] = inverse_depth_to_mm(inv[i]);
   char name[64];
   std::snprintf(name, sizeof name, "/%06lld", static_cast<long long>(frame_index));
-  if (synthetic::write_png_gray16((kf_dir + name + ".depth.png").c_str(), mm.data(), W, H, 3) !=
-      Status::kOk) {
-    return fail("output", "cannot write " + kf_dir + name + ".depth.png");
+  if (synthetic::write_png_gray16((kf_dir + name + ".depth.png").c_str(), mm.data(), W, H, 3,
+                                  error) != Status::kOk) {
+    return false;
   }
   colour_map(inv, P, &preview);
   if (synthetic::write_png_rgb8((kf_dir + name + ".preview.png").c_str(), preview.data(), W, H,
-                                3) != Status::kOk) {
-    return fail("output", "cannot write " + kf_dir + name + ".preview.png");
+                                3, error) != Status::kOk) {
+    return false;
   }
-  if (o.export_ply.empty()) return 0;
+  if (o.export_ply.empty()) return true;
   // The PNG's validity: depth up to 65.535 m.
   std::vector<mapping::ColouredPoint> pts(P);
   size_t n = 0;
-  if (mapping::keyframe_point_cloud(inv, rgb, W, H, k, world_to_camera, 65.535f, pts.data(), pts.size(),
-                                    &n) != Status::kOk) {
-    return fail("ply", "point cloud failed");
+  if (mapping::keyframe_point_cloud(inv, rgb, W, H, k, world_to_camera, 65.535f, pts.data(),
+                                    pts.size(), &n) != Status::kOk) {
+    *error = "point cloud of keyframe " + std::to_string(frame_index) + " failed";
+    return false;
   }
   std::vector<uint8_t> buf(mapping::ply_bytes(n));
   size_t bytes = 0;
   if (mapping::write_ply(pts.data(), n, buf.data(), buf.size(), &bytes) != Status::kOk) {
-    return fail("ply", "serialization failed");
+    *error = "PLY serialization of keyframe " + std::to_string(frame_index) + " failed";
+    return false;
   }
-  const std::string path = o.export_ply + name + ".ply";
-  FILE* f = std::fopen(path.c_str(), "wb");
-  if (f == nullptr || std::fwrite(buf.data(), 1, bytes, f) != bytes) {
-    if (f != nullptr) std::fclose(f);
-    return fail("ply", "cannot write " + path);
-  }
-  std::fclose(f);
-  return 0;
+  return io::write_file_atomic(o.export_ply + name + ".ply", buf.data(), bytes, error) ==
+         Status::kOk;
 }
 
 int run_full(const RunOptions& o) {
@@ -591,16 +641,16 @@ int run_full(const RunOptions& o) {
   if (canon.init(cam, sopt.tracker.intrinsics, W, H) != 0) return 1;
   auto src_rgb = aligned_array<uint8_t>(info.rgb_bytes());
   auto src_depth = aligned_array<float>(info.depth_elements());
-  const std::string kf_dir = o.out + "/keyframes";
-  if (!make_output_dir("deeptam run", kf_dir) ||
+  RunOutput out;
+  if (!out.open(o.out, /*trajectory=*/true, /*keyframes=*/true) ||
       (!o.export_ply.empty() && !make_output_dir("deeptam run", o.export_ply))) {
     return 1;
   }
+  const std::string& kf_dir = out.keyframe_dir();
 
   std::unique_ptr<system::DeepTamSystem> sys(new system::DeepTamSystem);
   std::unique_ptr<uint8_t, AlignedFree> arena;
   bool initialised = false;
-  std::vector<capture::dataset::StampedPose> trajectory;
   std::vector<int64_t> frame_index;  // system frame number → rgb.txt index
   std::vector<double> frame_time;
   std::vector<KeyframeEntry> keyframes;
@@ -611,9 +661,64 @@ int run_full(const RunOptions& o) {
   capture::Frame frame;
   bind_frame_buffers(info, src_rgb.get(), src_depth.get(), &frame);
   const int64_t total = info.frame_count;
+  BadFrames bad(bad_frame_policy(o), total, !o.quiet);
+  std::string error;
+  const SummaryFn summary = [&](const std::string& status) {
+    const double wall_s = ms_since(t_start) / 1000.0;
+    const double n = frames > 0 ? static_cast<double>(frames) : 1.0;
+    std::string js = "{\n" + summary_status_fields(status, frames, bad);
+    js += "  \"sequence\": " + json_str(o.sequence) + ",\n";
+    js += "  \"frames_range\": " + json_str(o.frames) + ",\n";
+    js += "  \"mode\": \"tracking-and-mapping\",\n";
+    js += "  \"model\": " + json_str(model_desc) + ",\n";
+    js += "  \"labels\": " + std::to_string(sopt.mapper.cost_volume.labels) + ",\n";
+    js += std::string("  \"cost_volume_resolution\": ") +
+          (sopt.mapper.cost_volume.resolution == mapping::CostVolumeResolution::kHalf
+               ? "\"half\""
+               : "\"full\"") +
+          ",\n";
+    js += "  \"nb_iterations\": " + std::to_string(sopt.nb_iterations) + ",\n";
+    js += "  \"refine_every\": " + std::to_string(sopt.refine_every) + ",\n";
+    js += "  \"frames\": " + std::to_string(frames) + ",\n";
+    js += "  \"keyframes_created\": " + std::to_string(initialised ? sys->keyframes() : 0) +
+          ",\n";
+    js += "  \"failures_flagged\": " + std::to_string(failures) + ",\n";
+    js += "  \"retracked\": " + std::to_string(retracked) + ",\n";
+    js += "  \"lost\": " + std::to_string(lost) + ",\n";
+    js += "  \"mappings\": " + std::to_string(mappings) + ",\n";
+    js += "  \"fps\": " + num(wall_s > 0 ? static_cast<double>(frames) / wall_s : 0) + ",\n";
+    js += "  \"ms_per_frame\": {\"read\": " + num(t_read / n) + ", \"resample\": " +
+          num(t_resample / n) + ", \"system\": " + num(t_system / n) + ", \"total\": " +
+          num(wall_s * 1000.0 / n) + "},\n";
+    js += "  \"ms_per_mapping_frame\": " +
+          num(mappings > 0 ? t_map_total / static_cast<double>(mappings) : 0) + ",\n";
+    js += "  \"arena_bytes\": " + std::to_string(arena_bytes) + ",\n";
+    js += "  \"keyframes\": [";
+    for (size_t i = 0; i < keyframes.size(); ++i) {
+      const KeyframeEntry& k = keyframes[i];
+      js += std::string(i ? ",\n" : "\n") + "    {\"id\": " + std::to_string(k.id) +
+            ", \"frame_index\": " + std::to_string(k.frame_index) + ", \"timestamp\": " +
+            num(k.timestamp) + ", \"depth_source\": " + json_str(k.source) +
+            ", \"mappings\": " + std::to_string(k.mappings) + ", \"mapper_frames\": " +
+            std::to_string(k.mapper_frames) + ", \"last_mapping_frame_ms\": " + num(k.map_ms) +
+            "}";
+    }
+    return js + "\n  ]\n}\n";
+  };
+  const auto abort_run = [&](const char* what, const std::string& msg) {
+    if (!o.quiet) std::fprintf(stderr, "\n");
+    return end_run(&out, summary, frames, 0, what, msg);
+  };
+  if (out.write_summary(summary("running"), &error) != Status::kOk) {
+    return abort_run("output", error);
+  }
   for (;;) {
+    if (stop_signal() != 0) break;
     Clock::time_point t0 = Clock::now();
-    if (src.next(&frame) != Status::kOk) return fail("sequence", src.last_error());
+    if (src.next(&frame) != Status::kOk) {
+      if (!bad.skip(src.last_error(), &error)) return abort_run("sequence", error);
+      continue;
+    }
     if (frame.end_of_stream) break;
     t_read += ms_since(t0);
     if (!initialised) {
@@ -623,25 +728,27 @@ int run_full(const RunOptions& o) {
       }
       if (system::DeepTamSystem::required_arena_bytes(views, views + 3, kernels, kernels.runnable,
                                                       sopt, &arena_bytes, &err) != Status::kOk) {
-        return fail("model", err.message());
+        return abort_run("model", err.message());
       }
       arena = aligned_array<uint8_t>(arena_bytes);
       if (sys->init(views, views + 3, kernels, ByteSpan{arena.get(), arena_bytes}, sopt) !=
           Status::kOk) {
-        return fail("system", sys->last_error().message());
+        return abort_run("system", sys->last_error().message());
       }
       initialised = true;
     }
     t0 = Clock::now();
     const float* sensor = nullptr;
-    if (canon.resample(frame, !o.no_sensor_depth, &sensor) != 0) return 1;
+    if (canon.resample(frame, !o.no_sensor_depth, &sensor) != 0) {
+      return abort_run("sequence", "frame " + std::to_string(frame.index) + " cannot be resampled");
+    }
     t_resample += ms_since(t0);
     frame_index.push_back(frame.index);
     frame_time.push_back(frame.timestamp);
     t0 = Clock::now();
     system::SystemFrameResult fr;
     if (sys->feed_frame(canon.rgb.data(), sensor, &fr) != Status::kOk) {
-      return fail("system", sys->last_error().message());
+      return abort_run("system", sys->last_error().message());
     }
     const double ms = ms_since(t0);
     t_system += ms;
@@ -673,13 +780,16 @@ int run_full(const RunOptions& o) {
         e->map_ms = ms;
         e->mapper_frames = fr.mapper_frames;
       }
-      if (write_keyframe(o, kf_dir, e->frame_index, sys->keyframe_depth(),
-                         sys->keyframe_image(), sys->keyframe_pose(), sopt.tracker.intrinsics, W,
-                         H) != 0) {
-        return 1;
+      if (!write_keyframe(o, kf_dir, e->frame_index, sys->keyframe_depth(),
+                          sys->keyframe_image(), sys->keyframe_pose(), sopt.tracker.intrinsics, W,
+                          H, &error)) {
+        return abort_run("output", error);
       }
     }
-    trajectory.push_back(stamped_pose(frame.timestamp, fr.world_to_camera));
+    if (out.append_pose(stamped_pose(frame.timestamp, fr.world_to_camera), &error) !=
+        Status::kOk) {
+      return abort_run("output", error);
+    }
     if (!o.quiet) {
       const double el = ms_since(t_start) / 1000.0;
       std::fprintf(stderr, "\rframe %lld/%lld  %.2f fps  %s  keyframes %d  failed %lld  lost %lld   ",
@@ -690,51 +800,15 @@ int run_full(const RunOptions& o) {
     }
   }
   if (!o.quiet) std::fprintf(stderr, "\n");
+  const int rc = end_run(&out, summary, frames, stop_signal());
+  if (rc != 0) return rc;
   const double wall_s = ms_since(t_start) / 1000.0;
-  if (write_trajectory(o, trajectory) != 0) return 1;
-  const double n = frames > 0 ? static_cast<double>(frames) : 1.0;
-  std::string js = "{\n";
-  js += "  \"sequence\": " + json_str(o.sequence) + ",\n";
-  js += "  \"frames_range\": " + json_str(o.frames) + ",\n";
-  js += "  \"mode\": \"tracking-and-mapping\",\n";
-  js += "  \"model\": " + json_str(model_desc) + ",\n";
-  js += "  \"labels\": " + std::to_string(sopt.mapper.cost_volume.labels) + ",\n";
-  js += std::string("  \"cost_volume_resolution\": ") +
-        (sopt.mapper.cost_volume.resolution == mapping::CostVolumeResolution::kHalf ? "\"half\""
-                                                                                    : "\"full\"") +
-        ",\n";
-  js += "  \"nb_iterations\": " + std::to_string(sopt.nb_iterations) + ",\n";
-  js += "  \"refine_every\": " + std::to_string(sopt.refine_every) + ",\n";
-  js += "  \"frames\": " + std::to_string(frames) + ",\n";
-  js += "  \"keyframes_created\": " + std::to_string(sys->keyframes()) + ",\n";
-  js += "  \"failures_flagged\": " + std::to_string(failures) + ",\n";
-  js += "  \"retracked\": " + std::to_string(retracked) + ",\n";
-  js += "  \"lost\": " + std::to_string(lost) + ",\n";
-  js += "  \"mappings\": " + std::to_string(mappings) + ",\n";
-  js += "  \"fps\": " + num(wall_s > 0 ? static_cast<double>(frames) / wall_s : 0) + ",\n";
-  js += "  \"ms_per_frame\": {\"read\": " + num(t_read / n) + ", \"resample\": " +
-        num(t_resample / n) + ", \"system\": " + num(t_system / n) + ", \"total\": " +
-        num(wall_s * 1000.0 / n) + "},\n";
-  js += "  \"ms_per_mapping_frame\": " +
-        num(mappings > 0 ? t_map_total / static_cast<double>(mappings) : 0) + ",\n";
-  js += "  \"arena_bytes\": " + std::to_string(arena_bytes) + ",\n";
-  js += "  \"keyframes\": [";
-  for (size_t i = 0; i < keyframes.size(); ++i) {
-    const KeyframeEntry& k = keyframes[i];
-    js += std::string(i ? ",\n" : "\n") + "    {\"id\": " + std::to_string(k.id) +
-          ", \"frame_index\": " + std::to_string(k.frame_index) + ", \"timestamp\": " +
-          num(k.timestamp) + ", \"depth_source\": " + json_str(k.source) + ", \"mappings\": " +
-          std::to_string(k.mappings) + ", \"mapper_frames\": " + std::to_string(k.mapper_frames) +
-          ", \"last_mapping_frame_ms\": " + num(k.map_ms) + "}";
-  }
-  js += "\n  ]\n}\n";
-  if (write_summary(o, js) != 0) return 1;
   std::printf("%lld frames, %d keyframes (%lld mappings), %lld flagged failures, %lld re-tracked, "
               "%lld lost; %.2f fps; wrote %s/trajectory.txt, summary.json, keyframes/\n",
-              static_cast<long long>(frames), sys->keyframes(), static_cast<long long>(mappings),
-              static_cast<long long>(failures), static_cast<long long>(retracked),
-              static_cast<long long>(lost), wall_s > 0 ? static_cast<double>(frames) / wall_s : 0.0,
-              o.out.c_str());
+              static_cast<long long>(frames), initialised ? sys->keyframes() : 0,
+              static_cast<long long>(mappings), static_cast<long long>(failures),
+              static_cast<long long>(retracked), static_cast<long long>(lost),
+              wall_s > 0 ? static_cast<double>(frames) / wall_s : 0.0, o.out.c_str());
   return 0;
 }
 
@@ -813,12 +887,23 @@ int run_mapping_only(const RunOptions& o) {
   std::vector<geometry::Se3> poses;
   std::vector<int64_t> index;
   std::vector<double> stamp;
+  BadFrames bad(bad_frame_policy(o), info.frame_count, /*progress_line=*/false);
+  std::string error;
   for (;;) {
-    if (src.next(&frame) != Status::kOk) return fail("sequence", src.last_error());
+    if (stop_signal() != 0) {
+      return stopped_exit("deeptam run", "while reading the sequence; nothing was mapped");
+    }
+    if (src.next(&frame) != Status::kOk) {
+      if (!bad.skip(src.last_error(), &error)) return fail("sequence", error);
+      continue;
+    }
     if (frame.end_of_stream) break;
     if (!frame.has_pose) {
-      return fail("--poses gt", "frame " + std::to_string(frame.index) +
-                                    " has no ground-truth pose in the sequence");
+      // Ground truth is this mode's input: a frame without it does not fit.
+      const std::string why = "frame " + std::to_string(frame.index) +
+                              " has no ground-truth pose in the sequence";
+      if (!bad.skip(why, &error)) return fail("--poses gt", error);
+      continue;
     }
     const float* unused = nullptr;
     if (canon.resample(frame, false, &unused) != 0) return 1;
@@ -847,8 +932,8 @@ int run_mapping_only(const RunOptions& o) {
   const Status is = o.argmin_oracle ? mapper->init(&oracle, span, mopt)
                                     : mapper->init(views, kernels, span, mopt);
   if (is != Status::kOk) return fail("mapper", mapper->last_error().message());
-  const std::string kf_dir = o.out + "/keyframes";
-  if (!make_output_dir("deeptam run", kf_dir) ||
+  RunOutput out;
+  if (!out.open(o.out, /*trajectory=*/false, /*keyframes=*/true) ||
       (!o.export_ply.empty() && !make_output_dir("deeptam run", o.export_ply))) {
     return 1;
   }
@@ -861,23 +946,52 @@ int run_mapping_only(const RunOptions& o) {
   std::string kjs;
   int keyframes = 0;
   double ms_total = 0;
+  const mapping::CostVolumeConfig& cv = mopt.cost_volume;
+  const SummaryFn summary = [&](const std::string& status) {
+    std::string js = "{\n" + summary_status_fields(status, static_cast<int64_t>(n), bad);
+    js += "  \"sequence\": " + json_str(o.sequence) + ",\n";
+    js += "  \"frames_range\": " + json_str(o.frames) + ",\n";
+    js += "  \"mode\": \"mapping-only\",\n";
+    js += "  \"poses\": \"gt\",\n";
+    js += "  \"model\": " + json_str(model_desc) + ",\n";
+    js += "  \"labels\": " + std::to_string(cv.labels) + ",\n";
+    js += std::string("  \"cost_volume_resolution\": ") +
+          (cv.resolution == mapping::CostVolumeResolution::kHalf ? "\"half\"" : "\"full\"") +
+          ",\n";
+    js += "  \"nb_iterations\": " + std::to_string(o.nb_iterations) + ",\n";
+    js += "  \"keyframe_every\": " + std::to_string(o.keyframe_every) + ",\n";
+    js += "  \"mapping_frames\": " + std::to_string(o.mapping_frames) + ",\n";
+    js += "  \"frame_step\": " + std::to_string(o.frame_step) + ",\n";
+    js += "  \"frames\": " + std::to_string(n) + ",\n";
+    js += "  \"arena_bytes\": " + std::to_string(arena_bytes) + ",\n";
+    js += "  \"ms_per_keyframe\": " + num(keyframes > 0 ? ms_total / keyframes : 0) + ",\n";
+    return js + "  \"keyframes\": [" + kjs + "\n  ]\n}\n";
+  };
+  const auto abort_run = [&](const char* what, const std::string& msg) {
+    if (!o.quiet) std::fprintf(stderr, "\n");
+    return end_run(&out, summary, static_cast<int64_t>(n), 0, what, msg);
+  };
+  if (out.write_summary(summary("running"), &error) != Status::kOk) {
+    return abort_run("output", error);
+  }
   for (size_t k = 0; k + step < n; k += static_cast<size_t>(o.keyframe_every)) {
+    if (stop_signal() != 0) break;
     mapper->clear();
     if (mapper->set_keyframe(images[k].data(), poses[k]) != Status::kOk) {
-      return fail("mapper", mapper->last_error().message());
+      return abort_run("mapper", mapper->last_error().message());
     }
     size_t used = 0;
     for (int j = 1; j <= o.mapping_frames; ++j) {
       const size_t f = k + static_cast<size_t>(j) * step;
       if (f >= n) break;
       if (mapper->add_frame(images[f].data(), poses[f]) != Status::kOk) {
-        return fail("mapper", mapper->last_error().message());
+        return abort_run("mapper", mapper->last_error().message());
       }
       ++used;
     }
     const Clock::time_point t0 = Clock::now();
     if (mapper->compute_depth(o.nb_iterations, d.data()) != Status::kOk) {
-      return fail("mapper", mapper->last_error().message());
+      return abort_run("mapper", mapper->last_error().message());
     }
     const double ms = ms_since(t0);
     ms_total += ms;
@@ -890,9 +1004,9 @@ int run_mapping_only(const RunOptions& o) {
             d[static_cast<size_t>(sy) * static_cast<size_t>(w) + static_cast<size_t>(sx)];
       }
     }
-    if (write_keyframe(o, kf_dir, index[k], full.data(), images[k].data(), poses[k],
-                       mopt.intrinsics, W, H) != 0) {
-      return 1;
+    if (!write_keyframe(o, out.keyframe_dir(), index[k], full.data(), images[k].data(), poses[k],
+                        mopt.intrinsics, W, H, &error)) {
+      return abort_run("output", error);
     }
     kjs += std::string(keyframes ? ",\n" : "\n") + "    {\"frame_index\": " +
            std::to_string(index[k]) + ", \"timestamp\": " + num(stamp[k]) +
@@ -908,25 +1022,8 @@ int run_mapping_only(const RunOptions& o) {
     }
   }
   if (!o.quiet) std::fprintf(stderr, "\n");
-  const mapping::CostVolumeConfig& cv = mopt.cost_volume;
-  std::string js = "{\n";
-  js += "  \"sequence\": " + json_str(o.sequence) + ",\n";
-  js += "  \"frames_range\": " + json_str(o.frames) + ",\n";
-  js += "  \"mode\": \"mapping-only\",\n";
-  js += "  \"poses\": \"gt\",\n";
-  js += "  \"model\": " + json_str(model_desc) + ",\n";
-  js += "  \"labels\": " + std::to_string(cv.labels) + ",\n";
-  js += std::string("  \"cost_volume_resolution\": ") +
-        (cv.resolution == mapping::CostVolumeResolution::kHalf ? "\"half\"" : "\"full\"") + ",\n";
-  js += "  \"nb_iterations\": " + std::to_string(o.nb_iterations) + ",\n";
-  js += "  \"keyframe_every\": " + std::to_string(o.keyframe_every) + ",\n";
-  js += "  \"mapping_frames\": " + std::to_string(o.mapping_frames) + ",\n";
-  js += "  \"frame_step\": " + std::to_string(o.frame_step) + ",\n";
-  js += "  \"frames\": " + std::to_string(n) + ",\n";
-  js += "  \"arena_bytes\": " + std::to_string(arena_bytes) + ",\n";
-  js += "  \"ms_per_keyframe\": " + num(keyframes > 0 ? ms_total / keyframes : 0) + ",\n";
-  js += "  \"keyframes\": [" + kjs + "\n  ]\n}\n";
-  if (write_summary(o, js) != 0) return 1;
+  const int rc = end_run(&out, summary, static_cast<int64_t>(n), stop_signal());
+  if (rc != 0) return rc;
   std::printf("%lld frames, %d keyframes mapped at ground-truth poses (%s, %d labels, %s "
               "resolution, %d NB iterations), %.0f ms per keyframe; wrote %s/keyframes/, "
               "summary.json\n",
@@ -978,6 +1075,15 @@ void add_run_command(CLI::App& app) {
       ->capture_default_str()
       ->check(CLI::PositiveNumber);
   cmd->add_flag("--quiet", o->quiet, "No progress line");
+  cmd->add_option("--on-bad-frame", o->on_bad_frame,
+                  "A recorded frame that cannot be read or does not fit: skip (warn, count it in "
+                  "summary.json) or stop (the run's error)")
+      ->capture_default_str();
+  cmd->add_option("--max-bad-frames", o->max_bad_share,
+                  "With --on-bad-frame skip: stop as an error when more than this share of the "
+                  "frames is bad")
+      ->capture_default_str()
+      ->check(CLI::Range(0.0, 1.0));
   cmd->add_option("--nb-iterations", o->nb_iterations,
                   "Full loop: narrow-band iterations per mapping")
       ->capture_default_str()
@@ -1019,7 +1125,7 @@ void add_run_command(CLI::App& app) {
     if (o->sequence.empty() == o->camera.empty()) {
       throw CLI::RequiredError("exactly one of --sequence DIR and --camera SPEC");
     }
-    const int rc = run_sequence(*o);
+    const int rc = run_sequence(*o);  // 0, 1 (error) or 128 + signal
     if (rc != 0) throw CLI::RuntimeError(rc);
   });
 }

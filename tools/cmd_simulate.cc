@@ -49,6 +49,7 @@
 #include "tools/commands.h"
 #include "tools/mapped_file.h"
 #include "tools/sequence_helpers.h"
+#include "tools/stop_signal.h"
 
 namespace deeptam {
 namespace tools {
@@ -281,7 +282,9 @@ int simulate(const SimulateOptions& o) {
   geometry::Se3 last_pose;
   const SteadyClock::time_point t_start = SteadyClock::now();
   const double period_ms = 1000.0 / o.camera_hz;
+  install_stop_handler();  // SIGINT / SIGTERM: the figures of the frames simulated so far
   for (int64_t n = 0;; ++n) {
+    if (stop_signal() != 0) break;
     if (src.next(&frame) != Status::kOk) return fail("sequence", src.last_error());
     if (frame.end_of_stream) break;
     if (frame.has_pose) {
@@ -419,9 +422,11 @@ int simulate(const SimulateOptions& o) {
     } else {
       js += ", \"accuracy\": null, \"accuracy_note\": " + json_str(eval_note);
     }
-    js += ", \"host_seconds\": " + num(host_s) + "}";
-    std::printf("%s\n", js.c_str());
-    return 0;
+    js += ", \"host_seconds\": " + num(host_s);
+    js += std::string(", \"status\": ") + (stop_signal() ? "\"interrupted\"" : "\"complete\"");
+    std::printf("%s}\n", js.c_str());
+    return stopped_exit("deeptam simulate", "after " + std::to_string(replay.frames()) +
+                                                " frames; the figures cover those frames");
   }
   print_fit();
   if (!board_kernels_here) {
@@ -458,7 +463,8 @@ int simulate(const SimulateOptions& o) {
     std::printf("accuracy: not evaluated (%s)\n", eval_note.c_str());
   }
   std::printf("host time %.1f s\n", host_s);
-  return 0;
+  return stopped_exit("deeptam simulate", "after " + std::to_string(replay.frames()) +
+                                              " frames; the figures cover those frames");
 }
 
 }  // namespace

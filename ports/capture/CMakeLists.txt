@@ -4,6 +4,14 @@ find_package(PNG)
 find_package(JPEG)
 find_package(Threads REQUIRED)
 
+# io/: files that are never half written (atomic whole-file writes, whole-line appends), for
+# everything that writes results: the renderer, `deeptam run`, the .dtq writer.
+add_library(deeptam_io STATIC ${CMAKE_CURRENT_SOURCE_DIR}/io/durable_file.cc)
+target_include_directories(deeptam_io PUBLIC
+  $<BUILD_INTERFACE:${PROJECT_SOURCE_DIR}>
+  $<BUILD_INTERFACE:${PROJECT_SOURCE_DIR}/lib/include>)
+deeptam_embedded_flags(deeptam_io)
+
 if(PNG_FOUND AND JPEG_FOUND)
   file(GLOB synthetic_srcs CONFIGURE_DEPENDS ${CMAKE_CURRENT_SOURCE_DIR}/synthetic/*.cc)
   add_library(deeptam_capture_synthetic STATIC ${synthetic_srcs})
@@ -11,7 +19,7 @@ if(PNG_FOUND AND JPEG_FOUND)
   target_include_directories(deeptam_capture_synthetic PUBLIC
     $<BUILD_INTERFACE:${PROJECT_SOURCE_DIR}>
     $<BUILD_INTERFACE:${PROJECT_SOURCE_DIR}/lib/include>)
-  target_link_libraries(deeptam_capture_synthetic PUBLIC Eigen3::Eigen deeptam
+  target_link_libraries(deeptam_capture_synthetic PUBLIC Eigen3::Eigen deeptam deeptam_io
                         PRIVATE PNG::PNG JPEG::JPEG Threads::Threads)
   deeptam_embedded_flags(deeptam_capture_synthetic)
   # Same results on every build of one machine: no FMA contraction differences between TUs.

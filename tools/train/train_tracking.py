@@ -303,8 +303,13 @@ def track_sequence(dp, models, data, args, key_dist=0.15, key_angle=6.0):
 # ---------------------------------------------------------------------------------------------------------
 
 def atomic_torch_save(obj, path):
+    """A checkpoint that is the old one or the whole new one, whenever the run is killed (or
+    the power goes): written beside it, flushed to the device, renamed over it."""
     tmp = path + '.tmp'
-    torch.save(obj, tmp)
+    with open(tmp, 'wb') as f:
+        torch.save(obj, f)
+        f.flush()
+        os.fsync(f.fileno())
     os.replace(tmp, path)
 
 

@@ -351,8 +351,10 @@ Status DatasetSource::open_7scenes(const std::string& dir, const DatasetOptions&
     }
     const int64_t ii = static_cast<int64_t>(i);
     if (ii >= lo && ii <= hi && is_file(stem + ".pose.txt")) {
-      DEEPTAM_RETURN_IF_ERROR(read_pose_matrix(stem + ".pose.txt", &e.T_c2w, &error_));
-      e.has_pose = true;
+      const Status pose = read_pose_matrix(stem + ".pose.txt", &e.T_c2w, &error_);
+      if (pose != Status::kOk && !o.pose_errors_at_read) return pose;
+      if (pose != Status::kOk) e.pose_error = error_;
+      e.has_pose = pose == Status::kOk;
     }
   }
   const std::string k_txt = join_path(dir, "camera-intrinsics.txt");
@@ -373,9 +375,7 @@ Status DatasetSource::next(Frame* frame) {
     frame->end_of_stream = true;
     return Status::kOk;
   }
-  DEEPTAM_RETURN_IF_ERROR(read(cursor_, frame));
-  ++cursor_;
-  return Status::kOk;
+  return read(cursor_++, frame);
 }
 
 Status DatasetSource::read(int64_t index, Frame* frame) {
@@ -392,6 +392,7 @@ Status DatasetSource::read(int64_t index, Frame* frame) {
                                    std::to_string(info_.depth_elements()) + " elements");
   }
   const FrameEntry& e = entries_[static_cast<size_t>(index)];
+  if (!e.pose_error.empty()) return fail(Status::kInvalidArgument, e.pose_error);
   const Calibration& c = info_.calibration;
   int w = 0, h = 0;
   const char* why = "";

@@ -50,6 +50,10 @@ struct DatasetOptions {
   double depth_factor = 0;
   /// Timestamp association limit for rgb-depth and rgb-groundtruth (TUM default 0.02 s).
   double max_difference = kTumMaxDifference;
+  /// A 7-Scenes frame whose pose file cannot be used (not a number, not finite, not a rotation)
+  /// fails that frame's next() with the same message instead of open(), so that a caller which
+  /// skips bad frames (`deeptam run --on-bad-frame skip`) loses that frame only.
+  bool pose_errors_at_read = false;
 };
 
 /// One frame of the sequence index (setup-time table).
@@ -60,6 +64,7 @@ struct FrameEntry {
   double depth_timestamp = 0;
   bool has_pose = false;
   Eigen::Isometry3d T_c2w = Eigen::Isometry3d::Identity();
+  std::string pose_error;  ///< DatasetOptions::pose_errors_at_read: why the pose is unusable
 };
 
 /// One `timestamp filename` line of rgb.txt / depth.txt.
@@ -91,6 +96,8 @@ class DatasetSource final : public FrameSource {
   Status open(const std::string& dir, const DatasetOptions& options);
 
   const SourceInfo& info() const override { return info_; }
+  /// The next frame of the range. A frame that cannot be read (kInvalidArgument, last_error()
+  /// naming the file) is passed all the same: the following call reads the frame after it.
   Status next(Frame* frame) override;
   Status rewind() override;
   const char* last_error() const override { return error_.c_str(); }

@@ -1,10 +1,11 @@
 #include "ports/capture/dataset/trajectory.h"
 
 #include <algorithm>
-#include <cerrno>
 #include <cmath>
 #include <cstdio>
 #include <cstring>
+
+#include "ports/capture/io/durable_file.h"
 
 namespace deeptam {
 namespace capture {
@@ -62,24 +63,20 @@ Status read_tum_trajectory(const std::string& path, List<StampedPose>* out, std:
   return read_tum_trajectory(&f, out, error);
 }
 
+std::string format_tum_line(const StampedPose& pose) {
+  Eigen::Quaterniond q = pose.q.normalized();
+  if (q.w() < 0) q.coeffs() = -q.coeffs();
+  char line[256];
+  std::snprintf(line, sizeof line, "%.6f %.9f %.9f %.9f %.9f %.9f %.9f %.9f\n", pose.t,
+                pose.p.x(), pose.p.y(), pose.p.z(), q.x(), q.y(), q.z(), q.w());
+  return line;
+}
+
 Status write_tum_trajectory(const std::string& path, const StampedPose* poses, size_t n,
                             std::string* error) {
-  FILE* f = std::fopen(path.c_str(), "w");
-  if (f == nullptr) {
-    *error = path + ": cannot write (" + std::strerror(errno) + ")";
-    return Status::kDeviceError;
-  }
-  for (size_t i = 0; i < n; ++i) {
-    Eigen::Quaterniond q = poses[i].q.normalized();
-    if (q.w() < 0) q.coeffs() = -q.coeffs();
-    std::fprintf(f, "%.6f %.9f %.9f %.9f %.9f %.9f %.9f %.9f\n", poses[i].t, poses[i].p.x(),
-                 poses[i].p.y(), poses[i].p.z(), q.x(), q.y(), q.z(), q.w());
-  }
-  if (std::fclose(f) != 0) {
-    *error = path + ": write error";
-    return Status::kDeviceError;
-  }
-  return Status::kOk;
+  std::string text;
+  for (size_t i = 0; i < n; ++i) text += format_tum_line(poses[i]);
+  return io::write_file_atomic(path, text.data(), text.size(), error);
 }
 
 void associate(const double* a, size_t na, const double* b, size_t nb, double max_difference,

@@ -40,8 +40,12 @@ struct StampedPose {
 Status read_tum_trajectory(TextFile* file, List<StampedPose>* out, std::string* error);
 Status read_tum_trajectory(const std::string& path, List<StampedPose>* out, std::string* error);
 
-/// Writes `timestamp tx ty tz qx qy qz qw` lines (%.6f stamps, %.9f values, qw >= 0).
-/// kDeviceError when the file cannot be written.
+/// One `timestamp tx ty tz qx qy qz qw` line with its newline (%.6f stamps, %.9f values,
+/// qw >= 0): the format of write_tum_trajectory() and of `deeptam run`'s per-frame appends.
+std::string format_tum_line(const StampedPose& pose);
+
+/// Writes format_tum_line() lines atomically (io::write_file_atomic). kDeviceError with
+/// "PATH: reason" when the file cannot be written.
 Status write_tum_trajectory(const std::string& path, const StampedPose* poses, size_t n,
                             std::string* error);
 

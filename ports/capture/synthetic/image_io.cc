@@ -9,10 +9,14 @@
 #include <csetjmp>
 #include <cstdio>
 #include <cstring>
+#include <string>
+#include <vector>
 
 #include <jpeglib.h>
 #include <jerror.h>  // JWRN_JPEG_EOF
 #include <png.h>
+
+#include "ports/capture/io/durable_file.h"
 
 namespace deeptam {
 namespace synthetic {
@@ -149,6 +153,10 @@ void png_read_memory(png_structp png, png_bytep out, png_size_t n) {
 
 void png_silent_warning(png_structp, png_const_charp) {}
 
+// libpng's default error handler prints "libpng error: ..." to stderr before it jumps; the
+// callers report every failure themselves, naming the file.
+[[noreturn]] void png_silent_error(png_structp png, png_const_charp) { png_longjmp(png, 1); }
+
 }  // namespace
 
 Status decode_image_rgb8(const uint8_t* data, size_t size, HeapArray<uint8_t>* rgb, int* width,
@@ -176,7 +184,7 @@ Status decode_png_gray16(const uint8_t* data, size_t size, HeapArray<uint16_t>* 
   }
   MemoryReader reader{data, size, 0};
   png_structp png =
-      png_create_read_struct(PNG_LIBPNG_VER_STRING, nullptr, nullptr, png_silent_warning);
+      png_create_read_struct(PNG_LIBPNG_VER_STRING, nullptr, png_silent_error, png_silent_warning);
   png_infop info = png ? png_create_info_struct(png) : nullptr;
   if (!png || !info) {
     png_destroy_read_struct(&png, &info, nullptr);
@@ -227,23 +235,29 @@ Status read_png_gray16(const char* path, HeapArray<uint16_t>* data, int* width, 
 }
 
 namespace {
-Status write_png(const char* path, const void* data, int width, int height, int bit_depth,
-                 int color_type, int channels, int level) {
-  FILE* f = std::fopen(path, "wb");
-  if (!f) return Status::kDeviceError;
-  png_structp png = png_create_write_struct(PNG_LIBPNG_VER_STRING, nullptr, nullptr, nullptr);
+
+void png_write_memory(png_structp png, png_bytep data, png_size_t n) {
+  auto* out = static_cast<std::vector<uint8_t>*>(png_get_io_ptr(png));
+  out->insert(out->end(), data, data + n);
+}
+
+void png_flush_memory(png_structp) {}
+
+Status encode_png(const void* data, int width, int height, int bit_depth, int color_type,
+                  int channels, int level, std::vector<uint8_t>* out) {
+  out->clear();
+  png_structp png =
+      png_create_write_struct(PNG_LIBPNG_VER_STRING, nullptr, png_silent_error, png_silent_warning);
   png_infop info = png ? png_create_info_struct(png) : nullptr;
   if (!png || !info) {
     png_destroy_write_struct(&png, &info);
-    std::fclose(f);
-    return Status::kDeviceError;
+    return Status::kInternal;  // libpng could not allocate its state
   }
   if (setjmp(png_jmpbuf(png))) {
     png_destroy_write_struct(&png, &info);
-    std::fclose(f);
-    return Status::kDeviceError;
+    return Status::kInvalidArgument;
   }
-  png_init_io(png, f);
+  png_set_write_fn(png, out, png_write_memory, png_flush_memory);
   png_set_compression_level(png, level);
   png_set_IHDR(png, info, static_cast<png_uint_32>(width), static_cast<png_uint_32>(height),
                bit_depth, color_type, PNG_INTERLACE_NONE, PNG_COMPRESSION_TYPE_DEFAULT,
@@ -258,17 +272,33 @@ Status write_png(const char* path, const void* data, int width, int height, int 
   }
   png_write_end(png, nullptr);
   png_destroy_write_struct(&png, &info);
-  return std::fclose(f) == 0 ? Status::kOk : Status::kDeviceError;
+  return Status::kOk;
+}
+
+Status write_png(const char* path, const void* data, int width, int height, int bit_depth,
+                 int color_type, int channels, int level, std::string* error) {
+  std::vector<uint8_t> bytes;
+  std::string why;
+  const Status s = encode_png(data, width, height, bit_depth, color_type, channels, level, &bytes);
+  if (s != Status::kOk) {
+    why = std::string(path) + ": cannot encode PNG";
+  } else if (io::write_file_atomic(path, bytes.data(), bytes.size(), &why) == Status::kOk) {
+    return Status::kOk;
+  }
+  if (error != nullptr) *error = why;
+  return Status::kDeviceError;
 }
 
 }  // namespace
 
-Status write_png_rgb8(const char* path, const uint8_t* rgb, int width, int height, int level) {
-  return write_png(path, rgb, width, height, 8, PNG_COLOR_TYPE_RGB, 3, level);
+Status write_png_rgb8(const char* path, const uint8_t* rgb, int width, int height, int level,
+                      std::string* error) {
+  return write_png(path, rgb, width, height, 8, PNG_COLOR_TYPE_RGB, 3, level, error);
 }
 
-Status write_png_gray16(const char* path, const uint16_t* data, int width, int height, int level) {
-  return write_png(path, data, width, height, 16, PNG_COLOR_TYPE_GRAY, 1, level);
+Status write_png_gray16(const char* path, const uint16_t* data, int width, int height, int level,
+                        std::string* error) {
+  return write_png(path, data, width, height, 16, PNG_COLOR_TYPE_GRAY, 1, level, error);
 }
 
 }  // namespace synthetic

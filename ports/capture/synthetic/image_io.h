@@ -4,6 +4,7 @@
 
 #include <cstddef>
 #include <cstdint>
+#include <string>
 
 #include "deeptam/status.h"
 #include "ports/capture/synthetic/heap_array.h"
@@ -29,12 +30,17 @@ Status decode_image_rgb8(const uint8_t* data, size_t size, HeapArray<uint8_t>* r
                          int* height, const char** why = nullptr,
                          int64_t max_pixels = kMaxImagePixels);
 
-/// Writes w x h interleaved RGB8 as PNG. `level` is the zlib level (0-9). Returns kDeviceError
-/// when the file cannot be written.
-Status write_png_rgb8(const char* path, const uint8_t* rgb, int width, int height, int level);
+/// Writes w x h interleaved RGB8 as PNG. `level` is the zlib level (0-9). The file is encoded in
+/// memory and written atomically (io::write_file_atomic: the old file or the whole new one,
+/// never a part). Returns kDeviceError when it cannot be written; *error (optional) is then
+/// "PATH: reason".
+Status write_png_rgb8(const char* path, const uint8_t* rgb, int width, int height, int level,
+                      std::string* error = nullptr);
 
-/// Writes w x h 16-bit greyscale (native-endian values, stored big-endian as PNG requires).
-Status write_png_gray16(const char* path, const uint16_t* data, int width, int height, int level);
+/// Writes w x h 16-bit greyscale (native-endian values, stored big-endian as PNG requires), as
+/// write_png_rgb8() does.
+Status write_png_gray16(const char* path, const uint16_t* data, int width, int height, int level,
+                        std::string* error = nullptr);
 
 /// Reads a 16-bit greyscale PNG (as written by write_png_gray16; other colour types and bit
 /// depths are rejected). Allocates *data. kInvalidArgument with a static reason in *why.
