@@ -8,7 +8,10 @@
 #   determinism  scripts/determinism.sh: int8 full-loop outputs hashed on every ISA path
 #                (x86 natively, aarch64 under qemu)
 #   fuzz-long    DEEPTAM_FUZZ_RUNS executions per fuzz target (FUZZ_TARGETS="a_fuzz b_fuzz": only those)
-# Usage: scripts/long-tests.sh [presets] [asan-full] [valgrind] [soak] [determinism] [fuzz-long]
+#   kill         tests/reliability/kill_test.py: 50 SIGKILLs at random moments of `deeptam run`
+#                (tracking-only and full loop); every file left parses, every trajectory is a
+#                prefix of the uninterrupted run's (CI runs 8 kills: ctest reliability.kill_run)
+# Usage: scripts/long-tests.sh [presets] [asan-full] [valgrind] [soak] [determinism] [fuzz-long] [kill]
 #        (default: all)
 set -euo pipefail
 cd "$(dirname "$0")/.."
@@ -16,7 +19,7 @@ bash scripts/install-deps.sh
 JOBS=${JOBS:-$(nproc)}
 RUNS=${DEEPTAM_FUZZ_RUNS:-1000000}
 STAGES=("$@")
-((${#STAGES[@]})) || STAGES=(presets asan-full valgrind soak determinism fuzz-long)
+((${#STAGES[@]})) || STAGES=(presets asan-full valgrind soak determinism fuzz-long kill)
 start=$(date +%s)
 stage() { echo; echo "=== $1 ($(($(date +%s) - start)) s elapsed) ==="; }
 for s in "${STAGES[@]}"; do
@@ -57,6 +60,12 @@ for s in "${STAGES[@]}"; do
         ((rc == 0)) || exit 1
       done
       ;;
+    kill)
+      stage "kill: 50 random SIGKILLs of deeptam run"
+      cmake --preset host-release >/dev/null
+      cmake --build --preset host-release -j "$JOBS" --target deeptam_cli
+      python3 tests/reliability/kill_test.py --cli build/host-release/deeptam --kills 50
+      ;;
     soak)
       stage "soak: scripts/soak.sh"
       bash scripts/soak.sh
@@ -93,7 +102,7 @@ for s in "${STAGES[@]}"; do
         ((rc == 0)) || { tail -30 "$log"; exit 1; }
       done
       ;;
-    *) echo "unknown stage $s (presets asan-full valgrind soak determinism fuzz-long)"; exit 2 ;;
+    *) echo "unknown stage $s (presets asan-full valgrind soak determinism fuzz-long kill)"; exit 2 ;;
   esac
 done
 stage "long tests done"

@@ -124,7 +124,7 @@ TEST_F(DurableFileTest, AppenderKeepsWholeLinesWhenTheDeviceFills) {
   const std::string text = read_all(path);
   EXPECT_EQ(text.size(), static_cast<size_t>(appended) * line.size());
   EXPECT_EQ(text.back(), '\n');
-  f.close(&error);
+  EXPECT_EQ(f.close(&error), Status::kOk) << error;
 }
 
 TEST_F(DurableFileTest, AppenderWritesEachLineAtOnce) {

@@ -30,7 +30,8 @@ def run(args, **kw):
 
 def copy_sequence(src, dst, replace=None, drop=None):
     """A copy of sequence `src` made of symlinks, with the file `replace[0]` (a path relative
-    to src) replaced by the bytes replace[1], and the rgb.txt line naming `drop` removed."""
+    to src) replaced by the bytes replace[1], and the lines of rgb.txt and associations.txt
+    that name the file `drop` removed (the sequence without that frame)."""
     for root, dirs, files in os.walk(src):
         rel = os.path.relpath(root, src)
         os.makedirs(os.path.join(dst, rel), exist_ok=True)
@@ -40,7 +41,7 @@ def copy_sequence(src, dst, replace=None, drop=None):
             if replace and r == replace[0]:
                 with open(target, 'wb') as f:
                     f.write(replace[1])
-            elif drop and name == 'rgb.txt':
+            elif drop and rel == '.' and name in ('rgb.txt', 'associations.txt'):
                 with open(os.path.join(root, name)) as f:
                     kept = [l for l in f if drop not in l]
                 with open(target, 'w') as f:
