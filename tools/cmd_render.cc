@@ -407,8 +407,17 @@ void add_render_command(CLI::App& app) {
   cmd->add_option("--shot-noise", opt->set.shot_noise, "Signal-dependent noise variance factor");
   cmd->add_flag("--depth-noise", opt->set.depth_noise, "Kinect-like depth noise and disparity quantisation");
   cmd->add_flag("--depth-holes", opt->set.depth_holes, "Kinect-like depth holes (edges, grazing angles, dropouts)");
-  cmd->add_option("--min-depth", opt->set.min_depth, "Depth below this is invalid (0 = no limit)");
-  cmd->add_option("--max-depth", opt->set.max_depth, "Depth above this is invalid (0 = no limit)");
+  cmd->add_option("--sensor", opt->set.sensor, "Depth sensor model: exact, structured-light (Kinect v1), tof "
+                                              "(flying pixels, dark-surface holes, bias), active-stereo "
+                                              "(holes without texture, z^2 noise); docs/renderer.md")
+      ->capture_default_str();
+  cmd->add_option("--depth-hole-fraction", opt->set.depth_hole_fraction,
+                  "Expected share of blob-shaped depth dropouts, [0, 0.95]")
+      ->capture_default_str();
+  cmd->add_option("--depth-shift", opt->set.depth_shift,
+                  "Colour-depth misregistration DX,DY in pixels (default: the sensor's)");
+  cmd->add_option("--min-depth", opt->set.min_depth, "Depth below this is invalid (0 = the sensor's; exact: no limit)");
+  cmd->add_option("--max-depth", opt->set.max_depth, "Depth above this is invalid (0 = the sensor's; exact: no limit)");
   cmd->add_option("--motion-blur", opt->set.motion_blur, "Motion blur: exposure as a fraction of the frame interval (0 = off)")->check(CLI::Range(0.0, 1.0));
   cmd->add_option("--blur-samples", opt->set.blur_samples, "Sub-frame renders averaged per frame with --motion-blur")->check(CLI::Range(2, 64));
   cmd->add_flag("--ao", opt->set.ao, "Screen-space ambient occlusion (darkens creases and corners)");

@@ -321,7 +321,7 @@ TEST(ModelFormat, WriteFileReportsIoErrors) {
   std::string error;
   EXPECT_EQ(test::make_tiny_conv_writer_s8().write_file("/nonexistent-dir/x.dtq", &error),
             Status::kDeviceError);
-  EXPECT_NE(error.find("cannot create"), std::string::npos) << error;
+  EXPECT_EQ(error, "/nonexistent-dir/x.dtq: No such file or directory");
 }
 
 }  // namespace

@@ -188,6 +188,7 @@ void deeptam::python::register_synthetic(py::module_& m) {
                        double shake, double exposure_variation, const std::string& intrinsics, bool no_mipmap,
                        bool no_shading, bool clean, float vignetting, float read_noise, float shot_noise,
                        bool depth_noise, bool depth_holes, float min_depth, float max_depth,
+                       const std::string& sensor, float depth_hole_fraction, const std::string& depth_shift,
                        float motion_blur, int blur_samples, bool ao, int supersample) {
              SyntheticSettings s;
              s.scenes = scenes, s.frames = frames, s.size = size, s.seed = seed, s.textures = textures;
@@ -196,6 +197,7 @@ void deeptam::python::register_synthetic(py::module_& m) {
              s.intrinsics = intrinsics, s.no_mipmap = no_mipmap, s.no_shading = no_shading, s.clean = clean;
              s.vignetting = vignetting, s.read_noise = read_noise, s.shot_noise = shot_noise;
              s.depth_noise = depth_noise, s.depth_holes = depth_holes, s.min_depth = min_depth, s.max_depth = max_depth;
+             s.sensor = sensor, s.depth_hole_fraction = depth_hole_fraction, s.depth_shift = depth_shift;
              s.motion_blur = motion_blur, s.blur_samples = blur_samples, s.ao = ao, s.supersample = supersample;
              return std::make_unique<PySource>(s);
            }),
@@ -207,6 +209,7 @@ void deeptam::python::register_synthetic(py::module_& m) {
            py::arg("no_shading") = false, py::arg("clean") = false, py::arg("vignetting") = 0.25f,
            py::arg("read_noise") = 1.0f, py::arg("shot_noise") = 0.04f, py::arg("depth_noise") = false,
            py::arg("depth_holes") = false, py::arg("min_depth") = 0.0f, py::arg("max_depth") = 0.0f,
+           py::arg("sensor") = "exact", py::arg("depth_hole_fraction") = 0.0f, py::arg("depth_shift") = "",
            py::arg("motion_blur") = 0.0f, py::arg("blur_samples") = 5, py::arg("ao") = false, py::arg("supersample") = 1)
       .def("render", &PySource::render, py::arg("scene"), py::arg("index"), py::arg("with_face") = false,
            "Renders frame `index` of scene `scene` (releases the GIL).")

@@ -296,7 +296,12 @@ def textures_without_gpl(cache_dir, src=TEXTURES_DIR):
 def _synthetic_settings(cfg, variant):
     s = dict(scenes=cfg['scenes_per_variant'], frames=cfg['frames'], seed=cfg['seed'] + 1000 * variant,
              textures=cfg['textures'], threads=1, fps=cfg['fps'], trajectory='mixed')
-    if variant == 1:           # Kinect-like keyframe depth on half of the scenes
+    sensors = cfg.get('sensors')
+    if sensors:                # one depth sensor model per variant, and a share of blob dropouts
+        rng = np.random.default_rng(cfg['seed'] * 7919 + variant)
+        s.update(sensor=sensors[variant % len(sensors)],
+                 depth_hole_fraction=float(rng.choice([0.0, rng.uniform(0.0, 0.75)])))
+    elif variant == 1:         # Kinect-like keyframe depth on half of the scenes
         s.update(depth_noise=True, depth_holes=True)
     return s
 
@@ -334,16 +339,22 @@ def _render_scene_job(job):
 
 
 def build_synthetic_cache(cache_dir=DEFAULT_CACHE, scenes=240, frames=40, seed=1, fps=10.0, workers=2,
-                          max_gap=12, py_dir=None, log=print):
+                          max_gap=12, py_dir=None, log=print, sensors=None):
     """Render `scenes` synthetic sequences of `frames` frames (half with Kinect-like depth noise and holes) into
     cache_dir (synth_rgb.u8, synth_inv.f32, synth_meta.json with poses and pairs). Idempotent: an existing
-    complete cache with the same configuration is reused."""
+    complete cache with the same configuration is reused. `sensors` (e.g. ['exact', 'structured-light',
+    'tof', 'active-stereo']): the scenes are split evenly over these depth sensor models instead, each
+    variant with no blob dropouts or a share of them drawn from [0, 0.75] (docs/renderer.md)."""
     os.makedirs(cache_dir, exist_ok=True)
     meta_path = os.path.join(cache_dir, 'synth_meta.json')
-    cfg = dict(scenes=scenes, frames=frames, seed=seed, fps=fps, max_gap=max_gap,
-               scenes_per_variant=(scenes + 1) // 2, textures=textures_without_gpl(cache_dir), py_dir=py_dir)
-    cfg['scenes'] = 2 * cfg['scenes_per_variant']
+    variants = len(sensors) if sensors else 2
+    cfg = dict(scenes=scenes, frames=frames, seed=seed, fps=fps, max_gap=max_gap, sensors=sensors,
+               scenes_per_variant=(scenes + variants - 1) // variants,
+               textures=textures_without_gpl(cache_dir), py_dir=py_dir)
+    cfg['scenes'] = variants * cfg['scenes_per_variant']
     key = {k: cfg[k] for k in ('scenes', 'frames', 'seed', 'fps', 'max_gap')}
+    if sensors:
+        key['sensors'] = list(sensors)
     if os.path.exists(meta_path):
         with open(meta_path) as f:
             meta = json.load(f)

@@ -32,6 +32,33 @@ RenderOptions clean_render_options() {
   return o;
 }
 
+const char* depth_sensor_name(DepthSensor s) {
+  switch (s) {
+    case DepthSensor::kExact: return "exact";
+    case DepthSensor::kStructuredLight: return "structured-light";
+    case DepthSensor::kTimeOfFlight: return "tof";
+    case DepthSensor::kActiveStereo: return "active-stereo";
+  }
+  return "?";
+}
+
+bool parse_depth_sensor(const char* name, DepthSensor* out) {
+  for (DepthSensor s : {DepthSensor::kExact, DepthSensor::kStructuredLight,
+                        DepthSensor::kTimeOfFlight, DepthSensor::kActiveStereo}) {
+    if (std::strcmp(name, depth_sensor_name(s)) == 0) {
+      *out = s;
+      return true;
+    }
+  }
+  return false;
+}
+
+bool depth_is_post_processed(const RenderOptions& o) {
+  return o.depth_noise || o.depth_holes || o.min_depth > 0 || o.max_depth > 0 ||
+         o.depth_sensor != DepthSensor::kExact || o.depth_hole_fraction > 0 ||
+         o.depth_shift_x != 0 || o.depth_shift_y != 0;
+}
+
 bool uses_effects(const RenderOptions& o) {
   return o.motion_blur > 0.0f || o.ao || o.supersample != 1;
 }
@@ -55,6 +82,7 @@ Status Renderer::prepare(const Scene* scene, const Intrinsics& k, const RenderOp
   const size_t n = static_cast<size_t>(k.width) * static_cast<size_t>(k.height);
   inv_z_.resize(n);
   id_.resize(n);
+  hole_mask_.resize(n);
   ray_x_.resize(static_cast<size_t>(k.width));
   ray_y_.resize(static_cast<size_t>(k.height));
   for (int x = 0; x < k.width; ++x) ray_x_[static_cast<size_t>(x)] = static_cast<float>((x + 0.5 - k.cx) / k.fx);
@@ -298,7 +326,7 @@ void Renderer::shade_band(int y0, int y1, const FrameView& out) {
   const Sensor sensor = make_sensor(o, exposure_, k_.cx, k_.cy);
   const double r2n = sensor.r2n;
   const bool ao = linear_ && o.ao && o.shading;
-  const bool depth_direct = !(o.depth_noise || o.depth_holes || o.min_depth > 0 || o.max_depth > 0);
+  const bool depth_direct = !depth_is_post_processed(o);
   for (int y = y0; y < y1; ++y) {
     const size_t row = static_cast<size_t>(y) * static_cast<size_t>(W);
     const float ry = ray_y_[static_cast<size_t>(y)];
@@ -375,6 +403,8 @@ void Renderer::depth_band(int y0, int y1, const FrameView& out) {
   const RenderOptions& o = *opt_;
   const int W = k_.width, H = k_.height;
   auto zat = [&](int x, int y) -> float {
+    x += o.depth_shift_x;
+    y += o.depth_shift_y;
     if (x < 0 || y < 0 || x >= W || y >= H) return 0.0f;
     const float iz = inv_z_[static_cast<size_t>(y) * static_cast<size_t>(W) + static_cast<size_t>(x)];
     return iz > 0.0f ? 1.0f / iz : 0.0f;
@@ -419,8 +449,106 @@ void Renderer::depth_band(int y0, int y1, const FrameView& out) {
         const float q = std::floor(bf8 / z + 0.5f);
         z = q > 0.0f ? bf8 / q : 0.0f;
       }
+      if (z > 0.0f && o.depth_sensor == DepthSensor::kTimeOfFlight) z = tof_depth(x, y, z, h, out);
+      if (z > 0.0f && o.depth_sensor == DepthSensor::kActiveStereo) {
+        z = stereo_depth(x, y, z, h, out);
+      }
+      if (z > 0.0f && o.depth_hole_fraction > 0.0f && hole_mask_[p]) z = 0.0f;
       if ((o.min_depth > 0.0f && z < o.min_depth) || (o.max_depth > 0.0f && z > o.max_depth)) z = 0.0f;
       out.depth[p] = z;
+    }
+  }
+}
+
+float Renderer::luminance(const FrameView& out, int x, int y) const {
+  x = std::clamp(x, 0, k_.width - 1);
+  y = std::clamp(y, 0, k_.height - 1);
+  const uint8_t* c = out.rgb + 3 * (static_cast<size_t>(y) * static_cast<size_t>(k_.width) +
+                                    static_cast<size_t>(x));
+  return 0.299f * c[0] + 0.587f * c[1] + 0.114f * c[2];
+}
+
+// Time of flight (Kinect v2 / Azure Kinect class): a pixel across a depth edge integrates the
+// returns of both surfaces (a "flying pixel" between them); dark surfaces return too little
+// light; multipath and the modulation give a small positive bias; noise grows slowly with z.
+float Renderer::tof_depth(int x, int y, float z, uint64_t h, const FrameView& out) const {
+  const int W = k_.width, H = k_.height;
+  float zn = 0.0f;  // the neighbour across the strongest depth edge
+  const int nx[4] = {x - 1, x + 1, x, x}, ny[4] = {y, y, y - 1, y + 1};
+  for (int i = 0; i < 4; ++i) {
+    if (nx[i] < 0 || ny[i] < 0 || nx[i] >= W || ny[i] >= H) continue;
+    const float iz = inv_z_[static_cast<size_t>(ny[i]) * static_cast<size_t>(W) +
+                            static_cast<size_t>(nx[i])];
+    const float zi = iz > 0.0f ? 1.0f / iz : 0.0f;
+    if (zi > 0.0f && std::fabs(zi - z) > std::fabs(zn - z)) zn = zi;
+  }
+  if (zn > 0.0f && std::fabs(zn - z) > 0.05f * z && ((h >> 20) & 3u) != 0u) {
+    const float t = 0.15f + 0.7f * static_cast<float>((h >> 24) & 0xFFFFu) / 65535.0f;
+    z += t * (zn - z);
+  }
+  if (out.rgb != nullptr) {
+    const float dark = (32.0f - luminance(out, x, y)) / 20.0f;  // 1 at L <= 12, 0 at L >= 32
+    if (dark > static_cast<float>((h >> 40) & 0xFFFFu) / 65535.0f) return 0.0f;
+  }
+  const float sigma = 0.003f + 0.002f * z;
+  z = 1.01f * z + 0.004f + sigma * gauss_from_bits(mix64(h ^ 0x70F70F70Full));
+  return z > 0.0f ? z : 0.0f;
+}
+
+// Active stereo (RealSense D4xx class): block matching fails where the image has no texture and
+// at occlusion edges; disparity noise of 0.08 px over a 5 cm baseline, 1/16-px disparity steps.
+float Renderer::stereo_depth(int x, int y, float z, uint64_t h, const FrameView& out) const {
+  if (out.rgb != nullptr) {
+    float texture = 0.0f;  // mean |horizontal + vertical luminance step| over a 7x7 window
+    for (int dy = -3; dy <= 3; ++dy) {
+      for (int dx = -3; dx <= 3; ++dx) {
+        const float c = luminance(out, x + dx, y + dy);
+        texture += std::fabs(luminance(out, x + dx + 1, y + dy) - c) +
+                   std::fabs(luminance(out, x + dx, y + dy + 1) - c);
+      }
+    }
+    if (texture / 49.0f < 3.0f) return 0.0f;
+  }
+  const int W = k_.width;
+  if (x + 1 < W) {
+    const float iz = inv_z_[static_cast<size_t>(y) * static_cast<size_t>(W) + static_cast<size_t>(x + 1)];
+    if (iz > 0.0f && std::fabs(1.0f / iz - z) > 0.05f * z && ((h >> 12) & 1u)) return 0.0f;
+  }
+  const float fb = static_cast<float>(k_.fx) * 0.05f;
+  float d = fb / z + 0.08f * gauss_from_bits(mix64(h ^ 0x57E4E057ull));
+  d = std::floor(d * 16.0f + 0.5f) / 16.0f;
+  return d > 0.0f ? fb / d : 0.0f;
+}
+
+// Blob dropouts: discs of radius r0 * [0.5, 1.5) centred uniformly over the image grown by r0.
+// A Boolean model covers 1 - exp(-N E[pi r^2] / A) of it, so N = -ln(1 - f) A / (pi E[r^2])
+// discs give the expected share f.
+void Renderer::build_hole_mask() {
+  const int W = k_.width, H = k_.height;
+  std::fill(hole_mask_.data(), hole_mask_.data() + hole_mask_.size(), uint8_t{0});
+  const float f = std::min(opt_->depth_hole_fraction, 0.95f);
+  const double r0 = std::max(4.0, 0.1 * std::min(W, H));
+  const double area = (W + 2 * r0) * (H + 2 * r0);
+  const double mean_r2 = r0 * r0 * (13.0 / 12.0);  // E[(r0 (0.5 + u))^2], u uniform in [0, 1)
+  const int n = static_cast<int>(std::lround(-std::log(1.0 - static_cast<double>(f)) * area / (3.141592653589793 * mean_r2)));
+  const uint64_t key = mix64(noise_key_ ^ 0xB10BB10Bull);
+  auto unit = [](uint64_t bits) { return static_cast<double>(bits >> 11) * (1.0 / 9007199254740992.0); };
+  for (int i = 0; i < n; ++i) {
+    const uint64_t a = mix64(key + static_cast<uint64_t>(i) * 3u);
+    const double cx = unit(a) * (W + 2 * r0) - r0;
+    const double cy = unit(mix64(a + 1u)) * (H + 2 * r0) - r0;
+    const double r = r0 * (0.5 + unit(mix64(a + 2u)));
+    const int x0 = std::max(0, static_cast<int>(std::floor(cx - r)));
+    const int x1 = std::min(W - 1, static_cast<int>(std::ceil(cx + r)));
+    const int y0 = std::max(0, static_cast<int>(std::floor(cy - r)));
+    const int y1 = std::min(H - 1, static_cast<int>(std::ceil(cy + r)));
+    for (int y = y0; y <= y1; ++y) {
+      for (int x = x0; x <= x1; ++x) {
+        const double dx = x + 0.5 - cx, dy = y + 0.5 - cy;
+        if (dx * dx + dy * dy < r * r) {
+          hole_mask_[static_cast<size_t>(y) * static_cast<size_t>(W) + static_cast<size_t>(x)] = 1;
+        }
+      }
     }
   }
 }
@@ -466,9 +594,10 @@ Status Renderer::render(const Eigen::Isometry3d& T_c2w, const RenderOptions& opt
   Executor* ex = executor ? executor : &serial;
   const int bands = (k_.height + kBandRows - 1) / kBandRows;
   ex->parallel_for(bands, &Renderer::band_task, this);
-  const bool depth_post = options.depth_noise || options.depth_holes || options.min_depth > 0 ||
-                          options.max_depth > 0;
-  if (out.depth && depth_post) ex->parallel_for(bands, &Renderer::depth_task, this);
+  if (out.depth && depth_is_post_processed(options)) {
+    if (options.depth_hole_fraction > 0.0f) build_hole_mask();
+    ex->parallel_for(bands, &Renderer::depth_task, this);
+  }
   opt_ = nullptr;
   out_ = nullptr;
   return Status::kOk;

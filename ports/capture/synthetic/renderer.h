@@ -30,6 +30,21 @@ struct Intrinsics {
 /// (320 x 240: fx = fy = 285.1711, cx = 160, cy = 120).
 Intrinsics canonical_intrinsics(int width, int height);
 
+/// Depth sensor models beyond the exact ground truth (docs/renderer.md, "Depth sensors"). Each
+/// is applied per pixel from a counter-based hash of (frame noise key, pixel): the same bytes
+/// for any thread count.
+enum class DepthSensor : uint8_t {
+  kExact = 0,        ///< the ground truth (depth_noise / depth_holes may still be set by hand)
+  kStructuredLight,  ///< Kinect v1 / PrimeSense: depth_noise + depth_holes + near/far cut-off
+  kTimeOfFlight,     ///< flying pixels at depth edges, holes on dark surfaces, a slight bias
+  kActiveStereo,     ///< holes where the image has no texture, noise growing with z^2
+};
+
+/// "exact", "structured-light", "tof", "active-stereo".
+const char* depth_sensor_name(DepthSensor s);
+/// Parses a name; false when unknown.
+bool parse_depth_sensor(const char* name, DepthSensor* out);
+
 /// Rendering and sensor options. The defaults are the "default options" of the benchmark.
 struct RenderOptions {
   bool mipmap = true;    ///< trilinear mipmapping; false = bilinear on level 0
@@ -45,6 +60,12 @@ struct RenderOptions {
   float min_depth = 0.0f;      ///< depths below this become 0 (invalid); 0 = no limit
   float max_depth = 0.0f;      ///< depths above this become 0; 0 = no limit
   float near_plane = 0.01f;    ///< metres
+  DepthSensor depth_sensor = DepthSensor::kExact;  ///< kTimeOfFlight / kActiveStereo models
+  /// Share of the image lost to large blob-shaped dropouts (absorbing or saturated surfaces,
+  /// sunlight), [0, 0.95]: random discs whose expected coverage is this share (a Boolean model).
+  float depth_hole_fraction = 0.0f;
+  /// Colour-depth misregistration: depth pixel (x, y) is the surface seen at (x + dx, y + dy).
+  int depth_shift_x = 0, depth_shift_y = 0;
   // Optional effects, all off by default; with them off the output is the same bytes as without
   // them. Depth is never changed by them: it is rendered by the plain path at the centre pose.
   float motion_blur = 0.0f;    ///< exposure time as a fraction of the frame interval (0 = off)
@@ -55,6 +76,9 @@ struct RenderOptions {
 
 /// True when any optional effect is on (the accumulating colour path is used).
 bool uses_effects(const RenderOptions& o);
+
+/// True when depth is not the exact z-buffer (a sensor model, noise, holes, limits or shift).
+bool depth_is_post_processed(const RenderOptions& o);
 
 /// Sensor options all off, mipmapping on: geometry and texture only (tests, ground truth).
 RenderOptions clean_render_options();
@@ -124,6 +148,10 @@ class Renderer {
   static void shade_task(void* ctx, int task);
   static void finish_task(void* ctx, int task);
   float occlusion(int x, int y, float z, const FaceCam& fc) const;
+  float luminance(const FrameView& out, int x, int y) const;
+  float tof_depth(int x, int y, float z, uint64_t h, const FrameView& out) const;
+  float stereo_depth(int x, int y, float z, uint64_t h, const FrameView& out) const;
+  void build_hole_mask();
   static void accumulate_task(void* ctx, int task);
   void accumulate_band(const Renderer& sub, int y0, int y1);
   void finish_band(int y0, int y1);
@@ -140,6 +168,7 @@ class Renderer {
   HeapArray<float> ray_x_, ray_y_;   // (x + 0.5 - cx) / fx, (y + 0.5 - cy) / fy
   HeapArray<float> inv_z_;           // z-buffer: 1/z, 0 = empty
   HeapArray<int32_t> id_;            // visibility buffer
+  HeapArray<uint8_t> hole_mask_;     // depth_hole_fraction: 1 = a blob dropout covers the pixel
   // Per-call state read by the band tasks.
   const RenderOptions* opt_ = nullptr;
   const FrameView* out_ = nullptr;

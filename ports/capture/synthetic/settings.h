@@ -34,8 +34,12 @@ struct SyntheticSettings {
   float shot_noise = 0.04f;
   bool depth_noise = false;
   bool depth_holes = false;
-  float min_depth = 0.0f;
-  float max_depth = 0.0f;
+  float min_depth = 0.0f;           ///< 0: the sensor's own (exact: no limit)
+  float max_depth = 0.0f;           ///< 0: the sensor's own (exact: no limit)
+  /// Depth sensor model (DepthSensor names: exact, structured-light, tof, active-stereo).
+  std::string sensor = "exact";
+  float depth_hole_fraction = 0.0f;  ///< share of blob-shaped depth dropouts, [0, 0.95]
+  std::string depth_shift;         ///< "DX,DY" colour-depth misregistration; empty: the sensor's
   // Optional effects (off by default; depth is unchanged by them).
   float motion_blur = 0.0f;        ///< exposure as a fraction of the frame interval, [0, 1]
   int blur_samples = 5;            ///< sub-frame renders per frame with motion blur, [2, 64]
