@@ -60,7 +60,7 @@ struct Stats {
   double depth_sum = 0;
   std::vector<double> trans;  // metres between consecutive frames
   std::vector<double> rot;    // degrees between consecutive frames
-  int kinds[5] = {};
+  int kinds[6] = {};
 
   void add_depth(const float* d, size_t n) {
     for (size_t i = 0; i < n; ++i) {
@@ -82,7 +82,7 @@ struct Stats {
     depth_sum += o.depth_sum;
     trans.insert(trans.end(), o.trans.begin(), o.trans.end());
     rot.insert(rot.end(), o.rot.begin(), o.rot.end());
-    for (int i = 0; i < 5; ++i) kinds[i] += o.kinds[i];
+    for (int i = 0; i < 6; ++i) kinds[i] += o.kinds[i];
   }
 };
 constexpr double Stats::kDepthEdges[Stats::kDepthBins];
@@ -183,8 +183,10 @@ std::string render_scene(SyntheticSource* src, int scene, const RenderCliOptions
 void print_stats(const Stats& s, double fps, int frames_total, double seconds) {
   std::printf("rendered %d frames in %.1f s (%.1f frames/s including PNG encoding)\n", frames_total, seconds,
               frames_total / std::max(seconds, 1e-9));
-  std::printf("trajectories: handheld %d, rotation %d, forward %d, shake %d\n", s.kinds[1], s.kinds[2],
+  std::printf("trajectories: handheld %d, rotation %d, forward %d, shake %d", s.kinds[1], s.kinds[2],
               s.kinds[3], s.kinds[4]);
+  if (s.kinds[5] > 0) std::printf(", still %d", s.kinds[5]);
+  std::printf("\n");
   std::printf("depth histogram (%llu pixels, mean valid depth %.2f m):\n",
               static_cast<unsigned long long>(s.pixels),
               s.depth_sum / std::max<double>(1.0, static_cast<double>(s.pixels - s.depth_bins[0])));
@@ -393,10 +395,12 @@ void add_render_command(CLI::App& app) {
   cmd->add_option("--textures", opt->set.textures, "Folder of photo textures (png/jpg), read at run time");
   cmd->add_option("--threads", opt->threads, "Threads (0 = all cores); does not change the output");
   cmd->add_option("--intrinsics", opt->set.intrinsics, "fx,fy,cx,cy in pixels (0.5-centred); default canonical");
-  cmd->add_option("--trajectory", opt->set.trajectory, "mixed, handheld, rotation, forward or shake");
+  cmd->add_option("--trajectory", opt->set.trajectory, "mixed, handheld, rotation, forward, shake or still (standing still; never in mixed)");
   cmd->add_option("--fps", opt->set.fps, "Frame rate (timestamps; lower = larger motion per frame)");
   cmd->add_option("--max-speed", opt->set.max_speed, "Translation speed limit, m/s");
   cmd->add_option("--max-angular", opt->set.max_angular, "Rotation speed limit, deg/s");
+  cmd->add_flag("--exact-limits", opt->set.exact_limits,
+                "Move at --max-speed and --max-angular (default: a random share of them per scene)");
   cmd->add_option("--shake", opt->set.shake, "Shake amplitude scale (0 = none)");
   cmd->add_option("--exposure-variation", opt->set.exposure_variation, "Relative std of auto-exposure wander");
   cmd->add_flag("--no-mipmap", opt->set.no_mipmap, "Bilinear sampling of level 0 only");

@@ -300,6 +300,43 @@ TEST(SyntheticTrajectory, RespectsSpeedLimits) {
   }
 }
 
+// The fast and standing-still motion profiles of the generalization suite (issue #20): with
+// exact limits the scenes move at up to them (10 cm and 5 degrees per frame at 30 Hz; the path's
+// fastest point, which sets its time scale, need not fall in the 3 s rendered), a still camera
+// does not move at all.
+TEST(SyntheticTrajectory, ExactLimitsAreReachedAndStillStandsStill) {
+  const TextureLibrary lib = one_texture_library();
+  TrajectoryParams fast;
+  fast.kind = TrajectoryKind::kHandheld;
+  fast.max_speed = 3.0;          // 10 cm per frame
+  fast.max_angular_deg = 150.0;  // 5 degrees per frame
+  fast.exact_limits = true;
+  TrajectoryParams still = fast;
+  still.kind = TrajectoryKind::kStill;
+  double best = 0;
+  for (int s = 0; s < 5; ++s) {
+    Scene scene(&lib);
+    generate_scene(300 + static_cast<uint64_t>(s), SceneParams(), &scene);
+    Trajectory t, st;
+    generate_trajectory(400 + static_cast<uint64_t>(s), scene, fast, 90, &t);
+    generate_trajectory(400 + static_cast<uint64_t>(s), scene, still, 90, &st);
+    EXPECT_DOUBLE_EQ(t.speed_limit, 3.0);
+    double vmax = 0, wmax = 0;
+    for (int i = 1; i < 90; ++i) {
+      const Isometry3d d = t.c2w[static_cast<size_t>(i - 1)].inverse() * t.c2w[static_cast<size_t>(i)];
+      vmax = std::max(vmax, d.translation().norm() * fast.fps);
+      wmax = std::max(wmax, Eigen::AngleAxisd(d.linear()).angle() * 180 / M_PI * fast.fps);
+      EXPECT_TRUE(st.c2w[static_cast<size_t>(i)].isApprox(st.c2w[0], 0.0)) << "frame " << i;
+    }
+    EXPECT_LE(vmax, 3.0 * 1.05);
+    EXPECT_LE(wmax, 150.0 * 1.05);
+    const double reached = std::max(vmax / 3.0, wmax / 150.0);
+    EXPECT_GT(reached, 0.3) << "scene " << s;
+    best = std::max(best, reached);
+  }
+  EXPECT_GT(best, 0.85);
+}
+
 TEST(SyntheticImageIo, Png16RoundTrip) {
   std::vector<uint16_t> d(37 * 11);
   for (size_t i = 0; i < d.size(); ++i) d[i] = static_cast<uint16_t>(i * 177 + 3);

@@ -185,7 +185,7 @@ void deeptam::python::register_synthetic(py::module_& m) {
   py::class_<PySource>(m, "Source")
       .def(py::init([](int scenes, int frames, const std::string& size, uint64_t seed, const std::string& textures,
                        int threads, const std::string& trajectory, double fps, double max_speed, double max_angular,
-                       double shake, double exposure_variation, const std::string& intrinsics, bool no_mipmap,
+                       bool exact_limits, double shake, double exposure_variation, const std::string& intrinsics, bool no_mipmap,
                        bool no_shading, bool clean, float vignetting, float read_noise, float shot_noise,
                        bool depth_noise, bool depth_holes, float min_depth, float max_depth,
                        const std::string& sensor, float depth_hole_fraction, const std::string& depth_shift,
@@ -193,7 +193,7 @@ void deeptam::python::register_synthetic(py::module_& m) {
              SyntheticSettings s;
              s.scenes = scenes, s.frames = frames, s.size = size, s.seed = seed, s.textures = textures;
              s.threads = threads, s.trajectory = trajectory, s.fps = fps, s.max_speed = max_speed;
-             s.max_angular = max_angular, s.shake = shake, s.exposure_variation = exposure_variation;
+             s.max_angular = max_angular, s.exact_limits = exact_limits, s.shake = shake, s.exposure_variation = exposure_variation;
              s.intrinsics = intrinsics, s.no_mipmap = no_mipmap, s.no_shading = no_shading, s.clean = clean;
              s.vignetting = vignetting, s.read_noise = read_noise, s.shot_noise = shot_noise;
              s.depth_noise = depth_noise, s.depth_holes = depth_holes, s.min_depth = min_depth, s.max_depth = max_depth;
@@ -204,7 +204,8 @@ void deeptam::python::register_synthetic(py::module_& m) {
            "Same options and defaults as `deeptam render` (dashes become underscores).",
            py::arg("scenes") = 1, py::arg("frames") = 100, py::arg("size") = "320x240", py::arg("seed") = 0,
            py::arg("textures") = "", py::arg("threads") = 1, py::arg("trajectory") = "mixed", py::arg("fps") = 30.0,
-           py::arg("max_speed") = 1.0, py::arg("max_angular") = 90.0, py::arg("shake") = 1.0,
+           py::arg("max_speed") = 1.0, py::arg("max_angular") = 90.0, py::arg("exact_limits") = false,
+           py::arg("shake") = 1.0,
            py::arg("exposure_variation") = 0.15, py::arg("intrinsics") = "", py::arg("no_mipmap") = false,
            py::arg("no_shading") = false, py::arg("clean") = false, py::arg("vignetting") = 0.25f,
            py::arg("read_noise") = 1.0f, py::arg("shot_noise") = 0.04f, py::arg("depth_noise") = false,

@@ -30,6 +30,7 @@ Status make_config(const SyntheticSettings& s, SyntheticConfig* out, std::string
   cfg.trajectory.fps = s.fps;
   cfg.trajectory.max_speed = s.max_speed;
   cfg.trajectory.max_angular_deg = s.max_angular;
+  cfg.trajectory.exact_limits = s.exact_limits;
   cfg.trajectory.shake = s.shake;
   cfg.trajectory.exposure_variation = s.clean ? 0.0 : s.exposure_variation;
   cfg.render = s.clean ? clean_render_options() : RenderOptions();

@@ -23,6 +23,7 @@ struct SyntheticSettings {
   double fps = 30.0;
   double max_speed = 1.0;
   double max_angular = 90.0;
+  bool exact_limits = false;       ///< move at --max-speed / --max-angular, not a random share
   double shake = 1.0;
   double exposure_variation = 0.15;
   std::string intrinsics;          ///< "fx,fy,cx,cy" (pixels, 0.5-centred); empty = canonical

@@ -21,12 +21,13 @@ const char* trajectory_kind_name(TrajectoryKind k) {
     case TrajectoryKind::kRotation: return "rotation";
     case TrajectoryKind::kForward: return "forward";
     case TrajectoryKind::kShake: return "shake";
+    case TrajectoryKind::kStill: return "still";
   }
   return "?";
 }
 
 bool parse_trajectory_kind(const char* name, TrajectoryKind* out) {
-  for (int i = 0; i <= static_cast<int>(TrajectoryKind::kShake); ++i) {
+  for (int i = 0; i <= static_cast<int>(TrajectoryKind::kStill); ++i) {
     const auto k = static_cast<TrajectoryKind>(i);
     if (!std::strcmp(name, trajectory_kind_name(k))) {
       *out = k;
@@ -119,8 +120,9 @@ void generate_trajectory(uint64_t seed, const Scene& scene, const TrajectoryPara
     rng.uniform();  // keep the stream aligned with kMixed
   }
   out->kind = kind;
-  const double v_lim = params.max_speed * rng.uniform(0.05, 1.0);
-  const double w_lim = params.max_angular_deg * M_PI / 180.0 * rng.uniform(0.05, 1.0);
+  const double v_share = rng.uniform(0.05, 1.0), w_share = rng.uniform(0.05, 1.0);
+  const double v_lim = params.max_speed * (params.exact_limits ? 1.0 : v_share);
+  const double w_lim = params.max_angular_deg * M_PI / 180.0 * (params.exact_limits ? 1.0 : w_share);
   out->speed_limit = v_lim;
   out->angular_limit_deg = w_lim * 180.0 / M_PI;
 
@@ -262,16 +264,18 @@ void generate_trajectory(uint64_t seed, const Scene& scene, const TrajectoryPara
   out->c2w.resize(static_cast<size_t>(frames));
   out->timestamp.resize(static_cast<size_t>(frames));
   out->exposure.resize(static_cast<size_t>(frames));
+  const bool still = kind == TrajectoryKind::kStill;  // the first pose, without shake
   for (int i = 0; i < frames; ++i) {
     const double t = i / params.fps;
-    const double s = std::min(t * rate, pos.size() - 1.0);
-    const Vector3d sr = shake.rot(t);
+    const double s = still ? 0.0 : std::min(t * rate, pos.size() - 1.0);
+    const Vector3d sr = still ? Vector3d::Zero() : Vector3d(shake.rot(t));
     const double th = sr.norm();
     Matrix3d R = look_rotation(ang.eval(s));
     if (th > 0) R = R * Eigen::AngleAxisd(th, sr / th).toRotationMatrix();
     Eigen::Isometry3d T = Eigen::Isometry3d::Identity();
     T.linear() = R;
-    T.translation() = pos.eval(s) + (kind == TrajectoryKind::kRotation ? Vector3d::Zero() : Vector3d(shake.pos(t)));
+    T.translation() = pos.eval(s) + (kind == TrajectoryKind::kRotation || still ? Vector3d::Zero()
+                                                                                : Vector3d(shake.pos(t)));
     out->c2w[static_cast<size_t>(i)] = T;
     out->timestamp[static_cast<size_t>(i)] = t;
     double e = 0;

@@ -18,9 +18,10 @@ enum class TrajectoryKind : uint8_t {
   kRotation,   ///< camera centre fixed, rotation only
   kForward,    ///< moving along the viewing direction
   kShake,      ///< handheld with strong high-frequency shake
+  kStill,      ///< a camera standing still (exposure still varies); never picked by kMixed
 };
 
-/// Name of a kind ("mixed", "handheld", "rotation", "forward", "shake").
+/// Name of a kind ("mixed", "handheld", "rotation", "forward", "shake", "still").
 const char* trajectory_kind_name(TrajectoryKind k);
 /// Parses a name; returns false when unknown.
 bool parse_trajectory_kind(const char* name, TrajectoryKind* out);
@@ -30,6 +31,7 @@ struct TrajectoryParams {
   double fps = 30.0;              ///< frame rate: timestamps are i / fps
   double max_speed = 1.0;         ///< m/s; each scene draws its limit in [0.05, 1] x this
   double max_angular_deg = 90.0;  ///< deg/s; each scene draws its limit in [0.05, 1] x this
+  bool exact_limits = false;      ///< the limits are max_speed and max_angular_deg themselves
   double shake = 1.0;             ///< shake amplitude scale (0 = none)
   double exposure_variation = 0.15;  ///< relative std of the smooth auto-exposure gain (0 = none)
 };
