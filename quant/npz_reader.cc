@@ -616,5 +616,118 @@ Status read_npz(const std::string& path, NpzFile* out, std::string* error) {
   return Status::kOk;
 }
 
+namespace {
+
+void put_le(std::string* s, uint64_t v, int bytes) {
+  for (int i = 0; i < bytes; ++i) s->push_back(static_cast<char>((v >> (8 * i)) & 0xff));
+}
+
+std::string npy_bytes(const NpyArray& a) {
+  std::string shape = "(";
+  for (size_t i = 0; i < a.shape.size(); ++i) shape += std::to_string(a.shape[i]) + ", ";
+  if (a.shape.size() > 1) shape.resize(shape.size() - 2);
+  if (a.shape.size() == 1) shape.resize(shape.size() - 1);
+  shape += ")";
+  std::string header = std::string("{'descr': '") + npy_dtype_name(a.dtype) +
+                       "', 'fortran_order': False, 'shape': " + shape + ", }";
+  // numpy pads the header with spaces and a newline so that the data starts 64-byte aligned
+  while ((10 + header.size() + 1) % 64 != 0) header += ' ';
+  header += '\n';
+  std::string out("\x93NUMPY\x01\x00", 8);
+  put_le(&out, header.size(), 2);
+  out += header;
+  out.append(reinterpret_cast<const char*>(a.bytes.data()), a.bytes.size());
+  return out;
+}
+
+}  // namespace
+
+Status write_npz(const std::string& path, const NpzFile& npz, std::string* error) {
+  std::string body, directory;
+  for (const std::string& name : npz.names) {
+    const NpyArray* a = npz.find(name);
+    if (a == nullptr) {
+      *error = "write_npz: '" + name + "' is listed but has no array";
+      return Status::kInvalidArgument;
+    }
+    if (a->bytes.size() != static_cast<size_t>(a->num_elements()) * npy_dtype_size(a->dtype)) {
+      *error = "write_npz: array '" + name + "' has " + std::to_string(a->bytes.size()) +
+               " bytes, not elements * dtype size";
+      return Status::kInvalidArgument;
+    }
+    const std::string entry = name + ".npy";
+    const std::string data = npy_bytes(*a);
+    if (body.size() + data.size() >= 0xffffffffull || entry.size() > 0xffff) {
+      *error = "write_npz: '" + name + "' would need zip64 (archives stay under 4 GiB)";
+      return Status::kUnsupported;
+    }
+    const uint32_t crc = zlib_crc32(reinterpret_cast<const uint8_t*>(data.data()), data.size());
+    const uint64_t offset = body.size();
+    // Local header, then the central directory record: STORED, no extra fields, 1980-01-01.
+    put_le(&body, 0x04034b50, 4);
+    put_le(&body, 20, 2);
+    put_le(&body, 0, 2);
+    put_le(&body, 0, 2);
+    put_le(&body, 0, 2);
+    put_le(&body, 0x21, 2);
+    put_le(&body, crc, 4);
+    put_le(&body, data.size(), 4);
+    put_le(&body, data.size(), 4);
+    put_le(&body, entry.size(), 2);
+    put_le(&body, 0, 2);
+    body += entry;
+    body += data;
+    put_le(&directory, 0x02014b50, 4);
+    put_le(&directory, 20, 2);
+    put_le(&directory, 20, 2);
+    put_le(&directory, 0, 2);
+    put_le(&directory, 0, 2);
+    put_le(&directory, 0, 2);
+    put_le(&directory, 0x21, 2);
+    put_le(&directory, crc, 4);
+    put_le(&directory, data.size(), 4);
+    put_le(&directory, data.size(), 4);
+    put_le(&directory, entry.size(), 2);
+    for (int i = 0; i < 4; ++i) put_le(&directory, 0, 2);  // extra, comment, disk, internal attr
+    put_le(&directory, 0, 4);                               // external attributes
+    put_le(&directory, offset, 4);
+    directory += entry;
+  }
+  std::string end;
+  put_le(&end, 0x06054b50, 4);
+  put_le(&end, 0, 2);
+  put_le(&end, 0, 2);
+  put_le(&end, npz.names.size(), 2);
+  put_le(&end, npz.names.size(), 2);
+  put_le(&end, directory.size(), 4);
+  put_le(&end, body.size(), 4);
+  put_le(&end, 0, 2);
+  if (npz.names.size() > 0xffff) {
+    *error = "write_npz: more than 65535 arrays";
+    return Status::kUnsupported;
+  }
+  std::FILE* f = std::fopen(path.c_str(), "wb");
+  bool ok = f != nullptr;
+  for (const std::string* part : {&body, &directory, &end}) {
+    ok = ok && std::fwrite(part->data(), 1, part->size(), f) == part->size();
+  }
+  if (f != nullptr) ok = std::fclose(f) == 0 && ok;
+  if (!ok) {
+    *error = "cannot write '" + path + "': " + std::strerror(errno);
+    return Status::kInvalidArgument;
+  }
+  return Status::kOk;
+}
+
+void NpzFile::add_float(const std::string& name, const std::vector<int64_t>& shape,
+                        const std::vector<float>& values) {
+  NpyArray& a = arrays[name];
+  if (std::find(names.begin(), names.end(), name) == names.end()) names.push_back(name);
+  a.dtype = NpyDType::kFloat32;
+  a.shape = shape;
+  a.bytes.resize(values.size() * sizeof(float));
+  if (!values.empty()) std::memcpy(a.bytes.data(), values.data(), a.bytes.size());
+}
+
 }  // namespace quant
 }  // namespace deeptam

@@ -52,6 +52,9 @@ struct NpzFile {
   /// integer dtype (*error names it).
   Status get_float(const std::string& name, std::vector<float>* values,
                    std::vector<int64_t>* shape, std::string* error) const;
+  /// Adds (or replaces) a float32 array `name` (appended to `names` when new).
+  void add_float(const std::string& name, const std::vector<int64_t>& shape,
+                 const std::vector<float>& values);
 };
 
 /// Reads the .npz file at `path` into *out (replacing its contents). kInvalidArgument: the file
@@ -66,6 +69,11 @@ Status parse_npz(const uint8_t* data, size_t size, NpzFile* out, std::string* er
 
 /// Parses one .npy file held in memory. Errors as read_npz().
 Status parse_npy(const uint8_t* data, size_t size, NpyArray* out, std::string* error);
+
+/// Writes `npz` as numpy.savez does (STORED entries, .npy version 1.0, arrays in `names` order),
+/// readable by numpy.load and read_npz(). kUnsupported beyond plain zip limits (4 GiB, 65535
+/// arrays); kInvalidArgument when the file cannot be written (*error names it).
+Status write_npz(const std::string& path, const NpzFile& npz, std::string* error);
 
 /// Converts an array to float32 (kFloat32 copied, kFloat64 rounded). Other dtypes: kUnsupported.
 Status npy_to_float(const NpyArray& a, std::vector<float>* values, std::string* error);

@@ -26,7 +26,7 @@ set(DEEPTAM_DATA_DIR_DEFAULT ${PROJECT_SOURCE_DIR}/../shared/data)
 # deeptam_add_test_dir(<label>): one executable per *_test.cc in tests/<label>/.
 # Tests that need quant/'s weight readers (left out of cross builds without target zlib/snappy).
 set(DEEPTAM_READER_TESTS npz_reader_test tf_checkpoint_test weight_sources_test deeptam_graphs_test
-    original_golden_test
+    original_golden_test exec_test
     fixtures_test model_errors_test)
 
 # quant_accuracy_test's checks share two float32 runs (one per subsequence, minutes each), computed
@@ -61,15 +61,18 @@ foreach(label core kernels quant golden geometry)
     deeptam_add_test_dir(${label})
   endif()
 endforeach()
-# The original-graph goldens convert with the `deeptam` command (tests/golden/original).
-if(TARGET original_golden_test)
-  if(TARGET deeptam_cli)
-    add_dependencies(original_golden_test deeptam_cli)
-    target_compile_definitions(original_golden_test PRIVATE DEEPTAM_CLI_PATH="$<TARGET_FILE:deeptam_cli>")
-  else()
-    set_target_properties(original_golden_test PROPERTIES EXCLUDE_FROM_ALL ON)
+# Tests that run the `deeptam` command (the original-graph goldens convert with it).
+function(deeptam_test_uses_cli name)
+  if(TARGET ${name})
+    if(TARGET deeptam_cli)
+      add_dependencies(${name} deeptam_cli)
+      target_compile_definitions(${name} PRIVATE DEEPTAM_CLI_PATH="$<TARGET_FILE:deeptam_cli>")
+    else()
+      set_target_properties(${name} PROPERTIES EXCLUDE_FROM_ALL ON)
+    endif()
   endif()
-endif()
+endfunction()
+deeptam_test_uses_cli(original_golden_test)
 if(TARGET deeptam_capture_synthetic)
   deeptam_add_test_dir(capture deeptam_capture_synthetic)
   # Camera sources: the V4L2 test drives the simulated driver; libcamera_test needs libcamera.
@@ -102,6 +105,7 @@ endif()
 if(TARGET deeptam_capture_dataset)
   deeptam_add_test_dir(data deeptam_capture_dataset)
   deeptam_add_test_dir(tools deeptam_capture_dataset)
+  deeptam_test_uses_cli(exec_test)
   # The ARM performance model (bench/, built with the tools).
   if(TARGET perf_model_test)
     if(TARGET deeptam_perf_model)

@@ -15,6 +15,7 @@ int main(int argc, char** argv) {
   deeptam::tools::add_render_command(app);
   deeptam::tools::add_eval_command(app);
   deeptam::tools::add_convert_command(app);
+  deeptam::tools::add_exec_command(app);
   deeptam::tools::add_quantize_command(app);
   deeptam::tools::add_run_command(app);
   deeptam::tools::add_bench_command(app);
