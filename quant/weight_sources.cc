@@ -72,18 +72,26 @@ WeightSource checkpoint_weight_source(const TfCheckpoint* ckpt, UsedNames used) 
   };
 }
 
+bool is_training_state(const std::string& name) {
+  static const char* const kTrainingState[] = {"/Adam", "/Adam_1", "/Momentum", "/RMSProp",
+                                               "/RMSProp_1", "/ExponentialMovingAverage"};
+  bool training = name == "global_step" || ends_with(name, "beta1_power") ||
+                  ends_with(name, "beta2_power");
+  for (const char* t : kTrainingState) training = training || ends_with(name, t);
+  return training;
+}
+
+bool in_network_scope(const std::string& name, const std::string& arch) {
+  return in_scope(name, arch);
+}
+
 std::vector<std::string> unknown_variables(const std::vector<std::string>& all,
                                            const std::set<std::string>& used,
                                            const std::string& arch) {
-  static const char* const kTrainingState[] = {"/Adam", "/Adam_1", "/Momentum", "/RMSProp",
-                                               "/RMSProp_1", "/ExponentialMovingAverage"};
   std::vector<std::string> out;
   for (const std::string& name : all) {
     if (used.count(name) != 0 || !in_scope(name, arch)) continue;
-    bool training = name == "global_step" || ends_with(name, "beta1_power") ||
-                    ends_with(name, "beta2_power");
-    for (const char* t : kTrainingState) training = training || ends_with(name, t);
-    if (!training) out.push_back(name);
+    if (!is_training_state(name)) out.push_back(name);
   }
   return out;
 }

@@ -26,6 +26,13 @@ WeightSource npz_weight_source(const NpzFile* npz, UsedNames used);
 /// Weights from an opened TF checkpoint (float32 variables); `ckpt` must outlive the source.
 WeightSource checkpoint_weight_source(const TfCheckpoint* ckpt, UsedNames used);
 
+/// Training-only state of a snapshot: optimizer slots (.../Adam, .../Adam_1, .../Momentum,
+/// .../RMSProp[_1], .../ExponentialMovingAverage), beta1_power, beta2_power, global_step.
+bool is_training_state(const std::string& name);
+
+/// Whether `name` lies in the TF scopes of `arch` (net_F1/ and net_M1/ for tracking1, ...).
+bool in_network_scope(const std::string& name, const std::string& arch);
+
 /// Names in `all` inside the TF scopes of `arch` (net_F1/ and net_M1/ for tracking1, net_D_fb/,
 /// ...; a checkpoint may hold several networks) that the build did not use, leaving out
 /// training-only state (optimizer slots .../Adam, .../Adam_1, .../Momentum, beta1_power,

@@ -93,6 +93,23 @@ int convert_one(const ConvertOptions& o, const std::string& arch, const quant::W
       return 1;
     }
   }
+  // A training snapshot (the published DeepTAM files) also holds the optimizer state and the
+  // other networks of its checkpoint: say what was left out, so nothing is dropped silently.
+  size_t training = 0, other = 0;
+  for (const std::string& n : all_names) {
+    if (known.count(n) != 0) continue;
+    if (quant::is_training_state(n)) {
+      ++training;
+    } else if (!quant::in_network_scope(n, arch)) {
+      ++other;
+    }
+  }
+  if (training + other > 0) {
+    std::fprintf(stderr,
+                 "deeptam convert: %s: ignored %zu training-state tensor(s) (optimizer slots, beta "
+                 "powers, global_step) and %zu outside its scopes (other networks)\n",
+                 arch.c_str(), training, other);
+  }
   writer.set_meta("source", o.from + ":" + o.input);
   if (writer.write_file(out_path, &error) != Status::kOk) {
     std::fprintf(stderr, "deeptam convert: %s: %s\n", out_path.c_str(), error.c_str());

@@ -46,13 +46,14 @@ std::string make_temp_dir() {
   return ::mkdtemp(buf.data()) ? std::string(buf.data()) : std::string();
 }
 
-// Runs the CLI; on failure the test reports its output.
-void run_cli(const std::string& args, const std::string& log) {
+// Runs the CLI; on failure the test reports its output. *text (optional) gets what it printed.
+void run_cli(const std::string& args, const std::string& log, std::string* text = nullptr) {
   const std::string cmd = std::string(DEEPTAM_CLI_PATH) + " " + args + " >" + log + " 2>&1";
   const int rc = std::system(cmd.c_str());
   std::ifstream f(log);
-  const std::string text((std::istreambuf_iterator<char>(f)), std::istreambuf_iterator<char>());
-  ASSERT_EQ(rc, 0) << cmd << "\n" << text;
+  const std::string out((std::istreambuf_iterator<char>(f)), std::istreambuf_iterator<char>());
+  if (text != nullptr) *text = out;
+  ASSERT_EQ(rc, 0) << cmd << "\n" << out;
 }
 
 // One fixture group: the rebuilt checkpoint in a temporary folder, the reference outputs.
@@ -155,9 +156,16 @@ TEST(OriginalGolden, TrackingSnapshotAllThreeLevels) {
   Group z;
   ASSERT_NO_FATAL_FAILURE(z.open("tracking"));
   // One checkpoint with all three levels and the optimizer state, converted as it is.
+  std::string log;
   ASSERT_NO_FATAL_FAILURE(run_cli("convert --from tf-checkpoint " + z.prefix + " --arch tracking --out " +
                                       z.tmp + "/float",
-                                  z.tmp + "/convert.log"));
+                                  z.tmp + "/convert.log", &log));
+  // Ignored and said so: Adam's two slots of each of the 252 variables, the beta powers and
+  // global_step (507), and the other two levels' 168 variables.
+  EXPECT_NE(log.find("tracking1: ignored 507 training-state tensor(s) (optimizer slots, beta powers, "
+                     "global_step) and 168 outside its scopes"),
+            std::string::npos)
+      << log;
   quant::TfCheckpoint ckpt;
   std::string error;
   ASSERT_EQ(ckpt.open(z.prefix, &error), Status::kOk) << error;
