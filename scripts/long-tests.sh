@@ -8,7 +8,10 @@
 #   determinism  scripts/determinism.sh: int8 full-loop outputs hashed on every ISA path
 #                (x86 natively, aarch64 under qemu)
 #   fuzz-long    DEEPTAM_FUZZ_RUNS executions per fuzz target (FUZZ_TARGETS="a_fuzz b_fuzz": only those)
+#   long-label   the tests labelled long (host-release-long preset): scripts/get-original-weights.sh
+#                offline on tarballs laid out like the published ones, then deeptam run on the model
 # Usage: scripts/long-tests.sh [presets] [asan-full] [valgrind] [soak] [determinism] [fuzz-long]
+#        [long-label]
 #        (default: all)
 set -euo pipefail
 cd "$(dirname "$0")/.."
@@ -16,11 +19,17 @@ bash scripts/install-deps.sh
 JOBS=${JOBS:-$(nproc)}
 RUNS=${DEEPTAM_FUZZ_RUNS:-1000000}
 STAGES=("$@")
-((${#STAGES[@]})) || STAGES=(presets asan-full valgrind soak determinism fuzz-long)
+((${#STAGES[@]})) || STAGES=(presets asan-full valgrind soak determinism fuzz-long long-label)
 start=$(date +%s)
 stage() { echo; echo "=== $1 ($(($(date +%s) - start)) s elapsed) ==="; }
 for s in "${STAGES[@]}"; do
   case "$s" in
+    long-label)
+      stage "host-release: the tests labelled long"
+      cmake --preset host-release >/dev/null
+      cmake --build --preset host-release -j "$JOBS"
+      ctest --preset host-release-long
+      ;;
     presets)
       for p in host-debug x86-avx512-ci armhf; do
         stage "preset $p: build + tests"
@@ -93,7 +102,7 @@ for s in "${STAGES[@]}"; do
         ((rc == 0)) || { tail -30 "$log"; exit 1; }
       done
       ;;
-    *) echo "unknown stage $s (presets asan-full valgrind soak determinism fuzz-long)"; exit 2 ;;
+    *) echo "unknown stage $s (presets asan-full valgrind soak determinism fuzz-long long-label)"; exit 2 ;;
   esac
 done
 stage "long tests done"

@@ -26,7 +26,7 @@ set(DEEPTAM_DATA_DIR_DEFAULT ${PROJECT_SOURCE_DIR}/../shared/data)
 # deeptam_add_test_dir(<label>): one executable per *_test.cc in tests/<label>/.
 # Tests that need quant/'s weight readers (left out of cross builds without target zlib/snappy).
 set(DEEPTAM_READER_TESTS npz_reader_test tf_checkpoint_test weight_sources_test deeptam_graphs_test
-    original_golden_test exec_test
+    original_golden_test exec_test original_weights_test
     fixtures_test model_errors_test)
 
 # quant_accuracy_test's checks share two float32 runs (one per subsequence, minutes each), computed
@@ -106,6 +106,9 @@ if(TARGET deeptam_capture_dataset)
   deeptam_add_test_dir(data deeptam_capture_dataset)
   deeptam_add_test_dir(tools deeptam_capture_dataset)
   deeptam_test_uses_cli(exec_test)
+  # Minutes-long end-to-end runs (label long): scripts/long-tests.sh, not the CI preset.
+  deeptam_add_test_dir(long deeptam_capture_dataset)
+  deeptam_test_uses_cli(original_weights_test)
   # The ARM performance model (bench/, built with the tools).
   if(TARGET perf_model_test)
     if(TARGET deeptam_perf_model)
