@@ -664,30 +664,26 @@ Status write_npz(const std::string& path, const NpzFile& npz, std::string* error
     const uint32_t crc = zlib_crc32(reinterpret_cast<const uint8_t*>(data.data()), data.size());
     const uint64_t offset = body.size();
     // Local header, then the central directory record: STORED, no extra fields, 1980-01-01.
+    // Both carry the same fields from "version needed" to the name length.
+    const auto common = [&](std::string* out) {
+      put_le(out, 20, 2);                    // version needed
+      put_le(out, 0, 2);                     // flags
+      put_le(out, 0, 2);                     // method: STORED
+      put_le(out, 0, 2);                     // time
+      put_le(out, 0x21, 2);                  // date
+      put_le(out, crc, 4);
+      put_le(out, data.size(), 4);           // compressed size
+      put_le(out, data.size(), 4);           // uncompressed size
+      put_le(out, entry.size(), 2);
+    };
     put_le(&body, 0x04034b50, 4);
-    put_le(&body, 20, 2);
-    put_le(&body, 0, 2);
-    put_le(&body, 0, 2);
-    put_le(&body, 0, 2);
-    put_le(&body, 0x21, 2);
-    put_le(&body, crc, 4);
-    put_le(&body, data.size(), 4);
-    put_le(&body, data.size(), 4);
-    put_le(&body, entry.size(), 2);
-    put_le(&body, 0, 2);
+    common(&body);
+    put_le(&body, 0, 2);  // extra length
     body += entry;
     body += data;
     put_le(&directory, 0x02014b50, 4);
-    put_le(&directory, 20, 2);
-    put_le(&directory, 20, 2);
-    put_le(&directory, 0, 2);
-    put_le(&directory, 0, 2);
-    put_le(&directory, 0, 2);
-    put_le(&directory, 0x21, 2);
-    put_le(&directory, crc, 4);
-    put_le(&directory, data.size(), 4);
-    put_le(&directory, data.size(), 4);
-    put_le(&directory, entry.size(), 2);
+    put_le(&directory, 20, 2);  // version made by
+    common(&directory);
     for (int i = 0; i < 4; ++i) put_le(&directory, 0, 2);  // extra, comment, disk, internal attr
     put_le(&directory, 0, 4);                               // external attributes
     put_le(&directory, offset, 4);

@@ -103,14 +103,7 @@ std::vector<double> nhwc(const std::vector<float>& a, const std::vector<int64_t>
   return out;
 }
 
-std::vector<float> channels(const std::vector<float>& nhwc_data, int64_t c_total, int64_t b, int64_t e) {
-  std::vector<float> out;
-  for (size_t p = 0; p < nhwc_data.size(); p += static_cast<size_t>(c_total)) {
-    out.insert(out.end(), nhwc_data.begin() + static_cast<int64_t>(p) + b,
-               nhwc_data.begin() + static_cast<int64_t>(p) + e);
-  }
-  return out;
-}
+using og::nhwc_channels;
 
 // max |a - b| / max |b|
 double rel_error(const std::vector<float>& a, const std::vector<double>& b, const std::string& what) {
@@ -175,7 +168,7 @@ TEST(OriginalGolden, TrackingSnapshotAllThreeLevels) {
     const std::vector<float> flow = z.input(l + "/flow_input");
     const std::vector<int64_t> d = z.dims(l + "/flow_input");
     const std::vector<float> flow_nhwc = og::nhwc_concat({&flow}, {d});
-    const std::vector<float> depth_nhwc = channels(flow_nhwc, 14, 9, 11);  // rendered depth near, far
+    const std::vector<float> depth_nhwc = nhwc_channels(flow_nhwc, 14, 9, 11);  // rendered depth near, far
     // motion: the converted file. predict_motion_samples [1,6,64] = 0.1 * hypothesis j in row j.
     std::vector<std::vector<float>> out;
     ASSERT_NO_FATAL_FAILURE(run_file(z.tmp + "/float/" + l + ".dtq", {flow_nhwc, depth_nhwc}, &out));
@@ -211,7 +204,7 @@ TEST(OriginalGolden, TrackingSnapshotAllThreeLevels) {
       for (int far = 0; far < 2; ++far) {
         const std::string name = l + "/" + heads[i] + (far ? "_far" : "_near");
         const std::vector<float> r = z.ref(name, &s);
-        EXPECT_LT(rel_error(channels(o, 4, 2 * far, 2 * far + 2), nhwc(r, s, 100.0), name), kTol);
+        EXPECT_LT(rel_error(nhwc_channels(o, 4, 2 * far, 2 * far + 2), nhwc(r, s, 100.0), name), kTol);
       }
     }
   }

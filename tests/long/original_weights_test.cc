@@ -40,12 +40,24 @@ int sh(const std::string& cmd, const std::string& log, std::string* text) {
   return rc;
 }
 
+// A temporary folder, removed when the test ends (also after a failed assertion).
+struct TempDir {
+  std::string path;
+  TempDir() {
+    char templ[] = "/tmp/original_weights_XXXXXX";
+    if (::mkdtemp(templ) != nullptr) path = templ;
+  }
+  ~TempDir() {
+    if (!path.empty()) std::system(("rm -rf '" + path + "'").c_str());
+  }
+};
+
 TEST(OriginalWeights, ScriptRunsOfflineOnPublishedLayout) {
   const std::string seq = data_dir() + "/rgbd/7scenes_redkitchen_0000-0599";
   if (!exists(seq + "/associations.txt")) GTEST_SKIP() << "no " << seq << " (DEEPTAM_DATA_DIR)";
-  char templ[] = "/tmp/original_weights_XXXXXX";
-  ASSERT_NE(::mkdtemp(templ), nullptr);
-  const std::string tmp = templ;
+  TempDir dir;
+  ASSERT_FALSE(dir.path.empty());
+  const std::string& tmp = dir.path;
   std::string text, error, prefix;
   // The two snapshots, as the published tarballs hold them.
   const char* groups[][2] = {{"tracking", "deeptam_tracker_weights"}, {"mapping", "deeptam_mapper_weights"}};
@@ -96,7 +108,6 @@ TEST(OriginalWeights, ScriptRunsOfflineOnPublishedLayout) {
                tmp + "/bad_script.log", &text),
             0);
   EXPECT_NE(text.find("has no deeptam_tracker_weights/snapshot-300000.index"), std::string::npos) << text;
-  std::system(("rm -rf '" + tmp + "'").c_str());
 }
 
 }  // namespace

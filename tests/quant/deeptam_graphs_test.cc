@@ -22,6 +22,7 @@
 #include "deeptam/engine.h"
 #include "deeptam/model.h"
 #include "deeptam/model_stats.h"
+#include "support/original_golden.h"
 
 namespace deeptam {
 namespace quant {
@@ -552,22 +553,13 @@ bool read_fixture(const std::string& path, Fixture* f, std::string* why) {
 
 // NCHW [1,C,H,W] arrays -> one NHWC buffer with their channels concatenated in order.
 std::vector<float> nhwc_concat(const std::vector<const Npy*>& parts) {
-  const int64_t h = parts[0]->shape[2], w = parts[0]->shape[3];
-  int64_t c_total = 0;
-  for (const Npy* p : parts) c_total += p->shape[1];
-  std::vector<float> out(static_cast<size_t>(h * w * c_total));
-  int64_t c0 = 0;
+  std::vector<const std::vector<float>*> data;
+  std::vector<std::vector<int64_t>> dims;
   for (const Npy* p : parts) {
-    const int64_t c = p->shape[1];
-    for (int64_t k = 0; k < c; ++k)
-      for (int64_t y = 0; y < h; ++y)
-        for (int64_t x = 0; x < w; ++x) {
-          out[static_cast<size_t>((y * w + x) * c_total + c0 + k)] =
-              p->data[static_cast<size_t>((k * h + y) * w + x)];
-        }
-    c0 += c;
+    data.push_back(&p->data);
+    dims.push_back(p->shape);
   }
-  return out;
+  return test::original_golden::nhwc_concat(data, dims);
 }
 
 // NCHW reference [1,C,H,W] (channels [c_begin, c_end)) -> NHWC doubles, times `scale`.
@@ -583,14 +575,7 @@ std::vector<double> nhwc_ref(const Npy& a, int64_t c_begin, int64_t c_end, doubl
   return out;
 }
 
-std::vector<float> channels(const std::vector<float>& nhwc, int64_t c_total, int64_t b, int64_t e) {
-  std::vector<float> out;
-  for (size_t p = 0; p < nhwc.size(); p += static_cast<size_t>(c_total)) {
-    out.insert(out.end(), nhwc.begin() + static_cast<int64_t>(p) + b,
-               nhwc.begin() + static_cast<int64_t>(p) + e);
-  }
-  return out;
-}
+using test::original_golden::nhwc_channels;
 
 std::string fixture(const char* name) {
   return std::string(DEEPTAM_SOURCE_DIR) + "/tests/golden/fixtures/" + name;
@@ -626,9 +611,9 @@ TEST(DeeptamGraphsGolden, TrackingLevel1) {
                             {"outputs/predict_flow0_near", "outputs/predict_flow0_far"}};
   for (int i = 0; i < 2; ++i) {
     const std::vector<float>& o = out[static_cast<size_t>(1 + i)];
-    EXPECT_LT(rel_error(channels(o, 4, 0, 2), nhwc_ref(z[flows[i][0]], 0, 2, 100.0)), kGoldenTol)
+    EXPECT_LT(rel_error(nhwc_channels(o, 4, 0, 2), nhwc_ref(z[flows[i][0]], 0, 2, 100.0)), kGoldenTol)
         << flows[i][0];
-    EXPECT_LT(rel_error(channels(o, 4, 2, 4), nhwc_ref(z[flows[i][1]], 0, 2, 100.0)), kGoldenTol)
+    EXPECT_LT(rel_error(nhwc_channels(o, 4, 2, 4), nhwc_ref(z[flows[i][1]], 0, 2, 100.0)), kGoldenTol)
         << flows[i][1];
   }
 }
@@ -669,7 +654,7 @@ TEST(DeeptamGraphsGolden, MappingNarrowBand) {
   Built b;
   ASSERT_NO_FATAL_FAILURE(build(cfg, z.weights(), &b));
   const Npy& labels = z["inputs/depth_labels"];  // D_prev * lambda_l, lambda_0 = 0.8
-  std::vector<float> d_prev = channels(nhwc_concat({&labels}), 8, 0, 1);
+  std::vector<float> d_prev = nhwc_channels(nhwc_concat({&labels}), 8, 0, 1);
   for (float& v : d_prev) v /= 0.8f;
   Runner r;
   std::vector<std::vector<float>> out;

@@ -220,6 +220,15 @@ bool rebuild_checkpoint(const std::string& fixture_dir, const Spec& spec, const 
   return true;
 }
 
+std::vector<float> nhwc_channels(const std::vector<float>& nhwc, int64_t c_total, int64_t b, int64_t e) {
+  std::vector<float> out;
+  for (size_t p = 0; p < nhwc.size(); p += static_cast<size_t>(c_total)) {
+    out.insert(out.end(), nhwc.begin() + static_cast<int64_t>(p) + b,
+               nhwc.begin() + static_cast<int64_t>(p) + e);
+  }
+  return out;
+}
+
 std::vector<float> nhwc_concat(const std::vector<const std::vector<float>*>& parts,
                                const std::vector<std::vector<int64_t>>& dims) {
   const int64_t h = dims[0][2], w = dims[0][3];

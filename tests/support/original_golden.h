@@ -51,6 +51,9 @@ bool read_spec(const std::string& dir, Spec* spec, std::string* error);
 bool rebuild_checkpoint(const std::string& fixture_dir, const Spec& spec, const std::string& out_dir,
                         std::string* prefix, std::string* error);
 
+/// Channels [b, e) of an NHWC buffer with c_total channels per pixel.
+std::vector<float> nhwc_channels(const std::vector<float>& nhwc, int64_t c_total, int64_t b, int64_t e);
+
 /// NCHW [1,C,H,W] arrays -> one NHWC buffer with their channels concatenated in order.
 std::vector<float> nhwc_concat(const std::vector<const std::vector<float>*>& parts,
                                const std::vector<std::vector<int64_t>>& dims);
