@@ -1,7 +1,7 @@
 """The deterministic value generator of the original-graph golden fixtures (docs/golden-original.md).
 
 Every weight and every input of tests/golden/original is a pure function of (name, element index, scale,
-offset), so the fixtures store no values: the C++ twin (quant/golden_values.h) regenerates them bit for bit.
+offset), so the fixtures store no values: the C++ twin (tests/support/original_golden.h) regenerates them bit for bit.
 
   key      = FNV-1a 64 of the UTF-8 name
   z        = key + (i + 1) * 0x9E3779B97F4A7C15            (mod 2^64; i = element index, row-major)
@@ -9,8 +9,9 @@ offset), so the fixtures store no values: the C++ twin (quant/golden_values.h) r
   t        = ((z >> 40) + 0.5) * 2^-23 - 1                 (float64, exact; uniform in (-1, 1), symmetric)
   value    = float32(float32(scale * t) + float32(offset)) (scale * t in float64, rounded once to float32)
 
-Only this file and quant/golden_values.cc implement it; both are checked against the same known values
-(tools/train/test_golden_values.py, tests/quant/golden_values_test.cc).
+Only this file and tests/support/original_golden.cc implement it. OriginalGolden.GeneratorMatchesPython
+(tests/golden/original_golden_test.cc) holds the C++ side to values printed by this one, and the test's shard
+rebuild checks every regenerated tensor against the CRC32C that TensorFlow stored.
 """
 
 import numpy as np
