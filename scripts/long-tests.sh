@@ -11,7 +11,10 @@
 #   kill         tests/reliability/kill_test.py: 50 SIGKILLs at random moments of `deeptam run`
 #                (tracking-only and full loop); every file left parses, every trajectory is a
 #                prefix of the uninterrupted run's (CI runs 8 kills: ctest reliability.kill_run)
-# Usage: scripts/long-tests.sh [presets] [asan-full] [valgrind] [soak] [determinism] [fuzz-long] [kill]
+#   long-label   the tests labelled long (host-release-long preset): scripts/get-original-weights.sh
+#                offline on tarballs laid out like the published ones, then deeptam run on the model
+# Usage: scripts/long-tests.sh [presets] [asan-full] [valgrind] [soak] [determinism] [fuzz-long]
+#        [kill] [long-label]
 #        (default: all)
 set -euo pipefail
 cd "$(dirname "$0")/.."
@@ -19,11 +22,17 @@ bash scripts/install-deps.sh
 JOBS=${JOBS:-$(nproc)}
 RUNS=${DEEPTAM_FUZZ_RUNS:-1000000}
 STAGES=("$@")
-((${#STAGES[@]})) || STAGES=(presets asan-full valgrind soak determinism fuzz-long kill)
+((${#STAGES[@]})) || STAGES=(presets asan-full valgrind soak determinism fuzz-long kill long-label)
 start=$(date +%s)
 stage() { echo; echo "=== $1 ($(($(date +%s) - start)) s elapsed) ==="; }
 for s in "${STAGES[@]}"; do
   case "$s" in
+    long-label)
+      stage "host-release: the tests labelled long"
+      cmake --preset host-release >/dev/null
+      cmake --build --preset host-release -j "$JOBS"
+      ctest --preset host-release-long
+      ;;
     presets)
       for p in host-debug x86-avx512-ci armhf; do
         stage "preset $p: build + tests"
@@ -102,7 +111,7 @@ for s in "${STAGES[@]}"; do
         ((rc == 0)) || { tail -30 "$log"; exit 1; }
       done
       ;;
-    *) echo "unknown stage $s (presets asan-full valgrind soak determinism fuzz-long kill)"; exit 2 ;;
+    *) echo "unknown stage $s (presets asan-full valgrind soak determinism fuzz-long kill long-label)"; exit 2 ;;
   esac
 done
 stage "long tests done"
