@@ -106,15 +106,6 @@ struct RunOptions {
 // `deeptam simulate` (tools/sequence_helpers.h).
 using Clock = SteadyClock;
 
-std::string json_str(const std::string& s) {
-  std::string o = "\"";
-  for (char c : s) {
-    if (c == '"' || c == '\\') o += '\\';
-    o += c;
-  }
-  return o + "\"";
-}
-
 std::string num(double v) {
   if (!std::isfinite(v)) return "null";
   char b[40];
@@ -376,13 +367,13 @@ int run_sequence(RunOptions o) {
     for (int l = 1; l <= tracking::kNumLevels; ++l) {
       const Engine* e = tracker.engine(l);
       kn += (l > 1 ? ", " : "") +
-            json_str(e != nullptr && e->num_ops() > 0 ? e->kernel_name(0) : "");
+            json_string(e != nullptr && e->num_ops() > 0 ? e->kernel_name(0) : "");
     }
     std::string js = "{\n" + summary_status_fields(status, frames, bad);
-    js += "  \"sequence\": " + json_str(o.sequence) + ",\n";
-    js += "  \"frames_range\": " + json_str(o.frames) + ",\n";
+    js += "  \"sequence\": " + json_string(o.sequence) + ",\n";
+    js += "  \"frames_range\": " + json_string(o.frames) + ",\n";
     js += "  \"mode\": \"tracking-only\",\n";
-    js += "  \"model\": " + json_str(model_desc) + ",\n";
+    js += "  \"model\": " + json_string(model_desc) + ",\n";
     js += "  \"tracking_levels\": " + std::to_string(o.tracking_levels) + ",\n";
     js += "  \"frames\": " + std::to_string(frames) + ",\n";
     js += "  \"tracked\": " + std::to_string(tracked) + ",\n";
@@ -667,10 +658,10 @@ int run_full(const RunOptions& o) {
     const double wall_s = ms_since(t_start) / 1000.0;
     const double n = frames > 0 ? static_cast<double>(frames) : 1.0;
     std::string js = "{\n" + summary_status_fields(status, frames, bad);
-    js += "  \"sequence\": " + json_str(o.sequence) + ",\n";
-    js += "  \"frames_range\": " + json_str(o.frames) + ",\n";
+    js += "  \"sequence\": " + json_string(o.sequence) + ",\n";
+    js += "  \"frames_range\": " + json_string(o.frames) + ",\n";
     js += "  \"mode\": \"tracking-and-mapping\",\n";
-    js += "  \"model\": " + json_str(model_desc) + ",\n";
+    js += "  \"model\": " + json_string(model_desc) + ",\n";
     js += "  \"labels\": " + std::to_string(sopt.mapper.cost_volume.labels) + ",\n";
     js += std::string("  \"cost_volume_resolution\": ") +
           (sopt.mapper.cost_volume.resolution == mapping::CostVolumeResolution::kHalf
@@ -698,7 +689,7 @@ int run_full(const RunOptions& o) {
       const KeyframeEntry& k = keyframes[i];
       js += std::string(i ? ",\n" : "\n") + "    {\"id\": " + std::to_string(k.id) +
             ", \"frame_index\": " + std::to_string(k.frame_index) + ", \"timestamp\": " +
-            num(k.timestamp) + ", \"depth_source\": " + json_str(k.source) +
+            num(k.timestamp) + ", \"depth_source\": " + json_string(k.source) +
             ", \"mappings\": " + std::to_string(k.mappings) + ", \"mapper_frames\": " +
             std::to_string(k.mapper_frames) + ", \"last_mapping_frame_ms\": " + num(k.map_ms) +
             "}";
@@ -949,11 +940,11 @@ int run_mapping_only(const RunOptions& o) {
   const mapping::CostVolumeConfig& cv = mopt.cost_volume;
   const SummaryFn summary = [&](const std::string& status) {
     std::string js = "{\n" + summary_status_fields(status, static_cast<int64_t>(n), bad);
-    js += "  \"sequence\": " + json_str(o.sequence) + ",\n";
-    js += "  \"frames_range\": " + json_str(o.frames) + ",\n";
+    js += "  \"sequence\": " + json_string(o.sequence) + ",\n";
+    js += "  \"frames_range\": " + json_string(o.frames) + ",\n";
     js += "  \"mode\": \"mapping-only\",\n";
     js += "  \"poses\": \"gt\",\n";
-    js += "  \"model\": " + json_str(model_desc) + ",\n";
+    js += "  \"model\": " + json_string(model_desc) + ",\n";
     js += "  \"labels\": " + std::to_string(cv.labels) + ",\n";
     js += std::string("  \"cost_volume_resolution\": ") +
           (cv.resolution == mapping::CostVolumeResolution::kHalf ? "\"half\"" : "\"full\"") +

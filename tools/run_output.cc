@@ -6,10 +6,8 @@
 
 namespace deeptam {
 namespace tools {
-namespace {
 
-// A JSON string literal: quotes, backslashes and control characters escaped (an error message
-// may carry any byte of a file name).
+// Control characters too: an error message may carry any byte of a file name.
 std::string json_string(const std::string& s) {
   std::string o = "\"";
   for (const char c : s) {
@@ -26,8 +24,6 @@ std::string json_string(const std::string& s) {
   }
   return o + "\"";
 }
-
-}  // namespace
 
 bool BadFrames::skip(const std::string& why, std::string* error) {
   ++count_;

@@ -66,6 +66,9 @@ class RunOutput {
   io::LineAppender trajectory_;
 };
 
+/// A JSON string literal of `s`: quotes, backslashes and control characters escaped.
+std::string json_string(const std::string& s);
+
 /// The opening fields of every summary.json of `deeptam run`: "status" ("running",
 /// "complete", "interrupted", "error: ..."), "frames_done", "bad_frames" and
 /// "bad_frame_messages"; a JSON object's first lines, each ending ",\n".
