@@ -62,3 +62,6 @@ if(DEEPTAM_BUILD_TESTS)
 endif()
 
 include(DeeptamInstall)
+if(DEEPTAM_TOP_LEVEL)
+  include(DeeptamPackage)
+endif()

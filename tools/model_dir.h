@@ -2,11 +2,13 @@
 //
 // DIR: a folder holding the networks' .dtq files (tracking1.dtq ... mapping_refine.dtq).
 // NAME (no '/', not an existing folder): a shipped model, models/NAME/<precision>/ under
-// $DEEPTAM_MODELS_DIR or, by default, the source tree's models/ (docs/models.md).
+// $DEEPTAM_MODELS_DIR or, by default, the installed models (PREFIX/share/deeptam/models next to
+// PREFIX/bin/deeptam, as the .deb lays them out) or else the source tree's models/ (models/README.md).
 #ifndef DEEPTAM_TOOLS_MODEL_DIR_H_
 #define DEEPTAM_TOOLS_MODEL_DIR_H_
 
 #include <sys/stat.h>
+#include <unistd.h>
 
 #include <cstdlib>
 #include <string>
@@ -31,9 +33,24 @@ inline bool is_file(const std::string& p) {
   return ::stat(p.c_str(), &st) == 0 && S_ISREG(st.st_mode);
 }
 
+/// PREFIX/share/deeptam/models when this program is PREFIX/bin/deeptam and that folder exists
+/// (an installed package, wherever its prefix is); empty otherwise (a build tree).
+inline std::string installed_models_root() {
+  char exe[4096];
+  const ssize_t n = ::readlink("/proc/self/exe", exe, sizeof(exe) - 1);
+  if (n <= 0) return "";
+  std::string path(exe, static_cast<size_t>(n));
+  const size_t slash = path.rfind('/');
+  if (slash == std::string::npos) return "";
+  const std::string root = path.substr(0, slash) + "/../share/deeptam/models";
+  return is_directory(root) ? root : "";
+}
+
 inline std::string models_root() {
   const char* env = std::getenv("DEEPTAM_MODELS_DIR");
-  return env != nullptr && env[0] != '\0' ? env : DEEPTAM_MODELS_DIR_DEFAULT;
+  if (env != nullptr && env[0] != '\0') return env;
+  const std::string installed = installed_models_root();
+  return installed.empty() ? DEEPTAM_MODELS_DIR_DEFAULT : installed;
 }
 
 /// `model` (NAME or DIR) and `precision` (int8 | float) -> *dir. Returns false with *error set.

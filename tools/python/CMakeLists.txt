@@ -1,6 +1,10 @@
 # Python module deeptam_py (pybind11 from Debian), built into <build>/python.
 # CMake's FindPython first (pybind11's legacy FindPythonLibsNew fails hard on some setups).
 # Debian's interpreter by default: it is the one with python3-torch for tools/train.
+# Not in cross builds: the module is for the host's Python (training, tests).
+if(CMAKE_CROSSCOMPILING)
+  return()
+endif()
 if(NOT DEFINED Python_EXECUTABLE AND EXISTS /usr/bin/python3)
   set(Python_EXECUTABLE /usr/bin/python3)
 endif()
