@@ -1,10 +1,15 @@
 #!/usr/bin/env bash
 # The board build end to end (issue #23): `deeptam run` of the cross-built command under qemu
 # must write the same bytes as the x86 build: trajectory.txt and every keyframe depth map and
-# preview (OUT/keyframes/*.png), for --tracking-only and --mapping-only --poses gt on 7-Scenes
-# RedKitchen frames FRAMES. summary.json is not compared (it holds timings and the kernel path).
-# Skips (exit 0, "SKIPPED") when the data is absent (DEEPTAM_DATA_DIR, default ../shared/data).
-# Usage: scripts/cross-run.sh [aarch64|armhf] [tracking] [mapping]   (default: aarch64, both)
+# preview (OUT/keyframes/*.png). summary.json is not compared (it holds timings). Modes:
+#   tracking  --tracking-only on 7-Scenes RedKitchen frames FRAMES
+#   mapping   --mapping-only --poses gt on the same frames
+#   sample    the full loop (tracking and mapping) on SAMPLE_FRAMES (default 8) frames that the
+#             host renders (deeptam render, 320x240; no data needed: the CI form)
+# tracking and mapping are SKIPPED (reported, exit 0) when the data is absent (DEEPTAM_DATA_DIR,
+# default ../shared/data).
+# Usage: scripts/cross-run.sh [aarch64|armhf] [tracking] [mapping] [sample]
+#        (default: aarch64 tracking mapping)
 # env: FRAMES (default 400:449), BUILD (host tree, default build/host-release),
 #      CROSS_BUILD (default build/<preset>), QEMU_CPU (default max / cortex-a15), JOBS
 set -euo pipefail
@@ -24,10 +29,6 @@ case "$ARCH" in
   armhf) QEMU=(qemu-arm -L /usr/arm-linux-gnueabihf -cpu "${QEMU_CPU:-cortex-a15}") ;;
   *) echo "cross-run: unknown architecture '$ARCH' (aarch64 or armhf)"; exit 2 ;;
 esac
-if [[ ! -f $SEQ/rgb.txt ]]; then
-  echo "cross-run: SKIPPED ($SEQ not found; set DEEPTAM_DATA_DIR)"
-  exit 0
-fi
 [[ -f $BUILD/build.ninja ]] || cmake --preset host-release -B "$BUILD" >/dev/null
 [[ -f $CROSS_BUILD/build.ninja ]] || cmake --preset "$ARCH" -B "$CROSS_BUILD" >/dev/null
 cmake --build "$BUILD" -j "$JOBS" --target deeptam_cli >/dev/null
@@ -36,16 +37,26 @@ WORK=$CROSS_BUILD/cross-run
 rm -rf "$WORK" && mkdir -p "$WORK"
 status=0
 for mode in "${MODES[@]}"; do
+  seq=$SEQ
   case "$mode" in
-    tracking) args=(--tracking-only) ;;
-    mapping) args=(--mapping-only --poses gt) ;;
-    *) echo "cross-run: unknown mode '$mode' (tracking or mapping)"; exit 2 ;;
+    tracking) args=(--frames "$FRAMES" --tracking-only) ;;
+    mapping) args=(--frames "$FRAMES" --mapping-only --poses gt) ;;
+    sample)
+      args=()
+      seq=$WORK/sample/scene_0000
+      "$BUILD/deeptam" render --out "$WORK/sample" --scenes 1 --frames "${SAMPLE_FRAMES:-8}" \
+        --size 320x240 --seed 23 >/dev/null ;;
+    *) echo "cross-run: unknown mode '$mode' (tracking, mapping or sample)"; exit 2 ;;
   esac
+  if [[ ! -f $seq/rgb.txt ]]; then
+    echo "cross-run: $mode SKIPPED ($seq not found; set DEEPTAM_DATA_DIR)"
+    continue
+  fi
   for side in x86 "$ARCH"; do
     cmd=("$BUILD/deeptam")
     [[ $side == x86 ]] || cmd=("${QEMU[@]}" "$CROSS_BUILD/deeptam")
     t0=$(date +%s)
-    "${cmd[@]}" run --sequence "$SEQ" --frames "$FRAMES" "${args[@]}" --quiet \
+    "${cmd[@]}" run --sequence "$seq" "${args[@]}" --quiet \
       --out "$WORK/$mode.$side" >"$WORK/$mode.$side.log" 2>&1 ||
       { echo "cross-run: $side $mode failed:"; cat "$WORK/$mode.$side.log"; exit 1; }
     echo "$mode $side: $(tail -1 "$WORK/$mode.$side.log" | cut -c1-100) ($(($(date +%s) - t0)) s)"

@@ -8,7 +8,15 @@
 #   determinism  scripts/determinism.sh: int8 full-loop outputs hashed on every ISA path
 #                (x86 natively, aarch64 under qemu)
 #   fuzz-long    DEEPTAM_FUZZ_RUNS executions per fuzz target (FUZZ_TARGETS="a_fuzz b_fuzz": only those)
-# Usage: scripts/long-tests.sh [presets] [asan-full] [valgrind] [soak] [determinism] [fuzz-long]
+#   board        the board build (issue #23, docs/boards.md): both cross presets built whole
+#                (command, examples, V4L2, tests); the capture tests under qemu; for aarch64 and
+#                armhf `deeptam run --tracking-only` and `--mapping-only --poses gt` on 7-Scenes
+#                400-449 and the full loop on a rendered sequence, byte-identical to x86
+#                (scripts/cross-run.sh); the arm64 .deb in a root of only its dependencies
+#                (scripts/deb-test.sh); the amd64 .deb built; the libcamera source against a
+#                current libcamera (scripts/libcamera-current.sh, needs LIBCAMERA_SRC). Hours
+#                on 2 cores (qemu runs the int8 networks about 25x slower than the host).
+# Usage: scripts/long-tests.sh [presets] [asan-full] [valgrind] [soak] [determinism] [fuzz-long] [board]
 #        (default: all)
 set -euo pipefail
 cd "$(dirname "$0")/.."
@@ -16,7 +24,7 @@ bash scripts/install-deps.sh
 JOBS=${JOBS:-$(nproc)}
 RUNS=${DEEPTAM_FUZZ_RUNS:-1000000}
 STAGES=("$@")
-((${#STAGES[@]})) || STAGES=(presets asan-full valgrind soak determinism fuzz-long)
+((${#STAGES[@]})) || STAGES=(presets asan-full valgrind soak determinism fuzz-long board)
 start=$(date +%s)
 stage() { echo; echo "=== $1 ($(($(date +%s) - start)) s elapsed) ==="; }
 for s in "${STAGES[@]}"; do
@@ -93,7 +101,26 @@ for s in "${STAGES[@]}"; do
         ((rc == 0)) || { tail -30 "$log"; exit 1; }
       done
       ;;
-    *) echo "unknown stage $s (presets asan-full valgrind soak determinism fuzz-long)"; exit 2 ;;
+    board)
+      for p in aarch64 armhf; do
+        stage "board: preset $p, the whole build and the capture tests under qemu"
+        cmake --preset "$p" >/dev/null
+        cmake --build --preset "$p" -j "$JOBS"
+        ctest --test-dir "build/$p" -j "$JOBS" -L capture --output-on-failure
+        stage "board: $p deeptam run vs x86 (7-Scenes 400-449, rendered sample)"
+        bash scripts/cross-run.sh "$p" tracking mapping sample
+      done
+      stage "board: the arm64 .deb in a root of its dependencies"
+      bash scripts/deb-test.sh aarch64
+      stage "board: the armhf and amd64 .deb"
+      (cd build/armhf && cpack -G DEB >/dev/null) && ls -l build/armhf/packages/*.deb
+      cmake --preset host-release >/dev/null
+      cmake --build --preset host-release -j "$JOBS"
+      (cd build/host-release && cpack -G DEB >/dev/null) && ls -l build/host-release/packages/*.deb
+      stage "board: the libcamera source against a current libcamera"
+      bash scripts/libcamera-current.sh
+      ;;
+    *) echo "unknown stage $s (presets asan-full valgrind soak determinism fuzz-long board)"; exit 2 ;;
   esac
 done
 stage "long tests done"

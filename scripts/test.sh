@@ -3,7 +3,9 @@
 #   1. host-release: the whole suite (ctest)
 #   2. host-asan: core, kernel and weight-loader tests under AddressSanitizer + UndefinedBehaviorSanitizer
 #   3. aarch64: core + kernel tests cross-compiled and run under qemu-aarch64 (-cpu max), then
-#      the ARM kernel test again under -cpu cortex-a53 (plain NEON, no dot product)
+#      the ARM kernel test again under -cpu cortex-a53 (plain NEON, no dot product), the
+#      reliability driver's end-to-end run, and the board build's short form: the cross-built
+#      deeptam command, the V4L2 capture test and one `deeptam run` compared with x86 byte for byte
 #   4. fuzz: every libFuzzer target for DEEPTAM_FUZZ_SECONDS (default 10 s each; 6 targets, ~1 min)
 # Stages can be chosen: scripts/test.sh release asan aarch64 fuzz (default: all).
 set -euo pipefail
@@ -55,6 +57,14 @@ for s in "${STAGES[@]}"; do
       qemu-aarch64 -L /usr/aarch64-linux-gnu -cpu max build/aarch64/tests/reliability/reliability_driver \
         run --data "$e2e/data" --out "$e2e/out"
       [[ $(wc -l <"$e2e/out/trajectory.txt") -eq 12 ]] || { echo "e2e: expected 12 poses"; exit 1; }
+      # The board build (docs/boards.md): the cross-built command and the capture test with the
+      # simulated V4L2 driver under qemu, and one `deeptam run` (full loop, shipped int8 model,
+      # frames rendered on the host) byte-identical to the x86 build's (scripts/cross-run.sh;
+      # the 7-Scenes comparisons and the .deb test are in scripts/long-tests.sh board).
+      cmake --build --preset aarch64 -j "$JOBS" --target deeptam_cli v4l2_test
+      qemu-aarch64 -L /usr/aarch64-linux-gnu -cpu max build/aarch64/tests/v4l2_test --gtest_brief=1
+      cmake --build --preset host-release -j "$JOBS" --target deeptam_cli
+      bash scripts/cross-run.sh aarch64 sample
       ;;
     fuzz)
       stage "fuzz: libFuzzer targets, ${DEEPTAM_FUZZ_SECONDS} s each"
