@@ -3,8 +3,8 @@
 # Debian bookworm's 0.0.3 (issue #23; boards' distributions ship newer ones, Raspberry Pi OS
 # its own fork). libcamera is not built: meson configures the checkout and generates its
 # headers (version.h, formats.h, control_ids.h, property_ids.h), pkg-config finds the
-# uninstalled libcamera.pc, and the project compiles the adapter library and the libcamera
-# test against them with its usual flags (-Werror). Nothing of libcamera enters the repository.
+# uninstalled libcamera.pc, and the project compiles the adapter and the libcamera test
+# against them with its usual flags and -Werror. Nothing of libcamera enters the repository.
 # Usage: LIBCAMERA_SRC=/path/to/libcamera scripts/libcamera-current.sh
 #        (a git checkout; SKIPPED without one). meson, ply, jinja2 and pyyaml come from PyPI
 #        into a virtual environment under build/ when meson is not on PATH.
@@ -39,7 +39,8 @@ cmake -S . -B "$WORK/deeptam" -G Ninja -DCMAKE_BUILD_TYPE=Release -DDEEPTAM_WERR
   -DDEEPTAM_WITH_LIBCAMERA=ON -DDEEPTAM_BUILD_TOOLS=OFF -DDEEPTAM_BUILD_EXAMPLES=OFF \
   >"$WORK/cmake.log" || { cat "$WORK/cmake.log"; exit 1; }
 grep -F "libcamera frame source: ON (libcamera $version)" "$WORK/cmake.log"
-# The adapter library (a static archive: compiled, not linked) and the test's object.
-cmake --build "$WORK/deeptam" -j "$JOBS" --target deeptam_capture_libcamera \
+# The adapter's and the test's objects (compiled, not linked: libcamera itself is not built).
+cmake --build "$WORK/deeptam" -j "$JOBS" --target \
+  ports/capture/libcamera/CMakeFiles/deeptam_capture_libcamera.dir/libcamera_source.cc.o \
   tests/CMakeFiles/libcamera_test.dir/capture/libcamera_test.cc.o
 echo "libcamera-current: ports/capture/libcamera and tests/capture/libcamera_test.cc compile against libcamera $version"
