@@ -19,12 +19,19 @@ foreach(model deeptam-edge deeptam-full)
   endif()
 endforeach()
 # A short sequence for a first `deeptam run` on the board (and the package test):
-# 12 rendered frames, 320x240, TUM RGB-D layout (share/deeptam/samples/scene_0000). It is
-# rendered at install time by the command just built (under the emulator in a cross build),
-# so no image files are committed.
+# 12 rendered frames, 320x240, TUM RGB-D layout (share/deeptam/samples/scene_0000), rendered at
+# install time, so no image files are committed. By the command just built; in a cross build by
+# DEEPTAM_SAMPLE_RENDERER, a host build's deeptam, when given (the renderer is float-heavy and
+# takes minutes under qemu instead of a second), else by the target's under the emulator.
+set(DEEPTAM_SAMPLE_RENDERER "" CACHE FILEPATH
+    "A host deeptam that renders the packaged sample sequence in a cross build (default: the target's under the emulator)")
 if(TARGET deeptam_capture_synthetic)
-  set(_render ${CMAKE_CROSSCOMPILING_EMULATOR} $<TARGET_FILE:deeptam_cli> render --scenes 1
-      --frames 12 --size 320x240 --seed 23 --threads 2)
+  if(CMAKE_CROSSCOMPILING AND DEEPTAM_SAMPLE_RENDERER)
+    set(_render ${DEEPTAM_SAMPLE_RENDERER})
+  else()
+    set(_render ${CMAKE_CROSSCOMPILING_EMULATOR} $<TARGET_FILE:deeptam_cli>)
+  endif()
+  list(APPEND _render render --scenes 1 --frames 12 --size 320x240 --seed 23 --threads 2)
   list(JOIN _render "\" \"" _render)
   install(CODE "
     set(_out \"\$ENV{DESTDIR}\${CMAKE_INSTALL_PREFIX}/${CMAKE_INSTALL_DATADIR}/deeptam/samples\")

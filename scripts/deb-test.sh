@@ -5,7 +5,8 @@
 # with dpkg-deb -x into an empty ROOT, checks that every shared library the command needs is in
 # ROOT, then runs under qemu -L ROOT:
 #   deeptam --version; deeptam info on a shipped model; deeptam run on the bundled sequence.
-# Usage: scripts/deb-test.sh [aarch64|armhf]   (default aarch64)   env: BUILD (default build/<preset>), JOBS
+# Usage: scripts/deb-test.sh [aarch64|armhf]   (default aarch64)
+# env: BUILD (default build/<preset>), HOST_BUILD (default build/host-release), JOBS
 set -euo pipefail
 cd "$(dirname "$0")/.."
 PRESET=${1:-aarch64}
@@ -16,7 +17,12 @@ case "$PRESET" in
 esac
 BUILD=${BUILD:-build/$PRESET}
 JOBS=${JOBS:-$(nproc)}
+HOST_BUILD=${HOST_BUILD:-build/host-release}
 [[ -f $BUILD/build.ninja ]] || cmake --preset "$PRESET" -B "$BUILD" >/dev/null
+# The packaged sample sequence is rendered by the host's command (seconds; minutes under qemu).
+[[ -f $HOST_BUILD/build.ninja ]] || cmake --preset host-release -B "$HOST_BUILD" >/dev/null
+cmake --build "$HOST_BUILD" -j "$JOBS" --target deeptam_cli >/dev/null
+cmake "$BUILD" -DDEEPTAM_SAMPLE_RENDERER="$PWD/$HOST_BUILD/deeptam" >/dev/null
 # What the package installs (the tests and examples are not part of it).
 cmake --build "$BUILD" -j "$JOBS" --target deeptam_cli deeptam deeptam_capture_v4l2 \
   $(grep -q '^build ports/capture/libcamera/libdeeptam_capture_libcamera.a' "$BUILD/build.ninja" &&
@@ -82,7 +88,9 @@ done
 echo "deb-test: all $(wc -w <<<"$checked") shared libraries the command needs are in ROOT"
 run() { echo "\$ ${QEMU[*]} -L ROOT $*"; "${QEMU[@]}" -L "$ROOT" "$@"; }
 run "$ROOT/usr/bin/deeptam" --version
-run "$ROOT/usr/bin/deeptam" info "$ROOT/usr/share/deeptam/models/deeptam-edge/int8/tracking1.dtq" | head -8
+run "$ROOT/usr/bin/deeptam" info "$ROOT/usr/share/deeptam/models/deeptam-edge/int8/tracking1.dtq" \
+  >"$WORK/info.txt"
+head -8 "$WORK/info.txt"; echo "... ($(wc -l <"$WORK/info.txt") lines)"
 run "$ROOT/usr/bin/deeptam" run --sequence "$ROOT/usr/share/deeptam/samples/scene_0000" --quiet \
   --out "$WORK/run"
 [[ $(grep -vc '^#' "$WORK/run/trajectory.txt") -eq 12 ]] || { echo "deb-test: expected 12 poses"; exit 1; }
