@@ -31,7 +31,7 @@ if(TARGET deeptam_capture_synthetic)
   else()
     set(_render ${CMAKE_CROSSCOMPILING_EMULATOR} $<TARGET_FILE:deeptam_cli>)
   endif()
-  list(APPEND _render render --scenes 1 --frames 12 --size 320x240 --seed 23 --threads 2)
+  list(APPEND _render render --scenes 1 --frames 12 --size 320x240 --fps 1 --seed 23 --threads 2)
   list(JOIN _render "\" \"" _render)
   install(CODE "
     set(_out \"\$ENV{DESTDIR}\${CMAKE_INSTALL_PREFIX}/${CMAKE_INSTALL_DATADIR}/deeptam/samples\")

@@ -4,8 +4,9 @@
 # preview (OUT/keyframes/*.png). summary.json is not compared (it holds timings). Modes:
 #   tracking  --tracking-only on 7-Scenes RedKitchen frames FRAMES
 #   mapping   --mapping-only --poses gt on the same frames
-#   sample    the full loop (tracking and mapping) on SAMPLE_FRAMES (default 8) frames that the
-#             host renders (deeptam render, 320x240; no data needed: the CI form)
+#   sample    the full loop (tracking and mapping) on SAMPLE_FRAMES (default 10) frames that the
+#             host renders (deeptam render, 320x240, 1 fps: 3 keyframes, 2 of them mapped; no
+#             data needed: the CI form)
 # tracking and mapping are SKIPPED (reported, exit 0) when the data is absent (DEEPTAM_DATA_DIR,
 # default ../shared/data).
 # Usage: scripts/cross-run.sh [aarch64|armhf] [tracking] [mapping] [sample]
@@ -44,8 +45,8 @@ for mode in "${MODES[@]}"; do
     sample)
       args=()
       seq=$WORK/sample/scene_0000
-      "$BUILD/deeptam" render --out "$WORK/sample" --scenes 1 --frames "${SAMPLE_FRAMES:-8}" \
-        --size 320x240 --seed 23 >/dev/null ;;
+      "$BUILD/deeptam" render --out "$WORK/sample" --scenes 1 --frames "${SAMPLE_FRAMES:-10}" \
+        --size 320x240 --fps 1 --seed 23 >/dev/null ;;
     *) echo "cross-run: unknown mode '$mode' (tracking, mapping or sample)"; exit 2 ;;
   esac
   if [[ ! -f $seq/rgb.txt ]]; then
