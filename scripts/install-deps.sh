@@ -13,7 +13,8 @@ PACKAGES=(
 # Debian's multiarch packages next to the host's (Multi-Arch: same; apt brings host copies that
 # are older to the same version, and removes nothing).
 CROSS_ARCHS=(arm64 armhf)
-CROSS_PACKAGES=(libpng-dev libjpeg62-turbo-dev zlib1g-dev libsnappy-dev libcamera-dev)
+# (libcamera-dev:arm64 too only for -DDEEPTAM_WITH_LIBCAMERA=ON: the presets leave it out.)
+CROSS_PACKAGES=(libpng-dev libjpeg62-turbo-dev zlib1g-dev libsnappy-dev)
 for a in "${CROSS_ARCHS[@]}"; do
   for p in "${CROSS_PACKAGES[@]}"; do PACKAGES+=("$p:$a"); done
 done
