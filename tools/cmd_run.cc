@@ -1,10 +1,6 @@
 // deeptam run: track (and map) a recorded sequence (TUM RGB-D or 7-Scenes layout).
 //
 //   deeptam run --sequence DIR [--frames A:B] --model DIR [--tracking-only] [--isa NAME] --out OUT
-//   deeptam run --camera v4l2:/dev/videoN|libcamera[:ID] --intrinsics CALIB ... --out OUT
-//
-// A --camera feeds the full loop and --tracking-only as a sequence would (docs/cameras.md); it
-// has no depth, so the full loop bootstraps from small motion; Ctrl-C ends the run.
 //
 // Without --tracking-only: the full loop of lib/system (DeepTamSystem: tracking, keyframe
 // policy, mapping of every new keyframe from the buffered frames; bootstrap from the first
@@ -202,28 +198,6 @@ int dataset_options(const RunOptions& o, capture::dataset::DatasetOptions* dopt)
   return 0;
 }
 
-// The frames of a run: the --camera (which installs the Ctrl-C handler) or the --sequence,
-// in *dataset or *camera. Returns the source, or nullptr after fail()'s message.
-capture::FrameSource* open_frames(const RunOptions& o, const capture::dataset::DatasetOptions& dopt,
-                                  capture::dataset::DatasetSource* dataset,
-                                  std::unique_ptr<capture::FrameSource>* camera) {
-  if (!o.camera.empty()) {
-    std::string error;
-    if (open_camera_source(o.camera, o.intrinsics, dopt.range.first, dopt.range.last, camera,
-                           &error) != Status::kOk) {
-      fail("camera", error);
-      return nullptr;
-    }
-    install_camera_stop_handler();  // Ctrl-C ends the run and writes the outputs
-    return camera->get();
-  }
-  if (dataset->open(o.sequence, dopt) != Status::kOk) {
-    fail("sequence", dataset->last_error());
-    return nullptr;
-  }
-  return dataset;
-}
-
 // OUT/trajectory.txt (TUM). Returns 0, or fail()'s 1.
 int write_trajectory(const RunOptions& o,
                      const std::vector<capture::dataset::StampedPose>& trajectory) {
@@ -276,7 +250,6 @@ int run_sequence(RunOptions o) {
   }
   if (o.mapping_only) {
     if (o.tracking_only) return fail("--mapping-only", "excludes --tracking-only");
-    if (!o.camera.empty()) return fail("--mapping-only", "maps a --sequence at its poses, not a --camera");
     return run_mapping_only(o);
   }
   if (!o.tracking_only) return run_full(o);
@@ -313,12 +286,20 @@ int run_sequence(RunOptions o) {
   }
   // ---- sequence ----
   capture::dataset::DatasetOptions dopt;
+  std::string error;
   if (dataset_options(o, &dopt) != 0) return 1;
   capture::dataset::DatasetSource dataset;
   std::unique_ptr<capture::FrameSource> camera;
-  capture::FrameSource* frames_src = open_frames(o, dopt, &dataset, &camera);
-  if (frames_src == nullptr) return 1;
-  capture::FrameSource& src = *frames_src;
+  if (!o.camera.empty()) {
+    if (open_camera_source(o.camera, o.intrinsics, dopt.range.first, dopt.range.last, &camera,
+                           &error) != Status::kOk) {
+      return fail("camera", error);
+    }
+    install_camera_stop_handler();  // Ctrl-C ends the run and writes the outputs
+  } else if (dataset.open(o.sequence, dopt) != Status::kOk) {
+    return fail("sequence", dataset.last_error());
+  }
+  capture::FrameSource& src = camera ? *camera : static_cast<capture::FrameSource&>(dataset);
   const capture::SourceInfo& info = src.info();
   const geometry::CameraCalibration cam = camera_calibration(info.calibration);
   const int W = topt.width, H = topt.height;
@@ -600,11 +581,8 @@ int run_full(const RunOptions& o) {
   // ---- sequence ----
   capture::dataset::DatasetOptions dopt;
   if (dataset_options(o, &dopt) != 0) return 1;
-  capture::dataset::DatasetSource dataset;
-  std::unique_ptr<capture::FrameSource> camera;
-  capture::FrameSource* frames_src = open_frames(o, dopt, &dataset, &camera);
-  if (frames_src == nullptr) return 1;
-  capture::FrameSource& src = *frames_src;
+  capture::dataset::DatasetSource src;
+  if (src.open(o.sequence, dopt) != Status::kOk) return fail("sequence", src.last_error());
   const capture::SourceInfo& info = src.info();
   const geometry::CameraCalibration cam = camera_calibration(info.calibration);
   const int W = sopt.tracker.width, H = sopt.tracker.height;
@@ -634,7 +612,6 @@ int run_full(const RunOptions& o) {
   bind_frame_buffers(info, src_rgb.get(), src_depth.get(), &frame);
   const int64_t total = info.frame_count;
   for (;;) {
-    if (camera_stop_requested()) break;
     Clock::time_point t0 = Clock::now();
     if (src.next(&frame) != Status::kOk) return fail("sequence", src.last_error());
     if (frame.end_of_stream) break;
