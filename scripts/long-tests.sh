@@ -113,10 +113,11 @@ for s in "${STAGES[@]}"; do
       stage "board: the arm64 .deb in a root of its dependencies"
       bash scripts/deb-test.sh aarch64
       stage "board: the armhf and amd64 .deb"
-      (cd build/armhf && cpack -G DEB >/dev/null) && ls -l build/armhf/packages/*.deb
       cmake --preset host-release >/dev/null
       cmake --build --preset host-release -j "$JOBS"
       (cd build/host-release && cpack -G DEB >/dev/null) && ls -l build/host-release/packages/*.deb
+      cmake build/armhf -DDEEPTAM_SAMPLE_RENDERER="$PWD/build/host-release/deeptam" >/dev/null
+      (cd build/armhf && cpack -G DEB >/dev/null) && ls -l build/armhf/packages/*.deb
       stage "board: the libcamera source against a current libcamera"
       bash scripts/libcamera-current.sh
       ;;
