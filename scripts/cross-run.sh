@@ -75,7 +75,7 @@ for mode in "${MODES[@]}"; do
   if ((differ)); then
     echo "cross-run: $mode: $differ of $n files differ ($ARCH vs x86)"; status=1
   else
-    echo "cross-run: $mode: $n files byte-identical ($ARCH vs x86; trajectory.txt sha256 $(sha256sum <"$a/trajectory.txt" | cut -c1-16))"
+    echo "cross-run: $mode: $n files byte-identical ($ARCH vs x86; sha256 of their sha256 list $(cd "$a" && sha256sum $files | sha256sum | cut -c1-16))"
   fi
 done
 exit $status
