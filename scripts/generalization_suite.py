@@ -107,7 +107,7 @@ def peer(binary, peer_bin, seq, frames, out):
     if not peer_bin:
         return None
     os.makedirs(out, exist_ok=True)
-    run([peer_bin, "--sequence", seq, "--out", out, "--methods", "rgbd"] + (["--frames", frames] if frames else []),
+    run([peer_bin, "--sequence", seq, "--out", out, "--methods", "rgbd", "--frames", frames or "0:"],
         out + ".log")
     return eval_traj(binary, os.path.join(seq, "groundtruth.txt"), os.path.join(out, "rgbd.txt"),
                      out + ".eval.log")

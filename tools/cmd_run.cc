@@ -196,6 +196,32 @@ int dataset_options(const RunOptions& o, capture::dataset::DatasetOptions* dopt)
   return 0;
 }
 
+// The frames of a run: a live camera (--camera) or a recorded sequence (--sequence).
+struct FrameInput {
+  capture::dataset::DatasetSource dataset;
+  std::unique_ptr<capture::FrameSource> camera;
+  capture::FrameSource& source() {
+    return camera ? *camera : static_cast<capture::FrameSource&>(dataset);
+  }
+  bool live() const { return camera != nullptr; }
+};
+
+// Opens o.camera or o.sequence into *in. Returns 0, or fail()'s 1.
+int open_frames(const RunOptions& o, FrameInput* in) {
+  capture::dataset::DatasetOptions dopt;
+  if (dataset_options(o, &dopt) != 0) return 1;
+  if (!o.camera.empty()) {
+    std::string error;
+    if (open_camera_source(o.camera, o.intrinsics, dopt.range.first, dopt.range.last, &in->camera,
+                           &error) != Status::kOk) {
+      return fail("camera", error);
+    }
+  } else if (in->dataset.open(o.sequence, dopt) != Status::kOk) {
+    return fail("sequence", in->dataset.last_error());
+  }
+  return 0;
+}
+
 // summary.json for a run's status ("running", "complete", "interrupted", "error: ...").
 using SummaryFn = std::function<std::string(const std::string& status)>;
 
@@ -267,6 +293,7 @@ int run_sequence(RunOptions o) {
   }
   if (o.mapping_only) {
     if (o.tracking_only) return fail("--mapping-only", "excludes --tracking-only");
+    if (!o.camera.empty()) return fail("--mapping-only", "needs --sequence (ground-truth poses)");
     return run_mapping_only(o);
   }
   if (!o.tracking_only) return run_full(o);
@@ -302,20 +329,10 @@ int run_sequence(RunOptions o) {
     return fail("tracker", tracker.last_error().message());
   }
   // ---- sequence ----
-  capture::dataset::DatasetOptions dopt;
   std::string error;
-  if (dataset_options(o, &dopt) != 0) return 1;
-  capture::dataset::DatasetSource dataset;
-  std::unique_ptr<capture::FrameSource> camera;
-  if (!o.camera.empty()) {
-    if (open_camera_source(o.camera, o.intrinsics, dopt.range.first, dopt.range.last, &camera,
-                           &error) != Status::kOk) {
-      return fail("camera", error);
-    }
-  } else if (dataset.open(o.sequence, dopt) != Status::kOk) {
-    return fail("sequence", dataset.last_error());
-  }
-  capture::FrameSource& src = camera ? *camera : static_cast<capture::FrameSource&>(dataset);
+  FrameInput input;
+  if (open_frames(o, &input) != 0) return 1;
+  capture::FrameSource& src = input.source();
   const capture::SourceInfo& info = src.info();
   const geometry::CameraCalibration cam = camera_calibration(info.calibration);
   const int W = topt.width, H = topt.height;
@@ -405,8 +422,8 @@ int run_sequence(RunOptions o) {
     Clock::time_point t0 = Clock::now();
     if (src.next(&frame) != Status::kOk) {
       // A live camera ends the run (unplugged, stalled); a recording skips the bad frame.
-      if (camera || !bad.skip(src.last_error(), &error)) {
-        return abort_run("sequence", camera ? src.last_error() : error);
+      if (input.live() || !bad.skip(src.last_error(), &error)) {
+        return abort_run("sequence", input.live() ? src.last_error() : error);
       }
       continue;
     }
@@ -619,11 +636,10 @@ int run_full(const RunOptions& o) {
   size_t arena_bytes = 0;
   ErrorInfo err;
   // init_pose is set once the first frame's ground truth is known (before init below).
-  // ---- sequence ----
-  capture::dataset::DatasetOptions dopt;
-  if (dataset_options(o, &dopt) != 0) return 1;
-  capture::dataset::DatasetSource src;
-  if (src.open(o.sequence, dopt) != Status::kOk) return fail("sequence", src.last_error());
+  // ---- sequence or camera ----
+  FrameInput input;
+  if (open_frames(o, &input) != 0) return 1;
+  capture::FrameSource& src = input.source();
   const capture::SourceInfo& info = src.info();
   const geometry::CameraCalibration cam = camera_calibration(info.calibration);
   const int W = sopt.tracker.width, H = sopt.tracker.height;
@@ -707,7 +723,10 @@ int run_full(const RunOptions& o) {
     if (stop_signal() != 0) break;
     Clock::time_point t0 = Clock::now();
     if (src.next(&frame) != Status::kOk) {
-      if (!bad.skip(src.last_error(), &error)) return abort_run("sequence", error);
+      // A live camera ends the run (unplugged, stalled); a recording skips the bad frame.
+      if (input.live() || !bad.skip(src.last_error(), &error)) {
+        return abort_run("sequence", input.live() ? src.last_error() : error);
+      }
       continue;
     }
     if (frame.end_of_stream) break;
@@ -862,10 +881,9 @@ int run_mapping_only(const RunOptions& o) {
     cost_volume_from_model(views[0], W, H, &mopt.cost_volume);
   }
   // ---- sequence: every frame in range, canonical, with its ground-truth pose ----
-  capture::dataset::DatasetOptions dopt;
-  if (dataset_options(o, &dopt) != 0) return 1;
-  capture::dataset::DatasetSource src;
-  if (src.open(o.sequence, dopt) != Status::kOk) return fail("sequence", src.last_error());
+  FrameInput input;
+  if (open_frames(o, &input) != 0) return 1;
+  capture::FrameSource& src = input.source();
   const capture::SourceInfo& info = src.info();
   CanonicalFrames canon;
   canon.tool = "deeptam run";
