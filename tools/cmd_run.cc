@@ -1,6 +1,10 @@
-// deeptam run: track (and map) a recorded sequence (TUM RGB-D or 7-Scenes layout).
+// deeptam run: track (and map) a recorded sequence (TUM RGB-D or 7-Scenes layout) or a live
+// camera (--camera, tools/camera_source.h; not with --mapping-only).
 //
 //   deeptam run --sequence DIR [--frames A:B] --model DIR [--tracking-only] [--isa NAME] --out OUT
+//
+// Every mode writes as it goes (tools/run_output.h, docs/reliability.md "Outputs"): a stop by
+// SIGINT/SIGTERM, a full disk or a bad recorded frame keeps what was done.
 //
 // Without --tracking-only: the full loop of lib/system (DeepTamSystem: tracking, keyframe
 // policy, mapping of every new keyframe from the buffered frames; bootstrap from the first
