@@ -1,6 +1,9 @@
 // `deeptam bench --e2e`: whole-network int8 inference through the Engine (every op, the kernels
 // the planner chooses, packed at init) against oneDNN fp32 running the network's conv2d /
-// tconv2d / fc layers, single thread, in the same process. See layer_bench.h.
+// tconv2d / fc layers, single thread, in the same process. See layer_bench.h. With a pool of
+// N > 1 threads (--threads N) the same engines planned for N threads run interleaved with the
+// single-threaded ones in every round, both timed in wall time (wall_ms_1_thread,
+// wall_ms_threads, threads_speedup; their outputs must be equal).
 //
 // Models: quant::build_network with seeded random weights, calibrated on one random input
 // sample (min/max) and quantized by quant::quantize_model, as `deeptam quantize` does; timing
@@ -51,7 +54,10 @@ struct Int8Net {
   std::vector<ConstByteSpan> in_spans;
   std::vector<ByteSpan> out_spans;
 
-  bool build(const std::string& arch, std::string* error) {
+  bool build(const std::string& arch, ThreadPool* pool, std::string* error) {
+    EngineOptions options;
+    options.threads = pool != nullptr ? pool->num_threads() : 1;
+    options.pool = pool;
     quant::NetConfig cfg;
     cfg.arch = arch;
     quant::DtqWriter fw;
@@ -87,13 +93,14 @@ struct Int8Net {
     ErrorInfo err;
     ArenaRequirements req;
     if (ModelView::parse(blob.data(), blob.size(), &model, &err) != Status::kOk ||
-        required_arena_bytes(model, default_kernels(), default_kernels().runnable, {}, &req, &err) !=
-            Status::kOk) {
+        required_arena_bytes(model, default_kernels(), default_kernels().runnable, options, &req,
+                             &err) != Status::kOk) {
       *error = err.message();
       return false;
     }
     arena = std::make_unique<AlignedBuf>(req.total_bytes);
-    if (engine.init(model, default_kernels(), {arena->data(), req.total_bytes}) != Status::kOk) {
+    if (engine.init(model, default_kernels(), {arena->data(), req.total_bytes}, options) !=
+        Status::kOk) {
       *error = engine.last_error().message();
       return false;
     }
@@ -128,35 +135,48 @@ std::string num(double v) {
 
 }  // namespace
 
-int run_e2e(bool json, int rounds, double min_ms) {
+int run_e2e(bool json, int rounds, double min_ms, ThreadPool* pool) {
   struct Net {
     std::string arch;
     int times = 1;  // runs per tracking frame / mapping keyframe
     double ours = -1, f32 = -1, s8 = -1;
+    double threaded = -1;  // wall ms of the same engine planned for the pool's threads
+    double wall_1 = -1;    // wall ms of the single-threaded engine, same rounds
     int64_t macs = 0;
   };
+  const int32_t threads = pool != nullptr ? pool->num_threads() : 1;
   std::vector<Net> nets = {{"tracking1", 1}, {"tracking2", 1}, {"tracking3", 1},
                            {"mapping_fb", 1}, {"mapping_nb", 3}};
   const bool have_dnnl = onednn_available();
   if (!have_dnnl) std::fprintf(stderr, "deeptam bench --e2e: oneDNN not built in (libdnnl-dev)\n");
   for (Net& n : nets) {
     std::string error;
-    Int8Net net;
-    if (!net.build(n.arch, &error)) {
+    Int8Net net, net_t;
+    if (!net.build(n.arch, nullptr, &error) ||
+        (threads > 1 && !net_t.build(n.arch, pool, &error))) {
       std::fprintf(stderr, "deeptam bench --e2e: %s: %s\n", n.arch.c_str(), error.c_str());
       return 1;
     }
-    if (net.run() != Status::kOk) {
-      std::fprintf(stderr, "deeptam bench --e2e: %s: run: %s\n", n.arch.c_str(),
-                   net.engine.last_error().message());
+    if (net.run() != Status::kOk || (threads > 1 && net_t.run() != Status::kOk)) {
+      std::fprintf(stderr, "deeptam bench --e2e: %s: run: %s %s\n", n.arch.c_str(),
+                   net.engine.last_error().message(), net_t.engine.last_error().message());
+      return 1;
+    }
+    if (threads > 1 && net.out != net_t.out) {  // never expected: the split is bit-exact
+      std::fprintf(stderr, "deeptam bench --e2e: %s: %d threads changed the output\n",
+                   n.arch.c_str(), threads);
       return 1;
     }
     std::vector<std::unique_ptr<Layer>> layers;
     if (!collect_layers(n.arch, &layers)) return 1;
     for (const auto& l : layers) n.macs += l->macs;
-    std::vector<double> ours, f32, s8;
+    std::vector<double> ours, ours_w, ours_t, f32, s8;
     for (int r = 0; r < rounds; ++r) {
       ours.push_back(median_ms([&]() { static_cast<void>(net.run()); }, 3, min_ms));
+      if (threads > 1) {  // wall time on both sides: the workers' time is not the caller's CPU
+        ours_w.push_back(median_wall_ms([&]() { static_cast<void>(net.run()); }, 3, min_ms));
+        ours_t.push_back(median_wall_ms([&]() { static_cast<void>(net_t.run()); }, 3, min_ms));
+      }
       if (!have_dnnl) continue;
       double sum32 = 0, sum8 = 0;
       for (const auto& l : layers) {
@@ -170,37 +190,47 @@ int run_e2e(bool json, int rounds, double min_ms) {
       s8.push_back(sum8);
     }
     n.ours = median(ours);
+    n.threaded = median(ours_t);
+    n.wall_1 = median(ours_w);
     n.f32 = median(f32);
     n.s8 = median(s8);
     if (!json) {
-      std::fprintf(stderr, "  %s: ours %.3f ms, oneDNN f32 %s ms, s8 %s ms\n", n.arch.c_str(), n.ours,
-                   num(n.f32).c_str(), num(n.s8).c_str());
+      std::fprintf(stderr, "  %s: ours %.3f ms (wall: 1 thread %s ms, %d threads %s ms), oneDNN "
+                   "f32 %s ms, s8 %s ms\n", n.arch.c_str(), n.ours, num(n.wall_1).c_str(), threads,
+                   num(n.threaded).c_str(), num(n.f32).c_str(), num(n.s8).c_str());
     }
   }
   struct Total {
     const char* name;
-    double ours = 0, f32 = 0, s8 = 0;
+    double ours = 0, f32 = 0, s8 = 0, threaded = 0, wall_1 = 0;
   } totals[2] = {{"tracking_frame"}, {"mapping_keyframe"}};
   for (const Net& n : nets) {
     Total& t = totals[n.arch.rfind("tracking", 0) == 0 ? 0 : 1];
     t.ours += n.times * n.ours;
+    t.threaded = n.threaded > 0 && t.threaded >= 0 ? t.threaded + n.times * n.threaded : -1;
+    t.wall_1 = n.wall_1 > 0 && t.wall_1 >= 0 ? t.wall_1 + n.times * n.wall_1 : -1;
     t.f32 = n.f32 > 0 && t.f32 >= 0 ? t.f32 + n.times * n.f32 : -1;
     t.s8 = n.s8 > 0 && t.s8 >= 0 ? t.s8 + n.times * n.s8 : -1;
   }
   if (json) {
-    std::printf("{\"threads\": 1, \"rounds\": %d, \"nets\": [\n", rounds);
+    std::printf("{\"threads\": %d, \"rounds\": %d, \"nets\": [\n", threads, rounds);
     for (size_t i = 0; i < nets.size(); ++i) {
       const Net& n = nets[i];
       std::printf("  {\"arch\": \"%s\", \"runs_per_unit\": %d, \"conv_macs\": %lld, \"ms\": %s, "
-                  "\"onednn_f32_layers_ms\": %s, \"onednn_s8_layers_ms\": %s}%s\n",
+                  "\"wall_ms_1_thread\": %s, \"wall_ms_threads\": %s, \"onednn_f32_layers_ms\": %s, "
+                  "\"onednn_s8_layers_ms\": %s}%s\n",
                   n.arch.c_str(), n.times, static_cast<long long>(n.macs), num(n.ours).c_str(),
-                  num(n.f32).c_str(), num(n.s8).c_str(), i + 1 < nets.size() ? "," : "");
+                  num(n.wall_1).c_str(), num(n.threaded).c_str(), num(n.f32).c_str(), num(n.s8).c_str(),
+                  i + 1 < nets.size() ? "," : "");
     }
     std::printf("]");
     for (const Total& t : totals) {
-      std::printf(", \"%s\": {\"ms\": %s, \"onednn_f32_ms\": %s, \"ratio_vs_onednn_f32\": %s, "
+      std::printf(", \"%s\": {\"ms\": %s, \"wall_ms_1_thread\": %s, \"wall_ms_threads\": %s, "
+                  "\"threads_speedup\": %s, "
+                  "\"onednn_f32_ms\": %s, \"ratio_vs_onednn_f32\": %s, "
                   "\"onednn_s8_ms\": %s, \"ratio_vs_onednn_s8\": %s}",
-                  t.name, num(t.ours).c_str(), num(t.f32).c_str(),
+                  t.name, num(t.ours).c_str(), num(t.wall_1).c_str(), num(t.threaded).c_str(),
+                  num(t.threaded > 0 ? t.wall_1 / t.threaded : -1).c_str(), num(t.f32).c_str(),
                   num(t.f32 > 0 ? t.f32 / t.ours : -1).c_str(), num(t.s8).c_str(),
                   num(t.s8 > 0 ? t.s8 / t.ours : -1).c_str());
     }
@@ -218,6 +248,11 @@ int run_e2e(bool json, int rounds, double min_ms) {
     std::printf("%s: ours %.2f ms, oneDNN f32 %s ms (%sx), oneDNN s8 %s ms (%sx)\n", t.name, t.ours,
                 num(t.f32).c_str(), num(t.f32 > 0 ? t.f32 / t.ours : -1).c_str(), num(t.s8).c_str(),
                 num(t.s8 > 0 ? t.s8 / t.ours : -1).c_str());
+    if (threads > 1) {
+      std::printf("%s: wall time 1 thread %s ms, %d threads %s ms: %sx (same run, same bytes)\n",
+                  t.name, num(t.wall_1).c_str(), threads, num(t.threaded).c_str(),
+                  num(t.threaded > 0 ? t.wall_1 / t.threaded : -1).c_str());
+    }
   }
   return 0;
 }

@@ -213,14 +213,20 @@ double now_ms() {
 
 const char* timing_clock() { return use_wall_clock() ? "wall" : "thread_cputime"; }
 
-double median_ms_impl(void (*fn)(void*), void* ctx, int min_iters, double min_ms) {
+double median_ms_impl(void (*fn)(void*), void* ctx, int min_iters, double min_ms, bool wall) {
+  const auto clock = [wall] {
+    return wall ? std::chrono::duration<double, std::milli>(
+                      std::chrono::steady_clock::now().time_since_epoch())
+                      .count()
+                : now_ms();
+  };
   fn(ctx);  // warm-up
   std::vector<double> t;
-  const double start = now_ms();
+  const double start = clock();
   for (;;) {
-    const double t0 = now_ms();
+    const double t0 = clock();
     fn(ctx);
-    const double t1 = now_ms();
+    const double t1 = clock();
     t.push_back(t1 - t0);
     const double total = t1 - start;
     if (static_cast<int>(t.size()) >= min_iters && total >= min_ms) break;

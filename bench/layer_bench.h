@@ -16,6 +16,7 @@
 #include "deeptam/kernel_abi.h"
 #include "deeptam/ops.h"
 #include "deeptam/tensor.h"
+#include "deeptam/thread_pool.h"
 
 namespace deeptam {
 namespace bench {
@@ -78,11 +79,20 @@ class PreparedKernel {
 /// steady_clock with DEEPTAM_BENCH_CLOCK=wall.
 template <class F>
 double median_ms(F&& fn, int min_iters, double min_ms);
-double median_ms_impl(void (*fn)(void*), void* ctx, int min_iters, double min_ms);
+/// The same over wall time (steady_clock), whatever DEEPTAM_BENCH_CLOCK says: for runs split
+/// over threads, whose work the calling thread's CPU time does not see.
+template <typename F>
+double median_wall_ms(F&& fn, int min_iters, double min_ms);
+double median_ms_impl(void (*fn)(void*), void* ctx, int min_iters, double min_ms,
+                      bool wall = false);
 const char* timing_clock();
 template <class F>
 double median_ms(F&& fn, int min_iters, double min_ms) {
   return median_ms_impl([](void* c) { (*static_cast<F*>(c))(); }, &fn, min_iters, min_ms);
+}
+template <typename F>
+double median_wall_ms(F&& fn, int min_iters, double min_ms) {
+  return median_ms_impl([](void* c) { (*static_cast<F*>(c))(); }, &fn, min_iters, min_ms, true);
 }
 
 /// The kernel the planner would choose for this layer among paths `allowed` (and the host):
@@ -112,9 +122,10 @@ double xnnpack_ms(const Layer& layer, int min_iters, double min_ms, std::string*
 
 /// `deeptam bench --e2e` (e2e_bench.cc): whole-network int8 Engine runs of the tracking and
 /// mapping networks vs oneDNN fp32 (and s8) on their conv / tconv / fc layers, single thread,
-/// per network and per tracking frame / mapping keyframe. Prints a table (or one JSON object);
-/// returns the exit code.
-int run_e2e(bool json, int rounds, double min_ms);
+/// per network and per tracking frame / mapping keyframe; with `pool` (> 1 thread) also the same
+/// engines threaded over it, interleaved. Prints a table (or one JSON object); returns the exit
+/// code.
+int run_e2e(bool json, int rounds, double min_ms, ThreadPool* pool = nullptr);
 
 }  // namespace bench
 }  // namespace deeptam

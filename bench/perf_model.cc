@@ -62,6 +62,8 @@ std::vector<Board> make_boards() {
   b[0].cost_volume_row_cycles = 187.1 / 4;
   b[0].cost_volume_rest_cycles = 10.2;
   b[0].tracking_input_cycles = 60;
+  b[0].cores = 4;
+  b[0].dram_total_gbs = 12.0;  // assumed: ~70 % of the 17 GB/s peak with all cores streaming
   // Raspberry Pi 4: BCM2711, 4x Cortex-A72 at 1.8 GHz (boards since 2020), LPDDR4-3200, 32-bit
   // (12.8 GB/s peak), about 4 GB/s for one core.
   b[1].name = "cortex-a72";
@@ -75,6 +77,8 @@ std::vector<Board> make_boards() {
   b[1].cost_volume_row_cycles = 322.2 / 4;
   b[1].cost_volume_rest_cycles = 13.6;
   b[1].tracking_input_cycles = 80;
+  b[1].cores = 4;
+  b[1].dram_total_gbs = 8.0;  // assumed: ~60 % of the 12.8 GB/s peak
   // A typical Cortex-A55 board (e.g. RK3568 at 2.0 GHz, 2 GB LPDDR4; the RK3566 runs at 1.8),
   // in-order core: about 3 GB/s for one core.
   b[2].name = "cortex-a55";
@@ -91,6 +95,9 @@ std::vector<Board> make_boards() {
   b[2].cost_volume_row_cycles = 468.0 / 4;
   b[2].cost_volume_rest_cycles = 20.4;
   b[2].tracking_input_cycles = 120;
+  b[2].cores = 4;
+  b[2].dram_total_gbs = 6.0;  // assumed
+  b[2].barrier_us = 2.0;      // in-order cores, slower cache-line transfers (assumed)
   return b;
 }
 
@@ -199,9 +206,18 @@ OpProjection project_layer(const LayerShape& l, const Board& b) {
       bytes = in_bytes + out_bytes;
       break;
   }
-  p.compute_ms = ms_of(cycles, b);
-  p.memory_ms = mem_ms(bytes, b);
-  p.ms = std::max(p.compute_ms, p.memory_ms);
+  // The pool: the slowest worker's share of the units (the engine's fixed split gives worker
+  // w units [n*w/W, n*(w+1)/W)), DRAM shared by the workers, one barrier per threaded op.
+  int64_t units = 1;
+  if (l.op == OpType::kConv2d || l.op == OpType::kTConv2d) units = std::max<int64_t>(1, l.ho);
+  if (l.op == OpType::kFullyConnected) units = std::max<int64_t>(1, ceil_div(l.cout, 16));
+  const int64_t workers = std::min<int64_t>(std::max(1, b.threads), units);
+  const double share = static_cast<double>(ceil_div(units, workers)) / static_cast<double>(units);
+  const double gbs = std::min(b.dram_gbs * static_cast<double>(workers),
+                              std::max(b.dram_gbs, b.dram_total_gbs));
+  p.compute_ms = ms_of(cycles * share, b);
+  p.memory_ms = bytes / (gbs * 1e6);
+  p.ms = std::max(p.compute_ms, p.memory_ms) + (workers > 1 ? b.barrier_us * 1e-3 : 0.0);
   return p;
 }
 
@@ -296,8 +312,15 @@ int64_t cost_volume_mac_eq(int32_t labels, int32_t width, int32_t height, int32_
 
 double cost_volume_ms(const Board& b, int32_t labels, int32_t width, int32_t height,
                       int32_t frames) {
-  const double label_pixels = static_cast<double>(labels) * width * height * frames;
-  return ms_of(label_pixels * (b.cost_volume_row_cycles + b.cost_volume_rest_cycles), b);
+  // With W workers each computes a band of ceil(h / W) rows and samples the row above and
+  // below its band again (cost_volume_s8).
+  const int64_t workers = std::min<int64_t>(std::max(1, b.threads), std::max(1, height));
+  const int64_t rows = ceil_div(height, workers);
+  const double row_pixels = static_cast<double>(labels) * width * frames;
+  const double cycles = row_pixels * (static_cast<double>(rows) * (b.cost_volume_row_cycles +
+                                                                    b.cost_volume_rest_cycles) +
+                                      (workers > 1 ? 2.0 * b.cost_volume_row_cycles : 0.0));
+  return ms_of(cycles, b);
 }
 
 double tracking_input_ms(const Board& b, int32_t width, int32_t height) {

@@ -63,6 +63,13 @@ struct Board {
   double cost_volume_row_cycles = 46.8;
   double cost_volume_rest_cycles = 10.2;
   double tracking_input_cycles = 60; ///< per pixel and level: virtual keyframe + warp + pyramid
+  // The engine's thread pool (docs/core.md "Threads"): `threads` workers split every conv2d /
+  // tconv2d by output rows and every fc by blocks of 16 channels (the slowest worker's share
+  // counts), and the cost volumes by rows; other ops and the tracking inputs stay on one core.
+  int32_t cores = 4;            ///< cores of the board
+  int32_t threads = 1;          ///< workers of the pool (1..cores); 1: the single-core model
+  double dram_total_gbs = 12;   ///< sustained DRAM bandwidth of all cores together, GB/s (assumed)
+  double barrier_us = 1.0;      ///< one barrier between two threaded layers, microseconds (assumed)
 };
 
 /// The built-in boards (cortex-a76, cortex-a72, cortex-a55), and lookup by name (nullptr if
@@ -106,7 +113,7 @@ struct NetProjection {
 Status layers_of_model(const ModelView& model, bool as_int8, std::vector<LayerShape>* out,
                        std::string* error);
 
-/// One op on `board` (single core).
+/// One op on `board` with board.threads workers (1: single core).
 OpProjection project_layer(const LayerShape& layer, const Board& board);
 /// Every op of `layers` (or of `model`); the sum in ms.
 NetProjection project_layers(const std::string& name, const std::vector<LayerShape>& layers,

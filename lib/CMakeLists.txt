@@ -1,6 +1,7 @@
 # libdeeptam: one OBJECT library per folder, combined into the static library `deeptam`.
 # Sources are globbed per folder (CONFIGURE_DEPENDS) so a new kernel file needs no CMake edit.
 find_package(Eigen3 3.3 REQUIRED NO_MODULE)
+find_package(Threads REQUIRED)  # ports/cpu/thread_pool.cc (WorkerPool)
 # Eigen's scalar code on every target: its NEON packets fuse with explicit vfmaq (pmadd) and its
 # SSE and NEON reductions sum in different orders, so vectorized Eigen gives poses that differ
 # in the last bit between x86 and ARM. The poses are a few 3x3/4x4 products per frame, so the
@@ -40,6 +41,6 @@ endforeach()
 target_include_directories(deeptam PUBLIC
   $<BUILD_INTERFACE:${CMAKE_CURRENT_SOURCE_DIR}/include>
   $<INSTALL_INTERFACE:${CMAKE_INSTALL_INCLUDEDIR}>)
-target_link_libraries(deeptam PUBLIC Eigen3::Eigen)
+target_link_libraries(deeptam PUBLIC Eigen3::Eigen Threads::Threads)
 target_compile_definitions(deeptam PUBLIC ${DEEPTAM_EIGEN_DEFINITIONS})
 set_target_properties(deeptam PROPERTIES LINKER_LANGUAGE CXX)

@@ -4,7 +4,8 @@
 # reference, sse41, avx2, avx512vnni natively (paths this CPU lacks are listed as n/a), and the
 # aarch64 build's reference, neon, neon_dot under qemu-aarch64 (-cpu max). Outputs are compared
 # by sha256 (tests/reliability/reliability_driver.cc writes them; docs/reliability.md).
-# The engine has no thread pool (EngineOptions has no thread count), so every run is 1 thread.
+# Each path runs at 1 thread, and the default path (no DEEPTAM_ISA) of each architecture also at
+# 2, 3 and 4 threads (the engine's pool and the cost volumes): every row must be identical.
 # Usage: scripts/determinism.sh        env: BUILD (host tree, default build/host-release),
 #        ARM_BUILD (default build/aarch64), FRAMES (default 40), JOBS
 set -euo pipefail
@@ -28,12 +29,14 @@ declare -A TRAJ DEPTH
 ref=""
 status=0
 printf '\n%-8s %-10s %-7s %-16s %-16s %-4s %s\n' arch path threads trajectory_sha256 depth_sha256 kfs note
-row() {  # arch isa command...
-  local arch=$1 isa=$2; shift 2
-  local out=$WORK/out_${arch}_$isa log=$WORK/${arch}_$isa.log
-  if ! DEEPTAM_ISA=$isa "$@" run --data "$WORK/data" --out "$out" >"$log" 2>&1; then
+row() {  # arch isa threads command...   (isa "default": no DEEPTAM_ISA)
+  local arch=$1 isa=$2 threads=$3; shift 3
+  local out=$WORK/out_${arch}_${isa}_t$threads log=$WORK/${arch}_${isa}_t$threads.log
+  local env=(env)
+  [[ $isa == default ]] || env=(env DEEPTAM_ISA="$isa")
+  if ! "${env[@]}" "$@" run --data "$WORK/data" --out "$out" --threads "$threads" >"$log" 2>&1; then
     if grep -q "DEEPTAM_ISA" "$log"; then
-      printf '%-8s %-10s %-7s %-16s %-16s %-4s %s\n' "$arch" "$isa" 1 n/a n/a - "$(tail -1 "$log" | cut -c1-90)"
+      printf '%-8s %-10s %-7s %-16s %-16s %-4s %s\n' "$arch" "$isa" "$threads" n/a n/a - "$(tail -1 "$log" | cut -c1-90)"
       return
     fi
     echo "run failed ($arch $isa):"; cat "$log"; status=1; return
@@ -42,18 +45,20 @@ row() {  # arch isa command...
   t=$(sha256sum <"$out/trajectory.txt" | cut -c1-16)
   d=$(cd "$out/keyframes" && sha256sum -- * | sha256sum | cut -c1-16)
   n=$(ls "$out/keyframes" | wc -l)
-  printf '%-8s %-10s %-7s %-16s %-16s %-4s %s\n' "$arch" "$isa" 1 "$t" "$d" "$n" "$(sed -n 's/.*first conv kernel \([^;]*\);.*/\1/p' "$log")"
-  if [[ -z $ref ]]; then ref="$t $d"; refname="$arch/$isa"
+  printf '%-8s %-10s %-7s %-16s %-16s %-4s %s\n' "$arch" "$isa" "$threads" "$t" "$d" "$n" "$(sed -n 's/.*first conv kernel \([^;]*\);.*/\1/p' "$log")"
+  if [[ -z $ref ]]; then ref="$t $d"; refname="$arch/$isa/$threads"; refout=$out
   elif [[ "$t $d" != "$ref" ]]; then
-    echo "MISMATCH: $arch/$isa differs from $refname"; status=1
-    diff <(cut -d' ' -f1-13 "$WORK/out_${refname/\//_}/trajectory.txt") \
+    echo "MISMATCH: $arch/$isa/$threads threads differs from $refname"; status=1
+    diff <(cut -d' ' -f1-13 "$refout/trajectory.txt") \
          <(cut -d' ' -f1-13 "$out/trajectory.txt") | head -4 || true
   fi
 }
-for isa in reference sse41 avx2 avx512vnni; do row x86_64 "$isa" "$HOST"; done
+for isa in reference sse41 avx2 avx512vnni; do row x86_64 "$isa" 1 "$HOST"; done
+for t in 2 3 4; do row x86_64 default "$t" "$HOST"; done
 QEMU=(qemu-aarch64 -L /usr/aarch64-linux-gnu -cpu max)
-for isa in reference neon neon_dot; do row aarch64 "$isa" "${QEMU[@]}" "$ARM"; done
+for isa in reference neon neon_dot; do row aarch64 "$isa" 1 "${QEMU[@]}" "$ARM"; done
+for t in 2 3 4; do row aarch64 default "$t" "${QEMU[@]}" "$ARM"; done
 echo
-sed -n 1p "$WORK/x86_64_reference.log"
+sed -n 1p "$WORK/x86_64_reference_t1.log"
 if ((status == 0)); then echo "all identical"; else echo "NOT identical"; fi
 exit $status

@@ -1,9 +1,10 @@
 #!/usr/bin/env bash
 # The test command (README, .ci/run): installs what is missing, then builds and runs
-#   1. host-release: the whole suite (ctest)
+#   1. host-release: the whole suite (ctest), then the int8 full loop at 1-4 threads (identical)
 #   2. host-asan: core, kernel and weight-loader tests under AddressSanitizer + UndefinedBehaviorSanitizer
 #   3. aarch64: core + kernel tests cross-compiled and run under qemu-aarch64 (-cpu max), then
-#      the ARM kernel test again under -cpu cortex-a53 (plain NEON, no dot product)
+#      the ARM kernel test again under -cpu cortex-a53 (plain NEON, no dot product), and the
+#      end-to-end loop at 1-4 threads under qemu (identical outputs)
 #   4. fuzz: every libFuzzer target for DEEPTAM_FUZZ_SECONDS (default 10 s each; 6 targets, ~1 min)
 # Stages can be chosen: scripts/test.sh release asan aarch64 fuzz (default: all).
 set -euo pipefail
@@ -23,6 +24,18 @@ for s in "${STAGES[@]}"; do
       cmake --preset host-release >/dev/null
       cmake --build --preset host-release -j "$JOBS"
       ctest --preset host-release -j "$JOBS"
+      # The int8 full loop (12 rendered frames, random-weight models) at 1, 2, 3 and 4 threads:
+      # trajectory and keyframe depth byte-identical (scripts/determinism.sh does every path).
+      e2e=build/host-release/e2e-threads
+      rm -rf "$e2e" && mkdir -p "$e2e"
+      drv=build/host-release/tests/reliability/reliability_driver
+      "$drv" prepare --out "$e2e/data" --frames 12
+      for t in 1 2 3 4; do
+        "$drv" run --data "$e2e/data" --out "$e2e/out_t$t" --threads "$t"
+        cmp "$e2e/out_t1/trajectory.txt" "$e2e/out_t$t/trajectory.txt"
+        diff -r "$e2e/out_t1/keyframes" "$e2e/out_t$t/keyframes"
+      done
+      echo "host e2e: trajectory and keyframes identical for 1, 2, 3 and 4 threads"
       ;;
     asan)
       stage "host-asan: core, kernel and weight-loader tests under ASan+UBSan"
@@ -55,6 +68,14 @@ for s in "${STAGES[@]}"; do
       qemu-aarch64 -L /usr/aarch64-linux-gnu -cpu max build/aarch64/tests/reliability/reliability_driver \
         run --data "$e2e/data" --out "$e2e/out"
       [[ $(wc -l <"$e2e/out/trajectory.txt") -eq 12 ]] || { echo "e2e: expected 12 poses"; exit 1; }
+      # The same loop split over 2, 3 and 4 threads (engine pool, cost volumes): byte-identical.
+      for t in 2 3 4; do
+        qemu-aarch64 -L /usr/aarch64-linux-gnu -cpu max build/aarch64/tests/reliability/reliability_driver \
+          run --data "$e2e/data" --out "$e2e/out_t$t" --threads "$t"
+        cmp "$e2e/out/trajectory.txt" "$e2e/out_t$t/trajectory.txt"
+        diff -r "$e2e/out/keyframes" "$e2e/out_t$t/keyframes"
+      done
+      echo "aarch64 e2e: trajectory and keyframes identical for 1, 2, 3 and 4 threads"
       ;;
     fuzz)
       stage "fuzz: libFuzzer targets, ${DEEPTAM_FUZZ_SECONDS} s each"

@@ -143,12 +143,20 @@ void add_bench_project_options(CLI::App* cmd, ProjectBenchOptions* o) {
 
 int run_bench_project(const ProjectBenchOptions& o, bool json) {
   const char* tool = "deeptam bench";
-  const perf::Board* board = perf::find_board(o.board);
-  if (board == nullptr) {
+  const perf::Board* known = perf::find_board(o.board);
+  if (known == nullptr) {
     std::fprintf(stderr, "%s: unknown board '%s' (%s)\n", tool, o.board.c_str(),
                  perf::board_names().c_str());
     return 2;
   }
+  perf::Board threaded = *known;
+  threaded.threads = o.threads > 0 ? o.threads : known->cores;  // --threads 0: every core
+  if (threaded.threads > known->cores) {
+    std::fprintf(stderr, "%s: --threads %d: %s has %d cores\n", tool, threaded.threads,
+                 known->name, known->cores);
+    return 2;
+  }
+  const perf::Board* board = &threaded;
   perf::EdgeConfig e = o.edge;
   std::string model_desc = "the full pipeline";
   if (!o.model.empty()) {
@@ -215,9 +223,11 @@ int run_bench_project(const ProjectBenchOptions& o, bool json) {
   const double kf_nets = kf.ms - kf.cost_volume_ms;
   if (json) {
     std::printf("{\"board\": \"%s\", \"example\": \"%s\", \"mca_cpu\": \"%s\", \"ghz\": %s, "
-                "\"dram_gbs\": %s, \"path\": \"%s\", \"cores\": 1,\n",
+                "\"dram_gbs\": %s, \"path\": \"%s\", \"cores\": %d, \"threads\": %d, "
+                "\"dram_total_gbs\": %s, \"barrier_us\": %s,\n",
                 board->name, board->example, board->mca_cpu, num(board->ghz).c_str(),
-                num(board->dram_gbs).c_str(), isa_name(board->loops.isa));
+                num(board->dram_gbs).c_str(), isa_name(board->loops.isa), board->cores,
+                board->threads, num(board->dram_total_gbs).c_str(), num(board->barrier_us).c_str());
     std::printf(" \"model\": {\"source\": \"%s\", \"width\": %s, \"labels\": %d, "
                 "\"cost_volume\": \"%dx%d\", \"frames\": %d, \"tracking_levels\": %d, "
                 "\"iterations\": %d, \"nb_iterations\": %d},\n",
@@ -237,10 +247,12 @@ int run_bench_project(const ProjectBenchOptions& o, bool json) {
                 fps >= 30 ? "true" : "false", kf.ms < 1000 ? "true" : "false");
     return 0;
   }
-  std::printf("projected on %s (%s), 1 core, path %s, loops timed with llvm-mca -mcpu=%s, "
-              "DRAM %.1f GB/s\n",
-              board->name, board->example, isa_name(board->loops.isa), board->mca_cpu,
-              board->dram_gbs);
+  std::printf("projected on %s (%s), %d of %d cores (the engine's pool: layers split by rows / "
+              "channel blocks, %.1f us per barrier), path %s, loops timed with llvm-mca -mcpu=%s, "
+              "DRAM %.1f GB/s per core, %.1f GB/s shared\n",
+              board->name, board->example, board->threads, board->cores, board->barrier_us,
+              isa_name(board->loops.isa), board->mca_cpu, board->dram_gbs,
+              board->dram_total_gbs);
   std::printf("model: %s: width %g, %d labels, cost volume %dx%d x %d frames, %d "
               "tracking level(s) x %d pass(es), %d narrow-band iterations\n\n",
               model_desc.c_str(), e.width, e.labels, e.width_px, e.height_px, e.frames,

@@ -22,6 +22,7 @@ struct ProjectBenchOptions {
   /// only) is projected; empty: the full three-level pipeline of `edge`.
   std::string model = "deeptam-edge";
   perf::EdgeConfig edge;
+  int threads = 1;  ///< bench --threads: workers of the engine's pool on the board (1..cores)
   CLI::Option* nb_iterations_option = nullptr;  ///< to tell a given value from the default
   CLI::Option* width_option = nullptr;          ///< (width and labels come from the model)
   CLI::Option* labels_option = nullptr;

@@ -22,6 +22,7 @@
 #include "tools/bench_mapping.h"
 #include "tools/bench_project.h"
 #include "tools/commands.h"
+#include "tools/threads_option.h"
 
 namespace deeptam {
 namespace tools {
@@ -36,6 +37,7 @@ struct BenchOptions {
   std::string nets = "tracking3,mapping_fb";
   int rounds = 3;
   double min_ms = 25.0;
+  int threads = 1;  // --e2e, --mapping: > 1 also runs the engines threaded (speed-up, same run)
 };
 
 double median_of(std::vector<double> v) {
@@ -229,12 +231,18 @@ void add_bench_command(CLI::App& app) {
       ->capture_default_str();
   cmd->add_option("--min-ms", opts->min_ms, "time per measurement (median over its calls)")
       ->capture_default_str();
+  cmd->add_option("--threads", opts->threads,
+                  "--e2e: also run every engine split over N threads, interleaved with the "
+                  "single-threaded runs (0 = the cores available); --project: the board's pool of "
+                  "N workers (0 = all its cores); --layers is single-threaded")
+      ->capture_default_str();
   auto mapping_opts = std::make_shared<MappingBenchOptions>();
   add_bench_mapping_options(cmd, mapping_opts.get());  // tools/bench_mapping.cc
   auto project_opts = std::make_shared<ProjectBenchOptions>();
   add_bench_project_options(cmd, project_opts.get());  // tools/bench_project.cc
   cmd->callback([opts, mapping_opts, project_opts]() {
     if (!project_opts->board.empty()) {
+      project_opts->threads = opts->threads;
       const int rc = run_bench_project(*project_opts, opts->json);
       if (rc != 0) throw CLI::RuntimeError(rc);
       return;
@@ -245,7 +253,14 @@ void add_bench_command(CLI::App& app) {
       if (!opts->layers && !opts->e2e) return;
     }
     if (opts->e2e) {
-      const int rc = bench::run_e2e(opts->json, opts->rounds, opts->min_ms);
+      std::string error;
+      const int32_t threads = resolve_threads(opts->threads);
+      WorkerPool* pool = threads > 1 ? process_pool(threads, &error) : nullptr;
+      if (threads > 1 && pool == nullptr) {
+        std::fprintf(stderr, "deeptam bench: --threads: %s\n", error.c_str());
+        throw CLI::RuntimeError(2);
+      }
+      const int rc = bench::run_e2e(opts->json, opts->rounds, opts->min_ms, pool);
       if (rc != 0) throw CLI::RuntimeError(rc);
       if (!opts->layers) return;
     }

@@ -60,6 +60,7 @@
 #include "tools/mapped_file.h"
 #include "tools/model_dir.h"
 #include "tools/sequence_helpers.h"
+#include "tools/threads_option.h"
 
 namespace deeptam {
 namespace tools {
@@ -76,6 +77,7 @@ struct RunOptions {
   bool tracking_only = false;
   double random_width = 0;
   int iterations = tracking::kDefaultPasses;
+  int threads = 0;  // --threads: 0 = the cores available
   bool quiet = false;
   // Full loop.
   int nb_iterations = mapping::kDefaultNarrowBandIterations;
@@ -169,7 +171,7 @@ int load_model(const RunOptions& o, const std::string& arch, const int* random_l
   return 0;
 }
 
-// DEEPTAM_ISA, then --isa, into the engine options. Returns 0, or fail()'s 1.
+// DEEPTAM_ISA, then --isa, and --threads into the engine options. Returns 0, or fail()'s 1.
 int engine_isa_options(const RunOptions& o, EngineOptions* engine) {
   char why[256] = {0};
   if (isa_options_from_env(engine, why, sizeof why) != Status::kOk) {
@@ -181,6 +183,8 @@ int engine_isa_options(const RunOptions& o, EngineOptions* engine) {
     engine->force_isa = true;
     engine->forced = isa;
   }
+  std::string error;
+  if (!set_engine_threads(o.threads, engine, &error)) return fail("--threads", error);
   return 0;
 }
 
@@ -479,7 +483,8 @@ struct KeyframeEntry {
   double timestamp = 0;
   std::string source;
   int mappings = 0;
-  double map_ms = 0;  // last mapping
+  double map_ms = 0;        // last mapping
+  double map_ms_total = 0;  // all its mappings (wall time of the frames that mapped it)
   int mapper_frames = 0;
 };
 
@@ -603,6 +608,7 @@ int run_full(const RunOptions& o) {
   std::vector<capture::dataset::StampedPose> trajectory;
   std::vector<int64_t> frame_index;  // system frame number → rgb.txt index
   std::vector<double> frame_time;
+  std::vector<double> frame_wall_ms;  // feed_frame's wall time per frame (mapping included)
   std::vector<KeyframeEntry> keyframes;
   int64_t frames = 0, failures = 0, retracked = 0, lost = 0;
   double t_read = 0, t_resample = 0, t_system = 0, t_map_total = 0;
@@ -645,6 +651,7 @@ int run_full(const RunOptions& o) {
     }
     const double ms = ms_since(t0);
     t_system += ms;
+    frame_wall_ms.push_back(ms);
     ++frames;
     failures += fr.tracking_failed;
     retracked += fr.retracked;
@@ -671,6 +678,7 @@ int run_full(const RunOptions& o) {
       if (fr.keyframe_mapped) {
         ++e->mappings;
         e->map_ms = ms;
+        e->map_ms_total += ms;
         e->mapper_frames = fr.mapper_frames;
       }
       if (write_keyframe(o, kf_dir, e->frame_index, sys->keyframe_depth(),
@@ -718,6 +726,24 @@ int run_full(const RunOptions& o) {
   js += "  \"ms_per_mapping_frame\": " +
         num(mappings > 0 ? t_map_total / static_cast<double>(mappings) : 0) + ",\n";
   js += "  \"arena_bytes\": " + std::to_string(arena_bytes) + ",\n";
+  // Wall time of DeepTamSystem::feed_frame: tracking frames (no mapping in them) and the
+  // frames that mapped a keyframe (its tracking included), then every frame in order.
+  {
+    double track_ms = 0;
+    for (double v : frame_wall_ms) track_ms += v;
+    track_ms -= t_map_total;
+    const int64_t track_frames = frames - mappings;
+    js += "  \"threads\": " + std::to_string(sopt.tracker.engine.threads) + ",\n";
+    js += "  \"wall_ms_per_tracking_frame\": " +
+          num(track_frames > 0 ? track_ms / static_cast<double>(track_frames) : 0) + ",\n";
+    js += "  \"wall_ms_per_keyframe_mapping\": " +
+          num(mappings > 0 ? t_map_total / static_cast<double>(mappings) : 0) + ",\n";
+    js += "  \"frame_wall_ms\": [";
+    for (size_t i = 0; i < frame_wall_ms.size(); ++i) {
+      js += (i ? ", " : "") + num(frame_wall_ms[i]);
+    }
+    js += "],\n";
+  }
   js += "  \"keyframes\": [";
   for (size_t i = 0; i < keyframes.size(); ++i) {
     const KeyframeEntry& k = keyframes[i];
@@ -725,7 +751,8 @@ int run_full(const RunOptions& o) {
           ", \"frame_index\": " + std::to_string(k.frame_index) + ", \"timestamp\": " +
           num(k.timestamp) + ", \"depth_source\": " + json_str(k.source) + ", \"mappings\": " +
           std::to_string(k.mappings) + ", \"mapper_frames\": " + std::to_string(k.mapper_frames) +
-          ", \"last_mapping_frame_ms\": " + num(k.map_ms) + "}";
+          ", \"last_mapping_frame_ms\": " + num(k.map_ms) +
+          ", \"mapping_wall_ms\": " + num(k.map_ms_total) + "}";
   }
   js += "\n  ]\n}\n";
   if (write_summary(o, js) != 0) return 1;
@@ -977,6 +1004,7 @@ void add_run_command(CLI::App& app) {
                   "New keyframe when the optical axis turned more than this (degrees)")
       ->capture_default_str()
       ->check(CLI::PositiveNumber);
+  cmd->add_option("--threads", o->threads, kThreadsHelp)->capture_default_str();
   cmd->add_flag("--quiet", o->quiet, "No progress line");
   cmd->add_option("--nb-iterations", o->nb_iterations,
                   "Full loop: narrow-band iterations per mapping")

@@ -49,6 +49,7 @@
 #include "tools/commands.h"
 #include "tools/mapped_file.h"
 #include "tools/sequence_helpers.h"
+#include "tools/threads_option.h"
 
 namespace deeptam {
 namespace tools {
@@ -62,6 +63,7 @@ const char* const kArch[kNets] = {"tracking1",  "tracking2",  "tracking3",
 struct SimulateOptions {
   std::string board, sequence, frames, model, isa, layout = "auto", intrinsics, out;
   int cores = 1;
+  int threads = 0;    // --threads: host threads of the replay (0 = the cores available)
   double mem_mb = 0;  // 0: the board's budget
   double camera_hz = 30;
   double depth_factor = 0;
@@ -182,6 +184,7 @@ int simulate(const SimulateOptions& o) {
   system::SystemOptions sopt;
   std::string error;
   if (!engine_isa_from(o.isa, &sopt.tracker.engine, &error)) return fail("options", error);
+  if (!set_engine_threads(o.threads, &sopt.tracker.engine, &error)) return fail("--threads", error);
   sopt.mapper.engine = sopt.tracker.engine;
   sopt.mapper.cost_volume.labels = meta_int(views[3], "labels", 32);
   sopt.mapper.cost_volume.frames = mapping::kReferenceKeepFrames;
@@ -486,6 +489,8 @@ void add_simulate_command(CLI::App& app) {
       ->check(CLI::Range(0, mapping::kMaxNarrowBandIterations));
   cmd->add_option("--camera-hz", o->camera_hz, "Camera rate of the replay")->capture_default_str();
   cmd->add_option("--isa", o->isa, "Host kernel path (default: the best bit-exact one)");
+  cmd->add_option("--threads", o->threads, std::string(kThreadsHelp) + " (on this host)")
+      ->capture_default_str();
   cmd->add_option("--layout", o->layout, "auto | tum | 7scenes")->capture_default_str();
   cmd->add_option("--intrinsics", o->intrinsics, "Calibration file (as deeptam run)");
   cmd->add_option("--depth-factor", o->depth_factor, "u16 depth / factor = metres");

@@ -1,5 +1,6 @@
 #include "deeptam/engine.h"
 
+#include <atomic>
 #include <cstring>
 #include <new>
 
@@ -21,15 +22,39 @@ struct Engine::TensorSlot {
 struct Engine::OpPlan {
   OpInfo op;
   const KernelEntry* kernel;  // null when elided
-  void* workspace;
-  size_t workspace_bytes;
+  void* workspace;            // worker w's is workspace + w * workspace_stride
+  size_t workspace_stride;
   const void* packed;  // the kernel's init-time packed weights, or null
+  int32_t tiles;
+  int32_t workers;
 };
 
+// Shared by the workers of a threaded run(): the first failure, as ((op + 1) << 8) | status.
+struct alignas(64) Engine::RunState {
+  std::atomic<uint32_t> failure{0};
+};
+
+namespace {
+
+constexpr size_t align64(size_t v) { return (v + 63) & ~size_t{63}; }
+
+size_t slot_bytes(int32_t num_tensors) {
+  return align64(sizeof(Engine::TensorSlot) * static_cast<size_t>(num_tensors));
+}
+
+// Offset of the RunState in the persistent region (threads > 1 only).
+size_t run_state_offset(int32_t num_tensors, int32_t num_ops) {
+  return align64(slot_bytes(num_tensors) + sizeof(Engine::OpPlan) * static_cast<size_t>(num_ops));
+}
+
+void engine_task(void* ctx, int32_t worker) { static_cast<Engine*>(ctx)->run_worker(worker); }
+
+}  // namespace
+
 namespace internal {
-size_t persistent_bytes(int32_t num_tensors, int32_t num_ops) {
-  const size_t slots = (sizeof(Engine::TensorSlot) * static_cast<size_t>(num_tensors) + 63) & ~size_t{63};
-  return slots + sizeof(Engine::OpPlan) * static_cast<size_t>(num_ops);
+size_t persistent_bytes(int32_t num_tensors, int32_t num_ops, int32_t threads) {
+  if (threads > 1) return run_state_offset(num_tensors, num_ops) + sizeof(Engine::RunState);
+  return slot_bytes(num_tensors) + sizeof(Engine::OpPlan) * static_cast<size_t>(num_ops);
 }
 }  // namespace internal
 
@@ -78,6 +103,11 @@ Status Engine::init(const ModelView& model, const KernelTable& kernels, ByteSpan
   if ((reinterpret_cast<uintptr_t>(arena.data) & 63u) != 0 || arena.data == nullptr) {
     return error_.set(Status::kMisaligned, "arena at %p is not 64-byte aligned", arena.data);
   }
+  if (options.threads > 1 && (options.pool == nullptr || options.pool->num_threads() != options.threads)) {
+    return error_.set(Status::kInvalidArgument,
+                      "EngineOptions::threads is %d but the pool %s", options.threads,
+                      options.pool == nullptr ? "is null" : "has a different thread count");
+  }
   Plan plan;
   DEEPTAM_RETURN_IF_ERROR(internal::make_plan(model, kernels, usable_isa(kernels, host, options),
                                               options, &plan, &error_));
@@ -93,9 +123,11 @@ Status Engine::init(const ModelView& model, const KernelTable& kernels, ByteSpan
   num_ops_ = model.num_ops();
   req_ = plan.req;
   slots_ = reinterpret_cast<TensorSlot*>(arena_);
-  const size_t slot_bytes =
-      (sizeof(TensorSlot) * static_cast<size_t>(num_tensors_) + 63) & ~size_t{63};
-  plans_ = reinterpret_cast<OpPlan*>(arena_ + slot_bytes);
+  plans_ = reinterpret_cast<OpPlan*>(arena_ + slot_bytes(num_tensors_));
+  threads_ = options.threads;
+  pool_ = threads_ > 1 ? options.pool : nullptr;
+  run_state_ = threads_ > 1 ? new (arena_ + run_state_offset(num_tensors_, num_ops_)) RunState{}
+                            : nullptr;
   uint8_t* scratch = arena_ + req_.persistent_bytes;
 
   for (int32_t t = 0; t < num_tensors_; ++t) {
@@ -116,8 +148,10 @@ Status Engine::init(const ModelView& model, const KernelTable& kernels, ByteSpan
     p->op = model.op(i);
     p->kernel = po.elided ? nullptr : po.kernel;
     p->workspace = po.workspace_offset >= 0 ? scratch + po.workspace_offset : nullptr;
-    p->workspace_bytes = po.workspace_bytes;
+    p->workspace_stride = po.workspace_stride;
     p->packed = nullptr;
+    p->tiles = po.tiles;
+    p->workers = po.elided ? 0 : po.workers;
     if (po.pack_offset >= 0) {
       void* dst = arena_ + po.pack_offset;
       TensorView in[kMaxOpInputs];
@@ -166,23 +200,75 @@ Status Engine::run(const ConstByteSpan* inputs, int32_t num_inputs, const ByteSp
       s.view.data = static_cast<uint8_t*>(outputs[s.io_index].data) + s.offset_in_root;
     }
   }
-  TensorView in[kMaxOpInputs];
-  TensorView out[kMaxOpOutputs];
-  for (int32_t i = 0; i < num_ops_; ++i) {
-    const OpPlan& p = plans_[i];
-    if (p.kernel == nullptr) continue;  // elided: zero-copy concat or reshape view
-    KernelCall call = make_call(p.op, in, out);
-    call.workspace = p.workspace;
-    call.workspace_bytes = p.workspace_bytes;
-    call.packed = p.packed;
-    const Status s = p.kernel->run(call);
-    if (s != Status::kOk) {
-      error_op_ = i;
-      return error_.set(s, "op %d '%s' (%s): kernel %s failed: %s", i, p.op.name,
-                        op_type_name(p.op.type), p.kernel->name, status_string(s));
+  int32_t failed_op = -1;
+  Status failed = Status::kOk;
+  if (threads_ > 1) {
+    run_state_->failure.store(0, std::memory_order_relaxed);
+    pool_->run(engine_task, this);
+    const uint32_t f = run_state_->failure.load(std::memory_order_acquire);
+    if (f != 0) {
+      failed_op = static_cast<int32_t>(f >> 8) - 1;
+      failed = static_cast<Status>(f & 0xffu);
+    }
+  } else {
+    TensorView in[kMaxOpInputs];
+    TensorView out[kMaxOpOutputs];
+    for (int32_t i = 0; i < num_ops_ && failed == Status::kOk; ++i) {
+      if (plans_[i].kernel == nullptr) continue;  // elided: zero-copy concat or reshape view
+      failed = run_op(i, 0, in, out);
+      failed_op = i;
     }
   }
-  return Status::kOk;
+  if (failed == Status::kOk) return Status::kOk;
+  const OpPlan& p = plans_[failed_op];
+  error_op_ = failed_op;
+  return error_.set(failed, "op %d '%s' (%s): kernel %s failed: %s", failed_op, p.op.name,
+                    op_type_name(p.op.type), p.kernel->name, status_string(failed));
+}
+
+Status Engine::run_op(int32_t i, int32_t worker, TensorView* in, TensorView* out) {
+  const OpPlan& p = plans_[i];
+  KernelCall call = make_call(p.op, in, out);
+  call.workspace =
+      p.workspace != nullptr ? static_cast<uint8_t*>(p.workspace) + static_cast<size_t>(worker) * p.workspace_stride
+                             : nullptr;
+  call.workspace_bytes = p.workspace_stride;
+  call.packed = p.packed;
+  if (p.workers > 1) {  // the fixed split: worker w always gets the same units
+    call.tile_begin = static_cast<int32_t>(int64_t{p.tiles} * worker / p.workers);
+    call.tile_end = static_cast<int32_t>(int64_t{p.tiles} * (worker + 1) / p.workers);
+  }
+  return p.kernel->run(call);
+}
+
+void Engine::run_worker(int32_t worker) {
+  TensorView in[kMaxOpInputs];
+  TensorView out[kMaxOpOutputs];
+  // A barrier is needed between two ops unless both run on worker 0 alone. Every worker takes
+  // the same decisions from the plan, so all meet at the same barriers.
+  bool started = false;
+  bool shared_since_barrier = false;
+  bool failed = false;
+  for (int32_t i = 0; i < num_ops_; ++i) {
+    const OpPlan& p = plans_[i];
+    if (p.kernel == nullptr) continue;
+    const bool shared = p.workers > 1;
+    if (started && (shared || shared_since_barrier)) {
+      pool_->barrier(worker);
+      shared_since_barrier = false;
+      if (run_state_->failure.load(std::memory_order_relaxed) != 0) return;
+    }
+    started = true;
+    shared_since_barrier = shared_since_barrier || shared;
+    if (failed || worker >= p.workers) continue;
+    const Status s = run_op(i, worker, in, out);
+    if (s != Status::kOk) {
+      failed = true;  // skip to the next barrier, where every worker sees it and stops
+      uint32_t none = 0;
+      const uint32_t code = (static_cast<uint32_t>(i + 1) << 8) | static_cast<uint32_t>(s);
+      run_state_->failure.compare_exchange_strong(none, code, std::memory_order_acq_rel);
+    }
+  }
 }
 
 KernelCall Engine::make_call(const OpInfo& op, TensorView* in, TensorView* out) const {
@@ -223,5 +309,10 @@ const char* Engine::kernel_name(int32_t op) const {
 }
 
 TensorView Engine::tensor_view(int32_t t) const { return slots_[t].view; }
+
+int32_t Engine::op_workers(int32_t op) const {
+  if (!ready_ || op < 0 || op >= num_ops_) return 0;
+  return plans_[op].workers;
+}
 
 }  // namespace deeptam

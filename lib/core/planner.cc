@@ -162,7 +162,13 @@ Status choose_kernels(const ModelView& model, const KernelTable& kernels, IsaSet
       }
       return Status::kUnsupported;
     }
-    po.workspace_bytes = po.kernel->workspace(call);
+    const size_t workspace = po.kernel->workspace(call);
+    po.tiles = po.kernel->tiles != nullptr ? po.kernel->tiles(call) : 1;
+    if (po.tiles < 1) po.tiles = 1;
+    po.workers = po.tiles < options.threads ? po.tiles : options.threads;
+    // Each worker of a tiled op gets its own workspace, so the bytes are exact per thread count.
+    po.workspace_stride = po.workers > 1 ? align_up(workspace) : workspace;
+    po.workspace_bytes = po.workspace_stride * static_cast<size_t>(po.workers);
     if (po.kernel->pack_bytes != nullptr && po.kernel->pack != nullptr) {
       po.pack_bytes = po.kernel->pack_bytes(call);
     }
@@ -231,6 +237,13 @@ Status make_plan(const ModelView& model, const KernelTable& kernels, IsaSet isa,
     }
     return Status::kUnsupported;
   }
+  if (options.threads < 1 || options.threads > kMaxThreads) {
+    if (err != nullptr) {
+      static_cast<void>(err->set(Status::kInvalidArgument, "EngineOptions::threads is %d; it must be 1..%d",
+                                 options.threads, kMaxThreads));
+    }
+    return Status::kInvalidArgument;
+  }
   plan->num_tensors = model.num_tensors();
   plan->num_ops = model.num_ops();
   plan->req = ArenaRequirements{};
@@ -267,7 +280,7 @@ Status make_plan(const ModelView& model, const KernelTable& kernels, IsaSet isa,
 
   ArenaRequirements& req = plan->req;
   // Persistent region: bookkeeping, then each kernel's packed weights (64-byte aligned).
-  size_t persistent = align_up(persistent_bytes(plan->num_tensors, plan->num_ops));
+  size_t persistent = align_up(persistent_bytes(plan->num_tensors, plan->num_ops, options.threads));
   for (int32_t i = 0; i < plan->num_ops; ++i) {
     PlanOp& po = plan->ops[i];
     if (po.pack_bytes == 0) continue;

@@ -42,8 +42,11 @@ struct PlanTensor {
 struct PlanOp {
   const KernelEntry* kernel = nullptr;  ///< null when elided
   bool elided = false;
-  size_t workspace_bytes = 0;
+  size_t workspace_bytes = 0;    ///< all workers together: workers * workspace_stride (or one)
+  size_t workspace_stride = 0;   ///< bytes from one worker's workspace to the next's
   int64_t workspace_offset = -1;
+  int32_t tiles = 1;             ///< the kernel's work units (1 when it does not tile)
+  int32_t workers = 1;           ///< threads that run it: min(EngineOptions::threads, tiles)
   size_t pack_bytes = 0;
   int64_t pack_offset = -1;  ///< from the start of the arena (persistent region)
 };
@@ -56,8 +59,9 @@ struct Plan {
   ArenaRequirements req;
 };
 
-/// Persistent bytes of an engine for a model with these counts (bookkeeping in the arena).
-size_t persistent_bytes(int32_t num_tensors, int32_t num_ops);
+/// Persistent bytes of an engine for a model with these counts (bookkeeping in the arena; with
+/// threads > 1 also the state the workers share during run()).
+size_t persistent_bytes(int32_t num_tensors, int32_t num_ops, int32_t threads);
 
 /// The view of tensor `t` with planned strides; data is null for activations (resolved later).
 TensorView planned_view(const ModelView& model, const Plan& plan, int32_t t);

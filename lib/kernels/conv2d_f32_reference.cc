@@ -30,7 +30,9 @@ Status conv2d_f32_reference(const KernelCall& call) {
   const float* weights = call.inputs[1].as<const float>();
   const float* bias = call.inputs[2].as<const float>();
   for (int32_t b = 0; b < g.batch; ++b) {
-    for (int32_t oy = 0; oy < g.out_h; ++oy) {
+    int32_t y0 = 0, y1 = 0;
+    if (!tile_rows(call, b, g.out_h, &y0, &y1)) continue;
+    for (int32_t oy = y0; oy < y1; ++oy) {
       for (int32_t ox = 0; ox < g.out_w; ++ox) {
         const auto source = [&](int32_t u, int32_t v) -> const float* {
           const int32_t iy = oy * g.stride_h + u - g.pad_top;

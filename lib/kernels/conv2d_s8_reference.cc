@@ -26,7 +26,9 @@ void run(const KernelCall& call, const ConvGeometry& g) {
   const int32_t zp_out = y.zero_point();
   const int32_t qmin = activation_qmin(g.activation, zp_out);
   for (int32_t b = 0; b < g.batch; ++b) {
-    for (int32_t oy = 0; oy < g.out_h; ++oy) {
+    int32_t y0 = 0, y1 = 0;
+    if (!tile_rows(call, b, g.out_h, &y0, &y1)) continue;
+    for (int32_t oy = y0; oy < y1; ++oy) {
       for (int32_t ox = 0; ox < g.out_w; ++ox) {
         int8_t* out = y.pixel<int8_t>(b, oy, ox);
         for (int32_t o = 0; o < g.out_c; ++o) {

@@ -25,9 +25,11 @@ Status fc_f32_reference(const KernelCall& call) {
   const TensorView& y = call.outputs[0];
   const float* weights = call.inputs[1].as<const float>();
   const float* bias = call.inputs[2].as<const float>();
+  int32_t c0 = 0, c1 = 0;
+  tile_channels(call, g.out_features, &c0, &c1);
   for (int32_t b = 0; b < g.batch; ++b) {
     float* out = y.pixel<float>(b, 0, 0);
-    for (int32_t o = 0; o < g.out_features; ++o) {
+    for (int32_t o = c0; o < c1; ++o) {
       const float* w = weights + int64_t{o} * g.in_features;
       float acc = bias[o];
       for (int32_t iy = 0; iy < g.in_h; ++iy) {

@@ -26,9 +26,11 @@ void run(const KernelCall& call, const FcGeometry& g) {
   const int32_t* table = call.inputs[3].as<const int32_t>();
   const int32_t zp_out = y.zero_point();
   const int32_t qmin = activation_qmin(g.activation, zp_out);
+  int32_t c0 = 0, c1 = 0;
+  tile_channels(call, g.out_features, &c0, &c1);
   for (int32_t b = 0; b < g.batch; ++b) {
     int8_t* out = y.pixel<int8_t>(b, 0, 0);
-    for (int32_t o = 0; o < g.out_features; ++o) {
+    for (int32_t o = c0; o < c1; ++o) {
       const int8_t* w = weights + int64_t{o} * g.in_features;
       int64_t acc = bias[o];
       for (int32_t iy = 0; iy < g.in_h; ++iy) {

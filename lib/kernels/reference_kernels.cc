@@ -1,19 +1,24 @@
 // The table of reference kernels: one entry per (op, domain) that has one.
 #include "lib/kernels/reference_kernels.h"
 
+#include "lib/kernels/params/common.h"
+
 namespace deeptam {
 namespace {
 
 #define DEEPTAM_REF_ENTRY(name) \
   { #name, Isa::kReference, name##_supports, name##_workspace, name }
+// A kernel that computes any tile of its output (deeptam/kernel_abi.h), split by `tiles`.
+#define DEEPTAM_REF_TILED_ENTRY(name, tiles) \
+  { #name, Isa::kReference, name##_supports, name##_workspace, name, nullptr, nullptr, tiles }
 
 // clang-format off: one row per kernel reads better than wrapped initializers.
-constexpr KernelEntry kConv2dS8[] = {DEEPTAM_REF_ENTRY(conv2d_s8_reference)};
-constexpr KernelEntry kConv2dF32[] = {DEEPTAM_REF_ENTRY(conv2d_f32_reference)};
-constexpr KernelEntry kTConv2dS8[] = {DEEPTAM_REF_ENTRY(tconv2d_s8_reference)};
-constexpr KernelEntry kTConv2dF32[] = {DEEPTAM_REF_ENTRY(tconv2d_f32_reference)};
-constexpr KernelEntry kFcS8[] = {DEEPTAM_REF_ENTRY(fc_s8_reference)};
-constexpr KernelEntry kFcF32[] = {DEEPTAM_REF_ENTRY(fc_f32_reference)};
+constexpr KernelEntry kConv2dS8[] = {DEEPTAM_REF_TILED_ENTRY(conv2d_s8_reference, output_row_tiles)};
+constexpr KernelEntry kConv2dF32[] = {DEEPTAM_REF_TILED_ENTRY(conv2d_f32_reference, output_row_tiles)};
+constexpr KernelEntry kTConv2dS8[] = {DEEPTAM_REF_TILED_ENTRY(tconv2d_s8_reference, output_row_tiles)};
+constexpr KernelEntry kTConv2dF32[] = {DEEPTAM_REF_TILED_ENTRY(tconv2d_f32_reference, output_row_tiles)};
+constexpr KernelEntry kFcS8[] = {DEEPTAM_REF_TILED_ENTRY(fc_s8_reference, output_channel_tiles)};
+constexpr KernelEntry kFcF32[] = {DEEPTAM_REF_TILED_ENTRY(fc_f32_reference, output_channel_tiles)};
 constexpr KernelEntry kAddS8[] = {DEEPTAM_REF_ENTRY(add_s8_reference)};
 constexpr KernelEntry kAddF32[] = {DEEPTAM_REF_ENTRY(add_f32_reference)};
 constexpr KernelEntry kConcatS8[] = {DEEPTAM_REF_ENTRY(concat_s8_reference)};
@@ -35,6 +40,7 @@ constexpr KernelEntry kReshapeF32[] = {DEEPTAM_REF_ENTRY(reshape_f32_reference)}
 // clang-format on
 
 #undef DEEPTAM_REF_ENTRY
+#undef DEEPTAM_REF_TILED_ENTRY
 
 template <size_t N>
 constexpr KernelList list_of(const KernelEntry (&entries)[N]) {

@@ -182,19 +182,25 @@ inline uint64_t one_minus_exp_q30(const int32_t* table, uint32_t ds) {
   return (d2 * phi + (uint64_t{1} << 25)) >> 26;               // Q30
 }
 
-struct S8Layout {
-  int32_t* table;
-  uint8_t* key_ds;     // half resolution only
-  uint8_t* frames_ds;  // half resolution only: frames × plane × 3
+// Shared by the workers: the exp table and the downsampled images. Per worker (its band of
+// rows): the sampled rows of every frame, the box-filtered row and the aggregation sums.
+struct S8Rows {
   uint32_t* ring;      // frames × 3 × N × w
   uint8_t* mask;       // frames × 3 × w
   uint32_t* cost;      // N × w (box-filtered row of one frame)
   uint64_t* num;       // N × w
   uint64_t* den;       // w
+};
+
+struct S8Layout {
+  int32_t* table;
+  uint8_t* key_ds;     // half resolution only
+  uint8_t* frames_ds;  // half resolution only: frames × plane × 3
+  S8Rows rows[kMaxThreads];
   size_t bytes;
 };
 
-S8Layout s8_layout(const CostVolumeConfig& c, void* base) {
+S8Layout s8_layout(const CostVolumeConfig& c, int32_t threads, void* base) {
   const size_t w = static_cast<size_t>(c.cv_width()), n = static_cast<size_t>(c.labels);
   const size_t f = static_cast<size_t>(c.frames);
   const bool half = c.resolution == CostVolumeResolution::kHalf;
@@ -203,11 +209,14 @@ S8Layout s8_layout(const CostVolumeConfig& c, void* base) {
   s.table = cv.take<int32_t>(static_cast<size_t>(kExpEntries));
   s.key_ds = half ? cv.take<uint8_t>(plane_of(c) * 3) : nullptr;
   s.frames_ds = half ? cv.take<uint8_t>(f * plane_of(c) * 3) : nullptr;
-  s.ring = cv.take<uint32_t>(f * 3 * n * w);
-  s.mask = cv.take<uint8_t>(f * 3 * w);
-  s.cost = cv.take<uint32_t>(n * w);
-  s.num = cv.take<uint64_t>(n * w);
-  s.den = cv.take<uint64_t>(w);
+  for (int32_t t = 0; t < threads; ++t) {
+    S8Rows& r = s.rows[t];
+    r.ring = cv.take<uint32_t>(f * 3 * n * w);
+    r.mask = cv.take<uint8_t>(f * 3 * w);
+    r.cost = cv.take<uint32_t>(n * w);
+    r.num = cv.take<uint64_t>(n * w);
+    r.den = cv.take<uint64_t>(w);
+  }
   s.bytes = cv.used();
   return s;
 }
@@ -570,15 +579,140 @@ void cost_volume_select_kernel(IsaSet runnable, const EngineOptions& options, Co
   }
 }
 
-size_t cost_volume_scratch_bytes(const CostVolumeConfig& config) {
+size_t cost_volume_scratch_bytes(const CostVolumeConfig& config, int32_t threads) {
   if (validate_cost_volume_config(config) != Status::kOk) return 0;
-  return s8_layout(config, nullptr).bytes;
+  if (threads < 1 || threads > kMaxThreads) return 0;
+  return s8_layout(config, threads, nullptr).bytes;
 }
+
+namespace {
+
+// What every worker of one cost_volume_s8 call reads (set up once by the calling thread).
+struct S8Call {
+  const S8Layout* s;
+  const CostVolumeQuant* q;
+  const CostVolumeRowArgs* fa;  // per frame; each worker samples with its own copy
+  CostVolumeRowFn row_fn;
+  const uint8_t* key;
+  const float* base;  // narrow band, else null
+  const TensorView* out;
+  int32_t n, w, h, nl, workers;
+};
+
+// Rows [h·worker/workers, h·(worker+1)/workers) of the output. A band samples the row above
+// and below it again (the 3×3 box needs them); sampling is deterministic, so every row's bytes
+// are those of a single-threaded call.
+void s8_band(void* ctx, int32_t worker) {
+  const S8Call& c = *static_cast<const S8Call*>(ctx);
+  const int32_t y_begin = static_cast<int32_t>(int64_t{c.h} * worker / c.workers);
+  const int32_t y_end = static_cast<int32_t>(int64_t{c.h} * (worker + 1) / c.workers);
+  if (y_begin >= y_end) return;
+  const S8Rows& r = c.s->rows[worker];
+  const CostVolumeQuant& q = *c.q;
+  const int32_t n = c.n, h = c.h, nl = c.nl;
+  const size_t W = static_cast<size_t>(c.w);
+  const size_t ring_frame = 3 * static_cast<size_t>(nl) * W;
+  CostVolumeRowArgs fa[kMaxCostVolumeFrames];
+  for (int32_t i = 0; i < n; ++i) fa[i] = c.fa[i];
+  const auto row_a = [&](int32_t i, int32_t y) {
+    return r.ring + static_cast<size_t>(i) * ring_frame +
+           static_cast<size_t>(y % 3) * static_cast<size_t>(nl) * W;
+  };
+  const auto row_m = [&](int32_t i, int32_t y) {
+    return r.mask + (static_cast<size_t>(i) * 3 + static_cast<size_t>(y % 3)) * W;
+  };
+  const auto sample_row = [&](int32_t i, int32_t y) {
+    CostVolumeRowArgs& g = fa[i];
+    g.y = y;
+    g.base_row = c.base != nullptr ? c.base + static_cast<size_t>(y) * W : nullptr;
+    g.key_row = c.key + 3 * static_cast<size_t>(y) * W;
+    g.a = row_a(i, y);
+    g.mask = row_m(i, y);
+    c.row_fn(g);
+  };
+  for (int32_t i = 0; i < n; ++i) {
+    if (y_begin > 0) sample_row(i, y_begin - 1);
+    sample_row(i, y_begin);
+  }
+  const auto nm1 = static_cast<uint64_t>(nl - 1);
+  const int32_t* table = c.s->table;
+  for (int32_t y = y_begin; y < y_end; ++y) {
+    std::memset(r.num, 0, static_cast<size_t>(nl) * W * sizeof(uint64_t));
+    std::memset(r.den, 0, W * sizeof(uint64_t));
+    for (int32_t i = 0; i < n; ++i) {
+      if (y + 1 < h) sample_row(i, y + 1);
+      // 3×3 box sum with zero padding: S = Σ rows Σ columns A (exact, < 2^28).
+      const uint32_t* r0 = y > 0 ? row_a(i, y - 1) : nullptr;
+      const uint32_t* r1 = row_a(i, y);
+      const uint32_t* r2 = y + 1 < h ? row_a(i, y + 1) : nullptr;
+      for (int32_t l = 0; l < nl; ++l) {
+        const size_t o = static_cast<size_t>(l) * W;
+        uint32_t* cost = r.cost + o;
+        for (size_t x = 0; x < W; ++x) {
+          cost[x] = r1[o + x] + (r0 != nullptr ? r0[o + x] : 0u) + (r2 != nullptr ? r2[o + x] : 0u);
+        }
+        uint32_t prev = 0;
+        for (size_t x = 0; x < W; ++x) {
+          const uint32_t cur = cost[x];
+          const uint32_t next = x + 1 < W ? cost[x + 1] : 0u;
+          cost[x] = prev + cur + next;
+          prev = cur;
+        }
+      }
+      // Confidence (Q30) and the aggregation sums (exact in uint64: < 16 · 2^30 · 2^27.2).
+      const uint8_t* m = row_m(i, y);
+      for (size_t x = 0; x < W; ++x) {
+        if (m[x] == 0) continue;  // conf = 0: adds nothing
+        uint32_t best = r.cost[x];
+        for (int32_t l = 1; l < nl; ++l) {
+          const uint32_t v = r.cost[static_cast<size_t>(l) * W + x];
+          best = v < best ? v : best;
+        }
+        // conf = (Σ_l g_l) / (N − 1): the minimum's own term g(0) = 0 is the "− 1".
+        uint64_t g = 0;
+        for (int32_t l = 0; l < nl; ++l) {
+          g += one_minus_exp_q30(table, r.cost[static_cast<size_t>(l) * W + x] - best);
+        }
+        const uint64_t conf = (g + nm1 / 2) / nm1;  // Q30, < 2^30
+        if (conf == 0) continue;
+        r.den[x] += conf;
+        for (int32_t l = 0; l < nl; ++l) {
+          const size_t o = static_cast<size_t>(l) * W + x;
+          r.num[o] += conf * r.cost[o];
+        }
+      }
+    }
+    // Quantize the row into the network input: S̄ = round(num / den) (< 2^28), then the
+    // normative requantization with M = 1/(denominator · s_l).
+    for (size_t x = 0; x < W; ++x) {
+      int8_t* px = c.out->pixel<int8_t>(0, y, static_cast<int32_t>(x));
+      if (q.write_rgb) {
+        const uint8_t* kp = c.key + 3 * (static_cast<size_t>(y) * W + x);
+        px[0] = q.rgb_lut[0][kp[0]];
+        px[1] = q.rgb_lut[1][kp[1]];
+        px[2] = q.rgb_lut[2][kp[2]];
+      }
+      int8_t* pc = px + q.cost_channel;
+      const uint64_t d = r.den[x];
+      if (d == 0) {
+        for (int32_t l = 0; l < nl; ++l) pc[l] = static_cast<int8_t>(q.zero_point[l]);
+        continue;
+      }
+      for (int32_t l = 0; l < nl; ++l) {
+        const uint64_t v = (r.num[static_cast<size_t>(l) * W + x] + d / 2) / d;
+        pc[l] = requant_s8(static_cast<int32_t>(v), q.mult[l], q.shift[l], q.zero_point[l], -128, 127);
+      }
+    }
+  }
+}
+
+}  // namespace
 
 Status cost_volume_s8(const CostVolumeConfig& config, const CostVolumeQuant& q,
                       const NormalizedIntrinsics& k, const uint8_t* key_rgb,
                       const CostVolumeFrame* frames, int32_t n, const float* base,
-                      const TensorView& out, void* scratch, size_t scratch_bytes) {
+                      const TensorView& out, void* scratch, size_t scratch_bytes,
+                      ThreadPool* pool) {
   DEEPTAM_RETURN_IF_ERROR(check_pose_args(config, key_rgb, frames));
   const int32_t w = config.cv_width(), h = config.cv_height(), nl = config.labels;
   if (n < 1 || n > config.frames || scratch == nullptr || q.labels != nl) {
@@ -592,13 +726,14 @@ Status cost_volume_s8(const CostVolumeConfig& config, const CostVolumeQuant& q,
   for (int32_t i = 0; i < n; ++i) {
     if (frames[i].rgb == nullptr) return Status::kInvalidArgument;
   }
+  const int32_t threads = pool != nullptr ? pool->num_threads() : 1;
+  if (threads < 1 || threads > kMaxThreads) return Status::kInvalidArgument;
   if (!aligned(scratch)) return Status::kMisaligned;
-  const S8Layout s = s8_layout(config, scratch);
+  const S8Layout s = s8_layout(config, threads, scratch);
   if (scratch_bytes < s.bytes) return Status::kInvalidArgument;
 
   const bool half = config.resolution == CostVolumeResolution::kHalf;
-  const size_t plane = plane_of(config), W = static_cast<size_t>(w);
-  const size_t ring_frame = 3 * static_cast<size_t>(nl) * W;
+  const size_t plane = plane_of(config);
   fill_phi_table(s.table);
   const uint8_t* key = key_rgb;
   if (half) {
@@ -617,7 +752,6 @@ Status cost_volume_s8(const CostVolumeConfig& config, const CostVolumeQuant& q,
     fixed_ok[l] = !narrow && geometry::detail::metric_depth(1.0f * lambda[l], true, &fixed_d[l]);
   }
   const PinholeCamera cam = PinholeCamera::from_normalized(k, w, h);
-  const CostVolumeRowFn row_fn = q.row_kernel != nullptr ? q.row_kernel : cost_volume_row_reference;
   CostVolumeRowArgs fa[kMaxCostVolumeFrames];
   for (int32_t i = 0; i < n; ++i) {
     CostVolumeRowArgs& g = fa[i];
@@ -632,91 +766,12 @@ Status cost_volume_s8(const CostVolumeConfig& config, const CostVolumeQuant& q,
     g.depth = fixed_d;
     g.depth_ok = fixed_ok;
   }
-  const auto row_a = [&](int32_t i, int32_t y) {
-    return s.ring + static_cast<size_t>(i) * ring_frame +
-           static_cast<size_t>(y % 3) * static_cast<size_t>(nl) * W;
-  };
-  const auto row_m = [&](int32_t i, int32_t y) {
-    return s.mask + (static_cast<size_t>(i) * 3 + static_cast<size_t>(y % 3)) * W;
-  };
-  const auto sample_row = [&](int32_t i, int32_t y) {
-    CostVolumeRowArgs& g = fa[i];
-    g.y = y;
-    g.base_row = narrow ? base + static_cast<size_t>(y) * W : nullptr;
-    g.key_row = key + 3 * static_cast<size_t>(y) * W;
-    g.a = row_a(i, y);
-    g.mask = row_m(i, y);
-    row_fn(g);
-  };
-  for (int32_t i = 0; i < n; ++i) sample_row(i, 0);
-  const auto nm1 = static_cast<uint64_t>(nl - 1);
-  for (int32_t y = 0; y < h; ++y) {
-    std::memset(s.num, 0, static_cast<size_t>(nl) * W * sizeof(uint64_t));
-    std::memset(s.den, 0, W * sizeof(uint64_t));
-    for (int32_t i = 0; i < n; ++i) {
-      if (y + 1 < h) sample_row(i, y + 1);
-      // 3×3 box sum with zero padding: S = Σ rows Σ columns A (exact, < 2^28).
-      const uint32_t* r0 = y > 0 ? row_a(i, y - 1) : nullptr;
-      const uint32_t* r1 = row_a(i, y);
-      const uint32_t* r2 = y + 1 < h ? row_a(i, y + 1) : nullptr;
-      for (int32_t l = 0; l < nl; ++l) {
-        const size_t o = static_cast<size_t>(l) * W;
-        uint32_t* c = s.cost + o;
-        for (size_t x = 0; x < W; ++x) {
-          c[x] = r1[o + x] + (r0 != nullptr ? r0[o + x] : 0u) + (r2 != nullptr ? r2[o + x] : 0u);
-        }
-        uint32_t prev = 0;
-        for (size_t x = 0; x < W; ++x) {
-          const uint32_t cur = c[x];
-          const uint32_t next = x + 1 < W ? c[x + 1] : 0u;
-          c[x] = prev + cur + next;
-          prev = cur;
-        }
-      }
-      // Confidence (Q30) and the aggregation sums (exact in uint64: < 16 · 2^30 · 2^27.2).
-      const uint8_t* m = row_m(i, y);
-      for (size_t x = 0; x < W; ++x) {
-        if (m[x] == 0) continue;  // conf = 0: adds nothing
-        uint32_t best = s.cost[x];
-        for (int32_t l = 1; l < nl; ++l) {
-          const uint32_t v = s.cost[static_cast<size_t>(l) * W + x];
-          best = v < best ? v : best;
-        }
-        // conf = (Σ_l g_l) / (N − 1): the minimum's own term g(0) = 0 is the "− 1".
-        uint64_t g = 0;
-        for (int32_t l = 0; l < nl; ++l) {
-          g += one_minus_exp_q30(s.table, s.cost[static_cast<size_t>(l) * W + x] - best);
-        }
-        const uint64_t conf = (g + nm1 / 2) / nm1;  // Q30, < 2^30
-        if (conf == 0) continue;
-        s.den[x] += conf;
-        for (int32_t l = 0; l < nl; ++l) {
-          const size_t o = static_cast<size_t>(l) * W + x;
-          s.num[o] += conf * s.cost[o];
-        }
-      }
-    }
-    // Quantize the row into the network input: S̄ = round(num / den) (< 2^28), then the
-    // normative requantization with M = 1/(denominator · s_l).
-    for (size_t x = 0; x < W; ++x) {
-      int8_t* px = out.pixel<int8_t>(0, y, static_cast<int32_t>(x));
-      if (q.write_rgb) {
-        const uint8_t* kp = key + 3 * (static_cast<size_t>(y) * W + x);
-        px[0] = q.rgb_lut[0][kp[0]];
-        px[1] = q.rgb_lut[1][kp[1]];
-        px[2] = q.rgb_lut[2][kp[2]];
-      }
-      int8_t* pc = px + q.cost_channel;
-      const uint64_t d = s.den[x];
-      if (d == 0) {
-        for (int32_t l = 0; l < nl; ++l) pc[l] = static_cast<int8_t>(q.zero_point[l]);
-        continue;
-      }
-      for (int32_t l = 0; l < nl; ++l) {
-        const uint64_t v = (s.num[static_cast<size_t>(l) * W + x] + d / 2) / d;
-        pc[l] = requant_s8(static_cast<int32_t>(v), q.mult[l], q.shift[l], q.zero_point[l], -128, 127);
-      }
-    }
+  S8Call call{&s, &q, fa, q.row_kernel != nullptr ? q.row_kernel : cost_volume_row_reference,
+              key, narrow ? base : nullptr, &out, n, w, h, nl, threads};
+  if (threads > 1) {
+    pool->run(s8_band, &call);
+  } else {
+    s8_band(&call, 0);
   }
   return Status::kOk;
 }

@@ -291,8 +291,9 @@ void layout_buffers(const MapperOptions& o, bool needs_f32, bool needs_s8, bool 
     scratch = std::max(scratch, cost_volume_f32_scratch_bytes(nb));
   }
   if (needs_s8) {
-    scratch = std::max(scratch, cost_volume_scratch_bytes(fb));
-    scratch = std::max(scratch, cost_volume_scratch_bytes(nb));
+    // The networks' thread count splits the cost volumes too (per-worker rows in the scratch).
+    scratch = std::max(scratch, cost_volume_scratch_bytes(fb, o.engine.threads));
+    scratch = std::max(scratch, cost_volume_scratch_bytes(nb, o.engine.threads));
   }
   l->scratch_off = p;
   l->scratch_bytes = scratch;
@@ -634,7 +635,8 @@ Status Mapper::run_fb(int32_t n) {
     CostVolumeConfig cfg = c;
     cfg.band = CostVolumeBand::kFixed;
     const Status s = cost_volume_s8(cfg, cvq_[kMapperFb], options_.intrinsics, key_rgb_,
-                                    cv_frames_, n, nullptr, v, cv_scratch_, cv_scratch_bytes_);
+                                    cv_frames_, n, nullptr, v, cv_scratch_, cv_scratch_bytes_,
+                                    cost_volume_pool());
     ++stats_.cost_volume_calls;
     if (s != Status::kOk) return error_.set(s, "mapper: fixed-point cost volume failed");
   } else {
@@ -682,7 +684,8 @@ Status Mapper::run_nb_iteration(int32_t iteration, int32_t n) {
     pad_input_rows(nv, net_input_, P);
     if (s8_input_[kMapperNb]) {
       const Status s = cost_volume_s8(nb, cvq_[kMapperNb], options_.intrinsics, key_rgb_,
-                                      cv_frames_, n, depth_, v, cv_scratch_, cv_scratch_bytes_);
+                                      cv_frames_, n, depth_, v, cv_scratch_, cv_scratch_bytes_,
+                                    cost_volume_pool());
       ++stats_.cost_volume_calls;
       if (s != Status::kOk) return error_.set(s, "mapper: fixed-point cost volume failed");
     } else {
@@ -730,7 +733,8 @@ Status Mapper::run_nb_iteration(int32_t iteration, int32_t n) {
   pad_input_rows(nv, net_input_, P);
   if (s8_input_[kMapperRefine]) {
     const Status s = cost_volume_s8(nb, cvq_[kMapperRefine], options_.intrinsics, key_rgb_,
-                                    cv_frames_, n, depth_, v, cv_scratch_, cv_scratch_bytes_);
+                                    cv_frames_, n, depth_, v, cv_scratch_, cv_scratch_bytes_,
+                                    cost_volume_pool());
     ++stats_.cost_volume_calls;
     if (s != Status::kOk) return error_.set(s, "mapper: fixed-point cost volume failed");
     int8_t* o = static_cast<int8_t*>(net_input_);

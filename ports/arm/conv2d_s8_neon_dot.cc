@@ -165,7 +165,9 @@ void run_typed(const KernelCall& call, const ConvGeometry& g, const Layout& l, c
   const int32x4_t vqmin = vdupq_n_s32(activation_qmin(g.activation, zp_out));
   const int32x4_t vqmax = vdupq_n_s32(127);
   for (int32_t b = 0; b < g.batch; ++b) {
-    for (int32_t oy = 0; oy < g.out_h; ++oy) {
+    int32_t y0 = 0, y1 = 0;
+    if (!tile_rows(call, b, g.out_h, &y0, &y1)) continue;
+    for (int32_t oy = y0; oy < y1; ++oy) {
       fill_rows<T>(x, g, l, b, oy, zp8, rows);
       for (int32_t ob = 0; ob < l.blocks; ++ob) {
         const int32_t c0 = ob * kNr;

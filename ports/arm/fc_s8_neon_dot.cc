@@ -64,11 +64,13 @@ void run_typed(const KernelCall& call, const FcGeometry& g, uint8_t* ws) {
   int8_t* xf = reinterpret_cast<int8_t*>(ws);
   int8_t* zf = xf + align64(size_t(nin));
   const int32_t nmain = nin & ~15;
+  int32_t c0 = 0, c1 = 0;
+  tile_channels(call, g.out_features, &c0, &c1);
   for (int32_t b = 0; b < g.batch; ++b) {
     flatten<T>(x, g, b, xf, zf);
     int8_t* out = y.pixel<int8_t>(b, 0, 0);
-    int32_t o = 0;
-    for (; o + 4 <= g.out_features; o += 4) {
+    int32_t o = c0;
+    for (; o + 4 <= c1; o += 4) {
       const int8_t* w0 = w + int64_t{o} * nin;
       const int8_t* w1 = w0 + nin;
       const int8_t* w2 = w1 + nin;
@@ -102,7 +104,7 @@ void run_typed(const KernelCall& call, const FcGeometry& g, uint8_t* ws) {
                                     qmin, 127);
       }
     }
-    for (; o < g.out_features; ++o) {
+    for (; o < c1; ++o) {
       const int8_t* w0 = w + int64_t{o} * nin;
       int32x4_t a0 = vdupq_n_s32(0), z0 = a0;
       for (int32_t k = 0; k < nmain; k += 16) {

@@ -2,6 +2,7 @@
 // DEEPTAM_HAVE_NEON). This object gets the NEON flags, so it only returns constant tables: no
 // vector code may run here before the HWCAP check (the armv7 baseline has no NEON).
 #include "deeptam/kernel_abi.h"
+#include "lib/kernels/params/common.h"
 #include "ports/arm/kernel_list_arm.h"
 #include "ports/cpu/port_kernels.h"
 
@@ -29,15 +30,16 @@ namespace {
 
 constexpr KernelEntry kConv2dS8[] = {
     {"conv2d_s8_neon", Isa::kNeon, neon::conv2d_s8_neon_supports, neon::conv2d_s8_neon_workspace,
-     neon::conv2d_s8_neon, neon::conv2d_s8_neon_pack_bytes, neon::conv2d_s8_neon_pack},
+     neon::conv2d_s8_neon, neon::conv2d_s8_neon_pack_bytes, neon::conv2d_s8_neon_pack, output_row_tiles},
 };
 constexpr KernelEntry kTConv2dS8[] = {
     {"tconv2d_s8_neon", Isa::kNeon, neon::tconv2d_s8_neon_supports, neon::tconv2d_s8_neon_workspace,
-     neon::tconv2d_s8_neon, neon::tconv2d_s8_neon_pack_bytes, neon::tconv2d_s8_neon_pack},
+     neon::tconv2d_s8_neon, neon::tconv2d_s8_neon_pack_bytes, neon::tconv2d_s8_neon_pack, output_row_tiles},
 };
 constexpr KernelEntry kFcS8[] = {
     {"fc_s8_neon", Isa::kNeon, neon::fc_s8_neon_supports, neon::fc_s8_neon_workspace,
-     neon::fc_s8_neon},
+     neon::fc_s8_neon, nullptr, nullptr,
+     output_channel_tiles},
 };
 
 }  // namespace

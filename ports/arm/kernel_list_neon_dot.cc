@@ -2,6 +2,7 @@
 // when DEEPTAM_HAVE_NEON_DOT). This object gets -march=armv8.2-a+dotprod but runs on every
 // aarch64 core, so it only returns constant tables (checked: baseline instructions only).
 #include "deeptam/kernel_abi.h"
+#include "lib/kernels/params/common.h"
 #include "ports/arm/kernel_list_arm.h"
 #include "ports/cpu/port_kernels.h"
 
@@ -30,16 +31,17 @@ namespace {
 constexpr KernelEntry kConv2dS8[] = {
     {"conv2d_s8_neon_dot", Isa::kNeonDot, neon_dot::conv2d_s8_neon_dot_supports,
      neon_dot::conv2d_s8_neon_dot_workspace, neon_dot::conv2d_s8_neon_dot,
-     neon_dot::conv2d_s8_neon_dot_pack_bytes, neon_dot::conv2d_s8_neon_dot_pack},
+     neon_dot::conv2d_s8_neon_dot_pack_bytes, neon_dot::conv2d_s8_neon_dot_pack, output_row_tiles},
 };
 constexpr KernelEntry kTConv2dS8[] = {
     {"tconv2d_s8_neon_dot", Isa::kNeonDot, neon_dot::tconv2d_s8_neon_dot_supports,
      neon_dot::tconv2d_s8_neon_dot_workspace, neon_dot::tconv2d_s8_neon_dot,
-     neon_dot::tconv2d_s8_neon_dot_pack_bytes, neon_dot::tconv2d_s8_neon_dot_pack},
+     neon_dot::tconv2d_s8_neon_dot_pack_bytes, neon_dot::tconv2d_s8_neon_dot_pack, output_row_tiles},
 };
 constexpr KernelEntry kFcS8[] = {
     {"fc_s8_neon_dot", Isa::kNeonDot, neon_dot::fc_s8_neon_dot_supports,
-     neon_dot::fc_s8_neon_dot_workspace, neon_dot::fc_s8_neon_dot},
+     neon_dot::fc_s8_neon_dot_workspace, neon_dot::fc_s8_neon_dot, nullptr, nullptr,
+     output_channel_tiles},
 };
 
 }  // namespace

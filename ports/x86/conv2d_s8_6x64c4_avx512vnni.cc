@@ -169,9 +169,20 @@ Status conv2d_s8_6x64c4_avx512vnni(const KernelCall& call) {
   t.zp2p1 = 2 * zp_out + 1;
   t.qmin = activation_qmin(g.activation, zp_out);
   const int64_t taps_rows = g.kernel_h;
+  // The tile is a range of the output view's rows; a flattened image (one row of h * w pixels,
+  // see geometry_ok) computes the pixels of those rows.
+  const bool flattened = g.out_h != y.h;
   for (int32_t b = 0; b < g.batch; ++b) {
+    int32_t y0 = 0, y1 = 0;
+    if (!tile_rows(call, b, y.h, &y0, &y1)) continue;
     rc.reset(x.pixel<const uint8_t>(b, 0, 0));
-    for (int32_t oy = 0; oy < g.out_h; ++oy) {
+    if (flattened) {
+      t.rows[0] = rc.row(0) + int64_t{y0} * y.w * t.pix_step;
+      t.out = y.pixel<int8_t>(b, y0, 0);
+      run_all_blocks(t, g.out_c, (y1 - y0) * y.w);
+      continue;
+    }
+    for (int32_t oy = y0; oy < y1; ++oy) {
       for (int64_t u = 0; u < taps_rows; ++u) {
         t.rows[u] = rc.row(oy * g.stride_h + static_cast<int32_t>(u) - g.pad_top);
       }

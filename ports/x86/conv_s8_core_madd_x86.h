@@ -575,8 +575,10 @@ static inline Status madd_run(const KernelCall& call, bool transposed) {
     t.bias = bias;
     t.out_step = y.pixel_stride;
     for (int32_t b = 0; b < g.batch; ++b) {
+      int32_t y0 = 0, y1 = 0;
+      if (!tile_rows(call, b, g.out_h, &y0, &y1)) continue;
       rc.reset(x.pixel<const uint8_t>(b, 0, 0));
-      for (int32_t oy = 0; oy < g.out_h; ++oy) {
+      for (int32_t oy = y0; oy < y1; ++oy) {
         for (int32_t u = 0; u < g.kernel_h; ++u) t.rows[u] = rc.row(oy * g.stride_h + u - g.pad_top);
         t.out = y.pixel<int8_t>(b, oy, 0);
         madd_run_all_blocks<A>(t, g.out_c, g.out_w);
@@ -587,8 +589,10 @@ static inline Status madd_run(const KernelCall& call, bool transposed) {
   t.pix_step = pix_bytes;
   t.out_step = int64_t{g.stride_w} * y.pixel_stride;
   for (int32_t b = 0; b < g.batch; ++b) {
+    int32_t y0 = 0, y1 = 0;
+    if (!tile_rows(call, b, g.out_h, &y0, &y1)) continue;
     rc.reset(x.pixel<const uint8_t>(b, 0, 0));
-    for (int32_t oy = 0; oy < g.out_h; ++oy) {
+    for (int32_t oy = y0; oy < y1; ++oy) {
       const int32_t ry = (oy + g.pad_top) % g.stride_h;
       const int32_t my = (oy + g.pad_top) / g.stride_h;
       const uint8_t* rows[16];

@@ -100,6 +100,8 @@ Status fc_s8_avx512vnni(const KernelCall& call) {
   const int32_t qmin = activation_qmin(g.activation, zp_out);
   uint8_t* xu = static_cast<uint8_t*>(call.workspace);
   const int64_t nin = g.in_features;
+  int32_t c0 = 0, c1 = 0;
+  tile_channels(call, g.out_features, &c0, &c1);
   for (int32_t b = 0; b < g.batch; ++b) {
     std::memset(xu + nin, 0, fb - static_cast<size_t>(nin));
     if (g.order == FlattenOrder::kNhwc) {
@@ -127,7 +129,7 @@ Status fc_s8_avx512vnni(const KernelCall& call) {
       }
     }
     int8_t* out = y.pixel<int8_t>(b, 0, 0);
-    int32_t o = 0;
+    int32_t o = c0;
     uint32_t dot[4], wsum[4];
     auto finish = [&](int32_t o0, int r) {
       for (int i = 0; i < r; ++i) {
@@ -136,11 +138,11 @@ Status fc_s8_avx512vnni(const KernelCall& call) {
                                      zp_out, qmin, 127);
       }
     };
-    for (; o + 4 <= g.out_features; o += 4) {
+    for (; o + 4 <= c1; o += 4) {
       rows<4>(weights + o * nin, nin, xu, zpu_v, dot, wsum);
       finish(o, 4);
     }
-    for (; o < g.out_features; ++o) {
+    for (; o < c1; ++o) {
       rows<1>(weights + o * nin, nin, xu, zpu_v, dot, wsum);
       finish(o, 1);
     }

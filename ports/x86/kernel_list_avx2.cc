@@ -2,6 +2,7 @@
 // (op, domain). Compiled with the AVX2 flags, but holds only data and one function that runs
 // no AVX2 instruction (it is called on every CPU while the table is built).
 #include "deeptam/kernel_abi.h"
+#include "lib/kernels/params/common.h"
 
 namespace deeptam {
 namespace ports {
@@ -22,11 +23,11 @@ namespace {
 
 constexpr KernelEntry kConv2dS8[] = {
     {"conv2d_s8_avx2", Isa::kAvx2, conv2d_s8_avx2_supports, conv2d_s8_avx2_workspace,
-     conv2d_s8_avx2, conv2d_s8_avx2_pack_bytes, conv2d_s8_avx2_pack},
+     conv2d_s8_avx2, conv2d_s8_avx2_pack_bytes, conv2d_s8_avx2_pack, output_row_tiles},
 };
 constexpr KernelEntry kTConv2dS8[] = {
     {"tconv2d_s8_avx2", Isa::kAvx2, tconv2d_s8_avx2_supports, tconv2d_s8_avx2_workspace,
-     tconv2d_s8_avx2, tconv2d_s8_avx2_pack_bytes, tconv2d_s8_avx2_pack},
+     tconv2d_s8_avx2, tconv2d_s8_avx2_pack_bytes, tconv2d_s8_avx2_pack, output_row_tiles},
 };
 
 template <size_t N>

@@ -2,6 +2,7 @@
 // per (op, domain). Compiled with the AVX-512 VNNI flags, but holds only data and one function
 // that runs no AVX-512 instruction (it is called on every CPU while the table is built).
 #include "deeptam/kernel_abi.h"
+#include "lib/kernels/params/common.h"
 
 namespace deeptam {
 namespace ports {
@@ -26,16 +27,17 @@ namespace {
 constexpr KernelEntry kConv2dS8[] = {
     {"conv2d_s8_6x64c4_avx512vnni", Isa::kAvx512Vnni, conv2d_s8_6x64c4_avx512vnni_supports,
      conv2d_s8_6x64c4_avx512vnni_workspace, conv2d_s8_6x64c4_avx512vnni,
-     conv2d_s8_6x64c4_avx512vnni_pack_bytes, conv2d_s8_6x64c4_avx512vnni_pack},
+     conv2d_s8_6x64c4_avx512vnni_pack_bytes, conv2d_s8_6x64c4_avx512vnni_pack, output_row_tiles},
 };
 constexpr KernelEntry kTConv2dS8[] = {
     {"tconv2d_s8_avx512vnni", Isa::kAvx512Vnni, tconv2d_s8_avx512vnni_supports,
      tconv2d_s8_avx512vnni_workspace, tconv2d_s8_avx512vnni, tconv2d_s8_avx512vnni_pack_bytes,
-     tconv2d_s8_avx512vnni_pack},
+     tconv2d_s8_avx512vnni_pack, output_row_tiles},
 };
 constexpr KernelEntry kFcS8[] = {
     {"fc_s8_avx512vnni", Isa::kAvx512Vnni, fc_s8_avx512vnni_supports, fc_s8_avx512vnni_workspace,
-     fc_s8_avx512vnni},
+     fc_s8_avx512vnni, nullptr, nullptr,
+     output_channel_tiles},
 };
 
 template <size_t N>

@@ -2,6 +2,7 @@
 // (op, domain). Compiled with the SSE4.1 flags, but holds only data and one function that runs
 // no SSE4.1 instruction (it is called on every CPU while the table is built).
 #include "deeptam/kernel_abi.h"
+#include "lib/kernels/params/common.h"
 
 namespace deeptam {
 namespace ports {
@@ -22,11 +23,11 @@ namespace {
 
 constexpr KernelEntry kConv2dS8[] = {
     {"conv2d_s8_sse41", Isa::kSse41, conv2d_s8_sse41_supports, conv2d_s8_sse41_workspace,
-     conv2d_s8_sse41, conv2d_s8_sse41_pack_bytes, conv2d_s8_sse41_pack},
+     conv2d_s8_sse41, conv2d_s8_sse41_pack_bytes, conv2d_s8_sse41_pack, output_row_tiles},
 };
 constexpr KernelEntry kTConv2dS8[] = {
     {"tconv2d_s8_sse41", Isa::kSse41, tconv2d_s8_sse41_supports, tconv2d_s8_sse41_workspace,
-     tconv2d_s8_sse41, tconv2d_s8_sse41_pack_bytes, tconv2d_s8_sse41_pack},
+     tconv2d_s8_sse41, tconv2d_s8_sse41_pack_bytes, tconv2d_s8_sse41_pack, output_row_tiles},
 };
 
 template <size_t N>

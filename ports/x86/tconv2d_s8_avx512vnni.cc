@@ -177,8 +177,10 @@ Status tconv2d_s8_avx512vnni(const KernelCall& call) {
   t.zp2p1 = 2 * zp_out + 1;
   t.qmin = activation_qmin(g.activation, zp_out);
   for (int32_t b = 0; b < g.batch; ++b) {
+    int32_t y0 = 0, y1 = 0;
+    if (!tile_rows(call, b, g.out_h, &y0, &y1)) continue;
     rc.reset(x.pixel<const uint8_t>(b, 0, 0));
-    for (int32_t oy = 0; oy < g.out_h; ++oy) {
+    for (int32_t oy = y0; oy < y1; ++oy) {
       const int32_t ry = (oy + g.pad_top) % g.stride_h;
       const int32_t my = (oy + g.pad_top) / g.stride_h;
       const uint8_t* rows[16];

@@ -416,3 +416,169 @@ TEST_F(EngineTest, PackedWeightsLiveInThePersistentRegionAndArePackedOnce) {
 
 }  // namespace
 }  // namespace deeptam
+
+// Threads: the same bytes for 1..4 threads (every ISA path and the reference), arenas exact per
+// thread count, no heap in a threaded run(), a failing worker stops every worker cleanly.
+namespace deeptam {
+namespace {
+
+struct ThreadedRun {
+  std::vector<int8_t> out0, out1;
+  ArenaRequirements req;
+};
+
+class EngineThreadsTest : public EngineTest {
+ protected:
+  // required_arena_bytes for `threads`; runs at exactly that many bytes; one byte less refused.
+  void run_threads(int32_t threads, bool reference, ThreadedRun* r) {
+    WorkerPool pool;
+    ASSERT_EQ(pool.start(threads), Status::kOk);
+    EngineOptions options;
+    options.threads = threads;
+    options.pool = &pool;
+    if (reference) options.allowed = IsaSet::of(Isa::kReference);
+    ErrorInfo err;
+    ASSERT_EQ(required_arena_bytes(model_, default_kernels(), default_kernels().runnable, options,
+                                   &r->req, &err),
+              Status::kOk)
+        << err.message();
+    std::vector<uint8_t> buf;
+    ASSERT_EQ(run_once(r->req.total_bytes, 0xA5, &buf, 64, &r->out0, &r->out1, options), Status::kOk);
+    std::vector<int8_t> s0, s1;
+    EXPECT_EQ(run_once(r->req.total_bytes - 1, 0xA5, &buf, 64, &s0, &s1, options),
+              Status::kArenaTooSmall);
+  }
+};
+
+TEST_F(EngineThreadsTest, AnyThreadCountGivesTheSameBytesInAnExactArena) {
+  for (const bool reference : {false, true}) {
+    ThreadedRun one;
+    run_threads(1, reference, &one);
+    if (!reference) EXPECT_EQ(one.req.total_bytes, req_.total_bytes);  // threads = 1: as before
+    for (int32_t t = 2; t <= 4; ++t) {
+      SCOPED_TRACE(testing::Message() << t << " threads" << (reference ? ", reference" : ""));
+      ThreadedRun r;
+      run_threads(t, reference, &r);
+      EXPECT_EQ(r.out0, one.out0);
+      EXPECT_EQ(r.out1, one.out1);
+      EXPECT_GE(r.req.total_bytes, one.req.total_bytes);
+    }
+  }
+}
+
+TEST_F(EngineThreadsTest, LayersAreSplitAndWorkspacesArePerWorker) {
+  WorkerPool pool;
+  ASSERT_EQ(pool.start(3), Status::kOk);
+  EngineOptions options;
+  options.threads = 3;
+  options.pool = &pool;
+  ArenaRequirements req;
+  ASSERT_EQ(required_arena_bytes(model_, default_kernels(), default_kernels().runnable, options,
+                                 &req),
+            Status::kOk);
+  std::vector<uint8_t> arena(req.total_bytes + 64);
+  uint8_t* p = arena.data() + (64 - reinterpret_cast<uintptr_t>(arena.data()) % 64) % 64;
+  Engine engine;
+  ASSERT_EQ(engine.init(model_, default_kernels(), {p, req.total_bytes}, options), Status::kOk);
+  EXPECT_EQ(engine.threads(), 3);
+  int split = 0;
+  for (int32_t i = 0; i < engine.num_ops(); ++i) split += engine.op_workers(i) == 3 ? 1 : 0;
+  EXPECT_GE(split, 4) << "every conv of the test model has >= 3 output rows";
+}
+
+TEST_F(EngineThreadsTest, ThreadCountAndPoolMustMatch) {
+  EngineOptions options;
+  ArenaRequirements req;
+  for (const int32_t bad : {0, -1, kMaxThreads + 1}) {
+    options.threads = bad;
+    EXPECT_EQ(required_arena_bytes(model_, default_kernels(), default_kernels().runnable, options,
+                                   &req),
+              Status::kInvalidArgument);
+  }
+  options.threads = 2;
+  ASSERT_EQ(required_arena_bytes(model_, default_kernels(), default_kernels().runnable, options,
+                                 &req),
+            Status::kOk);
+  std::vector<uint8_t> arena(req.total_bytes + 64);
+  uint8_t* p = arena.data() + (64 - reinterpret_cast<uintptr_t>(arena.data()) % 64) % 64;
+  Engine engine;
+  EXPECT_EQ(engine.init(model_, default_kernels(), {p, req.total_bytes}, options),
+            Status::kInvalidArgument);  // no pool
+  WorkerPool three;
+  ASSERT_EQ(three.start(3), Status::kOk);
+  options.pool = &three;
+  EXPECT_EQ(engine.init(model_, default_kernels(), {p, req.total_bytes}, options),
+            Status::kInvalidArgument);
+  EXPECT_NE(std::strstr(engine.last_error().message(), "thread count"), nullptr)
+      << engine.last_error().message();
+  WorkerPool bad;
+  EXPECT_EQ(bad.start(0), Status::kInvalidArgument);
+  EXPECT_EQ(bad.start(kMaxThreads + 1), Status::kInvalidArgument);
+  WorkerPool twice;
+  ASSERT_EQ(twice.start(2), Status::kOk);
+  EXPECT_EQ(twice.start(2), Status::kInvalidArgument);
+}
+
+TEST_F(EngineThreadsTest, NoHeapAllocationDuringThreadedRun) {
+  if (!test::alloc_counter_active()) GTEST_SKIP() << "allocation hooks unavailable (sanitizer build)";
+  WorkerPool pool;
+  ASSERT_EQ(pool.start(4), Status::kOk);
+  EngineOptions options;
+  options.threads = 4;
+  options.pool = &pool;
+  ArenaRequirements req;
+  ASSERT_EQ(required_arena_bytes(model_, default_kernels(), default_kernels().runnable, options,
+                                 &req),
+            Status::kOk);
+  std::vector<uint8_t> arena(req.total_bytes + 64);
+  uint8_t* p = arena.data() + (64 - reinterpret_cast<uintptr_t>(arena.data()) % 64) % 64;
+  Engine engine;
+  ASSERT_EQ(engine.init(model_, default_kernels(), {p, req.total_bytes}, options), Status::kOk);
+  std::vector<int8_t> o0(engine.output_bytes(0)), o1(engine.output_bytes(1));
+  const ConstByteSpan in{input_.data(), input_.size()};
+  const ByteSpan outs[2] = {{o0.data(), o0.size()}, {o1.data(), o1.size()}};
+  const int64_t before = test::allocation_count();
+  Status s = Status::kOk;
+  for (int i = 0; i < 20 && s == Status::kOk; ++i) s = engine.run(&in, 1, outs, 2);
+  const int64_t after = test::allocation_count();
+  EXPECT_EQ(s, Status::kOk);
+  EXPECT_EQ(after - before, 0) << "heap allocations during a threaded run()";
+}
+
+// A tiled conv kernel whose tiles after the first fail: the worker that fails is not worker 0.
+Status failing_tiles_run(const KernelCall& call) {
+  if (call.tile_begin > 0) return Status::kInternal;
+  return reference_conv_s8()->run(call);
+}
+
+TEST_F(EngineThreadsTest, AFailingWorkerStopsTheRunWithTheOpNamed) {
+  static KernelEntry entry;
+  entry = *reference_conv_s8();
+  entry.name = "conv2d_s8_failtest_reference";
+  entry.run = failing_tiles_run;
+  KernelTable table = default_kernels();
+  table.lists[static_cast<int>(OpType::kConv2d)][static_cast<int>(KernelDomain::kS8)] = {&entry, 1};
+  WorkerPool pool;
+  ASSERT_EQ(pool.start(2), Status::kOk);
+  EngineOptions options;
+  options.threads = 2;
+  options.pool = &pool;
+  ArenaRequirements req;
+  ASSERT_EQ(required_arena_bytes(model_, table, table.runnable, options, &req), Status::kOk);
+  std::vector<uint8_t> arena(req.total_bytes + 64);
+  uint8_t* p = arena.data() + (64 - reinterpret_cast<uintptr_t>(arena.data()) % 64) % 64;
+  Engine engine;
+  ASSERT_EQ(engine.init(model_, table, {p, req.total_bytes}, options), Status::kOk);
+  std::vector<int8_t> o0(engine.output_bytes(0)), o1(engine.output_bytes(1));
+  const ConstByteSpan in{input_.data(), input_.size()};
+  const ByteSpan outs[2] = {{o0.data(), o0.size()}, {o1.data(), o1.size()}};
+  for (int i = 0; i < 3; ++i) {  // the pool stays usable after a failed run
+    EXPECT_EQ(engine.run(&in, 1, outs, 2), Status::kInternal);
+    EXPECT_EQ(engine.last_error_op(), 0);
+    EXPECT_NE(std::strstr(engine.last_error().message(), "conv2d_s8_failtest_reference"), nullptr)
+        << engine.last_error().message();
+  }
+}
+
+}  // namespace
+}  // namespace deeptam

@@ -17,11 +17,13 @@
 
 #include <Eigen/Geometry>
 
+#include "deeptam/dispatch.h"
 #include "deeptam/geometry/camera.h"
 #include "deeptam/geometry/image_ops.h"
 #include "deeptam/geometry/rotation.h"
 #include "deeptam/geometry/se3.h"
 #include "deeptam/mapping/cost_volume.h"
+#include "deeptam/thread_pool.h"
 #include "ports/capture/synthetic/renderer.h"
 #include "ports/capture/synthetic/scene.h"
 #include "ports/capture/synthetic/synthetic_source.h"
@@ -824,6 +826,64 @@ TEST_F(CostVolumeFast, ScratchAndArgumentChecks) {
   CostVolumeConfig tall = c;
   tall.height = 480;
   EXPECT_EQ(cost_volume_scratch_bytes(tall), bytes);
+}
+
+// Split over 2, 3 and 4 threads (bands of rows, each worker with its own scratch rows): the same
+// bytes as one thread, in every band, resolution and label count; the scratch is exact per count.
+TEST_F(CostVolumeFast, AnyThreadCountGivesTheSameBytes) {
+  const Rendered& key = (*frames_)[0];
+  std::vector<CostVolumeFrame> fr(3);
+  for (size_t i = 0; i < fr.size(); ++i) {
+    fr[i].rgb = (*frames_)[i + 1].rgb.data();
+    cost_volume_frame_pose(key.w2c, (*frames_)[i + 1].w2c, &fr[i].R, &fr[i].t);
+  }
+  for (const int labels : {8, 32}) {
+    for (const bool half : {false, true}) {
+      for (const bool narrow : {false, true}) {
+        CostVolumeConfig c;
+        c.labels = labels;
+        c.frames = 3;
+        c.resolution = half ? CostVolumeResolution::kHalf : CostVolumeResolution::kFull;
+        c.band = narrow ? CostVolumeBand::kNarrow : CostVolumeBand::kFixed;
+        SCOPED_TRACE(testing::Message() << labels << " labels, " << (half ? "half" : "full")
+                                        << (narrow ? ", narrow" : ", fixed"));
+        const int w = c.cv_width(), h = c.cv_height();
+        std::vector<float> base(static_cast<size_t>(w * h));
+        for (size_t p = 0; p < base.size(); ++p) base[p] = 0.3f + 0.001f * static_cast<float>(p % 997);
+        const int channels = 3 + labels;
+        std::vector<float> scale(static_cast<size_t>(channels), 0.002f);
+        std::vector<int32_t> zp(static_cast<size_t>(channels), -128);
+        QuantParams qp{scale.data(), zp.data(), channels, 3};
+        CostVolumeQuant q;
+        ASSERT_EQ(cost_volume_prepare_s8(c, qp, channels, 3, true, &q), Status::kOk);
+        cost_volume_select_kernel(default_kernels().runnable, EngineOptions{}, &q);
+        std::vector<int8_t> one;
+        for (int32_t t = 1; t <= 4; ++t) {
+          WorkerPool pool;
+          ASSERT_EQ(pool.start(t), Status::kOk);
+          std::vector<int8_t> tensor(static_cast<size_t>(w * h * channels), 11);
+          TensorView out;
+          out.data = tensor.data();
+          out.dtype = DType::kS8;
+          out.h = h, out.w = w, out.c = channels, out.pixel_stride = channels;
+          const size_t bytes = cost_volume_scratch_bytes(c, t);
+          ASSERT_GE(bytes, cost_volume_scratch_bytes(c, 1));
+          Scratch sc(bytes, static_cast<uint8_t>(0x30 + t));
+          const auto run = [&](size_t b) {
+            return cost_volume_s8(c, q, geometry::kCanonicalIntrinsics, key.rgb.data(), fr.data(),
+                                  3, narrow ? base.data() : nullptr, out, sc.data(), b, &pool);
+          };
+          EXPECT_EQ(run(bytes - 1), Status::kInvalidArgument);
+          ASSERT_EQ(run(bytes), Status::kOk);
+          if (t == 1) {
+            one = tensor;
+          } else {
+            EXPECT_EQ(tensor, one) << t << " threads";
+          }
+        }
+      }
+    }
+  }
 }
 
 TEST(CostVolumeFastUnit, FlatCostsGiveZeroConfidenceAndZeroCost) {

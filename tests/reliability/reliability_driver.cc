@@ -18,7 +18,8 @@
 //       allocations inside feed_frame(), non-finite poses and keyframe depths. Exit 1 on any
 //       failed check.
 // Model options: --width W (0.125) --labels L (8) --resolution half|full (half), --cv-frames N
-// (10: frames per cost volume, the mapper's FIFO), --nb-iterations N (3).
+// (10: frames per cost volume, the mapper's FIFO), --nb-iterations N (3). run and soak also take
+// --threads N (1): the engines and cost volumes split over N threads (the same bytes for any N).
 #include <sys/stat.h>
 
 #include <chrono>
@@ -77,6 +78,7 @@ struct Args {
   bool half = true;
   int cv_frames = mapping::kReferenceKeepFrames;  // mapper FIFO / frames per cost volume
   int nb_iterations = mapping::kDefaultNarrowBandIterations;
+  int threads = 1;  // run / soak: engine and cost-volume threads (results must not change)
 };
 
 bool parse_args(int argc, char** argv, Args* a, std::string* error) {
@@ -114,6 +116,8 @@ bool parse_args(int argc, char** argv, Args* a, std::string* error) {
       a->cv_frames = std::atoi(v);
     else if (k == "--nb-iterations")
       a->nb_iterations = std::atoi(v);
+    else if (k == "--threads")
+      a->threads = std::atoi(v);
     else if (k == "--resolution") {
       if (std::strcmp(v, "half") != 0 && std::strcmp(v, "full") != 0) {
         *error = "--resolution must be half or full";
@@ -126,8 +130,8 @@ bool parse_args(int argc, char** argv, Args* a, std::string* error) {
     }
   }
   if (a->sample_every < 1 || a->labels < 2 || !(a->width > 0) || a->cv_frames < 1 ||
-      a->nb_iterations < 0) {
-    *error = "bad --sample-every, --labels, --width, --cv-frames or --nb-iterations";
+      a->nb_iterations < 0 || a->threads < 1 || a->threads > kMaxThreads) {
+    *error = "bad --sample-every, --labels, --width, --cv-frames, --nb-iterations or --threads";
     return false;
   }
   return true;
@@ -140,6 +144,15 @@ system::SystemOptions system_options(const Args& a, const geometry::Se3& init_po
   char why[256] = {0};
   *ok = isa_options_from_env(&o.tracker.engine, why, sizeof why) == Status::kOk;
   if (!*ok) *error = std::string("DEEPTAM_ISA: ") + why;
+  if (a.threads > 1) {
+    static WorkerPool pool;  // one pool for the process, started once
+    if (pool.num_threads() == 1 && pool.start(a.threads) != Status::kOk) {
+      *ok = false;
+      *error = "cannot start " + std::to_string(a.threads) + " threads";
+    }
+    o.tracker.engine.threads = a.threads;
+    o.tracker.engine.pool = &pool;
+  }
   o.mapper.engine = o.tracker.engine;
   o.mapper.cost_volume.labels = a.labels;
   o.mapper.cost_volume.resolution =

@@ -169,10 +169,9 @@ ConvS8Case random_conv_s8_case(Rng& rng, const ConvShape& shape) {
   return c;
 }
 
-void check_conv_s8(const KernelEntry& kernel, const ConvS8Case& c) {
-  SCOPED_TRACE(c.describe());
+ConvS8Tensors::ConvS8Tensors(const ConvS8Case& c) {
   const ConvShape& s = c.shape;
-  HostTensor x(c.x_dtype, s.n, s.in_h, s.in_w, s.in_c, c.x_pixel_stride);
+  x = HostTensor(c.x_dtype, s.n, s.in_h, s.in_w, s.in_c, c.x_pixel_stride);
   if (c.zp_per_channel) {
     x.set_quant(std::vector<float>(static_cast<size_t>(s.in_c), 0.02f), c.zp_in, 3);
   } else {
@@ -185,23 +184,29 @@ void check_conv_s8(const KernelEntry& kernel, const ConvS8Case& c) {
       x.flat<int8_t>(static_cast<int64_t>(k)) = static_cast<int8_t>(c.x[k]);
     }
   }
-  HostTensor w(DType::kS8, s.out_c, s.k_h, s.k_w, s.in_c);
+  w = HostTensor(DType::kS8, s.out_c, s.k_h, s.k_w, s.in_c);
   for (size_t k = 0; k < c.w.size(); ++k)
     w.flat<int8_t>(static_cast<int64_t>(k)) = static_cast<int8_t>(c.w[k]);
-  HostTensor b(DType::kS32, 1, 1, 1, s.out_c);
+  b = HostTensor(DType::kS32, 1, 1, 1, s.out_c);
   std::vector<int32_t> bias32(c.bias.begin(), c.bias.end());
   fill_view_s32(&b, bias32);
-  HostTensor rq(DType::kS32, 1, 1, s.out_c, 4);
+  rq = HostTensor(DType::kS32, 1, 1, s.out_c, 4);
   fill_view_s32(&rq, c.requant);
-  HostTensor y(DType::kS8, s.n, s.out_h, s.out_w, s.out_c, c.y_pixel_stride);
+  y = HostTensor(DType::kS8, s.n, s.out_h, s.out_w, s.out_c, c.y_pixel_stride);
   y.set_quant(0.05f, c.zp_out);
-
-  CallBuilder cb;
   cb.in(x).in(w).in(b).in(rq).out(y);
   cb.attr(attr::kStrideH, s.s_h).attr(attr::kStrideW, s.s_w);
   cb.attr(attr::kPadTop, s.pad_top).attr(attr::kPadBottom, s.pad_bottom);
   cb.attr(attr::kPadLeft, s.pad_left).attr(attr::kPadRight, s.pad_right);
   cb.attr(attr::kActivation, static_cast<int32_t>(c.activation)).attr_float(attr::kAlphaBits, 0.1f);
+}
+
+void check_conv_s8(const KernelEntry& kernel, const ConvS8Case& c) {
+  SCOPED_TRACE(c.describe());
+  const ConvShape& s = c.shape;
+  ConvS8Tensors t(c);
+  const CallBuilder& cb = t.cb;
+  HostTensor& y = t.y;
   std::vector<TensorView> pi, po;
   const KernelCall plan = cb.plan_call(&pi, &po);
   ASSERT_TRUE(kernel.supports(plan)) << kernel.name;

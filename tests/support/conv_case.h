@@ -42,6 +42,16 @@ struct ConvS8Case {
 /// bring the accumulators next to the int32 limits (without overflowing).
 ConvS8Case random_conv_s8_case(Rng& rng, const ConvShape& shape);
 
+/// The host tensors of a case and a call over them (conv2d_s8 / tconv2d_s8 contract: x, w,
+/// bias, requant -> y; y starts as canaries). Not movable: the call points into the tensors.
+struct ConvS8Tensors {
+  explicit ConvS8Tensors(const ConvS8Case& c);
+  ConvS8Tensors(const ConvS8Tensors&) = delete;
+  ConvS8Tensors& operator=(const ConvS8Tensors&) = delete;
+  HostTensor x, w, b, rq, y;
+  CallBuilder cb;
+};
+
 /// Runs `kernel` (conv2d_s8 or tconv2d_s8 contract) on the case; every output byte must equal
 /// the naive exact model; gaps between output pixels must stay untouched.
 void check_conv_s8(const KernelEntry& kernel, const ConvS8Case& c);

@@ -5,6 +5,7 @@
 #include <sys/stat.h>
 #include <unistd.h>
 
+#include <algorithm>
 #include <cstdio>
 #include <cstdlib>
 #include <fstream>
@@ -55,6 +56,43 @@ TEST(PerfModel, ConvMatchesHandComputation) {
   EXPECT_NEAR(p.compute_ms, 3443.4 / 2.4e6, 1e-12);
   EXPECT_NEAR(p.memory_ms, 636.0 / 8e6, 1e-12);
   EXPECT_DOUBLE_EQ(p.ms, p.compute_ms);
+}
+
+// The pool: the same conv at 3 threads splits its 8 output rows 2/3/3, so the slowest worker
+// has 3 of 8 rows of the compute (the row copies scale the same way), DRAM is shared (3 x 8
+// GB/s capped at the board's total), and one barrier is added; an untiled op stays the same.
+TEST(PerfModel, ThreadsSplitRowsAndShareBandwidth) {
+  LayerShape l;
+  l.op = OpType::kConv2d;
+  l.h = l.w = l.ho = l.wo = 8;
+  l.cin = 3;
+  l.cout = 4;
+  l.kh = l.kw = 3;
+  l.weight_bytes = 188;
+  Board b = a76();
+  ASSERT_EQ(b.threads, 1);
+  EXPECT_EQ(b.cores, 4);
+  b.threads = 3;
+  const OpProjection p = project_layer(l, b);
+  EXPECT_NEAR(p.compute_ms, 3443.4 / 2.4e6 * 3.0 / 8.0, 1e-12);
+  EXPECT_NEAR(p.memory_ms, 636.0 / (std::min(3 * 8.0, b.dram_total_gbs) * 1e6), 1e-12);
+  EXPECT_NEAR(p.ms, p.compute_ms + b.barrier_us * 1e-3, 1e-12);
+  LayerShape add;
+  add.op = OpType::kAdd;
+  add.h = add.w = add.ho = add.wo = 8;
+  add.cin = add.cout = 4;
+  add.inputs = 2;
+  const OpProjection a1 = project_layer(add, a76()), a3 = project_layer(add, b);
+  EXPECT_DOUBLE_EQ(a1.compute_ms, a3.compute_ms);
+  EXPECT_DOUBLE_EQ(a1.ms, a3.ms);
+  // Cost volume of 10 rows at 4 threads: bands of 3 rows, each sampling 2 more rows.
+  b.threads = 4;
+  const double row = 8.0 * 10 * 2;  // labels x width x frames
+  EXPECT_NEAR(cost_volume_ms(b, 8, 10, 10, 2),
+              row * (3 * (b.cost_volume_row_cycles + b.cost_volume_rest_cycles) +
+                     2 * b.cost_volume_row_cycles) / 2.4e6,
+              1e-12);
+  EXPECT_LT(cost_volume_ms(b, 8, 10, 10, 2), cost_volume_ms(a76(), 8, 10, 10, 2));
 }
 
 // tconv 4x4 s2, 4x4x8 -> 8x8x4: 4 phases of 4x4 pixels with 2x2 taps, K = 2*8 = 16 = one main

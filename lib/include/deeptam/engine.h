@@ -21,6 +21,7 @@
 #include "deeptam/kernel_abi.h"
 #include "deeptam/model.h"
 #include "deeptam/status.h"
+#include "deeptam/thread_pool.h"
 
 namespace deeptam {
 
@@ -44,6 +45,14 @@ struct EngineOptions {
   Isa forced = Isa::kReference;
   /// Zero-copy concats and reshape views. Off only to test that aliasing changes no result.
   bool zero_copy = true;
+  /// Threads run() splits each layer over (1..kMaxThreads). The plan depends on it: each
+  /// worker of a tiled layer has its own workspace, so required_arena_bytes() is exact for this
+  /// count. Results are bit-identical for any count.
+  int32_t threads = 1;
+  /// The pool that runs them, with num_threads() == threads; required by init() when
+  /// threads > 1 (not read by required_arena_bytes()). Not owned; must outlive the engine. One
+  /// pool may serve several engines that run one at a time.
+  ThreadPool* pool = nullptr;
 };
 
 /// Arena bytes one model needs, known before init. All sizes are multiples of `alignment`
@@ -83,7 +92,9 @@ class Engine {
 
   /// Runs every op in order. inputs[i] / outputs[i] are caller buffers for graph input / output
   /// i with exactly io_bytes() bytes (kInvalidArgument otherwise; no op runs). Inputs are only
-  /// read. Writes only into the arena and the output buffers. No heap allocation.
+  /// read. Writes only into the arena and the output buffers. No heap allocation and no lock.
+  /// With threads > 1 the pool's workers walk the ops together: each computes its fixed tile
+  /// of every tiled layer, and a barrier separates the layers.
   Status run(const ConstByteSpan* inputs, int32_t num_inputs, const ByteSpan* outputs,
              int32_t num_outputs);
 
@@ -94,6 +105,10 @@ class Engine {
   size_t output_bytes(int32_t i) const;
 
   int32_t num_ops() const { return num_ops_; }
+  /// Threads the engine was planned for (EngineOptions::threads).
+  int32_t threads() const { return threads_; }
+  /// Workers that compute op i (1 for ops whose kernel does not tile; 0 for elided ops).
+  int32_t op_workers(int32_t op) const;
   /// Name of the kernel chosen for op i ("(elided)" for zero-copy ops).
   const char* kernel_name(int32_t op) const;
   /// The view of tensor t as planned (data points into the arena; null for graph IO between
@@ -107,15 +122,23 @@ class Engine {
   /// Implementation detail: the bookkeeping records kept in the arena's persistent region.
   struct TensorSlot;
   struct OpPlan;
+  struct RunState;
+
+  /// Implementation detail: worker w's walk over the ops (ThreadPool::run task).
+  void run_worker(int32_t worker);
 
  private:
   KernelCall make_call(const OpInfo& op, TensorView* in, TensorView* out) const;
+  Status run_op(int32_t i, int32_t worker, TensorView* in, TensorView* out);
 
   const ModelView* model_ = nullptr;
   const KernelTable* kernels_ = nullptr;
   uint8_t* arena_ = nullptr;
   TensorSlot* slots_ = nullptr;
   OpPlan* plans_ = nullptr;
+  RunState* run_state_ = nullptr;  // in the arena; only with threads_ > 1
+  ThreadPool* pool_ = nullptr;
+  int32_t threads_ = 1;
   int32_t num_tensors_ = 0;
   int32_t num_ops_ = 0;
   ArenaRequirements req_;

@@ -27,6 +27,12 @@ struct KernelCall {
   /// 64-byte aligned constant data the kernel's pack() prepared at init (e.g. weights in its
   /// register-tile order), or null when the kernel has no pack step. Read-only during run().
   const void* packed = nullptr;
+  /// The tile of the output this call computes: work units [tile_begin, tile_end) of the
+  /// kernel's tiles() count (clamped to it; the default is the whole output). The engine splits
+  /// a layer over threads by giving each worker one contiguous range, so a unit's bytes must
+  /// not depend on which range holds it.
+  int32_t tile_begin = 0;
+  int32_t tile_end = INT32_MAX;
 };
 
 using KernelFn = Status (*)(const KernelCall& call);
@@ -39,6 +45,9 @@ using KernelPackBytesFn = size_t (*)(const KernelCall& call);
 /// Fills `packed` (pack_bytes() bytes, 64-byte aligned, in the arena's persistent region) from
 /// the call's constant inputs. Runs once, at Engine::init; activations are null then.
 using KernelPackFn = Status (*)(const KernelCall& call, void* packed);
+/// Number of independent work units of a call's output (e.g. output rows over the batch, or
+/// blocks of output channels), for KernelCall::tile_begin / tile_end. Pure function of shapes.
+using KernelTilesFn = int32_t (*)(const KernelCall& call);
 
 /// One implementation of one op: `<op>_<dtype>[_<variant>]_<isa>`.
 struct KernelEntry {
@@ -49,6 +58,9 @@ struct KernelEntry {
   KernelFn run;
   KernelPackBytesFn pack_bytes = nullptr;  ///< optional: init-time weight packing
   KernelPackFn pack = nullptr;             ///< set together with pack_bytes
+  /// Optional: the kernel computes any tile of its output (KernelCall::tile_begin / tile_end),
+  /// each worker in its own workspace. Null: the whole output, on one thread.
+  KernelTilesFn tiles = nullptr;
 };
 
 /// Entries of one (op, domain) in preference order; the reference entry is last and accepts

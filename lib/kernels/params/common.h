@@ -108,6 +108,47 @@ static inline uint8_t* view_bytes(const TensorView& t, int32_t b, int32_t y, int
   return static_cast<uint8_t*>(t.data) + elem * static_cast<int64_t>(dtype_size(t.dtype));
 }
 
+/// Tiles of the kernels that split by output row (conv2d, tconv2d): one unit per row of every
+/// batch image, unit b * out_h + oy.
+static inline int32_t output_row_tiles(const KernelCall& call) {
+  if (call.outputs == nullptr || call.num_outputs < 1) return 1;
+  const int64_t rows = int64_t{call.outputs[0].n} * call.outputs[0].h;
+  return rows < 1 ? 1 : (rows > INT32_MAX ? INT32_MAX : static_cast<int32_t>(rows));
+}
+
+/// The rows [*y0, *y1) of batch image b inside the call's tile of output rows
+/// (output_row_tiles). False when the tile holds no row of image b.
+static inline bool tile_rows(const KernelCall& call, int32_t b, int32_t out_h, int32_t* y0,
+                             int32_t* y1) {
+  const int64_t first = int64_t{b} * out_h;
+  const int64_t lo = call.tile_begin > first ? int64_t{call.tile_begin} : first;
+  const int64_t hi = int64_t{call.tile_end} < first + out_h ? int64_t{call.tile_end} : first + out_h;
+  if (lo >= hi) return false;
+  *y0 = static_cast<int32_t>(lo - first);
+  *y1 = static_cast<int32_t>(hi - first);
+  return true;
+}
+
+/// Output channels per unit of the kernels that split by output channel (fc).
+constexpr int32_t kChannelTile = 16;
+
+/// Tiles of a call split by blocks of kChannelTile output channels (of every batch item).
+static inline int32_t output_channel_tiles(const KernelCall& call) {
+  if (call.outputs == nullptr || call.num_outputs < 1) return 1;
+  const int32_t c = call.outputs[0].c;
+  return c < 1 ? 1 : (c + kChannelTile - 1) / kChannelTile;
+}
+
+/// The output channels [*c0, *c1) of the call's tile (output_channel_tiles) for `channels`
+/// outputs; possibly empty.
+static inline void tile_channels(const KernelCall& call, int32_t channels, int32_t* c0,
+                                 int32_t* c1) {
+  const int64_t lo = int64_t{call.tile_begin} * kChannelTile;
+  const int64_t hi = int64_t{call.tile_end} * kChannelTile;
+  *c0 = static_cast<int32_t>(lo < channels ? (lo < 0 ? 0 : lo) : channels);
+  *c1 = static_cast<int32_t>(hi < channels ? (hi < *c0 ? *c0 : hi) : channels);
+}
+
 }  // namespace deeptam
 
 #endif  // DEEPTAM_KERNELS_PARAMS_COMMON_H_

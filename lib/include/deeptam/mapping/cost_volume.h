@@ -197,9 +197,10 @@ Status cost_volume_prepare_s8(const CostVolumeConfig& config, const QuantParams&
 /// cost_volume_prepare_s8 (which resets the choice). The output bytes do not depend on it.
 void cost_volume_select_kernel(IsaSet runnable, const EngineOptions& options, CostVolumeQuant* q);
 
-/// Scratch of cost_volume_s8 (the exp table, rows of costs per frame, the aggregation row, and
-/// at half resolution the downsampled images).
-size_t cost_volume_scratch_bytes(const CostVolumeConfig& config);
+/// Scratch of cost_volume_s8 run by `threads` workers (the exp table and at half resolution
+/// the downsampled images, and per worker rows of costs per frame and the aggregation row);
+/// 0 for a bad configuration or thread count.
+size_t cost_volume_scratch_bytes(const CostVolumeConfig& config, int32_t threads = 1);
 
 /// The fast path: the aggregated cost volume over frames[0..n) (1 <= n <= config.frames),
 /// quantized straight into `out` (s8 NHWC [1, h, w, channels], pixel_stride >= channels, h×w
@@ -207,10 +208,14 @@ size_t cost_volume_scratch_bytes(const CostVolumeConfig& config);
 /// refine input's D_nb1) are left untouched. `base`: narrow band B (h×w float inverse depth).
 /// Deterministic bit for bit; agrees with cost_volume_f32 quantized by the same parameters to
 /// within 1 LSB where the aggregate is well conditioned (docs/mapping.md). No allocation.
+/// `pool` (optional): its workers compute contiguous bands of rows, each in its own part of the
+/// scratch (cost_volume_scratch_bytes(config, pool->num_threads())); the bytes are the same
+/// for any thread count.
 Status cost_volume_s8(const CostVolumeConfig& config, const CostVolumeQuant& q,
                       const geometry::NormalizedIntrinsics& k, const uint8_t* key_rgb,
                       const CostVolumeFrame* frames, int32_t n, const float* base,
-                      const TensorView& out, void* scratch, size_t scratch_bytes);
+                      const TensorView& out, void* scratch, size_t scratch_bytes,
+                      ThreadPool* pool = nullptr);
 
 /// Operation counts of one cost-volume call with n frames (for the cost rows): label-pixels
 /// (projections + 4-tap samples) and a MAC-equivalent count (docs/mapping.md).

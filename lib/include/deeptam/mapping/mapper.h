@@ -165,6 +165,10 @@ class Mapper {
   struct NetIo;
 
  private:
+  /// The engines' pool, which splits the cost volumes too (null with one thread).
+  ThreadPool* cost_volume_pool() const {
+    return options_.engine.threads > 1 ? options_.engine.pool : nullptr;
+  }
   Status init_common(ByteSpan arena, const Layout& layout);
   Status build_cost_volume_f32(CostVolumeBand band, const float* base, int32_t n);
   Status run_fb(int32_t n);
