@@ -120,7 +120,6 @@ double conv_cycles(const LoopTiming& t, int64_t ho, int64_t wo, int64_t kh, int6
 }
 
 double ms_of(double cycles, const Board& b) { return cycles / (b.ghz * 1e6); }
-double mem_ms(double bytes, const Board& b) { return bytes / (b.dram_gbs * 1e6); }
 
 }  // namespace
 

@@ -119,8 +119,8 @@ int project_edge_network(const std::string& arch, const perf::EdgeConfig& e,
 
 void add_bench_project_options(CLI::App* cmd, ProjectBenchOptions* o) {
   cmd->add_option("--project", o->board,
-                  "projected single-core time of --project-model (default deeptam-edge) on a board (" +
-                      perf::board_names() + ")");
+                  "projected time of --project-model (default deeptam-edge) on a board (" +
+                      perf::board_names() + "), on --threads cores of it (default 1)");
   o->width_option = cmd->add_option("--project-width", o->edge.width,
                                     "--project: network width multiplier (default: the "
                                     "--project-model's, else 0.5)");

@@ -1,6 +1,6 @@
 // deeptam bench --layers [--isa NAME] [--peers] [--json] [--nets a,b] [--rounds N] [--min-ms T]
-// deeptam bench --e2e [--json] [--rounds N] [--min-ms T]  (bench/e2e_bench.cc)
-// deeptam bench --project BOARD [--json]  (tools/bench_project.cc, bench/perf_model.h)
+// deeptam bench --e2e [--threads N] [--json] [--rounds N] [--min-ms T]  (bench/e2e_bench.cc)
+// deeptam bench --project BOARD [--threads N] [--json]  (tools/bench_project.cc, bench/perf_model.h)
 // Per DeepTAM conv2d / tconv2d / fc layer (quant/'s graph builders, random data), single
 // thread: the kernel the engine would choose (or the --isa path's), packed once as at init;
 // ms (median), GMAC/s and % of that path's int8 peak measured now in this process. With --peers

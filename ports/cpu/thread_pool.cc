@@ -18,10 +18,14 @@
 namespace deeptam {
 namespace {
 
-// Spin iterations before a waiting worker gives up its core (barrier: sched_yield; idle between
-// runs: futex sleep). A pause is ~10-140 cycles, so this is some 10-100 us: longer than the gap
-// between two layers, about the gap between two network runs of a tracking frame.
-constexpr int32_t kSpinsBeforeYield = 4000;
+// Spins before a worker waiting at a barrier (or run() waiting for the workers) calls
+// sched_yield, then once per further spin: a few microseconds (a pause is ~10-140 cycles). On a
+// quiet machine the yield returns at once (nothing else to run); on one with more threads than
+// free cores it lets the descheduled worker everyone waits for run sooner.
+constexpr int32_t kSpinsBeforeYield = 256;
+// Spins of an idle worker on the run counter before it sleeps in the futex: some 10-100 us,
+// about the gap between two network runs of a tracking frame.
+constexpr int32_t kSpinsBeforeSleep = 4000;
 
 inline void cpu_relax() {
 #if defined(__x86_64__) || defined(__i386__)
@@ -122,7 +126,7 @@ void WorkerPool::worker_loop(int32_t worker) {
   for (;;) {
     // Idle: spin on the run counter, then sleep on it.
     uint32_t now = run_generation_.load(std::memory_order_acquire);
-    for (int32_t i = 0; now == seen && i < kSpinsBeforeYield; ++i) {
+    for (int32_t i = 0; now == seen && i < kSpinsBeforeSleep; ++i) {
       cpu_relax();
       now = run_generation_.load(std::memory_order_acquire);
     }
@@ -153,11 +157,11 @@ void WorkerPool::run(Task task, void* ctx) {
   run_generation_.fetch_add(1, std::memory_order_seq_cst);
   if (sleepers_.load(std::memory_order_seq_cst) > 0) futex_wake_all(&run_generation_);
   task(ctx, 0);
-  int32_t spins = 0;
-  while (finished_.load(std::memory_order_acquire) != threads_ - 1) {
-    cpu_relax();
-    if (++spins == kSpinsBeforeYield) {
-      spins = 0;
+  for (int32_t spins = 0; finished_.load(std::memory_order_acquire) != threads_ - 1;) {
+    if (spins < kSpinsBeforeYield) {
+      cpu_relax();
+      ++spins;
+    } else {
       sched_yield();
     }
   }
@@ -172,11 +176,11 @@ void WorkerPool::barrier(int32_t worker) {
     barrier_generation_.store(gen + 1, std::memory_order_release);
     return;
   }
-  int32_t spins = 0;
-  while (barrier_generation_.load(std::memory_order_acquire) == gen) {
-    cpu_relax();
-    if (++spins == kSpinsBeforeYield) {
-      spins = 0;
+  for (int32_t spins = 0; barrier_generation_.load(std::memory_order_acquire) == gen;) {
+    if (spins < kSpinsBeforeYield) {
+      cpu_relax();
+      ++spins;
+    } else {
       sched_yield();
     }
   }

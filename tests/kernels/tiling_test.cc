@@ -6,7 +6,6 @@
 
 #include <algorithm>
 #include <cmath>
-#include <cstdlib>
 #include <utility>
 #include <cstring>
 #include <string>
@@ -125,26 +124,17 @@ void check_tiles(const KernelEntry& k, const test::CallBuilder& cb, HostTensor* 
     part.packed = packed;
     part.tile_begin = u;
     part.tile_end = u + 1;
-    if (std::getenv("TILING_DEBUG")) std::printf("before %d %d [%d %d)\n", int{y_data[20]}, int{y_data[79]}, part.tile_begin, part.tile_end);
     ASSERT_EQ(k.run(part), Status::kOk) << k.name;
-    if (std::getenv("TILING_DEBUG")) std::printf("after %d %d\n", int{y_data[20]}, int{y_data[79]});
     std::vector<uint8_t> want(canaries);
     for (const auto& range : unit_bytes(y->view(), by_rows, u)) {
       std::memcpy(want.data() + range.first, expected.data() + range.first,
                   range.second - range.first);
     }
-    if (std::getenv("TILING_DEBUG")) {
-      for (size_t i = 0; i < y_bytes; ++i) std::printf("%d/%d ", int{y_data[i]}, int{want[i]});
-      std::printf("\n %p %p y n%d h%d w%d c%d ps%d tiles %d\n", static_cast<void*>(y_data), part.outputs[0].data, y->view().n, y->view().h, y->view().w, y->view().c, y->view().pixel_stride, tiles);
-    }
     size_t first_diff = 0;
     while (first_diff < y_bytes && y_data[first_diff] == want[first_diff]) ++first_diff;
     ASSERT_EQ(first_diff, y_bytes) << k.name << ": unit " << u << " of " << tiles
                                    << " wrote outside its tile (or not all of it): byte "
-                                   << first_diff << " of " << y_bytes << " got "
-                                   << int{y_data[first_diff < y_bytes ? first_diff : 0]} << " want "
-                                   << int{want[first_diff < y_bytes ? first_diff : 0]} << " canary "
-                                   << int{canaries[first_diff < y_bytes ? first_diff : 0]};
+                                   << first_diff << " of " << y_bytes;
   }
   ++*checked;
 }
@@ -158,13 +148,15 @@ void for_each_tiled_kernel(OpType op, KernelDomain d, Fn fn) {
     const KernelEntry& k = list.entries[e];
     if (k.tiles == nullptr) continue;
     if (!table.runnable.contains(k.isa)) {
-      std::printf("[  SKIPPED ] %s: this CPU lacks %s\n", k.name, isa_name(k.isa));
+      // Not gtest's SKIPPED marker: ctest would read it as a skip of the whole test.
+      std::printf("[ NOT RUN  ] %s (host lacks %s)\n", k.name, isa_name(k.isa));
       continue;
     }
     SCOPED_TRACE(k.name);
     int checked = 0;
     fn(k, &checked);
     EXPECT_GE(checked, 10) << k.name << ": too few cases it supports";
+    std::printf("[ %-8s ] %s: %d cases, every split byte-identical\n", "CASES", k.name, checked);
     ++tested;
   }
   EXPECT_GE(tested, 1) << op_type_name(op) << ": no tiled kernel at all";

@@ -14,8 +14,8 @@
 //  - One wake-up per Engine::run(), not per layer: run() hands the whole op list to every
 //    worker once, and the workers walk it together.
 //  - Between layers: barrier(), a sense-reversing counter of atomics. No lock and no heap; a
-//    worker spins (pause / yield instruction) and, only after a long spin, yields its core with
-//    sched_yield(), so a machine with more threads than free cores still makes progress.
+//    worker spins (pause / yield instruction) a few microseconds, then calls sched_yield() while
+//    it waits, so a machine with more threads than free cores still makes progress.
 //  - Between runs, an idle worker spins briefly on the run counter, then sleeps in a Linux futex
 //    on it; run() issues the futex wake only when a worker is asleep. No mutex anywhere.
 #ifndef DEEPTAM_THREAD_POOL_H_
