@@ -70,7 +70,8 @@ for s in "${STAGES[@]}"; do
       [[ $(wc -l <"$e2e/out/trajectory.txt") -eq 12 ]] || { echo "e2e: expected 12 poses"; exit 1; }
       # The same loop split over 2, 3 and 4 threads (engine pool, cost volumes): byte-identical.
       for t in 2 3 4; do
-        qemu-aarch64 -L /usr/aarch64-linux-gnu -cpu max build/aarch64/tests/reliability/reliability_driver \
+        # timeout: a qemu whose guest pthread_create hangs (seen on one dev host) fails, not stalls
+        timeout 900 qemu-aarch64 -L /usr/aarch64-linux-gnu -cpu max build/aarch64/tests/reliability/reliability_driver \
           run --data "$e2e/data" --out "$e2e/out_t$t" --threads "$t"
         cmp "$e2e/out/trajectory.txt" "$e2e/out_t$t/trajectory.txt"
         diff -r "$e2e/out/keyframes" "$e2e/out_t$t/keyframes"
