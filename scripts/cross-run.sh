@@ -15,6 +15,7 @@
 #      CROSS_BUILD (default build/<preset>), QEMU_CPU (default max / cortex-a15), JOBS
 set -euo pipefail
 cd "$(dirname "$0")/.."
+source scripts/lib/qemu_root.sh
 ARCH=${1:-aarch64}
 shift || true
 MODES=("$@")
@@ -26,8 +27,8 @@ JOBS=${JOBS:-$(nproc)}
 DATA=${DEEPTAM_DATA_DIR:-../shared/data}
 SEQ=$DATA/rgbd/7scenes_redkitchen_0000-0599
 case "$ARCH" in
-  aarch64) QEMU=(qemu-aarch64 -L /usr/aarch64-linux-gnu -cpu "${QEMU_CPU:-max}") ;;
-  armhf) QEMU=(qemu-arm -L /usr/arm-linux-gnueabihf -cpu "${QEMU_CPU:-cortex-a15}") ;;
+  aarch64) QEMU=(qemu-aarch64 -L "$(qemu_root aarch64-linux-gnu)" -cpu "${QEMU_CPU:-max}") ;;
+  armhf) QEMU=(qemu-arm -L "$(qemu_root arm-linux-gnueabihf)" -cpu "${QEMU_CPU:-cortex-a15}") ;;
   *) echo "cross-run: unknown architecture '$ARCH' (aarch64 or armhf)"; exit 2 ;;
 esac
 [[ -f $BUILD/build.ninja ]] || cmake --preset host-release -B "$BUILD" >/dev/null

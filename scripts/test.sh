@@ -1,16 +1,18 @@
 #!/usr/bin/env bash
 # The test command (README, .ci/run): installs what is missing, then builds and runs
-#   1. host-release: the whole suite (ctest)
+#   1. host-release: the whole suite (ctest), then the int8 full loop at 1-4 threads (identical)
 #   2. host-asan: core, kernel and weight-loader tests under AddressSanitizer + UndefinedBehaviorSanitizer
 #   3. aarch64: core + kernel tests cross-compiled and run under qemu-aarch64 (-cpu max), then
 #      the ARM kernel test again under -cpu cortex-a53 (plain NEON, no dot product), the
-#      reliability driver's end-to-end run, and the board build's short form: the cross-built
-#      deeptam command, the V4L2 capture test and one `deeptam run` compared with x86 byte for byte
+#      end-to-end loop at 1-4 threads under qemu (identical outputs), and the board build's short
+#      form: the cross-built deeptam command, the V4L2 capture test and one `deeptam run` compared
+#      with x86 byte for byte
 #   4. fuzz: every libFuzzer target for DEEPTAM_FUZZ_SECONDS (default 10 s each; 6 targets, ~1 min)
 # Stages can be chosen: scripts/test.sh release asan aarch64 fuzz (default: all).
 set -euo pipefail
 cd "$(dirname "$0")/.."
 bash scripts/install-deps.sh
+source scripts/lib/qemu_root.sh
 JOBS=${JOBS:-$(nproc)}
 STAGES=("$@")
 ((${#STAGES[@]})) || STAGES=(release asan aarch64 fuzz)
@@ -25,6 +27,18 @@ for s in "${STAGES[@]}"; do
       cmake --preset host-release >/dev/null
       cmake --build --preset host-release -j "$JOBS"
       ctest --preset host-release -j "$JOBS"
+      # The int8 full loop (12 rendered frames, random-weight models) at 1, 2, 3 and 4 threads:
+      # trajectory and keyframe depth byte-identical (scripts/determinism.sh does every path).
+      e2e=build/host-release/e2e-threads
+      rm -rf "$e2e" && mkdir -p "$e2e"
+      drv=build/host-release/tests/reliability/reliability_driver
+      "$drv" prepare --out "$e2e/data" --frames 12
+      for t in 1 2 3 4; do
+        "$drv" run --data "$e2e/data" --out "$e2e/out_t$t" --threads "$t"
+        cmp "$e2e/out_t1/trajectory.txt" "$e2e/out_t$t/trajectory.txt"
+        diff -r "$e2e/out_t1/keyframes" "$e2e/out_t$t/keyframes"
+      done
+      echo "host e2e: trajectory and keyframes identical for 1, 2, 3 and 4 threads"
       ;;
     asan)
       stage "host-asan: core, kernel and weight-loader tests under ASan+UBSan"
@@ -43,7 +57,7 @@ for s in "${STAGES[@]}"; do
       ctest --preset aarch64 -j "$JOBS"
       # The same ARM kernel test binary on a core without the dot product (STYLE.md 3 item 11):
       # ctest ran it under -cpu max (neon_dot chosen); cortex-a53 must pick the plain NEON paths.
-      qemu-aarch64 -L /usr/aarch64-linux-gnu -cpu cortex-a53 build/aarch64/tests/arm_kernels_test \
+      qemu-aarch64 -L "$(qemu_root aarch64-linux-gnu)" -cpu cortex-a53 build/aarch64/tests/arm_kernels_test \
         --gtest_brief=1
       # One end-to-end run on the board's code path: the full loop (int8 tracking and mapping,
       # random-weight models) over 12 rendered frames, prepared on the host, run under qemu
@@ -54,15 +68,24 @@ for s in "${STAGES[@]}"; do
       e2e=build/aarch64/e2e
       rm -rf "$e2e" && mkdir -p "$e2e"
       build/host-release/tests/reliability/reliability_driver prepare --out "$e2e/data" --frames 12
-      qemu-aarch64 -L /usr/aarch64-linux-gnu -cpu max build/aarch64/tests/reliability/reliability_driver \
+      qemu-aarch64 -L "$(qemu_root aarch64-linux-gnu)" -cpu max build/aarch64/tests/reliability/reliability_driver \
         run --data "$e2e/data" --out "$e2e/out"
       [[ $(wc -l <"$e2e/out/trajectory.txt") -eq 12 ]] || { echo "e2e: expected 12 poses"; exit 1; }
+      # The same loop split over 2, 3 and 4 threads (engine pool, cost volumes): byte-identical.
+      for t in 2 3 4; do
+        # timeout: a qemu whose guest pthread_create hangs (seen on one dev host) fails, not stalls
+        timeout 900 qemu-aarch64 -L "$(qemu_root aarch64-linux-gnu)" -cpu max build/aarch64/tests/reliability/reliability_driver \
+          run --data "$e2e/data" --out "$e2e/out_t$t" --threads "$t"
+        cmp "$e2e/out/trajectory.txt" "$e2e/out_t$t/trajectory.txt"
+        diff -r "$e2e/out/keyframes" "$e2e/out_t$t/keyframes"
+      done
+      echo "aarch64 e2e: trajectory and keyframes identical for 1, 2, 3 and 4 threads"
       # The board build (docs/boards.md): the cross-built command and the capture test with the
       # simulated V4L2 driver under qemu, and one `deeptam run` (full loop, shipped int8 model,
       # frames rendered on the host) byte-identical to the x86 build's (scripts/cross-run.sh;
       # the 7-Scenes comparisons and the .deb test are in scripts/long-tests.sh board).
       cmake --build --preset aarch64 -j "$JOBS" --target deeptam_cli v4l2_test
-      qemu-aarch64 -L /usr/aarch64-linux-gnu -cpu max build/aarch64/tests/v4l2_test --gtest_brief=1
+      qemu-aarch64 -L "$(qemu_root aarch64-linux-gnu)" -cpu max build/aarch64/tests/v4l2_test --gtest_brief=1
       cmake --build --preset host-release -j "$JOBS" --target deeptam_cli
       bash scripts/cross-run.sh aarch64 sample
       ;;

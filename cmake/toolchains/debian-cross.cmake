@@ -19,7 +19,14 @@ if(DEFINED ENV{DEEPTAM_SYSROOT} AND NOT "$ENV{DEEPTAM_SYSROOT}" STREQUAL "")
 else()
   set(_deeptam_root "")
   set(CMAKE_FIND_ROOT_PATH /usr/${DEEPTAM_TRIPLET} /)
-  set(_deeptam_qemu_root /usr/${DEEPTAM_TRIPLET})
+  # qemu-user's library root: the multiarch C library when it is installed, else the cross
+  # compiler's (scripts/lib/qemu_root.sh says why: qemu 7.2 hangs in a guest's fork and
+  # pthread_create with the cross compiler's C library once the multiarch one is installed).
+  if(EXISTS /usr/lib/${DEEPTAM_TRIPLET}/libc.so.6)
+    set(_deeptam_qemu_root /)
+  else()
+    set(_deeptam_qemu_root /usr/${DEEPTAM_TRIPLET})
+  endif()
 endif()
 # Arch-specific headers of the multiarch packages (jconfig.h, zconf.h ...): searched after the
 # compiler's own include folders, so the cross compiler's C library headers keep precedence.
