@@ -95,7 +95,9 @@ find_package(PNG)
 find_package(JPEG)
 if(PNG_FOUND AND JPEG_FOUND)
   deeptam_add_fuzzer(image_decode_fuzz
-    SOURCES ${PROJECT_SOURCE_DIR}/ports/capture/synthetic/image_io.cc LIBS PNG::PNG JPEG::JPEG)
+    SOURCES ${PROJECT_SOURCE_DIR}/ports/capture/synthetic/image_io.cc
+            ${PROJECT_SOURCE_DIR}/ports/capture/io/durable_file.cc  # image_io's PNG writer
+    LIBS PNG::PNG JPEG::JPEG)
 endif()
 
 # TUM / 7-Scenes text files (index, associations, trajectory, intrinsics, pose, camera matrix):
