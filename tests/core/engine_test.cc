@@ -448,6 +448,19 @@ class EngineThreadsTest : public EngineTest {
     EXPECT_EQ(run_once(r->req.total_bytes - 1, 0xA5, &buf, 64, &s0, &s1, options),
               Status::kArenaTooSmall);
   }
+  // *engine on `pool` with all its threads, in *arena of exactly the required size (64-aligned).
+  void init_on_pool(WorkerPool* pool, std::vector<uint8_t>* arena, Engine* engine) {
+    EngineOptions options;
+    options.threads = pool->num_threads();
+    options.pool = pool;
+    ArenaRequirements req;
+    ASSERT_EQ(required_arena_bytes(model_, default_kernels(), default_kernels().runnable, options,
+                                   &req),
+              Status::kOk);
+    arena->assign(req.total_bytes + 64, 0);
+    uint8_t* p = arena->data() + (64 - reinterpret_cast<uintptr_t>(arena->data()) % 64) % 64;
+    ASSERT_EQ(engine->init(model_, default_kernels(), {p, req.total_bytes}, options), Status::kOk);
+  }
 };
 
 TEST_F(EngineThreadsTest, AnyThreadCountGivesTheSameBytesInAnExactArena) {
@@ -469,17 +482,9 @@ TEST_F(EngineThreadsTest, AnyThreadCountGivesTheSameBytesInAnExactArena) {
 TEST_F(EngineThreadsTest, LayersAreSplitAndWorkspacesArePerWorker) {
   WorkerPool pool;
   ASSERT_EQ(pool.start(3), Status::kOk);
-  EngineOptions options;
-  options.threads = 3;
-  options.pool = &pool;
-  ArenaRequirements req;
-  ASSERT_EQ(required_arena_bytes(model_, default_kernels(), default_kernels().runnable, options,
-                                 &req),
-            Status::kOk);
-  std::vector<uint8_t> arena(req.total_bytes + 64);
-  uint8_t* p = arena.data() + (64 - reinterpret_cast<uintptr_t>(arena.data()) % 64) % 64;
+  std::vector<uint8_t> arena;
   Engine engine;
-  ASSERT_EQ(engine.init(model_, default_kernels(), {p, req.total_bytes}, options), Status::kOk);
+  init_on_pool(&pool, &arena, &engine);
   EXPECT_EQ(engine.threads(), 3);
   int split = 0;
   for (int32_t i = 0; i < engine.num_ops(); ++i) split += engine.op_workers(i) == 3 ? 1 : 0;
@@ -523,17 +528,9 @@ TEST_F(EngineThreadsTest, NoHeapAllocationDuringThreadedRun) {
   if (!test::alloc_counter_active()) GTEST_SKIP() << "allocation hooks unavailable (sanitizer build)";
   WorkerPool pool;
   ASSERT_EQ(pool.start(4), Status::kOk);
-  EngineOptions options;
-  options.threads = 4;
-  options.pool = &pool;
-  ArenaRequirements req;
-  ASSERT_EQ(required_arena_bytes(model_, default_kernels(), default_kernels().runnable, options,
-                                 &req),
-            Status::kOk);
-  std::vector<uint8_t> arena(req.total_bytes + 64);
-  uint8_t* p = arena.data() + (64 - reinterpret_cast<uintptr_t>(arena.data()) % 64) % 64;
+  std::vector<uint8_t> arena;
   Engine engine;
-  ASSERT_EQ(engine.init(model_, default_kernels(), {p, req.total_bytes}, options), Status::kOk);
+  init_on_pool(&pool, &arena, &engine);
   std::vector<int8_t> o0(engine.output_bytes(0)), o1(engine.output_bytes(1));
   const ConstByteSpan in{input_.data(), input_.size()};
   const ByteSpan outs[2] = {{o0.data(), o0.size()}, {o1.data(), o1.size()}};

@@ -37,12 +37,8 @@ TEST(PerfModel, BoardsAndPaths) {
   EXPECT_DOUBLE_EQ(find_board("cortex-a76")->ghz, 2.4);
 }
 
-// conv 3x3 s1, 8x8x3 -> 8x8x4 on cortex-a76 (neon_dot, tile 4 px x 16 oc), by hand:
-// tiles = 8 rows x ceil(8/4) x ceil(4/16) = 16; K = 3*3 = 9 -> Kp = 12: 0 main + 3 tail
-// iterations per kernel row; per tile 3 rows x 3 x 10.0 + 4 px x 30.6 = 212.4 cycles;
-// row copies 8 rows x 3 x (7 + 3) x 3 bytes / 16 = 45 cycles. 16 x 212.4 + 45 = 3443.4 cycles
-// at 2.4 GHz. Bytes: 192 in + 256 out + 188 weights = 636 B at 8 GB/s = 7.95e-5 ms.
-TEST(PerfModel, ConvMatchesHandComputation) {
+// The conv of the two tests below: 3x3 s1, 8x8x3 -> 8x8x4, 188 weight bytes.
+LayerShape small_conv() {
   LayerShape l;
   l.op = OpType::kConv2d;
   l.h = l.w = l.ho = l.wo = 8;
@@ -50,6 +46,16 @@ TEST(PerfModel, ConvMatchesHandComputation) {
   l.cout = 4;
   l.kh = l.kw = 3;
   l.weight_bytes = 188;
+  return l;
+}
+
+// conv 3x3 s1, 8x8x3 -> 8x8x4 on cortex-a76 (neon_dot, tile 4 px x 16 oc), by hand:
+// tiles = 8 rows x ceil(8/4) x ceil(4/16) = 16; K = 3*3 = 9 -> Kp = 12: 0 main + 3 tail
+// iterations per kernel row; per tile 3 rows x 3 x 10.0 + 4 px x 30.6 = 212.4 cycles;
+// row copies 8 rows x 3 x (7 + 3) x 3 bytes / 16 = 45 cycles. 16 x 212.4 + 45 = 3443.4 cycles
+// at 2.4 GHz. Bytes: 192 in + 256 out + 188 weights = 636 B at 8 GB/s = 7.95e-5 ms.
+TEST(PerfModel, ConvMatchesHandComputation) {
+  const LayerShape l = small_conv();
   const OpProjection p = project_layer(l, a76());
   EXPECT_EQ(p.macs, 8 * 8 * 9 * 3 * 4);
   EXPECT_EQ(p.tile_macs, 16 * 4 * 16 * 3 * 12);
@@ -62,13 +68,7 @@ TEST(PerfModel, ConvMatchesHandComputation) {
 // has 3 of 8 rows of the compute (the row copies scale the same way), DRAM is shared (3 x 8
 // GB/s capped at the board's total), and one barrier is added; an untiled op stays the same.
 TEST(PerfModel, ThreadsSplitRowsAndShareBandwidth) {
-  LayerShape l;
-  l.op = OpType::kConv2d;
-  l.h = l.w = l.ho = l.wo = 8;
-  l.cin = 3;
-  l.cout = 4;
-  l.kh = l.kw = 3;
-  l.weight_bytes = 188;
+  const LayerShape l = small_conv();
   Board b = a76();
   ASSERT_EQ(b.threads, 1);
   EXPECT_EQ(b.cores, 4);
