@@ -267,6 +267,25 @@ int end_run(RunOutput* out, const SummaryFn& summary, int64_t frames, int sig,
                                          "/summary.json (status interrupted)");
 }
 
+// How a run of any mode ends once its output folder is open: start() writes summary.json
+// "running"; error() closes the progress line and ends the run with that error; finish() ends it
+// after its loop (complete, or interrupted by a signal). Each returns the exit code (end_run).
+struct RunEnd {
+  RunOutput* out;
+  const SummaryFn* summary;
+  const int64_t* frames;
+  bool progress_line;
+  int error(const char* what, const std::string& msg) const {
+    if (progress_line) std::fprintf(stderr, "\n");
+    return end_run(out, *summary, *frames, 0, what, msg);
+  }
+  int finish() const { return end_run(out, *summary, *frames, stop_signal()); }
+  int start() const {
+    std::string e;
+    return out->write_summary((*summary)("running"), &e) == Status::kOk ? 0 : error("output", e);
+  }
+};
+
 int run_mapping_only(const RunOptions& o);
 
 int run_sequence(RunOptions o) {
@@ -418,20 +437,15 @@ int run_sequence(RunOptions o) {
     js += "  \"first_op_kernels\": [" + kn + "]\n";
     return js + "}\n";
   };
-  const auto abort_run = [&](const char* what, const std::string& msg) {
-    if (!o.quiet) std::fprintf(stderr, "\n");
-    return end_run(&out, summary, frames, 0, what, msg);
-  };
-  if (out.write_summary(summary("running"), &error) != Status::kOk) {
-    return abort_run("output", error);
-  }
+  const RunEnd end{&out, &summary, &frames, !o.quiet};
+  if (const int rc = end.start()) return rc;
   for (;;) {
     if (stop_signal() != 0) break;
     Clock::time_point t0 = Clock::now();
     if (src.next(&frame) != Status::kOk) {
       // A live camera ends the run (unplugged, stalled); a recording skips the bad frame.
       if (input.live() || !bad.skip(src.last_error(), &error)) {
-        return abort_run("sequence", input.live() ? src.last_error() : error);
+        return end.error("sequence", input.live() ? src.last_error() : error);
       }
       continue;
     }
@@ -440,21 +454,21 @@ int run_sequence(RunOptions o) {
     t0 = Clock::now();
     const float* key_depth = nullptr;
     if (canon.resample(frame, true, &key_depth) != 0) {
-      return abort_run("sequence", "frame " + std::to_string(frame.index) + " cannot be resampled");
+      return end.error("sequence", "frame " + std::to_string(frame.index) + " cannot be resampled");
     }
     t_resample += ms_since(t0);
     if (!seq.initialised() && !init_pose_set && frame.has_pose) {
       // The trajectory starts in the ground-truth frame (the reference example's init_pose).
       sopt.init_pose.R = frame.T_w2c.linear();
       sopt.init_pose.t = frame.T_w2c.translation();
-      if (seq.init(&tracker, sopt) != Status::kOk) return abort_run("tracker", "init failed");
+      if (seq.init(&tracker, sopt) != Status::kOk) return end.error("tracker", "init failed");
       init_pose_set = true;
     }
     t0 = Clock::now();
     tracking::FrameResult fr;
     const geometry::ImageRef im{canon.rgb.data(), geometry::ImageFormat::kRgbU8Hwc, W, H};
     if (seq.feed_frame(im, key_depth, &fr) != Status::kOk) {
-      return abort_run("track", tracker.last_error().message());
+      return end.error("track", tracker.last_error().message());
     }
     t_track += ms_since(t0);
     ++frames;
@@ -466,7 +480,7 @@ int run_sequence(RunOptions o) {
     if (fr.keyframe_skipped_no_depth) ++skipped_kf;
     if (out.append_pose(stamped_pose(frame.timestamp, fr.world_to_camera), &error) !=
         Status::kOk) {
-      return abort_run("output", error);
+      return end.error("output", error);
     }
     if (frame_log.is_open()) {
       const tracking::LevelResult& last = fr.track.levels[o.tracking_levels - 1];
@@ -485,7 +499,7 @@ int run_sequence(RunOptions o) {
         row += line;
       }
       if (frame_log.append(row + "\n", &error) != Status::kOk) {
-        return abort_run("--frame-log", error);
+        return end.error("--frame-log", error);
       }
     }
     if (!o.quiet) {
@@ -497,8 +511,8 @@ int run_sequence(RunOptions o) {
     }
   }
   if (!o.quiet) std::fprintf(stderr, "\n");
-  if (frame_log.close(&error) != Status::kOk) return abort_run("--frame-log", error);
-  const int rc = end_run(&out, summary, frames, stop_signal());
+  if (frame_log.close(&error) != Status::kOk) return end.error("--frame-log", error);
+  const int rc = end.finish();
   if (rc != 0) return rc;
   const double wall_s = ms_since(t_start) / 1000.0;
   std::printf("%lld frames, %d keyframes, %lld flagged failures, %.1f fps; wrote %s/trajectory.txt "
@@ -738,20 +752,15 @@ int run_full(const RunOptions& o) {
     }
     return js + "\n  ]\n}\n";
   };
-  const auto abort_run = [&](const char* what, const std::string& msg) {
-    if (!o.quiet) std::fprintf(stderr, "\n");
-    return end_run(&out, summary, frames, 0, what, msg);
-  };
-  if (out.write_summary(summary("running"), &error) != Status::kOk) {
-    return abort_run("output", error);
-  }
+  const RunEnd end{&out, &summary, &frames, !o.quiet};
+  if (const int rc = end.start()) return rc;
   for (;;) {
     if (stop_signal() != 0) break;
     Clock::time_point t0 = Clock::now();
     if (src.next(&frame) != Status::kOk) {
       // A live camera ends the run (unplugged, stalled); a recording skips the bad frame.
       if (input.live() || !bad.skip(src.last_error(), &error)) {
-        return abort_run("sequence", input.live() ? src.last_error() : error);
+        return end.error("sequence", input.live() ? src.last_error() : error);
       }
       continue;
     }
@@ -764,19 +773,19 @@ int run_full(const RunOptions& o) {
       }
       if (system::DeepTamSystem::required_arena_bytes(views, views + 3, kernels, kernels.runnable,
                                                       sopt, &arena_bytes, &err) != Status::kOk) {
-        return abort_run("model", err.message());
+        return end.error("model", err.message());
       }
       arena = aligned_array<uint8_t>(arena_bytes);
       if (sys->init(views, views + 3, kernels, ByteSpan{arena.get(), arena_bytes}, sopt) !=
           Status::kOk) {
-        return abort_run("system", sys->last_error().message());
+        return end.error("system", sys->last_error().message());
       }
       initialised = true;
     }
     t0 = Clock::now();
     const float* sensor = nullptr;
     if (canon.resample(frame, !o.no_sensor_depth, &sensor) != 0) {
-      return abort_run("sequence", "frame " + std::to_string(frame.index) + " cannot be resampled");
+      return end.error("sequence", "frame " + std::to_string(frame.index) + " cannot be resampled");
     }
     t_resample += ms_since(t0);
     frame_index.push_back(frame.index);
@@ -784,7 +793,7 @@ int run_full(const RunOptions& o) {
     t0 = Clock::now();
     system::SystemFrameResult fr;
     if (sys->feed_frame(canon.rgb.data(), sensor, &fr) != Status::kOk) {
-      return abort_run("system", sys->last_error().message());
+      return end.error("system", sys->last_error().message());
     }
     const double ms = ms_since(t0);
     t_system += ms;
@@ -821,12 +830,12 @@ int run_full(const RunOptions& o) {
       if (!write_keyframe(o, kf_dir, e->frame_index, sys->keyframe_depth(),
                           sys->keyframe_image(), sys->keyframe_pose(), sopt.tracker.intrinsics, W,
                           H, &error)) {
-        return abort_run("output", error);
+        return end.error("output", error);
       }
     }
     if (out.append_pose(stamped_pose(frame.timestamp, fr.world_to_camera), &error) !=
         Status::kOk) {
-      return abort_run("output", error);
+      return end.error("output", error);
     }
     if (!o.quiet) {
       const double el = ms_since(t_start) / 1000.0;
@@ -838,7 +847,7 @@ int run_full(const RunOptions& o) {
     }
   }
   if (!o.quiet) std::fprintf(stderr, "\n");
-  const int rc = end_run(&out, summary, frames, stop_signal());
+  const int rc = end.finish();
   if (rc != 0) return rc;
   const double wall_s = ms_since(t_start) / 1000.0;
   std::printf("%lld frames, %d keyframes (%lld mappings), %lld flagged failures, %lld re-tracked, "
@@ -1004,31 +1013,27 @@ int run_mapping_only(const RunOptions& o) {
     js += "  \"ms_per_keyframe\": " + num(keyframes > 0 ? ms_total / keyframes : 0) + ",\n";
     return js + "  \"keyframes\": [" + kjs + "\n  ]\n}\n";
   };
-  const auto abort_run = [&](const char* what, const std::string& msg) {
-    if (!o.quiet) std::fprintf(stderr, "\n");
-    return end_run(&out, summary, static_cast<int64_t>(n), 0, what, msg);
-  };
-  if (out.write_summary(summary("running"), &error) != Status::kOk) {
-    return abort_run("output", error);
-  }
+  const int64_t frames_done = static_cast<int64_t>(n);
+  const RunEnd end{&out, &summary, &frames_done, !o.quiet};
+  if (const int rc = end.start()) return rc;
   for (size_t k = 0; k + step < n; k += static_cast<size_t>(o.keyframe_every)) {
     if (stop_signal() != 0) break;
     mapper->clear();
     if (mapper->set_keyframe(images[k].data(), poses[k]) != Status::kOk) {
-      return abort_run("mapper", mapper->last_error().message());
+      return end.error("mapper", mapper->last_error().message());
     }
     size_t used = 0;
     for (int j = 1; j <= o.mapping_frames; ++j) {
       const size_t f = k + static_cast<size_t>(j) * step;
       if (f >= n) break;
       if (mapper->add_frame(images[f].data(), poses[f]) != Status::kOk) {
-        return abort_run("mapper", mapper->last_error().message());
+        return end.error("mapper", mapper->last_error().message());
       }
       ++used;
     }
     const Clock::time_point t0 = Clock::now();
     if (mapper->compute_depth(o.nb_iterations, d.data()) != Status::kOk) {
-      return abort_run("mapper", mapper->last_error().message());
+      return end.error("mapper", mapper->last_error().message());
     }
     const double ms = ms_since(t0);
     ms_total += ms;
@@ -1043,7 +1048,7 @@ int run_mapping_only(const RunOptions& o) {
     }
     if (!write_keyframe(o, out.keyframe_dir(), index[k], full.data(), images[k].data(), poses[k],
                         mopt.intrinsics, W, H, &error)) {
-      return abort_run("output", error);
+      return end.error("output", error);
     }
     kjs += std::string(keyframes ? ",\n" : "\n") + "    {\"frame_index\": " +
            std::to_string(index[k]) + ", \"timestamp\": " + num(stamp[k]) +
@@ -1059,7 +1064,7 @@ int run_mapping_only(const RunOptions& o) {
     }
   }
   if (!o.quiet) std::fprintf(stderr, "\n");
-  const int rc = end_run(&out, summary, static_cast<int64_t>(n), stop_signal());
+  const int rc = end.finish();
   if (rc != 0) return rc;
   std::printf("%lld frames, %d keyframes mapped at ground-truth poses (%s, %d labels, %s "
               "resolution, %d NB iterations), %.0f ms per keyframe; wrote %s/keyframes/, "
