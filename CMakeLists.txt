@@ -43,15 +43,17 @@ endif()
 add_compile_options(-ffp-contract=off)
 
 if(DEEPTAM_BUILD_TESTS)
-  enable_testing()  # before any add_subdirectory: tools/ and ports/ register tests too
+  enable_testing()  # before any add_subdirectory: cli/ and ports/ register tests too
 endif()
 
 include(${CMAKE_CURRENT_SOURCE_DIR}/ports/opencv/find_opencv.cmake)  # optional OpenCV (docs/opencv.md)
 add_subdirectory(lib)
 add_subdirectory(ports)
+add_subdirectory(host)
 add_subdirectory(quant)
 if(DEEPTAM_BUILD_TOOLS)
-  add_subdirectory(tools)
+  add_subdirectory(cli)
+  add_subdirectory(python)
   add_subdirectory(bench)
 endif()
 if(DEEPTAM_BUILD_EXAMPLES)

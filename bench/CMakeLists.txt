@@ -1,5 +1,5 @@
 # deeptam_bench_layers: the layer-benchmark library shared by `deeptam bench --layers`
-# (tools/cmd_bench.cc) and deeptam_kernels_bench: DeepTAM layer shapes (quant/'s graph builders),
+# (cli/cmd_bench.cc) and deeptam_kernels_bench: DeepTAM layer shapes (quant/'s graph builders),
 # median timing, the per-path int8 peak loops, memcpy bandwidth, and the optional in-process
 # peers oneDNN (Debian libdnnl-dev) and XNNPACK (libxnnpack-dev + libpthreadpool-dev).
 add_library(deeptam_bench_layers STATIC layer_bench.cc e2e_bench.cc)
@@ -42,16 +42,14 @@ else()
   message(STATUS "deeptam: bench peer XNNPACK: OFF (apt-get install libxnnpack-dev libpthreadpool-dev)")
 endif()
 
-# deeptam_perf_model: the ARM performance model shared by `deeptam bench --project`,
-# `deeptam simulate` and examples/simulate_board.cc (docs/performance-arm.md).
-add_library(deeptam_perf_model STATIC perf_model.cc)
-target_include_directories(deeptam_perf_model PUBLIC ${PROJECT_SOURCE_DIR})
-target_link_libraries(deeptam_perf_model PUBLIC deeptam)
-deeptam_set_warnings(deeptam_perf_model)
-
-# `deeptam bench` (tools/cmd_bench.cc, compiled into deeptam_cli by tools/'s glob) needs it.
+# `deeptam bench` (cli/cmd_bench.cc, compiled into deeptam_cli by cli/'s glob) needs it.
 if(TARGET deeptam_cli)
   target_link_libraries(deeptam_cli PRIVATE deeptam_bench_layers deeptam_perf_model)
+endif()
+
+# The optional cv::rgbd odometry peer (docs/opencv.md), with OpenCV contrib's rgbd module.
+if(DEEPTAM_HAVE_OPENCV_RGBD AND DEEPTAM_HAVE_OPENCV_IMGPROC AND TARGET deeptam_dataset)
+  add_subdirectory(peers)
 endif()
 
 # deeptam_kernels_bench: Google Benchmark of every compiled path per layer (built only when
@@ -69,3 +67,11 @@ deeptam_set_warnings(deeptam_kernels_bench)
 add_executable(deeptam_mapping_bench ${PROJECT_SOURCE_DIR}/tests/mapping/cost_volume_bench.cc)
 target_link_libraries(deeptam_mapping_bench PRIVATE deeptam benchmark::benchmark)
 deeptam_set_warnings(deeptam_mapping_bench)
+
+# deeptam_render_bench: Google Benchmark of the synthetic renderer (host/synthetic/).
+if(TARGET deeptam_synthetic)
+  add_executable(deeptam_render_bench render_bench.cc)
+  target_link_libraries(deeptam_render_bench PRIVATE deeptam_synthetic benchmark::benchmark)
+  set_target_properties(deeptam_render_bench PROPERTIES RUNTIME_OUTPUT_DIRECTORY ${PROJECT_BINARY_DIR})
+  deeptam_set_warnings(deeptam_render_bench)
+endif()

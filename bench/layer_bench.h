@@ -1,8 +1,8 @@
-// Shared code of `deeptam bench --layers` (tools/cmd_bench.cc) and deeptam_kernels_bench
+// Shared code of `deeptam bench --layers` (cli/cmd_bench.cc) and deeptam_kernels_bench
 // (bench/kernels_bench.cc): the DeepTAM conv2d / tconv2d / fc layer shapes (from quant/'s graph
 // builders) with random data, single-thread kernel timing (median), the int8 peak of each x86
 // path measured on the running machine, a memcpy bandwidth, and the optional peers (oneDNN,
-// XNNPACK) run in-process on the same shapes. Host-only code (tools/ may allocate and throw).
+// XNNPACK) run in-process on the same shapes. Host-only code (cli/ may allocate and throw).
 #ifndef DEEPTAM_BENCH_LAYER_BENCH_H_
 #define DEEPTAM_BENCH_LAYER_BENCH_H_
 

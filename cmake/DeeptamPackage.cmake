@@ -2,7 +2,7 @@
 # (amd64 from a host build, arm64 / armhf from the aarch64 / armhf presets) holding the command,
 # the library, its headers and CMake config (cmake/DeeptamInstall.cmake), and the shipped int8
 # models with their cards under share/deeptam/models (where the installed command finds them,
-# tools/model_dir.h). Build it with `cmake --build BUILD --target package`; the .deb lands in
+# cli/model_dir.h). Build it with `cmake --build BUILD --target package`; the .deb lands in
 # BUILD/packages. Depends comes from dpkg-shlibdeps on the installed binaries, so it names
 # exactly the shared libraries the command links (scripts/deb-test.sh checks it by running the
 # arm64 package in a root holding only those dependencies).
@@ -25,7 +25,7 @@ endforeach()
 # takes minutes under qemu instead of a second), else by the target's under the emulator.
 set(DEEPTAM_SAMPLE_RENDERER "" CACHE FILEPATH
     "A host deeptam that renders the packaged sample sequence in a cross build (default: the target's under the emulator)")
-if(TARGET deeptam_capture_synthetic)
+if(TARGET deeptam_synthetic)
   if(CMAKE_CROSSCOMPILING AND DEEPTAM_SAMPLE_RENDERER)
     set(_render ${DEEPTAM_SAMPLE_RENDERER})
   else()

@@ -10,7 +10,7 @@
 
 #include "deeptam/geometry/resample.h"
 #include "ports/capture/frame_source.h"
-#include "tools/calib_util.h"
+#include "ports/capture/calibration.h"
 
 namespace deeptam {
 namespace examples {
@@ -20,7 +20,7 @@ template <typename Camera>
 int run_live_loop(Camera* cam, const capture::Calibration& calib, int frames) {
   // The canonical resampler (with the lens distortion, if the calibration has it).
   geometry::ResamplePlan plan;
-  if (geometry::plan_canonical_resample(tools::camera_calibration(calib),
+  if (geometry::plan_canonical_resample(capture::camera_calibration(calib),
                                         geometry::kCanonicalIntrinsics,
                                         geometry::kCanonicalWidth, geometry::kCanonicalHeight,
                                         &plan) != Status::kOk) {

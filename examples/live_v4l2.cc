@@ -11,7 +11,7 @@
 #include <string>
 
 #include "examples/live_loop.h"
-#include "ports/capture/dataset/calibration_io.h"
+#include "host/dataset/calibration_io.h"
 #include "ports/capture/v4l2/v4l2_source.h"
 
 using namespace deeptam;
@@ -24,7 +24,7 @@ int main(int argc, char** argv) {
   const int frames = argc > 3 ? std::atoi(argv[3]) : 300;
   capture::Calibration calib;
   std::string error;
-  if (capture::dataset::read_intrinsics_file(argv[2], 1.0, &calib, &error) != Status::kOk) {
+  if (dataset::read_intrinsics_file(argv[2], 1.0, &calib, &error) != Status::kOk) {
     std::fprintf(stderr, "%s\n", error.c_str());
     return 1;
   }

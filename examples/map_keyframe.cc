@@ -16,7 +16,7 @@
 #include "deeptam/dispatch.h"
 #include "deeptam/geometry/resample.h"
 #include "deeptam/mapping/mapper.h"
-#include "ports/capture/dataset/dataset_source.h"
+#include "host/dataset/dataset_source.h"
 
 using namespace deeptam;
 
@@ -73,10 +73,10 @@ int main(int argc, char** argv) {
   }
   // Keyframe K and the opt.cost_volume.frames frames after it, every 2nd frame.
   const int64_t key = argc > 3 ? std::atoll(argv[3]) : 0;
-  capture::dataset::DatasetOptions dopt;
+  dataset::DatasetOptions dopt;
   dopt.range.first = key;
   dopt.range.last = key + 2 * opt.cost_volume.frames;
-  capture::dataset::DatasetSource src;
+  dataset::DatasetSource src;
   if (src.open(argv[1], dopt) != Status::kOk) {
     std::fprintf(stderr, "%s\n", src.last_error());
     return 1;

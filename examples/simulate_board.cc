@@ -1,7 +1,7 @@
 // Will these DeepTAM models fit a board, and how fast would they run there? Computed on the host
 // before anything runs: the weights plus required_arena_bytes() for the board's kernel set
 // against its memory budget, and the projected single-core time of each model (per op and in
-// total) from the ARM performance model (bench/perf_model.h, the one `deeptam simulate` and
+// total) from the ARM performance model (host/perf_model/perf_model.h, the one `deeptam simulate` and
 // `deeptam bench --project` use).
 //
 //   example_simulate_board cortex-a76|cortex-a72|cortex-a55 MODEL.dtq [MODEL.dtq ...]
@@ -16,7 +16,7 @@
 #include <string>
 #include <vector>
 
-#include "bench/perf_model.h"
+#include "host/perf_model/perf_model.h"
 #include "deeptam/dispatch.h"
 #include "deeptam/engine.h"
 #include "deeptam/model.h"

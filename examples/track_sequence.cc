@@ -13,7 +13,7 @@
 #include "deeptam/dispatch.h"
 #include "deeptam/geometry/resample.h"
 #include "deeptam/tracking/tracker.h"
-#include "ports/capture/dataset/dataset_source.h"
+#include "host/dataset/dataset_source.h"
 
 using namespace deeptam;
 
@@ -69,13 +69,13 @@ int main(int argc, char** argv) {
   }
   std::fprintf(stderr, "arena: %zu bytes\n", arena_bytes);
   // 3. The sequence, and the canonical resampling of its camera to 320x240.
-  capture::dataset::DatasetOptions dopt;
+  dataset::DatasetOptions dopt;
   std::string error;
-  if (argc > 3 && !capture::dataset::parse_frame_range(argv[3], &dopt.range, &error)) {
+  if (argc > 3 && !dataset::parse_frame_range(argv[3], &dopt.range, &error)) {
     std::fprintf(stderr, "%s\n", error.c_str());
     return 2;
   }
-  capture::dataset::DatasetSource src;
+  dataset::DatasetSource src;
   if (src.open(argv[1], dopt) != Status::kOk) {
     std::fprintf(stderr, "%s\n", src.last_error());
     return 1;

@@ -7,7 +7,7 @@
 // (ground-truth poses).
 //
 // Host side (quant/): allocates freely, never throws. Deterministic for a given model and frame
-// list. Frames are already at the networks' canonical size (tools/quant_pipeline.h reads them).
+// list. Frames are already at the networks' canonical size (cli/quant_pipeline.h reads them).
 #ifndef DEEPTAM_QUANT_CALIBRATE_PIPELINE_H_
 #define DEEPTAM_QUANT_CALIBRATE_PIPELINE_H_
 

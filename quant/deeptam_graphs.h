@@ -3,7 +3,7 @@
 // Host side (quant/): allocates freely; no exception escapes.
 //
 // Layers, kernel sizes, strides, TF SAME/VALID pads, concat orders, activations and TF variable
-// names follow ARCHITECTURE.md exactly; widths follow tools/train/deeptam_nets.py. docs/graphs.md
+// names follow ARCHITECTURE.md exactly; widths follow train/deeptam_nets.py. docs/graphs.md
 // describes the graph inputs/outputs and the weight layout conversions.
 #ifndef DEEPTAM_QUANT_DEEPTAM_GRAPHS_H_
 #define DEEPTAM_QUANT_DEEPTAM_GRAPHS_H_
@@ -56,7 +56,7 @@ WeightSource random_weights(uint32_t seed = 1);
 /// All-zero weights (fast; for counting and planning).
 WeightSource zero_weights();
 
-/// Hidden channel count at a width multiplier, the rule of tools/train/deeptam_nets.py:
+/// Hidden channel count at a width multiplier, the rule of train/deeptam_nets.py:
 /// max(1, floor(c * width + 0.5)) (round half up).
 int scaled_channels(int c, double width);
 

@@ -8,7 +8,7 @@
 #include <map>
 
 #include "lib/core/dtq_format.h"
-#include "ports/capture/io/durable_file.h"
+#include "host/io/durable_file.h"
 
 namespace deeptam {
 namespace quant {

@@ -52,7 +52,7 @@ Status write_report(const QuantReport& r, const std::string& dir, std::string* e
 
 // ---------------------------------------------------------------------------------------------
 // End-task figures (issue 7): what quantization does to the pipeline's outputs. Computed by the
-// caller (tools/quant_pipeline.h: tracking-only RPE with ground-truth-depth keyframes, mapping-
+// caller (cli/quant_pipeline.h: tracking-only RPE with ground-truth-depth keyframes, mapping-
 // only depth with ground-truth poses); formatted and ranked here.
 
 struct EndTaskFigures {

@@ -1,4 +1,4 @@
-// WeightSources over weight files: .npz exports of tools/train (TF variable names and layouts)
+// WeightSources over weight files: .npz exports of train (TF variable names and layouts)
 // and original TensorFlow checkpoints. Both check every shape and record which variables were
 // used, so a converter can list the file's unknown ones.
 #ifndef DEEPTAM_QUANT_WEIGHT_SOURCES_H_

@@ -61,6 +61,16 @@ foreach(label core kernels quant golden geometry)
     deeptam_add_test_dir(${label})
   endif()
 endforeach()
+# The rooms' dependency rules (docs/architecture.md): include and link lines of the tree.
+find_package(Python3 COMPONENTS Interpreter QUIET)
+if(Python3_Interpreter_FOUND)
+  add_test(NAME repo.layering COMMAND Python3::Interpreter
+           ${CMAKE_CURRENT_SOURCE_DIR}/repo/layering_test.py ${PROJECT_SOURCE_DIR})
+  add_test(NAME repo.layering_self_test COMMAND Python3::Interpreter
+           ${CMAKE_CURRENT_SOURCE_DIR}/repo/layering_test.py --self-test)
+  set_tests_properties(repo.layering repo.layering_self_test PROPERTIES LABELS repo)
+endif()
+
 # Tests that run the `deeptam` command (the original-graph goldens convert with it).
 function(deeptam_test_uses_cli name)
   if(TARGET ${name})
@@ -73,8 +83,8 @@ function(deeptam_test_uses_cli name)
   endif()
 endfunction()
 deeptam_test_uses_cli(original_golden_test)
-if(TARGET deeptam_capture_synthetic)
-  deeptam_add_test_dir(capture deeptam_capture_synthetic)
+if(TARGET deeptam_synthetic)
+  deeptam_add_test_dir(capture deeptam_synthetic)
   # Camera sources: the V4L2 test drives the simulated driver; libcamera_test needs libcamera.
   if(TARGET v4l2_test)
     if(TARGET deeptam_capture_v4l2_sim)
@@ -88,28 +98,28 @@ if(TARGET deeptam_capture_synthetic)
     target_link_libraries(libcamera_test PRIVATE deeptam_capture_libcamera)
     target_compile_definitions(libcamera_test PRIVATE DEEPTAM_HAVE_LIBCAMERA=1)
   endif()
-  deeptam_add_test_dir(mapping deeptam_capture_synthetic)
-  deeptam_add_test_dir(tracking deeptam_capture_synthetic)
-  deeptam_add_test_dir(system deeptam_capture_synthetic)
+  deeptam_add_test_dir(mapping deeptam_synthetic)
+  deeptam_add_test_dir(tracking deeptam_synthetic)
+  deeptam_add_test_dir(system deeptam_synthetic)
 endif()
-# The quantization accuracy test (tests/quant) reads sequences through ports/capture/dataset.
+# The quantization accuracy test (tests/quant) reads sequences through host/dataset.
 if(TARGET quant_accuracy_test)
-  if(TARGET deeptam_capture_dataset)
-    target_link_libraries(quant_accuracy_test PRIVATE deeptam_capture_dataset)
+  if(TARGET deeptam_dataset)
+    target_link_libraries(quant_accuracy_test PRIVATE deeptam_eval)
     deeptam_add_quant_test_group(Shipped "QuantAccuracy.Shipped*")
     deeptam_add_quant_test_group(Pipeline "-QuantAccuracy.Shipped*")
   else()
     set_target_properties(quant_accuracy_test PROPERTIES EXCLUDE_FROM_ALL ON)
   endif()
 endif()
-if(TARGET deeptam_capture_dataset)
-  deeptam_add_test_dir(data deeptam_capture_dataset)
-  deeptam_add_test_dir(tools deeptam_capture_dataset)
+if(TARGET deeptam_dataset)
+  deeptam_add_test_dir(data deeptam_dataset)
+  deeptam_add_test_dir(cli deeptam_eval)
   deeptam_test_uses_cli(exec_test)
   # Minutes-long end-to-end runs (label long): scripts/long-tests.sh, not the CI preset.
-  deeptam_add_test_dir(long deeptam_capture_dataset)
+  deeptam_add_test_dir(long deeptam_dataset)
   deeptam_test_uses_cli(original_weights_test)
-  # The ARM performance model (bench/, built with the tools).
+  # The ARM performance model (host/perf_model/).
   if(TARGET perf_model_test)
     if(TARGET deeptam_perf_model)
       target_link_libraries(perf_model_test PRIVATE deeptam_perf_model)
@@ -119,7 +129,7 @@ if(TARGET deeptam_capture_dataset)
   endif()
   # The bad-input catalogue: tests/errors/*_test.cc, and the docs/errors.md freshness check.
   if(IS_DIRECTORY ${CMAKE_CURRENT_SOURCE_DIR}/errors)
-    deeptam_add_test_dir(errors deeptam_capture_dataset)
+    deeptam_add_test_dir(errors deeptam_dataset)
     add_subdirectory(errors)
   endif()
 endif()
@@ -137,51 +147,51 @@ if(EXISTS ${CMAKE_CURRENT_SOURCE_DIR}/reliability/CMakeLists.txt)
   add_subdirectory(reliability)  # soak / determinism driver (scripts/), not a ctest
 endif()
 
-# PyTorch twins (tools/train): run with Debian's Python, which has python3-torch.
-set(DEEPTAM_PYTHON /usr/bin/python3 CACHE FILEPATH "Python with torch and numpy for tools/train")
+# PyTorch twins (train): run with Debian's Python, which has python3-torch.
+set(DEEPTAM_PYTHON /usr/bin/python3 CACHE FILEPATH "Python with torch and numpy for train")
 if(NOT CMAKE_CROSSCOMPILING AND NOT DEEPTAM_SANITIZE AND EXISTS ${DEEPTAM_PYTHON}
-   AND EXISTS ${PROJECT_SOURCE_DIR}/tools/train/test_deeptam_nets.py)
+   AND EXISTS ${PROJECT_SOURCE_DIR}/train/test_deeptam_nets.py)
   add_test(NAME python_twins
            COMMAND ${DEEPTAM_PYTHON} -m unittest -v test_deeptam_nets
-           WORKING_DIRECTORY ${PROJECT_SOURCE_DIR}/tools/train)
+           WORKING_DIRECTORY ${PROJECT_SOURCE_DIR}/train)
   set_tests_properties(python_twins PROPERTIES LABELS python TIMEOUT 600
                        ENVIRONMENT "OMP_NUM_THREADS=2;PYTHONDONTWRITEBYTECODE=1")
   # mapping training data/losses/export: needs this build's deeptam_py (cost volumes) and CLI (convert)
-  if(TARGET deeptam_py AND TARGET deeptam_cli AND EXISTS ${PROJECT_SOURCE_DIR}/tools/train/test_mapping.py)
+  if(TARGET deeptam_py AND TARGET deeptam_cli AND EXISTS ${PROJECT_SOURCE_DIR}/train/test_mapping.py)
     add_test(NAME python_mapping_training
              COMMAND ${DEEPTAM_PYTHON} -m unittest -v test_mapping
-             WORKING_DIRECTORY ${PROJECT_SOURCE_DIR}/tools/train)
+             WORKING_DIRECTORY ${PROJECT_SOURCE_DIR}/train)
     set_tests_properties(python_mapping_training PROPERTIES LABELS python TIMEOUT 1500
                          ENVIRONMENT "OMP_NUM_THREADS=2;PYTHONDONTWRITEBYTECODE=1;DEEPTAM_PY_DIR=$<TARGET_FILE_DIR:deeptam_py>;DEEPTAM_CLI=$<TARGET_FILE:deeptam_cli>")
   endif()
   # fake quantization in the twins, bit-exact against the C++ int8 executor (deeptam_py.quant)
-  if(TARGET deeptam_py AND EXISTS ${PROJECT_SOURCE_DIR}/tools/train/test_fakequant.py)
+  if(TARGET deeptam_py AND EXISTS ${PROJECT_SOURCE_DIR}/train/test_fakequant.py)
     add_test(NAME python_fakequant
              COMMAND ${DEEPTAM_PYTHON} -m unittest -v test_fakequant
-             WORKING_DIRECTORY ${PROJECT_SOURCE_DIR}/tools/train)
+             WORKING_DIRECTORY ${PROJECT_SOURCE_DIR}/train)
     set_tests_properties(python_fakequant PROPERTIES LABELS "python;quant" TIMEOUT 600
                          ENVIRONMENT "OMP_NUM_THREADS=2;PYTHONDONTWRITEBYTECODE=1;DEEPTAM_PY_DIR=$<TARGET_FILE_DIR:deeptam_py>")
   endif()
 endif()
 
 # `deeptam run` writes as it goes (issue #22): stops by signal, bad frames, a full disk
-# (tests/tools/run_outputs_test.py), and a short form of the SIGKILL test whose long form
+# (tests/cli/run_outputs_test.py), and a short form of the SIGKILL test whose long form
 # (50 kills) is scripts/long-tests.sh's `kill` stage.
 if(NOT CMAKE_CROSSCOMPILING AND NOT DEEPTAM_SANITIZE AND TARGET deeptam_cli AND EXISTS ${DEEPTAM_PYTHON})
-  add_test(NAME tools.run_outputs
+  add_test(NAME cli.run_outputs
            COMMAND ${DEEPTAM_PYTHON} -m unittest -v run_outputs_test.RunOutputs
-           WORKING_DIRECTORY ${CMAKE_CURRENT_SOURCE_DIR}/tools)
+           WORKING_DIRECTORY ${CMAKE_CURRENT_SOURCE_DIR}/cli)
   add_test(NAME data.run_outputs_truncated_jpeg
            COMMAND ${DEEPTAM_PYTHON} -m unittest -v run_outputs_test.KitchenTruncatedJpeg
-           WORKING_DIRECTORY ${CMAKE_CURRENT_SOURCE_DIR}/tools)
+           WORKING_DIRECTORY ${CMAKE_CURRENT_SOURCE_DIR}/cli)
   add_test(NAME reliability.kill_run
            COMMAND ${DEEPTAM_PYTHON} ${CMAKE_CURRENT_SOURCE_DIR}/reliability/kill_test.py
                    --cli $<TARGET_FILE:deeptam_cli> --kills 8 --frames 24)
-  set_tests_properties(tools.run_outputs data.run_outputs_truncated_jpeg reliability.kill_run
+  set_tests_properties(cli.run_outputs data.run_outputs_truncated_jpeg reliability.kill_run
                        PROPERTIES TIMEOUT 900
                        ENVIRONMENT "PYTHONDONTWRITEBYTECODE=1;DEEPTAM_CLI=$<TARGET_FILE:deeptam_cli>")
-  set_tests_properties(tools.run_outputs PROPERTIES LABELS tools)
+  set_tests_properties(cli.run_outputs PROPERTIES LABELS cli)
   set_tests_properties(data.run_outputs_truncated_jpeg PROPERTIES LABELS data
                        SKIP_REGULAR_EXPRESSION "skipped 'needs")
-  set_tests_properties(reliability.kill_run PROPERTIES LABELS tools)
+  set_tests_properties(reliability.kill_run PROPERTIES LABELS cli)
 endif()

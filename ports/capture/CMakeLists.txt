@@ -1,49 +1,5 @@
-# ports/capture: frame sources. synthetic/ is the renderer (training data, tests, demo).
-find_package(Eigen3 3.3 REQUIRED NO_MODULE)
-find_package(PNG)
-find_package(JPEG)
-find_package(Threads REQUIRED)
-
-# io/: files that are never half written (atomic whole-file writes, whole-line appends), for
-# everything that writes results: the renderer, `deeptam run`, the .dtq writer.
-add_library(deeptam_io STATIC ${CMAKE_CURRENT_SOURCE_DIR}/io/durable_file.cc)
-target_include_directories(deeptam_io PUBLIC
-  $<BUILD_INTERFACE:${PROJECT_SOURCE_DIR}>
-  $<BUILD_INTERFACE:${PROJECT_SOURCE_DIR}/lib/include>)
-deeptam_embedded_flags(deeptam_io)
-
-if(PNG_FOUND AND JPEG_FOUND)
-  file(GLOB synthetic_srcs CONFIGURE_DEPENDS ${CMAKE_CURRENT_SOURCE_DIR}/synthetic/*.cc)
-  add_library(deeptam_capture_synthetic STATIC ${synthetic_srcs})
-  add_library(deeptam::capture_synthetic ALIAS deeptam_capture_synthetic)
-  target_include_directories(deeptam_capture_synthetic PUBLIC
-    $<BUILD_INTERFACE:${PROJECT_SOURCE_DIR}>
-    $<BUILD_INTERFACE:${PROJECT_SOURCE_DIR}/lib/include>)
-  target_link_libraries(deeptam_capture_synthetic PUBLIC Eigen3::Eigen deeptam deeptam_io
-                        PRIVATE PNG::PNG JPEG::JPEG Threads::Threads)
-  deeptam_embedded_flags(deeptam_capture_synthetic)
-  # Same results on every build of one machine: no FMA contraction differences between TUs.
-  target_compile_options(deeptam_capture_synthetic PRIVATE -ffp-contract=off)
-
-  # FrameSource playback of TUM RGB-D / 7-Scenes folders, trajectory evaluation, and the
-  # FrameSource adapter of the renderer.
-  file(GLOB dataset_srcs CONFIGURE_DEPENDS ${CMAKE_CURRENT_SOURCE_DIR}/dataset/*.cc)
-  add_library(deeptam_capture_dataset STATIC ${dataset_srcs}
-              ${CMAKE_CURRENT_SOURCE_DIR}/synthetic_frame_source.cc)
-  target_link_libraries(deeptam_capture_dataset PUBLIC deeptam_capture_synthetic)
-  deeptam_embedded_flags(deeptam_capture_dataset)
-
-  find_package(benchmark QUIET)
-  if(benchmark_FOUND)
-    add_executable(deeptam_render_bench ${CMAKE_CURRENT_SOURCE_DIR}/bench/render_bench.cc)
-    target_link_libraries(deeptam_render_bench PRIVATE deeptam_capture_synthetic benchmark::benchmark)
-    set_target_properties(deeptam_render_bench PROPERTIES RUNTIME_OUTPUT_DIRECTORY ${PROJECT_BINARY_DIR})
-    deeptam_set_warnings(deeptam_render_bench)
-  endif()
-
-else()
-  message(STATUS "deeptam: libpng or libjpeg not found; the synthetic renderer is not built")
-endif()
+# ports/capture: the cameras (FrameSource, V4L2, libcamera): board code, embedded rules.
+find_package(JPEG)  # MJPEG decoding of V4L2 frames
 
 # ---- cameras (docs/cameras.md) ----
 # DEEPTAM_WITH_V4L2 / DEEPTAM_WITH_LIBCAMERA: AUTO (build when found), ON (fail when missing), OFF.
@@ -70,10 +26,6 @@ if(NOT DEEPTAM_WITH_V4L2 STREQUAL "OFF")
       target_link_libraries(deeptam_capture_v4l2 PRIVATE JPEG::JPEG)
     endif()
     deeptam_embedded_flags(deeptam_capture_v4l2)
-    # The simulated driver of the tests and fuzzers (not installed).
-    add_library(deeptam_capture_v4l2_sim STATIC ${CMAKE_CURRENT_SOURCE_DIR}/v4l2/sim_driver.cc)
-    target_link_libraries(deeptam_capture_v4l2_sim PUBLIC deeptam_capture_v4l2)
-    deeptam_embedded_flags(deeptam_capture_v4l2_sim)
     message(STATUS "deeptam: V4L2 frame source: ON (MJPEG: ${JPEG_FOUND})")
   elseif(DEEPTAM_WITH_V4L2 STREQUAL "ON")
     message(FATAL_ERROR "deeptam: DEEPTAM_WITH_V4L2=ON but linux/videodev2.h was not found")

@@ -1,6 +1,6 @@
 // FrameSource: the one interface every frame producer of the project implements (DESIGN.md,
-// "Capture"): recorded sequences (ports/capture/dataset), the synthetic renderer
-// (ports/capture/synthetic_frame_source.h) and, later, V4L2 and libcamera cameras.
+// "Capture"): recorded sequences (host/dataset), the synthetic renderer
+// (host/synthetic/synthetic_frame_source.h) and, later, V4L2 and libcamera cameras.
 //
 // A source writes each frame into buffers the caller owns (64-byte aligned, sized from info()).
 // Poses are converted at this edge into the pipeline's convention (ARCHITECTURE.md 2.4:

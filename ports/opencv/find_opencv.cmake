@@ -1,7 +1,7 @@
 # Optional OpenCV (docs/opencv.md). Debian splits OpenCV into per-module -dev packages and only
 # the libopencv-dev metapackage ships OpenCVConfig.cmake, so the modules are found one by one
 # (header + library): libopencv-core-dev alone is enough for the cv::Mat adapter (ports/opencv),
-# libopencv-contrib-dev (rgbd, with imgproc) adds the tracking peer (tools/peers).
+# libopencv-contrib-dev (rgbd, with imgproc) adds the tracking peer (bench/peers).
 # Creates deeptam::opencv_<module> IMPORTED targets at the top level (visible everywhere) and
 # sets DEEPTAM_HAVE_OPENCV_<MODULE>.
 set(DEEPTAM_WITH_OPENCV AUTO CACHE STRING "OpenCV adapter and cv::rgbd peer: AUTO, ON or OFF")

@@ -9,8 +9,8 @@
 #include <string>
 #include <vector>
 
-#include "ports/capture/synthetic/settings.h"
-#include "ports/capture/synthetic/synthetic_source.h"
+#include "host/synthetic/settings.h"
+#include "host/synthetic/synthetic_source.h"
 
 namespace deeptam {
 namespace synthetic {

@@ -1,7 +1,7 @@
-// ports/capture/io/durable_file.h: atomic whole-file writes and whole-line appends, on a normal
+// host/io/durable_file.h: atomic whole-file writes and whole-line appends, on a normal
 // folder and on a full device (a 16 KiB tmpfs; mounting one needs root, the test skips
 // without it).
-#include "ports/capture/io/durable_file.h"
+#include "host/io/durable_file.h"
 
 #include <dirent.h>
 #include <gtest/gtest.h>
@@ -14,7 +14,7 @@
 #include <string>
 #include <vector>
 
-#include "ports/capture/synthetic/image_io.h"
+#include "host/io/image_io.h"
 
 namespace deeptam {
 namespace io {

@@ -8,9 +8,9 @@
 #include <cstdio>
 #include <vector>
 
-#include "ports/capture/synthetic/renderer.h"
-#include "ports/capture/synthetic/scene.h"
-#include "ports/capture/synthetic/synthetic_source.h"
+#include "host/synthetic/renderer.h"
+#include "host/synthetic/scene.h"
+#include "host/synthetic/synthetic_source.h"
 
 namespace deeptam {
 namespace synthetic {

@@ -9,10 +9,10 @@
 #include <string>
 #include <vector>
 
-#include "ports/capture/synthetic/image_io.h"
-#include "ports/capture/synthetic/renderer.h"
-#include "ports/capture/synthetic/scene.h"
-#include "ports/capture/synthetic/synthetic_source.h"
+#include "host/io/image_io.h"
+#include "host/synthetic/renderer.h"
+#include "host/synthetic/scene.h"
+#include "host/synthetic/synthetic_source.h"
 
 namespace deeptam {
 namespace synthetic {

@@ -1,4 +1,4 @@
-// V4L2 frame source against the simulated driver (ports/capture/v4l2/sim_driver.h): format
+// V4L2 frame source against the simulated driver (host/v4l2_sim/sim_driver.h): format
 // negotiation, streaming without allocation, every error path with its message, and the pixel
 // conversions against a naive real-valued reference.
 #include <linux/videodev2.h>
@@ -16,7 +16,7 @@
 #include <jpeglib.h>
 
 #include "ports/capture/v4l2/pixel_convert.h"
-#include "ports/capture/v4l2/sim_driver.h"
+#include "host/v4l2_sim/sim_driver.h"
 #include "ports/capture/v4l2/v4l2_source.h"
 #include "support/alloc_counter.h"
 

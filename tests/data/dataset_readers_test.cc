@@ -1,4 +1,4 @@
-// Dataset readers (ports/capture/dataset) on every folder of shared/data/rgbd, on crafted
+// Dataset readers (host/dataset) on every folder of shared/data/rgbd, on crafted
 // folders (malformed files, CRLF / tabs, 7-Scenes 65535 depth) and on a folder written by
 // `deeptam render`. Tests that need shared/data skip when it is absent (DEEPTAM_DATA_DIR).
 #include <gtest/gtest.h>
@@ -14,17 +14,16 @@
 #include <string>
 #include <vector>
 
-#include "ports/capture/dataset/calibration_io.h"
-#include "ports/capture/dataset/dataset_source.h"
-#include "ports/capture/dataset/text_file.h"
-#include "ports/capture/dataset/trajectory.h"
+#include "host/dataset/calibration_io.h"
+#include "host/dataset/dataset_source.h"
+#include "host/dataset/text_file.h"
+#include "host/dataset/trajectory.h"
 #include "ports/capture/frame_source.h"
-#include "ports/capture/synthetic/image_io.h"
-#include "ports/capture/synthetic/settings.h"
-#include "ports/capture/synthetic_frame_source.h"
+#include "host/io/image_io.h"
+#include "host/synthetic/settings.h"
+#include "host/synthetic/synthetic_frame_source.h"
 
 namespace deeptam {
-namespace capture {
 namespace dataset {
 namespace {
 
@@ -617,7 +616,7 @@ TEST(DatasetRender, RenderedFolderReadsBackWithMatchingPoses) {
   ASSERT_EQ(synthetic::make_config(set, &cfg, &error), Status::kOk) << error;
   synthetic::SyntheticSource synth;
   ASSERT_EQ(synth.open(cfg), Status::kOk);
-  SyntheticFrameSource mem;
+  capture::SyntheticFrameSource mem;
   ASSERT_EQ(mem.open(&synth), Status::kOk) << mem.last_error();
 
   const Calibration& a = file_src.info().calibration;
@@ -651,7 +650,7 @@ TEST(DatasetRender, SyntheticAdapterDeliversMetricDepth) {
   ASSERT_EQ(synthetic::make_config(set, &cfg, &error), Status::kOk) << error;
   synthetic::SyntheticSource synth;
   ASSERT_EQ(synth.open(cfg), Status::kOk);
-  SyntheticFrameSource mem;
+  capture::SyntheticFrameSource mem;
   EXPECT_EQ(mem.open(nullptr), Status::kInvalidArgument);
   ASSERT_EQ(mem.open(&synth), Status::kOk);
   Buffers b(mem.info());
@@ -678,5 +677,4 @@ TEST(DatasetRender, SyntheticAdapterDeliversMetricDepth) {
 
 }  // namespace
 }  // namespace dataset
-}  // namespace capture
 }  // namespace deeptam

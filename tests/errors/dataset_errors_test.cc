@@ -1,4 +1,4 @@
-// Bad-input catalogue: recorded sequences (ports/capture/dataset): missing files, unreadable,
+// Bad-input catalogue: recorded sequences (host/dataset): missing files, unreadable,
 // truncated or oversized images, depth of the wrong size or type, NaN/Inf and non-rigid poses,
 // timestamps out of order. Every case asserts the exact status and message
 // (tests/errors/catalogue.h); "<dir>" stands for the sequence folder.
@@ -12,18 +12,18 @@
 #include <vector>
 
 #include "deeptam/geometry/se3.h"
-#include "ports/capture/dataset/calibration_io.h"
-#include "ports/capture/dataset/dataset_source.h"
-#include "ports/capture/dataset/trajectory.h"
-#include "ports/capture/synthetic/image_io.h"
+#include "host/dataset/calibration_io.h"
+#include "host/dataset/dataset_source.h"
+#include "host/dataset/trajectory.h"
+#include "host/io/image_io.h"
 #include "tests/errors/catalogue.h"
 
 namespace deeptam {
 namespace {
 
 using capture::Frame;
-using capture::dataset::DatasetOptions;
-using capture::dataset::DatasetSource;
+using dataset::DatasetOptions;
+using dataset::DatasetSource;
 using test::expect_error;
 using test::write_text;
 
@@ -117,8 +117,8 @@ TEST(SequenceErrors, NoIndexFiles) {
   const std::string dir = test::make_temp_dir();
   std::string msg;
   DatasetSource src;
-  capture::dataset::DatasetOptions o;
-  o.layout = capture::dataset::Layout::kTum;
+  dataset::DatasetOptions o;
+  o.layout = dataset::Layout::kTum;
   const Status s = src.open(dir, o);
   expect_error("TUM folder without rgb.txt or associations.txt", Status::kInvalidArgument, s,
                src.last_error(), "<dir>: neither rgb.txt nor associations.txt (TUM layout)", dir);
@@ -384,11 +384,11 @@ TEST(PoseErrors, RotationIsAReflection) {
 
 // Within the tolerance the rotation is re-orthonormalized (7-Scenes matrices are off by 2.7e-4).
 TEST(PoseErrors, RotationWithinToleranceIsReorthonormalized) {
-  capture::dataset::TextFile f;
+  dataset::TextFile f;
   f.assign("pose.txt", "1.0004 0.0001 0 1\n0 0.9997 0 2\n0 0 1.0002 3\n0 0 0 1\n");
   Eigen::Isometry3d T;
   std::string error;
-  ASSERT_EQ(capture::dataset::read_pose_matrix(&f, &T, &error), Status::kOk) << error;
+  ASSERT_EQ(dataset::read_pose_matrix(&f, &T, &error), Status::kOk) << error;
   const Eigen::Matrix3d R = T.linear();
   EXPECT_LT((R.transpose() * R - Eigen::Matrix3d::Identity()).cwiseAbs().maxCoeff(), 1e-12);
   EXPECT_NEAR(R.determinant(), 1.0, 1e-12);

@@ -89,25 +89,25 @@ endfunction()
 find_package(ZLIB REQUIRED)
 deeptam_add_fuzzer(npz_fuzz SOURCES ${PROJECT_SOURCE_DIR}/quant/npz_reader.cc LIBS ZLIB::ZLIB)
 
-# Image decoding (ports/capture/synthetic/image_io.cc over libpng / libjpeg), seeded with small
+# Image decoding (host/io/image_io.cc over libpng / libjpeg), seeded with small
 # PNGs (RGB, palette, grey 8/16-bit, interlaced, alpha) and JPEGs (baseline, progressive, grey).
 find_package(PNG)
 find_package(JPEG)
 if(PNG_FOUND AND JPEG_FOUND)
   deeptam_add_fuzzer(image_decode_fuzz
-    SOURCES ${PROJECT_SOURCE_DIR}/ports/capture/synthetic/image_io.cc
-            ${PROJECT_SOURCE_DIR}/ports/capture/io/durable_file.cc  # image_io's PNG writer
+    SOURCES ${PROJECT_SOURCE_DIR}/host/io/image_io.cc
+            ${PROJECT_SOURCE_DIR}/host/io/durable_file.cc  # image_io's PNG writer
     LIBS PNG::PNG JPEG::JPEG)
 endif()
 
 # TUM / 7-Scenes text files (index, associations, trajectory, intrinsics, pose, camera matrix):
 # the parser sources are compiled in; geometry and image decoding come from the libraries.
-if(TARGET deeptam_capture_synthetic)
-  set(dataset_dir ${PROJECT_SOURCE_DIR}/ports/capture/dataset)
+if(TARGET deeptam_synthetic)
+  set(dataset_dir ${PROJECT_SOURCE_DIR}/host/dataset)
   deeptam_add_fuzzer(dataset_text_fuzz
     SOURCES ${dataset_dir}/text_file.cc ${dataset_dir}/calibration_io.cc
             ${dataset_dir}/trajectory.cc ${dataset_dir}/dataset_source.cc
-    LIBS deeptam_capture_synthetic)
+    LIBS deeptam_synthetic)
   target_compile_options(dataset_text_fuzz PRIVATE -fno-exceptions)
 endif()
 

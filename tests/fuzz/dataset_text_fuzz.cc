@@ -1,4 +1,4 @@
-// libFuzzer target: the text parsers of ports/capture/dataset on arbitrary bytes: TUM rgb.txt /
+// libFuzzer target: the text parsers of host/dataset on arbitrary bytes: TUM rgb.txt /
 // depth.txt (read_index), associations.txt (read_associations), groundtruth.txt
 // (read_tum_trajectory), intrinsics.txt (read_tum_intrinsics), the --intrinsics file
 // (read_intrinsics_file), 7-Scenes camera-intrinsics.txt (read_camera_matrix) and
@@ -12,12 +12,12 @@
 #include <cstdlib>
 #include <string>
 
-#include "ports/capture/dataset/calibration_io.h"
-#include "ports/capture/dataset/dataset_source.h"
-#include "ports/capture/dataset/text_file.h"
-#include "ports/capture/dataset/trajectory.h"
+#include "host/dataset/calibration_io.h"
+#include "host/dataset/dataset_source.h"
+#include "host/dataset/text_file.h"
+#include "host/dataset/trajectory.h"
 
-namespace dataset = deeptam::capture::dataset;
+namespace dataset = deeptam::dataset;
 using deeptam::Status;
 
 namespace {

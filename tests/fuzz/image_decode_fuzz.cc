@@ -1,4 +1,4 @@
-// libFuzzer target: the project's image decoders (ports/capture/synthetic/image_io.h, over libpng
+// libFuzzer target: the project's image decoders (host/io/image_io.h, over libpng
 // and libjpeg-turbo) on arbitrary bytes must never crash, leak or read/write out of bounds, and
 // must refuse images beyond the pixel limit before allocating them. Every input goes through
 // decode_image_rgb8 (PNG or JPEG by signature) and decode_png_gray16 (the depth path).
@@ -10,7 +10,7 @@
 #include <cstring>
 #include <vector>
 
-#include "ports/capture/synthetic/image_io.h"
+#include "host/io/image_io.h"
 
 namespace {
 

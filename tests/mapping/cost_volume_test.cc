@@ -24,9 +24,9 @@
 #include "deeptam/geometry/se3.h"
 #include "deeptam/mapping/cost_volume.h"
 #include "deeptam/thread_pool.h"
-#include "ports/capture/synthetic/renderer.h"
-#include "ports/capture/synthetic/scene.h"
-#include "ports/capture/synthetic/synthetic_source.h"
+#include "host/synthetic/renderer.h"
+#include "host/synthetic/scene.h"
+#include "host/synthetic/synthetic_source.h"
 #include "tests/support/alloc_counter.h"
 
 namespace deeptam {

@@ -17,7 +17,7 @@
 #include "deeptam/dispatch.h"
 #include "deeptam/geometry/image_ops.h"
 #include "deeptam/mapping/mapper.h"
-#include "ports/capture/synthetic/synthetic_source.h"
+#include "host/synthetic/synthetic_source.h"
 #include "quant/calibrate.h"
 #include "quant/deeptam_graphs.h"
 #include "quant/quantize.h"

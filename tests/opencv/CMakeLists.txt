@@ -2,8 +2,8 @@
 # OpenCV core is found (tests/CMakeLists.txt).
 add_executable(opencv_adapter_test ${CMAKE_CURRENT_SOURCE_DIR}/opencv_adapter_test.cc)
 target_link_libraries(opencv_adapter_test PRIVATE deeptam_test_support GTest::gtest_main deeptam_opencv)
-if(TARGET deeptam_capture_dataset)  # the real-frame round trip reads shared/data through it
-  target_link_libraries(opencv_adapter_test PRIVATE deeptam_capture_dataset)
+if(TARGET deeptam_dataset)  # the real-frame round trip reads shared/data through it
+  target_link_libraries(opencv_adapter_test PRIVATE deeptam_dataset)
   target_compile_definitions(opencv_adapter_test PRIVATE DEEPTAM_HAVE_DATASET=1)
 endif()
 target_compile_definitions(opencv_adapter_test PRIVATE

@@ -14,7 +14,7 @@
 #include "deeptam/geometry/resample.h"
 #include "support/alloc_counter.h"
 #ifdef DEEPTAM_HAVE_DATASET
-#include "ports/capture/dataset/dataset_source.h"
+#include "host/dataset/dataset_source.h"
 #endif
 
 namespace deeptam {
@@ -230,10 +230,10 @@ TEST(OpencvAdapter, MatchesDatasetReaderOn7Scenes) {
                           "/rgbd/7scenes_redkitchen_0000-0599";
   struct stat st;
   if (stat(dir.c_str(), &st) != 0) GTEST_SKIP() << "data not available: " << dir;
-  capture::dataset::DatasetOptions opt;
+  dataset::DatasetOptions opt;
   std::string error;
-  ASSERT_TRUE(capture::dataset::parse_frame_range("400:400", &opt.range, &error)) << error;
-  capture::dataset::DatasetSource src;
+  ASSERT_TRUE(dataset::parse_frame_range("400:400", &opt.range, &error)) << error;
+  dataset::DatasetSource src;
   ASSERT_EQ(src.open(dir, opt), Status::kOk) << src.last_error();
   const capture::SourceInfo& info = src.info();
   const int w = info.calibration.width, h = info.calibration.height;

@@ -522,7 +522,7 @@ TEST(DeeptamGraphs, TrackingLevel1QuarterWidthRunsInFloat) {
 }
 
 // ---------------------------------------------------------------------------------------------
-// Golden fixtures of the PyTorch twins (tests/golden/fixtures, tools/train/make_golden.py)
+// Golden fixtures of the PyTorch twins (tests/golden/fixtures, train/make_golden.py)
 
 struct Npy {
   std::vector<int64_t> shape;

@@ -34,8 +34,8 @@
 #include "quant/deeptam_graphs.h"
 #include "quant/quantize.h"
 #include "quant/report.h"
-#include "tools/model_dir.h"
-#include "tools/quant_pipeline.h"
+#include "cli/model_dir.h"
+#include "cli/quant_pipeline.h"
 
 namespace deeptam {
 namespace quant {
@@ -99,7 +99,7 @@ Graph random_graph(const std::string& arch) {
 struct Shared {
   std::vector<PipelineFrame> frames;
   Graph nets[6];  // tracking1-3, mapping_fb/nb/refine
-  tools::ModelDirNets present;  // which of them (all six for the random models)
+  cli::ModelDirNets present;  // which of them (all six for the random models)
   PipelineOptions po;
   std::vector<CalibSample> samples[6];
   std::vector<geometry::Se3> float_poses;
@@ -114,15 +114,15 @@ const Shared& shared() {
   if (s != nullptr) return *s;
   s = new Shared;
   std::string error;
-  tools::SequenceSpec spec;
-  EXPECT_TRUE(tools::parse_sequence_spec(sequence_dir() + ":400:459", &spec, &error)) << error;
-  if (!tools::load_pipeline_frames(spec, &s->frames, &error)) {
+  cli::SequenceSpec spec;
+  EXPECT_TRUE(cli::parse_sequence_spec(sequence_dir() + ":400:459", &spec, &error)) << error;
+  if (!cli::load_pipeline_frames(spec, &s->frames, &error)) {
     ADD_FAILURE() << error;
     return *s;
   }
   const char* dir = std::getenv("DEEPTAM_QUANT_MODEL_DIR");
   if (dir != nullptr && *dir) {
-    if (!tools::load_model_dir(dir, s->nets, s->nets + 3, &s->present, &error) ||
+    if (!cli::load_model_dir(dir, s->nets, s->nets + 3, &s->present, &error) ||
         s->present.tracking_levels == 0 || !s->present.mapping) {
       ADD_FAILURE() << dir << ": " << (error.empty() ? "needs both tracking and mapping models" : error);
       return *s;
@@ -146,7 +146,7 @@ const Shared& shared() {
     return *s;
   }
   s->float_row.model = "float32";
-  if (!tools::end_task_figures(s->frames, s->float_poses, s->float_depth, nullptr, nullptr,
+  if (!cli::end_task_figures(s->frames, s->float_poses, s->float_depth, nullptr, nullptr,
                                &s->float_row, &error)) {
     ADD_FAILURE() << error;
     return *s;
@@ -204,7 +204,7 @@ CheckResult accuracy_check(const QuantizeOptions& opts) {
   r.row.model = range_method_name(opts.range.method);
   std::vector<geometry::Se3> poses;
   std::vector<MappedKeyframe> depth;
-  if (!tools::end_task_row(r.int8, r.int8 + 3, s.frames, s.po, &s.float_poses,
+  if (!cli::end_task_row(r.int8, r.int8 + 3, s.frames, s.po, &s.float_poses,
                            &s.float_depth, &r.row, &poses, &depth, &error)) {
     r.failures.push_back("end task: " + error);
     return r;
@@ -326,25 +326,25 @@ TEST(QuantAccuracy, PipelineCalibrationUsesEveryInputAndIsDeterministic) {
 }
 
 TEST(QuantAccuracy, AcceptanceFramesAreRefused) {
-  tools::SequenceSpec spec;
+  cli::SequenceSpec spec;
   std::string error;
   const std::string d = "/data/rgbd/7scenes_redkitchen_0000-0599";
-  EXPECT_FALSE(tools::parse_sequence_spec(d + ":450:550", &spec, &error));
+  EXPECT_FALSE(cli::parse_sequence_spec(d + ":450:550", &spec, &error));
   EXPECT_NE(error.find("acceptance"), std::string::npos) << error;
-  EXPECT_FALSE(tools::parse_sequence_spec(d, &spec, &error));  // open range reaches 500
-  EXPECT_FALSE(tools::parse_sequence_spec(d + ":500:599", &spec, &error));
-  ASSERT_TRUE(tools::parse_sequence_spec(d + ":400:499", &spec, &error)) << error;
+  EXPECT_FALSE(cli::parse_sequence_spec(d, &spec, &error));  // open range reaches 500
+  EXPECT_FALSE(cli::parse_sequence_spec(d + ":500:599", &spec, &error));
+  ASSERT_TRUE(cli::parse_sequence_spec(d + ":400:499", &spec, &error)) << error;
   EXPECT_EQ(spec.dir, d);
   EXPECT_EQ(spec.range.first, 400);
   EXPECT_EQ(spec.range.last, 499);
-  EXPECT_TRUE(tools::parse_sequence_spec("/data/rgbd/sun3d_3dmatch_frag1", &spec, &error)) << error;
+  EXPECT_TRUE(cli::parse_sequence_spec("/data/rgbd/sun3d_3dmatch_frag1", &spec, &error)) << error;
   EXPECT_EQ(spec.range.last, -1);
 }
 
 // ---- The shipped deeptam-edge models (issue 7 acceptance 2, issue 8 acceptance 3) ----------
 //
 // models/deeptam-edge/int8 against models/deeptam-edge/float (DEEPTAM_MODELS_DIR moves the
-// root, as for `deeptam run`), whatever networks the folders hold (tools/model_dir.h: one
+// root, as for `deeptam run`), whatever networks the folders hold (cli/model_dir.h: one
 // tracking level and the fixed band today), on 7-Scenes RedKitchen 500-579 (80 frames of the
 // acceptance split: never seen by training, selection or calibration, which used 400-499):
 //   - end task: tracking-only drift (RPE 1 s, m/s, ground-truth-depth keyframes) and
@@ -369,7 +369,7 @@ std::string edge_dir(const char* precision) {
   const char* env = std::getenv("DEEPTAM_MODELS_DIR");
   const std::string root =
       env != nullptr && *env ? env : std::string(DEEPTAM_SOURCE_DIR) + "/models";
-  return root + "/" + tools::kDefaultModelName + "/" + precision;
+  return root + "/" + cli::kDefaultModelName + "/" + precision;
 }
 
 bool have_shipped_data() {
@@ -469,7 +469,7 @@ bool output_sqnr_db(const Graph& f, const std::vector<std::vector<std::vector<fl
 struct ShippedFloat {
   std::vector<PipelineFrame> frames;
   Graph nets[6];
-  tools::ModelDirNets present;
+  cli::ModelDirNets present;
   PipelineOptions po;
   std::vector<CalibSample> samples[6];  // what the float pipeline gives each network
   std::vector<std::vector<std::vector<float>>> outputs[6];  // the float network's outputs on them
@@ -484,28 +484,28 @@ const ShippedFloat& shipped_float() {
   if (s != nullptr) return *s;
   s = new ShippedFloat;
   std::string error;
-  tools::SequenceSpec spec;  // the acceptance frames: parse_sequence_spec refuses them on purpose
+  cli::SequenceSpec spec;  // the acceptance frames: parse_sequence_spec refuses them on purpose
   spec.dir = sequence_dir();
   spec.range.first = kShippedFirst;
   spec.range.last = kShippedLast;
   spec.text = spec.dir + ":500:579";
-  if (!tools::load_pipeline_frames(spec, &s->frames, &error)) {
+  if (!cli::load_pipeline_frames(spec, &s->frames, &error)) {
     ADD_FAILURE() << error;
     return *s;
   }
-  if (!tools::load_model_dir(edge_dir("float"), s->nets, s->nets + 3, &s->present, &error)) {
+  if (!cli::load_model_dir(edge_dir("float"), s->nets, s->nets + 3, &s->present, &error)) {
     ADD_FAILURE() << error;
     return *s;
   }
   s->po.tracking_sample_every = 4;
   s->po.keyframe_every = 10;  // the model card's mapping-only setting (10 frames per keyframe)
   s->present.apply(&s->po);
-  capture::dataset::EvalResult ev;
+  dataset::EvalResult ev;
   const bool tracked =
       s->present.tracking_levels == 0 ||
       (collect_tracking_samples(s->nets, s->frames, s->po, s->samples, &error, nullptr,
                                 &s->poses) == Status::kOk &&
-       tools::evaluate_poses(s->frames, s->poses, nullptr, &ev, &error));
+       cli::evaluate_poses(s->frames, s->poses, nullptr, &ev, &error));
   const bool mapped = tracked && (!s->present.mapping ||
                                   collect_mapping_samples(s->nets + 3, s->frames, s->po,
                                                           s->samples + 3, &error, nullptr,
@@ -521,7 +521,7 @@ const ShippedFloat& shipped_float() {
     }
   }
   s->drift = ev.drift_m_per_s;
-  s->l1_rel = tools::mean_l1_rel(s->depth, nullptr);
+  s->l1_rel = cli::mean_l1_rel(s->depth, nullptr);
   s->ok = true;
   return *s;
 }
@@ -531,7 +531,7 @@ const ShippedFloat& shipped_float() {
 enum CheckScope { kCheckTracking = 1, kCheckMapping = 2, kCheckBoth = 3 };
 
 // The check of the shipped int8 models `int8` against the float32 ones; failures listed.
-std::vector<std::string> shipped_check(const Graph int8[6], const tools::ModelDirNets& present,
+std::vector<std::string> shipped_check(const Graph int8[6], const cli::ModelDirNets& present,
                                        CheckScope scope = kCheckBoth) {
   const bool tracking = (scope & kCheckTracking) != 0;
   const bool mapping = (scope & kCheckMapping) != 0;
@@ -565,9 +565,9 @@ std::vector<std::string> shipped_check(const Graph int8[6], const tools::ModelDi
   const auto relative = [](double a, double b) { return std::fabs(a - b) / b; };
   if (tracking && present.tracking_levels > 0) {
     std::vector<geometry::Se3> poses;
-    capture::dataset::EvalResult ev;
+    dataset::EvalResult ev;
     if (track_sequence(int8, s.frames, s.po, &poses, &error) != Status::kOk ||
-        !tools::evaluate_poses(s.frames, poses, nullptr, &ev, &error)) {
+        !cli::evaluate_poses(s.frames, poses, nullptr, &ev, &error)) {
       failures.push_back("tracking: " + error);
     } else {
       const double rel = relative(ev.drift_m_per_s, s.drift);
@@ -586,8 +586,8 @@ std::vector<std::string> shipped_check(const Graph int8[6], const tools::ModelDi
     if (map_sequence(int8 + 3, s.frames, s.po, &depth, &error) != Status::kOk) {
       failures.push_back("mapping: " + error);
     } else {
-      const double l1 = tools::mean_l1_rel(depth, nullptr);
-      const double vs_float = tools::mean_l1_rel(depth, &s.depth);
+      const double l1 = cli::mean_l1_rel(depth, nullptr);
+      const double vs_float = cli::mean_l1_rel(depth, &s.depth);
       const double rel = relative(l1, s.l1_rel);
       std::printf("mapping-only depth L1-rel (%zu keyframes): float32 %.4f, int8 %.4f: %.2f %% "
                   "(bound %.0f %%); int8 vs float32 %.4f (bound %.2f)\n", depth.size(), s.l1_rel,
@@ -606,9 +606,9 @@ std::vector<std::string> shipped_check(const Graph int8[6], const tools::ModelDi
   return failures;
 }
 
-bool load_shipped_int8(Graph int8[6], tools::ModelDirNets* present) {
+bool load_shipped_int8(Graph int8[6], cli::ModelDirNets* present) {
   std::string error;
-  const bool ok = tools::load_model_dir(edge_dir("int8"), int8, int8 + 3, present, &error);
+  const bool ok = cli::load_model_dir(edge_dir("int8"), int8, int8 + 3, present, &error);
   EXPECT_TRUE(ok) << error;
   return ok;
 }
@@ -624,7 +624,7 @@ bool load_shipped_int8(Graph int8[6], tools::ModelDirNets* present) {
 TEST(QuantAccuracy, ShippedEdgeInt8WithinFivePercentOfFloat) {
   SKIP_WITHOUT_SHIPPED_DATA();
   Graph int8[6];
-  tools::ModelDirNets present;
+  cli::ModelDirNets present;
   ASSERT_TRUE(load_shipped_int8(int8, &present));
   std::printf("models: %s vs %s (%d tracking level(s), mapping %s); %zu frames (500-579)\n",
               edge_dir("int8").c_str(), edge_dir("float").c_str(), present.tracking_levels,
@@ -649,7 +649,7 @@ TEST(QuantAccuracy, ShippedEdgeInt8WithinFivePercentOfFloat) {
 TEST(QuantAccuracy, ShippedDoubledLayerScaleFailsTheCheck) {
   SKIP_WITHOUT_SHIPPED_DATA();
   Graph int8[6];
-  tools::ModelDirNets present;
+  cli::ModelDirNets present;
   ASSERT_TRUE(load_shipped_int8(int8, &present));
   // One layer in the middle of each shipped network (flow encoder / depth encoder); each fault
   // is checked on the side of the pipeline it is in (the other side is ShippedEdge's check).
@@ -675,18 +675,18 @@ TEST(QuantAccuracy, FewerNetworksPipelineQuantizationIsDeterministic) {
   if (!have_data()) GTEST_SKIP() << "no 7-Scenes frames under " << sequence_dir();
   std::string error;
   Graph nets[6];
-  tools::ModelDirNets present;
-  ASSERT_TRUE(tools::load_model_dir(edge_dir("float"), nets, nets + 3, &present, &error)) << error;
+  cli::ModelDirNets present;
+  ASSERT_TRUE(cli::load_model_dir(edge_dir("float"), nets, nets + 3, &present, &error)) << error;
   PipelineOptions po;
   po.tracking_sample_every = 4;
   po.keyframe_every = 10;
   present.apply(&po);
   ASSERT_EQ(po.tracking_levels, present.tracking_levels);
   ASSERT_EQ(po.fixed_band_only, present.fixed_band_only);
-  tools::SequenceSpec spec;
-  ASSERT_TRUE(tools::parse_sequence_spec(sequence_dir() + ":400:419", &spec, &error)) << error;
+  cli::SequenceSpec spec;
+  ASSERT_TRUE(cli::parse_sequence_spec(sequence_dir() + ":400:419", &spec, &error)) << error;
   std::vector<PipelineFrame> frames;
-  ASSERT_TRUE(tools::load_pipeline_frames(spec, &frames, &error)) << error;
+  ASSERT_TRUE(cli::load_pipeline_frames(spec, &frames, &error)) << error;
   static const char* const kInputs[3] = {"fb_input", "nb_input", "refine_input"};
   std::vector<uint8_t> bytes[2][6];
   for (int run = 0; run < 2; ++run) {

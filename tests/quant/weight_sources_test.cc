@@ -26,7 +26,7 @@ std::string fixture(const char* name) {
 NetConfig level1_config() {
   NetConfig cfg;
   cfg.arch = "tracking1";
-  cfg.width = 0.125;  // the width tools/train/make_golden.py used
+  cfg.width = 0.125;  // the width train/make_golden.py used
   return cfg;
 }
 

@@ -42,7 +42,7 @@
 #include "quant/quantize.h"
 #include "tests/support/alloc_counter.h"
 #ifdef DEEPTAM_RELIABILITY_HAVE_RENDERER
-#include "ports/capture/synthetic/synthetic_source.h"
+#include "host/synthetic/synthetic_source.h"
 #endif
 
 namespace deeptam {

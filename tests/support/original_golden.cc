@@ -203,7 +203,7 @@ bool rebuild_checkpoint(const std::string& fixture_dir, const Spec& spec, const 
       *error = "tensor '" + t.name + "': the regenerated " +
                (fill_of[i] ? std::string("values") : std::string("zeros")) +
                " do not match the CRC32C TensorFlow stored (generator out of step with "
-               "tools/train/golden_values.py, or a stale generator.txt)";
+               "train/golden_values.py, or a stale generator.txt)";
       return false;
     }
   }

@@ -1,6 +1,6 @@
 // The golden fixtures of the original DeepTAM TensorFlow graphs (tests/golden/original, written by
-// tools/train/make_original_golden.py; docs/golden-original.md): the deterministic value generator
-// (the C++ twin of tools/train/golden_values.py), the generator.txt reader, and the rebuild of a
+// train/make_original_golden.py; docs/golden-original.md): the deterministic value generator
+// (the C++ twin of train/golden_values.py), the generator.txt reader, and the rebuild of a
 // checkpoint's .data shard from the stored .index.
 #ifndef DEEPTAM_TESTS_SUPPORT_ORIGINAL_GOLDEN_H_
 #define DEEPTAM_TESTS_SUPPORT_ORIGINAL_GOLDEN_H_

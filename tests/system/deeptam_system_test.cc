@@ -20,7 +20,7 @@
 #include "deeptam/dispatch.h"
 #include "deeptam/geometry/resample.h"
 #include "deeptam/system/deeptam_system.h"
-#include "ports/capture/synthetic/synthetic_source.h"
+#include "host/synthetic/synthetic_source.h"
 #include "quant/deeptam_graphs.h"
 #include "tests/support/alloc_counter.h"
 

@@ -15,7 +15,7 @@
 #include "deeptam/dispatch.h"
 #include "deeptam/geometry/resample.h"
 #include "deeptam/tracking/tracker.h"
-#include "ports/capture/synthetic/synthetic_source.h"
+#include "host/synthetic/synthetic_source.h"
 #include "quant/calibrate.h"
 #include "quant/deeptam_graphs.h"
 #include "quant/quantize.h"

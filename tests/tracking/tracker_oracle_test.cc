@@ -18,7 +18,7 @@
 #include "deeptam/geometry/image_ops.h"
 #include "deeptam/geometry/resample.h"
 #include "deeptam/tracking/tracker.h"
-#include "ports/capture/synthetic/synthetic_source.h"
+#include "host/synthetic/synthetic_source.h"
 #include "tests/support/alloc_counter.h"
 
 namespace deeptam {

@@ -1,5 +1,5 @@
 // The system calls of the V4L2 frame source, behind a table of function pointers, so tests and
-// fuzzers drive the source with a simulated driver (ports/capture/v4l2/sim_driver.h) and no
+// fuzzers drive the source with a simulated driver (host/v4l2_sim/sim_driver.h) and no
 // camera. Each entry has the signature and errno contract of the system call it stands for:
 // -1 (or MAP_FAILED) with errno set on failure.
 #ifndef DEEPTAM_PORTS_CAPTURE_V4L2_V4L2_SYSCALLS_H_

@@ -1,0 +1,23 @@
+# The `deeptam` command: one program, one source file per subcommand (cmd_<name>.cc).
+find_package(CLI11 REQUIRED)
+file(GLOB srcs CONFIGURE_DEPENDS ${CMAKE_CURRENT_SOURCE_DIR}/*.cc)
+add_executable(deeptam_cli ${srcs})
+set_target_properties(deeptam_cli PROPERTIES OUTPUT_NAME deeptam RUNTIME_OUTPUT_DIRECTORY ${PROJECT_BINARY_DIR})
+target_compile_definitions(deeptam_cli PRIVATE DEEPTAM_VERSION_STRING="${PROJECT_VERSION}"
+                           DEEPTAM_MODELS_DIR_DEFAULT="${PROJECT_SOURCE_DIR}/models")
+target_link_libraries(deeptam_cli PRIVATE deeptam deeptam_quant CLI11::CLI11)
+if(TARGET deeptam_synthetic)
+  target_link_libraries(deeptam_cli PRIVATE deeptam_synthetic)
+  target_link_libraries(deeptam_cli PRIVATE deeptam_eval)
+endif()
+# Live cameras for `deeptam run --camera` (cli/camera_source.cc).
+if(TARGET deeptam_capture_v4l2)
+  target_link_libraries(deeptam_cli PRIVATE deeptam_capture_v4l2)
+  target_compile_definitions(deeptam_cli PRIVATE DEEPTAM_HAVE_V4L2=1)
+endif()
+if(TARGET deeptam_capture_libcamera)
+  target_link_libraries(deeptam_cli PRIVATE deeptam_capture_libcamera)
+  target_compile_definitions(deeptam_cli PRIVATE DEEPTAM_HAVE_LIBCAMERA=1)
+endif()
+deeptam_set_warnings(deeptam_cli)
+install(TARGETS deeptam_cli RUNTIME DESTINATION ${CMAKE_INSTALL_BINDIR})

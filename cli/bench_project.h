@@ -1,0 +1,45 @@
+// `deeptam bench --project BOARD`: projected single-core time of the edge default model on a
+// Cortex-A board through the performance model that `deeptam simulate` uses
+// (host/perf_model/perf_model.h). Options and run live here; cli/cmd_bench.cc calls them.
+#ifndef DEEPTAM_TOOLS_BENCH_PROJECT_H_
+#define DEEPTAM_TOOLS_BENCH_PROJECT_H_
+
+#include <string>
+
+#include "host/perf_model/perf_model.h"
+
+namespace CLI {
+class App;
+class Option;
+}
+
+namespace deeptam {
+namespace cli {
+
+struct ProjectBenchOptions {
+  std::string board;  ///< empty: --project not given
+  /// Shipped model NAME or folder whose pipeline shape (tracking levels, passes, fixed band
+  /// only) is projected; empty: the full three-level pipeline of `edge`.
+  std::string model = "deeptam-edge";
+  perf::EdgeConfig edge;
+  int threads = 1;  ///< bench --threads: workers of the engine's pool on the board (1..cores)
+  CLI::Option* nb_iterations_option = nullptr;  ///< to tell a given value from the default
+  CLI::Option* width_option = nullptr;          ///< (width and labels come from the model)
+  CLI::Option* labels_option = nullptr;
+};
+
+void add_bench_project_options(CLI::App* cmd, ProjectBenchOptions* o);
+
+/// Prints the projection (a table, or one JSON object). Returns the exit code.
+int run_bench_project(const ProjectBenchOptions& o, bool json);
+
+/// The float graph of `arch` (tracking1..3, mapping_fb / _nb / _refine) at `e`'s width, labels
+/// and mapping resolution, projected on `board` as its int8 model. Returns 0, or 1 after
+/// printing the error with `tool` as prefix.
+int project_edge_network(const std::string& arch, const perf::EdgeConfig& e,
+                         const perf::Board& board, const char* tool, perf::NetProjection* out);
+
+}  // namespace cli
+}  // namespace deeptam
+
+#endif  // DEEPTAM_TOOLS_BENCH_PROJECT_H_

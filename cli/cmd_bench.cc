@@ -1,0 +1,277 @@
+// deeptam bench --layers [--isa NAME] [--peers] [--json] [--nets a,b] [--rounds N] [--min-ms T]
+// deeptam bench --e2e [--threads N] [--json] [--rounds N] [--min-ms T]  (bench/e2e_bench.cc)
+// deeptam bench --project BOARD [--threads N] [--json]  (cli/bench_project.cc, host/perf_model/perf_model.h)
+// Per DeepTAM conv2d / tconv2d / fc layer (quant/'s graph builders, random data), single
+// thread: the kernel the engine would choose (or the --isa path's), packed once as at init;
+// ms (median), GMAC/s and % of that path's int8 peak measured now in this process. With --peers
+// the same shape runs in-process through oneDNN (int8 and fp32) and XNNPACK (int8), interleaved
+// with ours in each of --rounds rounds; every figure is the median over the rounds, and
+// ratio_vs_onednn = onednn_ms / ms (> 1: ours is faster). geomean_ratio_vs_onednn is over the
+// conv2d and tconv2d layers. The shared code is bench/layer_bench.h.
+#include <CLI/CLI.hpp>
+
+#include <algorithm>
+#include <cmath>
+#include <cstdio>
+#include <memory>
+#include <string>
+#include <vector>
+
+#include "bench/layer_bench.h"
+#include "deeptam/dispatch.h"
+#include "cli/bench_mapping.h"
+#include "cli/bench_project.h"
+#include "cli/commands.h"
+#include "cli/threads_option.h"
+
+namespace deeptam {
+namespace cli {
+namespace {
+
+struct BenchOptions {
+  bool layers = false;
+  bool e2e = false;
+  std::string isa;
+  bool peers = false;
+  bool json = false;
+  std::string nets = "tracking3,mapping_fb";
+  int rounds = 3;
+  double min_ms = 25.0;
+  int threads = 1;  // --e2e, --mapping: > 1 also runs the engines threaded (speed-up, same run)
+};
+
+double median_of(std::vector<double> v) {
+  v.erase(std::remove_if(v.begin(), v.end(), [](double x) { return !(x > 0); }), v.end());
+  if (v.empty()) return -1.0;
+  std::sort(v.begin(), v.end());
+  const size_t n = v.size();
+  return n % 2 ? v[n / 2] : 0.5 * (v[n / 2 - 1] + v[n / 2]);
+}
+
+std::string num(double v, const char* fmt = "%.4g") {
+  if (!(v > 0) || !std::isfinite(v)) return "null";
+  char b[64];
+  std::snprintf(b, sizeof b, fmt, v);
+  return b;
+}
+
+struct Row {
+  const bench::Layer* layer = nullptr;
+  std::string kernel, isa;
+  double ms = -1, gmacs = -1, pct = -1, dnnl = -1, dnnl_f32 = -1, xnn = -1, ratio = -1;
+  std::string dnnl_note, xnn_note;
+};
+
+int run_layers(const BenchOptions& o) {
+  IsaSet allowed = host_isa();
+  if (!o.isa.empty()) {
+    Isa isa = Isa::kReference;
+    if (!parse_isa(o.isa.c_str(), &isa)) {
+      std::fprintf(stderr, "deeptam bench: unknown --isa %s\n", o.isa.c_str());
+      return 2;
+    }
+    if (!default_kernels().runnable.contains(isa)) {
+      std::fprintf(stderr, "deeptam bench: path %s is not compiled in or not supported by this CPU\n",
+                   o.isa.c_str());
+      return 2;
+    }
+    allowed = IsaSet::of(isa);
+  }
+  const bool have_dnnl = bench::onednn_available(), have_xnn = bench::xnnpack_available();
+  if (o.peers && !have_dnnl) std::fprintf(stderr, "deeptam bench: --peers: oneDNN not built in (libdnnl-dev)\n");
+  if (o.peers && !have_xnn) std::fprintf(stderr, "deeptam bench: --peers: XNNPACK not built in (libxnnpack-dev)\n");
+
+  std::vector<std::unique_ptr<bench::Layer>> layers;
+  for (const std::string& arch : bench::split_list(o.nets)) {
+    if (!bench::collect_layers(arch, &layers)) return 1;
+  }
+  // Peaks first (the same process, single thread).
+  struct Peak {
+    Isa isa;
+    double gmacs;
+  };
+  std::vector<Peak> peaks;
+  for (const Isa isa : {Isa::kAvx512Vnni, Isa::kAvx2, Isa::kSse41}) {
+    if (!default_kernels().runnable.contains(isa)) continue;
+    peaks.push_back({isa, bench::measured_peak_gmacs(isa)});
+  }
+  const double ghz = bench::clock_ghz();  // to check the VNNI peak against vpdpbusd per cycle
+  auto peak_of = [&](Isa isa) {
+    for (const Peak& p : peaks)
+      if (p.isa == isa) return p.gmacs;
+    return 0.0;
+  };
+
+  std::vector<Row> rows;
+  for (const auto& lp : layers) {
+    const bench::Layer& l = *lp;
+    Row r;
+    r.layer = &l;
+    const KernelEntry* k = bench::choose_kernel(l, allowed);
+    if (k == nullptr) continue;
+    r.kernel = k->name;
+    r.isa = isa_name(k->isa);
+    const bench::PreparedKernel pk(l, *k);
+    if (!pk.ok()) {
+      std::fprintf(stderr, "deeptam bench: %s/%s: %s failed\n", l.net.c_str(), l.name.c_str(), k->name);
+      continue;
+    }
+    const bool ref = k->isa == Isa::kReference;
+    const int rounds = ref ? 1 : o.rounds;
+    const double min_ms = ref ? 1.0 : o.min_ms;
+    std::vector<double> ms, dn, dnf, xn;
+    for (int i = 0; i < rounds; ++i) {
+      ms.push_back(bench::median_ms([&]() { static_cast<void>(pk.run()); }, ref ? 1 : 5, min_ms));
+      if (o.peers && have_dnnl) {
+        dn.push_back(bench::onednn_ms(l, true, 5, o.min_ms, &r.dnnl_note));
+        std::string f32_note;
+        dnf.push_back(bench::onednn_ms(l, false, 5, o.min_ms, &f32_note));
+      }
+      if (o.peers && have_xnn) xn.push_back(bench::xnnpack_ms(l, 5, o.min_ms, &r.xnn_note));
+    }
+    r.ms = median_of(ms);
+    r.gmacs = static_cast<double>(l.macs) / (r.ms * 1e6);
+    const double pk_g = peak_of(k->isa);
+    r.pct = pk_g > 0 ? 100.0 * r.gmacs / pk_g : -1;
+    r.dnnl = median_of(dn);
+    r.dnnl_f32 = median_of(dnf);
+    r.xnn = median_of(xn);
+    if (r.dnnl > 0) r.ratio = r.dnnl / r.ms;
+    if (!o.json) {
+      std::fprintf(stderr, "  %s/%s: %s %.3f ms%s\n", l.net.c_str(), l.name.c_str(), r.kernel.c_str(),
+                   r.ms, r.dnnl > 0 ? (" onednn " + num(r.dnnl) + " ms").c_str() : "");
+    }
+    rows.push_back(r);
+  }
+  double log_sum = 0;
+  int n_ratio = 0;
+  for (const Row& r : rows) {
+    if (r.ratio > 0 && r.layer->op != OpType::kFullyConnected) {
+      log_sum += std::log(r.ratio);
+      ++n_ratio;
+    }
+  }
+  const double geomean = n_ratio > 0 ? std::exp(log_sum / n_ratio) : -1;
+
+  if (o.json) {
+    std::printf("{\"peak_gmacs\": {");
+    for (size_t i = 0; i < peaks.size(); ++i) {
+      std::printf("%s\"%s\": %s", i ? ", " : "", isa_name(peaks[i].isa), num(peaks[i].gmacs).c_str());
+    }
+    std::printf("}, \"clock_ghz\": %s, \"vpdpbusd_zmm_per_cycle\": %s", num(ghz).c_str(),
+                num(peak_of(Isa::kAvx512Vnni) / (64.0 * ghz)).c_str());
+    std::printf(", \"clock\": \"%s\", \"threads\": 1, \"rounds\": %d, \"layers\": [\n",
+                bench::timing_clock(), o.rounds);
+    for (size_t i = 0; i < rows.size(); ++i) {
+      const Row& r = rows[i];
+      const bench::Layer& l = *r.layer;
+      std::printf(
+          "  {\"net\": \"%s\", \"name\": \"%s\", \"op\": \"%s\", \"h\": %d, \"w\": %d, \"cin\": %d, "
+          "\"cout\": %d, \"kh\": %d, \"kw\": %d, \"stride\": [%d, %d], \"macs\": %lld, "
+          "\"kernel\": \"%s\", \"isa\": \"%s\", \"ms\": %s, \"gmacs\": %s, \"pct_peak\": %s",
+          l.net.c_str(), l.name.c_str(), op_type_name(l.op), l.x.h, l.x.w, l.x.c, l.cout(), l.kh(),
+          l.kw(), l.stride_h(), l.stride_w(), static_cast<long long>(l.macs), r.kernel.c_str(),
+          r.isa.c_str(), num(r.ms).c_str(), num(r.gmacs).c_str(), num(r.pct).c_str());
+      if (l.op == OpType::kFullyConnected) {
+        std::printf(", \"weight_gbs\": %s, \"memcpy_gbs\": %s",
+                    num(static_cast<double>(l.weight_bytes) / (r.ms * 1e6)).c_str(),
+                    num(bench::memcpy_gbs(l.weight_bytes)).c_str());
+      }
+      if (o.peers) {
+        std::printf(", \"onednn_ms\": %s, \"onednn_quant\": \"%s\", \"onednn_f32_ms\": %s, "
+                    "\"xnnpack_ms\": %s, \"xnnpack_quant\": \"%s\", \"ratio_vs_onednn\": %s",
+                    num(r.dnnl).c_str(), r.dnnl_note.c_str(), num(r.dnnl_f32).c_str(),
+                    num(r.xnn).c_str(), r.xnn_note.c_str(), num(r.ratio).c_str());
+      }
+      std::printf("}%s\n", i + 1 < rows.size() ? "," : "");
+    }
+    std::printf("]");
+    if (o.peers) std::printf(", \"geomean_ratio_vs_onednn\": %s", num(geomean).c_str());
+    std::printf("}\n");
+    return 0;
+  }
+  std::printf("peak (GMAC/s, 1 thread, measured now):");
+  for (const Peak& p : peaks) std::printf(" %s %.1f", isa_name(p.isa), p.gmacs);
+  std::printf("; clock %.2f GHz = %.2f vpdpbusd zmm per cycle", ghz,
+              peak_of(Isa::kAvx512Vnni) / (64.0 * ghz));
+  std::printf("\n\n| net | layer | op | in HxWxC | k | s | cout | MMAC | kernel | ms | GMAC/s | %% peak |%s\n",
+              o.peers ? " oneDNN s8 ms | oneDNN f32 ms | XNNPACK s8 ms | x oneDNN s8 |" : "");
+  std::printf("|---|---|---|---|---|---|---|---|---|---|---|---|%s\n", o.peers ? "---|---|---|---|" : "");
+  for (const Row& r : rows) {
+    const bench::Layer& l = *r.layer;
+    std::printf("| %s | %s | %s | %dx%dx%d | %dx%d | %dx%d | %d | %.1f | %s | %.3f | %.1f | %s |",
+                l.net.c_str(), l.name.c_str(), op_type_name(l.op), l.x.h, l.x.w, l.x.c, l.kh(),
+                l.kw(), l.stride_h(), l.stride_w(), l.cout(), static_cast<double>(l.macs) * 1e-6,
+                r.kernel.c_str(), r.ms, r.gmacs, num(r.pct, "%.0f").c_str());
+    if (o.peers) {
+      std::printf(" %s (%s) | %s | %s (%s) | %s |", num(r.dnnl, "%.3f").c_str(), r.dnnl_note.c_str(),
+                  num(r.dnnl_f32, "%.3f").c_str(), num(r.xnn, "%.3f").c_str(), r.xnn_note.c_str(),
+                  num(r.ratio, "%.2f").c_str());
+    }
+    std::printf("\n");
+  }
+  if (o.peers) std::printf("\ngeomean ratio vs oneDNN int8 (conv2d + tconv2d): %s\n", num(geomean, "%.3f").c_str());
+  return 0;
+}
+
+}  // namespace
+
+void add_bench_command(CLI::App& app) {
+  auto opts = std::make_shared<BenchOptions>();
+  CLI::App* cmd = app.add_subcommand("bench", "benchmark the int8 kernels per DeepTAM layer (single thread)");
+  cmd->add_flag("--layers", opts->layers, "per-layer conv2d / tconv2d / fc benchmark");
+  cmd->add_flag("--e2e", opts->e2e,
+                "whole-network int8 tracking frame / mapping keyframe vs oneDNN fp32 (bench/e2e_bench.cc)");
+  cmd->add_option("--isa", opts->isa, "force one path (reference, sse41, avx2, avx512vnni, ...)");
+  cmd->add_flag("--peers", opts->peers, "also run oneDNN (int8, fp32) and XNNPACK (int8) in-process");
+  cmd->add_flag("--json", opts->json, "print one JSON object");
+  cmd->add_option("--nets", opts->nets, "networks (quant::NetConfig::arch), comma-separated")
+      ->capture_default_str();
+  cmd->add_option("--rounds", opts->rounds, "interleaved rounds per layer (median over them)")
+      ->capture_default_str();
+  cmd->add_option("--min-ms", opts->min_ms, "time per measurement (median over its calls)")
+      ->capture_default_str();
+  cmd->add_option("--threads", opts->threads,
+                  "--e2e: also run every engine split over N threads, interleaved with the "
+                  "single-threaded runs (0 = the cores available); --project: the board's pool of "
+                  "N workers (0 = all its cores); --layers is single-threaded")
+      ->capture_default_str();
+  auto mapping_opts = std::make_shared<MappingBenchOptions>();
+  add_bench_mapping_options(cmd, mapping_opts.get());  // cli/bench_mapping.cc
+  auto project_opts = std::make_shared<ProjectBenchOptions>();
+  add_bench_project_options(cmd, project_opts.get());  // cli/bench_project.cc
+  cmd->callback([opts, mapping_opts, project_opts]() {
+    if (!project_opts->board.empty()) {
+      project_opts->threads = opts->threads;
+      const int rc = run_bench_project(*project_opts, opts->json);
+      if (rc != 0) throw CLI::RuntimeError(rc);
+      return;
+    }
+    if (mapping_opts->enabled) {
+      const int rc = run_bench_mapping(*mapping_opts, opts->json, opts->isa);
+      if (rc != 0) throw CLI::RuntimeError(rc);
+      if (!opts->layers && !opts->e2e) return;
+    }
+    if (opts->e2e) {
+      std::string error;
+      const int32_t threads = resolve_threads(opts->threads);
+      WorkerPool* pool = threads > 1 ? process_pool(threads, &error) : nullptr;
+      if (threads > 1 && pool == nullptr) {
+        std::fprintf(stderr, "deeptam bench: --threads: %s\n", error.c_str());
+        throw CLI::RuntimeError(2);
+      }
+      const int rc = bench::run_e2e(opts->json, opts->rounds, opts->min_ms, pool);
+      if (rc != 0) throw CLI::RuntimeError(rc);
+      if (!opts->layers) return;
+    }
+    if (!opts->layers) {
+      std::fprintf(stderr, "deeptam bench: only --layers is implemented so far\n");
+      throw CLI::RuntimeError(2);
+    }
+    const int rc = run_layers(*opts);
+    if (rc != 0) throw CLI::RuntimeError(rc);
+  });
+}
+
+}  // namespace cli
+}  // namespace deeptam

@@ -1,0 +1,48 @@
+#include "cli/stop_signal.h"
+
+#include <unistd.h>
+
+#include <csignal>
+#include <cstdio>
+
+namespace deeptam {
+namespace cli {
+namespace {
+
+volatile std::sig_atomic_t g_signal = 0;
+
+void on_stop_signal(int sig) {
+  if (g_signal != 0) _exit(stop_exit_code(sig));  // the second signal: at once
+  g_signal = sig;
+}
+
+}  // namespace
+
+void install_stop_handler() {
+  struct sigaction sa = {};
+  sa.sa_handler = on_stop_signal;
+  sigemptyset(&sa.sa_mask);
+  sa.sa_flags = SA_RESTART;  // a read in progress completes; the loop checks between frames
+  sigaction(SIGINT, &sa, nullptr);
+  sigaction(SIGTERM, &sa, nullptr);
+}
+
+int stop_signal() { return g_signal; }
+
+const char* stop_signal_name(int sig) {
+  if (sig == SIGINT) return "SIGINT";
+  if (sig == SIGTERM) return "SIGTERM";
+  static char other[32];
+  std::snprintf(other, sizeof other, "signal %d", sig);
+  return other;
+}
+
+int stopped_exit(const char* tool, const std::string& where) {
+  const int sig = stop_signal();
+  if (sig == 0) return 0;
+  std::fprintf(stderr, "%s: %s: stopped %s\n", tool, stop_signal_name(sig), where.c_str());
+  return stop_exit_code(sig);
+}
+
+}  // namespace cli
+}  // namespace deeptam

@@ -1,0 +1,186 @@
+"""Tests of the tracking training data pipeline (train/tracking_data.py) and of the training losses.
+
+  cd train && /usr/bin/python3 -m unittest -v test_tracking_data
+
+Needs the deeptam_py module (docs/training.md has the build command); skipped without it. The 7-Scenes
+tests are skipped when shared/data is missing.
+"""
+
+import os
+import sys
+import unittest
+
+import numpy as np
+
+HERE = os.path.dirname(os.path.abspath(__file__))
+sys.path.insert(0, HERE)
+import tracking_data as td  # noqa: E402
+
+try:
+    dp = td.import_deeptam_py()
+except ImportError:
+    dp = None
+
+HAVE_7SCENES = os.path.isdir(os.path.join(td.SEVEN_SCENES_DIR, 'frames'))
+
+
+def random_pose(rng, rs=0.3, ts=0.3):
+    return td.rot(rng.normal(0, rs, 3)), rng.normal(0, ts, 3)
+
+
+@unittest.skipIf(dp is None, 'deeptam_py not built')
+class TargetIncrementTest(unittest.TestCase):
+    def test_composes_back_to_truth(self):
+        rng = np.random.default_rng(0)
+        for _ in range(200):
+            R_true, t_true = random_pose(rng)
+            r_g, t_g, _ = td.sample_guess(rng, R_true, t_true, td.GUESS_NOISE[1])
+            r_g, t_g = r_g.astype(np.float32), t_g.astype(np.float32)
+            dr, dt = td.target_increment(r_g.astype(np.float64), t_g.astype(np.float64), R_true, t_true)
+            # the shipped composition (float32, C++)
+            r, t = dp.geometry.compose_increment(r_g, t_g, dr.astype(np.float32), dt.astype(np.float32))
+            R = np.asarray(dp.geometry.angle_axis_to_rotation_matrix(np.asarray(r, np.float32)), np.float64)
+            self.assertLess(np.abs(R.reshape(3, 3) - R_true).max(), 2e-6)
+            self.assertLess(np.abs(np.asarray(t, np.float64) - t_true).max(), 2e-6)
+            # and the float64 twin
+            r64, t64 = td.compose(r_g, t_g, dr, dt)
+            self.assertLess(np.abs(td.rot(r64) - R_true).max(), 1e-9)
+            self.assertLess(np.abs(t64 - t_true).max(), 1e-9)
+
+    def test_guess_noise_is_around_truth(self):
+        rng = np.random.default_rng(1)
+        R_true, t_true = random_pose(rng)
+        errs = []
+        for _ in range(2000):
+            r_g, t_g, s = td.sample_guess(rng, R_true, t_true, td.GUESS_NOISE[1])
+            dr, dt = td.target_increment(r_g, t_g, R_true, t_true)
+            errs.append(np.concatenate([dr, dt]))
+        errs = np.asarray(errs)
+        self.assertLess(np.abs(errs.mean(0)).max(), 0.01)        # centred on the truth
+        self.assertGreater(errs[:, 3:].std(), 0.02)
+
+
+@unittest.skipIf(dp is None, 'deeptam_py not built')
+class PipelineInputTest(unittest.TestCase):
+    @classmethod
+    def setUpClass(cls):
+        src = dp.Source(scenes=1, frames=6, seed=3, fps=10.0)
+        rgb = np.zeros((1, 6, 240, 320, 3), np.uint8)
+        inv = np.zeros((1, 6, 240, 320), np.float32)
+        w2c = np.zeros((1, 6, 4, 4))
+        for i in range(6):
+            rb = np.zeros((240, 320, 3), np.uint8)
+            db = np.zeros((240, 320), np.float32)
+            c2w = np.asarray(src.render_into(0, i, rb, db)).reshape(4, 4)
+            rgb[0, i] = rb
+            with np.errstate(divide='ignore'):
+                inv[0, i] = np.where(db > 0, 1.0 / db, np.nan)
+            w2c[0, i] = np.linalg.inv(c2w)
+        cls.rgb, cls.inv, cls.w2c = rgb, inv, w2c
+        cls.k = td.canonical_intrinsics(dp)
+
+    def store(self, level):
+        return td.FrameStore('test', level, self.rgb, self.inv, self.w2c, [[(0, 3)]])
+
+    def test_inputs_equal_build_tracking_input(self):
+        for level in (1, 2, 3):
+            st = self.store(level)
+            s = td.make_sample(dp, st, 0, 0, 3, np.random.default_rng(7), td.GUESS_NOISE[level], self.k)
+            g = s['guess']
+            fi, di = dp.geometry.build_tracking_input(self.rgb[0, 0], self.inv[0, 0], self.rgb[0, 3], self.k,
+                                                      g[:3], g[3:], level)
+            fi, di = np.asarray(fi)[0], np.asarray(di)[0]
+            h, w = 240 >> td.LEVEL_STEPS[level], 320 >> td.LEVEL_STEPS[level]
+            self.assertEqual(s['flow_input'].shape, (h, w, 14))
+            self.assertTrue(np.array_equal(s['flow_input'], fi), 'level %d flow_input' % level)
+            self.assertTrue(np.array_equal(s['depth_input'], di), 'level %d depth_input' % level)
+            self.assertTrue(np.array_equal(s['depth_input'], s['flow_input'][:, :, 9:11]))
+
+    def test_sample_target_composes_to_truth(self):
+        st = self.store(1)
+        s = td.make_sample(dp, st, 0, 0, 3, np.random.default_rng(8), td.GUESS_NOISE[1], self.k)
+        g, d = s['guess'], s['target']
+        r, t = dp.geometry.compose_increment(g[:3], g[3:], d[:3], d[3:])
+        R_true, t_true = td.relative_pose(self.w2c[0, 0][:3, :3], self.w2c[0, 0][:3, 3],
+                                          self.w2c[0, 3][:3, :3], self.w2c[0, 3][:3, 3])
+        R = np.asarray(dp.geometry.angle_axis_to_rotation_matrix(np.asarray(r, np.float32))).reshape(3, 3)
+        self.assertLess(np.abs(R - R_true).max(), 2e-6)
+        self.assertLess(np.abs(np.asarray(t) - t_true).max(), 2e-6)
+
+    def test_flow_target_maps_rendering_onto_current_image(self):
+        """Sampling the current image along the near flow target reproduces the near rendering."""
+        st = self.store(3)
+        s = td.make_sample(dp, st, 0, 0, 3, np.random.default_rng(9), td.GUESS_NOISE[1], self.k)
+        near = s['flow_input'][:, :, 0:3].transpose(2, 0, 1)
+        cur = s['flow_input'][:, :, 11:14].transpose(2, 0, 1)
+        flow_px = s['flow_near'] * np.array([320.0, 240.0], np.float32)[:, None, None]
+        ok = np.isfinite(flow_px).all(0) & (s['depth_input'][:, :, 0] > 0)
+        warped = np.asarray(dp.geometry.warp(np.ascontiguousarray(cur), np.nan_to_num(flow_px).astype(np.float32)))
+        with_flow = np.abs(warped - near)[:, ok].mean()
+        without = np.abs(cur - near)[:, ok].mean()
+        self.assertLess(with_flow, 0.5 * without)
+        self.assertLess(with_flow, 0.06)
+
+
+@unittest.skipIf(dp is None or not HAVE_7SCENES, 'deeptam_py or shared/data 7-Scenes missing')
+class SplitTest(unittest.TestCase):
+    def test_validation_frames_never_in_training(self):
+        with self.assertRaises(AssertionError):
+            td.check_training_frames([10, 450])
+        with self.assertRaises(AssertionError):
+            td.check_training_frames([599])
+        with self.assertRaises(AssertionError):
+            td.load_7scenes('train', dp=dp, frames=[398, 399, 400])
+        with self.assertRaises(ValueError):
+            td.load_7scenes('accept', dp=dp)
+        with self.assertRaises(AssertionError):
+            td.FrameStore('x', 1, np.zeros((1, 2, 8, 8, 3), np.uint8), np.zeros((1, 2, 8, 8), np.float32),
+                          np.tile(np.eye(4), (1, 2, 1, 1)), [[(0, 1)]], frame_ids=np.array([[399, 400]]),
+                          forbidden=td.FORBIDDEN_FOR_TRAINING)
+
+    def test_training_store_holds_only_train_frames(self):
+        ids = [0, 5, 10, 15, 20, 390, 395, 399]
+        d = td.load_7scenes('train', dp=dp, frames=ids)
+        self.assertEqual(list(d['frame_ids']), ids)
+        st = td.seven_scenes_store(1, 'train', cache_dir=None, dp=dp, data=d, max_gap=2)
+        self.assertTrue((st.frame_ids <= 399).all())
+        self.assertGreater(len(st), 0)
+        # the store refuses a forbidden frame even if it sneaked into the arrays
+        st.frame_ids = st.frame_ids.copy()
+        st.frame_ids[0, 1] = 450
+        with self.assertRaises(AssertionError):
+            st.check_pair(0, 1, 0)
+
+    def test_training_cache_when_present(self):
+        cache = os.path.join(td.DEFAULT_CACHE, '7scenes_train_0-399.npz')
+        if not os.path.exists(cache):
+            self.skipTest('no 7-Scenes training cache yet')
+        with np.load(cache) as z:
+            ids = z['frame_ids']
+        self.assertEqual(int(ids.max()), 399)
+        self.assertEqual(int(ids.min()), 0)
+
+
+class LossTest(unittest.TestCase):
+    def test_log_bessel_k2(self):
+        import torch
+        from train_tracking import log_bessel_k2
+        z = torch.tensor([1e-3, 0.1, 1.0, 5.0, 50.0], dtype=torch.float64, requires_grad=True)
+        self.assertTrue(torch.autograd.gradcheck(log_bessel_k2, (z,)))
+        t = np.linspace(0, 30, 300001)
+        for zz in (0.1, 1.0, 5.0):
+            ref = np.log(np.trapz(np.exp(-zz * np.cosh(t)) * np.cosh(2 * t), t))
+            self.assertAlmostEqual(log_bessel_k2(torch.tensor([zz], dtype=torch.float64)).item(), ref, places=6)
+
+    def test_sgdr(self):
+        from train_tracking import sgdr_factor
+        total = 7000
+        f = [sgdr_factor(s, total, cycles=3, warmup=100) for s in range(total)]
+        self.assertAlmostEqual(f[99], 1.0)
+        self.assertLess(f[999], 0.05)            # end of the first cycle (T0 = 1000)
+        self.assertGreater(f[1000], 0.65)        # restart
+        self.assertLess(f[-1], 0.05)
+
+
+if __name__ == '__main__':
+    unittest.main()
