@@ -6,6 +6,7 @@
 #include <cstring>
 
 #include "host/synthetic/rng.h"
+#include "host/synthetic/portable_math.h"
 
 namespace deeptam {
 namespace synthetic {
@@ -530,7 +531,7 @@ void Renderer::build_hole_mask() {
   const double r0 = std::max(4.0, 0.1 * std::min(W, H));
   const double area = (W + 2 * r0) * (H + 2 * r0);
   const double mean_r2 = r0 * r0 * (13.0 / 12.0);  // E[(r0 (0.5 + u))^2], u uniform in [0, 1)
-  const int n = static_cast<int>(std::lround(-std::log(1.0 - static_cast<double>(f)) * area / (3.141592653589793 * mean_r2)));
+  const int n = static_cast<int>(std::lround(-portable::log(1.0 - static_cast<double>(f)) * area / (3.141592653589793 * mean_r2)));
   const uint64_t key = mix64(noise_key_ ^ 0xB10BB10Bull);
   auto unit = [](uint64_t bits) { return static_cast<double>(bits >> 11) * (1.0 / 9007199254740992.0); };
   for (int i = 0; i < n; ++i) {
@@ -624,8 +625,8 @@ float Renderer::occlusion(int x, int y, float z, const FaceCam& fc) const {
       for (int r = 0; r < 16; ++r)
         for (int d = 0; d < kDirs; ++d) {
           const double ang = 6.283185307179586 * (r / (16.0 * kDirs) + d / static_cast<double>(kDirs));
-          c[r][d] = static_cast<float>(std::cos(ang));
-          s[r][d] = static_cast<float>(std::sin(ang));
+          c[r][d] = static_cast<float>(portable::cos(ang));
+          s[r][d] = static_cast<float>(portable::sin(ang));
         }
     }
   };

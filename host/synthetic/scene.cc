@@ -10,6 +10,8 @@
 
 #include "host/io/image_io.h"
 #include "host/synthetic/rng.h"
+#include "host/synthetic/rotation.h"
+#include "host/synthetic/portable_math.h"
 
 namespace deeptam {
 namespace synthetic {
@@ -113,7 +115,7 @@ namespace {
 // Planar texture map with origin p0 and in-plane unit axes a1, a2, rotated/offset by the material.
 void set_planar_map(const Vector3d& p0, const Vector3d& a1, const Vector3d& a2, const Material& m,
                     Face* f) {
-  const double c = std::cos(m.rotation), s = std::sin(m.rotation);
+  const double c = portable::cos(m.rotation), s = portable::sin(m.rotation);
   const Vector3d eu = (c * a1 + s * a2) * m.texels_per_m;
   const Vector3d ev = (-s * a1 + c * a2) * m.texels_per_m;
   f->su = eu;
@@ -173,7 +175,7 @@ void Scene::add_cylinder(const Vector3d& b, const Vector3d& a_in, double r, doub
   HeapArray<Vector3d> ring(static_cast<size_t>(n));
   for (int i = 0; i < n; ++i) {
     const double ang = 2.0 * M_PI * i / n;
-    ring[static_cast<size_t>(i)] = r * (std::cos(ang) * t0 + std::sin(ang) * t1);
+    ring[static_cast<size_t>(i)] = r * (portable::cos(ang) * t0 + portable::sin(ang) * t1);
   }
   const double arc = 2.0 * M_PI * r / n;
   for (int i = 0; i < n; ++i) {
@@ -187,7 +189,7 @@ void Scene::add_cylinder(const Vector3d& b, const Vector3d& a_in, double r, doub
     f.d = f.n.dot(p0);
     // u runs along the chord at arc-length speed, so the texture wraps continuously around.
     const Vector3d cu = chord.normalized() * (arc / chord.norm());
-    const double c = std::cos(side.rotation), s = std::sin(side.rotation);
+    const double c = portable::cos(side.rotation), s = portable::sin(side.rotation);
     const Vector3d eu = (c * cu + s * a) * side.texels_per_m;
     const Vector3d ev = (-s * cu + c * a) * side.texels_per_m;
     const double u0 = (c * arc * i) * side.texels_per_m, v0 = (-s * arc * i) * side.texels_per_m;
@@ -254,7 +256,7 @@ class SceneBuilder {
       break;
     }
     m.texture = tex;
-    const double period = std::exp(rng_.uniform(std::log(period_lo), std::log(period_hi)));
+    const double period = portable::exp(rng_.uniform(portable::log(period_lo), portable::log(period_hi)));
     const int tw = n ? lib_.get(tex).width() : 256;
     m.texels_per_m = tw / period;
     m.rotation = rng_.chance(0.6) ? 0.0 : rng_.uniform(0, 2 * M_PI);
@@ -273,7 +275,7 @@ class SceneBuilder {
     size_ = Vector3d(sx, sy, sz);
     const double elev = rng_.uniform(0.5, 1.4), az = rng_.uniform(0, 2 * M_PI);
     const double ambient = rng_.uniform(0.3, 0.6);
-    s_->set_light(Vector3d(std::cos(elev) * std::cos(az), std::cos(elev) * std::sin(az), std::sin(elev)),
+    s_->set_light(Vector3d(portable::cos(elev) * portable::cos(az), portable::cos(elev) * portable::sin(az), portable::sin(elev)),
                   ambient, rng_.uniform(0.8, 1.2) * (1.0 - ambient));
     constexpr uint32_t kAll = 0x1FF;
     auto bit = [](ProceduralKind k) { return 1u << static_cast<int>(k); };
@@ -317,10 +319,13 @@ class SceneBuilder {
     *y = rng_.uniform(m, size_.y() - m);
     return true;
   }
-  static Matrix3d yaw(double a) { return Eigen::AngleAxisd(a, Vector3d::UnitZ()).toRotationMatrix(); }
+  static Matrix3d yaw(double a) { return rotation_about(a, Vector3d::UnitZ()); }
 
   void cabinet(uint32_t kinds) {
-    const Vector3d h(rng_.uniform(0.15, 0.8), rng_.uniform(0.15, 0.5), rng_.uniform(0.15, 1.0));
+    const double hz = rng_.uniform(0.15, 1.0);
+    const double hy = rng_.uniform(0.15, 0.5);
+    const double hx = rng_.uniform(0.15, 0.8);
+    const Vector3d h(hx, hy, hz);
     double x, y;
     if (!floor_spot(0.3, &x, &y)) return;
     const double a = rng_.chance(0.5) ? rng_.range(0, 3) * M_PI / 2 : rng_.uniform(0, 2 * M_PI);
@@ -352,7 +357,9 @@ class SceneBuilder {
     }
     const int items = rng_.range(0, 3);
     for (int k = 0; k < items; ++k) {
-      const Vector3d p = Vector3d(x, y, height) + R * Vector3d(rng_.uniform(-0.6, 0.6) * hx, rng_.uniform(-0.6, 0.6) * hy, 0);
+      const double v = rng_.uniform(-0.6, 0.6);
+      const double u = rng_.uniform(-0.6, 0.6);
+      const Vector3d p = Vector3d(x, y, height) + R * Vector3d(u * hx, v * hy, 0);
       small_object(p, 0.5 * std::min(hx, hy), kinds);
     }
   }
@@ -361,10 +368,14 @@ class SceneBuilder {
     const double s = rng_.uniform(0.04, std::max(0.05, std::min(0.25, max_half)));
     const Material m = material(0.1, 0.6, kinds);
     if (rng_.chance(0.5)) {
-      const Vector3d h(s, rng_.uniform(0.5, 1.0) * s, rng_.uniform(0.3, 1.5) * s);
+      const double hz = rng_.uniform(0.3, 1.5) * s;
+      const double hy = rng_.uniform(0.5, 1.0) * s;
+      const Vector3d h(s, hy, hz);
       s_->add_box(base + Vector3d(0, 0, h.z()), yaw(rng_.uniform(0, 2 * M_PI)), h, m, m);
     } else {
-      s_->add_cylinder(base, Vector3d::UnitZ(), s * 0.6, rng_.uniform(0.5, 3.0) * s, 20, m, material(0.1, 0.6, kinds));
+      const Material cap = material(0.1, 0.6, kinds);
+      const double height = rng_.uniform(0.5, 3.0) * s;
+      s_->add_cylinder(base, Vector3d::UnitZ(), s * 0.6, height, 20, m, cap);
     }
   }
 
@@ -374,7 +385,9 @@ class SceneBuilder {
     if (!floor_spot(r + 0.1, &x, &y)) return;
     const double h = rng_.chance(0.3) ? size_.z() : rng_.uniform(0.3, std::min(2.2, size_.z()));
     const int seg = std::clamp(static_cast<int>(r * 120), 12, 48);
-    s_->add_cylinder(Vector3d(x, y, 0), Vector3d::UnitZ(), r, h, seg, material(0.3, 2.0, kinds), material(0.3, 2.0, kinds));
+    const Material cap = material(0.3, 2.0, kinds);
+    const Material side = material(0.3, 2.0, kinds);
+    s_->add_cylinder(Vector3d(x, y, 0), Vector3d::UnitZ(), r, h, seg, side, cap);
   }
 
   void lying_cylinder(uint32_t kinds) {
@@ -382,9 +395,11 @@ class SceneBuilder {
     double x, y;
     if (!floor_spot(len / 2 + 0.1, &x, &y)) return;
     const double a = rng_.uniform(0, 2 * M_PI);
-    const Vector3d dir(std::cos(a), std::sin(a), 0);
+    const Vector3d dir(portable::cos(a), portable::sin(a), 0);
     const int seg = std::clamp(static_cast<int>(r * 120), 12, 48);
-    s_->add_cylinder(Vector3d(x, y, r) - 0.5 * len * dir, dir, r, len, seg, material(0.3, 2.0, kinds), material(0.3, 2.0, kinds));
+    const Material cap = material(0.3, 2.0, kinds);
+    const Material side = material(0.3, 2.0, kinds);
+    s_->add_cylinder(Vector3d(x, y, r) - 0.5 * len * dir, dir, r, len, seg, side, cap);
   }
 
   void poster() {
@@ -422,10 +437,17 @@ class SceneBuilder {
   }
 
   void tilted_box(uint32_t kinds) {
-    const Vector3d h(rng_.uniform(0.08, 0.5), rng_.uniform(0.08, 0.5), rng_.uniform(0.08, 0.5));
+    const double hz = rng_.uniform(0.08, 0.5);
+    const double hy = rng_.uniform(0.08, 0.5);
+    const double hx = rng_.uniform(0.08, 0.5);
+    const Vector3d h(hx, hy, hz);
     double x, y;
     if (!floor_spot(0.6, &x, &y)) return;
-    const Eigen::Quaterniond q(rng_.gauss(), rng_.gauss(), rng_.gauss(), rng_.gauss());
+    const double qz = rng_.gauss();
+    const double qy = rng_.gauss();
+    const double qx = rng_.gauss();
+    const double qw = rng_.gauss();
+    const Eigen::Quaterniond q(qw, qx, qy, qz);
     const Matrix3d R = q.normalized().toRotationMatrix();
     const double ext = (R * h).cwiseAbs().maxCoeff();
     const Vector3d e = R.cwiseAbs() * h;  // world half extents

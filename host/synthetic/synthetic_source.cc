@@ -4,6 +4,7 @@
 #include <utility>
 
 #include "host/synthetic/rng.h"
+#include "host/synthetic/rotation.h"
 
 namespace deeptam {
 namespace synthetic {
@@ -46,9 +47,11 @@ void exposure_poses(const Trajectory& trajectory, int index, double fraction, in
     }
     const double a = s / static_cast<double>(n - index);  // step towards frame n, in frames
     const Eigen::Isometry3d& Tn = trajectory.c2w[static_cast<size_t>(n)];
-    const Eigen::AngleAxisd rel(Ti.linear().transpose() * Tn.linear());
+    double rel_angle;
+    Eigen::Vector3d rel_axis;
+    angle_axis_of(Ti.linear().transpose() * Tn.linear(), &rel_angle, &rel_axis);
     Eigen::Isometry3d T = Eigen::Isometry3d::Identity();
-    T.linear() = Ti.linear() * Eigen::AngleAxisd(a * rel.angle(), rel.axis()).toRotationMatrix();
+    T.linear() = Ti.linear() * rotation_about(a * rel_angle, rel_axis);
     T.translation() = Ti.translation() + a * (Tn.translation() - Ti.translation());
     out[j] = T;
   }

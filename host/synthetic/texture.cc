@@ -5,6 +5,7 @@
 #include <cmath>
 
 #include "host/synthetic/rng.h"
+#include "host/synthetic/portable_math.h"
 
 namespace deeptam {
 namespace synthetic {
@@ -139,7 +140,9 @@ Col hsv(double h, double s, double v) {
 // A plausible indoor colour: mostly muted, sometimes saturated.
 Col random_colour(Pcg32& rng) {
   const double s = rng.chance(0.25) ? rng.uniform(0.4, 0.9) : rng.uniform(0.0, 0.35);
-  return hsv(rng.uniform(), s, rng.uniform(0.3, 0.95));
+  const double v = rng.uniform(0.3, 0.95);
+  const double h = rng.uniform();
+  return hsv(h, s, v);
 }
 
 // Periodic value noise: lattice period `period` (divides size), smoothstep interpolation.
@@ -261,8 +264,8 @@ void generate_procedural(ProceduralKind kind, uint64_t seed, int size, uint8_t* 
       const int kx = rng.range(1, 2), ky = rng.range(0, 2);
       for (int y = 0; y < size; ++y)
         for (int x = 0; x < size; ++x) {
-          const double a = 0.5 + 0.5 * std::cos(2 * M_PI * (kx * x / static_cast<double>(size) + phx));
-          const double b = 0.5 + 0.5 * std::cos(2 * M_PI * (ky * y / static_cast<double>(size) + phy));
+          const double a = 0.5 + 0.5 * portable::cos(2 * M_PI * (kx * x / static_cast<double>(size) + phx));
+          const double b = 0.5 + 0.5 * portable::cos(2 * M_PI * (ky * y / static_cast<double>(size) + phy));
           Col c = lerp(lerp(c0, c1, a), c2, 0.5 * b);
           put(rgb, size, x, y, scale(c, fine(x, y)));
         }
@@ -270,8 +273,18 @@ void generate_procedural(ProceduralKind kind, uint64_t seed, int size, uint8_t* 
     }
     case ProceduralKind::kText: {
       // Paper, then lines of "words": glyphs are random 5x7 bitmaps from a per-texture font.
-      Col paper = hsv(rng.uniform(0.05, 0.15), rng.uniform(0.0, 0.15), rng.uniform(0.75, 0.97));
-      Col ink = rng.chance(0.7) ? hsv(rng.uniform(), rng.uniform(0, 0.5), rng.uniform(0.0, 0.25)) : c0;
+      const double paper_v = rng.uniform(0.75, 0.97);
+      const double paper_s = rng.uniform(0.0, 0.15);
+      const double paper_h = rng.uniform(0.05, 0.15);
+      Col paper = hsv(paper_h, paper_s, paper_v);
+      Col ink = c0;
+      if (rng.chance(0.7)) {
+        const double dark_v = rng.uniform(0.0, 0.25);
+        const double dark_s = rng.uniform(0, 0.5);
+        const double dark_h = rng.uniform();
+        const Col dark = hsv(dark_h, dark_s, dark_v);
+        ink = dark;
+      }
       if (rng.chance(0.2)) std::swap(paper, ink);
       for (int y = 0; y < size; ++y)
         for (int x = 0; x < size; ++x) put(rgb, size, x, y, scale(paper, fine(x, y)));
@@ -310,13 +323,16 @@ void generate_procedural(ProceduralKind kind, uint64_t seed, int size, uint8_t* 
     case ProceduralKind::kWood: {
       const int rings = rng.range(4, 16);
       const double warp = rng.uniform(0.5, 3.0);
-      const Col light = hsv(rng.uniform(0.05, 0.11), rng.uniform(0.3, 0.6), rng.uniform(0.5, 0.85));
+      const double light_v = rng.uniform(0.5, 0.85);
+      const double light_s = rng.uniform(0.3, 0.6);
+      const double light_h = rng.uniform(0.05, 0.11);
+      const Col light = hsv(light_h, light_s, light_v);
       const Col dark = scale(light, rng.uniform(0.45, 0.75));
       for (int y = 0; y < size; ++y)
         for (int x = 0; x < size; ++x) {
           const double n = noise.fbm(x, y, 2, 4, 0.5);
           const double ph = rings * (y / static_cast<double>(size)) + warp * n;
-          const double t = 0.5 + 0.5 * std::sin(2 * M_PI * ph);
+          const double t = 0.5 + 0.5 * portable::sin(2 * M_PI * ph);
           put(rgb, size, x, y, scale(lerp(light, dark, t * t), fine(x, y)));
         }
       break;
@@ -325,7 +341,10 @@ void generate_procedural(ProceduralKind kind, uint64_t seed, int size, uint8_t* 
       const int rows = pow2_between(rng, 3, 4), cols = rows / 2;
       const int bh = size / rows, bw = size / cols;
       const int mortar = std::max(1, bh / 8);
-      const Col base = hsv(rng.uniform(0.0, 0.08), rng.uniform(0.3, 0.7), rng.uniform(0.3, 0.7));
+      const double base_v = rng.uniform(0.3, 0.7);
+      const double base_s = rng.uniform(0.3, 0.7);
+      const double base_h = rng.uniform(0.0, 0.08);
+      const Col base = hsv(base_h, base_s, base_v);
       const Col mort = hsv(0.1, 0.05, rng.uniform(0.5, 0.85));
       for (int y = 0; y < size; ++y)
         for (int x = 0; x < size; ++x) {

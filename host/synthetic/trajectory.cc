@@ -7,6 +7,8 @@
 #include <cstring>
 
 #include "host/synthetic/rng.h"
+#include "host/synthetic/rotation.h"
+#include "host/synthetic/portable_math.h"
 
 namespace deeptam {
 namespace synthetic {
@@ -70,10 +72,10 @@ class Spline {
 // Camera-to-world rotation looking along yaw/pitch (world z up), rolled about the view axis.
 Matrix3d look_rotation(const Vector3d& ypr) {
   const double y = ypr.x(), p = ypr.y(), r = ypr.z();
-  const Vector3d f(std::cos(p) * std::cos(y), std::cos(p) * std::sin(y), std::sin(p));
+  const Vector3d f(portable::cos(p) * portable::cos(y), portable::cos(p) * portable::sin(y), portable::sin(p));
   const Vector3d right = f.cross(Vector3d::UnitZ()).normalized();
   const Vector3d down = f.cross(right);
-  const double c = std::cos(r), s = std::sin(r);
+  const double c = portable::cos(r), s = portable::sin(r);
   Matrix3d R;
   R.col(0) = c * right + s * down;
   R.col(1) = -s * right + c * down;
@@ -83,7 +85,7 @@ Matrix3d look_rotation(const Vector3d& ypr) {
 
 double angle_between(const Matrix3d& a, const Matrix3d& b) {
   const double tr = (a.transpose() * b).trace();
-  return std::acos(std::clamp((tr - 1.0) * 0.5, -1.0, 1.0));
+  return portable::acos(std::clamp((tr - 1.0) * 0.5, -1.0, 1.0));
 }
 
 struct Shake {
@@ -94,13 +96,13 @@ struct Shake {
   Vector3d rot(double t) const {
     Vector3d w = Vector3d::Zero();
     for (int a = 0; a < 3; ++a)
-      for (int k = 0; k < 3; ++k) w[a] += amp_rot[a][k] * std::sin(2 * M_PI * freq[a][k] * t + phase[a][k]);
+      for (int k = 0; k < 3; ++k) w[a] += amp_rot[a][k] * portable::sin(2 * M_PI * freq[a][k] * t + phase[a][k]);
     return w;
   }
   Vector3d pos(double t) const {
     Vector3d w = Vector3d::Zero();
     for (int a = 0; a < 3; ++a)
-      for (int k = 0; k < 3; ++k) w[a] += amp_pos[a][k] * std::sin(2 * M_PI * freq[a][k] * t + phase[a][k] + 1.0);
+      for (int k = 0; k < 3; ++k) w[a] += amp_pos[a][k] * portable::sin(2 * M_PI * freq[a][k] * t + phase[a][k] + 1.0);
     return w;
   }
 };
@@ -146,8 +148,10 @@ void generate_trajectory(uint64_t seed, const Scene& scene, const TrajectoryPara
   const double zmax = std::max(0.6, std::min(2.0, room.hi.z() - 0.4));
   auto free_point = [&](Vector3d* p) {
     for (int t = 0; t < 200; ++t) {
-      const Vector3d q(rng.uniform(room.lo.x() + 0.4, room.hi.x() - 0.4),
-                       rng.uniform(room.lo.y() + 0.4, room.hi.y() - 0.4), rng.uniform(0.5, zmax));
+      const double qz = rng.uniform(0.5, zmax);
+      const double qy = rng.uniform(room.lo.y() + 0.4, room.hi.y() - 0.4);
+      const double qx = rng.uniform(room.lo.x() + 0.4, room.hi.x() - 0.4);
+      const Vector3d q(qx, qy, qz);
       if (scene.is_free(q, 0.35)) {
         *p = q;
         return;
@@ -174,15 +178,17 @@ void generate_trajectory(uint64_t seed, const Scene& scene, const TrajectoryPara
       const Aabb& b = scene.obstacle(rng.below(scene.obstacle_count()));
       target = 0.5 * (b.lo + b.hi);
     } else {
-      target = Vector3d(rng.uniform(room.lo.x(), room.hi.x()), rng.uniform(room.lo.y(), room.hi.y()),
-                        rng.uniform(0.0, room.hi.z()));
+      const double tz = rng.uniform(0.0, room.hi.z());
+      const double ty = rng.uniform(room.lo.y(), room.hi.y());
+      const double tx = rng.uniform(room.lo.x(), room.hi.x());
+      target = Vector3d(tx, ty, tz);
     }
     const Vector3d d = target - from;
-    const double horiz = std::max(0.3, std::hypot(d.x(), d.y()));
-    double y = std::atan2(d.y(), d.x()) + 0.2 * rng.gauss();
+    const double horiz = std::max(0.3, portable::hypot(d.x(), d.y()));
+    double y = portable::atan2(d.y(), d.x()) + 0.2 * rng.gauss();
     while (y - yaw_prev > M_PI) y -= 2 * M_PI;
     while (y - yaw_prev < -M_PI) y += 2 * M_PI;
-    const double pitch = std::clamp(std::atan2(d.z(), horiz) + 0.15 * rng.gauss(), -1.0, 0.5);
+    const double pitch = std::clamp(portable::atan2(d.z(), horiz) + 0.15 * rng.gauss(), -1.0, 0.5);
     return Vector3d(y, pitch, 0.1 * rng.gauss());
   };
   {
@@ -204,10 +210,11 @@ void generate_trajectory(uint64_t seed, const Scene& scene, const TrajectoryPara
             // Step ~0.6-1.5 m along the current heading, turning gently.
             const double h = yaw + 0.5 * rng.gauss();
             const double step = rng.uniform(0.6, 1.5);
-            q = pos.last() + step * Vector3d(std::cos(h), std::sin(h), 0.1 * rng.gauss());
+            q = pos.last() + step * Vector3d(portable::cos(h), portable::sin(h), 0.1 * rng.gauss());
             q.z() = std::clamp(q.z(), 0.5, zmax);
             if (!scene.is_free(q, 0.35)) {
-              yaw += rng.uniform(0.8, 2.5) * (rng.chance(0.5) ? 1 : -1);
+              const double turn = rng.uniform(0.8, 2.5);
+              yaw += turn * (rng.chance(0.5) ? 1 : -1);
               continue;
             }
           } else {
@@ -224,7 +231,7 @@ void generate_trajectory(uint64_t seed, const Scene& scene, const TrajectoryPara
       }
       if (kind == TrajectoryKind::kForward) {
         const Vector3d d = p - pos.last();
-        double h = std::atan2(d.y(), d.x());
+        double h = portable::atan2(d.y(), d.x());
         while (h - yaw > M_PI) h -= 2 * M_PI;
         while (h - yaw < -M_PI) h += 2 * M_PI;
         yaw = h;
@@ -259,7 +266,7 @@ void generate_trajectory(uint64_t seed, const Scene& scene, const TrajectoryPara
     ep[k] = rng.uniform(0, 2 * M_PI);
     ea[k] = params.exposure_variation * rng.uniform(0.3, 1.0) / std::sqrt(1.5);
   }
-  const double gain0 = std::exp(params.exposure_variation * rng.gauss());
+  const double gain0 = portable::exp(params.exposure_variation * rng.gauss());
 
   out->c2w.resize(static_cast<size_t>(frames));
   out->timestamp.resize(static_cast<size_t>(frames));
@@ -271,7 +278,7 @@ void generate_trajectory(uint64_t seed, const Scene& scene, const TrajectoryPara
     const Vector3d sr = still ? Vector3d::Zero() : Vector3d(shake.rot(t));
     const double th = sr.norm();
     Matrix3d R = look_rotation(ang.eval(s));
-    if (th > 0) R = R * Eigen::AngleAxisd(th, sr / th).toRotationMatrix();
+    if (th > 0) R = R * rotation_about(th, sr / th);
     Eigen::Isometry3d T = Eigen::Isometry3d::Identity();
     T.linear() = R;
     T.translation() = pos.eval(s) + (kind == TrajectoryKind::kRotation || still ? Vector3d::Zero()
@@ -279,8 +286,8 @@ void generate_trajectory(uint64_t seed, const Scene& scene, const TrajectoryPara
     out->c2w[static_cast<size_t>(i)] = T;
     out->timestamp[static_cast<size_t>(i)] = t;
     double e = 0;
-    for (int k = 0; k < 3; ++k) e += ea[k] * std::sin(2 * M_PI * ef[k] * t + ep[k]);
-    out->exposure[static_cast<size_t>(i)] = static_cast<float>(gain0 * std::exp(e));
+    for (int k = 0; k < 3; ++k) e += ea[k] * portable::sin(2 * M_PI * ef[k] * t + ep[k]);
+    out->exposure[static_cast<size_t>(i)] = static_cast<float>(gain0 * portable::exp(e));
   }
 }
 

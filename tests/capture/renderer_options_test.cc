@@ -49,7 +49,8 @@ SyntheticConfig hash_config() {
   return cfg;
 }
 
-// Hash computed with the renderer before the optional effects were added.
+// Hash computed with the renderer before the optional effects were added; the same on x86-64 and
+// under qemu-aarch64 (scripts/test.sh aarch64 runs it there).
 constexpr uint64_t kDefaultHash = 0xa193bde9b9487263ull;
 
 TEST(SyntheticRenderOptions, DefaultOutputUnchanged) {
