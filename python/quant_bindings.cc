@@ -1,6 +1,6 @@
 // Python bindings of quant/ (module deeptam_py.quant): the C++ quantizer and int8 executor on a
 // network built from .npz weights, so that train/fakequant.py can be checked bit for bit
-// against the int8 arithmetic that ships (train/test_fakequant.py).
+// against the int8 arithmetic that ships (train/tests/test_fakequant.py).
 //
 //   deeptam_py.quant.int8_trace(npz, arch, width, labels, res_w, res_h, inputs, method="minmax")
 //

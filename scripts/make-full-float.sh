@@ -6,7 +6,7 @@
 #
 # Every network is deeptam-edge's width-0.5 network (models/_training/, fp16) widened to width 1.0
 # by train/widen.py: function-preserving, fixed seed, so the same bytes on every machine.
-# widen.py needs Debian's python3-torch (scripts/install-deps.sh --optional).
+# train.widen needs Debian's python3-torch (scripts/install-deps.sh --optional).
 set -euo pipefail
 cd "$(dirname "$0")/.."
 BUILD=${1:-build/host-release}
@@ -21,7 +21,7 @@ mkdir -p "$OUT" "$WORK"
 T=models/_training
 widen() {   # arch, narrow npz
   echo "widen $1 <- $2"
-  (cd train && OMP_NUM_THREADS=2 $PY widen.py --arch "$1" --npz "../$2" --out "../$WORK/$1.npz" > /dev/null)
+  OMP_NUM_THREADS=2 $PY -m train.widen --arch "$1" --npz "$2" --out "$WORK/$1.npz" > /dev/null
 }
 widen tracking1 $T/tracking_l1_w0.5_ft/debiased/tracking1.npz
 widen tracking2 $T/tracking_l2_w0.5/debiased/tracking2.npz

@@ -147,28 +147,29 @@ if(EXISTS ${CMAKE_CURRENT_SOURCE_DIR}/reliability/CMakeLists.txt)
   add_subdirectory(reliability)  # soak / determinism driver (scripts/), not a ctest
 endif()
 
-# PyTorch twins (train): run with Debian's Python, which has python3-torch.
+# The training code's tests (train/tests, run as modules of the train package from the repository
+# root): Debian's Python, which has python3-torch.
 set(DEEPTAM_PYTHON /usr/bin/python3 CACHE FILEPATH "Python with torch and numpy for train")
 if(NOT CMAKE_CROSSCOMPILING AND NOT DEEPTAM_SANITIZE AND EXISTS ${DEEPTAM_PYTHON}
-   AND EXISTS ${PROJECT_SOURCE_DIR}/train/test_deeptam_nets.py)
+   AND EXISTS ${PROJECT_SOURCE_DIR}/train/tests/test_deeptam_nets.py)
   add_test(NAME python_twins
-           COMMAND ${DEEPTAM_PYTHON} -m unittest -v test_deeptam_nets
-           WORKING_DIRECTORY ${PROJECT_SOURCE_DIR}/train)
+           COMMAND ${DEEPTAM_PYTHON} -m unittest -v train.tests.test_deeptam_nets
+           WORKING_DIRECTORY ${PROJECT_SOURCE_DIR})
   set_tests_properties(python_twins PROPERTIES LABELS python TIMEOUT 600
                        ENVIRONMENT "OMP_NUM_THREADS=2;PYTHONDONTWRITEBYTECODE=1")
   # mapping training data/losses/export: needs this build's deeptam_py (cost volumes) and CLI (convert)
-  if(TARGET deeptam_py AND TARGET deeptam_cli AND EXISTS ${PROJECT_SOURCE_DIR}/train/test_mapping.py)
+  if(TARGET deeptam_py AND TARGET deeptam_cli AND EXISTS ${PROJECT_SOURCE_DIR}/train/tests/test_mapping.py)
     add_test(NAME python_mapping_training
-             COMMAND ${DEEPTAM_PYTHON} -m unittest -v test_mapping
-             WORKING_DIRECTORY ${PROJECT_SOURCE_DIR}/train)
+             COMMAND ${DEEPTAM_PYTHON} -m unittest -v train.tests.test_mapping
+             WORKING_DIRECTORY ${PROJECT_SOURCE_DIR})
     set_tests_properties(python_mapping_training PROPERTIES LABELS python TIMEOUT 1500
                          ENVIRONMENT "OMP_NUM_THREADS=2;PYTHONDONTWRITEBYTECODE=1;DEEPTAM_PY_DIR=$<TARGET_FILE_DIR:deeptam_py>;DEEPTAM_CLI=$<TARGET_FILE:deeptam_cli>")
   endif()
   # fake quantization in the twins, bit-exact against the C++ int8 executor (deeptam_py.quant)
-  if(TARGET deeptam_py AND EXISTS ${PROJECT_SOURCE_DIR}/train/test_fakequant.py)
+  if(TARGET deeptam_py AND EXISTS ${PROJECT_SOURCE_DIR}/train/tests/test_fakequant.py)
     add_test(NAME python_fakequant
-             COMMAND ${DEEPTAM_PYTHON} -m unittest -v test_fakequant
-             WORKING_DIRECTORY ${PROJECT_SOURCE_DIR}/train)
+             COMMAND ${DEEPTAM_PYTHON} -m unittest -v train.tests.test_fakequant
+             WORKING_DIRECTORY ${PROJECT_SOURCE_DIR})
     set_tests_properties(python_fakequant PROPERTIES LABELS "python;quant" TIMEOUT 600
                          ENVIRONMENT "OMP_NUM_THREADS=2;PYTHONDONTWRITEBYTECODE=1;DEEPTAM_PY_DIR=$<TARGET_FILE_DIR:deeptam_py>")
   endif()

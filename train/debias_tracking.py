@@ -1,7 +1,6 @@
-#!/usr/bin/python3
 """Zero-residual bias calibration of one tracking level (docs/training.md, session 8).
 
-  debias_tracking.py --level L --npz IN.npz --out OUT.npz [--width 0.5] [--pairs 1024]
+  /usr/bin/python3 -m train.debias_tracking --level L --npz IN.npz --out OUT.npz [--width 0.5] [--pairs 1024]
 
 When the guess equals the truth, a level should predict no motion. The trained levels do not: they
 predict a constant offset (level 1: about 1.3 mm forward). In the tracker each frame starts from
@@ -22,9 +21,9 @@ import os
 import numpy as np
 import torch
 
-import tracking_data as td
-import train_tracking as tt
-from deeptam_nets import MOTION_SCALE  # increment = MOTION_SCALE * mean_j motion_predict (5.4)
+from . import tracking_data as td
+from . import train_tracking as tt
+from .deeptam_nets import MOTION_SCALE  # increment = MOTION_SCALE * mean_j motion_predict (5.4)
 
 
 class Opts:

@@ -1,21 +1,20 @@
-#!/usr/bin/python3
 """Where the tracking drift comes from (docs/training.md, session 6).
 
-  diagnose_tracking.py traj --gt SEQ/groundtruth.txt --est OUT/trajectory.txt
+  /usr/bin/python3 -m train.diagnose_tracking traj --gt SEQ/groundtruth.txt --est OUT/trajectory.txt
       RPE drift (1 s, m/s) of the estimate, of estimated rotations with true positions and of true
       rotations with estimated positions; per camera axis, the least-squares slope and correlation
       of the estimated frame-to-frame translation against the true one, and the error RMS.
-  diagnose_tracking.py pairs --level L --npz WEIGHTS.npz [--width 0.5] [--pairs 128]
+  /usr/bin/python3 -m train.diagnose_tracking pairs --level L --npz WEIGHTS.npz [--width 0.5] [--pairs 128]
       Pair errors of one level alone (fixed pairs, guesses from the level's training noise) on
       7-Scenes 0-399 (training), 400-499 (selection) and the synthetic cache.
       Needs deeptam_py (DEEPTAM_PY_DIR).
-  diagnose_tracking.py response --level L --npz WEIGHTS.npz [--width 0.5] [--pairs 96]
+  /usr/bin/python3 -m train.diagnose_tracking response --level L --npz WEIGHTS.npz [--width 0.5] [--pairs 96]
       How much of the residual motion one level recovers, on 7-Scenes 400-499 with guesses at
       0.0001, 0.1, 0.3 and 1 times the level's training noise: per component the least-squares
       slope of the predicted increment against the true one (1 = all of it, 0 = none), the mean
       predicted translation (its bias) and the RMS of the predicted and remaining translation.
       At 0.0001 the truth is the guess, so the prediction is the level's own noise.
-  diagnose_tracking.py fit --level L --npz WEIGHTS.npz [--pairs 256] [--online] [--steps 400]
+  /usr/bin/python3 -m train.diagnose_tracking fit --level L --npz WEIGHTS.npz [--pairs 256] [--online] [--steps 400]
       Can the motion block learn from the flow block's features? The flow block is frozen and only
       the motion block is trained (motion loss, Adam), starting from WEIGHTS, on --pairs fixed
       samples of 7-Scenes frames 0-299 (memorisation) or, with --online, on fresh samples every
@@ -27,7 +26,7 @@ import json
 
 import numpy as np
 
-import train_tracking as tt
+from . import train_tracking as tt
 
 
 def quat_to_matrix(q):
@@ -82,7 +81,7 @@ class Opts:
 
 def load_level(a):
     import torch
-    import tracking_data as td
+    from . import tracking_data as td
     torch.set_num_threads(1)
     model = tt.TrackingLevel(a.level, a.width)
     tt.load_npz(model, a.npz, allow_unknown=True)

@@ -1,23 +1,19 @@
-#!/usr/bin/env python3
 """Tracking calibration samples for `deeptam quantize --model FILE.dtq --calib FILE.npz` from the
 selection split (7-Scenes redkitchen 400-499 only; never 500-599): the level's two inputs
 (flow_input, depth_input) for pairs i, j = i+1..10 with the level's guess noise, exactly what
 tracking_data.make_sample gives the trainer.
 
-  /usr/bin/python3 train/export_calibration.py --level 1 --out calib_tracking1.npz
+  /usr/bin/python3 -m train.export_calibration --level 1 --out calib_tracking1.npz
 
 Used where the pipeline calibration (`deeptam quantize --model-dir`, which runs all three tracking
 levels) does not apply: a coarse model with fewer than three levels.
 """
 import argparse
-import os
-import sys
 
 import numpy as np
 
-sys.path.insert(0, os.path.dirname(os.path.abspath(__file__)))
-import tracking_data as td  # noqa: E402
-import train_tracking as tt  # noqa: E402
+from . import tracking_data as td
+from . import train_tracking as tt
 
 
 def main():

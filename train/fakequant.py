@@ -18,7 +18,7 @@ Given a twin layer (Conv2dTF, Deconv2dTF, DenseTF of deeptam_nets) and the activ
   FakeQuantLayer    a twin layer wrapped for quantization-aware training: forward = the exact int8 result,
                     dequantized; backward = the float layer's gradient (straight-through)
 
-train/test_fakequant.py checks all of it bit for bit against the C++ quantizer and int8 executor
+train/tests/test_fakequant.py checks all of it bit for bit against the C++ quantizer and int8 executor
 (deeptam_py.quant.int8_trace) on the golden fixtures.
 """
 
@@ -28,7 +28,7 @@ import numpy as np
 import torch
 import torch.nn.functional as F
 
-import deeptam_nets as D
+from . import deeptam_nets as D
 
 RELU_NONE, RELU, LEAKY = 'none', 'relu', 'leaky_relu'
 

@@ -1,7 +1,6 @@
-#!/usr/bin/python3
 """Regenerate the golden fixtures tests/golden/fixtures/<net>.npz from the PyTorch twins.
 
-Usage:  /usr/bin/python3 train/make_golden.py [--out DIR]
+Usage (in the repository root):  /usr/bin/python3 -m train.make_golden [--out DIR]
 
 Each fixture is one uncompressed .npz (fixed seeds, deterministic):
   <TF variable name>        weights, float32, TF layouts (conv [kh,kw,Cin,Cout], deconv [4,4,Cout,Cin],
@@ -17,17 +16,16 @@ Readers that feed the weights to a converter take only the keys that start with 
 import argparse
 import json
 import os
-import sys
 
 import numpy as np
 import torch
 
-HERE = os.path.dirname(os.path.abspath(__file__))
-sys.path.insert(0, HERE)
-import deeptam_nets as D  # noqa: E402
+from . import deeptam_nets as D
 
-REPO = os.path.dirname(HERE)
+REPO = os.path.dirname(os.path.dirname(os.path.abspath(__file__)))
 DEFAULT_OUT = os.path.join(REPO, 'tests', 'golden', 'fixtures')
+# The generator label stored in every fixture's meta: the fixture bytes include it, so it stays as written.
+GENERATOR = 'tools/train/make_golden.py'
 
 # Reduced widths/resolutions that keep every code path: tracking level 1 at its native 80x60 (16->15 row
 # crop in refine2); mapping at 64x48, whose stride-2 inputs have the same parities as at 320x240
@@ -99,7 +97,7 @@ def make(spec, out_dir):
     out = run(model, inputs)
     meta.update(inputs=names, outputs=spec['outputs'], description=DESCRIPTION[spec['kind']],
                 layout='NCHW, batch 1, float32; weights under TF variable names in TF layouts',
-                generator='train/make_golden.py')
+                generator=GENERATOR)
     arrays = dict(D.tf_variables(model))
     for n, x in zip(names, inputs):
         arrays['inputs/' + n] = np.ascontiguousarray(x.numpy().astype(np.float32))

@@ -1,9 +1,8 @@
-#!/usr/bin/env python3
 """Golden fixtures from the ORIGINAL DeepTAM TensorFlow code (tests/golden/original, docs/golden-original.md).
 
 Usage (TensorFlow in a virtual environment, not in CI):
   python3 -m venv /work/venv-tf && /work/venv-tf/bin/pip install tensorflow-cpu tf-keras numpy
-  TF_USE_LEGACY_KERAS=1 /work/venv-tf/bin/python train/make_original_golden.py ORIGINAL_CHECKOUT \
+  TF_USE_LEGACY_KERAS=1 /work/venv-tf/bin/python -m train.make_original_golden ORIGINAL_CHECKOUT \
       [--out tests/golden/original] [--tarballs DIR]
 
 ORIGINAL_CHECKOUT is a checkout of github.com/lmb-freiburg/deeptam. Its network code (tracking and mapping
@@ -45,11 +44,9 @@ os.environ.setdefault('TF_CPP_MIN_LOG_LEVEL', '2')
 import numpy as np  # noqa: E402
 import tensorflow as real_tf  # noqa: E402
 
-HERE = os.path.dirname(os.path.abspath(__file__))
-sys.path.insert(0, HERE)
-import golden_values as G  # noqa: E402
+from . import golden_values as G
 
-REPO = os.path.dirname(HERE)
+REPO = os.path.dirname(os.path.dirname(os.path.abspath(__file__)))
 DEFAULT_OUT = os.path.join(REPO, 'tests', 'golden', 'original')
 tf1 = real_tf.compat.v1
 
@@ -261,8 +258,9 @@ def make_group(original, group, out_dir, tar_dir, commit):
     os.makedirs(os.path.join(out_dir, group), exist_ok=True)
     gdir = os.path.join(out_dir, group)
     shutil.copyfile(prefix + '.index', os.path.join(gdir, CKPT[group] + '.index'))
+    # The first line names the generator as the stored generator.txt files do, so a rerun writes the same bytes.
     with open(os.path.join(gdir, 'generator.txt'), 'w') as f:
-        f.write('# tests/golden/original/%s: written by train/make_original_golden.py from the original\n'
+        f.write('# tests/golden/original/%s: written by tools/train/make_original_golden.py from the original\n'
                 '# DeepTAM code (lmb-freiburg/deeptam %s), TensorFlow %s. Do not edit; docs/golden-original.md.\n'
                 '# fill NAME SCALE OFFSET: checkpoint tensor NAME = golden_values(NAME, SCALE, OFFSET);\n'
                 '#   tensors of the .index not listed are all zero (optimizer slots, global_step).\n'

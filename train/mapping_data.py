@@ -33,14 +33,11 @@ import hashlib
 import json
 import math
 import os
-import sys
 import time
 
 import numpy as np
 
-HERE = os.path.dirname(os.path.abspath(__file__))
-sys.path.insert(0, HERE)
-import tracking_data as td  # noqa: E402
+from . import tracking_data as td
 
 DEFAULT_RESOLUTION = (128, 96)
 DEFAULT_LABELS = 32

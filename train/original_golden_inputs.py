@@ -1,7 +1,6 @@
-#!/usr/bin/python3
 """Writes the inputs of the original-graph golden fixtures as .npz files named after the .dtq graph inputs.
 
-Usage:  /usr/bin/python3 train/original_golden_inputs.py OUT_DIR [--variant K]
+Usage:  /usr/bin/python3 -m train.original_golden_inputs OUT_DIR [--variant K]
 
 OUT_DIR/<arch>.npz holds, for each of tracking1..3, mapping_fb, mapping_nb and mapping_refine, the inputs that
 tests/golden/original/*/generator.txt describes (regenerated with golden_values.py), concatenated and laid out
@@ -15,11 +14,9 @@ import sys
 
 import numpy as np
 
-HERE = os.path.dirname(os.path.abspath(__file__))
-sys.path.insert(0, HERE)
-import golden_values as G  # noqa: E402
+from . import golden_values as G
 
-FIXTURES = os.path.join(os.path.dirname(HERE), 'tests', 'golden', 'original')
+FIXTURES = os.path.join(os.path.dirname(os.path.dirname(os.path.abspath(__file__))), 'tests', 'golden', 'original')
 
 # graph input name -> the original NCHW inputs whose channels it concatenates
 GRAPH_INPUTS = {

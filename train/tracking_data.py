@@ -27,7 +27,7 @@ T_V = Exp(eps) o T_KC with eps = (eps_r, eps_t) ~ N(0, (s*sigma_r)^2 I, (s*sigma
 scale s log-uniform in [scale_min, scale_max] (mixture of small and large errors). The increment the level must
 predict follows from 4.6 (T_next = dT o T_prev):  dT = T_KC o T_V^-1, i.e.
     dR = R_KC R_V^T,   dt = t_KC - dR t_V,   target = (AngleAxis(dR), dt).
-test_tracking_data.py checks compose_increment(guess, target) == truth with deeptam_py.geometry.
+tests/test_tracking_data.py checks compose_increment(guess, target) == truth with deeptam_py.geometry.
 
 Flow targets (ambiguous in the paper, 9.1 / 12): the near head is trained on the optical flow of the near-rendered
 virtual keyframe to the current image, the far head on that of the far rendering: depth_to_flow(dep_near or

@@ -4,7 +4,7 @@
   nb      narrow band (net_D_iter_D_refine), FB frozen (--fb NPZ): cost volume around D_fb, output D_nb1
   refine  refinement (net_D_iter_D_refine/net_D_single_refine), FB and NB frozen (--fb, --nb): output D_nb2
 
-  /usr/bin/python3 train/train_mapping.py --stage fb --width 1.0 --labels 32 --resolution 128x96 \
+  /usr/bin/python3 -m train.train_mapping --stage fb --width 1.0 --labels 32 --resolution 128x96 \
       --steps 20000 --batch 8 --out train_runs/mapping_fb_w1.0 --resume
 
 Loss (per stage, on that stage's inverse-depth output D against the GT inverse depth, pixels with a GT only):
@@ -23,18 +23,15 @@ import json
 import math
 import os
 import signal
-import sys
 import time
 
 import numpy as np
 import torch
 
-HERE = os.path.dirname(os.path.abspath(__file__))
-sys.path.insert(0, HERE)
-import mapping_data as md  # noqa: E402
-import tracking_data as td  # noqa: E402
-from deeptam_nets import MappingFB, MappingNB, MappingRefine, export_npz, load_npz, nb_labels  # noqa: E402
-from train_tracking import append_csv, atomic_torch_save, export_fp16, sgdr_cycle_ends, sgdr_factor  # noqa: E402
+from . import mapping_data as md
+from . import tracking_data as td
+from .deeptam_nets import MappingFB, MappingNB, MappingRefine, export_npz, load_npz, nb_labels
+from .train_tracking import append_csv, atomic_torch_save, export_fp16, sgdr_cycle_ends, sgdr_factor
 
 ROOT = td.ROOT
 STAGES = {'fb': ('mapping_fb', MappingFB), 'nb': ('mapping_nb', MappingNB), 'refine': ('mapping_refine', MappingRefine)}

@@ -1,6 +1,6 @@
 """Train one DeepTAM tracking level (ARCHITECTURE.md 5, 9.1) on CPU. See docs/training.md.
 
-  /usr/bin/python3 train/train_tracking.py --level 1 --width 0.5 --steps 60000 --batch 32 \
+  /usr/bin/python3 -m train.train_tracking --level 1 --width 0.5 --steps 60000 --batch 32 \
       --out train_runs/tracking_l1_w0.5 [--resume] [--init-from NPZ]
 
 Losses (per sample, averaged over the batch):
@@ -22,17 +22,14 @@ import json
 import math
 import os
 import signal
-import sys
 import time
 
 import numpy as np
 import torch
 import torch.nn.functional as F
 
-HERE = os.path.dirname(os.path.abspath(__file__))
-sys.path.insert(0, HERE)
-import tracking_data as td  # noqa: E402
-from deeptam_nets import TrackingLevel, export_npz, load_npz, tf_variables  # noqa: E402
+from . import tracking_data as td
+from .deeptam_nets import TrackingLevel, export_npz, load_npz, tf_variables
 
 ROOT = td.ROOT
 
@@ -154,7 +151,7 @@ def transfer_lower_level(model, level, path):
     """Copy the layers of another level's weights (scopes net_F<l>/, net_M<l>/ renamed to this level)
     into `model` where the shapes agree. The levels share one architecture except motion_fc1."""
     import re
-    from deeptam_nets import _layers_of
+    from .deeptam_nets import _layers_of
     with np.load(path, allow_pickle=False) as z:
         src = {re.sub(r'^net_([FM])\d/', r'net_\g<1>%d/' % level, k): z[k] for k in z.files}
     n, skipped = 0, []

@@ -1,7 +1,6 @@
-#!/usr/bin/python3
 """Function-preserving widening of a trained network (Net2WiderNet, Chen et al. 2016), width 0.5 -> 1.0.
 
-  widen.py --arch tracking1|tracking2|tracking3|mapping_fb --npz IN.npz --out OUT.npz
+  /usr/bin/python3 -m train.widen --arch tracking1|tracking2|tracking3|mapping_fb --npz IN.npz --out OUT.npz
            [--from-width 0.5] [--to-width 1.0] [--split 0.05] [--seed 0]
 
 How deeptam-full gets its starting point (docs/training.md, session 9): the CPU budget cannot train the
@@ -29,7 +28,7 @@ import os
 import numpy as np
 import torch
 
-from deeptam_nets import NETWORKS, NUM_HYPOTHESES, DenseTF, load_npz, scaled_channels, tf_variables
+from .deeptam_nets import NETWORKS, NUM_HYPOTHESES, DenseTF, load_npz, scaled_channels, tf_variables
 
 ARCHS = ('tracking1', 'tracking2', 'tracking3', 'mapping_fb')   # the networks deeptam-full ships
 

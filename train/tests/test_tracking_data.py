@@ -1,20 +1,17 @@
 """Tests of the tracking training data pipeline (train/tracking_data.py) and of the training losses.
 
-  cd train && /usr/bin/python3 -m unittest -v test_tracking_data
+  /usr/bin/python3 -m unittest -v train.tests.test_tracking_data   (in the repository root)
 
 Needs the deeptam_py module (docs/training.md has the build command); skipped without it. The 7-Scenes
 tests are skipped when shared/data is missing.
 """
 
 import os
-import sys
 import unittest
 
 import numpy as np
 
-HERE = os.path.dirname(os.path.abspath(__file__))
-sys.path.insert(0, HERE)
-import tracking_data as td  # noqa: E402
+from train import tracking_data as td
 
 try:
     dp = td.import_deeptam_py()
@@ -164,7 +161,7 @@ class SplitTest(unittest.TestCase):
 class LossTest(unittest.TestCase):
     def test_log_bessel_k2(self):
         import torch
-        from train_tracking import log_bessel_k2
+        from train.train_tracking import log_bessel_k2
         z = torch.tensor([1e-3, 0.1, 1.0, 5.0, 50.0], dtype=torch.float64, requires_grad=True)
         self.assertTrue(torch.autograd.gradcheck(log_bessel_k2, (z,)))
         t = np.linspace(0, 30, 300001)
@@ -173,7 +170,7 @@ class LossTest(unittest.TestCase):
             self.assertAlmostEqual(log_bessel_k2(torch.tensor([zz], dtype=torch.float64)).item(), ref, places=6)
 
     def test_sgdr(self):
-        from train_tracking import sgdr_factor
+        from train.train_tracking import sgdr_factor
         total = 7000
         f = [sgdr_factor(s, total, cycles=3, warmup=100) for s in range(total)]
         self.assertAlmostEqual(f[99], 1.0)

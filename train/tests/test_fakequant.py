@@ -7,32 +7,27 @@ tables from the twin's own float weights and the activation scales of the int8 m
 the C++ input codes, in the twin's geometry. Both must equal the C++ tables and output codes exactly. The graph
 inputs are re-quantized with quantize_input and compared with the C++ quantize op's codes.
 
-Run:  DEEPTAM_PY_DIR=<build>/python /usr/bin/python3 -m unittest -v test_fakequant   (in train)
+Run:  DEEPTAM_PY_DIR=<build>/python /usr/bin/python3 -m unittest -v train.tests.test_fakequant   (in the repo root)
 """
 
 import json
 import os
-import sys
 import unittest
 
 import numpy as np
 import torch
 
-HERE = os.path.dirname(os.path.abspath(__file__))
-sys.path.insert(0, HERE)
-import deeptam_nets as D  # noqa: E402
-import fakequant as FQ  # noqa: E402
+from train import deeptam_nets as D
+from train import fakequant as FQ
+from train import tracking_data as td
 
-REPO = os.path.dirname(HERE)
+REPO = os.path.dirname(os.path.dirname(os.path.dirname(os.path.abspath(__file__))))
 FIXTURES = os.path.join(REPO, 'tests', 'golden', 'fixtures')
 
-py_dir = os.environ.get('DEEPTAM_PY_DIR')
-if py_dir:
-    sys.path.insert(0, py_dir)
 try:
-    import deeptam_py  # noqa: E402
+    deeptam_py = td.import_deeptam_py()
 except ImportError:  # pragma: no cover
-    if py_dir:       # ctest names the module: it must load
+    if os.environ.get('DEEPTAM_PY_DIR'):  # ctest names the module: it must load
         raise
     deeptam_py = None
 

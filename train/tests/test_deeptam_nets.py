@@ -1,7 +1,7 @@
 """Tests of the PyTorch DeepTAM twins: TF semantics helpers, exact layer tables, params/MACs, export/import.
 
-Run:  cd train && /usr/bin/python3 -m unittest -v test_deeptam_nets
-(or from the repository root: /usr/bin/python3 -m unittest discover -s train -v)
+Run (in the repository root):  /usr/bin/python3 -m unittest -v train.tests.test_deeptam_nets
+(all training tests: /usr/bin/python3 -m unittest discover -t . -s train/tests -v)
 
 The per-layer check parses every layer table of shared/deeptam/ARCHITECTURE.md (found via $DEEPTAM_ARCH_MD,
 <repo>/shared/deeptam or <repo>/../shared/deeptam) and compares every row (name, op, kernel, stride, pads,
@@ -21,12 +21,10 @@ import numpy as np
 import torch
 import torch.nn.functional as F
 
-HERE = os.path.dirname(os.path.abspath(__file__))
-sys.path.insert(0, HERE)
-import deeptam_nets as D  # noqa: E402
+from train import deeptam_nets as D
 
 torch.set_num_threads(2)
-REPO = os.path.dirname(HERE)
+REPO = os.path.dirname(os.path.dirname(os.path.dirname(os.path.abspath(__file__))))
 FIXTURES = os.path.join(REPO, 'tests', 'golden', 'fixtures')
 
 
@@ -591,7 +589,7 @@ class WidenTest(unittest.TestCase):
     """train/widen.py: the widened network computes the narrow one's function, in float32."""
 
     def _check(self, narrow, wide):
-        import widen
+        from train import widen
         torch.manual_seed(3)
         for l in narrow.tf_layers():            # non-zero biases, so that bias copying is exercised
             with torch.no_grad():
@@ -617,7 +615,7 @@ class WidenTest(unittest.TestCase):
         self._check(D.MappingFB(0.5, 8, (64, 48)), D.MappingFB(1.0, 8, (64, 48)))
 
     def test_channel_map(self):
-        import widen
+        from train import widen
         old, sign = widen.channel_map(3, 5)       # 2 widened channels, 1 fixed
         self.assertEqual(old.tolist(), [0, 0, 1, 1, 2])
         self.assertEqual(sign.tolist(), [1, -1, 1, -1, 0])
@@ -631,8 +629,7 @@ class GoldenFixtureTest(unittest.TestCase):
     def test_fixtures(self):
         if not os.path.isdir(FIXTURES):
             self.skipTest('no fixtures')
-        sys.path.insert(0, HERE)
-        import make_golden
+        from train import make_golden
         files = sorted(f for f in os.listdir(FIXTURES) if f.endswith('.npz'))
         self.assertEqual(len(files), 4)
         total = 0

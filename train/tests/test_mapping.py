@@ -1,6 +1,6 @@
 """Tests of the mapping training pipeline (train/mapping_data.py, train_mapping.py).
 
-  cd train && DEEPTAM_PY_DIR=<build>/python /usr/bin/python3 -m unittest -v test_mapping
+  DEEPTAM_PY_DIR=<build>/python /usr/bin/python3 -m unittest -v train.tests.test_mapping   (in the repo root)
 
 Needs a deeptam_py with the mapping bindings (skipped without); the round trip through `deeptam convert` runs when
 DEEPTAM_CLI names the binary (ctest sets both).
@@ -10,19 +10,16 @@ import math
 import os
 import shutil
 import subprocess
-import sys
 import tempfile
 import unittest
 
 import numpy as np
 import torch
 
-HERE = os.path.dirname(os.path.abspath(__file__))
-sys.path.insert(0, HERE)
-import mapping_data as md  # noqa: E402
-import tracking_data as td  # noqa: E402
-import train_mapping as tm  # noqa: E402
-from deeptam_nets import MappingFB, MappingNB, export_npz, load_npz, tf_variables  # noqa: E402
+from train import mapping_data as md
+from train import tracking_data as td
+from train import train_mapping as tm
+from train.deeptam_nets import MappingFB, MappingNB, export_npz, load_npz, tf_variables
 
 try:
     dp = td.import_deeptam_py()
@@ -250,7 +247,7 @@ class TrainStepTest(unittest.TestCase):
 
 class ExportTest(unittest.TestCase):
     def test_fp16_round_trip_and_convert(self):
-        from train_tracking import export_fp16
+        from train.train_tracking import export_fp16
         tmp = tempfile.mkdtemp(prefix='test_mapping_export_')
         try:
             prefix = {'mapping_fb': ('net_D_fb/',), 'mapping_nb': ('net_D_iter_D_refine/',),
