@@ -62,9 +62,8 @@ endif()
 add_executable(deeptam_kernels_bench kernels_bench.cc)
 target_link_libraries(deeptam_kernels_bench PRIVATE deeptam_bench_layers benchmark::benchmark)
 deeptam_set_warnings(deeptam_kernels_bench)
-# deeptam_mapping_bench: cost rows of the reduced cost-volume configurations (issue 6; the
-# source lives with the mapping tests).
-add_executable(deeptam_mapping_bench ${PROJECT_SOURCE_DIR}/tests/mapping/cost_volume_bench.cc)
+# deeptam_mapping_bench: cost rows of the reduced cost-volume configurations (docs/mapping.md).
+add_executable(deeptam_mapping_bench cost_volume_bench.cc)
 target_link_libraries(deeptam_mapping_bench PRIVATE deeptam benchmark::benchmark)
 deeptam_set_warnings(deeptam_mapping_bench)
 
