@@ -175,6 +175,23 @@ if(NOT CMAKE_CROSSCOMPILING AND NOT DEEPTAM_SANITIZE AND EXISTS ${DEEPTAM_PYTHON
   endif()
 endif()
 
+# examples/full_loop.cc writes what `deeptam run` writes (tests/examples/full_loop_test.py): on a
+# rendered sequence, and on 7-Scenes frames when DEEPTAM_DATA_DIR has them.
+if(NOT CMAKE_CROSSCOMPILING AND NOT DEEPTAM_SANITIZE AND TARGET example_full_loop
+   AND TARGET deeptam_cli AND EXISTS ${DEEPTAM_PYTHON})
+  add_test(NAME examples.full_loop
+           COMMAND ${DEEPTAM_PYTHON} -m unittest -v full_loop_test.Rendered
+           WORKING_DIRECTORY ${CMAKE_CURRENT_SOURCE_DIR}/examples)
+  add_test(NAME data.examples_full_loop
+           COMMAND ${DEEPTAM_PYTHON} -m unittest -v full_loop_test.Kitchen
+           WORKING_DIRECTORY ${CMAKE_CURRENT_SOURCE_DIR}/examples)
+  set_tests_properties(examples.full_loop data.examples_full_loop PROPERTIES TIMEOUT 900
+                       ENVIRONMENT "PYTHONDONTWRITEBYTECODE=1;DEEPTAM_CLI=$<TARGET_FILE:deeptam_cli>;DEEPTAM_EXAMPLE=$<TARGET_FILE:example_full_loop>")
+  set_tests_properties(examples.full_loop PROPERTIES LABELS examples)
+  set_tests_properties(data.examples_full_loop PROPERTIES LABELS data
+                       SKIP_REGULAR_EXPRESSION "skipped 'needs")
+endif()
+
 # `deeptam run` writes as it goes (issue #22): stops by signal, bad frames, a full disk
 # (tests/cli/run_outputs_test.py), and a short form of the SIGKILL test whose long form
 # (50 kills) is scripts/long-tests.sh's `kill` stage.
