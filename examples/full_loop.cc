@@ -60,8 +60,10 @@ static bool load(const std::string& dir, const char* name, Buffer* blob, ModelVi
 int main(int argc, char** argv) {
   const bool camera = argc > 1 && std::string(argv[1]).compare(0, 5, "/dev/") == 0;
   const int m = camera ? 3 : 2;  // argv[m] = MODEL_DIR
-  if (argc < m + 2) return fail("usage: example_full_loop SEQUENCE_DIR MODEL_DIR OUT_DIR [A:B]\n"
-                                "       example_full_loop /dev/videoN CALIB MODEL_DIR OUT_DIR [FRAMES]");
+  if (argc < m + 2)
+    return fail(
+        "usage: example_full_loop SEQUENCE_DIR MODEL_DIR OUT_DIR [A:B]\n"
+        "       example_full_loop /dev/videoN CALIB MODEL_DIR OUT_DIR [FRAMES]");
   const std::string model_dir = argv[m], out = argv[m + 1];
   const char* last_arg = argc > m + 2 ? argv[m + 2] : nullptr;
 
@@ -74,13 +76,15 @@ int main(int argc, char** argv) {
   if (camera) {
     capture::v4l2::V4l2Options o;
     o.device = argv[1];
-    if (dataset::read_intrinsics_file(argv[2], 1.0, &o.calibration, &error) != Status::kOk) return fail(error);
+    if (dataset::read_intrinsics_file(argv[2], 1.0, &o.calibration, &error) != Status::kOk)
+      return fail(error);
     if (v4l2.open(o) != Status::kOk) return fail(v4l2.last_error());
     src = &v4l2;
     max_frames = last_arg != nullptr ? std::atoll(last_arg) : 300;
   } else {
     dataset::DatasetOptions o;
-    if (last_arg != nullptr && !dataset::parse_frame_range(last_arg, &o.range, &error)) return fail(error);
+    if (last_arg != nullptr && !dataset::parse_frame_range(last_arg, &o.range, &error))
+      return fail(error);
     if (recording.open(argv[1], o) != Status::kOk) return fail(recording.last_error());
   }
   const capture::SourceInfo& info = src->info();
@@ -93,6 +97,7 @@ int main(int argc, char** argv) {
   system::SystemOptions opt;
   struct stat st;
   opt.mapper.fixed_band_only = ::stat((model_dir + "/mapping_nb.dtq").c_str(), &st) != 0;
+  if (opt.mapper.fixed_band_only) opt.nb_iterations = 0;
   for (int i = 0; i < (opt.mapper.fixed_band_only ? 4 : 6); ++i) {
     blobs.emplace_back(nullptr, std::free);
     if (!load(model_dir, kNames[i], &blobs.back(), &models[i])) return 1;
@@ -123,8 +128,9 @@ int main(int argc, char** argv) {
   frame.rgb_capacity = info.rgb_bytes();
   frame.depth_m = reinterpret_cast<float*>(frame_depth.get());
   frame.depth_capacity = info.depth_elements();
-  std::vector<uint64_t> scratch((geometry::resample_rgb_scratch_bytes(plan) +
-                                 geometry::resample_depth_scratch_bytes(plan)) / 8 + 1);
+  const size_t scratch_bytes =
+      geometry::resample_rgb_scratch_bytes(plan) + geometry::resample_depth_scratch_bytes(plan);
+  std::vector<uint64_t> scratch(scratch_bytes / 8 + 1);  // 8-byte aligned
   std::vector<uint8_t> rgb(P * 3);
   std::vector<float> depth(P), inv_depth(P);
   std::vector<uint16_t> mm(P);
@@ -171,7 +177,8 @@ int main(int argc, char** argv) {
       sensor = inv_depth.data();
     }
     system::SystemFrameResult fr;
-    if (sys.feed_frame(rgb.data(), sensor, &fr) != Status::kOk) return fail(sys.last_error().message());
+    if (sys.feed_frame(rgb.data(), sensor, &fr) != Status::kOk)
+      return fail(sys.last_error().message());
 
     // The trajectory entry: camera-to-world, as TUM files store poses.
     dataset::StampedPose pose;
@@ -186,18 +193,21 @@ int main(int argc, char** argv) {
     if (fr.new_keyframe || fr.keyframe_mapped) {
       const float* inv = sys.keyframe_depth();
       for (size_t i = 0; i < P; ++i) {
-        const double d = inv[i] > 0 && std::isfinite(inv[i]) ? 1000.0 / static_cast<double>(inv[i]) : 0;
+        const double d =
+            inv[i] > 0 && std::isfinite(inv[i]) ? 1000.0 / static_cast<double>(inv[i]) : 0;
         mm[i] = d >= 0.5 && d <= 65535.0 ? static_cast<uint16_t>(std::lround(d)) : 0;
       }
       char name[40];
       std::snprintf(name, sizeof name, "/keyframes/%06lld.depth.png",
                     static_cast<long long>(info.first_index + fr.keyframe_frame));
-      if (synthetic::write_png_gray16((out + name).c_str(), mm.data(), W, H, 3, &error) != Status::kOk) {
+      if (synthetic::write_png_gray16((out + name).c_str(), mm.data(), W, H, 3, &error) !=
+          Status::kOk) {
         return fail(error);
       }
     }
   }
   std::fclose(trajectory);
-  std::fprintf(stderr, "%lld frames, %d keyframes\n", static_cast<long long>(sys.frames()), sys.keyframes());
+  std::fprintf(stderr, "%lld frames, %d keyframes\n", static_cast<long long>(sys.frames()),
+               sys.keyframes());
   return 0;
 }
