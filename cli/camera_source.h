@@ -3,8 +3,8 @@
 //   libcamera[:ID]         a libcamera camera, the first one without ID (ports/capture/libcamera)
 // The calibration file (`--intrinsics`, `fx fy cx cy width height [k1 k2 p1 p2 k3]`) gives the
 // capture size as well: the camera is asked for width x height and must deliver exactly that.
-#ifndef DEEPTAM_TOOLS_CAMERA_SOURCE_H_
-#define DEEPTAM_TOOLS_CAMERA_SOURCE_H_
+#ifndef DEEPTAM_CLI_CAMERA_SOURCE_H_
+#define DEEPTAM_CLI_CAMERA_SOURCE_H_
 
 #include <cstdint>
 #include <memory>
@@ -35,4 +35,4 @@ Status open_camera_source(const std::string& spec, const std::string& intrinsics
 }  // namespace cli
 }  // namespace deeptam
 
-#endif  // DEEPTAM_TOOLS_CAMERA_SOURCE_H_
+#endif  // DEEPTAM_CLI_CAMERA_SOURCE_H_

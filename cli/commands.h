@@ -1,6 +1,6 @@
 // Subcommands of the `deeptam` program. Each cmd_<name>.cc defines one add_<name>_command().
-#ifndef DEEPTAM_TOOLS_COMMANDS_H_
-#define DEEPTAM_TOOLS_COMMANDS_H_
+#ifndef DEEPTAM_CLI_COMMANDS_H_
+#define DEEPTAM_CLI_COMMANDS_H_
 
 namespace CLI {
 class App;
@@ -23,4 +23,4 @@ void add_exec_command(CLI::App& app);
 }  // namespace cli
 }  // namespace deeptam
 
-#endif  // DEEPTAM_TOOLS_COMMANDS_H_
+#endif  // DEEPTAM_CLI_COMMANDS_H_

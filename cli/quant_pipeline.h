@@ -6,7 +6,8 @@
 //     three mapping networks: the rules of cli/model_dir.h);
 //   - end-task figures (RPE with the TUM definitions of trajectory_eval.h, depth L1-rel) and the
 //     PNG bar chart (the project's PNG writer).
-#pragma once
+#ifndef DEEPTAM_CLI_QUANT_PIPELINE_H_
+#define DEEPTAM_CLI_QUANT_PIPELINE_H_
 
 #include <sys/stat.h>
 
@@ -341,3 +342,5 @@ inline bool write_end_task_png(const std::string& path, const std::vector<quant:
 
 }  // namespace cli
 }  // namespace deeptam
+
+#endif  // DEEPTAM_CLI_QUANT_PIPELINE_H_

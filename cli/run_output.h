@@ -4,8 +4,8 @@
 // start ("running"), at the end ("complete") and on every early stop ("interrupted",
 // "error: ..."). A run stopped in any way, SIGKILL and power cut included, leaves only whole
 // files: a prefix of the trajectory and the keyframes made so far.
-#ifndef DEEPTAM_TOOLS_RUN_OUTPUT_H_
-#define DEEPTAM_TOOLS_RUN_OUTPUT_H_
+#ifndef DEEPTAM_CLI_RUN_OUTPUT_H_
+#define DEEPTAM_CLI_RUN_OUTPUT_H_
 
 #include <cstdint>
 #include <string>
@@ -78,4 +78,4 @@ std::string summary_status_fields(const std::string& status, int64_t frames_done
 }  // namespace cli
 }  // namespace deeptam
 
-#endif  // DEEPTAM_TOOLS_RUN_OUTPUT_H_
+#endif  // DEEPTAM_CLI_RUN_OUTPUT_H_

@@ -1,8 +1,8 @@
 // Helpers shared by the commands that drive the pipeline over a recorded sequence
 // (`deeptam run`, `deeptam simulate`): aligned frame buffers, the canonical resampling of a
 // source's frames, trajectory entries and the DEEPTAM_ISA / --isa engine options.
-#ifndef DEEPTAM_TOOLS_SEQUENCE_HELPERS_H_
-#define DEEPTAM_TOOLS_SEQUENCE_HELPERS_H_
+#ifndef DEEPTAM_CLI_SEQUENCE_HELPERS_H_
+#define DEEPTAM_CLI_SEQUENCE_HELPERS_H_
 
 #include <chrono>
 #include <cstdint>
@@ -129,4 +129,4 @@ struct CanonicalFrames {
 }  // namespace cli
 }  // namespace deeptam
 
-#endif  // DEEPTAM_TOOLS_SEQUENCE_HELPERS_H_
+#endif  // DEEPTAM_CLI_SEQUENCE_HELPERS_H_

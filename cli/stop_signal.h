@@ -2,8 +2,8 @@
 // quantize): the first signal asks the command to stop after the unit of work in hand (a
 // frame, a sample), write everything and exit with 128 + the signal (130, 143); a second one
 // exits at once. Files already on disk are whole either way (host/io/durable_file.h).
-#ifndef DEEPTAM_TOOLS_STOP_SIGNAL_H_
-#define DEEPTAM_TOOLS_STOP_SIGNAL_H_
+#ifndef DEEPTAM_CLI_STOP_SIGNAL_H_
+#define DEEPTAM_CLI_STOP_SIGNAL_H_
 
 #include <string>
 
@@ -30,4 +30,4 @@ int stopped_exit(const char* tool, const std::string& where);
 }  // namespace cli
 }  // namespace deeptam
 
-#endif  // DEEPTAM_TOOLS_STOP_SIGNAL_H_
+#endif  // DEEPTAM_CLI_STOP_SIGNAL_H_

@@ -1,7 +1,7 @@
 // --threads N of the commands that run engines (run, bench, simulate): one WorkerPool per
 // process, started on first use and handed to every engine through EngineOptions.
-#ifndef DEEPTAM_TOOLS_THREADS_OPTION_H_
-#define DEEPTAM_TOOLS_THREADS_OPTION_H_
+#ifndef DEEPTAM_CLI_THREADS_OPTION_H_
+#define DEEPTAM_CLI_THREADS_OPTION_H_
 
 #include <cstdint>
 #include <string>
@@ -66,4 +66,4 @@ inline bool set_engine_threads(int requested, EngineOptions* engine, std::string
 }  // namespace cli
 }  // namespace deeptam
 
-#endif  // DEEPTAM_TOOLS_THREADS_OPTION_H_
+#endif  // DEEPTAM_CLI_THREADS_OPTION_H_

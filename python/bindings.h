@@ -1,6 +1,6 @@
 // The Python module deeptam_py: one register_<part>() per bindings file.
-#ifndef DEEPTAM_TOOLS_PYTHON_BINDINGS_H_
-#define DEEPTAM_TOOLS_PYTHON_BINDINGS_H_
+#ifndef DEEPTAM_PYTHON_BINDINGS_H_
+#define DEEPTAM_PYTHON_BINDINGS_H_
 
 #include <pybind11/pybind11.h>
 
@@ -15,4 +15,4 @@ void register_quant(pybind11::module_& m);      // quant_bindings.cc: quant/ int
 }  // namespace python
 }  // namespace deeptam
 
-#endif  // DEEPTAM_TOOLS_PYTHON_BINDINGS_H_
+#endif  // DEEPTAM_PYTHON_BINDINGS_H_

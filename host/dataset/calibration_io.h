@@ -1,7 +1,7 @@
 // Readers of calibration and pose files: TUM-layout intrinsics.txt, the explicit intrinsics
 // file of `--intrinsics`, 7-Scenes camera-intrinsics.txt and frame-NNNNNN.pose.txt.
-#ifndef DEEPTAM_PORTS_CAPTURE_DATASET_CALIBRATION_IO_H_
-#define DEEPTAM_PORTS_CAPTURE_DATASET_CALIBRATION_IO_H_
+#ifndef DEEPTAM_HOST_DATASET_CALIBRATION_IO_H_
+#define DEEPTAM_HOST_DATASET_CALIBRATION_IO_H_
 
 #include <string>
 
@@ -48,4 +48,4 @@ Eigen::Matrix3d nearest_rotation(const Eigen::Matrix3d& m);
 }  // namespace dataset
 }  // namespace deeptam
 
-#endif  // DEEPTAM_PORTS_CAPTURE_DATASET_CALIBRATION_IO_H_
+#endif  // DEEPTAM_HOST_DATASET_CALIBRATION_IO_H_

@@ -2,8 +2,8 @@
 // depth.txt, optional associations.txt and groundtruth.txt, intrinsics.txt) and the native
 // 7-Scenes layout (frames/frame-NNNNNN.color.{png,jpg}, .depth.png, .pose.txt,
 // camera-intrinsics.txt). docs/datasets.md describes both and their conventions.
-#ifndef DEEPTAM_PORTS_CAPTURE_DATASET_DATASET_SOURCE_H_
-#define DEEPTAM_PORTS_CAPTURE_DATASET_DATASET_SOURCE_H_
+#ifndef DEEPTAM_HOST_DATASET_DATASET_SOURCE_H_
+#define DEEPTAM_HOST_DATASET_DATASET_SOURCE_H_
 
 #include <cstdint>
 #include <string>
@@ -132,4 +132,4 @@ class DatasetSource final : public FrameSource {
 }  // namespace dataset
 }  // namespace deeptam
 
-#endif  // DEEPTAM_PORTS_CAPTURE_DATASET_DATASET_SOURCE_H_
+#endif  // DEEPTAM_HOST_DATASET_DATASET_SOURCE_H_

@@ -1,8 +1,8 @@
 // Line-oriented reading of the small text files of dataset folders (rgb.txt, groundtruth.txt,
 // intrinsics.txt, 7-Scenes pose and intrinsics files). Tolerates CRLF, tabs and trailing
 // whitespace; '#' starts a comment line. Errors name the file and line: "path:12: what".
-#ifndef DEEPTAM_PORTS_CAPTURE_DATASET_TEXT_FILE_H_
-#define DEEPTAM_PORTS_CAPTURE_DATASET_TEXT_FILE_H_
+#ifndef DEEPTAM_HOST_DATASET_TEXT_FILE_H_
+#define DEEPTAM_HOST_DATASET_TEXT_FILE_H_
 
 #include <cstddef>
 #include <string>
@@ -63,4 +63,4 @@ std::string join_path(const std::string& a, const std::string& b);
 }  // namespace dataset
 }  // namespace deeptam
 
-#endif  // DEEPTAM_PORTS_CAPTURE_DATASET_TEXT_FILE_H_
+#endif  // DEEPTAM_HOST_DATASET_TEXT_FILE_H_

@@ -1,7 +1,7 @@
 // TUM trajectory files (`timestamp tx ty tz qx qy qz qw`, camera-to-world) and the timestamp
 // association of the TUM RGB-D tools (associate.py).
-#ifndef DEEPTAM_PORTS_CAPTURE_DATASET_TRAJECTORY_H_
-#define DEEPTAM_PORTS_CAPTURE_DATASET_TRAJECTORY_H_
+#ifndef DEEPTAM_HOST_DATASET_TRAJECTORY_H_
+#define DEEPTAM_HOST_DATASET_TRAJECTORY_H_
 
 #include <cstddef>
 #include <string>
@@ -65,4 +65,4 @@ constexpr double kTumMaxDifference = 0.02;
 }  // namespace dataset
 }  // namespace deeptam
 
-#endif  // DEEPTAM_PORTS_CAPTURE_DATASET_TRAJECTORY_H_
+#endif  // DEEPTAM_HOST_DATASET_TRAJECTORY_H_

@@ -1,7 +1,7 @@
 // Trajectory evaluation with the TUM RGB-D benchmark definitions (evaluate_ate.py,
 // evaluate_rpe.py; ARCHITECTURE.md 10.1). docs/datasets.md gives the formulas.
-#ifndef DEEPTAM_PORTS_CAPTURE_DATASET_TRAJECTORY_EVAL_H_
-#define DEEPTAM_PORTS_CAPTURE_DATASET_TRAJECTORY_EVAL_H_
+#ifndef DEEPTAM_HOST_EVAL_TRAJECTORY_EVAL_H_
+#define DEEPTAM_HOST_EVAL_TRAJECTORY_EVAL_H_
 
 #include <cstddef>
 #include <string>
@@ -74,4 +74,4 @@ double rotation_angle(const Eigen::Matrix3d& r);
 }  // namespace dataset
 }  // namespace deeptam
 
-#endif  // DEEPTAM_PORTS_CAPTURE_DATASET_TRAJECTORY_EVAL_H_
+#endif  // DEEPTAM_HOST_EVAL_TRAJECTORY_EVAL_H_

@@ -1,7 +1,7 @@
 // Files that are never half written: what a run leaves on disk after a signal, a full card or a
 // power cut is either the old content or the whole new one (docs/reliability.md, "Outputs").
-#ifndef DEEPTAM_PORTS_CAPTURE_IO_DURABLE_FILE_H_
-#define DEEPTAM_PORTS_CAPTURE_IO_DURABLE_FILE_H_
+#ifndef DEEPTAM_HOST_IO_DURABLE_FILE_H_
+#define DEEPTAM_HOST_IO_DURABLE_FILE_H_
 
 #include <cstddef>
 #include <string>
@@ -53,4 +53,4 @@ class LineAppender {
 }  // namespace io
 }  // namespace deeptam
 
-#endif  // DEEPTAM_PORTS_CAPTURE_IO_DURABLE_FILE_H_
+#endif  // DEEPTAM_HOST_IO_DURABLE_FILE_H_

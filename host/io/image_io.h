@@ -1,6 +1,6 @@
 // PNG/JPEG reading and PNG writing for the renderer and its tools (libpng, libjpeg-turbo).
-#ifndef DEEPTAM_PORTS_CAPTURE_SYNTHETIC_IMAGE_IO_H_
-#define DEEPTAM_PORTS_CAPTURE_SYNTHETIC_IMAGE_IO_H_
+#ifndef DEEPTAM_HOST_IO_IMAGE_IO_H_
+#define DEEPTAM_HOST_IO_IMAGE_IO_H_
 
 #include <cstddef>
 #include <cstdint>
@@ -55,4 +55,4 @@ Status decode_png_gray16(const uint8_t* data, size_t size, HeapArray<uint16_t>* 
 }  // namespace synthetic
 }  // namespace deeptam
 
-#endif  // DEEPTAM_PORTS_CAPTURE_SYNTHETIC_IMAGE_IO_H_
+#endif  // DEEPTAM_HOST_IO_IMAGE_IO_H_

@@ -14,8 +14,8 @@
 // bandwidth; data that stays in cache makes the memory term an over-estimate).
 // Every conv2d / tconv2d / fc is priced at the int8 loops' rates (the board runs int8 models; a
 // float32 op of a mixed-precision model would be slower than projected).
-#ifndef DEEPTAM_BENCH_PERF_MODEL_H_
-#define DEEPTAM_BENCH_PERF_MODEL_H_
+#ifndef DEEPTAM_HOST_PERF_MODEL_PERF_MODEL_H_
+#define DEEPTAM_HOST_PERF_MODEL_PERF_MODEL_H_
 
 #include <cstdint>
 #include <string>
@@ -201,4 +201,4 @@ class RealTimeReplay {
 }  // namespace perf
 }  // namespace deeptam
 
-#endif  // DEEPTAM_BENCH_PERF_MODEL_H_
+#endif  // DEEPTAM_HOST_PERF_MODEL_PERF_MODEL_H_

@@ -1,7 +1,7 @@
 // Injected parallelism for the renderer: work is split into a fixed set of tasks (row bands), so
 // the result never depends on how many threads run them.
-#ifndef DEEPTAM_PORTS_CAPTURE_SYNTHETIC_EXECUTOR_H_
-#define DEEPTAM_PORTS_CAPTURE_SYNTHETIC_EXECUTOR_H_
+#ifndef DEEPTAM_HOST_SYNTHETIC_EXECUTOR_H_
+#define DEEPTAM_HOST_SYNTHETIC_EXECUTOR_H_
 
 #include <atomic>
 #include <condition_variable>
@@ -52,4 +52,4 @@ class ThreadPool final : public Executor {
 }  // namespace synthetic
 }  // namespace deeptam
 
-#endif  // DEEPTAM_PORTS_CAPTURE_SYNTHETIC_EXECUTOR_H_
+#endif  // DEEPTAM_HOST_SYNTHETIC_EXECUTOR_H_

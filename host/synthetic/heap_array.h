@@ -1,7 +1,7 @@
 // Fixed-size array allocated once at setup (scene build, renderer prepare). Never resized on the
 // per-frame path; stands in for std::vector, which ports/ does not use (STYLE.md 2.4).
-#ifndef DEEPTAM_PORTS_CAPTURE_SYNTHETIC_HEAP_ARRAY_H_
-#define DEEPTAM_PORTS_CAPTURE_SYNTHETIC_HEAP_ARRAY_H_
+#ifndef DEEPTAM_HOST_SYNTHETIC_HEAP_ARRAY_H_
+#define DEEPTAM_HOST_SYNTHETIC_HEAP_ARRAY_H_
 
 #include <cstddef>
 #include <memory>
@@ -71,4 +71,4 @@ class SetupList {
 }  // namespace synthetic
 }  // namespace deeptam
 
-#endif  // DEEPTAM_PORTS_CAPTURE_SYNTHETIC_HEAP_ARRAY_H_
+#endif  // DEEPTAM_HOST_SYNTHETIC_HEAP_ARRAY_H_

@@ -3,8 +3,8 @@
 // coordinates, trilinear mipmapping with a per-pixel LOD from the analytic UV derivatives,
 // ambient + directional light) and optional sensor effects. Row bands are independent tasks, so
 // the output is identical for any thread count.
-#ifndef DEEPTAM_PORTS_CAPTURE_SYNTHETIC_RENDERER_H_
-#define DEEPTAM_PORTS_CAPTURE_SYNTHETIC_RENDERER_H_
+#ifndef DEEPTAM_HOST_SYNTHETIC_RENDERER_H_
+#define DEEPTAM_HOST_SYNTHETIC_RENDERER_H_
 
 #include <cstdint>
 #include <memory>
@@ -188,4 +188,4 @@ class Renderer {
 }  // namespace synthetic
 }  // namespace deeptam
 
-#endif  // DEEPTAM_PORTS_CAPTURE_SYNTHETIC_RENDERER_H_
+#endif  // DEEPTAM_HOST_SYNTHETIC_RENDERER_H_

@@ -1,8 +1,8 @@
 // Fixed, portable pseudo-random numbers for the synthetic renderer: splitmix64 for seeding and
 // per-pixel hashing, pcg32 for sequential draws. Never std:: distributions: their output differs
 // between standard libraries, and every rendered byte must be reproducible from the seed.
-#ifndef DEEPTAM_PORTS_CAPTURE_SYNTHETIC_RNG_H_
-#define DEEPTAM_PORTS_CAPTURE_SYNTHETIC_RNG_H_
+#ifndef DEEPTAM_HOST_SYNTHETIC_RNG_H_
+#define DEEPTAM_HOST_SYNTHETIC_RNG_H_
 
 #include <cstdint>
 
@@ -76,4 +76,4 @@ class Pcg32 {
 }  // namespace synthetic
 }  // namespace deeptam
 
-#endif  // DEEPTAM_PORTS_CAPTURE_SYNTHETIC_RNG_H_
+#endif  // DEEPTAM_HOST_SYNTHETIC_RNG_H_

@@ -1,7 +1,7 @@
 // Scenes of textured planar faces (room boxes, boxes, slabs, faceted cylinders), the texture
 // library they draw from, and the random scene generator.
-#ifndef DEEPTAM_PORTS_CAPTURE_SYNTHETIC_SCENE_H_
-#define DEEPTAM_PORTS_CAPTURE_SYNTHETIC_SCENE_H_
+#ifndef DEEPTAM_HOST_SYNTHETIC_SCENE_H_
+#define DEEPTAM_HOST_SYNTHETIC_SCENE_H_
 
 #include <cstdint>
 
@@ -140,4 +140,4 @@ void generate_scene(uint64_t seed, const SceneParams& params, Scene* scene);
 }  // namespace synthetic
 }  // namespace deeptam
 
-#endif  // DEEPTAM_PORTS_CAPTURE_SYNTHETIC_SCENE_H_
+#endif  // DEEPTAM_HOST_SYNTHETIC_SCENE_H_

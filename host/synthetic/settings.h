@@ -1,7 +1,7 @@
 // User-facing settings of the synthetic renderer (the `deeptam render` options), shared by the
 // CLI and the Python module so both build exactly the same SyntheticConfig.
-#ifndef DEEPTAM_PORTS_CAPTURE_SYNTHETIC_SETTINGS_H_
-#define DEEPTAM_PORTS_CAPTURE_SYNTHETIC_SETTINGS_H_
+#ifndef DEEPTAM_HOST_SYNTHETIC_SETTINGS_H_
+#define DEEPTAM_HOST_SYNTHETIC_SETTINGS_H_
 
 #include <cstdint>
 #include <string>
@@ -55,4 +55,4 @@ Status make_config(const SyntheticSettings& s, SyntheticConfig* out, std::string
 }  // namespace synthetic
 }  // namespace deeptam
 
-#endif  // DEEPTAM_PORTS_CAPTURE_SYNTHETIC_SETTINGS_H_
+#endif  // DEEPTAM_HOST_SYNTHETIC_SETTINGS_H_

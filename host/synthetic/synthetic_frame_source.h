@@ -1,7 +1,7 @@
 // SyntheticFrameSource: the renderer's SyntheticSource seen through the FrameSource interface.
 // A thin adapter: it renders into the caller's buffers and converts the pose and depth.
-#ifndef DEEPTAM_PORTS_CAPTURE_SYNTHETIC_FRAME_SOURCE_H_
-#define DEEPTAM_PORTS_CAPTURE_SYNTHETIC_FRAME_SOURCE_H_
+#ifndef DEEPTAM_HOST_SYNTHETIC_SYNTHETIC_FRAME_SOURCE_H_
+#define DEEPTAM_HOST_SYNTHETIC_SYNTHETIC_FRAME_SOURCE_H_
 
 #include <string>
 
@@ -41,4 +41,4 @@ class SyntheticFrameSource final : public FrameSource {
 }  // namespace capture
 }  // namespace deeptam
 
-#endif  // DEEPTAM_PORTS_CAPTURE_SYNTHETIC_FRAME_SOURCE_H_
+#endif  // DEEPTAM_HOST_SYNTHETIC_SYNTHETIC_FRAME_SOURCE_H_

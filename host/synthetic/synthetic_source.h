@@ -1,7 +1,7 @@
 // SyntheticSource: a frame source over generated scenes and trajectories (the training-data
 // factory). Frame k of scene s depends only on (seed, s, k) and the texture folder's contents.
-#ifndef DEEPTAM_PORTS_CAPTURE_SYNTHETIC_SYNTHETIC_SOURCE_H_
-#define DEEPTAM_PORTS_CAPTURE_SYNTHETIC_SYNTHETIC_SOURCE_H_
+#ifndef DEEPTAM_HOST_SYNTHETIC_SYNTHETIC_SOURCE_H_
+#define DEEPTAM_HOST_SYNTHETIC_SYNTHETIC_SOURCE_H_
 
 #include <cstdint>
 #include <memory>
@@ -118,4 +118,4 @@ uint64_t frame_noise_key(uint64_t seed, int scene, int index);
 }  // namespace synthetic
 }  // namespace deeptam
 
-#endif  // DEEPTAM_PORTS_CAPTURE_SYNTHETIC_SYNTHETIC_SOURCE_H_
+#endif  // DEEPTAM_HOST_SYNTHETIC_SYNTHETIC_SOURCE_H_

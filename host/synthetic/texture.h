@@ -1,6 +1,6 @@
 // Mipmapped RGB textures with wrap-around addressing, and the procedural texture generators.
-#ifndef DEEPTAM_PORTS_CAPTURE_SYNTHETIC_TEXTURE_H_
-#define DEEPTAM_PORTS_CAPTURE_SYNTHETIC_TEXTURE_H_
+#ifndef DEEPTAM_HOST_SYNTHETIC_TEXTURE_H_
+#define DEEPTAM_HOST_SYNTHETIC_TEXTURE_H_
 
 #include <cmath>
 #include <cstdint>
@@ -113,4 +113,4 @@ void resample_rgb(const uint8_t* src, int w, int h, uint8_t* dst, int tw, int th
 }  // namespace synthetic
 }  // namespace deeptam
 
-#endif  // DEEPTAM_PORTS_CAPTURE_SYNTHETIC_TEXTURE_H_
+#endif  // DEEPTAM_HOST_SYNTHETIC_TEXTURE_H_

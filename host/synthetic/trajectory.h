@@ -1,7 +1,7 @@
 // Camera trajectories through a scene's free space: smooth handheld paths, pure rotations,
 // forward motion and shaky handheld, with speed limits (metres/s, degrees/s).
-#ifndef DEEPTAM_PORTS_CAPTURE_SYNTHETIC_TRAJECTORY_H_
-#define DEEPTAM_PORTS_CAPTURE_SYNTHETIC_TRAJECTORY_H_
+#ifndef DEEPTAM_HOST_SYNTHETIC_TRAJECTORY_H_
+#define DEEPTAM_HOST_SYNTHETIC_TRAJECTORY_H_
 
 #include <cstdint>
 
@@ -52,4 +52,4 @@ void generate_trajectory(uint64_t seed, const Scene& scene, const TrajectoryPara
 }  // namespace synthetic
 }  // namespace deeptam
 
-#endif  // DEEPTAM_PORTS_CAPTURE_SYNTHETIC_TRAJECTORY_H_
+#endif  // DEEPTAM_HOST_SYNTHETIC_TRAJECTORY_H_

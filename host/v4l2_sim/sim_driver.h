@@ -24,8 +24,8 @@
 //   unplug      after `unplug_after` dequeued frames: every ioctl and mmap fails with ENODEV,
 //               munmap and close still succeed (the kernel keeps the mapping alive)
 // Nothing is allocated after REQBUFS. Not thread-safe.
-#ifndef DEEPTAM_PORTS_CAPTURE_V4L2_SIM_DRIVER_H_
-#define DEEPTAM_PORTS_CAPTURE_V4L2_SIM_DRIVER_H_
+#ifndef DEEPTAM_HOST_V4L2_SIM_SIM_DRIVER_H_
+#define DEEPTAM_HOST_V4L2_SIM_SIM_DRIVER_H_
 
 #include <cstddef>
 #include <cstdint>
@@ -157,4 +157,4 @@ class SimDriver {
 }  // namespace capture
 }  // namespace deeptam
 
-#endif  // DEEPTAM_PORTS_CAPTURE_V4L2_SIM_DRIVER_H_
+#endif  // DEEPTAM_HOST_V4L2_SIM_SIM_DRIVER_H_

@@ -2,8 +2,8 @@
 // Shared by the reader (lib/core/model.cc) and the writer (quant/dtq_writer.cc).
 // All integers little-endian; records are plain structs copied with memcpy (never cast in place,
 // so a hostile file cannot cause unaligned or out-of-bounds reads).
-#ifndef DEEPTAM_CORE_DTQ_FORMAT_H_
-#define DEEPTAM_CORE_DTQ_FORMAT_H_
+#ifndef DEEPTAM_LIB_CORE_DTQ_FORMAT_H_
+#define DEEPTAM_LIB_CORE_DTQ_FORMAT_H_
 
 #include <cstddef>
 #include <cstdint>
@@ -99,4 +99,4 @@ uint32_t crc32(const void* data, size_t bytes, uint32_t crc = 0);
 }  // namespace dtq
 }  // namespace deeptam
 
-#endif  // DEEPTAM_CORE_DTQ_FORMAT_H_
+#endif  // DEEPTAM_LIB_CORE_DTQ_FORMAT_H_

@@ -1,6 +1,7 @@
 // Internal helpers shared by lib/tracking and lib/mapping: graph input / output lookup by tensor
 // name, shape checks and 64-byte arena alignment. Header-only; no heap, no exceptions.
-#pragma once
+#ifndef DEEPTAM_LIB_CORE_MODEL_LOOKUP_H_
+#define DEEPTAM_LIB_CORE_MODEL_LOOKUP_H_
 
 #include <cstddef>
 #include <cstdint>
@@ -59,3 +60,5 @@ inline Status check_arena(ByteSpan arena, size_t needed, const char* who, ErrorI
 
 }  // namespace internal
 }  // namespace deeptam
+
+#endif  // DEEPTAM_LIB_CORE_MODEL_LOOKUP_H_

@@ -1,7 +1,7 @@
 // Op-specific validation of a .dtq model: dtypes, ranks, shapes and attributes of one op against
 // the semantics documented in deeptam/ops.h. Called by ModelView::parse for every op.
-#ifndef DEEPTAM_CORE_OP_VALIDATE_H_
-#define DEEPTAM_CORE_OP_VALIDATE_H_
+#ifndef DEEPTAM_LIB_CORE_OP_VALIDATE_H_
+#define DEEPTAM_LIB_CORE_OP_VALIDATE_H_
 
 #include <cstdint>
 
@@ -25,4 +25,4 @@ Status validate_op(const ModelView& model, int32_t index, const OpInfo& op, Erro
 }  // namespace internal
 }  // namespace deeptam
 
-#endif  // DEEPTAM_CORE_OP_VALIDATE_H_
+#endif  // DEEPTAM_LIB_CORE_OP_VALIDATE_H_

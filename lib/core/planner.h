@@ -1,8 +1,8 @@
 // Memory planner: kernel choice per op, zero-copy aliasing (concat slices, reshape views),
 // tensor lifetimes and greedy-by-size offsets. Runs on fixed arrays (no heap), shared by
 // required_arena_bytes() and Engine::init() so both report the same numbers.
-#ifndef DEEPTAM_CORE_PLANNER_H_
-#define DEEPTAM_CORE_PLANNER_H_
+#ifndef DEEPTAM_LIB_CORE_PLANNER_H_
+#define DEEPTAM_LIB_CORE_PLANNER_H_
 
 #include <cstddef>
 #include <cstdint>
@@ -74,4 +74,4 @@ Status make_plan(const ModelView& model, const KernelTable& kernels, IsaSet isa,
 }  // namespace internal
 }  // namespace deeptam
 
-#endif  // DEEPTAM_CORE_PLANNER_H_
+#endif  // DEEPTAM_LIB_CORE_PLANNER_H_

@@ -3,8 +3,8 @@
 // Each kernel `K` comes with `K_supports` (true when it handles the call) and `K_workspace`
 // (scratch bytes; 0 for every reference kernel). Kernels return kInvalidArgument when called
 // with a call their `_supports` rejects, else kOk.
-#ifndef DEEPTAM_KERNELS_REFERENCE_KERNELS_H_
-#define DEEPTAM_KERNELS_REFERENCE_KERNELS_H_
+#ifndef DEEPTAM_LIB_KERNELS_REFERENCE_KERNELS_H_
+#define DEEPTAM_LIB_KERNELS_REFERENCE_KERNELS_H_
 
 #include <cstddef>
 
@@ -54,4 +54,4 @@ DEEPTAM_DECLARE_KERNEL(reshape_f32_reference);
 
 }  // namespace deeptam
 
-#endif  // DEEPTAM_KERNELS_REFERENCE_KERNELS_H_
+#endif  // DEEPTAM_LIB_KERNELS_REFERENCE_KERNELS_H_

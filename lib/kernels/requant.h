@@ -15,8 +15,8 @@
 //   Since acc < 0 exactly when real_out < 0, this equals lrelu applied before rounding.
 //
 // Only static constexpr / static inline functions here (port TUs include this header).
-#ifndef DEEPTAM_KERNELS_REQUANT_H_
-#define DEEPTAM_KERNELS_REQUANT_H_
+#ifndef DEEPTAM_LIB_KERNELS_REQUANT_H_
+#define DEEPTAM_LIB_KERNELS_REQUANT_H_
 
 #include <cstdint>
 
@@ -64,4 +64,4 @@ static constexpr bool requant_valid(int32_t mult, int32_t shift) {
 
 }  // namespace deeptam
 
-#endif  // DEEPTAM_KERNELS_REQUANT_H_
+#endif  // DEEPTAM_LIB_KERNELS_REQUANT_H_

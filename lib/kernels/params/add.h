@@ -11,8 +11,8 @@
 //   M_i = s_i / (2 * max_j s_j)  (<= 1/2),   M_n = 2 * max_j s_j / (2^20 * s_out).
 // Constraint checked by supports(): summand shifts <= 0 (M_i < 1), so |t_i| <= 255 * 2^20 < 2^28
 // and the sum of at most 4 terms stays below 2^30: no saturation step exists anywhere.
-#ifndef DEEPTAM_KERNELS_PARAMS_ADD_H_
-#define DEEPTAM_KERNELS_PARAMS_ADD_H_
+#ifndef DEEPTAM_LIB_KERNELS_PARAMS_ADD_H_
+#define DEEPTAM_LIB_KERNELS_PARAMS_ADD_H_
 
 #include <cstdint>
 
@@ -42,4 +42,4 @@ static inline bool add_s8_table_ok(const int32_t* table, int32_t num_summands) {
 
 }  // namespace deeptam
 
-#endif  // DEEPTAM_KERNELS_PARAMS_ADD_H_
+#endif  // DEEPTAM_LIB_KERNELS_PARAMS_ADD_H_

@@ -1,8 +1,8 @@
 // Shared checks and accessors of the reference kernels and their ports: tensor-view validity,
 // zero-point lookup, activation clamps and float attributes. Types and static inline functions
 // only (port TUs include this header, STYLE.md 2.1).
-#ifndef DEEPTAM_KERNELS_PARAMS_COMMON_H_
-#define DEEPTAM_KERNELS_PARAMS_COMMON_H_
+#ifndef DEEPTAM_LIB_KERNELS_PARAMS_COMMON_H_
+#define DEEPTAM_LIB_KERNELS_PARAMS_COMMON_H_
 
 #include <cstdint>
 #include <cstring>
@@ -151,4 +151,4 @@ static inline void tile_channels(const KernelCall& call, int32_t channels, int32
 
 }  // namespace deeptam
 
-#endif  // DEEPTAM_KERNELS_PARAMS_COMMON_H_
+#endif  // DEEPTAM_LIB_KERNELS_PARAMS_COMMON_H_

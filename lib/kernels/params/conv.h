@@ -4,8 +4,8 @@
 // Inputs (deeptam/ops.h): 0 x [N, H, W, Cin] (f32, or s8/u8 with per-tensor or per-channel zero
 // points), 1 weights OHWI [Cout, kh, kw, Cin] (dense), 2 bias [Cout] (f32 or s32, dense),
 // 3 (s8 only) requant s32 [Cout, 4] = RequantChannel per output channel (dense).
-#ifndef DEEPTAM_KERNELS_PARAMS_CONV_H_
-#define DEEPTAM_KERNELS_PARAMS_CONV_H_
+#ifndef DEEPTAM_LIB_KERNELS_PARAMS_CONV_H_
+#define DEEPTAM_LIB_KERNELS_PARAMS_CONV_H_
 
 #include <cstdint>
 
@@ -148,4 +148,4 @@ inline void conv_f32_pixel(const ConvGeometry& g, const float* weights, const fl
 
 }  // namespace deeptam
 
-#endif  // DEEPTAM_KERNELS_PARAMS_CONV_H_
+#endif  // DEEPTAM_LIB_KERNELS_PARAMS_CONV_H_

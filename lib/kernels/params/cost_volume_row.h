@@ -14,8 +14,8 @@
 //   mask[x]    = interior(x, y) ∧ all labels valid (0 / 1).
 // Every kernel reproduces lib/mapping/cost_volume.cc's cost_volume_row_reference bit for bit;
 // it reads only the frame, the key row and base_row, and writes only a and mask (no scratch).
-#ifndef DEEPTAM_KERNELS_PARAMS_COST_VOLUME_ROW_H_
-#define DEEPTAM_KERNELS_PARAMS_COST_VOLUME_ROW_H_
+#ifndef DEEPTAM_LIB_KERNELS_PARAMS_COST_VOLUME_ROW_H_
+#define DEEPTAM_LIB_KERNELS_PARAMS_COST_VOLUME_ROW_H_
 
 #include <cstdint>
 
@@ -61,4 +61,4 @@ CostVolumeRowKernels cost_volume_row_kernels();
 
 }  // namespace deeptam
 
-#endif  // DEEPTAM_KERNELS_PARAMS_COST_VOLUME_ROW_H_
+#endif  // DEEPTAM_LIB_KERNELS_PARAMS_COST_VOLUME_ROW_H_

@@ -2,8 +2,8 @@
 // Inputs: 0 x [N, H, W, C] (any NHWC shape, pixel_stride >= C), 1 weights [Nout, 1, 1, Nin]
 // with Nin = H*W*C (dense), 2 bias [Nout], 3 (s8) requant s32 [Nout, 4]. Output [N, 1, 1, Nout]
 // (pixel_stride >= Nout). attrs: kFlattenOrder, kFcActivation, kFcAlphaBits.
-#ifndef DEEPTAM_KERNELS_PARAMS_FC_H_
-#define DEEPTAM_KERNELS_PARAMS_FC_H_
+#ifndef DEEPTAM_LIB_KERNELS_PARAMS_FC_H_
+#define DEEPTAM_LIB_KERNELS_PARAMS_FC_H_
 
 #include <cstdint>
 
@@ -63,4 +63,4 @@ static inline bool fc_geometry(const KernelCall& call, bool s8, FcGeometry* g) {
 
 }  // namespace deeptam
 
-#endif  // DEEPTAM_KERNELS_PARAMS_FC_H_
+#endif  // DEEPTAM_LIB_KERNELS_PARAMS_FC_H_

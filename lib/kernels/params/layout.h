@@ -1,8 +1,8 @@
 // Data-movement ops (concat, crop, resize_nearest, reshape): shape checks and pixel copies shared
 // by the s8 and f32 reference kernels and their ports. They never change values, so the s8
 // versions require identical quantization on input and output. Static inline only.
-#ifndef DEEPTAM_KERNELS_PARAMS_LAYOUT_H_
-#define DEEPTAM_KERNELS_PARAMS_LAYOUT_H_
+#ifndef DEEPTAM_LIB_KERNELS_PARAMS_LAYOUT_H_
+#define DEEPTAM_LIB_KERNELS_PARAMS_LAYOUT_H_
 
 #include <cstdint>
 #include <cstring>
@@ -160,4 +160,4 @@ static inline bool reshape_run(const KernelCall& call) {
 
 }  // namespace deeptam
 
-#endif  // DEEPTAM_KERNELS_PARAMS_LAYOUT_H_
+#endif  // DEEPTAM_LIB_KERNELS_PARAMS_LAYOUT_H_

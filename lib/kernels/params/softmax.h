@@ -17,8 +17,8 @@
 //   num = sum over l = 0..K-1 in this order of (double)e_l * (double)labels[l], in double
 //         (each product is exact: 17 x 24 bits, so fused and unfused multiply-add agree)
 //   out = (float)(num / (double)S), then out = out * m (float) when the multiplier is present.
-#ifndef DEEPTAM_KERNELS_PARAMS_SOFTMAX_H_
-#define DEEPTAM_KERNELS_PARAMS_SOFTMAX_H_
+#ifndef DEEPTAM_LIB_KERNELS_PARAMS_SOFTMAX_H_
+#define DEEPTAM_LIB_KERNELS_PARAMS_SOFTMAX_H_
 
 #include <cstdint>
 
@@ -49,4 +49,4 @@ static inline int8_t softmax_s8_output(int32_t e, int32_t sum) {
 
 }  // namespace deeptam
 
-#endif  // DEEPTAM_KERNELS_PARAMS_SOFTMAX_H_
+#endif  // DEEPTAM_LIB_KERNELS_PARAMS_SOFTMAX_H_
