@@ -68,7 +68,18 @@ if(Python3_Interpreter_FOUND)
            ${CMAKE_CURRENT_SOURCE_DIR}/repo/layering_test.py ${PROJECT_SOURCE_DIR})
   add_test(NAME repo.layering_self_test COMMAND Python3::Interpreter
            ${CMAKE_CURRENT_SOURCE_DIR}/repo/layering_test.py --self-test)
-  set_tests_properties(repo.layering repo.layering_self_test PROPERTIES LABELS repo)
+  # Function size and one-copy helpers (issue #24 acceptance 4), and the include-guard rule.
+  add_test(NAME repo.function_length COMMAND Python3::Interpreter
+           ${CMAKE_CURRENT_SOURCE_DIR}/repo/function_length_test.py ${PROJECT_SOURCE_DIR})
+  add_test(NAME repo.function_length_self_test COMMAND Python3::Interpreter
+           ${CMAKE_CURRENT_SOURCE_DIR}/repo/function_length_test.py --self-test)
+  add_test(NAME repo.include_guards COMMAND Python3::Interpreter
+           ${CMAKE_CURRENT_SOURCE_DIR}/repo/include_guard_test.py ${PROJECT_SOURCE_DIR})
+  add_test(NAME repo.include_guards_self_test COMMAND Python3::Interpreter
+           ${CMAKE_CURRENT_SOURCE_DIR}/repo/include_guard_test.py --self-test)
+  set_tests_properties(repo.layering repo.layering_self_test repo.function_length
+                       repo.function_length_self_test repo.include_guards
+                       repo.include_guards_self_test PROPERTIES LABELS repo)
 endif()
 
 # Tests that run the `deeptam` command (the original-graph goldens convert with it).
