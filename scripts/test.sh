@@ -8,20 +8,37 @@
 #      form: the cross-built deeptam command, the V4L2 capture test and one `deeptam run` compared
 #      with x86 byte for byte
 #   4. fuzz: every libFuzzer target for DEEPTAM_FUZZ_SECONDS (default 10 s each; 6 targets, ~1 min)
-# Stages can be chosen: scripts/test.sh release asan aarch64 fuzz (default: all).
+#   0. lint (first, it is the quickest to fail): scripts/format.sh --check, clang-tidy with the
+#      repository's .clang-tidy on lib/ and ports/ (DEEPTAM_TIDY=changed: only the files changed
+#      against DEEPTAM_TIDY_BASE, default main), and the tree checks of tests/repo (layering,
+#      include guards, function size and one-copy helpers)
+# Stages can be chosen: scripts/test.sh lint release asan aarch64 fuzz (default: all).
 set -euo pipefail
 cd "$(dirname "$0")/.."
 bash scripts/install-deps.sh
 source scripts/lib/qemu_root.sh
 JOBS=${JOBS:-$(nproc)}
 STAGES=("$@")
-((${#STAGES[@]})) || STAGES=(release asan aarch64 fuzz)
+((${#STAGES[@]})) || STAGES=(lint release asan aarch64 fuzz)
 export DEEPTAM_FUZZ_SECONDS=${DEEPTAM_FUZZ_SECONDS:-10}
 start=$(date +%s)
 stage() { echo; echo "=== $1 ($(($(date +%s) - start)) s elapsed) ==="; }
 
 for s in "${STAGES[@]}"; do
   case "$s" in
+    lint)
+      stage "lint: clang-format, clang-tidy (lib/, ports/), tree checks (tests/repo)"
+      # Every check runs, so one run lists all that fail; the stage fails if any did.
+      failed=()
+      bash scripts/format.sh --check || failed+=(format)
+      cmake --preset host-release >/dev/null  # compile_commands.json for clang-tidy
+      bash scripts/tidy.sh || failed+=(clang-tidy)
+      for t in layering include_guard function_length; do
+        { python3 "tests/repo/${t}_test.py" --self-test >/dev/null &&
+          python3 "tests/repo/${t}_test.py" .; } || failed+=("$t")
+      done
+      ((${#failed[@]} == 0)) || { echo "lint: failed: ${failed[*]}"; exit 1; }
+      ;;
     release)
       stage "host-release: build + full test suite"
       cmake --preset host-release >/dev/null
@@ -95,7 +112,7 @@ for s in "${STAGES[@]}"; do
       cmake --build --preset fuzz -j "$JOBS" --target deeptam_fuzzers
       ctest --preset fuzz
       ;;
-    *) echo "unknown stage $s (release asan aarch64 fuzz)"; exit 2 ;;
+    *) echo "unknown stage $s (lint release asan aarch64 fuzz)"; exit 2 ;;
   esac
 done
 stage "all stages passed"
