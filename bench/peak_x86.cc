@@ -1,6 +1,6 @@
 // Measured int8 MAC peak of one core for the AVX2 and SSE4.1 paths: independent
 // (v)pmaddwd + (v)paddd pairs, no memory, inline asm (no spills). pmaddwd on int16 is how those
-// paths multiply int8 without saturating int16 sums (STYLE.md 2.5): 16 MACs per ymm, 8 per xmm.
+// paths multiply int8 without saturating int16 sums (docs/style.md 2.5): 16 MACs per ymm, 8 per xmm.
 // Only called when the host has the path (the assembler accepts the mnemonics regardless of
 // compiler flags).
 #include <chrono>

@@ -1,7 +1,7 @@
 // deeptam demo: the round trip of the inference core on a DeepTAM-shaped block, until the
 // tracking and mapping pipelines exist. Builds a float32 model (separable 3x1/1x3 convs with
 // per-axis strides, a transposed conv, a zero-copy concat and a head, as in the flow block of
-// ARCHITECTURE.md §5.2) with seeded random weights, calibrates activation ranges with the float
+// docs/design.md §5.2) with seeded random weights, calibrates activation ranges with the float
 // engine and quantizes with quant/ (calibrate.h, quantize.h), writes float and int8 .dtq files, maps them back read-only, runs both in arenas of
 // exactly required_arena_bytes(), and prints accuracy (int8 vs float SQNR) and speed.
 #include <CLI/CLI.hpp>

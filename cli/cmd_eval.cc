@@ -5,7 +5,7 @@
 //
 // ATE RMSE after rigid (Horn, no scale) alignment of timestamp-associated positions, RPE
 // translational and rotational errors for a 1-frame delta and a 1-second delta, and DeepTAM's
-// drift per second (m/s). Definitions: docs/datasets.md, ARCHITECTURE.md 10.1. The maths lives
+// drift per second (m/s). Definitions: docs/datasets.md, docs/design.md 10.1. The maths lives
 // in host/eval/trajectory_eval.h (tested there); this file is the CLI and the plot.
 #include <CLI/CLI.hpp>
 

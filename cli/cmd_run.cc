@@ -17,7 +17,7 @@
 // besides trajectory.txt and summary.json (with per-keyframe entries). docs/mapping.md.
 //
 // --tracking-only: keyframes take their depth from the sequence (the paper's isolated tracking
-// evaluation, ARCHITECTURE.md §6.3/§6.5); the initial pose is the ground truth of the first
+// evaluation, docs/design.md §6.3/§6.5); the initial pose is the ground truth of the first
 // frame when the sequence has one (identity otherwise). --model DIR holds tracking1.dtq,
 // tracking2.dtq and tracking3.dtq (as `deeptam convert --arch tracking` / `deeptam quantize`
 // write them). Without --model, --random-width W builds float graphs with random weights (a
@@ -26,7 +26,7 @@
 //
 // --mapping-only --poses gt: no tracking; keyframes every --keyframe-every K frames are mapped
 // from the --mapping-frames M frames after them (every --frame-step S-th) at their ground-truth
-// poses (the paper's isolated mapping evaluation, ARCHITECTURE.md §10.4: length-10 sequences,
+// poses (the paper's isolated mapping evaluation, docs/design.md §10.4: length-10 sequences,
 // dataset poses). --model DIR holds the three mapping models; --random-width W builds random
 // float graphs; --argmin-oracle replaces the networks by the cost-volume argmin. Writes
 // OUT/keyframes/ as the full loop does, and OUT/summary.json.

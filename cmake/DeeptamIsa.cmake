@@ -1,6 +1,6 @@
 # One option per ISA path. An option defaults ON only when the compiler accepts its flags and one
 # of its intrinsics (check_cxx_source_compiles; never try_run). ISA flags go on the OBJECT library
-# of that path only; global flags stay at the baseline (STYLE.md 2.6).
+# of that path only; global flags stay at the baseline (docs/style.md 2.6).
 include(CheckCXXSourceCompiles)
 
 set(DEEPTAM_ARCH "other")

@@ -7,7 +7,7 @@ function(deeptam_set_warnings target)
   endif()
 endfunction()
 
-# lib/ and ports/ build without exceptions and RTTI (STYLE.md 2.3).
+# lib/ and ports/ build without exceptions and RTTI (docs/style.md 2.3).
 function(deeptam_embedded_flags target)
   deeptam_set_warnings(${target})
   target_compile_options(${target} PRIVATE $<$<COMPILE_LANGUAGE:CXX>:-fno-exceptions -fno-rtti>)

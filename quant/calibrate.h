@@ -114,7 +114,7 @@ class GraphRunner {
 };
 
 // ---------------------------------------------------------------------------------------------
-// Calibration samples (STYLE.md §3 item 8: keyed by input name, every input used).
+// Calibration samples (docs/style.md 3 item 8: keyed by input name, every input used).
 
 /// One calibration sample: one float32 buffer per graph input, keyed by the input's NAME.
 /// Every graph input must be present with exactly its element count (NHWC order); a name that

@@ -58,7 +58,7 @@ int32_t float_bits(float f) {
   return b;
 }
 
-// TF SAME along one axis (ARCHITECTURE.md §3.1): out = ceil(in/s), extra pad after.
+// TF SAME along one axis (docs/design.md §3.1): out = ceil(in/s), extra pad after.
 void same_pad(int in, int k, int s, int* out, int* before, int* after) {
   *out = (in + s - 1) / s;
   const int total = std::max((*out - 1) * s + k - in, 0);

@@ -1,9 +1,9 @@
-// Graph builders of the four DeepTAM networks (ARCHITECTURE.md §5 tracking levels, §7.3 fixed
+// Graph builders of the four DeepTAM networks (docs/design.md §5 tracking levels, §7.3 fixed
 // band, §7.4 narrow band, §7.5 refinement) as float32 .dtq models, through DtqWriter.
 // Host side (quant/): allocates freely; no exception escapes.
 //
 // Layers, kernel sizes, strides, TF SAME/VALID pads, concat orders, activations and TF variable
-// names follow ARCHITECTURE.md exactly; widths follow train/deeptam_nets.py. docs/graphs.md
+// names follow docs/design.md exactly; widths follow train/deeptam_nets.py. docs/graphs.md
 // describes the graph inputs/outputs and the weight layout conversions.
 #ifndef DEEPTAM_QUANT_DEEPTAM_GRAPHS_H_
 #define DEEPTAM_QUANT_DEEPTAM_GRAPHS_H_

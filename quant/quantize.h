@@ -1,5 +1,5 @@
 // Post-training quantization: float32 Graph + Calibration -> int8 Graph in the normative scheme
-// of docs/quantization.md (STYLE.md §2.5):
+// of docs/quantization.md (docs/style.md 2.5):
 //   - activations int8 asymmetric per tensor, from the calibrated ranges (widened to contain 0);
 //   - weights int8 symmetric per output channel in [-127, 127], bias int32 with scale s_in*s_w,
 //     requant tables [Cout, 4] computed in double (quant/multiplier.h), leaky ReLU fused through

@@ -72,7 +72,7 @@ for s in "${STAGES[@]}"; do
       targets=$(find tests/core tests/kernels -name '*_test.cc' -exec basename {} .cc \; | sort)
       cmake --build --preset aarch64 -j "$JOBS" --target $targets
       ctest --preset aarch64 -j "$JOBS"
-      # The same ARM kernel test binary on a core without the dot product (STYLE.md 3 item 11):
+      # The same ARM kernel test binary on a core without the dot product (docs/style.md 3 item 11):
       # ctest ran it under -cpu max (neon_dot chosen); cortex-a53 must pick the plain NEON paths.
       qemu-aarch64 -L "$(qemu_root aarch64-linux-gnu)" -cpu cortex-a53 build/aarch64/tests/arm_kernels_test \
         --gtest_brief=1

@@ -1,6 +1,6 @@
 """PyTorch twins of the four DeepTAM networks (tracking level, mapping FB, NB, refinement).
 
-Specification: shared/deeptam/ARCHITECTURE.md (section numbers below refer to it).
+Specification: docs/design.md (section numbers below refer to it).
 Runtime: Debian's python3-torch (1.13, CPU) under /usr/bin/python3; no other dependency than numpy.
 
 Conventions

@@ -1,4 +1,4 @@
-"""Training data for the DeepTAM mapping networks (ARCHITECTURE.md 7, 8.2, 9.2). See docs/training.md "Mapping".
+"""Training data for the DeepTAM mapping networks (docs/design.md 7, 8.2, 9.2). See docs/training.md "Mapping".
 
 A sample is one keyframe plus up to N other frames of the same sequence, at the training resolution (W, H):
 
@@ -431,7 +431,7 @@ def validation_sets(data, pairs, size, max_frames=DEFAULT_FRAMES, every=5, seed=
 
 
 def depth_metrics(inv_pred, inv_gt):
-    """Paper definitions (ARCHITECTURE.md 10.2) on METRIC depth D = 1/inv over the pixels where both depths are
+    """Paper definitions (docs/design.md 10.2) on METRIC depth D = 1/inv over the pixels where both depths are
     finite and > 0 (as lib/mapping compute_depth_metrics). Returns dict(l1_rel, sc_inv, l1_inv, n, coverage);
     coverage = n / (pixels with a valid GT depth), so excluded predictions (inv <= 0) stay visible."""
     with np.errstate(divide='ignore', invalid='ignore'):

@@ -275,7 +275,7 @@ class TFSemanticsTest(unittest.TestCase):
 
 
 EXPECTED = {
-    # name: (params, macs_all, macs_needed)  -- ARCHITECTURE.md section 1
+    # name: (params, macs_all, macs_needed)  -- docs/design.md section 1
     'tracking1': (3327122, 274788096, 212580096),
     'tracking2': (3333330, 976361856, 727529856),
     'tracking3': (5197082, 3864905472, 2869577472),

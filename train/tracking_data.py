@@ -1,4 +1,4 @@
-"""Training data for the DeepTAM tracking levels (ARCHITECTURE.md 5, 6, 9.1).
+"""Training data for the DeepTAM tracking levels (docs/design.md 5, 6, 9.1).
 
 A sample is what one tracking level of the shipped C++ tracker sees, plus its targets:
 
@@ -21,7 +21,7 @@ CANONICAL_INTRINSICS = [0.89115971, 1.18821287, 0.5, 0.5]):
     Frames 400-599 are NEVER loadable for training: load_7scenes(split='train') asserts it, and so does
     every 7-Scenes pair when it is drawn (FrameStore.forbidden).
 
-Pose conventions (ARCHITECTURE.md 2.4): world-to-camera (R, t); the relative pose keyframe -> current is
+Pose conventions (docs/design.md 2.4): world-to-camera (R, t); the relative pose keyframe -> current is
 T_KC = T_C o T_K^-1. The guess T_V (keyframe -> virtual camera) is sampled around the truth:
 T_V = Exp(eps) o T_KC with eps = (eps_r, eps_t) ~ N(0, (s*sigma_r)^2 I, (s*sigma_t)^2 I) per axis and a per-sample
 scale s log-uniform in [scale_min, scale_max] (mixture of small and large errors). The increment the level must
@@ -56,7 +56,7 @@ DEFAULT_CACHE = os.path.join(ROOT, 'train_runs', 'cache')
 W_FULL, H_FULL = 320, 240
 LEVEL_STEPS = {1: 2, 2: 1, 3: 0}          # decimation steps from 320x240 (2.5)
 
-# 7-Scenes splits (DESIGN.md "Weights"): frame ranges inclusive, index the rgb.txt order
+# 7-Scenes splits (docs/design.md §9): frame ranges inclusive, index the rgb.txt order
 SPLITS = {'train': (0, 399), 'select': (400, 499)}
 FORBIDDEN_FOR_TRAINING = (400, 599)       # selection + acceptance frames
 

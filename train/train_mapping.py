@@ -1,4 +1,4 @@
-"""Train the DeepTAM mapping networks (ARCHITECTURE.md 7, 9.2) on CPU, one stage at a time, in the paper's order:
+"""Train the DeepTAM mapping networks (docs/design.md 7, 9.2) on CPU, one stage at a time, in the paper's order:
 
   fb      fixed band (net_D_fb) on the cached fixed-band cost volumes
   nb      narrow band (net_D_iter_D_refine), FB frozen (--fb NPZ): cost volume around D_fb, output D_nb1

@@ -1,4 +1,4 @@
-"""Train one DeepTAM tracking level (ARCHITECTURE.md 5, 9.1) on CPU. See docs/training.md.
+"""Train one DeepTAM tracking level (docs/design.md 5, 9.1) on CPU. See docs/training.md.
 
   /usr/bin/python3 train/train_tracking.py --level 1 --width 0.5 --steps 60000 --batch 32 \
       --out train_runs/tracking_l1_w0.5 [--resume] [--init-from NPZ]
@@ -12,7 +12,7 @@ Losses (per sample, averaged over the batch):
           head against the flow of the near and far rendering; mean over the pixels that have a target.
   unc     optional: multivariate-Laplace NLL of the mean's error x (constant) under the hypotheses' covariance
           Sigma + eps*I, k = 6, v = 1 - k/2 = -2:  1/2 log|Sigma| + log(q/2) - log K_2(sqrt(2q)), q = x^T Sigma^-1 x
-          (the sign of the log(q/2) term per ARCHITECTURE.md 12.12); gradient only through Sigma.
+          (the sign of the log(q/2) term per docs/design.md 12.12); gradient only through Sigma.
 Optimiser: Adam, linear warm-up, cosine annealing with warm restarts (SGDR, period doubling).
 """
 
@@ -239,7 +239,7 @@ def evaluate_pairs(model, val, args):
 
 
 def rpe_drift(est_w2c, gt_w2c, delta=30):
-    """TUM RPE translational RMSE for a fixed delta of 1 s at 30 Hz (m/s), ARCHITECTURE.md 10.1."""
+    """TUM RPE translational RMSE for a fixed delta of 1 s at 30 Hz (m/s), docs/design.md 10.1."""
     def c2w(T):
         M = np.eye(4)
         M[:3, :3] = T[:3, :3].T

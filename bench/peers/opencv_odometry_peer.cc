@@ -134,7 +134,7 @@ int main(int argc, char** argv) {
     return 1;
   }
 
-  // The project's canonical resampling (ARCHITECTURE.md 2.6): the networks' camera at WxH.
+  // The project's canonical resampling (docs/design.md 2.6): the networks' camera at WxH.
   geo::ResamplePlan plan;
   if (geo::plan_canonical_resample(deeptam::capture::camera_calibration(info.calibration),
                                    geo::kCanonicalIntrinsics, width, height,

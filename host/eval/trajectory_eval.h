@@ -1,5 +1,5 @@
 // Trajectory evaluation with the TUM RGB-D benchmark definitions (evaluate_ate.py,
-// evaluate_rpe.py; ARCHITECTURE.md 10.1). docs/datasets.md gives the formulas.
+// evaluate_rpe.py; docs/design.md 10.1). docs/datasets.md gives the formulas.
 #ifndef DEEPTAM_HOST_EVAL_TRAJECTORY_EVAL_H_
 #define DEEPTAM_HOST_EVAL_TRAJECTORY_EVAL_H_
 
@@ -49,7 +49,7 @@ struct EvalResult {
   AteResult ate;
   RpeResult rpe_frame;   ///< 1-frame delta
   RpeResult rpe_second;  ///< rpe_delta_s delta by timestamps
-  /// DeepTAM's "drift per second" (ARCHITECTURE.md 10.1): the translational RMSE of rpe_second
+  /// DeepTAM's "drift per second" (docs/design.md 10.1): the translational RMSE of rpe_second
   /// divided by rpe_delta_s, m/s (for the default 1 s, exactly that RMSE).
   double drift_m_per_s = 0;
 };

@@ -19,7 +19,7 @@
 namespace deeptam {
 namespace synthetic {
 
-/// Pinhole intrinsics in pixels, ARCHITECTURE.md 2.3 convention: pixel (x, y) has its centre at
+/// Pinhole intrinsics in pixels, docs/design.md 2.3 convention: pixel (x, y) has its centre at
 /// continuous coordinates (x + 0.5, y + 0.5); cx = W/2 is the image centre.
 struct Intrinsics {
   double fx = 0, fy = 0, cx = 0, cy = 0;

@@ -45,7 +45,7 @@ struct Frame {
   Eigen::Isometry3d T_c2w = Eigen::Isometry3d::Identity();  ///< camera-to-world
   Intrinsics intrinsics;
   float exposure = 1.0f;           ///< the auto-exposure gain that was applied
-  /// World-to-camera pose (the drivers' convention, ARCHITECTURE.md 2.4).
+  /// World-to-camera pose (the drivers' convention, docs/design.md 2.4).
   Eigen::Isometry3d T_w2c() const { return T_c2w.inverse(); }
 };
 

@@ -1,4 +1,4 @@
-// ReplaceNonfinite and the in-graph decimation of ARCHITECTURE.md §2.5.
+// ReplaceNonfinite and the in-graph decimation of docs/design.md §2.5.
 #include "deeptam/geometry/image_ops.h"
 
 #include <cmath>

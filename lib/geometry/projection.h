@@ -1,4 +1,4 @@
-// Shared projection of TransferKeyFrame2 and DepthToFlow (ARCHITECTURE.md §4, fixtures README
+// Shared projection of TransferKeyFrame2 and DepthToFlow (docs/design.md §4, fixtures README
 // items 1-4). Internal header: static inline, float32, reference evaluation order.
 #ifndef DEEPTAM_LIB_GEOMETRY_PROJECTION_H_
 #define DEEPTAM_LIB_GEOMETRY_PROJECTION_H_

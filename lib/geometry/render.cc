@@ -1,4 +1,4 @@
-// TransferKeyFrame2, DepthToFlow and the bilinear backward warp (ARCHITECTURE.md §4.1-§4.3).
+// TransferKeyFrame2, DepthToFlow and the bilinear backward warp (docs/design.md §4.1-§4.3).
 // float32, sequential, reference evaluation order; built with -ffp-contract=off so that the
 // outputs equal the lmbspecialops CPU kernels bit for bit (shared/deeptam/fixtures).
 #include "deeptam/geometry/render.h"

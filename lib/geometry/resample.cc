@@ -1,4 +1,4 @@
-// Canonical resampling (ARCHITECTURE.md §2.6): PIL-compatible u8 RGB resize (BILINEAR/LANCZOS,
+// Canonical resampling (docs/design.md §2.6): PIL-compatible u8 RGB resize (BILINEAR/LANCZOS,
 // 8-bit fixed point), scikit-image order-0 depth resize, crop with padding, optional
 // radial-tangential undistortion. Only the cropped output pixels are computed: each resized
 // pixel depends on the source alone, so the values equal a full resize followed by a crop.

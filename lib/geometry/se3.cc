@@ -1,4 +1,4 @@
-// SE(3) in the world-to-camera convention (ARCHITECTURE.md §2.4), float64.
+// SE(3) in the world-to-camera convention (docs/design.md §2.4), float64.
 #include "deeptam/geometry/se3.h"
 
 #include <cmath>

@@ -1,4 +1,4 @@
-// One tracking level's network inputs (ARCHITECTURE.md §5.1 A/B): decimation, three renderings,
+// One tracking level's network inputs (docs/design.md §5.1 A/B): decimation, three renderings,
 // 14 + 2 channel NHWC packing with non-finite → 0. Scratch layout (floats, level size P = W_l·H_l):
 // key image 3P | key depth P | 1.2·depth P | near img 3P | near dep P | far img 3P | far dep P |
 // near2 img 3P | near2 dep P | splat weights P  = 18P.

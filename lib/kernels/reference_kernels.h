@@ -1,5 +1,5 @@
 // The reference kernels of lib/kernels (ISA `reference`): scalar, written for clarity, the
-// normative oracle of every port (STYLE.md 2.7). One .cc file per kernel, named after it.
+// normative oracle of every port (docs/style.md 2.7). One .cc file per kernel, named after it.
 // Each kernel `K` comes with `K_supports` (true when it handles the call) and `K_workspace`
 // (scratch bytes; 0 for every reference kernel). Kernels return kInvalidArgument when called
 // with a call their `_supports` rejects, else kOk.

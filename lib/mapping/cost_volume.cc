@@ -1,4 +1,4 @@
-// Cost volumes of the mapper (ARCHITECTURE.md §7.1, §7.2): the float32 reference built on
+// Cost volumes of the mapper (docs/design.md §7.1, §7.2): the float32 reference built on
 // lib/geometry's DepthToFlow and warp, and the fixed-point fast path that writes the int8
 // network input. Formats and bounds: docs/mapping.md.
 #include "deeptam/mapping/cost_volume.h"

@@ -1,4 +1,4 @@
-// Mapper (ARCHITECTURE.md §8.1, §8.2). Arena layout (64-byte aligned regions, in this order):
+// Mapper (docs/design.md §8.1, §8.2). Arena layout (64-byte aligned regions, in this order):
 // engine FB | engine NB | engine refine | keyframe u8 W·H·3 | frame ring capacity·W·H·3 |
 // keyframe at the cost-volume size (half resolution only) | keyframe float 3·P | C N·P and
 // Z N·P (float consumers only) | cost-volume scratch (max of the paths used) | shared network

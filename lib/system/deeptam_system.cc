@@ -1,4 +1,4 @@
-// DeepTamSystem (ARCHITECTURE.md §8.4, DESIGN.md "The full loop"). Arena layout (64-byte
+// DeepTamSystem (docs/design.md §8.4, docs/design.md §8.4). Arena layout (64-byte
 // aligned): tracker | mapper | keyframe store (stored_keyframes × (u8 W·H·3 + float W·H)) |
 // mapper output (cost-volume size) | bootstrap plane W·H.
 #include "deeptam/system/deeptam_system.h"

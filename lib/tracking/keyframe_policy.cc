@@ -1,4 +1,4 @@
-// Keyframe policy (ARCHITECTURE.md §6.4, §12.14, §12.15). docs/tracking.md explains the fix of
+// Keyframe policy (docs/design.md §6.4, §12.14, §12.15). docs/tracking.md explains the fix of
 // the reference's valid-pixel rule.
 #include <algorithm>
 #include <cmath>

@@ -1,4 +1,4 @@
-// Sequence tracking (ARCHITECTURE.md §6.3), tracking-only mode: keyframe depth comes with the
+// Sequence tracking (docs/design.md §6.3), tracking-only mode: keyframe depth comes with the
 // frame (sensor depth). The mapping-based keyframe depth belongs to lib/system.
 #include "deeptam/tracking/tracker.h"
 

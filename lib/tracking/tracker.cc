@@ -1,4 +1,4 @@
-// Tracker (ARCHITECTURE.md §5.1 steps A-E, §5.4, §5.5, §6.2). Arena layout (64-byte aligned
+// Tracker (docs/design.md §5.1 steps A-E, §5.4, §5.5, §6.2). Arena layout (64-byte aligned
 // regions, in this order): engine 1 | engine 2 | engine 3 | key image 3·P floats | key inverse
 // depth P | flow input 14·P | depth input 2·P | tracking-input scratch (level 3) | quantized
 // input staging (only for s8/u8 graph inputs) | graph output buffers per level. P = W·H.

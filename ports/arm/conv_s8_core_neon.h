@@ -4,7 +4,7 @@
 //
 // Included only by the *_neon.cc TUs (plain NEON: aarch64 ASIMD, or armv7 with -mfpu=neon on
 // those objects only). Everything here has internal linkage (anonymous namespace), so no copy
-// can be picked by the linker for another TU (STYLE.md 2.1).
+// can be picked by the linker for another TU (docs/style.md 2.1).
 #ifndef DEEPTAM_PORTS_ARM_CONV_S8_CORE_NEON_H_
 #define DEEPTAM_PORTS_ARM_CONV_S8_CORE_NEON_H_
 

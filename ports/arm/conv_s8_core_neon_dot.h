@@ -4,7 +4,7 @@
 //
 // Included only by the *_neon_dot.cc TUs (-march=armv8.2-a+dotprod on those objects only, chosen
 // only when HWCAP_ASIMDDP is set). Everything here has internal linkage (anonymous namespace),
-// so no dot-product code can be picked by the linker for another TU (STYLE.md 2.1).
+// so no dot-product code can be picked by the linker for another TU (docs/style.md 2.1).
 #ifndef DEEPTAM_PORTS_ARM_CONV_S8_CORE_NEON_DOT_H_
 #define DEEPTAM_PORTS_ARM_CONV_S8_CORE_NEON_DOT_H_
 

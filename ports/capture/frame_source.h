@@ -1,9 +1,9 @@
-// FrameSource: the one interface every frame producer of the project implements (DESIGN.md,
-// "Capture"): recorded sequences (host/dataset), the synthetic renderer
-// (host/synthetic/synthetic_frame_source.h) and, later, V4L2 and libcamera cameras.
+// FrameSource: the one interface every frame producer implements (docs/architecture.md):
+// recorded sequences (host/dataset), the synthetic renderer
+// (host/synthetic/synthetic_frame_source.h), and the V4L2 and libcamera cameras (ports/capture).
 //
 // A source writes each frame into buffers the caller owns (64-byte aligned, sized from info()).
-// Poses are converted at this edge into the pipeline's convention (ARCHITECTURE.md 2.4:
+// Poses are converted at this edge into the pipeline's convention (docs/design.md 2.4:
 // world-to-camera); depth stays in the file's units (u16 with a depth factor) or is converted to
 // metres, whichever buffer the caller supplies.
 #ifndef DEEPTAM_PORTS_CAPTURE_FRAME_SOURCE_H_
@@ -74,7 +74,7 @@ struct Frame {
   /// (the 7-Scenes marker 65535 is mapped to 0 as well).
   bool has_depth = false;
   bool has_pose = false;  ///< T_w2c holds the ground-truth pose
-  /// Ground truth, world-to-camera (X_cam = R X_world + t, ARCHITECTURE.md 2.4). Datasets store
+  /// Ground truth, world-to-camera (X_cam = R X_world + t, docs/design.md 2.4). Datasets store
   /// camera-to-world; the source inverts it here, and nowhere else.
   Eigen::Isometry3d T_w2c = Eigen::Isometry3d::Identity();
   Calibration calibration;  ///< the calibration of this frame (the same for a whole sequence)

@@ -3,7 +3,7 @@
 // OHWI s8 (per output channel), bias s32 [Cout], requant s32 [Cout, 4]; y NHWC s8
 // (pixel_stride >= Cout).
 // Arithmetic: x - zp_in and w widened to int16, (v)pmaddwd into exact int32 lanes (never a
-// saturating int16 sum, STYLE.md 2.5); 4 int32 lanes (xmm), tile up to 4 px x 12 oc (6 x 8, 8 x 4 for narrower groups); see conv_s8_core_madd_x86.h.
+// saturating int16 sum, docs/style.md 2.5); 4 int32 lanes (xmm), tile up to 4 px x 12 oc (6 x 8, 8 x 4 for narrower groups); see conv_s8_core_madd_x86.h.
 // Packed constants (pack hook, once at Engine::init; packed into the workspace by run() when
 // call.packed is null): weights [Cout/L][taps][Cin/2][L][2] int16, bias, requant, zp_in.
 // supports(): everything conv2d_s8_reference accepts with kh <= 16, weights < 2^29 elements.

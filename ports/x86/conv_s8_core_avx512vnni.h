@@ -4,10 +4,10 @@
 //
 // Included only by *_avx512vnni.cc TUs (compiled with the AVX-512 VNNI flags). Everything here
 // has internal linkage (anonymous namespace), so no AVX-512 code can be picked by the linker for
-// another TU (STYLE.md 2.1). Includes only the headers a port TU may include.
+// another TU (docs/style.md 2.1). Includes only the headers a port TU may include.
 //
 // Arithmetic. vpdpbusd multiplies unsigned activation bytes by signed weight bytes into exact
-// int32 lanes (no int16 saturation, STYLE.md 2.5). Activations enter as xu = x + 128 (s8) or
+// int32 lanes (no int16 saturation, docs/style.md 2.5). Activations enter as xu = x + 128 (s8) or
 // xu = x (u8); padded taps hold xu = zpu = zp_in + 128 (or zp_in), so
 //   acc = [bias - sum_taps sum_c w * zpu[c]] + sum_taps sum_c w * xu
 //       = bias + sum_valid_taps w * (x - zp_in)       (exact modulo 2^32, like wrap_s32).

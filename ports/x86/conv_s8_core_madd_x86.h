@@ -5,10 +5,10 @@
 //
 // Included only by *_avx2.cc and *_sse41.cc TUs, each after defining DEEPTAM_MADD_NS (avx2 or
 // sse41). Everything has internal linkage (anonymous namespace), so code compiled with one ISA's
-// flags cannot be picked by the linker for another TU (STYLE.md 2.1). The AVX2 traits exist only
+// flags cannot be picked by the linker for another TU (docs/style.md 2.1). The AVX2 traits exist only
 // when __AVX2__ is defined, the SSE4.1 traits when __SSE4_1__ is.
 //
-// Arithmetic (STYLE.md 2.5: no saturating int16 accumulation of full-range products). Both
+// Arithmetic (docs/style.md 2.5: no saturating int16 accumulation of full-range products). Both
 // operands are widened first: xs = x - zp_in in [-255, 255] (int16), w in [-127, 127] (int16).
 // (v)pmaddwd multiplies pairs of int16 and adds each pair into an int32 lane exactly
 // (|sum| <= 2 * 255 * 127), then (v)paddd accumulates with int32 wrap-around, like wrap_s32.

@@ -1,4 +1,4 @@
-// Canonical resampler (ARCHITECTURE.md §2.6): hand-computed plans for TUM (freiburg1/2/3 and the
+// Canonical resampler (docs/design.md §2.6): hand-computed plans for TUM (freiburg1/2/3 and the
 // 525 px ROS-default camera), 7-Scenes (585 px) and SUN3D (570.342205 px) at 640x480, and
 // pixel-level checks of crop, padding, nearest-neighbour depth and undistortion. Exact RGB
 // agreement with PIL is checked in tests/geometry/python_geometry_test.py.

@@ -1,4 +1,4 @@
-// ARM port kernels (ports/arm) against the reference kernels, byte for byte (STYLE.md 2.7).
+// ARM port kernels (ports/arm) against the reference kernels, byte for byte (docs/style.md 2.7).
 // Walks default_kernels() for conv2d / tconv2d / fc s8 and runs every ARM entry this CPU
 // executes, with and without the init-time pack step; the others are printed by name as
 // "[ NOT RUN  ]" (not gtest's SKIPPED marker, which ctest would read as a skip of the whole

@@ -1,6 +1,6 @@
 // The cost-volume sampling-row port kernels (ports/x86/cost_volume_row_<isa>.cc,
 // ports/arm/cost_volume_row_neon.cc) against the scalar reference of lib/mapping, byte for byte
-// (STYLE.md 2.7): every entry of cost_volume_row_kernels() this CPU runs, the others printed by
+// (docs/style.md 2.7): every entry of cost_volume_row_kernels() this CPU runs, the others printed by
 // name as "[ NOT RUN  ]". Two levels: single rows (random sizes 1..9, primes, SIMD width ± 1,
 // random poses with warps far outside the image or behind the camera, identity poses whose sample
 // positions are exact integers, narrow-band bases with 0 / negative / NaN / tiny values, labels

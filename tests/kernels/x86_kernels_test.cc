@@ -1,6 +1,6 @@
 // Every port entry of the default table for conv2d / tconv2d / fc s8 against the reference
 // kernel, byte for byte (memcmp of the whole output buffer, gaps and tail canaries included), on
-// random shapes (STYLE.md 2.7), with workspace canaries; and an engine-level check that a
+// random shapes (docs/style.md 2.7), with workspace canaries; and an engine-level check that a
 // DeepTAM-shaped int8 graph gives identical bytes with the reference forced and with the default
 // kernel choice. Entries the host cannot run are printed by name as "[ NOT RUN  ]" (not gtest's
 // SKIPPED marker, which ctest reads as a skip of the whole test); a test none of whose entries

@@ -1,4 +1,4 @@
-// Cost volumes (ARCHITECTURE.md §7.1, §7.2): the float32 reference against an independent naive
+// Cost volumes (docs/design.md §7.1, §7.2): the float32 reference against an independent naive
 // float64 implementation written from the formulas; the cost minimum at the true label on
 // rendered scenes (a textured fronto-parallel plane and a random SyntheticSource scene); reduced
 // configurations against the full one; the fixed-point int8 fast path against the float

@@ -57,7 +57,7 @@ def sample(img, sx, sy):
 
 
 def naive_frame(key_u8, frame_u8, R, t, labels, narrow=False, base=None):
-    """ARCHITECTURE.md 7.1 in float64 numpy."""
+    """docs/design.md 7.1 in float64 numpy."""
     h, w, _ = key_u8.shape
     key = key_u8.transpose(2, 0, 1) / 255.0 - 0.5
     frame = frame_u8.transpose(2, 0, 1) / 255.0 - 0.5

@@ -1,5 +1,5 @@
 // Graph builders of the DeepTAM networks (quant/deeptam_graphs.h): totals against
-// ARCHITECTURE.md §1, layer rows (pads, sizes, concat orders), planning, weight-layout
+// docs/design.md §1, layer rows (pads, sizes, concat orders), planning, weight-layout
 // conversions through the float engine, and the PyTorch golden fixtures (tests/golden/fixtures).
 #include "quant/deeptam_graphs.h"
 #include "quant/weight_sources.h"
@@ -125,7 +125,7 @@ double rel_error(const std::vector<float>& a, const std::vector<double>& b) {
 }
 
 // ---------------------------------------------------------------------------------------------
-// Totals (ARCHITECTURE.md §1, §5.6, §7.7) and planning
+// Totals (docs/design.md §1, §5.6, §7.7) and planning
 
 struct Expected {
   const char* arch;
@@ -431,7 +431,7 @@ TEST(DeeptamGraphs, ConvAndTconvLayoutsMatchTfFormulas) {
         want_c[static_cast<size_t>((i * ow + j) * cout + o)] = acc;
       }
   for (size_t k = 0; k < want_t.size(); ++k) want_t[k] = bias[k % cout];
-  // TF conv2d_transpose scatter (ARCHITECTURE.md §3.3): y[o, 2i+u-1, 2j+v-1] += W[u,v,o,c] x.
+  // TF conv2d_transpose scatter (docs/design.md §3.3): y[o, 2i+u-1, 2j+v-1] += W[u,v,o,c] x.
   for (int i = 0; i < h; ++i)
     for (int j = 0; j < w; ++j)
       for (int u = 0; u < 4; ++u)

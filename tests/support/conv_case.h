@@ -1,4 +1,4 @@
-// Random conv2d / tconv2d cases for the kernel tests (STYLE.md 2.7 generator coverage) and
+// Random conv2d / tconv2d cases for the kernel tests (docs/style.md 2.7 generator coverage) and
 // runners that execute a KernelEntry on them and compare against tests/support/naive_conv.h.
 #ifndef DEEPTAM_TESTS_SUPPORT_CONV_CASE_H_
 #define DEEPTAM_TESTS_SUPPORT_CONV_CASE_H_

@@ -46,7 +46,7 @@ class Rng {
   T pick(const std::vector<T>& values) {
     return values[static_cast<size_t>(uniform(0, static_cast<int32_t>(values.size()) - 1))];
   }
-  /// Sizes 1..9 and a few primes above (STYLE.md 2.7).
+  /// Sizes 1..9 and a few primes above (docs/style.md 2.7).
   int32_t size(int32_t max = 13) {
     static const std::vector<int32_t> kSizes = {1, 2, 3, 4, 5, 6, 7, 8, 9, 11, 13, 17, 31};
     int32_t s = 0;

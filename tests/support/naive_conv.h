@@ -22,7 +22,7 @@ struct ConvShape {
   std::string describe() const;
 };
 
-/// TF "SAME" on one axis (ARCHITECTURE.md §3.1): out = ceil(in / s), p_total = max((out - 1) s
+/// TF "SAME" on one axis (docs/design.md §3.1): out = ceil(in / s), p_total = max((out - 1) s
 /// + k - in, 0), before = floor(p_total / 2), after = the rest.
 void tf_same_padding(int in, int k, int s, int* out, int* before, int* after);
 

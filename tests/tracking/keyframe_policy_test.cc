@@ -1,4 +1,4 @@
-// Keyframe policy (ARCHITECTURE.md §6.4): each rule fires exactly past its threshold, in the
+// Keyframe policy (docs/design.md §6.4): each rule fires exactly past its threshold, in the
 // reference's order; and the hypothesis combination (§5.4) on hand-made hypotheses.
 #include <gtest/gtest.h>
 

@@ -1,6 +1,6 @@
 // Shared checks and accessors of the reference kernels and their ports: tensor-view validity,
 // zero-point lookup, activation clamps and float attributes. Types and static inline functions
-// only (port TUs include this header, STYLE.md 2.1).
+// only (port TUs include this header, docs/style.md 2.1).
 #ifndef DEEPTAM_LIB_KERNELS_PARAMS_COMMON_H_
 #define DEEPTAM_LIB_KERNELS_PARAMS_COMMON_H_
 

@@ -1,5 +1,5 @@
 // Geometry of conv2d and tconv2d calls, extracted and validated once from a KernelCall so that
-// reference and port kernels agree on the contract. Static inline only (STYLE.md 2.1).
+// reference and port kernels agree on the contract. Static inline only (docs/style.md 2.1).
 //
 // Inputs (deeptam/ops.h): 0 x [N, H, W, Cin] (f32, or s8/u8 with per-tensor or per-channel zero
 // points), 1 weights OHWI [Cout, kh, kw, Cin] (dense), 2 bias [Cout] (f32 or s32, dense),

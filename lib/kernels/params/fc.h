@@ -1,4 +1,4 @@
-// Geometry of fully connected calls. Static inline only (STYLE.md 2.1).
+// Geometry of fully connected calls. Static inline only (docs/style.md 2.1).
 // Inputs: 0 x [N, H, W, C] (any NHWC shape, pixel_stride >= C), 1 weights [Nout, 1, 1, Nin]
 // with Nin = H*W*C (dense), 2 bias [Nout], 3 (s8) requant s32 [Nout, 4]. Output [N, 1, 1, Nout]
 // (pixel_stride >= Nout). attrs: kFlattenOrder, kFcActivation, kFcAlphaBits.

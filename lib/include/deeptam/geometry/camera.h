@@ -1,4 +1,4 @@
-// Pinhole camera with normalized intrinsics (ARCHITECTURE.md §2.3): k = [fx/W, fy/H, cx/W, cy/H];
+// Pinhole camera with normalized intrinsics (docs/design.md §2.3): k = [fx/W, fy/H, cx/W, cy/H];
 // pixel (x, y) has its centre at continuous (x + 0.5, y + 0.5), so cx = 0.5 is the image centre.
 // The same 4-vector serves every resolution.
 #ifndef DEEPTAM_GEOMETRY_CAMERA_H_

@@ -1,4 +1,4 @@
-// The geometric custom ops of the tracker (ARCHITECTURE.md §4.1-§4.3), float32, single image.
+// The geometric custom ops of the tracker (docs/design.md §4.1-§4.3), float32, single image.
 // Layouts are the reference ops': image C×H×W planar, depth 1×H×W, flow 2×H×W (x then y).
 // Depth is inverse depth (m⁻¹) when `inverse_depth` (the tracker's setting), else metric z.
 // (R, t) maps source (keyframe) camera coordinates to target coordinates: X_t = R·X_s + t.

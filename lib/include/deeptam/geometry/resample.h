@@ -1,4 +1,4 @@
-// Canonical resampling (ARCHITECTURE.md §2.6): maps any pinhole camera's u8 RGB and depth to the
+// Canonical resampling (docs/design.md §2.6): maps any pinhole camera's u8 RGB and depth to the
 // networks' normalized intrinsics at 320x240 (or any target). One implementation for dataset
 // readers, cameras and the renderer.
 //   1. f' = k·(W, H); s = f'/f (float64); resized size (trunc(w·sx), trunc(h·sy)).

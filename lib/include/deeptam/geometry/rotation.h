@@ -1,4 +1,4 @@
-// Rotation conversions (ARCHITECTURE.md §4.5) and the in-graph pose-increment composition
+// Rotation conversions (docs/design.md §4.5) and the in-graph pose-increment composition
 // (§4.6). The float32 functions follow the evaluation order of the reference CPU kernels
 // (shared/deeptam/fixtures/README.md, items 6 and 7) and reproduce the rot_* fixtures bit for
 // bit with glibc's sinf/cosf/acosf when compiled without FMA contraction.

@@ -1,4 +1,4 @@
-// Rigid motions in the project's pose convention (ARCHITECTURE.md §2.4): a stored pose is
+// Rigid motions in the project's pose convention (docs/design.md §2.4): a stored pose is
 // world-to-camera, X_cam = R·X_world + t, float64. Convert at the edges (dataset readers,
 // trajectory writers), nowhere else.
 #ifndef DEEPTAM_GEOMETRY_SE3_H_

@@ -1,4 +1,4 @@
-// The network inputs of one tracking level (ARCHITECTURE.md §5.1 steps A/B, §5.5): decimate the
+// The network inputs of one tracking level (docs/design.md §5.1 steps A/B, §5.5): decimate the
 // 320x240 keyframe image, keyframe inverse depth and current image to the level (§2.5), render
 // near / far / near2 (inverse depth ×1.2) virtual keyframes at the pose guess (§4.1), and pack
 //   flow_input  [1, H, W, 14] = img_near(3) img_far(3) img_near2(3) dep_near dep_far I_C(3)

@@ -1,4 +1,4 @@
-// Plane-sweep cost volumes of the DeepTAM mapper (ARCHITECTURE.md §7.1 per frame, §7.2
+// Plane-sweep cost volumes of the DeepTAM mapper (docs/design.md §7.1 per frame, §7.2
 // aggregation over frames), for every reduced configuration: labels N (32 / 16 / 8, any N in
 // [2, kMaxCostVolumeLabels]), fixed or narrow band, full or half resolution, 1..kMaxCostVolumeFrames
 // frames besides the keyframe. docs/mapping.md describes both paths and their numbers.
@@ -69,7 +69,7 @@ struct CostVolumeConfig {
     return resolution == CostVolumeResolution::kHalf ? height / 2 : height;
   }
   /// Size the mapping networks are built for: the cost-volume size rounded up to a multiple of
-  /// kMappingNetAlign (their encoders need it, ARCHITECTURE.md §2.1). 320×240 → 320×240,
+  /// kMappingNetAlign (their encoders need it, docs/design.md §2.1). 320×240 → 320×240,
   /// half 160×120 → 160×128: the Mapper writes the 120 rows into the top of the input and
   /// pads the rest with real 0 (docs/mapping.md "Half resolution at 320×240").
   int32_t net_width() const;

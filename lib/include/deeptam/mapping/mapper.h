@@ -1,4 +1,4 @@
-// Mapper: keyframe depth from a buffer of frames (ARCHITECTURE.md §8.1 state, §8.2
+// Mapper: keyframe depth from a buffer of frames (docs/design.md §8.1 state, §8.2
 // compute_keyframe_depth, §7.3-7.5 networks). docs/mapping.md ("Mapper") describes the schedule,
 // the precision paths and the arena figures.
 //
@@ -238,7 +238,7 @@ void cost_volume_argmin_depth(const float* C, const float* Z, int32_t labels, in
 void soft_argmin_depth(const float* L, const CostVolumeConfig& config, const float* base,
                        int32_t pixels, float* inverse_depth);
 
-/// Depth metrics of ARCHITECTURE.md §10.2 over the pixels where both depths are finite and > 0
+/// Depth metrics of docs/design.md §10.2 over the pixels where both depths are finite and > 0
 /// (metric depth in metres; invert inverse depths first). count = 0 when no pixel is valid (all
 /// other fields 0 then).
 struct DepthMetrics {

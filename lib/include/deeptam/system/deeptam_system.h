@@ -1,5 +1,5 @@
-// DeepTamSystem: tracking and mapping together (ARCHITECTURE.md §8.4, shared/DESIGN.md "The
-// full loop"). docs/mapping.md ("Full system") documents the bootstrap, the keyframe depth
+// DeepTamSystem: tracking and mapping together (docs/design.md §8.4).
+// docs/mapping.md ("Full system") documents the bootstrap, the keyframe depth
 // sources and the lost-tracking behaviour exactly.
 //
 //   deeptam::system::SystemOptions opt;                  // tracker, policy, mapper, bootstrap
@@ -61,7 +61,7 @@ struct SystemOptions {
 
   // ---- keyframe depth ----
   /// Every keyframe that arrives with sensor depth takes it (instead of mapping). Default: only
-  /// the bootstrap keyframe uses sensor depth (DESIGN.md); later keyframes are mapped.
+  /// the bootstrap keyframe uses sensor depth (docs/design.md §8.4); later keyframes are mapped.
   bool sensor_depth_for_all_keyframes = false;
   /// Re-map the active keyframe every this many buffered frames after its creation (its depth is
   /// refined as more frames arrive, §8.4); 0 = map once, at creation.

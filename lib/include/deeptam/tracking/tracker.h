@@ -1,4 +1,4 @@
-// Tracker: coarse-to-fine camera tracking against a keyframe (ARCHITECTURE.md §5.1, §5.4, §5.5,
+// Tracker: coarse-to-fine camera tracking against a keyframe (docs/design.md §5.1, §5.4, §5.5,
 // §6), the keyframe policy (§6.4) and the sequence driver (§6.3). docs/tracking.md describes the
 // algorithm, the conventions, the quality signal and the failure rule.
 //
