@@ -8,6 +8,7 @@ PACKAGES=(
   libpng-dev libjpeg-dev zlib1g-dev libsnappy-dev libcamera-dev
   g++-aarch64-linux-gnu g++-arm-linux-gnueabihf qemu-user
   python3 python3-dev python3-numpy python3-torch pybind11-dev python3-pybind11 dpkg-dev
+  clang-format-14 clang-tidy-14
 )
 # The board builds (presets aarch64, armhf; docs/boards.md): the target's libraries from
 # Debian's multiarch packages next to the host's (Multi-Arch: same; apt brings host copies that
