@@ -5,7 +5,9 @@
 # Usage: scripts/tidy.sh [FILE.cc...]
 # env: BUILD (default build/host-release), CLANG_TIDY (default clang-tidy-14), JOBS (default nproc),
 #      DEEPTAM_TIDY=changed: only the lib/ and ports/ .cc files changed against DEEPTAM_TIDY_BASE
-#      (default main), committed or not; a changed header checks every file (it may be in any TU).
+#      (default main), committed or not, and those that include a changed header directly.
+# A whole run takes about 10 s per file on an idle core (the Eigen-heavy geometry files longer):
+# 68 files, several minutes on two cores, so the lint stage of test.sh checks the changes only.
 set -euo pipefail
 cd "$(dirname "$0")/.."
 BUILD=${BUILD:-build/host-release}
@@ -26,11 +28,15 @@ if (($#)); then
 elif [[ ${DEEPTAM_TIDY:-all} == changed ]]; then
   base=${DEEPTAM_TIDY_BASE:-main}
   mapfile -t changed < <({ git diff --name-only "$base"...HEAD; git diff --name-only HEAD; } | sort -u)
-  if printf '%s\n' "${changed[@]}" | grep -qE '^(lib|ports)/.*\.h$'; then
-    files=("${all[@]}")
-  else
-    mapfile -t files < <(comm -12 <(printf '%s\n' "${all[@]}") <(printf '%s\n' "${changed[@]}" | sort))
-  fi
+  # A changed header brings in the lib/ and ports/ files that include it (by its include path).
+  users=()
+  for h in "${changed[@]}"; do
+    [[ $h == *.h && -f $h ]] || continue
+    inc=${h#lib/include/}
+    mapfile -t -O "${#users[@]}" users < <(grep -lF "#include \"$inc\"" "${all[@]}" || true)
+  done
+  mapfile -t files < <(comm -12 <(printf '%s\n' "${all[@]}") \
+                                <(printf '%s\n' "${changed[@]}" "${users[@]}" | sort -u))
 else
   files=("${all[@]}")
 fi
