@@ -1,5 +1,5 @@
 // The six DeepTAM networks against the ORIGINAL TensorFlow graphs (tests/golden/original, written by
-// tools/train/make_original_golden.py from lmb-freiburg/deeptam; docs/golden-original.md).
+// train/make_original_golden.py from lmb-freiburg/deeptam; docs/golden-original.md).
 //
 // For each of the two training-snapshot checkpoints (tracking: net_F1..net_M3; mapping: net_D_fb,
 // net_D_iter_D_refine, .../net_D_single_refine; Adam slots and global_step included) the test
@@ -257,7 +257,7 @@ TEST(OriginalGolden, MappingSnapshotAllThreeNetworks) {
   }
 }
 
-// The generator against values printed by tools/train/golden_values.py (numpy), so a drift shows
+// The generator against values printed by train/golden_values.py (numpy), so a drift shows
 // here by name before any checkpoint CRC does.
 TEST(OriginalGolden, GeneratorMatchesPython) {
   EXPECT_EQ(og::name_key(""), 0xCBF29CE484222325ull);
