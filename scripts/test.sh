@@ -8,9 +8,9 @@
 #      form: the cross-built deeptam command, the V4L2 capture test and one `deeptam run` compared
 #      with x86 byte for byte
 #   4. fuzz: every libFuzzer target for DEEPTAM_FUZZ_SECONDS (default 10 s each; 6 targets, ~1 min)
-#   0. lint (first, it is the quickest to fail): scripts/format.sh --check, clang-tidy with the
-#      repository's .clang-tidy on the lib/ and ports/ files changed against DEEPTAM_TIDY_BASE
-#      (default main; DEEPTAM_TIDY=all checks every file, several minutes), and the tree checks of
+#   0. lint (first, it is the quickest to fail; ~3 min on 2 idle cores): scripts/format.sh --check,
+#      clang-tidy with the repository's .clang-tidy on lib/ and ports/ (DEEPTAM_TIDY=changed: only
+#      the files changed against DEEPTAM_TIDY_BASE, default main), and the tree checks of
 #      tests/repo (layering, include guards, function size and one-copy helpers)
 # Stages can be chosen: scripts/test.sh lint release asan aarch64 fuzz (default: all).
 set -euo pipefail
@@ -32,7 +32,7 @@ for s in "${STAGES[@]}"; do
       failed=()
       bash scripts/format.sh --check || failed+=(format)
       cmake --preset host-release >/dev/null  # compile_commands.json for clang-tidy
-      DEEPTAM_TIDY=${DEEPTAM_TIDY:-changed} bash scripts/tidy.sh || failed+=(clang-tidy)
+      bash scripts/tidy.sh || failed+=(clang-tidy)
       for t in layering include_guard function_length; do
         { python3 "tests/repo/${t}_test.py" --self-test >/dev/null &&
           python3 "tests/repo/${t}_test.py" .; } || failed+=("$t")

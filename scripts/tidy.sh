@@ -6,8 +6,8 @@
 # env: BUILD (default build/host-release), CLANG_TIDY (default clang-tidy-14), JOBS (default nproc),
 #      DEEPTAM_TIDY=changed: only the lib/ and ports/ .cc files changed against DEEPTAM_TIDY_BASE
 #      (default main), committed or not, and those that include a changed header directly.
-# A whole run takes about 10 s per file on an idle core (the Eigen-heavy geometry files longer):
-# 68 files, several minutes on two cores, so the lint stage of test.sh checks the changes only.
+# A whole run is about 4.5 CPU-minutes (68 files; the Eigen-heavy ones take longest): a little over
+# 2 minutes on two idle cores.
 set -euo pipefail
 cd "$(dirname "$0")/.."
 BUILD=${BUILD:-build/host-release}

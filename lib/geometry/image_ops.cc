@@ -15,6 +15,7 @@ namespace {
 // TF 1.4 resize_nearest_neighbor, align_corners = false: src = min(floor(i·scale), n−1) with
 // scale = float(n) / float(n/2) (exactly 2 for even n, so src = 2i).
 int32_t half_source(int32_t i, int32_t n) {
+  // NOLINTNEXTLINE(bugprone-integer-division): TF's float(n / 2), reproduced exactly
   const float scale = static_cast<float>(n) / static_cast<float>(n / 2);
   const auto s = static_cast<int32_t>(std::floor(static_cast<float>(i) * scale));
   return s < n - 1 ? s : n - 1;
