@@ -4,9 +4,9 @@
   1. No function in lib/ or cli/ is longer than 120 lines, from its declaration to its closing
      brace. Data initialisers (`kTable[] = { ... }`, `x = { ... }`) inside a function do not count:
      a table is read row by row, not as control flow.
-  2. The small helpers that used to be copied from file to file are defined once:
-     num, json_str and meta_int in the whole host side (cli/ bench/ quant/ host/), fail in cli/,
-     align_up in lib/ (internal::arena_align_up is the one copy).
+  2. The small helpers that were copied from file to file are defined once: num, JSON string
+     escaping (json_str / json_string / json_escape) and meta_int in the whole host side (cli/
+     bench/ quant/ host/), fail in cli/, align_up in lib/ (internal::arena_align_up is the copy).
 
 The scanner removes comments, string and character literals (raw strings included) and
 preprocessor lines, then matches braces: a '{' at namespace or class scope opens a function body
@@ -24,13 +24,14 @@ import tempfile
 
 MAX_LINES = 120
 LENGTH_ROOMS = ('lib', 'cli')
-# helper name -> the rooms in which it may be defined at most once (all of them together).
+# helper -> (the names it goes by, the rooms in which it may be defined at most once in all).
+HOST = ('cli', 'bench', 'quant', 'host')
 HELPERS = {
-    'num': ('cli', 'bench', 'quant', 'host'),
-    'json_str': ('cli', 'bench', 'quant', 'host'),
-    'meta_int': ('cli', 'bench', 'quant', 'host'),
-    'fail': ('cli',),
-    'align_up': ('lib',),
+    'num': (('num',), HOST),
+    'json_str': (('json_str', 'json_string', 'json_escape'), HOST),  # JSON string escaping
+    'meta_int': (('meta_int',), HOST),
+    'fail': (('fail',), ('cli',)),
+    'align_up': (('align_up',), ('lib',)),
 }
 SOURCE_EXT = ('.h', '.hpp', '.cc', '.cpp', '.c')
 SCOPE_HEAD = re.compile(r'^(?:template\s*<.*>\s*)?(?:inline\s+)?(namespace|class|struct|union|extern)\b',
@@ -224,7 +225,7 @@ def sources(src, rooms):
 def check(src):
     breaches = []
     parsed = {}
-    rooms = sorted(set(LENGTH_ROOMS) | {r for rs in HELPERS.values() for r in rs})
+    rooms = sorted(set(LENGTH_ROOMS) | {r for _, rs in HELPERS.values() for r in rs})
     for room, rel, path in sources(src, rooms):
         with open(path, encoding='utf-8', errors='replace') as f:
             parsed[rel] = (room, functions(strip_code(f.read())))
@@ -235,12 +236,12 @@ def check(src):
             if length > MAX_LINES:
                 breaches.append('%s:%d: %s is %d lines (at most %d)' % (rel, line, name, length,
                                                                         MAX_LINES))
-    for helper, rooms in HELPERS.items():
+    for helper, (names, rooms) in HELPERS.items():
         defs = ['%s:%d' % (rel, line) for rel, (room, funcs) in sorted(parsed.items())
-                if room in rooms for name, line, _ in funcs if name.split('::')[-1] == helper]
+                if room in rooms for name, line, _ in funcs if name.split('::')[-1] in names]
         if len(defs) > 1:
             breaches.append('%s() is defined %d times in %s/: %s' % (
-                helper, len(defs), '/, '.join(rooms), ', '.join(defs)))
+                '() / '.join(names), len(defs), '/, '.join(rooms), ', '.join(defs)))
     return breaches
 
 
@@ -263,7 +264,9 @@ def self_test():
         'lib/a.cc': long_fn + ok_fn + table_fn,
         'lib/b.h': tricky + 'inline size_t align_up(size_t v) { return v; }\n',
         'lib/c.cc': 'namespace {\nsize_t align_up(size_t v) { return v; }\n}\n',
-        'cli/d.cc': 'std::string num(double v) { return ""; }\nint fail(int) { return 1; }\n',
+        'cli/d.cc': ('std::string num(double v) { return ""; }\nint fail(int) { return 1; }\n'
+                     'std::string json_escape(const char* s) { return s; }\n'),
+        'quant/j.cc': 'std::string json_str(const std::string& s) { return s; }\n',
         'bench/e.cc': 'std::string num(double v) {\n  return "";\n}\n',
         'quant/f.cc': 'Status fail(std::string* e) { return Status::kOk; }\n',  # fail: cli/ only
         'ports/g.cc': 'size_t align_up(size_t v) { return v; }\n',  # not a lib/ copy
@@ -273,6 +276,7 @@ def self_test():
         'lib/h.cc:1: fmt is 132 lines',
         'lib/b.h:8: S is 132 lines',
         'num() is defined 2 times',
+        'json_escape() is defined 2 times',
         'align_up() is defined 2 times',
     ]
     with tempfile.TemporaryDirectory() as src:
