@@ -1,5 +1,5 @@
 // Fixed-size array allocated once at setup (scene build, renderer prepare). Never resized on the
-// per-frame path; stands in for std::vector, which ports/ does not use (docs/style.md 2.4).
+// per-frame path, so rendering a frame allocates nothing (docs/style.md 2.4).
 #ifndef DEEPTAM_HOST_SYNTHETIC_HEAP_ARRAY_H_
 #define DEEPTAM_HOST_SYNTHETIC_HEAP_ARRAY_H_
 
