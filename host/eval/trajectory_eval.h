@@ -1,7 +1,7 @@
 // Trajectory evaluation with the TUM RGB-D benchmark definitions (evaluate_ate.py,
-// evaluate_rpe.py; ARCHITECTURE.md 10.1). docs/datasets.md gives the formulas.
-#ifndef DEEPTAM_PORTS_CAPTURE_DATASET_TRAJECTORY_EVAL_H_
-#define DEEPTAM_PORTS_CAPTURE_DATASET_TRAJECTORY_EVAL_H_
+// evaluate_rpe.py; docs/design.md 10.1). docs/datasets.md gives the formulas.
+#ifndef DEEPTAM_HOST_EVAL_TRAJECTORY_EVAL_H_
+#define DEEPTAM_HOST_EVAL_TRAJECTORY_EVAL_H_
 
 #include <cstddef>
 #include <string>
@@ -49,7 +49,7 @@ struct EvalResult {
   AteResult ate;
   RpeResult rpe_frame;   ///< 1-frame delta
   RpeResult rpe_second;  ///< rpe_delta_s delta by timestamps
-  /// DeepTAM's "drift per second" (ARCHITECTURE.md 10.1): the translational RMSE of rpe_second
+  /// DeepTAM's "drift per second" (docs/design.md 10.1): the translational RMSE of rpe_second
   /// divided by rpe_delta_s, m/s (for the default 1 s, exactly that RMSE).
   double drift_m_per_s = 0;
 };
@@ -74,4 +74,4 @@ double rotation_angle(const Eigen::Matrix3d& r);
 }  // namespace dataset
 }  // namespace deeptam
 
-#endif  // DEEPTAM_PORTS_CAPTURE_DATASET_TRAJECTORY_EVAL_H_
+#endif  // DEEPTAM_HOST_EVAL_TRAJECTORY_EVAL_H_

@@ -3,8 +3,8 @@
 // coordinates, trilinear mipmapping with a per-pixel LOD from the analytic UV derivatives,
 // ambient + directional light) and optional sensor effects. Row bands are independent tasks, so
 // the output is identical for any thread count.
-#ifndef DEEPTAM_PORTS_CAPTURE_SYNTHETIC_RENDERER_H_
-#define DEEPTAM_PORTS_CAPTURE_SYNTHETIC_RENDERER_H_
+#ifndef DEEPTAM_HOST_SYNTHETIC_RENDERER_H_
+#define DEEPTAM_HOST_SYNTHETIC_RENDERER_H_
 
 #include <cstdint>
 #include <memory>
@@ -19,7 +19,7 @@
 namespace deeptam {
 namespace synthetic {
 
-/// Pinhole intrinsics in pixels, ARCHITECTURE.md 2.3 convention: pixel (x, y) has its centre at
+/// Pinhole intrinsics in pixels, docs/design.md 2.3 convention: pixel (x, y) has its centre at
 /// continuous coordinates (x + 0.5, y + 0.5); cx = W/2 is the image centre.
 struct Intrinsics {
   double fx = 0, fy = 0, cx = 0, cy = 0;
@@ -188,4 +188,4 @@ class Renderer {
 }  // namespace synthetic
 }  // namespace deeptam
 
-#endif  // DEEPTAM_PORTS_CAPTURE_SYNTHETIC_RENDERER_H_
+#endif  // DEEPTAM_HOST_SYNTHETIC_RENDERER_H_
