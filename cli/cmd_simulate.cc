@@ -4,7 +4,8 @@
 //                    --sequence DIR [--frames A:B] [--model DIR] [--json]
 //
 // 1. Memory: the six int8 models (weights) plus DeepTamSystem::required_arena_bytes() for the
-//    board's kernel set must fit --mem (default: the board's budget, host/perf_model/perf_model.cc).
+//    board's kernel set must fit --mem (default: the board's budget,
+//    host/perf_model/perf_model.cc).
 //    Without the NEON kernels in this build (an x86 host) their workspaces count as the
 //    reference kernels' (the output says so).
 // 2. Pipeline: the real DeepTamSystem (tracking, keyframes, mapping) runs on the host with the
@@ -12,8 +13,8 @@
 //    bit-exact with the reference and so with the board's NEON path (tests/kernels), so the
 //    poses are the board's.
 // 3. Time: each processed frame costs the projected tracking time of the loaded models on the
-//    board (host/perf_model/perf_model.h), plus, when it mapped a keyframe, the projected fixed band +
-//    narrow-band iterations + refinement + the cost volumes the mapper actually built. With
+//    board (host/perf_model/perf_model.h), plus, when it mapped a keyframe, the projected fixed
+//    band + narrow-band iterations + refinement + the cost volumes the mapper actually built. With
 //    --cores >= 2 mapping runs on its own core and only tracking occupies the frame timeline.
 // 4. Real time: frames arrive at --camera-hz (30); a frame that arrives while the board is
 //    still busy is dropped (the system never sees it). Each dropped frame's pose is the last
@@ -22,11 +23,12 @@
 //
 // Without --model, random-weight int8 models at the edge configuration are built (calibrated on
 // uniform random inputs): the timing and memory figures are the edge model's, the accuracy is
-// meaningless (there is no trained model yet) and is printed as it is.
+// that of random weights and is printed as it is. --model DIR gives the six trained networks.
+//
+// --json prints one JSON object (cli/json_out.h; figures that are not finite are null).
 #include <CLI/CLI.hpp>
 
 #include <algorithm>
-#include <cmath>
 #include <cstdio>
 #include <cstring>
 #include <memory>
@@ -34,7 +36,13 @@
 #include <string>
 #include <vector>
 
-#include "host/perf_model/perf_model.h"
+#include "cli/commands.h"
+#include "cli/json_out.h"
+#include "cli/mapped_file.h"
+#include "cli/sequence_helpers.h"
+#include "cli/status_exit.h"
+#include "cli/stop_signal.h"
+#include "cli/threads_option.h"
 #include "deeptam/dispatch.h"
 #include "deeptam/mapping/mapper.h"
 #include "deeptam/model_stats.h"
@@ -42,15 +50,11 @@
 #include "host/dataset/dataset_source.h"
 #include "host/dataset/trajectory.h"
 #include "host/eval/trajectory_eval.h"
+#include "host/perf_model/perf_model.h"
+#include "ports/capture/calibration.h"
 #include "quant/calibrate.h"
 #include "quant/deeptam_graphs.h"
 #include "quant/quantize.h"
-#include "ports/capture/calibration.h"
-#include "cli/commands.h"
-#include "cli/mapped_file.h"
-#include "cli/sequence_helpers.h"
-#include "cli/stop_signal.h"
-#include "cli/threads_option.h"
 
 namespace deeptam {
 namespace cli {
@@ -72,35 +76,71 @@ struct SimulateOptions {
   perf::EdgeConfig edge;  // the random models' configuration (without --model)
 };
 
-int fail(const char* what, const std::string& msg) {
-  std::fprintf(stderr, "%s: %s: %s\n", kTool, what, msg.c_str());
-  return 1;
-}
+Status sim_fail(const char* what, const std::string& msg) { return fail(kTool, what, msg); }
 
-std::string num(double v) {
-  if (!std::isfinite(v)) return "null";
-  char b[40];
-  std::snprintf(b, sizeof b, "%.6g", v);
-  return b;
-}
+// The six models, mapped from --model or built with random weights.
+struct SimModels {
+  MappedFile files[kNets];
+  quant::ModelBlob blobs[kNets];
+  ModelView views[kNets];
+  size_t weights_bytes = 0;
+  std::string desc;  // the "model" of the output
+};
 
-std::string json_str(const std::string& s) {
-  std::string o = "\"";
-  for (char c : s) {
-    if (c == '"' || c == '\\') o += '\\';
-    o += c;
+// The board's side: the memory fit on its kernel set and the projected network times.
+struct BoardFit {
+  const perf::Board* board = nullptr;
+  size_t arena_bytes = 0;
+  bool board_kernels_here = false;  // this build has the board's kernels (NEON)
+  double budget_mb = 0, need_mb = 0;
+  bool fits = false;
+  perf::NetProjection nets[kNets];
+  perf::TrackingProjection tracking;
+  perf::KeyframeProjection nominal_kf;  // full FIFO, int8 cost volumes: when the run maps none
+};
+
+// The real-time replay on the host: the system and the figures so far.
+struct Replay {
+  explicit Replay(double camera_hz) : replay(camera_hz) {}
+  system::DeepTamSystem sys;
+  std::unique_ptr<uint8_t, AlignedFree> arena;
+  bool initialised = false;
+  perf::RealTimeReplay replay;
+  double mapping_busy_until = 0;  // --cores >= 2: the mapping core's timeline
+  int64_t mappings = 0, mapping_overlaps = 0, failures = 0, lost = 0, tracked = 0;
+  double kf_ms_sum = 0, kf_ms_max = 0;
+  std::string host_kernel;
+  dataset::List<dataset::StampedPose> gt, est;
+  bool have_estimate = false;
+  geometry::Se3 last_pose;
+  double host_s = 0;
+  // Accuracy with the held poses of dropped frames.
+  dataset::EvalResult ev;
+  bool have_eval = false;
+  std::string eval_note;
+};
+
+// Random inputs for g's graph inputs: images in [-0.5, 0.5], cost volumes in [0, 1], inverse
+// depths in (0, 2].
+quant::CalibSample random_sample(const quant::Graph& g) {
+  std::mt19937 rng(7);
+  quant::CalibSample s;
+  for (int32_t id : g.inputs) {
+    const quant::GraphTensor& t = g.tensors[static_cast<size_t>(id)];
+    const bool depth = t.name.find("depth") != std::string::npos || t.name == "d_prev";
+    std::uniform_real_distribution<float> u(depth ? 0.05f : -0.5f, depth ? 2.0f : 1.0f);
+    std::vector<float> v(static_cast<size_t>(t.elements()));
+    for (float& x : v) x = u(rng);
+    s.inputs[t.name] = std::move(v);
   }
-  return o + "\"";
-}
-
-int meta_int(const ModelView& m, const char* key, int fallback) {
-  const char* v = m.meta(key);
-  return v != nullptr ? std::atoi(v) : fallback;
+  return s;
 }
 
 // A random-weight float graph of `arch` at e's configuration, calibrated on one sample of
-// uniform random inputs and quantized to int8 (a stand-in while no trained model ships).
-int random_int8_model(const std::string& arch, const perf::EdgeConfig& e, quant::ModelBlob* out) {
+// uniform random inputs and quantized to int8: the edge model's size and time, without its
+// trained weights.
+Status random_int8_model(const std::string& arch, const perf::EdgeConfig& e,
+                         quant::ModelBlob* out) {
   quant::NetConfig cfg;
   cfg.arch = arch;
   cfg.width = e.width;
@@ -112,362 +152,395 @@ int random_int8_model(const std::string& arch, const perf::EdgeConfig& e, quant:
   quant::Graph g;
   if (quant::build_network(cfg, quant::random_weights(1), &w, &error) != Status::kOk ||
       fblob.assign(w, &error) != Status::kOk) {
-    return fail(arch.c_str(), error);
+    return sim_fail(arch.c_str(), error);
   }
   if (ModelView::parse(fblob.data(), fblob.size(), &fm) != Status::kOk ||
       quant::graph_from_model(fm, &g, &error) != Status::kOk) {
-    return fail(arch.c_str(), "cannot read the random graph back: " + error);
-  }
-  std::mt19937 rng(7);
-  quant::CalibSample s;
-  for (int32_t id : g.inputs) {
-    const quant::GraphTensor& t = g.tensors[static_cast<size_t>(id)];
-    // Images in [-0.5, 0.5], cost volumes in [0, 1], inverse depths in (0, 2].
-    const bool depth = t.name.find("depth") != std::string::npos || t.name == "d_prev";
-    std::uniform_real_distribution<float> u(depth ? 0.05f : -0.5f, depth ? 2.0f : 1.0f);
-    std::vector<float> v(static_cast<size_t>(t.elements()));
-    for (float& x : v) x = u(rng);
-    s.inputs[t.name] = std::move(v);
+    return sim_fail(arch.c_str(), "cannot read the random graph back: " + error);
   }
   quant::Calibration cal;
   quant::QuantizedModel qm;
   quant::DtqWriter qw;
-  if (quant::calibrate(g, {s}, {}, &cal, &error) != Status::kOk ||
+  if (quant::calibrate(g, {random_sample(g)}, {}, &cal, &error) != Status::kOk ||
       quant::quantize_model(g, cal, {}, &qm, &error) != Status::kOk ||
       quant::graph_to_writer(qm.graph, &qw, &error) != Status::kOk ||
       out->assign(qw, &error) != Status::kOk) {
-    return fail(arch.c_str(), "random int8 model: " + error);
+    return sim_fail(arch.c_str(), "random int8 model: " + error);
   }
-  return 0;
+  return Status::kOk;
 }
 
-int simulate(const SimulateOptions& o) {
-  const perf::Board* board = perf::find_board(o.board);
-  if (board == nullptr) {
-    return fail("--board", "unknown board '" + o.board + "' (" + perf::board_names() + ")");
-  }
-  if (o.cores < 1) return fail("--cores", "must be >= 1");
-  if (!(o.camera_hz > 0)) return fail("--camera-hz", "must be > 0");
-  // ---- models ----
-  MappedFile files[kNets];
-  quant::ModelBlob blobs[kNets];
-  ModelView views[kNets];
-  size_t weights_bytes = 0;
-  std::string model_desc;
+Status load_models(const SimulateOptions& o, SimModels* m) {
   for (int i = 0; i < kNets; ++i) {
     const void* data = nullptr;
     size_t size = 0;
     std::string error;
     if (!o.model.empty()) {
-      if (files[i].open(o.model + "/" + kArch[i] + ".dtq", &error) != Status::kOk) {
-        return fail("model", error);
+      if (m->files[i].open(o.model + "/" + kArch[i] + ".dtq", &error) != Status::kOk) {
+        return sim_fail("model", error);
       }
-      data = files[i].data();
-      size = files[i].size();
+      data = m->files[i].data();
+      size = m->files[i].size();
     } else {
       if (!o.quiet) std::fprintf(stderr, "%s: building random int8 %s...\n", kTool, kArch[i]);
-      if (random_int8_model(kArch[i], o.edge, &blobs[i]) != 0) return 1;
-      data = blobs[i].data();
-      size = blobs[i].size();
+      DEEPTAM_RETURN_IF_ERROR(random_int8_model(kArch[i], o.edge, &m->blobs[i]));
+      data = m->blobs[i].data();
+      size = m->blobs[i].size();
     }
     ErrorInfo err;
-    if (ModelView::parse(data, size, &views[i], &err) != Status::kOk) {
-      return fail(kArch[i], err.message());
+    if (ModelView::parse(data, size, &m->views[i], &err) != Status::kOk) {
+      return sim_fail(kArch[i], err.message());
     }
-    weights_bytes += size;
+    m->weights_bytes += size;
   }
-  model_desc = !o.model.empty()
-                   ? o.model
-                   : "random int8 weights (no trained model yet), width " + num(o.edge.width) +
-                         ", " + std::to_string(o.edge.labels) + " labels";
+  char random[160];
+  std::snprintf(random, sizeof random,
+                "random int8 weights (timing and memory only), width %.6g, %d labels",
+                o.edge.width, static_cast<int>(o.edge.labels));
+  m->desc = !o.model.empty() ? o.model : random;
+  return Status::kOk;
+}
 
-  // ---- system options (as deeptam run's full loop) ----
-  system::SystemOptions sopt;
+// As deeptam run's full loop.
+Status system_options(const SimulateOptions& o, const SimModels& m, system::SystemOptions* sopt) {
   std::string error;
-  if (!engine_isa_from(o.isa, &sopt.tracker.engine, &error)) return fail("options", error);
-  if (!set_engine_threads(o.threads, &sopt.tracker.engine, &error)) return fail("--threads", error);
-  sopt.mapper.engine = sopt.tracker.engine;
-  sopt.mapper.cost_volume.labels = meta_int(views[3], "labels", 32);
-  sopt.mapper.cost_volume.frames = mapping::kReferenceKeepFrames;
-  sopt.nb_iterations = o.edge.nb_iterations;
-  sopt.sensor_depth_for_all_keyframes = o.sensor_depth_all;
-  sopt.tracker.iterations = o.edge.iterations;
+  if (!engine_isa_from(o.isa, &sopt->tracker.engine, &error)) return sim_fail("options", error);
+  if (!set_engine_threads(o.threads, &sopt->tracker.engine, &error)) {
+    return sim_fail("--threads", error);
+  }
+  sopt->mapper.engine = sopt->tracker.engine;
+  sopt->mapper.cost_volume.labels = meta_int(m.views[3], "labels", 32);
+  sopt->mapper.cost_volume.frames = mapping::kReferenceKeepFrames;
+  sopt->nb_iterations = o.edge.nb_iterations;
+  sopt->sensor_depth_for_all_keyframes = o.sensor_depth_all;
+  sopt->tracker.iterations = o.edge.iterations;
+  return Status::kOk;
+}
 
-  // ---- memory fit on the board's kernel set ----
+// The memory fit on the board's kernel set and the projected times of the loaded models.
+Status fit_board(const SimulateOptions& o, const SimModels& m, const system::SystemOptions& sopt,
+                 BoardFit* f) {
+  const perf::Board& board = *f->board;
   const KernelTable& kernels = default_kernels();
   IsaSet board_isa = IsaSet::of(Isa::kReference).with(Isa::kNeon);
-  if (board->loops.isa == Isa::kNeonDot) board_isa = board_isa.with(Isa::kNeonDot);
-  size_t arena_bytes = 0;
+  if (board.loops.isa == Isa::kNeonDot) board_isa = board_isa.with(Isa::kNeonDot);
   ErrorInfo err;
-  if (system::DeepTamSystem::required_arena_bytes(views, views + 3, kernels, board_isa, sopt,
-                                                  &arena_bytes, &err) != Status::kOk) {
-    return fail("model", err.message());
+  if (system::DeepTamSystem::required_arena_bytes(m.views, m.views + 3, kernels, board_isa, sopt,
+                                                  &f->arena_bytes, &err) != Status::kOk) {
+    return sim_fail("model", err.message());
   }
-  const bool board_kernels_here =
-      (kernels.compiled.bits() & board_isa.bits()) == board_isa.bits();
-  const double budget_mb = o.mem_mb > 0 ? o.mem_mb : static_cast<double>(board->budget_mb);
-  const double need_mb = static_cast<double>(weights_bytes + arena_bytes) / (1024.0 * 1024.0);
-  const bool fits = need_mb <= budget_mb;
-
-  // ---- projected network times of the loaded models ----
-  perf::NetProjection nets[kNets];
+  f->board_kernels_here = (kernels.compiled.bits() & board_isa.bits()) == board_isa.bits();
+  f->budget_mb = o.mem_mb > 0 ? o.mem_mb : static_cast<double>(board.budget_mb);
+  f->need_mb = static_cast<double>(m.weights_bytes + f->arena_bytes) / (1024.0 * 1024.0);
+  f->fits = f->need_mb <= f->budget_mb;
+  std::string error;
   for (int i = 0; i < kNets; ++i) {
-    if (perf::project_model(kArch[i], views[i], /*as_int8=*/false, *board, &nets[i], &error) !=
-        Status::kOk) {
-      return fail(kArch[i], error);
+    if (perf::project_model(kArch[i], m.views[i], /*as_int8=*/false, board, &f->nets[i],
+                            &error) != Status::kOk) {
+      return sim_fail(kArch[i], error);
     }
   }
-  const perf::TrackingProjection tracking = perf::project_tracking(
-      nets, *board, sopt.tracker.width, sopt.tracker.height, sopt.tracker.iterations);
+  f->tracking = perf::project_tracking(f->nets, board, sopt.tracker.width, sopt.tracker.height,
+                                       sopt.tracker.iterations);
   const mapping::CostVolumeConfig& cvc = sopt.mapper.cost_volume;
-  // The nominal keyframe (full FIFO, int8 cost volumes), for when the run maps none.
-  const perf::KeyframeProjection nominal_kf = perf::project_keyframe(
-      nets[3], nets[4], nets[5], *board, sopt.nb_iterations, 1 + 2 * sopt.nb_iterations,
-      cvc.labels, sopt.tracker.width, sopt.tracker.height, cvc.frames);
+  f->nominal_kf = perf::project_keyframe(f->nets[3], f->nets[4], f->nets[5], board,
+                                         sopt.nb_iterations, 1 + 2 * sopt.nb_iterations,
+                                         cvc.labels, sopt.tracker.width, sopt.tracker.height,
+                                         cvc.frames);
+  return Status::kOk;
+}
 
-  auto print_fit = [&]() {
-    std::fprintf(stderr,
-                 "%s: %s: weights %.1f MiB + arena %.1f MiB = %.1f MiB of a %.0f MiB budget: %s\n",
-                 kTool, board->name, static_cast<double>(weights_bytes) / 1048576.0,
-                 static_cast<double>(arena_bytes) / 1048576.0, need_mb, budget_mb,
-                 fits ? "fits" : "DOES NOT FIT");
-  };
-  if (!fits) {
-    print_fit();
-    std::fprintf(stderr, "%s: the models and arena need %.1f MiB but --mem allows %.0f MiB; not "
-                         "running the sequence\n",
-                 kTool, need_mb, budget_mb);
-    if (o.json) {
-      std::printf("{\"board\": \"%s\", \"fits_memory\": false, \"weights_bytes\": %zu, "
-                  "\"arena_bytes\": %zu, \"mem_budget_mb\": %s, \"projected_tracking_fps\": null, "
-                  "\"projected_keyframe_ms\": %s, \"dropped_frames\": 0, \"frames\": 0}\n",
-                  board->name, weights_bytes, arena_bytes, num(budget_mb).c_str(),
-                  num(nominal_kf.ms).c_str());
-    }
-    return 1;
+void print_fit(const BoardFit& f, const SimModels& m) {
+  std::fprintf(stderr,
+               "%s: %s: weights %.1f MiB + arena %.1f MiB = %.1f MiB of a %.0f MiB budget: %s\n",
+               kTool, f.board->name, static_cast<double>(m.weights_bytes) / 1048576.0,
+               static_cast<double>(f.arena_bytes) / 1048576.0, f.need_mb, f.budget_mb,
+               f.fits ? "fits" : "DOES NOT FIT");
+}
+
+// The models and arena do not fit --mem: said on stderr (and --json), the sequence not run.
+Status report_no_fit(const SimulateOptions& o, const BoardFit& f, const SimModels& m) {
+  print_fit(f, m);
+  std::fprintf(stderr, "%s: the models and arena need %.1f MiB but --mem allows %.0f MiB; not "
+                       "running the sequence\n",
+               kTool, f.need_mb, f.budget_mb);
+  if (o.json) {
+    Json js;
+    js["board"] = f.board->name;
+    js["fits_memory"] = false;
+    js["weights_bytes"] = m.weights_bytes;
+    js["arena_bytes"] = f.arena_bytes;
+    js["mem_budget_mb"] = f.budget_mb;
+    js["projected_tracking_fps"] = nullptr;
+    js["projected_keyframe_ms"] = f.nominal_kf.ms;
+    js["dropped_frames"] = 0;
+    js["frames"] = 0;
+    std::printf("%s\n", json_line(js).c_str());
   }
+  return Status::kUnsupported;
+}
 
-  // ---- sequence ----
+// The system over its host arena, at the first processed frame (its ground truth, if any, is
+// the initial pose); host_kernel: the conv kernel the host runs.
+Status init_system(const capture::Frame& frame, const SimModels& m, system::SystemOptions* sopt,
+                   Replay* r) {
+  if (frame.has_pose) {
+    sopt->init_pose.R = frame.T_w2c.linear();
+    sopt->init_pose.t = frame.T_w2c.translation();
+  }
+  const KernelTable& kernels = default_kernels();
+  size_t host_arena = 0;
+  ErrorInfo err;
+  if (system::DeepTamSystem::required_arena_bytes(m.views, m.views + 3, kernels, kernels.runnable,
+                                                  *sopt, &host_arena, &err) != Status::kOk) {
+    return sim_fail("model", err.message());
+  }
+  r->arena = aligned_array<uint8_t>(host_arena);
+  if (r->sys.init(m.views, m.views + 3, kernels, ByteSpan{r->arena.get(), host_arena}, *sopt) !=
+      Status::kOk) {
+    return sim_fail("system", r->sys.last_error().message());
+  }
+  const Engine* e = r->sys.tracker().engine(1);
+  for (int32_t op = 0; e != nullptr && op < e->num_ops(); ++op) {
+    if (std::strstr(e->kernel_name(op), "conv2d_s8") != nullptr) {
+      r->host_kernel = e->kernel_name(op);
+      break;
+    }
+  }
+  r->initialised = true;
+  return Status::kOk;
+}
+
+// Frame n, which found the board idle: through the system, and its projected board time:
+// tracking (again for each re-tracking attempt after a failure), plus the keyframe mapping when
+// it ran now (on its own core with --cores >= 2).
+Status process_frame(const SimulateOptions& o, const BoardFit& f, const SimModels& m, int64_t n,
+                     const capture::Frame& frame, CanonicalFrames* canon,
+                     system::SystemOptions* sopt, Replay* r) {
+  if (!r->initialised) DEEPTAM_RETURN_IF_ERROR(init_system(frame, m, sopt, r));
+  const float* sensor = nullptr;
+  DEEPTAM_RETURN_IF_ERROR(canon->resample(frame, true, &sensor));
+  system::SystemFrameResult fr;
+  if (r->sys.feed_frame(canon->rgb.data(), sensor, &fr) != Status::kOk) {
+    return sim_fail("system", r->sys.last_error().message());
+  }
+  double ms = fr.tracked ? f.tracking.ms : 0.0;
+  if (fr.tracking_failed) ms += f.tracking.ms;
+  r->tracked += fr.tracked ? 1 : 0;
+  r->failures += fr.tracking_failed ? 1 : 0;
+  r->lost += fr.lost ? 1 : 0;
+  if (fr.keyframe_mapped) {
+    const mapping::MapperStats& st = r->sys.mapper().stats();
+    const mapping::CostVolumeConfig& cvc = sopt->mapper.cost_volume;
+    const perf::KeyframeProjection kf = perf::project_keyframe(
+        f.nets[3], f.nets[4], f.nets[5], *f.board, st.nb_iterations, st.cost_volume_calls,
+        cvc.labels, cvc.cv_width(), cvc.cv_height(), st.frames_used);
+    ++r->mappings;
+    r->kf_ms_sum += kf.ms;
+    r->kf_ms_max = std::max(r->kf_ms_max, kf.ms);
+    if (o.cores >= 2) {
+      const double now = static_cast<double>(n) * (1000.0 / o.camera_hz);  // arrival time
+      if (now < r->mapping_busy_until) ++r->mapping_overlaps;  // would have waited for the core
+      r->mapping_busy_until = std::max(now, r->mapping_busy_until) + kf.ms;
+    } else {
+      ms += kf.ms;
+    }
+  }
+  r->replay.processed(ms);
+  r->last_pose = fr.world_to_camera;
+  r->have_estimate = true;
+  r->est.push_back(stamped_pose(frame.timestamp, r->last_pose));
+  if (!o.quiet) {
+    std::fprintf(stderr, "\rframe %lld  processed %lld  dropped %lld  keyframes %d  mapped %lld   ",
+                 static_cast<long long>(n + 1),
+                 static_cast<long long>(r->replay.processed_frames()),
+                 static_cast<long long>(r->replay.dropped()), fr.keyframes,
+                 static_cast<long long>(r->mappings));
+  }
+  return Status::kOk;
+}
+
+// The sequence in real time: frames arrive at --camera-hz; one that arrives while the board is
+// busy is dropped and holds the last pose. Ends at the end of the range or at a stop signal.
+Status replay_sequence(const SimulateOptions& o, const BoardFit& f, const SimModels& m,
+                       system::SystemOptions* sopt, Replay* r) {
   dataset::DatasetOptions dopt;
+  std::string error;
   if (!dataset::parse_frame_range(o.frames, &dopt.range, &error)) {
-    return fail("--frames", error);
+    return sim_fail("--frames", error);
   }
   if (!dataset::parse_layout(o.layout, &dopt.layout)) {
-    return fail("--layout", "unknown layout '" + o.layout + "' (auto, tum, 7scenes)");
+    return sim_fail("--layout", "unknown layout '" + o.layout + "' (auto, tum, 7scenes)");
   }
   dopt.intrinsics_file = o.intrinsics;
   dopt.depth_factor = o.depth_factor;
   dataset::DatasetSource src;
-  if (src.open(o.sequence, dopt) != Status::kOk) return fail("sequence", src.last_error());
+  if (src.open(o.sequence, dopt) != Status::kOk) return sim_fail("sequence", src.last_error());
   const capture::SourceInfo& info = src.info();
-  const int W = sopt.tracker.width, H = sopt.tracker.height;
   CanonicalFrames canon;
   canon.tool = kTool;
-  if (canon.init(capture::camera_calibration(info.calibration), sopt.tracker.intrinsics, W, H) != 0) {
-    return 1;
-  }
+  DEEPTAM_RETURN_IF_ERROR(canon.init(capture::camera_calibration(info.calibration),
+                                     sopt->tracker.intrinsics, sopt->tracker.width,
+                                     sopt->tracker.height));
   auto src_rgb = aligned_array<uint8_t>(info.rgb_bytes());
   auto src_depth = aligned_array<float>(info.depth_elements());
   capture::Frame frame;
   bind_frame_buffers(info, src_rgb.get(), src_depth.get(), &frame);
-
-  std::unique_ptr<system::DeepTamSystem> sys(new system::DeepTamSystem);
-  std::unique_ptr<uint8_t, AlignedFree> arena;
-  size_t host_arena = 0;
-  bool initialised = false;
-  perf::RealTimeReplay replay(o.camera_hz);
-  double mapping_busy_until = 0;  // --cores >= 2: the mapping core's timeline
-  int64_t mappings = 0, mapping_overlaps = 0, failures = 0, lost = 0, tracked = 0;
-  double kf_ms_sum = 0, kf_ms_max = 0;
-  std::string host_kernel;
-  dataset::List<dataset::StampedPose> gt, est;
-  bool have_estimate = false;
-  geometry::Se3 last_pose;
   const SteadyClock::time_point t_start = SteadyClock::now();
-  const double period_ms = 1000.0 / o.camera_hz;
   install_stop_handler();  // SIGINT / SIGTERM: the figures of the frames simulated so far
   for (int64_t n = 0;; ++n) {
     if (stop_signal() != 0) break;
-    if (src.next(&frame) != Status::kOk) return fail("sequence", src.last_error());
+    if (src.next(&frame) != Status::kOk) return sim_fail("sequence", src.last_error());
     if (frame.end_of_stream) break;
     if (frame.has_pose) {
       geometry::Se3 T;
       T.R = frame.T_w2c.linear();
       T.t = frame.T_w2c.translation();
-      gt.push_back(stamped_pose(frame.timestamp, T));
+      r->gt.push_back(stamped_pose(frame.timestamp, T));
     }
-    if (!replay.arrives(n)) {
+    if (!r->replay.arrives(n)) {
       // Dropped: the application still reports its last pose for this frame.
-      if (have_estimate) est.push_back(stamped_pose(frame.timestamp, last_pose));
+      if (r->have_estimate) r->est.push_back(stamped_pose(frame.timestamp, r->last_pose));
       continue;
     }
-    if (!initialised) {
-      if (frame.has_pose) {
-        sopt.init_pose.R = frame.T_w2c.linear();
-        sopt.init_pose.t = frame.T_w2c.translation();
-      }
-      if (system::DeepTamSystem::required_arena_bytes(views, views + 3, kernels,
-                                                      kernels.runnable, sopt, &host_arena,
-                                                      &err) != Status::kOk) {
-        return fail("model", err.message());
-      }
-      arena = aligned_array<uint8_t>(host_arena);
-      if (sys->init(views, views + 3, kernels, ByteSpan{arena.get(), host_arena}, sopt) !=
-          Status::kOk) {
-        return fail("system", sys->last_error().message());
-      }
-      const Engine* e = sys->tracker().engine(1);
-      for (int32_t op = 0; e != nullptr && op < e->num_ops(); ++op) {
-        if (std::strstr(e->kernel_name(op), "conv2d_s8") != nullptr) {
-          host_kernel = e->kernel_name(op);
-          break;
-        }
-      }
-      initialised = true;
-    }
-    const float* sensor = nullptr;
-    if (canon.resample(frame, true, &sensor) != 0) return 1;
-    system::SystemFrameResult fr;
-    if (sys->feed_frame(canon.rgb.data(), sensor, &fr) != Status::kOk) {
-      return fail("system", sys->last_error().message());
-    }
-    // Projected board time of this frame: tracking (again for each re-tracking attempt after a
-    // failure), plus the keyframe mapping when it ran now.
-    double ms = fr.tracked ? tracking.ms : 0.0;
-    if (fr.tracking_failed) ms += tracking.ms;
-    tracked += fr.tracked ? 1 : 0;
-    failures += fr.tracking_failed ? 1 : 0;
-    lost += fr.lost ? 1 : 0;
-    if (fr.keyframe_mapped) {
-      const mapping::MapperStats& st = sys->mapper().stats();
-      const perf::KeyframeProjection kf = perf::project_keyframe(
-          nets[3], nets[4], nets[5], *board, st.nb_iterations, st.cost_volume_calls, cvc.labels,
-          cvc.cv_width(), cvc.cv_height(), st.frames_used);
-      ++mappings;
-      kf_ms_sum += kf.ms;
-      kf_ms_max = std::max(kf_ms_max, kf.ms);
-      if (o.cores >= 2) {
-        const double now = static_cast<double>(n) * period_ms;
-        if (now < mapping_busy_until) ++mapping_overlaps;  // would have waited for the core
-        mapping_busy_until = std::max(now, mapping_busy_until) + kf.ms;
-      } else {
-        ms += kf.ms;
-      }
-    }
-    replay.processed(ms);
-    last_pose = fr.world_to_camera;
-    have_estimate = true;
-    est.push_back(stamped_pose(frame.timestamp, last_pose));
-    if (!o.quiet) {
-      std::fprintf(stderr, "\rframe %lld  processed %lld  dropped %lld  keyframes %d  mapped %lld   ",
-                   static_cast<long long>(n + 1), static_cast<long long>(replay.processed_frames()),
-                   static_cast<long long>(replay.dropped()), fr.keyframes,
-                   static_cast<long long>(mappings));
-    }
+    DEEPTAM_RETURN_IF_ERROR(process_frame(o, f, m, n, frame, &canon, sopt, r));
   }
   if (!o.quiet) std::fprintf(stderr, "\n");
-  const double host_s = ms_since(t_start) / 1000.0;
-  if (replay.frames() == 0) return fail("sequence", "no frames in the range");
+  r->host_s = ms_since(t_start) / 1000.0;
+  return Status::kOk;
+}
 
-  // ---- accuracy with the held poses of dropped frames ----
-  dataset::EvalResult ev;
-  bool have_eval = false;
-  std::string eval_note;
-  if (gt.size() >= 2 && est.size() >= 2) {
-    have_eval = dataset::evaluate_trajectory(gt, est, dataset::EvalOptions(),
-                                                      &ev, &eval_note) == Status::kOk;
+// TUM ATE / RPE of the replayed trajectory (dropped frames hold the last pose); --trajectory.
+Status evaluate(const SimulateOptions& o, Replay* r) {
+  if (r->gt.size() >= 2 && r->est.size() >= 2) {
+    r->have_eval = dataset::evaluate_trajectory(r->gt, r->est, dataset::EvalOptions(), &r->ev,
+                                                &r->eval_note) == Status::kOk;
   } else {
-    eval_note = "the sequence has no ground truth";
+    r->eval_note = "the sequence has no ground truth";
   }
-  if (!o.out.empty()) {
-    if (dataset::write_tum_trajectory(o.out, est.data(), est.size(), &error) !=
-        Status::kOk) {
-      return fail("--trajectory", error);
-    }
+  std::string error;
+  if (!o.out.empty() &&
+      dataset::write_tum_trajectory(o.out, r->est.data(), r->est.size(), &error) != Status::kOk) {
+    return sim_fail("--trajectory", error);
   }
-  const double keyframe_ms = mappings > 0 ? kf_ms_sum / static_cast<double>(mappings) : nominal_kf.ms;
-  const double tracking_fps = replay.fps();
-  const char* path = isa_name(board->loops.isa);
-  if (o.json) {
-    std::string js = "{";
-    js += "\"board\": " + json_str(board->name);
-    js += ", \"example\": " + json_str(board->example);
-    js += ", \"cores\": " + std::to_string(o.cores);
-    js += ", \"board_path\": " + json_str(path);
-    js += ", \"host_kernel\": " + json_str(host_kernel);
-    js += ", \"model\": " + json_str(model_desc);
-    js += std::string(", \"fits_memory\": ") + (fits ? "true" : "false");
-    js += ", \"weights_bytes\": " + std::to_string(weights_bytes);
-    js += ", \"arena_bytes\": " + std::to_string(arena_bytes);
-    js += ", \"mem_budget_mb\": " + num(budget_mb);
-    js += ", \"projected_tracking_ms\": " + num(tracking.ms);
-    js += ", \"projected_tracking_fps\": " + num(tracking_fps);
-    js += ", \"projected_keyframe_ms\": " + num(keyframe_ms);
-    js += ", \"projected_keyframe_ms_max\": " + num(mappings > 0 ? kf_ms_max : nominal_kf.ms);
-    js += ", \"keyframes\": " + std::to_string(sys->keyframes());
-    js += ", \"keyframes_mapped\": " + std::to_string(mappings);
-    js += ", \"mapping_overlaps\": " + std::to_string(mapping_overlaps);
-    js += ", \"latency_ms_mean\": " + num(replay.mean_latency_ms());
-    js += ", \"latency_ms_max\": " + num(replay.max_latency_ms());
-    js += ", \"frames\": " + std::to_string(replay.frames());
-    js += ", \"processed_frames\": " + std::to_string(replay.processed_frames());
-    js += ", \"dropped_frames\": " + std::to_string(replay.dropped());
-    js += ", \"tracking_failures\": " + std::to_string(failures);
-    js += ", \"lost\": " + std::to_string(lost);
-    if (have_eval) {
-      js += ", \"ate_rmse_m\": " + num(ev.ate.error.rmse);
-      // RPE over 1 s needs a sequence longer than 1 s (null: no pair).
-      const bool rpe = ev.rpe_second.trans.count > 0;
-      js += ", \"rpe_1s_trans_rmse_m\": " + (rpe ? num(ev.rpe_second.trans.rmse) : "null");
-      js += ", \"rpe_1s_rot_rmse_deg\": " + (rpe ? num(ev.rpe_second.rot_deg.rmse) : "null");
-      js += ", \"drift_m_per_s\": " + (rpe ? num(ev.drift_m_per_s) : "null");
-      js += ", \"rpe_1frame_trans_rmse_m\": " + num(ev.rpe_frame.trans.rmse);
-    } else {
-      js += ", \"accuracy\": null, \"accuracy_note\": " + json_str(eval_note);
-    }
-    js += ", \"host_seconds\": " + num(host_s);
-    js += std::string(", \"status\": ") + (stop_signal() ? "\"interrupted\"" : "\"complete\"");
-    std::printf("%s}\n", js.c_str());
-    return stopped_exit("deeptam simulate", "after " + std::to_string(replay.frames()) +
-                                                " frames; the figures cover those frames");
+  return Status::kOk;
+}
+
+double keyframe_ms(const BoardFit& f, const Replay& r) {
+  return r.mappings > 0 ? r.kf_ms_sum / static_cast<double>(r.mappings) : f.nominal_kf.ms;
+}
+
+Json simulate_json(const SimulateOptions& o, const BoardFit& f, const SimModels& m,
+                   const Replay& r) {
+  Json js;
+  js["board"] = f.board->name;
+  js["example"] = f.board->example;
+  js["cores"] = o.cores;
+  js["board_path"] = isa_name(f.board->loops.isa);
+  js["host_kernel"] = r.host_kernel;
+  js["model"] = m.desc;
+  js["fits_memory"] = f.fits;
+  js["weights_bytes"] = m.weights_bytes;
+  js["arena_bytes"] = f.arena_bytes;
+  js["mem_budget_mb"] = f.budget_mb;
+  js["projected_tracking_ms"] = f.tracking.ms;
+  js["projected_tracking_fps"] = r.replay.fps();
+  js["projected_keyframe_ms"] = keyframe_ms(f, r);
+  js["projected_keyframe_ms_max"] = r.mappings > 0 ? r.kf_ms_max : f.nominal_kf.ms;
+  js["keyframes"] = r.sys.keyframes();
+  js["keyframes_mapped"] = r.mappings;
+  js["mapping_overlaps"] = r.mapping_overlaps;
+  js["latency_ms_mean"] = r.replay.mean_latency_ms();
+  js["latency_ms_max"] = r.replay.max_latency_ms();
+  js["frames"] = r.replay.frames();
+  js["processed_frames"] = r.replay.processed_frames();
+  js["dropped_frames"] = r.replay.dropped();
+  js["tracking_failures"] = r.failures;
+  js["lost"] = r.lost;
+  if (r.have_eval) {
+    const dataset::EvalResult& ev = r.ev;
+    js["ate_rmse_m"] = ev.ate.error.rmse;
+    // RPE over 1 s needs a sequence longer than 1 s (null: no pair).
+    const bool rpe = ev.rpe_second.trans.count > 0;
+    js["rpe_1s_trans_rmse_m"] = rpe ? Json(ev.rpe_second.trans.rmse) : Json(nullptr);
+    js["rpe_1s_rot_rmse_deg"] = rpe ? Json(ev.rpe_second.rot_deg.rmse) : Json(nullptr);
+    js["drift_m_per_s"] = rpe ? Json(ev.drift_m_per_s) : Json(nullptr);
+    js["rpe_1frame_trans_rmse_m"] = ev.rpe_frame.trans.rmse;
+  } else {
+    js["accuracy"] = nullptr;
+    js["accuracy_note"] = r.eval_note;
   }
-  print_fit();
-  if (!board_kernels_here) {
+  js["host_seconds"] = r.host_s;
+  js["status"] = stop_signal() ? "interrupted" : "complete";
+  return js;
+}
+
+void print_report(const SimulateOptions& o, const BoardFit& f, const SimModels& m,
+                  const Replay& r) {
+  print_fit(f, m);
+  if (!f.board_kernels_here) {
     std::printf("note: this build has no NEON kernels; the arena counts their workspaces as the "
                 "reference kernels'\n");
   }
   std::printf("board %s (%s), %d core(s), board path %s; host ran %s (bit-exact with it)\n",
-              board->name, board->example, o.cores, path, host_kernel.c_str());
-  std::printf("model: %s\n", model_desc.c_str());
-  std::printf("memory: weights %zu B + arena %zu B = %.1f MiB of %.0f MiB: %s\n", weights_bytes,
-              arena_bytes, need_mb, budget_mb, fits ? "fits" : "DOES NOT FIT");
+              f.board->name, f.board->example, o.cores, isa_name(f.board->loops.isa),
+              r.host_kernel.c_str());
+  std::printf("model: %s\n", m.desc.c_str());
+  std::printf("memory: weights %zu B + arena %zu B = %.1f MiB of %.0f MiB: %s\n", m.weights_bytes,
+              f.arena_bytes, f.need_mb, f.budget_mb, f.fits ? "fits" : "DOES NOT FIT");
   std::printf("projected: tracking frame %.1f ms (%.1f fps max), keyframe mapped %.0f ms "
               "(mean of the %lld mapped of %d keyframes; nominal %.0f ms)\n",
-              tracking.ms, tracking.ms > 0 ? 1000.0 / tracking.ms : 0.0, keyframe_ms,
-              static_cast<long long>(mappings), sys->keyframes(), nominal_kf.ms);
+              f.tracking.ms, f.tracking.ms > 0 ? 1000.0 / f.tracking.ms : 0.0, keyframe_ms(f, r),
+              static_cast<long long>(r.mappings), r.sys.keyframes(), f.nominal_kf.ms);
+  const std::string cores =
+      o.cores >= 2 ? ", mapping on its own core (" + std::to_string(r.mapping_overlaps) +
+                         " mappings waited for it)"
+                   : "";
   std::printf("real time at %.0f Hz: %lld frames, %lld processed, %lld dropped; %.1f fps; "
               "latency mean %.1f ms, max %.1f ms%s\n",
-              o.camera_hz, static_cast<long long>(replay.frames()),
-              static_cast<long long>(replay.processed_frames()),
-              static_cast<long long>(replay.dropped()), tracking_fps, replay.mean_latency_ms(),
-              replay.max_latency_ms(),
-              o.cores >= 2 ? (", mapping on its own core (" + std::to_string(mapping_overlaps) +
-                              " mappings waited for it)")
-                                 .c_str()
-                           : "");
-  if (have_eval) {
+              o.camera_hz, static_cast<long long>(r.replay.frames()),
+              static_cast<long long>(r.replay.processed_frames()),
+              static_cast<long long>(r.replay.dropped()), r.replay.fps(),
+              r.replay.mean_latency_ms(), r.replay.max_latency_ms(), cores.c_str());
+  if (r.have_eval) {
+    const dataset::EvalResult& ev = r.ev;
     std::printf("accuracy (TUM, dropped frames hold the last pose): ATE RMSE %.3f m, RPE 1 s "
                 "%.3f m / %.2f deg RMSE (%zu pairs), drift %.3f m/s, RPE 1 frame %.4f m; %lld "
                 "tracking failures, %lld lost\n",
                 ev.ate.error.rmse, ev.rpe_second.trans.rmse, ev.rpe_second.rot_deg.rmse,
                 ev.rpe_second.trans.count, ev.drift_m_per_s, ev.rpe_frame.trans.rmse,
-                static_cast<long long>(failures), static_cast<long long>(lost));
+                static_cast<long long>(r.failures), static_cast<long long>(r.lost));
   } else {
-    std::printf("accuracy: not evaluated (%s)\n", eval_note.c_str());
+    std::printf("accuracy: not evaluated (%s)\n", r.eval_note.c_str());
   }
-  std::printf("host time %.1f s\n", host_s);
-  return stopped_exit("deeptam simulate", "after " + std::to_string(replay.frames()) +
-                                              " frames; the figures cover those frames");
+  std::printf("host time %.1f s\n", r.host_s);
+}
+
+Status simulate(const SimulateOptions& o) {
+  BoardFit f;
+  f.board = perf::find_board(o.board);
+  if (f.board == nullptr) {
+    return sim_fail("--board", "unknown board '" + o.board + "' (" + perf::board_names() + ")");
+  }
+  if (o.cores < 1) return sim_fail("--cores", "must be >= 1");
+  if (!(o.camera_hz > 0)) return sim_fail("--camera-hz", "must be > 0");
+  std::unique_ptr<SimModels> m(new SimModels);
+  DEEPTAM_RETURN_IF_ERROR(load_models(o, m.get()));
+  system::SystemOptions sopt;
+  DEEPTAM_RETURN_IF_ERROR(system_options(o, *m, &sopt));
+  DEEPTAM_RETURN_IF_ERROR(fit_board(o, *m, sopt, &f));
+  if (!f.fits) return report_no_fit(o, f, *m);
+  std::unique_ptr<Replay> r(new Replay(o.camera_hz));
+  DEEPTAM_RETURN_IF_ERROR(replay_sequence(o, f, *m, &sopt, r.get()));
+  if (r->replay.frames() == 0) return sim_fail("sequence", "no frames in the range");
+  DEEPTAM_RETURN_IF_ERROR(evaluate(o, r.get()));
+  if (o.json) {
+    std::printf("%s\n", json_line(simulate_json(o, f, *m, *r)).c_str());
+  } else {
+    print_report(o, f, *m, *r);
+  }
+  return report_stop(kTool, "after " + std::to_string(r->replay.frames()) +
+                                " frames; the figures cover those frames");
 }
 
 }  // namespace
@@ -506,7 +579,7 @@ void add_simulate_command(CLI::App& app) {
   cmd->add_flag("--json", o->json, "Print one JSON object");
   cmd->add_flag("--quiet", o->quiet, "No progress line");
   cmd->callback([o] {
-    const int rc = simulate(*o);
+    const int rc = exit_code(simulate(*o));  // 0, 1 (error) or 128 + signal
     if (rc != 0) throw CLI::RuntimeError(rc);
   });
 }

@@ -7,24 +7,6 @@
 namespace deeptam {
 namespace cli {
 
-// Control characters too: an error message may carry any byte of a file name.
-std::string json_string(const std::string& s) {
-  std::string o = "\"";
-  for (const char c : s) {
-    if (c == '"' || c == '\\') {
-      o += '\\';
-      o += c;
-    } else if (static_cast<unsigned char>(c) < 0x20) {
-      char esc[8];
-      std::snprintf(esc, sizeof esc, "\\u%04x", static_cast<unsigned>(c));
-      o += esc;
-    } else {
-      o += c;
-    }
-  }
-  return o + "\"";
-}
-
 bool BadFrames::skip(const std::string& why, std::string* error) {
   ++count_;
   if (messages_.size() < kMaxListed) messages_.push_back(why);
@@ -65,22 +47,20 @@ Status RunOutput::append_pose(const dataset::StampedPose& pose, std::string* err
   return trajectory_.append(dataset::format_tum_line(pose), error);
 }
 
-Status RunOutput::write_summary(const std::string& json, std::string* error) {
-  return io::write_file_atomic(dir_ + "/summary.json", json.data(), json.size(), error);
+Status RunOutput::write_summary(const Json& summary, std::string* error) {
+  const std::string text = json_document(summary);
+  return io::write_file_atomic(dir_ + "/summary.json", text.data(), text.size(), error);
 }
 
 Status RunOutput::close(std::string* error) { return trajectory_.close(error); }
 
-std::string summary_status_fields(const std::string& status, int64_t frames_done,
-                                  const BadFrames& bad) {
-  std::string js = "  \"status\": " + json_string(status) + ",\n";
-  js += "  \"frames_done\": " + std::to_string(frames_done) + ",\n";
-  js += "  \"bad_frames\": " + std::to_string(bad.count()) + ",\n";
-  js += "  \"bad_frame_messages\": [";
-  for (size_t i = 0; i < bad.messages().size(); ++i) {
-    js += (i ? ", " : "") + json_string(bad.messages()[i]);
-  }
-  return js + "],\n";
+Json summary_status_fields(const std::string& status, int64_t frames_done, const BadFrames& bad) {
+  Json js;
+  js["status"] = status;
+  js["frames_done"] = frames_done;
+  js["bad_frames"] = bad.count();
+  js["bad_frame_messages"] = bad.messages();
+  return js;
 }
 
 }  // namespace cli

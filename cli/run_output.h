@@ -11,6 +11,7 @@
 #include <string>
 #include <vector>
 
+#include "cli/json_out.h"
 #include "host/dataset/trajectory.h"
 #include "host/io/durable_file.h"
 
@@ -54,8 +55,9 @@ class RunOutput {
   bool open(const std::string& out, bool trajectory, bool keyframes);
   /// Appends one pose line (format_tum_line). kDeviceError with "PATH: reason" in *error.
   Status append_pose(const dataset::StampedPose& pose, std::string* error);
-  /// Writes OUT/summary.json atomically. kDeviceError with "PATH: reason" in *error.
-  Status write_summary(const std::string& json, std::string* error);
+  /// Writes `summary` as OUT/summary.json (json_document), atomically. kDeviceError with
+  /// "PATH: reason" in *error.
+  Status write_summary(const Json& summary, std::string* error);
   /// Flushes and closes trajectory.txt. kDeviceError with "PATH: reason" in *error.
   Status close(std::string* error);
   const std::string& dir() const { return dir_; }
@@ -66,14 +68,10 @@ class RunOutput {
   io::LineAppender trajectory_;
 };
 
-/// A JSON string literal of `s`: quotes, backslashes and control characters escaped.
-std::string json_string(const std::string& s);
-
-/// The opening fields of every summary.json of `deeptam run`: "status" ("running",
+/// The opening keys of every summary.json of `deeptam run`: "status" ("running",
 /// "complete", "interrupted", "error: ..."), "frames_done", "bad_frames" and
-/// "bad_frame_messages"; a JSON object's first lines, each ending ",\n".
-std::string summary_status_fields(const std::string& status, int64_t frames_done,
-                                  const BadFrames& bad);
+/// "bad_frame_messages"; each mode adds its own keys after them.
+Json summary_status_fields(const std::string& status, int64_t frames_done, const BadFrames& bad);
 
 }  // namespace cli
 }  // namespace deeptam

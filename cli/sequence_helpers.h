@@ -1,6 +1,7 @@
 // Helpers shared by the commands that drive the pipeline over a recorded sequence
 // (`deeptam run`, `deeptam simulate`): aligned frame buffers, the canonical resampling of a
-// source's frames, trajectory entries and the DEEPTAM_ISA / --isa engine options.
+// source's frames, trajectory entries, model metadata and the DEEPTAM_ISA / --isa engine
+// options.
 #ifndef DEEPTAM_TOOLS_SEQUENCE_HELPERS_H_
 #define DEEPTAM_TOOLS_SEQUENCE_HELPERS_H_
 
@@ -17,7 +18,9 @@
 #include "deeptam/geometry/camera.h"
 #include "deeptam/geometry/resample.h"
 #include "deeptam/geometry/se3.h"
+#include "deeptam/model.h"
 #include "host/dataset/trajectory.h"
+#include "cli/status_exit.h"
 #include "ports/capture/frame_source.h"
 
 namespace deeptam {
@@ -56,6 +59,12 @@ inline dataset::StampedPose stamped_pose(double t, const geometry::Se3& world_to
   return sp;
 }
 
+/// The integer metadata `key` of a model, `fallback` when it has none.
+inline int meta_int(const ModelView& m, const char* key, int fallback) {
+  const char* v = m.meta(key);
+  return v != nullptr ? std::atoi(v) : fallback;
+}
+
 /// DEEPTAM_ISA, then `isa` (a --isa value, empty = none), into *engine. false with *error.
 inline bool engine_isa_from(const std::string& isa, EngineOptions* engine, std::string* error) {
   char why[256] = {0};
@@ -85,9 +94,9 @@ struct CanonicalFrames {
   std::vector<float> depth, inv_depth;
   std::vector<uint64_t> rgb_scratch, depth_scratch;  // resampler scratch: 8-byte aligned
 
-  // Returns 0, or 1 after printing the error.
-  int init(const geometry::CameraCalibration& cam, const geometry::NormalizedIntrinsics& k, int W,
-           int H) {
+  // kOk, or an error after printing it.
+  Status init(const geometry::CameraCalibration& cam, const geometry::NormalizedIntrinsics& k,
+              int W, int H) {
     if (geometry::plan_canonical_resample(cam, k, W, H, &plan) != Status::kOk) {
       return fail("calibration", "cannot map the camera to the canonical intrinsics");
     }
@@ -97,12 +106,12 @@ struct CanonicalFrames {
     inv_depth.resize(pixels);
     rgb_scratch.resize(geometry::resample_rgb_scratch_bytes(plan) / 8 + 1);
     depth_scratch.resize(geometry::resample_depth_scratch_bytes(plan) / 8 + 1);
-    return 0;
+    return Status::kOk;
   }
 
   // Resamples f's colour into rgb and, when f has depth and use_depth, its depth into inv_depth
-  // (*inv = inv_depth.data(); nullptr otherwise). Returns 0, or 1 after printing the error.
-  int resample(const capture::Frame& f, bool use_depth, const float** inv) {
+  // (*inv = inv_depth.data(); nullptr otherwise). kOk, or an error after printing it.
+  Status resample(const capture::Frame& f, bool use_depth, const float** inv) {
     *inv = nullptr;
     if (geometry::resample_rgb_u8(plan, f.rgb, static_cast<size_t>(f.width) * 3, rgb.data(),
                                   rgb_scratch.data(), rgb_scratch.size() * 8) != Status::kOk) {
@@ -116,14 +125,11 @@ struct CanonicalFrames {
       geometry::depth_to_inverse(depth.data(), pixels, inv_depth.data());
       *inv = inv_depth.data();
     }
-    return 0;
+    return Status::kOk;
   }
 
  private:
-  int fail(const char* what, const char* msg) const {
-    std::fprintf(stderr, "%s: %s: %s\n", tool, what, msg);
-    return 1;
-  }
+  Status fail(const char* what, const char* msg) const { return cli::fail(tool, what, msg); }
 };
 
 }  // namespace cli

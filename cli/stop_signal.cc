@@ -10,6 +10,7 @@ namespace cli {
 namespace {
 
 volatile std::sig_atomic_t g_signal = 0;
+int g_reported = 0;
 
 void on_stop_signal(int sig) {
   if (g_signal != 0) _exit(stop_exit_code(sig));  // the second signal: at once
@@ -37,11 +38,19 @@ const char* stop_signal_name(int sig) {
   return other;
 }
 
-int stopped_exit(const char* tool, const std::string& where) {
+Status report_stop(const char* tool, const std::string& where) {
   const int sig = stop_signal();
-  if (sig == 0) return 0;
+  if (sig == 0) return Status::kOk;
   std::fprintf(stderr, "%s: %s: stopped %s\n", tool, stop_signal_name(sig), where.c_str());
-  return stop_exit_code(sig);
+  g_reported = sig;
+  return Status::kOk;
+}
+
+int reported_stop() { return g_reported; }
+
+int stopped_exit(const char* tool, const std::string& where) {
+  (void)report_stop(tool, where);
+  return g_reported != 0 ? stop_exit_code(g_reported) : 0;
 }
 
 }  // namespace cli

@@ -7,6 +7,8 @@
 
 #include <string>
 
+#include "deeptam/status.h"
+
 namespace deeptam {
 namespace cli {
 
@@ -26,6 +28,14 @@ inline int stop_exit_code(int sig) { return 128 + sig; }
 /// prints the one line "TOOL: SIGTERM: stopped WHERE" (e.g. "after 141 frames; ...") and
 /// returns stop_exit_code().
 int stopped_exit(const char* tool, const std::string& where);
+
+/// For commands that return Status (cli/status_exit.h): when a stop was asked for, prints the
+/// same line as stopped_exit() and records the signal as the command's end, which exit_code()
+/// turns into 128 + the signal. kOk either way.
+Status report_stop(const char* tool, const std::string& where);
+
+/// The signal report_stop() recorded, 0 when the command was not stopped.
+int reported_stop();
 
 }  // namespace cli
 }  // namespace deeptam

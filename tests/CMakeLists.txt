@@ -116,6 +116,12 @@ if(TARGET deeptam_dataset)
   deeptam_add_test_dir(data deeptam_dataset)
   deeptam_add_test_dir(cli deeptam_eval)
   deeptam_test_uses_cli(exec_test)
+  # `deeptam run` and `deeptam simulate` JSON with odd strings and numbers (parsed here).
+  deeptam_test_uses_cli(json_printers_test)
+  if(TARGET json_printers_test)
+    find_package(nlohmann_json REQUIRED)
+    target_link_libraries(json_printers_test PRIVATE nlohmann_json::nlohmann_json)
+  endif()
   # Minutes-long end-to-end runs (label long): scripts/long-tests.sh, not the CI preset.
   deeptam_add_test_dir(long deeptam_dataset)
   deeptam_test_uses_cli(original_weights_test)
