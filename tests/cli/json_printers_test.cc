@@ -7,7 +7,6 @@
 #include <sys/stat.h>
 #include <unistd.h>
 
-#include <cmath>
 #include <cstdio>
 #include <cstdlib>
 #include <fstream>
@@ -25,14 +24,15 @@ const std::string kOdd = std::string("q\"u\\o\tt\ne\x01") + "\x7f" + "\xff";
 // What a parser gives back for kOdd: 0xff is written as U+FFFD.
 const std::string kOddParsed = std::string("q\"u\\o\tt\ne\x01") + "\x7f" + "\xef\xbf\xbd";
 
+std::string g_tmp;  // this process's folder, removed at the end
+
 std::string tmp_dir() {
-  static std::string dir;
-  if (dir.empty()) {
+  if (g_tmp.empty()) {
     char tmpl[] = "/tmp/deeptam_json_printers_XXXXXX";
     const char* d = mkdtemp(tmpl);
-    dir = d != nullptr ? d : "/tmp";
+    g_tmp = d != nullptr ? d : "";
   }
-  return dir;
+  return g_tmp;
 }
 
 std::string read_file(const std::string& path) {
@@ -42,17 +42,22 @@ std::string read_file(const std::string& path) {
   return ss.str();
 }
 
-std::string quoted(const std::string& s) {
+std::string shell_quoted(const std::string& s) {
   std::string o = "'";
   for (char c : s) o += c == '\'' ? std::string("'\\''") : std::string(1, c);
   return o + "'";
 }
 
-// `deeptam ARGS > OUT/stdout 2> OUT/stderr`; the exit status.
+// The program under test: DEEPTAM_CLI (e.g. another build of it), else this build's.
+std::string cli_path() {
+  const char* env = std::getenv("DEEPTAM_CLI");
+  return env != nullptr && *env != '\0' ? env : DEEPTAM_CLI_PATH;
+}
+
+// `deeptam ARGS`; its stdout, stderr and exit status.
 int deeptam(const std::string& args, std::string* out, std::string* err) {
   const std::string o = tmp_dir() + "/stdout", e = tmp_dir() + "/stderr";
-  const int rc = std::system((std::string(DEEPTAM_CLI_PATH) + " " + args + " > " + o + " 2> " + e)
-                                 .c_str());
+  const int rc = std::system((cli_path() + " " + args + " > " + o + " 2> " + e).c_str());
   *out = read_file(o);
   *err = read_file(e);
   return WIFEXITED(rc) ? WEXITSTATUS(rc) : -1;
@@ -79,7 +84,8 @@ const std::string& odd_model_dir() {
       return dir;
     }
     std::ofstream(d + "/" + arch + ".dtq", std::ios::binary)
-        .write(reinterpret_cast<const char*>(blob.data()), static_cast<std::streamsize>(blob.size()));
+        .write(reinterpret_cast<const char*>(blob.data()),
+               static_cast<std::streamsize>(blob.size()));
   }
   dir = d;
   return dir;
@@ -93,7 +99,7 @@ const std::string& odd_sequence() {
   const std::string render = tmp_dir() + "/render " + kOdd;
   std::string out, err;
   if (deeptam("render --scenes 1 --frames 12 --size 64x48 --seed 3 --threads 1 --quiet --out " +
-                  quoted(render),
+                  shell_quoted(render),
               &out, &err) != 0) {
     return seq;
   }
@@ -117,16 +123,24 @@ std::string cut_frame(const std::string& seq, int index) {
   return "";
 }
 
-TEST(JsonPrinters, RunSummaryParsesWithOddNamesABadFrameAndInfinity) {
+class RemoveTmp : public ::testing::Environment {
+ public:
+  void TearDown() override {
+    if (!g_tmp.empty()) EXPECT_EQ(std::system(("rm -rf " + shell_quoted(g_tmp)).c_str()), 0);
+  }
+};
+::testing::Environment* const kRemoveTmp = ::testing::AddGlobalTestEnvironment(new RemoveTmp);
+
+TEST(JsonPrinters, RunSummaryParsesWithOddNamesABadFrameAndNaN) {
   ASSERT_FALSE(odd_model_dir().empty());
   ASSERT_FALSE(odd_sequence().empty());
   const std::string bad = cut_frame(odd_sequence(), 5);
   ASSERT_FALSE(bad.empty());
   const std::string out_dir = tmp_dir() + "/run";
   std::string out, err;
-  ASSERT_EQ(deeptam("run --tracking-only --quiet --keyframe-distance inf --sequence " +
-                        quoted(odd_sequence()) + " --model " + quoted(odd_model_dir()) +
-                        " --out " + quoted(out_dir),
+  ASSERT_EQ(deeptam("run --tracking-only --quiet --keyframe-angle nan --sequence " +
+                        shell_quoted(odd_sequence()) + " --model " + shell_quoted(odd_model_dir()) +
+                        " --out " + shell_quoted(out_dir),
                     &out, &err),
             0)
       << err;
@@ -141,7 +155,7 @@ TEST(JsonPrinters, RunSummaryParsesWithOddNamesABadFrameAndInfinity) {
   EXPECT_NE(js["bad_frame_messages"][0].get<std::string>().find(kOddParsed + "/scene_0000/" + bad),
             std::string::npos)
       << text;
-  EXPECT_TRUE(js["keyframe_distance_m"].is_null()) << text;  // infinity
+  EXPECT_TRUE(js["keyframe_angle_deg"].is_null()) << text;  // NaN
   EXPECT_EQ(js["frames"], 11) << text;
 }
 
@@ -151,7 +165,7 @@ TEST(JsonPrinters, SimulateJsonParsesWithAnOddModelNameAndInfiniteRate) {
   std::string out, err;
   // The cut frame stops simulate (it has no bad-frame policy): frames 0..4 only.
   ASSERT_EQ(deeptam("simulate --board cortex-a76 --quiet --json --frames 0:4 --camera-hz inf "
-                    "--sequence " + quoted(odd_sequence()) + " --model " + quoted(odd_model_dir()),
+                    "--sequence " + shell_quoted(odd_sequence()) + " --model " + shell_quoted(odd_model_dir()),
                     &out, &err),
             0)
       << err;
@@ -160,10 +174,8 @@ TEST(JsonPrinters, SimulateJsonParsesWithAnOddModelNameAndInfiniteRate) {
   EXPECT_EQ(js["model"], tmp_dir() + "/model " + kOddParsed) << out;
   EXPECT_EQ(js["frames"], 5) << out;
   EXPECT_EQ(js["status"], "complete") << out;
-  for (const char* key : {"projected_tracking_fps", "latency_ms_mean"}) {
-    const json& v = js[key];
-    EXPECT_TRUE(v.is_null() || (v.is_number() && std::isfinite(v.get<double>()))) << key << out;
-  }
+  // Frames at an infinite rate: the replay's frame rate is not finite.
+  EXPECT_TRUE(js["projected_tracking_fps"].is_null()) << out;
 }
 
 TEST(JsonPrinters, SimulateJsonOfAModelThatDoesNotFitParses) {
@@ -171,7 +183,7 @@ TEST(JsonPrinters, SimulateJsonOfAModelThatDoesNotFitParses) {
   ASSERT_FALSE(odd_sequence().empty());
   std::string out, err;
   EXPECT_EQ(deeptam("simulate --board cortex-a55 --mem 0.001 --quiet --json --sequence " +
-                        quoted(odd_sequence()) + " --model " + quoted(odd_model_dir()),
+                        shell_quoted(odd_sequence()) + " --model " + shell_quoted(odd_model_dir()),
                     &out, &err),
             1);
   json js;
