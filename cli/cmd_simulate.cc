@@ -365,15 +365,8 @@ Status process_frame(const SimulateOptions& o, const BoardFit& f, const SimModel
 Status replay_sequence(const SimulateOptions& o, const BoardFit& f, const SimModels& m,
                        system::SystemOptions* sopt, Replay* r) {
   dataset::DatasetOptions dopt;
-  std::string error;
-  if (!dataset::parse_frame_range(o.frames, &dopt.range, &error)) {
-    return sim_fail("--frames", error);
-  }
-  if (!dataset::parse_layout(o.layout, &dopt.layout)) {
-    return sim_fail("--layout", "unknown layout '" + o.layout + "' (auto, tum, 7scenes)");
-  }
-  dopt.intrinsics_file = o.intrinsics;
-  dopt.depth_factor = o.depth_factor;
+  DEEPTAM_RETURN_IF_ERROR(
+      dataset_options(kTool, o.frames, o.layout, o.intrinsics, o.depth_factor, &dopt));
   dataset::DatasetSource src;
   if (src.open(o.sequence, dopt) != Status::kOk) return sim_fail("sequence", src.last_error());
   const capture::SourceInfo& info = src.info();

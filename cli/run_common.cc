@@ -82,15 +82,9 @@ Status engine_isa_options(const RunOptions& o, EngineOptions* engine) {
 
 Status open_frames(const RunOptions& o, FrameInput* in) {
   dataset::DatasetOptions dopt;
+  DEEPTAM_RETURN_IF_ERROR(
+      dataset_options(kRunTool, o.frames, o.layout, o.intrinsics, o.depth_factor, &dopt));
   std::string error;
-  if (!dataset::parse_frame_range(o.frames, &dopt.range, &error)) {
-    return run_fail("--frames", error);
-  }
-  if (!dataset::parse_layout(o.layout, &dopt.layout)) {
-    return run_fail("--layout", "unknown layout '" + o.layout + "' (auto, tum, 7scenes)");
-  }
-  dopt.intrinsics_file = o.intrinsics;
-  dopt.depth_factor = o.depth_factor;
   dopt.pose_errors_at_read = o.on_bad_frame != "stop";  // a bad pose file: that frame only
   if (!o.camera.empty()) {
     if (open_camera_source(o.camera, o.intrinsics, dopt.range.first, dopt.range.last, &in->camera,

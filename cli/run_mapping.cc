@@ -177,7 +177,7 @@ Status map_keyframe(const RunOptions& o, size_t k, const std::string& kf_dir, co
                     MappingRun* r) {
   mapping::Mapper& mapper = r->mapper;
   const size_t n = r->images.size();
-  const auto step = static_cast<size_t>(o.frame_step);  // >= 1, checked above
+  const auto step = static_cast<size_t>(o.frame_step);  // >= 1 (check_options)
   mapper.clear();
   if (mapper.set_keyframe(r->images[k].data(), r->poses[k]) != Status::kOk) {
     return end.error("mapper", mapper.last_error().message());

@@ -19,6 +19,7 @@
 #include "deeptam/geometry/resample.h"
 #include "deeptam/geometry/se3.h"
 #include "deeptam/model.h"
+#include "host/dataset/dataset_source.h"
 #include "host/dataset/trajectory.h"
 #include "cli/status_exit.h"
 #include "ports/capture/frame_source.h"
@@ -57,6 +58,23 @@ inline dataset::StampedPose stamped_pose(double t, const geometry::Se3& world_to
   sp.p = c2w.t;
   sp.q = Eigen::Quaterniond(c2w.R).normalized();
   return sp;
+}
+
+/// --frames, --layout, --intrinsics and --depth-factor into *dopt. Errors are printed as
+/// "TOOL: --frames: ..." / "TOOL: --layout: ...".
+inline Status dataset_options(const char* tool, const std::string& frames,
+                              const std::string& layout, const std::string& intrinsics,
+                              double depth_factor, dataset::DatasetOptions* dopt) {
+  std::string error;
+  if (!dataset::parse_frame_range(frames, &dopt->range, &error)) {
+    return fail(tool, "--frames", error);
+  }
+  if (!dataset::parse_layout(layout, &dopt->layout)) {
+    return fail(tool, "--layout", "unknown layout '" + layout + "' (auto, tum, 7scenes)");
+  }
+  dopt->intrinsics_file = intrinsics;
+  dopt->depth_factor = depth_factor;
+  return Status::kOk;
 }
 
 /// The integer metadata `key` of a model, `fallback` when it has none.
