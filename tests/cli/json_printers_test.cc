@@ -163,9 +163,11 @@ TEST(JsonPrinters, SimulateJsonParsesWithAnOddModelNameAndInfiniteRate) {
   ASSERT_FALSE(odd_model_dir().empty());
   ASSERT_FALSE(odd_sequence().empty());
   std::string out, err;
-  // The cut frame stops simulate (it has no bad-frame policy): frames 0..4 only.
+  // Frames 0..4: simulate has no bad-frame policy, and the run test (in the same process when
+  // the binary runs all tests) cuts frame 5.
   ASSERT_EQ(deeptam("simulate --board cortex-a76 --quiet --json --frames 0:4 --camera-hz inf "
-                    "--sequence " + shell_quoted(odd_sequence()) + " --model " + shell_quoted(odd_model_dir()),
+                    "--sequence " + shell_quoted(odd_sequence()) + " --model " +
+                        shell_quoted(odd_model_dir()),
                     &out, &err),
             0)
       << err;
