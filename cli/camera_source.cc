@@ -44,6 +44,19 @@ class RangeSource final : public capture::FrameSource {
   int64_t first_, last_, count_ = 0;
 };
 
+// A camera source S opened with `options` into *src; kDeviceError with its message.
+template <typename S, typename Options>
+Status open_source(const Options& options, std::unique_ptr<capture::FrameSource>* src,
+                   std::string* error) {
+  auto s = std::make_unique<S>();
+  if (s->open(options) != Status::kOk) {
+    *error = s->last_error();
+    return Status::kDeviceError;
+  }
+  *src = std::move(s);
+  return Status::kOk;
+}
+
 }  // namespace
 
 bool parse_camera_spec(const std::string& text, CameraSpec* out, std::string* error) {
@@ -78,30 +91,20 @@ Status open_camera_source(const std::string& spec_text, const std::string& intri
   std::unique_ptr<capture::FrameSource> src;
   if (spec.kind == CameraSpec::Kind::kV4l2) {
 #if DEEPTAM_HAVE_V4L2
-    auto v = std::make_unique<capture::v4l2::V4l2Source>();
     capture::v4l2::V4l2Options o;
     o.device = spec.device.c_str();
     o.calibration = calib;
-    if (v->open(o) != Status::kOk) {
-      *error = v->last_error();
-      return Status::kDeviceError;
-    }
-    src = std::move(v);
+    DEEPTAM_RETURN_IF_ERROR(open_source<capture::v4l2::V4l2Source>(o, &src, error));
 #else
     *error = "this build has no V4L2 source (DEEPTAM_WITH_V4L2)";
     return Status::kUnsupported;
 #endif
   } else {
 #if DEEPTAM_HAVE_LIBCAMERA
-    auto c = std::make_unique<capture::libcam::LibcameraSource>();
     capture::libcam::LibcameraOptions o;
     o.camera_id = spec.device.c_str();
     o.calibration = calib;
-    if (c->open(o) != Status::kOk) {
-      *error = c->last_error();
-      return Status::kDeviceError;
-    }
-    src = std::move(c);
+    DEEPTAM_RETURN_IF_ERROR(open_source<capture::libcam::LibcameraSource>(o, &src, error));
 #else
     *error = "this build has no libcamera source (install libcamera-dev, DEEPTAM_WITH_LIBCAMERA)";
     return Status::kUnsupported;
