@@ -4,7 +4,7 @@
 # peers oneDNN (Debian libdnnl-dev) and XNNPACK (libxnnpack-dev + libpthreadpool-dev).
 add_library(deeptam_bench_layers STATIC layer_bench.cc e2e_bench.cc)
 target_include_directories(deeptam_bench_layers PUBLIC ${PROJECT_SOURCE_DIR})
-target_link_libraries(deeptam_bench_layers PUBLIC deeptam deeptam_quant)
+target_link_libraries(deeptam_bench_layers PUBLIC deeptam deeptam_quant PRIVATE deeptam_json)
 deeptam_set_warnings(deeptam_bench_layers)
 if(DEEPTAM_ARCH STREQUAL "x86_64")
   # Inline-asm peak loops of the AVX2 / SSE4.1 paths (run only when the host has the path).

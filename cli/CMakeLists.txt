@@ -1,11 +1,13 @@
 # The `deeptam` command: one program, one source file per subcommand (cmd_<name>.cc).
 find_package(CLI11 REQUIRED)
+find_package(nlohmann_json 3 REQUIRED)
 file(GLOB srcs CONFIGURE_DEPENDS ${CMAKE_CURRENT_SOURCE_DIR}/*.cc)
 add_executable(deeptam_cli ${srcs})
 set_target_properties(deeptam_cli PROPERTIES OUTPUT_NAME deeptam RUNTIME_OUTPUT_DIRECTORY ${PROJECT_BINARY_DIR})
 target_compile_definitions(deeptam_cli PRIVATE DEEPTAM_VERSION_STRING="${PROJECT_VERSION}"
                            DEEPTAM_MODELS_DIR_DEFAULT="${PROJECT_SOURCE_DIR}/models")
-target_link_libraries(deeptam_cli PRIVATE deeptam deeptam_quant CLI11::CLI11)
+target_link_libraries(deeptam_cli PRIVATE deeptam deeptam_quant CLI11::CLI11
+                      nlohmann_json::nlohmann_json deeptam_json)
 if(TARGET deeptam_synthetic)
   target_link_libraries(deeptam_cli PRIVATE deeptam_synthetic)
   target_link_libraries(deeptam_cli PRIVATE deeptam_eval)

@@ -31,6 +31,7 @@
 #include "quant/calibrate.h"
 #include "quant/deeptam_graphs.h"
 #include "quant/quantize.h"
+#include "host/io/json_out.h"
 
 namespace deeptam {
 namespace cli {
@@ -162,6 +163,37 @@ struct Row {
   double ms = 0, ms_cv = 0, wall_ms = 0;
   std::string kernel;
 };
+
+io::Json rows_json(const MappingBenchOptions& o, const std::vector<Row>& rows) {
+  const auto ms = [](double v) { return io::json_number(v, "%.3f"); };
+  io::Json js = io::Json::array();
+  for (const Row& r : rows) {
+    js.push_back({{"labels", r.labels},
+                  {"resolution", r.half ? "half" : "full"},
+                  {"cost_volume", std::to_string(r.cv_w) + "x" + std::to_string(r.cv_h)},
+                  {"network", std::to_string(r.net_w) + "x" + std::to_string(r.net_h)},
+                  {"frames", r.frames},
+                  {"cost_volume_calls", r.cv_calls},
+                  {"macs_cost_volume", r.macs_cv},
+                  {"macs_networks", r.macs_nets},
+                  {"macs_total", r.macs_cv + r.macs_nets},
+                  {"arena_bytes", r.arena},
+                  {"ms_keyframe", ms(r.ms)},
+                  {"ms_cost_volumes", ms(r.ms_cv)},
+                  {"wall_ms_keyframe", ms(r.wall_ms)},
+                  {"first_kernel", r.kernel}});
+  }
+  char weights[64];
+  std::snprintf(weights, sizeof weights, "random int8 (width %g)", o.width);
+  return {{"bench", "mapping"},
+          {"width", io::json_number(o.width, "%g")},
+          {"nb_iterations", o.nb_iterations},
+          {"repeats", o.repeats},
+          {"threads", 1},
+          {"timing", "thread CPU time"},
+          {"weights", weights},
+          {"rows", std::move(js)}};
+}
 
 }  // namespace
 
@@ -344,25 +376,7 @@ int run_bench_mapping(const MappingBenchOptions& o, bool json, const std::string
     }
   }
   if (json) {
-    std::printf("{\n  \"bench\": \"mapping\",\n  \"width\": %g,\n  \"nb_iterations\": %d,\n"
-                "  \"repeats\": %d,\n  \"threads\": 1,\n  \"timing\": \"thread CPU time\",\n"
-                "  \"weights\": \"random int8 (width %g)\",\n"
-                "  \"rows\": [",
-                o.width, o.nb_iterations, o.repeats, o.width);
-    for (size_t i = 0; i < rows.size(); ++i) {
-      const Row& r = rows[i];
-      std::printf("%s\n    {\"labels\": %d, \"resolution\": \"%s\", \"cost_volume\": \"%dx%d\", "
-                  "\"network\": \"%dx%d\", \"frames\": %d, \"cost_volume_calls\": %d, "
-                  "\"macs_cost_volume\": %lld, \"macs_networks\": %lld, \"macs_total\": %lld, "
-                  "\"arena_bytes\": %zu, \"ms_keyframe\": %.3f, \"ms_cost_volumes\": %.3f, "
-                  "\"wall_ms_keyframe\": %.3f, \"first_kernel\": \"%s\"}",
-                  i ? "," : "", r.labels, r.half ? "half" : "full", r.cv_w, r.cv_h, r.net_w,
-                  r.net_h, r.frames, r.cv_calls, static_cast<long long>(r.macs_cv),
-                  static_cast<long long>(r.macs_nets),
-                  static_cast<long long>(r.macs_cv + r.macs_nets), r.arena, r.ms, r.ms_cv,
-                  r.wall_ms, r.kernel.c_str());
-    }
-    std::printf("\n  ]\n}\n");
+    std::fputs(io::json_document(rows_json(o, rows)).c_str(), stdout);
     return 0;
   }
   std::printf("| labels | resolution | network | frames | MACs cost volumes (M) | MACs networks (M) "

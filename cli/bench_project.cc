@@ -19,6 +19,7 @@
 #include "quant/deeptam_graphs.h"
 #include "cli/mapped_file.h"
 #include "cli/model_dir.h"
+#include "host/io/json_out.h"
 
 namespace deeptam {
 namespace cli {
@@ -41,12 +42,8 @@ bool read_model_meta(const std::string& path, const char* key, std::string* valu
   return true;
 }
 
-std::string num(double v) {
-  if (!std::isfinite(v)) return "null";
-  char b[64];
-  std::snprintf(b, sizeof b, "%.4g", v);
-  return b;
-}
+// Projected figures: four significant digits.
+io::Json num(double v) { return io::json_number(v, "%.4g"); }
 
 struct NetSums {
   int64_t tile_macs = 0;
@@ -65,16 +62,17 @@ NetSums sums(const perf::NetProjection& n) {
   return s;
 }
 
-std::string net_json(const perf::NetProjection& n, int runs) {
+io::Json net_json(const perf::NetProjection& n, int runs) {
   const NetSums s = sums(n);
-  char b[400];
-  std::snprintf(b, sizeof b,
-                "{\"net\": \"%s\", \"runs\": %d, \"macs\": %lld, \"tile_macs\": %lld, \"ms\": %s, "
-                "\"compute_ms\": %s, \"memory_ms\": %s, \"ops\": %zu, \"memory_bound_ops\": %d}",
-                n.name.c_str(), runs, static_cast<long long>(n.macs),
-                static_cast<long long>(s.tile_macs), num(n.ms).c_str(), num(s.compute).c_str(),
-                num(s.memory).c_str(), n.ops.size(), s.memory_bound);
-  return b;
+  return {{"net", n.name},
+          {"runs", runs},
+          {"macs", n.macs},
+          {"tile_macs", s.tile_macs},
+          {"ms", num(n.ms)},
+          {"compute_ms", num(s.compute)},
+          {"memory_ms", num(s.memory)},
+          {"ops", n.ops.size()},
+          {"memory_bound_ops", s.memory_bound}};
 }
 
 void net_row(const perf::NetProjection& n, int runs) {
@@ -180,8 +178,10 @@ int run_bench_project(const ProjectBenchOptions& o, bool json) {
       if (text.empty()) return true;
       const double v = std::atof(text.c_str());
       if (option != nullptr && option->count() > 0 && *value != v) {
-        error = std::string(flag) + " " + num(*value) + " contradicts " + file + "'s " + key +
-                " = " + text;
+        char given[32];
+        std::snprintf(given, sizeof given, "%.4g", *value);
+        error = std::string(flag) + " " + given + " contradicts " + file + "'s " + key + " = " +
+                text;
         return false;
       }
       *value = v;
@@ -222,29 +222,42 @@ int run_bench_project(const ProjectBenchOptions& o, bool json) {
   const auto runs = [&](int l) { return l < e.tracking_levels ? e.iterations : 0; };
   const double kf_nets = kf.ms - kf.cost_volume_ms;
   if (json) {
-    std::printf("{\"board\": \"%s\", \"example\": \"%s\", \"mca_cpu\": \"%s\", \"ghz\": %s, "
-                "\"dram_gbs\": %s, \"path\": \"%s\", \"cores\": %d, \"threads\": %d, "
-                "\"dram_total_gbs\": %s, \"barrier_us\": %s,\n",
-                board->name, board->example, board->mca_cpu, num(board->ghz).c_str(),
-                num(board->dram_gbs).c_str(), isa_name(board->loops.isa), board->cores,
-                board->threads, num(board->dram_total_gbs).c_str(), num(board->barrier_us).c_str());
-    std::printf(" \"model\": {\"source\": \"%s\", \"width\": %s, \"labels\": %d, "
-                "\"cost_volume\": \"%dx%d\", \"frames\": %d, \"tracking_levels\": %d, "
-                "\"iterations\": %d, \"nb_iterations\": %d},\n",
-                model_desc.c_str(), num(e.width).c_str(), e.labels, e.width_px, e.height_px,
-                e.frames, e.tracking_levels, e.iterations, e.nb_iterations);
-    std::printf(" \"tracking\": {\"ms\": %s, \"fps\": %s, \"input_ms\": %s, \"nets\": [%s, %s, "
-                "%s]},\n",
-                num(tr.ms).c_str(), num(fps).c_str(), num(tr.input_ms).c_str(),
-                net_json(levels[0], runs(0)).c_str(), net_json(levels[1], runs(1)).c_str(),
-                net_json(levels[2], runs(2)).c_str());
-    std::printf(" \"keyframe\": {\"ms\": %s, \"networks_ms\": %s, \"cost_volumes\": %d, "
-                "\"cost_volume_ms\": %s, \"nets\": [%s, %s, %s]},\n",
-                num(kf.ms).c_str(), num(kf_nets).c_str(), kf.cost_volumes,
-                num(kf.cost_volume_ms).c_str(), net_json(fb, 1).c_str(),
-                net_json(nb, e.nb_iterations).c_str(), net_json(refine, e.nb_iterations).c_str());
-    std::printf(" \"targets\": {\"tracking_fps_ge_30\": %s, \"keyframe_lt_1s\": %s}}\n",
-                fps >= 30 ? "true" : "false", kf.ms < 1000 ? "true" : "false");
+    io::Json model = {{"source", model_desc},
+                      {"width", num(e.width)},
+                      {"labels", e.labels},
+                      {"cost_volume", std::to_string(e.width_px) + "x" + std::to_string(e.height_px)},
+                      {"frames", e.frames},
+                      {"tracking_levels", e.tracking_levels},
+                      {"iterations", e.iterations},
+                      {"nb_iterations", e.nb_iterations}};
+    io::Json tracking = {
+        {"ms", num(tr.ms)},
+        {"fps", num(fps)},
+        {"input_ms", num(tr.input_ms)},
+        {"nets", {net_json(levels[0], runs(0)), net_json(levels[1], runs(1)),
+                  net_json(levels[2], runs(2))}}};
+    io::Json keyframe = {
+        {"ms", num(kf.ms)},
+        {"networks_ms", num(kf_nets)},
+        {"cost_volumes", kf.cost_volumes},
+        {"cost_volume_ms", num(kf.cost_volume_ms)},
+        {"nets", {net_json(fb, 1), net_json(nb, e.nb_iterations),
+                  net_json(refine, e.nb_iterations)}}};
+    io::Json j = {{"board", board->name},
+                  {"example", board->example},
+                  {"mca_cpu", board->mca_cpu},
+                  {"ghz", num(board->ghz)},
+                  {"dram_gbs", num(board->dram_gbs)},
+                  {"path", isa_name(board->loops.isa)},
+                  {"cores", board->cores},
+                  {"threads", board->threads},
+                  {"dram_total_gbs", num(board->dram_total_gbs)},
+                  {"barrier_us", num(board->barrier_us)},
+                  {"model", std::move(model)},
+                  {"tracking", std::move(tracking)},
+                  {"keyframe", std::move(keyframe)},
+                  {"targets", {{"tracking_fps_ge_30", fps >= 30}, {"keyframe_lt_1s", kf.ms < 1000}}}};
+    std::fputs(io::json_document(j).c_str(), stdout);
     return 0;
   }
   std::printf("projected on %s (%s), %d of %d cores (the engine's pool: layers split by rows / "

@@ -23,6 +23,7 @@
 #include "cli/bench_project.h"
 #include "cli/commands.h"
 #include "cli/threads_option.h"
+#include "host/io/json_out.h"
 
 namespace deeptam {
 namespace cli {
@@ -48,12 +49,8 @@ double median_of(std::vector<double> v) {
   return n % 2 ? v[n / 2] : 0.5 * (v[n / 2 - 1] + v[n / 2]);
 }
 
-std::string num(double v, const char* fmt = "%.4g") {
-  if (!(v > 0) || !std::isfinite(v)) return "null";
-  char b[64];
-  std::snprintf(b, sizeof b, fmt, v);
-  return b;
-}
+using io::json_measured;
+using io::measured_text;
 
 struct Row {
   const bench::Layer* layer = nullptr;
@@ -61,6 +58,69 @@ struct Row {
   double ms = -1, gmacs = -1, pct = -1, dnnl = -1, dnnl_f32 = -1, xnn = -1, ratio = -1;
   std::string dnnl_note, xnn_note;
 };
+
+struct Peak {
+  Isa isa;
+  double gmacs;
+};
+
+double peak_of(const std::vector<Peak>& peaks, Isa isa) {
+  for (const Peak& p : peaks) {
+    if (p.isa == isa) return p.gmacs;
+  }
+  return 0.0;
+}
+
+io::Json row_json(const Row& r, bool peers) {
+  const bench::Layer& l = *r.layer;
+  io::Json j = {{"net", l.net},
+                {"name", l.name},
+                {"op", op_type_name(l.op)},
+                {"h", l.x.h},
+                {"w", l.x.w},
+                {"cin", l.x.c},
+                {"cout", l.cout()},
+                {"kh", l.kh()},
+                {"kw", l.kw()},
+                {"stride", {l.stride_h(), l.stride_w()}},
+                {"macs", l.macs},
+                {"kernel", r.kernel},
+                {"isa", r.isa},
+                {"ms", json_measured(r.ms)},
+                {"gmacs", json_measured(r.gmacs)},
+                {"pct_peak", json_measured(r.pct)}};
+  if (l.op == OpType::kFullyConnected) {
+    j["weight_gbs"] = json_measured(static_cast<double>(l.weight_bytes) / (r.ms * 1e6));
+    j["memcpy_gbs"] = json_measured(bench::memcpy_gbs(l.weight_bytes));
+  }
+  if (peers) {
+    j["onednn_ms"] = json_measured(r.dnnl);
+    j["onednn_quant"] = r.dnnl_note;
+    j["onednn_f32_ms"] = json_measured(r.dnnl_f32);
+    j["xnnpack_ms"] = json_measured(r.xnn);
+    j["xnnpack_quant"] = r.xnn_note;
+    j["ratio_vs_onednn"] = json_measured(r.ratio);
+  }
+  return j;
+}
+
+io::Json layers_json(const BenchOptions& o, const std::vector<Peak>& peaks, double ghz,
+                     const std::vector<Row>& rows, double geomean) {
+  io::Json peak = io::Json::object();
+  for (const Peak& p : peaks) peak[isa_name(p.isa)] = json_measured(p.gmacs);
+  io::Json layers = io::Json::array();
+  for (const Row& r : rows) layers.push_back(row_json(r, o.peers));
+  io::Json j = {{"peak_gmacs", std::move(peak)},
+                {"clock_ghz", json_measured(ghz)},
+                {"vpdpbusd_zmm_per_cycle",
+                 json_measured(peak_of(peaks, Isa::kAvx512Vnni) / (64.0 * ghz))},
+                {"clock", bench::timing_clock()},
+                {"threads", 1},
+                {"rounds", o.rounds},
+                {"layers", std::move(layers)}};
+  if (o.peers) j["geomean_ratio_vs_onednn"] = json_measured(geomean);
+  return j;
+}
 
 int run_layers(const BenchOptions& o) {
   IsaSet allowed = host_isa();
@@ -86,21 +146,12 @@ int run_layers(const BenchOptions& o) {
     if (!bench::collect_layers(arch, &layers)) return 1;
   }
   // Peaks first (the same process, single thread).
-  struct Peak {
-    Isa isa;
-    double gmacs;
-  };
   std::vector<Peak> peaks;
   for (const Isa isa : {Isa::kAvx512Vnni, Isa::kAvx2, Isa::kSse41}) {
     if (!default_kernels().runnable.contains(isa)) continue;
     peaks.push_back({isa, bench::measured_peak_gmacs(isa)});
   }
   const double ghz = bench::clock_ghz();  // to check the VNNI peak against vpdpbusd per cycle
-  auto peak_of = [&](Isa isa) {
-    for (const Peak& p : peaks)
-      if (p.isa == isa) return p.gmacs;
-    return 0.0;
-  };
 
   std::vector<Row> rows;
   for (const auto& lp : layers) {
@@ -131,7 +182,7 @@ int run_layers(const BenchOptions& o) {
     }
     r.ms = median_of(ms);
     r.gmacs = static_cast<double>(l.macs) / (r.ms * 1e6);
-    const double pk_g = peak_of(k->isa);
+    const double pk_g = peak_of(peaks, k->isa);
     r.pct = pk_g > 0 ? 100.0 * r.gmacs / pk_g : -1;
     r.dnnl = median_of(dn);
     r.dnnl_f32 = median_of(dnf);
@@ -139,7 +190,7 @@ int run_layers(const BenchOptions& o) {
     if (r.dnnl > 0) r.ratio = r.dnnl / r.ms;
     if (!o.json) {
       std::fprintf(stderr, "  %s/%s: %s %.3f ms%s\n", l.net.c_str(), l.name.c_str(), r.kernel.c_str(),
-                   r.ms, r.dnnl > 0 ? (" onednn " + num(r.dnnl) + " ms").c_str() : "");
+                   r.ms, r.dnnl > 0 ? (" onednn " + measured_text(r.dnnl) + " ms").c_str() : "");
     }
     rows.push_back(r);
   }
@@ -154,46 +205,13 @@ int run_layers(const BenchOptions& o) {
   const double geomean = n_ratio > 0 ? std::exp(log_sum / n_ratio) : -1;
 
   if (o.json) {
-    std::printf("{\"peak_gmacs\": {");
-    for (size_t i = 0; i < peaks.size(); ++i) {
-      std::printf("%s\"%s\": %s", i ? ", " : "", isa_name(peaks[i].isa), num(peaks[i].gmacs).c_str());
-    }
-    std::printf("}, \"clock_ghz\": %s, \"vpdpbusd_zmm_per_cycle\": %s", num(ghz).c_str(),
-                num(peak_of(Isa::kAvx512Vnni) / (64.0 * ghz)).c_str());
-    std::printf(", \"clock\": \"%s\", \"threads\": 1, \"rounds\": %d, \"layers\": [\n",
-                bench::timing_clock(), o.rounds);
-    for (size_t i = 0; i < rows.size(); ++i) {
-      const Row& r = rows[i];
-      const bench::Layer& l = *r.layer;
-      std::printf(
-          "  {\"net\": \"%s\", \"name\": \"%s\", \"op\": \"%s\", \"h\": %d, \"w\": %d, \"cin\": %d, "
-          "\"cout\": %d, \"kh\": %d, \"kw\": %d, \"stride\": [%d, %d], \"macs\": %lld, "
-          "\"kernel\": \"%s\", \"isa\": \"%s\", \"ms\": %s, \"gmacs\": %s, \"pct_peak\": %s",
-          l.net.c_str(), l.name.c_str(), op_type_name(l.op), l.x.h, l.x.w, l.x.c, l.cout(), l.kh(),
-          l.kw(), l.stride_h(), l.stride_w(), static_cast<long long>(l.macs), r.kernel.c_str(),
-          r.isa.c_str(), num(r.ms).c_str(), num(r.gmacs).c_str(), num(r.pct).c_str());
-      if (l.op == OpType::kFullyConnected) {
-        std::printf(", \"weight_gbs\": %s, \"memcpy_gbs\": %s",
-                    num(static_cast<double>(l.weight_bytes) / (r.ms * 1e6)).c_str(),
-                    num(bench::memcpy_gbs(l.weight_bytes)).c_str());
-      }
-      if (o.peers) {
-        std::printf(", \"onednn_ms\": %s, \"onednn_quant\": \"%s\", \"onednn_f32_ms\": %s, "
-                    "\"xnnpack_ms\": %s, \"xnnpack_quant\": \"%s\", \"ratio_vs_onednn\": %s",
-                    num(r.dnnl).c_str(), r.dnnl_note.c_str(), num(r.dnnl_f32).c_str(),
-                    num(r.xnn).c_str(), r.xnn_note.c_str(), num(r.ratio).c_str());
-      }
-      std::printf("}%s\n", i + 1 < rows.size() ? "," : "");
-    }
-    std::printf("]");
-    if (o.peers) std::printf(", \"geomean_ratio_vs_onednn\": %s", num(geomean).c_str());
-    std::printf("}\n");
+    std::fputs(io::json_document(layers_json(o, peaks, ghz, rows, geomean)).c_str(), stdout);
     return 0;
   }
   std::printf("peak (GMAC/s, 1 thread, measured now):");
   for (const Peak& p : peaks) std::printf(" %s %.1f", isa_name(p.isa), p.gmacs);
   std::printf("; clock %.2f GHz = %.2f vpdpbusd zmm per cycle", ghz,
-              peak_of(Isa::kAvx512Vnni) / (64.0 * ghz));
+              peak_of(peaks, Isa::kAvx512Vnni) / (64.0 * ghz));
   std::printf("\n\n| net | layer | op | in HxWxC | k | s | cout | MMAC | kernel | ms | GMAC/s | %% peak |%s\n",
               o.peers ? " oneDNN s8 ms | oneDNN f32 ms | XNNPACK s8 ms | x oneDNN s8 |" : "");
   std::printf("|---|---|---|---|---|---|---|---|---|---|---|---|%s\n", o.peers ? "---|---|---|---|" : "");
@@ -202,15 +220,15 @@ int run_layers(const BenchOptions& o) {
     std::printf("| %s | %s | %s | %dx%dx%d | %dx%d | %dx%d | %d | %.1f | %s | %.3f | %.1f | %s |",
                 l.net.c_str(), l.name.c_str(), op_type_name(l.op), l.x.h, l.x.w, l.x.c, l.kh(),
                 l.kw(), l.stride_h(), l.stride_w(), l.cout(), static_cast<double>(l.macs) * 1e-6,
-                r.kernel.c_str(), r.ms, r.gmacs, num(r.pct, "%.0f").c_str());
+                r.kernel.c_str(), r.ms, r.gmacs, measured_text(r.pct, "%.0f").c_str());
     if (o.peers) {
-      std::printf(" %s (%s) | %s | %s (%s) | %s |", num(r.dnnl, "%.3f").c_str(), r.dnnl_note.c_str(),
-                  num(r.dnnl_f32, "%.3f").c_str(), num(r.xnn, "%.3f").c_str(), r.xnn_note.c_str(),
-                  num(r.ratio, "%.2f").c_str());
+      std::printf(" %s (%s) | %s | %s (%s) | %s |", measured_text(r.dnnl, "%.3f").c_str(), r.dnnl_note.c_str(),
+                  measured_text(r.dnnl_f32, "%.3f").c_str(), measured_text(r.xnn, "%.3f").c_str(), r.xnn_note.c_str(),
+                  measured_text(r.ratio, "%.2f").c_str());
     }
     std::printf("\n");
   }
-  if (o.peers) std::printf("\ngeomean ratio vs oneDNN int8 (conv2d + tconv2d): %s\n", num(geomean, "%.3f").c_str());
+  if (o.peers) std::printf("\ngeomean ratio vs oneDNN int8 (conv2d + tconv2d): %s\n", measured_text(geomean, "%.3f").c_str());
   return 0;
 }
 

@@ -22,10 +22,12 @@
 
 #include "deeptam/geometry/camera.h"
 #include "deeptam/geometry/resample.h"
-#include "deeptam/mapping/mapper.h"
 #include "host/dataset/dataset_source.h"
 #include "host/dataset/trajectory.h"
+#include "host/eval/depth_eval.h"
+#include "host/eval/eval_json.h"
 #include "host/eval/trajectory_eval.h"
+#include "host/io/json_out.h"
 #include "host/io/image_io.h"
 #include "ports/capture/calibration.h"
 #include "cli/commands.h"
@@ -34,12 +36,12 @@ namespace deeptam {
 namespace cli {
 namespace {
 
-using dataset::ErrorStats;
-using dataset::EvalOptions;
-using dataset::EvalResult;
 using dataset::List;
-using dataset::RpeResult;
 using dataset::StampedPose;
+using eval::ErrorStats;
+using eval::EvalOptions;
+using eval::EvalResult;
+using eval::RpeResult;
 
 struct EvalTrajOptions {
   std::string gt, est, plot;
@@ -49,44 +51,6 @@ struct EvalTrajOptions {
 };
 
 // ---- output ---------------------------------------------------------------------------------
-
-std::string num(double v) {
-  char b[40];
-  std::snprintf(b, sizeof b, "%.17g", v);
-  return b;
-}
-
-std::string stats_json(const ErrorStats& s) {
-  if (s.count == 0) {
-    return "{\"count\": 0, \"rmse\": null, \"mean\": null, \"median\": null, \"std\": null, "
-           "\"min\": null, \"max\": null}";
-  }
-  return "{\"count\": " + std::to_string(s.count) + ", \"rmse\": " + num(s.rmse) +
-         ", \"mean\": " + num(s.mean) + ", \"median\": " + num(s.median) + ", \"std\": " +
-         num(s.std) + ", \"min\": " + num(s.min) + ", \"max\": " + num(s.max) + "}";
-}
-
-std::string rpe_json(const RpeResult& r) {
-  return "{\"pairs\": " + std::to_string(r.trans.count) + ", \"trans_m\": " + stats_json(r.trans) +
-         ", \"rot_deg\": " + stats_json(r.rot_deg) + "}";
-}
-
-void print_json(const EvalTrajOptions& o, const EvalResult& r) {
-  std::string s = "{\n";
-  s += "  \"gt_poses\": " + std::to_string(r.gt_poses) + ",\n";
-  s += "  \"est_poses\": " + std::to_string(r.est_poses) + ",\n";
-  s += "  \"max_difference_s\": " + num(o.max_difference) + ",\n";
-  s += "  \"ate\": {\"pairs\": " + std::to_string(r.ate.error.count) +
-       ", \"trans_m\": " + stats_json(r.ate.error) + ", \"R\": [";
-  for (int i = 0; i < 9; ++i) s += (i ? ", " : "") + num(r.ate.R(i / 3, i % 3));
-  s += "], \"t\": [" + num(r.ate.t.x()) + ", " + num(r.ate.t.y()) + ", " + num(r.ate.t.z()) + "]},\n";
-  s += "  \"rpe_1frame\": " + rpe_json(r.rpe_frame) + ",\n";
-  s += "  \"rpe_delta_s\": " + num(o.delta) + ",\n";
-  s += "  \"rpe_1s\": " + rpe_json(r.rpe_second) + ",\n";
-  s += "  \"drift_m_per_s\": " + (r.rpe_second.trans.count ? num(r.drift_m_per_s) : std::string("null")) + "\n";
-  s += "}\n";
-  std::fputs(s.c_str(), stdout);
-}
 
 void print_text(const EvalTrajOptions& o, const EvalResult& r) {
   std::printf("poses: gt %zu, est %zu; ATE pairs %zu (|dt| < %g s)\n", r.gt_poses, r.est_poses,
@@ -257,7 +221,7 @@ void plot_series(Canvas* c, const Panel& p, const List<double>& t, const List<do
 
 bool write_plot(const std::string& path, const EvalResult& r, double delta) {
   Canvas cv(1400, 700);
-  const dataset::AteResult& a = r.ate;
+  const eval::AteResult& a = r.ate;
   const size_t n = a.gt.size();
   // Top view: drop the world axis along which the ground truth moves least.
   Eigen::Vector3d lo = Eigen::Vector3d::Constant(1e300), hi = Eigen::Vector3d::Constant(-1e300);
@@ -314,32 +278,34 @@ bool write_plot(const std::string& path, const EvalResult& r, double delta) {
   return synthetic::write_png_rgb8(path.c_str(), cv.data(), cv.width(), cv.height(), 6) == Status::kOk;
 }
 
-int run_eval_traj(const EvalTrajOptions& o) {
+// Bad input (a trajectory that cannot be read or evaluated) is kInvalidArgument, exit 2; a plot
+// that cannot be written is kDeviceError, exit 1.
+Status run_eval_traj(const EvalTrajOptions& o) {
   std::string error;
   List<StampedPose> gt, est;
   if (dataset::read_tum_trajectory(o.gt, &gt, &error) != Status::kOk ||
       dataset::read_tum_trajectory(o.est, &est, &error) != Status::kOk) {
     std::fprintf(stderr, "deeptam eval traj: %s\n", error.c_str());
-    return 2;
+    return Status::kInvalidArgument;
   }
   EvalOptions eo;
   eo.max_difference = o.max_difference;
   eo.rpe_delta_s = o.delta;
   EvalResult r;
-  if (dataset::evaluate_trajectory(gt, est, eo, &r, &error) != Status::kOk) {
+  if (eval::evaluate_trajectory(gt, est, eo, &r, &error) != Status::kOk) {
     std::fprintf(stderr, "deeptam eval traj: %s\n", error.c_str());
-    return 2;
+    return Status::kInvalidArgument;
   }
   if (o.json) {
-    print_json(o, r);
+    std::fputs(io::json_document(eval::trajectory_json(r, eo)).c_str(), stdout);
   } else {
     print_text(o, r);
   }
   if (!o.plot.empty() && !write_plot(o.plot, r, o.delta)) {
     std::fprintf(stderr, "deeptam eval traj: cannot write %s\n", o.plot.c_str());
-    return 1;
+    return Status::kDeviceError;
   }
-  return 0;
+  return Status::kOk;
 }
 
 // ---- eval depth ------------------------------------------------------------------------------
@@ -349,7 +315,7 @@ int run_eval_traj(const EvalTrajOptions& o) {
 // For every KEYFRAME_DIR/NNNNNN.depth.png (16-bit mm, 0 = invalid; NNNNNN = the frame's 0-based
 // index in rgb.txt order) the sequence's depth of frame NNNNNN is brought to the estimate's grid
 // by the canonical resampler (nearest for depth, the one `deeptam run` uses), and the §10.2
-// metrics are computed over pixels valid in both (mapping::compute_depth_metrics). Per keyframe
+// metrics are computed over pixels valid in both (eval::compute_depth_metrics). Per keyframe
 // and the mean over keyframes. GT depth is used as the dataset delivers it: 7-Scenes depth is not
 // registered to colour (shared/data/README.md) and is NOT re-projected here (stated in the output).
 
@@ -358,18 +324,11 @@ struct EvalDepthOptions {
   bool json = false;
 };
 
-std::string metrics_json(const mapping::DepthMetrics& m) {
-  return "{\"pixels\": " + std::to_string(m.count) + ", \"sc_inv\": " + num(m.sc_inv) +
-         ", \"l1_rel\": " + num(m.l1_rel) + ", \"l1_inv\": " + num(m.l1_inv) + ", \"l1\": " +
-         num(m.l1) + ", \"rmse\": " + num(m.rmse) + ", \"rmse_log\": " + num(m.rmse_log) +
-         ", \"sq_rel\": " + num(m.sq_rel) + ", \"log10\": " + num(m.log10) + ", \"delta1\": " +
-         num(m.delta1) + ", \"delta2\": " + num(m.delta2) + ", \"delta3\": " + num(m.delta3) + "}";
-}
-
-int run_eval_depth(const EvalDepthOptions& o) {
+// Every failure exits 1.
+Status run_eval_depth(const EvalDepthOptions& o) {
   const auto fail = [](const std::string& m) {
     std::fprintf(stderr, "deeptam eval depth: %s\n", m.c_str());
-    return 1;
+    return Status::kInvalidArgument;
   };
   DIR* dir = ::opendir(o.est.c_str());
   if (dir == nullptr) return fail("cannot open " + o.est);
@@ -384,7 +343,7 @@ int run_eval_depth(const EvalDepthOptions& o) {
   ::closedir(dir);
   std::sort(indices.begin(), indices.end());
   if (indices.empty()) return fail("no NNNNNN.depth.png in " + o.est);
-  std::vector<std::pair<int64_t, mapping::DepthMetrics>> rows;
+  std::vector<std::pair<int64_t, eval::DepthMetrics>> rows;
   std::string layout_name;
   for (int64_t idx : indices) {
     char name[64];
@@ -432,51 +391,31 @@ int run_eval_depth(const EvalDepthOptions& o) {
     }
     std::vector<float> d(gt.size());
     for (size_t i = 0; i < d.size(); ++i) d[i] = est[i] > 0 ? static_cast<float>(est[i]) / 1000.0f : 0.0f;
-    rows.emplace_back(idx, mapping::compute_depth_metrics(d.data(), gt.data(), d.size()));
+    rows.emplace_back(idx, eval::compute_depth_metrics(d.data(), gt.data(), d.size()));
   }
-  mapping::DepthMetrics mean;
+  std::vector<eval::DepthMetrics> maps;
+  for (const auto& r : rows) maps.push_back(r.second);
   int used = 0;
-  for (const auto& r : rows) {
-    const mapping::DepthMetrics& m = r.second;
-    if (m.count == 0) continue;
-    ++used;
-    mean.count += m.count;
-    mean.sc_inv += m.sc_inv;
-    mean.l1_rel += m.l1_rel;
-    mean.l1_inv += m.l1_inv;
-    mean.l1 += m.l1;
-    mean.rmse += m.rmse;
-    mean.rmse_log += m.rmse_log;
-    mean.sq_rel += m.sq_rel;
-    mean.log10 += m.log10;
-    mean.delta1 += m.delta1;
-    mean.delta2 += m.delta2;
-    mean.delta3 += m.delta3;
-  }
-  if (used > 0) {
-    const double u = used;
-    mean.sc_inv /= u; mean.l1_rel /= u; mean.l1_inv /= u; mean.l1 /= u; mean.rmse /= u;
-    mean.rmse_log /= u; mean.sq_rel /= u; mean.log10 /= u; mean.delta1 /= u; mean.delta2 /= u;
-    mean.delta3 /= u;
-  }
+  const eval::DepthMetrics mean = eval::mean_depth_metrics(maps.data(), maps.size(), &used);
   const char* note = "GT depth as the dataset delivers it, resampled to the estimate's canonical "
                      "grid (nearest); 7-Scenes depth is not registered to colour and is not "
                      "re-projected";
   if (o.json) {
-    std::string s = "{\n  \"keyframes\": [";
-    for (size_t i = 0; i < rows.size(); ++i) {
-      s += std::string(i ? ",\n" : "\n") + "    {\"frame_index\": " + std::to_string(rows[i].first) +
-           ", \"metrics\": " + metrics_json(rows[i].second) + "}";
+    io::Json keyframes = io::Json::array();
+    for (const auto& r : rows) {
+      keyframes.push_back({{"frame_index", r.first}, {"metrics", eval::depth_metrics_json(r.second)}});
     }
-    s += "\n  ],\n  \"mean_over_keyframes\": " + metrics_json(mean) + ",\n";
-    s += "  \"keyframes_evaluated\": " + std::to_string(used) + ",\n";
-    s += std::string("  \"note\": \"") + note + "\"\n}\n";
-    std::fputs(s.c_str(), stdout);
+    std::fputs(io::json_document({{"keyframes", std::move(keyframes)},
+                                  {"mean_over_keyframes", eval::depth_metrics_json(mean)},
+                                  {"keyframes_evaluated", used},
+                                  {"note", note}})
+                   .c_str(),
+               stdout);
   } else {
     std::printf("%-8s %9s %8s %8s %8s %8s %8s\n", "frame", "pixels", "sc-inv", "L1-rel", "L1-inv",
                 "rmse", "d<1.25");
     for (const auto& r : rows) {
-      const mapping::DepthMetrics& m = r.second;
+      const eval::DepthMetrics& m = r.second;
       std::printf("%-8lld %9lld %8.4f %8.4f %8.4f %8.4f %8.4f\n", static_cast<long long>(r.first),
                   static_cast<long long>(m.count), m.sc_inv, m.l1_rel, m.l1_inv, m.rmse, m.delta1);
     }
@@ -484,7 +423,7 @@ int run_eval_depth(const EvalDepthOptions& o) {
                 static_cast<long long>(mean.count), mean.sc_inv, mean.l1_rel, mean.l1_inv,
                 mean.rmse, mean.delta1, used, note);
   }
-  return 0;
+  return Status::kOk;
 }
 
 }  // namespace
@@ -507,8 +446,8 @@ void add_eval_command(CLI::App& app) {
       ->capture_default_str()
       ->check(CLI::PositiveNumber);
   traj->callback([o] {
-    const int rc = run_eval_traj(*o);
-    if (rc != 0) throw CLI::RuntimeError(rc);
+    const Status s = run_eval_traj(*o);
+    if (s != Status::kOk) throw CLI::RuntimeError(s == Status::kInvalidArgument ? 2 : 1);
   });
   auto d = std::make_shared<EvalDepthOptions>();
   CLI::App* depth = eval->add_subcommand(
@@ -519,8 +458,7 @@ void add_eval_command(CLI::App& app) {
   depth->add_option("--intrinsics", d->intrinsics, "Calibration file of the sequence");
   depth->add_flag("--json", d->json, "Print JSON");
   depth->callback([d] {
-    const int rc = run_eval_depth(*d);
-    if (rc != 0) throw CLI::RuntimeError(rc);
+    if (run_eval_depth(*d) != Status::kOk) throw CLI::RuntimeError(1);
   });
 }
 

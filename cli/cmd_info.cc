@@ -15,6 +15,7 @@
 #include "quant/deeptam_graphs.h"
 #include "cli/commands.h"
 #include "cli/mapped_file.h"
+#include "host/io/json_out.h"
 
 namespace deeptam {
 namespace cli {
@@ -30,43 +31,66 @@ struct InfoOptions {
   bool verbose = false;
 };
 
-std::string json_escape(const char* s) {
-  std::string out;
-  for (; *s != '\0'; ++s) {
-    const char c = *s;
-    if (c == '"' || c == '\\') {
-      out += '\\';
-      out += c;
-    } else if (static_cast<unsigned char>(c) < 0x20) {
-      char buf[8];
-      std::snprintf(buf, sizeof buf, "\\u%04x", c);
-      out += buf;
-    } else {
-      out += c;
-    }
-  }
-  return out;
-}
-
 std::string dims_string(const TensorInfo& t) {
   std::string s = "[";
   for (int i = 0; i < t.rank; ++i) s += (i ? "," : "") + std::to_string(t.dims[i]);
   return s + "]";
 }
 
-int run_info(const InfoOptions& o) {
+double fragmentation(const ArenaRequirements& req) {
+  return req.live_lower_bound_bytes > 0 ? static_cast<double>(req.scratch_bytes) /
+                                              static_cast<double>(req.live_lower_bound_bytes)
+                                        : 1.0;
+}
+
+io::Json model_json(const std::string& file, const ModelView& model, const ModelStats& stats,
+                    const ArenaRequirements& req) {
+  io::Json meta = io::Json::object();
+  for (int32_t i = 0; i < model.num_meta(); ++i) {
+    const char* k = nullptr;
+    const char* v = nullptr;
+    model.meta_at(i, &k, &v);
+    meta[k] = v;
+  }
+  io::Json ops = io::Json::array();
+  for (int32_t i = 0; i < model.num_ops(); ++i) {
+    const OpInfo op = model.op(i);
+    ops.push_back({{"name", op.name},
+                   {"type", op_type_name(op.type)},
+                   {"macs", op_macs(model, i)},
+                   {"params", op_params(model, i)}});
+  }
+  return {{"file", file},
+          {"version", std::to_string(model.version_major()) + "." +
+                          std::to_string(model.version_minor())},
+          {"params", stats.params},
+          {"macs", stats.macs},
+          {"weight_bytes", stats.weight_bytes},
+          {"arena_bytes", req.total_bytes},
+          {"arena_persistent_bytes", req.persistent_bytes},
+          {"arena_scratch_bytes", req.scratch_bytes},
+          {"arena_live_lower_bound_bytes", req.live_lower_bound_bytes},
+          {"arena_fragmentation", io::json_number(fragmentation(req), "%.4f")},
+          {"num_tensors", model.num_tensors()},
+          {"num_ops", model.num_ops()},
+          {"meta", std::move(meta)},
+          {"ops", std::move(ops)}};
+}
+
+Status run_info(const InfoOptions& o) {
   MappedFile file;
   std::string error;
-  if (file.open(o.model, &error) != Status::kOk) {
+  const Status opened = file.open(o.model, &error);
+  if (opened != Status::kOk) {
     std::fprintf(stderr, "deeptam info: %s\n", error.c_str());
-    return 1;
+    return opened;
   }
   ModelView model;
   ErrorInfo err;
   if (ModelView::parse(file.data(), file.size(), &model, &err) != Status::kOk) {
     std::fprintf(stderr, "deeptam info: %s: %s: %s\n", o.model.c_str(),
                  status_string(err.status()), err.message());
-    return 1;
+    return err.status();
   }
   const ModelStats stats = model_stats(model);
   const KernelTable& kernels = default_kernels();
@@ -76,41 +100,12 @@ int run_info(const InfoOptions& o) {
   const Status ps = required_arena_bytes(model, kernels, kernels.runnable, options, &req, &plan_err);
   if (ps != Status::kOk) {
     std::fprintf(stderr, "deeptam info: %s: cannot plan: %s\n", o.model.c_str(), plan_err.message());
-    return 1;
+    return ps;
   }
-  const double frag = req.live_lower_bound_bytes > 0
-                          ? static_cast<double>(req.scratch_bytes) /
-                                static_cast<double>(req.live_lower_bound_bytes)
-                          : 1.0;
+  const double frag = fragmentation(req);
   if (o.json) {
-    std::printf("{\n  \"file\": \"%s\",\n  \"version\": \"%u.%u\",\n", json_escape(o.model.c_str()).c_str(),
-                model.version_major(), model.version_minor());
-    std::printf("  \"params\": %lld,\n  \"macs\": %lld,\n  \"weight_bytes\": %lld,\n",
-                static_cast<long long>(stats.params), static_cast<long long>(stats.macs),
-                static_cast<long long>(stats.weight_bytes));
-    std::printf("  \"arena_bytes\": %zu,\n  \"arena_persistent_bytes\": %zu,\n"
-                "  \"arena_scratch_bytes\": %zu,\n  \"arena_live_lower_bound_bytes\": %zu,\n"
-                "  \"arena_fragmentation\": %.4f,\n",
-                req.total_bytes, req.persistent_bytes, req.scratch_bytes,
-                req.live_lower_bound_bytes, frag);
-    std::printf("  \"num_tensors\": %d,\n  \"num_ops\": %d,\n  \"meta\": {", model.num_tensors(),
-                model.num_ops());
-    for (int32_t i = 0; i < model.num_meta(); ++i) {
-      const char* k = nullptr;
-      const char* v = nullptr;
-      model.meta_at(i, &k, &v);
-      std::printf("%s\n    \"%s\": \"%s\"", i ? "," : "", json_escape(k).c_str(), json_escape(v).c_str());
-    }
-    std::printf("%s},\n  \"ops\": [", model.num_meta() ? "\n  " : "");
-    for (int32_t i = 0; i < model.num_ops(); ++i) {
-      const OpInfo op = model.op(i);
-      std::printf("%s\n    {\"name\": \"%s\", \"type\": \"%s\", \"macs\": %lld, \"params\": %lld}",
-                  i ? "," : "", json_escape(op.name).c_str(), op_type_name(op.type),
-                  static_cast<long long>(op_macs(model, i)),
-                  static_cast<long long>(op_params(model, i)));
-    }
-    std::printf("\n  ]\n}\n");
-    return 0;
+    std::fputs(io::json_document(model_json(o.model, model, stats, req)).c_str(), stdout);
+    return Status::kOk;
   }
   std::printf("model        %s (format %u.%u)\n", o.model.c_str(), model.version_major(),
               model.version_minor());
@@ -149,7 +144,7 @@ int run_info(const InfoOptions& o) {
       }
     }
   }
-  return 0;
+  return Status::kOk;
 }
 
 
@@ -173,29 +168,23 @@ bool parse_resolution(const std::string& s, int* w, int* h) {
   }
 }
 
-std::string fig_json(const ArchRow& r, const char* indent) {
+io::Json fig_json(const ArchRow& r) {
   const quant::NetworkFigures& f = r.fig;
-  const double frag = f.arena.live_lower_bound_bytes > 0
-                          ? static_cast<double>(f.arena.scratch_bytes) /
-                                static_cast<double>(f.arena.live_lower_bound_bytes)
-                          : 1.0;
-  char buf[1024];
-  std::snprintf(buf, sizeof buf,
-                "%s\"arch\": \"%s\",\n%s\"resolution\": \"%s\",\n%s\"params\": %lld,\n"
-                "%s\"macs\": %lld,\n%s\"macs_all\": %lld,\n%s\"params_needed\": %lld,\n"
-                "%s\"num_ops\": %d,\n%s\"arena_bytes\": %zu,\n%s\"arena_persistent_bytes\": %zu,\n"
-                "%s\"arena_scratch_bytes\": %zu,\n%s\"arena_live_lower_bound_bytes\": %zu,\n"
-                "%s\"arena_fragmentation\": %.4f",
-                indent, r.arch.c_str(), indent, r.resolution.c_str(), indent,
-                static_cast<long long>(f.params), indent, static_cast<long long>(f.macs), indent,
-                static_cast<long long>(f.macs_all), indent,
-                static_cast<long long>(f.params_needed), indent, f.num_ops, indent,
-                f.arena.total_bytes, indent, f.arena.persistent_bytes, indent,
-                f.arena.scratch_bytes, indent, f.arena.live_lower_bound_bytes, indent, frag);
-  return buf;
+  return {{"arch", r.arch},
+          {"resolution", r.resolution},
+          {"params", f.params},
+          {"macs", f.macs},
+          {"macs_all", f.macs_all},
+          {"params_needed", f.params_needed},
+          {"num_ops", f.num_ops},
+          {"arena_bytes", f.arena.total_bytes},
+          {"arena_persistent_bytes", f.arena.persistent_bytes},
+          {"arena_scratch_bytes", f.arena.scratch_bytes},
+          {"arena_live_lower_bound_bytes", f.arena.live_lower_bound_bytes},
+          {"arena_fragmentation", io::json_number(fragmentation(f.arena), "%.4f")}};
 }
 
-int run_arch_info(const InfoOptions& o) {
+Status run_arch_info(const InfoOptions& o) {
   static const char* const kArchs[] = {"tracking",   "tracking1",  "tracking2",     "tracking3",
                                        "mapping_fb", "mapping_nb", "mapping_refine"};
   bool known = false;
@@ -205,12 +194,12 @@ int run_arch_info(const InfoOptions& o) {
                  "deeptam info: unknown --arch '%s' (tracking, tracking1, tracking2, tracking3, "
                  "mapping_fb, mapping_nb, mapping_refine)\n",
                  o.arch.c_str());
-    return 1;
+    return Status::kInvalidArgument;
   }
   int w = 0, h = 0;
   if (!o.resolution.empty() && !parse_resolution(o.resolution, &w, &h)) {
     std::fprintf(stderr, "deeptam info: --resolution '%s' is not WxH\n", o.resolution.c_str());
-    return 1;
+    return Status::kInvalidArgument;
   }
   std::vector<ArchRow> rows;
   std::vector<quant::NetConfig> configs;
@@ -218,7 +207,7 @@ int run_arch_info(const InfoOptions& o) {
     // --resolution is the level-3 (full) size; levels 2 and 1 are its halves and quarters.
     if (w != 0 && (w % 4 != 0 || h % 4 != 0)) {
       std::fprintf(stderr, "deeptam info: tracking --resolution must be divisible by 4\n");
-      return 1;
+      return Status::kInvalidArgument;
     }
     for (int level = 1; level <= 3; ++level) {
       quant::NetConfig c;
@@ -240,9 +229,10 @@ int run_arch_info(const InfoOptions& o) {
     ArchRow row;
     row.arch = c.arch;
     std::string error;
-    if (quant::measure_network(c, &row.fig, &error) != Status::kOk) {
+    const Status measured = quant::measure_network(c, &row.fig, &error);
+    if (measured != Status::kOk) {
       std::fprintf(stderr, "deeptam info: %s\n", error.c_str());
-      return 1;
+      return measured;
     }
     const int dw = c.arch.rfind("tracking", 0) == 0 ? 80 << (c.arch.back() - '1') : 320;
     const int dh = c.arch.rfind("tracking", 0) == 0 ? 60 << (c.arch.back() - '1') : 240;
@@ -253,8 +243,10 @@ int run_arch_info(const InfoOptions& o) {
   const bool mapping = o.arch.rfind("mapping", 0) == 0;
   if (rows.size() == 1) {
     if (o.json) {
-      std::printf("{\n%s,\n  \"width\": %g,\n  \"labels\": %d\n}\n", fig_json(rows[0], "  ").c_str(),
-                  o.width, mapping ? o.labels : 0);
+      io::Json j = fig_json(rows[0]);
+      j["width"] = io::json_number(o.width, "%g");
+      j["labels"] = mapping ? o.labels : 0;
+      std::fputs(io::json_document(j).c_str(), stdout);
     } else {
       const quant::NetworkFigures& f = rows[0].fig;
       std::printf("arch         %s (width %g%s, %s)\n", o.arch.c_str(), o.width,
@@ -268,7 +260,7 @@ int run_arch_info(const InfoOptions& o) {
                   f.arena.total_bytes, f.arena.persistent_bytes, f.arena.scratch_bytes,
                   f.arena.live_lower_bound_bytes);
     }
-    return 0;
+    return Status::kOk;
   }
   quant::NetworkFigures total;
   for (const ArchRow& r : rows) {
@@ -280,17 +272,19 @@ int run_arch_info(const InfoOptions& o) {
   }
   if (o.json) {
     // arena_bytes: the three level engines held at once (sum of their arenas).
-    std::printf("{\n  \"arch\": \"tracking\",\n  \"width\": %g,\n  \"params\": %lld,\n"
-                "  \"macs\": %lld,\n  \"macs_all\": %lld,\n  \"params_needed\": %lld,\n"
-                "  \"arena_bytes\": %zu,\n  \"levels\": [",
-                o.width, static_cast<long long>(total.params), static_cast<long long>(total.macs),
-                static_cast<long long>(total.macs_all),
-                static_cast<long long>(total.params_needed), total.arena.total_bytes);
-    for (size_t i = 0; i < rows.size(); ++i) {
-      std::printf("%s\n    {\n%s\n    }", i ? "," : "", fig_json(rows[i], "      ").c_str());
-    }
-    std::printf("\n  ]\n}\n");
-    return 0;
+    io::Json levels = io::Json::array();
+    for (const ArchRow& r : rows) levels.push_back(fig_json(r));
+    std::fputs(io::json_document({{"arch", "tracking"},
+                                  {"width", io::json_number(o.width, "%g")},
+                                  {"params", total.params},
+                                  {"macs", total.macs},
+                                  {"macs_all", total.macs_all},
+                                  {"params_needed", total.params_needed},
+                                  {"arena_bytes", total.arena.total_bytes},
+                                  {"levels", std::move(levels)}})
+                   .c_str(),
+               stdout);
+    return Status::kOk;
   }
   std::printf("arch         tracking (width %g), one iteration of the three levels\n", o.width);
   std::printf("params       %lld (every checkpoint parameter)\nmacs         %lld needed (%lld "
@@ -304,7 +298,7 @@ int run_arch_info(const InfoOptions& o) {
                 static_cast<long long>(r.fig.params), static_cast<long long>(r.fig.macs),
                 static_cast<long long>(r.fig.macs_all), r.fig.arena.total_bytes);
   }
-  return 0;
+  return Status::kOk;
 }
 
 }  // namespace
@@ -331,8 +325,9 @@ void add_info_command(CLI::App& app) {
     if (!opts->arch.empty() && !opts->model.empty()) {
       throw CLI::ValidationError("deeptam info", "give either a MODEL.dtq or --arch, not both");
     }
-    const int rc = opts->arch.empty() ? run_info(*opts) : run_arch_info(*opts);
-    if (rc != 0) throw CLI::RuntimeError(rc);
+    // Every failure exits 1 (the message is printed where it happens).
+    const Status s = opts->arch.empty() ? run_info(*opts) : run_arch_info(*opts);
+    if (s != Status::kOk) throw CLI::RuntimeError(1);
   });
 }
 

@@ -370,11 +370,11 @@ int simulate(const SimulateOptions& o) {
   if (replay.frames() == 0) return fail("sequence", "no frames in the range");
 
   // ---- accuracy with the held poses of dropped frames ----
-  dataset::EvalResult ev;
+  eval::EvalResult ev;
   bool have_eval = false;
   std::string eval_note;
   if (gt.size() >= 2 && est.size() >= 2) {
-    have_eval = dataset::evaluate_trajectory(gt, est, dataset::EvalOptions(),
+    have_eval = eval::evaluate_trajectory(gt, est, eval::EvalOptions(),
                                                       &ev, &eval_note) == Status::kOk;
   } else {
     eval_note = "the sequence has no ground truth";

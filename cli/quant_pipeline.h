@@ -20,6 +20,7 @@
 #include "deeptam/geometry/resample.h"
 #include "deeptam/mapping/mapper.h"
 #include "host/dataset/dataset_source.h"
+#include "host/eval/depth_eval.h"
 #include "host/eval/trajectory_eval.h"
 #include "host/io/image_io.h"
 #include "quant/calibrate.h"
@@ -208,9 +209,9 @@ inline dataset::List<dataset::StampedPose> stamped(
 /// against `ref` (ref == nullptr: the frames' ground truth), as `deeptam eval traj` gives it.
 inline bool evaluate_poses(const std::vector<quant::PipelineFrame>& frames,
                            const std::vector<geometry::Se3>& est,
-                           const std::vector<geometry::Se3>* ref, dataset::EvalResult* r,
+                           const std::vector<geometry::Se3>* ref, eval::EvalResult* r,
                            std::string* error) {
-  return dataset::evaluate_trajectory(stamped(frames, ref), stamped(frames, &est), {}, r,
+  return eval::evaluate_trajectory(stamped(frames, ref), stamped(frames, &est), {}, r,
                                                error) == Status::kOk;
 }
 
@@ -219,7 +220,7 @@ inline bool evaluate_poses(const std::vector<quant::PipelineFrame>& frames,
 inline bool rpe_1frame(const std::vector<quant::PipelineFrame>& frames, const std::vector<geometry::Se3>& est,
                        const std::vector<geometry::Se3>* ref, double* trans_m, double* rot_deg,
                        std::string* error) {
-  dataset::EvalResult r;
+  eval::EvalResult r;
   if (!evaluate_poses(frames, est, ref, &r, error)) return false;
   *trans_m = r.rpe_frame.trans.rmse;
   *rot_deg = r.rpe_frame.rot_deg.rmse;
@@ -229,23 +230,14 @@ inline bool rpe_1frame(const std::vector<quant::PipelineFrame>& frames, const st
 /// Mean over keyframes of the L1-rel of `est` against `ref` (ref == nullptr: ground truth).
 inline double mean_l1_rel(const std::vector<quant::MappedKeyframe>& est,
                           const std::vector<quant::MappedKeyframe>* ref) {
-  double sum = 0;
-  int n = 0;
+  std::vector<eval::DepthMetrics> maps;
   for (size_t k = 0; k < est.size(); ++k) {
     const std::vector<float>& r = ref != nullptr ? (*ref)[k].inverse_depth : est[k].gt_inverse_depth;
     if (r.size() != est[k].inverse_depth.size()) continue;
-    std::vector<float> d(r.size()), g(r.size());
-    for (size_t p = 0; p < r.size(); ++p) {  // metric depth; invalid -> 0 (ignored)
-      const float a = est[k].inverse_depth[p], b = r[p];
-      d[p] = std::isfinite(a) && a > 0 ? 1.0f / a : 0.0f;
-      g[p] = std::isfinite(b) && b > 0 ? 1.0f / b : 0.0f;
-    }
-    const mapping::DepthMetrics m = mapping::compute_depth_metrics(d.data(), g.data(), d.size());
-    if (m.count == 0) continue;
-    sum += m.l1_rel;
-    ++n;
+    maps.push_back(eval::compute_inverse_depth_metrics(est[k].inverse_depth.data(), r.data(), r.size()));
   }
-  return n > 0 ? sum / n : 0.0;
+  int used = 0;
+  return eval::mean_depth_metrics(maps.data(), maps.size(), &used).l1_rel;
 }
 
 /// Fills *row from results already computed over `frames` (poses: one per frame, or empty when

@@ -1,5 +1,6 @@
 # host/: code that runs beside the library on a desktop or a board's OS, and may allocate, throw
-# and use threads: result files (io/), dataset playback (dataset/), trajectory metrics (eval/),
+# and use threads: result files and JSON (io/), dataset playback (dataset/), trajectory and depth
+# metrics (eval/),
 # the synthetic renderer (synthetic/), a simulated V4L2 driver (v4l2_sim/) and the board
 # performance model (perf_model/).
 # The library (lib/) and the board code (ports/) never include it (tests/repo/layering_test.py).
@@ -15,6 +16,15 @@ function(deeptam_host_library target)
     $<BUILD_INTERFACE:${PROJECT_SOURCE_DIR}/lib/include>)
   deeptam_embedded_flags(${target})
 endfunction()
+
+# io/json_out: the layout and numbers of the JSON the commands print (cli/, bench/, quant/'s
+# reports). Compiled with exceptions, as its users are: nlohmann-json's inline code must be the
+# same in every object file.
+find_package(nlohmann_json 3 REQUIRED)
+add_library(deeptam_json STATIC ${CMAKE_CURRENT_SOURCE_DIR}/io/json_out.cc)
+target_include_directories(deeptam_json PUBLIC $<BUILD_INTERFACE:${PROJECT_SOURCE_DIR}>)
+target_link_libraries(deeptam_json PUBLIC nlohmann_json::nlohmann_json)
+deeptam_set_warnings(deeptam_json)
 
 # io/: files that are never half written (atomic whole-file writes, whole-line appends) for
 # everything that writes results, and PNG/JPEG images (when libpng and libjpeg are found).
@@ -33,9 +43,15 @@ if(PNG_FOUND AND JPEG_FOUND)
   deeptam_host_library(deeptam_dataset ${dataset_srcs})
   target_link_libraries(deeptam_dataset PUBLIC deeptam_synthetic)
 
-  # Trajectory metrics (ATE, RPE, drift) against ground truth.
-  deeptam_host_library(deeptam_eval ${CMAKE_CURRENT_SOURCE_DIR}/eval/trajectory_eval.cc)
-  target_link_libraries(deeptam_eval PUBLIC deeptam_dataset)
+  # Evaluation against ground truth: trajectory (ATE, RPE, drift) and depth metrics, and their
+  # JSON (built with exceptions, as deeptam_json is).
+  file(GLOB eval_srcs CONFIGURE_DEPENDS ${CMAKE_CURRENT_SOURCE_DIR}/eval/*.cc)
+  add_library(deeptam_eval STATIC ${eval_srcs})
+  target_include_directories(deeptam_eval PUBLIC
+    $<BUILD_INTERFACE:${PROJECT_SOURCE_DIR}>
+    $<BUILD_INTERFACE:${PROJECT_SOURCE_DIR}/lib/include>)
+  target_link_libraries(deeptam_eval PUBLIC deeptam_dataset deeptam_json)
+  deeptam_set_warnings(deeptam_eval)
 else()
   message(STATUS "deeptam: libpng or libjpeg not found; the synthetic renderer is not built")
 endif()

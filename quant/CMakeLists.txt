@@ -5,7 +5,7 @@ add_library(deeptam::quant ALIAS deeptam_quant)
 target_include_directories(deeptam_quant PUBLIC
   $<BUILD_INTERFACE:${PROJECT_SOURCE_DIR}>
   $<BUILD_INTERFACE:${PROJECT_SOURCE_DIR}/lib/include>)
-target_link_libraries(deeptam_quant PUBLIC deeptam PRIVATE deeptam_io)
+target_link_libraries(deeptam_quant PUBLIC deeptam PRIVATE deeptam_io deeptam_json)
 deeptam_set_warnings(deeptam_quant)
 
 # Weight readers (tf_checkpoint.cc, npz_reader.cc, and weight_sources.cc on top of them): snappy

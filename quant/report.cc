@@ -9,6 +9,8 @@
 #include <cstring>
 #include <fstream>
 
+#include "host/io/json_out.h"
+
 namespace deeptam {
 namespace quant {
 namespace {
@@ -26,27 +28,8 @@ std::string fmt(const char* f, double v) {
   return buf;
 }
 
-std::string json_str(const std::string& s) {
-  std::string r = "\"";
-  for (char c : s) {
-    if (c == '"' || c == '\\') r += '\\';
-    if (static_cast<unsigned char>(c) < 0x20) {
-      char buf[8];
-      std::snprintf(buf, sizeof buf, "\\u%04x", c);
-      r += buf;
-      continue;
-    }
-    r += c;
-  }
-  return r + "\"";
-}
-
-std::string json_num(double v) {
-  if (!std::isfinite(v)) return "null";
-  char buf[64];
-  std::snprintf(buf, sizeof buf, "%.9g", v);
-  return buf;
-}
+// Report figures: nine significant digits, a float's full precision.
+io::Json num(double v) { return io::json_number(v, "%.9g"); }
 
 std::string xml_str(const std::string& s) {
   std::string r;
@@ -170,33 +153,38 @@ std::string report_text(const QuantReport& r) {
 }
 
 std::string report_json(const QuantReport& r) {
-  std::string s = "{\n  \"method\": " + json_str(r.method) +
-                  ",\n  \"num_samples\": " + std::to_string(r.num_samples) +
-                  ",\n  \"min_output_sqnr_db\": " + json_num(r.min_output_sqnr_db()) +
-                  ",\n  \"layers\": [\n";
-  for (size_t i = 0; i < r.layers.size(); ++i) {
-    const LayerReport& l = r.layers[i];
+  io::Json layers = io::Json::array();
+  for (const LayerReport& l : r.layers) {
     const LayerQuantInfo& q = l.quant;
-    s += "    {\"name\": " + json_str(q.op_name) + ", \"op\": " + json_str(op_type_name(q.type)) +
-         ", \"tensor\": " + json_str(q.float_tensor) + ", \"int8_tensor\": " + json_str(q.int8_tensor) +
-         ", \"kept_float\": " + (q.kept_float ? "true" : "false") +
-         ", \"int8_output\": " + (q.int8_output ? "true" : "false") +
-         ", \"is_output\": " + (l.is_output ? "true" : "false") +
-         ", \"sqnr_db\": " + json_num(l.sqnr_db) + ", \"max_abs_error\": " + json_num(l.max_abs_error) +
-         ", \"elements\": " + std::to_string(l.elements) +
-         ", \"observed_min\": " + json_num(q.observed_min) + ", \"observed_max\": " + json_num(q.observed_max) +
-         ", \"range_lo\": " + json_num(q.range_lo) + ", \"range_hi\": " + json_num(q.range_hi) +
-         ", \"scale\": " + json_num(static_cast<double>(q.scale)) +
-         ", \"zero_point\": " + std::to_string(q.zero_point);
+    io::Json j = {{"name", q.op_name},
+                  {"op", op_type_name(q.type)},
+                  {"tensor", q.float_tensor},
+                  {"int8_tensor", q.int8_tensor},
+                  {"kept_float", q.kept_float},
+                  {"int8_output", q.int8_output},
+                  {"is_output", l.is_output},
+                  {"sqnr_db", num(l.sqnr_db)},
+                  {"max_abs_error", num(l.max_abs_error)},
+                  {"elements", l.elements},
+                  {"observed_min", num(q.observed_min)},
+                  {"observed_max", num(q.observed_max)},
+                  {"range_lo", num(q.range_lo)},
+                  {"range_hi", num(q.range_hi)},
+                  {"scale", num(static_cast<double>(q.scale))},
+                  {"zero_point", q.zero_point}};
     if (q.has_weights) {
-      s += ", \"weight_min\": " + json_num(q.weight_min) + ", \"weight_max\": " + json_num(q.weight_max) +
-           ", \"weight_scale_min\": " + json_num(q.weight_scale_min) +
-           ", \"weight_scale_max\": " + json_num(q.weight_scale_max) +
-           ", \"dead_channels\": " + std::to_string(q.dead_channels);
+      j["weight_min"] = num(q.weight_min);
+      j["weight_max"] = num(q.weight_max);
+      j["weight_scale_min"] = num(q.weight_scale_min);
+      j["weight_scale_max"] = num(q.weight_scale_max);
+      j["dead_channels"] = q.dead_channels;
     }
-    s += i + 1 < r.layers.size() ? "},\n" : "}\n";
+    layers.push_back(std::move(j));
   }
-  return s + "  ]\n}\n";
+  return io::json_document({{"method", r.method},
+                            {"num_samples", r.num_samples},
+                            {"min_output_sqnr_db", num(r.min_output_sqnr_db())},
+                            {"layers", std::move(layers)}});
 }
 
 std::string report_svg(const QuantReport& r) {
@@ -282,23 +270,24 @@ std::string end_task_text(const std::vector<EndTaskFigures>& rows) {
 std::string end_task_json(const std::vector<EndTaskFigures>& rows) {
   const EndTaskFigures* f = float_row(rows);
   const int32_t best = best_end_task_row(rows);
-  std::string s = "{\n  \"rows\": [\n";
-  for (size_t i = 0; i < rows.size(); ++i) {
-    const EndTaskFigures& r = rows[i];
-    s += "    {\"model\": " + json_str(r.model) + ", \"frames\": " + std::to_string(r.frames) +
-         ", \"keyframes\": " + std::to_string(r.keyframes) +
-         ", \"has_tracking\": " + (r.has_tracking ? "true" : "false") +
-         ", \"has_mapping\": " + (r.has_mapping ? "true" : "false") +
-         ", \"rpe_trans_m\": " + json_num(r.rpe_trans_m) + ", \"rpe_rot_deg\": " + json_num(r.rpe_rot_deg) +
-         ", \"rpe_trans_vs_float_m\": " + json_num(r.rpe_trans_vs_float_m) +
-         ", \"rpe_rot_vs_float_deg\": " + json_num(r.rpe_rot_vs_float_deg) +
-         ", \"depth_l1_rel\": " + json_num(r.depth_l1_rel) +
-         ", \"depth_l1_rel_vs_float\": " + json_num(r.depth_l1_rel_vs_float) +
-         ", \"score\": " + json_num(f != nullptr ? end_task_score(r, *f) : 0.0) + "}" +
-         (i + 1 < rows.size() ? ",\n" : "\n");
+  io::Json js = io::Json::array();
+  for (const EndTaskFigures& r : rows) {
+    js.push_back({{"model", r.model},
+                  {"frames", r.frames},
+                  {"keyframes", r.keyframes},
+                  {"has_tracking", r.has_tracking},
+                  {"has_mapping", r.has_mapping},
+                  {"rpe_trans_m", num(r.rpe_trans_m)},
+                  {"rpe_rot_deg", num(r.rpe_rot_deg)},
+                  {"rpe_trans_vs_float_m", num(r.rpe_trans_vs_float_m)},
+                  {"rpe_rot_vs_float_deg", num(r.rpe_rot_vs_float_deg)},
+                  {"depth_l1_rel", num(r.depth_l1_rel)},
+                  {"depth_l1_rel_vs_float", num(r.depth_l1_rel_vs_float)},
+                  {"score", num(f != nullptr ? end_task_score(r, *f) : 0.0)}});
   }
-  s += "  ],\n  \"best\": " + json_str(best >= 0 ? rows[static_cast<size_t>(best)].model : "") + "\n}\n";
-  return s;
+  return io::json_document(
+      {{"rows", std::move(js)},
+       {"best", best >= 0 ? rows[static_cast<size_t>(best)].model : std::string()}});
 }
 
 Status write_report(const QuantReport& r, const std::string& dir, std::string* error) {

@@ -4,7 +4,7 @@
 set -euo pipefail
 PACKAGES=(
   cmake ninja-build g++ clang libclang-rt-14-dev
-  libeigen3-dev libcli11-dev libgtest-dev googletest libbenchmark-dev
+  libeigen3-dev libcli11-dev nlohmann-json3-dev libgtest-dev googletest libbenchmark-dev
   libpng-dev libjpeg-dev zlib1g-dev libsnappy-dev libcamera-dev
   g++-aarch64-linux-gnu g++-arm-linux-gnueabihf qemu-user
   python3 python3-dev python3-numpy python3-torch pybind11-dev python3-pybind11 dpkg-dev

@@ -432,7 +432,7 @@ def validation_sets(data, pairs, size, max_frames=DEFAULT_FRAMES, every=5, seed=
 
 def depth_metrics(inv_pred, inv_gt):
     """Paper definitions (ARCHITECTURE.md 10.2) on METRIC depth D = 1/inv over the pixels where both depths are
-    finite and > 0 (as lib/mapping compute_depth_metrics). Returns dict(l1_rel, sc_inv, l1_inv, n, coverage);
+    finite and > 0 (as host/eval compute_depth_metrics). Returns dict(l1_rel, sc_inv, l1_inv, n, coverage);
     coverage = n / (pixels with a valid GT depth), so excluded predictions (inv <= 0) stay visible."""
     with np.errstate(divide='ignore', invalid='ignore'):
         d = 1.0 / np.asarray(inv_pred, np.float64)

@@ -8,7 +8,10 @@
 #include "host/synthetic/heap_array.h"
 
 namespace deeptam {
-namespace dataset {
+namespace eval {
+
+using dataset::associate;
+using dataset::Match;
 
 namespace {
 
@@ -149,5 +152,5 @@ Status evaluate_trajectory(const List<StampedPose>& gt, const List<StampedPose>&
   return Status::kOk;
 }
 
-}  // namespace dataset
+}  // namespace eval
 }  // namespace deeptam

@@ -1,7 +1,7 @@
 // Trajectory evaluation with the TUM RGB-D benchmark definitions (evaluate_ate.py,
 // evaluate_rpe.py; ARCHITECTURE.md 10.1). docs/datasets.md gives the formulas.
-#ifndef DEEPTAM_PORTS_CAPTURE_DATASET_TRAJECTORY_EVAL_H_
-#define DEEPTAM_PORTS_CAPTURE_DATASET_TRAJECTORY_EVAL_H_
+#ifndef DEEPTAM_HOST_EVAL_TRAJECTORY_EVAL_H_
+#define DEEPTAM_HOST_EVAL_TRAJECTORY_EVAL_H_
 
 #include <cstddef>
 #include <string>
@@ -12,10 +12,13 @@
 #include "host/dataset/trajectory.h"
 
 namespace deeptam {
-namespace dataset {
+namespace eval {
+
+using dataset::List;
+using dataset::StampedPose;
 
 struct EvalOptions {
-  double max_difference = kTumMaxDifference;  ///< ATE association limit, seconds (strict <)
+  double max_difference = dataset::kTumMaxDifference;  ///< ATE association limit, seconds (strict <)
   double rpe_delta_s = 1.0;                   ///< the time delta of the "per second" RPE
 };
 
@@ -71,7 +74,7 @@ ErrorStats error_stats(const double* v, size_t n);
 /// arccos((trace R - 1) / 2), without its loss of precision near 0.
 double rotation_angle(const Eigen::Matrix3d& r);
 
-}  // namespace dataset
+}  // namespace eval
 }  // namespace deeptam
 
-#endif  // DEEPTAM_PORTS_CAPTURE_DATASET_TRAJECTORY_EVAL_H_
+#endif  // DEEPTAM_HOST_EVAL_TRAJECTORY_EVAL_H_

@@ -830,42 +830,5 @@ void soft_argmin_depth(const float* L, const CostVolumeConfig& config, const flo
   }
 }
 
-DepthMetrics compute_depth_metrics(const float* depth, const float* depth_gt, size_t n) {
-  DepthMetrics m;
-  double se = 0, se2 = 0;
-  for (size_t i = 0; i < n; ++i) {
-    const double d = depth[i], g = depth_gt[i];
-    if (!(std::isfinite(d) && std::isfinite(g) && d > 0 && g > 0)) continue;
-    ++m.count;
-    const double e = std::log(d) - std::log(g);
-    se += e;
-    se2 += e * e;
-    m.l1_rel += std::fabs(d - g) / g;
-    m.l1_inv += std::fabs(1.0 / d - 1.0 / g);
-    m.l1 += std::fabs(d - g);
-    m.rmse += (d - g) * (d - g);
-    m.sq_rel += (d - g) * (d - g) / g;
-    m.log10 += std::fabs(std::log10(d) - std::log10(g));
-    const double r = std::max(d / g, g / d);
-    m.delta1 += r < 1.25;
-    m.delta2 += r < 1.25 * 1.25;
-    m.delta3 += r < 1.25 * 1.25 * 1.25;
-  }
-  if (m.count == 0) return DepthMetrics{};
-  const double c = static_cast<double>(m.count);
-  m.sc_inv = std::sqrt(std::max(0.0, se2 / c - (se / c) * (se / c)));
-  m.rmse_log = std::sqrt(se2 / c);
-  m.l1_rel /= c;
-  m.l1_inv /= c;
-  m.l1 /= c;
-  m.rmse = std::sqrt(m.rmse / c);
-  m.sq_rel /= c;
-  m.log10 /= c;
-  m.delta1 /= c;
-  m.delta2 /= c;
-  m.delta3 /= c;
-  return m;
-}
-
 }  // namespace mapping
 }  // namespace deeptam

@@ -17,8 +17,12 @@
 #include "host/eval/trajectory_eval.h"
 
 namespace deeptam {
-namespace dataset {
+namespace eval {
 namespace {
+
+using dataset::List;
+using dataset::StampedPose;
+using dataset::write_tum_trajectory;
 
 constexpr double kPi = 3.14159265358979323846;
 
@@ -307,5 +311,5 @@ TEST(EvalTraj, CommandLineJsonAndPlot) {
 }
 
 }  // namespace
-}  // namespace dataset
+}  // namespace eval
 }  // namespace deeptam

@@ -656,35 +656,6 @@ TEST(MapperInt8, QuantizedModelsRunEndToEnd) {
   EXPECT_EQ(qm1.engine(kMapperFb)->input_view(0).dtype, DType::kS8);
 }
 
-// ---- depth metrics (§10.2) against hand-computed cases ----------------------------------------
-
-TEST(DepthMetrics, HandComputedCases) {
-  // D = (1, 2, 4), GT = (2, 2, 2), plus invalid pixels (0, NaN, negative) that must be skipped.
-  const float nan = std::nanf("");
-  const float d[6] = {1, 2, 4, 0, 3, nan};
-  const float g[6] = {2, 2, 2, 5, -1, 1};
-  const DepthMetrics m = compute_depth_metrics(d, g, 6);
-  ASSERT_EQ(m.count, 3);
-  // E = ln(1/2), 0, ln 2: mean 0, mean E² = 2 ln²2 / 3.
-  const double l2 = std::log(2.0);
-  EXPECT_NEAR(m.sc_inv, std::sqrt(2 * l2 * l2 / 3), 1e-12);
-  EXPECT_NEAR(m.rmse_log, std::sqrt(2 * l2 * l2 / 3), 1e-12);
-  EXPECT_NEAR(m.l1_rel, (0.5 + 0 + 1.0) / 3, 1e-12);           // normalised by the GT
-  EXPECT_NEAR(m.l1_inv, (0.5 + 0 + 0.25) / 3, 1e-12);          // |1 − 0.5|, 0, |0.25 − 0.5|
-  EXPECT_NEAR(m.l1, (1 + 0 + 2) / 3.0, 1e-12);
-  EXPECT_NEAR(m.rmse, std::sqrt((1 + 0 + 4) / 3.0), 1e-12);
-  EXPECT_NEAR(m.sq_rel, (0.5 + 0 + 2) / 3, 1e-12);
-  EXPECT_NEAR(m.log10, 2 * std::log10(2.0) / 3, 1e-12);
-  EXPECT_NEAR(m.delta1, 1.0 / 3, 1e-12);  // only the exact pixel (ratio 2 fails 1.25, 1.5625)
-  EXPECT_NEAR(m.delta2, 1.0 / 3, 1e-12);
-  EXPECT_NEAR(m.delta3, 1.0 / 3, 1e-12);  // 1.953 < 2
-  // A global scale leaves sc-inv at 0.
-  const float s[3] = {2, 4, 8}, t[3] = {1, 2, 4};
-  EXPECT_NEAR(compute_depth_metrics(s, t, 3).sc_inv, 0.0, 1e-7);
-  EXPECT_NEAR(compute_depth_metrics(s, t, 3).l1_rel, 1.0, 1e-12);
-  EXPECT_EQ(compute_depth_metrics(d + 3, g + 3, 3).count, 0);
-}
-
 // ---- arena bytes per configuration (printed; the original-width networks) --------------------
 
 TEST(MapperArena, BytesPerConfiguration) {

@@ -500,7 +500,7 @@ const ShippedFloat& shipped_float() {
   s->po.tracking_sample_every = 4;
   s->po.keyframe_every = 10;  // the model card's mapping-only setting (10 frames per keyframe)
   s->present.apply(&s->po);
-  dataset::EvalResult ev;
+  eval::EvalResult ev;
   const bool tracked =
       s->present.tracking_levels == 0 ||
       (collect_tracking_samples(s->nets, s->frames, s->po, s->samples, &error, nullptr,
@@ -565,7 +565,7 @@ std::vector<std::string> shipped_check(const Graph int8[6], const cli::ModelDirN
   const auto relative = [](double a, double b) { return std::fabs(a - b) / b; };
   if (tracking && present.tracking_levels > 0) {
     std::vector<geometry::Se3> poses;
-    dataset::EvalResult ev;
+    eval::EvalResult ev;
     if (track_sequence(int8, s.frames, s.po, &poses, &error) != Status::kOk ||
         !cli::evaluate_poses(s.frames, poses, nullptr, &ev, &error)) {
       failures.push_back("tracking: " + error);

@@ -238,24 +238,6 @@ void cost_volume_argmin_depth(const float* C, const float* Z, int32_t labels, in
 void soft_argmin_depth(const float* L, const CostVolumeConfig& config, const float* base,
                        int32_t pixels, float* inverse_depth);
 
-/// Depth metrics of ARCHITECTURE.md §10.2 over the pixels where both depths are finite and > 0
-/// (metric depth in metres; invert inverse depths first). count = 0 when no pixel is valid (all
-/// other fields 0 then).
-struct DepthMetrics {
-  int64_t count = 0;
-  double sc_inv = 0;   ///< sqrt(mean E² − mean(E)²), E = ln D − ln D_gt
-  double l1_rel = 0;   ///< mean |D − D_gt| / D_gt
-  double l1_inv = 0;   ///< mean |1/D − 1/D_gt| (m⁻¹)
-  double l1 = 0;       ///< mean |D − D_gt| (m)
-  double rmse = 0;     ///< sqrt(mean (D − D_gt)²)
-  double rmse_log = 0; ///< sqrt(mean E²)
-  double sq_rel = 0;   ///< mean (D − D_gt)² / D_gt
-  double log10 = 0;    ///< mean |log10 D − log10 D_gt|
-  double delta1 = 0, delta2 = 0, delta3 = 0;  ///< fraction with max(D/D_gt, D_gt/D) < 1.25^k
-};
-/// Accumulates in float64 in pixel order. Pure, no allocation.
-DepthMetrics compute_depth_metrics(const float* depth, const float* depth_gt, size_t n);
-
 }  // namespace mapping
 }  // namespace deeptam
 
