@@ -25,6 +25,7 @@
 #include <vector>
 
 #include "bench/layer_bench.h"
+#include "host/io/json_out.h"
 #include "deeptam/dispatch.h"
 #include "deeptam/engine.h"
 #include "deeptam/model.h"
@@ -126,12 +127,8 @@ struct Int8Net {
   }
 };
 
-std::string num(double v) {
-  if (!(v > 0)) return "null";
-  char b[32];
-  std::snprintf(b, sizeof b, "%.4g", v);
-  return b;
-}
+using io::json_measured;
+using io::measured_text;
 
 }  // namespace
 
@@ -196,8 +193,8 @@ int run_e2e(bool json, int rounds, double min_ms, ThreadPool* pool) {
     n.s8 = median(s8);
     if (!json) {
       std::fprintf(stderr, "  %s: ours %.3f ms (wall: 1 thread %s ms, %d threads %s ms), oneDNN "
-                   "f32 %s ms, s8 %s ms\n", n.arch.c_str(), n.ours, num(n.wall_1).c_str(), threads,
-                   num(n.threaded).c_str(), num(n.f32).c_str(), num(n.s8).c_str());
+                   "f32 %s ms, s8 %s ms\n", n.arch.c_str(), n.ours, measured_text(n.wall_1).c_str(), threads,
+                   measured_text(n.threaded).c_str(), measured_text(n.f32).c_str(), measured_text(n.s8).c_str());
     }
   }
   struct Total {
@@ -213,45 +210,46 @@ int run_e2e(bool json, int rounds, double min_ms, ThreadPool* pool) {
     t.s8 = n.s8 > 0 && t.s8 >= 0 ? t.s8 + n.times * n.s8 : -1;
   }
   if (json) {
-    std::printf("{\"threads\": %d, \"rounds\": %d, \"nets\": [\n", threads, rounds);
-    for (size_t i = 0; i < nets.size(); ++i) {
-      const Net& n = nets[i];
-      std::printf("  {\"arch\": \"%s\", \"runs_per_unit\": %d, \"conv_macs\": %lld, \"ms\": %s, "
-                  "\"wall_ms_1_thread\": %s, \"wall_ms_threads\": %s, \"onednn_f32_layers_ms\": %s, "
-                  "\"onednn_s8_layers_ms\": %s}%s\n",
-                  n.arch.c_str(), n.times, static_cast<long long>(n.macs), num(n.ours).c_str(),
-                  num(n.wall_1).c_str(), num(n.threaded).c_str(), num(n.f32).c_str(), num(n.s8).c_str(),
-                  i + 1 < nets.size() ? "," : "");
+    io::Json js = io::Json::array();
+    for (const Net& n : nets) {
+      js.push_back({{"arch", n.arch},
+                    {"runs_per_unit", n.times},
+                    {"conv_macs", n.macs},
+                    {"ms", json_measured(n.ours)},
+                    {"wall_ms_1_thread", json_measured(n.wall_1)},
+                    {"wall_ms_threads", json_measured(n.threaded)},
+                    {"onednn_f32_layers_ms", json_measured(n.f32)},
+                    {"onednn_s8_layers_ms", json_measured(n.s8)}});
     }
-    std::printf("]");
+    io::Json j = {{"threads", threads}, {"rounds", rounds}, {"nets", std::move(js)}};
     for (const Total& t : totals) {
-      std::printf(", \"%s\": {\"ms\": %s, \"wall_ms_1_thread\": %s, \"wall_ms_threads\": %s, "
-                  "\"threads_speedup\": %s, "
-                  "\"onednn_f32_ms\": %s, \"ratio_vs_onednn_f32\": %s, "
-                  "\"onednn_s8_ms\": %s, \"ratio_vs_onednn_s8\": %s}",
-                  t.name, num(t.ours).c_str(), num(t.wall_1).c_str(), num(t.threaded).c_str(),
-                  num(t.threaded > 0 ? t.wall_1 / t.threaded : -1).c_str(), num(t.f32).c_str(),
-                  num(t.f32 > 0 ? t.f32 / t.ours : -1).c_str(), num(t.s8).c_str(),
-                  num(t.s8 > 0 ? t.s8 / t.ours : -1).c_str());
+      j[t.name] = {{"ms", json_measured(t.ours)},
+                   {"wall_ms_1_thread", json_measured(t.wall_1)},
+                   {"wall_ms_threads", json_measured(t.threaded)},
+                   {"threads_speedup", json_measured(t.threaded > 0 ? t.wall_1 / t.threaded : -1)},
+                   {"onednn_f32_ms", json_measured(t.f32)},
+                   {"ratio_vs_onednn_f32", json_measured(t.f32 > 0 ? t.f32 / t.ours : -1)},
+                   {"onednn_s8_ms", json_measured(t.s8)},
+                   {"ratio_vs_onednn_s8", json_measured(t.s8 > 0 ? t.s8 / t.ours : -1)}};
     }
-    std::printf("}\n");
+    std::fputs(io::json_document(j).c_str(), stdout);
     return 0;
   }
   std::printf("| net | runs | conv/tconv/fc MMAC | ours int8 ms (whole net) | oneDNN f32 ms (conv/tconv/fc sum) | oneDNN s8 ms (same) |\n");
   std::printf("|---|---|---|---|---|---|\n");
   for (const Net& n : nets) {
     std::printf("| %s | %d | %.1f | %.3f | %s | %s |\n", n.arch.c_str(), n.times,
-                static_cast<double>(n.macs) * 1e-6, n.ours, num(n.f32).c_str(), num(n.s8).c_str());
+                static_cast<double>(n.macs) * 1e-6, n.ours, measured_text(n.f32).c_str(), measured_text(n.s8).c_str());
   }
   std::printf("\n");
   for (const Total& t : totals) {
     std::printf("%s: ours %.2f ms, oneDNN f32 %s ms (%sx), oneDNN s8 %s ms (%sx)\n", t.name, t.ours,
-                num(t.f32).c_str(), num(t.f32 > 0 ? t.f32 / t.ours : -1).c_str(), num(t.s8).c_str(),
-                num(t.s8 > 0 ? t.s8 / t.ours : -1).c_str());
+                measured_text(t.f32).c_str(), measured_text(t.f32 > 0 ? t.f32 / t.ours : -1).c_str(), measured_text(t.s8).c_str(),
+                measured_text(t.s8 > 0 ? t.s8 / t.ours : -1).c_str());
     if (threads > 1) {
       std::printf("%s: wall time 1 thread %s ms, %d threads %s ms: %sx (same run, same bytes)\n",
-                  t.name, num(t.wall_1).c_str(), threads, num(t.threaded).c_str(),
-                  num(t.threaded > 0 ? t.wall_1 / t.threaded : -1).c_str());
+                  t.name, measured_text(t.wall_1).c_str(), threads, measured_text(t.threaded).c_str(),
+                  measured_text(t.threaded > 0 ? t.wall_1 / t.threaded : -1).c_str());
     }
   }
   return 0;

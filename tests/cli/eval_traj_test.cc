@@ -20,7 +20,9 @@ namespace deeptam {
 namespace eval {
 namespace {
 
+using dataset::associate;
 using dataset::List;
+using dataset::Match;
 using dataset::StampedPose;
 using dataset::write_tum_trajectory;
 
