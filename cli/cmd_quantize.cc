@@ -111,54 +111,61 @@ bool load_samples(const quant::Graph& g, const std::string& path,
   return true;
 }
 
-int run_quantize(const QuantizeCliOptions& o) {
-  quant::Graph g;
-  std::string error;
-  if (quant::graph_from_file(o.model, &g, &error) != Status::kOk) {
-    std::fprintf(stderr, "deeptam quantize: %s\n", error.c_str());
-    return 1;
-  }
+// Fills *qo from the options (the method was checked by the command).
+quant::QuantizeOptions quantize_options(const QuantizeCliOptions& o) {
   quant::QuantizeOptions qo;
-  if (!quant::parse_range_method(o.method, &qo.range.method)) {
-    std::fprintf(stderr, "deeptam quantize: unknown --method '%s'\n", o.method.c_str());
-    return 2;
-  }
+  static_cast<void>(quant::parse_range_method(o.method, &qo.range.method));
   qo.range.percentile = o.percentile;
   qo.keep_float = o.keep_float;
   qo.input_quant = o.input_quant == "per_tensor" ? quant::InputQuant::kPerTensor
                                                  : quant::InputQuant::kAuto;
+  return qo;
+}
+
+// Prints "deeptam quantize: MESSAGE" and returns `s`.
+Status fail(Status s, const std::string& msg) {
+  std::fprintf(stderr, "deeptam quantize: %s\n", msg.c_str());
+  return s;
+}
+
+// The same after a progress bar (which may have left its line open).
+Status fail_after_progress(Status s, const std::string& msg) {
+  std::fputc('\n', stderr);
+  return fail(s, msg);
+}
+
+Status run_quantize(const QuantizeCliOptions& o) {
+  quant::Graph g;
+  std::string error;
+  Status s = quant::graph_from_file(o.model, &g, &error);
+  if (s != Status::kOk) return fail(s, error);
+  const quant::QuantizeOptions qo = quantize_options(o);
   std::vector<quant::CalibSample> samples;
   for (const std::string& p : o.calib) {
-    if (!load_samples(g, p, &samples)) return 1;
+    if (!load_samples(g, p, &samples)) return Status::kInvalidArgument;
   }
   std::fprintf(stderr, "deeptam quantize: %s: %zu ops, %zu calibration samples from %zu files\n",
                o.model.c_str(), g.ops.size(), samples.size(), o.calib.size());
   quant::Calibration cal;
   quant::QuantizedModel q;
-  if (quant::calibrate(g, samples, qo.range, &cal, &error, quant_progress) != Status::kOk ||
-      quant::quantize_model(g, cal, qo, &q, &error) != Status::kOk) {
-    std::fprintf(stderr, "\ndeeptam quantize: %s\n", error.c_str());
-    return 1;
-  }
+  s = quant::calibrate(g, samples, qo.range, &cal, &error, quant_progress);
+  if (s == Status::kOk) s = quant::quantize_model(g, cal, qo, &q, &error);
+  if (s != Status::kOk) return fail_after_progress(s, error);
   quant::DtqWriter w;
-  if (quant::graph_to_writer(q.graph, &w, &error) != Status::kOk ||
-      w.write_file(o.out, &error) != Status::kOk) {
-    std::fprintf(stderr, "deeptam quantize: %s: %s\n", o.out.c_str(), error.c_str());
-    return 1;
-  }
+  s = quant::graph_to_writer(q.graph, &w, &error);
+  if (s == Status::kOk) s = w.write_file(o.out, &error);
+  if (s != Status::kOk) return fail(s, o.out + ": " + error);
   std::printf("wrote %s (method %s, %zu layers, %zu kept float)\n", o.out.c_str(),
               quant::range_method_name(qo.range.method), q.layers.size(), o.keep_float.size());
   if (!o.report.empty()) {
     quant::QuantReport r;
-    if (quant::evaluate_quantization(g, q, samples, &r, &error, quant_progress) != Status::kOk ||
-        quant::write_report(r, o.report, &error) != Status::kOk) {
-      std::fprintf(stderr, "deeptam quantize: report: %s\n", error.c_str());
-      return 1;
-    }
+    s = quant::evaluate_quantization(g, q, samples, &r, &error, quant_progress);
+    if (s == Status::kOk) s = quant::write_report(r, o.report, &error);
+    if (s != Status::kOk) return fail(s, "report: " + error);
     std::printf("%s", quant::report_text(r).c_str());
     std::printf("report: %s/report.txt, report.json, sqnr.svg\n", o.report.c_str());
   }
-  return 0;
+  return Status::kOk;
 }
 
 
@@ -198,202 +205,187 @@ struct NetJob {
 
 constexpr const char* kMappingInputs[3] = {"fb_input", "nb_input", "refine_input"};
 
-int run_quantize_dir(const QuantizeCliOptions& o) {
+// What --model-dir works on: the float networks, the pipeline options, the six jobs and the
+// float32 results of the recording runs (the float end-task row when the evaluation sequences
+// are the calibration ones).
+struct DirRun {
   quant::Graph tracking[3], mapping[3];
   ModelDirNets nets;
-  std::string error;
-  if (!load_model_dir(o.model_dir, tracking, mapping, &nets, &error)) {
-    std::fprintf(stderr, "deeptam quantize: %s\n", error.c_str());
-    return 1;
-  }
-  const bool have_t = nets.tracking_levels > 0, have_m = nets.mapping;
-  if (!make_output_dir("deeptam quantize", o.out) ||
-      (!o.report.empty() && !make_output_dir("deeptam quantize", o.report))) {
-    return 1;
-  }
-  quant::PipelineOptions po = o.pipeline;
-  nets.apply(&po);
-  std::fprintf(stderr, "deeptam quantize: %s: %d tracking level(s), mapping %s\n",
-               o.model_dir.c_str(), nets.tracking_levels,
-               !have_m ? "none" : nets.fixed_band_only ? "fixed band only" : "fb + nb + refine");
+  bool have_t = false, have_m = false;
+  quant::PipelineOptions po;
   quant::QuantizeOptions qo;
-  if (!quant::parse_range_method(o.method, &qo.range.method)) {
-    std::fprintf(stderr, "deeptam quantize: unknown --method '%s'\n", o.method.c_str());
-    return 2;
-  }
-  qo.range.percentile = o.percentile;
-  qo.keep_float = o.keep_float;
-  qo.input_quant = o.input_quant == "per_tensor" ? quant::InputQuant::kPerTensor
-                                                 : quant::InputQuant::kAuto;
-  std::vector<std::vector<quant::PipelineFrame>> calib, eval;
-  if (!load_specs(o.calib, &calib)) return 1;
-  std::vector<NetJob> jobs(6);
-  for (int i = 0; i < 3; ++i) {
-    jobs[static_cast<size_t>(i)].name = kTrackingNames[i];
-    jobs[static_cast<size_t>(i)].graph = nets.has(i) ? &tracking[i] : nullptr;
-    jobs[static_cast<size_t>(3 + i)].name = kMappingNames[i];
-    jobs[static_cast<size_t>(3 + i)].graph = nets.has(3 + i) ? &mapping[i] : nullptr;
-  }
-  // The recording runs are the float32 pipeline: their results are the float end-task row
-  // when the evaluation sequences are the calibration ones.
-  std::vector<std::vector<geometry::Se3>> float_poses(calib.size());
-  std::vector<std::vector<quant::MappedKeyframe>> float_depth(calib.size());
-  for (size_t c = 0; c < calib.size(); ++c) {
-    const auto& frames = calib[c];
+  std::vector<NetJob> jobs = std::vector<NetJob>(6);
+  std::vector<std::vector<quant::PipelineFrame>> calib;
+  std::vector<std::vector<geometry::Se3>> float_poses;
+  std::vector<std::vector<quant::MappedKeyframe>> float_depth;
+};
+
+// A stop (SIGINT, SIGTERM) is no error: the line "deeptam quantize: SIGTERM: stopped WHERE" is
+// printed, the command returns kOk and exits with 128 + the signal.
+bool stopped(const std::string& where) { return stopped_exit("deeptam quantize", where) != 0; }
+
+// The float32 pipeline over the calibration sequences: every network's samples.
+Status record_samples(DirRun* d) {
+  std::string error;
+  d->float_poses.resize(d->calib.size());
+  d->float_depth.resize(d->calib.size());
+  for (size_t c = 0; c < d->calib.size(); ++c) {
+    const auto& frames = d->calib[c];
     std::vector<quant::CalibSample> t[3], m[3];
-    if ((have_t && quant::collect_tracking_samples(tracking, frames, po, t, &error,
-                                                   quant_progress, &float_poses[c]) != Status::kOk) ||
-        (have_m && quant::collect_mapping_samples(mapping, frames, po, m, &error,
-                                                  quant_progress, &float_depth[c]) != Status::kOk)) {
-      std::fprintf(stderr, "\ndeeptam quantize: float pipeline: %s\n", error.c_str());
-      return 1;
+    Status s = Status::kOk;
+    if (d->have_t) {
+      s = quant::collect_tracking_samples(d->tracking, frames, d->po, t, &error, quant_progress,
+                                          &d->float_poses[c]);
     }
+    if (s == Status::kOk && d->have_m) {
+      s = quant::collect_mapping_samples(d->mapping, frames, d->po, m, &error, quant_progress,
+                                         &d->float_depth[c]);
+    }
+    if (s != Status::kOk) return fail_after_progress(s, "float pipeline: " + error);
     for (int i = 0; i < 3; ++i) {
-      for (auto& s : t[i]) jobs[static_cast<size_t>(i)].samples.push_back(std::move(s));
-      for (auto& s : m[i]) jobs[static_cast<size_t>(3 + i)].samples.push_back(std::move(s));
+      for (auto& x : t[i]) d->jobs[static_cast<size_t>(i)].samples.push_back(std::move(x));
+      for (auto& x : m[i]) d->jobs[static_cast<size_t>(3 + i)].samples.push_back(std::move(x));
     }
-    if (stop_signal() != 0) {
-      return stopped_exit("deeptam quantize", "during calibration (" + std::to_string(c + 1) +
-                                                  " of " + std::to_string(calib.size()) +
-                                                  " sequences); no model written");
+    if (stopped("during calibration (" + std::to_string(c + 1) + " of " +
+                std::to_string(d->calib.size()) + " sequences); no model written")) {
+      return Status::kOk;
     }
   }
-  // With --report every estimator is built for the end-task comparison; else only --method.
-  const bool compare = !o.report.empty();
-  for (size_t ji = 0; ji < jobs.size(); ++ji) {
-    NetJob& j = jobs[ji];
-    if (j.graph == nullptr) continue;
-    if (stop_signal() != 0) {
-      return stopped_exit("deeptam quantize", "before " + j.name + "; the models written so far "
-                                              "in " + o.out + " are whole");
-    }
-    std::fprintf(stderr, "deeptam quantize: %s: %zu ops, %zu calibration samples\n", j.name.c_str(),
-                 j.graph->ops.size(), j.samples.size());
-    quant::RangeOptions ro = qo.range;
-    if (compare) ro.method = quant::RangeMethod::kMse;  // any histogram method: histograms kept
-    if (quant::calibrate(*j.graph, j.samples, ro, &j.cal, &error, quant_progress) != Status::kOk) {
-      std::fprintf(stderr, "\ndeeptam quantize: %s: %s\n", j.name.c_str(), error.c_str());
-      return 1;
-    }
-    for (quant::RangeMethod m : kAllMethods) {
-      if (!compare && m != qo.range.method) continue;
-      quant::QuantizeOptions mo = qo;
-      mo.range.method = m;
-      if (quant::quantize_model(*j.graph, j.cal, mo, &j.q[static_cast<int>(m)], &error) != Status::kOk) {
-        std::fprintf(stderr, "deeptam quantize: %s (%s): %s\n", j.name.c_str(),
-                     quant::range_method_name(m), error.c_str());
-        return 1;
-      }
+  return Status::kOk;
+}
+
+// One network: calibration, the int8 model of --method (of every estimator when `compare`),
+// the written .dtq and, when `compare`, its per-layer report.
+Status quantize_job(const QuantizeCliOptions& o, const quant::QuantizeOptions& qo, size_t ji,
+                    bool compare, NetJob* j) {
+  std::string error;
+  std::fprintf(stderr, "deeptam quantize: %s: %zu ops, %zu calibration samples\n", j->name.c_str(),
+               j->graph->ops.size(), j->samples.size());
+  quant::RangeOptions ro = qo.range;
+  if (compare) ro.method = quant::RangeMethod::kMse;  // any histogram method: histograms kept
+  Status s = quant::calibrate(*j->graph, j->samples, ro, &j->cal, &error, quant_progress);
+  if (s != Status::kOk) return fail_after_progress(s, j->name + ": " + error);
+  for (quant::RangeMethod m : kAllMethods) {
+    if (!compare && m != qo.range.method) continue;
+    const int mi = static_cast<int>(m);
+    quant::QuantizeOptions mo = qo;
+    mo.range.method = m;
+    s = quant::quantize_model(*j->graph, j->cal, mo, &j->q[mi], &error);
+    if (s != Status::kOk) {
+      return fail(s, j->name + " (" + quant::range_method_name(m) + "): " + error);
     }
     // Mapping: the s8 main input (the mapper's fixed-point cost volume) in every written /
     // evaluated model; q.graph itself keeps the float input for the per-layer report.
-    if (ji >= 3) {
-      for (quant::RangeMethod m : kAllMethods) {
-        const int mi = static_cast<int>(m);
-        if (!compare && m != qo.range.method) continue;
-        j.shipped[mi] = j.q[mi].graph;
-        if (!quant::make_graph_input_s8(&j.shipped[mi], kMappingInputs[ji - 3])) {
-          std::fprintf(stderr, "deeptam quantize: %s: no quantize op after %s\n", j.name.c_str(),
-                       kMappingInputs[ji - 3]);
-          return 1;
-        }
-      }
-    } else {
-      for (int mi = 0; mi < 3; ++mi) j.shipped[mi] = j.q[mi].graph;
-    }
-    const quant::QuantizedModel& q = j.q[static_cast<int>(qo.range.method)];
-    quant::DtqWriter w;
-    const std::string path = o.out + "/" + j.name + ".dtq";
-    const quant::Graph& written = j.shipped[static_cast<int>(qo.range.method)];
-    if (quant::graph_to_writer(written, &w, &error) != Status::kOk ||
-        w.write_file(path, &error) != Status::kOk) {
-      std::fprintf(stderr, "deeptam quantize: %s: %s\n", path.c_str(), error.c_str());
-      return 1;
-    }
-    std::printf("wrote %s (method %s, %zu layers)\n", path.c_str(),
-                quant::range_method_name(qo.range.method), q.layers.size());
-    if (compare) {
-      quant::QuantReport r;
-      if (quant::evaluate_quantization(*j.graph, q, j.samples, &r, &error, quant_progress) != Status::kOk ||
-          quant::write_report(r, o.report + "/" + j.name, &error) != Status::kOk) {
-        std::fprintf(stderr, "deeptam quantize: %s report: %s\n", j.name.c_str(), error.c_str());
-        return 1;
-      }
-      std::printf("%s: min output SQNR %.2f dB over %zu layers (%s/%s/report.txt)\n", j.name.c_str(),
-                  r.min_output_sqnr_db(), r.layers.size(), o.report.c_str(), j.name.c_str());
+    j->shipped[mi] = j->q[mi].graph;
+    if (ji >= 3 && !quant::make_graph_input_s8(&j->shipped[mi], kMappingInputs[ji - 3])) {
+      return fail(Status::kInvalidArgument,
+                  j->name + ": no quantize op after " + kMappingInputs[ji - 3]);
     }
   }
-  if (!compare) return 0;
-  // Every estimator's int8 folder, as it would be written with --method (REPORT/models/<method>/),
-  // so that the end task can also be measured with `deeptam run` (scripts/estimator_table.py).
+  const quant::QuantizedModel& q = j->q[static_cast<int>(qo.range.method)];
+  quant::DtqWriter w;
+  const std::string path = o.out + "/" + j->name + ".dtq";
+  s = quant::graph_to_writer(j->shipped[static_cast<int>(qo.range.method)], &w, &error);
+  if (s == Status::kOk) s = w.write_file(path, &error);
+  if (s != Status::kOk) return fail(s, path + ": " + error);
+  std::printf("wrote %s (method %s, %zu layers)\n", path.c_str(),
+              quant::range_method_name(qo.range.method), q.layers.size());
+  if (!compare) return Status::kOk;
+  quant::QuantReport r;
+  s = quant::evaluate_quantization(*j->graph, q, j->samples, &r, &error, quant_progress);
+  if (s == Status::kOk) s = quant::write_report(r, o.report + "/" + j->name, &error);
+  if (s != Status::kOk) return fail(s, j->name + " report: " + error);
+  std::printf("%s: min output SQNR %.2f dB over %zu layers (%s/%s/report.txt)\n", j->name.c_str(),
+              r.min_output_sqnr_db(), r.layers.size(), o.report.c_str(), j->name.c_str());
+  return Status::kOk;
+}
+
+// Every estimator's int8 folder, as it would be written with --method (REPORT/models/<method>/),
+// so that the end task can also be measured with `deeptam run` (scripts/estimator_table.py).
+Status write_estimator_models(const QuantizeCliOptions& o, const DirRun& d) {
+  std::string error;
   for (quant::RangeMethod m : kAllMethods) {
     const std::string dir = o.report + "/models/" + quant::range_method_name(m);
-    if (!make_output_dir("deeptam quantize", dir)) return 1;
-    for (const NetJob& j : jobs) {
+    if (!make_output_dir("deeptam quantize", dir)) return Status::kDeviceError;
+    for (const NetJob& j : d.jobs) {
       if (j.graph == nullptr) continue;
       quant::DtqWriter w;
       const std::string path = dir + "/" + j.name + ".dtq";
-      if (quant::graph_to_writer(j.shipped[static_cast<int>(m)], &w, &error) != Status::kOk ||
-          w.write_file(path, &error) != Status::kOk) {
-        std::fprintf(stderr, "deeptam quantize: %s: %s\n", path.c_str(), error.c_str());
-        return 1;
-      }
+      Status s = quant::graph_to_writer(j.shipped[static_cast<int>(m)], &w, &error);
+      if (s == Status::kOk) s = w.write_file(path, &error);
+      if (s != Status::kOk) return fail(s, path + ": " + error);
     }
   }
-  // ---- end task: float32 and each estimator over the evaluation sequences ----
+  return Status::kOk;
+}
+
+// The end-task row of the float32 pipeline (v < 0) or of estimator kAllMethods[v]: frame-
+// weighted (RPE) and keyframe-weighted (depth) means over the evaluation sequences.
+Status end_task_total(const std::vector<std::vector<quant::PipelineFrame>>& eval, bool reuse,
+                      int v, DirRun* d, quant::EndTaskFigures* total) {
+  std::string error;
+  total->model = v < 0 ? "float32" : quant::range_method_name(kAllMethods[v]);
+  for (size_t e = 0; e < eval.size(); ++e) {
+    quant::Graph t[3], m[3];
+    for (int i = 0; i < 3; ++i) {
+      t[i] = v < 0 ? d->tracking[i] : d->jobs[static_cast<size_t>(i)].shipped[v];
+      m[i] = v < 0 ? d->mapping[i] : d->jobs[static_cast<size_t>(3 + i)].shipped[v];
+    }
+    std::vector<geometry::Se3> poses;
+    std::vector<quant::MappedKeyframe> depth;
+    quant::EndTaskFigures row;
+    std::vector<geometry::Se3>& fp = d->float_poses[e];
+    std::vector<quant::MappedKeyframe>& fd = d->float_depth[e];
+    const bool ok =
+        v < 0 && reuse
+            ? end_task_figures(eval[e], fp, fd, nullptr, nullptr, &row, &error)
+            : end_task_row(d->have_t ? t : nullptr, d->have_m ? m : nullptr, eval[e], d->po,
+                           v < 0 ? nullptr : &fp, v < 0 ? nullptr : &fd, &row,
+                           v < 0 ? &fp : &poses, v < 0 ? &fd : &depth, &error, quant_progress);
+    if (!ok) {
+      return fail_after_progress(Status::kInvalidArgument,
+                                 "end task (" + total->model + "): " + error);
+    }
+    const double fw = static_cast<double>(row.frames), kw = static_cast<double>(row.keyframes);
+    total->has_tracking = row.has_tracking;
+    total->has_mapping = row.has_mapping;
+    total->rpe_trans_m += fw * row.rpe_trans_m;
+    total->rpe_rot_deg += fw * row.rpe_rot_deg;
+    total->rpe_trans_vs_float_m += fw * row.rpe_trans_vs_float_m;
+    total->rpe_rot_vs_float_deg += fw * row.rpe_rot_vs_float_deg;
+    total->depth_l1_rel += kw * row.depth_l1_rel;
+    total->depth_l1_rel_vs_float += kw * row.depth_l1_rel_vs_float;
+    total->frames += row.frames;
+    total->keyframes += row.keyframes;
+  }
+  const double fw = total->frames > 0 ? static_cast<double>(total->frames) : 1.0;
+  const double kw = total->keyframes > 0 ? static_cast<double>(total->keyframes) : 1.0;
+  total->rpe_trans_m /= fw;
+  total->rpe_rot_deg /= fw;
+  total->rpe_trans_vs_float_m /= fw;
+  total->rpe_rot_vs_float_deg /= fw;
+  total->depth_l1_rel /= kw;
+  total->depth_l1_rel_vs_float /= kw;
+  return Status::kOk;
+}
+
+// The end task: float32 and each estimator over the evaluation sequences (default: the
+// calibration ones, whose float32 results the recording runs already hold), printed and
+// written to REPORT/end_task.{txt,json,png}.
+Status end_task_report(const QuantizeCliOptions& o, DirRun* d) {
+  std::vector<std::vector<quant::PipelineFrame>> eval;
   const bool reuse = o.eval.empty();
   if (reuse) {
-    eval = std::move(calib);
+    eval = std::move(d->calib);
   } else if (!load_specs(o.eval, &eval)) {
-    return 1;
+    return Status::kInvalidArgument;
   }
-  float_poses.resize(eval.size());
-  float_depth.resize(eval.size());
+  d->float_poses.resize(eval.size());
+  d->float_depth.resize(eval.size());
   std::vector<quant::EndTaskFigures> rows;
   for (int v = -1; v < 3; ++v) {
     quant::EndTaskFigures total;
-    total.model = v < 0 ? "float32" : quant::range_method_name(kAllMethods[v]);
-    for (size_t e = 0; e < eval.size(); ++e) {
-      quant::Graph t[3], m[3];
-      for (int i = 0; i < 3; ++i) {
-        t[i] = v < 0 ? tracking[i] : jobs[static_cast<size_t>(i)].shipped[v];
-        m[i] = v < 0 ? mapping[i] : jobs[static_cast<size_t>(3 + i)].shipped[v];
-      }
-      std::vector<geometry::Se3> poses;
-      std::vector<quant::MappedKeyframe> depth;
-      quant::EndTaskFigures row;
-      const bool ok =
-          v < 0 && reuse
-              ? end_task_figures(eval[e], float_poses[e], float_depth[e], nullptr, nullptr, &row, &error)
-              : end_task_row(have_t ? t : nullptr, have_m ? m : nullptr, eval[e], po,
-                             v < 0 ? nullptr : &float_poses[e], v < 0 ? nullptr : &float_depth[e],
-                             &row, v < 0 ? &float_poses[e] : &poses, v < 0 ? &float_depth[e] : &depth,
-                             &error, quant_progress);
-      if (!ok) {
-        std::fprintf(stderr, "\ndeeptam quantize: end task (%s): %s\n", total.model.c_str(), error.c_str());
-        return 1;
-      }
-      // Frame-weighted (RPE) and keyframe-weighted (depth) means over the sequences.
-      const double fw = static_cast<double>(row.frames), kw = static_cast<double>(row.keyframes);
-      total.has_tracking = row.has_tracking;
-      total.has_mapping = row.has_mapping;
-      total.rpe_trans_m += fw * row.rpe_trans_m;
-      total.rpe_rot_deg += fw * row.rpe_rot_deg;
-      total.rpe_trans_vs_float_m += fw * row.rpe_trans_vs_float_m;
-      total.rpe_rot_vs_float_deg += fw * row.rpe_rot_vs_float_deg;
-      total.depth_l1_rel += kw * row.depth_l1_rel;
-      total.depth_l1_rel_vs_float += kw * row.depth_l1_rel_vs_float;
-      total.frames += row.frames;
-      total.keyframes += row.keyframes;
-    }
-    const double fw = total.frames > 0 ? static_cast<double>(total.frames) : 1.0;
-    const double kw = total.keyframes > 0 ? static_cast<double>(total.keyframes) : 1.0;
-    total.rpe_trans_m /= fw;
-    total.rpe_rot_deg /= fw;
-    total.rpe_trans_vs_float_m /= fw;
-    total.rpe_rot_vs_float_deg /= fw;
-    total.depth_l1_rel /= kw;
-    total.depth_l1_rel_vs_float /= kw;
+    DEEPTAM_RETURN_IF_ERROR(end_task_total(eval, reuse, v, d, &total));
     rows.push_back(total);
   }
   const std::string text = quant::end_task_text(rows);
@@ -405,13 +397,54 @@ int run_quantize_dir(const QuantizeCliOptions& o) {
   if (ft != nullptr) std::fclose(ft);
   if (fj != nullptr) std::fclose(fj);
   if (!ok || !write_end_task_png(o.report + "/end_task.png", rows)) {
-    std::fprintf(stderr, "deeptam quantize: cannot write %s/end_task.*\n", o.report.c_str());
-    return 1;
+    return fail(Status::kDeviceError, "cannot write " + o.report + "/end_task.*");
   }
   std::printf("report: %s/<net>/report.{txt,json}, sqnr.svg; %s/end_task.{txt,json,png}; "
               "%s/models/<method>/ (every estimator's int8 models)\n",
               o.report.c_str(), o.report.c_str(), o.report.c_str());
-  return 0;
+  return Status::kOk;
+}
+
+Status run_quantize_dir(const QuantizeCliOptions& o) {
+  auto d = std::make_unique<DirRun>();
+  std::string error;
+  if (!load_model_dir(o.model_dir, d->tracking, d->mapping, &d->nets, &error)) {
+    return fail(Status::kInvalidArgument, error);
+  }
+  d->have_t = d->nets.tracking_levels > 0;
+  d->have_m = d->nets.mapping;
+  if (!make_output_dir("deeptam quantize", o.out) ||
+      (!o.report.empty() && !make_output_dir("deeptam quantize", o.report))) {
+    return Status::kDeviceError;
+  }
+  d->po = o.pipeline;
+  d->nets.apply(&d->po);
+  std::fprintf(stderr, "deeptam quantize: %s: %d tracking level(s), mapping %s\n",
+               o.model_dir.c_str(), d->nets.tracking_levels,
+               !d->have_m ? "none" : d->nets.fixed_band_only ? "fixed band only" : "fb + nb + refine");
+  d->qo = quantize_options(o);
+  if (!load_specs(o.calib, &d->calib)) return Status::kInvalidArgument;
+  for (int i = 0; i < 3; ++i) {
+    d->jobs[static_cast<size_t>(i)].name = kTrackingNames[i];
+    d->jobs[static_cast<size_t>(i)].graph = d->nets.has(i) ? &d->tracking[i] : nullptr;
+    d->jobs[static_cast<size_t>(3 + i)].name = kMappingNames[i];
+    d->jobs[static_cast<size_t>(3 + i)].graph = d->nets.has(3 + i) ? &d->mapping[i] : nullptr;
+  }
+  DEEPTAM_RETURN_IF_ERROR(record_samples(d.get()));
+  if (stop_signal() != 0) return Status::kOk;
+  // With --report every estimator is built for the end-task comparison; else only --method.
+  const bool compare = !o.report.empty();
+  for (size_t ji = 0; ji < d->jobs.size(); ++ji) {
+    NetJob& j = d->jobs[ji];
+    if (j.graph == nullptr) continue;
+    if (stopped("before " + j.name + "; the models written so far in " + o.out + " are whole")) {
+      return Status::kOk;
+    }
+    DEEPTAM_RETURN_IF_ERROR(quantize_job(o, d->qo, ji, compare, &j));
+  }
+  if (!compare) return Status::kOk;
+  DEEPTAM_RETURN_IF_ERROR(write_estimator_models(o, *d));
+  return end_task_report(o, d.get());
 }
 
 }  // namespace
@@ -458,9 +491,15 @@ void add_quantize_command(CLI::App& app) {
       std::fprintf(stderr, "deeptam quantize: give --model FILE.dtq or --model-dir DIR\n");
       throw CLI::RuntimeError(2);
     }
+    quant::RangeMethod method;
+    if (!quant::parse_range_method(opts->method, &method)) {
+      std::fprintf(stderr, "deeptam quantize: unknown --method '%s'\n", opts->method.c_str());
+      throw CLI::RuntimeError(2);
+    }
     install_stop_handler();  // SIGINT / SIGTERM: stop between sequences and networks
-    const int rc = opts->model_dir.empty() ? run_quantize(*opts) : run_quantize_dir(*opts);
-    if (rc != 0) throw CLI::RuntimeError(rc);
+    const Status s = opts->model_dir.empty() ? run_quantize(*opts) : run_quantize_dir(*opts);
+    if (s != Status::kOk) throw CLI::RuntimeError(1);
+    if (stop_signal() != 0) throw CLI::RuntimeError(stop_exit_code(stop_signal()));
   });
 }
 
