@@ -132,7 +132,7 @@ using io::measured_text;
 
 }  // namespace
 
-int run_e2e(bool json, int rounds, double min_ms, ThreadPool* pool) {
+Status run_e2e(bool json, int rounds, double min_ms, ThreadPool* pool) {
   struct Net {
     std::string arch;
     int times = 1;  // runs per tracking frame / mapping keyframe
@@ -152,20 +152,20 @@ int run_e2e(bool json, int rounds, double min_ms, ThreadPool* pool) {
     if (!net.build(n.arch, nullptr, &error) ||
         (threads > 1 && !net_t.build(n.arch, pool, &error))) {
       std::fprintf(stderr, "deeptam bench --e2e: %s: %s\n", n.arch.c_str(), error.c_str());
-      return 1;
+      return Status::kInvalidArgument;
     }
     if (net.run() != Status::kOk || (threads > 1 && net_t.run() != Status::kOk)) {
       std::fprintf(stderr, "deeptam bench --e2e: %s: run: %s %s\n", n.arch.c_str(),
                    net.engine.last_error().message(), net_t.engine.last_error().message());
-      return 1;
+      return Status::kInternal;
     }
     if (threads > 1 && net.out != net_t.out) {  // never expected: the split is bit-exact
       std::fprintf(stderr, "deeptam bench --e2e: %s: %d threads changed the output\n",
                    n.arch.c_str(), threads);
-      return 1;
+      return Status::kInternal;
     }
     std::vector<std::unique_ptr<Layer>> layers;
-    if (!collect_layers(n.arch, &layers)) return 1;
+    if (!collect_layers(n.arch, &layers)) return Status::kInvalidArgument;
     for (const auto& l : layers) n.macs += l->macs;
     std::vector<double> ours, ours_w, ours_t, f32, s8;
     for (int r = 0; r < rounds; ++r) {
@@ -233,7 +233,7 @@ int run_e2e(bool json, int rounds, double min_ms, ThreadPool* pool) {
                    {"ratio_vs_onednn_s8", json_measured(t.s8 > 0 ? t.s8 / t.ours : -1)}};
     }
     std::fputs(io::json_document(j).c_str(), stdout);
-    return 0;
+    return Status::kOk;
   }
   std::printf("| net | runs | conv/tconv/fc MMAC | ours int8 ms (whole net) | oneDNN f32 ms (conv/tconv/fc sum) | oneDNN s8 ms (same) |\n");
   std::printf("|---|---|---|---|---|---|\n");
@@ -252,7 +252,7 @@ int run_e2e(bool json, int rounds, double min_ms, ThreadPool* pool) {
                   measured_text(t.threaded > 0 ? t.wall_1 / t.threaded : -1).c_str());
     }
   }
-  return 0;
+  return Status::kOk;
 }
 
 }  // namespace bench

@@ -123,9 +123,9 @@ double xnnpack_ms(const Layer& layer, int min_iters, double min_ms, std::string*
 /// `deeptam bench --e2e` (e2e_bench.cc): whole-network int8 Engine runs of the tracking and
 /// mapping networks vs oneDNN fp32 (and s8) on their conv / tconv / fc layers, single thread,
 /// per network and per tracking frame / mapping keyframe; with `pool` (> 1 thread) also the same
-/// engines threaded over it, interleaved. Prints a table (or one JSON object); returns the exit
-/// code.
-int run_e2e(bool json, int rounds, double min_ms, ThreadPool* pool = nullptr);
+/// engines threaded over it, interleaved. Prints a table (or one JSON object); an error is
+/// printed where it happens.
+Status run_e2e(bool json, int rounds, double min_ms, ThreadPool* pool = nullptr);
 
 }  // namespace bench
 }  // namespace deeptam

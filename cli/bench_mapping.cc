@@ -55,9 +55,10 @@ Buffer aligned_buffer(size_t bytes) {
   return Buffer(static_cast<uint8_t*>(std::aligned_alloc(64, (bytes + 63) / 64 * 64 + 64)));
 }
 
-int fail(const std::string& msg) {
+// Prints "deeptam bench --mapping: MESSAGE" and returns `s`.
+Status fail(const std::string& msg, Status s = Status::kInvalidArgument) {
   std::fprintf(stderr, "deeptam bench --mapping: %s\n", msg.c_str());
-  return 1;
+  return s;
 }
 
 bool parse_list(const std::string& s, std::vector<std::string>* out) {
@@ -82,7 +83,7 @@ struct Nets {
   int64_t macs[mapping::kMapperNets] = {};
 };
 
-int build_int8_nets(const mapping::CostVolumeConfig& cv, double width, Nets* nets) {
+Status build_int8_nets(const mapping::CostVolumeConfig& cv, double width, Nets* nets) {
   static const char* const kArch[3] = {"mapping_fb", "mapping_nb", "mapping_refine"};
   static const char* const kIn[3] = {"fb_input", "nb_input", "refine_input"};
   const int w = cv.net_width(), h = cv.net_height(), N = cv.labels;
@@ -109,7 +110,7 @@ int build_int8_nets(const mapping::CostVolumeConfig& cv, double width, Nets* net
       return fail(error);
     }
     if (ModelView::parse(fblob.data(), fblob.size(), &fview, &err) != Status::kOk) {
-      return fail(err.message());
+      return fail(err.message(), err.status());
     }
     // One random calibration sample in the inputs' ranges (RGB, costs, inverse depth).
     const int extra = i == 2 ? 1 : 0;
@@ -147,10 +148,10 @@ int build_int8_nets(const mapping::CostVolumeConfig& cv, double width, Nets* net
     }
     if (ModelView::parse(nets->blob[i].data(), nets->blob[i].size(), &nets->view[i], &err) !=
         Status::kOk) {
-      return fail(err.message());
+      return fail(err.message(), err.status());
     }
   }
-  return 0;
+  return Status::kOk;
 }
 
 struct Row {
@@ -195,6 +196,136 @@ io::Json rows_json(const MappingBenchOptions& o, const std::vector<Row>& rows) {
           {"rows", std::move(js)}};
 }
 
+// Random textured 320x240 images; frames 1-3 cm / ~1 degree from the keyframe.
+struct Inputs {
+  std::vector<std::vector<uint8_t>> images;
+  std::vector<geometry::Se3> poses;
+};
+
+Inputs make_inputs(int max_frames) {
+  const int W = geometry::kCanonicalWidth, H = geometry::kCanonicalHeight;
+  std::mt19937 rng(5);
+  std::uniform_int_distribution<int> u8(0, 255);
+  std::uniform_real_distribution<double> pm(-1.0, 1.0);
+  Inputs in;
+  in.images.resize(static_cast<size_t>(max_frames) + 1);
+  in.poses.resize(in.images.size());
+  for (size_t i = 0; i < in.images.size(); ++i) {
+    in.images[i].resize(static_cast<size_t>(W) * static_cast<size_t>(H) * 3);
+    for (uint8_t& v : in.images[i]) v = static_cast<uint8_t>(u8(rng));
+    if (i > 0) {
+      in.poses[i] = geometry::Se3::from_angle_axis(Eigen::Vector3d(pm(rng), pm(rng), pm(rng)) * 0.02,
+                                                   Eigen::Vector3d(pm(rng), pm(rng), pm(rng)) * 0.03);
+    }
+  }
+  return in;
+}
+
+// One configuration (cv with F frames besides the keyframe): the Mapper's keyframe, and its
+// cost volumes alone.
+Status measure_config(const MappingBenchOptions& o, const mapping::MapperOptions& base,
+                      const mapping::CostVolumeConfig& cv, const Nets& nets, int F,
+                      const Inputs& in, Row* row) {
+  const KernelTable& kernels = default_kernels();
+  mapping::MapperOptions mo = base;
+  mo.cost_volume = cv;
+  mo.cost_volume.frames = F;
+  size_t bytes = 0;
+  ErrorInfo err;
+  if (mapping::Mapper::required_arena_bytes(nets.view, kernels, kernels.runnable, mo, &bytes,
+                                            &err) != Status::kOk) {
+    return fail(err.message());
+  }
+  Buffer arena = aligned_buffer(bytes);
+  std::unique_ptr<mapping::Mapper> m(new mapping::Mapper);
+  if (m->init(nets.view, kernels, ByteSpan{arena.get(), bytes}, mo) != Status::kOk) {
+    return fail(m->last_error().message(), m->last_error().status());
+  }
+  if (m->set_keyframe(in.images[0].data(), in.poses[0]) != Status::kOk) {
+    return fail(m->last_error().message(), m->last_error().status());
+  }
+  for (int i = 1; i <= F; ++i) {
+    if (m->add_frame(in.images[static_cast<size_t>(i)].data(), in.poses[static_cast<size_t>(i)]) !=
+        Status::kOk) {
+      return fail(m->last_error().message(), m->last_error().status());
+    }
+  }
+  std::vector<float> d(static_cast<size_t>(m->depth_width()) *
+                       static_cast<size_t>(m->depth_height()));
+  if (m->compute_depth(o.nb_iterations, d.data()) != Status::kOk) {  // warm-up
+    return fail(m->last_error().message(), m->last_error().status());
+  }
+  std::vector<double> ms, wall;
+  for (int r = 0; r < o.repeats; ++r) {
+    const Clock::time_point t0 = Clock::now();
+    const double c0 = thread_cpu_ms();
+    if (m->compute_depth(o.nb_iterations, d.data()) != Status::kOk) {
+      return fail(m->last_error().message(), m->last_error().status());
+    }
+    ms.push_back(thread_cpu_ms() - c0);
+    wall.push_back(std::chrono::duration<double, std::milli>(Clock::now() - t0).count());
+  }
+  // The cost volumes alone: the same fast path into an s8 tensor of the FB input's shape
+  // and quantization (NB and refine cost volumes cost the same per label-pixel).
+  const Engine* fb = m->engine(mapping::kMapperFb);
+  TensorView v = fb->input_view(0);
+  v.h = cv.cv_height();
+  v.pixel_stride = v.c;
+  Buffer input = aligned_buffer(static_cast<size_t>(v.h) * static_cast<size_t>(v.w) *
+                                static_cast<size_t>(v.c));
+  v.data = input.get();
+  mapping::CostVolumeConfig fbc = mo.cost_volume, nbc = mo.cost_volume;
+  nbc.band = mapping::CostVolumeBand::kNarrow;
+  mapping::CostVolumeQuant q;
+  if (mapping::cost_volume_prepare_s8(fbc, fb->input_view(0).quant, v.c, 3, true, &q) !=
+      Status::kOk) {
+    return fail("cost_volume_prepare_s8 failed", Status::kInternal);
+  }
+  mapping::cost_volume_select_kernel(default_kernels().runnable, mo.engine, &q);
+  const size_t sb = std::max(mapping::cost_volume_scratch_bytes(fbc),
+                             mapping::cost_volume_scratch_bytes(nbc));
+  Buffer scratch = aligned_buffer(sb);
+  std::vector<mapping::CostVolumeFrame> frames(static_cast<size_t>(F));
+  for (int i = 0; i < F; ++i) {
+    frames[static_cast<size_t>(i)].rgb = in.images[static_cast<size_t>(i) + 1].data();
+    mapping::cost_volume_frame_pose(in.poses[0], in.poses[static_cast<size_t>(i) + 1],
+                                    &frames[static_cast<size_t>(i)].R,
+                                    &frames[static_cast<size_t>(i)].t);
+  }
+  const std::vector<float> dprev(
+      static_cast<size_t>(cv.cv_width()) * static_cast<size_t>(cv.cv_height()), 0.5f);
+  std::vector<double> cv_fb, cv_nb;
+  for (int r = 0; r < o.repeats; ++r) {
+    for (int b = 0; b < 2; ++b) {
+      const double c0 = thread_cpu_ms();
+      const Status s = mapping::cost_volume_s8(b == 0 ? fbc : nbc, q, mo.intrinsics,
+                                               in.images[0].data(), frames.data(), F,
+                                               b == 0 ? nullptr : dprev.data(), v,
+                                               scratch.get(), sb);
+      if (s != Status::kOk) return fail("cost_volume_s8 failed", s);
+      (b == 0 ? cv_fb : cv_nb)
+          .push_back(thread_cpu_ms() - c0);
+    }
+  }
+  row->labels = cv.labels;
+  row->half = cv.resolution == mapping::CostVolumeResolution::kHalf;
+  row->frames = F;
+  row->cv_w = cv.cv_width();
+  row->cv_h = cv.cv_height();
+  row->net_w = cv.net_width();
+  row->net_h = cv.net_height();
+  row->cv_calls = m->stats().cost_volume_calls;
+  const int64_t per_cv = mapping::cost_volume_ops(fbc, F).mac_equivalent;
+  row->macs_cv = per_cv * row->cv_calls;
+  row->macs_nets = nets.macs[0] + int64_t{o.nb_iterations} * (nets.macs[1] + nets.macs[2]);
+  row->arena = bytes;
+  row->ms = median(ms);
+  row->wall_ms = median(wall);
+  row->ms_cv = median(cv_fb) + (row->cv_calls - 1) * median(cv_nb);
+  row->kernel = fb->num_ops() > 0 ? fb->kernel_name(0) : "";
+  return Status::kOk;
+}
+
 }  // namespace
 
 void add_bench_mapping_options(CLI::App* cmd, MappingBenchOptions* o) {
@@ -213,7 +344,7 @@ void add_bench_mapping_options(CLI::App* cmd, MappingBenchOptions* o) {
       ->capture_default_str();
 }
 
-int run_bench_mapping(const MappingBenchOptions& o, bool json, const std::string& isa) {
+Status run_bench_mapping(const MappingBenchOptions& o, bool json, const std::string& isa) {
   std::vector<std::string> labels_s, res_s, frames_s;
   if (!parse_list(o.labels, &labels_s) || !parse_list(o.resolutions, &res_s) ||
       !parse_list(o.frames, &frames_s)) {
@@ -231,28 +362,13 @@ int run_bench_mapping(const MappingBenchOptions& o, bool json, const std::string
     base.engine.force_isa = true;
     base.engine.forced = forced;
   }
-  // Inputs: random textured 320x240 images; frames 1-3 cm / ~1 degree from the keyframe.
-  const int W = geometry::kCanonicalWidth, H = geometry::kCanonicalHeight;
   int max_frames = 0;
   for (const std::string& f : frames_s) max_frames = std::max(max_frames, std::atoi(f.c_str()));
   if (max_frames < 1 || max_frames > mapping::kMaxCostVolumeFrames) {
     return fail("--mapping-frames entries must be in 1.." +
                 std::to_string(mapping::kMaxCostVolumeFrames));
   }
-  std::mt19937 rng(5);
-  std::uniform_int_distribution<int> u8(0, 255);
-  std::uniform_real_distribution<double> pm(-1.0, 1.0);
-  std::vector<std::vector<uint8_t>> images(static_cast<size_t>(max_frames) + 1);
-  std::vector<geometry::Se3> poses(images.size());
-  for (size_t i = 0; i < images.size(); ++i) {
-    images[i].resize(static_cast<size_t>(W) * static_cast<size_t>(H) * 3);
-    for (uint8_t& v : images[i]) v = static_cast<uint8_t>(u8(rng));
-    if (i > 0) {
-      poses[i] = geometry::Se3::from_angle_axis(Eigen::Vector3d(pm(rng), pm(rng), pm(rng)) * 0.02,
-                                                Eigen::Vector3d(pm(rng), pm(rng), pm(rng)) * 0.03);
-    }
-  }
-  const KernelTable& kernels = default_kernels();
+  const Inputs in = make_inputs(max_frames);
   std::vector<Row> rows;
   for (const std::string& ls : labels_s) {
     for (const std::string& rs : res_s) {
@@ -268,106 +384,11 @@ int run_bench_mapping(const MappingBenchOptions& o, bool json, const std::string
       std::fprintf(stderr, "building int8 networks: %d labels, %s resolution...\n", cv.labels,
                    rs.c_str());
       Nets nets;
-      if (build_int8_nets(cv, o.width, &nets) != 0) return 1;
+      DEEPTAM_RETURN_IF_ERROR(build_int8_nets(cv, o.width, &nets));
       for (const std::string& fs : frames_s) {
         const int F = std::atoi(fs.c_str());
-        mapping::MapperOptions mo = base;
-        mo.cost_volume = cv;
-        mo.cost_volume.frames = F;
-        size_t bytes = 0;
-        ErrorInfo err;
-        if (mapping::Mapper::required_arena_bytes(nets.view, kernels, kernels.runnable, mo, &bytes,
-                                                  &err) != Status::kOk) {
-          return fail(err.message());
-        }
-        Buffer arena = aligned_buffer(bytes);
-        std::unique_ptr<mapping::Mapper> m(new mapping::Mapper);
-        if (m->init(nets.view, kernels, ByteSpan{arena.get(), bytes}, mo) != Status::kOk) {
-          return fail(m->last_error().message());
-        }
-        if (m->set_keyframe(images[0].data(), poses[0]) != Status::kOk) {
-          return fail(m->last_error().message());
-        }
-        for (int i = 1; i <= F; ++i) {
-          if (m->add_frame(images[static_cast<size_t>(i)].data(), poses[static_cast<size_t>(i)]) !=
-              Status::kOk) {
-            return fail(m->last_error().message());
-          }
-        }
-        std::vector<float> d(static_cast<size_t>(m->depth_width()) *
-                             static_cast<size_t>(m->depth_height()));
-        if (m->compute_depth(o.nb_iterations, d.data()) != Status::kOk) {  // warm-up
-          return fail(m->last_error().message());
-        }
-        std::vector<double> ms, wall;
-        for (int r = 0; r < o.repeats; ++r) {
-          const Clock::time_point t0 = Clock::now();
-          const double c0 = thread_cpu_ms();
-          if (m->compute_depth(o.nb_iterations, d.data()) != Status::kOk) {
-            return fail(m->last_error().message());
-          }
-          ms.push_back(thread_cpu_ms() - c0);
-          wall.push_back(std::chrono::duration<double, std::milli>(Clock::now() - t0).count());
-        }
-        // The cost volumes alone: the same fast path into an s8 tensor of the FB input's shape
-        // and quantization (NB and refine cost volumes cost the same per label-pixel).
-        const Engine* fb = m->engine(mapping::kMapperFb);
-        TensorView v = fb->input_view(0);
-        v.h = cv.cv_height();
-        v.pixel_stride = v.c;
-        Buffer input = aligned_buffer(static_cast<size_t>(v.h) * static_cast<size_t>(v.w) *
-                                      static_cast<size_t>(v.c));
-        v.data = input.get();
-        mapping::CostVolumeConfig fbc = mo.cost_volume, nbc = mo.cost_volume;
-        nbc.band = mapping::CostVolumeBand::kNarrow;
-        mapping::CostVolumeQuant q;
-        if (mapping::cost_volume_prepare_s8(fbc, fb->input_view(0).quant, v.c, 3, true, &q) !=
-            Status::kOk) {
-          return fail("cost_volume_prepare_s8 failed");
-        }
-        mapping::cost_volume_select_kernel(default_kernels().runnable, mo.engine, &q);
-        const size_t sb = std::max(mapping::cost_volume_scratch_bytes(fbc),
-                                   mapping::cost_volume_scratch_bytes(nbc));
-        Buffer scratch = aligned_buffer(sb);
-        std::vector<mapping::CostVolumeFrame> frames(static_cast<size_t>(F));
-        for (int i = 0; i < F; ++i) {
-          frames[static_cast<size_t>(i)].rgb = images[static_cast<size_t>(i) + 1].data();
-          mapping::cost_volume_frame_pose(poses[0], poses[static_cast<size_t>(i) + 1],
-                                          &frames[static_cast<size_t>(i)].R,
-                                          &frames[static_cast<size_t>(i)].t);
-        }
-        const std::vector<float> dprev(
-            static_cast<size_t>(cv.cv_width()) * static_cast<size_t>(cv.cv_height()), 0.5f);
-        std::vector<double> cv_fb, cv_nb;
-        for (int r = 0; r < o.repeats; ++r) {
-          for (int b = 0; b < 2; ++b) {
-            const double c0 = thread_cpu_ms();
-            const Status s = mapping::cost_volume_s8(b == 0 ? fbc : nbc, q, mo.intrinsics,
-                                                     images[0].data(), frames.data(), F,
-                                                     b == 0 ? nullptr : dprev.data(), v,
-                                                     scratch.get(), sb);
-            if (s != Status::kOk) return fail("cost_volume_s8 failed");
-            (b == 0 ? cv_fb : cv_nb)
-                .push_back(thread_cpu_ms() - c0);
-          }
-        }
         Row row;
-        row.labels = cv.labels;
-        row.half = cv.resolution == mapping::CostVolumeResolution::kHalf;
-        row.frames = F;
-        row.cv_w = cv.cv_width();
-        row.cv_h = cv.cv_height();
-        row.net_w = cv.net_width();
-        row.net_h = cv.net_height();
-        row.cv_calls = m->stats().cost_volume_calls;
-        const int64_t per_cv = mapping::cost_volume_ops(fbc, F).mac_equivalent;
-        row.macs_cv = per_cv * row.cv_calls;
-        row.macs_nets = nets.macs[0] + int64_t{o.nb_iterations} * (nets.macs[1] + nets.macs[2]);
-        row.arena = bytes;
-        row.ms = median(ms);
-        row.wall_ms = median(wall);
-        row.ms_cv = median(cv_fb) + (row.cv_calls - 1) * median(cv_nb);
-        row.kernel = fb->num_ops() > 0 ? fb->kernel_name(0) : "";
+        DEEPTAM_RETURN_IF_ERROR(measure_config(o, base, cv, nets, F, in, &row));
         rows.push_back(row);
         std::fprintf(stderr, "  %d labels %s, %d frames: %.1f ms CPU per keyframe (cost volumes "
                      "%.1f ms; wall %.1f ms)\n",
@@ -377,7 +398,7 @@ int run_bench_mapping(const MappingBenchOptions& o, bool json, const std::string
   }
   if (json) {
     std::fputs(io::json_document(rows_json(o, rows)).c_str(), stdout);
-    return 0;
+    return Status::kOk;
   }
   std::printf("| labels | resolution | network | frames | MACs cost volumes (M) | MACs networks (M) "
               "| arena bytes | ms / keyframe | of which cost volumes |\n");
@@ -388,7 +409,7 @@ int run_bench_mapping(const MappingBenchOptions& o, bool json, const std::string
                 static_cast<double>(r.macs_cv) * 1e-6, static_cast<double>(r.macs_nets) * 1e-6,
                 r.arena, r.ms, r.ms_cv);
   }
-  return 0;
+  return Status::kOk;
 }
 
 }  // namespace cli

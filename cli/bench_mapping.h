@@ -5,6 +5,8 @@
 
 #include <string>
 
+#include "deeptam/status.h"
+
 namespace CLI {
 class App;
 }
@@ -26,8 +28,8 @@ struct MappingBenchOptions {
 void add_bench_mapping_options(CLI::App* cmd, MappingBenchOptions* o);
 
 /// Runs the mapping benchmark (json: one JSON object on stdout; isa: force a kernel path).
-/// Returns the process exit code.
-int run_bench_mapping(const MappingBenchOptions& o, bool json, const std::string& isa);
+/// The error is printed where it happens.
+Status run_bench_mapping(const MappingBenchOptions& o, bool json, const std::string& isa);
 
 }  // namespace cli
 }  // namespace deeptam

@@ -84,8 +84,9 @@ void net_row(const perf::NetProjection& n, int runs) {
 
 }  // namespace
 
-int project_edge_network(const std::string& arch, const perf::EdgeConfig& e,
-                         const perf::Board& board, const char* tool, perf::NetProjection* out) {
+Status project_edge_network(const std::string& arch, const perf::EdgeConfig& e,
+                            const perf::Board& board, const char* tool,
+                            perf::NetProjection* out) {
   quant::NetConfig cfg;
   cfg.arch = arch;
   cfg.width = e.width;
@@ -99,20 +100,15 @@ int project_edge_network(const std::string& arch, const perf::EdgeConfig& e,
   std::string error;
   ModelView view;
   ErrorInfo err;
-  if (quant::build_network(cfg, quant::zero_weights(), &w, &error) != Status::kOk ||
-      blob.assign(w, &error) != Status::kOk) {
-    std::fprintf(stderr, "%s: %s: %s\n", tool, arch.c_str(), error.c_str());
-    return 1;
+  Status s = quant::build_network(cfg, quant::zero_weights(), &w, &error);
+  if (s == Status::kOk) s = blob.assign(w, &error);
+  if (s == Status::kOk && ModelView::parse(blob.data(), blob.size(), &view, &err) != Status::kOk) {
+    s = err.status();
+    error = err.message();
   }
-  if (ModelView::parse(blob.data(), blob.size(), &view, &err) != Status::kOk) {
-    std::fprintf(stderr, "%s: %s: %s\n", tool, arch.c_str(), err.message());
-    return 1;
-  }
-  if (perf::project_model(arch, view, /*as_int8=*/true, board, out, &error) != Status::kOk) {
-    std::fprintf(stderr, "%s: %s: %s\n", tool, arch.c_str(), error.c_str());
-    return 1;
-  }
-  return 0;
+  if (s == Status::kOk) s = perf::project_model(arch, view, /*as_int8=*/true, board, out, &error);
+  if (s != Status::kOk) std::fprintf(stderr, "%s: %s: %s\n", tool, arch.c_str(), error.c_str());
+  return s;
 }
 
 void add_bench_project_options(CLI::App* cmd, ProjectBenchOptions* o) {
@@ -139,79 +135,93 @@ void add_bench_project_options(CLI::App* cmd, ProjectBenchOptions* o) {
                       "else 3)");
 }
 
-int run_bench_project(const ProjectBenchOptions& o, bool json) {
+namespace {
+
+// --project-model: the model's tracking levels, width, labels and narrow band (none without
+// mapping_nb.dtq) into *e, and the line that describes it into *desc.
+Status apply_project_model(const ProjectBenchOptions& o, const char* tool, perf::EdgeConfig* e,
+                           std::string* desc) {
+  *desc = "the full pipeline";
+  if (o.model.empty()) return Status::kOk;
+  std::string dir, error;
+  if (!resolve_model_dir(o.model, "int8", &dir, &error)) {
+    std::fprintf(stderr, "%s: --project-model: %s\n", tool, error.c_str());
+    return Status::kInvalidArgument;
+  }
+  e->tracking_levels = tracking_levels_in(dir);
+  if (e->tracking_levels == 0) {
+    std::fprintf(stderr, "%s: --project-model: %s has no tracking1.dtq\n", tool, dir.c_str());
+    return Status::kInvalidArgument;
+  }
+  // The projected graphs take the model's width and labels; a different explicit value is a
+  // contradiction, not an override->
+  const auto take = [&](const char* file, const char* key, const char* flag,
+                        const CLI::Option* option, double* value) {
+    std::string text;
+    if (!is_file(dir + "/" + file)) return true;
+    if (!read_model_meta(dir + "/" + file, key, &text, &error)) return false;
+    if (text.empty()) return true;
+    const double v = std::atof(text.c_str());
+    if (option != nullptr && option->count() > 0 && *value != v) {
+      char given[32];
+      std::snprintf(given, sizeof given, "%.4g", *value);
+      error = std::string(flag) + " " + given + " contradicts " + file + "'s " + key + " = " +
+              text;
+      return false;
+    }
+    *value = v;
+    return true;
+  };
+  double labels = e->labels;
+  if (!take("tracking1.dtq", "width", "--project-width", o.width_option, &e->width) ||
+      !take("mapping_fb.dtq", "labels", "--project-labels", o.labels_option, &labels)) {
+    std::fprintf(stderr, "%s: --project-model %s: %s\n", tool, o.model.c_str(), error.c_str());
+    return Status::kInvalidArgument;
+  }
+  e->labels = static_cast<int>(labels);
+  const bool given_nb = o.nb_iterations_option != nullptr && o.nb_iterations_option->count() > 0;
+  if (!given_nb && fixed_band_only_in(dir)) e->nb_iterations = 0;
+  *desc = dir + " (" + std::to_string(e->tracking_levels) + " tracking level" +
+          (e->tracking_levels == 1 ? "" : "s") +
+          (fixed_band_only_in(dir) ? ", fixed band only)" : ")");
+  return Status::kOk;
+}
+
+}  // namespace
+
+Status resolve_project(const ProjectBenchOptions& o, perf::Board* board, perf::EdgeConfig* edge,
+                       std::string* model_desc) {
   const char* tool = "deeptam bench";
   const perf::Board* known = perf::find_board(o.board);
   if (known == nullptr) {
     std::fprintf(stderr, "%s: unknown board '%s' (%s)\n", tool, o.board.c_str(),
                  perf::board_names().c_str());
-    return 2;
+    return Status::kInvalidArgument;
   }
-  perf::Board threaded = *known;
+  perf::Board& threaded = *board;
+  threaded = *known;
   threaded.threads = o.threads > 0 ? o.threads : known->cores;  // --threads 0: every core
   if (threaded.threads > known->cores) {
     std::fprintf(stderr, "%s: --threads %d: %s has %d cores\n", tool, threaded.threads,
                  known->name, known->cores);
-    return 2;
+    return Status::kInvalidArgument;
   }
-  const perf::Board* board = &threaded;
-  perf::EdgeConfig e = o.edge;
-  std::string model_desc = "the full pipeline";
-  if (!o.model.empty()) {
-    std::string dir, error;
-    if (!resolve_model_dir(o.model, "int8", &dir, &error)) {
-      std::fprintf(stderr, "%s: --project-model: %s\n", tool, error.c_str());
-      return 2;
-    }
-    e.tracking_levels = tracking_levels_in(dir);
-    if (e.tracking_levels == 0) {
-      std::fprintf(stderr, "%s: --project-model: %s has no tracking1.dtq\n", tool, dir.c_str());
-      return 2;
-    }
-    // The projected graphs take the model's width and labels; a different explicit value is a
-    // contradiction, not an override.
-    const auto take = [&](const char* file, const char* key, const char* flag,
-                          const CLI::Option* option, double* value) {
-      std::string text;
-      if (!is_file(dir + "/" + file)) return true;
-      if (!read_model_meta(dir + "/" + file, key, &text, &error)) return false;
-      if (text.empty()) return true;
-      const double v = std::atof(text.c_str());
-      if (option != nullptr && option->count() > 0 && *value != v) {
-        char given[32];
-        std::snprintf(given, sizeof given, "%.4g", *value);
-        error = std::string(flag) + " " + given + " contradicts " + file + "'s " + key + " = " +
-                text;
-        return false;
-      }
-      *value = v;
-      return true;
-    };
-    double labels = e.labels;
-    if (!take("tracking1.dtq", "width", "--project-width", o.width_option, &e.width) ||
-        !take("mapping_fb.dtq", "labels", "--project-labels", o.labels_option, &labels)) {
-      std::fprintf(stderr, "%s: --project-model %s: %s\n", tool, o.model.c_str(), error.c_str());
-      return 2;
-    }
-    e.labels = static_cast<int>(labels);
-    const bool given_nb = o.nb_iterations_option != nullptr && o.nb_iterations_option->count() > 0;
-    if (!given_nb && fixed_band_only_in(dir)) e.nb_iterations = 0;
-    model_desc = dir + " (" + std::to_string(e.tracking_levels) + " tracking level" +
-                 (e.tracking_levels == 1 ? "" : "s") +
-                 (fixed_band_only_in(dir) ? ", fixed band only)" : ")");
-  }
+  *edge = o.edge;
+  return apply_project_model(o, tool, edge, model_desc);
+}
+
+Status print_projection(const perf::Board& b, const perf::EdgeConfig& e,
+                        const std::string& model_desc, bool json) {
+  const char* tool = "deeptam bench";
+  const perf::Board* board = &b;
   perf::NetProjection levels[3], fb, nb, refine;
   for (int l = 0; l < 3; ++l) {
-    if (project_edge_network("tracking" + std::to_string(l + 1), e, *board, tool, &levels[l]) !=
-        0) {
-      return 1;
-    }
+    DEEPTAM_RETURN_IF_ERROR(
+        project_edge_network("tracking" + std::to_string(l + 1), e, *board, tool, &levels[l]));
   }
-  if (project_edge_network("mapping_fb", e, *board, tool, &fb) != 0 ||
-      project_edge_network("mapping_nb", e, *board, tool, &nb) != 0 ||
-      project_edge_network("mapping_refine", e, *board, tool, &refine) != 0) {
-    return 1;
-  }
+  DEEPTAM_RETURN_IF_ERROR(project_edge_network("mapping_fb", e, *board, tool, &fb));
+  DEEPTAM_RETURN_IF_ERROR(project_edge_network("mapping_nb", e, *board, tool, &nb));
+  DEEPTAM_RETURN_IF_ERROR(project_edge_network("mapping_refine", e, *board, tool, &refine));
   const perf::TrackingProjection tr =
       perf::project_tracking(levels, *board, e.width_px, e.height_px, e.iterations,
                              e.tracking_levels);
@@ -258,7 +268,7 @@ int run_bench_project(const ProjectBenchOptions& o, bool json) {
                   {"keyframe", std::move(keyframe)},
                   {"targets", {{"tracking_fps_ge_30", fps >= 30}, {"keyframe_lt_1s", kf.ms < 1000}}}};
     std::fputs(io::json_document(j).c_str(), stdout);
-    return 0;
+    return Status::kOk;
   }
   std::printf("projected on %s (%s), %d of %d cores (the engine's pool: layers split by rows / "
               "channel blocks, %.1f us per barrier), path %s, loops timed with llvm-mca -mcpu=%s, "
@@ -284,7 +294,7 @@ int run_bench_project(const ProjectBenchOptions& o, bool json) {
               "%.1f + refine %.1f)) + %d cost volumes %.0f ms  [target < 1 s: %s]\n",
               kf.ms, kf_nets, fb.ms, kf.nb_iterations, nb.ms, refine.ms, kf.cost_volumes,
               kf.cost_volume_ms, kf.ms < 1000 ? "met" : "NOT met");
-  return 0;
+  return Status::kOk;
 }
 
 }  // namespace cli

@@ -6,6 +6,7 @@
 
 #include <string>
 
+#include "deeptam/status.h"
 #include "host/perf_model/perf_model.h"
 
 namespace CLI {
@@ -30,14 +31,20 @@ struct ProjectBenchOptions {
 
 void add_bench_project_options(CLI::App* cmd, ProjectBenchOptions* o);
 
-/// Prints the projection (a table, or one JSON object). Returns the exit code.
-int run_bench_project(const ProjectBenchOptions& o, bool json);
+/// The options' board (on --threads of its cores) and edge configuration (the --project-model's
+/// pipeline shape). kInvalidArgument after printing what is wrong with them.
+Status resolve_project(const ProjectBenchOptions& o, perf::Board* board, perf::EdgeConfig* edge,
+                       std::string* model_desc);
+
+/// Prints the projection (a table, or one JSON object); the error printed where it happens.
+Status print_projection(const perf::Board& board, const perf::EdgeConfig& edge,
+                        const std::string& model_desc, bool json);
 
 /// The float graph of `arch` (tracking1..3, mapping_fb / _nb / _refine) at `e`'s width, labels
-/// and mapping resolution, projected on `board` as its int8 model. Returns 0, or 1 after
-/// printing the error with `tool` as prefix.
-int project_edge_network(const std::string& arch, const perf::EdgeConfig& e,
-                         const perf::Board& board, const char* tool, perf::NetProjection* out);
+/// and mapping resolution, projected on `board` as its int8 model. The error is printed with
+/// `tool` as prefix.
+Status project_edge_network(const std::string& arch, const perf::EdgeConfig& e,
+                            const perf::Board& board, const char* tool, perf::NetProjection* out);
 
 }  // namespace cli
 }  // namespace deeptam

@@ -122,28 +122,33 @@ io::Json layers_json(const BenchOptions& o, const std::vector<Peak>& peaks, doub
   return j;
 }
 
-int run_layers(const BenchOptions& o) {
-  IsaSet allowed = host_isa();
-  if (!o.isa.empty()) {
-    Isa isa = Isa::kReference;
-    if (!parse_isa(o.isa.c_str(), &isa)) {
-      std::fprintf(stderr, "deeptam bench: unknown --isa %s\n", o.isa.c_str());
-      return 2;
-    }
-    if (!default_kernels().runnable.contains(isa)) {
-      std::fprintf(stderr, "deeptam bench: path %s is not compiled in or not supported by this CPU\n",
-                   o.isa.c_str());
-      return 2;
-    }
-    allowed = IsaSet::of(isa);
+// The kernel paths --isa allows (all the host has when not given). kInvalidArgument for an
+// unknown name, kUnsupported for a path not compiled in or not supported by this CPU.
+Status allowed_paths(const BenchOptions& o, IsaSet* allowed) {
+  *allowed = host_isa();
+  if (o.isa.empty()) return Status::kOk;
+  Isa isa = Isa::kReference;
+  if (!parse_isa(o.isa.c_str(), &isa)) {
+    std::fprintf(stderr, "deeptam bench: unknown --isa %s\n", o.isa.c_str());
+    return Status::kInvalidArgument;
   }
+  if (!default_kernels().runnable.contains(isa)) {
+    std::fprintf(stderr, "deeptam bench: path %s is not compiled in or not supported by this CPU\n",
+                 o.isa.c_str());
+    return Status::kUnsupported;
+  }
+  *allowed = IsaSet::of(isa);
+  return Status::kOk;
+}
+
+Status run_layers(const BenchOptions& o, IsaSet allowed) {
   const bool have_dnnl = bench::onednn_available(), have_xnn = bench::xnnpack_available();
   if (o.peers && !have_dnnl) std::fprintf(stderr, "deeptam bench: --peers: oneDNN not built in (libdnnl-dev)\n");
   if (o.peers && !have_xnn) std::fprintf(stderr, "deeptam bench: --peers: XNNPACK not built in (libxnnpack-dev)\n");
 
   std::vector<std::unique_ptr<bench::Layer>> layers;
   for (const std::string& arch : bench::split_list(o.nets)) {
-    if (!bench::collect_layers(arch, &layers)) return 1;
+    if (!bench::collect_layers(arch, &layers)) return Status::kInvalidArgument;
   }
   // Peaks first (the same process, single thread).
   std::vector<Peak> peaks;
@@ -206,7 +211,7 @@ int run_layers(const BenchOptions& o) {
 
   if (o.json) {
     std::fputs(io::json_document(layers_json(o, peaks, ghz, rows, geomean)).c_str(), stdout);
-    return 0;
+    return Status::kOk;
   }
   std::printf("peak (GMAC/s, 1 thread, measured now):");
   for (const Peak& p : peaks) std::printf(" %s %.1f", isa_name(p.isa), p.gmacs);
@@ -229,7 +234,7 @@ int run_layers(const BenchOptions& o) {
     std::printf("\n");
   }
   if (o.peers) std::printf("\ngeomean ratio vs oneDNN int8 (conv2d + tconv2d): %s\n", measured_text(geomean, "%.3f").c_str());
-  return 0;
+  return Status::kOk;
 }
 
 }  // namespace
@@ -258,16 +263,24 @@ void add_bench_command(CLI::App& app) {
   add_bench_mapping_options(cmd, mapping_opts.get());  // cli/bench_mapping.cc
   auto project_opts = std::make_shared<ProjectBenchOptions>();
   add_bench_project_options(cmd, project_opts.get());  // cli/bench_project.cc
+  // Exit codes: 2 for options that cannot run (an unknown board, ISA or thread count), 1 when
+  // the benchmark itself fails.
   cmd->callback([opts, mapping_opts, project_opts]() {
     if (!project_opts->board.empty()) {
       project_opts->threads = opts->threads;
-      const int rc = run_bench_project(*project_opts, opts->json);
-      if (rc != 0) throw CLI::RuntimeError(rc);
+      perf::Board board;
+      perf::EdgeConfig edge;
+      std::string desc;
+      if (resolve_project(*project_opts, &board, &edge, &desc) != Status::kOk) {
+        throw CLI::RuntimeError(2);
+      }
+      if (print_projection(board, edge, desc, opts->json) != Status::kOk) throw CLI::RuntimeError(1);
       return;
     }
     if (mapping_opts->enabled) {
-      const int rc = run_bench_mapping(*mapping_opts, opts->json, opts->isa);
-      if (rc != 0) throw CLI::RuntimeError(rc);
+      if (run_bench_mapping(*mapping_opts, opts->json, opts->isa) != Status::kOk) {
+        throw CLI::RuntimeError(1);
+      }
       if (!opts->layers && !opts->e2e) return;
     }
     if (opts->e2e) {
@@ -278,16 +291,18 @@ void add_bench_command(CLI::App& app) {
         std::fprintf(stderr, "deeptam bench: --threads: %s\n", error.c_str());
         throw CLI::RuntimeError(2);
       }
-      const int rc = bench::run_e2e(opts->json, opts->rounds, opts->min_ms, pool);
-      if (rc != 0) throw CLI::RuntimeError(rc);
+      if (bench::run_e2e(opts->json, opts->rounds, opts->min_ms, pool) != Status::kOk) {
+        throw CLI::RuntimeError(1);
+      }
       if (!opts->layers) return;
     }
     if (!opts->layers) {
       std::fprintf(stderr, "deeptam bench: only --layers is implemented so far\n");
       throw CLI::RuntimeError(2);
     }
-    const int rc = run_layers(*opts);
-    if (rc != 0) throw CLI::RuntimeError(rc);
+    IsaSet allowed;
+    if (allowed_paths(*opts, &allowed) != Status::kOk) throw CLI::RuntimeError(2);
+    if (run_layers(*opts, allowed) != Status::kOk) throw CLI::RuntimeError(1);
   });
 }
 
