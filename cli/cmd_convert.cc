@@ -33,22 +33,26 @@ bool parse_resolution(const std::string& s, int* w, int* h) {
   return std::sscanf(s.c_str(), "%dx%d", w, h) == 2 && *w > 0 && *h > 0;
 }
 
-int convert_one(const ConvertOptions& o, const std::string& arch, const quant::WeightSource& source,
-                const quant::UsedNames& used, const std::vector<std::string>& all_names,
-                const std::string& out_path) {
+// The network of `arch` as the options describe it; false when --resolution is not WxH.
+bool net_config(const ConvertOptions& o, const std::string& arch, quant::NetConfig* cfg) {
+  cfg->arch = arch;
+  cfg->width = o.width;
+  cfg->labels = o.labels;
+  return parse_resolution(o.resolution, &cfg->width_px, &cfg->height_px);
+}
+
+// A build with zero weights: the variables the build reads (*count, for the progress bar) and
+// every variable of the checkpoint layout, heads pruned at inference included (*known, so that
+// predict_flow0 or the dead cv_encoder/conv0 are not reported as unknown). Fails (printed) when
+// the options describe no network.
+Status probe_network(const ConvertOptions& o, const std::string& arch, size_t* count,
+                     std::set<std::string>* known) {
   quant::NetConfig cfg;
-  cfg.arch = arch;
-  cfg.width = o.width;
-  cfg.labels = o.labels;
-  if (!parse_resolution(o.resolution, &cfg.width_px, &cfg.height_px)) {
+  if (!net_config(o, arch, &cfg)) {
     std::fprintf(stderr, "deeptam convert: --resolution '%s' is not WxH\n", o.resolution.c_str());
-    return 2;
+    return Status::kInvalidArgument;
   }
-  // First pass with zero weights: the variables the build reads (for the progress bar) and
-  // every variable of the checkpoint layout, heads pruned at inference included (so that
-  // predict_flow0 or the dead cv_encoder/conv0 are not reported as unknown).
-  size_t count = 0;
-  std::set<std::string> known;
+  *count = 0;
   for (bool full : {false, true}) {
     quant::NetConfig probe_cfg = cfg;
     probe_cfg.include_unused = full;
@@ -56,14 +60,51 @@ int convert_one(const ConvertOptions& o, const std::string& arch, const quant::W
     std::string error;
     const quant::WeightSource counter = [&](const std::string& n, const std::vector<int64_t>& s,
                                             std::vector<float>* v, std::string* e) {
-      if (!full) ++count;
-      known.insert(n);
+      if (!full) ++*count;
+      known->insert(n);
       return quant::zero_weights()(n, s, v, e);
     };
-    if (quant::build_network(probe_cfg, counter, &probe, &error) != Status::kOk) {
+    const Status st = quant::build_network(probe_cfg, counter, &probe, &error);
+    if (st != Status::kOk) {
       std::fprintf(stderr, "deeptam convert: %s\n", error.c_str());
-      return 2;
+      return st;
     }
+  }
+  return Status::kOk;
+}
+
+// The networks --arch names: the three tracking levels (each at its own size) or one.
+std::vector<std::pair<std::string, ConvertOptions>> networks(const ConvertOptions& o) {
+  if (o.arch != "tracking") return {{o.arch, o}};
+  ConvertOptions lo = o;
+  lo.resolution.clear();  // each level has its own fixed size
+  return {{"tracking1", lo}, {"tracking2", lo}, {"tracking3", lo}};
+}
+
+// The options that cannot run (exit 2): --from, --resolution, and a network they describe that
+// does not exist.
+Status check_options(const ConvertOptions& o) {
+  if (o.from != "npz" && o.from != "tf-checkpoint") {
+    std::fprintf(stderr, "deeptam convert: --from must be npz or tf-checkpoint, not '%s'\n",
+                 o.from.c_str());
+    return Status::kInvalidArgument;
+  }
+  for (const auto& n : networks(o)) {
+    size_t count = 0;
+    std::set<std::string> known;
+    DEEPTAM_RETURN_IF_ERROR(probe_network(n.second, n.first, &count, &known));
+  }
+  return Status::kOk;
+}
+
+Status convert_one(const ConvertOptions& o, const std::string& arch, const quant::WeightSource& source,
+                const quant::UsedNames& used, const std::vector<std::string>& all_names,
+                const std::string& out_path) {
+  size_t count = 0;
+  std::set<std::string> known;
+  quant::NetConfig cfg;
+  if (!net_config(o, arch, &cfg) || probe_network(o, arch, &count, &known) != Status::kOk) {
+    return Status::kInvalidArgument;  // not reached after check_options()
   }
   std::fprintf(stderr, "deeptam convert: %s (%zu variables) from %s\n", arch.c_str(), count,
                o.input.c_str());
@@ -78,9 +119,10 @@ int convert_one(const ConvertOptions& o, const std::string& arch, const quant::W
   };
   quant::DtqWriter writer;
   std::string error;
-  if (quant::build_network(cfg, with_progress, &writer, &error) != Status::kOk) {
+  Status st = quant::build_network(cfg, with_progress, &writer, &error);
+  if (st != Status::kOk) {
     std::fprintf(stderr, "\ndeeptam convert: %s\n", error.c_str());
-    return 1;
+    return st;
   }
   static_cast<void>(used);
   const std::vector<std::string> unknown = quant::unknown_variables(all_names, known, arch);
@@ -90,7 +132,7 @@ int convert_one(const ConvertOptions& o, const std::string& arch, const quant::W
     for (const std::string& n : unknown) std::fprintf(stderr, "  %s\n", n.c_str());
     if (!o.allow_unknown) {
       std::fprintf(stderr, "(wrong --arch/--width/--labels? pass --allow-unknown to convert anyway)\n");
-      return 1;
+      return Status::kInvalidArgument;
     }
   }
   // A training snapshot (the published DeepTAM files) also holds the optimizer state and the
@@ -111,50 +153,44 @@ int convert_one(const ConvertOptions& o, const std::string& arch, const quant::W
                  arch.c_str(), training, other);
   }
   writer.set_meta("source", o.from + ":" + o.input);
-  if (writer.write_file(out_path, &error) != Status::kOk) {
+  st = writer.write_file(out_path, &error);
+  if (st != Status::kOk) {
     std::fprintf(stderr, "deeptam convert: %s: %s\n", out_path.c_str(), error.c_str());
-    return 1;
+    return st;
   }
   std::printf("%s: %s written\n", arch.c_str(), out_path.c_str());
-  return 0;
+  return Status::kOk;
 }
 
-int run_convert(const ConvertOptions& o) {
+// Runs after check_options().
+Status run_convert(const ConvertOptions& o) {
   quant::NpzFile npz;
   quant::TfCheckpoint ckpt;
   std::vector<std::string> names;
   quant::UsedNames used = std::make_shared<std::set<std::string>>();
   quant::WeightSource source;
   std::string error;
+  const Status st = o.from == "npz" ? quant::read_npz(o.input, &npz, &error)
+                                    : ckpt.open(o.input, &error);
+  if (st != Status::kOk) {
+    std::fprintf(stderr, "deeptam convert: %s\n", error.c_str());
+    return st;
+  }
   if (o.from == "npz") {
-    if (quant::read_npz(o.input, &npz, &error) != Status::kOk) {
-      std::fprintf(stderr, "deeptam convert: %s\n", error.c_str());
-      return 1;
-    }
     names = npz.names;
     source = quant::npz_weight_source(&npz, used);
-  } else if (o.from == "tf-checkpoint") {
-    if (ckpt.open(o.input, &error) != Status::kOk) {
-      std::fprintf(stderr, "deeptam convert: %s\n", error.c_str());
-      return 1;
-    }
+  } else {
     for (const quant::TfTensorInfo& t : ckpt.tensors()) names.push_back(t.name);
     source = quant::checkpoint_weight_source(&ckpt, used);
-  } else {
-    std::fprintf(stderr, "deeptam convert: --from must be npz or tf-checkpoint, not '%s'\n",
-                 o.from.c_str());
-    return 2;
   }
   if (o.arch != "tracking") return convert_one(o, o.arch, source, used, names, o.out);
   // The tracker is three networks: one file per level in the --out folder.
-  if (!make_output_dir("deeptam convert", o.out)) return 1;
-  for (const char* level : {"tracking1", "tracking2", "tracking3"}) {
-    ConvertOptions lo = o;
-    lo.resolution.clear();  // each level has its own fixed size
-    const int rc = convert_one(lo, level, source, used, names, o.out + "/" + level + ".dtq");
-    if (rc != 0) return rc;
+  if (!make_output_dir("deeptam convert", o.out)) return Status::kDeviceError;
+  for (const auto& n : networks(o)) {
+    DEEPTAM_RETURN_IF_ERROR(
+        convert_one(n.second, n.first, source, used, names, o.out + "/" + n.first + ".dtq"));
   }
-  return 0;
+  return Status::kOk;
 }
 
 }  // namespace
@@ -178,8 +214,8 @@ void add_convert_command(CLI::App& app) {
   cmd->add_flag("--allow-unknown", o->allow_unknown,
                 "convert even if the file holds variables of this network's scopes that it does not use");
   cmd->callback([o]() {
-    const int rc = run_convert(*o);
-    if (rc != 0) throw CLI::RuntimeError(rc);
+    if (check_options(*o) != Status::kOk) throw CLI::RuntimeError(2);
+    if (run_convert(*o) != Status::kOk) throw CLI::RuntimeError(1);
   });
 }
 

@@ -184,27 +184,28 @@ struct LoadedModel {
   std::unique_ptr<uint8_t, void (*)(void*)> arena{nullptr, std::free};
   Engine engine;
 
-  bool load(const std::string& path) {
+  Status load(const std::string& path) {
     std::string error;
     ErrorInfo err;
-    if (file.open(path, &error) != Status::kOk) {
+    Status s = file.open(path, &error);
+    if (s != Status::kOk) {
       std::fprintf(stderr, "deeptam demo: %s\n", error.c_str());
-      return false;
+      return s;
     }
-    if (ModelView::parse(file.data(), file.size(), &model, &err) != Status::kOk ||
-        required_arena_bytes(model, default_kernels(), default_kernels().runnable, {}, &req, &err) !=
-            Status::kOk) {
+    s = ModelView::parse(file.data(), file.size(), &model, &err);
+    if (s == Status::kOk) {
+      s = required_arena_bytes(model, default_kernels(), default_kernels().runnable, {}, &req, &err);
+    }
+    if (s != Status::kOk) {
       std::fprintf(stderr, "deeptam demo: %s: %s\n", path.c_str(), err.message());
-      return false;
+      return s;
     }
     arena.reset(static_cast<uint8_t*>(std::aligned_alloc(64, (req.total_bytes + 63) / 64 * 64)));
-    if (engine.init(model, default_kernels(), {arena.get(), req.total_bytes}) != Status::kOk) {
-      std::fprintf(stderr, "deeptam demo: init: %s\n", engine.last_error().message());
-      return false;
-    }
-    return true;
+    s = engine.init(model, default_kernels(), {arena.get(), req.total_bytes});
+    if (s != Status::kOk) std::fprintf(stderr, "deeptam demo: init: %s\n", engine.last_error().message());
+    return s;
   }
-  bool run(const std::vector<float>& in, std::vector<std::vector<float>>* outs) {
+  Status run(const std::vector<float>& in, std::vector<std::vector<float>>* outs) {
     outs->resize(static_cast<size_t>(model.num_outputs()));
     std::vector<ByteSpan> spans;
     for (int32_t i = 0; i < model.num_outputs(); ++i) {
@@ -214,9 +215,9 @@ struct LoadedModel {
     const ConstByteSpan input{in.data(), in.size() * sizeof(float)};
     if (engine.run(&input, 1, spans.data(), static_cast<int32_t>(spans.size())) != Status::kOk) {
       std::fprintf(stderr, "deeptam demo: run: %s\n", engine.last_error().message());
-      return false;
+      return engine.last_error().status();
     }
-    return true;
+    return Status::kOk;
   }
 };
 
@@ -238,25 +239,27 @@ std::vector<float> random_image(int h, int w, int c, uint32_t seed) {
 
 double time_runs(LoadedModel* m, const std::vector<float>& in, int runs) {
   std::vector<std::vector<float>> outs;
-  m->run(in, &outs);  // warm-up
+  static_cast<void>(m->run(in, &outs));  // warm-up
   const auto t0 = std::chrono::steady_clock::now();
-  for (int i = 0; i < runs; ++i) m->run(in, &outs);
+  for (int i = 0; i < runs; ++i) static_cast<void>(m->run(in, &outs));
   const auto t1 = std::chrono::steady_clock::now();
   return std::chrono::duration<double, std::milli>(t1 - t0).count() / runs;
 }
 
-int run_demo(const DemoOptions& o) {
+// Every failure exits 1, an int8 output further than 20 dB SQNR from float32 included.
+Status run_demo(const DemoOptions& o) {
   const int h = o.height, w = o.width, c = 14;  // the tracking flow block's 14-channel input
   std::mt19937 rng(o.seed);
   std::vector<Layer> layers = demo_layers(c);
   infer_shapes(&layers, h, w, c, &rng);
-  if (!make_output_dir("deeptam demo", o.out)) return 1;
+  if (!make_output_dir("deeptam demo", o.out)) return Status::kDeviceError;
   std::string error;
   const std::string f32_path = o.out + "/demo_f32.dtq";
   const std::string s8_path = o.out + "/demo_int8.dtq";
-  if (float_model(layers, h, w, c, false).write_file(f32_path, &error) != Status::kOk) {
+  Status st = float_model(layers, h, w, c, false).write_file(f32_path, &error);
+  if (st != Status::kOk) {
     std::fprintf(stderr, "deeptam demo: write: %s\n", error.c_str());
-    return 1;
+    return st;
   }
   // Calibrate on a few inputs and quantize with the quant/ library (min/max ranges; the concat
   // and its inputs share one scale, so the int8 concat is zero-copy).
@@ -266,22 +269,25 @@ int run_demo(const DemoOptions& o) {
   quant::Calibration cal;
   quant::QuantizedModel q;
   quant::DtqWriter int8_writer;
-  if (quant::graph_from_file(f32_path, &graph, &error) != Status::kOk ||
-      quant::calibrate(graph, calib, {}, &cal, &error) != Status::kOk ||
-      quant::quantize_model(graph, cal, {}, &q, &error) != Status::kOk ||
-      quant::graph_to_writer(q.graph, &int8_writer, &error) != Status::kOk ||
-      int8_writer.write_file(s8_path, &error) != Status::kOk) {
+  st = quant::graph_from_file(f32_path, &graph, &error);
+  if (st == Status::kOk) st = quant::calibrate(graph, calib, {}, &cal, &error);
+  if (st == Status::kOk) st = quant::quantize_model(graph, cal, {}, &q, &error);
+  if (st == Status::kOk) st = quant::graph_to_writer(q.graph, &int8_writer, &error);
+  if (st == Status::kOk) st = int8_writer.write_file(s8_path, &error);
+  if (st != Status::kOk) {
     std::fprintf(stderr, "deeptam demo: int8 model: %s\n", error.c_str());
-    return 1;
+    return st;
   }
   LoadedModel f32, s8;
-  if (!f32.load(f32_path) || !s8.load(s8_path)) return 1;
+  DEEPTAM_RETURN_IF_ERROR(f32.load(f32_path));
+  DEEPTAM_RETURN_IF_ERROR(s8.load(s8_path));
   // Accuracy on held-out inputs.
   double signal = 0, noise = 0;
   for (uint32_t s = 0; s < 4; ++s) {
     const std::vector<float> img = random_image(h, w, c, 900 + s);
     std::vector<std::vector<float>> a, b;
-    if (!f32.run(img, &a) || !s8.run(img, &b)) return 1;
+    DEEPTAM_RETURN_IF_ERROR(f32.run(img, &a));
+    DEEPTAM_RETURN_IF_ERROR(s8.run(img, &b));
     for (size_t i = 0; i < a[0].size(); ++i) {
       const double ref = a[0][i], err = ref - static_cast<double>(b[0][i]);
       signal += ref * ref;
@@ -292,9 +298,9 @@ int run_demo(const DemoOptions& o) {
   const std::vector<float> img = random_image(h, w, c, 7);
   const double ms_f32 = time_runs(&f32, img, o.runs);
   const double ms_s8 = time_runs(&s8, img, o.runs);
-  const ModelStats st = model_stats(s8.model);
+  const ModelStats stats = model_stats(s8.model);
   std::printf("deeptam demo: DeepTAM flow-block slice at %dx%d, %zu layers, %lld params, %.1f MMAC\n", w, h,
-              layers.size(), static_cast<long long>(st.params), static_cast<double>(st.macs) / 1e6);
+              layers.size(), static_cast<long long>(stats.params), static_cast<double>(stats.macs) / 1e6);
   std::printf("  models      %s (%zu bytes), %s (%zu bytes)\n", f32_path.c_str(), f32.file.size(),
               s8_path.c_str(), s8.file.size());
   std::printf("  arena       float32 %zu bytes, int8 %zu bytes (exactly required_arena_bytes)\n",
@@ -302,8 +308,8 @@ int run_demo(const DemoOptions& o) {
   std::printf("  kernels     %s ... %s\n", s8.engine.kernel_name(1), s8.engine.kernel_name(s8.engine.num_ops() - 2));
   std::printf("  accuracy    int8 vs float32 output SQNR %.1f dB (4 held-out inputs)\n", sqnr);
   std::printf("  speed       float32 %.2f ms, int8 %.2f ms per run (%d runs, %.2f GMAC/s int8)\n", ms_f32, ms_s8,
-              o.runs, static_cast<double>(st.macs) / (ms_s8 * 1e6));
-  return sqnr > 20.0 ? 0 : 1;
+              o.runs, static_cast<double>(stats.macs) / (ms_s8 * 1e6));
+  return sqnr > 20.0 ? Status::kOk : Status::kInternal;
 }
 
 }  // namespace
@@ -318,8 +324,7 @@ void add_demo_command(CLI::App& app) {
   cmd->add_option("--runs", opts->runs, "timed runs")->capture_default_str();
   cmd->add_option("--seed", opts->seed, "weights seed")->capture_default_str();
   cmd->callback([opts]() {
-    const int rc = run_demo(*opts);
-    if (rc != 0) throw CLI::RuntimeError(rc);
+    if (run_demo(*opts) != Status::kOk) throw CLI::RuntimeError(1);
   });
 }
 

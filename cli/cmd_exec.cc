@@ -66,23 +66,21 @@ std::vector<float> transpose4(const std::vector<float>& v, const std::vector<int
   return out;
 }
 
-int run_exec(const ExecOptions& o) {
+// Every failure is kInvalidArgument (the model or the inputs do not fit), printed here; a
+// --layout other than nhwc / nchw is refused by the command before.
+Status run_exec(const ExecOptions& o) {
   const char* cmd = "deeptam exec";
-  if (o.layout != "nhwc" && o.layout != "nchw") {
-    std::fprintf(stderr, "%s: --layout must be nhwc or nchw, not '%s'\n", cmd, o.layout.c_str());
-    return 2;
-  }
   const bool nchw = o.layout == "nchw";
   quant::Graph g;
   std::string error;
   if (quant::graph_from_file(o.model, &g, &error) != Status::kOk) {
     std::fprintf(stderr, "%s: %s: %s\n", cmd, o.model.c_str(), error.c_str());
-    return 1;
+    return Status::kInvalidArgument;
   }
   quant::NpzFile in;
   if (quant::read_npz(o.inputs, &in, &error) != Status::kOk) {
     std::fprintf(stderr, "%s: %s\n", cmd, error.c_str());
-    return 1;
+    return Status::kInvalidArgument;
   }
   std::vector<std::string> input_names;
   for (int32_t t : g.inputs) input_names.push_back(g.tensors[static_cast<size_t>(t)].name);
@@ -93,7 +91,7 @@ int run_exec(const ExecOptions& o) {
     if (!known) {
       std::fprintf(stderr, "%s: %s holds '%s', which is not an input of %s (its inputs: %s)\n", cmd,
                    o.inputs.c_str(), name.c_str(), o.model.c_str(), name_list(input_names).c_str());
-      return 1;
+      return Status::kInvalidArgument;
     }
   }
   std::vector<std::vector<uint8_t>> buffers;
@@ -104,24 +102,24 @@ int run_exec(const ExecOptions& o) {
       std::fprintf(stderr, "%s: input '%s' %s (%s) is missing from %s\n", cmd, gt.name.c_str(),
                    shape_string(want).c_str(), nchw && want.size() == 4 ? "NCHW" : "as the graph has it",
                    o.inputs.c_str());
-      return 1;
+      return Status::kInvalidArgument;
     }
     std::vector<float> v;
     std::vector<int64_t> shape;
     if (in.get_float(gt.name, &v, &shape, &error) != Status::kOk) {
       std::fprintf(stderr, "%s: %s: %s\n", cmd, o.inputs.c_str(), error.c_str());
-      return 1;
+      return Status::kInvalidArgument;
     }
     if (shape != want) {
       std::fprintf(stderr, "%s: input '%s' has shape %s in %s; %s expects %s (%s layout)\n", cmd,
                    gt.name.c_str(), shape_string(shape).c_str(), o.inputs.c_str(), o.model.c_str(),
                    shape_string(want).c_str(), o.layout.c_str());
-      return 1;
+      return Status::kInvalidArgument;
     }
     for (float x : v) {
       if (!std::isfinite(x)) {
         std::fprintf(stderr, "%s: input '%s' holds a non-finite value\n", cmd, gt.name.c_str());
-        return 1;
+        return Status::kInvalidArgument;
       }
     }
     if (nchw && gt.dims.size() == 4) v = transpose4(v, gt.dims, false);
@@ -142,21 +140,21 @@ int run_exec(const ExecOptions& o) {
     } else {
       std::fprintf(stderr, "%s: input '%s' has dtype %s, which exec cannot feed\n", cmd, gt.name.c_str(),
                    dtype_name(gt.dtype));
-      return 1;
+      return Status::kInvalidArgument;
     }
     buffers.push_back(std::move(bytes));
   }
   quant::GraphRunner runner;
   if (runner.load(g, &error) != Status::kOk) {
     std::fprintf(stderr, "%s: %s: %s\n", cmd, o.model.c_str(), error.c_str());
-    return 1;
+    return Status::kInvalidArgument;
   }
   std::vector<const void*> ptrs;
   for (const auto& b : buffers) ptrs.push_back(b.data());
   std::vector<std::vector<float>> outputs;
   if (runner.run(ptrs, &outputs, &error) != Status::kOk) {
     std::fprintf(stderr, "%s: %s: %s\n", cmd, o.model.c_str(), error.c_str());
-    return 1;
+    return Status::kInvalidArgument;
   }
   quant::NpzFile out;
   for (size_t i = 0; i < g.outputs.size(); ++i) {
@@ -167,14 +165,14 @@ int run_exec(const ExecOptions& o) {
   }
   if (quant::write_npz(o.out, out, &error) != Status::kOk) {
     std::fprintf(stderr, "%s: %s\n", cmd, error.c_str());
-    return 1;
+    return Status::kInvalidArgument;
   }
   for (size_t i = 0; i < g.outputs.size(); ++i) {
     const quant::GraphTensor& gt = g.tensors[static_cast<size_t>(g.outputs[i])];
     std::printf("%s %s\n", gt.name.c_str(), shape_string(user_dims(gt, nchw)).c_str());
   }
   std::printf("%zu output(s) written to %s\n", g.outputs.size(), o.out.c_str());
-  return 0;
+  return Status::kOk;
 }
 
 }  // namespace
@@ -194,8 +192,12 @@ void add_exec_command(CLI::App& app) {
                   "original TensorFlow graphs")
       ->capture_default_str();
   cmd->callback([o]() {
-    const int rc = run_exec(*o);
-    if (rc != 0) throw CLI::RuntimeError(rc);
+    if (o->layout != "nhwc" && o->layout != "nchw") {
+      std::fprintf(stderr, "deeptam exec: --layout must be nhwc or nchw, not '%s'\n",
+                   o->layout.c_str());
+      throw CLI::RuntimeError(2);
+    }
+    if (run_exec(*o) != Status::kOk) throw CLI::RuntimeError(1);
   });
 }
 

@@ -251,9 +251,9 @@ void colour_map(double t, uint8_t* rgb) {
 
 // One cell per (scene, frame): the colour image and its depth (log scale 0.4-10 m, black =
 // invalid) side by side. Frames are taken at 0 and the middle of each scene.
-int write_contact_sheet(const SyntheticConfig& cfg, const TextureLibrary* lib, const RenderCliOptions& o) {
+Status write_contact_sheet(const SyntheticConfig& cfg, const TextureLibrary* lib, const RenderCliOptions& o) {
   SyntheticSource src;
-  if (src.open(cfg, lib) != Status::kOk) return 1;
+  DEEPTAM_RETURN_IF_ERROR(src.open(cfg, lib));
   const int W = cfg.width, H = cfg.height, gap = 4;
   const int cells = cfg.scenes * 2;
   const int cols = std::max(1, o.sheet_columns);
@@ -269,7 +269,7 @@ int write_contact_sheet(const SyntheticConfig& cfg, const TextureLibrary* lib, c
   f.depth = depth.data();
   for (int c = 0; c < cells; ++c) {
     const int scene = c / 2, index = (c % 2) ? cfg.frames / 2 : 0;
-    if (src.render(scene, index, &f) != Status::kOk) return 1;
+    DEEPTAM_RETURN_IF_ERROR(src.render(scene, index, &f));
     const int ox = gap + (c % cols) * cw, oy = gap + (c / cols) * ch;
     for (int y = 0; y < H; ++y) {
       for (int x = 0; x < W; ++x) {
@@ -288,19 +288,15 @@ int write_contact_sheet(const SyntheticConfig& cfg, const TextureLibrary* lib, c
   }
   if (synthetic::write_png_rgb8(o.contact_sheet.c_str(), sheet.data(), SW, SH, 6) != Status::kOk) {
     std::fprintf(stderr, "deeptam render: cannot write %s\n", o.contact_sheet.c_str());
-    return 1;
+    return Status::kDeviceError;
   }
   std::printf("wrote %s (%dx%d, %d scenes)\n", o.contact_sheet.c_str(), SW, SH, cfg.scenes);
-  return 0;
+  return Status::kOk;
 }
 
-int run_render(const RenderCliOptions& o) {
-  SyntheticConfig cfg;
-  std::string error;
-  if (synthetic::make_config(o.set, &cfg, &error) != Status::kOk) {
-    std::fprintf(stderr, "deeptam render: %s\n", error.c_str());
-    return 2;
-  }
+// `cfg` is made from the options by the command (which refuses options that cannot run). A stop
+// (SIGINT, SIGTERM) is printed and returns kOk; the command exits with 128 + the signal.
+Status run_render(const RenderCliOptions& o, SyntheticConfig cfg) {
   const int threads = o.threads > 0 ? o.threads : static_cast<int>(std::max(1u, std::thread::hardware_concurrency()));
   const int workers = std::max(1, std::min(threads, cfg.scenes));
   cfg.threads = std::max(1, threads / workers);
@@ -308,22 +304,19 @@ int run_render(const RenderCliOptions& o) {
   TextureLibrary lib;
   int skipped = 0;
   const auto t0 = std::chrono::steady_clock::now();
-  if (SyntheticSource::build_textures(cfg, &lib, &skipped) != Status::kOk) {
+  const Status built = SyntheticSource::build_textures(cfg, &lib, &skipped);
+  if (built != Status::kOk) {
     std::fprintf(stderr, "deeptam render: invalid options or unreadable --textures folder '%s'\n", o.set.textures.c_str());
-    return 1;
+    return built;
   }
   if (!o.quiet) {
     std::fprintf(stderr, "textures: %d procedural, %d photos%s (%d unreadable)\n", lib.size() - lib.photo_count(),
                  lib.photo_count(), o.set.textures.empty() ? "" : (" from " + o.set.textures).c_str(), skipped);
   }
   if (!o.contact_sheet.empty()) return write_contact_sheet(cfg, &lib, o);
-  if (o.out.empty()) {
-    std::fprintf(stderr, "deeptam render: --out is required\n");
-    return 2;
-  }
   if (!make_dirs(o.out)) {
     std::fprintf(stderr, "deeptam render: cannot create '%s'\n", o.out.c_str());
-    return 1;
+    return Status::kDeviceError;
   }
 
   install_stop_handler();  // SIGINT / SIGTERM: finish the frames in hand, close the index files
@@ -377,9 +370,10 @@ int run_render(const RenderCliOptions& o) {
     all.merge(stats[static_cast<size_t>(s)]);
   }
   print_stats(all, o.set.fps, done.load(), secs);
-  if (failures) return 1;
-  return stopped_exit("deeptam render", "after " + std::to_string(done.load()) +
-                                            " frames; each scene's index files list the frames written");
+  if (failures) return Status::kDeviceError;
+  stopped_exit("deeptam render", "after " + std::to_string(done.load()) +
+                                     " frames; each scene's index files list the frames written");
+  return Status::kOk;
 }
 
 }  // namespace
@@ -430,9 +424,20 @@ void add_render_command(CLI::App& app) {
   cmd->add_flag("--quiet", opt->quiet, "No progress bar");
   cmd->add_option("--contact-sheet", opt->contact_sheet, "Write a PNG of frames and depth maps of each scene instead of a dataset");
   cmd->add_option("--sheet-columns", opt->sheet_columns, "Cells per row of the contact sheet");
+  // Exit codes: 2 for options that cannot run, 1 when rendering or writing fails.
   cmd->callback([opt] {
-    const int rc = run_render(*opt);
-    if (rc != 0) throw CLI::RuntimeError(rc);
+    SyntheticConfig cfg;
+    std::string error;
+    if (synthetic::make_config(opt->set, &cfg, &error) != Status::kOk) {
+      std::fprintf(stderr, "deeptam render: %s\n", error.c_str());
+      throw CLI::RuntimeError(2);
+    }
+    if (opt->contact_sheet.empty() && opt->out.empty()) {
+      std::fprintf(stderr, "deeptam render: --out is required\n");
+      throw CLI::RuntimeError(2);
+    }
+    if (run_render(*opt, cfg) != Status::kOk) throw CLI::RuntimeError(1);
+    if (stop_signal() != 0) throw CLI::RuntimeError(stop_exit_code(stop_signal()));
   });
 }
 
