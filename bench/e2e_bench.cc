@@ -130,17 +130,71 @@ struct Int8Net {
 using io::json_measured;
 using io::measured_text;
 
+struct Net {
+  std::string arch;
+  int times = 1;  // runs per tracking frame / mapping keyframe
+  double ours = -1, f32 = -1, s8 = -1;
+  double threaded = -1;  // wall ms of the same engine planned for the pool's threads
+  double wall_1 = -1;    // wall ms of the single-threaded engine, same rounds
+  int64_t macs = 0;
+};
+
+// A tracking frame or a mapping keyframe: its networks' times, -1 where one is missing.
+struct Total {
+  const char* name;
+  double ours = 0, f32 = 0, s8 = 0, threaded = 0, wall_1 = 0;
+};
+
+io::Json e2e_json(int32_t threads, int rounds, const std::vector<Net>& nets,
+                  const Total (&totals)[2]) {
+  io::Json js = io::Json::array();
+  for (const Net& n : nets) {
+    js.push_back({{"arch", n.arch},
+                  {"runs_per_unit", n.times},
+                  {"conv_macs", n.macs},
+                  {"ms", json_measured(n.ours)},
+                  {"wall_ms_1_thread", json_measured(n.wall_1)},
+                  {"wall_ms_threads", json_measured(n.threaded)},
+                  {"onednn_f32_layers_ms", json_measured(n.f32)},
+                  {"onednn_s8_layers_ms", json_measured(n.s8)}});
+  }
+  io::Json j = {{"threads", threads}, {"rounds", rounds}, {"nets", std::move(js)}};
+  for (const Total& t : totals) {
+    j[t.name] = {{"ms", json_measured(t.ours)},
+                 {"wall_ms_1_thread", json_measured(t.wall_1)},
+                 {"wall_ms_threads", json_measured(t.threaded)},
+                 {"threads_speedup", json_measured(t.threaded > 0 ? t.wall_1 / t.threaded : -1)},
+                 {"onednn_f32_ms", json_measured(t.f32)},
+                 {"ratio_vs_onednn_f32", json_measured(t.f32 > 0 ? t.f32 / t.ours : -1)},
+                 {"onednn_s8_ms", json_measured(t.s8)},
+                 {"ratio_vs_onednn_s8", json_measured(t.s8 > 0 ? t.s8 / t.ours : -1)}};
+  }
+  return j;
+}
+
+void print_e2e_table(int32_t threads, const std::vector<Net>& nets, const Total (&totals)[2]) {
+  std::printf("| net | runs | conv/tconv/fc MMAC | ours int8 ms (whole net) | oneDNN f32 ms (conv/tconv/fc sum) | oneDNN s8 ms (same) |\n");
+  std::printf("|---|---|---|---|---|---|\n");
+  for (const Net& n : nets) {
+    std::printf("| %s | %d | %.1f | %.3f | %s | %s |\n", n.arch.c_str(), n.times,
+                static_cast<double>(n.macs) * 1e-6, n.ours, measured_text(n.f32).c_str(), measured_text(n.s8).c_str());
+  }
+  std::printf("\n");
+  for (const Total& t : totals) {
+    std::printf("%s: ours %.2f ms, oneDNN f32 %s ms (%sx), oneDNN s8 %s ms (%sx)\n", t.name, t.ours,
+                measured_text(t.f32).c_str(), measured_text(t.f32 > 0 ? t.f32 / t.ours : -1).c_str(), measured_text(t.s8).c_str(),
+                measured_text(t.s8 > 0 ? t.s8 / t.ours : -1).c_str());
+    if (threads > 1) {
+      std::printf("%s: wall time 1 thread %s ms, %d threads %s ms: %sx (same run, same bytes)\n",
+                  t.name, measured_text(t.wall_1).c_str(), threads, measured_text(t.threaded).c_str(),
+                  measured_text(t.threaded > 0 ? t.wall_1 / t.threaded : -1).c_str());
+    }
+  }
+}
+
 }  // namespace
 
 Status run_e2e(bool json, int rounds, double min_ms, ThreadPool* pool) {
-  struct Net {
-    std::string arch;
-    int times = 1;  // runs per tracking frame / mapping keyframe
-    double ours = -1, f32 = -1, s8 = -1;
-    double threaded = -1;  // wall ms of the same engine planned for the pool's threads
-    double wall_1 = -1;    // wall ms of the single-threaded engine, same rounds
-    int64_t macs = 0;
-  };
   const int32_t threads = pool != nullptr ? pool->num_threads() : 1;
   std::vector<Net> nets = {{"tracking1", 1}, {"tracking2", 1}, {"tracking3", 1},
                            {"mapping_fb", 1}, {"mapping_nb", 3}};
@@ -197,10 +251,7 @@ Status run_e2e(bool json, int rounds, double min_ms, ThreadPool* pool) {
                    measured_text(n.threaded).c_str(), measured_text(n.f32).c_str(), measured_text(n.s8).c_str());
     }
   }
-  struct Total {
-    const char* name;
-    double ours = 0, f32 = 0, s8 = 0, threaded = 0, wall_1 = 0;
-  } totals[2] = {{"tracking_frame"}, {"mapping_keyframe"}};
+  Total totals[2] = {{"tracking_frame"}, {"mapping_keyframe"}};
   for (const Net& n : nets) {
     Total& t = totals[n.arch.rfind("tracking", 0) == 0 ? 0 : 1];
     t.ours += n.times * n.ours;
@@ -210,47 +261,9 @@ Status run_e2e(bool json, int rounds, double min_ms, ThreadPool* pool) {
     t.s8 = n.s8 > 0 && t.s8 >= 0 ? t.s8 + n.times * n.s8 : -1;
   }
   if (json) {
-    io::Json js = io::Json::array();
-    for (const Net& n : nets) {
-      js.push_back({{"arch", n.arch},
-                    {"runs_per_unit", n.times},
-                    {"conv_macs", n.macs},
-                    {"ms", json_measured(n.ours)},
-                    {"wall_ms_1_thread", json_measured(n.wall_1)},
-                    {"wall_ms_threads", json_measured(n.threaded)},
-                    {"onednn_f32_layers_ms", json_measured(n.f32)},
-                    {"onednn_s8_layers_ms", json_measured(n.s8)}});
-    }
-    io::Json j = {{"threads", threads}, {"rounds", rounds}, {"nets", std::move(js)}};
-    for (const Total& t : totals) {
-      j[t.name] = {{"ms", json_measured(t.ours)},
-                   {"wall_ms_1_thread", json_measured(t.wall_1)},
-                   {"wall_ms_threads", json_measured(t.threaded)},
-                   {"threads_speedup", json_measured(t.threaded > 0 ? t.wall_1 / t.threaded : -1)},
-                   {"onednn_f32_ms", json_measured(t.f32)},
-                   {"ratio_vs_onednn_f32", json_measured(t.f32 > 0 ? t.f32 / t.ours : -1)},
-                   {"onednn_s8_ms", json_measured(t.s8)},
-                   {"ratio_vs_onednn_s8", json_measured(t.s8 > 0 ? t.s8 / t.ours : -1)}};
-    }
-    std::fputs(io::json_document(j).c_str(), stdout);
-    return Status::kOk;
-  }
-  std::printf("| net | runs | conv/tconv/fc MMAC | ours int8 ms (whole net) | oneDNN f32 ms (conv/tconv/fc sum) | oneDNN s8 ms (same) |\n");
-  std::printf("|---|---|---|---|---|---|\n");
-  for (const Net& n : nets) {
-    std::printf("| %s | %d | %.1f | %.3f | %s | %s |\n", n.arch.c_str(), n.times,
-                static_cast<double>(n.macs) * 1e-6, n.ours, measured_text(n.f32).c_str(), measured_text(n.s8).c_str());
-  }
-  std::printf("\n");
-  for (const Total& t : totals) {
-    std::printf("%s: ours %.2f ms, oneDNN f32 %s ms (%sx), oneDNN s8 %s ms (%sx)\n", t.name, t.ours,
-                measured_text(t.f32).c_str(), measured_text(t.f32 > 0 ? t.f32 / t.ours : -1).c_str(), measured_text(t.s8).c_str(),
-                measured_text(t.s8 > 0 ? t.s8 / t.ours : -1).c_str());
-    if (threads > 1) {
-      std::printf("%s: wall time 1 thread %s ms, %d threads %s ms: %sx (same run, same bytes)\n",
-                  t.name, measured_text(t.wall_1).c_str(), threads, measured_text(t.threaded).c_str(),
-                  measured_text(t.threaded > 0 ? t.wall_1 / t.threaded : -1).c_str());
-    }
+    std::fputs(io::json_document(e2e_json(threads, rounds, nets, totals)).c_str(), stdout);
+  } else {
+    print_e2e_table(threads, nets, totals);
   }
   return Status::kOk;
 }

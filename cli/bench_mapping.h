@@ -1,7 +1,7 @@
 // deeptam bench --mapping (cli/bench_mapping.cc): the cost row of every reduced mapping
 // configuration. docs/mapping.md "Cost rows per keyframe".
-#ifndef DEEPTAM_TOOLS_BENCH_MAPPING_H_
-#define DEEPTAM_TOOLS_BENCH_MAPPING_H_
+#ifndef DEEPTAM_CLI_BENCH_MAPPING_H_
+#define DEEPTAM_CLI_BENCH_MAPPING_H_
 
 #include <string>
 
@@ -34,4 +34,4 @@ Status run_bench_mapping(const MappingBenchOptions& o, bool json, const std::str
 }  // namespace cli
 }  // namespace deeptam
 
-#endif  // DEEPTAM_TOOLS_BENCH_MAPPING_H_
+#endif  // DEEPTAM_CLI_BENCH_MAPPING_H_

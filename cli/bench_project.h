@@ -1,8 +1,8 @@
 // `deeptam bench --project BOARD`: projected single-core time of the edge default model on a
 // Cortex-A board through the performance model that `deeptam simulate` uses
 // (host/perf_model/perf_model.h). Options and run live here; cli/cmd_bench.cc calls them.
-#ifndef DEEPTAM_TOOLS_BENCH_PROJECT_H_
-#define DEEPTAM_TOOLS_BENCH_PROJECT_H_
+#ifndef DEEPTAM_CLI_BENCH_PROJECT_H_
+#define DEEPTAM_CLI_BENCH_PROJECT_H_
 
 #include <string>
 
@@ -49,4 +49,4 @@ Status project_edge_network(const std::string& arch, const perf::EdgeConfig& e,
 }  // namespace cli
 }  // namespace deeptam
 
-#endif  // DEEPTAM_TOOLS_BENCH_PROJECT_H_
+#endif  // DEEPTAM_CLI_BENCH_PROJECT_H_

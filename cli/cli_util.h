@@ -1,6 +1,6 @@
 // Small helpers every `deeptam` command shares: output folders and the progress bar.
-#ifndef DEEPTAM_TOOLS_CLI_UTIL_H_
-#define DEEPTAM_TOOLS_CLI_UTIL_H_
+#ifndef DEEPTAM_CLI_CLI_UTIL_H_
+#define DEEPTAM_CLI_CLI_UTIL_H_
 
 #include <sys/stat.h>
 #include <unistd.h>
@@ -58,4 +58,4 @@ inline void progress_bar(const char* stage, long long done, long long total,
 }  // namespace cli
 }  // namespace deeptam
 
-#endif  // DEEPTAM_TOOLS_CLI_UTIL_H_
+#endif  // DEEPTAM_CLI_CLI_UTIL_H_

@@ -1,6 +1,6 @@
 // Read-only memory mapping of a model file: weights are used in place, and a stray write faults.
-#ifndef DEEPTAM_TOOLS_MAPPED_FILE_H_
-#define DEEPTAM_TOOLS_MAPPED_FILE_H_
+#ifndef DEEPTAM_CLI_MAPPED_FILE_H_
+#define DEEPTAM_CLI_MAPPED_FILE_H_
 
 #include <cstddef>
 #include <string>
@@ -30,4 +30,4 @@ class MappedFile {
 }  // namespace cli
 }  // namespace deeptam
 
-#endif  // DEEPTAM_TOOLS_MAPPED_FILE_H_
+#endif  // DEEPTAM_CLI_MAPPED_FILE_H_

@@ -4,8 +4,8 @@
 // NAME (no '/', not an existing folder): a shipped model, models/NAME/<precision>/ under
 // $DEEPTAM_MODELS_DIR or, by default, the installed models (PREFIX/share/deeptam/models next to
 // PREFIX/bin/deeptam, as the .deb lays them out) or else the source tree's models/ (models/README.md).
-#ifndef DEEPTAM_TOOLS_MODEL_DIR_H_
-#define DEEPTAM_TOOLS_MODEL_DIR_H_
+#ifndef DEEPTAM_CLI_MODEL_DIR_H_
+#define DEEPTAM_CLI_MODEL_DIR_H_
 
 #include <sys/stat.h>
 #include <unistd.h>
@@ -99,4 +99,4 @@ inline bool fixed_band_only_in(const std::string& dir) {
 }  // namespace cli
 }  // namespace deeptam
 
-#endif  // DEEPTAM_TOOLS_MODEL_DIR_H_
+#endif  // DEEPTAM_CLI_MODEL_DIR_H_
