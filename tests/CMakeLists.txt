@@ -116,7 +116,7 @@ if(TARGET deeptam_dataset)
   deeptam_add_test_dir(data deeptam_dataset)
   deeptam_add_test_dir(cli deeptam_eval)
   deeptam_test_uses_cli(exec_test)
-  deeptam_test_uses_cli(json_printers_test)
+  deeptam_test_uses_cli(json_reports_test)
   # Minutes-long end-to-end runs (label long): scripts/long-tests.sh, not the CI preset.
   deeptam_add_test_dir(long deeptam_dataset)
   deeptam_test_uses_cli(original_weights_test)

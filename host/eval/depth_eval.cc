@@ -56,32 +56,20 @@ DepthMetrics compute_inverse_depth_metrics(const float* inverse_depth,
 }
 
 DepthMetrics mean_depth_metrics(const DepthMetrics* maps, size_t n, int* used) {
+  static constexpr double DepthMetrics::*kFields[] = {
+      &DepthMetrics::sc_inv, &DepthMetrics::l1_rel, &DepthMetrics::l1_inv,   &DepthMetrics::l1,
+      &DepthMetrics::rmse,   &DepthMetrics::rmse_log, &DepthMetrics::sq_rel, &DepthMetrics::log10,
+      &DepthMetrics::delta1, &DepthMetrics::delta2, &DepthMetrics::delta3};
   DepthMetrics mean;
   *used = 0;
   for (size_t i = 0; i < n; ++i) {
-    const DepthMetrics& m = maps[i];
-    if (m.count == 0) continue;
+    if (maps[i].count == 0) continue;
     ++*used;
-    mean.count += m.count;
-    mean.sc_inv += m.sc_inv;
-    mean.l1_rel += m.l1_rel;
-    mean.l1_inv += m.l1_inv;
-    mean.l1 += m.l1;
-    mean.rmse += m.rmse;
-    mean.rmse_log += m.rmse_log;
-    mean.sq_rel += m.sq_rel;
-    mean.log10 += m.log10;
-    mean.delta1 += m.delta1;
-    mean.delta2 += m.delta2;
-    mean.delta3 += m.delta3;
+    mean.count += maps[i].count;
+    for (double DepthMetrics::*f : kFields) mean.*f += maps[i].*f;
   }
   if (*used == 0) return mean;
-  const double u = *used;
-  for (double* f : {&mean.sc_inv, &mean.l1_rel, &mean.l1_inv, &mean.l1, &mean.rmse,
-                    &mean.rmse_log, &mean.sq_rel, &mean.log10, &mean.delta1, &mean.delta2,
-                    &mean.delta3}) {
-    *f /= u;
-  }
+  for (double DepthMetrics::*f : kFields) mean.*f /= *used;
   return mean;
 }
 

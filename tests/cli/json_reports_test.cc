@@ -1,9 +1,12 @@
-// Every `--json` printer and report of the commands (cli/, bench/, quant/report, host/eval)
-// writes JSON that parses, whatever the figures and strings: NaN and infinities become null,
-// quotes, backslashes and control characters are escaped, bytes that are not UTF-8 are
-// replaced. Unit level (the printers fed odd data) and end to end (`deeptam info`, `bench
-// --project`, `bench --mapping`, `bench --layers`, `eval traj`, `eval depth` on odd names).
+// The JSON of `deeptam info`, `eval`, `bench` and the quantization reports (issue #24,
+// acceptance 4) parses whatever the figures and strings in it are: NaN and infinities become
+// null, quotes, backslashes and control characters are escaped, bytes that are not UTF-8 are
+// replaced. Unit level (host/io/json_out, host/eval's and quant/report's printers fed odd data)
+// and end to end (`deeptam info`, `bench --project`, `bench --mapping`, `bench --layers`, `eval
+// traj`, `eval depth` on files and folders with odd names). DEEPTAM_CLI=PATH runs another
+// `deeptam` program (an older build, to see the test fail).
 #include <gtest/gtest.h>
+#include <sys/stat.h>
 #include <unistd.h>
 
 #include <cmath>
@@ -145,10 +148,35 @@ TEST(JsonPrinters, EvaluationWithNanFigures) {
 
 // ---- end to end: the commands on odd file and folder names ---------------------------------
 
+// This process's scratch folder (removed at the end) and a fresh folder inside it.
+std::string g_root;
+
 std::string temp_dir() {
-  char tmpl[] = "/tmp/deeptam_json_XXXXXX";
-  const char* d = mkdtemp(tmpl);
-  return d != nullptr ? d : "/tmp";
+  if (g_root.empty()) {
+    char tmpl[] = "/tmp/deeptam_json_reports_XXXXXX";
+    const char* d = mkdtemp(tmpl);
+    g_root = d != nullptr ? d : "/tmp";
+  }
+  static int n = 0;
+  const std::string dir = g_root + "/" + std::to_string(n++);
+  EXPECT_EQ(mkdir(dir.c_str(), 0755), 0) << dir;
+  return dir;
+}
+
+class RemoveScratch : public ::testing::Environment {
+ public:
+  void TearDown() override {
+    if (g_root.rfind("/tmp/deeptam_json_reports_", 0) == 0) {
+      EXPECT_EQ(std::system(("rm -rf '" + g_root + "'").c_str()), 0);
+    }
+  }
+};
+const ::testing::Environment* const kRemoveScratch =
+    ::testing::AddGlobalTestEnvironment(new RemoveScratch);
+
+std::string deeptam() {
+  const char* env = std::getenv("DEEPTAM_CLI");
+  return env != nullptr && env[0] != '\0' ? env : DEEPTAM_CLI_PATH;
 }
 
 // A folder name with a quote, a tab and a backslash, inside a fresh temporary folder.
@@ -168,7 +196,7 @@ std::string read_text(const std::string& path) {
 // `deeptam ARGS` (shell words) with stdout parsed as JSON; exit status 0 expected.
 json run_json(const std::string& args) {
   const std::string out = temp_dir() + "/out.json";
-  const std::string cmd = std::string(DEEPTAM_CLI_PATH) + " " + args + " > " + out + " 2>/dev/null";
+  const std::string cmd = deeptam() + " " + args + " > " + out + " 2>/dev/null";
   EXPECT_EQ(std::system(cmd.c_str()), 0) << cmd;
   return parse(read_text(out));
 }
@@ -220,7 +248,7 @@ TEST(JsonCommands, EvalTrajAndDepthOnOddNames) {
   EXPECT_GT(t["ate"]["trans_m"]["rmse"].get<double>(), 0.0);
   // Depth: a rendered sequence, its own depth maps as the estimate.
   const std::string seq = dir + "/seq";
-  ASSERT_EQ(std::system((std::string(DEEPTAM_CLI_PATH) + " render --scenes 1 --frames 2 --size 64x48 "
+  ASSERT_EQ(std::system((deeptam() + " render --scenes 1 --frames 2 --size 64x48 "
                          "--seed 3 --threads 1 --quiet --out " + quoted(seq) + " > /dev/null 2>&1")
                             .c_str()),
             0);
