@@ -78,7 +78,10 @@ Json json_number(double v, const char* format) {
   if (!std::isfinite(v)) return nullptr;
   char b[64];
   std::snprintf(b, sizeof b, format, v);
-  return std::strtod(b, nullptr);
+  const double d = std::strtod(b, nullptr);
+  // A whole number as printf's %g writes it ("1", not "1.0").
+  if (std::trunc(d) == d && std::fabs(d) < 9007199254740992.0) return static_cast<int64_t>(d);
+  return d;
 }
 
 Json json_measured(double v, const char* format) {

@@ -23,7 +23,8 @@ std::string json_line(const Json& v);
 std::string json_document(const Json& v);
 
 /// `v` with the precision printf's `format` gives it (e.g. "%.4g": four significant digits),
-/// so that a figure carries no more digits than it has meaning; null when `v` is not finite.
+/// so that a figure carries no more digits than it has meaning; a whole number is written
+/// without a fraction ("1", as %g does); null when `v` is not finite.
 Json json_number(double v, const char* format = "%.17g");
 
 /// json_number, and null also when `v` <= 0: a time or rate that was not measured.
