@@ -25,7 +25,7 @@
 // uniform random inputs): the timing and memory figures are the edge model's, the accuracy is
 // that of random weights and is printed as it is. --model DIR gives the six trained networks.
 //
-// --json prints one JSON object (cli/json_out.h; figures that are not finite are null).
+// --json prints one JSON object (host/io/json_out.h; figures that are not finite are null).
 #include <CLI/CLI.hpp>
 
 #include <algorithm>
@@ -37,7 +37,7 @@
 #include <vector>
 
 #include "cli/commands.h"
-#include "cli/json_out.h"
+#include "host/io/json_out.h"
 #include "cli/mapped_file.h"
 #include "cli/sequence_helpers.h"
 #include "cli/status_exit.h"
@@ -115,7 +115,7 @@ struct Replay {
   geometry::Se3 last_pose;
   double host_s = 0;
   // Accuracy with the held poses of dropped frames.
-  dataset::EvalResult ev;
+  eval::EvalResult ev;
   bool have_eval = false;
   std::string eval_note;
 };
@@ -265,7 +265,7 @@ Status report_no_fit(const SimulateOptions& o, const BoardFit& f, const SimModel
                        "running the sequence\n",
                kTool, f.need_mb, f.budget_mb);
   if (o.json) {
-    Json js;
+    io::Json js;
     js["board"] = f.board->name;
     js["fits_memory"] = false;
     js["weights_bytes"] = m.weights_bytes;
@@ -275,7 +275,7 @@ Status report_no_fit(const SimulateOptions& o, const BoardFit& f, const SimModel
     js["projected_keyframe_ms"] = f.nominal_kf.ms;
     js["dropped_frames"] = 0;
     js["frames"] = 0;
-    std::printf("%s\n", json_line(js).c_str());
+    std::printf("%s\n", io::json_line(js).c_str());
   }
   return Status::kUnsupported;
 }
@@ -406,7 +406,7 @@ Status replay_sequence(const SimulateOptions& o, const BoardFit& f, const SimMod
 // TUM ATE / RPE of the replayed trajectory (dropped frames hold the last pose); --trajectory.
 Status evaluate(const SimulateOptions& o, Replay* r) {
   if (r->gt.size() >= 2 && r->est.size() >= 2) {
-    r->have_eval = dataset::evaluate_trajectory(r->gt, r->est, dataset::EvalOptions(), &r->ev,
+    r->have_eval = eval::evaluate_trajectory(r->gt, r->est, eval::EvalOptions(), &r->ev,
                                                 &r->eval_note) == Status::kOk;
   } else {
     r->eval_note = "the sequence has no ground truth";
@@ -423,9 +423,9 @@ double keyframe_ms(const BoardFit& f, const Replay& r) {
   return r.mappings > 0 ? r.kf_ms_sum / static_cast<double>(r.mappings) : f.nominal_kf.ms;
 }
 
-Json simulate_json(const SimulateOptions& o, const BoardFit& f, const SimModels& m,
+io::Json simulate_json(const SimulateOptions& o, const BoardFit& f, const SimModels& m,
                    const Replay& r) {
-  Json js;
+  io::Json js;
   js["board"] = f.board->name;
   js["example"] = f.board->example;
   js["cores"] = o.cores;
@@ -451,13 +451,13 @@ Json simulate_json(const SimulateOptions& o, const BoardFit& f, const SimModels&
   js["tracking_failures"] = r.failures;
   js["lost"] = r.lost;
   if (r.have_eval) {
-    const dataset::EvalResult& ev = r.ev;
+    const eval::EvalResult& ev = r.ev;
     js["ate_rmse_m"] = ev.ate.error.rmse;
     // RPE over 1 s needs a sequence longer than 1 s (null: no pair).
     const bool rpe = ev.rpe_second.trans.count > 0;
-    js["rpe_1s_trans_rmse_m"] = rpe ? Json(ev.rpe_second.trans.rmse) : Json(nullptr);
-    js["rpe_1s_rot_rmse_deg"] = rpe ? Json(ev.rpe_second.rot_deg.rmse) : Json(nullptr);
-    js["drift_m_per_s"] = rpe ? Json(ev.drift_m_per_s) : Json(nullptr);
+    js["rpe_1s_trans_rmse_m"] = rpe ? io::Json(ev.rpe_second.trans.rmse) : io::Json(nullptr);
+    js["rpe_1s_rot_rmse_deg"] = rpe ? io::Json(ev.rpe_second.rot_deg.rmse) : io::Json(nullptr);
+    js["drift_m_per_s"] = rpe ? io::Json(ev.drift_m_per_s) : io::Json(nullptr);
     js["rpe_1frame_trans_rmse_m"] = ev.rpe_frame.trans.rmse;
   } else {
     js["accuracy"] = nullptr;
@@ -496,7 +496,7 @@ void print_report(const SimulateOptions& o, const BoardFit& f, const SimModels& 
               static_cast<long long>(r.replay.dropped()), r.replay.fps(),
               r.replay.mean_latency_ms(), r.replay.max_latency_ms(), cores.c_str());
   if (r.have_eval) {
-    const dataset::EvalResult& ev = r.ev;
+    const eval::EvalResult& ev = r.ev;
     std::printf("accuracy (TUM, dropped frames hold the last pose): ATE RMSE %.3f m, RPE 1 s "
                 "%.3f m / %.2f deg RMSE (%zu pairs), drift %.3f m/s, RPE 1 frame %.4f m; %lld "
                 "tracking failures, %lld lost\n",
@@ -528,7 +528,7 @@ Status simulate(const SimulateOptions& o) {
   if (r->replay.frames() == 0) return sim_fail("sequence", "no frames in the range");
   DEEPTAM_RETURN_IF_ERROR(evaluate(o, r.get()));
   if (o.json) {
-    std::printf("%s\n", json_line(simulate_json(o, f, *m, *r)).c_str());
+    std::printf("%s\n", io::json_line(simulate_json(o, f, *m, *r)).c_str());
   } else {
     print_report(o, f, *m, *r);
   }

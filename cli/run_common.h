@@ -9,7 +9,7 @@
 #include <memory>
 #include <string>
 
-#include "cli/json_out.h"
+#include "host/io/json_out.h"
 #include "cli/mapped_file.h"
 #include "cli/run_output.h"
 #include "cli/status_exit.h"
@@ -118,7 +118,7 @@ Status frame_loop(FrameInput* in, BadFrames* bad, const FrameErrorFn& error,
                   const FrameFn& on_frame, double* read_ms, bool* stopped);
 
 /// summary.json for a run's status ("running", "complete", "interrupted", "error: ...").
-using SummaryFn = std::function<Json(const std::string& status)>;
+using SummaryFn = std::function<io::Json(const std::string& status)>;
 
 /// How a run of any mode ends once its output folder is open: start() writes summary.json
 /// "running"; error() closes the progress line and ends the run with that error (printed as

@@ -77,12 +77,12 @@ Status init_options(const RunOptions& o, FullRun* r) {
   return Status::kOk;
 }
 
-Json full_summary(const RunOptions& o, const FullRun& r, const BadFrames& bad,
+io::Json full_summary(const RunOptions& o, const FullRun& r, const BadFrames& bad,
                   const std::string& status) {
   const double wall_s = ms_since(r.t_start) / 1000.0;
   const double n = r.frames > 0 ? static_cast<double>(r.frames) : 1.0;
   const mapping::CostVolumeConfig& cv = r.sopt.mapper.cost_volume;
-  Json js = summary_status_fields(status, r.frames, bad);
+  io::Json js = summary_status_fields(status, r.frames, bad);
   js["sequence"] = o.sequence;
   js["frames_range"] = o.frames;
   js["mode"] = "tracking-and-mapping";
@@ -117,7 +117,7 @@ Json full_summary(const RunOptions& o, const FullRun& r, const BadFrames& bad,
       track_frames > 0 ? track_ms / static_cast<double>(track_frames) : 0.0;
   js["wall_ms_per_keyframe_mapping"] = per_mapping;
   js["frame_wall_ms"] = r.frame_wall_ms;
-  Json kfs = Json::array();
+  io::Json kfs = io::Json::array();
   for (const KeyframeEntry& k : r.keyframes) {
     kfs.push_back({{"id", k.id},
                    {"frame_index", k.frame_index},

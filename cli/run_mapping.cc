@@ -50,7 +50,7 @@ struct MappingRun {
   std::vector<int64_t> index;
   std::vector<double> stamp;
   std::unique_ptr<BadFrames> bad;  // of the frames read
-  Json keyframes = Json::array();
+  io::Json keyframes = io::Json::array();
   double ms_total = 0;
 };
 
@@ -149,11 +149,11 @@ Status init_mapper(const RunOptions& o, MappingRun* r) {
   return Status::kOk;
 }
 
-Json mapping_summary(const RunOptions& o, const MappingRun& r, const std::string& status) {
+io::Json mapping_summary(const RunOptions& o, const MappingRun& r, const std::string& status) {
   const mapping::CostVolumeConfig& cv = r.mopt.cost_volume;
   const size_t n = r.images.size();
   const size_t k = r.keyframes.size();
-  Json js = summary_status_fields(status, static_cast<int64_t>(n), *r.bad);
+  io::Json js = summary_status_fields(status, static_cast<int64_t>(n), *r.bad);
   js["sequence"] = o.sequence;
   js["frames_range"] = o.frames;
   js["mode"] = "mapping-only";
@@ -214,7 +214,7 @@ Status map_keyframe(const RunOptions& o, size_t k, const std::string& kf_dir, co
                      r->mopt.intrinsics, W, H, &error) != Status::kOk) {
     return end.error("output", error);
   }
-  const Json frame_indices = {r->index[k + step], r->index[std::min(n - 1, k + used * step)]};
+  const io::Json frame_indices = {r->index[k + step], r->index[std::min(n - 1, k + used * step)]};
   r->keyframes.push_back({{"frame_index", r->index[k]},
                           {"timestamp", r->stamp[k]},
                           {"mapper_frames", used},

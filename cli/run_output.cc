@@ -47,15 +47,15 @@ Status RunOutput::append_pose(const dataset::StampedPose& pose, std::string* err
   return trajectory_.append(dataset::format_tum_line(pose), error);
 }
 
-Status RunOutput::write_summary(const Json& summary, std::string* error) {
-  const std::string text = json_document(summary);
+Status RunOutput::write_summary(const io::Json& summary, std::string* error) {
+  const std::string text = io::json_document(summary);
   return io::write_file_atomic(dir_ + "/summary.json", text.data(), text.size(), error);
 }
 
 Status RunOutput::close(std::string* error) { return trajectory_.close(error); }
 
-Json summary_status_fields(const std::string& status, int64_t frames_done, const BadFrames& bad) {
-  Json js;
+io::Json summary_status_fields(const std::string& status, int64_t frames_done, const BadFrames& bad) {
+  io::Json js;
   js["status"] = status;
   js["frames_done"] = frames_done;
   js["bad_frames"] = bad.count();

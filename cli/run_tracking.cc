@@ -92,16 +92,16 @@ std::string frame_log_row(const capture::Frame& frame, const tracking::FrameResu
   return row + "\n";
 }
 
-Json tracking_summary(const RunOptions& o, const TrackingRun& r, const BadFrames& bad,
+io::Json tracking_summary(const RunOptions& o, const TrackingRun& r, const BadFrames& bad,
                       const std::string& status) {
   const double wall_s = ms_since(r.t_start) / 1000.0;
   const double n = r.frames > 0 ? static_cast<double>(r.frames) : 1.0;
-  Json kernels = Json::array();
+  io::Json kernels = io::Json::array();
   for (int l = 1; l <= tracking::kNumLevels; ++l) {
     const Engine* e = r.tracker.engine(l);
     kernels.push_back(e != nullptr && e->num_ops() > 0 ? e->kernel_name(0) : "");
   }
-  Json js = summary_status_fields(status, r.frames, bad);
+  io::Json js = summary_status_fields(status, r.frames, bad);
   js["sequence"] = o.sequence;
   js["frames_range"] = o.frames;
   js["mode"] = "tracking-only";

@@ -133,6 +133,7 @@ if(TARGET deeptam_dataset)
     find_package(nlohmann_json REQUIRED)
     target_link_libraries(json_printers_test PRIVATE nlohmann_json::nlohmann_json)
   endif()
+  deeptam_test_uses_cli(json_reports_test)
   # Minutes-long end-to-end runs (label long): scripts/long-tests.sh, not the CI preset.
   deeptam_add_test_dir(long deeptam_dataset)
   deeptam_test_uses_cli(original_weights_test)

@@ -12,10 +12,13 @@
 #include "host/dataset/trajectory.h"
 
 namespace deeptam {
-namespace dataset {
+namespace eval {
+
+using dataset::List;
+using dataset::StampedPose;
 
 struct EvalOptions {
-  double max_difference = kTumMaxDifference;  ///< ATE association limit, seconds (strict <)
+  double max_difference = dataset::kTumMaxDifference;  ///< ATE association limit, seconds (strict <)
   double rpe_delta_s = 1.0;                   ///< the time delta of the "per second" RPE
 };
 
@@ -71,7 +74,7 @@ ErrorStats error_stats(const double* v, size_t n);
 /// arccos((trace R - 1) / 2), without its loss of precision near 0.
 double rotation_angle(const Eigen::Matrix3d& r);
 
-}  // namespace dataset
+}  // namespace eval
 }  // namespace deeptam
 
 #endif  // DEEPTAM_HOST_EVAL_TRAJECTORY_EVAL_H_

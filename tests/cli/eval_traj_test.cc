@@ -17,8 +17,14 @@
 #include "host/eval/trajectory_eval.h"
 
 namespace deeptam {
-namespace dataset {
+namespace eval {
 namespace {
+
+using dataset::associate;
+using dataset::List;
+using dataset::Match;
+using dataset::StampedPose;
+using dataset::write_tum_trajectory;
 
 constexpr double kPi = 3.14159265358979323846;
 
@@ -307,5 +313,5 @@ TEST(EvalTraj, CommandLineJsonAndPlot) {
 }
 
 }  // namespace
-}  // namespace dataset
+}  // namespace eval
 }  // namespace deeptam

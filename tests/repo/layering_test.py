@@ -27,8 +27,8 @@ ALLOWED = {
 # Targets defined in each room (their CMake link lines must respect the same rules).
 TARGETS = {
     'ports': ('deeptam_capture_v4l2', 'deeptam_capture_libcamera', 'deeptam_opencv'),
-    'host': ('deeptam_io', 'deeptam_synthetic', 'deeptam_dataset', 'deeptam_eval',
-             'deeptam_perf_model'),
+    'host': ('deeptam_io', 'deeptam_json', 'deeptam_synthetic', 'deeptam_dataset', 'deeptam_eval',
+             'deeptam_perf_model', 'deeptam_capture_v4l2_sim'),
     'quant': ('deeptam_quant',),
     'cli': ('deeptam_cli',),
     'bench': ('deeptam_bench_layers',),

@@ -1,7 +1,11 @@
-#include "cli/json_out.h"
+#include "host/io/json_out.h"
+
+#include <cmath>
+#include <cstdio>
+#include <cstdlib>
 
 namespace deeptam {
-namespace cli {
+namespace io {
 namespace {
 
 std::string scalar(const Json& v) {
@@ -70,5 +74,26 @@ std::string json_document(const Json& v) {
   return o + "\n}\n";
 }
 
-}  // namespace cli
+Json json_number(double v, const char* format) {
+  if (!std::isfinite(v)) return nullptr;
+  char b[64];
+  std::snprintf(b, sizeof b, format, v);
+  const double d = std::strtod(b, nullptr);
+  // A whole number as printf's %g writes it ("1", not "1.0").
+  if (std::trunc(d) == d && std::fabs(d) < 9007199254740992.0) return static_cast<int64_t>(d);
+  return d;
+}
+
+Json json_measured(double v, const char* format) {
+  return v > 0 ? json_number(v, format) : Json(nullptr);
+}
+
+std::string measured_text(double v, const char* format) {
+  if (!(v > 0) || !std::isfinite(v)) return "null";
+  char b[64];
+  std::snprintf(b, sizeof b, format, v);
+  return b;
+}
+
+}  // namespace io
 }  // namespace deeptam
