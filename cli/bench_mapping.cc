@@ -293,7 +293,7 @@ int run_bench_mapping(const MappingBenchOptions& o, bool json, const std::string
             Status::kOk) {
           return fail("cost_volume_prepare_s8 failed");
         }
-        mapping::cost_volume_select_kernel(default_kernels().runnable, mo.engine, &q);
+        mapping::cost_volume_select_kernel(default_kernels(), mo.engine, &q);
         const size_t sb = std::max(mapping::cost_volume_scratch_bytes(fbc),
                                    mapping::cost_volume_scratch_bytes(nbc));
         Buffer scratch = aligned_buffer(sb);

@@ -28,6 +28,19 @@ bool entry_allowed(const KernelEntry& e, IsaSet isa, const EngineOptions& option
   return !options.force_isa || e.isa == options.forced;
 }
 
+}  // namespace
+
+const KernelEntry* choose_entry(const KernelList& list, IsaSet isa, const EngineOptions& options,
+                                const KernelCall& call) {
+  for (int32_t e = 0; e < list.count; ++e) {
+    const KernelEntry& entry = list.entries[e];
+    if (entry_allowed(entry, isa, options) && entry.supports(call)) return &entry;
+  }
+  return nullptr;
+}
+
+namespace {
+
 // Storage and io index of graph inputs/outputs and constants.
 void classify(const ModelView& model, Plan* plan) {
   for (int32_t t = 0; t < plan->num_tensors; ++t) {
@@ -151,10 +164,7 @@ Status choose_kernels(const ModelView& model, const KernelTable& kernels, IsaSet
     call.num_outputs = op.num_outputs;
     call.attrs = op.attrs;
     const KernelList& list = kernels.list(op.type, domain_of(in[0], out[0]));
-    for (int32_t e = 0; e < list.count && po.kernel == nullptr; ++e) {
-      const KernelEntry& entry = list.entries[e];
-      if (entry_allowed(entry, isa, options) && entry.supports(call)) po.kernel = &entry;
-    }
+    po.kernel = choose_entry(list, isa, options, call);
     if (po.kernel == nullptr) {
       if (err != nullptr) {
         static_cast<void>(err->set(Status::kUnsupported, "op %d '%s' (%s, %s -> %s): no kernel supports it", i,

@@ -66,6 +66,12 @@ size_t persistent_bytes(int32_t num_tensors, int32_t num_ops, int32_t threads);
 /// The view of tensor `t` with planned strides; data is null for activations (resolved later).
 TensorView planned_view(const ModelView& model, const Plan& plan, int32_t t);
 
+/// The kernel of `call` from `list`: the first entry whose ISA is in `isa` (the reference is
+/// always allowed) and, with options.force_isa, equals options.forced, and whose supports()
+/// accepts the call; null when none does. The one selection rule of op and stage kernels.
+const KernelEntry* choose_entry(const KernelList& list, IsaSet isa, const EngineOptions& options,
+                                const KernelCall& call);
+
 /// Builds the full plan. `isa` is the set kernels may come from (already intersected with
 /// what the caller allows).
 Status make_plan(const ModelView& model, const KernelTable& kernels, IsaSet isa,

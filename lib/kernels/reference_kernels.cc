@@ -37,6 +37,7 @@ constexpr KernelEntry kQuantizeS8[] = {DEEPTAM_REF_ENTRY(quantize_s8_reference)}
 constexpr KernelEntry kDequantizeS8[] = {DEEPTAM_REF_ENTRY(dequantize_s8_reference)};
 constexpr KernelEntry kReshapeS8[] = {DEEPTAM_REF_ENTRY(reshape_s8_reference)};
 constexpr KernelEntry kReshapeF32[] = {DEEPTAM_REF_ENTRY(reshape_f32_reference)};
+constexpr KernelEntry kCostVolumeRow[] = {DEEPTAM_REF_ENTRY(cost_volume_row_reference)};
 // clang-format on
 
 #undef DEEPTAM_REF_ENTRY
@@ -80,6 +81,16 @@ KernelList reference_kernels(OpType op, KernelDomain domain) {
       return f32 ? list_of(kReshapeF32) : list_of(kReshapeS8);
     case OpType::kInvalid:
     case OpType::kCount:
+      break;
+  }
+  return KernelList{};
+}
+
+KernelList reference_stage_kernels(StageKernel stage) {
+  switch (stage) {
+    case StageKernel::kCostVolumeRow:
+      return list_of(kCostVolumeRow);
+    case StageKernel::kCount:
       break;
   }
   return KernelList{};

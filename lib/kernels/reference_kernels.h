@@ -16,6 +16,9 @@ namespace deeptam {
 /// kernel in that domain (e.g. dequantize in kF32). The entries are static constants.
 KernelList reference_kernels(OpType op, KernelDomain domain);
 
+/// The reference entry of a stage kernel (deeptam/kernel_abi.h StageKernel) as a one-entry list.
+KernelList reference_stage_kernels(StageKernel stage);
+
 /// The domain of a call by the rule of deeptam/kernel_abi.h: kF32 when the first input and
 /// the first output are f32, else kS8.
 KernelDomain kernel_domain(const KernelCall& call);
@@ -49,6 +52,7 @@ DEEPTAM_DECLARE_KERNEL(quantize_s8_reference);
 DEEPTAM_DECLARE_KERNEL(dequantize_s8_reference);
 DEEPTAM_DECLARE_KERNEL(reshape_s8_reference);
 DEEPTAM_DECLARE_KERNEL(reshape_f32_reference);
+DEEPTAM_DECLARE_KERNEL(cost_volume_row_reference);
 
 #undef DEEPTAM_DECLARE_KERNEL
 

@@ -13,6 +13,8 @@
 #include "lib/geometry/projection.h"
 #include "lib/kernels/params/cost_volume_row.h"
 #include "lib/kernels/requant.h"
+#include "lib/core/planner.h"
+#include "lib/kernels/reference_kernels.h"
 #include "lib/mapping/cost_volume_row.h"
 
 namespace deeptam {
@@ -25,9 +27,8 @@ using geometry::PinholeCamera;
 constexpr size_t kAlign = 64;
 constexpr float kWeightR = 0.15625f, kWeightG = 0.5f, kWeightB = 0.34375f;  // 5/32 16/32 11/32
 constexpr float kConfidenceAlpha = 10.0f;
-// Fixed point: bilinear weights Q15 per axis; the exp table has one entry per 2^15 cost units,
-// i.e. a step of exactly 1/4590 in ρ (denominator = 4590 · 2^15).
-constexpr int32_t kWeightOne = 1 << 15;
+// Fixed point: the exp table has one entry per 2^15 cost units, i.e. a step of exactly 1/4590
+// in ρ (denominator = 4590 · 2^15).
 constexpr int32_t kExpStepBits = 15;
 constexpr int32_t kExpEntries = static_cast<int32_t>(kCostVolumeCostDenominator >> kExpStepBits) + 2;
 static_assert((kCostVolumeCostDenominator & ((1 << kExpStepBits) - 1)) == 0, "table step");
@@ -67,98 +68,6 @@ Status check_pose_args(const CostVolumeConfig& config, const void* a, const void
 }
 
 // ---- fixed-point sampling ---------------------------------------------------------------
-
-}  // namespace
-
-// One row `y` of the per-pixel weighted differences A (in units of Q10·v, v = 2·u8 − 255) for
-// all labels, label-major into `a` (N × w), and the all-labels validity M into `mask` (w).
-// The sample position is computed with the same float operations as geometry::depth_to_flow
-// followed by geometry::warp_bilinear, so the mask decisions equal the float reference's.
-// The normative form of lib/kernels/params/cost_volume_row.h: every port kernel matches it.
-void cost_volume_row_reference(const CostVolumeRowArgs& g) {
-  const int32_t w = g.width, h = g.height, n = g.labels, y = g.y;
-  const bool narrow = g.base_row != nullptr;
-  PinholeCamera cam;
-  cam.fx = g.fx;
-  cam.fy = g.fy;
-  cam.cx = g.cx;
-  cam.cy = g.cy;
-  cam.inv_fx = g.inv_fx;
-  cam.inv_fy = g.inv_fy;
-  cam.width = w;
-  cam.height = h;
-  Eigen::Matrix3f R;
-  for (int i = 0; i < 3; ++i) {
-    for (int j = 0; j < 3; ++j) R(i, j) = g.r[3 * i + j];
-  }
-  const Eigen::Vector3f t(g.t[0], g.t[1], g.t[2]);
-  const auto W = static_cast<float>(w), H = static_cast<float>(h);
-  const auto fy0 = static_cast<float>(y);
-  for (int32_t x = 0; x < w; ++x) {
-    const uint8_t* kp = g.key_row + 3 * static_cast<size_t>(x);
-    const int32_t k10[3] = {(2 * int32_t{kp[0]} - 255) * 1024, (2 * int32_t{kp[1]} - 255) * 1024,
-                            (2 * int32_t{kp[2]} - 255) * 1024};
-    const float b = narrow ? g.base_row[x] : 1.0f;
-    const auto fx0 = static_cast<float>(x);
-    bool all_valid = interior(x, y, w, h);
-    for (int32_t l = 0; l < n; ++l) {
-      int32_t i10[3] = {0, 0, 0};
-      bool valid = false;
-      float d = 0.0f;
-      bool d_ok;
-      if (narrow) {
-        d_ok = geometry::detail::metric_depth(b * g.lambda[l], true, &d);
-      } else {
-        d = g.depth[l];
-        d_ok = g.depth_ok[l] != 0;
-      }
-      if (d_ok) {
-        const geometry::detail::Projected pr = geometry::detail::project_pixel(cam, x, y, d, R, t);
-        const float flx = pr.u - (fx0 + 0.5f), fly = pr.v - (fy0 + 0.5f);
-        const float sx = fx0 + flx, sy = fy0 + fly;
-        if (sx > -1.0f && sy > -1.0f && sx < W && sy < H) {
-          const auto ix = static_cast<int32_t>(std::floor(sx)), iy = static_cast<int32_t>(std::floor(sy));
-          const int32_t cx = ix + 1, cy = iy + 1;
-          const float dx = static_cast<float>(cx) - sx, dy = static_cast<float>(cy) - sy;
-          const bool fx_in = ix >= 0, fy_in = iy >= 0, cx_in = cx <= w - 1, cy_in = cy <= h - 1;
-          // warp(M0) != 0, as the reference's sampler sums it.
-          const float m_ff = fx_in && fy_in && interior(ix, iy, w, h) ? 1.0f : 0.0f;
-          const float m_cc = cx_in && cy_in && interior(cx, cy, w, h) ? 1.0f : 0.0f;
-          const float m_fc = fx_in && cy_in && interior(ix, cy, w, h) ? 1.0f : 0.0f;
-          const float m_cf = cx_in && fy_in && interior(cx, iy, w, h) ? 1.0f : 0.0f;
-          const float m = dx * dy * m_ff + (1.0f - dx) * (1.0f - dy) * m_cc +
-                          dx * (1.0f - dy) * m_fc + (1.0f - dx) * dy * m_cf;
-          valid = m != 0.0f;
-          // Q15 weights of the floor taps; dx, dy in (0, 1].
-          const auto wx = static_cast<int32_t>(dx * 32768.0f + 0.5f);
-          const auto wy = static_cast<int32_t>(dy * 32768.0f + 0.5f);
-          const uint8_t* row_f = g.frame + (fy_in ? 3 * static_cast<size_t>(iy) * static_cast<size_t>(w) : 0);
-          const uint8_t* row_c = g.frame + (cy_in ? 3 * static_cast<size_t>(cy) * static_cast<size_t>(w) : 0);
-          for (int c = 0; c < 3; ++c) {
-            const auto tap = [&](bool in, const uint8_t* row, int32_t i) {
-              return in ? 2 * int32_t{row[3 * static_cast<size_t>(i) + static_cast<size_t>(c)]} - 255
-                        : 0;
-            };
-            const int32_t top = wx * tap(fx_in && fy_in, row_f, ix) +
-                                (kWeightOne - wx) * tap(cx_in && fy_in, row_f, cx);
-            const int32_t bot = wx * tap(fx_in && cy_in, row_c, ix) +
-                                (kWeightOne - wx) * tap(cx_in && cy_in, row_c, cx);
-            const int32_t top7 = (top + 128) >> 8, bot7 = (bot + 128) >> 8;  // Q7
-            const int32_t v = wy * top7 + (kWeightOne - wy) * bot7;            // Q22, < 2^30
-            i10[c] = (v + 2048) >> 12;                                         // Q10
-          }
-        }
-      }
-      all_valid = all_valid && valid;
-      const auto ad = [](int32_t u) { return static_cast<uint32_t>(u < 0 ? -u : u); };
-      g.a[static_cast<size_t>(l) * static_cast<size_t>(w) + static_cast<size_t>(x)] =
-          5u * ad(k10[0] - i10[0]) + 16u * ad(k10[1] - i10[1]) + 11u * ad(k10[2] - i10[2]);
-    }
-    g.mask[x] = all_valid ? 1 : 0;
-  }
-}
-
-namespace {
 
 // φ(r) = (1 − exp(−10·r²)) / r² (φ(0) = 10) in Q26 at r = i/4590, i.e. one entry per 2^15
 // cost units. With g = 1 − exp(−10Δ²) = Δ²·φ(Δ), g keeps full absolute precision near Δ = 0.
@@ -563,20 +472,16 @@ Status cost_volume_prepare_s8(const CostVolumeConfig& config, const QuantParams&
   return Status::kOk;
 }
 
-void cost_volume_select_kernel(IsaSet runnable, const EngineOptions& options, CostVolumeQuant* q) {
+void cost_volume_select_kernel(const KernelTable& kernels, const EngineOptions& options,
+                               CostVolumeQuant* q) {
   if (q == nullptr) return;
-  q->row_kernel = nullptr;
-  q->row_kernel_name = "cost_volume_row_reference";
-  const uint32_t usable = runnable.bits() & options.allowed.bits();
-  const CostVolumeRowKernels list = cost_volume_row_kernels();
-  for (int32_t i = 0; i < list.count; ++i) {
-    const CostVolumeRowEntry& e = list.entries[i];
-    if ((usable & static_cast<uint32_t>(e.isa)) == 0) continue;
-    if (options.force_isa && e.isa != options.forced) continue;
-    q->row_kernel = e.run;
-    q->row_kernel_name = e.name;
-    return;
-  }
+  const IsaSet usable(kernels.runnable.bits() & options.allowed.bits());
+  KernelCall probe;
+  const CostVolumeRowArgs args;
+  probe.args = &args;
+  q->row_kernel = internal::choose_entry(kernels.stage(StageKernel::kCostVolumeRow), usable,
+                                         options, probe);
+  q->row_kernel_name = q->row_kernel != nullptr ? q->row_kernel->name : "cost_volume_row_reference";
 }
 
 size_t cost_volume_scratch_bytes(const CostVolumeConfig& config, int32_t threads) {
@@ -592,7 +497,7 @@ struct S8Call {
   const S8Layout* s;
   const CostVolumeQuant* q;
   const CostVolumeRowArgs* fa;  // per frame; each worker samples with its own copy
-  CostVolumeRowFn row_fn;
+  const KernelEntry* row;  // the sampling-row kernel
   const uint8_t* key;
   const float* base;  // narrow band, else null
   const TensorView* out;
@@ -628,7 +533,9 @@ void s8_band(void* ctx, int32_t worker) {
     g.key_row = c.key + 3 * static_cast<size_t>(y) * W;
     g.a = row_a(i, y);
     g.mask = row_m(i, y);
-    c.row_fn(g);
+    KernelCall call;
+    call.args = &g;
+    static_cast<void>(c.row->run(call));  // a row kernel accepts every row
   };
   for (int32_t i = 0; i < n; ++i) {
     if (y_begin > 0) sample_row(i, y_begin - 1);
@@ -766,7 +673,9 @@ Status cost_volume_s8(const CostVolumeConfig& config, const CostVolumeQuant& q,
     g.depth = fixed_d;
     g.depth_ok = fixed_ok;
   }
-  S8Call call{&s, &q, fa, q.row_kernel != nullptr ? q.row_kernel : cost_volume_row_reference,
+  S8Call call{&s, &q, fa, q.row_kernel != nullptr
+                                  ? q.row_kernel
+                                  : reference_stage_kernels(StageKernel::kCostVolumeRow).entries,
               key, narrow ? base : nullptr, &out, n, w, h, nl, threads};
   if (threads > 1) {
     pool->run(s8_band, &call);

@@ -1,5 +1,5 @@
-// Internal: the scalar reference of the cost-volume sampling row (lib/mapping/cost_volume.cc),
-// exposed for the port-kernel tests (tests/kernels/cost_volume_row_test.cc).
+// Internal: how the mapper fills the per-frame fields of a cost-volume row's arguments
+// (lib/kernels/params/cost_volume_row.h), shared with tests/kernels/cost_volume_row_test.cc.
 #ifndef DEEPTAM_LIB_MAPPING_COST_VOLUME_ROW_H_
 #define DEEPTAM_LIB_MAPPING_COST_VOLUME_ROW_H_
 
@@ -10,9 +10,6 @@
 
 namespace deeptam {
 namespace mapping {
-
-/// The normative row of lib/kernels/params/cost_volume_row.h (scalar C++, the oracle).
-void cost_volume_row_reference(const CostVolumeRowArgs& args);
 
 /// The per-frame fields of a row's arguments: the camera at the cost volume's size, the
 /// keyframe → frame pose, and the sizes (the mapper and the kernel tests fill them alike).

@@ -459,7 +459,7 @@ Status Mapper::init(const ModelView nets[kMapperNets], const KernelTable& kernel
         return error_.set(q, "mapper: %s input quantization unusable for the cost volume",
                           kArch[i]);
       }
-      cost_volume_select_kernel(kernels.runnable, options.engine, &cvq_[i]);
+      cost_volume_select_kernel(kernels, options.engine, &cvq_[i]);
     }
     out_index_[i] = primary_output(models_[i], static_cast<MapperNet>(i), N, nullptr);
   }

@@ -70,7 +70,8 @@ inline int32x4_t tap(uint32x4_t px, int c, uint32x4_t in) {
 
 }  // namespace
 
-void cost_volume_row_neon(const CostVolumeRowArgs& g) {
+Status cost_volume_row_neon(const KernelCall& call) {
+  const CostVolumeRowArgs& g = cost_volume_row_args(call);
   const int32_t w = g.width, h = g.height, n = g.labels, y = g.y;
   const bool narrow = g.base_row != nullptr;
   const size_t W = static_cast<size_t>(w);
@@ -221,6 +222,7 @@ void cost_volume_row_neon(const CostVolumeRowArgs& g) {
     vst1q_u32(mv, all_valid);
     for (int j = 0; j < rem; ++j) g.mask[x0 + j] = mv[j] != 0 ? 1 : 0;
   }
+  return Status::kOk;
 }
 
 }  // namespace neon

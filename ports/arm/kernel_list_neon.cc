@@ -3,6 +3,7 @@
 // vector code may run here before the HWCAP check (the armv7 baseline has no NEON).
 #include "deeptam/kernel_abi.h"
 #include "lib/kernels/params/common.h"
+#include "lib/kernels/params/cost_volume_row.h"
 #include "ports/arm/kernel_list_arm.h"
 #include "ports/cpu/port_kernels.h"
 
@@ -23,6 +24,9 @@ Status tconv2d_s8_neon_pack(const KernelCall& call, void* packed);
 bool fc_s8_neon_supports(const KernelCall& call);
 size_t fc_s8_neon_workspace(const KernelCall& call);
 Status fc_s8_neon(const KernelCall& call);
+#if defined(__aarch64__)
+Status cost_volume_row_neon(const KernelCall& call);
+#endif
 
 }  // namespace neon
 
@@ -41,11 +45,27 @@ constexpr KernelEntry kFcS8[] = {
      neon::fc_s8_neon, nullptr, nullptr,
      output_channel_tiles},
 };
+#if defined(__aarch64__)
+// aarch64 only: the row needs vdivq_f32 / FRINTM, which armv7 NEON lacks (an armv7 build runs
+// the reference row).
+constexpr KernelEntry kCostVolumeRow[] = {
+    {"cost_volume_row_neon", Isa::kNeon, cost_volume_row_supports, cost_volume_row_workspace,
+     neon::cost_volume_row_neon},
+};
+#endif
 
 }  // namespace
 
 KernelList neon_kernels(OpType op, KernelDomain domain) {
   return s8_kernel_list(op, domain, kConv2dS8, kTConv2dS8, kFcS8);
+}
+
+KernelList neon_stage_kernels(StageKernel stage) {
+#if defined(__aarch64__)
+  if (stage == StageKernel::kCostVolumeRow) return list_of(kCostVolumeRow);
+#endif
+  static_cast<void>(stage);
+  return KernelList{};
 }
 
 }  // namespace ports

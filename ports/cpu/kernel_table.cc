@@ -1,5 +1,6 @@
-// The default kernel table: per (op, domain), the port kernels of every compiled ISA in
-// preference order (most specific first), then the reference kernel of lib/kernels.
+// The default kernel table: per (op, domain) and per stage kernel, the port kernels of every
+// compiled ISA in preference order (most specific first), then the reference kernel of
+// lib/kernels.
 // Selection among them happens at plan time (lib/core/planner.cc), not here.
 #include "deeptam/dispatch.h"
 #include "lib/kernels/reference_kernels.h"
@@ -13,14 +14,35 @@ constexpr int kMaxEntries = 8;
 
 struct TableStorage {
   KernelEntry entries[kOps][kNumDomains][kMaxEntries];
+  KernelEntry stage_entries[kNumStageKernels][kMaxEntries];
   KernelTable table;
 };
 
-void append(TableStorage* s, int op, int d, const KernelList& list) {
-  KernelList& dst = s->table.lists[op][d];
-  for (int32_t i = 0; i < list.count && dst.count < kMaxEntries; ++i) {
-    s->entries[op][d][dst.count++] = list.entries[i];
+void append_to(KernelList* dst, KernelEntry* storage, const KernelList& list) {
+  for (int32_t i = 0; i < list.count && dst->count < kMaxEntries; ++i) {
+    storage[dst->count++] = list.entries[i];
   }
+}
+
+void append(TableStorage* s, int op, int d, const KernelList& list) {
+  append_to(&s->table.lists[op][d], s->entries[op][d], list);
+}
+
+void build_stage(TableStorage* s, int k) {
+  KernelList* dst = &s->table.stages[k];
+  dst->entries = s->stage_entries[k];
+  dst->count = 0;
+  const auto stage = static_cast<StageKernel>(k);
+#if DEEPTAM_HAVE_AVX2
+  append_to(dst, s->stage_entries[k], ports::avx2_stage_kernels(stage));
+#endif
+#if DEEPTAM_HAVE_SSE41
+  append_to(dst, s->stage_entries[k], ports::sse41_stage_kernels(stage));
+#endif
+#if DEEPTAM_HAVE_NEON
+  append_to(dst, s->stage_entries[k], ports::neon_stage_kernels(stage));
+#endif
+  append_to(dst, s->stage_entries[k], reference_stage_kernels(stage));
 }
 
 void build(TableStorage* sp) {
@@ -52,6 +74,7 @@ void build(TableStorage* sp) {
       append(sp, op, d, reference_kernels(static_cast<OpType>(op), static_cast<KernelDomain>(d)));
     }
   }
+  for (int k = 0; k < kNumStageKernels; ++k) build_stage(sp, k);
   s.table.compiled = compiled_isa();
   s.table.runnable = IsaSet(compiled_isa().bits() & host_isa().bits());
 }

@@ -65,7 +65,8 @@ inline __m256i weighted_abs(__m256i k, __m256i i, int weight) {
 
 }  // namespace
 
-void cost_volume_row_avx2(const CostVolumeRowArgs& g) {
+Status cost_volume_row_avx2(const KernelCall& call) {
+  const CostVolumeRowArgs& g = cost_volume_row_args(call);
   const int32_t w = g.width, h = g.height, n = g.labels, y = g.y;
   const bool narrow = g.base_row != nullptr;
   const size_t W = static_cast<size_t>(w);
@@ -230,6 +231,7 @@ void cost_volume_row_avx2(const CostVolumeRowArgs& g) {
     _mm256_store_si256(reinterpret_cast<__m256i*>(mv), all_valid);
     for (int j = 0; j < rem; ++j) g.mask[x0 + j] = mv[j] != 0 ? 1 : 0;
   }
+  return Status::kOk;
 }
 
 }  // namespace avx2

@@ -72,7 +72,8 @@ inline __m128i weighted_abs(__m128i k, __m128i i, int weight) {
 
 }  // namespace
 
-void cost_volume_row_sse41(const CostVolumeRowArgs& g) {
+Status cost_volume_row_sse41(const KernelCall& call) {
+  const CostVolumeRowArgs& g = cost_volume_row_args(call);
   const int32_t w = g.width, h = g.height, n = g.labels, y = g.y;
   const bool narrow = g.base_row != nullptr;
   const size_t W = static_cast<size_t>(w);
@@ -228,6 +229,7 @@ void cost_volume_row_sse41(const CostVolumeRowArgs& g) {
     _mm_store_si128(reinterpret_cast<__m128i*>(mv), all_valid);
     for (int j = 0; j < rem; ++j) g.mask[x0 + j] = mv[j] != 0 ? 1 : 0;
   }
+  return Status::kOk;
 }
 
 }  // namespace sse41

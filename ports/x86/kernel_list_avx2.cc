@@ -3,6 +3,8 @@
 // no AVX2 instruction (it is called on every CPU while the table is built).
 #include "deeptam/kernel_abi.h"
 #include "lib/kernels/params/common.h"
+#include "lib/kernels/params/cost_volume_row.h"
+#include "ports/cpu/port_kernels.h"
 
 namespace deeptam {
 namespace ports {
@@ -18,6 +20,7 @@ size_t tconv2d_s8_avx2_workspace(const KernelCall& call);
 Status tconv2d_s8_avx2(const KernelCall& call);
 size_t tconv2d_s8_avx2_pack_bytes(const KernelCall& call);
 Status tconv2d_s8_avx2_pack(const KernelCall& call, void* packed);
+Status cost_volume_row_avx2(const KernelCall& call);
 
 namespace {
 
@@ -28,6 +31,11 @@ constexpr KernelEntry kConv2dS8[] = {
 constexpr KernelEntry kTConv2dS8[] = {
     {"tconv2d_s8_avx2", Isa::kAvx2, tconv2d_s8_avx2_supports, tconv2d_s8_avx2_workspace,
      tconv2d_s8_avx2, tconv2d_s8_avx2_pack_bytes, tconv2d_s8_avx2_pack, output_row_tiles},
+};
+
+constexpr KernelEntry kCostVolumeRow[] = {
+    {"cost_volume_row_avx2", Isa::kAvx2, cost_volume_row_supports, cost_volume_row_workspace,
+     cost_volume_row_avx2},
 };
 
 template <size_t N>
@@ -45,6 +53,10 @@ KernelList avx2_kernels(OpType op, KernelDomain domain) {
     case OpType::kTConv2d: return avx2::list_of(avx2::kTConv2dS8);
     default: return KernelList{};
   }
+}
+
+KernelList avx2_stage_kernels(StageKernel stage) {
+  return stage == StageKernel::kCostVolumeRow ? avx2::list_of(avx2::kCostVolumeRow) : KernelList{};
 }
 
 }  // namespace ports

@@ -1,13 +1,15 @@
 // The cost-volume sampling-row port kernels (ports/x86/cost_volume_row_<isa>.cc,
-// ports/arm/cost_volume_row_neon.cc) against the scalar reference of lib/mapping, byte for byte
-// (STYLE.md 2.7): every entry of cost_volume_row_kernels() this CPU runs, the others printed by
+// ports/arm/cost_volume_row_neon.cc) against the scalar reference of lib/kernels, byte for byte
+// (STYLE.md 2.7): every port entry of default_kernels().stage(StageKernel::kCostVolumeRow) this
+// CPU runs, the others printed by
 // name as "[ NOT RUN  ]". Two levels: single rows (random sizes 1..9, primes, SIMD width ± 1,
 // random poses with warps far outside the image or behind the camera, identity poses whose sample
 // positions are exact integers, narrow-band bases with 0 / negative / NaN / tiny values, labels
 // 2..64), and whole cost_volume_s8 calls (labels 8/16/32, full and half resolution, odd widths and
 // heights, 1..10 frames, fixed and narrow band, pixel_stride > channels) compared with the
 // reference row kernel's output, gaps between pixels included. Also checks the selection
-// (cost_volume_select_kernel): the best runnable entry by default, the reference when forced.
+// (cost_volume_select_kernel, the planner's rule): the best runnable entry by default, the
+// reference when forced.
 // Seeds: DEEPTAM_TEST_SEED replays a failure.
 #include "lib/kernels/params/cost_volume_row.h"
 
@@ -25,6 +27,7 @@
 #include "deeptam/dispatch.h"
 #include "deeptam/geometry/camera.h"
 #include "deeptam/mapping/cost_volume.h"
+#include "lib/kernels/reference_kernels.h"
 #include "lib/mapping/cost_volume_row.h"
 #include "support/kernel_test_util.h"
 
@@ -38,12 +41,15 @@ using mapping::CostVolumeQuant;
 using mapping::CostVolumeResolution;
 using test::Rng;
 
-// The entries this CPU runs; the others are printed once.
-std::vector<const CostVolumeRowEntry*> runnable_entries() {
-  std::vector<const CostVolumeRowEntry*> out;
-  const CostVolumeRowKernels k = cost_volume_row_kernels();
+const KernelList& row_kernels() { return default_kernels().stage(StageKernel::kCostVolumeRow); }
+
+// The port entries this CPU runs; the others are printed once.
+std::vector<const KernelEntry*> runnable_entries() {
+  std::vector<const KernelEntry*> out;
+  const KernelList& k = row_kernels();
   for (int32_t i = 0; i < k.count; ++i) {
-    const CostVolumeRowEntry& e = k.entries[i];
+    const KernelEntry& e = k.entries[i];
+    if (e.isa == Isa::kReference) continue;
     if (default_kernels().runnable.contains(e.isa)) {
       out.push_back(&e);
     } else {
@@ -175,7 +181,7 @@ constexpr size_t kCanary = 16;
 
 // Runs `fn` on the case into freshly filled outputs (fill pattern, then canaries after the
 // last element); returns a then mask bytes (canaries included).
-std::vector<uint8_t> run_row(CostVolumeRowFn fn, const RowCase& c, uint8_t fill) {
+std::vector<uint8_t> run_row(KernelFn fn, const RowCase& c, uint8_t fill) {
   const size_t na = static_cast<size_t>(c.labels) * static_cast<size_t>(c.w);
   std::vector<uint32_t> a(na + kCanary, 0xA5A5A5A5u * fill);
   std::vector<uint8_t> mask(static_cast<size_t>(c.w) + kCanary, fill);
@@ -186,7 +192,9 @@ std::vector<uint8_t> run_row(CostVolumeRowFn fn, const RowCase& c, uint8_t fill)
   g.key_row = key.data();
   g.a = a.data();
   g.mask = mask.data();
-  fn(g);
+  KernelCall call;
+  call.args = &g;
+  EXPECT_EQ(fn(call), Status::kOk);
   for (size_t i = na; i < a.size(); ++i) EXPECT_EQ(a[i], 0xA5A5A5A5u * fill) << "a canary " << i;
   for (size_t i = static_cast<size_t>(c.w); i < mask.size(); ++i) {
     EXPECT_EQ(mask[i], fill) << "mask canary " << i;
@@ -201,16 +209,16 @@ TEST(CostVolumeRow, EveryKernelMatchesTheReferenceRow) {
   const uint64_t seed = test::test_seed();
   DEEPTAM_TRACE_SEED(seed);
   Rng rng(seed);
-  const std::vector<const CostVolumeRowEntry*> entries = runnable_entries();
+  const std::vector<const KernelEntry*> entries = runnable_entries();
   const int n = test::iterations(400);
   int64_t rows = 0, valid_px = 0, px = 0;
   for (int i = 0; i < n; ++i) {
     const RowCase c = random_row_case(&rng);
-    const std::vector<uint8_t> want = run_row(mapping::cost_volume_row_reference, c, 0x11);
+    const std::vector<uint8_t> want = run_row(cost_volume_row_reference, c, 0x11);
     const size_t na = static_cast<size_t>(c.labels) * static_cast<size_t>(c.w);
     for (int32_t x = 0; x < c.w; ++x) valid_px += want[na * 4 + static_cast<size_t>(x)];
     px += c.w;
-    for (const CostVolumeRowEntry* e : entries) {
+    for (const KernelEntry* e : entries) {
       const std::vector<uint8_t> got = run_row(e->run, c, 0x22);
       ASSERT_EQ(got.size(), want.size());
       for (size_t b = 0; b < want.size(); ++b) {
@@ -313,10 +321,10 @@ VolumeCase random_volume_case(Rng* rng) {
   return v;
 }
 
-// cost_volume_s8 with row kernel `fn` (null: the reference) into a tensor pre-filled with
+// cost_volume_s8 with row kernel `row` (null: the reference) into a tensor pre-filled with
 // `fill`; scratch pre-filled with `scratch_fill`. Returns the whole tensor buffer.
-std::vector<int8_t> run_volume(const VolumeCase& v, void (*fn)(const CostVolumeRowArgs&),
-                               int8_t fill, uint8_t scratch_fill) {
+std::vector<int8_t> run_volume(const VolumeCase& v, const KernelEntry* row, int8_t fill,
+                               uint8_t scratch_fill) {
   const int32_t channels = v.cost_channel + v.c.labels;
   QuantParams qp;
   qp.count = channels;
@@ -326,7 +334,7 @@ std::vector<int8_t> run_volume(const VolumeCase& v, void (*fn)(const CostVolumeR
   CostVolumeQuant q;
   EXPECT_EQ(mapping::cost_volume_prepare_s8(v.c, qp, channels, v.cost_channel, true, &q),
             Status::kOk);
-  q.row_kernel = fn;
+  q.row_kernel = row;
   const int32_t w = v.c.cv_width(), h = v.c.cv_height();
   std::vector<int8_t> tensor(
       static_cast<size_t>(w) * static_cast<size_t>(h) * static_cast<size_t>(v.pixel_stride), fill);
@@ -352,14 +360,14 @@ TEST(CostVolumeRow, EveryKernelGivesTheReferenceCostVolume) {
   const uint64_t seed = test::test_seed() ^ 0x5eed;
   DEEPTAM_TRACE_SEED(seed);
   Rng rng(seed);
-  const std::vector<const CostVolumeRowEntry*> entries = runnable_entries();
+  const std::vector<const KernelEntry*> entries = runnable_entries();
   const int n = test::iterations(60);
   int64_t volumes = 0;
   for (int i = 0; i < n; ++i) {
     const VolumeCase v = random_volume_case(&rng);
     const std::vector<int8_t> want = run_volume(v, nullptr, 77, 0xA5);
-    for (const CostVolumeRowEntry* e : entries) {
-      const std::vector<int8_t> got = run_volume(v, e->run, 77, 0x3C);
+    for (const KernelEntry* e : entries) {
+      const std::vector<int8_t> got = run_volume(v, e, 77, 0x3C);
       ASSERT_EQ(got.size(), want.size());
       for (size_t b = 0; b < want.size(); ++b) {
         ASSERT_EQ(got[b], want[b])
@@ -402,8 +410,8 @@ TEST(CostVolumeRow, HalfResolution32LabelsMatches) {
     v.scale.assign(35, 0.3f / 255);
     v.zp.assign(35, -20);
     const std::vector<int8_t> want = run_volume(v, nullptr, 9, 0);
-    for (const CostVolumeRowEntry* e : runnable_entries()) {
-      EXPECT_EQ(run_volume(v, e->run, 9, 0xFF), want) << e->name << ", " << v.describe();
+    for (const KernelEntry* e : runnable_entries()) {
+      EXPECT_EQ(run_volume(v, e, 9, 0xFF), want) << e->name << ", " << v.describe();
     }
   }
 }
@@ -412,38 +420,39 @@ TEST(CostVolumeRow, HalfResolution32LabelsMatches) {
 
 TEST(CostVolumeRow, SelectionFollowsTheTableAndTheOverride) {
   const IsaSet runnable = default_kernels().runnable;
-  const CostVolumeRowKernels k = cost_volume_row_kernels();
-  const CostVolumeRowEntry* best = nullptr;
+  const KernelList& k = row_kernels();
+  ASSERT_GE(k.count, 1);
+  EXPECT_EQ(k.entries[k.count - 1].isa, Isa::kReference) << "the reference row is last";
+  EXPECT_STREQ(k.entries[k.count - 1].name, "cost_volume_row_reference");
+  const KernelEntry* best = nullptr;
   for (int32_t i = 0; i < k.count && best == nullptr; ++i) {
     if (runnable.contains(k.entries[i].isa)) best = &k.entries[i];
   }
+  ASSERT_NE(best, nullptr);
   CostVolumeQuant q;
-  mapping::cost_volume_select_kernel(runnable, EngineOptions{}, &q);
-  if (best == nullptr) {
-    EXPECT_EQ(q.row_kernel, nullptr);
-    EXPECT_STREQ(q.row_kernel_name, "cost_volume_row_reference");
-  } else {
-    EXPECT_EQ(q.row_kernel, best->run);
-    EXPECT_STREQ(q.row_kernel_name, best->name);
-  }
+  mapping::cost_volume_select_kernel(default_kernels(), EngineOptions{}, &q);
+  EXPECT_EQ(q.row_kernel, best);
+  EXPECT_STREQ(q.row_kernel_name, best->name);
   std::printf("default row kernel: %s\n", q.row_kernel_name);
   EngineOptions ref;
   ref.force_isa = true;
   ref.forced = Isa::kReference;
-  mapping::cost_volume_select_kernel(runnable, ref, &q);
-  EXPECT_EQ(q.row_kernel, nullptr);
+  mapping::cost_volume_select_kernel(default_kernels(), ref, &q);
+  ASSERT_NE(q.row_kernel, nullptr);
+  EXPECT_EQ(q.row_kernel->isa, Isa::kReference);
   EXPECT_STREQ(q.row_kernel_name, "cost_volume_row_reference");
   EngineOptions none;
   none.allowed = IsaSet::of(Isa::kReference);
-  mapping::cost_volume_select_kernel(runnable, none, &q);
-  EXPECT_EQ(q.row_kernel, nullptr);
+  mapping::cost_volume_select_kernel(default_kernels(), none, &q);
+  ASSERT_NE(q.row_kernel, nullptr);
+  EXPECT_EQ(q.row_kernel->isa, Isa::kReference);
   for (int32_t i = 0; i < k.count; ++i) {
     if (!runnable.contains(k.entries[i].isa)) continue;
     EngineOptions o;
     o.force_isa = true;
     o.forced = k.entries[i].isa;
-    mapping::cost_volume_select_kernel(runnable, o, &q);
-    EXPECT_EQ(q.row_kernel, k.entries[i].run) << k.entries[i].name;
+    mapping::cost_volume_select_kernel(default_kernels(), o, &q);
+    EXPECT_EQ(q.row_kernel, &k.entries[i]) << k.entries[i].name;
   }
   // The kernels this port must provide (a missing registration would silently run scalar).
 #if defined(__aarch64__)

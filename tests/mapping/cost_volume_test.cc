@@ -856,7 +856,7 @@ TEST_F(CostVolumeFast, AnyThreadCountGivesTheSameBytes) {
         QuantParams qp{scale.data(), zp.data(), channels, 3};
         CostVolumeQuant q;
         ASSERT_EQ(cost_volume_prepare_s8(c, qp, channels, 3, true, &q), Status::kOk);
-        cost_volume_select_kernel(default_kernels().runnable, EngineOptions{}, &q);
+        cost_volume_select_kernel(default_kernels(), EngineOptions{}, &q);
         std::vector<int8_t> one;
         for (int32_t t = 1; t <= 4; ++t) {
           WorkerPool pool;

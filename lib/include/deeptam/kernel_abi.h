@@ -33,6 +33,9 @@ struct KernelCall {
   /// not depend on which range holds it.
   int32_t tile_begin = 0;
   int32_t tile_end = INT32_MAX;
+  /// Stage kernels only (KernelTable::stage): the stage's argument block, whose type the
+  /// stage's params header defines (lib/kernels/params/<stage>.h); null for graph ops.
+  const void* args = nullptr;
 };
 
 using KernelFn = Status (*)(const KernelCall& call);
@@ -75,16 +78,26 @@ struct KernelList {
 enum class KernelDomain : uint8_t { kS8 = 0, kF32 = 1 };
 constexpr int kNumDomains = 2;
 
-/// All kernels available to an engine, indexed by op type and domain. Built once (constexpr or
-/// static) by ports/cpu; the engine never copies it.
+/// Hot loops of lib's own stages that are not graph ops. Their entries are ordinary
+/// KernelEntry rows, listed and chosen like op kernels; run() reads KernelCall::args.
+enum class StageKernel : uint8_t {
+  kCostVolumeRow = 0,  ///< the mapper's cost-volume sampling row (params/cost_volume_row.h)
+  kCount
+};
+constexpr int kNumStageKernels = static_cast<int>(StageKernel::kCount);
+
+/// All kernels available to an engine, indexed by op type and domain, and the stage kernels.
+/// Built once (constexpr or static) by ports/cpu; the engine never copies it.
 struct KernelTable {
   KernelList lists[static_cast<int>(OpType::kCount)][kNumDomains];
+  KernelList stages[kNumStageKernels];  ///< preference order, the reference last
   IsaSet compiled;  ///< paths this table holds kernels for
   IsaSet runnable;  ///< compiled paths this machine executes (what Engine::init may choose)
 
   const KernelList& list(OpType op, KernelDomain d) const {
     return lists[static_cast<int>(op)][static_cast<int>(d)];
   }
+  const KernelList& stage(StageKernel s) const { return stages[static_cast<int>(s)]; }
 };
 
 }  // namespace deeptam

@@ -1,5 +1,6 @@
 // The sampling row of the mapper's fixed-point cost volume (lib/mapping/cost_volume.cc,
-// docs/mapping.md "Fixed point"): the hot loop of cost_volume_s8 as a table kernel. Types only.
+// docs/mapping.md "Fixed point"): the hot loop of cost_volume_s8 as a stage kernel of the
+// KernelTable (StageKernel::kCostVolumeRow). Types only.
 //
 // For one image row y and every label l and pixel x of it (cost-volume size w x h):
 //   d      = depth[l] (fixed band, depth_ok[l]) or 1/(base_row[x]·lambda[l]) (narrow band,
@@ -12,14 +13,15 @@
 //            rounded to Q10, of v = 2·u8 − 255 (out-of-image taps are 0);
 //   a[l·w + x] = 5·|K_R − Ĩ_R| + 16·|K_G − Ĩ_G| + 11·|K_B − Ĩ_B| (K in Q10 of v), uint32;
 //   mask[x]    = interior(x, y) ∧ all labels valid (0 / 1).
-// Every kernel reproduces lib/mapping/cost_volume.cc's cost_volume_row_reference bit for bit;
-// it reads only the frame, the key row and base_row, and writes only a and mask (no scratch).
+// Every kernel reproduces lib/kernels/cost_volume_row_reference.cc bit for bit; it reads only
+// the frame, the key row and base_row, and writes only a and mask (no scratch).
 #ifndef DEEPTAM_KERNELS_PARAMS_COST_VOLUME_ROW_H_
 #define DEEPTAM_KERNELS_PARAMS_COST_VOLUME_ROW_H_
 
+#include <cstddef>
 #include <cstdint>
 
-#include "deeptam/isa.h"
+#include "deeptam/kernel_abi.h"
 
 namespace deeptam {
 
@@ -40,24 +42,16 @@ struct CostVolumeRowArgs {
   uint8_t* mask = nullptr;            ///< out: w validity bytes
 };
 
-using CostVolumeRowFn = void (*)(const CostVolumeRowArgs& args);
-
-/// One implementation: `cost_volume_row_<isa>`. Selected once (cost_volume_select_kernel) from
-/// KernelTable::cost_volume_rows, the first whose ISA the table can run and the options allow;
-/// the scalar reference in lib/mapping is used when none is.
-struct CostVolumeRowEntry {
-  const char* name;
-  Isa isa;
-  CostVolumeRowFn run;
-};
-
-/// This build's port kernels of the row (ports/cpu/cost_volume_table.cc), best ISA first; an
-/// entry may need an ISA this CPU lacks. The scalar reference (lib/mapping) is not listed.
-struct CostVolumeRowKernels {
-  const CostVolumeRowEntry* entries = nullptr;
-  int32_t count = 0;
-};
-CostVolumeRowKernels cost_volume_row_kernels();
+/// The row's arguments as a stage kernel receives them: KernelCall::args points to one
+/// CostVolumeRowArgs (the other fields of the call are unused). Entries are named
+/// `cost_volume_row_<isa>`, need no workspace and accept every row (supports() is true).
+static inline const CostVolumeRowArgs& cost_volume_row_args(const KernelCall& call) {
+  return *static_cast<const CostVolumeRowArgs*>(call.args);
+}
+static inline bool cost_volume_row_supports(const KernelCall& call) {
+  return call.args != nullptr;
+}
+static inline size_t cost_volume_row_workspace(const KernelCall& /*call*/) { return 0; }
 
 }  // namespace deeptam
 

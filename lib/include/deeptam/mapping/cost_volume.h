@@ -34,13 +34,11 @@
 #include "deeptam/geometry/camera.h"
 #include "deeptam/geometry/se3.h"
 #include "deeptam/isa.h"
+#include "deeptam/kernel_abi.h"
 #include "deeptam/status.h"
 #include "deeptam/tensor.h"
 
 namespace deeptam {
-
-struct CostVolumeRowArgs;  // lib/kernels/params/cost_volume_row.h (internal)
-
 namespace mapping {
 
 /// Label range: fixed band B ≡ 1, λ = linspace(0.01, 2.5, N); narrow band B = D_prev,
@@ -175,9 +173,9 @@ struct CostVolumeQuant {
   int32_t mult[kMaxCostVolumeLabels] = {};   ///< C_l: q = zp + round(S̄·mult·2^(shift−31))
   int32_t shift[kMaxCostVolumeLabels] = {};  ///< (S̄ = aggregated cost in 1/denominator units)
   int32_t zero_point[kMaxCostVolumeLabels] = {};
-  /// The sampling-row kernel (cost_volume_select_kernel); null: the scalar reference. Every
-  /// kernel gives the same bytes.
-  void (*row_kernel)(const CostVolumeRowArgs&) = nullptr;
+  /// The sampling-row kernel, an entry of the caller's KernelTable (cost_volume_select_kernel;
+  /// the table must outlive q); null: the scalar reference. Every kernel gives the same bytes.
+  const KernelEntry* row_kernel = nullptr;
   const char* row_kernel_name = "cost_volume_row_reference";
 };
 
@@ -190,12 +188,14 @@ Status cost_volume_prepare_s8(const CostVolumeConfig& config, const QuantParams&
                               int32_t channels, int32_t cost_channel, bool write_rgb,
                               CostVolumeQuant* out);
 
-/// Chooses q's sampling-row kernel as the planner chooses op kernels: the first port kernel
-/// (cost_volume_row_kernels(), ports/cpu; AVX2, SSE4.1, aarch64 NEON) whose ISA is in
-/// `runnable` (e.g. default_kernels().runnable) and options.allowed and, with
-/// options.force_isa, equals options.forced; else the scalar reference. Call it after
-/// cost_volume_prepare_s8 (which resets the choice). The output bytes do not depend on it.
-void cost_volume_select_kernel(IsaSet runnable, const EngineOptions& options, CostVolumeQuant* q);
+/// Chooses q's sampling-row kernel from `kernels` (e.g. default_kernels(): AVX2, SSE4.1,
+/// aarch64 NEON, then the reference) by the planner's rule: the first entry of
+/// kernels.stage(StageKernel::kCostVolumeRow) whose ISA is in kernels.runnable and
+/// options.allowed and, with options.force_isa, equals options.forced; the reference entry
+/// when none is. Call it after cost_volume_prepare_s8 (which resets the choice). The output
+/// bytes do not depend on it.
+void cost_volume_select_kernel(const KernelTable& kernels, const EngineOptions& options,
+                               CostVolumeQuant* q);
 
 /// Scratch of cost_volume_s8 run by `threads` workers (the exp table and at half resolution
 /// the downsampled images, and per worker rows of costs per frame and the aggregation row);
