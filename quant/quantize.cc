@@ -404,8 +404,7 @@ Status Quantizer::emit(size_t i) {
     std::vector<int32_t> outs;
     for (int32_t t : op.outputs) outs.push_back(new_f32_output(t));
     q.ops.push_back(GraphOp{op.type, op.name, ins, outs, op.attrs});
-    if (op.type == OpType::kConv2d || op.type == OpType::kTConv2d ||
-        op.type == OpType::kFullyConnected) {
+    if (op_has_weights(op.type)) {
       const std::vector<float> w = as_floats(ft(op.inputs[1]));
       info.has_weights = !w.empty();
       if (!w.empty()) {

@@ -255,8 +255,7 @@ Status layers_of_model(const ModelView& m, bool as_int8, std::vector<LayerShape>
     l.cout = yv.c;
     l.in_bytes_per_elem = as_int8 ? 1 : static_cast<int32_t>(dtype_size(x.dtype));
     l.out_bytes_per_elem = as_int8 ? 1 : static_cast<int32_t>(dtype_size(y.dtype));
-    if (op.type == OpType::kConv2d || op.type == OpType::kTConv2d ||
-        op.type == OpType::kFullyConnected) {
+    if (op_has_weights(op.type)) {
       if (op.num_inputs < 3) {
         *error = std::string("op ") + op.name + ": missing weights or bias";
         return Status::kInvalidArgument;

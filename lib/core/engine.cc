@@ -4,6 +4,7 @@
 #include <cstring>
 #include <new>
 
+#include "lib/core/model_lookup.h"
 #include "lib/core/planner.h"
 
 namespace deeptam {
@@ -36,15 +37,16 @@ struct alignas(64) Engine::RunState {
 
 namespace {
 
-constexpr size_t align64(size_t v) { return (v + 63) & ~size_t{63}; }
+using internal::arena_align_up;
 
 size_t slot_bytes(int32_t num_tensors) {
-  return align64(sizeof(Engine::TensorSlot) * static_cast<size_t>(num_tensors));
+  return arena_align_up(sizeof(Engine::TensorSlot) * static_cast<size_t>(num_tensors));
 }
 
 // Offset of the RunState in the persistent region (threads > 1 only).
 size_t run_state_offset(int32_t num_tensors, int32_t num_ops) {
-  return align64(slot_bytes(num_tensors) + sizeof(Engine::OpPlan) * static_cast<size_t>(num_ops));
+  return arena_align_up(slot_bytes(num_tensors) +
+                        sizeof(Engine::OpPlan) * static_cast<size_t>(num_ops));
 }
 
 void engine_task(void* ctx, int32_t worker) { static_cast<Engine*>(ctx)->run_worker(worker); }

@@ -1,5 +1,5 @@
-// Internal helpers shared by lib/tracking and lib/mapping: graph input / output lookup by tensor
-// name, shape checks and 64-byte arena alignment. Header-only; no heap, no exceptions.
+// Internal helpers shared by lib/core, lib/tracking, lib/mapping and lib/system: graph input /
+// output lookup by tensor name, shape checks and 64-byte arena alignment. Header-only; no heap, no exceptions.
 #pragma once
 
 #include <cstddef>
@@ -15,7 +15,10 @@ namespace internal {
 
 constexpr size_t kArenaAlign = 64;
 
-inline size_t arena_align_up(size_t v) { return (v + kArenaAlign - 1) / kArenaAlign * kArenaAlign; }
+/// v rounded up to the arena alignment: the one rounding of every arena and scratch layout in lib.
+constexpr size_t arena_align_up(size_t v) {
+  return (v + kArenaAlign - 1) / kArenaAlign * kArenaAlign;
+}
 
 // The graph input index of the tensor called `name`, or -1.
 inline int32_t graph_input_index(const ModelView& m, const char* name) {

@@ -1,36 +1,19 @@
+// Static figures of a model, from each op's own counts (lib/ops/<op>.cc).
 #include "deeptam/model_stats.h"
+
+#include "lib/ops/op.h"
 
 namespace deeptam {
 
 int64_t op_macs(const ModelView& model, int32_t op) {
   const OpInfo info = model.op(op);
-  switch (info.type) {
-    case OpType::kConv2d: {
-      const TensorView out = model.tensor(info.outputs[0]).view();
-      const TensorInfo w = model.tensor(info.inputs[1]);  // OHWI
-      return out.elements() * w.dims[1] * w.dims[2] * w.dims[3];
-    }
-    case OpType::kTConv2d: {
-      const TensorView in = model.tensor(info.inputs[0]).view();
-      const TensorInfo w = model.tensor(info.inputs[1]);
-      return in.elements() * w.dims[0] * w.dims[1] * w.dims[2];
-    }
-    case OpType::kFullyConnected: {
-      const TensorView out = model.tensor(info.outputs[0]).view();
-      const TensorInfo w = model.tensor(info.inputs[1]);
-      return out.elements() * w.dims[3];
-    }
-    default:
-      return 0;
-  }
+  const internal::OpDef* def = internal::op_def(info.type);
+  return def != nullptr && def->macs != nullptr ? def->macs(model, info) : 0;
 }
 
 int64_t op_params(const ModelView& model, int32_t op) {
   const OpInfo info = model.op(op);
-  if (info.type != OpType::kConv2d && info.type != OpType::kTConv2d &&
-      info.type != OpType::kFullyConnected) {
-    return 0;
-  }
+  if (!op_has_weights(info.type)) return 0;
   return model.tensor(info.inputs[1]).elements() + model.tensor(info.inputs[2]).elements();
 }
 

@@ -1,8 +1,7 @@
-// Static names of enums (status, dtype, op type, ISA).
+// Static names of enums (status, dtype, ISA); op names come from DEEPTAM_OPS (lib/ops).
 #include <cstring>
 
 #include "deeptam/isa.h"
-#include "deeptam/ops.h"
 #include "deeptam/status.h"
 #include "deeptam/tensor.h"
 
@@ -31,27 +30,6 @@ const char* dtype_name(DType t) {
     case DType::kF32: return "f32";
     case DType::kU8: return "u8";
     case DType::kInvalid: break;
-  }
-  return "invalid";
-}
-
-const char* op_type_name(OpType t) {
-  switch (t) {
-    case OpType::kConv2d: return "conv2d";
-    case OpType::kTConv2d: return "tconv2d";
-    case OpType::kFullyConnected: return "fc";
-    case OpType::kAdd: return "add";
-    case OpType::kConcat: return "concat";
-    case OpType::kCrop: return "crop";
-    case OpType::kResizeNearest: return "resize_nearest";
-    case OpType::kAbsTanh: return "abs_tanh";
-    case OpType::kSoftmax: return "softmax";
-    case OpType::kSoftArgmin: return "soft_argmin";
-    case OpType::kQuantize: return "quantize";
-    case OpType::kDequantize: return "dequantize";
-    case OpType::kReshape: return "reshape";
-    case OpType::kInvalid:
-    case OpType::kCount: break;
   }
   return "invalid";
 }

@@ -1,5 +1,5 @@
 // Op-specific validation of a .dtq model: dtypes, ranks, shapes and attributes of one op against
-// the semantics documented in deeptam/ops.h. Called by ModelView::parse for every op.
+// the semantics of its op file (lib/ops/<op>.cc). Called by ModelView::parse for every op.
 #ifndef DEEPTAM_CORE_OP_VALIDATE_H_
 #define DEEPTAM_CORE_OP_VALIDATE_H_
 

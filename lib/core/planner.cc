@@ -2,13 +2,11 @@
 
 #include <cstring>
 
+#include "lib/core/model_lookup.h"
+
 namespace deeptam {
 namespace internal {
 namespace {
-
-constexpr size_t kAlign = 64;
-
-constexpr size_t align_up(size_t v) { return (v + kAlign - 1) & ~(kAlign - 1); }
 
 bool same_quant(const QuantParams& a, const QuantParams& b) {
   if (a.count != b.count) return false;
@@ -177,7 +175,7 @@ Status choose_kernels(const ModelView& model, const KernelTable& kernels, IsaSet
     if (po.tiles < 1) po.tiles = 1;
     po.workers = po.tiles < options.threads ? po.tiles : options.threads;
     // Each worker of a tiled op gets its own workspace, so the bytes are exact per thread count.
-    po.workspace_stride = po.workers > 1 ? align_up(workspace) : workspace;
+    po.workspace_stride = po.workers > 1 ? arena_align_up(workspace) : workspace;
     po.workspace_bytes = po.workspace_stride * static_cast<size_t>(po.workers);
     if (po.kernel->pack_bytes != nullptr && po.kernel->pack != nullptr) {
       po.pack_bytes = po.kernel->pack_bytes(call);
@@ -217,7 +215,7 @@ void place(Plan* plan, Buffer* buffers, int32_t n) {
         const size_t p_begin = static_cast<size_t>(*p.offset);
         const size_t p_end = p_begin + p.bytes;
         if (offset < p_end && p_begin < offset + b.bytes) {
-          offset = align_up(p_end);
+          offset = arena_align_up(p_end);
           moved = true;
         }
       }
@@ -290,18 +288,18 @@ Status make_plan(const ModelView& model, const KernelTable& kernels, IsaSet isa,
 
   ArenaRequirements& req = plan->req;
   // Persistent region: bookkeeping, then each kernel's packed weights (64-byte aligned).
-  size_t persistent = align_up(persistent_bytes(plan->num_tensors, plan->num_ops, options.threads));
+  size_t persistent = arena_align_up(persistent_bytes(plan->num_tensors, plan->num_ops, options.threads));
   for (int32_t i = 0; i < plan->num_ops; ++i) {
     PlanOp& po = plan->ops[i];
     if (po.pack_bytes == 0) continue;
     po.pack_offset = static_cast<int64_t>(persistent);
-    persistent += align_up(po.pack_bytes);
-    req.packed_bytes += align_up(po.pack_bytes);
+    persistent += arena_align_up(po.pack_bytes);
+    req.packed_bytes += arena_align_up(po.pack_bytes);
   }
   req.persistent_bytes = persistent;
   req.total_bytes = req.persistent_bytes + req.scratch_bytes;
   req.init_peak_bytes = req.total_bytes;
-  req.alignment = kAlign;
+  req.alignment = kArenaAlign;
   req.live_lower_bound_bytes = lower;
   req.num_buffers = n;
   for (int32_t i = 0; i < plan->num_ops; ++i) req.num_elided_ops += plan->ops[i].elided ? 1 : 0;

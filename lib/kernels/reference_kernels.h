@@ -12,8 +12,9 @@
 
 namespace deeptam {
 
-/// The reference entry of (op, domain) as a one-entry list; an empty list when the op has no
-/// kernel in that domain (e.g. dequantize in kF32). The entries are static constants.
+/// The reference entry of (op, domain) as a one-entry list, as the op file registers it
+/// (lib/ops/<op>.cc, looked up in lib/ops/registry.cc); an empty list when the op has no kernel
+/// in that domain (e.g. dequantize in kF32). The entries are static constants.
 KernelList reference_kernels(OpType op, KernelDomain domain);
 
 /// The reference entry of a stage kernel (deeptam/kernel_abi.h StageKernel) as a one-entry list.
@@ -22,6 +23,13 @@ KernelList reference_stage_kernels(StageKernel stage);
 /// The domain of a call by the rule of deeptam/kernel_abi.h: kF32 when the first input and
 /// the first output are f32, else kS8.
 KernelDomain kernel_domain(const KernelCall& call);
+
+/// A table entry of reference kernel `name` (with name_supports and name_workspace).
+#define DEEPTAM_REF_ENTRY(name) \
+  { #name, Isa::kReference, name##_supports, name##_workspace, name }
+/// The same for a kernel that computes any tile of its output (deeptam/kernel_abi.h).
+#define DEEPTAM_REF_TILED_ENTRY(name, tiles) \
+  { #name, Isa::kReference, name##_supports, name##_workspace, name, nullptr, nullptr, tiles }
 
 #define DEEPTAM_DECLARE_KERNEL(name)               \
   bool name##_supports(const KernelCall& call);    \

@@ -16,10 +16,13 @@
 #include "lib/core/planner.h"
 #include "lib/kernels/reference_kernels.h"
 #include "lib/mapping/cost_volume_row.h"
+#include "lib/core/model_lookup.h"
 
 namespace deeptam {
 namespace mapping {
 namespace {
+
+using internal::arena_align_up;
 
 using geometry::NormalizedIntrinsics;
 using geometry::PinholeCamera;
@@ -33,7 +36,6 @@ constexpr int32_t kExpStepBits = 15;
 constexpr int32_t kExpEntries = static_cast<int32_t>(kCostVolumeCostDenominator >> kExpStepBits) + 2;
 static_assert((kCostVolumeCostDenominator & ((1 << kExpStepBits) - 1)) == 0, "table step");
 
-size_t align_up(size_t n) { return (n + kAlign - 1) / kAlign * kAlign; }
 size_t plane_of(const CostVolumeConfig& c) {
   return static_cast<size_t>(c.cv_width()) * static_cast<size_t>(c.cv_height());
 }
@@ -46,7 +48,7 @@ class Carve {
   template <typename T>
   T* take(size_t count) {
     T* r = reinterpret_cast<T*>(p_ + used_);
-    used_ += align_up(count * sizeof(T));
+    used_ += arena_align_up(count * sizeof(T));
     return r;
   }
   size_t used() const { return used_; }
@@ -130,7 +132,7 @@ S8Layout s8_layout(const CostVolumeConfig& c, int32_t threads, void* base) {
   return s;
 }
 
-size_t f32_frame_bytes(const CostVolumeConfig& c) { return align_up(12 * plane_of(c) * sizeof(float)); }
+size_t f32_frame_bytes(const CostVolumeConfig& c) { return arena_align_up(12 * plane_of(c) * sizeof(float)); }
 
 struct F32Layout {
   uint8_t* key_ds;

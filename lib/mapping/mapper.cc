@@ -21,9 +21,9 @@ namespace {
 constexpr int32_t kMaxOutputs = 4;
 
 using internal::dims_are;
+using internal::arena_align_up;
 using internal::graph_input_index;
 using internal::tensor_bytes;
-size_t align_up(size_t v) { return internal::arena_align_up(v); }
 
 const char* const kArch[kMapperNets] = {"mapping_fb", "mapping_nb", "mapping_refine"};
 const char* const kInputName[kMapperNets] = {"fb_input", "nb_input", "refine_input"};
@@ -266,21 +266,21 @@ void layout_buffers(const MapperOptions& o, bool needs_f32, bool needs_s8, bool 
   const size_t N = static_cast<size_t>(c.labels);
   size_t p = *cursor;
   l->key_rgb_off = p;
-  p += align_up(in_px * 3);
+  p += arena_align_up(in_px * 3);
   l->frames_off = p;
-  p += align_up(in_px * 3) * static_cast<size_t>(c.frames);
+  p += arena_align_up(in_px * 3) * static_cast<size_t>(c.frames);
   l->has_small = c.resolution == CostVolumeResolution::kHalf;
   l->key_small_off = p;
-  if (l->has_small) p += align_up(P * 3);
+  if (l->has_small) p += arena_align_up(P * 3);
   l->key_f32_off = p;
-  p += align_up(3 * P * sizeof(float));
+  p += arena_align_up(3 * P * sizeof(float));
   l->has_f32 = needs_f32;
   l->cost_off = p;
   l->labels_off = p;
   if (needs_f32) {
-    p += align_up(N * P * sizeof(float));
+    p += arena_align_up(N * P * sizeof(float));
     l->labels_off = p;
-    p += align_up(N * P * sizeof(float));
+    p += arena_align_up(N * P * sizeof(float));
   }
   size_t scratch = 0;
   CostVolumeConfig fb = c, nb = c;
@@ -297,25 +297,25 @@ void layout_buffers(const MapperOptions& o, bool needs_f32, bool needs_s8, bool 
   }
   l->scratch_off = p;
   l->scratch_bytes = scratch;
-  p += align_up(scratch);
+  p += arena_align_up(scratch);
   l->input_off = p;
-  p += align_up(l->input_bytes);
+  p += arena_align_up(l->input_bytes);
   l->dprev_off = p;
-  p += align_up(l->dprev_bytes);
+  p += arena_align_up(l->dprev_bytes);
   for (int32_t n = 0; n < kMapperNets; ++n) {
     for (int32_t k = 0; k < l->num_outputs[n]; ++k) {
       const size_t b = l->out_off[n][k];  // holds the byte count until placed
       l->out_off[n][k] = p;
-      p += align_up(b);
+      p += arena_align_up(b);
     }
   }
   l->depth_off = p;
-  p += align_up(P * sizeof(float));
+  p += arena_align_up(P * sizeof(float));
   l->dnb1_off = p;
-  p += align_up(P * sizeof(float));
+  p += arena_align_up(P * sizeof(float));
   l->has_tmp = needs_tmp;
   l->tmp_off = p;
-  if (needs_tmp) p += align_up(N * P * sizeof(float));
+  if (needs_tmp) p += arena_align_up(N * P * sizeof(float));
   *cursor = p;
 }
 
@@ -336,7 +336,7 @@ Status layout_networks(const ModelView nets[kMapperNets], const KernelTable& ker
     }
     l->engine_off[i] = c;
     l->engine_bytes[i] = req.total_bytes;
-    c += align_up(req.total_bytes);
+    c += arena_align_up(req.total_bytes);
     const ModelView& m = nets[i];
     const TensorInfo it = m.tensor(m.input(graph_input_index(m, kInputName[i])));
     if (it.dtype == DType::kS8) {
@@ -442,7 +442,7 @@ Status Mapper::init(const ModelView nets[kMapperNets], const KernelTable& kernel
     models_[i] = nets[i];
     const Status s =
         engines_[i].init(models_[i], kernels,
-                         ByteSpan{arena_ + l.engine_off[i], align_up(l.engine_bytes[i])},
+                         ByteSpan{arena_ + l.engine_off[i], arena_align_up(l.engine_bytes[i])},
                          options.engine);
     if (s != Status::kOk) {
       return error_.set(s, "mapper: %s engine init failed: %s", kArch[i],
@@ -531,7 +531,7 @@ Status Mapper::add_frame(const uint8_t* rgb, const geometry::Se3& world_to_frame
     slot = head_;  // overwrite the oldest
     head_ = (head_ + 1) % cap;
   }
-  const size_t stride = align_up(static_cast<size_t>(c.width) * static_cast<size_t>(c.height) * 3);
+  const size_t stride = arena_align_up(static_cast<size_t>(c.width) * static_cast<size_t>(c.height) * 3);
   std::memcpy(frames_rgb_ + static_cast<size_t>(slot) * stride, rgb,
               static_cast<size_t>(c.width) * static_cast<size_t>(c.height) * 3);
   poses_[slot] = world_to_frame;
@@ -546,7 +546,7 @@ const geometry::Se3& Mapper::frame_pose(int32_t i) const {
 const uint8_t* Mapper::frame_image(int32_t i) const {
   const CostVolumeConfig& c = options_.cost_volume;
   const int32_t cap = c.frames > 0 ? c.frames : 1;
-  const size_t stride = align_up(static_cast<size_t>(c.width) * static_cast<size_t>(c.height) * 3);
+  const size_t stride = arena_align_up(static_cast<size_t>(c.width) * static_cast<size_t>(c.height) * 3);
   return frames_rgb_ + static_cast<size_t>((head_ + i) % cap) * stride;
 }
 

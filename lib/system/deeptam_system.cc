@@ -2,6 +2,7 @@
 // aligned): tracker | mapper | keyframe store (stored_keyframes × (u8 W·H·3 + float W·H)) |
 // mapper output (cost-volume size) | bootstrap plane W·H.
 #include "deeptam/system/deeptam_system.h"
+#include "lib/core/model_lookup.h"
 
 #include <algorithm>
 #include <cmath>
@@ -11,8 +12,9 @@ namespace deeptam {
 namespace system {
 namespace {
 
+using internal::arena_align_up;
+
 constexpr size_t kAlign = 64;
-size_t align_up(size_t v) { return (v + kAlign - 1) / kAlign * kAlign; }
 
 Status check_options(const SystemOptions& o, ErrorInfo* err) {
   if (o.stored_keyframes < 1 || o.stored_keyframes > kMaxStoredKeyframes) {
@@ -73,15 +75,15 @@ void layout_rest(const SystemOptions& o, DeepTamSystem::Layout* l) {
   const size_t P = static_cast<size_t>(o.tracker.width) * static_cast<size_t>(o.tracker.height);
   const size_t Pm = static_cast<size_t>(m.cost_volume.cv_width()) *
                     static_cast<size_t>(m.cost_volume.cv_height());
-  size_t c = align_up(l->tracker_bytes) + align_up(l->mapper_bytes);
+  size_t c = arena_align_up(l->tracker_bytes) + arena_align_up(l->mapper_bytes);
   l->store_off = c;
-  l->rgb_bytes = align_up(3 * P);
-  l->depth_bytes = align_up(P * sizeof(float));
+  l->rgb_bytes = arena_align_up(3 * P);
+  l->depth_bytes = arena_align_up(P * sizeof(float));
   c += (l->rgb_bytes + l->depth_bytes) * static_cast<size_t>(o.stored_keyframes);
   l->mapped_off = c;
-  c += align_up(Pm * sizeof(float));
+  c += arena_align_up(Pm * sizeof(float));
   l->plane_off = c;
-  c += align_up(P * sizeof(float));
+  c += arena_align_up(P * sizeof(float));
   l->total = c;
 }
 
@@ -173,11 +175,11 @@ Status DeepTamSystem::init(const ModelView tracking_models[tracking::kNumLevels]
   layout_rest(options_, &l);
   DEEPTAM_RETURN_IF_ERROR(check_arena(arena, l.total, &error_));
   uint8_t* a = static_cast<uint8_t*>(arena.data);
-  Status s = tracker_.init(tracking_models, kernels, ByteSpan{a, align_up(l.tracker_bytes)},
+  Status s = tracker_.init(tracking_models, kernels, ByteSpan{a, arena_align_up(l.tracker_bytes)},
                            options.tracker);
   if (s != Status::kOk) return error_.set(s, "%s", tracker_.last_error().message());
   s = mapper_.init(mapping_models, kernels,
-                   ByteSpan{a + align_up(l.tracker_bytes), align_up(l.mapper_bytes)},
+                   ByteSpan{a + arena_align_up(l.tracker_bytes), arena_align_up(l.mapper_bytes)},
                    mapper_options(options));
   if (s != Status::kOk) return error_.set(s, "%s", mapper_.last_error().message());
   return init_store(arena, 0, l);
@@ -197,9 +199,9 @@ Status DeepTamSystem::init(tracking::MotionEstimator* motion, mapping::DepthEsti
   layout_rest(options_, &l);
   DEEPTAM_RETURN_IF_ERROR(check_arena(arena, l.total, &error_));
   uint8_t* a = static_cast<uint8_t*>(arena.data);
-  Status s = tracker_.init(motion, ByteSpan{a, align_up(l.tracker_bytes)}, options.tracker);
+  Status s = tracker_.init(motion, ByteSpan{a, arena_align_up(l.tracker_bytes)}, options.tracker);
   if (s != Status::kOk) return error_.set(s, "%s", tracker_.last_error().message());
-  s = mapper_.init(depth, ByteSpan{a + align_up(l.tracker_bytes), align_up(l.mapper_bytes)},
+  s = mapper_.init(depth, ByteSpan{a + arena_align_up(l.tracker_bytes), arena_align_up(l.mapper_bytes)},
                    mapper_options(options));
   if (s != Status::kOk) return error_.set(s, "%s", mapper_.last_error().message());
   return init_store(arena, 0, l);

@@ -19,9 +19,9 @@ namespace {
 constexpr int32_t kMaxOutputs = 4;
 
 using internal::dims_are;
+using internal::arena_align_up;
 using internal::graph_input_index;
 using internal::tensor_bytes;
-size_t align_up(size_t v) { return internal::arena_align_up(v); }
 
 bool is_input_dtype(DType t) { return t == DType::kF32 || t == DType::kS8 || t == DType::kU8; }
 bool is_output_dtype(DType t) { return t == DType::kF32 || t == DType::kS8; }
@@ -204,16 +204,16 @@ void layout_common(const TrackerOptions& o, size_t* cursor, Tracker::Layout* l) 
   const size_t P = static_cast<size_t>(o.width) * static_cast<size_t>(o.height);
   size_t c = *cursor;
   l->key_image_off = c;
-  c += align_up(3 * P * sizeof(float));
+  c += arena_align_up(3 * P * sizeof(float));
   l->key_depth_off = c;
-  c += align_up(P * sizeof(float));
+  c += arena_align_up(P * sizeof(float));
   l->flow_off = c;
-  c += align_up(14 * P * sizeof(float));
+  c += arena_align_up(14 * P * sizeof(float));
   l->depth_off = c;
-  c += align_up(2 * P * sizeof(float));
+  c += arena_align_up(2 * P * sizeof(float));
   l->scratch_off = c;
   l->scratch_bytes = geometry::tracking_input_scratch_bytes(o.width, o.height, kNumLevels);
-  c += align_up(l->scratch_bytes);
+  c += arena_align_up(l->scratch_bytes);
   *cursor = c;
 }
 
@@ -233,7 +233,7 @@ Status layout_networks(const ModelView models[kNumLevels], const KernelTable& ke
     }
     l->engine_off[i] = c;
     l->engine_bytes[i] = req.total_bytes;
-    c += align_up(req.total_bytes);
+    c += arena_align_up(req.total_bytes);
   }
   layout_common(o, &c, l);
   for (int32_t i = 0; i < o.levels; ++i) {
@@ -248,7 +248,7 @@ Status layout_networks(const ModelView models[kNumLevels], const KernelTable& ke
   }
   for (int32_t k = 0; k < 2; ++k) {
     l->qin_off[k] = c;
-    c += align_up(l->qin_bytes[k]);
+    c += arena_align_up(l->qin_bytes[k]);
   }
   for (int32_t i = 0; i < o.levels; ++i) {
     const ModelView& m = models[i];
@@ -256,7 +256,7 @@ Status layout_networks(const ModelView models[kNumLevels], const KernelTable& ke
     for (int32_t k = 0; k < m.num_outputs(); ++k) {
       l->out_off[i][k] = c;
       l->out_bytes[i][k] = tensor_bytes(m.tensor(m.output(k)));
-      c += align_up(l->out_bytes[i][k]);
+      c += arena_align_up(l->out_bytes[i][k]);
     }
   }
   l->total = c;
@@ -333,7 +333,7 @@ Status Tracker::init(const ModelView models[kNumLevels], const KernelTable& kern
     models_[i] = models[i];
     const Status s = engines_[i].init(
         models_[i], kernels,
-        ByteSpan{arena_ + l.engine_off[i], align_up(l.engine_bytes[i])}, options.engine);
+        ByteSpan{arena_ + l.engine_off[i], arena_align_up(l.engine_bytes[i])}, options.engine);
     if (s != Status::kOk) {
       return error_.set(s, "tracker: level-%d engine init failed: %s", i + 1,
                         engines_[i].last_error().message());

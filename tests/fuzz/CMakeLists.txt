@@ -19,8 +19,11 @@ endif()
 set(DEEPTAM_FUZZ_SECONDS 30 CACHE STRING "Seconds each fuzz CTest entry runs")
 set(fuzz_flags -fsanitize=fuzzer,address,undefined -fno-sanitize-recover=all -fno-omit-frame-pointer)
 
+# The op checks live in the op files, which also register their reference kernels.
+file(GLOB dtq_op_srcs ${PROJECT_SOURCE_DIR}/lib/ops/*.cc ${PROJECT_SOURCE_DIR}/lib/kernels/*.cc)
 add_executable(dtq_reader_fuzz
   dtq_reader_fuzz.cc
+  ${dtq_op_srcs}
   ${PROJECT_SOURCE_DIR}/lib/core/model.cc
   ${PROJECT_SOURCE_DIR}/lib/core/op_validate.cc
   ${PROJECT_SOURCE_DIR}/lib/core/crc32.cc

@@ -14,8 +14,8 @@ struct ModelStats {
   int64_t weight_bytes = 0;  ///< bytes of all constant tensors (weights, biases, tables)
 };
 
-/// MACs of op i: conv2d N*Ho*Wo*kh*kw*Cin*Cout, tconv2d N*Hi*Wi*kh*kw*Cin*Cout, fc Nin*Nout*N;
-/// other ops 0.
+/// MACs of op i, as its op file counts them: conv2d N*Ho*Wo*kh*kw*Cin*Cout, tconv2d
+/// N*Hi*Wi*kh*kw*Cin*Cout, fc Nin*Nout*N; other ops 0.
 int64_t op_macs(const ModelView& model, int32_t op);
 /// Weight + bias elements of op i (0 for ops without weights).
 int64_t op_params(const ModelView& model, int32_t op);

@@ -1,0 +1,36 @@
+// The quantize op (OpType::kQuantize, deeptam/ops.h): f32 (or u8/s8 with other params) -> s8 with
+// the output tensor's params.
+#include <cstdint>
+
+#include "lib/kernels/reference_kernels.h"
+#include "lib/ops/op.h"
+
+namespace deeptam {
+namespace internal {
+namespace {
+
+Status check_quantize(const OpCheck& c) {
+  DEEPTAM_RETURN_IF_ERROR(check_io_counts(c, 1, 1, 1));
+  const TensorInfo& x = c.in[0];
+  const TensorInfo& y = c.out[0];
+  if (x.dtype != DType::kF32 && x.dtype != DType::kU8 && x.dtype != DType::kS8) {
+    return fail(c, "input '%.48s' dtype %s not supported", x.name, dtype_name(x.dtype));
+  }
+  DEEPTAM_RETURN_IF_ERROR(need_dtype(c, y, "output", DType::kS8));
+  if ((x.dtype == DType::kS8 || x.dtype == DType::kU8) && x.quant.count == 0) {
+    return fail(c, "input '%.48s' has no quantization parameters", x.name);
+  }
+  DEEPTAM_RETURN_IF_ERROR(need_same_dims(c, y, x, "output"));
+  return attrs_zero_from(c, 0);
+}
+
+// clang-format off: one row per kernel reads better than wrapped initializers.
+constexpr KernelEntry kS8[] = {DEEPTAM_REF_ENTRY(quantize_s8_reference)};
+// clang-format on
+
+}  // namespace
+
+extern const OpDef kQuantizeOp = {check_quantize, nullptr, false, {ref_list(kS8), KernelList{}}};
+
+}  // namespace internal
+}  // namespace deeptam
