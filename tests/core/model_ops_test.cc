@@ -1,4 +1,4 @@
-// Op-specific validation (lib/core/op_validate.cc) and graph order checks of ModelView::parse:
+// Op-specific validation (lib/ops/<op>.cc, through lib/core/op_validate.cc) and graph order checks of ModelView::parse:
 // valid single-op graphs of every op type are accepted, and each broken rule is named.
 #include <cstdint>
 #include <cstring>

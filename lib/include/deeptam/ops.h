@@ -11,21 +11,22 @@ namespace deeptam {
 /// files, name). Everything the library knows of op `name` (its inputs, attributes and dtypes,
 /// validation, statistics and reference kernels) is in its op file lib/ops/<name>.cc.
 /// Numbers are stored in .dtq files: never renumber, only append (consecutive numbers).
-// clang-format off: one line per op.
-#define DEEPTAM_OPS(X)               \
-  X(kConv2d, 1, conv2d)              \
-  X(kTConv2d, 2, tconv2d)            \
-  X(kFullyConnected, 3, fc)          \
-  X(kAdd, 4, add)                    \
-  X(kConcat, 5, concat)              \
-  X(kCrop, 6, crop)                  \
-  X(kResizeNearest, 7, resize_nearest) \
-  X(kAbsTanh, 8, abs_tanh)           \
-  X(kSoftmax, 9, softmax)            \
-  X(kSoftArgmin, 10, soft_argmin)    \
-  X(kQuantize, 11, quantize)         \
-  X(kDequantize, 12, dequantize)     \
-  X(kReshape, 13, reshape)
+// clang-format off: one line per op. The closing comment keeps an appended op a one-line diff.
+#define DEEPTAM_OPS(X)                  \
+  X(kConv2d, 1, conv2d)                 \
+  X(kTConv2d, 2, tconv2d)               \
+  X(kFullyConnected, 3, fc)             \
+  X(kAdd, 4, add)                       \
+  X(kConcat, 5, concat)                 \
+  X(kCrop, 6, crop)                     \
+  X(kResizeNearest, 7, resize_nearest)  \
+  X(kAbsTanh, 8, abs_tanh)              \
+  X(kSoftmax, 9, softmax)               \
+  X(kSoftArgmin, 10, soft_argmin)       \
+  X(kQuantize, 11, quantize)            \
+  X(kDequantize, 12, dequantize)        \
+  X(kReshape, 13, reshape)              \
+  /* new ops: append above this line */
 // clang-format on
 
 #define DEEPTAM_OP_ENUMERATOR(e, number, name) e = number,
