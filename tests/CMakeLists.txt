@@ -68,7 +68,14 @@ if(Python3_Interpreter_FOUND)
            ${CMAKE_CURRENT_SOURCE_DIR}/repo/layering_test.py ${PROJECT_SOURCE_DIR})
   add_test(NAME repo.layering_self_test COMMAND Python3::Interpreter
            ${CMAKE_CURRENT_SOURCE_DIR}/repo/layering_test.py --self-test)
-  set_tests_properties(repo.layering repo.layering_self_test PROPERTIES LABELS repo)
+  # The same rule at symbol level: lib/ objects take from ports/ only the dispatch.h entry points.
+  add_test(NAME repo.symbols COMMAND Python3::Interpreter
+           ${CMAKE_CURRENT_SOURCE_DIR}/repo/symbols_test.py ${CMAKE_NM} ${CMAKE_BINARY_DIR})
+  add_test(NAME repo.symbols_self_test COMMAND Python3::Interpreter
+           ${CMAKE_CURRENT_SOURCE_DIR}/repo/symbols_test.py --self-test ${CMAKE_NM}
+           ${CMAKE_CXX_COMPILER})
+  set_tests_properties(repo.layering repo.layering_self_test repo.symbols repo.symbols_self_test
+                       PROPERTIES LABELS repo)
 endif()
 
 # Tests that run the `deeptam` command (the original-graph goldens convert with it).

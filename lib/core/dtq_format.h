@@ -88,7 +88,7 @@ struct OpRecord {
   uint32_t name_offset;  ///< into STRINGS
   uint32_t inputs[8];    ///< tensor ids; entries >= num_inputs are 0
   uint32_t outputs[2];
-  int32_t attrs[16];  ///< meaning per OpType (deeptam/ops.h); unused words are 0
+  int32_t attrs[16];  ///< meaning per op (lib/ops/<op>.cc); unused words are 0
   uint8_t reserved[16];
 };
 static_assert(sizeof(OpRecord) == 128, "OpRecord layout");

@@ -276,13 +276,7 @@ void Engine::run_worker(int32_t worker) {
 KernelCall Engine::make_call(const OpInfo& op, TensorView* in, TensorView* out) const {
   for (int32_t k = 0; k < op.num_inputs; ++k) in[k] = slots_[op.inputs[k]].view;
   for (int32_t k = 0; k < op.num_outputs; ++k) out[k] = slots_[op.outputs[k]].view;
-  KernelCall call;
-  call.inputs = in;
-  call.num_inputs = op.num_inputs;
-  call.outputs = out;
-  call.num_outputs = op.num_outputs;
-  call.attrs = op.attrs;
-  return call;
+  return internal::op_call(op, in, out);
 }
 
 TensorView Engine::input_view(int32_t i) const {

@@ -188,6 +188,10 @@ class ModelParser {
 
  private:
   Status header_and_sections();
+  Status header();
+  Status section_table(size_t table_end, SectionEntry* entries);
+  Status section_layout(size_t table_end, SectionEntry* entries);
+  Status section_counts();
   Status meta(ModelView* m);
   Status tensors(const ModelView& m);
   Status io(const ModelView& m);
@@ -224,6 +228,21 @@ class ModelParser {
 };
 
 Status ModelParser::header_and_sections() {
+  DEEPTAM_RETURN_IF_ERROR(header());
+  const size_t table_end = sizeof(FileHeader) + size_t{h_.section_count} * sizeof(SectionEntry);
+  SectionEntry entries[dtq::kMaxSections];
+  DEEPTAM_RETURN_IF_ERROR(section_table(table_end, entries));
+  DEEPTAM_RETURN_IF_ERROR(section_layout(table_end, entries));
+  DEEPTAM_RETURN_IF_ERROR(section_counts());
+  strings_ = section_ptr(SectionKind::kStrings);
+  strings_bytes_ = section_bytes(SectionKind::kStrings);
+  quant_ = section_ptr(SectionKind::kQuant);
+  quant_bytes_ = section_bytes(SectionKind::kQuant);
+  return Status::kOk;
+}
+
+// The fixed header: magic, version, CRC, sizes, flags, section count.
+Status ModelParser::header() {
   constexpr Status kCorrupt = Status::kModelCorrupt;
   if (size_ < sizeof(FileHeader)) {
     return e_->set(kCorrupt, "file too small: %zu bytes (the header alone is %zu)", size_,
@@ -258,8 +277,13 @@ Status ModelParser::header_and_sections() {
     return e_->set(kCorrupt, "header: section_count %u outside [1, %u]", h_.section_count,
                    dtq::kMaxSections);
   }
+  return Status::kOk;
+}
+
+// The section table: its CRC and each entry's kind, alignment and bounds.
+Status ModelParser::section_table(size_t table_end, SectionEntry* entries) {
+  constexpr Status kCorrupt = Status::kModelCorrupt;
   const size_t table_bytes = size_t{h_.section_count} * sizeof(SectionEntry);
-  const size_t table_end = sizeof(FileHeader) + table_bytes;
   if (table_end > size_) {
     return e_->set(kCorrupt, "section table (%u entries) extends past the end of the file",
                    h_.section_count);
@@ -270,7 +294,6 @@ Status ModelParser::header_and_sections() {
                    h_.section_table_crc32, tcrc);
   }
 
-  SectionEntry entries[dtq::kMaxSections];
   for (uint32_t i = 0; i < h_.section_count; ++i) {
     const SectionEntry s = load<SectionEntry>(b_ + sizeof(FileHeader) + i * sizeof(SectionEntry));
     entries[i] = s;
@@ -295,6 +318,12 @@ Status ModelParser::header_and_sections() {
     present_[s.kind] = true;
     by_kind_[s.kind] = s;
   }
+  return Status::kOk;
+}
+
+// Sections in offset order: no overlaps, zero gaps and tail, and each section's CRC.
+Status ModelParser::section_layout(size_t table_end, SectionEntry* entries) {
+  constexpr Status kCorrupt = Status::kModelCorrupt;
   // Sort by offset (at most 16 entries), then check overlaps and that the gaps are zero: CRCs
   // cover the sections, so zero gaps make every byte of the file checked.
   for (uint32_t i = 1; i < h_.section_count; ++i) {
@@ -330,6 +359,12 @@ Status ModelParser::header_and_sections() {
                      section_name(s.kind), s.crc32, c);
     }
   }
+  return Status::kOk;
+}
+
+// The required sections, and each section's record count against its size.
+Status ModelParser::section_counts() {
+  constexpr Status kCorrupt = Status::kModelCorrupt;
   const SectionKind required[] = {SectionKind::kStrings, SectionKind::kTensors, SectionKind::kOps,
                                   SectionKind::kIo};
   for (SectionKind k : required) {
@@ -378,10 +413,6 @@ Status ModelParser::header_and_sections() {
         break;
     }
   }
-  strings_ = section_ptr(SectionKind::kStrings);
-  strings_bytes_ = section_bytes(SectionKind::kStrings);
-  quant_ = section_ptr(SectionKind::kQuant);
-  quant_bytes_ = section_bytes(SectionKind::kQuant);
   return Status::kOk;
 }
 

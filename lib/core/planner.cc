@@ -28,6 +28,16 @@ bool entry_allowed(const KernelEntry& e, IsaSet isa, const EngineOptions& option
 
 }  // namespace
 
+KernelCall op_call(const OpInfo& op, const TensorView* in, const TensorView* out) {
+  KernelCall call;
+  call.inputs = in;
+  call.num_inputs = op.num_inputs;
+  call.outputs = out;
+  call.num_outputs = op.num_outputs;
+  call.attrs = op.attrs;
+  return call;
+}
+
 const KernelEntry* choose_entry(const KernelList& list, IsaSet isa, const EngineOptions& options,
                                 const KernelCall& call) {
   for (int32_t e = 0; e < list.count; ++e) {
@@ -155,12 +165,7 @@ Status choose_kernels(const ModelView& model, const KernelTable& kernels, IsaSet
     for (int32_t k = 0; k < op.num_outputs; ++k) {
       out[k] = planned_view(model, *plan, op.outputs[k]);
     }
-    KernelCall call;
-    call.inputs = in;
-    call.num_inputs = op.num_inputs;
-    call.outputs = out;
-    call.num_outputs = op.num_outputs;
-    call.attrs = op.attrs;
+    const KernelCall call = op_call(op, in, out);
     const KernelList& list = kernels.list(op.type, domain_of(in[0], out[0]));
     po.kernel = choose_entry(list, isa, options, call);
     if (po.kernel == nullptr) {

@@ -66,6 +66,9 @@ size_t persistent_bytes(int32_t num_tensors, int32_t num_ops, int32_t threads);
 /// The view of tensor `t` with planned strides; data is null for activations (resolved later).
 TensorView planned_view(const ModelView& model, const Plan& plan, int32_t t);
 
+/// The call of `op` over the views `in` and `out` (which must outlive the call).
+KernelCall op_call(const OpInfo& op, const TensorView* in, const TensorView* out);
+
 /// The kernel of `call` from `list`: the first entry whose ISA is in `isa` (the reference is
 /// always allowed) and, with options.force_isa, equals options.forced, and whose supports()
 /// accepts the call; null when none does. The one selection rule of op and stage kernels.

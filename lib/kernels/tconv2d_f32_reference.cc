@@ -1,4 +1,4 @@
-// tconv2d_f32_reference: transposed 2-D convolution (scatter form of deeptam/ops.h) in float32.
+// tconv2d_f32_reference: transposed 2-D convolution (scatter form of lib/ops/tconv2d.cc) in float32.
 // Layouts: x NHWC f32 (pixel_stride >= Cin), weights OHWI [Cout, kh, kw, Cin] f32, bias f32
 // [Cout], y NHWC f32 (pixel_stride >= Cout); the output size is the output view's.
 // ISA: reference. y[o, sh*i + u - pt, sw*j + v - pl] += w[o,u,v,c] * x[c,i,j] (outside: dropped),

@@ -1,4 +1,4 @@
-// tconv2d_s8_reference: transposed 2-D convolution (scatter form of deeptam/ops.h), int8 in/out.
+// tconv2d_s8_reference: transposed 2-D convolution (scatter form of lib/ops/tconv2d.cc), int8 in/out.
 // Layouts: x NHWC s8 or u8 (pixel_stride >= Cin), weights OHWI [Cout, kh, kw, Cin] s8 symmetric
 // per output channel (quant axis 0), bias s32 [Cout], requant s32 [Cout, 4] = RequantChannel,
 // y NHWC s8 (pixel_stride >= Cout); the output size is the output view's. ISA: reference.

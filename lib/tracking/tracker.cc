@@ -482,6 +482,62 @@ Status Tracker::run_network(int32_t li, const LevelInputs& in, float* hypotheses
   return Status::kOk;
 }
 
+namespace {
+
+// Quality and failure rule (docs/tracking.md) of a finished track: out holds the levels, the
+// poses, the covariance and rendered_pixels; hyp the last level's hypotheses.
+void judge_quality(const TrackerOptions& o, const geometry::Se3& guess, const float* hyp,
+                   const geometry::RelativePose& rel, TrackResult* out) {
+  const QualityOptions& q = o.quality;
+  const LevelResult& last = out->levels[o.levels - 1];
+  uint32_t reasons = kFailureNone;
+  bool finite = out->covariance.allFinite() && rel.r.allFinite() && rel.t.allFinite() &&
+                out->world_to_current.R.allFinite() && out->world_to_current.t.allFinite();
+  for (int32_t i = 0; i < kNumHypotheses * 6 && finite; ++i) finite = std::isfinite(hyp[i]);
+  if (!finite) reasons |= kFailureNonFinite;
+  const double st = last.translation_spread_m, sr = last.rotation_spread_rad;
+  if ((q.max_translation_spread_m > 0 && st > q.max_translation_spread_m) ||
+      (q.max_rotation_spread_rad > 0 && sr > q.max_rotation_spread_rad)) {
+    reasons |= kFailureSpread;
+  }
+  const double level3_pixels =
+      static_cast<double>(o.width) * static_cast<double>(o.height);
+  if (q.min_rendered_fraction > 0 &&
+      static_cast<double>(out->rendered_pixels) < q.min_rendered_fraction * level3_pixels) {
+    reasons |= kFailureLowOverlap;
+  }
+  if (finite) {
+    const geometry::Se3 moved =
+        geometry::relative_pose(guess, out->world_to_current);  // guess → estimate
+    const double dt = moved.t.norm();
+    const double dr = moved.angle_axis().norm();
+    if ((q.max_frame_translation_m > 0 && dt > q.max_frame_translation_m) ||
+        (q.max_frame_rotation_rad > 0 && dr > q.max_frame_rotation_rad)) {
+      reasons |= kFailureLargeMotion;
+    }
+    // The spreads of every level that ran: the coarse levels' hypotheses react to a failure far
+    // more than the last level's (docs/tracking.md, ROC).
+    double normalized = 0;
+    for (int32_t li = 0; li < o.levels; ++li) {
+      const LevelResult& l = out->levels[li];
+      if (q.reference_translation_spread_m > 0) {
+        normalized += l.translation_spread_m / q.reference_translation_spread_m;
+      }
+      if (q.reference_rotation_spread_rad > 0) {
+        normalized += l.rotation_spread_rad / q.reference_rotation_spread_rad;
+      }
+    }
+    out->quality = 1.0 / (1.0 + normalized);
+    if (!std::isfinite(out->quality)) out->quality = 0;
+  } else {
+    out->quality = 0;
+  }
+  out->failure_reasons = reasons;
+  out->failed = reasons != kFailureNone;
+}
+
+}  // namespace
+
 Status Tracker::track(const geometry::ImageRef& image, const geometry::Se3& world_to_guess,
                       TrackResult* out) {
   if (!ready_ || !has_keyframe_ || out == nullptr) {
@@ -566,53 +622,7 @@ Status Tracker::track(const geometry::ImageRef& image, const geometry::Se3& worl
   out->rendered_pixels = rendered;
   out->key_valid_pixels = key_valid_pixels_;
 
-  // Quality and failure rule (docs/tracking.md).
-  const QualityOptions& q = options_.quality;
-  const LevelResult& last = out->levels[options_.levels - 1];
-  uint32_t reasons = kFailureNone;
-  bool finite = out->covariance.allFinite() && rel.r.allFinite() && rel.t.allFinite() &&
-                out->world_to_current.R.allFinite() && out->world_to_current.t.allFinite();
-  for (int32_t i = 0; i < kNumHypotheses * 6 && finite; ++i) finite = std::isfinite(hyp[i]);
-  if (!finite) reasons |= kFailureNonFinite;
-  const double st = last.translation_spread_m, sr = last.rotation_spread_rad;
-  if ((q.max_translation_spread_m > 0 && st > q.max_translation_spread_m) ||
-      (q.max_rotation_spread_rad > 0 && sr > q.max_rotation_spread_rad)) {
-    reasons |= kFailureSpread;
-  }
-  const double level3_pixels =
-      static_cast<double>(options_.width) * static_cast<double>(options_.height);
-  if (q.min_rendered_fraction > 0 &&
-      static_cast<double>(rendered) < q.min_rendered_fraction * level3_pixels) {
-    reasons |= kFailureLowOverlap;
-  }
-  if (finite) {
-    const geometry::Se3 moved =
-        geometry::relative_pose(guess, out->world_to_current);  // guess → estimate
-    const double dt = moved.t.norm();
-    const double dr = moved.angle_axis().norm();
-    if ((q.max_frame_translation_m > 0 && dt > q.max_frame_translation_m) ||
-        (q.max_frame_rotation_rad > 0 && dr > q.max_frame_rotation_rad)) {
-      reasons |= kFailureLargeMotion;
-    }
-    // The spreads of every level that ran: the coarse levels' hypotheses react to a failure far
-    // more than the last level's (docs/tracking.md, ROC).
-    double normalized = 0;
-    for (int32_t li = 0; li < options_.levels; ++li) {
-      const LevelResult& l = out->levels[li];
-      if (q.reference_translation_spread_m > 0) {
-        normalized += l.translation_spread_m / q.reference_translation_spread_m;
-      }
-      if (q.reference_rotation_spread_rad > 0) {
-        normalized += l.rotation_spread_rad / q.reference_rotation_spread_rad;
-      }
-    }
-    out->quality = 1.0 / (1.0 + normalized);
-    if (!std::isfinite(out->quality)) out->quality = 0;
-  } else {
-    out->quality = 0;
-  }
-  out->failure_reasons = reasons;
-  out->failed = reasons != kFailureNone;
+  judge_quality(options_, guess, hyp, rel, out);
   return Status::kOk;
 }
 

@@ -21,7 +21,7 @@ struct KernelCall {
   int32_t num_inputs = 0;
   const TensorView* outputs = nullptr;
   int32_t num_outputs = 0;
-  const int32_t* attrs = nullptr;  ///< kMaxOpAttrs words, meaning per OpType (deeptam/ops.h)
+  const int32_t* attrs = nullptr;  ///< kMaxOpAttrs words, meaning per op (lib/ops/<op>.cc)
   void* workspace = nullptr;       ///< 64-byte aligned scratch of workspace() bytes, or null
   size_t workspace_bytes = 0;
   /// 64-byte aligned constant data the kernel's pack() prepared at init (e.g. weights in its

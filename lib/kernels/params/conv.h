@@ -1,9 +1,9 @@
 // Geometry of conv2d and tconv2d calls, extracted and validated once from a KernelCall so that
 // reference and port kernels agree on the contract. Static inline only (STYLE.md 2.1).
 //
-// Inputs (deeptam/ops.h): 0 x [N, H, W, Cin] (f32, or s8/u8 with per-tensor or per-channel zero
-// points), 1 weights OHWI [Cout, kh, kw, Cin] (dense), 2 bias [Cout] (f32 or s32, dense),
-// 3 (s8 only) requant s32 [Cout, 4] = RequantChannel per output channel (dense).
+// Inputs (lib/ops/conv2d.cc, tconv2d.cc): 0 x [N, H, W, Cin] (f32, or s8/u8 with per-tensor or
+// per-channel zero points), 1 weights OHWI [Cout, kh, kw, Cin] (dense), 2 bias [Cout] (f32 or
+// s32, dense), 3 (s8 only) requant s32 [Cout, 4] = RequantChannel per output channel (dense).
 #ifndef DEEPTAM_KERNELS_PARAMS_CONV_H_
 #define DEEPTAM_KERNELS_PARAMS_CONV_H_
 

@@ -39,10 +39,9 @@ namespace tracking {
 
 /// Tracking levels (1: coarse, 80×60 … 3: fine, 320×240 for 320×240 frames).
 constexpr int32_t kNumLevels = 3;
-/// Passes of the level stack per frame by default. The reference driver ran 1 (§12.13). The
-/// shipped levels have their output offset removed (train/debias_tracking.py), and for them
-/// a second pass recovers more of the residual motion: drift 0.070 -> 0.052 m/s on 7-Scenes
-/// 400-499, int8 (docs/training.md, session 8).
+/// Passes of the level stack per frame by default (TrackerOptions::iterations); each pass starts
+/// from the pose the previous one reached. The reference driver ran 1 (§12.13); why the shipped
+/// levels use 2, with the measured drift, is in docs/tracking.md.
 constexpr int32_t kDefaultPasses = 2;
 /// Pose hypotheses per level (§5.4).
 constexpr int32_t kNumHypotheses = 64;
