@@ -281,7 +281,7 @@ Status measure_config(const MappingBenchOptions& o, const mapping::MapperOptions
       Status::kOk) {
     return fail("cost_volume_prepare_s8 failed", Status::kInternal);
   }
-  mapping::cost_volume_select_kernel(default_kernels().runnable, mo.engine, &q);
+  mapping::cost_volume_select_kernel(default_kernels(), mo.engine, &q);
   const size_t sb = std::max(mapping::cost_volume_scratch_bytes(fbc),
                              mapping::cost_volume_scratch_bytes(nbc));
   Buffer scratch = aligned_buffer(sb);

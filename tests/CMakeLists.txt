@@ -77,9 +77,16 @@ if(Python3_Interpreter_FOUND)
            ${CMAKE_CURRENT_SOURCE_DIR}/repo/include_guard_test.py ${PROJECT_SOURCE_DIR})
   add_test(NAME repo.include_guards_self_test COMMAND Python3::Interpreter
            ${CMAKE_CURRENT_SOURCE_DIR}/repo/include_guard_test.py --self-test)
+  # The same rule at symbol level: lib/ objects take from ports/ only the dispatch.h entry points.
+  add_test(NAME repo.symbols COMMAND Python3::Interpreter
+           ${CMAKE_CURRENT_SOURCE_DIR}/repo/symbols_test.py ${CMAKE_NM} ${CMAKE_BINARY_DIR})
+  add_test(NAME repo.symbols_self_test COMMAND Python3::Interpreter
+           ${CMAKE_CURRENT_SOURCE_DIR}/repo/symbols_test.py --self-test ${CMAKE_NM}
+           ${CMAKE_CXX_COMPILER})
   set_tests_properties(repo.layering repo.layering_self_test repo.function_length
                        repo.function_length_self_test repo.include_guards
-                       repo.include_guards_self_test PROPERTIES LABELS repo)
+                       repo.include_guards_self_test repo.symbols repo.symbols_self_test
+                       PROPERTIES LABELS repo)
 endif()
 
 # Tests that run the `deeptam` command (the original-graph goldens convert with it).

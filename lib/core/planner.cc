@@ -2,13 +2,11 @@
 
 #include <cstring>
 
+#include "lib/core/model_lookup.h"
+
 namespace deeptam {
 namespace internal {
 namespace {
-
-constexpr size_t kAlign = 64;
-
-constexpr size_t align_up(size_t v) { return (v + kAlign - 1) & ~(kAlign - 1); }
 
 bool same_quant(const QuantParams& a, const QuantParams& b) {
   if (a.count != b.count) return false;
@@ -27,6 +25,29 @@ bool entry_allowed(const KernelEntry& e, IsaSet isa, const EngineOptions& option
   if (!isa.contains(e.isa)) return false;
   return !options.force_isa || e.isa == options.forced;
 }
+
+}  // namespace
+
+KernelCall op_call(const OpInfo& op, const TensorView* in, const TensorView* out) {
+  KernelCall call;
+  call.inputs = in;
+  call.num_inputs = op.num_inputs;
+  call.outputs = out;
+  call.num_outputs = op.num_outputs;
+  call.attrs = op.attrs;
+  return call;
+}
+
+const KernelEntry* choose_entry(const KernelList& list, IsaSet isa, const EngineOptions& options,
+                                const KernelCall& call) {
+  for (int32_t e = 0; e < list.count; ++e) {
+    const KernelEntry& entry = list.entries[e];
+    if (entry_allowed(entry, isa, options) && entry.supports(call)) return &entry;
+  }
+  return nullptr;
+}
+
+namespace {
 
 // Storage and io index of graph inputs/outputs and constants.
 void classify(const ModelView& model, Plan* plan) {
@@ -144,17 +165,9 @@ Status choose_kernels(const ModelView& model, const KernelTable& kernels, IsaSet
     for (int32_t k = 0; k < op.num_outputs; ++k) {
       out[k] = planned_view(model, *plan, op.outputs[k]);
     }
-    KernelCall call;
-    call.inputs = in;
-    call.num_inputs = op.num_inputs;
-    call.outputs = out;
-    call.num_outputs = op.num_outputs;
-    call.attrs = op.attrs;
+    const KernelCall call = op_call(op, in, out);
     const KernelList& list = kernels.list(op.type, domain_of(in[0], out[0]));
-    for (int32_t e = 0; e < list.count && po.kernel == nullptr; ++e) {
-      const KernelEntry& entry = list.entries[e];
-      if (entry_allowed(entry, isa, options) && entry.supports(call)) po.kernel = &entry;
-    }
+    po.kernel = choose_entry(list, isa, options, call);
     if (po.kernel == nullptr) {
       if (err != nullptr) {
         static_cast<void>(err->set(Status::kUnsupported, "op %d '%s' (%s, %s -> %s): no kernel supports it", i,
@@ -167,7 +180,7 @@ Status choose_kernels(const ModelView& model, const KernelTable& kernels, IsaSet
     if (po.tiles < 1) po.tiles = 1;
     po.workers = po.tiles < options.threads ? po.tiles : options.threads;
     // Each worker of a tiled op gets its own workspace, so the bytes are exact per thread count.
-    po.workspace_stride = po.workers > 1 ? align_up(workspace) : workspace;
+    po.workspace_stride = po.workers > 1 ? arena_align_up(workspace) : workspace;
     po.workspace_bytes = po.workspace_stride * static_cast<size_t>(po.workers);
     if (po.kernel->pack_bytes != nullptr && po.kernel->pack != nullptr) {
       po.pack_bytes = po.kernel->pack_bytes(call);
@@ -207,7 +220,7 @@ void place(Plan* plan, Buffer* buffers, int32_t n) {
         const size_t p_begin = static_cast<size_t>(*p.offset);
         const size_t p_end = p_begin + p.bytes;
         if (offset < p_end && p_begin < offset + b.bytes) {
-          offset = align_up(p_end);
+          offset = arena_align_up(p_end);
           moved = true;
         }
       }
@@ -280,18 +293,18 @@ Status make_plan(const ModelView& model, const KernelTable& kernels, IsaSet isa,
 
   ArenaRequirements& req = plan->req;
   // Persistent region: bookkeeping, then each kernel's packed weights (64-byte aligned).
-  size_t persistent = align_up(persistent_bytes(plan->num_tensors, plan->num_ops, options.threads));
+  size_t persistent = arena_align_up(persistent_bytes(plan->num_tensors, plan->num_ops, options.threads));
   for (int32_t i = 0; i < plan->num_ops; ++i) {
     PlanOp& po = plan->ops[i];
     if (po.pack_bytes == 0) continue;
     po.pack_offset = static_cast<int64_t>(persistent);
-    persistent += align_up(po.pack_bytes);
-    req.packed_bytes += align_up(po.pack_bytes);
+    persistent += arena_align_up(po.pack_bytes);
+    req.packed_bytes += arena_align_up(po.pack_bytes);
   }
   req.persistent_bytes = persistent;
   req.total_bytes = req.persistent_bytes + req.scratch_bytes;
   req.init_peak_bytes = req.total_bytes;
-  req.alignment = kAlign;
+  req.alignment = kArenaAlign;
   req.live_lower_bound_bytes = lower;
   req.num_buffers = n;
   for (int32_t i = 0; i < plan->num_ops; ++i) req.num_elided_ops += plan->ops[i].elided ? 1 : 0;

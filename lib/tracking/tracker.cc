@@ -19,9 +19,9 @@ namespace {
 constexpr int32_t kMaxOutputs = 4;
 
 using internal::dims_are;
+using internal::arena_align_up;
 using internal::graph_input_index;
 using internal::tensor_bytes;
-size_t align_up(size_t v) { return internal::arena_align_up(v); }
 
 bool is_input_dtype(DType t) { return t == DType::kF32 || t == DType::kS8 || t == DType::kU8; }
 bool is_output_dtype(DType t) { return t == DType::kF32 || t == DType::kS8; }
@@ -204,16 +204,16 @@ void layout_common(const TrackerOptions& o, size_t* cursor, Tracker::Layout* l) 
   const size_t P = static_cast<size_t>(o.width) * static_cast<size_t>(o.height);
   size_t c = *cursor;
   l->key_image_off = c;
-  c += align_up(3 * P * sizeof(float));
+  c += arena_align_up(3 * P * sizeof(float));
   l->key_depth_off = c;
-  c += align_up(P * sizeof(float));
+  c += arena_align_up(P * sizeof(float));
   l->flow_off = c;
-  c += align_up(14 * P * sizeof(float));
+  c += arena_align_up(14 * P * sizeof(float));
   l->depth_off = c;
-  c += align_up(2 * P * sizeof(float));
+  c += arena_align_up(2 * P * sizeof(float));
   l->scratch_off = c;
   l->scratch_bytes = geometry::tracking_input_scratch_bytes(o.width, o.height, kNumLevels);
-  c += align_up(l->scratch_bytes);
+  c += arena_align_up(l->scratch_bytes);
   *cursor = c;
 }
 
@@ -233,7 +233,7 @@ Status layout_networks(const ModelView models[kNumLevels], const KernelTable& ke
     }
     l->engine_off[i] = c;
     l->engine_bytes[i] = req.total_bytes;
-    c += align_up(req.total_bytes);
+    c += arena_align_up(req.total_bytes);
   }
   layout_common(o, &c, l);
   for (int32_t i = 0; i < o.levels; ++i) {
@@ -248,7 +248,7 @@ Status layout_networks(const ModelView models[kNumLevels], const KernelTable& ke
   }
   for (int32_t k = 0; k < 2; ++k) {
     l->qin_off[k] = c;
-    c += align_up(l->qin_bytes[k]);
+    c += arena_align_up(l->qin_bytes[k]);
   }
   for (int32_t i = 0; i < o.levels; ++i) {
     const ModelView& m = models[i];
@@ -256,7 +256,7 @@ Status layout_networks(const ModelView models[kNumLevels], const KernelTable& ke
     for (int32_t k = 0; k < m.num_outputs(); ++k) {
       l->out_off[i][k] = c;
       l->out_bytes[i][k] = tensor_bytes(m.tensor(m.output(k)));
-      c += align_up(l->out_bytes[i][k]);
+      c += arena_align_up(l->out_bytes[i][k]);
     }
   }
   l->total = c;
@@ -333,7 +333,7 @@ Status Tracker::init(const ModelView models[kNumLevels], const KernelTable& kern
     models_[i] = models[i];
     const Status s = engines_[i].init(
         models_[i], kernels,
-        ByteSpan{arena_ + l.engine_off[i], align_up(l.engine_bytes[i])}, options.engine);
+        ByteSpan{arena_ + l.engine_off[i], arena_align_up(l.engine_bytes[i])}, options.engine);
     if (s != Status::kOk) {
       return error_.set(s, "tracker: level-%d engine init failed: %s", i + 1,
                         engines_[i].last_error().message());
@@ -482,6 +482,62 @@ Status Tracker::run_network(int32_t li, const LevelInputs& in, float* hypotheses
   return Status::kOk;
 }
 
+namespace {
+
+// Quality and failure rule (docs/tracking.md) of a finished track: out holds the levels, the
+// poses, the covariance and rendered_pixels; hyp the last level's hypotheses.
+void judge_quality(const TrackerOptions& o, const geometry::Se3& guess, const float* hyp,
+                   const geometry::RelativePose& rel, TrackResult* out) {
+  const QualityOptions& q = o.quality;
+  const LevelResult& last = out->levels[o.levels - 1];
+  uint32_t reasons = kFailureNone;
+  bool finite = out->covariance.allFinite() && rel.r.allFinite() && rel.t.allFinite() &&
+                out->world_to_current.R.allFinite() && out->world_to_current.t.allFinite();
+  for (int32_t i = 0; i < kNumHypotheses * 6 && finite; ++i) finite = std::isfinite(hyp[i]);
+  if (!finite) reasons |= kFailureNonFinite;
+  const double st = last.translation_spread_m, sr = last.rotation_spread_rad;
+  if ((q.max_translation_spread_m > 0 && st > q.max_translation_spread_m) ||
+      (q.max_rotation_spread_rad > 0 && sr > q.max_rotation_spread_rad)) {
+    reasons |= kFailureSpread;
+  }
+  const double level3_pixels =
+      static_cast<double>(o.width) * static_cast<double>(o.height);
+  if (q.min_rendered_fraction > 0 &&
+      static_cast<double>(out->rendered_pixels) < q.min_rendered_fraction * level3_pixels) {
+    reasons |= kFailureLowOverlap;
+  }
+  if (finite) {
+    const geometry::Se3 moved =
+        geometry::relative_pose(guess, out->world_to_current);  // guess → estimate
+    const double dt = moved.t.norm();
+    const double dr = moved.angle_axis().norm();
+    if ((q.max_frame_translation_m > 0 && dt > q.max_frame_translation_m) ||
+        (q.max_frame_rotation_rad > 0 && dr > q.max_frame_rotation_rad)) {
+      reasons |= kFailureLargeMotion;
+    }
+    // The spreads of every level that ran: the coarse levels' hypotheses react to a failure far
+    // more than the last level's (docs/tracking.md, ROC).
+    double normalized = 0;
+    for (int32_t li = 0; li < o.levels; ++li) {
+      const LevelResult& l = out->levels[li];
+      if (q.reference_translation_spread_m > 0) {
+        normalized += l.translation_spread_m / q.reference_translation_spread_m;
+      }
+      if (q.reference_rotation_spread_rad > 0) {
+        normalized += l.rotation_spread_rad / q.reference_rotation_spread_rad;
+      }
+    }
+    out->quality = 1.0 / (1.0 + normalized);
+    if (!std::isfinite(out->quality)) out->quality = 0;
+  } else {
+    out->quality = 0;
+  }
+  out->failure_reasons = reasons;
+  out->failed = reasons != kFailureNone;
+}
+
+}  // namespace
+
 Status Tracker::track(const geometry::ImageRef& image, const geometry::Se3& world_to_guess,
                       TrackResult* out) {
   if (!ready_ || !has_keyframe_ || out == nullptr) {
@@ -566,53 +622,7 @@ Status Tracker::track(const geometry::ImageRef& image, const geometry::Se3& worl
   out->rendered_pixels = rendered;
   out->key_valid_pixels = key_valid_pixels_;
 
-  // Quality and failure rule (docs/tracking.md).
-  const QualityOptions& q = options_.quality;
-  const LevelResult& last = out->levels[options_.levels - 1];
-  uint32_t reasons = kFailureNone;
-  bool finite = out->covariance.allFinite() && rel.r.allFinite() && rel.t.allFinite() &&
-                out->world_to_current.R.allFinite() && out->world_to_current.t.allFinite();
-  for (int32_t i = 0; i < kNumHypotheses * 6 && finite; ++i) finite = std::isfinite(hyp[i]);
-  if (!finite) reasons |= kFailureNonFinite;
-  const double st = last.translation_spread_m, sr = last.rotation_spread_rad;
-  if ((q.max_translation_spread_m > 0 && st > q.max_translation_spread_m) ||
-      (q.max_rotation_spread_rad > 0 && sr > q.max_rotation_spread_rad)) {
-    reasons |= kFailureSpread;
-  }
-  const double level3_pixels =
-      static_cast<double>(options_.width) * static_cast<double>(options_.height);
-  if (q.min_rendered_fraction > 0 &&
-      static_cast<double>(rendered) < q.min_rendered_fraction * level3_pixels) {
-    reasons |= kFailureLowOverlap;
-  }
-  if (finite) {
-    const geometry::Se3 moved =
-        geometry::relative_pose(guess, out->world_to_current);  // guess → estimate
-    const double dt = moved.t.norm();
-    const double dr = moved.angle_axis().norm();
-    if ((q.max_frame_translation_m > 0 && dt > q.max_frame_translation_m) ||
-        (q.max_frame_rotation_rad > 0 && dr > q.max_frame_rotation_rad)) {
-      reasons |= kFailureLargeMotion;
-    }
-    // The spreads of every level that ran: the coarse levels' hypotheses react to a failure far
-    // more than the last level's (docs/tracking.md, ROC).
-    double normalized = 0;
-    for (int32_t li = 0; li < options_.levels; ++li) {
-      const LevelResult& l = out->levels[li];
-      if (q.reference_translation_spread_m > 0) {
-        normalized += l.translation_spread_m / q.reference_translation_spread_m;
-      }
-      if (q.reference_rotation_spread_rad > 0) {
-        normalized += l.rotation_spread_rad / q.reference_rotation_spread_rad;
-      }
-    }
-    out->quality = 1.0 / (1.0 + normalized);
-    if (!std::isfinite(out->quality)) out->quality = 0;
-  } else {
-    out->quality = 0;
-  }
-  out->failure_reasons = reasons;
-  out->failed = reasons != kFailureNone;
+  judge_quality(options_, guess, hyp, rel, out);
   return Status::kOk;
 }
 
