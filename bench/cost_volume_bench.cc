@@ -78,7 +78,8 @@ struct FastRunner {
   TensorView out;
   Aligned scratch;
   explicit FastRunner(const CostVolumeConfig& cfg)
-      : c(cfg), scale(static_cast<size_t>(3 + cfg.labels), 0.001f),
+      : c(cfg),
+        scale(static_cast<size_t>(3 + cfg.labels), 0.001f),
         zp(static_cast<size_t>(3 + cfg.labels), -128),
         tensor(static_cast<size_t>((3 + cfg.labels) * cfg.cv_width() * cfg.cv_height())),
         scratch(cost_volume_scratch_bytes(cfg)) {
@@ -92,8 +93,8 @@ struct FastRunner {
   void run() {
     const Inputs& in = inputs();
     if (cost_volume_s8(c, q, geometry::kCanonicalIntrinsics, in.images[0].data(), in.frames.data(),
-                       kFrames, nullptr, out, scratch.data(), cost_volume_scratch_bytes(c)) !=
-        Status::kOk) {
+                       kFrames, nullptr, out, scratch.data(),
+                       cost_volume_scratch_bytes(c)) != Status::kOk) {
       std::abort();
     }
   }
@@ -104,7 +105,8 @@ struct FloatRunner {
   std::vector<float> C;
   Aligned scratch;
   explicit FloatRunner(const CostVolumeConfig& cfg)
-      : c(cfg), C(static_cast<size_t>(cfg.labels * cfg.cv_width() * cfg.cv_height())),
+      : c(cfg),
+        C(static_cast<size_t>(cfg.labels * cfg.cv_width() * cfg.cv_height())),
         scratch(cost_volume_f32_scratch_bytes(cfg)) {}
   void run() {
     const Inputs& in = inputs();
@@ -145,8 +147,9 @@ double ms_of(R* r, int reps) {
 }
 
 void print_rows(int reps) {
-  std::printf("| labels | resolution | frames | label-pixels | MAC-eq (M) | fast scratch (bytes) | "
-              "fast ms | float scratch (bytes) | float ms |\n");
+  std::printf(
+      "| labels | resolution | frames | label-pixels | MAC-eq (M) | fast scratch (bytes) | "
+      "fast ms | float scratch (bytes) | float ms |\n");
   std::printf("|---|---|---|---|---|---|---|---|---|\n");
   for (const int labels : {32, 16, 8})
     for (const bool half : {false, true}) {

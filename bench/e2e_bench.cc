@@ -25,10 +25,10 @@
 #include <vector>
 
 #include "bench/layer_bench.h"
-#include "host/io/json_out.h"
 #include "deeptam/dispatch.h"
 #include "deeptam/engine.h"
 #include "deeptam/model.h"
+#include "host/io/json_out.h"
 #include "quant/calibrate.h"
 #include "quant/deeptam_graphs.h"
 #include "quant/quantize.h"
@@ -62,7 +62,8 @@ struct Int8Net {
     quant::NetConfig cfg;
     cfg.arch = arch;
     quant::DtqWriter fw;
-    if (quant::build_network(cfg, quant::random_weights(7), &fw, error) != Status::kOk) return false;
+    if (quant::build_network(cfg, quant::random_weights(7), &fw, error) != Status::kOk)
+      return false;
     quant::ModelBlob fblob;
     ModelView fm;
     quant::Graph g;
@@ -173,20 +174,24 @@ io::Json e2e_json(int32_t threads, int rounds, const std::vector<Net>& nets,
 }
 
 void print_e2e_table(int32_t threads, const std::vector<Net>& nets, const Total (&totals)[2]) {
-  std::printf("| net | runs | conv/tconv/fc MMAC | ours int8 ms (whole net) | oneDNN f32 ms (conv/tconv/fc sum) | oneDNN s8 ms (same) |\n");
+  std::printf(
+      "| net | runs | conv/tconv/fc MMAC | ours int8 ms (whole net) | oneDNN f32 ms (conv/tconv/fc sum) | oneDNN s8 ms (same) |\n");
   std::printf("|---|---|---|---|---|---|\n");
   for (const Net& n : nets) {
     std::printf("| %s | %d | %.1f | %.3f | %s | %s |\n", n.arch.c_str(), n.times,
-                static_cast<double>(n.macs) * 1e-6, n.ours, measured_text(n.f32).c_str(), measured_text(n.s8).c_str());
+                static_cast<double>(n.macs) * 1e-6, n.ours, measured_text(n.f32).c_str(),
+                measured_text(n.s8).c_str());
   }
   std::printf("\n");
   for (const Total& t : totals) {
     std::printf("%s: ours %.2f ms, oneDNN f32 %s ms (%sx), oneDNN s8 %s ms (%sx)\n", t.name, t.ours,
-                measured_text(t.f32).c_str(), measured_text(t.f32 > 0 ? t.f32 / t.ours : -1).c_str(), measured_text(t.s8).c_str(),
+                measured_text(t.f32).c_str(),
+                measured_text(t.f32 > 0 ? t.f32 / t.ours : -1).c_str(), measured_text(t.s8).c_str(),
                 measured_text(t.s8 > 0 ? t.s8 / t.ours : -1).c_str());
     if (threads > 1) {
       std::printf("%s: wall time 1 thread %s ms, %d threads %s ms: %sx (same run, same bytes)\n",
-                  t.name, measured_text(t.wall_1).c_str(), threads, measured_text(t.threaded).c_str(),
+                  t.name, measured_text(t.wall_1).c_str(), threads,
+                  measured_text(t.threaded).c_str(),
                   measured_text(t.threaded > 0 ? t.wall_1 / t.threaded : -1).c_str());
     }
   }
@@ -196,8 +201,8 @@ void print_e2e_table(int32_t threads, const std::vector<Net>& nets, const Total 
 
 Status run_e2e(bool json, int rounds, double min_ms, ThreadPool* pool) {
   const int32_t threads = pool != nullptr ? pool->num_threads() : 1;
-  std::vector<Net> nets = {{"tracking1", 1}, {"tracking2", 1}, {"tracking3", 1},
-                           {"mapping_fb", 1}, {"mapping_nb", 3}};
+  std::vector<Net> nets = {
+      {"tracking1", 1}, {"tracking2", 1}, {"tracking3", 1}, {"mapping_fb", 1}, {"mapping_nb", 3}};
   const bool have_dnnl = onednn_available();
   if (!have_dnnl) std::fprintf(stderr, "deeptam bench --e2e: oneDNN not built in (libdnnl-dev)\n");
   for (Net& n : nets) {
@@ -246,9 +251,12 @@ Status run_e2e(bool json, int rounds, double min_ms, ThreadPool* pool) {
     n.f32 = median(f32);
     n.s8 = median(s8);
     if (!json) {
-      std::fprintf(stderr, "  %s: ours %.3f ms (wall: 1 thread %s ms, %d threads %s ms), oneDNN "
-                   "f32 %s ms, s8 %s ms\n", n.arch.c_str(), n.ours, measured_text(n.wall_1).c_str(), threads,
-                   measured_text(n.threaded).c_str(), measured_text(n.f32).c_str(), measured_text(n.s8).c_str());
+      std::fprintf(stderr,
+                   "  %s: ours %.3f ms (wall: 1 thread %s ms, %d threads %s ms), oneDNN "
+                   "f32 %s ms, s8 %s ms\n",
+                   n.arch.c_str(), n.ours, measured_text(n.wall_1).c_str(), threads,
+                   measured_text(n.threaded).c_str(), measured_text(n.f32).c_str(),
+                   measured_text(n.s8).c_str());
     }
   }
   Total totals[2] = {{"tracking_frame"}, {"mapping_keyframe"}};

@@ -21,10 +21,10 @@
 #include <string>
 #include <vector>
 
+#include "bench/layer_bench.h"
 #include "deeptam/dispatch.h"
 #include "deeptam/kernel_abi.h"
 #include "deeptam/model.h"
-#include "bench/layer_bench.h"
 
 namespace deeptam {
 namespace bench {
@@ -59,7 +59,8 @@ void run_kernel(benchmark::State& state, const Layer* l, const KernelEntry* k) {
   Result& r = g_results[key_of(*l)][k->name];
   r.best_ms = std::min(r.best_ms, ms);
   state.counters["GMACs"] = static_cast<double>(l->macs) / (ms * 1e6);
-  if (g_peak > 0) state.counters["pct_peak"] = 100.0 * static_cast<double>(l->macs) / (ms * 1e6) / g_peak;
+  if (g_peak > 0)
+    state.counters["pct_peak"] = 100.0 * static_cast<double>(l->macs) / (ms * 1e6) / g_peak;
 }
 
 void print_tables(bool with_reference) {
@@ -71,7 +72,8 @@ void print_tables(bool with_reference) {
     int64_t total = 0;
     for (const Layer* l : rows) total += l->macs;
     std::vector<const Layer*> sorted(rows);
-    std::sort(sorted.begin(), sorted.end(), [](const Layer* a, const Layer* b) { return a->macs > b->macs; });
+    std::sort(sorted.begin(), sorted.end(),
+              [](const Layer* a, const Layer* b) { return a->macs > b->macs; });
     std::map<const Layer*, bool> main;
     int64_t acc = 0;
     for (const Layer* l : sorted) {
@@ -81,7 +83,8 @@ void print_tables(bool with_reference) {
     }
     std::printf("\n## %s (%.3f GMAC in conv/tconv/fc; * = layers making 80%% of the MACs)\n\n",
                 net.c_str(), static_cast<double>(total) * 1e-9);
-    std::printf("| layer | op | in HxWxC | k | s | cout | MMAC | kernel | ms | GMAC/s | %% peak | x ref |\n");
+    std::printf(
+        "| layer | op | in HxWxC | k | s | cout | MMAC | kernel | ms | GMAC/s | %% peak | x ref |\n");
     std::printf("|---|---|---|---|---|---|---|---|---|---|---|---|\n");
     double log_sum = 0, main_log = 0, total_ms_best = 0, total_ms_ref = 0;
     int n_ratio = 0, n_main = 0;
@@ -96,17 +99,20 @@ void print_tables(bool with_reference) {
         const bool is_ref = kv.first.find("reference") != std::string::npos;
         if (!is_ref) best = std::min(best, kv.second.best_ms);
         char ratio[32] = "-";
-        if (ref_ms > 0 && !is_ref) std::snprintf(ratio, sizeof ratio, "%.0f", ref_ms / kv.second.best_ms);
-        std::printf("| %s%s | %s | %dx%dx%d | %dx%d | %dx%d | %d | %.1f | %s | %.3f | %.1f | %.1f | %s |\n",
-                    main.count(l) ? "*" : "", l->name.c_str(), op_type_name(l->op), l->x.h, l->x.w,
-                    l->x.c, l->w.h, l->w.w, l->op == OpType::kFullyConnected ? 1 : l->attrs[0],
-                    l->op == OpType::kFullyConnected ? 1 : l->attrs[1], l->op == OpType::kFullyConnected ? l->y.c : l->w.n,
-                    static_cast<double>(l->macs) * 1e-6, kv.first.c_str(), kv.second.best_ms, g,
-                    g_peak > 0 ? 100.0 * g / g_peak : 0.0, ratio);
+        if (ref_ms > 0 && !is_ref)
+          std::snprintf(ratio, sizeof ratio, "%.0f", ref_ms / kv.second.best_ms);
+        std::printf(
+            "| %s%s | %s | %dx%dx%d | %dx%d | %dx%d | %d | %.1f | %s | %.3f | %.1f | %.1f | %s |\n",
+            main.count(l) ? "*" : "", l->name.c_str(), op_type_name(l->op), l->x.h, l->x.w, l->x.c,
+            l->w.h, l->w.w, l->op == OpType::kFullyConnected ? 1 : l->attrs[0],
+            l->op == OpType::kFullyConnected ? 1 : l->attrs[1],
+            l->op == OpType::kFullyConnected ? l->y.c : l->w.n, static_cast<double>(l->macs) * 1e-6,
+            kv.first.c_str(), kv.second.best_ms, g, g_peak > 0 ? 100.0 * g / g_peak : 0.0, ratio);
         if (l->op == OpType::kFullyConnected && !is_ref) {
           const double gbs = static_cast<double>(l->weight_bytes) / (kv.second.best_ms * 1e6);
-          std::printf("|  fc weights %.2f MB: %.1f GB/s (memcpy same size, read+write: %.1f GB/s) | | | | | | | | | | | |\n",
-                      static_cast<double>(l->weight_bytes) * 1e-6, gbs, memcpy_gbs(l->weight_bytes));
+          std::printf(
+              "|  fc weights %.2f MB: %.1f GB/s (memcpy same size, read+write: %.1f GB/s) | | | | | | | | | | | |\n",
+              static_cast<double>(l->weight_bytes) * 1e-6, gbs, memcpy_gbs(l->weight_bytes));
         }
       }
       if (best < 1e29) {
@@ -124,10 +130,11 @@ void print_tables(bool with_reference) {
       total_ms_ref += ref_ms;
     }
     if (g_peak > 0 && n_ratio > 0) {
-      std::printf("\n%s: best port total %.2f ms%s; geomean %% peak over conv/tconv %.1f%% (80%%-MAC layers %.1f%%)\n",
-                  net.c_str(), total_ms_best,
-                  with_reference ? (", reference " + std::to_string(total_ms_ref) + " ms").c_str() : "",
-                  std::exp(log_sum / n_ratio), n_main ? std::exp(main_log / n_main) : 0.0);
+      std::printf(
+          "\n%s: best port total %.2f ms%s; geomean %% peak over conv/tconv %.1f%% (80%%-MAC layers %.1f%%)\n",
+          net.c_str(), total_ms_best,
+          with_reference ? (", reference " + std::to_string(total_ms_ref) + " ms").c_str() : "",
+          std::exp(log_sum / n_ratio), n_main ? std::exp(main_log / n_main) : 0.0);
     }
     rows.clear();
   };

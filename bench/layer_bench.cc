@@ -71,7 +71,8 @@ std::vector<std::string> split_list(const std::string& s) {
   size_t pos = 0;
   while (pos <= s.size()) {
     const size_t comma = s.find(',', pos);
-    const std::string item = s.substr(pos, comma == std::string::npos ? std::string::npos : comma - pos);
+    const std::string item =
+        s.substr(pos, comma == std::string::npos ? std::string::npos : comma - pos);
     if (!item.empty()) out.push_back(item);
     if (comma == std::string::npos) break;
     pos = comma + 1;
@@ -253,11 +254,15 @@ double measured_peak_gmacs(Isa isa) {
   if (!default_kernels().runnable.contains(isa) && !host_isa().contains(isa)) return 0.0;
   switch (isa) {
 #if DEEPTAM_BENCH_HAVE_AVX512VNNI
-    case Isa::kAvx512Vnni: return vnni_peak_gmacs();
+    case Isa::kAvx512Vnni:
+      return vnni_peak_gmacs();
 #endif
-    case Isa::kAvx2: return avx2_peak_gmacs();
-    case Isa::kSse41: return sse41_peak_gmacs();
-    default: return 0.0;
+    case Isa::kAvx2:
+      return avx2_peak_gmacs();
+    case Isa::kSse41:
+      return sse41_peak_gmacs();
+    default:
+      return 0.0;
   }
 }
 

@@ -44,13 +44,20 @@ dnnl::engine& eng() {
 
 const char* isa_label() {
   switch (dnnl::get_effective_cpu_isa()) {
-    case dnnl::cpu_isa::avx512_core_vnni: return "avx512_core_vnni";
-    case dnnl::cpu_isa::avx512_core_bf16: return "avx512_core_bf16";
-    case dnnl::cpu_isa::avx512_core_amx: return "avx512_core_amx";
-    case dnnl::cpu_isa::avx512_core: return "avx512_core";
-    case dnnl::cpu_isa::avx2_vnni: return "avx2_vnni";
-    case dnnl::cpu_isa::avx2: return "avx2";
-    default: return "other isa";
+    case dnnl::cpu_isa::avx512_core_vnni:
+      return "avx512_core_vnni";
+    case dnnl::cpu_isa::avx512_core_bf16:
+      return "avx512_core_bf16";
+    case dnnl::cpu_isa::avx512_core_amx:
+      return "avx512_core_amx";
+    case dnnl::cpu_isa::avx512_core:
+      return "avx512_core";
+    case dnnl::cpu_isa::avx2_vnni:
+      return "avx2_vnni";
+    case dnnl::cpu_isa::avx2:
+      return "avx2";
+    default:
+      return "other isa";
   }
 }
 
@@ -75,8 +82,8 @@ double onednn_ms(const Layer& l, bool int8, int min_iters, double min_ms, std::s
     const memory::desc src_md(nchw_dims(l.x), act, memory::format_tag::nhwc);
     memory::desc dst_md = fc ? memory::desc({l.y.n, l.y.c}, act, memory::format_tag::nc)
                              : memory::desc(nchw_dims(l.y), act, memory::format_tag::nhwc);
-    const memory::dims wdims = fc ? memory::dims{l.cout(), l.x.c, l.x.h, l.x.w}
-                                  : memory::dims{l.w.n, l.w.c, l.w.h, l.w.w};
+    const memory::dims wdims =
+        fc ? memory::dims{l.cout(), l.x.c, l.x.h, l.x.w} : memory::dims{l.w.n, l.w.c, l.w.h, l.w.w};
     const memory::desc w_any(wdims, wdt, memory::format_tag::any);
     const memory::desc w_user(wdims, wdt, memory::format_tag::ohwi);
     const memory::desc b_md({l.cout()}, bdt, memory::format_tag::x);
@@ -91,7 +98,8 @@ double onednn_ms(const Layer& l, bool int8, int min_iters, double min_ms, std::s
         return -1.0;
       }
     }
-    const bool leaky = !fc && l.attrs[attr::kActivation] == static_cast<int32_t>(Activation::kLeakyRelu);
+    const bool leaky =
+        !fc && l.attrs[attr::kActivation] == static_cast<int32_t>(Activation::kLeakyRelu);
     std::string how;
     for (int attempt = 0; attempt < 4; ++attempt) {
       const bool per_channel = attempt % 2 == 0;
@@ -160,8 +168,8 @@ double onednn_ms(const Layer& l, bool int8, int min_iters, double min_ms, std::s
       }
       dnnl::reorder(wu, w).execute(s, wu, w);
       s.wait();
-      p.args = {{DNNL_ARG_SRC, src}, {DNNL_ARG_WEIGHTS, w}, {DNNL_ARG_BIAS, bias},
-                {DNNL_ARG_DST, dst}};
+      p.args = {
+          {DNNL_ARG_SRC, src}, {DNNL_ARG_WEIGHTS, w}, {DNNL_ARG_BIAS, bias}, {DNNL_ARG_DST, dst}};
       if (int8 && zps) {
         const memory::desc zmd({1}, memory::data_type::s32, memory::format_tag::x);
         memory zs(zmd, e), zd(zmd, e);

@@ -56,21 +56,20 @@ double xnnpack_ms(const Layer& l, int min_iters, double min_ms, std::string* not
     st = xnn_create_deconvolution2d_nhwc_qs8(
         u(pt), u(pr), u(pb), u(pl), u(l.w.h), u(l.w.w), u(l.stride_h()), u(l.stride_w()), 1, 1, 1,
         static_cast<size_t>(l.x.c), static_cast<size_t>(l.cout()), static_cast<size_t>(l.x.c),
-        static_cast<size_t>(l.y.c), zx, l.x_scale, l.w_scales[0], w, b, zy, l.y_scale, -128, 127,
-        0, &op);
+        static_cast<size_t>(l.y.c), zx, l.x_scale, l.w_scales[0], w, b, zy, l.y_scale, -128, 127, 0,
+        &op);
     if (st == xnn_status_success) {
-      st = xnn_setup_deconvolution2d_nhwc_qs8(op, static_cast<size_t>(l.x.n),
-                                              static_cast<size_t>(l.x.h),
-                                              static_cast<size_t>(l.x.w), u(ah), u(aw), x, y,
-                                              nullptr);
+      st = xnn_setup_deconvolution2d_nhwc_qs8(
+          op, static_cast<size_t>(l.x.n), static_cast<size_t>(l.x.h), static_cast<size_t>(l.x.w),
+          u(ah), u(aw), x, y, nullptr);
     }
     *note = "per-tensor";
   } else {
-    const size_t nin = static_cast<size_t>(l.x.h) * static_cast<size_t>(l.x.w) *
-                       static_cast<size_t>(l.x.c);
+    const size_t nin =
+        static_cast<size_t>(l.x.h) * static_cast<size_t>(l.x.w) * static_cast<size_t>(l.x.c);
     st = xnn_create_fully_connected_nc_qs8(nin, static_cast<size_t>(l.cout()), nin,
-                                           static_cast<size_t>(l.y.c), zx, l.x_scale,
-                                           l.w_scales[0], w, b, zy, l.y_scale, -128, 127, 0, &op);
+                                           static_cast<size_t>(l.y.c), zx, l.x_scale, l.w_scales[0],
+                                           w, b, zy, l.y_scale, -128, 127, 0, &op);
     if (st == xnn_status_success) {
       st = xnn_setup_fully_connected_nc_qs8(op, static_cast<size_t>(l.x.n), x, y, nullptr);
     }

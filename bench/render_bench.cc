@@ -51,7 +51,8 @@ void BM_Render(benchmark::State& state) {
     benchmark::DoNotOptimize(rgb[n / 2]);
     ++index;
   }
-  state.counters["frames/s"] = benchmark::Counter(static_cast<double>(state.iterations()), benchmark::Counter::kIsRate);
+  state.counters["frames/s"] =
+      benchmark::Counter(static_cast<double>(state.iterations()), benchmark::Counter::kIsRate);
 }
 
 }  // namespace
@@ -63,5 +64,6 @@ BENCHMARK(BM_Render)
     ->Args({2, 2})
     ->Args({2, 3})
     ->ArgNames({"threads", "effect"})
-    ->UseRealTime()->Unit(benchmark::kMillisecond);
+    ->UseRealTime()
+    ->Unit(benchmark::kMillisecond);
 BENCHMARK_MAIN();

@@ -9,16 +9,18 @@
 // (cost-volume MAC-equivalents of every cost volume a keyframe builds + the networks' MACs),
 // the Mapper's arena bytes and the median ms (thread CPU time; wall time too) of one keyframe
 // (compute_depth: FB cost volume + FB, then N × (NB cost volume + NB, refine cost volume +
-// refine)), and of its cost volumes alone. scripts/mapping_cost_table.py turns the --json output into docs/mapping.md's table.
+// refine)), and of its cost volumes alone. scripts/mapping_cost_table.py turns the --json output
+// into docs/mapping.md's table.
 #include "cli/bench_mapping.h"
+#include "cli/status_exit.h"
 
 #include <CLI/CLI.hpp>
 
 #include <algorithm>
 #include <chrono>
-#include <ctime>
 #include <cstdio>
 #include <cstdlib>
+#include <ctime>
 #include <memory>
 #include <random>
 #include <sstream>
@@ -28,10 +30,10 @@
 #include "deeptam/dispatch.h"
 #include "deeptam/geometry/rotation.h"
 #include "deeptam/mapping/mapper.h"
+#include "host/io/json_out.h"
 #include "quant/calibrate.h"
 #include "quant/deeptam_graphs.h"
 #include "quant/quantize.h"
-#include "host/io/json_out.h"
 
 namespace deeptam {
 namespace cli {
@@ -55,11 +57,7 @@ Buffer aligned_buffer(size_t bytes) {
   return Buffer(static_cast<uint8_t*>(std::aligned_alloc(64, (bytes + 63) / 64 * 64 + 64)));
 }
 
-// Prints "deeptam bench --mapping: MESSAGE" and returns `s`.
-Status fail(const std::string& msg, Status s = Status::kInvalidArgument) {
-  std::fprintf(stderr, "deeptam bench --mapping: %s\n", msg.c_str());
-  return s;
-}
+constexpr const char* kTool = "deeptam bench --mapping";  // the prefix of its errors
 
 bool parse_list(const std::string& s, std::vector<std::string>* out) {
   std::stringstream ss(s);
@@ -99,7 +97,7 @@ Status build_int8_nets(const mapping::CostVolumeConfig& cv, double width, Nets* 
     cfg.height_px = h;
     std::string error;
     quant::NetworkFigures fig;
-    if (quant::measure_network(cfg, &fig, &error) != Status::kOk) return fail(error);
+    if (quant::measure_network(cfg, &fig, &error) != Status::kOk) return fail(kTool, error);
     nets->macs[i] = fig.macs;
     quant::DtqWriter fw;
     quant::ModelBlob fblob;
@@ -107,10 +105,10 @@ Status build_int8_nets(const mapping::CostVolumeConfig& cv, double width, Nets* 
     ErrorInfo err;
     if (quant::build_network(cfg, quant::random_weights(1), &fw, &error) != Status::kOk ||
         fblob.assign(fw, &error) != Status::kOk) {
-      return fail(error);
+      return fail(kTool, error);
     }
     if (ModelView::parse(fblob.data(), fblob.size(), &fview, &err) != Status::kOk) {
-      return fail(err.message(), err.status());
+      return fail(kTool, err.message(), err.status());
     }
     // One random calibration sample in the inputs' ranges (RGB, costs, inverse depth).
     const int extra = i == 2 ? 1 : 0;
@@ -118,7 +116,8 @@ Status build_int8_nets(const mapping::CostVolumeConfig& cv, double width, Nets* 
     std::vector<float> x(P * static_cast<size_t>(ch));
     for (size_t p = 0; p < P; ++p) {
       for (int c = 0; c < ch; ++c) {
-        x[p * static_cast<size_t>(ch) + static_cast<size_t>(c)] = c < 3 ? img(rng) : (c < 3 + extra ? depth(rng) : cost(rng));
+        x[p * static_cast<size_t>(ch) + static_cast<size_t>(c)] =
+            c < 3 ? img(rng) : (c < 3 + extra ? depth(rng) : cost(rng));
       }
     }
     quant::CalibSample sample;
@@ -137,18 +136,18 @@ Status build_int8_nets(const mapping::CostVolumeConfig& cv, double width, Nets* 
     if (quant::graph_from_model(fview, &g, &error) != Status::kOk ||
         quant::calibrate(g, {sample}, {}, &cal, &error) != Status::kOk ||
         quant::quantize_model(g, cal, qo, &qm, &error) != Status::kOk) {
-      return fail(std::string(kArch[i]) + ": " + error);
+      return fail(kTool, std::string(kArch[i]) + ": " + error);
     }
     if (!quant::make_graph_input_s8(&qm.graph, kIn[i])) {
-      return fail(std::string(kArch[i]) + ": no quantize op after " + kIn[i]);
+      return fail(kTool, std::string(kArch[i]) + ": no quantize op after " + kIn[i]);
     }
     if (quant::graph_to_writer(qm.graph, &qw, &error) != Status::kOk ||
         nets->blob[i].assign(qw, &error) != Status::kOk) {
-      return fail(error);
+      return fail(kTool, error);
     }
     if (ModelView::parse(nets->blob[i].data(), nets->blob[i].size(), &nets->view[i], &err) !=
         Status::kOk) {
-      return fail(err.message(), err.status());
+      return fail(kTool, err.message(), err.status());
     }
   }
   return Status::kOk;
@@ -214,8 +213,9 @@ Inputs make_inputs(int max_frames) {
     in.images[i].resize(static_cast<size_t>(W) * static_cast<size_t>(H) * 3);
     for (uint8_t& v : in.images[i]) v = static_cast<uint8_t>(u8(rng));
     if (i > 0) {
-      in.poses[i] = geometry::Se3::from_angle_axis(Eigen::Vector3d(pm(rng), pm(rng), pm(rng)) * 0.02,
-                                                   Eigen::Vector3d(pm(rng), pm(rng), pm(rng)) * 0.03);
+      in.poses[i] =
+          geometry::Se3::from_angle_axis(Eigen::Vector3d(pm(rng), pm(rng), pm(rng)) * 0.02,
+                                         Eigen::Vector3d(pm(rng), pm(rng), pm(rng)) * 0.03);
     }
   }
   return in;
@@ -234,33 +234,33 @@ Status measure_config(const MappingBenchOptions& o, const mapping::MapperOptions
   ErrorInfo err;
   if (mapping::Mapper::required_arena_bytes(nets.view, kernels, kernels.runnable, mo, &bytes,
                                             &err) != Status::kOk) {
-    return fail(err.message());
+    return fail(kTool, err.message());
   }
   Buffer arena = aligned_buffer(bytes);
   std::unique_ptr<mapping::Mapper> m(new mapping::Mapper);
   if (m->init(nets.view, kernels, ByteSpan{arena.get(), bytes}, mo) != Status::kOk) {
-    return fail(m->last_error().message(), m->last_error().status());
+    return fail(kTool, m->last_error().message(), m->last_error().status());
   }
   if (m->set_keyframe(in.images[0].data(), in.poses[0]) != Status::kOk) {
-    return fail(m->last_error().message(), m->last_error().status());
+    return fail(kTool, m->last_error().message(), m->last_error().status());
   }
   for (int i = 1; i <= F; ++i) {
     if (m->add_frame(in.images[static_cast<size_t>(i)].data(), in.poses[static_cast<size_t>(i)]) !=
         Status::kOk) {
-      return fail(m->last_error().message(), m->last_error().status());
+      return fail(kTool, m->last_error().message(), m->last_error().status());
     }
   }
   std::vector<float> d(static_cast<size_t>(m->depth_width()) *
                        static_cast<size_t>(m->depth_height()));
   if (m->compute_depth(o.nb_iterations, d.data()) != Status::kOk) {  // warm-up
-    return fail(m->last_error().message(), m->last_error().status());
+    return fail(kTool, m->last_error().message(), m->last_error().status());
   }
   std::vector<double> ms, wall;
   for (int r = 0; r < o.repeats; ++r) {
     const Clock::time_point t0 = Clock::now();
     const double c0 = thread_cpu_ms();
     if (m->compute_depth(o.nb_iterations, d.data()) != Status::kOk) {
-      return fail(m->last_error().message(), m->last_error().status());
+      return fail(kTool, m->last_error().message(), m->last_error().status());
     }
     ms.push_back(thread_cpu_ms() - c0);
     wall.push_back(std::chrono::duration<double, std::milli>(Clock::now() - t0).count());
@@ -279,11 +279,11 @@ Status measure_config(const MappingBenchOptions& o, const mapping::MapperOptions
   mapping::CostVolumeQuant q;
   if (mapping::cost_volume_prepare_s8(fbc, fb->input_view(0).quant, v.c, 3, true, &q) !=
       Status::kOk) {
-    return fail("cost_volume_prepare_s8 failed", Status::kInternal);
+    return fail(kTool, "cost_volume_prepare_s8 failed", Status::kInternal);
   }
   mapping::cost_volume_select_kernel(default_kernels(), mo.engine, &q);
-  const size_t sb = std::max(mapping::cost_volume_scratch_bytes(fbc),
-                             mapping::cost_volume_scratch_bytes(nbc));
+  const size_t sb =
+      std::max(mapping::cost_volume_scratch_bytes(fbc), mapping::cost_volume_scratch_bytes(nbc));
   Buffer scratch = aligned_buffer(sb);
   std::vector<mapping::CostVolumeFrame> frames(static_cast<size_t>(F));
   for (int i = 0; i < F; ++i) {
@@ -298,13 +298,11 @@ Status measure_config(const MappingBenchOptions& o, const mapping::MapperOptions
   for (int r = 0; r < o.repeats; ++r) {
     for (int b = 0; b < 2; ++b) {
       const double c0 = thread_cpu_ms();
-      const Status s = mapping::cost_volume_s8(b == 0 ? fbc : nbc, q, mo.intrinsics,
-                                               in.images[0].data(), frames.data(), F,
-                                               b == 0 ? nullptr : dprev.data(), v,
-                                               scratch.get(), sb);
-      if (s != Status::kOk) return fail("cost_volume_s8 failed", s);
-      (b == 0 ? cv_fb : cv_nb)
-          .push_back(thread_cpu_ms() - c0);
+      const Status s = mapping::cost_volume_s8(
+          b == 0 ? fbc : nbc, q, mo.intrinsics, in.images[0].data(), frames.data(), F,
+          b == 0 ? nullptr : dprev.data(), v, scratch.get(), sb);
+      if (s != Status::kOk) return fail(kTool, "cost_volume_s8 failed", s);
+      (b == 0 ? cv_fb : cv_nb).push_back(thread_cpu_ms() - c0);
     }
   }
   row->labels = cv.labels;
@@ -348,38 +346,39 @@ Status run_bench_mapping(const MappingBenchOptions& o, bool json, const std::str
   std::vector<std::string> labels_s, res_s, frames_s;
   if (!parse_list(o.labels, &labels_s) || !parse_list(o.resolutions, &res_s) ||
       !parse_list(o.frames, &frames_s)) {
-    return fail("empty --mapping-labels / --mapping-resolutions / --mapping-frames");
+    return fail(kTool, "empty --mapping-labels / --mapping-resolutions / --mapping-frames");
   }
-  if (o.repeats < 1) return fail("--mapping-repeats must be >= 1");
+  if (o.repeats < 1) return fail(kTool, "--mapping-repeats must be >= 1");
   if (o.nb_iterations < 0 || o.nb_iterations > mapping::kMaxNarrowBandIterations) {
-    return fail("--mapping-nb-iterations outside 0.." +
-                std::to_string(mapping::kMaxNarrowBandIterations));
+    return fail(kTool, "--mapping-nb-iterations outside 0.." +
+                           std::to_string(mapping::kMaxNarrowBandIterations));
   }
   mapping::MapperOptions base;
   if (!isa.empty()) {
     Isa forced;
-    if (!parse_isa(isa.c_str(), &forced)) return fail("unknown --isa '" + isa + "'");
+    if (!parse_isa(isa.c_str(), &forced)) return fail(kTool, "unknown --isa '" + isa + "'");
     base.engine.force_isa = true;
     base.engine.forced = forced;
   }
   int max_frames = 0;
   for (const std::string& f : frames_s) max_frames = std::max(max_frames, std::atoi(f.c_str()));
   if (max_frames < 1 || max_frames > mapping::kMaxCostVolumeFrames) {
-    return fail("--mapping-frames entries must be in 1.." +
-                std::to_string(mapping::kMaxCostVolumeFrames));
+    return fail(kTool, "--mapping-frames entries must be in 1.." +
+                           std::to_string(mapping::kMaxCostVolumeFrames));
   }
   const Inputs in = make_inputs(max_frames);
   std::vector<Row> rows;
   for (const std::string& ls : labels_s) {
     for (const std::string& rs : res_s) {
-      if (rs != "full" && rs != "half") return fail("resolution '" + rs + "' is not full or half");
+      if (rs != "full" && rs != "half")
+        return fail(kTool, "resolution '" + rs + "' is not full or half");
       mapping::CostVolumeConfig cv;
       cv.labels = std::atoi(ls.c_str());
       cv.resolution = rs == "half" ? mapping::CostVolumeResolution::kHalf
                                    : mapping::CostVolumeResolution::kFull;
       cv.frames = max_frames;
       if (mapping::validate_cost_volume_config(cv) != Status::kOk) {
-        return fail("labels '" + ls + "' invalid");
+        return fail(kTool, "labels '" + ls + "' invalid");
       }
       std::fprintf(stderr, "building int8 networks: %d labels, %s resolution...\n", cv.labels,
                    rs.c_str());
@@ -390,7 +389,8 @@ Status run_bench_mapping(const MappingBenchOptions& o, bool json, const std::str
         Row row;
         DEEPTAM_RETURN_IF_ERROR(measure_config(o, base, cv, nets, F, in, &row));
         rows.push_back(row);
-        std::fprintf(stderr, "  %d labels %s, %d frames: %.1f ms CPU per keyframe (cost volumes "
+        std::fprintf(stderr,
+                     "  %d labels %s, %d frames: %.1f ms CPU per keyframe (cost volumes "
                      "%.1f ms; wall %.1f ms)\n",
                      cv.labels, rs.c_str(), F, row.ms, row.ms_cv, row.wall_ms);
       }
@@ -400,8 +400,9 @@ Status run_bench_mapping(const MappingBenchOptions& o, bool json, const std::str
     std::fputs(io::json_document(rows_json(o, rows)).c_str(), stdout);
     return Status::kOk;
   }
-  std::printf("| labels | resolution | network | frames | MACs cost volumes (M) | MACs networks (M) "
-              "| arena bytes | ms / keyframe | of which cost volumes |\n");
+  std::printf(
+      "| labels | resolution | network | frames | MACs cost volumes (M) | MACs networks (M) "
+      "| arena bytes | ms / keyframe | of which cost volumes |\n");
   std::printf("|---|---|---|---|---|---|---|---|---|\n");
   for (const Row& r : rows) {
     std::printf("| %d | %s %dx%d | %dx%d | %d | %.1f | %.1f | %zu | %.1f | %.1f |\n", r.labels,

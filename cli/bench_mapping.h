@@ -15,10 +15,10 @@ namespace deeptam {
 namespace cli {
 
 struct MappingBenchOptions {
-  bool enabled = false;           ///< --mapping
-  double width = 1.0;             ///< network width multiplier (1.0 = the original networks)
-  int repeats = 3;                ///< timed keyframes per configuration (median)
-  int nb_iterations = 3;          ///< narrow-band iterations per keyframe
+  bool enabled = false;   ///< --mapping
+  double width = 1.0;     ///< network width multiplier (1.0 = the original networks)
+  int repeats = 3;        ///< timed keyframes per configuration (median)
+  int nb_iterations = 3;  ///< narrow-band iterations per keyframe
   std::string labels = "32,16,8";
   std::string resolutions = "full,half";
   std::string frames = "1,3,10";

@@ -1,9 +1,10 @@
 // deeptam bench --project BOARD [--json] [--project-model NAME|DIR] [--project-width W]
-//                          [--project-labels L] [--project-iterations N] [--project-nb-iterations N]
+//                          [--project-labels L] [--project-iterations N] [--project-nb-iterations
+//                          N]
 // Projected single-core time of the edge default model (host/perf_model/perf_model.h EdgeConfig) on
-// cortex-a76 | cortex-a72 | cortex-a55: tracking frame (the levels the model has) ms and fps, one mapped
-// keyframe (fixed band + N x (narrow band + refinement) + the cost volumes), per network. The
-// graphs are quant/'s builders with zero weights (only the shapes matter), priced as their int8
+// cortex-a76 | cortex-a72 | cortex-a55: tracking frame (the levels the model has) ms and fps, one
+// mapped keyframe (fixed band + N x (narrow band + refinement) + the cost volumes), per network.
+// The graphs are quant/'s builders with zero weights (only the shapes matter), priced as their int8
 // models; the performance model is the one `deeptam simulate` uses.
 #include "cli/bench_project.h"
 
@@ -14,12 +15,12 @@
 #include <cstdlib>
 #include <string>
 
-#include "deeptam/isa.h"
-#include "deeptam/model.h"
-#include "quant/deeptam_graphs.h"
 #include "cli/mapped_file.h"
 #include "cli/model_dir.h"
+#include "deeptam/isa.h"
+#include "deeptam/model.h"
 #include "host/io/json_out.h"
+#include "quant/deeptam_graphs.h"
 
 namespace deeptam {
 namespace cli {
@@ -43,7 +44,7 @@ bool read_model_meta(const std::string& path, const char* key, std::string* valu
 }
 
 // Projected figures: four significant digits.
-io::Json num(double v) { return io::json_number(v, "%.4g"); }
+io::Json four_digits(double v) { return io::json_number(v, "%.4g"); }
 
 struct NetSums {
   int64_t tile_macs = 0;
@@ -68,9 +69,9 @@ io::Json net_json(const perf::NetProjection& n, int runs) {
           {"runs", runs},
           {"macs", n.macs},
           {"tile_macs", s.tile_macs},
-          {"ms", num(n.ms)},
-          {"compute_ms", num(s.compute)},
-          {"memory_ms", num(s.memory)},
+          {"ms", four_digits(n.ms)},
+          {"compute_ms", four_digits(s.compute)},
+          {"memory_ms", four_digits(s.memory)},
           {"ops", n.ops.size()},
           {"memory_bound_ops", s.memory_bound}};
 }
@@ -85,8 +86,7 @@ void net_row(const perf::NetProjection& n, int runs) {
 }  // namespace
 
 Status project_edge_network(const std::string& arch, const perf::EdgeConfig& e,
-                            const perf::Board& board, const char* tool,
-                            perf::NetProjection* out) {
+                            const perf::Board& board, const char* tool, perf::NetProjection* out) {
   quant::NetConfig cfg;
   cfg.arch = arch;
   cfg.width = e.width;
@@ -165,8 +165,7 @@ Status apply_project_model(const ProjectBenchOptions& o, const char* tool, perf:
     if (option != nullptr && option->count() > 0 && *value != v) {
       char given[32];
       std::snprintf(given, sizeof given, "%.4g", *value);
-      error = std::string(flag) + " " + given + " contradicts " + file + "'s " + key + " = " +
-              text;
+      error = std::string(flag) + " " + given + " contradicts " + file + "'s " + key + " = " + text;
       return false;
     }
     *value = v;
@@ -202,8 +201,8 @@ Status resolve_project(const ProjectBenchOptions& o, perf::Board* board, perf::E
   threaded = *known;
   threaded.threads = o.threads > 0 ? o.threads : known->cores;  // --threads 0: every core
   if (threaded.threads > known->cores) {
-    std::fprintf(stderr, "%s: --threads %d: %s has %d cores\n", tool, threaded.threads,
-                 known->name, known->cores);
+    std::fprintf(stderr, "%s: --threads %d: %s has %d cores\n", tool, threaded.threads, known->name,
+                 known->cores);
     return Status::kInvalidArgument;
   }
   *edge = o.edge;
@@ -222,9 +221,8 @@ Status print_projection(const perf::Board& b, const perf::EdgeConfig& e,
   DEEPTAM_RETURN_IF_ERROR(project_edge_network("mapping_fb", e, *board, tool, &fb));
   DEEPTAM_RETURN_IF_ERROR(project_edge_network("mapping_nb", e, *board, tool, &nb));
   DEEPTAM_RETURN_IF_ERROR(project_edge_network("mapping_refine", e, *board, tool, &refine));
-  const perf::TrackingProjection tr =
-      perf::project_tracking(levels, *board, e.width_px, e.height_px, e.iterations,
-                             e.tracking_levels);
+  const perf::TrackingProjection tr = perf::project_tracking(
+      levels, *board, e.width_px, e.height_px, e.iterations, e.tracking_levels);
   const perf::KeyframeProjection kf =
       perf::project_keyframe(fb, nb, refine, *board, e.nb_iterations, e.cost_volumes(), e.labels,
                              e.width_px, e.height_px, e.frames);
@@ -232,68 +230,73 @@ Status print_projection(const perf::Board& b, const perf::EdgeConfig& e,
   const auto runs = [&](int l) { return l < e.tracking_levels ? e.iterations : 0; };
   const double kf_nets = kf.ms - kf.cost_volume_ms;
   if (json) {
-    io::Json model = {{"source", model_desc},
-                      {"width", num(e.width)},
-                      {"labels", e.labels},
-                      {"cost_volume", std::to_string(e.width_px) + "x" + std::to_string(e.height_px)},
-                      {"frames", e.frames},
-                      {"tracking_levels", e.tracking_levels},
-                      {"iterations", e.iterations},
-                      {"nb_iterations", e.nb_iterations}};
-    io::Json tracking = {
-        {"ms", num(tr.ms)},
-        {"fps", num(fps)},
-        {"input_ms", num(tr.input_ms)},
-        {"nets", {net_json(levels[0], runs(0)), net_json(levels[1], runs(1)),
-                  net_json(levels[2], runs(2))}}};
+    io::Json model = {
+        {"source", model_desc},
+        {"width", four_digits(e.width)},
+        {"labels", e.labels},
+        {"cost_volume", std::to_string(e.width_px) + "x" + std::to_string(e.height_px)},
+        {"frames", e.frames},
+        {"tracking_levels", e.tracking_levels},
+        {"iterations", e.iterations},
+        {"nb_iterations", e.nb_iterations}};
+    io::Json tracking = {{"ms", four_digits(tr.ms)},
+                         {"fps", four_digits(fps)},
+                         {"input_ms", four_digits(tr.input_ms)},
+                         {"nets",
+                          {net_json(levels[0], runs(0)), net_json(levels[1], runs(1)),
+                           net_json(levels[2], runs(2))}}};
     io::Json keyframe = {
-        {"ms", num(kf.ms)},
-        {"networks_ms", num(kf_nets)},
+        {"ms", four_digits(kf.ms)},
+        {"networks_ms", four_digits(kf_nets)},
         {"cost_volumes", kf.cost_volumes},
-        {"cost_volume_ms", num(kf.cost_volume_ms)},
-        {"nets", {net_json(fb, 1), net_json(nb, e.nb_iterations),
-                  net_json(refine, e.nb_iterations)}}};
-    io::Json j = {{"board", board->name},
-                  {"example", board->example},
-                  {"mca_cpu", board->mca_cpu},
-                  {"ghz", num(board->ghz)},
-                  {"dram_gbs", num(board->dram_gbs)},
-                  {"path", isa_name(board->loops.isa)},
-                  {"cores", board->cores},
-                  {"threads", board->threads},
-                  {"dram_total_gbs", num(board->dram_total_gbs)},
-                  {"barrier_us", num(board->barrier_us)},
-                  {"model", std::move(model)},
-                  {"tracking", std::move(tracking)},
-                  {"keyframe", std::move(keyframe)},
-                  {"targets", {{"tracking_fps_ge_30", fps >= 30}, {"keyframe_lt_1s", kf.ms < 1000}}}};
+        {"cost_volume_ms", four_digits(kf.cost_volume_ms)},
+        {"nets",
+         {net_json(fb, 1), net_json(nb, e.nb_iterations), net_json(refine, e.nb_iterations)}}};
+    io::Json j = {
+        {"board", board->name},
+        {"example", board->example},
+        {"mca_cpu", board->mca_cpu},
+        {"ghz", four_digits(board->ghz)},
+        {"dram_gbs", four_digits(board->dram_gbs)},
+        {"path", isa_name(board->loops.isa)},
+        {"cores", board->cores},
+        {"threads", board->threads},
+        {"dram_total_gbs", four_digits(board->dram_total_gbs)},
+        {"barrier_us", four_digits(board->barrier_us)},
+        {"model", std::move(model)},
+        {"tracking", std::move(tracking)},
+        {"keyframe", std::move(keyframe)},
+        {"targets", {{"tracking_fps_ge_30", fps >= 30}, {"keyframe_lt_1s", kf.ms < 1000}}}};
     std::fputs(io::json_document(j).c_str(), stdout);
     return Status::kOk;
   }
-  std::printf("projected on %s (%s), %d of %d cores (the engine's pool: layers split by rows / "
-              "channel blocks, %.1f us per barrier), path %s, loops timed with llvm-mca -mcpu=%s, "
-              "DRAM %.1f GB/s per core, %.1f GB/s shared\n",
-              board->name, board->example, board->threads, board->cores, board->barrier_us,
-              isa_name(board->loops.isa), board->mca_cpu, board->dram_gbs,
-              board->dram_total_gbs);
-  std::printf("model: %s: width %g, %d labels, cost volume %dx%d x %d frames, %d "
-              "tracking level(s) x %d pass(es), %d narrow-band iterations\n\n",
-              model_desc.c_str(), e.width, e.labels, e.width_px, e.height_px, e.frames,
-              e.tracking_levels, e.iterations, e.nb_iterations);
+  std::printf(
+      "projected on %s (%s), %d of %d cores (the engine's pool: layers split by rows / "
+      "channel blocks, %.1f us per barrier), path %s, loops timed with llvm-mca -mcpu=%s, "
+      "DRAM %.1f GB/s per core, %.1f GB/s shared\n",
+      board->name, board->example, board->threads, board->cores, board->barrier_us,
+      isa_name(board->loops.isa), board->mca_cpu, board->dram_gbs, board->dram_total_gbs);
+  std::printf(
+      "model: %s: width %g, %d labels, cost volume %dx%d x %d frames, %d "
+      "tracking level(s) x %d pass(es), %d narrow-band iterations\n\n",
+      model_desc.c_str(), e.width, e.labels, e.width_px, e.height_px, e.frames, e.tracking_levels,
+      e.iterations, e.nb_iterations);
   std::printf("| network | runs | MMAC | tile MMAC | compute ms | memory ms | ms per run |\n");
   std::printf("|---|---|---|---|---|---|---|\n");
   for (int l = 0; l < 3; ++l) net_row(levels[l], runs(l));
   net_row(fb, 1);
   net_row(nb, e.nb_iterations);
   net_row(refine, e.nb_iterations);
-  std::printf("\ntracking frame: %.1f ms = %.1f fps (networks %.1f ms + tracking inputs %.1f ms)"
-              "  [target >= 30 fps: %s]\n",
-              tr.ms, fps, tr.ms - tr.iterations * tr.input_ms, tr.iterations * tr.input_ms,
-              fps >= 30 ? "met" : "NOT met");
-  std::printf("keyframe mapped: %.0f ms = networks %.0f ms (fixed band %.1f + %d x (narrow band "
-              "%.1f + refine %.1f)) + %d cost volumes %.0f ms  [target < 1 s: %s]\n",
-              kf.ms, kf_nets, fb.ms, kf.nb_iterations, nb.ms, refine.ms, kf.cost_volumes,
-              kf.cost_volume_ms, kf.ms < 1000 ? "met" : "NOT met");
+  std::printf(
+      "\ntracking frame: %.1f ms = %.1f fps (networks %.1f ms + tracking inputs %.1f ms)"
+      "  [target >= 30 fps: %s]\n",
+      tr.ms, fps, tr.ms - tr.iterations * tr.input_ms, tr.iterations * tr.input_ms,
+      fps >= 30 ? "met" : "NOT met");
+  std::printf(
+      "keyframe mapped: %.0f ms = networks %.0f ms (fixed band %.1f + %d x (narrow band "
+      "%.1f + refine %.1f)) + %d cost volumes %.0f ms  [target < 1 s: %s]\n",
+      kf.ms, kf_nets, fb.ms, kf.nb_iterations, nb.ms, refine.ms, kf.cost_volumes, kf.cost_volume_ms,
+      kf.ms < 1000 ? "met" : "NOT met");
   return Status::kOk;
 }
 

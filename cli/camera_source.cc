@@ -85,8 +85,7 @@ Status open_camera_source(const std::string& spec_text, const std::string& intri
   }
   capture::Calibration calib;
   // The reader wants a positive depth factor; a colour camera has no depth.
-  DEEPTAM_RETURN_IF_ERROR(
-      dataset::read_intrinsics_file(intrinsics_file, 1.0, &calib, error));
+  DEEPTAM_RETURN_IF_ERROR(dataset::read_intrinsics_file(intrinsics_file, 1.0, &calib, error));
   calib.depth_factor = 0;
   std::unique_ptr<capture::FrameSource> src;
   if (spec.kind == CameraSpec::Kind::kV4l2) {

@@ -1,11 +1,11 @@
 // deeptam bench --layers [--isa NAME] [--peers] [--json] [--nets a,b] [--rounds N] [--min-ms T]
 // deeptam bench --e2e [--threads N] [--json] [--rounds N] [--min-ms T]  (bench/e2e_bench.cc)
-// deeptam bench --project BOARD [--threads N] [--json]  (cli/bench_project.cc, host/perf_model/perf_model.h)
-// Per DeepTAM conv2d / tconv2d / fc layer (quant/'s graph builders, random data), single
-// thread: the kernel the engine would choose (or the --isa path's), packed once as at init;
-// ms (median), GMAC/s and % of that path's int8 peak measured now in this process. With --peers
-// the same shape runs in-process through oneDNN (int8 and fp32) and XNNPACK (int8), interleaved
-// with ours in each of --rounds rounds; every figure is the median over the rounds, and
+// deeptam bench --project BOARD [--threads N] [--json]  (cli/bench_project.cc,
+// host/perf_model/perf_model.h) Per DeepTAM conv2d / tconv2d / fc layer (quant/'s graph builders,
+// random data), single thread: the kernel the engine would choose (or the --isa path's), packed
+// once as at init; ms (median), GMAC/s and % of that path's int8 peak measured now in this process.
+// With --peers the same shape runs in-process through oneDNN (int8 and fp32) and XNNPACK (int8),
+// interleaved with ours in each of --rounds rounds; every figure is the median over the rounds, and
 // ratio_vs_onednn = onednn_ms / ms (> 1: ours is faster). geomean_ratio_vs_onednn is over the
 // conv2d and tconv2d layers. The shared code is bench/layer_bench.h.
 #include <CLI/CLI.hpp>
@@ -18,11 +18,11 @@
 #include <vector>
 
 #include "bench/layer_bench.h"
-#include "deeptam/dispatch.h"
 #include "cli/bench_mapping.h"
 #include "cli/bench_project.h"
 #include "cli/commands.h"
 #include "cli/threads_option.h"
+#include "deeptam/dispatch.h"
 #include "host/io/json_out.h"
 
 namespace deeptam {
@@ -110,14 +110,14 @@ io::Json layers_json(const BenchOptions& o, const std::vector<Peak>& peaks, doub
   for (const Peak& p : peaks) peak[isa_name(p.isa)] = json_measured(p.gmacs);
   io::Json layers = io::Json::array();
   for (const Row& r : rows) layers.push_back(row_json(r, o.peers));
-  io::Json j = {{"peak_gmacs", std::move(peak)},
-                {"clock_ghz", json_measured(ghz)},
-                {"vpdpbusd_zmm_per_cycle",
-                 json_measured(peak_of(peaks, Isa::kAvx512Vnni) / (64.0 * ghz))},
-                {"clock", bench::timing_clock()},
-                {"threads", 1},
-                {"rounds", o.rounds},
-                {"layers", std::move(layers)}};
+  io::Json j = {
+      {"peak_gmacs", std::move(peak)},
+      {"clock_ghz", json_measured(ghz)},
+      {"vpdpbusd_zmm_per_cycle", json_measured(peak_of(peaks, Isa::kAvx512Vnni) / (64.0 * ghz))},
+      {"clock", bench::timing_clock()},
+      {"threads", 1},
+      {"rounds", o.rounds},
+      {"layers", std::move(layers)}};
   if (o.peers) j["geomean_ratio_vs_onednn"] = json_measured(geomean);
   return j;
 }
@@ -143,8 +143,10 @@ Status allowed_paths(const BenchOptions& o, IsaSet* allowed) {
 
 Status run_layers(const BenchOptions& o, IsaSet allowed) {
   const bool have_dnnl = bench::onednn_available(), have_xnn = bench::xnnpack_available();
-  if (o.peers && !have_dnnl) std::fprintf(stderr, "deeptam bench: --peers: oneDNN not built in (libdnnl-dev)\n");
-  if (o.peers && !have_xnn) std::fprintf(stderr, "deeptam bench: --peers: XNNPACK not built in (libxnnpack-dev)\n");
+  if (o.peers && !have_dnnl)
+    std::fprintf(stderr, "deeptam bench: --peers: oneDNN not built in (libdnnl-dev)\n");
+  if (o.peers && !have_xnn)
+    std::fprintf(stderr, "deeptam bench: --peers: XNNPACK not built in (libxnnpack-dev)\n");
 
   std::vector<std::unique_ptr<bench::Layer>> layers;
   for (const std::string& arch : bench::split_list(o.nets)) {
@@ -169,7 +171,8 @@ Status run_layers(const BenchOptions& o, IsaSet allowed) {
     r.isa = isa_name(k->isa);
     const bench::PreparedKernel pk(l, *k);
     if (!pk.ok()) {
-      std::fprintf(stderr, "deeptam bench: %s/%s: %s failed\n", l.net.c_str(), l.name.c_str(), k->name);
+      std::fprintf(stderr, "deeptam bench: %s/%s: %s failed\n", l.net.c_str(), l.name.c_str(),
+                   k->name);
       continue;
     }
     const bool ref = k->isa == Isa::kReference;
@@ -194,8 +197,9 @@ Status run_layers(const BenchOptions& o, IsaSet allowed) {
     r.xnn = median_of(xn);
     if (r.dnnl > 0) r.ratio = r.dnnl / r.ms;
     if (!o.json) {
-      std::fprintf(stderr, "  %s/%s: %s %.3f ms%s\n", l.net.c_str(), l.name.c_str(), r.kernel.c_str(),
-                   r.ms, r.dnnl > 0 ? (" onednn " + measured_text(r.dnnl) + " ms").c_str() : "");
+      std::fprintf(stderr, "  %s/%s: %s %.3f ms%s\n", l.net.c_str(), l.name.c_str(),
+                   r.kernel.c_str(), r.ms,
+                   r.dnnl > 0 ? (" onednn " + measured_text(r.dnnl) + " ms").c_str() : "");
     }
     rows.push_back(r);
   }
@@ -217,9 +221,11 @@ Status run_layers(const BenchOptions& o, IsaSet allowed) {
   for (const Peak& p : peaks) std::printf(" %s %.1f", isa_name(p.isa), p.gmacs);
   std::printf("; clock %.2f GHz = %.2f vpdpbusd zmm per cycle", ghz,
               peak_of(peaks, Isa::kAvx512Vnni) / (64.0 * ghz));
-  std::printf("\n\n| net | layer | op | in HxWxC | k | s | cout | MMAC | kernel | ms | GMAC/s | %% peak |%s\n",
-              o.peers ? " oneDNN s8 ms | oneDNN f32 ms | XNNPACK s8 ms | x oneDNN s8 |" : "");
-  std::printf("|---|---|---|---|---|---|---|---|---|---|---|---|%s\n", o.peers ? "---|---|---|---|" : "");
+  std::printf(
+      "\n\n| net | layer | op | in HxWxC | k | s | cout | MMAC | kernel | ms | GMAC/s | %% peak |%s\n",
+      o.peers ? " oneDNN s8 ms | oneDNN f32 ms | XNNPACK s8 ms | x oneDNN s8 |" : "");
+  std::printf("|---|---|---|---|---|---|---|---|---|---|---|---|%s\n",
+              o.peers ? "---|---|---|---|" : "");
   for (const Row& r : rows) {
     const bench::Layer& l = *r.layer;
     std::printf("| %s | %s | %s | %dx%dx%d | %dx%d | %dx%d | %d | %.1f | %s | %.3f | %.1f | %s |",
@@ -227,13 +233,16 @@ Status run_layers(const BenchOptions& o, IsaSet allowed) {
                 l.kw(), l.stride_h(), l.stride_w(), l.cout(), static_cast<double>(l.macs) * 1e-6,
                 r.kernel.c_str(), r.ms, r.gmacs, measured_text(r.pct, "%.0f").c_str());
     if (o.peers) {
-      std::printf(" %s (%s) | %s | %s (%s) | %s |", measured_text(r.dnnl, "%.3f").c_str(), r.dnnl_note.c_str(),
-                  measured_text(r.dnnl_f32, "%.3f").c_str(), measured_text(r.xnn, "%.3f").c_str(), r.xnn_note.c_str(),
+      std::printf(" %s (%s) | %s | %s (%s) | %s |", measured_text(r.dnnl, "%.3f").c_str(),
+                  r.dnnl_note.c_str(), measured_text(r.dnnl_f32, "%.3f").c_str(),
+                  measured_text(r.xnn, "%.3f").c_str(), r.xnn_note.c_str(),
                   measured_text(r.ratio, "%.2f").c_str());
     }
     std::printf("\n");
   }
-  if (o.peers) std::printf("\ngeomean ratio vs oneDNN int8 (conv2d + tconv2d): %s\n", measured_text(geomean, "%.3f").c_str());
+  if (o.peers)
+    std::printf("\ngeomean ratio vs oneDNN int8 (conv2d + tconv2d): %s\n",
+                measured_text(geomean, "%.3f").c_str());
   return Status::kOk;
 }
 
@@ -241,12 +250,15 @@ Status run_layers(const BenchOptions& o, IsaSet allowed) {
 
 void add_bench_command(CLI::App& app) {
   auto opts = std::make_shared<BenchOptions>();
-  CLI::App* cmd = app.add_subcommand("bench", "benchmark the int8 kernels per DeepTAM layer (single thread)");
+  CLI::App* cmd =
+      app.add_subcommand("bench", "benchmark the int8 kernels per DeepTAM layer (single thread)");
   cmd->add_flag("--layers", opts->layers, "per-layer conv2d / tconv2d / fc benchmark");
-  cmd->add_flag("--e2e", opts->e2e,
-                "whole-network int8 tracking frame / mapping keyframe vs oneDNN fp32 (bench/e2e_bench.cc)");
+  cmd->add_flag(
+      "--e2e", opts->e2e,
+      "whole-network int8 tracking frame / mapping keyframe vs oneDNN fp32 (bench/e2e_bench.cc)");
   cmd->add_option("--isa", opts->isa, "force one path (reference, sse41, avx2, avx512vnni, ...)");
-  cmd->add_flag("--peers", opts->peers, "also run oneDNN (int8, fp32) and XNNPACK (int8) in-process");
+  cmd->add_flag("--peers", opts->peers,
+                "also run oneDNN (int8, fp32) and XNNPACK (int8) in-process");
   cmd->add_flag("--json", opts->json, "print one JSON object");
   cmd->add_option("--nets", opts->nets, "networks (quant::NetConfig::arch), comma-separated")
       ->capture_default_str();
@@ -274,7 +286,8 @@ void add_bench_command(CLI::App& app) {
       if (resolve_project(*project_opts, &board, &edge, &desc) != Status::kOk) {
         throw CLI::RuntimeError(2);
       }
-      if (print_projection(board, edge, desc, opts->json) != Status::kOk) throw CLI::RuntimeError(1);
+      if (print_projection(board, edge, desc, opts->json) != Status::kOk)
+        throw CLI::RuntimeError(1);
       return;
     }
     if (mapping_opts->enabled) {

@@ -8,10 +8,10 @@
 #include <string>
 #include <vector>
 
-#include "quant/deeptam_graphs.h"
-#include "quant/weight_sources.h"
 #include "cli/cli_util.h"
 #include "cli/commands.h"
+#include "quant/deeptam_graphs.h"
+#include "quant/weight_sources.h"
 
 namespace deeptam {
 namespace cli {
@@ -97,9 +97,9 @@ Status check_options(const ConvertOptions& o) {
   return Status::kOk;
 }
 
-Status convert_one(const ConvertOptions& o, const std::string& arch, const quant::WeightSource& source,
-                const quant::UsedNames& used, const std::vector<std::string>& all_names,
-                const std::string& out_path) {
+Status convert_one(const ConvertOptions& o, const std::string& arch,
+                   const quant::WeightSource& source, const quant::UsedNames& used,
+                   const std::vector<std::string>& all_names, const std::string& out_path) {
   size_t count = 0;
   std::set<std::string> known;
   quant::NetConfig cfg;
@@ -127,11 +127,13 @@ Status convert_one(const ConvertOptions& o, const std::string& arch, const quant
   static_cast<void>(used);
   const std::vector<std::string> unknown = quant::unknown_variables(all_names, known, arch);
   if (!unknown.empty()) {
-    std::fprintf(stderr, "deeptam convert: %s: %zu variable(s) in the file are not part of the network:\n",
+    std::fprintf(stderr,
+                 "deeptam convert: %s: %zu variable(s) in the file are not part of the network:\n",
                  arch.c_str(), unknown.size());
     for (const std::string& n : unknown) std::fprintf(stderr, "  %s\n", n.c_str());
     if (!o.allow_unknown) {
-      std::fprintf(stderr, "(wrong --arch/--width/--labels? pass --allow-unknown to convert anyway)\n");
+      std::fprintf(stderr,
+                   "(wrong --arch/--width/--labels? pass --allow-unknown to convert anyway)\n");
       return Status::kInvalidArgument;
     }
   }
@@ -170,8 +172,8 @@ Status run_convert(const ConvertOptions& o) {
   quant::UsedNames used = std::make_shared<std::set<std::string>>();
   quant::WeightSource source;
   std::string error;
-  const Status st = o.from == "npz" ? quant::read_npz(o.input, &npz, &error)
-                                    : ckpt.open(o.input, &error);
+  const Status st =
+      o.from == "npz" ? quant::read_npz(o.input, &npz, &error) : ckpt.open(o.input, &error);
   if (st != Status::kOk) {
     std::fprintf(stderr, "deeptam convert: %s\n", error.c_str());
     return st;
@@ -198,7 +200,8 @@ Status run_convert(const ConvertOptions& o) {
 void add_convert_command(CLI::App& app) {
   auto o = std::make_shared<ConvertOptions>();
   CLI::App* cmd = app.add_subcommand(
-      "convert", "Float weights (.npz or TensorFlow checkpoint) -> float32 .dtq of a DeepTAM network");
+      "convert",
+      "Float weights (.npz or TensorFlow checkpoint) -> float32 .dtq of a DeepTAM network");
   cmd->add_option("input", o->input, "weights: an .npz, or a checkpoint prefix (PATH/model.ckpt)")
       ->required();
   cmd->add_option("--from", o->from, "npz | tf-checkpoint")->capture_default_str();
@@ -209,10 +212,12 @@ void add_convert_command(CLI::App& app) {
   cmd->add_option("--out", o->out, "output .dtq (a folder for --arch tracking)")->required();
   cmd->add_option("--width", o->width, "width multiplier the weights were trained with")
       ->capture_default_str();
-  cmd->add_option("--labels", o->labels, "depth labels of the mapping networks")->capture_default_str();
+  cmd->add_option("--labels", o->labels, "depth labels of the mapping networks")
+      ->capture_default_str();
   cmd->add_option("--resolution", o->resolution, "input WxH (default: the network's)");
-  cmd->add_flag("--allow-unknown", o->allow_unknown,
-                "convert even if the file holds variables of this network's scopes that it does not use");
+  cmd->add_flag(
+      "--allow-unknown", o->allow_unknown,
+      "convert even if the file holds variables of this network's scopes that it does not use");
   cmd->callback([o]() {
     if (check_options(*o) != Status::kOk) throw CLI::RuntimeError(2);
     if (run_convert(*o) != Status::kOk) throw CLI::RuntimeError(1);

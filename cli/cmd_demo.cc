@@ -2,8 +2,9 @@
 // tracking and mapping pipelines exist. Builds a float32 model (separable 3x1/1x3 convs with
 // per-axis strides, a transposed conv, a zero-copy concat and a head, as in the flow block of
 // docs/design.md §5.2) with seeded random weights, calibrates activation ranges with the float
-// engine and quantizes with quant/ (calibrate.h, quantize.h), writes float and int8 .dtq files, maps them back read-only, runs both in arenas of
-// exactly required_arena_bytes(), and prints accuracy (int8 vs float SQNR) and speed.
+// engine and quantizes with quant/ (calibrate.h, quantize.h), writes float and int8 .dtq files,
+// maps them back read-only, runs both in arenas of exactly required_arena_bytes(), and prints
+// accuracy (int8 vs float SQNR) and speed.
 #include <CLI/CLI.hpp>
 
 #include <algorithm>
@@ -17,6 +18,9 @@
 #include <string>
 #include <vector>
 
+#include "cli/cli_util.h"
+#include "cli/commands.h"
+#include "cli/mapped_file.h"
 #include "deeptam/dispatch.h"
 #include "deeptam/engine.h"
 #include "deeptam/model.h"
@@ -24,9 +28,6 @@
 #include "quant/calibrate.h"
 #include "quant/dtq_writer.h"
 #include "quant/quantize.h"
-#include "cli/cli_util.h"
-#include "cli/commands.h"
-#include "cli/mapped_file.h"
 
 namespace deeptam {
 namespace cli {
@@ -63,7 +64,8 @@ void same_pad(int in, int k, int s, int* out, int* before, int* after) {
 
 std::vector<Layer> demo_layers(int in_c) {
   std::vector<Layer> L;
-  auto conv = [&](const char* name, int from, int kh, int kw, int sh, int sw, int cout, bool leaky) {
+  auto conv = [&](const char* name, int from, int kh, int kw, int sh, int sw, int cout,
+                  bool leaky) {
     Layer l;
     l.name = name;
     l.type = OpType::kConv2d;
@@ -133,7 +135,12 @@ void infer_shapes(std::vector<Layer>* layers, int h, int w, int c, std::mt19937*
 }
 
 std::vector<int32_t> conv_attrs(const Layer& l) {
-  return {l.s_h, l.s_w, l.pad_t, l.pad_b, l.pad_l, l.pad_r,
+  return {l.s_h,
+          l.s_w,
+          l.pad_t,
+          l.pad_b,
+          l.pad_l,
+          l.pad_r,
           static_cast<int32_t>(l.leaky ? Activation::kLeakyRelu : Activation::kNone),
           [&l] {
             if (!l.leaky) return int32_t{0};
@@ -159,7 +166,8 @@ quant::DtqWriter float_model(const std::vector<Layer>& layers, int h, int w, int
       wr.add_op(OpType::kConcat, l.name, in, {y}, {3});
     } else {
       const int ic = static_cast<int>(l.weights.size()) / (l.cout * l.k_h * l.k_w);
-      const int32_t wt = wr.add_constant_f32(l.name + "/kernel", {l.cout, l.k_h, l.k_w, ic}, l.weights);
+      const int32_t wt =
+          wr.add_constant_f32(l.name + "/kernel", {l.cout, l.k_h, l.k_w, ic}, l.weights);
       const int32_t bt = wr.add_constant_f32(l.name + "/bias", {l.cout}, l.bias);
       in.push_back(wt);
       in.push_back(bt);
@@ -194,7 +202,8 @@ struct LoadedModel {
     }
     s = ModelView::parse(file.data(), file.size(), &model, &err);
     if (s == Status::kOk) {
-      s = required_arena_bytes(model, default_kernels(), default_kernels().runnable, {}, &req, &err);
+      s = required_arena_bytes(model, default_kernels(), default_kernels().runnable, {}, &req,
+                               &err);
     }
     if (s != Status::kOk) {
       std::fprintf(stderr, "deeptam demo: %s: %s\n", path.c_str(), err.message());
@@ -202,7 +211,8 @@ struct LoadedModel {
     }
     arena.reset(static_cast<uint8_t*>(std::aligned_alloc(64, (req.total_bytes + 63) / 64 * 64)));
     s = engine.init(model, default_kernels(), {arena.get(), req.total_bytes});
-    if (s != Status::kOk) std::fprintf(stderr, "deeptam demo: init: %s\n", engine.last_error().message());
+    if (s != Status::kOk)
+      std::fprintf(stderr, "deeptam demo: init: %s\n", engine.last_error().message());
     return s;
   }
   Status run(const std::vector<float>& in, std::vector<std::vector<float>>* outs) {
@@ -231,7 +241,8 @@ std::vector<float> random_image(int h, int w, int c, uint32_t seed) {
     for (int x = 0; x < w; ++x)
       for (int k = 0; k < c; ++k) {
         const float v = 0.3f * std::sin(fx * static_cast<float>(x) + static_cast<float>(k)) *
-                            std::cos(fy * static_cast<float>(y)) + 0.15f * u(rng);
+                            std::cos(fy * static_cast<float>(y)) +
+                        0.15f * u(rng);
         img[static_cast<size_t>((y * w + x) * c + k)] = std::max(-0.5f, std::min(0.5f, v));
       }
   return img;
@@ -299,16 +310,18 @@ Status run_demo(const DemoOptions& o) {
   const double ms_f32 = time_runs(&f32, img, o.runs);
   const double ms_s8 = time_runs(&s8, img, o.runs);
   const ModelStats stats = model_stats(s8.model);
-  std::printf("deeptam demo: DeepTAM flow-block slice at %dx%d, %zu layers, %lld params, %.1f MMAC\n", w, h,
-              layers.size(), static_cast<long long>(stats.params), static_cast<double>(stats.macs) / 1e6);
+  std::printf(
+      "deeptam demo: DeepTAM flow-block slice at %dx%d, %zu layers, %lld params, %.1f MMAC\n", w, h,
+      layers.size(), static_cast<long long>(stats.params), static_cast<double>(stats.macs) / 1e6);
   std::printf("  models      %s (%zu bytes), %s (%zu bytes)\n", f32_path.c_str(), f32.file.size(),
               s8_path.c_str(), s8.file.size());
   std::printf("  arena       float32 %zu bytes, int8 %zu bytes (exactly required_arena_bytes)\n",
               f32.req.total_bytes, s8.req.total_bytes);
-  std::printf("  kernels     %s ... %s\n", s8.engine.kernel_name(1), s8.engine.kernel_name(s8.engine.num_ops() - 2));
+  std::printf("  kernels     %s ... %s\n", s8.engine.kernel_name(1),
+              s8.engine.kernel_name(s8.engine.num_ops() - 2));
   std::printf("  accuracy    int8 vs float32 output SQNR %.1f dB (4 held-out inputs)\n", sqnr);
-  std::printf("  speed       float32 %.2f ms, int8 %.2f ms per run (%d runs, %.2f GMAC/s int8)\n", ms_f32, ms_s8,
-              o.runs, static_cast<double>(stats.macs) / (ms_s8 * 1e6));
+  std::printf("  speed       float32 %.2f ms, int8 %.2f ms per run (%d runs, %.2f GMAC/s int8)\n",
+              ms_f32, ms_s8, o.runs, static_cast<double>(stats.macs) / (ms_s8 * 1e6));
   return sqnr > 20.0 ? Status::kOk : Status::kInternal;
 }
 

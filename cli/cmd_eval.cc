@@ -20,6 +20,7 @@
 
 #include <dirent.h>
 
+#include "cli/commands.h"
 #include "deeptam/geometry/camera.h"
 #include "deeptam/geometry/resample.h"
 #include "host/dataset/dataset_source.h"
@@ -27,10 +28,9 @@
 #include "host/eval/depth_eval.h"
 #include "host/eval/eval_json.h"
 #include "host/eval/trajectory_eval.h"
-#include "host/io/json_out.h"
 #include "host/io/image_io.h"
+#include "host/io/json_out.h"
 #include "ports/capture/calibration.h"
-#include "cli/commands.h"
 
 namespace deeptam {
 namespace cli {
@@ -63,10 +63,11 @@ void print_text(const EvalTrajOptions& o, const EvalResult& r) {
       std::printf("%-14s no pairs\n", name);
       return;
     }
-    std::printf("%-14s trans rmse %.6f m  mean %.6f  median %.6f  max %.6f | rot rmse %.4f deg  "
-                "mean %.4f  max %.4f  (%zu pairs)\n",
-                name, p.trans.rmse, p.trans.mean, p.trans.median, p.trans.max, p.rot_deg.rmse,
-                p.rot_deg.mean, p.rot_deg.max, p.trans.count);
+    std::printf(
+        "%-14s trans rmse %.6f m  mean %.6f  median %.6f  max %.6f | rot rmse %.4f deg  "
+        "mean %.4f  max %.4f  (%zu pairs)\n",
+        name, p.trans.rmse, p.trans.mean, p.trans.median, p.trans.max, p.rot_deg.rmse,
+        p.rot_deg.mean, p.rot_deg.max, p.trans.count);
   };
   line("RPE 1 frame", r.rpe_frame);
   char name[32];
@@ -111,17 +112,20 @@ constexpr Rgb kBlack{0, 0, 0}, kGrey{170, 170, 170}, kRed{220, 30, 30}, kBlue{30
 
 class Canvas {
  public:
-  Canvas(int w, int h) : w_(w), h_(h), px_(static_cast<size_t>(w) * static_cast<size_t>(h) * 3, 255) {}
+  Canvas(int w, int h)
+      : w_(w), h_(h), px_(static_cast<size_t>(w) * static_cast<size_t>(h) * 3, 255) {}
   void set(int x, int y, Rgb c) {
     if (x < 0 || y < 0 || x >= w_ || y >= h_) return;
-    uint8_t* p = &px_[(static_cast<size_t>(y) * static_cast<size_t>(w_) + static_cast<size_t>(x)) * 3];
+    uint8_t* p =
+        &px_[(static_cast<size_t>(y) * static_cast<size_t>(w_) + static_cast<size_t>(x)) * 3];
     p[0] = c.r;
     p[1] = c.g;
     p[2] = c.b;
   }
   // Bresenham, 2 px wide.
   void line(double x0d, double y0d, double x1d, double y1d, Rgb c) {
-    if (!std::isfinite(x0d) || !std::isfinite(y0d) || !std::isfinite(x1d) || !std::isfinite(y1d)) return;
+    if (!std::isfinite(x0d) || !std::isfinite(y0d) || !std::isfinite(x1d) || !std::isfinite(y1d))
+      return;
     int x0 = static_cast<int>(std::lround(x0d)), y0 = static_cast<int>(std::lround(y0d));
     const int x1 = static_cast<int>(std::lround(x1d)), y1 = static_cast<int>(std::lround(y1d));
     const int dx = std::abs(x1 - x0), sx = x0 < x1 ? 1 : -1;
@@ -187,7 +191,8 @@ struct Panel {
   double lo_x, hi_x, lo_y, hi_y;
   double px(double x) const { return x0 + (x - lo_x) / (hi_x - lo_x) * (x1 - x0); }
   double py(double y) const { return y1 - (y - lo_y) / (hi_y - lo_y) * (y1 - y0); }
-  void frame(Canvas* c, const std::string& title, const std::string& xl, const std::string& yl) const {
+  void frame(Canvas* c, const std::string& title, const std::string& xl,
+             const std::string& yl) const {
     c->rect(x0, y0, x1, y1, kGrey);
     c->text(x0, y0 - 22, title, kBlack);
     c->text(x0, y1 + 6, fmt(lo_x), kBlack);
@@ -215,7 +220,8 @@ void range_of(const double* v, size_t n, double* lo, double* hi) {
 }
 
 void plot_series(Canvas* c, const Panel& p, const List<double>& t, const List<double>& v, Rgb col) {
-  for (size_t i = 1; i < t.size(); ++i) c->line(p.px(t[i - 1]), p.py(v[i - 1]), p.px(t[i]), p.py(v[i]), col);
+  for (size_t i = 1; i < t.size(); ++i)
+    c->line(p.px(t[i - 1]), p.py(v[i - 1]), p.px(t[i]), p.py(v[i]), col);
   if (t.size() == 1) c->line(p.px(t[0]) - 2, p.py(v[0]), p.px(t[0]) + 2, p.py(v[0]), col);
 }
 
@@ -246,9 +252,11 @@ bool write_plot(const std::string& path, const EvalResult& r, double delta) {
   const double cx = 0.5 * (bx0 + bx1), cy = 0.5 * (by0 + by1);
   Panel top{110, 60, 690, 640, cx - span / 2, cx + span / 2, cy - span / 2, cy + span / 2};
   static const char* kAxis[3] = {"X", "Y", "Z"};
-  top.frame(&cv, std::string("TOP VIEW ") + kAxis[ax] + "-" + kAxis[ay] + " (M)", kAxis[ax], kAxis[ay]);
+  top.frame(&cv, std::string("TOP VIEW ") + kAxis[ax] + "-" + kAxis[ay] + " (M)", kAxis[ax],
+            kAxis[ay]);
   for (size_t i = 1; i < n; ++i) {
-    cv.line(top.px(a.gt[i - 1][ax]), top.py(a.gt[i - 1][ay]), top.px(a.gt[i][ax]), top.py(a.gt[i][ay]), kBlack);
+    cv.line(top.px(a.gt[i - 1][ax]), top.py(a.gt[i - 1][ay]), top.px(a.gt[i][ax]),
+            top.py(a.gt[i][ay]), kBlack);
     cv.line(top.px(a.est_aligned[i - 1][ax]), top.py(a.est_aligned[i - 1][ay]),
             top.px(a.est_aligned[i][ax]), top.py(a.est_aligned[i][ay]), kRed);
   }
@@ -275,7 +283,8 @@ bool write_plot(const std::string& path, const EvalResult& r, double delta) {
   } else {
     cv.text(840, 500, "RPE: NO PAIRS", kBlack);
   }
-  return synthetic::write_png_rgb8(path.c_str(), cv.data(), cv.width(), cv.height(), 6) == Status::kOk;
+  return synthetic::write_png_rgb8(path.c_str(), cv.data(), cv.width(), cv.height(), 6) ==
+         Status::kOk;
 }
 
 // Bad input (a trajectory that cannot be read or evaluated) is kInvalidArgument, exit 2; a plot
@@ -336,7 +345,8 @@ Status run_eval_depth(const EvalDepthOptions& o) {
   while (dirent* e = ::readdir(dir)) {
     const std::string n = e->d_name;
     const std::string suffix = ".depth.png";
-    if (n.size() > suffix.size() && n.compare(n.size() - suffix.size(), suffix.size(), suffix) == 0) {
+    if (n.size() > suffix.size() &&
+        n.compare(n.size() - suffix.size(), suffix.size(), suffix) == 0) {
       indices.push_back(std::atoll(n.substr(0, n.size() - suffix.size()).c_str()));
     }
   }
@@ -375,7 +385,8 @@ Status run_eval_depth(const EvalDepthOptions& o) {
     f.rgb_capacity = info.rgb_bytes();
     f.depth_m = draw.get();
     f.depth_capacity = info.depth_elements();
-    if (src.next(&f) != Status::kOk || f.end_of_stream) return fail("no frame " + range + " in " + o.gt);
+    if (src.next(&f) != Status::kOk || f.end_of_stream)
+      return fail("no frame " + range + " in " + o.gt);
     if (!f.has_depth) return fail("frame " + std::to_string(idx) + " has no depth");
     const geometry::CameraCalibration cam = capture::camera_calibration(info.calibration);
     geometry::ResamplePlan plan;
@@ -390,20 +401,23 @@ Status run_eval_depth(const EvalDepthOptions& o) {
       return fail("depth resampling failed");
     }
     std::vector<float> d(gt.size());
-    for (size_t i = 0; i < d.size(); ++i) d[i] = est[i] > 0 ? static_cast<float>(est[i]) / 1000.0f : 0.0f;
+    for (size_t i = 0; i < d.size(); ++i)
+      d[i] = est[i] > 0 ? static_cast<float>(est[i]) / 1000.0f : 0.0f;
     rows.emplace_back(idx, eval::compute_depth_metrics(d.data(), gt.data(), d.size()));
   }
   std::vector<eval::DepthMetrics> maps;
   for (const auto& r : rows) maps.push_back(r.second);
   int used = 0;
   const eval::DepthMetrics mean = eval::mean_depth_metrics(maps.data(), maps.size(), &used);
-  const char* note = "GT depth as the dataset delivers it, resampled to the estimate's canonical "
-                     "grid (nearest); 7-Scenes depth is not registered to colour and is not "
-                     "re-projected";
+  const char* note =
+      "GT depth as the dataset delivers it, resampled to the estimate's canonical "
+      "grid (nearest); 7-Scenes depth is not registered to colour and is not "
+      "re-projected";
   if (o.json) {
     io::Json keyframes = io::Json::array();
     for (const auto& r : rows) {
-      keyframes.push_back({{"frame_index", r.first}, {"metrics", eval::depth_metrics_json(r.second)}});
+      keyframes.push_back(
+          {{"frame_index", r.first}, {"metrics", eval::depth_metrics_json(r.second)}});
     }
     std::fputs(io::json_document({{"keyframes", std::move(keyframes)},
                                   {"mean_over_keyframes", eval::depth_metrics_json(mean)},
@@ -434,11 +448,13 @@ void add_eval_command(CLI::App& app) {
   auto o = std::make_shared<EvalTrajOptions>();
   CLI::App* traj = eval->add_subcommand(
       "traj", "ATE and RPE of a TUM trajectory (TUM RGB-D benchmark definitions)");
-  traj->add_option("--gt", o->gt, "Ground truth, TUM format (timestamp tx ty tz qx qy qz qw, camera-to-world)")
+  traj->add_option("--gt", o->gt,
+                   "Ground truth, TUM format (timestamp tx ty tz qx qy qz qw, camera-to-world)")
       ->required();
   traj->add_option("--est", o->est, "Estimate, TUM format")->required();
   traj->add_flag("--json", o->json, "Print JSON");
-  traj->add_option("--plot", o->plot, "Write a PNG: top view of both trajectories, errors over time");
+  traj->add_option("--plot", o->plot,
+                   "Write a PNG: top view of both trajectories, errors over time");
   traj->add_option("--max-difference", o->max_difference, "ATE timestamp association limit, s")
       ->capture_default_str()
       ->check(CLI::PositiveNumber);
@@ -451,9 +467,12 @@ void add_eval_command(CLI::App& app) {
   });
   auto d = std::make_shared<EvalDepthOptions>();
   CLI::App* depth = eval->add_subcommand(
-      "depth", "Keyframe depth errors (sc-inv, L1-rel, L1-inv and the other ARCHITECTURE.md 10.2 metrics)");
-  depth->add_option("--gt", d->gt, "Sequence folder (TUM RGB-D or 7-Scenes layout) with depth")->required();
-  depth->add_option("--est", d->est, "Folder of NNNNNN.depth.png (16-bit mm), e.g. OUT/keyframes")->required();
+      "depth",
+      "Keyframe depth errors (sc-inv, L1-rel, L1-inv and the other ARCHITECTURE.md 10.2 metrics)");
+  depth->add_option("--gt", d->gt, "Sequence folder (TUM RGB-D or 7-Scenes layout) with depth")
+      ->required();
+  depth->add_option("--est", d->est, "Folder of NNNNNN.depth.png (16-bit mm), e.g. OUT/keyframes")
+      ->required();
   depth->add_option("--layout", d->layout, "auto | tum | 7scenes")->capture_default_str();
   depth->add_option("--intrinsics", d->intrinsics, "Calibration file of the sequence");
   depth->add_flag("--json", d->json, "Print JSON");

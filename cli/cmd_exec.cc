@@ -13,9 +13,9 @@
 #include <string>
 #include <vector>
 
+#include "cli/commands.h"
 #include "quant/calibrate.h"
 #include "quant/npz_reader.h"
-#include "cli/commands.h"
 
 namespace deeptam {
 namespace cli {
@@ -48,7 +48,8 @@ std::vector<int64_t> user_dims(const quant::GraphTensor& t, bool nchw) {
 }
 
 // [N,H,W,C] <-> [N,C,H,W] (to_nchw false: NCHW in, NHWC out).
-std::vector<float> transpose4(const std::vector<float>& v, const std::vector<int32_t>& nhwc, bool to_nchw) {
+std::vector<float> transpose4(const std::vector<float>& v, const std::vector<int32_t>& nhwc,
+                              bool to_nchw) {
   const int64_t n = nhwc[0], h = nhwc[1], w = nhwc[2], c = nhwc[3];
   std::vector<float> out(v.size());
   for (int64_t b = 0; b < n; ++b)
@@ -100,8 +101,8 @@ Status run_exec(const ExecOptions& o) {
     const std::vector<int64_t> want = user_dims(gt, nchw);
     if (in.find(gt.name) == nullptr) {
       std::fprintf(stderr, "%s: input '%s' %s (%s) is missing from %s\n", cmd, gt.name.c_str(),
-                   shape_string(want).c_str(), nchw && want.size() == 4 ? "NCHW" : "as the graph has it",
-                   o.inputs.c_str());
+                   shape_string(want).c_str(),
+                   nchw && want.size() == 4 ? "NCHW" : "as the graph has it", o.inputs.c_str());
       return Status::kInvalidArgument;
     }
     std::vector<float> v;
@@ -128,18 +129,22 @@ Status run_exec(const ExecOptions& o) {
       bytes.resize(v.size() * sizeof(float));
       std::memcpy(bytes.data(), v.data(), bytes.size());
     } else if (gt.dtype == DType::kS8 &&
-               (gt.quant.scale.size() == 1 || gt.quant.scale.size() == static_cast<size_t>(gt.channels()))) {
+               (gt.quant.scale.size() == 1 ||
+                gt.quant.scale.size() == static_cast<size_t>(gt.channels()))) {
       // An s8 graph input (the mapper's fixed-point cost volume): quantized with its parameters,
       // per tensor or per channel (the last, NHWC axis).
       const size_t per = gt.quant.scale.size();
       for (size_t i = 0; i < v.size(); ++i) {
         const size_t c = per == 1 ? 0 : i % per;
-        const double q = std::nearbyint(static_cast<double>(v[i]) / static_cast<double>(gt.quant.scale[c])) + gt.quant.zero_point[c];
-        bytes.push_back(static_cast<uint8_t>(static_cast<int8_t>(std::max(-128.0, std::min(127.0, q)))));
+        const double q =
+            std::nearbyint(static_cast<double>(v[i]) / static_cast<double>(gt.quant.scale[c])) +
+            gt.quant.zero_point[c];
+        bytes.push_back(
+            static_cast<uint8_t>(static_cast<int8_t>(std::max(-128.0, std::min(127.0, q)))));
       }
     } else {
-      std::fprintf(stderr, "%s: input '%s' has dtype %s, which exec cannot feed\n", cmd, gt.name.c_str(),
-                   dtype_name(gt.dtype));
+      std::fprintf(stderr, "%s: input '%s' has dtype %s, which exec cannot feed\n", cmd,
+                   gt.name.c_str(), dtype_name(gt.dtype));
       return Status::kInvalidArgument;
     }
     buffers.push_back(std::move(bytes));
@@ -182,14 +187,17 @@ void add_exec_command(CLI::App& app) {
   CLI::App* cmd = app.add_subcommand(
       "exec", "Run any .dtq once on named input arrays (.npz) and write every graph output (.npz)");
   cmd->add_option("model", o->model, "the .dtq model (float32 or int8)")->required();
-  cmd->add_option("--inputs", o->inputs,
-                  "an .npz with one float array per graph input, named as the input (deeptam info lists them)")
+  cmd->add_option(
+         "--inputs", o->inputs,
+         "an .npz with one float array per graph input, named as the input (deeptam info lists them)")
       ->required();
-  cmd->add_option("--out", o->out, "the .npz to write: every graph output, float32 (int8 dequantized)")
+  cmd->add_option("--out", o->out,
+                  "the .npz to write: every graph output, float32 (int8 dequantized)")
       ->required();
-  cmd->add_option("--layout", o->layout,
-                  "nhwc: arrays as the .dtq graph has them; nchw: rank-4 arrays as [N,C,H,W], like the "
-                  "original TensorFlow graphs")
+  cmd->add_option(
+         "--layout", o->layout,
+         "nhwc: arrays as the .dtq graph has them; nchw: rank-4 arrays as [N,C,H,W], like the "
+         "original TensorFlow graphs")
       ->capture_default_str();
   cmd->callback([o]() {
     if (o->layout != "nhwc" && o->layout != "nchw") {

@@ -8,14 +8,14 @@
 #include <string>
 #include <vector>
 
+#include "cli/commands.h"
+#include "cli/mapped_file.h"
 #include "deeptam/dispatch.h"
 #include "deeptam/engine.h"
 #include "deeptam/model.h"
 #include "deeptam/model_stats.h"
-#include "quant/deeptam_graphs.h"
-#include "cli/commands.h"
-#include "cli/mapped_file.h"
 #include "host/io/json_out.h"
+#include "quant/deeptam_graphs.h"
 
 namespace deeptam {
 namespace cli {
@@ -61,8 +61,8 @@ io::Json model_json(const std::string& file, const ModelView& model, const Model
                    {"params", op_params(model, i)}});
   }
   return {{"file", file},
-          {"version", std::to_string(model.version_major()) + "." +
-                          std::to_string(model.version_minor())},
+          {"version",
+           std::to_string(model.version_major()) + "." + std::to_string(model.version_minor())},
           {"params", stats.params},
           {"macs", stats.macs},
           {"weight_bytes", stats.weight_bytes},
@@ -88,8 +88,8 @@ Status run_info(const InfoOptions& o) {
   ModelView model;
   ErrorInfo err;
   if (ModelView::parse(file.data(), file.size(), &model, &err) != Status::kOk) {
-    std::fprintf(stderr, "deeptam info: %s: %s: %s\n", o.model.c_str(),
-                 status_string(err.status()), err.message());
+    std::fprintf(stderr, "deeptam info: %s: %s: %s\n", o.model.c_str(), status_string(err.status()),
+                 err.message());
     return err.status();
   }
   const ModelStats stats = model_stats(model);
@@ -97,9 +97,11 @@ Status run_info(const InfoOptions& o) {
   EngineOptions options;
   ArenaRequirements req;
   ErrorInfo plan_err;
-  const Status ps = required_arena_bytes(model, kernels, kernels.runnable, options, &req, &plan_err);
+  const Status ps =
+      required_arena_bytes(model, kernels, kernels.runnable, options, &req, &plan_err);
   if (ps != Status::kOk) {
-    std::fprintf(stderr, "deeptam info: %s: cannot plan: %s\n", o.model.c_str(), plan_err.message());
+    std::fprintf(stderr, "deeptam info: %s: cannot plan: %s\n", o.model.c_str(),
+                 plan_err.message());
     return ps;
   }
   const double frag = fragmentation(req);
@@ -120,8 +122,8 @@ Status run_info(const InfoOptions& o) {
               static_cast<long long>(stats.params), static_cast<long long>(stats.macs),
               static_cast<long long>(stats.weight_bytes));
   std::printf("arena bytes  %zu (persistent %zu + scratch %zu; live lower bound %zu, ratio %.3f)\n",
-              req.total_bytes, req.persistent_bytes, req.scratch_bytes,
-              req.live_lower_bound_bytes, frag);
+              req.total_bytes, req.persistent_bytes, req.scratch_bytes, req.live_lower_bound_bytes,
+              frag);
   std::printf("\n%-4s %-40s %-15s %14s %10s\n", "#", "op", "type", "MACs", "params");
   for (int32_t i = 0; i < model.num_ops(); ++i) {
     const OpInfo op = model.op(i);
@@ -130,13 +132,15 @@ Status run_info(const InfoOptions& o) {
                 static_cast<long long>(op_params(model, i)));
   }
   if (o.verbose) {
-    std::printf("\n%-4s %-40s %-5s %-20s %-8s %s\n", "#", "tensor", "dtype", "dims", "kind", "quant");
+    std::printf("\n%-4s %-40s %-5s %-20s %-8s %s\n", "#", "tensor", "dtype", "dims", "kind",
+                "quant");
     for (int32_t t = 0; t < model.num_tensors(); ++t) {
       const TensorInfo ti = model.tensor(t);
       std::printf("%-4d %-40s %-5s %-20s %-8s ", t, ti.name, dtype_name(ti.dtype),
                   dims_string(ti).c_str(), ti.is_constant ? "const" : "act");
       if (ti.quant.count == 1) {
-        std::printf("scale %.6g zp %d\n", static_cast<double>(ti.quant.scale[0]), ti.quant.zero_point[0]);
+        std::printf("scale %.6g zp %d\n", static_cast<double>(ti.quant.scale[0]),
+                    ti.quant.zero_point[0]);
       } else if (ti.quant.count > 1) {
         std::printf("per-channel (%d, axis %d)\n", ti.quant.count, ti.quant.axis);
       } else {
@@ -146,7 +150,6 @@ Status run_info(const InfoOptions& o) {
   }
   return Status::kOk;
 }
-
 
 // --arch: one network, or the three tracking levels.
 struct ArchRow {
@@ -287,10 +290,11 @@ Status run_arch_info(const InfoOptions& o) {
     return Status::kOk;
   }
   std::printf("arch         tracking (width %g), one iteration of the three levels\n", o.width);
-  std::printf("params       %lld (every checkpoint parameter)\nmacs         %lld needed (%lld "
-              "with unused heads)\narena bytes  %zu (sum of the three level engines)\n",
-              static_cast<long long>(total.params), static_cast<long long>(total.macs),
-              static_cast<long long>(total.macs_all), total.arena.total_bytes);
+  std::printf(
+      "params       %lld (every checkpoint parameter)\nmacs         %lld needed (%lld "
+      "with unused heads)\narena bytes  %zu (sum of the three level engines)\n",
+      static_cast<long long>(total.params), static_cast<long long>(total.macs),
+      static_cast<long long>(total.macs_all), total.arena.total_bytes);
   std::printf("\n%-10s %-8s %12s %14s %14s %12s\n", "level", "WxH", "params", "macs", "macs_all",
               "arena");
   for (const ArchRow& r : rows) {
@@ -316,7 +320,8 @@ void add_info_command(CLI::App& app) {
       ->capture_default_str();
   cmd->add_option("--resolution", opts->resolution,
                   "WxH input size (with --arch; for tracking the level-3 size)");
-  cmd->add_flag("--json", opts->json, "print JSON (keys params, macs, weight_bytes, arena_bytes, ...)");
+  cmd->add_flag("--json", opts->json,
+                "print JSON (keys params, macs, weight_bytes, arena_bytes, ...)");
   cmd->add_flag("-v,--verbose", opts->verbose, "also list every tensor");
   cmd->callback([opts]() {
     if (opts->arch.empty() && opts->model.empty()) {

@@ -35,14 +35,15 @@
 #include <string>
 #include <vector>
 
+#include "cli/cli_util.h"
+#include "cli/commands.h"
+#include "cli/quant_pipeline.h"
+#include "cli/status_exit.h"
+#include "cli/stop_signal.h"
 #include "quant/calibrate.h"
 #include "quant/npz_reader.h"
 #include "quant/quantize.h"
 #include "quant/report.h"
-#include "cli/cli_util.h"
-#include "cli/commands.h"
-#include "cli/quant_pipeline.h"
-#include "cli/stop_signal.h"
 
 namespace deeptam {
 namespace cli {
@@ -117,28 +118,24 @@ quant::QuantizeOptions quantize_options(const QuantizeCliOptions& o) {
   static_cast<void>(quant::parse_range_method(o.method, &qo.range.method));
   qo.range.percentile = o.percentile;
   qo.keep_float = o.keep_float;
-  qo.input_quant = o.input_quant == "per_tensor" ? quant::InputQuant::kPerTensor
-                                                 : quant::InputQuant::kAuto;
+  qo.input_quant =
+      o.input_quant == "per_tensor" ? quant::InputQuant::kPerTensor : quant::InputQuant::kAuto;
   return qo;
 }
 
-// Prints "deeptam quantize: MESSAGE" and returns `s`.
-Status fail(Status s, const std::string& msg) {
-  std::fprintf(stderr, "deeptam quantize: %s\n", msg.c_str());
-  return s;
-}
+constexpr const char* kTool = "deeptam quantize";  // the prefix of its errors
 
 // The same after a progress bar (which may have left its line open).
 Status fail_after_progress(Status s, const std::string& msg) {
   std::fputc('\n', stderr);
-  return fail(s, msg);
+  return fail(kTool, msg, s);
 }
 
 Status run_quantize(const QuantizeCliOptions& o) {
   quant::Graph g;
   std::string error;
   Status s = quant::graph_from_file(o.model, &g, &error);
-  if (s != Status::kOk) return fail(s, error);
+  if (s != Status::kOk) return fail(kTool, error, s);
   const quant::QuantizeOptions qo = quantize_options(o);
   std::vector<quant::CalibSample> samples;
   for (const std::string& p : o.calib) {
@@ -154,28 +151,26 @@ Status run_quantize(const QuantizeCliOptions& o) {
   quant::DtqWriter w;
   s = quant::graph_to_writer(q.graph, &w, &error);
   if (s == Status::kOk) s = w.write_file(o.out, &error);
-  if (s != Status::kOk) return fail(s, o.out + ": " + error);
+  if (s != Status::kOk) return fail(kTool, o.out + ": " + error, s);
   std::printf("wrote %s (method %s, %zu layers, %zu kept float)\n", o.out.c_str(),
               quant::range_method_name(qo.range.method), q.layers.size(), o.keep_float.size());
   if (!o.report.empty()) {
     quant::QuantReport r;
     s = quant::evaluate_quantization(g, q, samples, &r, &error, quant_progress);
     if (s == Status::kOk) s = quant::write_report(r, o.report, &error);
-    if (s != Status::kOk) return fail(s, "report: " + error);
+    if (s != Status::kOk) return fail(kTool, "report: " + error, s);
     std::printf("%s", quant::report_text(r).c_str());
     std::printf("report: %s/report.txt, report.json, sqnr.svg\n", o.report.c_str());
   }
   return Status::kOk;
 }
 
-
 // ---- --model-dir: calibration through the float pipeline ----------------------------------
 
 constexpr const char* kTrackingNames[3] = {"tracking1", "tracking2", "tracking3"};
 constexpr const char* kMappingNames[3] = {"mapping_fb", "mapping_nb", "mapping_refine"};
-constexpr quant::RangeMethod kAllMethods[3] = {quant::RangeMethod::kMinMax,
-                                               quant::RangeMethod::kPercentile,
-                                               quant::RangeMethod::kMse};
+constexpr quant::RangeMethod kAllMethods[3] = {
+    quant::RangeMethod::kMinMax, quant::RangeMethod::kPercentile, quant::RangeMethod::kMse};
 
 bool load_specs(const std::vector<std::string>& specs,
                 std::vector<std::vector<quant::PipelineFrame>>* out) {
@@ -183,7 +178,8 @@ bool load_specs(const std::vector<std::string>& specs,
     SequenceSpec spec;
     std::string error;
     out->emplace_back();
-    if (!parse_sequence_spec(text, &spec, &error) || !load_pipeline_frames(spec, &out->back(), &error)) {
+    if (!parse_sequence_spec(text, &spec, &error) ||
+        !load_pipeline_frames(spec, &out->back(), &error)) {
       std::fprintf(stderr, "deeptam quantize: %s\n", error.c_str());
       return false;
     }
@@ -272,14 +268,14 @@ Status quantize_job(const QuantizeCliOptions& o, const quant::QuantizeOptions& q
     mo.range.method = m;
     s = quant::quantize_model(*j->graph, j->cal, mo, &j->q[mi], &error);
     if (s != Status::kOk) {
-      return fail(s, j->name + " (" + quant::range_method_name(m) + "): " + error);
+      return fail(kTool, j->name + " (" + quant::range_method_name(m) + "): " + error, s);
     }
     // Mapping: the s8 main input (the mapper's fixed-point cost volume) in every written /
     // evaluated model; q.graph itself keeps the float input for the per-layer report.
     j->shipped[mi] = j->q[mi].graph;
     if (ji >= 3 && !quant::make_graph_input_s8(&j->shipped[mi], kMappingInputs[ji - 3])) {
-      return fail(Status::kInvalidArgument,
-                  j->name + ": no quantize op after " + kMappingInputs[ji - 3]);
+      return fail(kTool, j->name + ": no quantize op after " + kMappingInputs[ji - 3],
+                  Status::kInvalidArgument);
     }
   }
   const quant::QuantizedModel& q = j->q[static_cast<int>(qo.range.method)];
@@ -287,14 +283,14 @@ Status quantize_job(const QuantizeCliOptions& o, const quant::QuantizeOptions& q
   const std::string path = o.out + "/" + j->name + ".dtq";
   s = quant::graph_to_writer(j->shipped[static_cast<int>(qo.range.method)], &w, &error);
   if (s == Status::kOk) s = w.write_file(path, &error);
-  if (s != Status::kOk) return fail(s, path + ": " + error);
+  if (s != Status::kOk) return fail(kTool, path + ": " + error, s);
   std::printf("wrote %s (method %s, %zu layers)\n", path.c_str(),
               quant::range_method_name(qo.range.method), q.layers.size());
   if (!compare) return Status::kOk;
   quant::QuantReport r;
   s = quant::evaluate_quantization(*j->graph, q, j->samples, &r, &error, quant_progress);
   if (s == Status::kOk) s = quant::write_report(r, o.report + "/" + j->name, &error);
-  if (s != Status::kOk) return fail(s, j->name + " report: " + error);
+  if (s != Status::kOk) return fail(kTool, j->name + " report: " + error, s);
   std::printf("%s: min output SQNR %.2f dB over %zu layers (%s/%s/report.txt)\n", j->name.c_str(),
               r.min_output_sqnr_db(), r.layers.size(), o.report.c_str(), j->name.c_str());
   return Status::kOk;
@@ -313,7 +309,7 @@ Status write_estimator_models(const QuantizeCliOptions& o, const DirRun& d) {
       const std::string path = dir + "/" + j.name + ".dtq";
       Status s = quant::graph_to_writer(j.shipped[static_cast<int>(m)], &w, &error);
       if (s == Status::kOk) s = w.write_file(path, &error);
-      if (s != Status::kOk) return fail(s, path + ": " + error);
+      if (s != Status::kOk) return fail(kTool, path + ": " + error, s);
     }
   }
   return Status::kOk;
@@ -321,8 +317,8 @@ Status write_estimator_models(const QuantizeCliOptions& o, const DirRun& d) {
 
 // The end-task row of the float32 pipeline (v < 0) or of estimator kAllMethods[v]: frame-
 // weighted (RPE) and keyframe-weighted (depth) means over the evaluation sequences.
-Status end_task_total(const std::vector<std::vector<quant::PipelineFrame>>& eval, bool reuse,
-                      int v, DirRun* d, quant::EndTaskFigures* total) {
+Status end_task_total(const std::vector<std::vector<quant::PipelineFrame>>& eval, bool reuse, int v,
+                      DirRun* d, quant::EndTaskFigures* total) {
   std::string error;
   total->model = v < 0 ? "float32" : quant::range_method_name(kAllMethods[v]);
   for (size_t e = 0; e < eval.size(); ++e) {
@@ -340,8 +336,8 @@ Status end_task_total(const std::vector<std::vector<quant::PipelineFrame>>& eval
         v < 0 && reuse
             ? end_task_figures(eval[e], fp, fd, nullptr, nullptr, &row, &error)
             : end_task_row(d->have_t ? t : nullptr, d->have_m ? m : nullptr, eval[e], d->po,
-                           v < 0 ? nullptr : &fp, v < 0 ? nullptr : &fd, &row,
-                           v < 0 ? &fp : &poses, v < 0 ? &fd : &depth, &error, quant_progress);
+                           v < 0 ? nullptr : &fp, v < 0 ? nullptr : &fd, &row, v < 0 ? &fp : &poses,
+                           v < 0 ? &fd : &depth, &error, quant_progress);
     if (!ok) {
       return fail_after_progress(Status::kInvalidArgument,
                                  "end task (" + total->model + "): " + error);
@@ -397,11 +393,12 @@ Status end_task_report(const QuantizeCliOptions& o, DirRun* d) {
   if (ft != nullptr) std::fclose(ft);
   if (fj != nullptr) std::fclose(fj);
   if (!ok || !write_end_task_png(o.report + "/end_task.png", rows)) {
-    return fail(Status::kDeviceError, "cannot write " + o.report + "/end_task.*");
+    return fail(kTool, "cannot write " + o.report + "/end_task.*", Status::kDeviceError);
   }
-  std::printf("report: %s/<net>/report.{txt,json}, sqnr.svg; %s/end_task.{txt,json,png}; "
-              "%s/models/<method>/ (every estimator's int8 models)\n",
-              o.report.c_str(), o.report.c_str(), o.report.c_str());
+  std::printf(
+      "report: %s/<net>/report.{txt,json}, sqnr.svg; %s/end_task.{txt,json,png}; "
+      "%s/models/<method>/ (every estimator's int8 models)\n",
+      o.report.c_str(), o.report.c_str(), o.report.c_str());
   return Status::kOk;
 }
 
@@ -409,7 +406,7 @@ Status run_quantize_dir(const QuantizeCliOptions& o) {
   auto d = std::make_unique<DirRun>();
   std::string error;
   if (!load_model_dir(o.model_dir, d->tracking, d->mapping, &d->nets, &error)) {
-    return fail(Status::kInvalidArgument, error);
+    return fail(kTool, error, Status::kInvalidArgument);
   }
   d->have_t = d->nets.tracking_levels > 0;
   d->have_m = d->nets.mapping;
@@ -421,7 +418,9 @@ Status run_quantize_dir(const QuantizeCliOptions& o) {
   d->nets.apply(&d->po);
   std::fprintf(stderr, "deeptam quantize: %s: %d tracking level(s), mapping %s\n",
                o.model_dir.c_str(), d->nets.tracking_levels,
-               !d->have_m ? "none" : d->nets.fixed_band_only ? "fixed band only" : "fb + nb + refine");
+               !d->have_m                ? "none"
+               : d->nets.fixed_band_only ? "fixed band only"
+                                         : "fb + nb + refine");
   d->qo = quantize_options(o);
   if (!load_specs(o.calib, &d->calib)) return Status::kInvalidArgument;
   for (int i = 0; i < 3; ++i) {
@@ -451,9 +450,10 @@ Status run_quantize_dir(const QuantizeCliOptions& o) {
 
 void add_quantize_command(CLI::App& app) {
   auto opts = std::make_shared<QuantizeCliOptions>();
-  CLI::App* cmd = app.add_subcommand(
-      "quantize", "Calibrate float32 models (one .dtq on .npz samples, or a model directory "
-                  "through the float pipeline on sequences) and write int8 models");
+  CLI::App* cmd =
+      app.add_subcommand("quantize",
+                         "Calibrate float32 models (one .dtq on .npz samples, or a model directory "
+                         "through the float pipeline on sequences) and write int8 models");
   CLI::Option* model = cmd->add_option("--model", opts->model, "float32 .dtq model");
   CLI::Option* dir = cmd->add_option("--model-dir", opts->model_dir,
                                      "float32 model directory (tracking1[-3], "

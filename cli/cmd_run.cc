@@ -68,8 +68,10 @@ Status resolve_model(RunOptions* o) {
   if (fixed_band_only_in(dir)) {
     o->fixed_band_only = true;
     if (o->nb_iterations != 0 && !o->quiet) {
-      std::fprintf(stderr, "deeptam run: %s has no narrow-band networks: fixed band only "
-                           "(--nb-iterations 0)\n", dir.c_str());
+      std::fprintf(stderr,
+                   "deeptam run: %s has no narrow-band networks: fixed band only "
+                   "(--nb-iterations 0)\n",
+                   dir.c_str());
     }
     o->nb_iterations = 0;
   }
@@ -103,25 +105,29 @@ void add_run_command(CLI::App& app) {
   CLI::App* cmd =
       app.add_subcommand("run", "Track and map a recorded sequence (TUM RGB-D or 7-Scenes)");
   auto* seq_opt = cmd->add_option("--sequence", o->sequence, "Sequence folder");
-  cmd->add_option("--camera", o->camera, "Live camera instead of --sequence: v4l2:/dev/videoN or "
-                                         "libcamera[:ID] (needs --intrinsics)")
+  cmd->add_option("--camera", o->camera,
+                  "Live camera instead of --sequence: v4l2:/dev/videoN or "
+                  "libcamera[:ID] (needs --intrinsics)")
       ->excludes(seq_opt);
-  cmd->add_option("--frames", o->frames, "Inclusive 0-based range A:B in rgb.txt order (A: = to "
-                                         "the end)");
+  cmd->add_option("--frames", o->frames,
+                  "Inclusive 0-based range A:B in rgb.txt order (A: = to "
+                  "the end)");
   cmd->add_option("--model", o->model,
                   "Shipped model NAME (models/NAME/PRECISION/; default deeptam-edge) or a folder "
                   "with tracking1.dtq [tracking2.dtq tracking3.dtq] (+ mapping_fb.dtq, "
                   "mapping_nb.dtq, mapping_refine.dtq without --tracking-only)");
   cmd->add_option("--precision", o->precision, "int8 | float: which files of a shipped model")
       ->capture_default_str();
-  cmd->add_option("--frame-log", o->frame_log, "--tracking-only: write per-frame quality signals "
-                                               "(quality, spreads, failure bits) as CSV");
+  cmd->add_option("--frame-log", o->frame_log,
+                  "--tracking-only: write per-frame quality signals "
+                  "(quality, spreads, failure bits) as CSV");
   cmd->add_option("--random-width", o->random_width,
                   "Without --model: float graphs with random weights at this width (plumbing)");
   cmd->add_flag("--tracking-only", o->tracking_only,
                 "Keyframe depth from the sequence (isolated tracking evaluation)");
-  cmd->add_option("--isa", o->isa, "Force a kernel path (reference, sse41, avx2, avx512vnni, "
-                                   "neon, neon_dot)");
+  cmd->add_option("--isa", o->isa,
+                  "Force a kernel path (reference, sse41, avx2, avx512vnni, "
+                  "neon, neon_dot)");
   cmd->add_option("--layout", o->layout, "auto | tum | 7scenes")->capture_default_str();
   cmd->add_option("--intrinsics", o->intrinsics,
                   "Calibration file: fx fy cx cy width height [k1 k2 p1 p2 k3]");
@@ -173,8 +179,7 @@ void add_run_command(CLI::App& app) {
   cmd->add_flag("--mapping-only", o->mapping_only,
                 "No tracking: map keyframes at given poses (isolated mapping evaluation)");
   cmd->add_option("--poses", o->poses, "With --mapping-only: gt (the sequence's ground truth)");
-  cmd->add_option("--keyframe-every", o->keyframe_every,
-                  "Mapping only: a keyframe every K frames")
+  cmd->add_option("--keyframe-every", o->keyframe_every, "Mapping only: a keyframe every K frames")
       ->capture_default_str();
   cmd->add_option("--mapping-frames", o->mapping_frames,
                   "Mapping only: frames after the keyframe in its cost volume (1..10)")

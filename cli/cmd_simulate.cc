@@ -37,7 +37,6 @@
 #include <vector>
 
 #include "cli/commands.h"
-#include "host/io/json_out.h"
 #include "cli/mapped_file.h"
 #include "cli/sequence_helpers.h"
 #include "cli/status_exit.h"
@@ -50,6 +49,7 @@
 #include "host/dataset/dataset_source.h"
 #include "host/dataset/trajectory.h"
 #include "host/eval/trajectory_eval.h"
+#include "host/io/json_out.h"
 #include "host/perf_model/perf_model.h"
 #include "ports/capture/calibration.h"
 #include "quant/calibrate.h"
@@ -195,8 +195,8 @@ Status load_models(const SimulateOptions& o, SimModels* m) {
   }
   char random[160];
   std::snprintf(random, sizeof random,
-                "random int8 weights (timing and memory only), width %.6g, %d labels",
-                o.edge.width, static_cast<int>(o.edge.labels));
+                "random int8 weights (timing and memory only), width %.6g, %d labels", o.edge.width,
+                static_cast<int>(o.edge.labels));
   m->desc = !o.model.empty() ? o.model : random;
   return Status::kOk;
 }
@@ -235,8 +235,8 @@ Status fit_board(const SimulateOptions& o, const SimModels& m, const system::Sys
   f->fits = f->need_mb <= f->budget_mb;
   std::string error;
   for (int i = 0; i < kNets; ++i) {
-    if (perf::project_model(kArch[i], m.views[i], /*as_int8=*/false, board, &f->nets[i],
-                            &error) != Status::kOk) {
+    if (perf::project_model(kArch[i], m.views[i], /*as_int8=*/false, board, &f->nets[i], &error) !=
+        Status::kOk) {
       return sim_fail(kArch[i], error);
     }
   }
@@ -244,9 +244,8 @@ Status fit_board(const SimulateOptions& o, const SimModels& m, const system::Sys
                                        sopt.tracker.iterations);
   const mapping::CostVolumeConfig& cvc = sopt.mapper.cost_volume;
   f->nominal_kf = perf::project_keyframe(f->nets[3], f->nets[4], f->nets[5], board,
-                                         sopt.nb_iterations, 1 + 2 * sopt.nb_iterations,
-                                         cvc.labels, sopt.tracker.width, sopt.tracker.height,
-                                         cvc.frames);
+                                         sopt.nb_iterations, 1 + 2 * sopt.nb_iterations, cvc.labels,
+                                         sopt.tracker.width, sopt.tracker.height, cvc.frames);
   return Status::kOk;
 }
 
@@ -261,8 +260,9 @@ void print_fit(const BoardFit& f, const SimModels& m) {
 // The models and arena do not fit --mem: said on stderr (and --json), the sequence not run.
 Status report_no_fit(const SimulateOptions& o, const BoardFit& f, const SimModels& m) {
   print_fit(f, m);
-  std::fprintf(stderr, "%s: the models and arena need %.1f MiB but --mem allows %.0f MiB; not "
-                       "running the sequence\n",
+  std::fprintf(stderr,
+               "%s: the models and arena need %.1f MiB but --mem allows %.0f MiB; not "
+               "running the sequence\n",
                kTool, f.need_mb, f.budget_mb);
   if (o.json) {
     io::Json js;
@@ -407,7 +407,7 @@ Status replay_sequence(const SimulateOptions& o, const BoardFit& f, const SimMod
 Status evaluate(const SimulateOptions& o, Replay* r) {
   if (r->gt.size() >= 2 && r->est.size() >= 2) {
     r->have_eval = eval::evaluate_trajectory(r->gt, r->est, eval::EvalOptions(), &r->ev,
-                                                &r->eval_note) == Status::kOk;
+                                             &r->eval_note) == Status::kOk;
   } else {
     r->eval_note = "the sequence has no ground truth";
   }
@@ -424,7 +424,7 @@ double keyframe_ms(const BoardFit& f, const Replay& r) {
 }
 
 io::Json simulate_json(const SimulateOptions& o, const BoardFit& f, const SimModels& m,
-                   const Replay& r) {
+                       const Replay& r) {
   io::Json js;
   js["board"] = f.board->name;
   js["example"] = f.board->example;
@@ -472,8 +472,9 @@ void print_report(const SimulateOptions& o, const BoardFit& f, const SimModels& 
                   const Replay& r) {
   print_fit(f, m);
   if (!f.board_kernels_here) {
-    std::printf("note: this build has no NEON kernels; the arena counts their workspaces as the "
-                "reference kernels'\n");
+    std::printf(
+        "note: this build has no NEON kernels; the arena counts their workspaces as the "
+        "reference kernels'\n");
   }
   std::printf("board %s (%s), %d core(s), board path %s; host ran %s (bit-exact with it)\n",
               f.board->name, f.board->example, o.cores, isa_name(f.board->loops.isa),
@@ -481,28 +482,31 @@ void print_report(const SimulateOptions& o, const BoardFit& f, const SimModels& 
   std::printf("model: %s\n", m.desc.c_str());
   std::printf("memory: weights %zu B + arena %zu B = %.1f MiB of %.0f MiB: %s\n", m.weights_bytes,
               f.arena_bytes, f.need_mb, f.budget_mb, f.fits ? "fits" : "DOES NOT FIT");
-  std::printf("projected: tracking frame %.1f ms (%.1f fps max), keyframe mapped %.0f ms "
-              "(mean of the %lld mapped of %d keyframes; nominal %.0f ms)\n",
-              f.tracking.ms, f.tracking.ms > 0 ? 1000.0 / f.tracking.ms : 0.0, keyframe_ms(f, r),
-              static_cast<long long>(r.mappings), r.sys.keyframes(), f.nominal_kf.ms);
-  const std::string cores =
-      o.cores >= 2 ? ", mapping on its own core (" + std::to_string(r.mapping_overlaps) +
-                         " mappings waited for it)"
-                   : "";
-  std::printf("real time at %.0f Hz: %lld frames, %lld processed, %lld dropped; %.1f fps; "
-              "latency mean %.1f ms, max %.1f ms%s\n",
-              o.camera_hz, static_cast<long long>(r.replay.frames()),
-              static_cast<long long>(r.replay.processed_frames()),
-              static_cast<long long>(r.replay.dropped()), r.replay.fps(),
-              r.replay.mean_latency_ms(), r.replay.max_latency_ms(), cores.c_str());
+  std::printf(
+      "projected: tracking frame %.1f ms (%.1f fps max), keyframe mapped %.0f ms "
+      "(mean of the %lld mapped of %d keyframes; nominal %.0f ms)\n",
+      f.tracking.ms, f.tracking.ms > 0 ? 1000.0 / f.tracking.ms : 0.0, keyframe_ms(f, r),
+      static_cast<long long>(r.mappings), r.sys.keyframes(), f.nominal_kf.ms);
+  const std::string cores = o.cores >= 2 ? ", mapping on its own core (" +
+                                               std::to_string(r.mapping_overlaps) +
+                                               " mappings waited for it)"
+                                         : "";
+  std::printf(
+      "real time at %.0f Hz: %lld frames, %lld processed, %lld dropped; %.1f fps; "
+      "latency mean %.1f ms, max %.1f ms%s\n",
+      o.camera_hz, static_cast<long long>(r.replay.frames()),
+      static_cast<long long>(r.replay.processed_frames()),
+      static_cast<long long>(r.replay.dropped()), r.replay.fps(), r.replay.mean_latency_ms(),
+      r.replay.max_latency_ms(), cores.c_str());
   if (r.have_eval) {
     const eval::EvalResult& ev = r.ev;
-    std::printf("accuracy (TUM, dropped frames hold the last pose): ATE RMSE %.3f m, RPE 1 s "
-                "%.3f m / %.2f deg RMSE (%zu pairs), drift %.3f m/s, RPE 1 frame %.4f m; %lld "
-                "tracking failures, %lld lost\n",
-                ev.ate.error.rmse, ev.rpe_second.trans.rmse, ev.rpe_second.rot_deg.rmse,
-                ev.rpe_second.trans.count, ev.drift_m_per_s, ev.rpe_frame.trans.rmse,
-                static_cast<long long>(r.failures), static_cast<long long>(r.lost));
+    std::printf(
+        "accuracy (TUM, dropped frames hold the last pose): ATE RMSE %.3f m, RPE 1 s "
+        "%.3f m / %.2f deg RMSE (%zu pairs), drift %.3f m/s, RPE 1 frame %.4f m; %lld "
+        "tracking failures, %lld lost\n",
+        ev.ate.error.rmse, ev.rpe_second.trans.rmse, ev.rpe_second.rot_deg.rmse,
+        ev.rpe_second.trans.count, ev.drift_m_per_s, ev.rpe_frame.trans.rmse,
+        static_cast<long long>(r.failures), static_cast<long long>(r.lost));
   } else {
     std::printf("accuracy: not evaluated (%s)\n", r.eval_note.c_str());
   }
@@ -541,8 +545,9 @@ Status simulate(const SimulateOptions& o) {
 void add_simulate_command(CLI::App& app) {
   auto o = std::make_shared<SimulateOptions>();
   CLI::App* cmd = app.add_subcommand(
-      "simulate", "Host simulation of a Cortex-A board: memory fit, projected time, real-time "
-                  "replay with drops, accuracy");
+      "simulate",
+      "Host simulation of a Cortex-A board: memory fit, projected time, real-time "
+      "replay with drops, accuracy");
   cmd->add_option("--board", o->board, perf::board_names())->required();
   cmd->add_option("--cores", o->cores, "Cores: with 2 or more, mapping runs on its own core")
       ->capture_default_str();

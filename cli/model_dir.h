@@ -3,7 +3,8 @@
 // DIR: a folder holding the networks' .dtq files (tracking1.dtq ... mapping_refine.dtq).
 // NAME (no '/', not an existing folder): a shipped model, models/NAME/<precision>/ under
 // $DEEPTAM_MODELS_DIR or, by default, the installed models (PREFIX/share/deeptam/models next to
-// PREFIX/bin/deeptam, as the .deb lays them out) or else the source tree's models/ (models/README.md).
+// PREFIX/bin/deeptam, as the .deb lays them out) or else the source tree's models/
+// (models/README.md).
 #ifndef DEEPTAM_CLI_MODEL_DIR_H_
 #define DEEPTAM_CLI_MODEL_DIR_H_
 

@@ -18,17 +18,17 @@
 #include <string>
 #include <vector>
 
+#include "cli/model_dir.h"
 #include "deeptam/geometry/resample.h"
 #include "deeptam/mapping/mapper.h"
 #include "host/dataset/dataset_source.h"
 #include "host/eval/depth_eval.h"
 #include "host/eval/trajectory_eval.h"
 #include "host/io/image_io.h"
+#include "ports/capture/calibration.h"
 #include "quant/calibrate.h"
 #include "quant/calibrate_pipeline.h"
 #include "quant/report.h"
-#include "ports/capture/calibration.h"
-#include "cli/model_dir.h"
 
 namespace deeptam {
 namespace cli {
@@ -51,9 +51,12 @@ inline bool parse_sequence_spec(const std::string& spec, SequenceSpec* out, std:
   const size_t b = spec.rfind(':');
   const size_t a = b == std::string::npos || b == 0 ? std::string::npos : spec.rfind(':', b - 1);
   const auto is_int = [](const std::string& s) {
-    return !s.empty() && std::all_of(s.begin(), s.end(), [](char c) { return std::isdigit(static_cast<unsigned char>(c)); });
+    return !s.empty() && std::all_of(s.begin(), s.end(), [](char c) {
+      return std::isdigit(static_cast<unsigned char>(c));
+    });
   };
-  if (a != std::string::npos && is_int(spec.substr(a + 1, b - a - 1)) && is_int(spec.substr(b + 1))) {
+  if (a != std::string::npos && is_int(spec.substr(a + 1, b - a - 1)) &&
+      is_int(spec.substr(b + 1))) {
     out->dir = spec.substr(0, a);
     if (!dataset::parse_frame_range(spec.substr(a + 1), &out->range, error)) return false;
   }
@@ -62,9 +65,11 @@ inline bool parse_sequence_spec(const std::string& spec, SequenceSpec* out, std:
   const bool redkitchen = lower.find("redkitchen") != std::string::npos;
   const bool reaches = out->range.last < 0 || out->range.last >= kAcceptanceFirst;
   if (redkitchen && reaches && out->range.first <= kAcceptanceLast) {
-    *error = spec + ": 7-Scenes RedKitchen frames 500-599 are the acceptance frames and are never "
-                    "used for calibration or model selection; give a range inside 0-499 (the "
-                    "selection split is 400-499), e.g. " + out->dir + ":400:499";
+    *error = spec +
+             ": 7-Scenes RedKitchen frames 500-599 are the acceptance frames and are never "
+             "used for calibration or model selection; give a range inside 0-499 (the "
+             "selection split is 400-499), e.g. " +
+             out->dir + ":400:499";
     return false;
   }
   return true;
@@ -85,15 +90,18 @@ inline bool load_pipeline_frames(const SequenceSpec& spec, std::vector<quant::Pi
   const int W = geometry::kCanonicalWidth, H = geometry::kCanonicalHeight;
   geometry::ResamplePlan plan;
   if (geometry::plan_canonical_resample(capture::camera_calibration(info.calibration),
-                                        geometry::kCanonicalIntrinsics, W, H, &plan) != Status::kOk) {
+                                        geometry::kCanonicalIntrinsics, W, H,
+                                        &plan) != Status::kOk) {
     *error = spec.text + ": cannot map the camera to the canonical intrinsics";
     return false;
   }
   struct Free {
     void operator()(void* p) const { std::free(p); }
   };
-  std::unique_ptr<uint8_t, Free> rgb(static_cast<uint8_t*>(std::aligned_alloc(64, (info.rgb_bytes() + 63) / 64 * 64)));
-  std::unique_ptr<float, Free> depth(static_cast<float*>(std::aligned_alloc(64, (info.depth_elements() * 4 + 63) / 64 * 64)));
+  std::unique_ptr<uint8_t, Free> rgb(
+      static_cast<uint8_t*>(std::aligned_alloc(64, (info.rgb_bytes() + 63) / 64 * 64)));
+  std::unique_ptr<float, Free> depth(
+      static_cast<float*>(std::aligned_alloc(64, (info.depth_elements() * 4 + 63) / 64 * 64)));
   std::vector<uint64_t> rgb_scratch(geometry::resample_rgb_scratch_bytes(plan) / 8 + 1);
   std::vector<uint64_t> depth_scratch(geometry::resample_depth_scratch_bytes(plan) / 8 + 1);
   const size_t P = static_cast<size_t>(W) * static_cast<size_t>(H);
@@ -160,9 +168,9 @@ struct ModelDirNets {
 
 /// Loads the networks of a model directory (ModelDirNets says which: tracking[0..levels-1],
 /// mapping[0] or mapping[0..2]; the other slots are left empty).
-inline bool load_model_dir(const std::string& dir, quant::Graph tracking[3], quant::Graph mapping[3],
-                           ModelDirNets* nets, std::string* error) {
-  static const char* const kNames[6] = {"tracking1", "tracking2", "tracking3",
+inline bool load_model_dir(const std::string& dir, quant::Graph tracking[3],
+                           quant::Graph mapping[3], ModelDirNets* nets, std::string* error) {
+  static const char* const kNames[6] = {"tracking1",  "tracking2",  "tracking3",
                                         "mapping_fb", "mapping_nb", "mapping_refine"};
   *nets = ModelDirNets{};
   nets->tracking_levels = tracking_levels_in(dir);
@@ -174,8 +182,9 @@ inline bool load_model_dir(const std::string& dir, quant::Graph tracking[3], qua
     return false;
   }
   if (nets->mapping && !nets->fixed_band_only && !is_file(dir + "/mapping_refine.dtq")) {
-    *error = dir + ": has mapping_fb.dtq and mapping_nb.dtq but no mapping_refine.dtq (the "
-                   "narrow band needs all three; without mapping_nb.dtq: fixed band only)";
+    *error = dir +
+             ": has mapping_fb.dtq and mapping_nb.dtq but no mapping_refine.dtq (the "
+             "narrow band needs all three; without mapping_nb.dtq: fixed band only)";
     return false;
   }
   if (nets->tracking_levels == 0 && !nets->mapping) {
@@ -191,8 +200,8 @@ inline bool load_model_dir(const std::string& dir, quant::Graph tracking[3], qua
   return true;
 }
 
-inline dataset::List<dataset::StampedPose> stamped(
-    const std::vector<quant::PipelineFrame>& frames, const std::vector<geometry::Se3>* est) {
+inline dataset::List<dataset::StampedPose> stamped(const std::vector<quant::PipelineFrame>& frames,
+                                                   const std::vector<geometry::Se3>* est) {
   dataset::List<dataset::StampedPose> l;
   for (size_t i = 0; i < frames.size(); ++i) {
     if (est == nullptr && !frames[i].has_pose) continue;
@@ -212,15 +221,15 @@ inline bool evaluate_poses(const std::vector<quant::PipelineFrame>& frames,
                            const std::vector<geometry::Se3>& est,
                            const std::vector<geometry::Se3>* ref, eval::EvalResult* r,
                            std::string* error) {
-  return eval::evaluate_trajectory(stamped(frames, ref), stamped(frames, &est), {}, r,
-                                               error) == Status::kOk;
+  return eval::evaluate_trajectory(stamped(frames, ref), stamped(frames, &est), {}, r, error) ==
+         Status::kOk;
 }
 
 /// RPE (1-frame delta) translational RMSE (m) and rotational RMSE (deg) of `est` against `ref`
 /// (ref == nullptr: the frames' ground truth).
-inline bool rpe_1frame(const std::vector<quant::PipelineFrame>& frames, const std::vector<geometry::Se3>& est,
-                       const std::vector<geometry::Se3>* ref, double* trans_m, double* rot_deg,
-                       std::string* error) {
+inline bool rpe_1frame(const std::vector<quant::PipelineFrame>& frames,
+                       const std::vector<geometry::Se3>& est, const std::vector<geometry::Se3>* ref,
+                       double* trans_m, double* rot_deg, std::string* error) {
   eval::EvalResult r;
   if (!evaluate_poses(frames, est, ref, &r, error)) return false;
   *trans_m = r.rpe_frame.trans.rmse;
@@ -233,9 +242,11 @@ inline double mean_l1_rel(const std::vector<quant::MappedKeyframe>& est,
                           const std::vector<quant::MappedKeyframe>* ref) {
   std::vector<eval::DepthMetrics> maps;
   for (size_t k = 0; k < est.size(); ++k) {
-    const std::vector<float>& r = ref != nullptr ? (*ref)[k].inverse_depth : est[k].gt_inverse_depth;
+    const std::vector<float>& r =
+        ref != nullptr ? (*ref)[k].inverse_depth : est[k].gt_inverse_depth;
     if (r.size() != est[k].inverse_depth.size()) continue;
-    maps.push_back(eval::compute_inverse_depth_metrics(est[k].inverse_depth.data(), r.data(), r.size()));
+    maps.push_back(
+        eval::compute_inverse_depth_metrics(est[k].inverse_depth.data(), r.data(), r.size()));
   }
   int used = 0;
   return eval::mean_depth_metrics(maps.data(), maps.size(), &used).l1_rel;
@@ -253,9 +264,11 @@ inline bool end_task_figures(const std::vector<quant::PipelineFrame>& frames,
   row->frames = static_cast<int64_t>(frames.size());
   if (!poses.empty()) {
     row->has_tracking = true;
-    if (!rpe_1frame(frames, poses, nullptr, &row->rpe_trans_m, &row->rpe_rot_deg, error)) return false;
+    if (!rpe_1frame(frames, poses, nullptr, &row->rpe_trans_m, &row->rpe_rot_deg, error))
+      return false;
     if (float_poses != nullptr &&
-        !rpe_1frame(frames, poses, float_poses, &row->rpe_trans_vs_float_m, &row->rpe_rot_vs_float_deg, error)) {
+        !rpe_1frame(frames, poses, float_poses, &row->rpe_trans_vs_float_m,
+                    &row->rpe_rot_vs_float_deg, error)) {
       return false;
     }
   }
@@ -295,7 +308,8 @@ inline bool end_task_row(const quant::Graph* tracking, const quant::Graph* mappi
 /// L1-rel vs GT, L1-rel vs float), one bar per row in the row order, each panel scaled to its
 /// largest bar; colours float32 black, minmax grey, percentile blue, mse green (the numbers are
 /// in end_task.txt / .json; this writer has no font).
-inline bool write_end_task_png(const std::string& path, const std::vector<quant::EndTaskFigures>& rows) {
+inline bool write_end_task_png(const std::string& path,
+                               const std::vector<quant::EndTaskFigures>& rows) {
   const int panels = 4, bar_w = 24, gap = 8, pad = 30, ph = 200;
   const int pw = static_cast<int>(rows.size()) * (bar_w + gap) + gap;
   const int W = pad + panels * (pw + pad), H = ph + 2 * pad;
@@ -303,7 +317,8 @@ inline bool write_end_task_png(const std::string& path, const std::vector<quant:
   const auto fill = [&](int x0, int y0, int x1, int y1, uint8_t r, uint8_t g, uint8_t b) {
     for (int y = std::max(0, y0); y < std::min(H, y1); ++y) {
       for (int x = std::max(0, x0); x < std::min(W, x1); ++x) {
-        uint8_t* p = &px[(static_cast<size_t>(y) * static_cast<size_t>(W) + static_cast<size_t>(x)) * 3];
+        uint8_t* p =
+            &px[(static_cast<size_t>(y) * static_cast<size_t>(W) + static_cast<size_t>(x)) * 3];
         p[0] = r, p[1] = g, p[2] = b;
       }
     }
@@ -314,7 +329,10 @@ inline bool write_end_task_png(const std::string& path, const std::vector<quant:
     fill(x0, pad, x0 + pw, pad + ph, 255, 255, 255);
     double vmax = 0;
     const auto value = [&](const quant::EndTaskFigures& r) {
-      return k == 0 ? r.rpe_trans_m : k == 1 ? r.rpe_trans_vs_float_m : k == 2 ? r.depth_l1_rel : r.depth_l1_rel_vs_float;
+      return k == 0   ? r.rpe_trans_m
+             : k == 1 ? r.rpe_trans_vs_float_m
+             : k == 2 ? r.depth_l1_rel
+                      : r.depth_l1_rel_vs_float;
     };
     for (const auto& r : rows) vmax = std::max(vmax, value(r));
     for (size_t i = 0; i < rows.size(); ++i) {

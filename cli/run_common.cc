@@ -163,7 +163,7 @@ Status end_run(RunOutput* out, const SummaryFn& summary, int64_t frames, int sig
 Status RunEnd::start() const {
   std::string e;
   return out->write_summary((*summary)("running"), &e) == Status::kOk ? Status::kOk
-                                                                       : error("output", e);
+                                                                      : error("output", e);
 }
 
 Status RunEnd::error(const char* what, const std::string& msg) const {

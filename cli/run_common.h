@@ -9,7 +9,6 @@
 #include <memory>
 #include <string>
 
-#include "host/io/json_out.h"
 #include "cli/mapped_file.h"
 #include "cli/run_output.h"
 #include "cli/status_exit.h"
@@ -19,6 +18,7 @@
 #include "deeptam/model.h"
 #include "deeptam/tracking/tracker.h"
 #include "host/dataset/dataset_source.h"
+#include "host/io/json_out.h"
 #include "ports/capture/frame_source.h"
 #include "quant/deeptam_graphs.h"
 
@@ -32,8 +32,8 @@ struct RunOptions {
   std::string precision = "int8";
   int tracking_levels = tracking::kNumLevels;  // from the model folder (tracking_levels_in)
   bool fixed_band_only = false;  // the model folder has mapping_fb.dtq but no mapping_nb.dtq
-  std::string frame_log;  // --tracking-only: per-frame quality signals (CSV)
-  std::string camera;  // --camera v4l2:/dev/videoN | libcamera[:ID] (cli/camera_source.h)
+  std::string frame_log;         // --tracking-only: per-frame quality signals (CSV)
+  std::string camera;            // --camera v4l2:/dev/videoN | libcamera[:ID] (cli/camera_source.h)
   double depth_factor = 0;
   bool tracking_only = false;
   double random_width = 0;

@@ -78,7 +78,7 @@ Status init_options(const RunOptions& o, FullRun* r) {
 }
 
 io::Json full_summary(const RunOptions& o, const FullRun& r, const BadFrames& bad,
-                  const std::string& status) {
+                      const std::string& status) {
   const double wall_s = ms_since(r.t_start) / 1000.0;
   const double n = r.frames > 0 ? static_cast<double>(r.frames) : 1.0;
   const mapping::CostVolumeConfig& cv = r.sopt.mapper.cost_volume;
@@ -102,8 +102,7 @@ io::Json full_summary(const RunOptions& o, const FullRun& r, const BadFrames& ba
                         {"resample", r.t_resample / n},
                         {"system", r.t_system / n},
                         {"total", wall_s * 1000.0 / n}};
-  const double per_mapping =
-      r.mappings > 0 ? r.t_map_total / static_cast<double>(r.mappings) : 0.0;
+  const double per_mapping = r.mappings > 0 ? r.t_map_total / static_cast<double>(r.mappings) : 0.0;
   js["ms_per_mapping_frame"] = per_mapping;
   js["arena_bytes"] = r.arena_bytes;
   // Wall time of DeepTamSystem::feed_frame: tracking frames (no mapping in them) and the
@@ -218,8 +217,7 @@ Status system_frame(const RunOptions& o, const capture::Frame& frame, const RunE
     DEEPTAM_RETURN_IF_ERROR(record_keyframe(o, fr, ms, out->keyframe_dir(), end, r));
   }
   std::string error;
-  if (out->append_pose(stamped_pose(frame.timestamp, fr.world_to_camera), &error) !=
-      Status::kOk) {
+  if (out->append_pose(stamped_pose(frame.timestamp, fr.world_to_camera), &error) != Status::kOk) {
     return end.error("output", error);
   }
   if (!o.quiet) {
@@ -261,18 +259,19 @@ Status run_full(const RunOptions& o) {
   DEEPTAM_RETURN_IF_ERROR(end.start());
   DEEPTAM_RETURN_IF_ERROR(frame_loop(
       &input, &bad, [&](const char* what, const std::string& msg) { return end.error(what, msg); },
-      [&](const capture::Frame& f) { return system_frame(o, f, end, &out, r.get()); },
-      &r->t_read, nullptr));
+      [&](const capture::Frame& f) { return system_frame(o, f, end, &out, r.get()); }, &r->t_read,
+      nullptr));
   if (!o.quiet) std::fprintf(stderr, "\n");
   DEEPTAM_RETURN_IF_ERROR(end.finish());
   if (reported_stop() != 0) return Status::kOk;
   const double wall_s = ms_since(r->t_start) / 1000.0;
-  std::printf("%lld frames, %d keyframes (%lld mappings), %lld flagged failures, %lld re-tracked, "
-              "%lld lost; %.2f fps; wrote %s/trajectory.txt, summary.json, keyframes/\n",
-              static_cast<long long>(r->frames), r->initialised ? r->sys.keyframes() : 0,
-              static_cast<long long>(r->mappings), static_cast<long long>(r->failures),
-              static_cast<long long>(r->retracked), static_cast<long long>(r->lost),
-              wall_s > 0 ? static_cast<double>(r->frames) / wall_s : 0.0, o.out.c_str());
+  std::printf(
+      "%lld frames, %d keyframes (%lld mappings), %lld flagged failures, %lld re-tracked, "
+      "%lld lost; %.2f fps; wrote %s/trajectory.txt, summary.json, keyframes/\n",
+      static_cast<long long>(r->frames), r->initialised ? r->sys.keyframes() : 0,
+      static_cast<long long>(r->mappings), static_cast<long long>(r->failures),
+      static_cast<long long>(r->retracked), static_cast<long long>(r->lost),
+      wall_s > 0 ? static_cast<double>(r->frames) / wall_s : 0.0, o.out.c_str());
   return Status::kOk;
 }
 

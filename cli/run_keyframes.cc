@@ -100,8 +100,8 @@ Status write_keyframe(const RunOptions& o, const std::string& kf_dir, int64_t fr
   DEEPTAM_RETURN_IF_ERROR(synthetic::write_png_rgb8((kf_dir + name + ".preview.png").c_str(),
                                                     preview.data(), W, H, 3, error));
   if (o.export_ply.empty()) return Status::kOk;
-  return write_keyframe_ply(o.export_ply + name + ".ply", frame_index, inv, rgb, world_to_camera,
-                            k, W, H, error);
+  return write_keyframe_ply(o.export_ply + name + ".ply", frame_index, inv, rgb, world_to_camera, k,
+                            W, H, error);
 }
 
 }  // namespace cli

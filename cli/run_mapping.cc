@@ -110,8 +110,8 @@ Status read_frames(const RunOptions& o, MappingRun* r) {
   const FrameFn on_frame = [&](const capture::Frame& frame) {
     if (!frame.has_pose) {
       std::string error;
-      const std::string why = "frame " + std::to_string(frame.index) +
-                              " has no ground-truth pose in the sequence";
+      const std::string why =
+          "frame " + std::to_string(frame.index) + " has no ground-truth pose in the sequence";
       return bad.skip(why, &error) ? Status::kOk : run_fail("--poses gt", error);
     }
     const float* unused = nullptr;
@@ -261,12 +261,13 @@ Status run_mapping_only(const RunOptions& o) {
   if (reported_stop() != 0) return Status::kOk;
   const mapping::CostVolumeConfig& cv = r->mopt.cost_volume;
   const size_t k = r->keyframes.size();
-  std::printf("%lld frames, %d keyframes mapped at ground-truth poses (%s, %d labels, %s "
-              "resolution, %d NB iterations), %.0f ms per keyframe; wrote %s/keyframes/, "
-              "summary.json\n",
-              static_cast<long long>(n), static_cast<int>(k), r->models.desc.c_str(), cv.labels,
-              resolution_name(cv.resolution), o.nb_iterations,
-              k > 0 ? r->ms_total / static_cast<double>(k) : 0.0, o.out.c_str());
+  std::printf(
+      "%lld frames, %d keyframes mapped at ground-truth poses (%s, %d labels, %s "
+      "resolution, %d NB iterations), %.0f ms per keyframe; wrote %s/keyframes/, "
+      "summary.json\n",
+      static_cast<long long>(n), static_cast<int>(k), r->models.desc.c_str(), cv.labels,
+      resolution_name(cv.resolution), o.nb_iterations,
+      k > 0 ? r->ms_total / static_cast<double>(k) : 0.0, o.out.c_str());
   return Status::kOk;
 }
 

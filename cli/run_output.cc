@@ -54,7 +54,8 @@ Status RunOutput::write_summary(const io::Json& summary, std::string* error) {
 
 Status RunOutput::close(std::string* error) { return trajectory_.close(error); }
 
-io::Json summary_status_fields(const std::string& status, int64_t frames_done, const BadFrames& bad) {
+io::Json summary_status_fields(const std::string& status, int64_t frames_done,
+                               const BadFrames& bad) {
   io::Json js;
   js["status"] = status;
   js["frames_done"] = frames_done;

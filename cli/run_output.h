@@ -11,9 +11,9 @@
 #include <string>
 #include <vector>
 
-#include "host/io/json_out.h"
 #include "host/dataset/trajectory.h"
 #include "host/io/durable_file.h"
+#include "host/io/json_out.h"
 
 namespace deeptam {
 namespace cli {
@@ -71,7 +71,8 @@ class RunOutput {
 /// The opening keys of every summary.json of `deeptam run`: "status" ("running",
 /// "complete", "interrupted", "error: ..."), "frames_done", "bad_frames" and
 /// "bad_frame_messages"; each mode adds its own keys after them.
-io::Json summary_status_fields(const std::string& status, int64_t frames_done, const BadFrames& bad);
+io::Json summary_status_fields(const std::string& status, int64_t frames_done,
+                               const BadFrames& bad);
 
 }  // namespace cli
 }  // namespace deeptam

@@ -93,7 +93,7 @@ std::string frame_log_row(const capture::Frame& frame, const tracking::FrameResu
 }
 
 io::Json tracking_summary(const RunOptions& o, const TrackingRun& r, const BadFrames& bad,
-                      const std::string& status) {
+                          const std::string& status) {
   const double wall_s = ms_since(r.t_start) / 1000.0;
   const double n = r.frames > 0 ? static_cast<double>(r.frames) : 1.0;
   io::Json kernels = io::Json::array();
@@ -147,8 +147,8 @@ Status track_frame(const RunOptions& o, const capture::Frame& frame, const RunEn
   }
   t0 = SteadyClock::now();
   tracking::FrameResult fr;
-  const geometry::ImageRef im{r->canon.rgb.data(), geometry::ImageFormat::kRgbU8Hwc,
-                              r->topt.width, r->topt.height};
+  const geometry::ImageRef im{r->canon.rgb.data(), geometry::ImageFormat::kRgbU8Hwc, r->topt.width,
+                              r->topt.height};
   if (r->seq.feed_frame(im, key_depth, &fr) != Status::kOk) {
     return end.error("track", r->tracker.last_error().message());
   }
@@ -161,8 +161,7 @@ Status track_frame(const RunOptions& o, const capture::Frame& frame, const RunEn
   }
   if (fr.keyframe_skipped_no_depth) ++r->skipped_kf;
   std::string error;
-  if (out->append_pose(stamped_pose(frame.timestamp, fr.world_to_camera), &error) !=
-      Status::kOk) {
+  if (out->append_pose(stamped_pose(frame.timestamp, fr.world_to_camera), &error) != Status::kOk) {
     return end.error("output", error);
   }
   if (r->frame_log.is_open() &&
@@ -191,8 +190,9 @@ Status run_tracking_only(const RunOptions& o) {
   DEEPTAM_RETURN_IF_ERROR(r->canon.init(capture::camera_calibration(info.calibration),
                                         r->topt.intrinsics, r->topt.width, r->topt.height));
   if (r->canon.plan.needs_padding) {
-    std::fprintf(stderr, "deeptam run: warning: the canonical crop leaves the image; the border "
-                         "is padded (grey / invalid depth)\n");
+    std::fprintf(stderr,
+                 "deeptam run: warning: the canonical crop leaves the image; the border "
+                 "is padded (grey / invalid depth)\n");
   }
   RunOutput out;
   if (!out.open(o.out, /*trajectory=*/true, /*keyframes=*/false)) return Status::kDeviceError;
@@ -219,11 +219,11 @@ Status run_tracking_only(const RunOptions& o) {
   DEEPTAM_RETURN_IF_ERROR(end.finish());
   if (reported_stop() != 0) return Status::kOk;
   const double wall_s = ms_since(r->t_start) / 1000.0;
-  std::printf("%lld frames, %d keyframes, %lld flagged failures, %.1f fps; wrote %s/trajectory.txt "
-              "and summary.json\n",
-              static_cast<long long>(r->frames), r->seq.keyframes(),
-              static_cast<long long>(r->failures),
-              wall_s > 0 ? static_cast<double>(r->frames) / wall_s : 0.0, o.out.c_str());
+  std::printf(
+      "%lld frames, %d keyframes, %lld flagged failures, %.1f fps; wrote %s/trajectory.txt "
+      "and summary.json\n",
+      static_cast<long long>(r->frames), r->seq.keyframes(), static_cast<long long>(r->failures),
+      wall_s > 0 ? static_cast<double>(r->frames) / wall_s : 0.0, o.out.c_str());
   return Status::kOk;
 }
 

@@ -13,6 +13,7 @@
 #include <string>
 #include <vector>
 
+#include "cli/status_exit.h"
 #include "deeptam/dispatch.h"
 #include "deeptam/engine.h"
 #include "deeptam/geometry/camera.h"
@@ -21,7 +22,6 @@
 #include "deeptam/model.h"
 #include "host/dataset/dataset_source.h"
 #include "host/dataset/trajectory.h"
-#include "cli/status_exit.h"
 #include "ports/capture/frame_source.h"
 
 namespace deeptam {
@@ -116,7 +116,7 @@ struct CanonicalFrames {
   Status init(const geometry::CameraCalibration& cam, const geometry::NormalizedIntrinsics& k,
               int W, int H) {
     if (geometry::plan_canonical_resample(cam, k, W, H, &plan) != Status::kOk) {
-      return fail("calibration", "cannot map the camera to the canonical intrinsics");
+      return cli::fail(tool, "calibration", "cannot map the camera to the canonical intrinsics");
     }
     pixels = static_cast<size_t>(W) * static_cast<size_t>(H);
     rgb.resize(pixels * 3);
@@ -133,21 +133,18 @@ struct CanonicalFrames {
     *inv = nullptr;
     if (geometry::resample_rgb_u8(plan, f.rgb, static_cast<size_t>(f.width) * 3, rgb.data(),
                                   rgb_scratch.data(), rgb_scratch.size() * 8) != Status::kOk) {
-      return fail("resample", "rgb resampling failed");
+      return cli::fail(tool, "resample", "rgb resampling failed");
     }
     if (f.has_depth && use_depth) {
       if (geometry::resample_depth(plan, f.depth_m, depth.data(), depth_scratch.data(),
                                    depth_scratch.size() * 8) != Status::kOk) {
-        return fail("resample", "depth resampling failed");
+        return cli::fail(tool, "resample", "depth resampling failed");
       }
       geometry::depth_to_inverse(depth.data(), pixels, inv_depth.data());
       *inv = inv_depth.data();
     }
     return Status::kOk;
   }
-
- private:
-  Status fail(const char* what, const char* msg) const { return cli::fail(tool, what, msg); }
 };
 
 }  // namespace cli

@@ -20,6 +20,12 @@ inline Status fail(const char* tool, const char* what, const std::string& msg,
   return s;
 }
 
+/// Prints "TOOL: MESSAGE" on stderr and returns `s` (an error).
+inline Status fail(const char* tool, const std::string& msg, Status s = Status::kInvalidArgument) {
+  std::fprintf(stderr, "%s: %s\n", tool, msg.c_str());
+  return s;
+}
+
 /// The exit code of a command that returned `s`: 1 after an error; else 128 + the signal when
 /// the command stopped early for it (report_stop(): SIGINT 130, SIGTERM 143), else 0.
 inline int exit_code(Status s) {

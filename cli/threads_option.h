@@ -30,8 +30,8 @@ inline WorkerPool* process_pool(int32_t threads, std::string* error) {
   static int32_t started = 0;
   if (started == 0) {
     if (threads < 1 || threads > kMaxThreads) {
-      *error = "--threads " + std::to_string(threads) + " is outside 1.." +
-               std::to_string(kMaxThreads);
+      *error =
+          "--threads " + std::to_string(threads) + " is outside 1.." + std::to_string(kMaxThreads);
       return nullptr;
     }
     if (pool.start(threads) != Status::kOk) {

@@ -1,6 +1,6 @@
-// Capture from a libcamera camera (Raspberry Pi CSI sensors, UVC through libcamera), map every frame to the networks' canonical 320x240 camera and
-// print a status line; writes the last canonical frame to last_frame.ppm. The loop a live
-// tracker runs before its first network call.
+// Capture from a libcamera camera (Raspberry Pi CSI sensors, UVC through libcamera), map every
+// frame to the networks' canonical 320x240 camera and print a status line; writes the last
+// canonical frame to last_frame.ppm. The loop a live tracker runs before its first network call.
 //
 //   example_live_libcamera CALIB [CAMERA_ID] [FRAMES]   (`cam --list` shows the ids)
 //

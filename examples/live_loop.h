@@ -9,8 +9,8 @@
 #include <vector>
 
 #include "deeptam/geometry/resample.h"
-#include "ports/capture/frame_source.h"
 #include "ports/capture/calibration.h"
+#include "ports/capture/frame_source.h"
 
 namespace deeptam {
 namespace examples {
@@ -21,9 +21,8 @@ int run_live_loop(Camera* cam, const capture::Calibration& calib, int frames) {
   // The canonical resampler (with the lens distortion, if the calibration has it).
   geometry::ResamplePlan plan;
   if (geometry::plan_canonical_resample(capture::camera_calibration(calib),
-                                        geometry::kCanonicalIntrinsics,
-                                        geometry::kCanonicalWidth, geometry::kCanonicalHeight,
-                                        &plan) != Status::kOk) {
+                                        geometry::kCanonicalIntrinsics, geometry::kCanonicalWidth,
+                                        geometry::kCanonicalHeight, &plan) != Status::kOk) {
     std::fprintf(stderr, "calibration cannot be mapped to the canonical camera\n");
     return 1;
   }

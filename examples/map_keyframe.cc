@@ -90,16 +90,20 @@ int main(int argc, char** argv) {
   if (geometry::plan_canonical_resample(cam, opt.intrinsics, W, H, &plan) != Status::kOk) return 1;
   const size_t P = static_cast<size_t>(W) * H;
   std::vector<uint8_t> rgb(P * 3);
-  std::vector<float> gt(P), est(static_cast<size_t>(opt.cost_volume.cv_width()) *
-                                opt.cost_volume.cv_height());
+  std::vector<float> gt(P),
+      est(static_cast<size_t>(opt.cost_volume.cv_width()) * opt.cost_volume.cv_height());
   std::vector<uint64_t> scratch(
-      (geometry::resample_rgb_scratch_bytes(plan) + geometry::resample_depth_scratch_bytes(plan)) / 8 + 2);
+      (geometry::resample_rgb_scratch_bytes(plan) + geometry::resample_depth_scratch_bytes(plan)) /
+          8 +
+      2);
   std::vector<uint8_t> frame_rgb(src.info().rgb_bytes() + 64);
   std::vector<float> frame_depth(src.info().depth_elements() + 16);
   capture::Frame f;
-  f.rgb = reinterpret_cast<uint8_t*>((reinterpret_cast<uintptr_t>(frame_rgb.data()) + 63) & ~uintptr_t{63});
+  f.rgb = reinterpret_cast<uint8_t*>((reinterpret_cast<uintptr_t>(frame_rgb.data()) + 63) &
+                                     ~uintptr_t{63});
   f.rgb_capacity = src.info().rgb_bytes();
-  f.depth_m = reinterpret_cast<float*>((reinterpret_cast<uintptr_t>(frame_depth.data()) + 63) & ~uintptr_t{63});
+  f.depth_m = reinterpret_cast<float*>((reinterpret_cast<uintptr_t>(frame_depth.data()) + 63) &
+                                       ~uintptr_t{63});
   f.depth_capacity = src.info().depth_elements();
   for (int n = 0; src.next(&f) == Status::kOk && !f.end_of_stream; ++n) {
     if (!f.has_pose) {
@@ -109,8 +113,8 @@ int main(int argc, char** argv) {
     geometry::Se3 pose;
     pose.R = f.T_w2c.linear();
     pose.t = f.T_w2c.translation();
-    Status s = geometry::resample_rgb_u8(plan, f.rgb, static_cast<size_t>(f.width) * 3,
-                                         rgb.data(), scratch.data(), scratch.size() * 8);
+    Status s = geometry::resample_rgb_u8(plan, f.rgb, static_cast<size_t>(f.width) * 3, rgb.data(),
+                                         scratch.data(), scratch.size() * 8);
     if (s == Status::kOk && n == 0) {
       s = mapper.set_keyframe(rgb.data(), pose);
       if (s == Status::kOk && f.has_depth) {

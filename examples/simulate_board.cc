@@ -1,8 +1,8 @@
 // Will these DeepTAM models fit a board, and how fast would they run there? Computed on the host
 // before anything runs: the weights plus required_arena_bytes() for the board's kernel set
 // against its memory budget, and the projected single-core time of each model (per op and in
-// total) from the ARM performance model (host/perf_model/perf_model.h, the one `deeptam simulate` and
-// `deeptam bench --project` use).
+// total) from the ARM performance model (host/perf_model/perf_model.h, the one `deeptam simulate`
+// and `deeptam bench --project` use).
 //
 //   example_simulate_board cortex-a76|cortex-a72|cortex-a55 MODEL.dtq [MODEL.dtq ...]
 //
@@ -16,10 +16,10 @@
 #include <string>
 #include <vector>
 
-#include "host/perf_model/perf_model.h"
 #include "deeptam/dispatch.h"
 #include "deeptam/engine.h"
 #include "deeptam/model.h"
+#include "host/perf_model/perf_model.h"
 
 using namespace deeptam;
 
@@ -85,14 +85,16 @@ int main(int argc, char** argv) {
   }
   const size_t budget = static_cast<size_t>(board->budget_mb) * 1024 * 1024;
   const bool fits = total_weights + total_arena <= budget;
-  std::printf("board %s (%s, %s path): weights %zu B + arenas %zu B = %.1f MiB of %lld MiB: %s; "
-              "all models once: %.1f ms on one core\n",
-              board->name, board->example, isa_name(board->loops.isa), total_weights, total_arena,
-              static_cast<double>(total_weights + total_arena) / (1024.0 * 1024.0),
-              static_cast<long long>(board->budget_mb), fits ? "fits" : "DOES NOT FIT", total_ms);
+  std::printf(
+      "board %s (%s, %s path): weights %zu B + arenas %zu B = %.1f MiB of %lld MiB: %s; "
+      "all models once: %.1f ms on one core\n",
+      board->name, board->example, isa_name(board->loops.isa), total_weights, total_arena,
+      static_cast<double>(total_weights + total_arena) / (1024.0 * 1024.0),
+      static_cast<long long>(board->budget_mb), fits ? "fits" : "DOES NOT FIT", total_ms);
   if ((kernels.compiled.bits() & isa.bits()) != isa.bits()) {
-    std::printf("note: this build lacks some of the board's kernels; their workspaces are "
-                "counted as the reference kernels'\n");
+    std::printf(
+        "note: this build lacks some of the board's kernels; their workspaces are "
+        "counted as the reference kernels'\n");
   }
   return fits ? 0 : 1;
 }

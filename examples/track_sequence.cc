@@ -93,10 +93,13 @@ int main(int argc, char** argv) {
   std::vector<uint8_t> rgb(P * 3);
   std::vector<float> depth(P), inv_depth(P);
   std::vector<uint64_t> scratch(
-      (geometry::resample_rgb_scratch_bytes(plan) + geometry::resample_depth_scratch_bytes(plan)) / 8 + 2);
-  uint8_t* src_rgb = static_cast<uint8_t*>(std::aligned_alloc(64, (src.info().rgb_bytes() + 63) / 64 * 64));
-  float* src_depth = static_cast<float*>(
-      std::aligned_alloc(64, (src.info().depth_elements() * 4 + 63) / 64 * 64));
+      (geometry::resample_rgb_scratch_bytes(plan) + geometry::resample_depth_scratch_bytes(plan)) /
+          8 +
+      2);
+  uint8_t* src_rgb =
+      static_cast<uint8_t*>(std::aligned_alloc(64, (src.info().rgb_bytes() + 63) / 64 * 64));
+  float* src_depth =
+      static_cast<float*>(std::aligned_alloc(64, (src.info().depth_elements() * 4 + 63) / 64 * 64));
   // 4. Track.
   tracking::SequenceTracker seq;
   tracking::SequenceOptions sopt;
@@ -115,8 +118,8 @@ int main(int argc, char** argv) {
       if (seq.init(&tracker, sopt) != Status::kOk) return 1;
       initialised = true;
     }
-    if (geometry::resample_rgb_u8(plan, frame.rgb, static_cast<size_t>(frame.width) * 3,
-                                  rgb.data(), scratch.data(), scratch.size() * 8) != Status::kOk) {
+    if (geometry::resample_rgb_u8(plan, frame.rgb, static_cast<size_t>(frame.width) * 3, rgb.data(),
+                                  scratch.data(), scratch.size() * 8) != Status::kOk) {
       return 1;
     }
     const float* key_depth = nullptr;
@@ -135,8 +138,8 @@ int main(int argc, char** argv) {
     }
     const geometry::Se3 c2w = fr.world_to_camera.inverse();
     const Eigen::Quaterniond q(c2w.R);
-    std::printf("%.6f %.6f %.6f %.6f %.6f %.6f %.6f %.6f\n", frame.timestamp, c2w.t.x(),
-                c2w.t.y(), c2w.t.z(), q.x(), q.y(), q.z(), q.w());
+    std::printf("%.6f %.6f %.6f %.6f %.6f %.6f %.6f %.6f\n", frame.timestamp, c2w.t.x(), c2w.t.y(),
+                c2w.t.z(), q.x(), q.y(), q.z(), q.w());
   }
   std::fprintf(stderr, "%d keyframes\n", seq.keyframes());
   std::free(src_rgb);

@@ -10,7 +10,7 @@ namespace python {
 void register_synthetic(pybind11::module_& m);  // synthetic_bindings.cc: the renderer
 void register_geometry(pybind11::module_& m);   // geometry_bindings.cc: lib/geometry
 void register_mapping(pybind11::module_& m);    // mapping_bindings.cc: lib/mapping cost volumes
-void register_quant(pybind11::module_& m);      // quant_bindings.cc: quant/ int8 quantizer, executor
+void register_quant(pybind11::module_& m);  // quant_bindings.cc: quant/ int8 quantizer, executor
 
 }  // namespace python
 }  // namespace deeptam

@@ -196,8 +196,8 @@ ImageRef image_ref(const py::array& a, py::object* hold) {
 }
 
 py::tuple py_tracking_input(const py::array& key_image, const FArray& key_inverse_depth,
-                            const py::array& current_image, const FArray& k,
-                            const FArray& rotation, const FArray& translation, int32_t level) {
+                            const py::array& current_image, const FArray& k, const FArray& rotation,
+                            const FArray& translation, int32_t level) {
   py::object hold_k, hold_c;
   const ImageRef key = image_ref(key_image, &hold_k);
   const ImageRef cur = image_ref(current_image, &hold_c);
@@ -213,8 +213,8 @@ py::tuple py_tracking_input(const py::array& key_image, const FArray& key_invers
   guess.t = vec3(translation, "translation");
   std::vector<uint8_t> scratch(tracking_input_scratch_bytes(w, h, level));
   check(build_tracking_input(key, key_inverse_depth.data(), cur, intrinsics(k), guess, level,
-                             flow_input.mutable_data(), depth_input.mutable_data(),
-                             scratch.data(), scratch.size()),
+                             flow_input.mutable_data(), depth_input.mutable_data(), scratch.data(),
+                             scratch.size()),
         "build_tracking_input");
   return py::make_tuple(flow_input, depth_input);
 }
@@ -259,14 +259,14 @@ py::dict py_plan(double fx, double fy, double cx, double cy, int32_t width, int3
   return d;
 }
 
-py::tuple py_canonical_resample(const U8Array& rgb, const py::object& depth_m, double fx,
-                                double fy, double cx, double cy, const py::object& distortion,
-                                int32_t out_w, int32_t out_h) {
+py::tuple py_canonical_resample(const U8Array& rgb, const py::object& depth_m, double fx, double fy,
+                                double cx, double cy, const py::object& distortion, int32_t out_w,
+                                int32_t out_h) {
   if (rgb.ndim() != 3 || rgb.shape(2) != 3) throw std::invalid_argument("rgb must be HxWx3 u8");
   const auto h = static_cast<int32_t>(rgb.shape(0)), w = static_cast<int32_t>(rgb.shape(1));
   ResamplePlan p;
-  check(plan_canonical_resample(calibration(fx, fy, cx, cy, w, h, distortion),
-                                kCanonicalIntrinsics, out_w, out_h, &p),
+  check(plan_canonical_resample(calibration(fx, fy, cx, cy, w, h, distortion), kCanonicalIntrinsics,
+                                out_w, out_h, &p),
         "plan_canonical_resample");
   U8Array out_rgb({out_h, out_w, 3});
   std::vector<uint64_t> scratch((resample_rgb_scratch_bytes(p) + 7) / 8);
@@ -293,9 +293,8 @@ py::tuple py_canonical_resample(const U8Array& rgb, const py::object& depth_m, d
 void register_geometry(py::module_& m) {
   py::module_ g = m.def_submodule(
       "geometry", "lib/geometry: rendering, flow, warping, rotations, tracking inputs");
-  g.attr("CANONICAL_INTRINSICS") =
-      py::make_tuple(kCanonicalIntrinsics.fx, kCanonicalIntrinsics.fy, kCanonicalIntrinsics.cx,
-                     kCanonicalIntrinsics.cy);
+  g.attr("CANONICAL_INTRINSICS") = py::make_tuple(kCanonicalIntrinsics.fx, kCanonicalIntrinsics.fy,
+                                                  kCanonicalIntrinsics.cx, kCanonicalIntrinsics.cy);
   g.def("angle_axis_to_rotation_matrix", &py_aa_to_R, py::arg("aa"),
         "Rodrigues (float32, reference order); identity for |aa| <= 1e-6. Returns 3x3.");
   g.def("rotation_matrix_to_angle_axis", &py_R_to_aa, py::arg("R"));
@@ -304,11 +303,11 @@ void register_geometry(py::module_& m) {
   g.def("replace_nonfinite", &py_replace_nonfinite, py::arg("x"), py::arg("value") = 0.0f);
   g.def("decimate", &py_decimate, py::arg("x"), py::arg("steps") = 1,
         "§2.5 decimation (x[..., 2y, 2x] per step) of a CxHxW or HxW float array.");
-  g.def("transfer_keyframe", &py_transfer, py::arg("image"), py::arg("depth"),
-        py::arg("intrinsics"), py::arg("rotation"), py::arg("translation"),
-        py::arg("pass_near") = true, py::arg("inverse_depth") = true,
-        py::arg("depth_visible_threshold") = 0.9f,
-        "TransferKeyFrame2: returns (image2 CxHxW, depth2 1xHxW); holes NaN / 0 (near) / +inf (far).");
+  g.def(
+      "transfer_keyframe", &py_transfer, py::arg("image"), py::arg("depth"), py::arg("intrinsics"),
+      py::arg("rotation"), py::arg("translation"), py::arg("pass_near") = true,
+      py::arg("inverse_depth") = true, py::arg("depth_visible_threshold") = 0.9f,
+      "TransferKeyFrame2: returns (image2 CxHxW, depth2 1xHxW); holes NaN / 0 (near) / +inf (far).");
   g.def("depth_to_flow", &py_depth_to_flow, py::arg("depth"), py::arg("intrinsics"),
         py::arg("rotation"), py::arg("translation"), py::arg("inverse_depth") = true,
         py::arg("normalize_flow") = false, "DepthToFlow: returns 2xHxW.");
@@ -322,10 +321,10 @@ void register_geometry(py::module_& m) {
   g.def("canonical_resample_plan", &py_plan, py::arg("fx"), py::arg("fy"), py::arg("cx"),
         py::arg("cy"), py::arg("width"), py::arg("height"), py::arg("distortion") = py::none(),
         py::arg("out_width") = kCanonicalWidth, py::arg("out_height") = kCanonicalHeight);
-  g.def("canonical_resample", &py_canonical_resample, py::arg("rgb"),
-        py::arg("depth") = py::none(), py::arg("fx"), py::arg("fy"), py::arg("cx"),
-        py::arg("cy"), py::arg("distortion") = py::none(),
-        py::arg("out_width") = kCanonicalWidth, py::arg("out_height") = kCanonicalHeight,
+  g.def("canonical_resample", &py_canonical_resample, py::arg("rgb"), py::arg("depth") = py::none(),
+        py::arg("fx"), py::arg("fy"), py::arg("cx"), py::arg("cy"),
+        py::arg("distortion") = py::none(), py::arg("out_width") = kCanonicalWidth,
+        py::arg("out_height") = kCanonicalHeight,
         "§2.6: (rgb u8 HxWx3, depth metres HxW or None) -> (rgb, depth with NaN invalid).");
 }
 

@@ -51,12 +51,18 @@ CostVolumeConfig make_config(int32_t labels, const std::string& band, const std:
                              int32_t frames, int32_t width, int32_t height) {
   CostVolumeConfig c;
   c.labels = labels;
-  if (band == "fixed") c.band = CostVolumeBand::kFixed;
-  else if (band == "narrow") c.band = CostVolumeBand::kNarrow;
-  else throw std::invalid_argument("band must be 'fixed' or 'narrow'");
-  if (resolution == "full") c.resolution = CostVolumeResolution::kFull;
-  else if (resolution == "half") c.resolution = CostVolumeResolution::kHalf;
-  else throw std::invalid_argument("resolution must be 'full' or 'half'");
+  if (band == "fixed")
+    c.band = CostVolumeBand::kFixed;
+  else if (band == "narrow")
+    c.band = CostVolumeBand::kNarrow;
+  else
+    throw std::invalid_argument("band must be 'fixed' or 'narrow'");
+  if (resolution == "full")
+    c.resolution = CostVolumeResolution::kFull;
+  else if (resolution == "half")
+    c.resolution = CostVolumeResolution::kHalf;
+  else
+    throw std::invalid_argument("resolution must be 'full' or 'half'");
   c.frames = frames;
   c.width = width;
   c.height = height;
@@ -67,13 +73,15 @@ CostVolumeConfig make_config(int32_t labels, const std::string& band, const std:
 geometry::NormalizedIntrinsics intrinsics(const py::object& k) {
   if (k.is_none()) return geometry::kCanonicalIntrinsics;
   const FArray a = FArray::ensure(k);
-  if (!a || a.size() != 4) throw std::invalid_argument("intrinsics must be [fx/W, fy/H, cx/W, cy/H]");
+  if (!a || a.size() != 4)
+    throw std::invalid_argument("intrinsics must be [fx/W, fy/H, cx/W, cy/H]");
   return {a.data()[0], a.data()[1], a.data()[2], a.data()[3]};
 }
 
 Eigen::Matrix3f rotation(const FArray& r) {
   if (r.size() == 3) {
-    return geometry::angle_axis_to_rotation_matrix(Eigen::Vector3f(r.data()[0], r.data()[1], r.data()[2]));
+    return geometry::angle_axis_to_rotation_matrix(
+        Eigen::Vector3f(r.data()[0], r.data()[1], r.data()[2]));
   }
   if (r.size() != 9) throw std::invalid_argument("rotation must be 3x3 or an angle-axis 3-vector");
   Eigen::Matrix3f R;
@@ -136,12 +144,14 @@ FArray volume_out(const std::vector<float>& v, int32_t n, int32_t h, int32_t w,
   FArray out({h, w, n});
   float* o = out.mutable_data();
   for (size_t p = 0; p < plane; ++p)
-    for (int32_t l = 0; l < n; ++l) o[p * static_cast<size_t>(n) + static_cast<size_t>(l)] = v[static_cast<size_t>(l) * plane + p];
+    for (int32_t l = 0; l < n; ++l)
+      o[p * static_cast<size_t>(n) + static_cast<size_t>(l)] =
+          v[static_cast<size_t>(l) * plane + p];
   return out;
 }
 
-FArray py_labels(int32_t labels, const std::string& band, const py::object& base,
-                 int32_t height, int32_t width, const std::string& layout) {
+FArray py_labels(int32_t labels, const std::string& band, const py::object& base, int32_t height,
+                 int32_t width, const std::string& layout) {
   const CostVolumeConfig c = make_config(labels, band, "full", 1, width, height);
   FArray keep;
   const float* b = base_of(c, base, &keep);
@@ -150,8 +160,8 @@ FArray py_labels(int32_t labels, const std::string& band, const py::object& base
   return volume_out(Z, labels, height, width, layout);
 }
 
-py::tuple py_frame(const py::array& key, const py::array& frame, const FArray& R,
-                   const FArray& t, const py::object& k, int32_t labels, const std::string& band,
+py::tuple py_frame(const py::array& key, const py::array& frame, const FArray& R, const FArray& t,
+                   const py::object& k, int32_t labels, const std::string& band,
                    const py::object& base, const std::string& layout) {
   int32_t w, h, w2, h2;
   const std::vector<float> kc = image_chw(key, &w, &h), fc = image_chw(frame, &w2, &h2);
@@ -180,7 +190,8 @@ struct Frames {
 Frames frames_of(const std::vector<py::array>& images, const std::vector<FArray>& rotations,
                  const std::vector<FArray>& translations, int32_t w, int32_t h) {
   if (images.empty() || images.size() != rotations.size() || images.size() != translations.size()) {
-    throw std::invalid_argument("frames, rotations and translations must be non-empty, same length");
+    throw std::invalid_argument(
+        "frames, rotations and translations must be non-empty, same length");
   }
   Frames f;
   for (size_t i = 0; i < images.size(); ++i) {
@@ -208,7 +219,8 @@ py::tuple py_cost_volume(const U8Array& key, const std::vector<py::array>& image
   const CostVolumeConfig c = make_config(labels, band, resolution, n, w, h);
   FArray keep;
   const float* b = base_of(c, base, &keep);
-  const size_t vol = static_cast<size_t>(labels) * static_cast<size_t>(c.cv_width() * c.cv_height());
+  const size_t vol =
+      static_cast<size_t>(labels) * static_cast<size_t>(c.cv_width() * c.cv_height());
   std::vector<float> C(vol), Z(vol);
   Scratch s(cost_volume_f32_scratch_bytes(c));
   check(cost_volume_f32(c, intrinsics(k), kp, f.frames.data(), n, b, C.data(), Z.data(), s.data(),
@@ -220,9 +232,9 @@ py::tuple py_cost_volume(const U8Array& key, const std::vector<py::array>& image
 
 py::array_t<int8_t> py_cost_volume_s8(const U8Array& key, const std::vector<py::array>& images,
                                       const std::vector<FArray>& rotations,
-                                      const std::vector<FArray>& translations,
-                                      const FArray& scales, const py::array_t<int32_t>& zero_points,
-                                      const py::object& k, int32_t labels, const std::string& band,
+                                      const std::vector<FArray>& translations, const FArray& scales,
+                                      const py::array_t<int32_t>& zero_points, const py::object& k,
+                                      int32_t labels, const std::string& band,
                                       const std::string& resolution, const py::object& base,
                                       int32_t cost_channel, bool write_rgb) {
   int32_t w, h;
@@ -289,19 +301,25 @@ void register_mapping(py::module_& m) {
   py::module_ g = m.def_submodule(
       "mapping", "lib/mapping: cost volumes (float32 reference and the int8 fast path)");
   g.attr("COST_DENOMINATOR") = kCostVolumeCostDenominator;
-  g.def("downsample2", [](const U8Array& rgb) {
-    int32_t w, h;
-    const uint8_t* p = rgb_u8(rgb, &w, &h);
-    py::array_t<uint8_t> out({h / 2, w / 2, 3});
-    check(downsample2_rgb_u8(p, w, h, out.mutable_data()), "downsample2");
-    return out;
-  }, py::arg("rgb"), "2x2 box mean, rounded half up (u8 HxWx3 -> (H/2)x(W/2)x3).");
-  g.def("label_scales", [](int32_t labels, const std::string& band) {
-    const CostVolumeConfig c = make_config(labels, band, "full", 1, 320, 240);
-    FArray out(labels);
-    for (int32_t l = 0; l < labels; ++l) out.mutable_data()[l] = cost_volume_label_scale(c, l);
-    return out;
-  }, py::arg("labels") = 32, py::arg("band") = "fixed", "lambda_l as float32 linspace.");
+  g.def(
+      "downsample2",
+      [](const U8Array& rgb) {
+        int32_t w, h;
+        const uint8_t* p = rgb_u8(rgb, &w, &h);
+        py::array_t<uint8_t> out({h / 2, w / 2, 3});
+        check(downsample2_rgb_u8(p, w, h, out.mutable_data()), "downsample2");
+        return out;
+      },
+      py::arg("rgb"), "2x2 box mean, rounded half up (u8 HxWx3 -> (H/2)x(W/2)x3).");
+  g.def(
+      "label_scales",
+      [](int32_t labels, const std::string& band) {
+        const CostVolumeConfig c = make_config(labels, band, "full", 1, 320, 240);
+        FArray out(labels);
+        for (int32_t l = 0; l < labels; ++l) out.mutable_data()[l] = cost_volume_label_scale(c, l);
+        return out;
+      },
+      py::arg("labels") = 32, py::arg("band") = "fixed", "lambda_l as float32 linspace.");
   g.def("labels", &py_labels, py::arg("labels") = 32, py::arg("band") = "fixed",
         py::arg("base") = py::none(), py::arg("height") = 240, py::arg("width") = 320,
         py::arg("layout") = "nchw", "Label tensor Z = B * lambda_l (N x h x w).");
@@ -322,13 +340,16 @@ void register_mapping(py::module_& m) {
         "Fixed-point fast path: the int8 network input [1, h, w, cost_channel + N].");
   g.def("frame_pose", &py_frame_pose, py::arg("R_key"), py::arg("t_key"), py::arg("R_frame"),
         py::arg("t_frame"), "Keyframe->frame (R, t) from world-to-camera poses, as the mapper.");
-  g.def("scratch_bytes", [](int32_t labels, const std::string& band, const std::string& resolution,
-                            int32_t frames, int32_t width, int32_t height) {
-    const CostVolumeConfig c = make_config(labels, band, resolution, frames, width, height);
-    return py::make_tuple(cost_volume_scratch_bytes(c), cost_volume_f32_scratch_bytes(c));
-  }, py::arg("labels") = 32, py::arg("band") = "fixed", py::arg("resolution") = "full",
-     py::arg("frames") = 10, py::arg("width") = 320, py::arg("height") = 240,
-     "(fast path, float pipeline) scratch bytes.");
+  g.def(
+      "scratch_bytes",
+      [](int32_t labels, const std::string& band, const std::string& resolution, int32_t frames,
+         int32_t width, int32_t height) {
+        const CostVolumeConfig c = make_config(labels, band, resolution, frames, width, height);
+        return py::make_tuple(cost_volume_scratch_bytes(c), cost_volume_f32_scratch_bytes(c));
+      },
+      py::arg("labels") = 32, py::arg("band") = "fixed", py::arg("resolution") = "full",
+      py::arg("frames") = 10, py::arg("width") = 320, py::arg("height") = 240,
+      "(fast path, float pipeline) scratch bytes.");
 }
 
 }  // namespace python

@@ -26,12 +26,12 @@
 #include <vector>
 
 #include "deeptam/ops.h"
+#include "python/bindings.h"
 #include "quant/calibrate.h"
 #include "quant/deeptam_graphs.h"
 #include "quant/npz_reader.h"
 #include "quant/quantize.h"
 #include "quant/weight_sources.h"
-#include "python/bindings.h"
 
 namespace py = pybind11;
 
@@ -72,7 +72,9 @@ py::dict int8_trace(const std::string& npz_path, const std::string& arch, double
   cfg.width_px = res_w;
   cfg.height_px = res_h;
   quant::DtqWriter w;
-  check(quant::build_network(cfg, quant::npz_weight_source(&npz, std::make_shared<std::set<std::string>>()), &w, &error),
+  check(quant::build_network(
+            cfg, quant::npz_weight_source(&npz, std::make_shared<std::set<std::string>>()), &w,
+            &error),
         arch, error);
   std::vector<uint8_t> bytes;
   check(w.serialize(&bytes, &error), arch, error);
@@ -84,7 +86,8 @@ py::dict int8_trace(const std::string& npz_path, const std::string& arch, double
     sample.inputs[py::cast<std::string>(item.first)].assign(a.data(), a.data() + a.size());
   }
   quant::QuantizeOptions o;
-  if (!quant::parse_range_method(method, &o.range.method)) throw std::invalid_argument("method " + method);
+  if (!quant::parse_range_method(method, &o.range.method))
+    throw std::invalid_argument("method " + method);
   quant::Calibration cal;
   quant::QuantizedModel q;
   check(quant::calibrate(g, {sample}, o.range, &cal, &error), "calibrate", error);
@@ -127,8 +130,10 @@ py::dict int8_trace(const std::string& npz_path, const std::string& arch, double
       }
     }
     py::dict d;
-    if (t.dtype == DType::kS8) d["codes"] = array_of<int8_t>(codes, t.dims);
-    else d["codes"] = array_of<uint8_t>(codes, t.dims);
+    if (t.dtype == DType::kS8)
+      d["codes"] = array_of<int8_t>(codes, t.dims);
+    else
+      d["codes"] = array_of<uint8_t>(codes, t.dims);
     d["scale"] = vec_array(t.quant.scale);
     d["zero_point"] = vec_array(t.quant.zero_point);
     tensors[py::str(t.name)] = d;
@@ -154,7 +159,8 @@ py::dict int8_trace(const std::string& npz_path, const std::string& arch, double
     const int32_t act = attrs[static_cast<size_t>(fc ? attr::kFcActivation : attr::kActivation)];
     float alpha = 1.0f;
     if (act == static_cast<int32_t>(Activation::kLeakyRelu)) {
-      std::memcpy(&alpha, &attrs[static_cast<size_t>(fc ? attr::kFcAlphaBits : attr::kAlphaBits)], 4);
+      std::memcpy(&alpha, &attrs[static_cast<size_t>(fc ? attr::kFcAlphaBits : attr::kAlphaBits)],
+                  4);
     }
     py::dict d;
     d["name"] = op.name;

@@ -255,8 +255,9 @@ Status GraphRunner::run(const std::vector<const void*>& inputs,
   const Status s = e.run(in.data(), static_cast<int32_t>(in.size()), out.data(),
                          static_cast<int32_t>(out.size()));
   if (s != Status::kOk) {
-    return fail(error, s, std::string("run: op ") + std::to_string(e.last_error_op()) + ": " +
-                              e.last_error().message());
+    return fail(error, s,
+                std::string("run: op ") + std::to_string(e.last_error_op()) + ": " +
+                    e.last_error().message());
   }
   outputs->resize(raw.size());
   for (int32_t i = 0; i < m.num_outputs(); ++i) {
@@ -268,7 +269,9 @@ Status GraphRunner::run(const std::vector<const void*>& inputs,
     for (int64_t k = 0; k < n; ++k) {
       const size_t kk = static_cast<size_t>(k);
       switch (v.dtype) {
-        case DType::kF32: std::memcpy(&o[kk], r.data() + 4 * kk, 4); break;
+        case DType::kF32:
+          std::memcpy(&o[kk], r.data() + 4 * kk, 4);
+          break;
         case DType::kS32: {
           int32_t x;
           std::memcpy(&x, r.data() + 4 * kk, 4);
@@ -277,12 +280,14 @@ Status GraphRunner::run(const std::vector<const void*>& inputs,
         }
         case DType::kS8:
         case DType::kU8: {
-          const int32_t q = v.dtype == DType::kS8 ? int32_t{static_cast<int8_t>(r[kk])}
-                                                  : int32_t{r[kk]};
+          const int32_t q =
+              v.dtype == DType::kS8 ? int32_t{static_cast<int8_t>(r[kk])} : int32_t{r[kk]};
           o[kk] = view_scale(v.quant, k, v.c) * static_cast<float>(q - view_zp(v.quant, k, v.c));
           break;
         }
-        case DType::kInvalid: o[kk] = 0.0f; break;
+        case DType::kInvalid:
+          o[kk] = 0.0f;
+          break;
       }
     }
   }
@@ -296,7 +301,8 @@ Status check_sample(const Graph& g, const CalibSample& s, std::string* error) {
     const GraphTensor& t = g.tensors[static_cast<size_t>(id)];
     const auto it = s.inputs.find(t.name);
     if (it == s.inputs.end()) {
-      return fail(error, Status::kInvalidArgument, "calibration sample has no input '" + t.name + "'");
+      return fail(error, Status::kInvalidArgument,
+                  "calibration sample has no input '" + t.name + "'");
     }
     if (static_cast<int64_t>(it->second.size()) != t.elements()) {
       return fail(error, Status::kInvalidArgument,
@@ -312,7 +318,8 @@ Status check_sample(const Graph& g, const CalibSample& s, std::string* error) {
   }
   for (const auto& kv : s.inputs) {
     bool known = false;
-    for (int32_t id : g.inputs) known = known || g.tensors[static_cast<size_t>(id)].name == kv.first;
+    for (int32_t id : g.inputs)
+      known = known || g.tensors[static_cast<size_t>(id)].name == kv.first;
     if (!known) {
       return fail(error, Status::kInvalidArgument,
                   "calibration sample has '" + kv.first + "', which is not a graph input");
@@ -323,18 +330,25 @@ Status check_sample(const Graph& g, const CalibSample& s, std::string* error) {
 
 const char* range_method_name(RangeMethod m) {
   switch (m) {
-    case RangeMethod::kMinMax: return "minmax";
-    case RangeMethod::kPercentile: return "percentile";
-    case RangeMethod::kMse: return "mse";
+    case RangeMethod::kMinMax:
+      return "minmax";
+    case RangeMethod::kPercentile:
+      return "percentile";
+    case RangeMethod::kMse:
+      return "mse";
   }
   return "?";
 }
 
 bool parse_range_method(const std::string& s, RangeMethod* out) {
-  if (s == "minmax") *out = RangeMethod::kMinMax;
-  else if (s == "percentile") *out = RangeMethod::kPercentile;
-  else if (s == "mse") *out = RangeMethod::kMse;
-  else return false;
+  if (s == "minmax")
+    *out = RangeMethod::kMinMax;
+  else if (s == "percentile")
+    *out = RangeMethod::kPercentile;
+  else if (s == "mse")
+    *out = RangeMethod::kMse;
+  else
+    return false;
   return true;
 }
 
@@ -404,7 +418,8 @@ Status calibrate(const Graph& g, const std::vector<CalibSample>& samples,
   // Keep the activations for the histogram pass when they are small; otherwise run again.
   int64_t act_values = 0;
   for (int32_t t : obs.outputs) act_values += obs.tensors[static_cast<size_t>(t)].elements();
-  const bool cache = need_hist && act_values * static_cast<int64_t>(samples.size()) <= (int64_t{64} << 20);
+  const bool cache =
+      need_hist && act_values * static_cast<int64_t>(samples.size()) <= (int64_t{64} << 20);
   std::vector<std::vector<std::vector<float>>> cached;
   const int total = static_cast<int>(samples.size()) * (need_hist && !cache ? 2 : 1);
   int done = 0;
@@ -418,8 +433,10 @@ Status calibrate(const Graph& g, const std::vector<CalibSample>& samples,
         in.push_back(v.data());
         TensorStats& st = cal.tensors[t.name];
         st.name = t.name;
-        if (pass == 0) first_pass(&st, v.data(), t.elements(), t.channels(), true);
-        else hist_pass(&st, v.data(), t.elements(), options.bins);
+        if (pass == 0)
+          first_pass(&st, v.data(), t.elements(), t.channels(), true);
+        else
+          hist_pass(&st, v.data(), t.elements(), options.bins);
       }
       std::vector<std::vector<float>> outs;
       if (pass == 1 && cache) {
@@ -441,8 +458,10 @@ Status calibrate(const Graph& g, const std::vector<CalibSample>& samples,
         }
         TensorStats& st = cal.tensors[t.name];
         st.name = t.name;
-        if (pass == 0) first_pass(&st, v.data(), static_cast<int64_t>(v.size()), t.channels(), false);
-        else hist_pass(&st, v.data(), static_cast<int64_t>(v.size()), options.bins);
+        if (pass == 0)
+          first_pass(&st, v.data(), static_cast<int64_t>(v.size()), t.channels(), false);
+        else
+          hist_pass(&st, v.data(), static_cast<int64_t>(v.size()), options.bins);
       }
       if (pass == 0 && cache) cached.push_back(std::move(outs));
     }

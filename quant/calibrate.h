@@ -31,7 +31,7 @@ namespace quant {
 struct GraphTensor {
   std::string name;
   DType dtype = DType::kInvalid;
-  std::vector<int32_t> dims;   ///< outermost first
+  std::vector<int32_t> dims;  ///< outermost first
   bool constant = false;
   std::vector<uint8_t> bytes;  ///< constants only
   QuantSpec quant;

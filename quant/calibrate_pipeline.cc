@@ -133,16 +133,17 @@ Status drive_tracker(tracking::Tracker* tracker, const std::vector<PipelineFrame
   for (size_t i = 0; i < frames.size(); ++i) {
     const PipelineFrame& f = frames[i];
     if (f.rgb.size() != static_cast<size_t>(W) * static_cast<size_t>(H) * 3) {
-      return fail(error, Status::kInvalidArgument, "frame " + std::to_string(f.index) +
-                                                       " is not at the canonical size");
+      return fail(error, Status::kInvalidArgument,
+                  "frame " + std::to_string(f.index) + " is not at the canonical size");
     }
     if (before) before(i);
     tracking::FrameResult fr;
     const geometry::ImageRef im{f.rgb.data(), geometry::ImageFormat::kRgbU8Hwc, W, H};
-    const Status s = seq.feed_frame(im, f.inverse_depth.empty() ? nullptr : f.inverse_depth.data(), &fr);
+    const Status s =
+        seq.feed_frame(im, f.inverse_depth.empty() ? nullptr : f.inverse_depth.data(), &fr);
     if (s != Status::kOk) {
-      return fail(error, s, "frame " + std::to_string(f.index) + ": " +
-                                tracker->last_error().message());
+      return fail(error, s,
+                  "frame " + std::to_string(f.index) + ": " + tracker->last_error().message());
     }
     if (poses != nullptr) poses->push_back(fr.world_to_camera);
     if (progress) progress("track", static_cast<int>(i + 1), static_cast<int>(frames.size()));
@@ -180,13 +181,15 @@ class RecordingDepth : public mapping::DepthEstimator {
       bool found = false;
       for (size_t i = 0; i < nets[k].inputs.size(); ++i) {
         const std::string& n = input_tensor(nets[k], i).name;
-        if (n == kInput[k]) found = true;
+        if (n == kInput[k])
+          found = true;
         else if (!(k == 1 && n == "d_prev")) {
-          return fail(error, Status::kInvalidArgument, std::string(kInput[k]) +
-                                                           " model: unexpected input '" + n + "'");
+          return fail(error, Status::kInvalidArgument,
+                      std::string(kInput[k]) + " model: unexpected input '" + n + "'");
         }
       }
-      if (!found) return fail(error, Status::kInvalidArgument, std::string("no graph input ") + kInput[k]);
+      if (!found)
+        return fail(error, Status::kInvalidArgument, std::string("no graph input ") + kInput[k]);
     }
     fb_out_ = output_containing(nets[0], "abs_tanh");
     if (fb_out_ < 0) {
@@ -214,8 +217,9 @@ class RecordingDepth : public mapping::DepthEstimator {
 
   Status estimate(const mapping::DepthStageInputs& in, float* inverse_depth) override {
     const size_t P = static_cast<size_t>(in.width) * static_cast<size_t>(in.height);
-    const int k = in.stage == mapping::DepthStage::kFixedBand ? 0
-                  : in.stage == mapping::DepthStage::kNarrowBand ? 1 : 2;
+    const int k = in.stage == mapping::DepthStage::kFixedBand    ? 0
+                  : in.stage == mapping::DepthStage::kNarrowBand ? 1
+                                                                 : 2;
     if (graphs_[k] == nullptr) {
       error_ = "no network for this mapping stage (fixed band only)";
       return Status::kInvalidArgument;
@@ -311,13 +315,15 @@ Status drive_mapper(mapping::Mapper* mapper, const std::vector<PipelineFrame>& f
   int done = 0;
   for (size_t k = 0; k + 1 < frames.size(); k += static_cast<size_t>(every)) {
     const PipelineFrame& key = frames[k];
-    if (!key.has_pose) return fail(error, Status::kInvalidArgument, "mapping needs ground-truth poses");
+    if (!key.has_pose)
+      return fail(error, Status::kInvalidArgument, "mapping needs ground-truth poses");
     mapper->clear();
     DEEPTAM_RETURN_IF_ERROR(mapper->set_keyframe(key.rgb.data(), key.world_to_camera));
     for (size_t j = k + 1; j < frames.size() && j < k + static_cast<size_t>(every) &&
                            mapper->num_frames() < mapper->capacity();
          ++j) {
-      if (!frames[j].has_pose) return fail(error, Status::kInvalidArgument, "mapping needs ground-truth poses");
+      if (!frames[j].has_pose)
+        return fail(error, Status::kInvalidArgument, "mapping needs ground-truth poses");
       DEEPTAM_RETURN_IF_ERROR(mapper->add_frame(frames[j].rgb.data(), frames[j].world_to_camera));
     }
     MappedKeyframe m;
@@ -328,7 +334,8 @@ Status drive_mapper(mapping::Mapper* mapper, const std::vector<PipelineFrame>& f
     const int32_t nb = po.fixed_band_only ? 0 : po.nb_iterations;
     const Status s = mapper->compute_depth(nb, m.inverse_depth.data());
     if (s != Status::kOk) {
-      return fail(error, s, "keyframe " + std::to_string(key.index) + ": " + mapper->last_error().message());
+      return fail(error, s,
+                  "keyframe " + std::to_string(key.index) + ": " + mapper->last_error().message());
     }
     if (!key.inverse_depth.empty()) {
       // GT at the cost-volume size: at half resolution the mean of the valid inverse depths of
@@ -341,11 +348,13 @@ Status drive_mapper(mapping::Mapper* mapper, const std::vector<PipelineFrame>& f
           const int s2 = half ? 2 : 1;
           for (int dy = 0; dy < s2; ++dy) {
             for (int dx = 0; dx < s2; ++dx) {
-              const float v = key.inverse_depth[static_cast<size_t>((y * s2 + dy) * geometry::kCanonicalWidth + x * s2 + dx)];
+              const float v = key.inverse_depth[static_cast<size_t>(
+                  (y * s2 + dy) * geometry::kCanonicalWidth + x * s2 + dx)];
               if (std::isfinite(v) && v > 0) sum += static_cast<double>(v), ++n;
             }
           }
-          m.gt_inverse_depth[static_cast<size_t>(y * w + x)] = n > 0 ? static_cast<float>(sum / n) : 0.0f;
+          m.gt_inverse_depth[static_cast<size_t>(y * w + x)] =
+              n > 0 ? static_cast<float>(sum / n) : 0.0f;
         }
       }
     }
@@ -394,16 +403,18 @@ Status collect_tracking_samples(const Graph levels[3], const std::vector<Pipelin
   const Status s = drive_tracker(
       &tracker, frames, world_to_camera,
       // Frame 0 bootstraps (no tracking); record frames 1, 1 + every, ...
-      [&](size_t i) { est.record = (i + static_cast<size_t>(every) - 1) % static_cast<size_t>(every) == 0 ? out : nullptr; },
+      [&](size_t i) {
+        est.record =
+            (i + static_cast<size_t>(every) - 1) % static_cast<size_t>(every) == 0 ? out : nullptr;
+      },
       error, progress);
   if (s != Status::kOk && !est.error_.empty()) *error += " (" + est.error_ + ")";
   return s;
 }
 
 Status track_sequence(const Graph levels[3], const std::vector<PipelineFrame>& frames,
-                      const PipelineOptions& options,
-                      std::vector<geometry::Se3>* world_to_camera, std::string* error,
-                      const ProgressFn& progress) {
+                      const PipelineOptions& options, std::vector<geometry::Se3>* world_to_camera,
+                      std::string* error, const ProgressFn& progress) {
   DEEPTAM_RETURN_IF_ERROR(check_levels(options, error));
   std::vector<ModelBlob> blobs;
   ModelView views[3];
@@ -413,7 +424,8 @@ Status track_sequence(const Graph levels[3], const std::vector<PipelineFrame>& f
   topt.levels = options.tracking_levels;
   size_t bytes = 0;
   ErrorInfo err;
-  if (tracking::Tracker::required_arena_bytes(views, k, k.runnable, topt, &bytes, &err) != Status::kOk) {
+  if (tracking::Tracker::required_arena_bytes(views, k, k.runnable, topt, &bytes, &err) !=
+      Status::kOk) {
     return fail(error, Status::kInvalidArgument, err.message());
   }
   Arena arena = make_arena(bytes);
@@ -461,7 +473,8 @@ Status map_sequence(const Graph nets[3], const std::vector<PipelineFrame>& frame
   const KernelTable& k = default_kernels();
   size_t bytes = 0;
   ErrorInfo err;
-  if (mapping::Mapper::required_arena_bytes(views, k, k.runnable, mo, &bytes, &err) != Status::kOk) {
+  if (mapping::Mapper::required_arena_bytes(views, k, k.runnable, mo, &bytes, &err) !=
+      Status::kOk) {
     return fail(error, Status::kInvalidArgument, err.message());
   }
   Arena arena = make_arena(bytes);

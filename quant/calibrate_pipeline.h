@@ -24,12 +24,12 @@ namespace quant {
 
 /// One frame at the canonical size (geometry::kCanonicalWidth × kCanonicalHeight).
 struct PipelineFrame {
-  int64_t index = 0;     ///< 0-based index in the sequence
+  int64_t index = 0;  ///< 0-based index in the sequence
   double timestamp = 0;
-  std::vector<uint8_t> rgb;            ///< u8 H×W×3
-  std::vector<float> inverse_depth;    ///< H×W (m⁻¹; invalid: non-finite or <= 0); empty: none
+  std::vector<uint8_t> rgb;          ///< u8 H×W×3
+  std::vector<float> inverse_depth;  ///< H×W (m⁻¹; invalid: non-finite or <= 0); empty: none
   bool has_pose = false;
-  geometry::Se3 world_to_camera;       ///< ground truth
+  geometry::Se3 world_to_camera;  ///< ground truth
 };
 
 struct PipelineOptions {
@@ -84,9 +84,8 @@ Status collect_mapping_samples(const Graph nets[3], const std::vector<PipelineFr
 /// Tracking-only run (as collect_tracking_samples, options.tracking_levels levels) with any
 /// precision: the estimated world-to-camera pose of every frame.
 Status track_sequence(const Graph levels[3], const std::vector<PipelineFrame>& frames,
-                      const PipelineOptions& options,
-                      std::vector<geometry::Se3>* world_to_camera, std::string* error,
-                      const ProgressFn& progress = nullptr);
+                      const PipelineOptions& options, std::vector<geometry::Se3>* world_to_camera,
+                      std::string* error, const ProgressFn& progress = nullptr);
 
 /// Mapping-only run with ground-truth poses (as collect_mapping_samples, fixed band only with
 /// options.fixed_band_only) with any precision.

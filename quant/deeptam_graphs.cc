@@ -134,8 +134,7 @@ class Builder {
            " VALID kernel (resolution too small)");
       return T{};
     }
-    count(name, int64_t{kh} * kw * x.c * cout + cout,
-          int64_t{y.h} * y.w * kh * kw * x.c * cout);
+    count(name, int64_t{kh} * kw * x.c * cout + cout, int64_t{y.h} * y.w * kh * kw * x.c * cout);
     if (!emit_) return y;
     std::vector<float> k, b;
     if (!fetch(name + "/kernel", {kh, kw, x.c, cout}, &k) || !fetch(name + "/bias", {cout}, &b)) {
@@ -187,15 +186,14 @@ class Builder {
     if (!fetch(name + "/kernel", {nin, nout}, &k) || !fetch(name + "/bias", {nout}, &b)) {
       return T{};
     }
-    const int32_t wt = out_->add_constant_f32(
-        name + "/kernel", {nout, 1, 1, nin},
-        graph_layout::dense_tf_to_fc(k, nin, nout, kHypotheses));
+    const int32_t wt =
+        out_->add_constant_f32(name + "/kernel", {nout, 1, 1, nin},
+                               graph_layout::dense_tf_to_fc(k, nin, nout, kHypotheses));
     const int32_t bt = out_->add_constant_f32(
         name + "/bias", {nout}, graph_layout::permute_hypothesis_bias(b, kHypotheses));
     y.id = out_->add_activation(name, DType::kF32, {1, 1, 1, nout});
     out_->add_op(OpType::kFullyConnected, name, {x.id, wt, bt}, {y.id},
-                 {static_cast<int32_t>(FlattenOrder::kChannelMajor), act(true),
-                  float_bits(kLeak)});
+                 {static_cast<int32_t>(FlattenOrder::kChannelMajor), act(true), float_bits(kLeak)});
     return y;
   }
 
@@ -269,8 +267,8 @@ class Builder {
                 const T& multiplier) {
     T y{-1, cost.h, cost.w, 1};
     if (!ok() || !emit_) return y;
-    const int32_t lt = out_->add_constant_f32(name + "/labels",
-                                              {static_cast<int32_t>(labels.size())}, labels);
+    const int32_t lt =
+        out_->add_constant_f32(name + "/labels", {static_cast<int32_t>(labels.size())}, labels);
     y.id = out_->add_activation(name, DType::kF32, {1, y.h, y.w, 1});
     out_->add_op(OpType::kSoftArgmin, name, {cost.id, lt, multiplier.id}, {y.id});
     return y;
@@ -302,9 +300,8 @@ class Builder {
       return false;
     }
     if (static_cast<int64_t>(v->size()) != product(shape)) {
-      fail(name + ": weight source returned " + std::to_string(v->size()) +
-           " values, expected " + std::to_string(product(shape)) + " for shape " +
-           shape_str(shape));
+      fail(name + ": weight source returned " + std::to_string(v->size()) + " values, expected " +
+           std::to_string(product(shape)) + " for shape " + shape_str(shape));
       return false;
     }
     return true;
@@ -402,7 +399,7 @@ void build_fb(const NetConfig& cfg, const Resolved& r, Builder* b) {
   const T conv4_1 = b->conv2(e + "conv4_1", conv4, 3, 1, s, c(512), c(512));
   const T r4 = b->tconv(d + "refine4/upconv", conv4_1, c(256), true);
   const T concat4 = b->concat(d + "refine4/concat", {r4, conv3_1}, false);  // [upconv, skip]
-  const T r3 = b->tconv(d + "refine3/upconv", concat4, c(128), true);     // no skip
+  const T r3 = b->tconv(d + "refine3/upconv", concat4, c(128), true);       // no skip
   const T r2 = b->tconv(d + "refine2/upconv", r3, c(64), true);
   const T r1 = b->tconv(d + "refine1/upconv", r2, c(48), true);
   const T cv = b->conv2(d + "refine1/costvolume", r1, 3, 1, s, c(32), c(32));
@@ -547,8 +544,7 @@ Status build_network(const NetConfig& cfg, const WeightSource& weights, DtqWrite
     r.w = 80 << (r.level - 1);
     r.h = 60 << (r.level - 1);
     role = "tracking";
-  } else if (cfg.arch == "mapping_fb" || cfg.arch == "mapping_nb" ||
-             cfg.arch == "mapping_refine") {
+  } else if (cfg.arch == "mapping_fb" || cfg.arch == "mapping_nb" || cfg.arch == "mapping_refine") {
     r.w = 320;
     r.h = 240;
     role = cfg.arch;
@@ -603,8 +599,9 @@ Status build_network(const NetConfig& cfg, const WeightSource& weights, DtqWrite
   if (r.level != 0) {
     out->set_meta("level", std::to_string(r.level));
     out->set_meta("values_per_hypothesis", std::to_string(values_per_hyp));
-    out->set_meta("hypothesis_layout", "row j of [1,64,1,V] = motion_fc1 f[c*64+j] (fc1 "
-                                       "outputs permuted at build time)");
+    out->set_meta("hypothesis_layout",
+                  "row j of [1,64,1,V] = motion_fc1 f[c*64+j] (fc1 "
+                  "outputs permuted at build time)");
   }
   return Status::kOk;
 }
@@ -657,8 +654,9 @@ Status measure_network(const NetConfig& config, NetworkFigures* out, std::string
   if (ckpt == nullptr || unused_macs == nullptr || std::stoll(ckpt) != all.params ||
       needed.macs + std::stoll(unused_macs) != all.macs) {
     if (error != nullptr) {
-      *error = cfg.arch + ": metadata checkpoint_params/unused_macs disagree with the graph "
-                          "built with include_unused";
+      *error = cfg.arch +
+               ": metadata checkpoint_params/unused_macs disagree with the graph "
+               "built with include_unused";
     }
     return Status::kInternal;
   }
@@ -710,8 +708,7 @@ int64_t hypothesis_source(int64_t n, int64_t nout, int hypotheses) {
 }
 }  // namespace
 
-std::vector<float> dense_tf_to_fc(const std::vector<float>& tf, int nin, int nout,
-                                  int hypotheses) {
+std::vector<float> dense_tf_to_fc(const std::vector<float>& tf, int nin, int nout, int hypotheses) {
   std::vector<float> o(tf.size());
   for (int64_t n = 0; n < nout; ++n) {
     const int64_t src = hypothesis_source(n, nout, hypotheses);

@@ -44,9 +44,9 @@ struct NetConfig {
 /// conv kernel [kh,kw,Cin,Cout], transposed conv [4,4,Cout,Cin], dense [Nin,Nout] (rows in the
 /// channel-major flatten order), bias [Cout]. Must fill exactly product(tf_shape) values, or
 /// return an error status with a message in *error (e.g. a missing variable).
-using WeightSource = std::function<Status(const std::string& tf_name,
-                                          const std::vector<int64_t>& tf_shape,
-                                          std::vector<float>* values, std::string* error)>;
+using WeightSource =
+    std::function<Status(const std::string& tf_name, const std::vector<int64_t>& tf_shape,
+                         std::vector<float>* values, std::string* error)>;
 
 /// Seeded random weights: kernels He-normal (std sqrt(2 / fan_in); fan_in = kh*kw*Cin for
 /// convs, 4*Cin for the k4 s2 transposed convs (taps per output), Nin for dense), biases uniform
@@ -101,9 +101,9 @@ class ModelBlob {
 /// Figures of one network configuration, measured on the graphs themselves (ModelView +
 /// model_stats + required_arena_bytes with default_kernels() on the host's paths).
 struct NetworkFigures {
-  int64_t params = 0;    ///< every checkpoint parameter (graph built with include_unused)
-  int64_t macs = 0;      ///< MACs needed at inference (the default graph, unused heads pruned)
-  int64_t macs_all = 0;  ///< MACs with the unused heads (graph built with include_unused)
+  int64_t params = 0;         ///< every checkpoint parameter (graph built with include_unused)
+  int64_t macs = 0;           ///< MACs needed at inference (the default graph, unused heads pruned)
+  int64_t macs_all = 0;       ///< MACs with the unused heads (graph built with include_unused)
   int64_t params_needed = 0;  ///< parameters of the default graph
   int32_t num_ops = 0;        ///< ops of the default graph
   ArenaRequirements arena;    ///< of the default graph
@@ -117,8 +117,7 @@ Status measure_network(const NetConfig& config, NetworkFigures* out, std::string
 /// Weight layout conversions used by build_network (exposed for tests).
 namespace graph_layout {
 /// TF conv [kh,kw,Cin,Cout] -> OHWI [Cout,kh,kw,Cin].
-std::vector<float> conv_tf_to_ohwi(const std::vector<float>& tf, int kh, int kw, int cin,
-                                   int cout);
+std::vector<float> conv_tf_to_ohwi(const std::vector<float>& tf, int kh, int kw, int cin, int cout);
 /// TF transposed conv [kh,kw,Cout,Cin] -> OHWI [Cout,kh,kw,Cin] (no kernel flip: the core's
 /// scatter form y[o, s*i + u - p, ...] += W[o,u,v,c] x[c,i,...] is TF's with p = 1).
 std::vector<float> tconv_tf_to_ohwi(const std::vector<float>& tf, int kh, int kw, int cin,
@@ -127,8 +126,7 @@ std::vector<float> tconv_tf_to_ohwi(const std::vector<float>& tf, int kh, int kw
 /// k keeps its meaning c*H*W + h*W + w). With hypotheses > 0 the output neurons are permuted:
 /// new neuron j*V + c = old neuron c*hypotheses + j (V = Nout / hypotheses), so a plain reshape
 /// of the output to [1, hypotheses, 1, V] gives hypothesis j in row j. Applies to the bias too.
-std::vector<float> dense_tf_to_fc(const std::vector<float>& tf, int nin, int nout,
-                                  int hypotheses);
+std::vector<float> dense_tf_to_fc(const std::vector<float>& tf, int nin, int nout, int hypotheses);
 std::vector<float> permute_hypothesis_bias(const std::vector<float>& bias, int hypotheses);
 }  // namespace graph_layout
 

@@ -7,8 +7,8 @@
 #include <cstring>
 #include <map>
 
-#include "lib/core/dtq_format.h"
 #include "host/io/durable_file.h"
+#include "lib/core/dtq_format.h"
 
 namespace deeptam {
 namespace quant {
@@ -93,7 +93,8 @@ Status DtqWriter::serialize(std::vector<uint8_t>* out, std::string* error) const
   if (num_tensors > static_cast<int64_t>(dtq::kMaxTensors)) {
     return fail(error, "too many tensors: " + std::to_string(num_tensors));
   }
-  if (ops_.size() > dtq::kMaxOps) return fail(error, "too many ops: " + std::to_string(ops_.size()));
+  if (ops_.size() > dtq::kMaxOps)
+    return fail(error, "too many ops: " + std::to_string(ops_.size()));
   const auto valid_id = [&](int32_t id) { return id >= 0 && id < num_tensors; };
 
   // STRINGS: each distinct name once, in first-use order (tensors, then ops).
@@ -115,7 +116,8 @@ Status DtqWriter::serialize(std::vector<uint8_t>* out, std::string* error) const
   for (size_t i = 0; i < tensors_.size(); ++i) {
     const Tensor& t = tensors_[i];
     const std::string where = "tensor " + std::to_string(i) + " '" + t.name + "': ";
-    if (t.name.empty() || !valid_text(t.name)) return fail(error, where + "empty name or NUL in name");
+    if (t.name.empty() || !valid_text(t.name))
+      return fail(error, where + "empty name or NUL in name");
     const size_t dsize = dtype_size(t.dtype);
     if (dsize == 0) return fail(error, where + "invalid dtype");
     if (t.dims.size() > static_cast<size_t>(kMaxRank)) return fail(error, where + "rank > 4");
@@ -136,9 +138,11 @@ Status DtqWriter::serialize(std::vector<uint8_t>* out, std::string* error) const
       r.dims[d] = d < static_cast<int>(t.dims.size()) ? t.dims[static_cast<size_t>(d)] : 1;
     }
     const size_t qn = t.quant.scale.size();
-    if (qn != t.quant.zero_point.size()) return fail(error, where + "scale/zero_point sizes differ");
+    if (qn != t.quant.zero_point.size())
+      return fail(error, where + "scale/zero_point sizes differ");
     if (qn > 0) {
-      if (t.quant.axis < 0 || t.quant.axis >= (t.dims.empty() ? 1 : static_cast<int32_t>(t.dims.size()))) {
+      if (t.quant.axis < 0 ||
+          t.quant.axis >= (t.dims.empty() ? 1 : static_cast<int32_t>(t.dims.size()))) {
         return fail(error, where + "quant axis out of range");
       }
       if (qn > 1 && static_cast<int64_t>(qn) != t.dims[static_cast<size_t>(t.quant.axis)]) {
@@ -154,7 +158,8 @@ Status DtqWriter::serialize(std::vector<uint8_t>* out, std::string* error) const
     if (t.constant) {
       if (static_cast<uint64_t>(t.bytes.size()) != static_cast<uint64_t>(elements) * dsize) {
         return fail(error, where + "constant has " + std::to_string(t.bytes.size()) +
-                               " bytes, shape needs " + std::to_string(elements * static_cast<int64_t>(dsize)));
+                               " bytes, shape needs " +
+                               std::to_string(elements * static_cast<int64_t>(dsize)));
       }
       r.data_bytes = t.bytes.size();
       constants.push_back(&t);
@@ -167,9 +172,11 @@ Status DtqWriter::serialize(std::vector<uint8_t>* out, std::string* error) const
   for (size_t i = 0; i < ops_.size(); ++i) {
     const Op& op = ops_[i];
     const std::string where = "op " + std::to_string(i) + " '" + op.name + "': ";
-    if (op.type == OpType::kInvalid || op.type >= OpType::kCount) return fail(error, where + "invalid type");
+    if (op.type == OpType::kInvalid || op.type >= OpType::kCount)
+      return fail(error, where + "invalid type");
     if (!valid_text(op.name)) return fail(error, where + "NUL in name");
-    if (op.inputs.size() > static_cast<size_t>(kMaxOpInputs)) return fail(error, where + "too many inputs");
+    if (op.inputs.size() > static_cast<size_t>(kMaxOpInputs))
+      return fail(error, where + "too many inputs");
     if (op.outputs.empty() || op.outputs.size() > static_cast<size_t>(kMaxOpOutputs)) {
       return fail(error, where + "needs 1 or 2 outputs");
     }
@@ -226,7 +233,8 @@ Status DtqWriter::serialize(std::vector<uint8_t>* out, std::string* error) const
   Sec secs[] = {
       {SectionKind::kMeta, static_cast<uint32_t>(meta_.size()), meta.size(), 0},
       {SectionKind::kStrings, 0, strings.size(), 0},
-      {SectionKind::kTensors, static_cast<uint32_t>(trecs.size()), trecs.size() * sizeof(TensorRecord), 0},
+      {SectionKind::kTensors, static_cast<uint32_t>(trecs.size()),
+       trecs.size() * sizeof(TensorRecord), 0},
       {SectionKind::kOps, static_cast<uint32_t>(orecs.size()), orecs.size() * sizeof(OpRecord), 0},
       {SectionKind::kQuant, 0, quant.size(), 0},
       {SectionKind::kIo, 0, io.size(), 0},
@@ -261,15 +269,28 @@ Status DtqWriter::serialize(std::vector<uint8_t>* out, std::string* error) const
   for (size_t k = 0; k < kNumSecs; ++k) {
     const Sec& s = secs[k];
     switch (s.kind) {
-      case SectionKind::kMeta: put(s.offset, meta.data(), meta.size()); break;
-      case SectionKind::kStrings: put(s.offset, strings.data(), strings.size()); break;
-      case SectionKind::kTensors: put(s.offset, trecs.data(), s.bytes); break;
-      case SectionKind::kOps: put(s.offset, orecs.data(), s.bytes); break;
-      case SectionKind::kQuant: put(s.offset, quant.data(), quant.size()); break;
-      case SectionKind::kIo: put(s.offset, io.data(), io.size()); break;
+      case SectionKind::kMeta:
+        put(s.offset, meta.data(), meta.size());
+        break;
+      case SectionKind::kStrings:
+        put(s.offset, strings.data(), strings.size());
+        break;
+      case SectionKind::kTensors:
+        put(s.offset, trecs.data(), s.bytes);
+        break;
+      case SectionKind::kOps:
+        put(s.offset, orecs.data(), s.bytes);
+        break;
+      case SectionKind::kQuant:
+        put(s.offset, quant.data(), quant.size());
+        break;
+      case SectionKind::kIo:
+        put(s.offset, io.data(), io.size());
+        break;
       case SectionKind::kData:
         for (size_t i = 0; i < tensors_.size(); ++i) {
-          if (tensors_[i].constant) put(trecs[i].data_offset, tensors_[i].bytes.data(), tensors_[i].bytes.size());
+          if (tensors_[i].constant)
+            put(trecs[i].data_offset, tensors_[i].bytes.data(), tensors_[i].bytes.size());
         }
         break;
     }

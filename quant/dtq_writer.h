@@ -16,8 +16,8 @@ namespace quant {
 
 /// Quantization parameters of one tensor as the writer stores them.
 struct QuantSpec {
-  std::vector<float> scale;        ///< empty: not quantized; 1 entry: per tensor
-  std::vector<int32_t> zero_point; ///< same length as scale
+  std::vector<float> scale;         ///< empty: not quantized; 1 entry: per tensor
+  std::vector<int32_t> zero_point;  ///< same length as scale
   int32_t axis = 0;
   static QuantSpec per_tensor(float s, int32_t zp) { return QuantSpec{{s}, {zp}, 0}; }
 };

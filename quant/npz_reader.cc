@@ -177,11 +177,26 @@ bool parse_descr(const std::string& d, NpyDType* t, std::string* why, Status* s)
     *t = d[1] == 'u' ? NpyDType::kUInt8 : NpyDType::kInt8;
     return true;
   }
-  if (d == "<f2") { *t = NpyDType::kFloat16; return true; }
-  if (d == "<f4") { *t = NpyDType::kFloat32; return true; }
-  if (d == "<f8") { *t = NpyDType::kFloat64; return true; }
-  if (d == "<i4") { *t = NpyDType::kInt32; return true; }
-  if (d == "<i8") { *t = NpyDType::kInt64; return true; }
+  if (d == "<f2") {
+    *t = NpyDType::kFloat16;
+    return true;
+  }
+  if (d == "<f4") {
+    *t = NpyDType::kFloat32;
+    return true;
+  }
+  if (d == "<f8") {
+    *t = NpyDType::kFloat64;
+    return true;
+  }
+  if (d == "<i4") {
+    *t = NpyDType::kInt32;
+    return true;
+  }
+  if (d == "<i8") {
+    *t = NpyDType::kInt64;
+    return true;
+  }
   if (!d.empty() && d[0] == '>') {
     *why = "big-endian dtype '" + printable(d) + "' is not supported (save it little-endian)";
   } else {
@@ -194,23 +209,37 @@ bool parse_descr(const std::string& d, NpyDType* t, std::string* why, Status* s)
 
 const char* npy_dtype_name(NpyDType t) {
   switch (t) {
-    case NpyDType::kFloat16: return "<f2";
-    case NpyDType::kFloat32: return "<f4";
-    case NpyDType::kFloat64: return "<f8";
-    case NpyDType::kInt32: return "<i4";
-    case NpyDType::kInt64: return "<i8";
-    case NpyDType::kUInt8: return "|u1";
-    case NpyDType::kInt8: return "|i1";
+    case NpyDType::kFloat16:
+      return "<f2";
+    case NpyDType::kFloat32:
+      return "<f4";
+    case NpyDType::kFloat64:
+      return "<f8";
+    case NpyDType::kInt32:
+      return "<i4";
+    case NpyDType::kInt64:
+      return "<i8";
+    case NpyDType::kUInt8:
+      return "|u1";
+    case NpyDType::kInt8:
+      return "|i1";
   }
   return "?";
 }
 
 size_t npy_dtype_size(NpyDType t) {
   switch (t) {
-    case NpyDType::kFloat16: return 2;
-    case NpyDType::kFloat32: case NpyDType::kInt32: return 4;
-    case NpyDType::kFloat64: case NpyDType::kInt64: return 8;
-    case NpyDType::kUInt8: case NpyDType::kInt8: return 1;
+    case NpyDType::kFloat16:
+      return 2;
+    case NpyDType::kFloat32:
+    case NpyDType::kInt32:
+      return 4;
+    case NpyDType::kFloat64:
+    case NpyDType::kInt64:
+      return 8;
+    case NpyDType::kUInt8:
+    case NpyDType::kInt8:
+      return 1;
   }
   return 0;
 }
@@ -262,8 +291,7 @@ Status parse_npy(const uint8_t* data, size_t size, NpyArray* out, std::string* e
     if (key == "descr") {
       hp.ws();
       if (hp.p < hp.end && *hp.p == '[') {
-        return fail(Status::kUnsupported, error,
-                    "structured (record) dtypes are not supported");
+        return fail(Status::kUnsupported, error, "structured (record) dtypes are not supported");
       }
       if (!hp.string(&descr)) return bad("descr is not a string");
       have_descr = true;
@@ -412,8 +440,8 @@ Status NpzFile::get_float(const std::string& name, std::vector<float>* values,
   if (a == nullptr) {
     values->clear();
     return fail(Status::kInvalidArgument, error,
-                "no array '" + printable(name) + "' in the .npz (" +
-                    std::to_string(arrays.size()) + " arrays)");
+                "no array '" + printable(name) + "' in the .npz (" + std::to_string(arrays.size()) +
+                    " arrays)");
   }
   std::string why;
   const Status s = npy_to_float(*a, values, &why);
@@ -528,9 +556,9 @@ Status parse_npz(const uint8_t* data, size_t size, NpzFile* out, std::string* er
     }
     // The local header repeats the name and has its own extra field; data follows it.
     if (local > size || size - local < kLocalSize || load32(data + local) != kLocalSig) {
-      return fail(Status::kModelCorrupt, error,
-                  who + ": local header at offset " + std::to_string(local) +
-                      " is missing (truncated?)");
+      return fail(
+          Status::kModelCorrupt, error,
+          who + ": local header at offset " + std::to_string(local) + " is missing (truncated?)");
     }
     const uint8_t* l = data + local;
     const size_t l_name = load16(l + 26), l_extra = load16(l + 28);
@@ -549,14 +577,15 @@ Status parse_npz(const uint8_t* data, size_t size, NpzFile* out, std::string* er
     if (method == 0) {
       if (csize != usize) {
         return fail(Status::kModelCorrupt, error,
-                    who + ": stored entry with different sizes (" + std::to_string(csize) +
-                        " vs " + std::to_string(usize) + ")");
+                    who + ": stored entry with different sizes (" + std::to_string(csize) + " vs " +
+                        std::to_string(usize) + ")");
       }
     } else {
-      if (usize > csize * kMaxInflateRatio + 1024 || usize > std::numeric_limits<size_t>::max() / 2) {
+      if (usize > csize * kMaxInflateRatio + 1024 ||
+          usize > std::numeric_limits<size_t>::max() / 2) {
         return fail(Status::kModelCorrupt, error,
-                    who + ": uncompressed size " + std::to_string(usize) +
-                        " is impossible for " + std::to_string(csize) + " DEFLATE bytes");
+                    who + ": uncompressed size " + std::to_string(usize) + " is impossible for " +
+                        std::to_string(csize) + " DEFLATE bytes");
       }
       inflated.assign(static_cast<size_t>(usize), 0);
       std::string why;
@@ -666,14 +695,14 @@ Status write_npz(const std::string& path, const NpzFile& npz, std::string* error
     // Local header, then the central directory record: STORED, no extra fields, 1980-01-01.
     // Both carry the same fields from "version needed" to the name length.
     const auto common = [&](std::string* out) {
-      put_le(out, 20, 2);                    // version needed
-      put_le(out, 0, 2);                     // flags
-      put_le(out, 0, 2);                     // method: STORED
-      put_le(out, 0, 2);                     // time
-      put_le(out, 0x21, 2);                  // date
+      put_le(out, 20, 2);    // version needed
+      put_le(out, 0, 2);     // flags
+      put_le(out, 0, 2);     // method: STORED
+      put_le(out, 0, 2);     // time
+      put_le(out, 0x21, 2);  // date
       put_le(out, crc, 4);
-      put_le(out, data.size(), 4);           // compressed size
-      put_le(out, data.size(), 4);           // uncompressed size
+      put_le(out, data.size(), 4);  // compressed size
+      put_le(out, data.size(), 4);  // uncompressed size
       put_le(out, entry.size(), 2);
     };
     put_le(&body, 0x04034b50, 4);
@@ -685,7 +714,7 @@ Status write_npz(const std::string& path, const NpzFile& npz, std::string* error
     put_le(&directory, 20, 2);  // version made by
     common(&directory);
     for (int i = 0; i < 4; ++i) put_le(&directory, 0, 2);  // extra, comment, disk, internal attr
-    put_le(&directory, 0, 4);                               // external attributes
+    put_le(&directory, 0, 4);                              // external attributes
     put_le(&directory, offset, 4);
     directory += entry;
   }

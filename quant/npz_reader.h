@@ -50,8 +50,8 @@ struct NpzFile {
   /// Copies array `name` as float32 (float64 is rounded to nearest float32) into *values and its
   /// shape into *shape (may be nullptr). kInvalidArgument: no such array; kUnsupported: an
   /// integer dtype (*error names it).
-  Status get_float(const std::string& name, std::vector<float>* values,
-                   std::vector<int64_t>* shape, std::string* error) const;
+  Status get_float(const std::string& name, std::vector<float>* values, std::vector<int64_t>* shape,
+                   std::string* error) const;
   /// Adds (or replaces) a float32 array `name` (appended to `names` when new).
   void add_float(const std::string& name, const std::vector<int64_t>& shape,
                  const std::vector<float>& values);

@@ -45,7 +45,7 @@ struct Quantizer {
   std::vector<int32_t> s8_of, f32_of;  // float tensor id -> id in q (-1: not yet)
   std::vector<int32_t> parent;         // union-find over float tensor ids
   std::vector<bool> qop;
-  std::vector<float> scale;            // recorded params per float tensor
+  std::vector<float> scale;  // recorded params per float tensor
   std::vector<int32_t> zp;
   std::vector<double> range_lo, range_hi;
   std::vector<double> producer_scale;  // per op: the scale the op requantizes for
@@ -204,7 +204,8 @@ Status Quantizer::ranges() {
   for (int32_t in : f.inputs) {
     const size_t t = static_cast<size_t>(in);
     const TensorStats* st = cal.find(ft(in).name);
-    if (st == nullptr) return fail(error, "no calibration statistics for input '" + ft(in).name + "'");
+    if (st == nullptr)
+      return fail(error, "no calibration statistics for input '" + ft(in).name + "'");
     if (!per_channel_input[t]) {
       in_scale[t] = {scale[t]};
       in_zp[t] = {zp[t]};
@@ -274,16 +275,14 @@ int32_t Quantizer::get_f32(int32_t t) {
   return f32_of[k];
 }
 
-int32_t Quantizer::copy_constant(int32_t t) {
-  return q.add_tensor(ft(t));
-}
+int32_t Quantizer::copy_constant(int32_t t) { return q.add_tensor(ft(t)); }
 
 // A quantized op just produced s8 tensor t: a graph output gets its dequantize here.
 void Quantizer::after_op(int32_t t) {
   if (!graph_outputs.count(t) || s8_of[static_cast<size_t>(t)] < 0) return;
   const int32_t y = new_f32_output(t);
-  q.ops.push_back(GraphOp{OpType::kDequantize, ft(t).name + "/dequantize",
-                          {s8_of[static_cast<size_t>(t)]}, {y}, {}});
+  q.ops.push_back(GraphOp{
+      OpType::kDequantize, ft(t).name + "/dequantize", {s8_of[static_cast<size_t>(t)]}, {y}, {}});
 }
 
 Status Quantizer::emit_weighted(size_t i, LayerQuantInfo* info) {
@@ -474,8 +473,9 @@ Status Quantizer::emit(size_t i) {
       t.dtype = DType::kS8;
       t.dims = {256};
       t.constant = true;
-      t.bytes = to_bytes(abs_tanh_lut(static_cast<double>(xq.quant.scale[0]), xq.quant.zero_point[0],
-                                      producer_scale[i], zp[static_cast<size_t>(y)]));
+      t.bytes =
+          to_bytes(abs_tanh_lut(static_cast<double>(xq.quant.scale[0]), xq.quant.zero_point[0],
+                                producer_scale[i], zp[static_cast<size_t>(y)]));
       const int32_t lut = q.add_tensor(t);
       q.ops.push_back(GraphOp{op.type, op.name, {x, lut}, {yq}, op.attrs});
       break;
@@ -488,8 +488,8 @@ Status Quantizer::emit(size_t i) {
       t.dtype = DType::kS32;
       t.dims = {256};
       t.constant = true;
-      t.bytes = to_bytes(softmax_exp_table(
-          static_cast<double>(q.tensors[static_cast<size_t>(x)].quant.scale[0])));
+      t.bytes = to_bytes(
+          softmax_exp_table(static_cast<double>(q.tensors[static_cast<size_t>(x)].quant.scale[0])));
       std::vector<int32_t> ins = {x};
       int32_t yq = -1;
       if (op.type == OpType::kSoftArgmin) {
@@ -548,10 +548,12 @@ Status Quantizer::run() {
   for (const std::string& k : o.keep_float) keep += (keep.empty() ? "" : ",") + k;
   std::string inputs;
   for (const InputQuantInfo& ii : out->inputs) {
-    inputs += (inputs.empty() ? "" : ",") + ii.name + (ii.per_channel ? ":per_channel" : ":per_tensor");
+    inputs +=
+        (inputs.empty() ? "" : ",") + ii.name + (ii.per_channel ? ":per_channel" : ":per_tensor");
   }
-  q.set_meta("quantization", "int8: weights symmetric per output channel, activations "
-                             "asymmetric per tensor");
+  q.set_meta("quantization",
+             "int8: weights symmetric per output channel, activations "
+             "asymmetric per tensor");
   q.set_meta("quant_method", range_method_name(o.range.method));
   q.set_meta("quant_calibration_samples", std::to_string(cal.num_samples));
   q.set_meta("quant_keep_float", keep);
@@ -603,7 +605,8 @@ Status add_rescale_table(const std::vector<double>& s, double s_out, std::vector
 std::vector<int32_t> softmax_exp_table(double input_scale) {
   std::vector<int32_t> t(256);
   for (int d = 0; d < 256; ++d) {
-    t[static_cast<size_t>(d)] = static_cast<int32_t>(std::floor(65536.0 * std::exp(-input_scale * d) + 0.5));
+    t[static_cast<size_t>(d)] =
+        static_cast<int32_t>(std::floor(65536.0 * std::exp(-input_scale * d) + 0.5));
   }
   return t;
 }
@@ -622,8 +625,8 @@ std::vector<int8_t> abs_tanh_lut(double s_in, int32_t zp_in, double s_out, int32
 Status quantize_model(const Graph& float_model, const Calibration& calibration,
                       const QuantizeOptions& options, QuantizedModel* out, std::string* error) {
   QuantizedModel r;
-  Quantizer z{float_model, calibration, options, error, {}, {}, {}, {}, {}, {}, {}, {}, {},
-              {}, {}, {}, {}, {}, &r};
+  Quantizer z{float_model, calibration, options, error, {}, {}, {}, {}, {}, {},
+              {},          {},          {},      {},    {}, {}, {}, {}, &r};
   DEEPTAM_RETURN_IF_ERROR(z.run());
   *out = std::move(r);
   return Status::kOk;

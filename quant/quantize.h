@@ -64,10 +64,10 @@ struct LayerQuantInfo {
   float scale = 0;
   int32_t zero_point = 0;
   bool has_weights = false;
-  double weight_min = 0, weight_max = 0;          ///< float weights
+  double weight_min = 0, weight_max = 0;              ///< float weights
   double weight_scale_min = 0, weight_scale_max = 0;  ///< per-channel s8 weight scales
-  int32_t dead_channels = 0;                      ///< requant mult == 0
-  int32_t clamped_bias = 0;                       ///< channels whose weight scale grew for the bias
+  int32_t dead_channels = 0;                          ///< requant mult == 0
+  int32_t clamped_bias = 0;  ///< channels whose weight scale grew for the bias
 };
 
 struct InputQuantInfo {

@@ -29,15 +29,19 @@ std::string fmt(const char* f, double v) {
 }
 
 // Report figures: nine significant digits, a float's full precision.
-io::Json num(double v) { return io::json_number(v, "%.9g"); }
+io::Json nine_digits(double v) { return io::json_number(v, "%.9g"); }
 
 std::string xml_str(const std::string& s) {
   std::string r;
   for (char c : s) {
-    if (c == '<') r += "&lt;";
-    else if (c == '>') r += "&gt;";
-    else if (c == '&') r += "&amp;";
-    else r += c;
+    if (c == '<')
+      r += "&lt;";
+    else if (c == '>')
+      r += "&gt;";
+    else if (c == '&')
+      r += "&amp;";
+    else
+      r += c;
   }
   return r;
 }
@@ -88,7 +92,8 @@ Status evaluate_quantization(const Graph& f, const QuantizedModel& qm,
     }
     LayerReport lr;
     lr.quant = l;
-    for (int32_t t : f.outputs) lr.is_output = lr.is_output || f.tensors[static_cast<size_t>(t)].name == l.float_tensor;
+    for (int32_t t : f.outputs)
+      lr.is_output = lr.is_output || f.tensors[static_cast<size_t>(t)].name == l.float_tensor;
     r.layers.push_back(lr);
   }
   std::vector<double> sig(r.layers.size(), 0.0), noise(r.layers.size(), 0.0);
@@ -96,7 +101,8 @@ Status evaluate_quantization(const Graph& f, const QuantizedModel& qm,
   for (const CalibSample& s : samples) {
     DEEPTAM_RETURN_IF_ERROR(check_sample(f, s, error));
     std::vector<const void*> fin, qin;
-    for (int32_t id : f.inputs) fin.push_back(s.inputs.at(f.tensors[static_cast<size_t>(id)].name).data());
+    for (int32_t id : f.inputs)
+      fin.push_back(s.inputs.at(f.tensors[static_cast<size_t>(id)].name).data());
     for (int32_t id : qm.graph.inputs) {
       const auto it = s.inputs.find(qm.graph.tensors[static_cast<size_t>(id)].name);
       if (it == s.inputs.end()) return fail(error, "int8 model input missing from the sample");
@@ -108,7 +114,8 @@ Status evaluate_quantization(const Graph& f, const QuantizedModel& qm,
     for (size_t k = 0; k < r.layers.size(); ++k) {
       const std::vector<float>& a = fa[static_cast<size_t>(fs[k])];
       const std::vector<float>& b = qa[static_cast<size_t>(qs[k])];
-      if (a.size() != b.size()) return fail(error, "layer '" + r.layers[k].quant.op_name + "': sizes differ");
+      if (a.size() != b.size())
+        return fail(error, "layer '" + r.layers[k].quant.op_name + "': sizes differ");
       for (size_t i = 0; i < a.size(); ++i) {
         const double x = a[i], e = x - static_cast<double>(b[i]);
         sig[k] += x * x;
@@ -129,19 +136,21 @@ Status evaluate_quantization(const Graph& f, const QuantizedModel& qm,
 }
 
 std::string report_text(const QuantReport& r) {
-  std::string s = "quantization report: method " + r.method + ", " +
-                  std::to_string(r.num_samples) + " samples\n";
+  std::string s = "quantization report: method " + r.method + ", " + std::to_string(r.num_samples) +
+                  " samples\n";
   char line[512];
   std::snprintf(line, sizeof line, "%-52s %-10s %8s %10s %10s %10s %10s %6s %10s %10s %s\n",
-                "layer", "op", "SQNR dB", "obs_min", "obs_max", "clip_lo", "clip_hi", "zp",
-                "scale", "|w|max", "");
+                "layer", "op", "SQNR dB", "obs_min", "obs_max", "clip_lo", "clip_hi", "zp", "scale",
+                "|w|max", "");
   s += line;
   for (const LayerReport& l : r.layers) {
     const LayerQuantInfo& q = l.quant;
-    const double wmax = q.has_weights ? std::max(std::fabs(q.weight_min), std::fabs(q.weight_max)) : 0.0;
+    const double wmax =
+        q.has_weights ? std::max(std::fabs(q.weight_min), std::fabs(q.weight_max)) : 0.0;
     std::string flags = q.kept_float ? "float32" : (q.int8_output ? "" : "f32-out");
     if (l.is_output) flags += flags.empty() ? "output" : ",output";
-    std::snprintf(line, sizeof line, "%-52.52s %-10.10s %8.2f %10.4g %10.4g %10.4g %10.4g %6d %10.4g %10s %s\n",
+    std::snprintf(line, sizeof line,
+                  "%-52.52s %-10.10s %8.2f %10.4g %10.4g %10.4g %10.4g %6d %10.4g %10s %s\n",
                   q.op_name.c_str(), op_type_name(q.type), l.sqnr_db, q.observed_min,
                   q.observed_max, q.range_lo, q.range_hi, q.zero_point,
                   static_cast<double>(q.scale), q.has_weights ? fmt("%.4g", wmax).c_str() : "-",
@@ -163,27 +172,27 @@ std::string report_json(const QuantReport& r) {
                   {"kept_float", q.kept_float},
                   {"int8_output", q.int8_output},
                   {"is_output", l.is_output},
-                  {"sqnr_db", num(l.sqnr_db)},
-                  {"max_abs_error", num(l.max_abs_error)},
+                  {"sqnr_db", nine_digits(l.sqnr_db)},
+                  {"max_abs_error", nine_digits(l.max_abs_error)},
                   {"elements", l.elements},
-                  {"observed_min", num(q.observed_min)},
-                  {"observed_max", num(q.observed_max)},
-                  {"range_lo", num(q.range_lo)},
-                  {"range_hi", num(q.range_hi)},
-                  {"scale", num(static_cast<double>(q.scale))},
+                  {"observed_min", nine_digits(q.observed_min)},
+                  {"observed_max", nine_digits(q.observed_max)},
+                  {"range_lo", nine_digits(q.range_lo)},
+                  {"range_hi", nine_digits(q.range_hi)},
+                  {"scale", nine_digits(static_cast<double>(q.scale))},
                   {"zero_point", q.zero_point}};
     if (q.has_weights) {
-      j["weight_min"] = num(q.weight_min);
-      j["weight_max"] = num(q.weight_max);
-      j["weight_scale_min"] = num(q.weight_scale_min);
-      j["weight_scale_max"] = num(q.weight_scale_max);
+      j["weight_min"] = nine_digits(q.weight_min);
+      j["weight_max"] = nine_digits(q.weight_max);
+      j["weight_scale_min"] = nine_digits(q.weight_scale_min);
+      j["weight_scale_max"] = nine_digits(q.weight_scale_max);
       j["dead_channels"] = q.dead_channels;
     }
     layers.push_back(std::move(j));
   }
   return io::json_document({{"method", r.method},
                             {"num_samples", r.num_samples},
-                            {"min_output_sqnr_db", num(r.min_output_sqnr_db())},
+                            {"min_output_sqnr_db", nine_digits(r.min_output_sqnr_db())},
                             {"layers", std::move(layers)}});
 }
 
@@ -206,9 +215,10 @@ std::string report_svg(const QuantReport& r) {
     s += "<text x=\"" + std::to_string(left - 5) + "\" y=\"" + std::to_string(y + 10) +
          "\" text-anchor=\"end\">" + xml_str(l.quant.op_name) + "</text>";
     s += "<rect x=\"" + std::to_string(left) + "\" y=\"" + std::to_string(y + 1) + "\" width=\"" +
-         fmt("%.1f", v * px) + "\" height=\"" + std::to_string(bar - 3) + "\" fill=\"" + color + "\"/>";
-    s += "<text x=\"" + fmt("%.1f", left + v * px + 4) + "\" y=\"" + std::to_string(y + 10) + "\">" +
-         fmt("%.1f", l.sqnr_db) + "</text>\n";
+         fmt("%.1f", v * px) + "\" height=\"" + std::to_string(bar - 3) + "\" fill=\"" + color +
+         "\"/>";
+    s += "<text x=\"" + fmt("%.1f", left + v * px + 4) + "\" y=\"" + std::to_string(y + 10) +
+         "\">" + fmt("%.1f", l.sqnr_db) + "</text>\n";
   }
   return s + "</svg>\n";
 }
@@ -238,7 +248,8 @@ int32_t best_end_task_row(const std::vector<EndTaskFigures>& rows) {
   for (size_t i = 0; i < rows.size(); ++i) {
     if (rows[i].model == "float32") continue;
     const double sc = end_task_score(rows[i], *f);
-    if (best < 0 || sc < best_score) best = static_cast<int32_t>(i), best_score = sc;  // ties: first
+    if (best < 0 || sc < best_score)
+      best = static_cast<int32_t>(i), best_score = sc;  // ties: first
   }
   return best;
 }
@@ -246,8 +257,9 @@ int32_t best_end_task_row(const std::vector<EndTaskFigures>& rows) {
 std::string end_task_text(const std::vector<EndTaskFigures>& rows) {
   const EndTaskFigures* f = float_row(rows);
   const int32_t best = best_end_task_row(rows);
-  std::string s = "end task: tracking-only RPE (1 frame, GT-depth keyframes), mapping-only depth "
-                  "(GT poses)\n";
+  std::string s =
+      "end task: tracking-only RPE (1 frame, GT-depth keyframes), mapping-only depth "
+      "(GT poses)\n";
   char line[400];
   std::snprintf(line, sizeof line, "%-11s %7s %11s %11s %13s %13s %9s %11s %8s\n", "model",
                 "frames", "RPE t (m)", "RPE r (deg)", "vs float t", "vs float r", "L1-rel",
@@ -255,8 +267,9 @@ std::string end_task_text(const std::vector<EndTaskFigures>& rows) {
   s += line;
   for (size_t i = 0; i < rows.size(); ++i) {
     const EndTaskFigures& r = rows[i];
-    std::snprintf(line, sizeof line, "%-11s %7lld %11.5f %11.4f %13.6f %13.5f %9.4f %11.5f %8.4f%s\n",
-                  r.model.c_str(), static_cast<long long>(r.frames), r.rpe_trans_m, r.rpe_rot_deg,
+    std::snprintf(line, sizeof line,
+                  "%-11s %7lld %11.5f %11.4f %13.6f %13.5f %9.4f %11.5f %8.4f%s\n", r.model.c_str(),
+                  static_cast<long long>(r.frames), r.rpe_trans_m, r.rpe_rot_deg,
                   r.rpe_trans_vs_float_m, r.rpe_rot_vs_float_deg, r.depth_l1_rel,
                   r.depth_l1_rel_vs_float, f != nullptr ? end_task_score(r, *f) : 0.0,
                   static_cast<int32_t>(i) == best ? "  <- best" : "");
@@ -277,13 +290,13 @@ std::string end_task_json(const std::vector<EndTaskFigures>& rows) {
                   {"keyframes", r.keyframes},
                   {"has_tracking", r.has_tracking},
                   {"has_mapping", r.has_mapping},
-                  {"rpe_trans_m", num(r.rpe_trans_m)},
-                  {"rpe_rot_deg", num(r.rpe_rot_deg)},
-                  {"rpe_trans_vs_float_m", num(r.rpe_trans_vs_float_m)},
-                  {"rpe_rot_vs_float_deg", num(r.rpe_rot_vs_float_deg)},
-                  {"depth_l1_rel", num(r.depth_l1_rel)},
-                  {"depth_l1_rel_vs_float", num(r.depth_l1_rel_vs_float)},
-                  {"score", num(f != nullptr ? end_task_score(r, *f) : 0.0)}});
+                  {"rpe_trans_m", nine_digits(r.rpe_trans_m)},
+                  {"rpe_rot_deg", nine_digits(r.rpe_rot_deg)},
+                  {"rpe_trans_vs_float_m", nine_digits(r.rpe_trans_vs_float_m)},
+                  {"rpe_rot_vs_float_deg", nine_digits(r.rpe_rot_vs_float_deg)},
+                  {"depth_l1_rel", nine_digits(r.depth_l1_rel)},
+                  {"depth_l1_rel_vs_float", nine_digits(r.depth_l1_rel_vs_float)},
+                  {"score", nine_digits(f != nullptr ? end_task_score(r, *f) : 0.0)}});
   }
   return io::json_document(
       {{"rows", std::move(js)},

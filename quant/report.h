@@ -17,11 +17,11 @@ namespace deeptam {
 namespace quant {
 
 struct LayerReport {
-  LayerQuantInfo quant;       ///< what the quantizer chose for this layer
-  double sqnr_db = 0;         ///< 10 log10(sum f^2 / sum (f - deq(q))^2); +inf-like 200 if exact
-  double max_abs_error = 0;   ///< max |f - deq(q)|
-  int64_t elements = 0;       ///< values compared (all samples)
-  bool is_output = false;     ///< a graph output of the float model
+  LayerQuantInfo quant;      ///< what the quantizer chose for this layer
+  double sqnr_db = 0;        ///< 10 log10(sum f^2 / sum (f - deq(q))^2); +inf-like 200 if exact
+  double max_abs_error = 0;  ///< max |f - deq(q)|
+  int64_t elements = 0;      ///< values compared (all samples)
+  bool is_output = false;    ///< a graph output of the float model
 };
 
 struct QuantReport {

@@ -21,8 +21,8 @@ namespace quant {
 namespace {
 
 constexpr uint64_t kTableMagic = 0xdb4775248b80fb57ull;
-constexpr size_t kFooterSize = 48;      // 2 BlockHandles padded to 40 bytes + 8-byte magic
-constexpr size_t kBlockTrailerSize = 5; // 1-byte compression type + 4-byte masked CRC32C
+constexpr size_t kFooterSize = 48;       // 2 BlockHandles padded to 40 bytes + 8-byte magic
+constexpr size_t kBlockTrailerSize = 5;  // 1-byte compression type + 4-byte masked CRC32C
 constexpr uint8_t kNoCompression = 0;
 constexpr uint8_t kSnappyCompression = 1;
 // A decompressed block may not exceed this; snappy cannot expand by more than ~22x anyway.
@@ -109,8 +109,8 @@ struct Cursor {
 struct Field {
   uint32_t number = 0;
   uint32_t wire = 0;
-  uint64_t varint = 0;           // wire 0, and wire 1/5 values
-  const uint8_t* data = nullptr; // wire 2
+  uint64_t varint = 0;            // wire 0, and wire 1/5 values
+  const uint8_t* data = nullptr;  // wire 2
   size_t len = 0;
 };
 
@@ -374,8 +374,7 @@ Status read_block(const uint8_t* data, size_t limit, const Handle& h, const std:
     return Status::kOk;
   }
   return fail(Status::kModelCorrupt, error,
-              what + " (" + handle_str(h) + "): unknown compression type " +
-                  std::to_string(type));
+              what + " (" + handle_str(h) + "): unknown compression type " + std::to_string(type));
 }
 
 // Decodes every entry of a block and calls visit(key, value, value_len) on each, in order:
@@ -409,8 +408,7 @@ Status decode_block(const std::string& contents, const std::string& what, std::s
       const uint32_t r = load32(restarts + 4 * ri);
       if (r < pos) {
         return fail(Status::kModelCorrupt, error,
-                    what + ": restart point " + std::to_string(r) +
-                        " is not at an entry boundary");
+                    what + ": restart point " + std::to_string(r) + " is not at an entry boundary");
       }
       is_restart = (r == pos);
     }
@@ -423,9 +421,9 @@ Status decode_block(const std::string& contents, const std::string& what, std::s
                   what + ": truncated entry header at offset " + std::to_string(pos));
     }
     if (is_restart && shared != 0) {
-      return fail(Status::kModelCorrupt, error,
-                  what + ": entry at restart point " + std::to_string(pos) +
-                      " shares a key prefix");
+      return fail(
+          Status::kModelCorrupt, error,
+          what + ": entry at restart point " + std::to_string(pos) + " shares a key prefix");
     }
     if (shared > key.size()) {
       return fail(Status::kModelCorrupt, error,
@@ -434,9 +432,9 @@ Status decode_block(const std::string& contents, const std::string& what, std::s
                       std::to_string(key.size()));
     }
     if (non_shared > c.left() || value_len > c.left() - non_shared) {
-      return fail(Status::kModelCorrupt, error,
-                  what + ": entry at offset " + std::to_string(pos) +
-                      " runs past the end of the block");
+      return fail(
+          Status::kModelCorrupt, error,
+          what + ": entry at offset " + std::to_string(pos) + " runs past the end of the block");
     }
     const char* delta = reinterpret_cast<const char*>(c.p);
     if (pos != 0) {
@@ -549,8 +547,8 @@ Status file_size(const std::string& path, int64_t* size, std::string* why) {
   return Status::kOk;
 }
 
-Status read_range(const std::string& path, int64_t offset, int64_t size,
-                  std::vector<uint8_t>* out, std::string* why) {
+Status read_range(const std::string& path, int64_t offset, int64_t size, std::vector<uint8_t>* out,
+                  std::string* why) {
   std::FILE* f = std::fopen(path.c_str(), "rb");
   if (f == nullptr) {
     *why = std::strerror(errno);
@@ -581,34 +579,67 @@ uint32_t crc32c_mask(uint32_t crc) { return ((crc >> 15) | (crc << 17)) + 0xa282
 
 std::string tf_dtype_name(int32_t dtype) {
   switch (dtype) {
-    case kTfFloat: return "float32";
-    case kTfDouble: return "float64";
-    case kTfInt32: return "int32";
-    case kTfUInt8: return "uint8";
-    case kTfInt16: return "int16";
-    case kTfInt8: return "int8";
-    case kTfString: return "string";
-    case kTfComplex64: return "complex64";
-    case kTfInt64: return "int64";
-    case kTfBool: return "bool";
-    case kTfBFloat16: return "bfloat16";
-    case kTfUInt16: return "uint16";
-    case kTfComplex128: return "complex128";
-    case kTfHalf: return "float16";
-    case kTfUInt32: return "uint32";
-    case kTfUInt64: return "uint64";
-    default: return "dtype(" + std::to_string(dtype) + ")";
+    case kTfFloat:
+      return "float32";
+    case kTfDouble:
+      return "float64";
+    case kTfInt32:
+      return "int32";
+    case kTfUInt8:
+      return "uint8";
+    case kTfInt16:
+      return "int16";
+    case kTfInt8:
+      return "int8";
+    case kTfString:
+      return "string";
+    case kTfComplex64:
+      return "complex64";
+    case kTfInt64:
+      return "int64";
+    case kTfBool:
+      return "bool";
+    case kTfBFloat16:
+      return "bfloat16";
+    case kTfUInt16:
+      return "uint16";
+    case kTfComplex128:
+      return "complex128";
+    case kTfHalf:
+      return "float16";
+    case kTfUInt32:
+      return "uint32";
+    case kTfUInt64:
+      return "uint64";
+    default:
+      return "dtype(" + std::to_string(dtype) + ")";
   }
 }
 
 size_t tf_dtype_size(int32_t dtype) {
   switch (dtype) {
-    case kTfUInt8: case kTfInt8: case kTfBool: return 1;
-    case kTfInt16: case kTfUInt16: case kTfBFloat16: case kTfHalf: return 2;
-    case kTfFloat: case kTfInt32: case kTfUInt32: return 4;
-    case kTfDouble: case kTfInt64: case kTfUInt64: case kTfComplex64: return 8;
-    case kTfComplex128: return 16;
-    default: return 0;
+    case kTfUInt8:
+    case kTfInt8:
+    case kTfBool:
+      return 1;
+    case kTfInt16:
+    case kTfUInt16:
+    case kTfBFloat16:
+    case kTfHalf:
+      return 2;
+    case kTfFloat:
+    case kTfInt32:
+    case kTfUInt32:
+      return 4;
+    case kTfDouble:
+    case kTfInt64:
+    case kTfUInt64:
+    case kTfComplex64:
+      return 8;
+    case kTfComplex128:
+      return 16;
+    default:
+      return 0;
   }
 }
 
@@ -645,20 +676,21 @@ Status parse_tf_index(const uint8_t* data, size_t size, TfBundleHeader* header,
     return fail(Status::kModelCorrupt, error, ".index footer: malformed block handles");
   }
   std::string meta_block, index_block;
-  DEEPTAM_RETURN_IF_ERROR(read_block(data, limit, meta_h, "metaindex block", verify_block_crc, &meta_block, error));
-  DEEPTAM_RETURN_IF_ERROR(read_block(data, limit, index_h, "index block", verify_block_crc, &index_block, error));
+  DEEPTAM_RETURN_IF_ERROR(
+      read_block(data, limit, meta_h, "metaindex block", verify_block_crc, &meta_block, error));
+  DEEPTAM_RETURN_IF_ERROR(
+      read_block(data, limit, index_h, "index block", verify_block_crc, &index_block, error));
   struct IndexEntry {
     std::string key;
     Handle handle;
   };
   std::vector<IndexEntry> index_entries;
   size_t index_key_bytes = 0;
+  DEEPTAM_RETURN_IF_ERROR(
+      decode_block(meta_block, "metaindex block", error,
+                   [](const std::string&, const uint8_t*, size_t) { return Status::kOk; }));
   DEEPTAM_RETURN_IF_ERROR(decode_block(
-      meta_block, "metaindex block", error,
-      [](const std::string&, const uint8_t*, size_t) { return Status::kOk; }));
-  DEEPTAM_RETURN_IF_ERROR(decode_block(
-      index_block, "index block", error,
-      [&](const std::string& key, const uint8_t* v, size_t n) {
+      index_block, "index block", error, [&](const std::string& key, const uint8_t* v, size_t n) {
         Cursor hc{v, v + n};
         Handle h;
         if (!parse_handle(&hc, &h) || hc.left() != 0) {
@@ -684,21 +716,21 @@ Status parse_tf_index(const uint8_t* data, size_t size, TfBundleHeader* header,
   std::string why;
   for (size_t bi = 0; bi < index_entries.size(); ++bi) {
     const Handle& h = index_entries[bi].handle;
-    const std::string what = "data block " + std::to_string(bi) + " at offset " +
-                             std::to_string(h.offset);
+    const std::string what =
+        "data block " + std::to_string(bi) + " at offset " + std::to_string(h.offset);
     if (h.offset < next_block_min) {
       return fail(Status::kModelCorrupt, error, what + " overlaps the previous data block");
     }
     DEEPTAM_RETURN_IF_ERROR(read_block(data, limit, h, what, verify_block_crc, &block, error));
     next_block_min = h.offset + h.size + kBlockTrailerSize;
     bool first_in_block = true;
-    DEEPTAM_RETURN_IF_ERROR(decode_block(
-        block, what, error, [&](const std::string& key, const uint8_t* v, size_t n) {
+    DEEPTAM_RETURN_IF_ERROR(
+        decode_block(block, what, error, [&](const std::string& key, const uint8_t* v, size_t n) {
           // Within a block decode_block checks the order; across blocks it is checked here.
           if (first_in_block && have_key && !(last_key < key)) {
             return fail(Status::kModelCorrupt, error,
-                        what + ": key " + quoted(key) + " does not sort after " +
-                            quoted(last_key) + " (end of the previous block)");
+                        what + ": key " + quoted(key) + " does not sort after " + quoted(last_key) +
+                            " (end of the previous block)");
           }
           first_in_block = false;
           have_key = true;
@@ -786,9 +818,9 @@ Status TfCheckpoint::open(const std::string& prefix, std::string* error) {
       s = file_size(path, &ssize, &why);
       if (s != Status::kOk) {
         header_ = TfBundleHeader{};
-        return fail(s, error,
-                    "missing shard file '" + path + "' (needed by tensor " + quoted(t.name) +
-                        "): " + why);
+        return fail(
+            s, error,
+            "missing shard file '" + path + "' (needed by tensor " + quoted(t.name) + "): " + why);
       }
     }
     if (t.offset > ssize || t.size > ssize - t.offset) {
@@ -804,9 +836,9 @@ Status TfCheckpoint::open(const std::string& prefix, std::string* error) {
 }
 
 const TfTensorInfo* TfCheckpoint::find(const std::string& name) const {
-  auto it = std::lower_bound(
-      tensors_.begin(), tensors_.end(), name,
-      [](const TfTensorInfo& t, const std::string& n) { return t.name < n; });
+  auto it =
+      std::lower_bound(tensors_.begin(), tensors_.end(), name,
+                       [](const TfTensorInfo& t, const std::string& n) { return t.name < n; });
   return (it != tensors_.end() && it->name == name) ? &*it : nullptr;
 }
 
@@ -861,8 +893,8 @@ Status TfCheckpoint::read_float(const std::string& name, std::vector<float>* val
   if (t == nullptr) return Status::kInvalidArgument;
   if (t->dtype != kTfFloat) {
     return fail(Status::kUnsupported, error,
-                "tensor " + quoted(name) + " has dtype " + tf_dtype_name(t->dtype) +
-                    " (shape " + shape_str(t->shape) + "); read_float needs float32");
+                "tensor " + quoted(name) + " has dtype " + tf_dtype_name(t->dtype) + " (shape " +
+                    shape_str(t->shape) + "); read_float needs float32");
   }
   std::vector<uint8_t> bytes;
   DEEPTAM_RETURN_IF_ERROR(read_raw(name, &bytes, error));

@@ -53,22 +53,22 @@ size_t tf_dtype_size(int32_t dtype);
 /// The BundleHeaderProto stored under key "".
 struct TfBundleHeader {
   int32_t num_shards = 0;
-  int32_t endianness = 0;          ///< 0 = little (the only one the reader accepts), 1 = big
-  int32_t version_producer = 0;    ///< VersionDef.producer (1 for every TF release so far)
+  int32_t endianness = 0;        ///< 0 = little (the only one the reader accepts), 1 = big
+  int32_t version_producer = 0;  ///< VersionDef.producer (1 for every TF release so far)
   int32_t version_min_consumer = 0;
 };
 
 /// One BundleEntryProto, i.e. one tensor of the checkpoint.
 struct TfTensorInfo {
   std::string name;
-  int32_t dtype = kTfInvalid;      ///< a TfDType value (reference types are reported as stored)
-  std::vector<int64_t> shape;      ///< outermost first; empty for a scalar
+  int32_t dtype = kTfInvalid;  ///< a TfDType value (reference types are reported as stored)
+  std::vector<int64_t> shape;  ///< outermost first; empty for a scalar
   int32_t shard_id = 0;
-  int64_t offset = 0;              ///< byte offset in the shard
-  int64_t size = 0;                ///< byte count in the shard
-  uint32_t masked_crc32c = 0;      ///< masked CRC32C of the stored bytes (string: TF's layout)
+  int64_t offset = 0;          ///< byte offset in the shard
+  int64_t size = 0;            ///< byte count in the shard
+  uint32_t masked_crc32c = 0;  ///< masked CRC32C of the stored bytes (string: TF's layout)
   bool has_crc32c = false;
-  bool partitioned = false;        ///< has TensorSliceProto slices (not readable by this reader)
+  bool partitioned = false;  ///< has TensorSliceProto slices (not readable by this reader)
   /// Number of elements (1 for a scalar). The parser guarantees it fits in int64.
   int64_t num_elements() const;
 };

@@ -30,7 +30,6 @@ bool in_scope(const std::string& name, const std::string& arch) {
   return true;
 }
 
-
 }  // namespace
 
 WeightSource npz_weight_source(const NpzFile* npz, UsedNames used) {
@@ -73,10 +72,10 @@ WeightSource checkpoint_weight_source(const TfCheckpoint* ckpt, UsedNames used) 
 }
 
 bool is_training_state(const std::string& name) {
-  static const char* const kTrainingState[] = {"/Adam", "/Adam_1", "/Momentum", "/RMSProp",
-                                               "/RMSProp_1", "/ExponentialMovingAverage"};
-  bool training = name == "global_step" || ends_with(name, "beta1_power") ||
-                  ends_with(name, "beta2_power");
+  static const char* const kTrainingState[] = {
+      "/Adam", "/Adam_1", "/Momentum", "/RMSProp", "/RMSProp_1", "/ExponentialMovingAverage"};
+  bool training =
+      name == "global_step" || ends_with(name, "beta1_power") || ends_with(name, "beta2_power");
   for (const char* t : kTrainingState) training = training || ends_with(name, t);
   return training;
 }

@@ -25,8 +25,9 @@ bool single_line(TextFile* file, TextLine* line, const char* layout, std::string
   }
   TextLine extra;
   if (file->next(&extra)) {
-    *error = file->error_at(extra.number, std::string("unexpected second data line (expected one `") +
-                                              layout + "` line)");
+    *error =
+        file->error_at(extra.number, std::string("unexpected second data line (expected one `") +
+                                         layout + "` line)");
     return false;
   }
   return true;
@@ -132,7 +133,8 @@ Status read_camera_matrix(TextFile* file, Calibration* out, std::string* error) 
       return Status::kInvalidArgument;
     }
     if (line.count != 3) {
-      *error = file->error_at(line.number, "expected 3 numbers, found " + std::to_string(line.count));
+      *error =
+          file->error_at(line.number, "expected 3 numbers, found " + std::to_string(line.count));
       return Status::kInvalidArgument;
     }
     if (!parse_doubles(*file, line, 0, 3, &k[3 * r], error)) return Status::kInvalidArgument;
@@ -143,7 +145,8 @@ Status read_camera_matrix(TextFile* file, Calibration* out, std::string* error) 
     return Status::kInvalidArgument;
   }
   if (k[1] != 0 || k[3] != 0) {
-    *error = file->error_at(row_line[k[1] != 0 ? 0 : 1], "skew / off-diagonal terms are not supported");
+    *error =
+        file->error_at(row_line[k[1] != 0 ? 0 : 1], "skew / off-diagonal terms are not supported");
     return Status::kInvalidArgument;
   }
   if (k[6] != 0 || k[7] != 0 || k[8] != 1) {
@@ -187,7 +190,8 @@ Status read_pose_matrix(TextFile* file, Eigen::Isometry3d* T_c2w, std::string* e
       return Status::kInvalidArgument;
     }
     if (line.count != 4) {
-      *error = file->error_at(line.number, "expected 4 numbers, found " + std::to_string(line.count));
+      *error =
+          file->error_at(line.number, "expected 4 numbers, found " + std::to_string(line.count));
       return Status::kInvalidArgument;
     }
     double v[4];
@@ -210,8 +214,8 @@ Status read_pose_matrix(TextFile* file, Eigen::Isometry3d* T_c2w, std::string* e
   Eigen::Matrix3d checked = r;
   const geometry::PoseError pose_error = geometry::sanitize_rotation(&checked);
   if (pose_error != geometry::PoseError::kNone) {
-    *error = file->path() + ": the rotation part is not a rotation: " +
-             geometry::pose_error_message(pose_error);
+    *error = file->path() +
+             ": the rotation part is not a rotation: " + geometry::pose_error_message(pose_error);
     return Status::kInvalidArgument;
   }
   Eigen::Isometry3d t = Eigen::Isometry3d::Identity();

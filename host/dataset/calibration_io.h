@@ -8,8 +8,8 @@
 #include <Eigen/Geometry>
 
 #include "deeptam/status.h"
-#include "ports/capture/frame_source.h"
 #include "host/dataset/text_file.h"
+#include "ports/capture/frame_source.h"
 
 namespace deeptam {
 namespace dataset {

@@ -48,8 +48,9 @@ Status read_index(TextFile* file, List<IndexLine>* out, std::string* error) {
   TextLine line;
   while (file->next(&line)) {
     if (line.count != 2) {
-      *error = file->error_at(line.number, "expected 2 fields (timestamp filename), found " +
-                                               std::to_string(line.count) + (line.overflow ? "+" : ""));
+      *error =
+          file->error_at(line.number, "expected 2 fields (timestamp filename), found " +
+                                          std::to_string(line.count) + (line.overflow ? "+" : ""));
       return Status::kInvalidArgument;
     }
     IndexLine& e = out->emplace_back();
@@ -58,7 +59,8 @@ Status read_index(TextFile* file, List<IndexLine>* out, std::string* error) {
     e.line = line.number;
     if (out->size() > 1) {
       const IndexLine& p = (*out)[out->size() - 2];
-      if (!check_increasing(*file, e.line, e.t, p.t, p.line, error)) return Status::kInvalidArgument;
+      if (!check_increasing(*file, e.line, e.t, p.t, p.line, error))
+        return Status::kInvalidArgument;
     }
   }
   return Status::kOk;
@@ -68,8 +70,9 @@ Status read_associations(TextFile* file, List<AssociationLine>* out, std::string
   TextLine line;
   while (file->next(&line)) {
     if (line.count != 4) {
-      *error = file->error_at(line.number, "expected 4 fields (t_rgb rgb_file t_depth depth_file), found " +
-                                               std::to_string(line.count));
+      *error = file->error_at(line.number,
+                              "expected 4 fields (t_rgb rgb_file t_depth depth_file), found " +
+                                  std::to_string(line.count));
       return Status::kInvalidArgument;
     }
     AssociationLine& e = out->emplace_back();
@@ -105,9 +108,12 @@ bool parse_layout(const std::string& name, Layout* out) {
 
 const char* layout_name(Layout layout) {
   switch (layout) {
-    case Layout::kAuto: return "auto";
-    case Layout::kTum: return "tum";
-    case Layout::kSevenScenes: return "7scenes";
+    case Layout::kAuto:
+      return "auto";
+    case Layout::kTum:
+      return "tum";
+    case Layout::kSevenScenes:
+      return "7scenes";
   }
   return "?";
 }
@@ -120,8 +126,9 @@ bool parse_frame_range(const std::string& text, FrameRange* out, std::string* er
   }
   const size_t colon = text.find(':');
   long long a = 0, b = -1;
-  const bool ok = colon != std::string::npos && parse_int(std::string_view(text).substr(0, colon), &a) &&
-                  (colon + 1 == text.size() || parse_int(std::string_view(text).substr(colon + 1), &b));
+  const bool ok =
+      colon != std::string::npos && parse_int(std::string_view(text).substr(0, colon), &a) &&
+      (colon + 1 == text.size() || parse_int(std::string_view(text).substr(colon + 1), &b));
   if (!ok || a < 0 || (colon + 1 != text.size() && b < a)) {
     *error = "frame range '" + text + "': expected A:B (inclusive, 0 <= A <= B) or A:";
     return false;
@@ -151,22 +158,25 @@ Status DatasetSource::open(const std::string& dir, const DatasetOptions& options
     }
   }
   layout_ = layout;
-  DEEPTAM_RETURN_IF_ERROR(layout == Layout::kTum ? open_tum(dir, options) : open_7scenes(dir, options));
+  DEEPTAM_RETURN_IF_ERROR(layout == Layout::kTum ? open_tum(dir, options)
+                                                 : open_7scenes(dir, options));
 
   // Explicit calibration overrides the folder's.
   if (!options.intrinsics_file.empty()) {
-    const double factor = options.depth_factor > 0
-                              ? options.depth_factor
-                              : (layout == Layout::kTum ? kTumDepthFactor : kSevenScenesDepthFactor);
+    const double factor =
+        options.depth_factor > 0
+            ? options.depth_factor
+            : (layout == Layout::kTum ? kTumDepthFactor : kSevenScenesDepthFactor);
     Calibration c;
     DEEPTAM_RETURN_IF_ERROR(read_intrinsics_file(options.intrinsics_file, factor, &c, &error_));
     info_.calibration = c;
   }
   if (!(info_.calibration.fx > 0)) {
-    return fail(Status::kInvalidArgument,
-                dir + ": no calibration (" +
-                    (layout == Layout::kTum ? "intrinsics.txt" : "camera-intrinsics.txt") +
-                    " is missing): pass an intrinsics file (fx fy cx cy width height [k1 k2 p1 p2 k3])");
+    return fail(
+        Status::kInvalidArgument,
+        dir + ": no calibration (" +
+            (layout == Layout::kTum ? "intrinsics.txt" : "camera-intrinsics.txt") +
+            " is missing): pass an intrinsics file (fx fy cx cy width height [k1 k2 p1 p2 k3])");
   }
 
   // Range.
@@ -212,10 +222,12 @@ Status DatasetSource::open(const std::string& dir, const DatasetOptions& options
 Status DatasetSource::open_tum(const std::string& dir, const DatasetOptions& o) {
   const std::string rgb_txt = join_path(dir, "rgb.txt"), depth_txt = join_path(dir, "depth.txt"),
                     assoc_txt = join_path(dir, "associations.txt"),
-                    gt_txt = join_path(dir, "groundtruth.txt"), k_txt = join_path(dir, "intrinsics.txt");
+                    gt_txt = join_path(dir, "groundtruth.txt"),
+                    k_txt = join_path(dir, "intrinsics.txt");
   const bool have_rgb = is_file(rgb_txt), have_assoc = is_file(assoc_txt);
   if (!have_rgb && !have_assoc) {
-    return fail(Status::kInvalidArgument, dir + ": neither rgb.txt nor associations.txt (TUM layout)");
+    return fail(Status::kInvalidArgument,
+                dir + ": neither rgb.txt nor associations.txt (TUM layout)");
   }
   List<IndexLine> rgb;
   if (have_rgb) DEEPTAM_RETURN_IF_ERROR(read_index_file(rgb_txt, &rgb, &error_));
@@ -340,8 +352,7 @@ Status DatasetSource::open_7scenes(const std::string& dir, const DatasetOptions&
   const int64_t hi = o.range.last < 0 ? n - 1 : std::min<int64_t>(n - 1, o.range.last);
   for (size_t i = 0; i < items.size(); ++i) {
     FrameEntry& e = entries_.emplace_back();
-    const std::string stem =
-        join_path(frames, items[i].color.substr(0, items[i].color.find('.')));
+    const std::string stem = join_path(frames, items[i].color.substr(0, items[i].color.find('.')));
     e.timestamp = static_cast<double>(items[i].number) / kSevenScenesFps;
     e.rgb_path = join_path(frames, items[i].color);
     if (is_file(stem + ".depth.png")) {
@@ -379,8 +390,9 @@ Status DatasetSource::next(Frame* frame) {
 
 Status DatasetSource::read(int64_t index, Frame* frame) {
   if (index < first_ || index > last_) {
-    return fail(Status::kInvalidArgument, "frame " + std::to_string(index) + " is outside the range " +
-                                              std::to_string(first_) + ":" + std::to_string(last_));
+    return fail(Status::kInvalidArgument, "frame " + std::to_string(index) +
+                                              " is outside the range " + std::to_string(first_) +
+                                              ":" + std::to_string(last_));
   }
   const Status buffers = check_frame_buffers(info_, *frame);
   if (buffers != Status::kOk) {
@@ -401,19 +413,22 @@ Status DatasetSource::read(int64_t index, Frame* frame) {
   }
   if (w != c.width || h != c.height) {
     return fail(Status::kInvalidArgument, e.rgb_path + ": image is " + size_string(w, h) +
-                                              ", the sequence is " + size_string(c.width, c.height));
+                                              ", the sequence is " +
+                                              size_string(c.width, c.height));
   }
   std::memcpy(frame->rgb, rgb_scratch_.data(), info_.rgb_bytes());
   frame->has_depth = false;
   const bool want_depth = frame->depth_u16 != nullptr || frame->depth_m != nullptr;
   if (want_depth && !e.depth_path.empty()) {
-    if (synthetic::read_png_gray16(e.depth_path.c_str(), &depth_scratch_, &w, &h, &why) != Status::kOk) {
+    if (synthetic::read_png_gray16(e.depth_path.c_str(), &depth_scratch_, &w, &h, &why) !=
+        Status::kOk) {
       return fail(Status::kInvalidArgument,
                   e.depth_path + ": cannot decode (16-bit greyscale PNG expected): " + why);
     }
     if (w != c.width || h != c.height) {
       return fail(Status::kInvalidArgument, e.depth_path + ": depth is " + size_string(w, h) +
-                                                ", the colour image " + size_string(c.width, c.height));
+                                                ", the colour image " +
+                                                size_string(c.width, c.height));
     }
     const size_t n = info_.depth_elements();
     const uint16_t* src = depth_scratch_.data();

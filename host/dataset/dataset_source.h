@@ -13,8 +13,8 @@
 #include "deeptam/status.h"
 #include "host/dataset/text_file.h"
 #include "host/dataset/trajectory.h"
-#include "ports/capture/frame_source.h"
 #include "host/synthetic/heap_array.h"
+#include "ports/capture/frame_source.h"
 
 namespace deeptam {
 namespace dataset {

@@ -16,8 +16,9 @@ Status read_tum_trajectory(TextFile* file, List<StampedPose>* out, std::string* 
   TextLine line;
   while (file->next(&line, /*commas=*/true)) {
     if (line.count != 8 || line.overflow) {
-      *error = file->error_at(line.number, "expected 8 fields (timestamp tx ty tz qx qy qz qw), found " +
-                                               std::to_string(line.count));
+      *error =
+          file->error_at(line.number, "expected 8 fields (timestamp tx ty tz qx qy qz qw), found " +
+                                          std::to_string(line.count));
       return Status::kInvalidArgument;
     }
     double v[8];
@@ -66,8 +67,8 @@ std::string format_tum_line(const StampedPose& pose) {
   Eigen::Quaterniond q = pose.q.normalized();
   if (q.w() < 0) q.coeffs() = -q.coeffs();
   char line[256];
-  std::snprintf(line, sizeof line, "%.6f %.9f %.9f %.9f %.9f %.9f %.9f %.9f\n", pose.t,
-                pose.p.x(), pose.p.y(), pose.p.z(), q.x(), q.y(), q.z(), q.w());
+  std::snprintf(line, sizeof line, "%.6f %.9f %.9f %.9f %.9f %.9f %.9f %.9f\n", pose.t, pose.p.x(),
+                pose.p.y(), pose.p.z(), q.x(), q.y(), q.z(), q.w());
   return line;
 }
 

@@ -57,9 +57,9 @@ DepthMetrics compute_inverse_depth_metrics(const float* inverse_depth,
 
 DepthMetrics mean_depth_metrics(const DepthMetrics* maps, size_t n, int* used) {
   static constexpr double DepthMetrics::*kFields[] = {
-      &DepthMetrics::sc_inv, &DepthMetrics::l1_rel, &DepthMetrics::l1_inv,   &DepthMetrics::l1,
+      &DepthMetrics::sc_inv, &DepthMetrics::l1_rel,   &DepthMetrics::l1_inv, &DepthMetrics::l1,
       &DepthMetrics::rmse,   &DepthMetrics::rmse_log, &DepthMetrics::sq_rel, &DepthMetrics::log10,
-      &DepthMetrics::delta1, &DepthMetrics::delta2, &DepthMetrics::delta3};
+      &DepthMetrics::delta1, &DepthMetrics::delta2,   &DepthMetrics::delta3};
   DepthMetrics mean;
   *used = 0;
   for (size_t i = 0; i < n; ++i) {

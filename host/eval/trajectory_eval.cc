@@ -29,7 +29,8 @@ void rpe(const List<StampedPose>& gt, const List<StampedPose>& est, const double
     if (j == n - 1) continue;
     const size_t g0 = find_closest_index(gt_stamps.data(), gt_stamps.size(), est[i].t);
     const size_t g1 = find_closest_index(gt_stamps.data(), gt_stamps.size(), est[j].t);
-    if (std::abs(gt_stamps[g0] - est[i].t) > gt_max_dt || std::abs(gt_stamps[g1] - est[j].t) > gt_max_dt) {
+    if (std::abs(gt_stamps[g0] - est[i].t) > gt_max_dt ||
+        std::abs(gt_stamps[g1] - est[j].t) > gt_max_dt) {
       continue;
     }
     const Eigen::Isometry3d de = est[j].T_c2w().inverse() * est[i].T_c2w();

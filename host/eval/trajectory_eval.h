@@ -18,8 +18,9 @@ using dataset::List;
 using dataset::StampedPose;
 
 struct EvalOptions {
-  double max_difference = dataset::kTumMaxDifference;  ///< ATE association limit, seconds (strict <)
-  double rpe_delta_s = 1.0;                   ///< the time delta of the "per second" RPE
+  double max_difference =
+      dataset::kTumMaxDifference;  ///< ATE association limit, seconds (strict <)
+  double rpe_delta_s = 1.0;        ///< the time delta of the "per second" RPE
 };
 
 /// Summary statistics of a set of errors (numpy conventions: median of an even count is the
@@ -31,19 +32,19 @@ struct ErrorStats {
 
 /// ATE: positions of associated (gt, est) pairs, est rigidly aligned to gt (Horn, no scale).
 struct AteResult {
-  ErrorStats error;                                          ///< metres
-  Eigen::Matrix3d R = Eigen::Matrix3d::Identity();           ///< est -> gt alignment
+  ErrorStats error;                                 ///< metres
+  Eigen::Matrix3d R = Eigen::Matrix3d::Identity();  ///< est -> gt alignment
   Eigen::Vector3d t = Eigen::Vector3d::Zero();
-  List<double> stamp;                                        ///< gt stamp of each pair
-  List<Eigen::Vector3d> gt, est_aligned;                     ///< positions of each pair
-  List<double> per_pair;                                     ///< |R est + t - gt|
+  List<double> stamp;                     ///< gt stamp of each pair
+  List<Eigen::Vector3d> gt, est_aligned;  ///< positions of each pair
+  List<double> per_pair;                  ///< |R est + t - gt|
 };
 
 /// RPE over pairs (i, j) of estimated frames; E = (P_j^-1 P_i)^-1 (Q_j^-1 Q_i).
 struct RpeResult {
-  ErrorStats trans;       ///< metres
-  ErrorStats rot_deg;     ///< degrees
-  List<double> stamp;     ///< est stamp i of each pair
+  ErrorStats trans;    ///< metres
+  ErrorStats rot_deg;  ///< degrees
+  List<double> stamp;  ///< est stamp i of each pair
   List<double> trans_err, rot_err_deg;
 };
 

@@ -86,8 +86,8 @@ Status LineAppender::append(const std::string& line, std::string* error) {
     const int err = errno;
     // Cut the part of the line that did go out, so the file ends on a whole line.
     if (::ftruncate(fd_, static_cast<off_t>(size_)) != 0) {
-      *error = path_ + ": " + std::strerror(err) + " (and the partial line could not be removed: " +
-               std::strerror(errno) + ")";
+      *error = path_ + ": " + std::strerror(err) +
+               " (and the partial line could not be removed: " + std::strerror(errno) + ")";
       return Status::kDeviceError;
     }
     return device_error(path_, err, error);

@@ -12,8 +12,8 @@
 #include <string>
 #include <vector>
 
-#include <jpeglib.h>
 #include <jerror.h>  // JWRN_JPEG_EOF
+#include <jpeglib.h>
 #include <png.h>
 
 #include "host/io/durable_file.h"
@@ -105,7 +105,8 @@ Status decode_jpeg(const uint8_t* data, size_t size, HeapArray<uint8_t>* rgb, in
   }
   rgb->resize(static_cast<size_t>(w) * static_cast<size_t>(h) * 3);
   while (cinfo.output_scanline < cinfo.output_height && !err.truncated) {
-    JSAMPROW row = rgb->data() + static_cast<size_t>(cinfo.output_scanline) * static_cast<size_t>(w) * 3;
+    JSAMPROW row =
+        rgb->data() + static_cast<size_t>(cinfo.output_scanline) * static_cast<size_t>(w) * 3;
     jpeg_read_scanlines(&cinfo, &row, 1);
   }
   if (!err.truncated) jpeg_finish_decompress(&cinfo);
@@ -217,7 +218,10 @@ Status decode_png_gray16(const uint8_t* data, size_t size, HeapArray<uint16_t>* 
   out->resize(static_cast<size_t>(w) * static_cast<size_t>(h));
   for (int pass = 0; pass < passes; ++pass) {
     for (int y = 0; y < h; ++y) {
-      png_read_row(png, reinterpret_cast<png_bytep>(out->data() + static_cast<size_t>(y) * static_cast<size_t>(w)), nullptr);
+      png_read_row(png,
+                   reinterpret_cast<png_bytep>(out->data() +
+                                               static_cast<size_t>(y) * static_cast<size_t>(w)),
+                   nullptr);
     }
   }
   png_read_end(png, nullptr);

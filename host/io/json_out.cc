@@ -8,9 +8,7 @@ namespace deeptam {
 namespace io {
 namespace {
 
-std::string scalar(const Json& v) {
-  return v.dump(-1, ' ', false, Json::error_handler_t::replace);
-}
+std::string scalar(const Json& v) { return v.dump(-1, ' ', false, Json::error_handler_t::replace); }
 
 void append_line(const Json& v, std::string* o) {
   if (v.is_object()) {

@@ -212,8 +212,8 @@ OpProjection project_layer(const LayerShape& l, const Board& b) {
   if (l.op == OpType::kFullyConnected) units = std::max<int64_t>(1, ceil_div(l.cout, 16));
   const int64_t workers = std::min<int64_t>(std::max(1, b.threads), units);
   const double share = static_cast<double>(ceil_div(units, workers)) / static_cast<double>(units);
-  const double gbs = std::min(b.dram_gbs * static_cast<double>(workers),
-                              std::max(b.dram_gbs, b.dram_total_gbs));
+  const double gbs =
+      std::min(b.dram_gbs * static_cast<double>(workers), std::max(b.dram_gbs, b.dram_total_gbs));
   p.compute_ms = ms_of(cycles * share, b);
   p.memory_ms = bytes / (gbs * 1e6);
   p.ms = std::max(p.compute_ms, p.memory_ms) + (workers > 1 ? b.barrier_us * 1e-3 : 0.0);
@@ -315,8 +315,8 @@ double cost_volume_ms(const Board& b, int32_t labels, int32_t width, int32_t hei
   const int64_t workers = std::min<int64_t>(std::max(1, b.threads), std::max(1, height));
   const int64_t rows = ceil_div(height, workers);
   const double row_pixels = static_cast<double>(labels) * width * frames;
-  const double cycles = row_pixels * (static_cast<double>(rows) * (b.cost_volume_row_cycles +
-                                                                    b.cost_volume_rest_cycles) +
+  const double cycles = row_pixels * (static_cast<double>(rows) *
+                                          (b.cost_volume_row_cycles + b.cost_volume_rest_cycles) +
                                       (workers > 1 ? 2.0 * b.cost_volume_row_cycles : 0.0));
   return ms_of(cycles, b);
 }

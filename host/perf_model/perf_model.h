@@ -39,7 +39,7 @@ struct LoopTiming {
   double main_cycles = 0;     ///< cycles per main-loop iteration (whole tile)
   int32_t k_tail = 0;         ///< K elements per tail iteration (K % k_main, in steps of k_tail)
   double tail_cycles = 0;     ///< cycles per tail iteration (whole tile)
-  double epilogue_cycles_px = 0;  ///< requantize + store one pixel of tile_oc channels
+  double epilogue_cycles_px = 0;       ///< requantize + store one pixel of tile_oc channels
   int32_t fc_inputs = 0, fc_rows = 0;  ///< fc iteration: inputs x output rows
   double fc_cycles = 0;                ///< cycles per fc iteration
 };
@@ -55,21 +55,21 @@ struct Board {
   int64_t budget_mb = 0;     ///< default memory budget of the application (--mem)
   LoopTiming loops;
   // Assumed (not derived from llvm-mca): see docs/performance-arm.md "Assumptions".
-  double bytes_per_cycle = 16;       ///< copies and element-wise passes in cache (one q load+store)
-  double elementwise_cycles = 1;     ///< per element of add / quantize / dequantize / abs_tanh
-  double softmax_cycles = 8;         ///< per element of softmax / soft_argmin (table exp + sums)
+  double bytes_per_cycle = 16;    ///< copies and element-wise passes in cache (one q load+store)
+  double elementwise_cycles = 1;  ///< per element of add / quantize / dequantize / abs_tanh
+  double softmax_cycles = 8;      ///< per element of softmax / soft_argmin (table exp + sums)
   /// Cost volume, per label, pixel and frame: the NEON sampling row (cost_volume_row_neon,
   /// llvm-mca, narrow band) and the scalar rest (box filter, confidence, aggregation; assumed).
   double cost_volume_row_cycles = 46.8;
   double cost_volume_rest_cycles = 10.2;
-  double tracking_input_cycles = 60; ///< per pixel and level: virtual keyframe + warp + pyramid
+  double tracking_input_cycles = 60;  ///< per pixel and level: virtual keyframe + warp + pyramid
   // The engine's thread pool (docs/core.md "Threads"): `threads` workers split every conv2d /
   // tconv2d by output rows and every fc by blocks of 16 channels (the slowest worker's share
   // counts), and the cost volumes by rows; other ops and the tracking inputs stay on one core.
-  int32_t cores = 4;            ///< cores of the board
-  int32_t threads = 1;          ///< workers of the pool (1..cores); 1: the single-core model
-  double dram_total_gbs = 12;   ///< sustained DRAM bandwidth of all cores together, GB/s (assumed)
-  double barrier_us = 1.0;      ///< one barrier between two threaded layers, microseconds (assumed)
+  int32_t cores = 4;           ///< cores of the board
+  int32_t threads = 1;         ///< workers of the pool (1..cores); 1: the single-core model
+  double dram_total_gbs = 12;  ///< sustained DRAM bandwidth of all cores together, GB/s (assumed)
+  double barrier_us = 1.0;     ///< one barrier between two threaded layers, microseconds (assumed)
 };
 
 /// The built-in boards (cortex-a76, cortex-a72, cortex-a55), and lookup by name (nullptr if
@@ -86,18 +86,18 @@ struct LayerShape {
   int32_t h = 0, w = 0, cin = 0;     ///< input (NHWC, batch 1; fc: the flattened length in cin)
   int32_t ho = 0, wo = 0, cout = 0;  ///< output
   int32_t kh = 1, kw = 1, sh = 1, sw = 1;
-  int32_t inputs = 1;                ///< add: summands
+  int32_t inputs = 1;                                     ///< add: summands
   int32_t in_bytes_per_elem = 1, out_bytes_per_elem = 1;  ///< 1 (s8/u8) or 4 (f32)
   int64_t weight_bytes = 0;
 };
 
 struct OpProjection {
   LayerShape shape;
-  int64_t macs = 0;        ///< nominal MACs (model_stats' count)
-  int64_t tile_macs = 0;   ///< MACs the tiles execute (padding of tiles and K included)
+  int64_t macs = 0;       ///< nominal MACs (model_stats' count)
+  int64_t tile_macs = 0;  ///< MACs the tiles execute (padding of tiles and K included)
   double compute_ms = 0;
   double memory_ms = 0;
-  double ms = 0;           ///< max(compute_ms, memory_ms)
+  double ms = 0;  ///< max(compute_ms, memory_ms)
 };
 
 struct NetProjection {

@@ -21,7 +21,8 @@ struct ThreadPool::Impl {
   std::atomic<int> next{0};
 };
 
-ThreadPool::ThreadPool(int threads) : impl_(std::make_unique<Impl>()), threads_(threads < 1 ? 1 : threads) {
+ThreadPool::ThreadPool(int threads)
+    : impl_(std::make_unique<Impl>()), threads_(threads < 1 ? 1 : threads) {
   impl_->workers.resize(static_cast<size_t>(threads_ - 1));
   for (std::thread& t : impl_->workers) t = std::thread([this] { worker_loop(); });
 }

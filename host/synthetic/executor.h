@@ -31,7 +31,8 @@ class SerialExecutor final : public Executor {
 };
 
 /// A fixed pool of `threads - 1` workers plus the calling thread, started once. Host/board code
-/// (std::thread); lib/ code receives an Executor instead. Not reentrant: one parallel_for at a time.
+/// (std::thread); lib/ code receives an Executor instead. Not reentrant: one parallel_for at a
+/// time.
 class ThreadPool final : public Executor {
  public:
   explicit ThreadPool(int threads);

@@ -5,8 +5,8 @@
 #include <cmath>
 #include <cstring>
 
-#include "host/synthetic/rng.h"
 #include "host/synthetic/portable_math.h"
+#include "host/synthetic/rng.h"
 
 namespace deeptam {
 namespace synthetic {
@@ -35,10 +35,14 @@ RenderOptions clean_render_options() {
 
 const char* depth_sensor_name(DepthSensor s) {
   switch (s) {
-    case DepthSensor::kExact: return "exact";
-    case DepthSensor::kStructuredLight: return "structured-light";
-    case DepthSensor::kTimeOfFlight: return "tof";
-    case DepthSensor::kActiveStereo: return "active-stereo";
+    case DepthSensor::kExact:
+      return "exact";
+    case DepthSensor::kStructuredLight:
+      return "structured-light";
+    case DepthSensor::kTimeOfFlight:
+      return "tof";
+    case DepthSensor::kActiveStereo:
+      return "active-stereo";
   }
   return "?";
 }
@@ -73,7 +77,8 @@ Status Renderer::prepare(const Scene* scene, const Intrinsics& k, const RenderOp
     return Status::kInvalidArgument;
   }
   if (options.supersample < 1 || options.supersample > 4 || !(options.motion_blur >= 0.0f) ||
-      options.motion_blur > 1.0f || (options.motion_blur > 0.0f && (options.blur_samples < 2 || options.blur_samples > 64))) {
+      options.motion_blur > 1.0f ||
+      (options.motion_blur > 0.0f && (options.blur_samples < 2 || options.blur_samples > 64))) {
     return Status::kInvalidArgument;
   }
   scene_ = scene;
@@ -86,8 +91,10 @@ Status Renderer::prepare(const Scene* scene, const Intrinsics& k, const RenderOp
   hole_mask_.resize(n);
   ray_x_.resize(static_cast<size_t>(k.width));
   ray_y_.resize(static_cast<size_t>(k.height));
-  for (int x = 0; x < k.width; ++x) ray_x_[static_cast<size_t>(x)] = static_cast<float>((x + 0.5 - k.cx) / k.fx);
-  for (int y = 0; y < k.height; ++y) ray_y_[static_cast<size_t>(y)] = static_cast<float>((y + 0.5 - k.cy) / k.fy);
+  for (int x = 0; x < k.width; ++x)
+    ray_x_[static_cast<size_t>(x)] = static_cast<float>((x + 0.5 - k.cx) / k.fx);
+  for (int y = 0; y < k.height; ++y)
+    ray_y_[static_cast<size_t>(y)] = static_cast<float>((y + 0.5 - k.cy) / k.fy);
   sub_.reset();
   sub_scale_ = 0;
   if (uses_effects(options)) {
@@ -195,7 +202,8 @@ void Renderer::setup_frame(const Eigen::Isometry3d& T_c2w) {
     const double shade = s.ambient() + s.diffuse() * std::max(0.0, f.n.dot(L));
     fc.ambient_share = static_cast<float>(s.ambient() / std::max(shade, 1e-9));
     fc.smooth = f.smooth;
-    for (int k = 0; k < 3; ++k) fc.colour[k] = f.tint[k] * static_cast<float>(f.smooth ? 1.0 : shade);
+    for (int k = 0; k < 3; ++k)
+      fc.colour[k] = f.tint[k] * static_cast<float>(f.smooth ? 1.0 : shade);
     if (f.smooth) {
       store3(fc.axis_p, Rwc * (f.axis_point - c));
       store3(fc.axis_d, Rwc * f.axis_dir);
@@ -299,8 +307,10 @@ void Renderer::raster_band(int y0, int y1) {
         }
         const double xe = std::clamp(-w0 / a, -1e7, 1e7);
         const double edge = std::ceil(xe - 0.5);
-        if (a > 0) lo = std::max(lo, edge);
-        else hi = std::min(hi, edge - 1.0);
+        if (a > 0)
+          lo = std::max(lo, edge);
+        else
+          hi = std::min(hi, edge - 1.0);
       }
       if (empty || lo > hi) continue;
       const int xa = static_cast<int>(lo), xb = static_cast<int>(hi);
@@ -366,7 +376,8 @@ void Renderer::shade_band(int y0, int y1, const FrameView& out) {
       if (fc.smooth && o.shading) {
         const float P[3] = {z * rx - fc.axis_p[0], z * ry - fc.axis_p[1], z - fc.axis_p[2]};
         const float t = P[0] * fc.axis_d[0] + P[1] * fc.axis_d[1] + P[2] * fc.axis_d[2];
-        const float n[3] = {P[0] - t * fc.axis_d[0], P[1] - t * fc.axis_d[1], P[2] - t * fc.axis_d[2]};
+        const float n[3] = {P[0] - t * fc.axis_d[0], P[1] - t * fc.axis_d[1],
+                            P[2] - t * fc.axis_d[2]};
         const float nn = n[0] * n[0] + n[1] * n[1] + n[2] * n[2];
         const float nl = n[0] * light_cam_.x() + n[1] * light_cam_.y() + n[2] * light_cam_.z();
         shade = amb + (nl > 0.0f && nn > 0.0f ? dif * nl / std::sqrt(nn) : 0.0f);
@@ -407,7 +418,8 @@ void Renderer::depth_band(int y0, int y1, const FrameView& out) {
     x += o.depth_shift_x;
     y += o.depth_shift_y;
     if (x < 0 || y < 0 || x >= W || y >= H) return 0.0f;
-    const float iz = inv_z_[static_cast<size_t>(y) * static_cast<size_t>(W) + static_cast<size_t>(x)];
+    const float iz =
+        inv_z_[static_cast<size_t>(y) * static_cast<size_t>(W) + static_cast<size_t>(x)];
     return iz > 0.0f ? 1.0f / iz : 0.0f;
   };
   const float fx = static_cast<float>(k_.fx);
@@ -455,7 +467,8 @@ void Renderer::depth_band(int y0, int y1, const FrameView& out) {
         z = stereo_depth(x, y, z, h, out);
       }
       if (z > 0.0f && o.depth_hole_fraction > 0.0f && hole_mask_[p]) z = 0.0f;
-      if ((o.min_depth > 0.0f && z < o.min_depth) || (o.max_depth > 0.0f && z > o.max_depth)) z = 0.0f;
+      if ((o.min_depth > 0.0f && z < o.min_depth) || (o.max_depth > 0.0f && z > o.max_depth))
+        z = 0.0f;
       out.depth[p] = z;
     }
   }
@@ -478,8 +491,8 @@ float Renderer::tof_depth(int x, int y, float z, uint64_t h, const FrameView& ou
   const int nx[4] = {x - 1, x + 1, x, x}, ny[4] = {y, y, y - 1, y + 1};
   for (int i = 0; i < 4; ++i) {
     if (nx[i] < 0 || ny[i] < 0 || nx[i] >= W || ny[i] >= H) continue;
-    const float iz = inv_z_[static_cast<size_t>(ny[i]) * static_cast<size_t>(W) +
-                            static_cast<size_t>(nx[i])];
+    const float iz =
+        inv_z_[static_cast<size_t>(ny[i]) * static_cast<size_t>(W) + static_cast<size_t>(nx[i])];
     const float zi = iz > 0.0f ? 1.0f / iz : 0.0f;
     if (zi > 0.0f && std::fabs(zi - z) > std::fabs(zn - z)) zn = zi;
   }
@@ -512,7 +525,8 @@ float Renderer::stereo_depth(int x, int y, float z, uint64_t h, const FrameView&
   }
   const int W = k_.width;
   if (x + 1 < W) {
-    const float iz = inv_z_[static_cast<size_t>(y) * static_cast<size_t>(W) + static_cast<size_t>(x + 1)];
+    const float iz =
+        inv_z_[static_cast<size_t>(y) * static_cast<size_t>(W) + static_cast<size_t>(x + 1)];
     if (iz > 0.0f && std::fabs(1.0f / iz - z) > 0.05f * z && ((h >> 12) & 1u)) return 0.0f;
   }
   const float fb = static_cast<float>(k_.fx) * 0.05f;
@@ -531,9 +545,12 @@ void Renderer::build_hole_mask() {
   const double r0 = std::max(4.0, 0.1 * std::min(W, H));
   const double area = (W + 2 * r0) * (H + 2 * r0);
   const double mean_r2 = r0 * r0 * (13.0 / 12.0);  // E[(r0 (0.5 + u))^2], u uniform in [0, 1)
-  const int n = static_cast<int>(std::lround(-portable::log(1.0 - static_cast<double>(f)) * area / (3.141592653589793 * mean_r2)));
+  const int n = static_cast<int>(std::lround(-portable::log(1.0 - static_cast<double>(f)) * area /
+                                             (3.141592653589793 * mean_r2)));
   const uint64_t key = mix64(noise_key_ ^ 0xB10BB10Bull);
-  auto unit = [](uint64_t bits) { return static_cast<double>(bits >> 11) * (1.0 / 9007199254740992.0); };
+  auto unit = [](uint64_t bits) {
+    return static_cast<double>(bits >> 11) * (1.0 / 9007199254740992.0);
+  };
   for (int i = 0; i < n; ++i) {
     const uint64_t a = mix64(key + static_cast<uint64_t>(i) * 3u);
     const double cx = unit(a) * (W + 2 * r0) - r0;
@@ -572,7 +589,8 @@ Status Renderer::render(const Eigen::Isometry3d& T_c2w, const RenderOptions& opt
                         Executor* executor, const Eigen::Isometry3d* sub_poses, int sub_count) {
   if (!scene_) return Status::kInvalidArgument;
   if (uses_effects(options) && !linear_) {
-    if (!sub_ || sub_scale_ != options.supersample) return Status::kInvalidArgument;  // not prepared
+    if (!sub_ || sub_scale_ != options.supersample)
+      return Status::kInvalidArgument;  // not prepared
     if (out.depth || out.face) {
       // Depth and face ids: the plain path at the mid-exposure pose, so they stay exact.
       RenderOptions plain = options;
@@ -624,7 +642,8 @@ float Renderer::occlusion(int x, int y, float z, const FaceCam& fc) const {
     Dirs() {
       for (int r = 0; r < 16; ++r)
         for (int d = 0; d < kDirs; ++d) {
-          const double ang = 6.283185307179586 * (r / (16.0 * kDirs) + d / static_cast<double>(kDirs));
+          const double ang =
+              6.283185307179586 * (r / (16.0 * kDirs) + d / static_cast<double>(kDirs));
           c[r][d] = static_cast<float>(portable::cos(ang));
           s[r][d] = static_cast<float>(portable::sin(ang));
         }
@@ -638,13 +657,16 @@ float Renderer::occlusion(int x, int y, float z, const FaceCam& fc) const {
     const float cs = dirs.c[rot][d], sn = dirs.s[rot][d];
     for (int r = 0; r < 2; ++r) {
       const float rad = rpix * (r == 0 ? 0.4f : 1.0f);
-      const int qx = x + static_cast<int>(std::lround(cs * rad)), qy = y + static_cast<int>(std::lround(sn * rad));
+      const int qx = x + static_cast<int>(std::lround(cs * rad)),
+                qy = y + static_cast<int>(std::lround(sn * rad));
       ++count;
       if (qx < 0 || qy < 0 || qx >= W || qy >= H) continue;
-      const float iz = inv_z_[static_cast<size_t>(qy) * static_cast<size_t>(W) + static_cast<size_t>(qx)];
+      const float iz =
+          inv_z_[static_cast<size_t>(qy) * static_cast<size_t>(W) + static_cast<size_t>(qx)];
       if (!(iz > 0.0f)) continue;
       const float zq = 1.0f / iz;
-      const float v[3] = {zq * ray_x_[static_cast<size_t>(qx)] - P[0], zq * ray_y_[static_cast<size_t>(qy)] - P[1], zq - P[2]};
+      const float v[3] = {zq * ray_x_[static_cast<size_t>(qx)] - P[0],
+                          zq * ray_y_[static_cast<size_t>(qy)] - P[1], zq - P[2]};
       const float d2 = v[0] * v[0] + v[1] * v[1] + v[2] * v[2];
       if (!(d2 > 1e-12f) || d2 >= kRadius * kRadius) continue;
       const float cosang = (n[0] * v[0] + n[1] * v[1] + n[2] * v[2]) / std::sqrt(d2);
@@ -668,7 +690,8 @@ void Renderer::shade_task(void* ctx, int task) {
 
 // Pre-sensor colour of one pose into lin_ (child renderer). AO reads neighbours of other bands,
 // so it rasterises the whole frame before shading.
-Status Renderer::render_linear(const Eigen::Isometry3d& T_c2w, const RenderOptions& options, Executor* ex) {
+Status Renderer::render_linear(const Eigen::Isometry3d& T_c2w, const RenderOptions& options,
+                               Executor* ex) {
   static const FrameView kNone;
   opt_ = &options;
   out_ = &kNone;
@@ -700,10 +723,12 @@ void Renderer::accumulate_band(const Renderer& sub, int y0, int y1) {
       double c[3] = {0, 0, 0};
       int n = 0;
       for (int sy = 0; sy < S; ++sy) {
-        const float* l = &sub.lin_[3 * (static_cast<size_t>(y * S + sy) * static_cast<size_t>(SW) + static_cast<size_t>(x * S))];
+        const float* l = &sub.lin_[3 * (static_cast<size_t>(y * S + sy) * static_cast<size_t>(SW) +
+                                        static_cast<size_t>(x * S))];
         for (int sx = 0; sx < S; ++sx, l += 3) {
           if (l[0] < 0.0f) continue;
-          c[0] += static_cast<double>(l[0]), c[1] += static_cast<double>(l[1]), c[2] += static_cast<double>(l[2]);
+          c[0] += static_cast<double>(l[0]), c[1] += static_cast<double>(l[1]),
+              c[2] += static_cast<double>(l[2]);
           ++n;
         }
       }
@@ -744,8 +769,8 @@ void Renderer::finish_band(int y0, int y1) {
 }
 
 Status Renderer::render_effects(const Eigen::Isometry3d& T_c2w, const RenderOptions& options,
-                                float exposure, uint64_t noise_key, const FrameView& out, Executor* ex,
-                                const Eigen::Isometry3d* sub_poses, int sub_count) {
+                                float exposure, uint64_t noise_key, const FrameView& out,
+                                Executor* ex, const Eigen::Isometry3d* sub_poses, int sub_count) {
   std::fill(acc_.data(), acc_.data() + acc_.size(), 0.0);
   std::fill(cov_.data(), cov_.data() + cov_.size(), 0.0f);
   const bool blur = options.motion_blur > 0.0f && sub_poses && sub_count > 0;

@@ -47,19 +47,19 @@ bool parse_depth_sensor(const char* name, DepthSensor* out);
 
 /// Rendering and sensor options. The defaults are the "default options" of the benchmark.
 struct RenderOptions {
-  bool mipmap = true;    ///< trilinear mipmapping; false = bilinear on level 0
-  bool shading = true;   ///< ambient + directional light; false = albedo only
+  bool mipmap = true;   ///< trilinear mipmapping; false = bilinear on level 0
+  bool shading = true;  ///< ambient + directional light; false = albedo only
   // Colour sensor.
-  float gain = 1.3f;           ///< exposure x gain (multiplied by the per-frame exposure)
-  float vignetting = 0.25f;    ///< relative fall-off at the image corners (0 = none)
-  float read_noise = 1.0f;     ///< std of additive noise, u8 units (0 = none)
-  float shot_noise = 0.04f;    ///< signal-dependent noise: var += shot_noise * value (u8 units)
+  float gain = 1.3f;         ///< exposure x gain (multiplied by the per-frame exposure)
+  float vignetting = 0.25f;  ///< relative fall-off at the image corners (0 = none)
+  float read_noise = 1.0f;   ///< std of additive noise, u8 units (0 = none)
+  float shot_noise = 0.04f;  ///< signal-dependent noise: var += shot_noise * value (u8 units)
   // Depth sensor (off by default: depth is the exact ground truth).
-  bool depth_noise = false;    ///< Kinect-like axial noise and disparity quantisation
-  bool depth_holes = false;    ///< holes at depth edges, grazing angles, out of range, random
-  float min_depth = 0.0f;      ///< depths below this become 0 (invalid); 0 = no limit
-  float max_depth = 0.0f;      ///< depths above this become 0; 0 = no limit
-  float near_plane = 0.01f;    ///< metres
+  bool depth_noise = false;  ///< Kinect-like axial noise and disparity quantisation
+  bool depth_holes = false;  ///< holes at depth edges, grazing angles, out of range, random
+  float min_depth = 0.0f;    ///< depths below this become 0 (invalid); 0 = no limit
+  float max_depth = 0.0f;    ///< depths above this become 0; 0 = no limit
+  float near_plane = 0.01f;  ///< metres
   DepthSensor depth_sensor = DepthSensor::kExact;  ///< kTimeOfFlight / kActiveStereo models
   /// Share of the image lost to large blob-shaped dropouts (absorbing or saturated surfaces,
   /// sunlight), [0, 0.95]: random discs whose expected coverage is this share (a Boolean model).
@@ -68,10 +68,10 @@ struct RenderOptions {
   int depth_shift_x = 0, depth_shift_y = 0;
   // Optional effects, all off by default; with them off the output is the same bytes as without
   // them. Depth is never changed by them: it is rendered by the plain path at the centre pose.
-  float motion_blur = 0.0f;    ///< exposure time as a fraction of the frame interval (0 = off)
-  int blur_samples = 5;        ///< sub-frame renders averaged over the exposure (>= 2)
-  bool ao = false;             ///< screen-space ambient occlusion (darkens the ambient term)
-  int supersample = 1;         ///< S x S colour samples per pixel, box-filtered (1 = off, <= 4)
+  float motion_blur = 0.0f;  ///< exposure time as a fraction of the frame interval (0 = off)
+  int blur_samples = 5;      ///< sub-frame renders averaged over the exposure (>= 2)
+  bool ao = false;           ///< screen-space ambient occlusion (darkens the ambient term)
+  int supersample = 1;       ///< S x S colour samples per pixel, box-filtered (1 = off, <= 4)
 };
 
 /// True when any optional effect is on (the accumulating colour path is used).
@@ -85,9 +85,9 @@ RenderOptions clean_render_options();
 
 /// Caller-owned output of one frame, row-major, tightly packed. Any pointer may be null.
 struct FrameView {
-  uint8_t* rgb = nullptr;     ///< W*H*3, R G B
-  float* depth = nullptr;     ///< W*H metres along the optical axis (z); 0 = no surface/invalid
-  int32_t* face = nullptr;    ///< W*H visible face index, -1 = none (debugging and tests)
+  uint8_t* rgb = nullptr;   ///< W*H*3, R G B
+  float* depth = nullptr;   ///< W*H metres along the optical axis (z); 0 = no surface/invalid
+  int32_t* face = nullptr;  ///< W*H visible face index, -1 = none (debugging and tests)
 };
 
 /// Renders frames of one scene at one set of intrinsics. prepare() allocates every buffer;
@@ -121,12 +121,12 @@ class Renderer {
 
   /// Per-frame constants of one face, camera frame, float for the per-pixel path.
   struct FaceCam {
-    float kx = 0, ky = 0, kz = 0;                  ///< 1/z = k . (rx, ry, 1)
-    float au[3] = {0, 0, 0}, bu = 0;              ///< u = z * au . ray + bu
+    float kx = 0, ky = 0, kz = 0;     ///< 1/z = k . (rx, ry, 1)
+    float au[3] = {0, 0, 0}, bu = 0;  ///< u = z * au . ray + bu
     float av[3] = {0, 0, 0}, bv = 0;
-    float colour[3] = {0, 0, 0};                  ///< tint x flat shading
+    float colour[3] = {0, 0, 0};                         ///< tint x flat shading
     float axis_p[3] = {0, 0, 0}, axis_d[3] = {0, 0, 0};  ///< smooth faces: axis, camera frame
-    float ambient_share = 0;                      ///< ambient / (ambient + diffuse n.L), for AO
+    float ambient_share = 0;  ///< ambient / (ambient + diffuse n.L), for AO
     const Texture* tex = nullptr;
     bool visible = false, smooth = false;
   };
@@ -157,18 +157,18 @@ class Renderer {
   void finish_band(int y0, int y1);
   Status render_linear(const Eigen::Isometry3d& T_c2w, const RenderOptions& options, Executor* ex);
   Status render_effects(const Eigen::Isometry3d& T_c2w, const RenderOptions& options,
-                        float exposure, uint64_t noise_key, const FrameView& out, Executor* ex, const Eigen::Isometry3d* sub_poses,
-                        int sub_count);
+                        float exposure, uint64_t noise_key, const FrameView& out, Executor* ex,
+                        const Eigen::Isometry3d* sub_poses, int sub_count);
 
   const Scene* scene_ = nullptr;
   Intrinsics k_;
   HeapArray<FaceCam> face_cam_;
   HeapArray<ScreenTri> tris_;
   int tri_count_ = 0;
-  HeapArray<float> ray_x_, ray_y_;   // (x + 0.5 - cx) / fx, (y + 0.5 - cy) / fy
-  HeapArray<float> inv_z_;           // z-buffer: 1/z, 0 = empty
-  HeapArray<int32_t> id_;            // visibility buffer
-  HeapArray<uint8_t> hole_mask_;     // depth_hole_fraction: 1 = a blob dropout covers the pixel
+  HeapArray<float> ray_x_, ray_y_;  // (x + 0.5 - cx) / fx, (y + 0.5 - cy) / fy
+  HeapArray<float> inv_z_;          // z-buffer: 1/z, 0 = empty
+  HeapArray<int32_t> id_;           // visibility buffer
+  HeapArray<uint8_t> hole_mask_;    // depth_hole_fraction: 1 = a blob dropout covers the pixel
   // Per-call state read by the band tasks.
   const RenderOptions* opt_ = nullptr;
   const FrameView* out_ = nullptr;
@@ -179,10 +179,10 @@ class Renderer {
   // instead of u8 when linear_ is set; the supersampled child renders at S x the intrinsics.
   bool linear_ = false;
   HeapArray<float> lin_;
-  HeapArray<double> acc_;            // sum of weighted colour (double: exact for equal samples)
-  HeapArray<float> cov_;             // covered fraction of each pixel
+  HeapArray<double> acc_;  // sum of weighted colour (double: exact for equal samples)
+  HeapArray<float> cov_;   // covered fraction of each pixel
   std::unique_ptr<Renderer> sub_;
-  int sub_scale_ = 0;                // S the child was prepared for (0 = none)
+  int sub_scale_ = 0;  // S the child was prepared for (0 = none)
 };
 
 }  // namespace synthetic

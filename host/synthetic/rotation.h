@@ -27,7 +27,8 @@ inline void angle_axis_of(const Eigen::Matrix3d& r, double* angle, Eigen::Vector
   const Eigen::Quaterniond q(r);
   const double n = q.vec().norm();
   *angle = 2 * portable::atan2(n, std::fabs(q.w()));
-  *axis = n > 0 ? Eigen::Vector3d((q.w() < 0 ? -1.0 : 1.0) * q.vec() / n) : Eigen::Vector3d::UnitX();
+  *axis =
+      n > 0 ? Eigen::Vector3d((q.w() < 0 ? -1.0 : 1.0) * q.vec() / n) : Eigen::Vector3d::UnitX();
 }
 
 }  // namespace synthetic

@@ -9,9 +9,9 @@
 #include <string>
 
 #include "host/io/image_io.h"
+#include "host/synthetic/portable_math.h"
 #include "host/synthetic/rng.h"
 #include "host/synthetic/rotation.h"
-#include "host/synthetic/portable_math.h"
 
 namespace deeptam {
 namespace synthetic {
@@ -140,7 +140,8 @@ void Scene::add_quad(const Vector3d& p0, const Vector3d& e1, const Vector3d& e2,
   if (flip) n = -n;
   f.n = n;
   f.d = n.dot(p0);
-  set_planar_map(p0, e1.normalized(), (e2 - e2.dot(e1.normalized()) * e1.normalized()).normalized(), m, &f);
+  set_planar_map(p0, e1.normalized(), (e2 - e2.dot(e1.normalized()) * e1.normalized()).normalized(),
+                 m, &f);
   const int id = add_face(f);
   const Vector3d pts[4] = {p0, p0 + e1, p0 + e1 + e2, p0 + e2};
   add_polygon_fan(pts, 4, id);
@@ -151,12 +152,12 @@ void Scene::add_box(const Vector3d& c, const Matrix3d& R, const Vector3d& h, con
   const Vector3d ax = R.col(0) * h.x(), ay = R.col(1) * h.y(), az = R.col(2) * h.z();
   const Vector3d o = c - ax - ay - az;  // corner (-,-,-)
   // Each quad's e1 x e2 points outwards; `inside` flips them for rooms.
-  add_quad(o, 2 * ay, 2 * ax, top, inside);                   // -z (bottom)
-  add_quad(o + 2 * az, 2 * ax, 2 * ay, top, inside);          // +z (top)
-  add_quad(o, 2 * ax, 2 * az, side, inside);                  // -y
-  add_quad(o + 2 * ay, 2 * az, 2 * ax, side, inside);         // +y
-  add_quad(o, 2 * az, 2 * ay, side, inside);                  // -x
-  add_quad(o + 2 * ax, 2 * ay, 2 * az, side, inside);         // +x
+  add_quad(o, 2 * ay, 2 * ax, top, inside);            // -z (bottom)
+  add_quad(o + 2 * az, 2 * ax, 2 * ay, top, inside);   // +z (top)
+  add_quad(o, 2 * ax, 2 * az, side, inside);           // -y
+  add_quad(o + 2 * ay, 2 * az, 2 * ax, side, inside);  // +y
+  add_quad(o, 2 * az, 2 * ay, side, inside);           // -x
+  add_quad(o + 2 * ax, 2 * ay, 2 * az, side, inside);  // +x
   if (!inside) {
     Aabb b;
     const Vector3d ext = ax.cwiseAbs() + ay.cwiseAbs() + az.cwiseAbs();
@@ -169,7 +170,8 @@ void Scene::add_box(const Vector3d& c, const Matrix3d& R, const Vector3d& h, con
 void Scene::add_cylinder(const Vector3d& b, const Vector3d& a_in, double r, double hgt,
                          int segments, const Material& side, const Material& cap) {
   const Vector3d a = a_in.normalized();
-  const Vector3d t0 = (std::fabs(a.z()) < 0.9 ? Vector3d::UnitZ() : Vector3d::UnitX()).cross(a).normalized();
+  const Vector3d t0 =
+      (std::fabs(a.z()) < 0.9 ? Vector3d::UnitZ() : Vector3d::UnitX()).cross(a).normalized();
   const Vector3d t1 = a.cross(t0);
   const int n = std::clamp(segments, 3, 128);
   HeapArray<Vector3d> ring(static_cast<size_t>(n));
@@ -256,7 +258,8 @@ class SceneBuilder {
       break;
     }
     m.texture = tex;
-    const double period = portable::exp(rng_.uniform(portable::log(period_lo), portable::log(period_hi)));
+    const double period =
+        portable::exp(rng_.uniform(portable::log(period_lo), portable::log(period_hi)));
     const int tw = n ? lib_.get(tex).width() : 256;
     m.texels_per_m = tw / period;
     m.rotation = rng_.chance(0.6) ? 0.0 : rng_.uniform(0, 2 * M_PI);
@@ -275,7 +278,8 @@ class SceneBuilder {
     size_ = Vector3d(sx, sy, sz);
     const double elev = rng_.uniform(0.5, 1.4), az = rng_.uniform(0, 2 * M_PI);
     const double ambient = rng_.uniform(0.3, 0.6);
-    s_->set_light(Vector3d(portable::cos(elev) * portable::cos(az), portable::cos(elev) * portable::sin(az), portable::sin(elev)),
+    s_->set_light(Vector3d(portable::cos(elev) * portable::cos(az),
+                           portable::cos(elev) * portable::sin(az), portable::sin(elev)),
                   ambient, rng_.uniform(0.8, 1.2) * (1.0 - ambient));
     constexpr uint32_t kAll = 0x1FF;
     auto bit = [](ProceduralKind k) { return 1u << static_cast<int>(k); };
@@ -285,29 +289,37 @@ class SceneBuilder {
                                 bit(ProceduralKind::kGradient) | bit(ProceduralKind::kBrick) |
                                 bit(ProceduralKind::kTiles) | bit(ProceduralKind::kDots);
     const Material floor = material(0.4, 3.0, floor_kinds);
-    const Material ceiling = material(1.0, 4.0, bit(ProceduralKind::kNoise) | bit(ProceduralKind::kTiles));
+    const Material ceiling =
+        material(1.0, 4.0, bit(ProceduralKind::kNoise) | bit(ProceduralKind::kTiles));
     // Walls: one or two materials.
     const Material wall_a = material(0.5, 4.0, wall_kinds);
     const Material wall_b = rng_.chance(0.5) ? material(0.5, 4.0, wall_kinds) : wall_a;
     s_->add_quad(Vector3d(0, 0, 0), Vector3d(sx, 0, 0), Vector3d(0, sy, 0), floor);
     s_->add_quad(Vector3d(0, 0, sz), Vector3d(0, sy, 0), Vector3d(sx, 0, 0), ceiling);
-    s_->add_quad(Vector3d(0, 0, 0), Vector3d(0, 0, sz), Vector3d(sx, 0, 0), wall_a);     // y = 0
-    s_->add_quad(Vector3d(0, sy, 0), Vector3d(sx, 0, 0), Vector3d(0, 0, sz), wall_a);    // y = sy
-    s_->add_quad(Vector3d(0, 0, 0), Vector3d(0, sy, 0), Vector3d(0, 0, sz), wall_b);     // x = 0
-    s_->add_quad(Vector3d(sx, 0, 0), Vector3d(0, 0, sz), Vector3d(0, sy, 0), wall_b);    // x = sx
+    s_->add_quad(Vector3d(0, 0, 0), Vector3d(0, 0, sz), Vector3d(sx, 0, 0), wall_a);   // y = 0
+    s_->add_quad(Vector3d(0, sy, 0), Vector3d(sx, 0, 0), Vector3d(0, 0, sz), wall_a);  // y = sy
+    s_->add_quad(Vector3d(0, 0, 0), Vector3d(0, sy, 0), Vector3d(0, 0, sz), wall_b);   // x = 0
+    s_->add_quad(Vector3d(sx, 0, 0), Vector3d(0, 0, sz), Vector3d(0, sy, 0), wall_b);  // x = sx
     s_->room.lo = Vector3d::Zero();
     s_->room.hi = size_;
 
     const int n = rng_.range(p_.clutter_min, p_.clutter_max);
     for (int i = 0; i < n; ++i) {
       const double r = rng_.uniform();
-      if (r < 0.28) cabinet(kAll);
-      else if (r < 0.45) table(kAll);
-      else if (r < 0.60) pillar(kAll);
-      else if (r < 0.75) poster();
-      else if (r < 0.85) rug(floor_kinds);
-      else if (r < 0.93) tilted_box(kAll);
-      else lying_cylinder(kAll);
+      if (r < 0.28)
+        cabinet(kAll);
+      else if (r < 0.45)
+        table(kAll);
+      else if (r < 0.60)
+        pillar(kAll);
+      else if (r < 0.75)
+        poster();
+      else if (r < 0.85)
+        rug(floor_kinds);
+      else if (r < 0.93)
+        tilted_box(kAll);
+      else
+        lying_cylinder(kAll);
     }
   }
 
@@ -329,7 +341,8 @@ class SceneBuilder {
     double x, y;
     if (!floor_spot(0.3, &x, &y)) return;
     const double a = rng_.chance(0.5) ? rng_.range(0, 3) * M_PI / 2 : rng_.uniform(0, 2 * M_PI);
-    const Material side = material(0.3, 2.0, kinds), top = rng_.chance(0.5) ? side : material(0.3, 2.0, kinds);
+    const Material side = material(0.3, 2.0, kinds),
+                   top = rng_.chance(0.5) ? side : material(0.3, 2.0, kinds);
     s_->add_box(Vector3d(x, y, h.z()), yaw(a), h, side, top);
     // Sometimes something on top.
     if (rng_.chance(0.35)) small_object(Vector3d(x, y, 2 * h.z()), std::min(h.x(), h.y()), kinds);
@@ -405,7 +418,8 @@ class SceneBuilder {
   void poster() {
     // A thin slab on a wall: pictures, notices, book shelves (text), whiteboards.
     const int wall = rng_.below(4);
-    const double w = rng_.uniform(0.2, 1.5), h = rng_.uniform(0.2, 1.2), t = rng_.uniform(0.005, 0.04);
+    const double w = rng_.uniform(0.2, 1.5), h = rng_.uniform(0.2, 1.2),
+                 t = rng_.uniform(0.005, 0.04);
     const double along = wall < 2 ? size_.x() : size_.y();
     if (along < w + 0.2) return;
     const double pos = rng_.uniform(w / 2 + 0.05, along - w / 2 - 0.05);
@@ -413,14 +427,25 @@ class SceneBuilder {
     Vector3d c;
     Matrix3d R = Matrix3d::Identity();
     switch (wall) {
-      case 0: c = Vector3d(pos, t, z); break;
-      case 1: c = Vector3d(pos, size_.y() - t, z); break;
-      case 2: c = Vector3d(t, pos, z); R = yaw(M_PI / 2); break;
-      default: c = Vector3d(size_.x() - t, pos, z); R = yaw(M_PI / 2); break;
+      case 0:
+        c = Vector3d(pos, t, z);
+        break;
+      case 1:
+        c = Vector3d(pos, size_.y() - t, z);
+        break;
+      case 2:
+        c = Vector3d(t, pos, z);
+        R = yaw(M_PI / 2);
+        break;
+      default:
+        c = Vector3d(size_.x() - t, pos, z);
+        R = yaw(M_PI / 2);
+        break;
     }
     auto bit = [](ProceduralKind k) { return 1u << static_cast<int>(k); };
-    Material face = material(std::max(w, h), std::max(w, h) * 1.5,
-                             bit(ProceduralKind::kText) | bit(ProceduralKind::kDots) | bit(ProceduralKind::kStripes));
+    Material face = material(
+        std::max(w, h), std::max(w, h) * 1.5,
+        bit(ProceduralKind::kText) | bit(ProceduralKind::kDots) | bit(ProceduralKind::kStripes));
     face.rotation = 0;
     const Material edge = material(0.2, 1.0, 0x1FF, false);
     // Box axes: x along the wall, y into the room, z up. The face towards the room is a side face.
@@ -452,7 +477,8 @@ class SceneBuilder {
     const double ext = (R * h).cwiseAbs().maxCoeff();
     const Vector3d e = R.cwiseAbs() * h;  // world half extents
     (void)ext;
-    const double z = rng_.chance(0.5) ? e.z() : rng_.uniform(e.z(), std::max(e.z(), size_.z() - e.z() - 0.2));
+    const double z =
+        rng_.chance(0.5) ? e.z() : rng_.uniform(e.z(), std::max(e.z(), size_.z() - e.z() - 0.2));
     const Material m = material(0.2, 1.5, kinds);
     s_->add_box(Vector3d(x, y, z), R, h, m, m);
   }

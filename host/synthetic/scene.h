@@ -43,7 +43,7 @@ class TextureLibrary {
 struct Material {
   int texture = 0;
   double texels_per_m = 256.0;
-  double rotation = 0.0;          ///< of the (u, v) axes in the face plane, radians
+  double rotation = 0.0;  ///< of the (u, v) axes in the face plane, radians
   double offset_u = 0.0, offset_v = 0.0;
   float tint[3] = {1.0f, 1.0f, 1.0f};
 };
@@ -128,10 +128,10 @@ class Scene {
 
 /// Parameters of the random scene generator.
 struct SceneParams {
-  double room_min[3] = {3.0, 3.0, 2.4};   ///< room size range, metres (x, y, z)
+  double room_min[3] = {3.0, 3.0, 2.4};  ///< room size range, metres (x, y, z)
   double room_max[3] = {8.0, 10.0, 3.4};
   int clutter_min = 8, clutter_max = 28;  ///< number of furniture-like objects
-  double photo_probability = 0.5;         ///< chance a material uses a photo when the library has some
+  double photo_probability = 0.5;  ///< chance a material uses a photo when the library has some
 };
 
 /// Builds a random furnished room from `seed` into *scene (which must be empty). Deterministic.

@@ -46,7 +46,9 @@ Status make_config(const SyntheticSettings& s, SyntheticConfig* out, std::string
   cfg.render.min_depth = s.min_depth;
   cfg.render.max_depth = s.max_depth;
   if (!parse_depth_sensor(s.sensor.c_str(), &cfg.render.depth_sensor)) {
-    if (error) *error = "unknown depth sensor '" + s.sensor + "' (exact, structured-light, tof, active-stereo)";
+    if (error)
+      *error =
+          "unknown depth sensor '" + s.sensor + "' (exact, structured-light, tof, active-stereo)";
     return Status::kInvalidArgument;
   }
   // Each sensor's working range and misregistration, unless given.
@@ -54,18 +56,20 @@ Status make_config(const SyntheticSettings& s, SyntheticConfig* out, std::string
     float near, far;
     int shift_x;
   };
-  const Defaults d = cfg.render.depth_sensor == DepthSensor::kStructuredLight ? Defaults{0.45f, 4.5f, 2}
-                     : cfg.render.depth_sensor == DepthSensor::kTimeOfFlight  ? Defaults{0.25f, 5.5f, 1}
-                     : cfg.render.depth_sensor == DepthSensor::kActiveStereo  ? Defaults{0.2f, 6.0f, 0}
-                                                                              : Defaults{0.0f, 0.0f, 0};
+  const Defaults d =
+      cfg.render.depth_sensor == DepthSensor::kStructuredLight ? Defaults{0.45f, 4.5f, 2}
+      : cfg.render.depth_sensor == DepthSensor::kTimeOfFlight  ? Defaults{0.25f, 5.5f, 1}
+      : cfg.render.depth_sensor == DepthSensor::kActiveStereo  ? Defaults{0.2f, 6.0f, 0}
+                                                               : Defaults{0.0f, 0.0f, 0};
   if (cfg.render.depth_sensor == DepthSensor::kStructuredLight) {
     cfg.render.depth_noise = cfg.render.depth_holes = true;
   }
   if (cfg.render.min_depth == 0.0f) cfg.render.min_depth = d.near;
   if (cfg.render.max_depth == 0.0f) cfg.render.max_depth = d.far;
   cfg.render.depth_shift_x = d.shift_x;
-  if (!s.depth_shift.empty() && std::sscanf(s.depth_shift.c_str(), "%d,%d", &cfg.render.depth_shift_x,
-                                            &cfg.render.depth_shift_y) != 2) {
+  if (!s.depth_shift.empty() &&
+      std::sscanf(s.depth_shift.c_str(), "%d,%d", &cfg.render.depth_shift_x,
+                  &cfg.render.depth_shift_y) != 2) {
     if (error) *error = "depth-shift must be DX,DY (pixels), got '" + s.depth_shift + "'";
     return Status::kInvalidArgument;
   }

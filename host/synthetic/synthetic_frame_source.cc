@@ -54,7 +54,8 @@ Status SyntheticFrameSource::next(Frame* frame) {
   f.depth = frame->depth_m != nullptr ? frame->depth_m : depth_scratch_.data();
   const Status s = src_->render(scene_, index_, &f);
   if (s != Status::kOk) {
-    error_ = "render failed for scene " + std::to_string(scene_) + " frame " + std::to_string(index_);
+    error_ =
+        "render failed for scene " + std::to_string(scene_) + " frame " + std::to_string(index_);
     return s;
   }
   const size_t n = info_.depth_elements();

@@ -6,9 +6,9 @@
 #include <string>
 
 #include "deeptam/status.h"
-#include "ports/capture/frame_source.h"
 #include "host/synthetic/heap_array.h"
 #include "host/synthetic/synthetic_source.h"
+#include "ports/capture/frame_source.h"
 
 namespace deeptam {
 namespace capture {

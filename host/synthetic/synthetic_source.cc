@@ -9,8 +9,12 @@
 namespace deeptam {
 namespace synthetic {
 
-uint64_t scene_seed(uint64_t seed, int scene) { return hash3(seed, 1, static_cast<uint64_t>(scene)); }
-uint64_t trajectory_seed(uint64_t seed, int scene) { return hash3(seed, 2, static_cast<uint64_t>(scene)); }
+uint64_t scene_seed(uint64_t seed, int scene) {
+  return hash3(seed, 1, static_cast<uint64_t>(scene));
+}
+uint64_t trajectory_seed(uint64_t seed, int scene) {
+  return hash3(seed, 2, static_cast<uint64_t>(scene));
+}
 uint64_t frame_noise_key(uint64_t seed, int scene, int index) {
   return hash3(hash3(seed, 3, static_cast<uint64_t>(scene)), static_cast<uint64_t>(index), 0);
 }
@@ -63,7 +67,8 @@ Status SyntheticSource::build_textures(const SyntheticConfig& config, TextureLib
   out->add_procedural(hash3(config.seed, 0, 0), config.procedural_textures, config.procedural_size);
   if (!config.texture_dir.empty()) {
     int loaded = 0;
-    DEEPTAM_RETURN_IF_ERROR(out->add_folder(config.texture_dir.c_str(), config.photo_size, &loaded, skipped));
+    DEEPTAM_RETURN_IF_ERROR(
+        out->add_folder(config.texture_dir.c_str(), config.photo_size, &loaded, skipped));
   }
   return Status::kOk;
 }
@@ -81,7 +86,8 @@ Status SyntheticSource::open(const SyntheticConfig& config) {
 Status SyntheticSource::open(const SyntheticConfig& config, const TextureLibrary* textures) {
   if (!valid(config) || !textures || textures->size() == 0) return Status::kInvalidArgument;
   config_ = config;
-  k_ = config.intrinsics.fx > 0 ? config.intrinsics : canonical_intrinsics(config.width, config.height);
+  k_ = config.intrinsics.fx > 0 ? config.intrinsics
+                                : canonical_intrinsics(config.width, config.height);
   k_.width = config.width;
   k_.height = config.height;
   own_textures_.reset();
@@ -105,7 +111,8 @@ Status SyntheticSource::load_scene(int scene) {
   if (scene == current_) return Status::kOk;
   scene_ = std::make_unique<Scene>(textures_);
   generate_scene(scene_seed(config_.seed, scene), config_.scene, scene_.get());
-  generate_trajectory(trajectory_seed(config_.seed, scene), *scene_, config_.trajectory, config_.frames, &trajectory_);
+  generate_trajectory(trajectory_seed(config_.seed, scene), *scene_, config_.trajectory,
+                      config_.frames, &trajectory_);
   DEEPTAM_RETURN_IF_ERROR(renderer_.prepare(scene_.get(), k_, config_.render));
   current_ = scene;
   return Status::kOk;
@@ -128,10 +135,13 @@ Status SyntheticSource::render(int scene, int index, Frame* frame) {
   view.depth = frame->depth;
   view.face = frame->face;
   const bool blur = config_.render.motion_blur > 0.0f && sub_poses_.size() > 0;
-  if (blur) exposure_poses(trajectory_, index, config_.render.motion_blur, static_cast<int>(sub_poses_.size()), sub_poses_.data());
+  if (blur)
+    exposure_poses(trajectory_, index, config_.render.motion_blur,
+                   static_cast<int>(sub_poses_.size()), sub_poses_.data());
   return renderer_.render(frame->T_c2w, config_.render, frame->exposure,
                           frame_noise_key(config_.seed, scene, index), view, executor_.get(),
-                          blur ? sub_poses_.data() : nullptr, blur ? static_cast<int>(sub_poses_.size()) : 0);
+                          blur ? sub_poses_.data() : nullptr,
+                          blur ? static_cast<int>(sub_poses_.size()) : 0);
 }
 
 bool SyntheticSource::next(Frame* frame) {

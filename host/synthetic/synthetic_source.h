@@ -20,15 +20,15 @@ namespace synthetic {
 
 struct SyntheticConfig {
   uint64_t seed = 0;
-  int scenes = 1;               ///< number of sequences
-  int frames = 100;             ///< frames per scene
+  int scenes = 1;    ///< number of sequences
+  int frames = 100;  ///< frames per scene
   int width = 320, height = 240;
-  Intrinsics intrinsics;        ///< fx == 0: canonical intrinsics at width x height
-  std::string texture_dir;      ///< empty: procedural textures only
+  Intrinsics intrinsics;    ///< fx == 0: canonical intrinsics at width x height
+  std::string texture_dir;  ///< empty: procedural textures only
   int procedural_textures = 36;
-  int procedural_size = 256;    ///< texels, power of two
-  int photo_size = 512;         ///< photos are resampled to at most this (power of two)
-  int threads = 1;              ///< row-band threads per render (results do not depend on it)
+  int procedural_size = 256;  ///< texels, power of two
+  int photo_size = 512;       ///< photos are resampled to at most this (power of two)
+  int threads = 1;            ///< row-band threads per render (results do not depend on it)
   RenderOptions render;
   TrajectoryParams trajectory;
   SceneParams scene;
@@ -41,10 +41,10 @@ struct Frame {
   float* depth = nullptr;
   int32_t* face = nullptr;
   int scene = 0, index = 0;
-  double timestamp = 0;            ///< seconds: index / fps
+  double timestamp = 0;                                     ///< seconds: index / fps
   Eigen::Isometry3d T_c2w = Eigen::Isometry3d::Identity();  ///< camera-to-world
   Intrinsics intrinsics;
-  float exposure = 1.0f;           ///< the auto-exposure gain that was applied
+  float exposure = 1.0f;  ///< the auto-exposure gain that was applied
   /// World-to-camera pose (the drivers' convention, docs/design.md 2.4).
   Eigen::Isometry3d T_w2c() const { return T_c2w.inverse(); }
 };

@@ -4,8 +4,8 @@
 #include <algorithm>
 #include <cmath>
 
-#include "host/synthetic/rng.h"
 #include "host/synthetic/portable_math.h"
+#include "host/synthetic/rng.h"
 
 namespace deeptam {
 namespace synthetic {
@@ -76,12 +76,15 @@ void resample_rgb(const uint8_t* src, int w, int h, uint8_t* dst, int tw, int th
       double acc[3] = {0, 0, 0};
       if (sx > 1.0 || sy > 1.0) {
         // Area average over the source footprint (integer grid of samples inside it).
-        const int xa = static_cast<int>(x * sx), xb = std::max(xa + 1, static_cast<int>((x + 1) * sx));
-        const int ya = static_cast<int>(y * sy), yb = std::max(ya + 1, static_cast<int>((y + 1) * sy));
+        const int xa = static_cast<int>(x * sx),
+                  xb = std::max(xa + 1, static_cast<int>((x + 1) * sx));
+        const int ya = static_cast<int>(y * sy),
+                  yb = std::max(ya + 1, static_cast<int>((y + 1) * sy));
         int cnt = 0;
         for (int yy = ya; yy < yb && yy < h; ++yy) {
           for (int xx = xa; xx < xb && xx < w; ++xx) {
-            const uint8_t* s = src + 3 * (static_cast<size_t>(yy) * static_cast<size_t>(w) + static_cast<size_t>(xx));
+            const uint8_t* s = src + 3 * (static_cast<size_t>(yy) * static_cast<size_t>(w) +
+                                          static_cast<size_t>(xx));
             acc[0] += s[0];
             acc[1] += s[1];
             acc[2] += s[2];
@@ -97,13 +100,16 @@ void resample_rgb(const uint8_t* src, int w, int h, uint8_t* dst, int tw, int th
         const double ax = fx - x0, ay = fy - y0;
         for (int k = 0; k < 3; ++k) {
           auto at = [&](int xx, int yy) {
-            return static_cast<double>(src[3 * (static_cast<size_t>(yy) * static_cast<size_t>(w) + static_cast<size_t>(xx)) + static_cast<size_t>(k)]);
+            return static_cast<double>(src[3 * (static_cast<size_t>(yy) * static_cast<size_t>(w) +
+                                                static_cast<size_t>(xx)) +
+                                           static_cast<size_t>(k)]);
           };
           acc[k] = (1 - ay) * ((1 - ax) * at(x0, y0) + ax * at(x1, y0)) +
                    ay * ((1 - ax) * at(x0, y1) + ax * at(x1, y1));
         }
       }
-      uint8_t* d = dst + 3 * (static_cast<size_t>(y) * static_cast<size_t>(tw) + static_cast<size_t>(x));
+      uint8_t* d =
+          dst + 3 * (static_cast<size_t>(y) * static_cast<size_t>(tw) + static_cast<size_t>(x));
       for (int k = 0; k < 3; ++k) d[k] = static_cast<uint8_t>(std::clamp(acc[k] + 0.5, 0.0, 255.0));
     }
   }
@@ -127,12 +133,18 @@ Col hsv(double h, double s, double v) {
   const double hp = h * 6.0;
   const double x = c * (1.0 - std::fabs(std::fmod(hp, 2.0) - 1.0));
   Col o{0, 0, 0};
-  if (hp < 1) o = {c, x, 0};
-  else if (hp < 2) o = {x, c, 0};
-  else if (hp < 3) o = {0, c, x};
-  else if (hp < 4) o = {0, x, c};
-  else if (hp < 5) o = {x, 0, c};
-  else o = {c, 0, x};
+  if (hp < 1)
+    o = {c, x, 0};
+  else if (hp < 2)
+    o = {x, c, 0};
+  else if (hp < 3)
+    o = {0, c, x};
+  else if (hp < 4)
+    o = {0, x, c};
+  else if (hp < 5)
+    o = {x, 0, c};
+  else
+    o = {c, 0, x};
   const double m = v - c;
   return Col{(o.r + m) * 255.0, (o.g + m) * 255.0, (o.b + m) * 255.0};
 }
@@ -156,7 +168,8 @@ class PeriodicNoise {
     const int ix = static_cast<int>(fx), iy = static_cast<int>(fy);
     const double tx = smooth(gx - fx), ty = smooth(gy - fy);
     const double a = lattice(ix, iy, period, octave), b = lattice(ix + 1, iy, period, octave);
-    const double c = lattice(ix, iy + 1, period, octave), d = lattice(ix + 1, iy + 1, period, octave);
+    const double c = lattice(ix, iy + 1, period, octave),
+                 d = lattice(ix + 1, iy + 1, period, octave);
     return (1 - ty) * ((1 - tx) * a + tx * b) + ty * ((1 - tx) * c + tx * d);
   }
   // fBm in [0, 1] with `octaves` octaves starting at period `base`.
@@ -184,14 +197,16 @@ class PeriodicNoise {
 };
 
 void put(uint8_t* rgb, int size, int x, int y, const Col& c) {
-  uint8_t* p = rgb + 3 * (static_cast<size_t>(y) * static_cast<size_t>(size) + static_cast<size_t>(x));
+  uint8_t* p =
+      rgb + 3 * (static_cast<size_t>(y) * static_cast<size_t>(size) + static_cast<size_t>(x));
   p[0] = static_cast<uint8_t>(std::clamp(c.r + 0.5, 0.0, 255.0));
   p[1] = static_cast<uint8_t>(std::clamp(c.g + 0.5, 0.0, 255.0));
   p[2] = static_cast<uint8_t>(std::clamp(c.b + 0.5, 0.0, 255.0));
 }
 
 Col get(const uint8_t* rgb, int size, int x, int y) {
-  const uint8_t* p = rgb + 3 * (static_cast<size_t>(y) * static_cast<size_t>(size) + static_cast<size_t>(x));
+  const uint8_t* p =
+      rgb + 3 * (static_cast<size_t>(y) * static_cast<size_t>(size) + static_cast<size_t>(x));
   return Col{static_cast<double>(p[0]), static_cast<double>(p[1]), static_cast<double>(p[2])};
 }
 
@@ -206,7 +221,9 @@ void generate_procedural(ProceduralKind kind, uint64_t seed, int size, uint8_t* 
   const Col c0 = random_colour(rng), c1 = random_colour(rng), c2 = random_colour(rng);
   const double grain = rng.uniform(0.03, 0.15);  // fine noise amplitude, relative
   const int fine_base = pow2_between(rng, 4, std::max(4, log2s - 2));
-  auto fine = [&](int x, int y) { return 1.0 + grain * (2.0 * noise.fbm(x, y, fine_base, 3, 0.5) - 1.0); };
+  auto fine = [&](int x, int y) {
+    return 1.0 + grain * (2.0 * noise.fbm(x, y, fine_base, 3, 0.5) - 1.0);
+  };
 
   switch (kind) {
     case ProceduralKind::kNoise: {
@@ -242,7 +259,9 @@ void generate_procedural(ProceduralKind kind, uint64_t seed, int size, uint8_t* 
     case ProceduralKind::kChecker: {
       const int n = pow2_between(rng, 1, 4);
       const int tile = size / n;
-      const int grout = kind == ProceduralKind::kTiles ? std::max(1, static_cast<int>(tile * rng.uniform(0.02, 0.08))) : 0;
+      const int grout = kind == ProceduralKind::kTiles
+                            ? std::max(1, static_cast<int>(tile * rng.uniform(0.02, 0.08)))
+                            : 0;
       const double jitter = rng.uniform(0.0, 0.25);
       for (int y = 0; y < size; ++y)
         for (int x = 0; x < size; ++x) {
@@ -251,7 +270,11 @@ void generate_procedural(ProceduralKind kind, uint64_t seed, int size, uint8_t* 
           if (kind == ProceduralKind::kChecker) {
             c = ((tx + ty) & 1) ? c0 : c1;
           } else {
-            const double j = 1.0 + jitter * (2.0 * static_cast<double>(u01_from_bits(hash3(seed, static_cast<uint64_t>(tx), static_cast<uint64_t>(ty)))) - 1.0);
+            const double j =
+                1.0 +
+                jitter * (2.0 * static_cast<double>(u01_from_bits(hash3(
+                                    seed, static_cast<uint64_t>(tx), static_cast<uint64_t>(ty)))) -
+                          1.0);
             c = scale(c0, j);
             if (x % tile < grout || y % tile < grout) c = c1;
           }
@@ -264,8 +287,10 @@ void generate_procedural(ProceduralKind kind, uint64_t seed, int size, uint8_t* 
       const int kx = rng.range(1, 2), ky = rng.range(0, 2);
       for (int y = 0; y < size; ++y)
         for (int x = 0; x < size; ++x) {
-          const double a = 0.5 + 0.5 * portable::cos(2 * M_PI * (kx * x / static_cast<double>(size) + phx));
-          const double b = 0.5 + 0.5 * portable::cos(2 * M_PI * (ky * y / static_cast<double>(size) + phy));
+          const double a =
+              0.5 + 0.5 * portable::cos(2 * M_PI * (kx * x / static_cast<double>(size) + phx));
+          const double b =
+              0.5 + 0.5 * portable::cos(2 * M_PI * (ky * y / static_cast<double>(size) + phy));
           Col c = lerp(lerp(c0, c1, a), c2, 0.5 * b);
           put(rgb, size, x, y, scale(c, fine(x, y)));
         }
@@ -351,7 +376,9 @@ void generate_procedural(ProceduralKind kind, uint64_t seed, int size, uint8_t* 
           const int r = y / bh;
           const int xs = (x + ((r & 1) ? bw / 2 : 0)) % size;
           const int c = xs / bw;
-          const double j = 0.8 + 0.4 * static_cast<double>(u01_from_bits(hash3(seed, static_cast<uint64_t>(r), static_cast<uint64_t>(c))));
+          const double j =
+              0.8 + 0.4 * static_cast<double>(u01_from_bits(
+                              hash3(seed, static_cast<uint64_t>(r), static_cast<uint64_t>(c))));
           Col col = scale(base, j);
           if (y % bh < mortar || xs % bw < mortar) col = mort;
           put(rgb, size, x, y, scale(col, fine(x, y)));

@@ -78,10 +78,22 @@ class Texture {
 
  private:
   static float ch(uint32_t p, int shift) { return static_cast<float>((p >> shift) & 0xFFu); }
-  static constexpr float kInvPow2[kMaxLevels] = {
-      1.0f,        0.5f,         0.25f,        0.125f,        0.0625f,        0.03125f,
-      0.015625f,   0.0078125f,   0.00390625f,  0.001953125f,  0.0009765625f,  0.00048828125f,
-      0.000244140625f, 0.0001220703125f, 0.00006103515625f, 0.000030517578125f};
+  static constexpr float kInvPow2[kMaxLevels] = {1.0f,
+                                                 0.5f,
+                                                 0.25f,
+                                                 0.125f,
+                                                 0.0625f,
+                                                 0.03125f,
+                                                 0.015625f,
+                                                 0.0078125f,
+                                                 0.00390625f,
+                                                 0.001953125f,
+                                                 0.0009765625f,
+                                                 0.00048828125f,
+                                                 0.000244140625f,
+                                                 0.0001220703125f,
+                                                 0.00006103515625f,
+                                                 0.000030517578125f};
 
   HeapArray<uint32_t> storage_;
   MipLevel level_[kMaxLevels];

@@ -6,9 +6,9 @@
 #include <cmath>
 #include <cstring>
 
+#include "host/synthetic/portable_math.h"
 #include "host/synthetic/rng.h"
 #include "host/synthetic/rotation.h"
-#include "host/synthetic/portable_math.h"
 
 namespace deeptam {
 namespace synthetic {
@@ -18,12 +18,18 @@ using Eigen::Vector3d;
 
 const char* trajectory_kind_name(TrajectoryKind k) {
   switch (k) {
-    case TrajectoryKind::kMixed: return "mixed";
-    case TrajectoryKind::kHandheld: return "handheld";
-    case TrajectoryKind::kRotation: return "rotation";
-    case TrajectoryKind::kForward: return "forward";
-    case TrajectoryKind::kShake: return "shake";
-    case TrajectoryKind::kStill: return "still";
+    case TrajectoryKind::kMixed:
+      return "mixed";
+    case TrajectoryKind::kHandheld:
+      return "handheld";
+    case TrajectoryKind::kRotation:
+      return "rotation";
+    case TrajectoryKind::kForward:
+      return "forward";
+    case TrajectoryKind::kShake:
+      return "shake";
+    case TrajectoryKind::kStill:
+      return "still";
   }
   return "?";
 }
@@ -72,7 +78,8 @@ class Spline {
 // Camera-to-world rotation looking along yaw/pitch (world z up), rolled about the view axis.
 Matrix3d look_rotation(const Vector3d& ypr) {
   const double y = ypr.x(), p = ypr.y(), r = ypr.z();
-  const Vector3d f(portable::cos(p) * portable::cos(y), portable::cos(p) * portable::sin(y), portable::sin(p));
+  const Vector3d f(portable::cos(p) * portable::cos(y), portable::cos(p) * portable::sin(y),
+                   portable::sin(p));
   const Vector3d right = f.cross(Vector3d::UnitZ()).normalized();
   const Vector3d down = f.cross(right);
   const double c = portable::cos(r), s = portable::sin(r);
@@ -96,13 +103,15 @@ struct Shake {
   Vector3d rot(double t) const {
     Vector3d w = Vector3d::Zero();
     for (int a = 0; a < 3; ++a)
-      for (int k = 0; k < 3; ++k) w[a] += amp_rot[a][k] * portable::sin(2 * M_PI * freq[a][k] * t + phase[a][k]);
+      for (int k = 0; k < 3; ++k)
+        w[a] += amp_rot[a][k] * portable::sin(2 * M_PI * freq[a][k] * t + phase[a][k]);
     return w;
   }
   Vector3d pos(double t) const {
     Vector3d w = Vector3d::Zero();
     for (int a = 0; a < 3; ++a)
-      for (int k = 0; k < 3; ++k) w[a] += amp_pos[a][k] * portable::sin(2 * M_PI * freq[a][k] * t + phase[a][k] + 1.0);
+      for (int k = 0; k < 3; ++k)
+        w[a] += amp_pos[a][k] * portable::sin(2 * M_PI * freq[a][k] * t + phase[a][k] + 1.0);
     return w;
   }
 };
@@ -115,16 +124,18 @@ void generate_trajectory(uint64_t seed, const Scene& scene, const TrajectoryPara
   TrajectoryKind kind = params.kind;
   if (kind == TrajectoryKind::kMixed) {
     const double r = rng.uniform();
-    kind = r < 0.5 ? TrajectoryKind::kHandheld
-                   : r < 0.667 ? TrajectoryKind::kRotation
-                               : r < 0.833 ? TrajectoryKind::kForward : TrajectoryKind::kShake;
+    kind = r < 0.5     ? TrajectoryKind::kHandheld
+           : r < 0.667 ? TrajectoryKind::kRotation
+           : r < 0.833 ? TrajectoryKind::kForward
+                       : TrajectoryKind::kShake;
   } else {
     rng.uniform();  // keep the stream aligned with kMixed
   }
   out->kind = kind;
   const double v_share = rng.uniform(0.05, 1.0), w_share = rng.uniform(0.05, 1.0);
   const double v_lim = params.max_speed * (params.exact_limits ? 1.0 : v_share);
-  const double w_lim = params.max_angular_deg * M_PI / 180.0 * (params.exact_limits ? 1.0 : w_share);
+  const double w_lim =
+      params.max_angular_deg * M_PI / 180.0 * (params.exact_limits ? 1.0 : w_share);
   out->speed_limit = v_lim;
   out->angular_limit_deg = w_lim * 180.0 / M_PI;
 
@@ -222,7 +233,8 @@ void generate_trajectory(uint64_t seed, const Scene& scene, const TrajectoryPara
             if ((q - pos.last()).norm() > 3.0) q = pos.last() + (q - pos.last()).normalized() * 3.0;
           }
           bool ok = true;
-          for (int k = 1; k <= 10 && ok; ++k) ok = scene.is_free(pos.last() + (q - pos.last()) * (k / 10.0), 0.3);
+          for (int k = 1; k <= 10 && ok; ++k)
+            ok = scene.is_free(pos.last() + (q - pos.last()) * (k / 10.0), 0.3);
           if (ok || tries == 29) {
             p = q;
             break;
@@ -253,7 +265,8 @@ void generate_trajectory(uint64_t seed, const Scene& scene, const TrajectoryPara
     for (int i = 0; i < (pos.size() - 1) * per; ++i) {
       const double s = i * ds;
       vmax = std::max(vmax, (pos.eval(s + ds) - pos.eval(s)).norm() / ds);
-      wmax = std::max(wmax, angle_between(look_rotation(ang.eval(s)), look_rotation(ang.eval(s + ds))) / ds);
+      wmax = std::max(
+          wmax, angle_between(look_rotation(ang.eval(s)), look_rotation(ang.eval(s + ds))) / ds);
     }
     rate = std::min(v_path / vmax, w_path / wmax);
     if ((pos.size() - 1) / rate >= duration || pos.size() >= 4000) break;
@@ -281,8 +294,9 @@ void generate_trajectory(uint64_t seed, const Scene& scene, const TrajectoryPara
     if (th > 0) R = R * rotation_about(th, sr / th);
     Eigen::Isometry3d T = Eigen::Isometry3d::Identity();
     T.linear() = R;
-    T.translation() = pos.eval(s) + (kind == TrajectoryKind::kRotation || still ? Vector3d::Zero()
-                                                                                : Vector3d(shake.pos(t)));
+    T.translation() =
+        pos.eval(s) +
+        (kind == TrajectoryKind::kRotation || still ? Vector3d::Zero() : Vector3d(shake.pos(t)));
     out->c2w[static_cast<size_t>(i)] = T;
     out->timestamp[static_cast<size_t>(i)] = t;
     double e = 0;

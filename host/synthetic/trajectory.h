@@ -28,11 +28,11 @@ bool parse_trajectory_kind(const char* name, TrajectoryKind* out);
 
 struct TrajectoryParams {
   TrajectoryKind kind = TrajectoryKind::kMixed;
-  double fps = 30.0;              ///< frame rate: timestamps are i / fps
-  double max_speed = 1.0;         ///< m/s; each scene draws its limit in [0.05, 1] x this
-  double max_angular_deg = 90.0;  ///< deg/s; each scene draws its limit in [0.05, 1] x this
-  bool exact_limits = false;      ///< the limits are max_speed and max_angular_deg themselves
-  double shake = 1.0;             ///< shake amplitude scale (0 = none)
+  double fps = 30.0;                 ///< frame rate: timestamps are i / fps
+  double max_speed = 1.0;            ///< m/s; each scene draws its limit in [0.05, 1] x this
+  double max_angular_deg = 90.0;     ///< deg/s; each scene draws its limit in [0.05, 1] x this
+  bool exact_limits = false;         ///< the limits are max_speed and max_angular_deg themselves
+  double shake = 1.0;                ///< shake amplitude scale (0 = none)
   double exposure_variation = 0.15;  ///< relative std of the smooth auto-exposure gain (0 = none)
 };
 

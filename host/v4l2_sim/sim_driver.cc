@@ -67,8 +67,8 @@ const SimFormat* SimDriver::find_format(uint32_t fourcc) const {
   return nullptr;
 }
 
-void SimDriver::fill_pattern(uint32_t fourcc, uint32_t w, uint32_t h, uint32_t stride,
-                             uint32_t seq, uint8_t* dst) {
+void SimDriver::fill_pattern(uint32_t fourcc, uint32_t w, uint32_t h, uint32_t stride, uint32_t seq,
+                             uint8_t* dst) {
   auto v = [seq](uint32_t x, uint32_t y, uint32_t c) {
     return static_cast<uint8_t>((x * 7 + y * 13 + c * 101 + seq * 3) & 0xff);
   };
@@ -95,7 +95,8 @@ void SimDriver::fill_pattern(uint32_t fourcc, uint32_t w, uint32_t h, uint32_t s
         for (uint32_t x = 0; x < w; ++x) dst[y * stride + x] = v(x, y, 3);
       }
       break;
-    default: break;
+    default:
+      break;
   }
 }
 
@@ -445,10 +446,11 @@ int SimDriver::do_ioctl(int fd, unsigned long request, void* arg) {
       b->timestamp.tv_sec = static_cast<time_t>(buf.timestamp_us / 1000000);
       b->timestamp.tv_usec = static_cast<suseconds_t>(buf.timestamp_us % 1000000);
       b->field = V4L2_FIELD_NONE;
-      b->flags = (request == VIDIOC_DQBUF ? buf.flags
-                                          : static_cast<uint32_t>(V4L2_BUF_FLAG_TIMESTAMP_MONOTONIC)) |
-                 (buf.mapped ? V4L2_BUF_FLAG_MAPPED : 0u) | (buf.queued ? V4L2_BUF_FLAG_QUEUED : 0u) |
-                 (buf.done ? V4L2_BUF_FLAG_DONE : 0u);
+      b->flags =
+          (request == VIDIOC_DQBUF ? buf.flags
+                                   : static_cast<uint32_t>(V4L2_BUF_FLAG_TIMESTAMP_MONOTONIC)) |
+          (buf.mapped ? V4L2_BUF_FLAG_MAPPED : 0u) | (buf.queued ? V4L2_BUF_FLAG_QUEUED : 0u) |
+          (buf.done ? V4L2_BUF_FLAG_DONE : 0u);
       return 0;
     }
     case VIDIOC_STREAMON:
@@ -466,7 +468,8 @@ int SimDriver::do_ioctl(int fd, unsigned long request, void* arg) {
       qlen_ = dlen_ = 0;
       return 0;
     }
-    default: return fail(ENOTTY);
+    default:
+      return fail(ENOTTY);
   }
 }
 

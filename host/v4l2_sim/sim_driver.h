@@ -58,21 +58,21 @@ struct SimConfig {
   /// A fourcc ENUM_FMT lists after `formats` that S_FMT does not know (a driver bug, or a
   /// format the node only lists): S_FMT replaces it, or fails with EINVAL when legacy_einval.
   uint32_t enum_extra = 0;
-  bool legacy_einval = false;    ///< S_FMT with an unlisted pixel format fails with EINVAL
-  bool exclusive_open = false;   ///< open() fails with EBUSY (held by another process)
-  bool not_v4l2 = false;         ///< every ioctl fails with ENOTTY (not a V4L2 node)
-  bool reject_mmap_io = false;   ///< REQBUFS(MMAP) fails with EINVAL (read() I/O only)
+  bool legacy_einval = false;   ///< S_FMT with an unlisted pixel format fails with EINVAL
+  bool exclusive_open = false;  ///< open() fails with EBUSY (held by another process)
+  bool not_v4l2 = false;        ///< every ioctl fails with ENOTTY (not a V4L2 node)
+  bool reject_mmap_io = false;  ///< REQBUFS(MMAP) fails with EINVAL (read() I/O only)
   uint32_t min_buffers = 2, max_buffers = 8;
-  uint32_t stride_align = 1;     ///< bytesperline rounded up to a multiple of this
-  uint32_t colorspace = 0;       ///< 0: V4L2_COLORSPACE_SRGB
+  uint32_t stride_align = 1;                 ///< bytesperline rounded up to a multiple of this
+  uint32_t colorspace = 0;                   ///< 0: V4L2_COLORSPACE_SRGB
   uint32_t ycbcr_enc = 0, quantization = 0;  ///< 0: DEFAULT
-  int64_t unplug_after = -1;     ///< frames dequeued before the device disappears; -1 never
-  bool stalled = false;          ///< no frame is ever captured (poll times out)
-  int spurious_every = 0;        ///< every Nth poll wakes up with no finished buffer
-  int error_every = 0;           ///< every Nth captured frame has V4L2_BUF_FLAG_ERROR
-  int skip_every = 0;            ///< every Nth capture skips a sequence number (a lost frame)
-  uint32_t short_every = 0;      ///< every Nth frame has bytesused = sizeimage / 2
-  const uint8_t* jpeg = nullptr; ///< MJPEG payload of every frame
+  int64_t unplug_after = -1;      ///< frames dequeued before the device disappears; -1 never
+  bool stalled = false;           ///< no frame is ever captured (poll times out)
+  int spurious_every = 0;         ///< every Nth poll wakes up with no finished buffer
+  int error_every = 0;            ///< every Nth captured frame has V4L2_BUF_FLAG_ERROR
+  int skip_every = 0;             ///< every Nth capture skips a sequence number (a lost frame)
+  uint32_t short_every = 0;       ///< every Nth frame has bytesused = sizeimage / 2
+  const uint8_t* jpeg = nullptr;  ///< MJPEG payload of every frame
   size_t jpeg_bytes = 0;
 };
 
@@ -144,7 +144,7 @@ class SimDriver {
   uint32_t num_bufs_ = 0;
   uint32_t queue_[kSimMaxBuffers] = {};  ///< FIFO of queued buffer indices
   uint32_t qhead_ = 0, qlen_ = 0;
-  uint32_t done_[kSimMaxBuffers] = {};   ///< FIFO of finished buffer indices
+  uint32_t done_[kSimMaxBuffers] = {};  ///< FIFO of finished buffer indices
   uint32_t dhead_ = 0, dlen_ = 0;
   int owner_ = -1;
   bool streaming_ = false, unplugged_ = false;

@@ -64,18 +64,18 @@ enum class TensorRole : uint8_t {
 
 /// Tensor table entry, 64 bytes.
 struct TensorRecord {
-  uint32_t name_offset;  ///< into STRINGS, NUL-terminated
-  uint8_t dtype;         ///< DType
-  uint8_t rank;          ///< 0..4; dims beyond rank are 1
-  uint8_t role;          ///< TensorRole
-  uint8_t quant_axis;    ///< axis of per-channel params (< rank)
-  uint32_t quant_count;  ///< 0 (none), 1 (per tensor) or dims[quant_axis]
-  uint32_t quant_offset; ///< byte offset into QUANT of scale[quant_count], zp[quant_count] follow
-  int32_t dims[4];       ///< logical shape, outermost first (NHWC for rank 4; OHWI weights)
-  uint64_t data_offset;  ///< constants: absolute file offset, 64-byte aligned; else 0
-  uint64_t data_bytes;   ///< constants: elements * dtype size; else 0
-  uint32_t packing;      ///< weight packing id (0 = plain OHWI); see docs/model-format.md
-  uint32_t flags;        ///< 0 in version 1
+  uint32_t name_offset;   ///< into STRINGS, NUL-terminated
+  uint8_t dtype;          ///< DType
+  uint8_t rank;           ///< 0..4; dims beyond rank are 1
+  uint8_t role;           ///< TensorRole
+  uint8_t quant_axis;     ///< axis of per-channel params (< rank)
+  uint32_t quant_count;   ///< 0 (none), 1 (per tensor) or dims[quant_axis]
+  uint32_t quant_offset;  ///< byte offset into QUANT of scale[quant_count], zp[quant_count] follow
+  int32_t dims[4];        ///< logical shape, outermost first (NHWC for rank 4; OHWI weights)
+  uint64_t data_offset;   ///< constants: absolute file offset, 64-byte aligned; else 0
+  uint64_t data_bytes;    ///< constants: elements * dtype size; else 0
+  uint32_t packing;       ///< weight packing id (0 = plain OHWI); see docs/model-format.md
+  uint32_t flags;         ///< 0 in version 1
   uint8_t reserved[8];
 };
 static_assert(sizeof(TensorRecord) == 64, "TensorRecord layout");

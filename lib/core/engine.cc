@@ -72,9 +72,10 @@ Status check_forced(const KernelTable& kernels, IsaSet isa, const EngineOptions&
   if (!options.force_isa || options.forced == Isa::kReference) return Status::kOk;
   if (!isa.contains(options.forced) || !kernels.compiled.contains(options.forced)) {
     if (err != nullptr) {
-      static_cast<void>(err->set(Status::kUnsupported, "forced ISA %s is not %s", isa_name(options.forced),
-               kernels.compiled.contains(options.forced) ? "supported by this CPU"
-                                                         : "compiled into this build"));
+      static_cast<void>(
+          err->set(Status::kUnsupported, "forced ISA %s is not %s", isa_name(options.forced),
+                   kernels.compiled.contains(options.forced) ? "supported by this CPU"
+                                                             : "compiled into this build"));
     }
     return Status::kUnsupported;
   }
@@ -84,8 +85,7 @@ Status check_forced(const KernelTable& kernels, IsaSet isa, const EngineOptions&
 }  // namespace
 
 Status required_arena_bytes(const ModelView& model, const KernelTable& kernels, IsaSet isa,
-                            const EngineOptions& options, ArenaRequirements* out,
-                            ErrorInfo* err) {
+                            const EngineOptions& options, ArenaRequirements* out, ErrorInfo* err) {
   DEEPTAM_RETURN_IF_ERROR(check_forced(kernels, isa, options, err));
   // Planning state lives on the stack (about 80 KiB), never in the heap.
   Plan plan;
@@ -105,9 +105,10 @@ Status Engine::init(const ModelView& model, const KernelTable& kernels, ByteSpan
   if ((reinterpret_cast<uintptr_t>(arena.data) & 63u) != 0 || arena.data == nullptr) {
     return error_.set(Status::kMisaligned, "arena at %p is not 64-byte aligned", arena.data);
   }
-  if (options.threads > 1 && (options.pool == nullptr || options.pool->num_threads() != options.threads)) {
-    return error_.set(Status::kInvalidArgument,
-                      "EngineOptions::threads is %d but the pool %s", options.threads,
+  if (options.threads > 1 &&
+      (options.pool == nullptr || options.pool->num_threads() != options.threads)) {
+    return error_.set(Status::kInvalidArgument, "EngineOptions::threads is %d but the pool %s",
+                      options.threads,
                       options.pool == nullptr ? "is null" : "has a different thread count");
   }
   Plan plan;
@@ -128,8 +129,8 @@ Status Engine::init(const ModelView& model, const KernelTable& kernels, ByteSpan
   plans_ = reinterpret_cast<OpPlan*>(arena_ + slot_bytes(num_tensors_));
   threads_ = options.threads;
   pool_ = threads_ > 1 ? options.pool : nullptr;
-  run_state_ = threads_ > 1 ? new (arena_ + run_state_offset(num_tensors_, num_ops_)) RunState{}
-                            : nullptr;
+  run_state_ =
+      threads_ > 1 ? new (arena_ + run_state_offset(num_tensors_, num_ops_)) RunState{} : nullptr;
   uint8_t* scratch = arena_ + req_.persistent_bytes;
 
   for (int32_t t = 0; t < num_tensors_; ++t) {
@@ -177,8 +178,9 @@ Status Engine::run(const ConstByteSpan* inputs, int32_t num_inputs, const ByteSp
   error_op_ = -1;
   if (!ready_) return error_.set(Status::kInvalidArgument, "run() before a successful init()");
   if (num_inputs != model_->num_inputs() || num_outputs != model_->num_outputs()) {
-    return error_.set(Status::kInvalidArgument, "run() got %d inputs and %d outputs, model has %d and %d",
-                      num_inputs, num_outputs, model_->num_inputs(), model_->num_outputs());
+    return error_.set(Status::kInvalidArgument,
+                      "run() got %d inputs and %d outputs, model has %d and %d", num_inputs,
+                      num_outputs, model_->num_inputs(), model_->num_outputs());
   }
   for (int32_t i = 0; i < num_inputs; ++i) {
     if (inputs[i].data == nullptr || inputs[i].bytes != input_bytes(i)) {
@@ -231,9 +233,9 @@ Status Engine::run(const ConstByteSpan* inputs, int32_t num_inputs, const ByteSp
 Status Engine::run_op(int32_t i, int32_t worker, TensorView* in, TensorView* out) {
   const OpPlan& p = plans_[i];
   KernelCall call = make_call(p.op, in, out);
-  call.workspace =
-      p.workspace != nullptr ? static_cast<uint8_t*>(p.workspace) + static_cast<size_t>(worker) * p.workspace_stride
-                             : nullptr;
+  call.workspace = p.workspace != nullptr ? static_cast<uint8_t*>(p.workspace) +
+                                                static_cast<size_t>(worker) * p.workspace_stride
+                                          : nullptr;
   call.workspace_bytes = p.workspace_stride;
   call.packed = p.packed;
   if (p.workers > 1) {  // the fixed split: worker w always gets the same units

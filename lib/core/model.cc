@@ -27,18 +27,25 @@ using dtq::TensorRecord;
 // Graph IO is small in practice; the bound keeps the IO cross-checks linear in the op count.
 constexpr uint32_t kMaxGraphInputs = 64;
 constexpr uint32_t kMaxGraphOutputs = 64;
-constexpr int kNumKinds = 8;  // SectionKind values 1..7
+constexpr int kNumKinds = 8;            // SectionKind values 1..7
 constexpr size_t kHeaderCrcBytes = 36;  // FileHeader bytes [0, 36) are covered by header_crc32
 
 const char* section_name(uint32_t kind) {
   switch (static_cast<SectionKind>(kind)) {
-    case SectionKind::kMeta: return "META";
-    case SectionKind::kStrings: return "STRINGS";
-    case SectionKind::kTensors: return "TENSORS";
-    case SectionKind::kOps: return "OPS";
-    case SectionKind::kQuant: return "QUANT";
-    case SectionKind::kData: return "DATA";
-    case SectionKind::kIo: return "IO";
+    case SectionKind::kMeta:
+      return "META";
+    case SectionKind::kStrings:
+      return "STRINGS";
+    case SectionKind::kTensors:
+      return "TENSORS";
+    case SectionKind::kOps:
+      return "OPS";
+    case SectionKind::kQuant:
+      return "QUANT";
+    case SectionKind::kData:
+      return "DATA";
+    case SectionKind::kIo:
+      return "IO";
   }
   return "?";
 }
@@ -51,7 +58,9 @@ T load(const uint8_t* p) {
 }
 
 // [off, off + len) inside [0, size), without overflow.
-bool in_bounds(uint64_t off, uint64_t len, uint64_t size) { return off <= size && len <= size - off; }
+bool in_bounds(uint64_t off, uint64_t len, uint64_t size) {
+  return off <= size && len <= size - off;
+}
 
 bool all_zero(const uint8_t* p, size_t n) {
   for (size_t i = 0; i < n; ++i) {
@@ -151,8 +160,7 @@ int32_t ModelView::input(int32_t i) const {
 }
 
 int32_t ModelView::output(int32_t i) const {
-  return static_cast<int32_t>(
-      load<uint32_t>(io_ + 8 + 4 * static_cast<size_t>(num_inputs_ + i)));
+  return static_cast<int32_t>(load<uint32_t>(io_ + 8 + 4 * static_cast<size_t>(num_inputs_ + i)));
 }
 
 void ModelView::meta_at(int32_t i, const char** key, const char** value) const {
@@ -175,7 +183,6 @@ const char* ModelView::meta(const char* key) const {
   }
   return nullptr;
 }
-
 
 namespace internal {
 
@@ -304,16 +311,17 @@ Status ModelParser::section_table(size_t table_end, SectionEntry* entries) {
     if (present_[s.kind]) return e_->set(kCorrupt, "section %u: duplicate %s section", i, nm);
     if (s.reserved != 0) return e_->set(kCorrupt, "section %s: reserved word not 0", nm);
     if (s.offset % dtq::kSectionAlignment != 0) {
-      return e_->set(kCorrupt, "section %s: offset 0x%llx not %u-byte aligned", nm,
-                     ull(s.offset), dtq::kSectionAlignment);
+      return e_->set(kCorrupt, "section %s: offset 0x%llx not %u-byte aligned", nm, ull(s.offset),
+                     dtq::kSectionAlignment);
     }
     if (s.offset < table_end) {
-      return e_->set(kCorrupt, "section %s: offset 0x%llx overlaps the header or section table",
-                     nm, ull(s.offset));
+      return e_->set(kCorrupt, "section %s: offset 0x%llx overlaps the header or section table", nm,
+                     ull(s.offset));
     }
     if (!in_bounds(s.offset, s.bytes, size_)) {
-      return e_->set(kCorrupt, "section %s: [0x%llx, +%llu) extends past the end of the file (%zu bytes)",
-                     nm, ull(s.offset), ull(s.bytes), size_);
+      return e_->set(kCorrupt,
+                     "section %s: [0x%llx, +%llu) extends past the end of the file (%zu bytes)", nm,
+                     ull(s.offset), ull(s.bytes), size_);
     }
     present_[s.kind] = true;
     by_kind_[s.kind] = s;
@@ -425,7 +433,8 @@ Status ModelParser::meta(ModelView* m) {
   uint32_t pairs = 0;
   while (pos < n) {
     const void* kend = std::memchr(p + pos, 0, n - pos);
-    if (kend == nullptr) return e_->set(Status::kModelCorrupt, "META: pair %u: key not NUL-terminated", pairs);
+    if (kend == nullptr)
+      return e_->set(Status::kModelCorrupt, "META: pair %u: key not NUL-terminated", pairs);
     const size_t klen = static_cast<size_t>(static_cast<const uint8_t*>(kend) - (p + pos));
     if (klen == 0) return e_->set(Status::kModelCorrupt, "META: pair %u: empty key", pairs);
     pos += klen + 1;
@@ -451,7 +460,8 @@ Status ModelParser::quant(const TensorRecord& r, const char* name) {
   const DType dt = static_cast<DType>(r.dtype);
   if (r.quant_count == 0) {
     if (r.quant_axis != 0 || r.quant_offset != 0) {
-      return e_->set(kCorrupt, "tensor '%.64s': quant_axis/quant_offset set without quant params", name);
+      return e_->set(kCorrupt, "tensor '%.64s': quant_axis/quant_offset set without quant params",
+                     name);
     }
     return Status::kOk;
   }
@@ -519,13 +529,16 @@ Status ModelParser::tensors(const ModelView& m) {
     const char* nm = str(r.name_offset);
     if (nm[0] == '\0') return e_->set(kCorrupt, "tensor %d: empty name", i);
     const DType dt = static_cast<DType>(r.dtype);
-    if (dtype_size(dt) == 0) return e_->set(kCorrupt, "tensor '%.64s': invalid dtype %u", nm, r.dtype);
-    if (r.rank > kMaxRank) return e_->set(kCorrupt, "tensor '%.64s': rank %u > %d", nm, r.rank, kMaxRank);
+    if (dtype_size(dt) == 0)
+      return e_->set(kCorrupt, "tensor '%.64s': invalid dtype %u", nm, r.dtype);
+    if (r.rank > kMaxRank)
+      return e_->set(kCorrupt, "tensor '%.64s': rank %u > %d", nm, r.rank, kMaxRank);
     int64_t elements = 1;
     for (int d = 0; d < kMaxRank; ++d) {
       if (d < r.rank) {
         if (r.dims[d] < 1) {
-          return e_->set(kCorrupt, "tensor '%.64s': dims[%d] = %d (must be >= 1)", nm, d, r.dims[d]);
+          return e_->set(kCorrupt, "tensor '%.64s': dims[%d] = %d (must be >= 1)", nm, d,
+                         r.dims[d]);
         }
         elements *= r.dims[d];  // <= 2^31 * (2^31 - 1): no overflow
         if (elements > dtq::kMaxTensorElements) {
@@ -538,7 +551,8 @@ Status ModelParser::tensors(const ModelView& m) {
       }
     }
     if (r.role > 1) return e_->set(kCorrupt, "tensor '%.64s': invalid role %u", nm, r.role);
-    if (r.flags != 0) return e_->set(kCorrupt, "tensor '%.64s': flags 0x%x (must be 0)", nm, r.flags);
+    if (r.flags != 0)
+      return e_->set(kCorrupt, "tensor '%.64s': flags 0x%x (must be 0)", nm, r.flags);
     if (!all_zero(r.reserved, sizeof r.reserved)) {
       return e_->set(kCorrupt, "tensor '%.64s': reserved bytes not 0", nm);
     }
@@ -550,19 +564,20 @@ Status ModelParser::tensors(const ModelView& m) {
                        ull(r.data_offset), dtq::kDataAlignment);
       }
       if (r.data_bytes != expect_bytes) {
-        return e_->set(kCorrupt, "tensor '%.64s': data_bytes %llu (expected %lld elements x %zu = %llu)",
-                       nm, ull(r.data_bytes), static_cast<long long>(elements), dtype_size(dt),
-                       ull(expect_bytes));
+        return e_->set(
+            kCorrupt, "tensor '%.64s': data_bytes %llu (expected %lld elements x %zu = %llu)", nm,
+            ull(r.data_bytes), static_cast<long long>(elements), dtype_size(dt), ull(expect_bytes));
       }
       if (data == nullptr) {
         return e_->set(kCorrupt, "tensor '%.64s': constant but the file has no DATA section", nm);
       }
       if (r.data_offset < data->offset ||
           !in_bounds(r.data_offset - data->offset, r.data_bytes, data->bytes)) {
-        return e_->set(kCorrupt,
-                       "tensor '%.64s': data [0x%llx, +%llu) outside the DATA section [0x%llx, 0x%llx)",
-                       nm, ull(r.data_offset), ull(r.data_bytes), ull(data->offset),
-                       ull(data->offset + data->bytes));
+        return e_->set(
+            kCorrupt,
+            "tensor '%.64s': data [0x%llx, +%llu) outside the DATA section [0x%llx, 0x%llx)", nm,
+            ull(r.data_offset), ull(r.data_bytes), ull(data->offset),
+            ull(data->offset + data->bytes));
       }
     } else {
       if (r.data_offset != 0 || r.data_bytes != 0) {
@@ -659,8 +674,9 @@ Status ModelParser::ops(const ModelView& m) {
       const uint32_t id = r.inputs[k];
       if (k >= r.num_inputs) {
         if (id != 0) {
-          return e_->set(kCorrupt, "op %d '%.64s' (%s): inputs[%d] = %u beyond num_inputs (must be 0)",
-                         i, nm, tn, k, id);
+          return e_->set(kCorrupt,
+                         "op %d '%.64s' (%s): inputs[%d] = %u beyond num_inputs (must be 0)", i, nm,
+                         tn, k, id);
         }
         continue;
       }
@@ -680,8 +696,9 @@ Status ModelParser::ops(const ModelView& m) {
       const uint32_t id = r.outputs[k];
       if (k >= r.num_outputs) {
         if (id != 0) {
-          return e_->set(kCorrupt, "op %d '%.64s' (%s): outputs[%d] = %u beyond num_outputs (must be 0)",
-                         i, nm, tn, k, id);
+          return e_->set(kCorrupt,
+                         "op %d '%.64s' (%s): outputs[%d] = %u beyond num_outputs (must be 0)", i,
+                         nm, tn, k, id);
         }
         continue;
       }
@@ -697,10 +714,12 @@ Status ModelParser::ops(const ModelView& m) {
       }
       if (defined.test(id)) {
         bool graph_input = false;
-        for (int32_t j = 0; j < m.num_inputs(); ++j) graph_input |= m.input(j) == static_cast<int32_t>(id);
-        return e_->set(kCorrupt, graph_input
-                                     ? "op %d '%.64s' (%s): output %d writes graph input '%.64s'"
-                                     : "op %d '%.64s' (%s): output %d '%.64s' already produced earlier",
+        for (int32_t j = 0; j < m.num_inputs(); ++j)
+          graph_input |= m.input(j) == static_cast<int32_t>(id);
+        return e_->set(kCorrupt,
+                       graph_input
+                           ? "op %d '%.64s' (%s): output %d writes graph input '%.64s'"
+                           : "op %d '%.64s' (%s): output %d '%.64s' already produced earlier",
                        i, nm, tn, k, onm);
       }
       defined.set(id);

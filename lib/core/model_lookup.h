@@ -1,5 +1,6 @@
 // Internal helpers shared by lib/core, lib/tracking, lib/mapping and lib/system: graph input /
-// output lookup by tensor name, shape checks and 64-byte arena alignment. Header-only; no heap, no exceptions.
+// output lookup by tensor name, shape checks and 64-byte arena alignment. Header-only; no heap, no
+// exceptions.
 #ifndef DEEPTAM_LIB_CORE_MODEL_LOOKUP_H_
 #define DEEPTAM_LIB_CORE_MODEL_LOOKUP_H_
 
@@ -55,15 +56,13 @@ inline Status check_arena(ByteSpan arena, size_t needed, const char* who, ErrorI
     return err->set(Status::kMisaligned, "%s: arena %p is not 64-byte aligned", who, arena.data);
   }
   if (arena.bytes < needed) {
-    return err->set(Status::kArenaTooSmall, "%s: arena has %zu bytes, needs %zu (%zu missing)",
-                    who, arena.bytes, needed, needed - arena.bytes);
+    return err->set(Status::kArenaTooSmall, "%s: arena has %zu bytes, needs %zu (%zu missing)", who,
+                    arena.bytes, needed, needed - arena.bytes);
   }
   return Status::kOk;
 }
 
 }  // namespace internal
 }  // namespace deeptam
-
-#endif  // DEEPTAM_LIB_CORE_MODEL_LOOKUP_H_
 
 #endif  // DEEPTAM_LIB_CORE_MODEL_LOOKUP_H_

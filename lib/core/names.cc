@@ -9,27 +9,42 @@ namespace deeptam {
 
 const char* status_string(Status s) {
   switch (s) {
-    case Status::kOk: return "ok";
-    case Status::kInvalidArgument: return "invalid argument";
-    case Status::kUnsupported: return "unsupported";
-    case Status::kArenaTooSmall: return "arena too small";
-    case Status::kMisaligned: return "misaligned";
-    case Status::kModelCorrupt: return "model corrupt";
-    case Status::kModelVersion: return "model version";
-    case Status::kDeviceError: return "device error";
-    case Status::kTimeout: return "timeout";
-    case Status::kInternal: return "internal error";
+    case Status::kOk:
+      return "ok";
+    case Status::kInvalidArgument:
+      return "invalid argument";
+    case Status::kUnsupported:
+      return "unsupported";
+    case Status::kArenaTooSmall:
+      return "arena too small";
+    case Status::kMisaligned:
+      return "misaligned";
+    case Status::kModelCorrupt:
+      return "model corrupt";
+    case Status::kModelVersion:
+      return "model version";
+    case Status::kDeviceError:
+      return "device error";
+    case Status::kTimeout:
+      return "timeout";
+    case Status::kInternal:
+      return "internal error";
   }
   return "unknown status";
 }
 
 const char* dtype_name(DType t) {
   switch (t) {
-    case DType::kS8: return "s8";
-    case DType::kS32: return "s32";
-    case DType::kF32: return "f32";
-    case DType::kU8: return "u8";
-    case DType::kInvalid: break;
+    case DType::kS8:
+      return "s8";
+    case DType::kS32:
+      return "s32";
+    case DType::kF32:
+      return "f32";
+    case DType::kU8:
+      return "u8";
+    case DType::kInvalid:
+      break;
   }
   return "invalid";
 }
@@ -40,8 +55,8 @@ struct IsaNameEntry {
   const char* name;
 };
 constexpr IsaNameEntry kIsaNames[] = {
-    {Isa::kReference, "reference"}, {Isa::kSse41, "sse41"}, {Isa::kAvx2, "avx2"},
-    {Isa::kAvx512Vnni, "avx512vnni"}, {Isa::kNeon, "neon"},  {Isa::kNeonDot, "neon_dot"},
+    {Isa::kReference, "reference"},   {Isa::kSse41, "sse41"}, {Isa::kAvx2, "avx2"},
+    {Isa::kAvx512Vnni, "avx512vnni"}, {Isa::kNeon, "neon"},   {Isa::kNeonDot, "neon_dot"},
 };
 }  // namespace
 

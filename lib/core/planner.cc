@@ -170,8 +170,9 @@ Status choose_kernels(const ModelView& model, const KernelTable& kernels, IsaSet
     po.kernel = choose_entry(list, isa, options, call);
     if (po.kernel == nullptr) {
       if (err != nullptr) {
-        static_cast<void>(err->set(Status::kUnsupported, "op %d '%s' (%s, %s -> %s): no kernel supports it", i,
-                 op.name, op_type_name(op.type), dtype_name(in[0].dtype), dtype_name(out[0].dtype)));
+        static_cast<void>(err->set(
+            Status::kUnsupported, "op %d '%s' (%s, %s -> %s): no kernel supports it", i, op.name,
+            op_type_name(op.type), dtype_name(in[0].dtype), dtype_name(out[0].dtype)));
       }
       return Status::kUnsupported;
     }
@@ -245,15 +246,17 @@ Status make_plan(const ModelView& model, const KernelTable& kernels, IsaSet isa,
                  const EngineOptions& options, Plan* plan, ErrorInfo* err) {
   if (model.num_tensors() > kMaxPlanTensors || model.num_ops() > kMaxPlanOps) {
     if (err != nullptr) {
-      static_cast<void>(err->set(Status::kUnsupported, "model has %d tensors and %d ops; the planner holds %d and %d",
-               model.num_tensors(), model.num_ops(), kMaxPlanTensors, kMaxPlanOps));
+      static_cast<void>(err->set(
+          Status::kUnsupported, "model has %d tensors and %d ops; the planner holds %d and %d",
+          model.num_tensors(), model.num_ops(), kMaxPlanTensors, kMaxPlanOps));
     }
     return Status::kUnsupported;
   }
   if (options.threads < 1 || options.threads > kMaxThreads) {
     if (err != nullptr) {
-      static_cast<void>(err->set(Status::kInvalidArgument, "EngineOptions::threads is %d; it must be 1..%d",
-                                 options.threads, kMaxThreads));
+      static_cast<void>(err->set(Status::kInvalidArgument,
+                                 "EngineOptions::threads is %d; it must be 1..%d", options.threads,
+                                 kMaxThreads));
     }
     return Status::kInvalidArgument;
   }
@@ -278,7 +281,8 @@ Status make_plan(const ModelView& model, const KernelTable& kernels, IsaSet isa,
   }
   for (int32_t i = 0; i < plan->num_ops; ++i) {
     PlanOp& po = plan->ops[i];
-    if (po.workspace_bytes > 0) buffers[n++] = Buffer{po.workspace_bytes, i, i, &po.workspace_offset};
+    if (po.workspace_bytes > 0)
+      buffers[n++] = Buffer{po.workspace_bytes, i, i, &po.workspace_offset};
   }
   // Live lower bound: max over ops of the bytes alive at that op.
   size_t lower = 0;
@@ -293,7 +297,8 @@ Status make_plan(const ModelView& model, const KernelTable& kernels, IsaSet isa,
 
   ArenaRequirements& req = plan->req;
   // Persistent region: bookkeeping, then each kernel's packed weights (64-byte aligned).
-  size_t persistent = arena_align_up(persistent_bytes(plan->num_tensors, plan->num_ops, options.threads));
+  size_t persistent =
+      arena_align_up(persistent_bytes(plan->num_tensors, plan->num_ops, options.threads));
   for (int32_t i = 0; i < plan->num_ops; ++i) {
     PlanOp& po = plan->ops[i];
     if (po.pack_bytes == 0) continue;

@@ -16,10 +16,10 @@ namespace internal {
 
 /// Where a tensor's bytes live.
 enum class Storage : uint8_t {
-  kArena = 0,   ///< planned offset in the scratch region
-  kConstant,    ///< in the model blob (read-only)
-  kInput,       ///< caller's input buffer io_index
-  kOutput,      ///< caller's output buffer io_index
+  kArena = 0,  ///< planned offset in the scratch region
+  kConstant,   ///< in the model blob (read-only)
+  kInput,      ///< caller's input buffer io_index
+  kOutput,     ///< caller's output buffer io_index
 };
 
 struct PlanTensor {
@@ -42,11 +42,11 @@ struct PlanTensor {
 struct PlanOp {
   const KernelEntry* kernel = nullptr;  ///< null when elided
   bool elided = false;
-  size_t workspace_bytes = 0;    ///< all workers together: workers * workspace_stride (or one)
-  size_t workspace_stride = 0;   ///< bytes from one worker's workspace to the next's
+  size_t workspace_bytes = 0;   ///< all workers together: workers * workspace_stride (or one)
+  size_t workspace_stride = 0;  ///< bytes from one worker's workspace to the next's
   int64_t workspace_offset = -1;
-  int32_t tiles = 1;             ///< the kernel's work units (1 when it does not tile)
-  int32_t workers = 1;           ///< threads that run it: min(EngineOptions::threads, tiles)
+  int32_t tiles = 1;    ///< the kernel's work units (1 when it does not tile)
+  int32_t workers = 1;  ///< threads that run it: min(EngineOptions::threads, tiles)
   size_t pack_bytes = 0;
   int64_t pack_offset = -1;  ///< from the start of the arena (persistent region)
 };

@@ -20,7 +20,8 @@ PinholeCamera PinholeCamera::from_normalized(const NormalizedIntrinsics& k, int3
 }
 
 Eigen::Vector2f PinholeCamera::pixel_ray(int32_t x, int32_t y) const {
-  return {(static_cast<float>(x) + 0.5f - cx) * inv_fx, (static_cast<float>(y) + 0.5f - cy) * inv_fy};
+  return {(static_cast<float>(x) + 0.5f - cx) * inv_fx,
+          (static_cast<float>(y) + 0.5f - cy) * inv_fy};
 }
 
 Eigen::Vector2f PinholeCamera::project(const Eigen::Vector3f& p) const {

@@ -78,10 +78,12 @@ Status decimate_rgb_u8(const uint8_t* rgb, int32_t width, int32_t height, int32_
     const int32_t sy = decimation_source_index(y, height, steps);
     for (int32_t x = 0; x < ow; ++x) {
       const int32_t sx = decimation_source_index(x, width, steps);
-      const uint8_t* px = rgb + (static_cast<size_t>(sy) * static_cast<size_t>(width) +
-                                 static_cast<size_t>(sx)) * 3;
+      const uint8_t* px =
+          rgb +
+          (static_cast<size_t>(sy) * static_cast<size_t>(width) + static_cast<size_t>(sx)) * 3;
       const size_t q = static_cast<size_t>(y) * static_cast<size_t>(ow) + static_cast<size_t>(x);
-      for (int c = 0; c < 3; ++c) out_chw[static_cast<size_t>(c) * out_plane + q] = u8_to_unit(px[c]);
+      for (int c = 0; c < 3; ++c)
+        out_chw[static_cast<size_t>(c) * out_plane + q] = u8_to_unit(px[c]);
     }
   }
   return Status::kOk;

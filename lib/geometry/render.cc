@@ -100,16 +100,17 @@ Status transfer_keyframe(const float* image, int32_t channels, const float* dept
       for (int n = 0; n < 4; ++n) {
         const int qx = f.i0 + (n & 1), qy = f.j0 + (n >> 1);
         if (qx < 0 || qx >= width || qy < 0 || qy >= height) continue;
-        const size_t q = static_cast<size_t>(qy) * static_cast<size_t>(width) +
-                         static_cast<size_t>(qx);
+        const size_t q =
+            static_cast<size_t>(qy) * static_cast<size_t>(width) + static_cast<size_t>(qx);
         const float old = zbuf[q];
         const bool visible = keep_max ? z2 >= tau * old : tau * z2 <= old;
         if (!visible) continue;
         wsum[q] += wts[n];
-        const size_t src = static_cast<size_t>(y) * static_cast<size_t>(width) +
-                           static_cast<size_t>(x);
+        const size_t src =
+            static_cast<size_t>(y) * static_cast<size_t>(width) + static_cast<size_t>(x);
         for (int32_t c = 0; c < channels; ++c) {
-          image2[static_cast<size_t>(c) * plane + q] += wts[n] * image[static_cast<size_t>(c) * plane + src];
+          image2[static_cast<size_t>(c) * plane + q] +=
+              wts[n] * image[static_cast<size_t>(c) * plane + src];
         }
       }
     }
@@ -138,8 +139,7 @@ Status depth_to_flow(const float* depth, int32_t width, int32_t height,
   const float nan = std::numeric_limits<float>::quiet_NaN();
   for (int32_t y = 0; y < height; ++y) {
     for (int32_t x = 0; x < width; ++x) {
-      const size_t q = static_cast<size_t>(y) * static_cast<size_t>(width) +
-                       static_cast<size_t>(x);
+      const size_t q = static_cast<size_t>(y) * static_cast<size_t>(width) + static_cast<size_t>(x);
       float d;
       if (!detail::metric_depth(depth[q], inverse_depth, &d)) {
         flow[q] = nan;
@@ -162,8 +162,8 @@ Status depth_to_flow(const float* depth, int32_t width, int32_t height,
 
 Status warp_bilinear(const float* in, int32_t channels, int32_t in_w, int32_t in_h,
                      const float* flow, int32_t out_w, int32_t out_h, float* out) {
-  if (in == nullptr || flow == nullptr || out == nullptr || channels < 1 || in_w < 1 ||
-      in_h < 1 || out_w < 1 || out_h < 1) {
+  if (in == nullptr || flow == nullptr || out == nullptr || channels < 1 || in_w < 1 || in_h < 1 ||
+      out_w < 1 || out_h < 1) {
     return Status::kInvalidArgument;
   }
   const size_t in_plane = static_cast<size_t>(in_w) * static_cast<size_t>(in_h);
@@ -171,8 +171,7 @@ Status warp_bilinear(const float* in, int32_t channels, int32_t in_w, int32_t in
   const auto W = static_cast<float>(in_w), H = static_cast<float>(in_h);
   for (int32_t y = 0; y < out_h; ++y) {
     for (int32_t x = 0; x < out_w; ++x) {
-      const size_t q = static_cast<size_t>(y) * static_cast<size_t>(out_w) +
-                       static_cast<size_t>(x);
+      const size_t q = static_cast<size_t>(y) * static_cast<size_t>(out_w) + static_cast<size_t>(x);
       const float sx = static_cast<float>(x) + flow[q];
       const float sy = static_cast<float>(y) + flow[out_plane + q];
       if (!(sx > -1.0f && sy > -1.0f && sx < W && sy < H)) {

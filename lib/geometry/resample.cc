@@ -110,12 +110,18 @@ RgbScratch rgb_layout(const ResamplePlan& p) {
   if (p.source.has_distortion) {
     off += align8(static_cast<size_t>(p.source.width) * static_cast<size_t>(p.source.height) * 3);
   }
-  s.hb = off; off += align8(W * 2 * sizeof(int32_t));
-  s.hk = off; off += align8(W * static_cast<size_t>(s.kh) * sizeof(int32_t));
-  s.vb = off; off += align8(H * 2 * sizeof(int32_t));
-  s.vk = off; off += align8(H * static_cast<size_t>(s.kv) * sizeof(int32_t));
-  s.tmp = off; off += align8(static_cast<size_t>(s.kh > s.kv ? s.kh : s.kv) * sizeof(double));
-  s.temp = off; off += align8(static_cast<size_t>(p.source.height) * W * 3);
+  s.hb = off;
+  off += align8(W * 2 * sizeof(int32_t));
+  s.hk = off;
+  off += align8(W * static_cast<size_t>(s.kh) * sizeof(int32_t));
+  s.vb = off;
+  off += align8(H * 2 * sizeof(int32_t));
+  s.vk = off;
+  off += align8(H * static_cast<size_t>(s.kv) * sizeof(int32_t));
+  s.tmp = off;
+  off += align8(static_cast<size_t>(s.kh > s.kv ? s.kh : s.kv) * sizeof(double));
+  s.temp = off;
+  off += align8(static_cast<size_t>(p.source.height) * W * 3);
   s.total = off;
   return s;
 }
@@ -136,8 +142,9 @@ void undistort_rgb(const CameraCalibration& c, const uint8_t* rgb, size_t stride
     for (int32_t x = 0; x < c.width; ++x) {
       double u, v;
       distort(c, x, y, &u, &v);
-      uint8_t* o = out + (static_cast<size_t>(y) * static_cast<size_t>(c.width) +
-                          static_cast<size_t>(x)) * 3;
+      uint8_t* o =
+          out +
+          (static_cast<size_t>(y) * static_cast<size_t>(c.width) + static_cast<size_t>(x)) * 3;
       const double fu = std::floor(u), fv = std::floor(v);
       const double a = u - fu, b = v - fv;
       double acc[3] = {0, 0, 0};
@@ -161,8 +168,8 @@ Status resample_depth_impl(const ResamplePlan& p, const In* depth, Conv conv, fl
                            void* scratch, size_t scratch_bytes) {
   if (!plan_ok(p) || depth == nullptr || out == nullptr ||
       scratch_bytes < resample_depth_scratch_bytes(p) ||
-      (p.source.has_distortion && (scratch == nullptr ||
-                                   reinterpret_cast<uintptr_t>(scratch) % 8 != 0))) {
+      (p.source.has_distortion &&
+       (scratch == nullptr || reinterpret_cast<uintptr_t>(scratch) % 8 != 0))) {
     return Status::kInvalidArgument;
   }
   const CameraCalibration& c = p.source;
@@ -334,8 +341,8 @@ Status resample_rgb_u8(const ResamplePlan& p, const uint8_t* rgb, size_t stride,
 
 Status resample_depth(const ResamplePlan& plan, const float* depth_m, float* out_depth,
                       void* scratch, size_t scratch_bytes) {
-  return resample_depth_impl(plan, depth_m, [](float v) { return v; }, out_depth, scratch,
-                             scratch_bytes);
+  return resample_depth_impl(
+      plan, depth_m, [](float v) { return v; }, out_depth, scratch, scratch_bytes);
 }
 
 Status resample_depth_u16(const ResamplePlan& plan, const uint16_t* depth, float depth_factor,

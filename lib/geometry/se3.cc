@@ -77,10 +77,14 @@ Se3 from_relative_pose(const RelativePose& p) {
 
 const char* pose_error_message(PoseError e) {
   switch (e) {
-    case PoseError::kNone: return "valid";
-    case PoseError::kNonFinite: return "a rotation or translation entry is NaN or Inf";
-    case PoseError::kNotOrthonormal: return "the rotation is not orthonormal (|R^T R - I| > 1e-3)";
-    case PoseError::kReflection: return "the rotation has det <= 0 (a reflection)";
+    case PoseError::kNone:
+      return "valid";
+    case PoseError::kNonFinite:
+      return "a rotation or translation entry is NaN or Inf";
+    case PoseError::kNotOrthonormal:
+      return "the rotation is not orthonormal (|R^T R - I| > 1e-3)";
+    case PoseError::kReflection:
+      return "the rotation has det <= 0 (a reflection)";
   }
   return "?";
 }

@@ -49,9 +49,9 @@ Status build_tracking_input(const ImageRef& key_image, const float* key_inverse_
                             const RelativePose& guess, int32_t level, float* flow_input,
                             float* depth_input, void* scratch, size_t scratch_bytes) {
   int32_t w, h;
-  if (key_image.data == nullptr || current_image.data == nullptr ||
-      key_inverse_depth == nullptr || flow_input == nullptr || scratch == nullptr ||
-      key_image.width != current_image.width || key_image.height != current_image.height ||
+  if (key_image.data == nullptr || current_image.data == nullptr || key_inverse_depth == nullptr ||
+      flow_input == nullptr || scratch == nullptr || key_image.width != current_image.width ||
+      key_image.height != current_image.height ||
       !level_size(key_image.width, key_image.height, level, &w, &h) ||
       scratch_bytes < tracking_input_scratch_bytes(key_image.width, key_image.height, level) ||
       reinterpret_cast<uintptr_t>(scratch) % alignof(float) != 0) {

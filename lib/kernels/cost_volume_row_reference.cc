@@ -82,7 +82,8 @@ Status cost_volume_row_reference(const KernelCall& call) {
         const float flx = pr.u - (fx0 + 0.5f), fly = pr.v - (fy0 + 0.5f);
         const float sx = fx0 + flx, sy = fy0 + fly;
         if (sx > -1.0f && sy > -1.0f && sx < W && sy < H) {
-          const auto ix = static_cast<int32_t>(std::floor(sx)), iy = static_cast<int32_t>(std::floor(sy));
+          const auto ix = static_cast<int32_t>(std::floor(sx)),
+                     iy = static_cast<int32_t>(std::floor(sy));
           const int32_t cx = ix + 1, cy = iy + 1;
           const float dx = static_cast<float>(cx) - sx, dy = static_cast<float>(cy) - sy;
           const bool fx_in = ix >= 0, fy_in = iy >= 0, cx_in = cx <= w - 1, cy_in = cy <= h - 1;
@@ -97,11 +98,14 @@ Status cost_volume_row_reference(const KernelCall& call) {
           // Q15 weights of the floor taps; dx, dy in (0, 1].
           const auto wx = static_cast<int32_t>(dx * 32768.0f + 0.5f);
           const auto wy = static_cast<int32_t>(dy * 32768.0f + 0.5f);
-          const uint8_t* row_f = g.frame + (fy_in ? 3 * static_cast<size_t>(iy) * static_cast<size_t>(w) : 0);
-          const uint8_t* row_c = g.frame + (cy_in ? 3 * static_cast<size_t>(cy) * static_cast<size_t>(w) : 0);
+          const uint8_t* row_f =
+              g.frame + (fy_in ? 3 * static_cast<size_t>(iy) * static_cast<size_t>(w) : 0);
+          const uint8_t* row_c =
+              g.frame + (cy_in ? 3 * static_cast<size_t>(cy) * static_cast<size_t>(w) : 0);
           for (int c = 0; c < 3; ++c) {
             const auto tap = [&](bool in, const uint8_t* row, int32_t i) {
-              return in ? 2 * int32_t{row[3 * static_cast<size_t>(i) + static_cast<size_t>(c)]} - 255
+              return in ? 2 * int32_t{row[3 * static_cast<size_t>(i) + static_cast<size_t>(c)]} -
+                              255
                         : 0;
             };
             const int32_t top = wx * tap(fx_in && fy_in, row_f, ix) +
@@ -109,8 +113,8 @@ Status cost_volume_row_reference(const KernelCall& call) {
             const int32_t bot = wx * tap(fx_in && cy_in, row_c, ix) +
                                 (kWeightOne - wx) * tap(cx_in && cy_in, row_c, cx);
             const int32_t top7 = (top + 128) >> 8, bot7 = (bot + 128) >> 8;  // Q7
-            const int32_t v = wy * top7 + (kWeightOne - wy) * bot7;            // Q22, < 2^30
-            i10[c] = (v + 2048) >> 12;                                         // Q10
+            const int32_t v = wy * top7 + (kWeightOne - wy) * bot7;          // Q22, < 2^30
+            i10[c] = (v + 2048) >> 12;                                       // Q10
           }
         }
       }

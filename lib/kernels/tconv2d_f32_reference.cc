@@ -1,11 +1,11 @@
-// tconv2d_f32_reference: transposed 2-D convolution (scatter form of lib/ops/tconv2d.cc) in float32.
-// Layouts: x NHWC f32 (pixel_stride >= Cin), weights OHWI [Cout, kh, kw, Cin] f32, bias f32
-// [Cout], y NHWC f32 (pixel_stride >= Cout); the output size is the output view's.
-// ISA: reference. y[o, sh*i + u - pt, sw*j + v - pl] += w[o,u,v,c] * x[c,i,j] (outside: dropped),
-// then + bias, then the activation; computed as a gather (see tconv2d_s8_reference.cc), float
-// accumulation starting from the bias, taps u, v, c ascending (params/conv.h conv_f32_pixel).
-// supports(): strides >= 1, pad_top/left >= 0, pad_bottom == pad_right == 0.
-// Workspace: 0 bytes. Float: requant.h does not apply.
+// tconv2d_f32_reference: transposed 2-D convolution (scatter form of lib/ops/tconv2d.cc) in
+// float32. Layouts: x NHWC f32 (pixel_stride >= Cin), weights OHWI [Cout, kh, kw, Cin] f32, bias
+// f32 [Cout], y NHWC f32 (pixel_stride >= Cout); the output size is the output view's. ISA:
+// reference. y[o, sh*i + u - pt, sw*j + v - pl] += w[o,u,v,c] * x[c,i,j] (outside: dropped), then +
+// bias, then the activation; computed as a gather (see tconv2d_s8_reference.cc), float accumulation
+// starting from the bias, taps u, v, c ascending (params/conv.h conv_f32_pixel). supports():
+// strides >= 1, pad_top/left >= 0, pad_bottom == pad_right == 0. Workspace: 0 bytes. Float:
+// requant.h does not apply.
 #include "lib/kernels/params/common.h"
 #include "lib/kernels/params/conv.h"
 #include "lib/kernels/reference_kernels.h"

@@ -1,10 +1,11 @@
-// tconv2d_s8_reference: transposed 2-D convolution (scatter form of lib/ops/tconv2d.cc), int8 in/out.
-// Layouts: x NHWC s8 or u8 (pixel_stride >= Cin), weights OHWI [Cout, kh, kw, Cin] s8 symmetric
-// per output channel (quant axis 0), bias s32 [Cout], requant s32 [Cout, 4] = RequantChannel,
-// y NHWC s8 (pixel_stride >= Cout); the output size is the output view's. ISA: reference.
-// Scatter definition: y[o, sh*i + u - pt, sw*j + v - pl] += w[o,u,v,c] * (x[c,i,j] - zp_in[c]),
-// contributions outside y are dropped. Computed as the equivalent gather: output (Y, X) takes the
-// taps (u, v) with (Y + pt - u) divisible by sh, i = (Y + pt - u) / sh in [0, H) (same for X).
+// tconv2d_s8_reference: transposed 2-D convolution (scatter form of lib/ops/tconv2d.cc), int8
+// in/out. Layouts: x NHWC s8 or u8 (pixel_stride >= Cin), weights OHWI [Cout, kh, kw, Cin] s8
+// symmetric per output channel (quant axis 0), bias s32 [Cout], requant s32 [Cout, 4] =
+// RequantChannel, y NHWC s8 (pixel_stride >= Cout); the output size is the output view's. ISA:
+// reference. Scatter definition: y[o, sh*i + u - pt, sw*j + v - pl] += w[o,u,v,c] * (x[c,i,j] -
+// zp_in[c]), contributions outside y are dropped. Computed as the equivalent gather: output (Y, X)
+// takes the taps (u, v) with (Y + pt - u) divisible by sh, i = (Y + pt - u) / sh in [0, H) (same
+// for X).
 //   acc[o] = bias[o] + sum over those taps;  y = requant_s8_act(acc, table[o], zp_out, qmin, 127)
 // supports(): as conv2d_s8, plus pad_bottom == pad_right == 0 (unused by the scatter form).
 // Workspace: 0 bytes (gather needs no int32 scratch). Requantization matches

@@ -10,13 +10,13 @@
 #include "deeptam/geometry/image_ops.h"
 #include "deeptam/geometry/render.h"
 #include "deeptam/geometry/rotation.h"
+#include "lib/core/model_lookup.h"
+#include "lib/core/planner.h"
 #include "lib/geometry/projection.h"
 #include "lib/kernels/params/cost_volume_row.h"
-#include "lib/kernels/requant.h"
-#include "lib/core/planner.h"
 #include "lib/kernels/reference_kernels.h"
+#include "lib/kernels/requant.h"
 #include "lib/mapping/cost_volume_row.h"
-#include "lib/core/model_lookup.h"
 
 namespace deeptam {
 namespace mapping {
@@ -33,7 +33,8 @@ constexpr float kConfidenceAlpha = 10.0f;
 // Fixed point: the exp table has one entry per 2^15 cost units, i.e. a step of exactly 1/4590
 // in ρ (denominator = 4590 · 2^15).
 constexpr int32_t kExpStepBits = 15;
-constexpr int32_t kExpEntries = static_cast<int32_t>(kCostVolumeCostDenominator >> kExpStepBits) + 2;
+constexpr int32_t kExpEntries =
+    static_cast<int32_t>(kCostVolumeCostDenominator >> kExpStepBits) + 2;
 static_assert((kCostVolumeCostDenominator & ((1 << kExpStepBits) - 1)) == 0, "table step");
 
 size_t plane_of(const CostVolumeConfig& c) {
@@ -87,20 +88,21 @@ inline uint64_t one_minus_exp_q30(const int32_t* table, uint32_t ds) {
   const auto i = static_cast<size_t>(ds >> kExpStepBits);
   const auto frac = static_cast<int64_t>(ds & ((1u << kExpStepBits) - 1));
   const int64_t t0 = table[i], t1 = table[i + 1];
-  const auto phi = static_cast<uint64_t>(t0 + (((t1 - t0) * frac + (1 << (kExpStepBits - 1))) >> kExpStepBits));
+  const auto phi =
+      static_cast<uint64_t>(t0 + (((t1 - t0) * frac + (1 << (kExpStepBits - 1))) >> kExpStepBits));
   constexpr uint64_t kSq = uint64_t{4590} * 4590;
   const uint64_t d2 = (uint64_t{ds} * ds + kSq / 2) / kSq;  // Q30, <= 2^30
-  return (d2 * phi + (uint64_t{1} << 25)) >> 26;               // Q30
+  return (d2 * phi + (uint64_t{1} << 25)) >> 26;            // Q30
 }
 
 // Shared by the workers: the exp table and the downsampled images. Per worker (its band of
 // rows): the sampled rows of every frame, the box-filtered row and the aggregation sums.
 struct S8Rows {
-  uint32_t* ring;      // frames × 3 × N × w
-  uint8_t* mask;       // frames × 3 × w
-  uint32_t* cost;      // N × w (box-filtered row of one frame)
-  uint64_t* num;       // N × w
-  uint64_t* den;       // w
+  uint32_t* ring;  // frames × 3 × N × w
+  uint8_t* mask;   // frames × 3 × w
+  uint32_t* cost;  // N × w (box-filtered row of one frame)
+  uint64_t* num;   // N × w
+  uint64_t* den;   // w
 };
 
 struct S8Layout {
@@ -132,7 +134,9 @@ S8Layout s8_layout(const CostVolumeConfig& c, int32_t threads, void* base) {
   return s;
 }
 
-size_t f32_frame_bytes(const CostVolumeConfig& c) { return arena_align_up(12 * plane_of(c) * sizeof(float)); }
+size_t f32_frame_bytes(const CostVolumeConfig& c) {
+  return arena_align_up(12 * plane_of(c) * sizeof(float));
+}
 
 struct F32Layout {
   uint8_t* key_ds;
@@ -258,9 +262,9 @@ size_t cost_volume_frame_f32_scratch_bytes(const CostVolumeConfig& config) {
 }
 
 Status cost_volume_frame_f32(const CostVolumeConfig& config, const NormalizedIntrinsics& k,
-                             const float* key_chw, const float* frame_chw,
-                             const Eigen::Matrix3f& R, const Eigen::Vector3f& t, const float* base,
-                             float* rho, float* conf, void* scratch, size_t scratch_bytes) {
+                             const float* key_chw, const float* frame_chw, const Eigen::Matrix3f& R,
+                             const Eigen::Vector3f& t, const float* base, float* rho, float* conf,
+                             void* scratch, size_t scratch_bytes) {
   DEEPTAM_RETURN_IF_ERROR(check_pose_args(config, key_chw, frame_chw));
   const bool narrow = config.band == CostVolumeBand::kNarrow;
   if (rho == nullptr || conf == nullptr || scratch == nullptr || (narrow && base == nullptr)) {
@@ -402,8 +406,8 @@ Status cost_volume_f32(const CostVolumeConfig& config, const NormalizedIntrinsic
     }
     DEEPTAM_RETURN_IF_ERROR(geometry::decimate_rgb_u8(img, w, h, 0, s.frame_chw));
     DEEPTAM_RETURN_IF_ERROR(cost_volume_frame_f32(config, k, s.key_chw, s.frame_chw, frames[i].R,
-                                                  frames[i].t, base, s.rho, s.conf,
-                                                  s.frame_scratch, f32_frame_bytes(config)));
+                                                  frames[i].t, base, s.rho, s.conf, s.frame_scratch,
+                                                  f32_frame_bytes(config)));
     DEEPTAM_RETURN_IF_ERROR(cost_volume_accumulate_f32(config, s.rho, s.conf, C, s.den));
   }
   DEEPTAM_RETURN_IF_ERROR(cost_volume_finish_f32(config, C, s.den, C));
@@ -481,8 +485,8 @@ void cost_volume_select_kernel(const KernelTable& kernels, const EngineOptions& 
   KernelCall probe;
   const CostVolumeRowArgs args;
   probe.args = &args;
-  q->row_kernel = internal::choose_entry(kernels.stage(StageKernel::kCostVolumeRow), usable,
-                                         options, probe);
+  q->row_kernel =
+      internal::choose_entry(kernels.stage(StageKernel::kCostVolumeRow), usable, options, probe);
   q->row_kernel_name = q->row_kernel != nullptr ? q->row_kernel->name : "cost_volume_row_reference";
 }
 
@@ -499,7 +503,7 @@ struct S8Call {
   const S8Layout* s;
   const CostVolumeQuant* q;
   const CostVolumeRowArgs* fa;  // per frame; each worker samples with its own copy
-  const KernelEntry* row;  // the sampling-row kernel
+  const KernelEntry* row;       // the sampling-row kernel
   const uint8_t* key;
   const float* base;  // narrow band, else null
   const TensorView* out;
@@ -609,7 +613,8 @@ void s8_band(void* ctx, int32_t worker) {
       }
       for (int32_t l = 0; l < nl; ++l) {
         const uint64_t v = (r.num[static_cast<size_t>(l) * W + x] + d / 2) / d;
-        pc[l] = requant_s8(static_cast<int32_t>(v), q.mult[l], q.shift[l], q.zero_point[l], -128, 127);
+        pc[l] =
+            requant_s8(static_cast<int32_t>(v), q.mult[l], q.shift[l], q.zero_point[l], -128, 127);
       }
     }
   }
@@ -675,10 +680,20 @@ Status cost_volume_s8(const CostVolumeConfig& config, const CostVolumeQuant& q,
     g.depth = fixed_d;
     g.depth_ok = fixed_ok;
   }
-  S8Call call{&s, &q, fa, q.row_kernel != nullptr
-                                  ? q.row_kernel
-                                  : reference_stage_kernels(StageKernel::kCostVolumeRow).entries,
-              key, narrow ? base : nullptr, &out, n, w, h, nl, threads};
+  S8Call call{&s,
+              &q,
+              fa,
+              q.row_kernel != nullptr
+                  ? q.row_kernel
+                  : reference_stage_kernels(StageKernel::kCostVolumeRow).entries,
+              key,
+              narrow ? base : nullptr,
+              &out,
+              n,
+              w,
+              h,
+              nl,
+              threads};
   if (threads > 1) {
     pool->run(s8_band, &call);
   } else {

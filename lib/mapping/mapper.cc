@@ -20,8 +20,8 @@ namespace {
 
 constexpr int32_t kMaxOutputs = 4;
 
-using internal::dims_are;
 using internal::arena_align_up;
+using internal::dims_are;
 using internal::graph_input_index;
 using internal::tensor_bytes;
 
@@ -176,8 +176,8 @@ Status validate_mapping_model(const ModelView& m, MapperNet net, const CostVolum
     return err->set(Status::kInvalidArgument,
                     "mapper: %s input %s is %s [%d,%d,%d,%d] (rank %d), expected [1,%d,%d,%d] "
                     "f32/s8",
-                    want, kInputName[net], dtype_name(it.dtype), it.dims[0], it.dims[1],
-                    it.dims[2], it.dims[3], it.rank, h, w, channels);
+                    want, kInputName[net], dtype_name(it.dtype), it.dims[0], it.dims[1], it.dims[2],
+                    it.dims[3], it.rank, h, w, channels);
   }
   if (it.dtype == DType::kS8 && it.quant.count != 1 && it.quant.count != channels) {
     return err->set(Status::kInvalidArgument,
@@ -192,8 +192,7 @@ Status validate_mapping_model(const ModelView& m, MapperNet net, const CostVolum
       if (!dims_are(dt, 1, h, w, 1) || !io_dtype(dt.dtype)) {
         return err->set(Status::kInvalidArgument,
                         "mapper: mapping_nb d_prev is %s [%d,%d,%d,%d], expected [1,%d,%d,1]",
-                        dtype_name(dt.dtype), dt.dims[0], dt.dims[1], dt.dims[2], dt.dims[3], h,
-                        w);
+                        dtype_name(dt.dtype), dt.dims[0], dt.dims[1], dt.dims[2], dt.dims[3], h, w);
       }
       expected_inputs = 2;
     }
@@ -220,8 +219,8 @@ Status validate_mapping_model(const ModelView& m, MapperNet net, const CostVolum
                       expected_inputs == 2 ? "a" : "no", po >= 0 ? "a" : "no");
     }
   } else if (po < 0) {
-    return err->set(Status::kInvalidArgument, "mapper: %s model lacks its depth output (%s)",
-                    want, net == kMapperFb ? "abs_tanh or refine1/conv2" : "predict_depth0");
+    return err->set(Status::kInvalidArgument, "mapper: %s model lacks its depth output (%s)", want,
+                    net == kMapperFb ? "abs_tanh or refine1/conv2" : "predict_depth0");
   }
   for (int32_t k = 0; k < m.num_outputs(); ++k) {
     const TensorInfo t = m.tensor(m.output(k));
@@ -231,8 +230,8 @@ Status validate_mapping_model(const ModelView& m, MapperNet net, const CostVolum
     }
   }
   if (po >= 0 && !dims_are(m.tensor(m.output(po)), 1, h, w, 1)) {
-    return err->set(Status::kInvalidArgument, "mapper: %s depth output is not [1,%d,%d,1]", want,
-                    h, w);
+    return err->set(Status::kInvalidArgument, "mapper: %s depth output is not [1,%d,%d,1]", want, h,
+                    w);
   }
   return Status::kOk;
 }
@@ -440,10 +439,9 @@ Status Mapper::init(const ModelView nets[kMapperNets], const KernelTable& kernel
   for (int32_t i = num_nets; i < kMapperNets; ++i) models_[i] = ModelView{};
   for (int32_t i = 0; i < num_nets; ++i) {
     models_[i] = nets[i];
-    const Status s =
-        engines_[i].init(models_[i], kernels,
-                         ByteSpan{arena_ + l.engine_off[i], arena_align_up(l.engine_bytes[i])},
-                         options.engine);
+    const Status s = engines_[i].init(
+        models_[i], kernels, ByteSpan{arena_ + l.engine_off[i], arena_align_up(l.engine_bytes[i])},
+        options.engine);
     if (s != Status::kOk) {
       return error_.set(s, "mapper: %s engine init failed: %s", kArch[i],
                         engines_[i].last_error().message());
@@ -453,8 +451,8 @@ Status Mapper::init(const ModelView nets[kMapperNets], const KernelTable& kernel
     s8_input_[i] = v.dtype == DType::kS8;
     if (s8_input_[i]) {
       const bool refine = i == kMapperRefine;
-      const Status q = cost_volume_prepare_s8(options.cost_volume, v.quant, v.c, refine ? 4 : 3,
-                                              true, &cvq_[i]);
+      const Status q =
+          cost_volume_prepare_s8(options.cost_volume, v.quant, v.c, refine ? 4 : 3, true, &cvq_[i]);
       if (q != Status::kOk) {
         return error_.set(q, "mapper: %s input quantization unusable for the cost volume",
                           kArch[i]);
@@ -512,7 +510,8 @@ Status Mapper::set_keyframe(const uint8_t* rgb, const geometry::Se3& world_to_ke
   }
   const size_t P = static_cast<size_t>(c.cv_width()) * static_cast<size_t>(c.cv_height());
   for (size_t p = 0; p < P; ++p) {
-    for (size_t ch = 0; ch < 3; ++ch) key_f32_[ch * P + p] = geometry::u8_to_unit(small[3 * p + ch]);
+    for (size_t ch = 0; ch < 3; ++ch)
+      key_f32_[ch * P + p] = geometry::u8_to_unit(small[3 * p + ch]);
   }
   has_keyframe_ = true;
   return Status::kOk;
@@ -531,7 +530,8 @@ Status Mapper::add_frame(const uint8_t* rgb, const geometry::Se3& world_to_frame
     slot = head_;  // overwrite the oldest
     head_ = (head_ + 1) % cap;
   }
-  const size_t stride = arena_align_up(static_cast<size_t>(c.width) * static_cast<size_t>(c.height) * 3);
+  const size_t stride =
+      arena_align_up(static_cast<size_t>(c.width) * static_cast<size_t>(c.height) * 3);
   std::memcpy(frames_rgb_ + static_cast<size_t>(slot) * stride, rgb,
               static_cast<size_t>(c.width) * static_cast<size_t>(c.height) * 3);
   poses_[slot] = world_to_frame;
@@ -546,7 +546,8 @@ const geometry::Se3& Mapper::frame_pose(int32_t i) const {
 const uint8_t* Mapper::frame_image(int32_t i) const {
   const CostVolumeConfig& c = options_.cost_volume;
   const int32_t cap = c.frames > 0 ? c.frames : 1;
-  const size_t stride = arena_align_up(static_cast<size_t>(c.width) * static_cast<size_t>(c.height) * 3);
+  const size_t stride =
+      arena_align_up(static_cast<size_t>(c.width) * static_cast<size_t>(c.height) * 3);
   return frames_rgb_ + static_cast<size_t>((head_ + i) % cap) * stride;
 }
 
@@ -634,9 +635,9 @@ Status Mapper::run_fb(int32_t n) {
   if (s8_input_[kMapperFb]) {
     CostVolumeConfig cfg = c;
     cfg.band = CostVolumeBand::kFixed;
-    const Status s = cost_volume_s8(cfg, cvq_[kMapperFb], options_.intrinsics, key_rgb_,
-                                    cv_frames_, n, nullptr, v, cv_scratch_, cv_scratch_bytes_,
-                                    cost_volume_pool());
+    const Status s =
+        cost_volume_s8(cfg, cvq_[kMapperFb], options_.intrinsics, key_rgb_, cv_frames_, n, nullptr,
+                       v, cv_scratch_, cv_scratch_bytes_, cost_volume_pool());
     ++stats_.cost_volume_calls;
     if (s != Status::kOk) return error_.set(s, "mapper: fixed-point cost volume failed");
   } else {
@@ -683,9 +684,9 @@ Status Mapper::run_nb_iteration(int32_t iteration, int32_t n) {
     v.h = c.cv_height();
     pad_input_rows(nv, net_input_, P);
     if (s8_input_[kMapperNb]) {
-      const Status s = cost_volume_s8(nb, cvq_[kMapperNb], options_.intrinsics, key_rgb_,
-                                      cv_frames_, n, depth_, v, cv_scratch_, cv_scratch_bytes_,
-                                    cost_volume_pool());
+      const Status s =
+          cost_volume_s8(nb, cvq_[kMapperNb], options_.intrinsics, key_rgb_, cv_frames_, n, depth_,
+                         v, cv_scratch_, cv_scratch_bytes_, cost_volume_pool());
       ++stats_.cost_volume_calls;
       if (s != Status::kOk) return error_.set(s, "mapper: fixed-point cost volume failed");
     } else {
@@ -732,9 +733,9 @@ Status Mapper::run_nb_iteration(int32_t iteration, int32_t n) {
   v.h = c.cv_height();
   pad_input_rows(nv, net_input_, P);
   if (s8_input_[kMapperRefine]) {
-    const Status s = cost_volume_s8(nb, cvq_[kMapperRefine], options_.intrinsics, key_rgb_,
-                                    cv_frames_, n, depth_, v, cv_scratch_, cv_scratch_bytes_,
-                                    cost_volume_pool());
+    const Status s =
+        cost_volume_s8(nb, cvq_[kMapperRefine], options_.intrinsics, key_rgb_, cv_frames_, n,
+                       depth_, v, cv_scratch_, cv_scratch_bytes_, cost_volume_pool());
     ++stats_.cost_volume_calls;
     if (s != Status::kOk) return error_.set(s, "mapper: fixed-point cost volume failed");
     int8_t* o = static_cast<int8_t*>(net_input_);
@@ -753,11 +754,11 @@ Status Mapper::run_nb_iteration(int32_t iteration, int32_t n) {
 
 Status Mapper::compute_depth(int32_t nb_iterations, float* inverse_depth) {
   if (!ready_ || !has_keyframe_ || count_ == 0 || inverse_depth == nullptr) {
-    return error_.set(Status::kInvalidArgument, "mapper: %s",
-                      !ready_ ? "not initialised"
-                              : (!has_keyframe_ ? "no keyframe set"
-                                                : (count_ == 0 ? "no buffered frames"
-                                                               : "null output")));
+    return error_.set(
+        Status::kInvalidArgument, "mapper: %s",
+        !ready_ ? "not initialised"
+                : (!has_keyframe_ ? "no keyframe set"
+                                  : (count_ == 0 ? "no buffered frames" : "null output")));
   }
   if (nb_iterations < 0 || nb_iterations > kMaxNarrowBandIterations) {
     return error_.set(Status::kInvalidArgument, "mapper: %d narrow-band iterations outside 0..%d",

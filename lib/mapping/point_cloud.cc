@@ -48,7 +48,7 @@ Status keyframe_point_cloud(const float* inverse_depth, const uint8_t* rgb, int3
   *count = 0;
   const geometry::PinholeCamera cam = geometry::PinholeCamera::from_normalized(k, w, h);
   const Eigen::Matrix3d Rt = world_to_camera.R.transpose();  // camera → world rotation
-  const Eigen::Vector3d c = -(Rt * world_to_camera.t);      // camera centre in the world
+  const Eigen::Vector3d c = -(Rt * world_to_camera.t);       // camera centre in the world
   size_t n = 0;
   for (int32_t y = 0; y < h; ++y) {
     for (int32_t x = 0; x < w; ++x) {

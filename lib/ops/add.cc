@@ -21,8 +21,7 @@ Status check_add(const OpCheck& c) {
     DEEPTAM_RETURN_IF_ERROR(check_io_counts(c, 3, 5, 1));
     summands -= 1;
     DEEPTAM_RETURN_IF_ERROR(need_per_tensor_s8_out(c, y));
-    DEEPTAM_RETURN_IF_ERROR(
-        check_requant_table(c, summands, summands + 1, 2, "rescale table"));
+    DEEPTAM_RETURN_IF_ERROR(check_requant_table(c, summands, summands + 1, 2, "rescale table"));
   } else {
     return fail(c, "input '%.48s' dtype %s not supported", x.name, dtype_name(x.dtype));
   }

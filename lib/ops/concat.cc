@@ -48,8 +48,8 @@ Status check_concat(const OpCheck& c) {
         const float sx = q_scale(x.quant, k), sy = q_scale(y.quant, y.quant.count == 1 ? 0 : j);
         if (std::memcmp(&sx, &sy, sizeof sx) != 0 ||
             q_zp(x.quant, k) != q_zp(y.quant, y.quant.count == 1 ? 0 : j)) {
-          return fail(c, "input %d '%.48s' quantization differs from the output's (channel %lld)", i,
-                      x.name, static_cast<long long>(k));
+          return fail(c, "input %d '%.48s' quantization differs from the output's (channel %lld)",
+                      i, x.name, static_cast<long long>(k));
         }
       }
     }

@@ -21,7 +21,8 @@ Status check_conv2d(const OpCheck& c) {
   if (g.h + g.pt + g.pb < g.kh || g.w + g.pl + g.pr < g.kw) {
     return fail(c, "kernel %lldx%lld larger than the padded input %lldx%lld",
                 static_cast<long long>(g.kh), static_cast<long long>(g.kw),
-                static_cast<long long>(g.h + g.pt + g.pb), static_cast<long long>(g.w + g.pl + g.pr));
+                static_cast<long long>(g.h + g.pt + g.pb),
+                static_cast<long long>(g.w + g.pl + g.pr));
   }
   const int64_t want[4] = {g.n, (g.h + g.pt + g.pb - g.kh) / g.sh + 1,
                            (g.w + g.pl + g.pr - g.kw) / g.sw + 1, g.cout};

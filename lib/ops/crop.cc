@@ -17,13 +17,13 @@ Status check_crop(const OpCheck& c) {
   DEEPTAM_RETURN_IF_ERROR(need_rank(c, y, "output", 4));
   DEEPTAM_RETURN_IF_ERROR(need_same_quant(c, x, y));
   const int64_t oy = c.op.attrs[attr::kOffsetY], ox = c.op.attrs[attr::kOffsetX];
-  if (oy < 0 || ox < 0) return fail(c, "offsets (%lld, %lld) negative", static_cast<long long>(oy),
-                                    static_cast<long long>(ox));
+  if (oy < 0 || ox < 0)
+    return fail(c, "offsets (%lld, %lld) negative", static_cast<long long>(oy),
+                static_cast<long long>(ox));
   if (y.dims[0] != x.dims[0] || y.dims[3] != x.dims[3] || oy + y.dims[1] > x.dims[1] ||
       ox + y.dims[2] > x.dims[2]) {
     return fail(c, "output dims %s at offset (%lld, %lld) do not fit in input dims %s",
-                DimsStr(y).s, static_cast<long long>(oy), static_cast<long long>(ox),
-                DimsStr(x).s);
+                DimsStr(y).s, static_cast<long long>(oy), static_cast<long long>(ox), DimsStr(x).s);
   }
   return attrs_zero_from(c, 2);
 }

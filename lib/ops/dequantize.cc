@@ -27,7 +27,8 @@ constexpr KernelEntry kS8[] = {DEEPTAM_REF_ENTRY(dequantize_s8_reference)};
 
 }  // namespace
 
-extern const OpDef kDequantizeOp = {check_dequantize, nullptr, false, {ref_list(kS8), KernelList{}}};
+extern const OpDef kDequantizeOp = {
+    check_dequantize, nullptr, false, {ref_list(kS8), KernelList{}}};
 
 }  // namespace internal
 }  // namespace deeptam

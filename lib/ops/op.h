@@ -58,8 +58,8 @@ struct DimsStr {
     size_t p = 0;
     s[p++] = '[';
     for (int i = 0; i < rank && i < kMaxRank; ++i) {
-      const int n = std::snprintf(s + p, sizeof s - p, i ? ",%lld" : "%lld",
-                                  static_cast<long long>(d[i]));
+      const int n =
+          std::snprintf(s + p, sizeof s - p, i ? ",%lld" : "%lld", static_cast<long long>(d[i]));
       if (n > 0) p += static_cast<size_t>(n);
       if (p >= sizeof s - 2) p = sizeof s - 2;
     }

@@ -21,8 +21,8 @@ Status fail(const OpCheck& c, const char* fmt, ...) {
   va_start(args, fmt);
   std::vsnprintf(msg, sizeof msg, fmt, args);
   va_end(args);
-  return c.err->set(kCorrupt, "op %d '%.48s' (%s): %s", c.index, c.op.name,
-                    op_type_name(c.op.type), msg);
+  return c.err->set(kCorrupt, "op %d '%.48s' (%s): %s", c.index, c.op.name, op_type_name(c.op.type),
+                    msg);
 }
 
 bool same_dims(const TensorInfo& a, const TensorInfo& b) {
@@ -86,7 +86,8 @@ Status need_constant(const OpCheck& c, const TensorInfo& t, const char* what) {
   return Status::kOk;
 }
 
-Status need_same_dims(const OpCheck& c, const TensorInfo& t, const TensorInfo& ref, const char* what) {
+Status need_same_dims(const OpCheck& c, const TensorInfo& t, const TensorInfo& ref,
+                      const char* what) {
   if (!same_dims(t, ref)) {
     return fail(c, "%s dims %s do not match input dims %s", what, DimsStr(t).s, DimsStr(ref).s);
   }
@@ -120,8 +121,9 @@ Status check_activation(const OpCheck& c, int act_word, int alpha_word) {
   if (act == static_cast<int32_t>(Activation::kLeakyRelu)) {
     float alpha;
     std::memcpy(&alpha, &alpha_bits, sizeof alpha);
-    if (!std::isfinite(alpha)) return fail(c, "leaky relu alpha (bits 0x%08x) not finite",
-                                           static_cast<uint32_t>(alpha_bits));
+    if (!std::isfinite(alpha))
+      return fail(c, "leaky relu alpha (bits 0x%08x) not finite",
+                  static_cast<uint32_t>(alpha_bits));
   } else if (alpha_bits != 0) {
     return fail(c, "alpha bits 0x%08x set without leaky relu", static_cast<uint32_t>(alpha_bits));
   }
@@ -213,14 +215,15 @@ Status check_conv_common(const OpCheck& c, bool transposed, ConvGeometry* g) {
   const int64_t sh = a[attr::kStrideH], sw = a[attr::kStrideW];
   const int64_t pt = a[attr::kPadTop], pb = a[attr::kPadBottom];
   const int64_t pl = a[attr::kPadLeft], pr = a[attr::kPadRight];
-  if (sh < 1 || sw < 1) return fail(c, "strides %lldx%lld (must be >= 1)",
-                                    static_cast<long long>(sh), static_cast<long long>(sw));
+  if (sh < 1 || sw < 1)
+    return fail(c, "strides %lldx%lld (must be >= 1)", static_cast<long long>(sh),
+                static_cast<long long>(sw));
   struct PadCheck {
     const char* name;
     int64_t v, k;
   };
-  const PadCheck pads[] = {{"pad_top", pt, kh}, {"pad_bottom", pb, kh}, {"pad_left", pl, kw},
-                           {"pad_right", pr, kw}};
+  const PadCheck pads[] = {
+      {"pad_top", pt, kh}, {"pad_bottom", pb, kh}, {"pad_left", pl, kw}, {"pad_right", pr, kw}};
   for (const PadCheck& p : pads) {
     if (p.v < 0 || p.v >= p.k) {
       return fail(c, "%s %lld outside [0, %lld) (kernel %lldx%lld)", p.name,

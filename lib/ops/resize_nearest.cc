@@ -29,8 +29,7 @@ Status check_resize_nearest(const OpCheck& c) {
   if (y.dims[0] != x.dims[0] || y.dims[3] != x.dims[3] || !ok(x.dims[1], y.dims[1], fy) ||
       !ok(x.dims[2], y.dims[2], fx)) {
     return fail(c, "output dims %s inconsistent with input dims %s and factors %lldx%lld",
-                DimsStr(y).s, DimsStr(x).s, static_cast<long long>(fy),
-                static_cast<long long>(fx));
+                DimsStr(y).s, DimsStr(x).s, static_cast<long long>(fy), static_cast<long long>(fx));
   }
   return attrs_zero_from(c, 2);
 }
@@ -42,7 +41,8 @@ constexpr KernelEntry kF32[] = {DEEPTAM_REF_ENTRY(resize_nearest_f32_reference)}
 
 }  // namespace
 
-extern const OpDef kResizeNearestOp = {check_resize_nearest, nullptr, false, {ref_list(kS8), ref_list(kF32)}};
+extern const OpDef kResizeNearestOp = {
+    check_resize_nearest, nullptr, false, {ref_list(kS8), ref_list(kF32)}};
 
 }  // namespace internal
 }  // namespace deeptam

@@ -55,7 +55,8 @@ constexpr KernelEntry kF32[] = {DEEPTAM_REF_ENTRY(soft_argmin_f32_reference)};
 
 }  // namespace
 
-extern const OpDef kSoftArgminOp = {check_soft_argmin, nullptr, false, {ref_list(kS8), ref_list(kF32)}};
+extern const OpDef kSoftArgminOp = {
+    check_soft_argmin, nullptr, false, {ref_list(kS8), ref_list(kF32)}};
 
 }  // namespace internal
 }  // namespace deeptam

@@ -26,7 +26,8 @@ Status check_softmax(const OpCheck& c) {
     DEEPTAM_RETURN_IF_ERROR(need_dtype(c, y, "output", DType::kF32));
   } else if (x.dtype == DType::kS8) {
     if (y.dtype == DType::kS8) {
-      if (y.quant.count != 1 || y.quant.scale[0] != 1.0f / 256.0f || y.quant.zero_point[0] != -128) {
+      if (y.quant.count != 1 || y.quant.scale[0] != 1.0f / 256.0f ||
+          y.quant.zero_point[0] != -128) {
         return fail(c, "s8 output '%.48s' must have scale 1/256 and zero point -128", y.name);
       }
     } else if (y.dtype != DType::kF32) {

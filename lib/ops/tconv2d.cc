@@ -25,7 +25,8 @@ Status check_tconv2d(const OpCheck& c) {
   // Scatter form: the full output extent is (in-1)*s + k; the crop starts at pad_top/pad_left.
   const int64_t max_h = (g.h - 1) * g.sh + g.kh - g.pt, max_w = (g.w - 1) * g.sw + g.kw - g.pl;
   if (y.dims[0] != g.n || y.dims[3] != g.cout || y.dims[1] > max_h || y.dims[2] > max_w) {
-    return fail(c, "output dims %s inconsistent with input %s, weights %s, strides %lldx%lld "
+    return fail(c,
+                "output dims %s inconsistent with input %s, weights %s, strides %lldx%lld "
                 "(need N=%lld, H<=%lld, W<=%lld, C=%lld)",
                 DimsStr(y).s, DimsStr(x).s, DimsStr(w).s, static_cast<long long>(g.sh),
                 static_cast<long long>(g.sw), static_cast<long long>(g.n),
@@ -48,7 +49,8 @@ constexpr KernelEntry kF32[] = {DEEPTAM_REF_TILED_ENTRY(tconv2d_f32_reference, o
 
 }  // namespace
 
-extern const OpDef kTConv2dOp = {check_tconv2d, tconv2d_macs, true, {ref_list(kS8), ref_list(kF32)}};
+extern const OpDef kTConv2dOp = {
+    check_tconv2d, tconv2d_macs, true, {ref_list(kS8), ref_list(kF32)}};
 
 }  // namespace internal
 }  // namespace deeptam

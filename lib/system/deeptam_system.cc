@@ -45,19 +45,26 @@ mapping::MapperOptions mapper_options(const SystemOptions& o) {
 
 const char* system_state_name(SystemState s) {
   switch (s) {
-    case SystemState::kUninitialised: return "uninitialised";
-    case SystemState::kBootstrapping: return "bootstrapping";
-    case SystemState::kTracking: return "tracking";
+    case SystemState::kUninitialised:
+      return "uninitialised";
+    case SystemState::kBootstrapping:
+      return "bootstrapping";
+    case SystemState::kTracking:
+      return "tracking";
   }
   return "?";
 }
 
 const char* keyframe_depth_source_name(KeyframeDepthSource s) {
   switch (s) {
-    case KeyframeDepthSource::kNone: return "none";
-    case KeyframeDepthSource::kSensor: return "sensor";
-    case KeyframeDepthSource::kBootstrapPlane: return "bootstrap_plane";
-    case KeyframeDepthSource::kMapped: return "mapped";
+    case KeyframeDepthSource::kNone:
+      return "none";
+    case KeyframeDepthSource::kSensor:
+      return "sensor";
+    case KeyframeDepthSource::kBootstrapPlane:
+      return "bootstrap_plane";
+    case KeyframeDepthSource::kMapped:
+      return "mapped";
   }
   return "?";
 }
@@ -168,9 +175,9 @@ Status DeepTamSystem::init(const ModelView tracking_models[tracking::kNumLevels]
   DEEPTAM_RETURN_IF_ERROR(check_options(options, &error_));
   DEEPTAM_RETURN_IF_ERROR(tracking::Tracker::required_arena_bytes(
       tracking_models, kernels, kernels.runnable, options.tracker, &l.tracker_bytes, &error_));
-  DEEPTAM_RETURN_IF_ERROR(mapping::Mapper::required_arena_bytes(
-      mapping_models, kernels, kernels.runnable, mapper_options(options), &l.mapper_bytes,
-      &error_));
+  DEEPTAM_RETURN_IF_ERROR(
+      mapping::Mapper::required_arena_bytes(mapping_models, kernels, kernels.runnable,
+                                            mapper_options(options), &l.mapper_bytes, &error_));
   options_ = options;
   layout_rest(options_, &l);
   DEEPTAM_RETURN_IF_ERROR(check_arena(arena, l.total, &error_));
@@ -201,7 +208,8 @@ Status DeepTamSystem::init(tracking::MotionEstimator* motion, mapping::DepthEsti
   uint8_t* a = static_cast<uint8_t*>(arena.data);
   Status s = tracker_.init(motion, ByteSpan{a, arena_align_up(l.tracker_bytes)}, options.tracker);
   if (s != Status::kOk) return error_.set(s, "%s", tracker_.last_error().message());
-  s = mapper_.init(depth, ByteSpan{a + arena_align_up(l.tracker_bytes), arena_align_up(l.mapper_bytes)},
+  s = mapper_.init(depth,
+                   ByteSpan{a + arena_align_up(l.tracker_bytes), arena_align_up(l.mapper_bytes)},
                    mapper_options(options));
   if (s != Status::kOk) return error_.set(s, "%s", mapper_.last_error().message());
   return init_store(arena, 0, l);
@@ -230,9 +238,7 @@ const geometry::Se3& DeepTamSystem::keyframe_pose() const {
   return active_ >= 0 ? store_[active_].pose : options_.init_pose;
 }
 int32_t DeepTamSystem::keyframe_id() const { return active_ >= 0 ? store_[active_].id : -1; }
-int64_t DeepTamSystem::keyframe_frame() const {
-  return active_ >= 0 ? store_[active_].frame : -1;
-}
+int64_t DeepTamSystem::keyframe_frame() const { return active_ >= 0 ? store_[active_].frame : -1; }
 KeyframeDepthSource DeepTamSystem::keyframe_depth_source() const {
   return active_ >= 0 ? store_[active_].source : KeyframeDepthSource::kNone;
 }
@@ -288,9 +294,8 @@ Status DeepTamSystem::new_keyframe(const uint8_t* rgb, const float* inverse_dept
   Status s = mapper_.set_keyframe(rgb, pose);  // the buffer stays (§8.1)
   if (s != Status::kOk) return error_.set(s, "%s", mapper_.last_error().message());
   out->new_keyframe = true;
-  const bool use_sensor =
-      inverse_depth != nullptr && (state_ != SystemState::kTracking ||
-                                   options_.sensor_depth_for_all_keyframes);
+  const bool use_sensor = inverse_depth != nullptr && (state_ != SystemState::kTracking ||
+                                                       options_.sensor_depth_for_all_keyframes);
   if (use_sensor) {
     std::memcpy(k.depth, inverse_depth, P * sizeof(float));
     k.source = KeyframeDepthSource::kSensor;
@@ -405,9 +410,8 @@ Status DeepTamSystem::feed_frame(const uint8_t* rgb, const float* inverse_depth,
     fill_result(out);
     return Status::kOk;
   }
-  const tracking::KeyframeReason reason =
-      policy_.evaluate(keyframe_pose(), last_pose_, out->track.rendered_pixels,
-                       out->track.key_valid_pixels);
+  const tracking::KeyframeReason reason = policy_.evaluate(
+      keyframe_pose(), last_pose_, out->track.rendered_pixels, out->track.key_valid_pixels);
   out->reason = reason;
   if (reason != tracking::KeyframeReason::kNone) {
     DEEPTAM_RETURN_IF_ERROR(new_keyframe(rgb, inverse_depth, last_pose_, out));

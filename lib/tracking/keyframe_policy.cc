@@ -10,10 +10,14 @@ namespace tracking {
 
 const char* keyframe_reason_name(KeyframeReason r) {
   switch (r) {
-    case KeyframeReason::kNone: return "none";
-    case KeyframeReason::kDistance: return "distance";
-    case KeyframeReason::kAngle: return "angle";
-    case KeyframeReason::kValidPixels: return "valid_pixels";
+    case KeyframeReason::kNone:
+      return "none";
+    case KeyframeReason::kDistance:
+      return "distance";
+    case KeyframeReason::kAngle:
+      return "angle";
+    case KeyframeReason::kValidPixels:
+      return "valid_pixels";
   }
   return "?";
 }
@@ -29,8 +33,7 @@ double KeyframePolicy::optical_axis_angle_deg(const geometry::Se3& key,
 }
 
 KeyframeReason KeyframePolicy::evaluate(const geometry::Se3& key, const geometry::Se3& current,
-                                        int64_t rendered_pixels,
-                                        int64_t key_valid_pixels) const {
+                                        int64_t rendered_pixels, int64_t key_valid_pixels) const {
   if (centre_distance(key, current) > options_.distance_threshold_m) {
     return KeyframeReason::kDistance;
   }

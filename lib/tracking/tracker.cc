@@ -18,8 +18,8 @@ namespace {
 
 constexpr int32_t kMaxOutputs = 4;
 
-using internal::dims_are;
 using internal::arena_align_up;
+using internal::dims_are;
 using internal::graph_input_index;
 using internal::tensor_bytes;
 
@@ -29,16 +29,14 @@ bool is_output_dtype(DType t) { return t == DType::kF32 || t == DType::kS8; }
 Status check_options(const TrackerOptions& o, ErrorInfo* err) {
   if (o.width < 4 || o.height < 4 || o.width % 4 != 0 || o.height % 4 != 0) {
     return err->set(Status::kInvalidArgument,
-                    "tracker: frame size %dx%d is not a positive multiple of 4", o.width,
-                    o.height);
+                    "tracker: frame size %dx%d is not a positive multiple of 4", o.width, o.height);
   }
   if (o.levels < 1 || o.levels > kNumLevels) {
     return err->set(Status::kInvalidArgument, "tracker: levels %d outside 1..%d", o.levels,
                     kNumLevels);
   }
   if (o.iterations < 1 || o.iterations > 16) {
-    return err->set(Status::kInvalidArgument, "tracker: iterations %d outside 1..16",
-                    o.iterations);
+    return err->set(Status::kInvalidArgument, "tracker: iterations %d outside 1..16", o.iterations);
   }
   if (!(o.intrinsics.fx > 0) || !(o.intrinsics.fy > 0)) {
     return err->set(Status::kInvalidArgument, "tracker: intrinsics fx, fy must be positive");
@@ -121,8 +119,8 @@ Status validate_tracking_model(const ModelView& m, int32_t level, int32_t width,
   char want_level[8];
   std::snprintf(want_level, sizeof want_level, "%d", static_cast<int>(level));
   if (lv == nullptr || std::strcmp(lv, want_level) != 0) {
-    return err->set(Status::kInvalidArgument, "tracker: model for level %d has level '%s'",
-                    level, lv != nullptr ? lv : "(none)");
+    return err->set(Status::kInvalidArgument, "tracker: model for level %d has level '%s'", level,
+                    lv != nullptr ? lv : "(none)");
   }
   const char* res = m.meta("resolution");
   char want_res[32];
@@ -141,9 +139,8 @@ Status validate_tracking_model(const ModelView& m, int32_t level, int32_t width,
   const int32_t fi = graph_input_index(m, "flow_input");
   const int32_t di = graph_input_index(m, "depth_input");
   if (fi < 0 || di < 0) {
-    return err->set(Status::kInvalidArgument,
-                    "tracker: level-%d model lacks graph input '%s'", level,
-                    fi < 0 ? "flow_input" : "depth_input");
+    return err->set(Status::kInvalidArgument, "tracker: level-%d model lacks graph input '%s'",
+                    level, fi < 0 ? "flow_input" : "depth_input");
   }
   const TensorInfo ft = m.tensor(m.input(fi));
   const TensorInfo dt = m.tensor(m.input(di));
@@ -217,9 +214,8 @@ void layout_common(const TrackerOptions& o, size_t* cursor, Tracker::Layout* l) 
   *cursor = c;
 }
 
-Status layout_networks(const ModelView models[kNumLevels], const KernelTable& kernels,
-                       IsaSet isa, const TrackerOptions& o, Tracker::Layout* l,
-                       ErrorInfo* err) {
+Status layout_networks(const ModelView models[kNumLevels], const KernelTable& kernels, IsaSet isa,
+                       const TrackerOptions& o, Tracker::Layout* l, ErrorInfo* err) {
   DEEPTAM_RETURN_IF_ERROR(check_options(o, err));
   size_t c = 0;
   for (int32_t i = 0; i < o.levels; ++i) {
@@ -228,8 +224,7 @@ Status layout_networks(const ModelView models[kNumLevels], const KernelTable& ke
     ErrorInfo eerr;
     const Status s = required_arena_bytes(models[i], kernels, isa, o.engine, &req, &eerr);
     if (s != Status::kOk) {
-      return err->set(s, "tracker: level-%d network cannot be planned: %s", i + 1,
-                      eerr.message());
+      return err->set(s, "tracker: level-%d network cannot be planned: %s", i + 1, eerr.message());
     }
     l->engine_off[i] = c;
     l->engine_bytes[i] = req.total_bytes;
@@ -273,9 +268,8 @@ Status layout_estimator(const TrackerOptions& o, Tracker::Layout* l, ErrorInfo* 
 
 }  // namespace
 
-Status Tracker::required_arena_bytes(const ModelView models[kNumLevels],
-                                     const KernelTable& kernels, IsaSet isa,
-                                     const TrackerOptions& options, size_t* bytes,
+Status Tracker::required_arena_bytes(const ModelView models[kNumLevels], const KernelTable& kernels,
+                                     IsaSet isa, const TrackerOptions& options, size_t* bytes,
                                      ErrorInfo* err) {
   ErrorInfo local;
   if (err == nullptr) err = &local;
@@ -288,8 +282,7 @@ Status Tracker::required_arena_bytes(const ModelView models[kNumLevels],
   return Status::kOk;
 }
 
-Status Tracker::required_arena_bytes(const TrackerOptions& options, size_t* bytes,
-                                     ErrorInfo* err) {
+Status Tracker::required_arena_bytes(const TrackerOptions& options, size_t* bytes, ErrorInfo* err) {
   ErrorInfo local;
   if (err == nullptr) err = &local;
   if (bytes == nullptr) return err->set(Status::kInvalidArgument, "tracker: null bytes");
@@ -315,15 +308,14 @@ Status Tracker::init_common(ByteSpan arena, const Layout& l) {
   return Status::kOk;
 }
 
-Status Tracker::init(const ModelView models[kNumLevels], const KernelTable& kernels,
-                     ByteSpan arena, const TrackerOptions& options) {
+Status Tracker::init(const ModelView models[kNumLevels], const KernelTable& kernels, ByteSpan arena,
+                     const TrackerOptions& options) {
   ready_ = false;
   has_keyframe_ = false;
   error_.clear();
   if (models == nullptr) return error_.set(Status::kInvalidArgument, "tracker: null models");
   Layout l;
-  DEEPTAM_RETURN_IF_ERROR(layout_networks(models, kernels, kernels.runnable, options, &l,
-                                          &error_));
+  DEEPTAM_RETURN_IF_ERROR(layout_networks(models, kernels, kernels.runnable, options, &l, &error_));
   options_ = options;
   DEEPTAM_RETURN_IF_ERROR(init_common(arena, l));
   estimator_ = nullptr;
@@ -332,8 +324,8 @@ Status Tracker::init(const ModelView models[kNumLevels], const KernelTable& kern
   for (int32_t i = 0; i < options.levels; ++i) {
     models_[i] = models[i];
     const Status s = engines_[i].init(
-        models_[i], kernels,
-        ByteSpan{arena_ + l.engine_off[i], arena_align_up(l.engine_bytes[i])}, options.engine);
+        models_[i], kernels, ByteSpan{arena_ + l.engine_off[i], arena_align_up(l.engine_bytes[i])},
+        options.engine);
     if (s != Status::kOk) {
       return error_.set(s, "tracker: level-%d engine init failed: %s", i + 1,
                         engines_[i].last_error().message());
@@ -462,8 +454,8 @@ Status Tracker::run_network(int32_t li, const LevelInputs& in, float* hypotheses
   }
   const Status s = e.run(inputs, 2, outputs, n_out);
   if (s != Status::kOk) {
-    return error_.set(s, "tracker: level-%d network failed at op %d: %s", li + 1,
-                      e.last_error_op(), e.last_error().message());
+    return error_.set(s, "tracker: level-%d network failed at op %d: %s", li + 1, e.last_error_op(),
+                      e.last_error().message());
   }
   const int32_t mo = motion_output_[li];
   const TensorView ov = e.output_view(mo);
@@ -500,8 +492,7 @@ void judge_quality(const TrackerOptions& o, const geometry::Se3& guess, const fl
       (q.max_rotation_spread_rad > 0 && sr > q.max_rotation_spread_rad)) {
     reasons |= kFailureSpread;
   }
-  const double level3_pixels =
-      static_cast<double>(o.width) * static_cast<double>(o.height);
+  const double level3_pixels = static_cast<double>(o.width) * static_cast<double>(o.height);
   if (q.min_rendered_fraction > 0 &&
       static_cast<double>(out->rendered_pixels) < q.min_rendered_fraction * level3_pixels) {
     reasons |= kFailureLowOverlap;
@@ -541,12 +532,11 @@ void judge_quality(const TrackerOptions& o, const geometry::Se3& guess, const fl
 Status Tracker::track(const geometry::ImageRef& image, const geometry::Se3& world_to_guess,
                       TrackResult* out) {
   if (!ready_ || !has_keyframe_ || out == nullptr) {
-    return error_.set(Status::kInvalidArgument, "tracker: %s",
-                      !ready_ ? "not initialised"
-                              : (!has_keyframe_ ? "no keyframe set" : "null result"));
+    return error_.set(
+        Status::kInvalidArgument, "tracker: %s",
+        !ready_ ? "not initialised" : (!has_keyframe_ ? "no keyframe set" : "null result"));
   }
-  if (image.data == nullptr || image.width != options_.width ||
-      image.height != options_.height) {
+  if (image.data == nullptr || image.width != options_.width || image.height != options_.height) {
     return error_.set(Status::kInvalidArgument, "tracker: frame must be %dx%d (got %dx%d)",
                       options_.width, options_.height, image.width, image.height);
   }
@@ -573,9 +563,9 @@ Status Tracker::track(const geometry::ImageRef& image, const geometry::Se3& worl
       in.flow_input = flow_f32_;
       in.depth_input = depth_f32_;
       in.guess = rel;
-      Status s = geometry::build_tracking_input(key, key_depth_, image, options_.intrinsics, rel,
-                                                level, flow_f32_, depth_f32_, scratch_,
-                                                scratch_bytes_);
+      Status s =
+          geometry::build_tracking_input(key, key_depth_, image, options_.intrinsics, rel, level,
+                                         flow_f32_, depth_f32_, scratch_, scratch_bytes_);
       if (s != Status::kOk) {
         return error_.set(s, "tracker: level-%d input could not be built", level);
       }
@@ -604,7 +594,8 @@ Status Tracker::track(const geometry::ImageRef& image, const geometry::Se3& worl
       lr.guess = rel;
       combine_hypotheses(hyp, &lr.increment, &lr.covariance);
       lr.result = geometry::compose_increment(rel, lr.increment);
-      lr.rotation_spread_rad = std::sqrt(std::max(0.0, lr.covariance.topLeftCorner<3, 3>().trace()));
+      lr.rotation_spread_rad =
+          std::sqrt(std::max(0.0, lr.covariance.topLeftCorner<3, 3>().trace()));
       lr.translation_spread_m =
           std::sqrt(std::max(0.0, lr.covariance.bottomRightCorner<3, 3>().trace()));
       rel = lr.result;

@@ -37,7 +37,6 @@ namespace ports {
 namespace neon {
 namespace {
 
-
 using arm_entry::align64;
 using arm_entry::zero_points_ok;
 

@@ -38,7 +38,6 @@ namespace ports {
 namespace neon_dot {
 namespace {
 
-
 using arm_entry::align64;
 using arm_entry::zero_points_ok;
 
@@ -182,8 +181,8 @@ void run_typed(const KernelCall& call, const ConvGeometry& g, const Layout& l, c
           int32x4_t acc[kMr][4];
           tile(xp0, row_step, pw + size_t(ob) * wblock, g.kernel_h, l.kpad, p + c0, acc);
           for (int m = 0; m < mr; ++m) {
-            store_pixel(acc[m], p + n + c0, n, vzp, vqmin, vqmax, y.pixel<int8_t>(b, oy, ox0 + m) + c0,
-                        nc);
+            store_pixel(acc[m], p + n + c0, n, vzp, vqmin, vqmax,
+                        y.pixel<int8_t>(b, oy, ox0 + m) + c0, nc);
           }
         }
       }

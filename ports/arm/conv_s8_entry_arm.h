@@ -2,8 +2,8 @@
 // the plan-time zero-point check, and the conv/tconv supports/workspace/pack_bytes/pack/run bodies.
 //
 // Contains no intrinsics and includes no SIMD header, so it compiles to the same code under
-// every ARM ISA flag. Everything has internal linkage (anonymous namespace, docs/style.md 2.1): each
-// TU gets its own copy, nothing can be merged across ISAs by the linker. The per-kernel pieces
+// every ARM ISA flag. Everything has internal linkage (anonymous namespace, docs/style.md 2.1):
+// each TU gets its own copy, nothing can be merged across ISAs by the linker. The per-kernel pieces
 // (accepts, layout, pack, run_typed) are passed in by the including TU.
 #ifndef DEEPTAM_PORTS_ARM_CONV_S8_ENTRY_ARM_H_
 #define DEEPTAM_PORTS_ARM_CONV_S8_ENTRY_ARM_H_

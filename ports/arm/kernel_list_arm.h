@@ -1,6 +1,7 @@
 // ISA-neutral table selection shared by kernel_list_neon.cc and kernel_list_neon_dot.cc: both
 // return constant tables only, so this holds no vector code and compiles to baseline
-// instructions under either object's flags. Internal linkage (anonymous namespace, docs/style.md 2.1).
+// instructions under either object's flags. Internal linkage (anonymous namespace,
+// docs/style.md 2.1).
 #ifndef DEEPTAM_PORTS_ARM_KERNEL_LIST_ARM_H_
 #define DEEPTAM_PORTS_ARM_KERNEL_LIST_ARM_H_
 

@@ -34,16 +34,17 @@ namespace {
 
 constexpr KernelEntry kConv2dS8[] = {
     {"conv2d_s8_neon", Isa::kNeon, neon::conv2d_s8_neon_supports, neon::conv2d_s8_neon_workspace,
-     neon::conv2d_s8_neon, neon::conv2d_s8_neon_pack_bytes, neon::conv2d_s8_neon_pack, output_row_tiles},
+     neon::conv2d_s8_neon, neon::conv2d_s8_neon_pack_bytes, neon::conv2d_s8_neon_pack,
+     output_row_tiles},
 };
 constexpr KernelEntry kTConv2dS8[] = {
     {"tconv2d_s8_neon", Isa::kNeon, neon::tconv2d_s8_neon_supports, neon::tconv2d_s8_neon_workspace,
-     neon::tconv2d_s8_neon, neon::tconv2d_s8_neon_pack_bytes, neon::tconv2d_s8_neon_pack, output_row_tiles},
+     neon::tconv2d_s8_neon, neon::tconv2d_s8_neon_pack_bytes, neon::tconv2d_s8_neon_pack,
+     output_row_tiles},
 };
 constexpr KernelEntry kFcS8[] = {
     {"fc_s8_neon", Isa::kNeon, neon::fc_s8_neon_supports, neon::fc_s8_neon_workspace,
-     neon::fc_s8_neon, nullptr, nullptr,
-     output_channel_tiles},
+     neon::fc_s8_neon, nullptr, nullptr, output_channel_tiles},
 };
 #if defined(__aarch64__)
 // aarch64 only: the row needs vdivq_f32 / FRINTM, which armv7 NEON lacks (an armv7 build runs

@@ -36,7 +36,8 @@ constexpr KernelEntry kConv2dS8[] = {
 constexpr KernelEntry kTConv2dS8[] = {
     {"tconv2d_s8_neon_dot", Isa::kNeonDot, neon_dot::tconv2d_s8_neon_dot_supports,
      neon_dot::tconv2d_s8_neon_dot_workspace, neon_dot::tconv2d_s8_neon_dot,
-     neon_dot::tconv2d_s8_neon_dot_pack_bytes, neon_dot::tconv2d_s8_neon_dot_pack, output_row_tiles},
+     neon_dot::tconv2d_s8_neon_dot_pack_bytes, neon_dot::tconv2d_s8_neon_dot_pack,
+     output_row_tiles},
 };
 constexpr KernelEntry kFcS8[] = {
     {"fc_s8_neon_dot", Isa::kNeonDot, neon_dot::fc_s8_neon_dot_supports,

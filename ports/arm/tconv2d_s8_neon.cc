@@ -38,7 +38,6 @@ namespace ports {
 namespace neon {
 namespace {
 
-
 using arm_entry::align64;
 using arm_entry::zero_points_ok;
 
@@ -207,7 +206,7 @@ void run_typed(const KernelCall& call, const ConvGeometry& g, const Layout& l, c
                  acc);
             for (int m = 0; m < mr; ++m) {
               store_pixel(acc[m], p + n + c0, n, vzp, vqmin, vqmax,
-                        y.pixel<int8_t>(b, oy, x_first + g.stride_w * (i0 + m)) + c0, nc);
+                          y.pixel<int8_t>(b, oy, x_first + g.stride_w * (i0 + m)) + c0, nc);
             }
           }
         }

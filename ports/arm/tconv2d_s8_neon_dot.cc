@@ -38,7 +38,6 @@ namespace ports {
 namespace neon_dot {
 namespace {
 
-
 using arm_entry::align64;
 using arm_entry::zero_points_ok;
 

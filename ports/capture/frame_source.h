@@ -59,11 +59,11 @@ struct SourceInfo {
 /// One frame. The caller sets the buffer pointers (and capacities) once; next() fills the rest.
 struct Frame {
   // ---- caller-owned buffers (inputs to next()) ----
-  uint8_t* rgb = nullptr;          ///< required: H*W*3 bytes, R,G,B interleaved, row-major
-  size_t rgb_capacity = 0;         ///< bytes available at rgb
-  uint16_t* depth_u16 = nullptr;   ///< optional: H*W raw depth (metres = value / depth_factor)
-  float* depth_m = nullptr;        ///< optional: H*W depth in metres
-  size_t depth_capacity = 0;       ///< elements available at depth_u16 and at depth_m
+  uint8_t* rgb = nullptr;         ///< required: H*W*3 bytes, R,G,B interleaved, row-major
+  size_t rgb_capacity = 0;        ///< bytes available at rgb
+  uint16_t* depth_u16 = nullptr;  ///< optional: H*W raw depth (metres = value / depth_factor)
+  float* depth_m = nullptr;       ///< optional: H*W depth in metres
+  size_t depth_capacity = 0;      ///< elements available at depth_u16 and at depth_m
 
   // ---- outputs of next() ----
   bool end_of_stream = false;  ///< true: no frame was written, the source is exhausted
@@ -112,7 +112,8 @@ inline Status check_frame_buffers(const SourceInfo& info, const Frame& frame) {
   auto aligned = [](const void* p) {
     return reinterpret_cast<uintptr_t>(p) % kFrameAlignment == 0;
   };
-  if (frame.rgb == nullptr || frame.rgb_capacity < info.rgb_bytes()) return Status::kInvalidArgument;
+  if (frame.rgb == nullptr || frame.rgb_capacity < info.rgb_bytes())
+    return Status::kInvalidArgument;
   if ((frame.depth_u16 != nullptr || frame.depth_m != nullptr) &&
       frame.depth_capacity < info.depth_elements()) {
     return Status::kInvalidArgument;

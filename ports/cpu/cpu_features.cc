@@ -1,8 +1,8 @@
 // CPU feature detection: CPUID + XGETBV on x86 (the OS must enable the register state),
 // getauxval(AT_HWCAP) on ARM Linux. Never /proc/cpuinfo. The only global state of the library.
 #include <cstdint>
-#include <cstdlib>
 #include <cstdio>
+#include <cstdlib>
 
 #include "deeptam/dispatch.h"
 
@@ -32,8 +32,8 @@ IsaSet detect() {
   if (sse41) set = set.with(Isa::kSse41);
   if (!osxsave) return set;
   const uint64_t xcr0 = read_xcr0();
-  const bool os_avx = (xcr0 & 0x6) == 0x6;          // XMM and YMM state
-  const bool os_avx512 = (xcr0 & 0xe6) == 0xe6;     // plus opmask, ZMM_Hi256, Hi16_ZMM
+  const bool os_avx = (xcr0 & 0x6) == 0x6;       // XMM and YMM state
+  const bool os_avx512 = (xcr0 & 0xe6) == 0xe6;  // plus opmask, ZMM_Hi256, Hi16_ZMM
   unsigned a7 = 0, b7 = 0, c7 = 0, d7 = 0;
   if (!__get_cpuid_count(7, 0, &a7, &b7, &c7, &d7)) return set;
   const bool avx2 = (b7 & (1u << 5)) != 0;
@@ -50,8 +50,8 @@ IsaSet detect() {
 IsaSet detect() {
   IsaSet set = IsaSet::of(Isa::kReference);
   const unsigned long hwcap = getauxval(AT_HWCAP);
-  if (hwcap & (1ul << 1)) set = set.with(Isa::kNeon);     // HWCAP_ASIMD
-  if (hwcap & (1ul << 20)) set = set.with(Isa::kNeonDot); // HWCAP_ASIMDDP
+  if (hwcap & (1ul << 1)) set = set.with(Isa::kNeon);      // HWCAP_ASIMD
+  if (hwcap & (1ul << 20)) set = set.with(Isa::kNeonDot);  // HWCAP_ASIMDDP
   return set;
 }
 #elif defined(__linux__) && defined(__arm__)

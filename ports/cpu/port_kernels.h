@@ -1,7 +1,8 @@
 // Hooks through which the ISA folders contribute kernels to the default table. Each ISA's
-// object library defines its function (ports/x86/kernel_list_<isa>.cc, ports/arm/kernel_list_<isa>.cc:
-// the file name must end in _<isa>.cc, which is how ports/CMakeLists.txt assigns ISA flags);
-// kernel_table.cc calls it only when that ISA is compiled in (DEEPTAM_HAVE_<ISA>).
+// object library defines its function (ports/x86/kernel_list_<isa>.cc,
+// ports/arm/kernel_list_<isa>.cc: the file name must end in _<isa>.cc, which is how
+// ports/CMakeLists.txt assigns ISA flags); kernel_table.cc calls it only when that ISA is compiled
+// in (DEEPTAM_HAVE_<ISA>).
 #ifndef DEEPTAM_PORTS_CPU_PORT_KERNELS_H_
 #define DEEPTAM_PORTS_CPU_PORT_KERNELS_H_
 

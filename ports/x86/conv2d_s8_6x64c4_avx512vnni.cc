@@ -28,8 +28,7 @@ struct ConvLayout {
   InputCoding ic;
   int32_t nocb = 0, wp = 0, slots = 0;
   // Packed region [0, pack_total): weights, bias, rq, zpu; then the per-run row cache.
-  size_t weights = 0, bias = 0, rq = 0, zpu = 0, pack_total = 0, rows = 0, row_bytes = 0,
-         total = 0;
+  size_t weights = 0, bias = 0, rq = 0, zpu = 0, pack_total = 0, rows = 0, row_bytes = 0, total = 0;
 };
 
 ConvLayout conv_layout(const ConvGeometry& g, const TensorView& x) {
@@ -41,8 +40,8 @@ ConvLayout conv_layout(const ConvGeometry& g, const TensorView& x) {
   l.nocb = (g.out_c + kLanes - 1) / kLanes;
   l.wp = g.in_w + g.pad_left + g.pad_right;
   l.slots = g.kernel_h;
-  const size_t packed = static_cast<size_t>(int64_t{l.nocb} * g.kernel_h * g.kernel_w * l.ic.k4 *
-                                            kBlockBytes);
+  const size_t packed =
+      static_cast<size_t>(int64_t{l.nocb} * g.kernel_h * g.kernel_w * l.ic.k4 * kBlockBytes);
   l.row_bytes = align_up(static_cast<size_t>(int64_t{l.wp} * l.ic.cin4));
   l.weights = 0;
   l.bias = l.weights + align_up(packed);
@@ -110,7 +109,8 @@ void pack_conv(const KernelCall& call, const ConvGeometry& g, const ConvLayout& 
   ps.taps = taps;
   ps.sub_taps = taps;
   pack_weights(ps, l.ic, zpu, call.inputs[2].as<const int32_t>(),
-               reinterpret_cast<int8_t*>(dst + l.weights), reinterpret_cast<int32_t*>(dst + l.bias));
+               reinterpret_cast<int8_t*>(dst + l.weights),
+               reinterpret_cast<int32_t*>(dst + l.bias));
   pack_requant(call.inputs[3].as<const int32_t>(), g.out_c,
                reinterpret_cast<RequantBlock*>(dst + l.rq));
 }

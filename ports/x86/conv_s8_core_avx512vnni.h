@@ -49,8 +49,8 @@ namespace ports {
 namespace avx512vnni {
 namespace {
 
-constexpr int kLanes = 16;        // int32 lanes = output channels per block
-constexpr int kBlockBytes = 64;   // one packed weight vector: 16 channels x 4 input channels
+constexpr int kLanes = 16;       // int32 lanes = output channels per block
+constexpr int kBlockBytes = 64;  // one packed weight vector: 16 channels x 4 input channels
 constexpr size_t kAlign = 64;
 
 constexpr size_t align_up(size_t v) { return (v + kAlign - 1) & ~(kAlign - 1); }
@@ -91,7 +91,7 @@ static inline bool input_zero_points_ok(const TensorView& x) {
 // Also writes bias_corr[ocb][16] = bias - sum w * zpu (wrap-around) for this sub-kernel.
 // ---------------------------------------------------------------------------------------------
 struct PackSpec {
-  const int8_t* w = nullptr;  // OHWI
+  const int8_t* w = nullptr;            // OHWI
   int32_t cout = 0, cin = 0, taps = 0;  // taps = kh * kw of the source tensor
   const int32_t* src_tap = nullptr;     // th * tw entries; null: identity
   int32_t sub_taps = 0;
@@ -106,9 +106,8 @@ static inline void pack_weights(const PackSpec& s, const InputCoding& ic, const 
     const int32_t o0 = ob * kLanes;
     const int32_t nl = s.cout - o0 < kLanes ? s.cout - o0 : kLanes;
     const __mmask16 lm = static_cast<__mmask16>((1u << nl) - 1u);
-    const __m512i base =
-        _mm512_mullo_epi32(_mm512_add_epi32(lane, _mm512_set1_epi32(o0)),
-                           _mm512_set1_epi32(static_cast<int32_t>(row)));
+    const __m512i base = _mm512_mullo_epi32(_mm512_add_epi32(lane, _mm512_set1_epi32(o0)),
+                                            _mm512_set1_epi32(static_cast<int32_t>(row)));
     __m512i sum = _mm512_setzero_si512();
     for (int32_t t = 0; t < s.sub_taps; ++t) {
       const int32_t st = s.src_tap != nullptr ? s.src_tap[t] : t;
@@ -174,7 +173,8 @@ static inline void pack_requant(const int32_t* table, int32_t cout, RequantBlock
 // Padded u8 rows: [left pad][in_w pixels][right pad], cin4 bytes per pixel.
 // ---------------------------------------------------------------------------------------------
 static inline void fill_pad_pixels(const uint8_t* zpu, int32_t cin4, int32_t count, uint8_t* dst) {
-  for (int32_t p = 0; p < count; ++p) std::memcpy(dst + int64_t{p} * cin4, zpu, static_cast<size_t>(cin4));
+  for (int32_t p = 0; p < count; ++p)
+    std::memcpy(dst + int64_t{p} * cin4, zpu, static_cast<size_t>(cin4));
 }
 
 static inline __mmask64 byte_mask(int32_t n) {
@@ -220,7 +220,7 @@ static inline void convert_row(const uint8_t* src, int64_t src_stride, int32_t w
       using V = decltype(tag);
       constexpr int64_t kV = sizeof(V);
       const int64_t in_room = int64_t{w - 1} * src_stride + ic.cin;  // to the row's last byte
-      const int64_t out_room = int64_t{w} * ic.cin4;                  // the row's pixel bytes
+      const int64_t out_room = int64_t{w} * ic.cin4;                 // the row's pixel bytes
       for (; x0 < w; ++x0) {
         const int64_t xs = int64_t{x0} * src_stride, xd = int64_t{x0} * ic.cin4;
         if (xs + kV > in_room || xd + kV > out_room) break;
@@ -315,13 +315,13 @@ struct TileArgs {
   // The tw taps of a row are adjacent pixels of the row cache (cin4 = 4 k4 bytes apart) and the
   // packed weights are [th][tw][k4], so a row's tw * k4 quads are one contiguous run.
   int32_t th = 0, tw = 0, k4 = 0;
-  int64_t pix_step = 0;  // bytes between the inputs of consecutive output pixels
+  int64_t pix_step = 0;             // bytes between the inputs of consecutive output pixels
   const int8_t* weights = nullptr;  // packed block of the group's first oc block
   int64_t block_stride = 0;         // bytes between oc blocks in the packed weights
   const int32_t* bias = nullptr;    // corrected bias of the first block
   const RequantBlock* rq = nullptr;
-  int8_t* out = nullptr;  // channel 0 of the group, pixel 0
-  int64_t out_step = 0;   // bytes between output pixels
+  int8_t* out = nullptr;         // channel 0 of the group, pixel 0
+  int64_t out_step = 0;          // bytes between output pixels
   __mmask16 last_mask = 0xFFFF;  // store mask of the group's last block
   int32_t zp2p1 = 1, qmin = -128;
   EpilogueFn epilogue = nullptr;  // set by run_all_blocks for the group
@@ -333,10 +333,10 @@ __attribute__((always_inline)) static inline __m512i requant16_wide(__m512i acc,
   const __m512i lo32 = _mm512_set1_epi64(0xFFFFFFFFll);
   const __m512i lim_hi = _mm512_set1_epi64(1ll << 20), lim_lo = _mm512_set1_epi64(-(1ll << 20));
   const __mmask16 neg = _mm512_cmplt_epi32_mask(acc, _mm512_setzero_si512());
-  const __m512i mult = _mm512_mask_blend_epi32(neg, _mm512_load_si512(q.mult_pos),
-                                               _mm512_load_si512(q.mult_neg));
-  const __m512i tm1 = _mm512_mask_blend_epi32(neg, _mm512_load_si512(q.sh_pos),
-                                              _mm512_load_si512(q.sh_neg));
+  const __m512i mult =
+      _mm512_mask_blend_epi32(neg, _mm512_load_si512(q.mult_pos), _mm512_load_si512(q.mult_neg));
+  const __m512i tm1 =
+      _mm512_mask_blend_epi32(neg, _mm512_load_si512(q.sh_pos), _mm512_load_si512(q.sh_neg));
   __m512i pe = _mm512_mul_epi32(acc, mult);
   __m512i po = _mm512_mul_epi32(_mm512_srli_epi64(acc, 32), _mm512_srli_epi64(mult, 32));
   pe = _mm512_srav_epi64(pe, _mm512_and_si512(tm1, lo32));
@@ -349,13 +349,13 @@ __attribute__((always_inline)) static inline __m512i requant16_wide(__m512i acc,
 /// 32-bit requantization of a narrow block: hi32(p) >> (total - 33) == p >> (total - 1).
 __attribute__((always_inline)) static inline __m512i requant16_narrow(__m512i acc,
                                                                       const RequantBlock& q) {
-  const __m512i odd_hi = _mm512_setr_epi32(1, 17, 3, 19, 5, 21, 7, 23, 9, 25, 11, 27, 13, 29,
-                                           15, 31);
+  const __m512i odd_hi =
+      _mm512_setr_epi32(1, 17, 3, 19, 5, 21, 7, 23, 9, 25, 11, 27, 13, 29, 15, 31);
   const __mmask16 neg = _mm512_cmplt_epi32_mask(acc, _mm512_setzero_si512());
-  const __m512i mult = _mm512_mask_blend_epi32(neg, _mm512_load_si512(q.mult_pos),
-                                               _mm512_load_si512(q.mult_neg));
-  const __m512i sh = _mm512_mask_blend_epi32(neg, _mm512_load_si512(q.sh_pos),
-                                             _mm512_load_si512(q.sh_neg));
+  const __m512i mult =
+      _mm512_mask_blend_epi32(neg, _mm512_load_si512(q.mult_pos), _mm512_load_si512(q.mult_neg));
+  const __m512i sh =
+      _mm512_mask_blend_epi32(neg, _mm512_load_si512(q.sh_pos), _mm512_load_si512(q.sh_neg));
   const __m512i pe = _mm512_mul_epi32(acc, mult);
   const __m512i po = _mm512_mul_epi32(_mm512_srli_epi64(acc, 32), _mm512_srli_epi64(mult, 32));
   const __m512i hi = _mm512_permutex2var_epi32(pe, odd_hi, po);  // hi32 of every lane's p
@@ -420,8 +420,8 @@ __attribute__((noinline)) static void epilogue(const __m512i* acc, int32_t mr, c
     for (; i + 2 <= mr; i += 2) {
       int8_t* o0 = a.out + (px0 + i) * a.out_step + j * kLanes;
       int8_t* o1 = o0 + a.out_step;
-      const __m512i v = _mm512_inserti64x4(acc[i * NB + j],
-                                           _mm512_castsi512_si256(acc[(i + 1) * NB + j]), 1);
+      const __m512i v =
+          _mm512_inserti64x4(acc[i * NB + j], _mm512_castsi512_si256(acc[(i + 1) * NB + j]), 1);
       const __m128i y = requant_store16<kMax>(v, h, narrow[j], zp2p1, qmin);
       _mm_mask_storeu_epi8(o0, a.last_mask, y);
       _mm_mask_storeu_epi8(o1, a.last_mask, _mm_srli_si128(y, 8));
@@ -491,13 +491,21 @@ static inline void tile(const TileArgs& a, int32_t px0) {
 template <int NB>
 struct Mr;
 template <>
-struct Mr<4> { static constexpr int value = 6; };
+struct Mr<4> {
+  static constexpr int value = 6;
+};
 template <>
-struct Mr<3> { static constexpr int value = 8; };
+struct Mr<3> {
+  static constexpr int value = 8;
+};
 template <>
-struct Mr<2> { static constexpr int value = 12; };
+struct Mr<2> {
+  static constexpr int value = 12;
+};
 template <>
-struct Mr<1> { static constexpr int value = 12; };
+struct Mr<1> {
+  static constexpr int value = 12;
+};
 
 template <int NB, int M>
 static inline void tail(const TileArgs& a, int32_t px0, int32_t n) {
@@ -521,10 +529,18 @@ static inline void run_pixels(const TileArgs& a, int32_t n) {
 /// Runs n output pixels for oc blocks [ob0, ob0 + nb) (nb in 1..4).
 static inline void run_group(const TileArgs& a, int32_t nb, int32_t n) {
   switch (nb) {
-    case 4: run_pixels<4>(a, n); break;
-    case 3: run_pixels<3>(a, n); break;
-    case 2: run_pixels<2>(a, n); break;
-    default: run_pixels<1>(a, n); break;
+    case 4:
+      run_pixels<4>(a, n);
+      break;
+    case 3:
+      run_pixels<3>(a, n);
+      break;
+    case 2:
+      run_pixels<2>(a, n);
+      break;
+    default:
+      run_pixels<1>(a, n);
+      break;
   }
 }
 
@@ -547,10 +563,18 @@ static inline void run_all_blocks(TileArgs t, int32_t cout, int32_t n) {
     t.last_mask = static_cast<__mmask16>((1u << last_lanes) - 1u);
     const bool half = last_lanes <= 8;
     switch (nb) {
-      case 4: t.epilogue = epilogue_for<4>(t.qmin, half); break;
-      case 3: t.epilogue = epilogue_for<3>(t.qmin, half); break;
-      case 2: t.epilogue = epilogue_for<2>(t.qmin, half); break;
-      default: t.epilogue = epilogue_for<1>(t.qmin, half); break;
+      case 4:
+        t.epilogue = epilogue_for<4>(t.qmin, half);
+        break;
+      case 3:
+        t.epilogue = epilogue_for<3>(t.qmin, half);
+        break;
+      case 2:
+        t.epilogue = epilogue_for<2>(t.qmin, half);
+        break;
+      default:
+        t.epilogue = epilogue_for<1>(t.qmin, half);
+        break;
     }
     run_group(t, nb, n);
     ob += nb;

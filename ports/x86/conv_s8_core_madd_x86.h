@@ -5,8 +5,8 @@
 //
 // Included only by *_avx2.cc and *_sse41.cc TUs, each after defining DEEPTAM_MADD_NS (avx2 or
 // sse41). Everything has internal linkage (anonymous namespace), so code compiled with one ISA's
-// flags cannot be picked by the linker for another TU (docs/style.md 2.1). The AVX2 traits exist only
-// when __AVX2__ is defined, the SSE4.1 traits when __SSE4_1__ is.
+// flags cannot be picked by the linker for another TU (docs/style.md 2.1). The AVX2 traits exist
+// only when __AVX2__ is defined, the SSE4.1 traits when __SSE4_1__ is.
 //
 // Arithmetic (docs/style.md 2.5: no saturating int16 accumulation of full-range products). Both
 // operands are widened first: xs = x - zp_in in [-255, 255] (int16), w in [-127, 127] (int16).
@@ -97,7 +97,7 @@ struct Avx2 {
     __m256i r = _mm256_blend_epi32(pe, _mm256_slli_epi64(po, 32), 0xAA);
     r = _mm256_srai_epi32(_mm256_add_epi32(r, _mm256_set1_epi32(zp2p1)), 1);
     r = _mm256_max_epi32(r, _mm256_set1_epi32(qmin));
-    const __m256i p16 = _mm256_packs_epi32(r, r);    // per 128-bit half: r0..3 r0..3
+    const __m256i p16 = _mm256_packs_epi32(r, r);     // per 128-bit half: r0..3 r0..3
     const __m256i p8 = _mm256_packs_epi16(p16, p16);  // per half: r0..3 x4
     const __m128i y =
         _mm_unpacklo_epi32(_mm256_castsi256_si128(p8), _mm256_extracti128_si256(p8, 1));
@@ -167,7 +167,7 @@ struct Sse41 {
 // channels beyond cin and lanes beyond cout are zero. bias [ocb][L] (0 beyond cout).
 // ---------------------------------------------------------------------------------------------
 struct MaddPackSpec {
-  const int8_t* w = nullptr;  // OHWI
+  const int8_t* w = nullptr;            // OHWI
   int32_t cout = 0, cin = 0, taps = 0;  // taps = kh * kw of the source tensor
   const int32_t* src_tap = nullptr;     // sub_taps entries; null: identity
   int32_t sub_taps = 0;
@@ -187,7 +187,8 @@ static inline void madd_pack_weights(const MaddPackSpec& s, int16_t* dst) {
           for (int32_t b = 0; b < 2; ++b) {
             const int32_t c = 2 * g + b;
             int16_t v = 0;
-            if (st >= 0 && o < s.cout && c < s.cin) v = s.w[int64_t{o} * row + int64_t{st} * s.cin + c];
+            if (st >= 0 && o < s.cout && c < s.cin)
+              v = s.w[int64_t{o} * row + int64_t{st} * s.cin + c];
             *dst++ = v;
           }
         }
@@ -351,11 +352,17 @@ static inline void madd_tile(const MaddTileArgs<A::kLanes>& a, int32_t px0) {
 template <int NB>
 struct MaddMr;
 template <>
-struct MaddMr<3> { static constexpr int value = 4; };
+struct MaddMr<3> {
+  static constexpr int value = 4;
+};
 template <>
-struct MaddMr<2> { static constexpr int value = 6; };
+struct MaddMr<2> {
+  static constexpr int value = 6;
+};
 template <>
-struct MaddMr<1> { static constexpr int value = 8; };
+struct MaddMr<1> {
+  static constexpr int value = 8;
+};
 
 template <class A, int NB, int M>
 static inline void madd_tail(const MaddTileArgs<A::kLanes>& a, int32_t px0, int32_t n) {
@@ -394,9 +401,15 @@ static inline void madd_run_all_blocks(MaddTileArgs<A::kLanes> t, int32_t cout, 
     t.out = out0 + ob * L;
     t.last_lanes = (ob + nb == nocb) ? cout - (nocb - 1) * L : L;
     switch (nb) {
-      case 3: madd_run_pixels<A, 3>(t, n); break;
-      case 2: madd_run_pixels<A, 2>(t, n); break;
-      default: madd_run_pixels<A, 1>(t, n); break;
+      case 3:
+        madd_run_pixels<A, 3>(t, n);
+        break;
+      case 2:
+        madd_run_pixels<A, 2>(t, n);
+        break;
+      default:
+        madd_run_pixels<A, 1>(t, n);
+        break;
     }
     ob += nb;
   }
@@ -411,8 +424,7 @@ struct MaddConvLayout {
   int32_t nocb = 0, k2 = 0, cin2 = 0, wp = 0, slots = 0, left = 0;
   int32_t jh = 0, jw = 0, classes = 1;  // tconv: sub-kernel size and phase classes
   size_t class_weights = 0;
-  size_t weights = 0, bias = 0, rq = 0, zp = 0, pack_total = 0, rows = 0, row_bytes = 0,
-         total = 0;
+  size_t weights = 0, bias = 0, rq = 0, zp = 0, pack_total = 0, rows = 0, row_bytes = 0, total = 0;
 };
 
 template <int L>
@@ -579,7 +591,8 @@ static inline Status madd_run(const KernelCall& call, bool transposed) {
       if (!tile_rows(call, b, g.out_h, &y0, &y1)) continue;
       rc.reset(x.pixel<const uint8_t>(b, 0, 0));
       for (int32_t oy = y0; oy < y1; ++oy) {
-        for (int32_t u = 0; u < g.kernel_h; ++u) t.rows[u] = rc.row(oy * g.stride_h + u - g.pad_top);
+        for (int32_t u = 0; u < g.kernel_h; ++u)
+          t.rows[u] = rc.row(oy * g.stride_h + u - g.pad_top);
         t.out = y.pixel<int8_t>(b, oy, 0);
         madd_run_all_blocks<A>(t, g.out_c, g.out_w);
       }

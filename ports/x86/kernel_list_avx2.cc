@@ -49,9 +49,12 @@ KernelList list_of(const KernelEntry (&e)[N]) {
 KernelList avx2_kernels(OpType op, KernelDomain domain) {
   if (domain != KernelDomain::kS8) return KernelList{};
   switch (op) {
-    case OpType::kConv2d: return avx2::list_of(avx2::kConv2dS8);
-    case OpType::kTConv2d: return avx2::list_of(avx2::kTConv2dS8);
-    default: return KernelList{};
+    case OpType::kConv2d:
+      return avx2::list_of(avx2::kConv2dS8);
+    case OpType::kTConv2d:
+      return avx2::list_of(avx2::kTConv2dS8);
+    default:
+      return KernelList{};
   }
 }
 

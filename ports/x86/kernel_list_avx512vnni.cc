@@ -36,8 +36,7 @@ constexpr KernelEntry kTConv2dS8[] = {
 };
 constexpr KernelEntry kFcS8[] = {
     {"fc_s8_avx512vnni", Isa::kAvx512Vnni, fc_s8_avx512vnni_supports, fc_s8_avx512vnni_workspace,
-     fc_s8_avx512vnni, nullptr, nullptr,
-     output_channel_tiles},
+     fc_s8_avx512vnni, nullptr, nullptr, output_channel_tiles},
 };
 
 template <size_t N>
@@ -51,10 +50,14 @@ KernelList list_of(const KernelEntry (&e)[N]) {
 KernelList avx512vnni_kernels(OpType op, KernelDomain domain) {
   if (domain != KernelDomain::kS8) return KernelList{};
   switch (op) {
-    case OpType::kConv2d: return avx512vnni::list_of(avx512vnni::kConv2dS8);
-    case OpType::kTConv2d: return avx512vnni::list_of(avx512vnni::kTConv2dS8);
-    case OpType::kFullyConnected: return avx512vnni::list_of(avx512vnni::kFcS8);
-    default: return KernelList{};
+    case OpType::kConv2d:
+      return avx512vnni::list_of(avx512vnni::kConv2dS8);
+    case OpType::kTConv2d:
+      return avx512vnni::list_of(avx512vnni::kTConv2dS8);
+    case OpType::kFullyConnected:
+      return avx512vnni::list_of(avx512vnni::kFcS8);
+    default:
+      return KernelList{};
   }
 }
 

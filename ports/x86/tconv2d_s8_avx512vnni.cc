@@ -29,8 +29,7 @@ struct TconvLayout {
   InputCoding ic;
   int32_t nocb = 0, jh = 0, jw = 0, classes = 0, left = 0, wp = 0;
   size_t class_weights = 0;  // bytes of one class's packed sub-kernel
-  size_t weights = 0, bias = 0, rq = 0, zpu = 0, pack_total = 0, rows = 0, row_bytes = 0,
-         total = 0;
+  size_t weights = 0, bias = 0, rq = 0, zpu = 0, pack_total = 0, rows = 0, row_bytes = 0, total = 0;
 };
 
 TconvLayout tconv_layout(const ConvGeometry& g, const TensorView& x) {
@@ -89,8 +88,7 @@ size_t tconv2d_s8_avx512vnni_pack_bytes(const KernelCall& call) {
 
 namespace {
 
-void pack_tconv(const KernelCall& call, const ConvGeometry& g, const TconvLayout& l,
-                uint8_t* dst) {
+void pack_tconv(const KernelCall& call, const ConvGeometry& g, const TconvLayout& l, uint8_t* dst) {
   const TensorView& x = call.inputs[0];
   int8_t* packed = reinterpret_cast<int8_t*>(dst + l.weights);
   int32_t* bias = reinterpret_cast<int32_t*>(dst + l.bias);

@@ -102,7 +102,8 @@ TEST_F(DepthSensorTest, ValidDepthStaysInTheWorkingRange) {
   const struct {
     const char* name;
     float near, far;
-  } sensors[] = {{"structured-light", 0.45f, 4.5f}, {"tof", 0.25f, 5.5f}, {"active-stereo", 0.2f, 6.0f}};
+  } sensors[] = {
+      {"structured-light", 0.45f, 4.5f}, {"tof", 0.25f, 5.5f}, {"active-stereo", 0.2f, 6.0f}};
   for (const auto& s : sensors) {
     const Frames f = render(s.name);
     for (const auto& d : f.depth) {

@@ -61,9 +61,9 @@ TEST(LibcameraConfig, AcceptsValidAndAdjusted) {
   PixelLayout l;
   char err[200] = {0};
   lc::StreamConfiguration c = stream(lc::formats::YUYV, 640, 480, 1280, 640 * 480 * 2);
-  ASSERT_EQ(check_stream_config(c, lc::CameraConfiguration::Valid, calib(640, 480), &l, err,
-                                sizeof err),
-            Status::kOk)
+  ASSERT_EQ(
+      check_stream_config(c, lc::CameraConfiguration::Valid, calib(640, 480), &l, err, sizeof err),
+      Status::kOk)
       << err;
   EXPECT_EQ(l.format, PixelFormat::kYuyv);
   EXPECT_EQ(l.stride, 1280u);
@@ -74,15 +74,15 @@ TEST(LibcameraConfig, AcceptsValidAndAdjusted) {
             Status::kOk);
   EXPECT_EQ(l.matrix, YuvMatrix::kBt709Limited);
   c.colorSpace = lc::ColorSpace::Sycc;
-  ASSERT_EQ(check_stream_config(c, lc::CameraConfiguration::Valid, Calibration(), &l, err,
-                                sizeof err),
-            Status::kOk);
+  ASSERT_EQ(
+      check_stream_config(c, lc::CameraConfiguration::Valid, Calibration(), &l, err, sizeof err),
+      Status::kOk);
   EXPECT_EQ(l.matrix, YuvMatrix::kBt601Full);
   // NV12 with a padded stride; frameSize covers both planes.
   c = stream(lc::formats::NV12, 64, 48, 128, 128 * 72);
-  ASSERT_EQ(check_stream_config(c, lc::CameraConfiguration::Valid, calib(64, 48), &l, err,
-                                sizeof err),
-            Status::kOk);
+  ASSERT_EQ(
+      check_stream_config(c, lc::CameraConfiguration::Valid, calib(64, 48), &l, err, sizeof err),
+      Status::kOk);
   EXPECT_EQ(l.format, PixelFormat::kNv12);
 }
 
@@ -111,14 +111,14 @@ TEST(LibcameraConfig, RejectsWithMessages) {
             Status::kUnsupported);
   EXPECT_STREQ(err, "no convertible pixel format (the camera chose SRGGB10)");
   c = stream(lc::formats::BGR888, 640, 480, 1000, 0);
-  EXPECT_EQ(check_stream_config(c, lc::CameraConfiguration::Valid, calib(640, 480), &l, err,
-                                sizeof err),
-            Status::kDeviceError);
+  EXPECT_EQ(
+      check_stream_config(c, lc::CameraConfiguration::Valid, calib(640, 480), &l, err, sizeof err),
+      Status::kDeviceError);
   EXPECT_STREQ(err, "stride 1000 below the minimum 1920 for RGB24");
   c = stream(lc::formats::BGR888, 640, 480, 1920, 1920 * 100);
-  EXPECT_EQ(check_stream_config(c, lc::CameraConfiguration::Valid, calib(640, 480), &l, err,
-                                sizeof err),
-            Status::kDeviceError);
+  EXPECT_EQ(
+      check_stream_config(c, lc::CameraConfiguration::Valid, calib(640, 480), &l, err, sizeof err),
+      Status::kDeviceError);
   EXPECT_STREQ(err, "frameSize 192000 below the 921600 bytes of a RGB24 frame");
 }
 
@@ -143,8 +143,7 @@ TEST(LibcameraSource, OptionsAndRewind) {
   LibcameraOptions o;
   o.buffers = 1;
   EXPECT_EQ(src.open(o), Status::kInvalidArgument);
-  EXPECT_STREQ(src.last_error(),
-               "libcamera: options out of range (buffers 2..8, timeout_ms > 0)");
+  EXPECT_STREQ(src.last_error(), "libcamera: options out of range (buffers 2..8, timeout_ms > 0)");
   EXPECT_EQ(src.rewind(), Status::kUnsupported);
   EXPECT_STREQ(src.last_error(), "libcamera: a live camera cannot rewind");
 }

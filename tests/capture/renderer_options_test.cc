@@ -84,7 +84,8 @@ double gradient_energy(const std::vector<uint8_t>& rgb) {
 }
 
 // Renders every frame of cfg; appends rgb and depth.
-void render_set(const SyntheticConfig& cfg, std::vector<std::vector<uint8_t>>* rgb, std::vector<float>* depth) {
+void render_set(const SyntheticConfig& cfg, std::vector<std::vector<uint8_t>>* rgb,
+                std::vector<float>* depth) {
   SyntheticSource src;
   ASSERT_EQ(src.open(cfg), Status::kOk);
   Buffers b;
@@ -156,7 +157,8 @@ struct BoxOnFloor {
     Material floor, box;
     box.tint[0] = 0.3f, box.tint[1] = 0.5f, box.tint[2] = 0.9f;
     scene.add_quad(Vector3d(-5, -5, 0), Vector3d(10, 0, 0), Vector3d(0, 10, 0), floor);
-    scene.add_box(Vector3d(0, 0, 0.3), Eigen::Matrix3d::Identity(), Vector3d(0.3, 0.3, 0.3), box, box);
+    scene.add_box(Vector3d(0, 0, 0.3), Eigen::Matrix3d::Identity(), Vector3d(0.3, 0.3, 0.3), box,
+                  box);
     scene.set_light(Vector3d(0.2, -0.3, 1.0).normalized(), 0.45, 0.55);
     // Camera at (0, -2, 1.6) looking at the box base: z forward, x right, y down.
     const Vector3d c(0.0, -2.0, 1.6), fwd = (Vector3d(0, 0, 0.2) - c).normalized();
@@ -202,9 +204,11 @@ TEST(SyntheticRenderOptions, AmbientOcclusionDarkensTheFloorAtTheBoxOnly) {
     for (int x = 0; x < kW; ++x) {
       const size_t p = static_cast<size_t>(y * kW + x);
       const double z = plain.depth[p];
-      const Vector3d X = s.T * Vector3d(z * (x + 0.5 - k.cx) / k.fx, z * (y + 0.5 - k.cy) / k.fy, z);
+      const Vector3d X =
+          s.T * Vector3d(z * (x + 0.5 - k.cx) / k.fx, z * (y + 0.5 - k.cy) / k.fy, z);
       if (std::fabs(X.z()) > 1e-3) continue;  // floor pixels only
-      const double dx = std::max(std::fabs(X.x()) - 0.3, 0.0), dy = std::max(std::fabs(X.y()) - 0.3, 0.0);
+      const double dx = std::max(std::fabs(X.x()) - 0.3, 0.0),
+                   dy = std::max(std::fabs(X.y()) - 0.3, 0.0);
       const double dist = std::hypot(dx, dy);
       const double vp = plain.rgb[3 * p + 1], va = ao.rgb[3 * p + 1];
       if (dist < 0.05) {
@@ -217,8 +221,9 @@ TEST(SyntheticRenderOptions, AmbientOcclusionDarkensTheFloorAtTheBoxOnly) {
     }
   ASSERT_GT(near, 200);
   ASSERT_GT(far, 20000);
-  std::printf("floor next to the box: mean green %.1f without AO, %.1f with; far floor unchanged %d / %d\n",
-              near_plain / near, near_ao / near, far_same, far);
+  std::printf(
+      "floor next to the box: mean green %.1f without AO, %.1f with; far floor unchanged %d / %d\n",
+      near_plain / near, near_ao / near, far_same, far);
   EXPECT_LT(near_ao, 0.97 * near_plain);  // ambient is ~half the light there: ~6 % darker
   EXPECT_EQ(far_same, far);
 }
@@ -249,8 +254,11 @@ TEST(SyntheticRenderOptions, SupersamplingGivesIntermediateEdgeValuesAndKeepsDep
     for (int x = 1; x + 1 < kW; ++x) {
       const size_t p = static_cast<size_t>(y * kW + x);
       const bool b0 = is_box(x, y);
-      const bool edge = is_box(x - 1, y) != b0 || is_box(x + 1, y) != b0 || is_box(x, y - 1) != b0 || is_box(x, y + 1) != b0;
-      auto mid = [&](uint8_t v) { return v > std::min(floor_v, box_v) && v < std::max(floor_v, box_v); };
+      const bool edge = is_box(x - 1, y) != b0 || is_box(x + 1, y) != b0 ||
+                        is_box(x, y - 1) != b0 || is_box(x, y + 1) != b0;
+      auto mid = [&](uint8_t v) {
+        return v > std::min(floor_v, box_v) && v < std::max(floor_v, box_v);
+      };
       if (edge) {
         ++edges;
         mid_plain += mid(g(plain, p));
@@ -260,7 +268,8 @@ TEST(SyntheticRenderOptions, SupersamplingGivesIntermediateEdgeValuesAndKeepsDep
         interior_same += g(plain, p) == g(ss, p);
       }
     }
-  std::printf("silhouette: %d pixels, intermediate values %d without, %d with 2x2 supersampling\n", edges, mid_plain, mid_ss);
+  std::printf("silhouette: %d pixels, intermediate values %d without, %d with 2x2 supersampling\n",
+              edges, mid_plain, mid_ss);
   ASSERT_GT(edges, 300);
   EXPECT_EQ(mid_plain, 0);
   // Edge pairs: about one pixel of each straddles the silhouette, the other is just outside it.

@@ -73,7 +73,8 @@ TEST(SyntheticRenderer, PlaneDepthIsAnalytic) {
   const Intrinsics k = canonical_intrinsics(kW, kH);
   ASSERT_EQ(r.prepare(&scene, k), Status::kOk);
   Buffers buf;
-  ASSERT_EQ(r.render(Isometry3d::Identity(), clean_render_options(), 1.0f, 0, buf.view(), nullptr), Status::kOk);
+  ASSERT_EQ(r.render(Isometry3d::Identity(), clean_render_options(), 1.0f, 0, buf.view(), nullptr),
+            Status::kOk);
   double max_rel = 0;
   for (int y = 0; y < kH; ++y)
     for (int x = 0; x < kW; ++x) {
@@ -121,15 +122,18 @@ TEST(SyntheticRenderer, BoxDepthIsAnalytic) {
       if (!interior(buf.face, x, y)) continue;
       const Vector3d d = T.linear() * ray_cam(k, x, y);  // world ray with camera-z step 1
       double t = ray_box(T.translation(), d, c, R, h);
-      if (t > 0) ++box_pixels;
-      else t = (7.0 - T.translation().z()) / d.z();
+      if (t > 0)
+        ++box_pixels;
+      else
+        t = (7.0 - T.translation().z()) / d.z();
       max_rel = std::max(max_rel, std::fabs(buf.depth[static_cast<size_t>(y * kW + x)] - t) / t);
       ++checked;
     }
   EXPECT_GT(box_pixels, 3000);
   EXPECT_GT(checked, kW * kH * 9 / 10);
   EXPECT_LT(max_rel, 1e-4);
-  std::printf("box: %d box pixels, %d checked, max relative depth error %.3g\n", box_pixels, checked, max_rel);
+  std::printf("box: %d box pixels, %d checked, max relative depth error %.3g\n", box_pixels,
+              checked, max_rel);
 }
 
 // Smooth periodic textures: bilinear interpolation of the rendered image is then accurate, so
@@ -142,7 +146,8 @@ TextureLibrary smooth_library() {
       for (int x = 0; x < 256; ++x)
         for (int ch = 0; ch < 3; ++ch) {
           const double ph = 2 * M_PI / 256.0;
-          const double v = 128 + 45 * std::sin(ph * x + t + ch) + 40 * std::cos(ph * y + 2 * t + 0.5 * ch);
+          const double v =
+              128 + 45 * std::sin(ph * x + t + ch) + 40 * std::cos(ph * y + 2 * t + 0.5 * ch);
           img[static_cast<size_t>((y * 256 + x) * 3 + ch)] = static_cast<uint8_t>(std::lround(v));
         }
     lib.add_rgb(img.data(), 256, 256, 256, false);
@@ -154,8 +159,11 @@ double bilinear(const std::vector<uint8_t>& rgb, double u, double v, int ch) {
   const double sx = u - 0.5, sy = v - 0.5;  // 0.5-centred continuous -> pixel index space
   const int x0 = static_cast<int>(std::floor(sx)), y0 = static_cast<int>(std::floor(sy));
   const double ax = sx - x0, ay = sy - y0;
-  auto at = [&](int x, int y) { return static_cast<double>(rgb[static_cast<size_t>((y * kW + x) * 3 + ch)]); };
-  return (1 - ay) * ((1 - ax) * at(x0, y0) + ax * at(x0 + 1, y0)) + ay * ((1 - ax) * at(x0, y0 + 1) + ax * at(x0 + 1, y0 + 1));
+  auto at = [&](int x, int y) {
+    return static_cast<double>(rgb[static_cast<size_t>((y * kW + x) * 3 + ch)]);
+  };
+  return (1 - ay) * ((1 - ax) * at(x0, y0) + ax * at(x0 + 1, y0)) +
+         ay * ((1 - ax) * at(x0, y0 + 1) + ax * at(x0 + 1, y0 + 1));
 }
 
 TEST(SyntheticRenderer, ReprojectionHitsTheSameTexturePoint) {
@@ -194,20 +202,24 @@ TEST(SyntheticRenderer, ReprojectionHitsTheSameTexturePoint) {
         ++face_n;
         face_ok += b.face[static_cast<size_t>(yn * kW + xn)] == a.face[p];
         // Visible in b and away from b's edges: the 2x2 interpolation footprint shows the face.
-        const int x0 = static_cast<int>(std::floor(u - 0.5)), y0 = static_cast<int>(std::floor(v - 0.5));
+        const int x0 = static_cast<int>(std::floor(u - 0.5)),
+                  y0 = static_cast<int>(std::floor(v - 0.5));
         bool same = true;
         for (int dy = 0; dy <= 1; ++dy)
-          for (int dx = 0; dx <= 1; ++dx) same &= b.face[static_cast<size_t>((y0 + dy) * kW + x0 + dx)] == a.face[p];
+          for (int dx = 0; dx <= 1; ++dx)
+            same &= b.face[static_cast<size_t>((y0 + dy) * kW + x0 + dx)] == a.face[p];
         if (!same) continue;
-        for (int ch = 0; ch < 3; ++ch) err += std::fabs(bilinear(b.rgb, u, v, ch) - a.rgb[3 * p + static_cast<size_t>(ch)]);
+        for (int ch = 0; ch < 3; ++ch)
+          err += std::fabs(bilinear(b.rgb, u, v, ch) - a.rgb[3 * p + static_cast<size_t>(ch)]);
         const double zb = b.depth[static_cast<size_t>(yn * kW + xn)];
         depth_err = std::max(depth_err, std::fabs(zb - Xb.z()) / Xb.z());
         ++n;
       }
     ASSERT_GT(n, 5000) << "scene " << scene << ": too little overlap";
     const double mean = err / (3.0 * n);
-    std::printf("scene %d: %ld pixels, mean |colour error| %.3f / 255, faces agree %.2f%%, nearest-pixel depth rel err <= %.3g\n",
-                scene, n, mean, 100.0 * face_ok / face_n, depth_err);
+    std::printf(
+        "scene %d: %ld pixels, mean |colour error| %.3f / 255, faces agree %.2f%%, nearest-pixel depth rel err <= %.3g\n",
+        scene, n, mean, 100.0 * face_ok / face_n, depth_err);
     EXPECT_LT(mean, 1.0) << "scene " << scene;
     EXPECT_GT(static_cast<double>(face_ok) / face_n, 0.97) << "scene " << scene;
     total_err += err;
@@ -289,7 +301,8 @@ TEST(SyntheticTrajectory, RespectsSpeedLimits) {
     Trajectory t;
     generate_trajectory(200 + static_cast<uint64_t>(s), scene, tp, 90, &t);
     for (int i = 1; i < 90; ++i) {
-      const Isometry3d d = t.c2w[static_cast<size_t>(i - 1)].inverse() * t.c2w[static_cast<size_t>(i)];
+      const Isometry3d d =
+          t.c2w[static_cast<size_t>(i - 1)].inverse() * t.c2w[static_cast<size_t>(i)];
       const double v = d.translation().norm() * tp.fps;
       const double w = Eigen::AngleAxisd(d.linear()).angle() * 180 / M_PI * tp.fps;
       EXPECT_LE(v, tp.max_speed * 1.02) << "scene " << s << " frame " << i;
@@ -323,7 +336,8 @@ TEST(SyntheticTrajectory, ExactLimitsAreReachedAndStillStandsStill) {
     EXPECT_DOUBLE_EQ(t.speed_limit, 3.0);
     double vmax = 0, wmax = 0;
     for (int i = 1; i < 90; ++i) {
-      const Isometry3d d = t.c2w[static_cast<size_t>(i - 1)].inverse() * t.c2w[static_cast<size_t>(i)];
+      const Isometry3d d =
+          t.c2w[static_cast<size_t>(i - 1)].inverse() * t.c2w[static_cast<size_t>(i)];
       vmax = std::max(vmax, d.translation().norm() * fast.fps);
       wmax = std::max(wmax, Eigen::AngleAxisd(d.linear()).angle() * 180 / M_PI * fast.fps);
       EXPECT_TRUE(st.c2w[static_cast<size_t>(i)].isApprox(st.c2w[0], 0.0)) << "frame " << i;

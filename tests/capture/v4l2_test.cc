@@ -15,8 +15,8 @@
 #include <gtest/gtest.h>
 #include <jpeglib.h>
 
-#include "ports/capture/v4l2/pixel_convert.h"
 #include "host/v4l2_sim/sim_driver.h"
+#include "ports/capture/v4l2/pixel_convert.h"
 #include "ports/capture/v4l2/v4l2_source.h"
 #include "support/alloc_counter.h"
 
@@ -154,11 +154,10 @@ TEST(PixelConvert, YuyvUyvyNv12MatchNaiveReference) {
         std::vector<uint8_t> src(frame_bytes(l));
         for (auto& b : src) b = static_cast<uint8_t>(rng());
         std::vector<uint8_t> rgb(static_cast<size_t>(w) * h * 3, 0xA5);
-        ASSERT_EQ(convert_to_rgb(l, src.data(), src.size(), rgb.data(),
-                                 static_cast<size_t>(w) * 3),
+        ASSERT_EQ(convert_to_rgb(l, src.data(), src.size(), rgb.data(), static_cast<size_t>(w) * 3),
                   Status::kOk);
         g_nv12_height = h;
-        auto sampler = f == PixelFormat::kYuyv ? yuyv_sample
+        auto sampler = f == PixelFormat::kYuyv   ? yuyv_sample
                        : f == PixelFormat::kUyvy ? uyvy_sample
                                                  : nv12_sample;
         int differing = 0;
@@ -487,7 +486,7 @@ TEST(V4l2Streaming, HundredFramesWithoutAllocation) {
 }
 
 TEST(V4l2Streaming, EveryRawFormat) {
-  const uint32_t fourccs[] = {V4L2_PIX_FMT_YUYV, V4L2_PIX_FMT_UYVY, V4L2_PIX_FMT_NV12,
+  const uint32_t fourccs[] = {V4L2_PIX_FMT_YUYV,  V4L2_PIX_FMT_UYVY,  V4L2_PIX_FMT_NV12,
                               V4L2_PIX_FMT_RGB24, V4L2_PIX_FMT_BGR24, V4L2_PIX_FMT_GREY};
   for (uint32_t fc : fourccs) {
     SimConfig c = single(fc, 96, 64);
@@ -530,8 +529,8 @@ TEST(V4l2Streaming, SpuriousWakeupsDropsAndSequenceGaps) {
   EXPECT_EQ(f.index, 99);
   EXPECT_GT(sim.stats().eagain, 0);
   EXPECT_GT(src.dropped_frames(), 10);
-  EXPECT_EQ(src.dropped_frames(), sim.stats().frames_captured - 100 +
-                                      sim.stats().frames_captured / 13);
+  EXPECT_EQ(src.dropped_frames(),
+            sim.stats().frames_captured - 100 + sim.stats().frames_captured / 13);
 }
 
 TEST(V4l2Streaming, BufferChecksAndRewind) {
@@ -698,8 +697,9 @@ TEST(V4l2Errors, BadOptions) {
   V4l2Options o = opts();
   o.buffers = 1;
   EXPECT_EQ(src.open(o), Status::kInvalidArgument);
-  EXPECT_STREQ(src.last_error(),
-               "v4l2: /dev/video0: options out of range (buffers 2..16, timeout_ms > 0, size >= 0)");
+  EXPECT_STREQ(
+      src.last_error(),
+      "v4l2: /dev/video0: options out of range (buffers 2..16, timeout_ms > 0, size >= 0)");
   EXPECT_EQ(sim.stats().opens, 0);
 }
 

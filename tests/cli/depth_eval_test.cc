@@ -20,8 +20,8 @@ TEST(DepthMetrics, HandComputedCases) {
   const double l2 = std::log(2.0);
   EXPECT_NEAR(m.sc_inv, std::sqrt(2 * l2 * l2 / 3), 1e-12);
   EXPECT_NEAR(m.rmse_log, std::sqrt(2 * l2 * l2 / 3), 1e-12);
-  EXPECT_NEAR(m.l1_rel, (0.5 + 0 + 1.0) / 3, 1e-12);           // normalised by the GT
-  EXPECT_NEAR(m.l1_inv, (0.5 + 0 + 0.25) / 3, 1e-12);          // |1 − 0.5|, 0, |0.25 − 0.5|
+  EXPECT_NEAR(m.l1_rel, (0.5 + 0 + 1.0) / 3, 1e-12);   // normalised by the GT
+  EXPECT_NEAR(m.l1_inv, (0.5 + 0 + 0.25) / 3, 1e-12);  // |1 − 0.5|, 0, |0.25 − 0.5|
   EXPECT_NEAR(m.l1, (1 + 0 + 2) / 3.0, 1e-12);
   EXPECT_NEAR(m.rmse, std::sqrt((1 + 0 + 4) / 3.0), 1e-12);
   EXPECT_NEAR(m.sq_rel, (0.5 + 0 + 2) / 3, 1e-12);

@@ -47,8 +47,9 @@ List<StampedPose> smooth_trajectory(int n, double fps) {
   for (int i = 0; i < n; ++i) {
     const double t = 100.0 + i / fps;
     const double u = i / fps;
-    const Eigen::Quaterniond q(Eigen::AngleAxisd(0.3 * std::sin(u), Eigen::Vector3d(1, 2, 0).normalized()) *
-                               Eigen::AngleAxisd(0.2 * u, Eigen::Vector3d::UnitZ()));
+    const Eigen::Quaterniond q(
+        Eigen::AngleAxisd(0.3 * std::sin(u), Eigen::Vector3d(1, 2, 0).normalized()) *
+        Eigen::AngleAxisd(0.2 * u, Eigen::Vector3d::UnitZ()));
     out.push_back(pose(t, Eigen::Vector3d(std::sin(0.7 * u), 0.5 * std::cos(0.4 * u), 0.2 * u), q));
   }
   return out;
@@ -80,8 +81,8 @@ TEST(EvalTraj, IdenticalTrajectoriesGiveZero) {
 TEST(EvalTraj, ConstantOffsetGivesZeroAteAfterAlignment) {
   const List<StampedPose> gt = smooth_trajectory(120, 30);
   // A constant translation, and separately a constant rigid motion of the whole world.
-  const Eigen::Isometry3d world =
-      Eigen::Translation3d(3, -1, 0.5) * Eigen::AngleAxisd(0.8, Eigen::Vector3d(0.2, 1, 0.3).normalized());
+  const Eigen::Isometry3d world = Eigen::Translation3d(3, -1, 0.5) *
+                                  Eigen::AngleAxisd(0.8, Eigen::Vector3d(0.2, 1, 0.3).normalized());
   for (int kind = 0; kind < 2; ++kind) {
     List<StampedPose> est;
     for (size_t i = 0; i < gt.size(); ++i) {
@@ -105,14 +106,16 @@ TEST(EvalTraj, ConstantOffsetGivesZeroAteAfterAlignment) {
 // Three poses at t = 0, 1, 2 s on the x axis, identity rotations.
 TEST(EvalTraj, HandComputedThreePoses) {
   List<StampedPose> gt;
-  for (int i = 0; i < 3; ++i) gt.push_back(pose(i, Eigen::Vector3d(i, 0, 0), Eigen::Quaterniond::Identity()));
+  for (int i = 0; i < 3; ++i)
+    gt.push_back(pose(i, Eigen::Vector3d(i, 0, 0), Eigen::Quaterniond::Identity()));
   {
     // est x = 0, 1, 2.3. Alignment is a shift by the mean difference 0.1: residuals 0.1, 0.1, 0.2,
     // ATE RMSE sqrt(0.06 / 3) = sqrt(0.02). RPE: the only pair kept is (0, 1) (the TUM tools drop
     // a pair ending on the last frame), and its motions agree: 0.
     List<StampedPose> est;
     const double x[3] = {0, 1, 2.3};
-    for (int i = 0; i < 3; ++i) est.push_back(pose(i, Eigen::Vector3d(x[i], 0, 0), Eigen::Quaterniond::Identity()));
+    for (int i = 0; i < 3; ++i)
+      est.push_back(pose(i, Eigen::Vector3d(x[i], 0, 0), Eigen::Quaterniond::Identity()));
     const EvalResult r = eval(gt, est);
     EXPECT_NEAR(r.ate.error.rmse, std::sqrt(0.02), 1e-12);
     EXPECT_NEAR(r.ate.error.mean, 0.4 / 3, 1e-12);
@@ -127,8 +130,9 @@ TEST(EvalTraj, HandComputedThreePoses) {
     // |t| = 2 sin(5 deg) = 0.17431149, angle 10 deg; the 1 s delta picks the same pair.
     List<StampedPose> est;
     for (int i = 0; i < 3; ++i) {
-      const Eigen::Quaterniond q = i == 1 ? Eigen::Quaterniond(Eigen::AngleAxisd(10 * kPi / 180, Eigen::Vector3d::UnitZ()))
-                                          : Eigen::Quaterniond::Identity();
+      const Eigen::Quaterniond q =
+          i == 1 ? Eigen::Quaterniond(Eigen::AngleAxisd(10 * kPi / 180, Eigen::Vector3d::UnitZ()))
+                 : Eigen::Quaterniond::Identity();
       est.push_back(pose(i, Eigen::Vector3d(i, 0, 0), q));
     }
     const EvalResult r = eval(gt, est);
@@ -213,16 +217,19 @@ TEST(EvalTraj, AgreesWithNumpyReference) {
     List<StampedPose> gt, est;
     const Eigen::Isometry3d world =
         Eigen::Translation3d(noise(rng), noise(rng), noise(rng)) *
-        Eigen::AngleAxisd(uni(rng) * 3, Eigen::Vector3d(noise(rng), noise(rng), noise(rng)).normalized());
+        Eigen::AngleAxisd(uni(rng) * 3,
+                          Eigen::Vector3d(noise(rng), noise(rng), noise(rng)).normalized());
     for (size_t i = 0; i < full.size(); ++i) {
-      if (uni(rng) > 0.05) gt.push_back(full[i]);  // gt with gaps
-      if (uni(rng) < 0.08) continue;               // est with other gaps
+      if (uni(rng) > 0.05) gt.push_back(full[i]);     // gt with gaps
+      if (uni(rng) < 0.08) continue;                  // est with other gaps
       const double jitter = (uni(rng) - 0.5) * 0.03;  // some beyond the 0.02 s association
       const Eigen::Isometry3d noisy =
           world * full[i].T_c2w() *
           Eigen::Translation3d(0.01 * noise(rng), 0.01 * noise(rng), 0.01 * noise(rng)) *
-          Eigen::AngleAxisd(0.02 * std::abs(noise(rng)), Eigen::Vector3d(noise(rng), noise(rng), noise(rng)).normalized());
-      est.push_back(pose(full[i].t + jitter, noisy.translation(), Eigen::Quaterniond(noisy.linear())));
+          Eigen::AngleAxisd(0.02 * std::abs(noise(rng)),
+                            Eigen::Vector3d(noise(rng), noise(rng), noise(rng)).normalized());
+      est.push_back(
+          pose(full[i].t + jitter, noisy.translation(), Eigen::Quaterniond(noisy.linear())));
     }
     const std::string gpath = dir + "/gt.txt", epath = dir + "/est.txt";
     std::string error;
@@ -236,7 +243,8 @@ TEST(EvalTraj, AgreesWithNumpyReference) {
     ASSERT_EQ(evaluate_trajectory(g2, e2, EvalOptions(), &r, &error), Status::kOk) << error;
 
     const std::string out = dir + "/ref.txt";
-    const std::string cmd = std::string(py) + " " + script + " " + gpath + " " + epath + " > " + out;
+    const std::string cmd =
+        std::string(py) + " " + script + " " + gpath + " " + epath + " > " + out;
     ASSERT_EQ(std::system(cmd.c_str()), 0) << cmd;
     std::map<std::string, double> ref;
     std::ifstream in(out);
@@ -260,7 +268,7 @@ TEST(EvalTraj, AgreesWithNumpyReference) {
     check("rpe1s_trans_", r.rpe_second.trans);
     check("rpe1s_rot_", r.rpe_second.rot_deg);
     EXPECT_NEAR(r.drift_m_per_s, ref["drift"], 1e-6);
-    EXPECT_GT(r.ate.error.rmse, 1e-3);  // the case is not trivial
+    EXPECT_GT(r.ate.error.rmse, 1e-3);        // the case is not trivial
     EXPECT_LT(r.ate.error.count, e2.size());  // some stamps fail the 0.02 s association
   }
 }
@@ -283,19 +291,22 @@ TEST(EvalTraj, CommandLineJsonAndPlot) {
   const List<StampedPose> gt = smooth_trajectory(90, 30);
   List<StampedPose> est;
   for (size_t i = 0; i < gt.size(); ++i) {
-    est.push_back(pose(gt[i].t, gt[i].p + Eigen::Vector3d(0.01 * std::sin(static_cast<double>(i)), 0, 0), gt[i].q));
+    est.push_back(pose(gt[i].t,
+                       gt[i].p + Eigen::Vector3d(0.01 * std::sin(static_cast<double>(i)), 0, 0),
+                       gt[i].q));
   }
   std::string error;
   ASSERT_EQ(write_tum_trajectory(dir + "/gt.txt", gt.data(), gt.size(), &error), Status::kOk);
   ASSERT_EQ(write_tum_trajectory(dir + "/est.txt", est.data(), est.size(), &error), Status::kOk);
-  const std::string cmd = bin + " eval traj --gt " + dir + "/gt.txt --est " + dir + "/est.txt --json --plot " +
-                          dir + "/plot.png > " + dir + "/out.json";
+  const std::string cmd = bin + " eval traj --gt " + dir + "/gt.txt --est " + dir +
+                          "/est.txt --json --plot " + dir + "/plot.png > " + dir + "/out.json";
   ASSERT_EQ(std::system(cmd.c_str()), 0) << cmd;
   std::ifstream in(dir + "/out.json");
   std::stringstream ss;
   ss << in.rdbuf();
   const std::string json = ss.str();
-  for (const char* key : {"\"ate\"", "\"rpe_1frame\"", "\"rpe_1s\"", "\"drift_m_per_s\"", "\"rmse\""}) {
+  for (const char* key :
+       {"\"ate\"", "\"rpe_1frame\"", "\"rpe_1s\"", "\"drift_m_per_s\"", "\"rmse\""}) {
     EXPECT_NE(json.find(key), std::string::npos) << key << "\n" << json;
   }
   std::ifstream png(dir + "/plot.png", std::ios::binary);
@@ -304,7 +315,8 @@ TEST(EvalTraj, CommandLineJsonAndPlot) {
   EXPECT_EQ(std::string(sig + 1, 3), "PNG");
   // A malformed file is an error naming file:line.
   std::ofstream(dir + "/bad.txt") << "1 2 3\n";
-  const std::string bad = bin + " eval traj --gt " + dir + "/bad.txt --est " + dir + "/est.txt 2> " + dir + "/err.txt";
+  const std::string bad =
+      bin + " eval traj --gt " + dir + "/bad.txt --est " + dir + "/est.txt 2> " + dir + "/err.txt";
   EXPECT_NE(std::system(bad.c_str()), 0);
   std::ifstream err(dir + "/err.txt");
   std::stringstream es;

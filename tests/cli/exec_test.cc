@@ -27,22 +27,24 @@ struct ExecFixture : ::testing::Test {
     dir = templ;
     model = dir + "/tiny.dtq";
     const std::vector<uint8_t> blob = test::make_tiny_conv_model_f32();
-    std::ofstream(model, std::ios::binary).write(reinterpret_cast<const char*>(blob.data()),
-                                                 static_cast<std::streamsize>(blob.size()));
+    std::ofstream(model, std::ios::binary)
+        .write(reinterpret_cast<const char*>(blob.data()),
+               static_cast<std::streamsize>(blob.size()));
   }
   void TearDown() override { std::system(("rm -rf '" + dir + "'").c_str()); }
 
   // Runs exec; returns its exit code and (in *text) what it printed.
   int exec(const std::string& args, std::string* text) {
     const std::string log = dir + "/exec.log";
-    const std::string cmd = std::string(DEEPTAM_CLI_PATH) + " exec " + model + " " + args + " >" + log + " 2>&1";
+    const std::string cmd =
+        std::string(DEEPTAM_CLI_PATH) + " exec " + model + " " + args + " >" + log + " 2>&1";
     const int rc = std::system(cmd.c_str());
     std::ifstream f(log);
     text->assign(std::istreambuf_iterator<char>(f), std::istreambuf_iterator<char>());
     return rc;
   }
-  void write_inputs(const std::string& name, const std::vector<int64_t>& shape, const std::vector<float>& v,
-                    const std::string& extra = "") {
+  void write_inputs(const std::string& name, const std::vector<int64_t>& shape,
+                    const std::vector<float>& v, const std::string& extra = "") {
     quant::NpzFile npz;
     npz.add_float(name, shape, v);
     if (!extra.empty()) npz.add_float(extra, {1}, {0.f});
@@ -61,7 +63,8 @@ std::vector<float> ramp(size_t n) {
 std::vector<float> reference(const std::vector<float>& x_nhwc) {
   quant::Graph g;
   std::string error;
-  EXPECT_EQ(quant::graph_from_bytes(test::make_tiny_conv_model_f32(), &g, &error), Status::kOk) << error;
+  EXPECT_EQ(quant::graph_from_bytes(test::make_tiny_conv_model_f32(), &g, &error), Status::kOk)
+      << error;
   quant::GraphRunner r;
   EXPECT_EQ(r.load(g, &error), Status::kOk) << error;
   std::vector<std::vector<float>> out;
@@ -90,10 +93,12 @@ TEST_F(ExecFixture, NchwTakesAndGivesChannelsFirst) {
   const std::vector<float> x = ramp(8 * 8 * 3);  // NHWC
   std::vector<float> x_nchw(x.size());
   for (int c = 0; c < 3; ++c)
-    for (int p = 0; p < 64; ++p) x_nchw[static_cast<size_t>(c * 64 + p)] = x[static_cast<size_t>(p * 3 + c)];
+    for (int p = 0; p < 64; ++p)
+      x_nchw[static_cast<size_t>(c * 64 + p)] = x[static_cast<size_t>(p * 3 + c)];
   ASSERT_NO_FATAL_FAILURE(write_inputs("x", {1, 3, 8, 8}, x_nchw));
   std::string text;
-  ASSERT_EQ(exec("--inputs " + dir + "/in.npz --out " + dir + "/out.npz --layout nchw", &text), 0) << text;
+  ASSERT_EQ(exec("--inputs " + dir + "/in.npz --out " + dir + "/out.npz --layout nchw", &text), 0)
+      << text;
   quant::NpzFile out;
   std::string error;
   ASSERT_EQ(quant::read_npz(dir + "/out.npz", &out, &error), Status::kOk) << error;
@@ -119,7 +124,8 @@ TEST_F(ExecFixture, MissingExtraAndMisShapedInputsAreNamed) {
   std::string error;
   ASSERT_EQ(quant::write_npz(dir + "/in.npz", empty, &error), Status::kOk) << error;
   EXPECT_NE(exec("--inputs " + dir + "/in.npz --out " + dir + "/out.npz", &text), 0);
-  EXPECT_NE(text.find("input 'x' [1,8,8,3] (as the graph has it) is missing"), std::string::npos) << text;
+  EXPECT_NE(text.find("input 'x' [1,8,8,3] (as the graph has it) is missing"), std::string::npos)
+      << text;
 
   ASSERT_NO_FATAL_FAILURE(write_inputs("x", {1, 8, 8, 3}, ramp(192)));
   EXPECT_NE(exec("--inputs " + dir + "/in.npz --out " + dir + "/out.npz --layout nchw", &text), 0);

@@ -3,9 +3,9 @@
 // whose names hold quotes, a backslash, control characters and a byte that is not UTF-8, a bad
 // frame whose message names such a file, and figures that are infinite or NaN (null).
 #include <gtest/gtest.h>
-#include <nlohmann/json.hpp>
 #include <sys/stat.h>
 #include <unistd.h>
+#include <nlohmann/json.hpp>
 
 #include <cstdio>
 #include <cstdlib>
@@ -69,8 +69,8 @@ const std::string& odd_model_dir() {
   if (!dir.empty()) return dir;
   const std::string d = tmp_dir() + "/model " + kOdd;
   if (mkdir(d.c_str(), 0755) != 0) return dir;
-  for (const char* arch : {"tracking1", "tracking2", "tracking3", "mapping_fb", "mapping_nb",
-                           "mapping_refine"}) {
+  for (const char* arch :
+       {"tracking1", "tracking2", "tracking3", "mapping_fb", "mapping_nb", "mapping_refine"}) {
     deeptam::quant::NetConfig cfg;
     cfg.arch = arch;
     cfg.width = 0.125;
@@ -166,8 +166,8 @@ TEST(JsonPrinters, SimulateJsonParsesWithAnOddModelNameAndInfiniteRate) {
   // Frames 0..4: simulate has no bad-frame policy, and the run test (in the same process when
   // the binary runs all tests) cuts frame 5.
   ASSERT_EQ(deeptam("simulate --board cortex-a76 --quiet --json --frames 0:4 --camera-hz inf "
-                    "--sequence " + shell_quoted(odd_sequence()) + " --model " +
-                        shell_quoted(odd_model_dir()),
+                    "--sequence " +
+                        shell_quoted(odd_sequence()) + " --model " + shell_quoted(odd_model_dir()),
                     &out, &err),
             0)
       << err;

@@ -30,9 +30,17 @@ using nlohmann::json;
 const double kNan = std::numeric_limits<double>::quiet_NaN();
 const double kInf = std::numeric_limits<double>::infinity();
 // A quote, a backslash, a tab, a newline, a bell, DEL and a byte that is not UTF-8.
-const std::string kOdd = std::string("a\"b\\c\td\ne\x07" "f\x7f" "g\xff" "h");
+const std::string kOdd = std::string(
+    "a\"b\\c\td\ne\x07"
+    "f\x7f"
+    "g\xff"
+    "h");
 // What kOdd reads back as: the invalid byte replaced by U+FFFD.
-const std::string kOddParsed = std::string("a\"b\\c\td\ne\x07" "f\x7f" "g\xef\xbf\xbd" "h");
+const std::string kOddParsed = std::string(
+    "a\"b\\c\td\ne\x07"
+    "f\x7f"
+    "g\xef\xbf\xbd"
+    "h");
 
 // Parses `text` (which must be one JSON value and nothing else).
 json parse(const std::string& text) {
@@ -248,8 +256,10 @@ TEST(JsonCommands, EvalTrajAndDepthOnOddNames) {
   EXPECT_GT(t["ate"]["trans_m"]["rmse"].get<double>(), 0.0);
   // Depth: a rendered sequence, its own depth maps as the estimate.
   const std::string seq = dir + "/seq";
-  ASSERT_EQ(std::system((deeptam() + " render --scenes 1 --frames 2 --size 64x48 "
-                         "--seed 3 --threads 1 --quiet --out " + quoted(seq) + " > /dev/null 2>&1")
+  ASSERT_EQ(std::system((deeptam() +
+                         " render --scenes 1 --frames 2 --size 64x48 "
+                         "--seed 3 --threads 1 --quiet --out " +
+                         quoted(seq) + " > /dev/null 2>&1")
                             .c_str()),
             0);
   ASSERT_EQ(std::system(("mkdir " + quoted(dir + "/kf") + " && cp \"$(ls -d " + quoted(seq) +

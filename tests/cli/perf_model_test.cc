@@ -1,6 +1,6 @@
-// The ARM performance model (host/perf_model/perf_model.h) against figures computed by hand from its loop
-// table, the real-time drop rule on synthetic timelines, and `deeptam simulate` end to end on a
-// rendered sequence (memory fit, JSON keys).
+// The ARM performance model (host/perf_model/perf_model.h) against figures computed by hand from
+// its loop table, the real-time drop rule on synthetic timelines, and `deeptam simulate` end to end
+// on a rendered sequence (memory fit, JSON keys).
 #include <gtest/gtest.h>
 #include <sys/stat.h>
 #include <unistd.h>
@@ -89,8 +89,10 @@ TEST(PerfModel, ThreadsSplitRowsAndShareBandwidth) {
   b.threads = 4;
   const double row = 8.0 * 10 * 2;  // labels x width x frames
   EXPECT_NEAR(cost_volume_ms(b, 8, 10, 10, 2),
-              row * (3 * (b.cost_volume_row_cycles + b.cost_volume_rest_cycles) +
-                     2 * b.cost_volume_row_cycles) / 2.4e6,
+              row *
+                  (3 * (b.cost_volume_row_cycles + b.cost_volume_rest_cycles) +
+                   2 * b.cost_volume_row_cycles) /
+                  2.4e6,
               1e-12);
   EXPECT_LT(cost_volume_ms(b, 8, 10, 10, 2), cost_volume_ms(a76(), 8, 10, 10, 2));
 }
@@ -154,9 +156,10 @@ TEST(PerfModel, KeyframeAndCostVolume) {
   // 34 MAC-eq per label-pixel-frame; the A76 profile prices a label-pixel-frame at the NEON
   // row's llvm-mca cycles plus the scalar rest.
   EXPECT_EQ(cost_volume_mac_eq(32, 320, 240, 10), int64_t{34} * 32 * 320 * 240 * 10);
-  EXPECT_NEAR(cost_volume_ms(a76(), 8, 10, 10, 2),
-              8.0 * 100 * 2 * (a76().cost_volume_row_cycles + a76().cost_volume_rest_cycles) / 2.4e6,
-              1e-12);
+  EXPECT_NEAR(
+      cost_volume_ms(a76(), 8, 10, 10, 2),
+      8.0 * 100 * 2 * (a76().cost_volume_row_cycles + a76().cost_volume_rest_cycles) / 2.4e6,
+      1e-12);
   EXPECT_LT(a76().cost_volume_row_cycles + a76().cost_volume_rest_cycles, 34.0 * 3.0);
   NetProjection fb, nb, rf;
   fb.ms = 10;
@@ -285,9 +288,9 @@ TEST(Simulate, RunsOnASyntheticSequenceAndPrintsTheKeys) {
   std::string js, msg;
   ASSERT_EQ(simulate("--board cortex-a76", &js, &msg), 0) << msg;
   EXPECT_TRUE(valid_json(js)) << js;
-  for (const char* key : {"board", "fits_memory", "weights_bytes", "arena_bytes",
-                          "projected_tracking_fps", "projected_keyframe_ms", "dropped_frames",
-                          "frames"}) {
+  for (const char* key :
+       {"board", "fits_memory", "weights_bytes", "arena_bytes", "projected_tracking_fps",
+        "projected_keyframe_ms", "dropped_frames", "frames"}) {
     EXPECT_NE(js.find(std::string("\"") + key + "\": "), std::string::npos) << key << "\n" << js;
   }
   EXPECT_NE(js.find("\"board\": \"cortex-a76\""), std::string::npos) << js;
@@ -344,7 +347,10 @@ TEST(RunCommand, OutputFolderAndKeyframeOptions) {
 
   // The keyframe rules are options (recorded in summary.json); a non-positive one is refused.
   const std::string kf = std::string(d) + "/kf";
-  ASSERT_EQ(std::system((run + kf + " --keyframe-distance 0.05 --keyframe-angle 2.5 > /dev/null 2>&1").c_str()), 0);
+  ASSERT_EQ(
+      std::system(
+          (run + kf + " --keyframe-distance 0.05 --keyframe-angle 2.5 > /dev/null 2>&1").c_str()),
+      0);
   const std::string summary = read_text(kf + "/summary.json");
   EXPECT_NE(summary.find("\"keyframe_distance_m\": 0.05"), std::string::npos) << summary;
   EXPECT_NE(summary.find("\"keyframe_angle_deg\": 2.5"), std::string::npos) << summary;
@@ -367,8 +373,9 @@ int bench_project(const std::string& args, std::string* out) {
   char tmpl[] = "/tmp/deeptam_project_XXXXXX";
   const char* d = mkdtemp(tmpl);
   const std::string file = std::string(d ? d : "/tmp") + "/out.txt";
-  const int rc = std::system((deeptam_binary() + " bench --project cortex-a76 --json " + args +
-                              " > " + file + " 2>&1").c_str());
+  const int rc = std::system(
+      (deeptam_binary() + " bench --project cortex-a76 --json " + args + " > " + file + " 2>&1")
+          .c_str());
   *out = read_text(file);
   return rc;
 }
@@ -388,10 +395,12 @@ TEST(BenchProject, TakesWidthAndLabelsFromTheModel) {
   // an explicit value that contradicts the model is an error, not an override
   EXPECT_NE(bench_project("--project-model " + full + " --project-width 0.5", &msg), 0);
   EXPECT_NE(msg.find("--project-width 0.5 contradicts tracking1.dtq's width = 1"),
-            std::string::npos) << msg;
+            std::string::npos)
+      << msg;
   EXPECT_NE(bench_project("--project-model " + edge + " --project-labels 8", &msg), 0);
   EXPECT_NE(msg.find("--project-labels 8 contradicts mapping_fb.dtq's labels = 32"),
-            std::string::npos) << msg;
+            std::string::npos)
+      << msg;
   // agreeing explicit values are accepted
   EXPECT_EQ(bench_project("--project-model " + full + " --project-width 1", &msg), 0) << msg;
 }

@@ -76,19 +76,26 @@ std::vector<uint8_t> make_test_model(uint32_t seed) {
   std::mt19937 rng(seed);
   DtqWriter w;
   const float sx = 0.02f, sa = 0.05f, sb = 0.04f, sc = 0.03f, sf = 0.1f;
-  const int32_t x = w.add_activation("x", DType::kS8, {1, 12, 10, 3}, QuantSpec::per_tensor(sx, -5));
+  const int32_t x =
+      w.add_activation("x", DType::kS8, {1, 12, 10, 3}, QuantSpec::per_tensor(sx, -5));
   const int32_t a = w.add_activation("a", DType::kS8, {1, 6, 10, 8}, QuantSpec::per_tensor(sa, 3));
   const int32_t b = w.add_activation("b", DType::kS8, {1, 6, 5, 8}, QuantSpec::per_tensor(sb, -2));
   const int32_t c = w.add_activation("c", DType::kS8, {1, 12, 10, 6}, QuantSpec::per_tensor(sc, 1));
   const int32_t d = w.add_activation("d", DType::kS8, {1, 12, 10, 5}, QuantSpec::per_tensor(sc, 1));
-  const int32_t e = w.add_activation("e", DType::kS8, {1, 12, 10, 11}, QuantSpec::per_tensor(sc, 1));
+  const int32_t e =
+      w.add_activation("e", DType::kS8, {1, 12, 10, 11}, QuantSpec::per_tensor(sc, 1));
   const int32_t f = w.add_activation("f", DType::kS8, {1, 12, 10, 4}, QuantSpec::per_tensor(sf, 0));
-  add_conv_s8(&w, &rng, "conv1y", OpType::kConv2d, x, 3, 8, {3, 1, 2, 1, 0, 1, 0, 0, Activation::kLeakyRelu}, sx, a, sa);
-  add_conv_s8(&w, &rng, "conv1x", OpType::kConv2d, a, 8, 8, {1, 3, 1, 2, 0, 0, 0, 1, Activation::kLeakyRelu}, sa, b, sb);
-  add_conv_s8(&w, &rng, "refine/upconv", OpType::kTConv2d, b, 8, 6, {4, 4, 2, 2, 1, 0, 1, 0, Activation::kLeakyRelu}, sb, c, sc);
-  add_conv_s8(&w, &rng, "skip", OpType::kConv2d, x, 3, 5, {3, 3, 1, 1, 1, 1, 1, 1, Activation::kLeakyRelu}, sx, d, sc);
+  add_conv_s8(&w, &rng, "conv1y", OpType::kConv2d, x, 3, 8,
+              {3, 1, 2, 1, 0, 1, 0, 0, Activation::kLeakyRelu}, sx, a, sa);
+  add_conv_s8(&w, &rng, "conv1x", OpType::kConv2d, a, 8, 8,
+              {1, 3, 1, 2, 0, 0, 0, 1, Activation::kLeakyRelu}, sa, b, sb);
+  add_conv_s8(&w, &rng, "refine/upconv", OpType::kTConv2d, b, 8, 6,
+              {4, 4, 2, 2, 1, 0, 1, 0, Activation::kLeakyRelu}, sb, c, sc);
+  add_conv_s8(&w, &rng, "skip", OpType::kConv2d, x, 3, 5,
+              {3, 3, 1, 1, 1, 1, 1, 1, Activation::kLeakyRelu}, sx, d, sc);
   w.add_op(OpType::kConcat, "concat", {c, d}, {e}, {3});
-  add_conv_s8(&w, &rng, "predict", OpType::kConv2d, e, 11, 4, {1, 1, 1, 1, 0, 0, 0, 0, Activation::kNone}, sc, f, sf);
+  add_conv_s8(&w, &rng, "predict", OpType::kConv2d, e, 11, 4,
+              {1, 1, 1, 1, 0, 0, 0, 0, Activation::kNone}, sc, f, sf);
   w.set_inputs({x});
   w.set_outputs({b, f});
   w.set_meta("role", "test");
@@ -114,7 +121,8 @@ class EngineTest : public ::testing::Test {
   void SetUp() override {
     blob_ = std::make_unique<AlignedBlob>(make_test_model(7));
     ErrorInfo err;
-    ASSERT_EQ(ModelView::parse(blob_->data, blob_->size, &model_, &err), Status::kOk) << err.message();
+    ASSERT_EQ(ModelView::parse(blob_->data, blob_->size, &model_, &err), Status::kOk)
+        << err.message();
     ASSERT_EQ(required_arena_bytes(model_, default_kernels(), default_kernels().runnable, {}, &req_,
                                    &err),
               Status::kOk)
@@ -126,7 +134,8 @@ class EngineTest : public ::testing::Test {
 
   // Runs with an arena of `bytes` inside a buffer with `guard` canary bytes on both sides.
   Status run_once(size_t bytes, uint8_t canary, std::vector<uint8_t>* buffer, size_t guard,
-                  std::vector<int8_t>* out0, std::vector<int8_t>* out1, EngineOptions options = {}) {
+                  std::vector<int8_t>* out0, std::vector<int8_t>* out1,
+                  EngineOptions options = {}) {
     buffer->assign(guard + bytes + guard + 64, canary);
     uint8_t* base = buffer->data();
     uint8_t* arena = base + ((64 - reinterpret_cast<uintptr_t>(base + guard) % 64) % 64) + guard;
@@ -214,17 +223,18 @@ TEST_F(EngineTest, ZeroCopyConcatGivesTheSameBytesAsCopying) {
   EngineOptions copy;
   copy.zero_copy = false;
   ArenaRequirements req_copy;
-  ASSERT_EQ(required_arena_bytes(model_, default_kernels(), default_kernels().runnable, copy,
-                                 &req_copy),
-            Status::kOk);
+  ASSERT_EQ(
+      required_arena_bytes(model_, default_kernels(), default_kernels().runnable, copy, &req_copy),
+      Status::kOk);
   // Without kernel workspaces in the picture (reference kernels), aliasing saves the concat's
   // input buffers.
   EngineOptions ref, ref_copy;
   ref.allowed = ref_copy.allowed = IsaSet::of(Isa::kReference);
   ref_copy.zero_copy = false;
   ArenaRequirements r_alias, r_copy;
-  ASSERT_EQ(required_arena_bytes(model_, default_kernels(), default_kernels().runnable, ref, &r_alias),
-            Status::kOk);
+  ASSERT_EQ(
+      required_arena_bytes(model_, default_kernels(), default_kernels().runnable, ref, &r_alias),
+      Status::kOk);
   ASSERT_EQ(required_arena_bytes(model_, default_kernels(), default_kernels().runnable, ref_copy,
                                  &r_copy),
             Status::kOk);
@@ -239,7 +249,8 @@ TEST_F(EngineTest, ZeroCopyConcatGivesTheSameBytesAsCopying) {
 }
 
 TEST_F(EngineTest, NoHeapAllocationDuringRun) {
-  if (!test::alloc_counter_active()) GTEST_SKIP() << "allocation hooks unavailable (sanitizer build)";
+  if (!test::alloc_counter_active())
+    GTEST_SKIP() << "allocation hooks unavailable (sanitizer build)";
   std::vector<uint8_t> arena(req_.total_bytes + 64);
   uint8_t* p = arena.data() + (64 - reinterpret_cast<uintptr_t>(arena.data()) % 64) % 64;
   std::vector<int8_t> o0(12 * 10 * 4), o1(6 * 5 * 8);
@@ -266,7 +277,8 @@ TEST_F(EngineTest, NoHeapAllocationDuringRun) {
 TEST_F(EngineTest, WritesStayInsideArenaAndOutputsUnderAsanGuards) {
   const size_t guard = 4096;
   std::vector<uint8_t> buf(guard + req_.total_bytes + guard + 64);
-  uint8_t* arena = buf.data() + guard + (64 - reinterpret_cast<uintptr_t>(buf.data() + guard) % 64) % 64;
+  uint8_t* arena =
+      buf.data() + guard + (64 - reinterpret_cast<uintptr_t>(buf.data() + guard) % 64) % 64;
   ASAN_POISON_MEMORY_REGION(buf.data(), static_cast<size_t>(arena - buf.data()));
   uint8_t* end = arena + req_.total_bytes;
   ASAN_POISON_MEMORY_REGION(end, static_cast<size_t>(buf.data() + buf.size() - end));
@@ -379,12 +391,17 @@ Status packing_conv_run(const KernelCall& call) {
 
 TEST_F(EngineTest, PackedWeightsLiveInThePersistentRegionAndArePackedOnce) {
   static KernelEntry entries[2];
-  entries[0] = KernelEntry{"conv2d_s8_packtest_reference", Isa::kReference, packing_conv_supports,
-                           packing_conv_workspace, packing_conv_run, packing_conv_pack_bytes,
+  entries[0] = KernelEntry{"conv2d_s8_packtest_reference",
+                           Isa::kReference,
+                           packing_conv_supports,
+                           packing_conv_workspace,
+                           packing_conv_run,
+                           packing_conv_pack_bytes,
                            packing_conv_pack};
   entries[1] = *reference_conv_s8();
   KernelTable table = default_kernels();
-  table.lists[static_cast<int>(OpType::kConv2d)][static_cast<int>(KernelDomain::kS8)] = {entries, 2};
+  table.lists[static_cast<int>(OpType::kConv2d)][static_cast<int>(KernelDomain::kS8)] = {entries,
+                                                                                         2};
   ArenaRequirements req;
   ASSERT_EQ(required_arena_bytes(model_, table, table.runnable, {}, &req), Status::kOk);
   EXPECT_GT(req.packed_bytes, 0u);
@@ -443,7 +460,8 @@ class EngineThreadsTest : public EngineTest {
               Status::kOk)
         << err.message();
     std::vector<uint8_t> buf;
-    ASSERT_EQ(run_once(r->req.total_bytes, 0xA5, &buf, 64, &r->out0, &r->out1, options), Status::kOk);
+    ASSERT_EQ(run_once(r->req.total_bytes, 0xA5, &buf, 64, &r->out0, &r->out1, options),
+              Status::kOk);
     std::vector<int8_t> s0, s1;
     EXPECT_EQ(run_once(r->req.total_bytes - 1, 0xA5, &buf, 64, &s0, &s1, options),
               Status::kArenaTooSmall);
@@ -454,9 +472,9 @@ class EngineThreadsTest : public EngineTest {
     options.threads = pool->num_threads();
     options.pool = pool;
     ArenaRequirements req;
-    ASSERT_EQ(required_arena_bytes(model_, default_kernels(), default_kernels().runnable, options,
-                                   &req),
-              Status::kOk);
+    ASSERT_EQ(
+        required_arena_bytes(model_, default_kernels(), default_kernels().runnable, options, &req),
+        Status::kOk);
     arena->assign(req.total_bytes + 64, 0);
     uint8_t* p = arena->data() + (64 - reinterpret_cast<uintptr_t>(arena->data()) % 64) % 64;
     ASSERT_EQ(engine->init(model_, default_kernels(), {p, req.total_bytes}, options), Status::kOk);
@@ -496,14 +514,14 @@ TEST_F(EngineThreadsTest, ThreadCountAndPoolMustMatch) {
   ArenaRequirements req;
   for (const int32_t bad : {0, -1, kMaxThreads + 1}) {
     options.threads = bad;
-    EXPECT_EQ(required_arena_bytes(model_, default_kernels(), default_kernels().runnable, options,
-                                   &req),
-              Status::kInvalidArgument);
+    EXPECT_EQ(
+        required_arena_bytes(model_, default_kernels(), default_kernels().runnable, options, &req),
+        Status::kInvalidArgument);
   }
   options.threads = 2;
-  ASSERT_EQ(required_arena_bytes(model_, default_kernels(), default_kernels().runnable, options,
-                                 &req),
-            Status::kOk);
+  ASSERT_EQ(
+      required_arena_bytes(model_, default_kernels(), default_kernels().runnable, options, &req),
+      Status::kOk);
   std::vector<uint8_t> arena(req.total_bytes + 64);
   uint8_t* p = arena.data() + (64 - reinterpret_cast<uintptr_t>(arena.data()) % 64) % 64;
   Engine engine;
@@ -525,7 +543,8 @@ TEST_F(EngineThreadsTest, ThreadCountAndPoolMustMatch) {
 }
 
 TEST_F(EngineThreadsTest, NoHeapAllocationDuringThreadedRun) {
-  if (!test::alloc_counter_active()) GTEST_SKIP() << "allocation hooks unavailable (sanitizer build)";
+  if (!test::alloc_counter_active())
+    GTEST_SKIP() << "allocation hooks unavailable (sanitizer build)";
   WorkerPool pool;
   ASSERT_EQ(pool.start(4), Status::kOk);
   std::vector<uint8_t> arena;

@@ -132,14 +132,18 @@ TEST(ModelCorruption, BitFlipsBehindValidCrcsNeverCrash) {
 
 TEST(ModelCorruption, OversizedHeaderAndSectionFieldsAreRejected) {
   const std::vector<uint8_t> g = test::make_tiny_conv_model_s8();
-  expect_rejected(g, [](std::vector<uint8_t>* b) { write_at<uint32_t>(b, 24, 0xFFFFFFFFu); },
-                  "header: section_count 4294967295 outside [1, 16]");
-  expect_rejected(g, [](std::vector<uint8_t>* b) { write_at<uint64_t>(b, 16, kMax64); },
-                  "header: file_bytes 18446744073709551615 does not match");
-  expect_rejected(g, [](std::vector<uint8_t>* b) { write_at<uint32_t>(b, 12, 65); },
-                  "header: header_bytes 65");
-  expect_rejected(g, [](std::vector<uint8_t>* b) { (*b)[50] = 1; }, "header: reserved");
-  expect_rejected(g, [](std::vector<uint8_t>* b) { write_at<uint32_t>(b, 28, 1); }, "header: flags");
+  expect_rejected(
+      g, [](std::vector<uint8_t>* b) { write_at<uint32_t>(b, 24, 0xFFFFFFFFu); },
+      "header: section_count 4294967295 outside [1, 16]");
+  expect_rejected(
+      g, [](std::vector<uint8_t>* b) { write_at<uint64_t>(b, 16, kMax64); },
+      "header: file_bytes 18446744073709551615 does not match");
+  expect_rejected(
+      g, [](std::vector<uint8_t>* b) { write_at<uint32_t>(b, 12, 65); }, "header: header_bytes 65");
+  expect_rejected(
+      g, [](std::vector<uint8_t>* b) { (*b)[50] = 1; }, "header: reserved");
+  expect_rejected(
+      g, [](std::vector<uint8_t>* b) { write_at<uint32_t>(b, 28, 1); }, "header: flags");
   expect_rejected(
       g,
       [&](std::vector<uint8_t>* b) {
@@ -172,19 +176,24 @@ TEST(ModelCorruption, OversizedHeaderAndSectionFieldsAreRejected) {
       },
       "section OPS: 768 bytes for 5 records");
   expect_rejected(
-      g, [&](std::vector<uint8_t>* b) { write_at<uint32_t>(b, section_entry(g, SectionKind::kIo), 42); },
+      g,
+      [&](std::vector<uint8_t>* b) {
+        write_at<uint32_t>(b, section_entry(g, SectionKind::kIo), 42);
+      },
       "section 5: unknown kind 42");
   expect_rejected(
       g,
       [&](std::vector<uint8_t>* b) {
-        write_at<uint32_t>(b, section_entry(g, SectionKind::kIo), static_cast<uint32_t>(SectionKind::kOps));
+        write_at<uint32_t>(b, section_entry(g, SectionKind::kIo),
+                           static_cast<uint32_t>(SectionKind::kOps));
       },
       "duplicate OPS section");
   expect_rejected(
       g,
       [&](std::vector<uint8_t>* b) {
         // OPS pointed at the TENSORS bytes: overlap.
-        write_at<uint64_t>(b, section_entry(g, SectionKind::kOps) + 8, sec(g, SectionKind::kTensors));
+        write_at<uint64_t>(b, section_entry(g, SectionKind::kOps) + 8,
+                           sec(g, SectionKind::kTensors));
       },
       "overlaps");
   expect_rejected(
@@ -209,23 +218,32 @@ TEST(ModelCorruption, OversizedTensorFieldsAreRejected) {
         for (int d = 0; d < 4; ++d) write_at<int32_t>(b, t0 + 16 + 4 * d, 0x7FFFFFFF);
       },
       "tensor 'x': element count exceeds 2147483648");
-  expect_rejected(g, [&](std::vector<uint8_t>* b) { write_at<int32_t>(b, t0 + 20, -8); },
-                  "tensor 'x': dims[1] = -8 (must be >= 1)");
-  expect_rejected(g, [&](std::vector<uint8_t>* b) { write_at<uint32_t>(b, t0, 0xFFFFFFFFu); },
-                  "tensor 0: name_offset 0xffffffff outside STRINGS");
-  expect_rejected(g, [&](std::vector<uint8_t>* b) { (*b)[t0 + 4] = 9; }, "tensor 'x': invalid dtype 9");
-  expect_rejected(g, [&](std::vector<uint8_t>* b) { (*b)[t0 + 5] = 5; }, "tensor 'x': rank 5 > 4");
-  expect_rejected(g, [&](std::vector<uint8_t>* b) { (*b)[t0 + 6] = 7; }, "tensor 'x': invalid role 7");
-  expect_rejected(g, [&](std::vector<uint8_t>* b) { (*b)[t0 + 5] = 2; },
-                  "tensor 'x': dims[2] = 8 beyond rank 2 (must be 1)");
-  expect_rejected(g, [&](std::vector<uint8_t>* b) { write_at<uint32_t>(b, t0 + 8, 0xFFFFFFFFu); },
-                  "tensor 'x': quant_count 4294967295");
-  expect_rejected(g, [&](std::vector<uint8_t>* b) { write_at<uint32_t>(b, t0 + 12, 0xFFFFFFFCu); },
-                  "tensor 'x': quant params [0xfffffffc, +8) outside QUANT");
-  expect_rejected(g, [&](std::vector<uint8_t>* b) { write_at<uint32_t>(b, t0 + 12, 2); },
-                  "tensor 'x': quant offset 0x2 not 4-byte aligned");
-  expect_rejected(g, [&](std::vector<uint8_t>* b) { (*b)[t0 + 7] = 4; },
-                  "tensor 'x': quant_axis 4 >= rank 4");
+  expect_rejected(
+      g, [&](std::vector<uint8_t>* b) { write_at<int32_t>(b, t0 + 20, -8); },
+      "tensor 'x': dims[1] = -8 (must be >= 1)");
+  expect_rejected(
+      g, [&](std::vector<uint8_t>* b) { write_at<uint32_t>(b, t0, 0xFFFFFFFFu); },
+      "tensor 0: name_offset 0xffffffff outside STRINGS");
+  expect_rejected(
+      g, [&](std::vector<uint8_t>* b) { (*b)[t0 + 4] = 9; }, "tensor 'x': invalid dtype 9");
+  expect_rejected(
+      g, [&](std::vector<uint8_t>* b) { (*b)[t0 + 5] = 5; }, "tensor 'x': rank 5 > 4");
+  expect_rejected(
+      g, [&](std::vector<uint8_t>* b) { (*b)[t0 + 6] = 7; }, "tensor 'x': invalid role 7");
+  expect_rejected(
+      g, [&](std::vector<uint8_t>* b) { (*b)[t0 + 5] = 2; },
+      "tensor 'x': dims[2] = 8 beyond rank 2 (must be 1)");
+  expect_rejected(
+      g, [&](std::vector<uint8_t>* b) { write_at<uint32_t>(b, t0 + 8, 0xFFFFFFFFu); },
+      "tensor 'x': quant_count 4294967295");
+  expect_rejected(
+      g, [&](std::vector<uint8_t>* b) { write_at<uint32_t>(b, t0 + 12, 0xFFFFFFFCu); },
+      "tensor 'x': quant params [0xfffffffc, +8) outside QUANT");
+  expect_rejected(
+      g, [&](std::vector<uint8_t>* b) { write_at<uint32_t>(b, t0 + 12, 2); },
+      "tensor 'x': quant offset 0x2 not 4-byte aligned");
+  expect_rejected(
+      g, [&](std::vector<uint8_t>* b) { (*b)[t0 + 7] = 4; }, "tensor 'x': quant_axis 4 >= rank 4");
   expect_rejected(
       g,
       [&](std::vector<uint8_t>* b) {
@@ -240,21 +258,26 @@ TEST(ModelCorruption, OversizedTensorFieldsAreRejected) {
       },
       "tensor 'x': scale[0] = inf");
   expect_rejected(
-      g, [&](std::vector<uint8_t>* b) { write_at<int32_t>(b, sec(g, SectionKind::kQuant) + 4, 128); },
+      g,
+      [&](std::vector<uint8_t>* b) { write_at<int32_t>(b, sec(g, SectionKind::kQuant) + 4, 128); },
       "tensor 'x': zero_point[0] = 128 outside [-128, 127] for s8");
-  expect_rejected(g, [&](std::vector<uint8_t>* b) { write_at<uint64_t>(b, t0 + 32, 64); },
-                  "tensor 'x': activation with data");
+  expect_rejected(
+      g, [&](std::vector<uint8_t>* b) { write_at<uint64_t>(b, t0 + 32, 64); },
+      "tensor 'x': activation with data");
   expect_rejected(
       g, [&](std::vector<uint8_t>* b) { write_at<uint64_t>(b, tk + 32, ~uint64_t{63}); },
       "tensor 'conv0y/kernel': data [0xffffffffffffffc0, +108) outside the DATA section");
   expect_rejected(
       g, [&](std::vector<uint8_t>* b) { write_at<uint64_t>(b, tk + 40, ~uint64_t{0}); },
       "tensor 'conv0y/kernel': data_bytes 18446744073709551615 (expected 108 elements x 1 = 108)");
-  expect_rejected(g, [&](std::vector<uint8_t>* b) { write_at<uint32_t>(b, t0 + 52, 1); },
-                  "tensor 'x': flags 0x1");
-  expect_rejected(g, [&](std::vector<uint8_t>* b) { (*b)[t0 + 60] = 1; }, "tensor 'x': reserved");
-  expect_rejected(g, [&](std::vector<uint8_t>* b) { (*b)[t0 + 8] = 0; },
-                  "tensor 'x': s8 activation without quantization parameters");
+  expect_rejected(
+      g, [&](std::vector<uint8_t>* b) { write_at<uint32_t>(b, t0 + 52, 1); },
+      "tensor 'x': flags 0x1");
+  expect_rejected(
+      g, [&](std::vector<uint8_t>* b) { (*b)[t0 + 60] = 1; }, "tensor 'x': reserved");
+  expect_rejected(
+      g, [&](std::vector<uint8_t>* b) { (*b)[t0 + 8] = 0; },
+      "tensor 'x': s8 activation without quantization parameters");
   expect_rejected(
       g,
       [&](std::vector<uint8_t>* b) {
@@ -268,38 +291,53 @@ TEST(ModelCorruption, OversizedOpAndIoFieldsAreRejected) {
   const std::vector<uint8_t> g = test::make_tiny_conv_model_s8();
   const uint64_t o0 = sec(g, SectionKind::kOps);
   const uint64_t io = sec(g, SectionKind::kIo);
-  expect_rejected(g, [&](std::vector<uint8_t>* b) { write_at<uint16_t>(b, o0, 0xFFFF); },
-                  "op 0: invalid type 65535");
-  expect_rejected(g, [&](std::vector<uint8_t>* b) { write_at<uint32_t>(b, o0 + 4, 0xFFFFFFF0u); },
-                  "op 0: name_offset 0xfffffff0 outside STRINGS");
-  expect_rejected(g, [&](std::vector<uint8_t>* b) { (*b)[o0 + 2] = 200; },
-                  "op 0 'conv0y' (conv2d): num_inputs 200 > 8");
-  expect_rejected(g, [&](std::vector<uint8_t>* b) { (*b)[o0 + 3] = 0; },
-                  "op 0 'conv0y' (conv2d): num_outputs 0 outside [1, 2]");
-  expect_rejected(g, [&](std::vector<uint8_t>* b) { write_at<uint32_t>(b, o0 + 8, 0xFFFFFFFFu); },
-                  "op 0 'conv0y' (conv2d): inputs[0] = 4294967295 out of range");
-  expect_rejected(g, [&](std::vector<uint8_t>* b) { write_at<uint32_t>(b, o0 + 8 + 4 * 7, 3); },
-                  "op 0 'conv0y' (conv2d): inputs[7] = 3 beyond num_inputs (must be 0)");
-  expect_rejected(g, [&](std::vector<uint8_t>* b) { write_at<uint32_t>(b, o0 + 44, 1); },
-                  "op 0 'conv0y' (conv2d): outputs[1] = 1 beyond num_outputs (must be 0)");
-  expect_rejected(g, [&](std::vector<uint8_t>* b) { write_at<int32_t>(b, o0 + 48 + 4 * 15, 1); },
-                  "op 0 'conv0y' (conv2d): attrs[15] = 1 (unused, must be 0)");
-  expect_rejected(g, [&](std::vector<uint8_t>* b) { write_at<int32_t>(b, o0 + 48, 0x7FFFFFFF); },
-                  "op 0 'conv0y' (conv2d): output dims [1,8,8,4] do not match computed [1,1,8,4]");
-  expect_rejected(g, [&](std::vector<uint8_t>* b) { (*b)[o0 + 120] = 1; },
-                  "op 0 'conv0y' (conv2d): reserved");
-  expect_rejected(g, [&](std::vector<uint8_t>* b) { write_at<uint32_t>(b, io, 0xFFFFFFFFu); },
-                  "IO: num_inputs 4294967295 > 64");
-  expect_rejected(g, [&](std::vector<uint8_t>* b) { write_at<uint32_t>(b, io + 4, 0); },
-                  "IO: num_outputs 0 outside [1, 64]");
-  expect_rejected(g, [&](std::vector<uint8_t>* b) { write_at<uint32_t>(b, io + 4, 2); },
-                  "IO: 16 bytes for 1 inputs and 2 outputs (expected 20)");
-  expect_rejected(g, [&](std::vector<uint8_t>* b) { write_at<uint32_t>(b, io + 8, 0x7FFFFFFFu); },
-                  "IO: input 0: tensor id 2147483647 out of range");
-  expect_rejected(g, [&](std::vector<uint8_t>* b) { write_at<uint32_t>(b, io + 8, 1); },
-                  "IO: input 0: tensor 'conv0y/kernel' is a constant");
-  expect_rejected(g, [&](std::vector<uint8_t>* b) { write_at<uint32_t>(b, io + 12, 0); },
-                  "IO: output 0: tensor 'x' is also a graph input");
+  expect_rejected(
+      g, [&](std::vector<uint8_t>* b) { write_at<uint16_t>(b, o0, 0xFFFF); },
+      "op 0: invalid type 65535");
+  expect_rejected(
+      g, [&](std::vector<uint8_t>* b) { write_at<uint32_t>(b, o0 + 4, 0xFFFFFFF0u); },
+      "op 0: name_offset 0xfffffff0 outside STRINGS");
+  expect_rejected(
+      g, [&](std::vector<uint8_t>* b) { (*b)[o0 + 2] = 200; },
+      "op 0 'conv0y' (conv2d): num_inputs 200 > 8");
+  expect_rejected(
+      g, [&](std::vector<uint8_t>* b) { (*b)[o0 + 3] = 0; },
+      "op 0 'conv0y' (conv2d): num_outputs 0 outside [1, 2]");
+  expect_rejected(
+      g, [&](std::vector<uint8_t>* b) { write_at<uint32_t>(b, o0 + 8, 0xFFFFFFFFu); },
+      "op 0 'conv0y' (conv2d): inputs[0] = 4294967295 out of range");
+  expect_rejected(
+      g, [&](std::vector<uint8_t>* b) { write_at<uint32_t>(b, o0 + 8 + 4 * 7, 3); },
+      "op 0 'conv0y' (conv2d): inputs[7] = 3 beyond num_inputs (must be 0)");
+  expect_rejected(
+      g, [&](std::vector<uint8_t>* b) { write_at<uint32_t>(b, o0 + 44, 1); },
+      "op 0 'conv0y' (conv2d): outputs[1] = 1 beyond num_outputs (must be 0)");
+  expect_rejected(
+      g, [&](std::vector<uint8_t>* b) { write_at<int32_t>(b, o0 + 48 + 4 * 15, 1); },
+      "op 0 'conv0y' (conv2d): attrs[15] = 1 (unused, must be 0)");
+  expect_rejected(
+      g, [&](std::vector<uint8_t>* b) { write_at<int32_t>(b, o0 + 48, 0x7FFFFFFF); },
+      "op 0 'conv0y' (conv2d): output dims [1,8,8,4] do not match computed [1,1,8,4]");
+  expect_rejected(
+      g, [&](std::vector<uint8_t>* b) { (*b)[o0 + 120] = 1; }, "op 0 'conv0y' (conv2d): reserved");
+  expect_rejected(
+      g, [&](std::vector<uint8_t>* b) { write_at<uint32_t>(b, io, 0xFFFFFFFFu); },
+      "IO: num_inputs 4294967295 > 64");
+  expect_rejected(
+      g, [&](std::vector<uint8_t>* b) { write_at<uint32_t>(b, io + 4, 0); },
+      "IO: num_outputs 0 outside [1, 64]");
+  expect_rejected(
+      g, [&](std::vector<uint8_t>* b) { write_at<uint32_t>(b, io + 4, 2); },
+      "IO: 16 bytes for 1 inputs and 2 outputs (expected 20)");
+  expect_rejected(
+      g, [&](std::vector<uint8_t>* b) { write_at<uint32_t>(b, io + 8, 0x7FFFFFFFu); },
+      "IO: input 0: tensor id 2147483647 out of range");
+  expect_rejected(
+      g, [&](std::vector<uint8_t>* b) { write_at<uint32_t>(b, io + 8, 1); },
+      "IO: input 0: tensor 'conv0y/kernel' is a constant");
+  expect_rejected(
+      g, [&](std::vector<uint8_t>* b) { write_at<uint32_t>(b, io + 12, 0); },
+      "IO: output 0: tensor 'x' is also a graph input");
 }
 
 TEST(ModelCorruption, StringsAndMetaMustBeTerminated) {
@@ -334,8 +372,9 @@ TEST(ModelCorruption, StringsAndMetaMustBeTerminated) {
 TEST(ModelCorruption, PaddingAndTrailingBytesAreChecked) {
   const std::vector<uint8_t> g = test::make_tiny_conv_model_s8();
   // The byte right after the section table (before META) is padding.
-  expect_rejected(g, [&](std::vector<uint8_t>* b) { (*b)[64 + 7 * 32] = 1; },
-                  "padding before section META not zero");
+  expect_rejected(
+      g, [&](std::vector<uint8_t>* b) { (*b)[64 + 7 * 32] = 1; },
+      "padding before section META not zero");
   std::vector<uint8_t> longer = g;
   longer.resize(g.size() + 64, 0);
   write_at<uint64_t>(&longer, 16, longer.size());

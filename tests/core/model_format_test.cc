@@ -133,7 +133,8 @@ TEST(ModelFormat, HeaderCrcMismatchIsNamed) {
   ModelView m;
   ErrorInfo err;
   EXPECT_EQ(parse_bytes(b, &blob, &m, &err), Status::kModelCorrupt);
-  EXPECT_NE(std::strstr(err.message(), "header: CRC mismatch (stored 0x"), nullptr) << err.message();
+  EXPECT_NE(std::strstr(err.message(), "header: CRC mismatch (stored 0x"), nullptr)
+      << err.message();
 }
 
 TEST(ModelFormat, SectionCrcMismatchIsNamed) {

@@ -1,5 +1,6 @@
-// Op-specific validation (lib/ops/<op>.cc, through lib/core/op_validate.cc) and graph order checks of ModelView::parse:
-// valid single-op graphs of every op type are accepted, and each broken rule is named.
+// Op-specific validation (lib/ops/<op>.cc, through lib/core/op_validate.cc) and graph order checks
+// of ModelView::parse: valid single-op graphs of every op type are accepted, and each broken rule
+// is named.
 #include <cstdint>
 #include <cstring>
 #include <functional>
@@ -37,11 +38,11 @@ Result build(const std::function<void(DtqWriter&)>& f) {
 }
 
 #define EXPECT_VALID(r) EXPECT_EQ((r).status, Status::kOk) << (r).message
-#define EXPECT_INVALID(r, text)                                             \
-  do {                                                                      \
-    const Result r_ = (r);                                                  \
-    EXPECT_EQ(r_.status, Status::kModelCorrupt) << r_.message;              \
-    EXPECT_NE(r_.message.find(text), std::string::npos) << r_.message;     \
+#define EXPECT_INVALID(r, text)                                        \
+  do {                                                                 \
+    const Result r_ = (r);                                             \
+    EXPECT_EQ(r_.status, Status::kModelCorrupt) << r_.message;         \
+    EXPECT_NE(r_.message.find(text), std::string::npos) << r_.message; \
   } while (0)
 
 QuantSpec qs(float s = 0.05f, int32_t zp = 0) { return QuantSpec::per_tensor(s, zp); }
@@ -58,7 +59,7 @@ struct ConvSpec {
   std::vector<int32_t> out = {1, 8, 8, 4};
   std::vector<int32_t> attrs = {1, 1, 1, 1, 1, 1, 0, 0};
   OpType type = OpType::kConv2d;
-  int32_t bias = -1;           // bias length; -1: w[0]
+  int32_t bias = -1;  // bias length; -1: w[0]
   int32_t requant_mult = 1 << 30;
   bool s8 = true;
   DType in_dtype = DType::kS8;
@@ -251,8 +252,8 @@ TEST(ModelOps, AddAndConcat) {
   // Per-channel output: each input matches its slice.
   EXPECT_VALID(build([](DtqWriter& w) {
     const int32_t a = w.add_activation("a", DType::kS8, {1, 2, 2, 1}, qs(0.1f, 1));
-    const int32_t b = w.add_activation("b", DType::kS8, {1, 2, 2, 2},
-                                       QuantSpec{{0.2f, 0.3f}, {2, 3}, 3});
+    const int32_t b =
+        w.add_activation("b", DType::kS8, {1, 2, 2, 2}, QuantSpec{{0.2f, 0.3f}, {2, 3}, 3});
     const int32_t y = w.add_activation("y", DType::kS8, {1, 2, 2, 3},
                                        QuantSpec{{0.1f, 0.2f, 0.3f}, {1, 2, 3}, 3});
     w.add_op(OpType::kConcat, "cat", {a, b}, {y}, {3});
@@ -312,7 +313,8 @@ TEST(ModelOps, ActivationsAndHeads) {
   const auto abs_tanh_s8 = [](int32_t table) {
     return [=](DtqWriter& w) {
       const int32_t x = w.add_activation("x", DType::kS8, {1, 4, 4, 1}, qs());
-      const int32_t t = w.add_constant_s8("lut", {table}, std::vector<int8_t>(static_cast<size_t>(table), 0));
+      const int32_t t =
+          w.add_constant_s8("lut", {table}, std::vector<int8_t>(static_cast<size_t>(table), 0));
       const int32_t y = w.add_activation("y", DType::kS8, {1, 4, 4, 1}, qs());
       w.add_op(OpType::kAbsTanh, "tanh", {x, t}, {y});
       w.set_inputs({x});
@@ -337,7 +339,8 @@ TEST(ModelOps, ActivationsAndHeads) {
   };
   EXPECT_VALID(build(softmax_s8(256, qs(1.0f / 256.0f, -128))));
   EXPECT_INVALID(build(softmax_s8(256, qs())), "must have scale 1/256 and zero point -128");
-  EXPECT_INVALID(build(softmax_s8(255, qs(1.0f / 256.0f, -128))), "exp table dims [255] (expected [256])");
+  EXPECT_INVALID(build(softmax_s8(255, qs(1.0f / 256.0f, -128))),
+                 "exp table dims [255] (expected [256])");
   EXPECT_INVALID(build(unary(OpType::kSoftmax, s8, {1, 4, 4, 32}, s8, {1, 4, 4, 32}, {3},
                              qs(1.0f / 256.0f, -128))),
                  "1 inputs (expected 2)");
@@ -347,7 +350,8 @@ TEST(ModelOps, ActivationsAndHeads) {
   const auto soft_argmin = [](int32_t labels, bool with_m, std::vector<int32_t> out) {
     return [=](DtqWriter& w) {
       const int32_t l = w.add_activation("cost", DType::kF32, {1, 4, 4, 32});
-      const int32_t lab = w.add_constant_f32("labels", {labels}, std::vector<float>(static_cast<size_t>(labels), 0.5f));
+      const int32_t lab = w.add_constant_f32("labels", {labels},
+                                             std::vector<float>(static_cast<size_t>(labels), 0.5f));
       std::vector<int32_t> in = {l, lab};
       std::vector<int32_t> gin = {l};
       if (with_m) {
@@ -363,7 +367,8 @@ TEST(ModelOps, ActivationsAndHeads) {
   EXPECT_VALID(build(soft_argmin(32, false, {1, 4, 4, 1})));
   EXPECT_VALID(build(soft_argmin(32, true, {1, 4, 4, 1})));
   EXPECT_INVALID(build(soft_argmin(31, false, {1, 4, 4, 1})), "labels dims [31] (expected [32])");
-  EXPECT_INVALID(build(soft_argmin(32, false, {1, 4, 4, 2})), "output dims [1,4,4,2] (expected [1,4,4,1])");
+  EXPECT_INVALID(build(soft_argmin(32, false, {1, 4, 4, 2})),
+                 "output dims [1,4,4,2] (expected [1,4,4,1])");
 }
 
 TEST(ModelOps, GraphOrder) {

@@ -18,10 +18,10 @@
 #include "host/dataset/dataset_source.h"
 #include "host/dataset/text_file.h"
 #include "host/dataset/trajectory.h"
-#include "ports/capture/frame_source.h"
 #include "host/io/image_io.h"
 #include "host/synthetic/settings.h"
 #include "host/synthetic/synthetic_frame_source.h"
+#include "ports/capture/frame_source.h"
 
 namespace deeptam {
 namespace dataset {
@@ -34,8 +34,8 @@ std::string data_dir() {
 
 std::string rgbd(const std::string& folder) { return data_dir() + "/rgbd/" + folder; }
 
-#define REQUIRE_DIR(path)                                                 \
-  do {                                                                    \
+#define REQUIRE_DIR(path)                                                \
+  do {                                                                   \
     if (!is_dir(path)) GTEST_SKIP() << "data not available: " << (path); \
   } while (0)
 
@@ -110,7 +110,8 @@ std::vector<Snapshot> read_all(FrameSource* src, bool file_depth = true) {
       for (size_t i = 0; i < info.depth_elements(); i += 97) {
         EXPECT_NE(f.depth_u16[i], 65535);
         if (file_depth) {
-          EXPECT_FLOAT_EQ(f.depth_m[i], static_cast<float>(f.depth_u16[i] / info.calibration.depth_factor));
+          EXPECT_FLOAT_EQ(f.depth_m[i],
+                          static_cast<float>(f.depth_u16[i] / info.calibration.depth_factor));
         }
       }
     }
@@ -257,7 +258,9 @@ TEST(DatasetSun3d, Frag1Subsequence) {
   // camera-to-world; the frame carries its inverse.
   Buffers b(all.info());
   ASSERT_EQ(all.next(&b.frame), Status::kOk);
-  EXPECT_NEAR((b.frame.T_c2w().translation() - Eigen::Vector3d(-1.1740530, 1.0295390, -1.1779530)).norm(), 0, 1e-9);
+  EXPECT_NEAR(
+      (b.frame.T_c2w().translation() - Eigen::Vector3d(-1.1740530, 1.0295390, -1.1779530)).norm(),
+      0, 1e-9);
   EXPECT_NEAR((b.frame.T_w2c * b.frame.T_c2w()).matrix().isIdentity(1e-12), true, 0);
 }
 
@@ -268,7 +271,8 @@ TEST(DatasetSevenScenes, RedKitchenBothLayoutsAgree) {
   REQUIRE_DIR(dir);
   DatasetSource tum, native;
   ASSERT_EQ(open(&tum, dir, Layout::kAuto, "400:409"), Status::kOk) << tum.last_error();
-  ASSERT_EQ(open(&native, dir, Layout::kSevenScenes, "400:409"), Status::kOk) << native.last_error();
+  ASSERT_EQ(open(&native, dir, Layout::kSevenScenes, "400:409"), Status::kOk)
+      << native.last_error();
   EXPECT_EQ(tum.layout(), Layout::kTum);
   EXPECT_EQ(tum.sequence_size(), 600u);
   EXPECT_EQ(native.sequence_size(), 600u);
@@ -297,14 +301,18 @@ TEST(DatasetSevenScenes, RedKitchenBothLayoutsAgree) {
     EXPECT_NEAR((a[i].T_w2c.translation() - b[i].T_w2c.translation()).norm(), 0, 2e-4);
     EXPECT_NEAR((a[i].T_w2c.linear() - b[i].T_w2c.linear()).cwiseAbs().maxCoeff(), 0, 2e-4);
     // Re-orthonormalised rotations.
-    EXPECT_NEAR((b[i].T_w2c.linear() * b[i].T_w2c.linear().transpose() - Eigen::Matrix3d::Identity())
-                    .cwiseAbs().maxCoeff(), 0, 1e-12);
+    EXPECT_NEAR(
+        (b[i].T_w2c.linear() * b[i].T_w2c.linear().transpose() - Eigen::Matrix3d::Identity())
+            .cwiseAbs()
+            .maxCoeff(),
+        0, 1e-12);
     EXPECT_NEAR(median_depth_m(a[i], 1000), 1.9, 0.7);
   }
   // The camera-to-world translation of the native frame 400 is the 4th column of its pose file.
   Eigen::Isometry3d c2w;
   std::string error;
-  ASSERT_EQ(read_pose_matrix(dir + "/frames/frame-000400.pose.txt", &c2w, &error), Status::kOk) << error;
+  ASSERT_EQ(read_pose_matrix(dir + "/frames/frame-000400.pose.txt", &c2w, &error), Status::kOk)
+      << error;
   EXPECT_NEAR((b[0].T_w2c.inverse().translation() - c2w.translation()).norm(), 0, 1e-12);
 }
 
@@ -354,7 +362,8 @@ std::string make_tum_folder(bool with_intrinsics = true) {
     for (int k = 0; k < 8 * 6; ++k) d[k] = static_cast<uint16_t>(k == 0 ? 0 : 5000 + 100 * i + k);
     const std::string name = std::to_string(i) + ".png";
     EXPECT_EQ(synthetic::write_png_rgb8((dir + "/rgb/" + name).c_str(), px, 8, 6, 1), Status::kOk);
-    EXPECT_EQ(synthetic::write_png_gray16((dir + "/depth/" + name).c_str(), d, 8, 6, 1), Status::kOk);
+    EXPECT_EQ(synthetic::write_png_gray16((dir + "/depth/" + name).c_str(), d, 8, 6, 1),
+              Status::kOk);
     char line[128];
     std::snprintf(line, sizeof line, "%.6f\trgb/%s  \t\r\n", 1.0 + 0.1 * i, name.c_str());
     rgb += line;
@@ -369,7 +378,9 @@ std::string make_tum_folder(bool with_intrinsics = true) {
   write_file(dir + "/rgb.txt", rgb);
   write_file(dir + "/depth.txt", depth);
   write_file(dir + "/groundtruth.txt", gt);
-  if (with_intrinsics) write_file(dir + "/intrinsics.txt", "# fx fy cx cy depth_factor w h\r\n10\t11 4 3 5000 8 6\t\r\n");
+  if (with_intrinsics)
+    write_file(dir + "/intrinsics.txt",
+               "# fx fy cx cy depth_factor w h\r\n10\t11 4 3 5000 8 6\t\r\n");
   return dir;
 }
 
@@ -432,7 +443,8 @@ TEST(DatasetCrafted, RangesAreInclusiveAndChecked) {
   ASSERT_EQ(open(&src, dir, Layout::kAuto, "2:"), Status::kOk) << src.last_error();
   EXPECT_EQ(src.info().frame_count, 2);
   EXPECT_EQ(open(&src, dir, Layout::kAuto, "1:4"), Status::kInvalidArgument);
-  EXPECT_NE(std::string(src.last_error()).find("outside the sequence's frames 0:3"), std::string::npos)
+  EXPECT_NE(std::string(src.last_error()).find("outside the sequence's frames 0:3"),
+            std::string::npos)
       << src.last_error();
   FrameRange r;
   std::string error;
@@ -459,7 +471,8 @@ TEST(DatasetCrafted, MalformedTumFilesNameFileAndLine) {
       {"intrinsics.txt", "10 11 4 3 5000\n10 11 4 3 5000\n", ":2: unexpected second data line"},
       {"intrinsics.txt", "10 11 4 3 0\n", ":1: depth_factor must be positive"},
       {"intrinsics.txt", "10 -1 4 3 5000\n", ":1: focal lengths must be positive"},
-      {"intrinsics.txt", "10 11 4 3 5000 8.5 6\n", ":1: width and height must be positive integers"},
+      {"intrinsics.txt", "10 11 4 3 5000 8.5 6\n",
+       ":1: width and height must be positive integers"},
       {"associations.txt", "1.0 rgb/0.png 1.005 depth/0.png\n1.1 rgb/9.png 1.105 depth/1.png\n",
        ":2: rgb file 'rgb/9.png' is not in rgb.txt"},
       {"associations.txt", "1.0 rgb/0.png 1.005\n", ":1: expected 4 fields"},
@@ -478,10 +491,12 @@ TEST(DatasetCrafted, MissingCalibrationIsAnErrorAndIntrinsicsFileSuppliesIt) {
   const std::string dir = make_tum_folder(/*with_intrinsics=*/false);
   DatasetSource src;
   EXPECT_EQ(open(&src, dir), Status::kInvalidArgument);
-  EXPECT_NE(std::string(src.last_error()).find("no calibration"), std::string::npos) << src.last_error();
+  EXPECT_NE(std::string(src.last_error()).find("no calibration"), std::string::npos)
+      << src.last_error();
 
   const std::string k = dir + "/cam.txt";
-  write_file(k, "# fx fy cx cy width height k1 k2 p1 p2 k3\n20 21 4 3 8 6 0.1 -0.2 0.001 0.002 0.3\n");
+  write_file(k,
+             "# fx fy cx cy width height k1 k2 p1 p2 k3\n20 21 4 3 8 6 0.1 -0.2 0.001 0.002 0.3\n");
   DatasetOptions o;
   o.intrinsics_file = k;
   ASSERT_EQ(src.open(dir, o), Status::kOk) << src.last_error();
@@ -501,7 +516,8 @@ TEST(DatasetCrafted, MissingCalibrationIsAnErrorAndIntrinsicsFileSuppliesIt) {
       << src.last_error();
   write_file(k, "20 21 4 3 8\n");
   EXPECT_EQ(src.open(dir, o), Status::kInvalidArgument);
-  EXPECT_NE(std::string(src.last_error()).find(k + ":1: expected 6 to 11 fields"), std::string::npos)
+  EXPECT_NE(std::string(src.last_error()).find(k + ":1: expected 6 to 11 fields"),
+            std::string::npos)
       << src.last_error();
 }
 
@@ -520,8 +536,10 @@ std::string make_7scenes_folder() {
     uint8_t px[8 * 6 * 3] = {};
     uint16_t d[8 * 6];
     for (int k = 0; k < 8 * 6; ++k) d[k] = static_cast<uint16_t>(k % 7 == 0 ? 65535 : 1000 + k);
-    EXPECT_EQ(synthetic::write_png_rgb8((std::string(stem) + ".color.png").c_str(), px, 8, 6, 1), Status::kOk);
-    EXPECT_EQ(synthetic::write_png_gray16((std::string(stem) + ".depth.png").c_str(), d, 8, 6, 1), Status::kOk);
+    EXPECT_EQ(synthetic::write_png_rgb8((std::string(stem) + ".color.png").c_str(), px, 8, 6, 1),
+              Status::kOk);
+    EXPECT_EQ(synthetic::write_png_gray16((std::string(stem) + ".depth.png").c_str(), d, 8, 6, 1),
+              Status::kOk);
     char pose[512];
     std::snprintf(pose, sizeof pose,
                   "  1.0000000e+000\t  0.0000000e+000\t  0.0000000e+000\t  %d.0000000e+000\t\r\n"
@@ -556,14 +574,19 @@ TEST(DatasetCrafted, MalformedSevenScenesFilesNameFileAndLine) {
   const Malformed cases[] = {
       {"camera-intrinsics.txt", "585 0 4\n0 585 3\n", ": expected 3 rows of 3 numbers"},
       {"camera-intrinsics.txt", "585 0 4\n0 585\n0 0 1\n", ":2: expected 3 numbers, found 2"},
-      {"camera-intrinsics.txt", "585 1 4\n0 585 3\n0 0 1\n", ":1: skew / off-diagonal terms are not supported"},
+      {"camera-intrinsics.txt", "585 1 4\n0 585 3\n0 0 1\n",
+       ":1: skew / off-diagonal terms are not supported"},
       {"camera-intrinsics.txt", "585 0 4\n0 585 3\n0 0 2\n", ":3: the last row must be 0 0 1"},
-      {"frames/frame-000004.pose.txt", "1 0 0 0\r\n0 1 0 0\r\n0 0 1\r\n0 0 0 1\r\n", ":3: expected 4 numbers, found 3"},
-      {"frames/frame-000004.pose.txt", "1 0 0 0\n0 1 0 0\n0 0 1 0\n0 0 0 2\n", ":4: the last row must be 0 0 0 1"},
+      {"frames/frame-000004.pose.txt", "1 0 0 0\r\n0 1 0 0\r\n0 0 1\r\n0 0 0 1\r\n",
+       ":3: expected 4 numbers, found 3"},
+      {"frames/frame-000004.pose.txt", "1 0 0 0\n0 1 0 0\n0 0 1 0\n0 0 0 2\n",
+       ":4: the last row must be 0 0 0 1"},
       {"frames/frame-000004.pose.txt", "1 0 0 0\n0 1 0 0\n0 0 1 0\n0 0 0 1\n1 2 3 4\n",
        ":5: unexpected data after the 4x4 pose matrix"},
-      {"frames/frame-000004.pose.txt", "2 0 0 0\n0 1 0 0\n0 0 1 0\n", ": the rotation part is not a rotation"},
-      {"frames/frame-000004.pose.txt", "1 0 0 0\n0 1 0 0\n0 0 1 nan\n", ":3: field 4 ('nan') is not a number"},
+      {"frames/frame-000004.pose.txt", "2 0 0 0\n0 1 0 0\n0 0 1 0\n",
+       ": the rotation part is not a rotation"},
+      {"frames/frame-000004.pose.txt", "1 0 0 0\n0 1 0 0\n0 0 1 nan\n",
+       ":3: field 4 ('nan') is not a number"},
   };
   for (const Malformed& m : cases) {
     const std::string dir = make_7scenes_folder();
@@ -578,7 +601,8 @@ TEST(DatasetCrafted, MalformedSevenScenesFilesNameFileAndLine) {
   std::remove((dir + "/camera-intrinsics.txt").c_str());
   DatasetSource src;
   EXPECT_EQ(open(&src, dir), Status::kInvalidArgument);
-  EXPECT_NE(std::string(src.last_error()).find("camera-intrinsics.txt is missing"), std::string::npos)
+  EXPECT_NE(std::string(src.last_error()).find("camera-intrinsics.txt is missing"),
+            std::string::npos)
       << src.last_error();
 }
 
@@ -598,8 +622,9 @@ TEST(DatasetRender, RenderedFolderReadsBackWithMatchingPoses) {
   const std::string bin = deeptam_binary();
   if (access(bin.c_str(), X_OK) != 0) GTEST_SKIP() << "deeptam program not built: " << bin;
   const std::string out = temp_dir();
-  const std::string cmd = bin + " render --scenes 1 --frames 6 --size 64x48 --seed 11 --threads 1 --quiet --out " +
-                          out + " > /dev/null 2>&1";
+  const std::string cmd =
+      bin + " render --scenes 1 --frames 6 --size 64x48 --seed 11 --threads 1 --quiet --out " +
+      out + " > /dev/null 2>&1";
   ASSERT_EQ(std::system(cmd.c_str()), 0) << cmd;
   DatasetSource file_src;
   ASSERT_EQ(open(&file_src, out + "/scene_0000"), Status::kOk) << file_src.last_error();

@@ -29,16 +29,26 @@ namespace catalogue_detail {
 
 inline const char* status_name(Status s) {
   switch (s) {
-    case Status::kOk: return "kOk";
-    case Status::kInvalidArgument: return "kInvalidArgument";
-    case Status::kUnsupported: return "kUnsupported";
-    case Status::kArenaTooSmall: return "kArenaTooSmall";
-    case Status::kMisaligned: return "kMisaligned";
-    case Status::kModelCorrupt: return "kModelCorrupt";
-    case Status::kModelVersion: return "kModelVersion";
-    case Status::kDeviceError: return "kDeviceError";
-    case Status::kTimeout: return "kTimeout";
-    case Status::kInternal: return "kInternal";
+    case Status::kOk:
+      return "kOk";
+    case Status::kInvalidArgument:
+      return "kInvalidArgument";
+    case Status::kUnsupported:
+      return "kUnsupported";
+    case Status::kArenaTooSmall:
+      return "kArenaTooSmall";
+    case Status::kMisaligned:
+      return "kMisaligned";
+    case Status::kModelCorrupt:
+      return "kModelCorrupt";
+    case Status::kModelVersion:
+      return "kModelVersion";
+    case Status::kDeviceError:
+      return "kDeviceError";
+    case Status::kTimeout:
+      return "kTimeout";
+    case Status::kInternal:
+      return "kInternal";
   }
   return "?";
 }
@@ -63,8 +73,9 @@ inline std::string json_string(const std::string& s) {
 
 }  // namespace catalogue_detail
 
-inline void expect_error(const std::string& input, Status want, Status got, const std::string& message,
-                  const std::string& want_message, const std::string& dir = std::string()) {
+inline void expect_error(const std::string& input, Status want, Status got,
+                         const std::string& message, const std::string& want_message,
+                         const std::string& dir = std::string()) {
   std::string m = message;
   if (!dir.empty()) {
     for (size_t at = m.find(dir); at != std::string::npos; at = m.find(dir, at + 5)) {
@@ -87,8 +98,8 @@ inline void expect_error(const std::string& input, Status want, Status got, cons
 
 inline std::string make_temp_dir() {
   const char* base = std::getenv("TMPDIR");
-  std::string templ = std::string(base != nullptr && base[0] != '\0' ? base : "/tmp") +
-                      "/deeptam_errors_XXXXXX";
+  std::string templ =
+      std::string(base != nullptr && base[0] != '\0' ? base : "/tmp") + "/deeptam_errors_XXXXXX";
   if (mkdtemp(templ.data()) == nullptr) return std::string();
   return templ;
 }

@@ -83,7 +83,8 @@ struct Buffers {
   }
   template <typename T>
   struct Aligned {
-    explicit Aligned(size_t n) : p(static_cast<T*>(aligned_alloc(64, (n * sizeof(T) + 63) / 64 * 64))) {}
+    explicit Aligned(size_t n)
+        : p(static_cast<T*>(aligned_alloc(64, (n * sizeof(T) + 63) / 64 * 64))) {}
     ~Aligned() { free(p); }
     T* data() { return p; }
     T* p;
@@ -111,7 +112,8 @@ Status open_and_read(const std::string& dir, std::string* message, int* delivere
   return s;
 }
 
-// ---- missing files -------------------------------------------------------------------------------
+// ---- missing files
+// -------------------------------------------------------------------------------
 
 TEST(SequenceErrors, NoIndexFiles) {
   const std::string dir = test::make_temp_dir();
@@ -150,9 +152,10 @@ TEST(SequenceErrors, LaterImageMissing) {
   std::string msg;
   int delivered = 0;
   const Status s = open_and_read(dir, &msg, &delivered);
-  expect_error("a colour image in the middle of a sequence is missing (frames before it are delivered)",
-               Status::kInvalidArgument, s, msg,
-               "<dir>/rgb/2.png: cannot decode (PNG or JPEG expected): cannot open the file", dir);
+  expect_error(
+      "a colour image in the middle of a sequence is missing (frames before it are delivered)",
+      Status::kInvalidArgument, s, msg,
+      "<dir>/rgb/2.png: cannot decode (PNG or JPEG expected): cannot open the file", dir);
   EXPECT_EQ(delivered, 2);
 }
 
@@ -179,7 +182,8 @@ TEST(SequenceErrors, IntrinsicsMissing) {
                dir);
 }
 
-// ---- unreadable / truncated / oversized images ---------------------------------------------------
+// ---- unreadable / truncated / oversized images
+// ---------------------------------------------------
 
 TEST(ImageErrors, NotAnImage) {
   const std::string dir = make_tum();
@@ -269,11 +273,12 @@ TEST(ImageErrors, ColourImageOfAnotherSize) {
   write_rgb(dir + "/rgb/1.png", 4, 3);
   std::string msg;
   const Status s = open_and_read(dir, &msg);
-  expect_error("a colour image whose size differs from the sequence's", Status::kInvalidArgument,
-               s, msg, "<dir>/rgb/1.png: image is 4x3, the sequence is 8x6", dir);
+  expect_error("a colour image whose size differs from the sequence's", Status::kInvalidArgument, s,
+               msg, "<dir>/rgb/1.png: image is 4x3, the sequence is 8x6", dir);
 }
 
-// ---- depth ---------------------------------------------------------------------------------------
+// ---- depth
+// ---------------------------------------------------------------------------------------
 
 TEST(DepthErrors, DepthOfTheWrongSize) {
   const std::string dir = make_tum();
@@ -309,7 +314,8 @@ TEST(DepthErrors, DepthWithAlpha) {
                "not a 16-bit greyscale PNG");
 }
 
-// ---- poses ---------------------------------------------------------------------------------------
+// ---- poses
+// ---------------------------------------------------------------------------------------
 
 TEST(PoseErrors, NanInGroundTruth) {
   const std::string dir = make_tum();
@@ -395,7 +401,8 @@ TEST(PoseErrors, RotationWithinToleranceIsReorthonormalized) {
   EXPECT_EQ(T.translation(), Eigen::Vector3d(1, 2, 3));
 }
 
-// ---- timestamps ----------------------------------------------------------------------------------
+// ---- timestamps
+// ----------------------------------------------------------------------------------
 
 TEST(TimestampErrors, RgbOutOfOrder) {
   const std::string dir = make_tum();

@@ -82,8 +82,7 @@ TEST(ModelFileErrors, OversizedFileWithConsistentHeader) {
   EXPECT_EQ(msg.find("trailing bytes after section"), 0u) << msg;
   const std::string section = msg.substr(std::strlen("trailing bytes after section "));
   expect_error(".dtq file with non-zero bytes after the last section (header and CRCs consistent)",
-               Status::kModelCorrupt, s, msg,
-               "trailing bytes after section " + section);
+               Status::kModelCorrupt, s, msg, "trailing bytes after section " + section);
 }
 
 TEST(ModelFileErrors, CorruptPayloadByte) {
@@ -104,7 +103,8 @@ TEST(ModelFileErrors, CorruptPayloadByte) {
                 tensors.crc32, computed);
   std::string msg;
   const Status s = parse(b, &msg);
-  expect_error("one flipped bit in a section (the tensor table)", Status::kModelCorrupt, s, msg, want);
+  expect_error("one flipped bit in a section (the tensor table)", Status::kModelCorrupt, s, msg,
+               want);
 }
 
 TEST(ModelFileErrors, NewerMajorVersion) {
@@ -117,8 +117,8 @@ TEST(ModelFileErrors, NewerMajorVersion) {
   const Status s = parse(b, &msg);
   expect_error(".dtq file of a newer major version", Status::kModelVersion, s, msg,
                "version " + std::to_string(dtq::kVersionMajor + 1) + "." +
-                   std::to_string(h.version_minor) + " not supported (this reader: " +
-                   std::to_string(dtq::kVersionMajor) + ".x)");
+                   std::to_string(h.version_minor) +
+                   " not supported (this reader: " + std::to_string(dtq::kVersionMajor) + ".x)");
 }
 
 // ---- wrong architecture for the tracker --------------------------------------------------------
@@ -146,7 +146,8 @@ Status validate(const std::vector<uint8_t>& bytes, int32_t level, std::string* m
 
 TEST(TrackerModelErrors, NotATrackingNetwork) {
   std::string msg;
-  const Status s = validate(with_meta({{"role", "mapping"}, {"arch", "mapping_fixed_band"}}), 1, &msg);
+  const Status s =
+      validate(with_meta({{"role", "mapping"}, {"arch", "mapping_fixed_band"}}), 1, &msg);
   expect_error("a mapping network given to the tracker", Status::kInvalidArgument, s, msg,
                "tracker: model for level 1 has role 'mapping' (arch 'mapping_fixed_band'), "
                "expected a 'tracking' network");
@@ -171,9 +172,10 @@ TEST(TrackerModelErrors, WrongLevelOrder) {
 
 TEST(TrackerModelErrors, WrongResolution) {
   std::string msg;
-  const Status s = validate(with_meta({{"role", "tracking"}, {"arch", "tracking3"}, {"level", "3"},
-                                       {"resolution", "640x480"}}),
-                            3, &msg);
+  const Status s = validate(
+      with_meta(
+          {{"role", "tracking"}, {"arch", "tracking3"}, {"level", "3"}, {"resolution", "640x480"}}),
+      3, &msg);
   expect_error("a tracking network exported for another resolution", Status::kInvalidArgument, s,
                msg,
                "tracker: level-3 model has resolution '640x480', expected '320x240' for 320x240 "
@@ -182,9 +184,10 @@ TEST(TrackerModelErrors, WrongResolution) {
 
 TEST(TrackerModelErrors, WrongGraphInputs) {
   std::string msg;
-  const Status s = validate(with_meta({{"role", "tracking"}, {"arch", "tracking1"}, {"level", "1"},
-                                       {"resolution", "80x60"}}),
-                            1, &msg);
+  const Status s = validate(
+      with_meta(
+          {{"role", "tracking"}, {"arch", "tracking1"}, {"level", "1"}, {"resolution", "80x60"}}),
+      1, &msg);
   expect_error("a tracking-labelled model with the wrong graph inputs", Status::kInvalidArgument, s,
                msg,
                "tracker: level-1 model has 1 graph inputs, expected 2 (flow_input, depth_input)");
@@ -239,7 +242,8 @@ class NullEstimator : public tracking::MotionEstimator {
 
 TEST(ArenaErrors, TrackerArenaTooSmall) {
   size_t bytes = 0;
-  ASSERT_EQ(tracking::Tracker::required_arena_bytes(tracking::TrackerOptions{}, &bytes), Status::kOk);
+  ASSERT_EQ(tracking::Tracker::required_arena_bytes(tracking::TrackerOptions{}, &bytes),
+            Status::kOk);
   void* arena = nullptr;
   ASSERT_EQ(posix_memalign(&arena, 64, bytes), 0);
   NullEstimator est;
@@ -252,10 +256,12 @@ TEST(ArenaErrors, TrackerArenaTooSmall) {
   std::free(arena);
 }
 
-// ---- .npz weights --------------------------------------------------------------------------------
+// ---- .npz weights
+// --------------------------------------------------------------------------------
 
 std::string npz_seed() {
-  return test::read_bytes(std::string(DEEPTAM_SOURCE_DIR) + "/tests/fuzz/corpus/npz_fuzz/stored.npz");
+  return test::read_bytes(std::string(DEEPTAM_SOURCE_DIR) +
+                          "/tests/fuzz/corpus/npz_fuzz/stored.npz");
 }
 
 Status parse_npz(const std::string& bytes, std::string* error) {
@@ -285,7 +291,8 @@ TEST(WeightFileErrors, TruncatedNpz) {
 
 uint32_t load_le(const std::string& b, size_t at, int bytes) {
   uint32_t v = 0;
-  for (int i = bytes - 1; i >= 0; --i) v = (v << 8) | static_cast<uint8_t>(b[at + static_cast<size_t>(i)]);
+  for (int i = bytes - 1; i >= 0; --i)
+    v = (v << 8) | static_cast<uint8_t>(b[at + static_cast<size_t>(i)]);
   return v;
 }
 
@@ -300,7 +307,8 @@ TEST(WeightFileErrors, NpzCrcMismatch) {
   b[data_at + size - 1] ^= 0x01;  // the last byte of the first array
   const uint32_t got = dtq::crc32(b.data() + data_at, size);
   char want[160];
-  std::snprintf(want, sizeof want, "zip entry '%s': CRC-32 mismatch (recorded 0x%08x, data gives 0x%08x)",
+  std::snprintf(want, sizeof want,
+                "zip entry '%s': CRC-32 mismatch (recorded 0x%08x, data gives 0x%08x)",
                 name.c_str(), recorded, got);
   std::string error;
   const Status s = parse_npz(b, &error);

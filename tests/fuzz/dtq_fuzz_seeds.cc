@@ -18,7 +18,8 @@ bool write(const std::string& path, const std::vector<uint8_t>& bytes) {
 }  // namespace
 
 int main(int argc, char** argv) {
-  const std::string dir = argc > 1 ? argv[1] : std::string(DEEPTAM_SOURCE_DIR) + "/tests/fuzz/corpus/dtq_reader_fuzz";
+  const std::string dir =
+      argc > 1 ? argv[1] : std::string(DEEPTAM_SOURCE_DIR) + "/tests/fuzz/corpus/dtq_reader_fuzz";
   const struct {
     const char* name;
     std::vector<uint8_t> bytes;

@@ -83,7 +83,8 @@ void fix_stored_crcs(uint8_t* b, size_t size) {
   for (uint32_t k = 0; k < count; ++k) {
     if (pos > eocd || eocd - pos < 46 || load32(b + pos) != 0x02014b50) return;
     uint8_t* c = b + pos;
-    const size_t name_len = load16(c + 28), extra_len = load16(c + 30), comment_len = load16(c + 32);
+    const size_t name_len = load16(c + 28), extra_len = load16(c + 30),
+                 comment_len = load16(c + 32);
     const uint32_t csize = load32(c + 20);
     const size_t local = load32(c + 42);
     pos += 46 + name_len + extra_len + comment_len;

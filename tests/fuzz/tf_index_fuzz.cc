@@ -30,8 +30,7 @@ void check(const uint8_t* data, size_t size, bool verify_crc) {
     if (t.name.empty() || t.shard_id < 0 || t.shard_id >= header.num_shards) std::abort();
     if (t.offset < 0 || t.size < 0) std::abort();
     const size_t es = deeptam::quant::tf_dtype_size(t.dtype);
-    if (es != 0 && !t.partitioned &&
-        t.num_elements() * static_cast<int64_t>(es) != t.size) {
+    if (es != 0 && !t.partitioned && t.num_elements() * static_cast<int64_t>(es) != t.size) {
       std::abort();
     }
   }

@@ -76,12 +76,12 @@ inline ExactReport compare_exact(const float* want, const float* got, size_t n) 
   return r;
 }
 
-#define DEEPTAM_EXPECT_EXACT(want, got, n, what)                                           \
-  do {                                                                                     \
-    const auto r_ = ::deeptam::test::compare_exact((want), (got), (n));                    \
-    EXPECT_EQ(r_.mismatches, 0u) << (what) << ": first at " << r_.first << " want "        \
-                                 << (want)[r_.first] << " got " << (got)[r_.first]         \
-                                 << ", max |diff| " << r_.max_abs;                         \
+#define DEEPTAM_EXPECT_EXACT(want, got, n, what)                                    \
+  do {                                                                              \
+    const auto r_ = ::deeptam::test::compare_exact((want), (got), (n));             \
+    EXPECT_EQ(r_.mismatches, 0u) << (what) << ": first at " << r_.first << " want " \
+                                 << (want)[r_.first] << " got " << (got)[r_.first]  \
+                                 << ", max |diff| " << r_.max_abs;                  \
   } while (0)
 
 }  // namespace test

@@ -18,8 +18,8 @@ namespace {
 
 using test::Fixture;
 
-#define LOAD_OR_SKIP(name, fx)                                                     \
-  Fixture fx;                                                                      \
+#define LOAD_OR_SKIP(name, fx)                                                         \
+  Fixture fx;                                                                          \
   if (!test::load_fixture(name, &fx)) GTEST_SKIP() << "fixture " << name << " absent"; \
   ASSERT_TRUE(fx.ok)
 
@@ -56,14 +56,16 @@ TEST_P(Tkf2Fixture, NearAndFarPassesExact) {
       opt.inverse_depth = inverse;
       opt.depth_visible_threshold = tau;
       const Eigen::Matrix3f R = angle_axis_to_rotation_matrix(vec3(rot, static_cast<size_t>(b)));
-      ASSERT_EQ(transfer_keyframe(image.data() + static_cast<size_t>(b) * plane * static_cast<size_t>(c), c,
-                                  depth.data() + static_cast<size_t>(b) * plane, w, h,
-                                  intr(k, static_cast<size_t>(b)), R, vec3(tr, static_cast<size_t>(b)), opt,
-                                  img2.data(), dep2.data(), scratch.data(), scratch.size()),
-                Status::kOk);
+      ASSERT_EQ(
+          transfer_keyframe(image.data() + static_cast<size_t>(b) * plane * static_cast<size_t>(c),
+                            c, depth.data() + static_cast<size_t>(b) * plane, w, h,
+                            intr(k, static_cast<size_t>(b)), R, vec3(tr, static_cast<size_t>(b)),
+                            opt, img2.data(), dep2.data(), scratch.data(), scratch.size()),
+          Status::kOk);
       const std::string what = std::string(GetParam()) + sfx + " b=" + std::to_string(b);
-      DEEPTAM_EXPECT_EXACT(want_img.data() + static_cast<size_t>(b) * plane * static_cast<size_t>(c), img2.data(),
-                           plane * static_cast<size_t>(c), what + " image2");
+      DEEPTAM_EXPECT_EXACT(
+          want_img.data() + static_cast<size_t>(b) * plane * static_cast<size_t>(c), img2.data(),
+          plane * static_cast<size_t>(c), what + " image2");
       DEEPTAM_EXPECT_EXACT(want_dep.data() + static_cast<size_t>(b) * plane, dep2.data(), plane,
                            what + " depth2");
     }
@@ -74,8 +76,8 @@ INSTANTIATE_TEST_SUITE_P(
     All, Tkf2Fixture,
     ::testing::Values("tkf2_h01_identity", "tkf2_h02_tx", "tkf2_h03_txy_neg", "tkf2_h04_rot",
                       "tkf2_h05_general", "tkf2_h06_behind", "tkf2_h07_zc_zero", "tkf2_h08_metric",
-                      "tkf2_h09_threshold1", "tkf2_h10_batch2", "tkf2_r80_s1",
-                      "tkf2_r80_s2_behind", "tkf2_r80_s4_identity", "tkf2_r160_s3_behind"),
+                      "tkf2_h09_threshold1", "tkf2_h10_batch2", "tkf2_r80_s1", "tkf2_r80_s2_behind",
+                      "tkf2_r80_s4_identity", "tkf2_r160_s3_behind"),
     [](const ::testing::TestParamInfo<const char*>& i) { return std::string(i.param); });
 
 class DtfFixture : public ::testing::TestWithParam<const char*> {};

@@ -100,12 +100,19 @@ TEST(Decimation, MatchesNaiveTopLeftSampling) {
       for (int y = 0; y < oh; ++y)
         for (int x = 0; x < ow; ++x) {
           // TF resize_nearest (align_corners=false): floor(y·h/oh), = 2y for even sizes.
-          const int sy = std::min(static_cast<int>(std::floor(static_cast<float>(y) * (static_cast<float>(h) / static_cast<float>(oh)))), h - 1);
-          const int sx = std::min(static_cast<int>(std::floor(static_cast<float>(x) * (static_cast<float>(w) / static_cast<float>(ow)))), w - 1);
+          const int sy = std::min(
+              static_cast<int>(std::floor(static_cast<float>(y) *
+                                          (static_cast<float>(h) / static_cast<float>(oh)))),
+              h - 1);
+          const int sx = std::min(
+              static_cast<int>(std::floor(static_cast<float>(x) *
+                                          (static_cast<float>(w) / static_cast<float>(ow)))),
+              w - 1);
           if (w % 2 == 0) ASSERT_EQ(sx, 2 * x);
           const float want = in[static_cast<size_t>((c * h + sy) * w + sx)];
           const float got = out[static_cast<size_t>((c * oh + y) * ow + x)];
-          ASSERT_TRUE(got == want || (std::isnan(got) && std::isnan(want))) << w << " " << x << "," << y;
+          ASSERT_TRUE(got == want || (std::isnan(got) && std::isnan(want)))
+              << w << " " << x << "," << y;
         }
   }
   // 320x240 → 80x60 reads full-res pixel (4x, 4y) (§2.5), and equals two single steps.
@@ -123,7 +130,8 @@ TEST(Decimation, MatchesNaiveTopLeftSampling) {
   for (int y = 0; y < 240; ++y)
     for (int x = 0; x < 320; ++x)
       for (int c = 0; c < 3; ++c)
-        chw[static_cast<size_t>((c * 240 + y) * 320 + x)] = u8_to_unit(rgb[static_cast<size_t>((y * 320 + x) * 3 + c)]);
+        chw[static_cast<size_t>((c * 240 + y) * 320 + x)] =
+            u8_to_unit(rgb[static_cast<size_t>((y * 320 + x) * 3 + c)]);
   ASSERT_EQ(decimate(chw.data(), 3, 320, 240, 2, ref.data()), Status::kOk);
   ASSERT_EQ(decimate_rgb_u8(rgb.data(), 320, 240, 2, got.data()), Status::kOk);
   EXPECT_EQ(ref, got);
@@ -169,7 +177,8 @@ TEST(SyntheticPlane, AnalyticFlowAndWarpedImage) {
   // view smooth(u(x, y), v(x, y)) wherever the sample lies inside the image.
   std::vector<float> cur(P), warped(P);
   for (int y = 0; y < Plane::H; ++y)
-    for (int x = 0; x < Plane::W; ++x) cur[static_cast<size_t>(y * Plane::W + x)] = static_cast<float>(smooth(x + 0.5, y + 0.5));
+    for (int x = 0; x < Plane::W; ++x)
+      cur[static_cast<size_t>(y * Plane::W + x)] = static_cast<float>(smooth(x + 0.5, y + 0.5));
   ASSERT_EQ(warp_bilinear(cur.data(), 1, Plane::W, Plane::H, flow.data(), Plane::W, Plane::H,
                           warped.data()),
             Status::kOk);
@@ -179,7 +188,8 @@ TEST(SyntheticPlane, AnalyticFlowAndWarpedImage) {
     for (int x = 0; x < Plane::W; ++x) {
       const Eigen::Vector2d uv = pl.target(x, y, R, t);
       if (uv[0] < 1 || uv[1] < 1 || uv[0] > Plane::W - 1 || uv[1] > Plane::H - 1) continue;
-      max_err = std::max(max_err, std::fabs(warped[static_cast<size_t>(y * Plane::W + x)] - smooth(uv[0], uv[1])));
+      max_err = std::max(
+          max_err, std::fabs(warped[static_cast<size_t>(y * Plane::W + x)] - smooth(uv[0], uv[1])));
       ++checked;
     }
   EXPECT_GT(checked, 60000);
@@ -192,7 +202,8 @@ TEST(SyntheticPlane, RenderingAnIntegerShiftMovesTheImage) {
   const float tx = 2.0f * Plane::Z0 / pl.cam.fx;
   const size_t P = Plane::W * Plane::H;
   std::vector<float> img(3 * P);
-  for (size_t i = 0; i < img.size(); ++i) img[i] = static_cast<float>((i * 37) % 255) / 255.0f - 0.5f;
+  for (size_t i = 0; i < img.size(); ++i)
+    img[i] = static_cast<float>((i * 37) % 255) / 255.0f - 0.5f;
   std::vector<float> img2(3 * P), dep2(P);
   std::vector<uint8_t> scratch(transfer_keyframe_scratch_bytes(Plane::W, Plane::H));
   ASSERT_EQ(transfer_keyframe(img.data(), 3, pl.inv_depth.data(), Plane::W, Plane::H,
@@ -210,11 +221,17 @@ TEST(SyntheticPlane, RenderingAnIntegerShiftMovesTheImage) {
           continue;
         }
         if (x < 3) continue;  // ...and column 2 mixes with zero-weight border taps
-        max_err = std::max(max_err, static_cast<double>(std::fabs(v - img[static_cast<size_t>(c) * P + static_cast<size_t>(y * Plane::W + x - 2)])));
-        if (c == 0) max_dep = std::max(max_dep, static_cast<double>(std::fabs(dep2[static_cast<size_t>(y * Plane::W + x)] - 1.0f / Plane::Z0)));
+        max_err = std::max(
+            max_err,
+            static_cast<double>(std::fabs(
+                v - img[static_cast<size_t>(c) * P + static_cast<size_t>(y * Plane::W + x - 2)])));
+        if (c == 0)
+          max_dep = std::max(
+              max_dep, static_cast<double>(std::fabs(dep2[static_cast<size_t>(y * Plane::W + x)] -
+                                                     1.0f / Plane::Z0)));
       }
   EXPECT_EQ(holes, 3 * 2 * Plane::H);
-  EXPECT_LT(max_err, 2e-3);   // fixtures README image2 tolerance
+  EXPECT_LT(max_err, 2e-3);  // fixtures README image2 tolerance
   EXPECT_LT(max_dep, 1e-6);
 }
 
@@ -250,9 +267,9 @@ TEST(TrackingInput, ChannelLayoutOfArchitecture51) {
     std::vector<float> flow_in(p * 14), depth_in(p * 2);
     std::vector<uint8_t> scratch(tracking_input_scratch_bytes(W, H, level));
     ASSERT_EQ(build_tracking_input({key.data(), ImageFormat::kRgbU8Hwc, W, H}, inv.data(),
-                                   {cur.data(), ImageFormat::kRgbU8Hwc, W, H},
-                                   kCanonicalIntrinsics, guess, level, flow_in.data(),
-                                   depth_in.data(), scratch.data(), scratch.size()),
+                                   {cur.data(), ImageFormat::kRgbU8Hwc, W, H}, kCanonicalIntrinsics,
+                                   guess, level, flow_in.data(), depth_in.data(), scratch.data(),
+                                   scratch.size()),
               Status::kOk);
     // Reference composition from the individual ops.
     std::vector<float> kimg(3 * p), kdep(p), kdep12(p), cimg(3 * p);
@@ -265,9 +282,15 @@ TEST(TrackingInput, ChannelLayoutOfArchitecture51) {
     std::vector<uint8_t> ts(transfer_keyframe_scratch_bytes(w, h));
     TransferOptions far;
     far.pass_near = false;
-    ASSERT_EQ(transfer_keyframe(kimg.data(), 3, kdep.data(), w, h, kCanonicalIntrinsics, R, guess.t, {}, ni.data(), nd.data(), ts.data(), ts.size()), Status::kOk);
-    ASSERT_EQ(transfer_keyframe(kimg.data(), 3, kdep.data(), w, h, kCanonicalIntrinsics, R, guess.t, far, fi.data(), fd.data(), ts.data(), ts.size()), Status::kOk);
-    ASSERT_EQ(transfer_keyframe(kimg.data(), 3, kdep12.data(), w, h, kCanonicalIntrinsics, R, guess.t, {}, n2i.data(), n2d.data(), ts.data(), ts.size()), Status::kOk);
+    ASSERT_EQ(transfer_keyframe(kimg.data(), 3, kdep.data(), w, h, kCanonicalIntrinsics, R, guess.t,
+                                {}, ni.data(), nd.data(), ts.data(), ts.size()),
+              Status::kOk);
+    ASSERT_EQ(transfer_keyframe(kimg.data(), 3, kdep.data(), w, h, kCanonicalIntrinsics, R, guess.t,
+                                far, fi.data(), fd.data(), ts.data(), ts.size()),
+              Status::kOk);
+    ASSERT_EQ(transfer_keyframe(kimg.data(), 3, kdep12.data(), w, h, kCanonicalIntrinsics, R,
+                                guess.t, {}, n2i.data(), n2d.data(), ts.data(), ts.size()),
+              Status::kOk);
     const auto z = [](float v) { return std::isfinite(v) ? v : 0.0f; };
     int holes = 0;
     for (size_t q = 0; q < p; ++q) {
@@ -294,16 +317,16 @@ TEST(TrackingInput, ChannelLayoutOfArchitecture51) {
         cchw[c * P + i] = u8_to_unit(cur[i * 3 + c]);
       }
     std::vector<float> flow_f(p * 14);
-    ASSERT_EQ(build_tracking_input({kchw.data(), ImageFormat::kRgbF32Chw, W, H}, inv.data(),
-                                   {cchw.data(), ImageFormat::kRgbF32Chw, W, H},
-                                   kCanonicalIntrinsics, guess, level, flow_f.data(), nullptr,
-                                   scratch.data(), scratch.size()),
-              Status::kOk);
+    ASSERT_EQ(
+        build_tracking_input({kchw.data(), ImageFormat::kRgbF32Chw, W, H}, inv.data(),
+                             {cchw.data(), ImageFormat::kRgbF32Chw, W, H}, kCanonicalIntrinsics,
+                             guess, level, flow_f.data(), nullptr, scratch.data(), scratch.size()),
+        Status::kOk);
     EXPECT_EQ(flow_f, flow_in) << level;
     EXPECT_EQ(build_tracking_input({key.data(), ImageFormat::kRgbU8Hwc, W, H}, inv.data(),
-                                   {cur.data(), ImageFormat::kRgbU8Hwc, W, H},
-                                   kCanonicalIntrinsics, guess, level, flow_in.data(), nullptr,
-                                   scratch.data(), scratch.size() - 1),
+                                   {cur.data(), ImageFormat::kRgbU8Hwc, W, H}, kCanonicalIntrinsics,
+                                   guess, level, flow_in.data(), nullptr, scratch.data(),
+                                   scratch.size() - 1),
               Status::kInvalidArgument);
   }
   EXPECT_EQ(tracking_input_scratch_bytes(W, H, 0), 0u);
@@ -314,14 +337,23 @@ TEST(TransferKeyFrame, RejectsBadArguments) {
   float img[12] = {}, dep[4] = {}, o[12], d[4];
   alignas(4) uint8_t s[16];
   const Eigen::Matrix3f I = Eigen::Matrix3f::Identity();
-  EXPECT_EQ(transfer_keyframe(img, 3, dep, 2, 2, kCanonicalIntrinsics, I, {0, 0, 0}, {}, o, d, s, 15), Status::kInvalidArgument);
-  EXPECT_EQ(transfer_keyframe(nullptr, 3, dep, 2, 2, kCanonicalIntrinsics, I, {0, 0, 0}, {}, o, d, s, 16), Status::kInvalidArgument);
-  EXPECT_EQ(transfer_keyframe(img, 3, dep, 2, 2, kCanonicalIntrinsics, I, {0, 0, 0}, {}, o, d, s + 1, 15), Status::kInvalidArgument);
-  EXPECT_EQ(transfer_keyframe(img, 3, dep, 2, 2, kCanonicalIntrinsics, I, {0, 0, 0}, {}, o, d, s, 16), Status::kOk);
+  EXPECT_EQ(
+      transfer_keyframe(img, 3, dep, 2, 2, kCanonicalIntrinsics, I, {0, 0, 0}, {}, o, d, s, 15),
+      Status::kInvalidArgument);
+  EXPECT_EQ(
+      transfer_keyframe(nullptr, 3, dep, 2, 2, kCanonicalIntrinsics, I, {0, 0, 0}, {}, o, d, s, 16),
+      Status::kInvalidArgument);
+  EXPECT_EQ(
+      transfer_keyframe(img, 3, dep, 2, 2, kCanonicalIntrinsics, I, {0, 0, 0}, {}, o, d, s + 1, 15),
+      Status::kInvalidArgument);
+  EXPECT_EQ(
+      transfer_keyframe(img, 3, dep, 2, 2, kCanonicalIntrinsics, I, {0, 0, 0}, {}, o, d, s, 16),
+      Status::kOk);
 }
 
 TEST(Memory, NoHeapAllocationPerCall) {
-  if (!test::alloc_counter_active()) GTEST_SKIP() << "allocation counter inactive (sanitizer build)";
+  if (!test::alloc_counter_active())
+    GTEST_SKIP() << "allocation counter inactive (sanitizer build)";
   const int W = 320, H = 240;
   const size_t P = W * H;
   std::vector<uint8_t> key(P * 3, 100), cur(P * 3, 120), rgb640(640 * 480 * 3, 90), rgb_out(P * 3);
@@ -339,25 +371,32 @@ TEST(Memory, NoHeapAllocationPerCall) {
   cal.k1 = 0.05;
   ResamplePlan plan;
   ASSERT_EQ(plan_canonical_resample(cal, kCanonicalIntrinsics, W, H, &plan), Status::kOk);
-  std::vector<uint64_t> rs(resample_rgb_scratch_bytes(plan) / 8 + 1), ds(resample_depth_scratch_bytes(plan) / 8 + 1);
+  std::vector<uint64_t> rs(resample_rgb_scratch_bytes(plan) / 8 + 1),
+      ds(resample_depth_scratch_bytes(plan) / 8 + 1);
   RelativePose guess;
   guess.r = {0.01f, 0.0f, 0.0f};
   guess.t = {0.01f, 0.0f, 0.0f};
   const Eigen::Matrix3f R = angle_axis_to_rotation_matrix(guess.r);
   const int64_t before = test::allocation_count();
   for (int level = 1; level <= 3; ++level) {
-    ASSERT_EQ(build_tracking_input({key.data(), ImageFormat::kRgbU8Hwc, W, H}, inv.data(),
-                                   {cur.data(), ImageFormat::kRgbU8Hwc, W, H},
-                                   kCanonicalIntrinsics, guess, level, flow_in.data(),
-                                   depth_in.data(), tis.data(), tis.size()),
-              Status::kOk);
+    ASSERT_EQ(
+        build_tracking_input({key.data(), ImageFormat::kRgbU8Hwc, W, H}, inv.data(),
+                             {cur.data(), ImageFormat::kRgbU8Hwc, W, H}, kCanonicalIntrinsics,
+                             guess, level, flow_in.data(), depth_in.data(), tis.data(), tis.size()),
+        Status::kOk);
   }
-  ASSERT_EQ(transfer_keyframe(img.data(), 3, inv.data(), W, H, kCanonicalIntrinsics, R, guess.t, {}, img2.data(), dep2.data(), ts.data(), ts.size()), Status::kOk);
-  ASSERT_EQ(depth_to_flow(inv.data(), W, H, kCanonicalIntrinsics, R, guess.t, true, false, flow.data()), Status::kOk);
+  ASSERT_EQ(transfer_keyframe(img.data(), 3, inv.data(), W, H, kCanonicalIntrinsics, R, guess.t, {},
+                              img2.data(), dep2.data(), ts.data(), ts.size()),
+            Status::kOk);
+  ASSERT_EQ(
+      depth_to_flow(inv.data(), W, H, kCanonicalIntrinsics, R, guess.t, true, false, flow.data()),
+      Status::kOk);
   ASSERT_EQ(warp_bilinear(img.data(), 3, W, H, flow.data(), W, H, warped.data()), Status::kOk);
   replace_nonfinite(img2.data(), img2.size(), 0.0f, img2.data());
-  ASSERT_EQ(resample_rgb_u8(plan, rgb640.data(), 640 * 3, rgb_out.data(), rs.data(), rs.size() * 8), Status::kOk);
-  ASSERT_EQ(resample_depth(plan, depth640.data(), depth_out.data(), ds.data(), ds.size() * 8), Status::kOk);
+  ASSERT_EQ(resample_rgb_u8(plan, rgb640.data(), 640 * 3, rgb_out.data(), rs.data(), rs.size() * 8),
+            Status::kOk);
+  ASSERT_EQ(resample_depth(plan, depth640.data(), depth_out.data(), ds.data(), ds.size() * 8),
+            Status::kOk);
   const RelativePose next = compose_increment(guess, guess);
   EXPECT_EQ(test::allocation_count(), before);
   EXPECT_GT(next.t[0], 0.0f);

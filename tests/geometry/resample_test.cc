@@ -81,7 +81,8 @@ CameraCalibration camera(double f, double cx, double cy) {
 std::vector<float> index_depth() {
   std::vector<float> d(640 * 480);
   for (int y = 0; y < 480; ++y)
-    for (int x = 0; x < 640; ++x) d[static_cast<size_t>(y * 640 + x)] = static_cast<float>(1 + x + 1000 * y);
+    for (int x = 0; x < 640; ++x)
+      d[static_cast<size_t>(y * 640 + x)] = static_cast<float>(1 + x + 1000 * y);
   return d;
 }
 
@@ -102,7 +103,8 @@ TEST(CanonicalResample, SevenScenesDepthNearestCropAndPadding) {
   EXPECT_EQ(out[3 * 320 + 314], 1.0f + 638 + 1000 * 1);
   // Padding: columns 0..3 and 315..319, rows 0..2 and 236..239 → NaN (depth 0 → invalid).
   for (int x : {0, 3, 315, 319}) EXPECT_TRUE(std::isnan(out[100 * 320 + x])) << x;
-  for (int y : {0, 2, 236, 239}) EXPECT_TRUE(std::isnan(out[static_cast<size_t>(y) * 320 + 100])) << y;
+  for (int y : {0, 2, 236, 239})
+    EXPECT_TRUE(std::isnan(out[static_cast<size_t>(y) * 320 + 100])) << y;
   EXPECT_FALSE(std::isnan(out[235 * 320 + 100]));
 }
 
@@ -120,16 +122,17 @@ TEST(CanonicalResample, RgbConstantStaysConstantAndBorderIsGrey) {
     }
     std::vector<uint64_t> scratch(resample_rgb_scratch_bytes(p) / 8 + 1);
     std::vector<uint8_t> out(320 * 240 * 3);
-    ASSERT_EQ(resample_rgb_u8(p, rgb.data(), 640 * 3, out.data(), scratch.data(),
-                              scratch.size() * 8),
-              Status::kOk);
+    ASSERT_EQ(
+        resample_rgb_u8(p, rgb.data(), 640 * 3, out.data(), scratch.data(), scratch.size() * 8),
+        Status::kOk);
     for (int y = 0; y < 240; ++y) {
       for (int x = 0; x < 320; ++x) {
         const int rx = x + p.x0, ry = y + p.y0;
         const bool pad = rx < 0 || ry < 0 || rx >= p.resized_width || ry >= p.resized_height;
         const uint8_t* px = &out[static_cast<size_t>(y * 320 + x) * 3];
         if (pad) {
-          ASSERT_TRUE(px[0] == 127 && px[1] == 127 && px[2] == 127) << e.name << " " << x << "," << y;
+          ASSERT_TRUE(px[0] == 127 && px[1] == 127 && px[2] == 127)
+              << e.name << " " << x << "," << y;
         } else {
           ASSERT_TRUE(px[0] == 200 && px[1] == 30 && px[2] == 0) << e.name << " " << x << "," << y;
         }
@@ -160,10 +163,13 @@ TEST(CanonicalResample, ZeroDistortionEqualsNoDistortion) {
   ASSERT_EQ(plan_canonical_resample(c, kCanonicalIntrinsics, 320, 240, &p1), Status::kOk);
   std::vector<uint8_t> rgb(640 * 480 * 3);
   for (size_t i = 0; i < rgb.size(); ++i) rgb[i] = static_cast<uint8_t>((i * 2654435761u) >> 24);
-  std::vector<uint64_t> s0(resample_rgb_scratch_bytes(p0) / 8 + 1), s1(resample_rgb_scratch_bytes(p1) / 8 + 1);
+  std::vector<uint64_t> s0(resample_rgb_scratch_bytes(p0) / 8 + 1),
+      s1(resample_rgb_scratch_bytes(p1) / 8 + 1);
   std::vector<uint8_t> o0(320 * 240 * 3), o1(320 * 240 * 3);
-  ASSERT_EQ(resample_rgb_u8(p0, rgb.data(), 640 * 3, o0.data(), s0.data(), s0.size() * 8), Status::kOk);
-  ASSERT_EQ(resample_rgb_u8(p1, rgb.data(), 640 * 3, o1.data(), s1.data(), s1.size() * 8), Status::kOk);
+  ASSERT_EQ(resample_rgb_u8(p0, rgb.data(), 640 * 3, o0.data(), s0.data(), s0.size() * 8),
+            Status::kOk);
+  ASSERT_EQ(resample_rgb_u8(p1, rgb.data(), 640 * 3, o1.data(), s1.data(), s1.size() * 8),
+            Status::kOk);
   EXPECT_EQ(o0, o1);
   const std::vector<float> d = index_depth();
   std::vector<float> d0(320 * 240), d1(320 * 240);

@@ -1,5 +1,5 @@
-// The six DeepTAM networks against the ORIGINAL TensorFlow graphs (tests/golden/original, written by
-// train/make_original_golden.py from lmb-freiburg/deeptam; docs/golden-original.md).
+// The six DeepTAM networks against the ORIGINAL TensorFlow graphs (tests/golden/original, written
+// by train/make_original_golden.py from lmb-freiburg/deeptam; docs/golden-original.md).
 //
 // For each of the two training-snapshot checkpoints (tracking: net_F1..net_M3; mapping: net_D_fb,
 // net_D_iter_D_refine, .../net_D_single_refine; Adam slots and global_step included) the test
@@ -99,14 +99,16 @@ std::vector<double> nhwc(const std::vector<float>& a, const std::vector<int64_t>
   for (int64_t k = 0; k < c; ++k)
     for (int64_t y = 0; y < h; ++y)
       for (int64_t x = 0; x < w; ++x)
-        out[static_cast<size_t>((y * w + x) * c + k)] = scale * a[static_cast<size_t>((k * h + y) * w + x)];
+        out[static_cast<size_t>((y * w + x) * c + k)] =
+            scale * a[static_cast<size_t>((k * h + y) * w + x)];
   return out;
 }
 
 using og::nhwc_channels;
 
 // max |a - b| / max |b|
-double rel_error(const std::vector<float>& a, const std::vector<double>& b, const std::string& what) {
+double rel_error(const std::vector<float>& a, const std::vector<double>& b,
+                 const std::string& what) {
   if (a.size() != b.size()) {
     ADD_FAILURE() << what << ": " << a.size() << " values, the reference has " << b.size();
     return 1e30;
@@ -118,7 +120,8 @@ double rel_error(const std::vector<float>& a, const std::vector<double>& b, cons
   }
   if (den == 0) ADD_FAILURE() << what << ": the reference is all zero";
   const double e = den > 0 ? num / den : num;
-  std::printf("    %-34s rel error %.3g (max |ref| %.3g, %zu values)\n", what.c_str(), e, den, b.size());
+  std::printf("    %-34s rel error %.3g (max |ref| %.3g, %zu values)\n", what.c_str(), e, den,
+              b.size());
   return e;
 }
 
@@ -131,7 +134,8 @@ void run_graph(const quant::Graph& g, const std::vector<std::vector<float>>& inp
   std::vector<const void*> in;
   ASSERT_EQ(inputs.size(), static_cast<size_t>(runner.model().num_inputs()));
   for (size_t i = 0; i < inputs.size(); ++i) {
-    ASSERT_EQ(runner.input_bytes(static_cast<int32_t>(i)), inputs[i].size() * sizeof(float)) << "input " << i;
+    ASSERT_EQ(runner.input_bytes(static_cast<int32_t>(i)), inputs[i].size() * sizeof(float))
+        << "input " << i;
     in.push_back(inputs[i].data());
   }
   ASSERT_EQ(runner.run(in, outputs, &error), Status::kOk) << error;
@@ -150,14 +154,15 @@ TEST(OriginalGolden, TrackingSnapshotAllThreeLevels) {
   ASSERT_NO_FATAL_FAILURE(z.open("tracking"));
   // One checkpoint with all three levels and the optimizer state, converted as it is.
   std::string log;
-  ASSERT_NO_FATAL_FAILURE(run_cli("convert --from tf-checkpoint " + z.prefix + " --arch tracking --out " +
-                                      z.tmp + "/float",
-                                  z.tmp + "/convert.log", &log));
+  ASSERT_NO_FATAL_FAILURE(run_cli(
+      "convert --from tf-checkpoint " + z.prefix + " --arch tracking --out " + z.tmp + "/float",
+      z.tmp + "/convert.log", &log));
   // Ignored and said so: Adam's two slots of each of the 252 variables, the beta powers and
   // global_step (507), and the other two levels' 168 variables.
-  EXPECT_NE(log.find("tracking1: ignored 507 training-state tensor(s) (optimizer slots, beta powers, "
-                     "global_step) and 168 outside its scopes"),
-            std::string::npos)
+  EXPECT_NE(
+      log.find("tracking1: ignored 507 training-state tensor(s) (optimizer slots, beta powers, "
+               "global_step) and 168 outside its scopes"),
+      std::string::npos)
       << log;
   quant::TfCheckpoint ckpt;
   std::string error;
@@ -168,16 +173,19 @@ TEST(OriginalGolden, TrackingSnapshotAllThreeLevels) {
     const std::vector<float> flow = z.input(l + "/flow_input");
     const std::vector<int64_t> d = z.dims(l + "/flow_input");
     const std::vector<float> flow_nhwc = og::nhwc_concat({&flow}, {d});
-    const std::vector<float> depth_nhwc = nhwc_channels(flow_nhwc, 14, 9, 11);  // rendered depth near, far
+    const std::vector<float> depth_nhwc =
+        nhwc_channels(flow_nhwc, 14, 9, 11);  // rendered depth near, far
     // motion: the converted file. predict_motion_samples [1,6,64] = 0.1 * hypothesis j in row j.
     std::vector<std::vector<float>> out;
-    ASSERT_NO_FATAL_FAILURE(run_file(z.tmp + "/float/" + l + ".dtq", {flow_nhwc, depth_nhwc}, &out));
+    ASSERT_NO_FATAL_FAILURE(
+        run_file(z.tmp + "/float/" + l + ".dtq", {flow_nhwc, depth_nhwc}, &out));
     std::vector<int64_t> s;
     const std::vector<float> samples = z.ref(l + "/predict_motion_samples", &s);
     ASSERT_EQ(samples.size(), 6u * 64u);
     std::vector<double> want(64 * 6);
     for (int j = 0; j < 64; ++j)
-      for (int k = 0; k < 6; ++k) want[static_cast<size_t>(j * 6 + k)] = 10.0 * samples[static_cast<size_t>(k * 64 + j)];
+      for (int k = 0; k < 6; ++k)
+        want[static_cast<size_t>(j * 6 + k)] = 10.0 * samples[static_cast<size_t>(k * 64 + j)];
     ASSERT_EQ(out.size(), 1u);
     EXPECT_LT(rel_error(out[0], want, l + " motion hypotheses"), kTol);
     // flows: the same checkpoint, built with the heads inference prunes (predict_flow3/0).
@@ -186,9 +194,11 @@ TEST(OriginalGolden, TrackingSnapshotAllThreeLevels) {
     cfg.include_unused = true;
     cfg.tracking_flow3_output = true;
     quant::DtqWriter w;
-    ASSERT_EQ(quant::build_network(cfg, quant::checkpoint_weight_source(&ckpt, std::make_shared<std::set<std::string>>()),
-                                   &w, &error),
-              Status::kOk)
+    ASSERT_EQ(
+        quant::build_network(
+            cfg, quant::checkpoint_weight_source(&ckpt, std::make_shared<std::set<std::string>>()),
+            &w, &error),
+        Status::kOk)
         << error;
     std::vector<uint8_t> blob;
     quant::Graph g;
@@ -204,7 +214,8 @@ TEST(OriginalGolden, TrackingSnapshotAllThreeLevels) {
       for (int far = 0; far < 2; ++far) {
         const std::string name = l + "/" + heads[i] + (far ? "_far" : "_near");
         const std::vector<float> r = z.ref(name, &s);
-        EXPECT_LT(rel_error(nhwc_channels(o, 4, 2 * far, 2 * far + 2), nhwc(r, s, 100.0), name), kTol);
+        EXPECT_LT(rel_error(nhwc_channels(o, 4, 2 * far, 2 * far + 2), nhwc(r, s, 100.0), name),
+                  kTol);
       }
     }
   }
@@ -214,8 +225,9 @@ TEST(OriginalGolden, MappingSnapshotAllThreeNetworks) {
   Group z;
   ASSERT_NO_FATAL_FAILURE(z.open("mapping"));
   for (const char* arch : {"mapping_fb", "mapping_nb", "mapping_refine"}) {
-    ASSERT_NO_FATAL_FAILURE(run_cli(std::string("convert --from tf-checkpoint ") + z.prefix + " --arch " + arch +
-                                        " --resolution 64x48 --out " + z.tmp + "/" + arch + ".dtq",
+    ASSERT_NO_FATAL_FAILURE(run_cli(std::string("convert --from tf-checkpoint ") + z.prefix +
+                                        " --arch " + arch + " --resolution 64x48 --out " + z.tmp +
+                                        "/" + arch + ".dtq",
                                     z.tmp + "/convert.log"));
   }
   const std::string a = "mapping_fb/";
@@ -223,8 +235,9 @@ TEST(OriginalGolden, MappingSnapshotAllThreeNetworks) {
   std::vector<int64_t> s;
   {  // fixed band: r, s = |tanh r|, and the original head (1 - s) * 0.01 + s * 2.5
     const std::vector<float> image = z.input(a + "image"), cv = z.input(a + "cv");
-    ASSERT_NO_FATAL_FAILURE(run_file(z.tmp + "/mapping_fb.dtq",
-                                     {og::nhwc_concat({&image, &cv}, {z.dims(a + "image"), z.dims(a + "cv")})}, &out));
+    ASSERT_NO_FATAL_FAILURE(
+        run_file(z.tmp + "/mapping_fb.dtq",
+                 {og::nhwc_concat({&image, &cv}, {z.dims(a + "image"), z.dims(a + "cv")})}, &out));
     ASSERT_EQ(out.size(), 2u);
     const std::vector<float> raw = z.ref(a + "predict_depth0_raw", &s);
     EXPECT_LT(rel_error(out[0], nhwc(raw, s, 1.0), "fixed band r"), kTol);
@@ -233,27 +246,35 @@ TEST(OriginalGolden, MappingSnapshotAllThreeNetworks) {
     EXPECT_LT(rel_error(out[1], tanh_r, "fixed band |tanh r|"), kTol);
     std::vector<float> depth(out[1].size());
     for (size_t i = 0; i < depth.size(); ++i) depth[i] = 0.01f + 2.49f * out[1][i];
-    EXPECT_LT(rel_error(depth, nhwc(z.ref(a + "predict_depth", &s), s, 1.0), "fixed band depth"), kTol);
+    EXPECT_LT(rel_error(depth, nhwc(z.ref(a + "predict_depth", &s), s, 1.0), "fixed band depth"),
+              kTol);
   }
   {  // narrow band: learned cost and its soft-argmin over d_prev * linspace(0.8, 1.2, 32)
     const std::string b = "mapping_nb/";
-    const std::vector<float> image = z.input(b + "image"), cv = z.input(b + "cv"), d_prev = z.input(b + "d_prev");
-    ASSERT_NO_FATAL_FAILURE(run_file(z.tmp + "/mapping_nb.dtq",
-                                     {og::nhwc_concat({&image, &cv}, {z.dims(b + "image"), z.dims(b + "cv")}),
-                                      og::nhwc_concat({&d_prev}, {z.dims(b + "d_prev")})},
-                                     &out));
+    const std::vector<float> image = z.input(b + "image"), cv = z.input(b + "cv"),
+                             d_prev = z.input(b + "d_prev");
+    ASSERT_NO_FATAL_FAILURE(
+        run_file(z.tmp + "/mapping_nb.dtq",
+                 {og::nhwc_concat({&image, &cv}, {z.dims(b + "image"), z.dims(b + "cv")}),
+                  og::nhwc_concat({&d_prev}, {z.dims(b + "d_prev")})},
+                 &out));
     ASSERT_EQ(out.size(), 2u);
     EXPECT_LT(rel_error(out[0], nhwc(z.ref(b + "cost", &s), s, 1.0), "narrow band cost"), kTol);
-    EXPECT_LT(rel_error(out[1], nhwc(z.ref(b + "predict_depth", &s), s, 1.0), "narrow band depth"), kTol);
+    EXPECT_LT(rel_error(out[1], nhwc(z.ref(b + "predict_depth", &s), s, 1.0), "narrow band depth"),
+              kTol);
   }
   {  // refinement: image, D_nb1, cost volume
     const std::string c = "mapping_refine/";
-    const std::vector<float> image = z.input(c + "image"), depth = z.input(c + "depth"), cv = z.input(c + "cv");
-    ASSERT_NO_FATAL_FAILURE(run_file(
-        z.tmp + "/mapping_refine.dtq",
-        {og::nhwc_concat({&image, &depth, &cv}, {z.dims(c + "image"), z.dims(c + "depth"), z.dims(c + "cv")})}, &out));
+    const std::vector<float> image = z.input(c + "image"), depth = z.input(c + "depth"),
+                             cv = z.input(c + "cv");
+    ASSERT_NO_FATAL_FAILURE(
+        run_file(z.tmp + "/mapping_refine.dtq",
+                 {og::nhwc_concat({&image, &depth, &cv},
+                                  {z.dims(c + "image"), z.dims(c + "depth"), z.dims(c + "cv")})},
+                 &out));
     ASSERT_EQ(out.size(), 1u);
-    EXPECT_LT(rel_error(out[0], nhwc(z.ref(c + "predict_depth", &s), s, 1.0), "refinement depth"), kTol);
+    EXPECT_LT(rel_error(out[0], nhwc(z.ref(c + "predict_depth", &s), s, 1.0), "refinement depth"),
+              kTol);
   }
 }
 
@@ -264,7 +285,8 @@ TEST(OriginalGolden, GeneratorMatchesPython) {
   EXPECT_EQ(og::name_key("net_F1/flowdepth/conv0y/kernel"), 0x2d33ae067368f70aull);
   const std::vector<float> v = og::generate("net_F1/flowdepth/conv0y/kernel", 3, 0.25, 0.0);
   EXPECT_EQ(v, (std::vector<float>{-0x1.81814ap-3f, -0x1.7e908p-9f, -0x1.eee59ep-3f}));
-  EXPECT_EQ(og::generate("inputs/x", 2, 0.5, 1.0), (std::vector<float>{0x1.2ca90ap+0f, 0x1.0301bep+0f}));
+  EXPECT_EQ(og::generate("inputs/x", 2, 0.5, 1.0),
+            (std::vector<float>{0x1.2ca90ap+0f, 0x1.0301bep+0f}));
   EXPECT_EQ(og::generate("beta1_power", 1, 0.0, 0.9)[0], 0.9f);  // Adam's initial beta1 power
 }
 

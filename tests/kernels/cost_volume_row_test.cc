@@ -1,16 +1,14 @@
 // The cost-volume sampling-row port kernels (ports/x86/cost_volume_row_<isa>.cc,
 // ports/arm/cost_volume_row_neon.cc) against the scalar reference of lib/kernels, byte for byte
-// (docs/style.md 2.7): every port entry of default_kernels().stage(StageKernel::kCostVolumeRow) this
-// CPU runs, the others printed by
-// name as "[ NOT RUN  ]". Two levels: single rows (random sizes 1..9, primes, SIMD width ± 1,
-// random poses with warps far outside the image or behind the camera, identity poses whose sample
-// positions are exact integers, narrow-band bases with 0 / negative / NaN / tiny values, labels
-// 2..64), and whole cost_volume_s8 calls (labels 8/16/32, full and half resolution, odd widths and
-// heights, 1..10 frames, fixed and narrow band, pixel_stride > channels) compared with the
-// reference row kernel's output, gaps between pixels included. Also checks the selection
-// (cost_volume_select_kernel, the planner's rule): the best runnable entry by default, the
-// reference when forced.
-// Seeds: DEEPTAM_TEST_SEED replays a failure.
+// (docs/style.md 2.7): every port entry of default_kernels().stage(StageKernel::kCostVolumeRow)
+// this CPU runs, the others printed by name as "[ NOT RUN  ]". Two levels: single rows (random
+// sizes 1..9, primes, SIMD width ± 1, random poses with warps far outside the image or behind the
+// camera, identity poses whose sample positions are exact integers, narrow-band bases with 0 /
+// negative / NaN / tiny values, labels 2..64), and whole cost_volume_s8 calls (labels 8/16/32, full
+// and half resolution, odd widths and heights, 1..10 frames, fixed and narrow band, pixel_stride >
+// channels) compared with the reference row kernel's output, gaps between pixels included. Also
+// checks the selection (cost_volume_select_kernel, the planner's rule): the best runnable entry by
+// default, the reference when forced. Seeds: DEEPTAM_TEST_SEED replays a failure.
 #include "lib/kernels/params/cost_volume_row.h"
 
 #include <gtest/gtest.h>

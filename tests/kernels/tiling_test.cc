@@ -6,9 +6,9 @@
 
 #include <algorithm>
 #include <cmath>
-#include <utility>
 #include <cstring>
 #include <string>
+#include <utility>
 #include <vector>
 
 #include "deeptam/dispatch.h"
@@ -132,9 +132,9 @@ void check_tiles(const KernelEntry& k, const test::CallBuilder& cb, HostTensor* 
     }
     size_t first_diff = 0;
     while (first_diff < y_bytes && y_data[first_diff] == want[first_diff]) ++first_diff;
-    ASSERT_EQ(first_diff, y_bytes) << k.name << ": unit " << u << " of " << tiles
-                                   << " wrote outside its tile (or not all of it): byte "
-                                   << first_diff << " of " << y_bytes;
+    ASSERT_EQ(first_diff, y_bytes)
+        << k.name << ": unit " << u << " of " << tiles
+        << " wrote outside its tile (or not all of it): byte " << first_diff << " of " << y_bytes;
   }
   ++*checked;
 }
@@ -223,8 +223,8 @@ void fc_cases(KernelDomain d) {
   for_each_tiled_kernel(OpType::kFullyConnected, d, [&](const KernelEntry& k, int* checked) {
     test::Rng rng(seed);
     for (int i = 0; i < test::iterations(60); ++i) {
-      const int32_t n = rng.chance(0.2) ? 2 : 1, h = rng.size(7), w = rng.size(7),
-                    c = rng.size(33), nout = rng.uniform(1, 75);
+      const int32_t n = rng.chance(0.2) ? 2 : 1, h = rng.size(7), w = rng.size(7), c = rng.size(33),
+                    nout = rng.uniform(1, 75);
       const int32_t nin = h * w * c;
       const DType dt = s8 ? DType::kS8 : DType::kF32;
       HostTensor x(dt, n, h, w, c, c + (rng.chance(0.3) ? 3 : 0));
@@ -246,7 +246,8 @@ void fc_cases(KernelDomain d) {
         for (int32_t o = 0; o < nout; ++o) {
           b.flat<int32_t>(o) = rng.uniform(-100000, 100000);
           const double real = 1.0 / (std::sqrt(double(nin)) * 127 * 90);
-          ASSERT_TRUE(test::quantize_multiplier(real, &table[size_t(4 * o)], &table[size_t(4 * o + 1)]));
+          ASSERT_TRUE(
+              test::quantize_multiplier(real, &table[size_t(4 * o)], &table[size_t(4 * o + 1)]));
           ASSERT_TRUE(test::quantize_multiplier(real * 0.1, &table[size_t(4 * o + 2)],
                                                 &table[size_t(4 * o + 3)]));
         }

@@ -55,8 +55,8 @@ std::vector<const KernelEntry*> port_entries(OpType op) {
 
 // Declares `var`, the ports of `op` this host runs; when there are none, returns from the enclosing
 // function with a gtest skip (nothing at all can be compared here).
-#define DEEPTAM_PORTS_OR_SKIP(var, op)                                     \
-  const std::vector<const KernelEntry*> var = port_entries(op);            \
+#define DEEPTAM_PORTS_OR_SKIP(var, op)                          \
+  const std::vector<const KernelEntry*> var = port_entries(op); \
   if (var.empty()) GTEST_SKIP() << "no x86 port of " << op_type_name(op) << " s8 runs here"
 
 struct Workspace {
@@ -142,8 +142,8 @@ void build_conv(const ConvS8Case& c, ConvTensors* t) {
   t->y.set_quant(0.05f, c.zp_out);
   t->y_pk.set_quant(0.05f, c.zp_out);
   for (test::CallBuilder* cb : {&t->cb_ref, &t->cb, &t->cb_pk}) {
-    cb->in(t->x).in(t->w).in(t->b).in(t->rq)
-        .out(cb == &t->cb ? t->y : (cb == &t->cb_pk ? t->y_pk : t->y_ref));
+    cb->in(t->x).in(t->w).in(t->b).in(t->rq).out(
+        cb == &t->cb ? t->y : (cb == &t->cb_pk ? t->y_pk : t->y_ref));
     cb->attr(attr::kStrideH, s.s_h).attr(attr::kStrideW, s.s_w);
     cb->attr(attr::kPadTop, s.pad_top).attr(attr::kPadBottom, s.transposed ? 0 : s.pad_bottom);
     cb->attr(attr::kPadLeft, s.pad_left).attr(attr::kPadRight, s.transposed ? 0 : s.pad_right);
@@ -244,9 +244,7 @@ TEST(X86KernelsTest, EveryRunnableX86PathHasConvAndTConvEntries) {
 
 TEST(X86KernelsTest, Conv2dS8MatchesReference) { conv_family_test(OpType::kConv2d, false, 1500); }
 
-TEST(X86KernelsTest, TConv2dS8MatchesReference) {
-  conv_family_test(OpType::kTConv2d, true, 800);
-}
+TEST(X86KernelsTest, TConv2dS8MatchesReference) { conv_family_test(OpType::kTConv2d, true, 800); }
 
 // DeepTAM shapes (quant/deeptam_graphs.cc) at reduced spatial size but real channel counts.
 TEST(X86KernelsTest, Conv2dS8DeepTamShapes) {
@@ -256,14 +254,13 @@ TEST(X86KernelsTest, Conv2dS8DeepTamShapes) {
   struct Geo {
     int kh, kw, sh, sw, h, w, cin, cout;
   };
-  const Geo geos[] = {{3, 1, 1, 1, 12, 10, 14, 24},   {1, 3, 1, 1, 12, 10, 24, 24},
-                      {3, 1, 2, 1, 12, 10, 24, 32},   {1, 3, 1, 2, 6, 10, 32, 32},
-                      {7, 1, 1, 1, 10, 9, 35, 48},    {1, 7, 1, 1, 10, 9, 48, 48},
-                      {5, 1, 2, 1, 9, 8, 128, 128},   {1, 5, 1, 2, 5, 8, 128, 128},
-                      {3, 1, 2, 1, 6, 5, 256, 512},   {1, 3, 1, 1, 3, 5, 512, 512},
-                      {3, 3, 1, 1, 8, 8, 88, 24},     {3, 3, 1, 1, 8, 8, 24, 1},
-                      {1, 1, 1, 1, 4, 4, 128, 6},     {9, 1, 2, 1, 17, 5, 36, 32},
-                      {5, 5, 4, 4, 17, 13, 14, 32},   {3, 1, 1, 1, 5, 3, 96, 96}};
+  const Geo geos[] = {
+      {3, 1, 1, 1, 12, 10, 14, 24}, {1, 3, 1, 1, 12, 10, 24, 24}, {3, 1, 2, 1, 12, 10, 24, 32},
+      {1, 3, 1, 2, 6, 10, 32, 32},  {7, 1, 1, 1, 10, 9, 35, 48},  {1, 7, 1, 1, 10, 9, 48, 48},
+      {5, 1, 2, 1, 9, 8, 128, 128}, {1, 5, 1, 2, 5, 8, 128, 128}, {3, 1, 2, 1, 6, 5, 256, 512},
+      {1, 3, 1, 1, 3, 5, 512, 512}, {3, 3, 1, 1, 8, 8, 88, 24},   {3, 3, 1, 1, 8, 8, 24, 1},
+      {1, 1, 1, 1, 4, 4, 128, 6},   {9, 1, 2, 1, 17, 5, 36, 32},  {5, 5, 4, 4, 17, 13, 14, 32},
+      {3, 1, 1, 1, 5, 3, 96, 96}};
   DEEPTAM_PORTS_OR_SKIP(ports, OpType::kConv2d);
   for (const KernelEntry* k : ports) {
     test::Rng rng(seed);
@@ -351,9 +348,9 @@ TEST(X86KernelsTest, TConv2dS8DeepTamShapes) {
   DEEPTAM_PORTS_OR_SKIP(ports, OpType::kTConv2d);
   for (const KernelEntry* k : ports) {
     test::Rng rng(seed);
-    for (const int* g : {(const int[]){3, 4, 512, 256}, (const int[]){5, 7, 384, 128},
-                         (const int[]){8, 10, 128, 64}, (const int[]){6, 5, 4, 4},
-                         (const int[]){7, 9, 97, 32}}) {
+    for (const int* g :
+         {(const int[]){3, 4, 512, 256}, (const int[]){5, 7, 384, 128},
+          (const int[]){8, 10, 128, 64}, (const int[]){6, 5, 4, 4}, (const int[]){7, 9, 97, 32}}) {
       ConvShape s;
       s.transposed = true;
       s.in_h = g[0];
@@ -411,8 +408,8 @@ void requant_path_test(OpType op, bool transposed, int base_iterations) {
       ran += compare_conv(ref, *k, c);
       if (testing::Test::HasFailure()) return;
     }
-    std::printf("[ %-8s ] %s: %d of %d forced-shift cases byte-identical\n", "CASES",
-                k->name, ran, n);
+    std::printf("[ %-8s ] %s: %d of %d forced-shift cases byte-identical\n", "CASES", k->name, ran,
+                n);
     EXPECT_GT(ran, n / 2) << k->name << " supports too few cases";
   }
 }
@@ -465,8 +462,8 @@ int compare_fc(const KernelEntry& ref, const KernelEntry& k, test::Rng& rng, int
   std::vector<int32_t> bv(static_cast<size_t>(nout)), table(static_cast<size_t>(4 * nout));
   for (size_t o = 0; o < bv.size(); ++o) {
     const int64_t lim = std::numeric_limits<int32_t>::max() - max_sum;
-    bv[o] = near ? static_cast<int32_t>(rng.chance(0.5) ? lim : -lim)
-                 : rng.uniform(-100000, 100000);
+    bv[o] =
+        near ? static_cast<int32_t>(rng.chance(0.5) ? lim : -lim) : rng.uniform(-100000, 100000);
     int32_t mp = 0, sp = 0, mn = 0, sn = 0;
     const int mode = rng.uniform(0, 6);
     if (mode == 0) {
@@ -525,8 +522,8 @@ TEST(X86KernelsTest, FcS8MatchesReference) {
     }
     // The DeepTAM motion_fc1 shape class: a long input vector.
     ran += compare_fc(ref, *k, rng, 1, 5, 7, 256, 64 * 6 / 4);
-    std::printf("[ %-8s ] %s: %d of %d cases supported and byte-identical\n", "CASES", k->name,
-                ran, n + 1);
+    std::printf("[ %-8s ] %s: %d of %d cases supported and byte-identical\n", "CASES", k->name, ran,
+                n + 1);
   }
 }
 
@@ -548,8 +545,8 @@ class GraphBuilder {
         w.add_activation("x", DType::kS8, {1, h, wd, c}, quant::QuantSpec::per_tensor(0.02f, -7));
     return {id, h, wd, c};
   }
-  T conv(const std::string& name, const T& x, int kh, int kw, int sh, int sw, int cout,
-         bool leaky, int zp) {
+  T conv(const std::string& name, const T& x, int kh, int kw, int sh, int sw, int cout, bool leaky,
+         int zp) {
     int oh = 0, ow = 0, pt = 0, pb = 0, pl = 0, pr = 0;
     test::tf_same_padding(x.h, kh, sh, &oh, &pt, &pb);
     test::tf_same_padding(x.wd, kw, sw, &ow, &pl, &pr);
@@ -576,8 +573,8 @@ class GraphBuilder {
   T fc(const std::string& name, const T& x, int nout) {
     const int nin = x.h * x.wd * x.c;
     const std::vector<int32_t> p = params(name, {nout, 1, 1, nin}, nout, nin);
-    const int32_t y = w.add_activation(name, DType::kS8, {1, 1, 1, nout},
-                                       quant::QuantSpec::per_tensor(0.1f, 0));
+    const int32_t y =
+        w.add_activation(name, DType::kS8, {1, 1, 1, nout}, quant::QuantSpec::per_tensor(0.1f, 0));
     w.add_op(OpType::kFullyConnected, name, {x.id, p[0], p[1], p[2]}, {y},
              {static_cast<int32_t>(FlattenOrder::kChannelMajor), 0, 0});
     return {y, 1, 1, nout};

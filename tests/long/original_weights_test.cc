@@ -60,7 +60,8 @@ TEST(OriginalWeights, ScriptRunsOfflineOnPublishedLayout) {
   const std::string& tmp = dir.path;
   std::string text, error, prefix;
   // The two snapshots, as the published tarballs hold them.
-  const char* groups[][2] = {{"tracking", "deeptam_tracker_weights"}, {"mapping", "deeptam_mapper_weights"}};
+  const char* groups[][2] = {{"tracking", "deeptam_tracker_weights"},
+                             {"mapping", "deeptam_mapper_weights"}};
   ASSERT_EQ(std::system(("mkdir -p " + tmp + "/src " + tmp + "/tarballs").c_str()), 0);
   for (const auto& g : groups) {
     const std::string fixture = std::string(DEEPTAM_SOURCE_DIR) + "/tests/golden/original/" + g[0];
@@ -69,45 +70,56 @@ TEST(OriginalWeights, ScriptRunsOfflineOnPublishedLayout) {
     const std::string dir = tmp + "/src/" + g[1];
     ASSERT_EQ(std::system(("mkdir -p " + dir).c_str()), 0);
     ASSERT_TRUE(og::rebuild_checkpoint(fixture, spec, dir, &prefix, &error)) << error;
-    ASSERT_EQ(sh("tar -czf " + tmp + "/tarballs/" + g[1] + ".tgz -C " + tmp + "/src " + g[1], tmp + "/tar.log", &text), 0)
+    ASSERT_EQ(sh("tar -czf " + tmp + "/tarballs/" + g[1] + ".tgz -C " + tmp + "/src " + g[1],
+                 tmp + "/tar.log", &text),
+              0)
         << text;
   }
   // A checksum file as a user would keep it, then the script.
-  ASSERT_EQ(sh("(cd " + tmp + "/tarballs && sha256sum *.tgz > ../SHA256SUMS)", tmp + "/sha.log", &text), 0) << text;
+  ASSERT_EQ(
+      sh("(cd " + tmp + "/tarballs && sha256sum *.tgz > ../SHA256SUMS)", tmp + "/sha.log", &text),
+      0)
+      << text;
   const std::string out = tmp + "/models/deeptam-original";
   const std::string script = std::string(DEEPTAM_SOURCE_DIR) + "/scripts/get-original-weights.sh";
-  ASSERT_EQ(sh("bash " + script + " --from " + tmp + "/tarballs --sha256 " + tmp + "/SHA256SUMS --out " + out +
-                   " --calib " + seq + ":0:4 --deeptam " + DEEPTAM_CLI_PATH,
-               tmp + "/script.log", &text),
-            0)
+  ASSERT_EQ(
+      sh("bash " + script + " --from " + tmp + "/tarballs --sha256 " + tmp + "/SHA256SUMS --out " +
+             out + " --calib " + seq + ":0:4 --deeptam " + DEEPTAM_CLI_PATH,
+         tmp + "/script.log", &text),
+      0)
       << text;
-  for (const char* f : {"tracking1", "tracking2", "tracking3", "mapping_fb", "mapping_nb", "mapping_refine"}) {
+  for (const char* f :
+       {"tracking1", "tracking2", "tracking3", "mapping_fb", "mapping_nb", "mapping_refine"}) {
     EXPECT_TRUE(exists(out + "/float/" + f + ".dtq")) << f;
     EXPECT_TRUE(exists(out + "/int8/" + f + ".dtq")) << f;
   }
   std::ifstream card(out + "/README.md");
-  const std::string card_text((std::istreambuf_iterator<char>(card)), std::istreambuf_iterator<char>());
+  const std::string card_text((std::istreambuf_iterator<char>(card)),
+                              std::istreambuf_iterator<char>());
   EXPECT_NE(card_text.find("deeptam_tracker_weights.tgz"), std::string::npos);
   EXPECT_NE(card_text.find("snapshot-800000"), std::string::npos);
   // The named model runs.
   ASSERT_EQ(sh("DEEPTAM_MODELS_DIR=" + tmp + "/models " + DEEPTAM_CLI_PATH +
-                   " run --model deeptam-original --sequence " + seq + " --frames 0:5 --out " + tmp + "/run",
+                   " run --model deeptam-original --sequence " + seq + " --frames 0:5 --out " +
+                   tmp + "/run",
                tmp + "/run.log", &text),
             0)
       << text;
   EXPECT_TRUE(exists(tmp + "/run/trajectory.txt")) << text;
 
   // A tarball without the expected members is refused, naming the member.
-  ASSERT_EQ(sh("mkdir -p " + tmp + "/bad && cp " + tmp + "/tarballs/deeptam_mapper_weights.tgz " + tmp +
-                   "/bad/ && tar -czf " + tmp + "/bad/deeptam_tracker_weights.tgz -C " + tmp +
+  ASSERT_EQ(sh("mkdir -p " + tmp + "/bad && cp " + tmp + "/tarballs/deeptam_mapper_weights.tgz " +
+                   tmp + "/bad/ && tar -czf " + tmp + "/bad/deeptam_tracker_weights.tgz -C " + tmp +
                    "/src deeptam_mapper_weights",
                tmp + "/bad.log", &text),
             0)
       << text;
-  EXPECT_NE(sh("bash " + script + " --from " + tmp + "/bad --out " + tmp + "/bad_out --deeptam " + DEEPTAM_CLI_PATH,
+  EXPECT_NE(sh("bash " + script + " --from " + tmp + "/bad --out " + tmp + "/bad_out --deeptam " +
+                   DEEPTAM_CLI_PATH,
                tmp + "/bad_script.log", &text),
             0);
-  EXPECT_NE(text.find("has no deeptam_tracker_weights/snapshot-300000.index"), std::string::npos) << text;
+  EXPECT_NE(text.find("has no deeptam_tracker_weights/snapshot-300000.index"), std::string::npos)
+      << text;
 }
 
 }  // namespace

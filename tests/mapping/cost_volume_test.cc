@@ -60,8 +60,8 @@ double naive_sample(const std::vector<double>& img, int w, int h, double sx, dou
     if (i < 0 || j < 0 || i > w - 1 || j > h - 1) return 0.0;
     return img[static_cast<size_t>(j) * static_cast<size_t>(w) + static_cast<size_t>(i)];
   };
-  return ax * ay * P(fx, fy) + (1 - ax) * (1 - ay) * P(fx + 1, fy + 1) + ax * (1 - ay) * P(fx, fy + 1) +
-         (1 - ax) * ay * P(fx + 1, fy);
+  return ax * ay * P(fx, fy) + (1 - ax) * (1 - ay) * P(fx + 1, fy + 1) +
+         ax * (1 - ay) * P(fx, fy + 1) + (1 - ax) * ay * P(fx + 1, fy);
 }
 
 // key, frame: 3 planes of w*h values in [-0.5, 0.5]; base: inverse depth or empty (B = 1).
@@ -70,7 +70,8 @@ NaiveFrame naive_frame(int n, bool narrow, int w, int h, const NormalizedIntrins
                        const Eigen::Matrix3d& R, const Eigen::Vector3d& t,
                        const std::vector<float>& base) {
   const size_t plane = static_cast<size_t>(w) * static_cast<size_t>(h);
-  const double fx = double{k.fx} * w, fy = double{k.fy} * h, cx = double{k.cx} * w, cy = double{k.cy} * h;
+  const double fx = double{k.fx} * w, fy = double{k.fy} * h, cx = double{k.cx} * w,
+               cy = double{k.cy} * h;
   const double start = narrow ? 0.8 : 0.01, stop = narrow ? 1.2 : 2.5;
   std::vector<double> m0(plane), A(plane);
   for (int y = 0; y < h; ++y)
@@ -81,7 +82,8 @@ NaiveFrame naive_frame(int n, bool narrow, int w, int h, const NormalizedIntrins
   out.mask.assign(plane, 1);
   std::vector<std::vector<double>> ch(3, std::vector<double>(plane));
   for (int c = 0; c < 3; ++c)
-    for (size_t p = 0; p < plane; ++p) ch[static_cast<size_t>(c)][p] = frame[static_cast<size_t>(c) * plane + p];
+    for (size_t p = 0; p < plane; ++p)
+      ch[static_cast<size_t>(c)][p] = frame[static_cast<size_t>(c) * plane + p];
   const double wc[3] = {5.0 / 32, 16.0 / 32, 11.0 / 32};
   for (int l = 0; l < n; ++l) {
     const double lambda = start + l * (stop - start) / (n - 1);
@@ -100,7 +102,8 @@ NaiveFrame naive_frame(int n, bool narrow, int w, int h, const NormalizedIntrins
         }
         if (m == 0) out.mask[p] = 0;
         A[p] = 0;
-        for (int c = 0; c < 3; ++c) A[p] += wc[c] * std::fabs(key[static_cast<size_t>(c) * plane + p] - s[c]);
+        for (int c = 0; c < 3; ++c)
+          A[p] += wc[c] * std::fabs(key[static_cast<size_t>(c) * plane + p] - s[c]);
       }
     for (int y = 0; y < h; ++y)
       for (int x = 0; x < w; ++x) {
@@ -135,9 +138,12 @@ std::vector<uint8_t> random_image(std::mt19937* rng, int w, int h) {
   std::uniform_real_distribution<double> ph(0, 6.283), fr(0.2, 0.9);
   std::normal_distribution<double> noise(0, 12);
   double a[3][4], f[3][4], g[3][4];
-  for (auto& r : a) for (double& v : r) v = ph(*rng);
-  for (auto& r : f) for (double& v : r) v = fr(*rng);
-  for (auto& r : g) for (double& v : r) v = fr(*rng);
+  for (auto& r : a)
+    for (double& v : r) v = ph(*rng);
+  for (auto& r : f)
+    for (double& v : r) v = fr(*rng);
+  for (auto& r : g)
+    for (double& v : r) v = fr(*rng);
   std::vector<uint8_t> img(static_cast<size_t>(w * h * 3));
   for (int y = 0; y < h; ++y)
     for (int x = 0; x < w; ++x)
@@ -155,7 +161,8 @@ std::vector<double> to_unit(const std::vector<uint8_t>& rgb, int w, int h) {
   const size_t plane = static_cast<size_t>(w * h);
   std::vector<double> out(3 * plane);
   for (size_t p = 0; p < plane; ++p)
-    for (size_t c = 0; c < 3; ++c) out[c * plane + p] = double{geometry::u8_to_unit(rgb[3 * p + c])};
+    for (size_t c = 0; c < 3; ++c)
+      out[c * plane + p] = double{geometry::u8_to_unit(rgb[3 * p + c])};
   return out;
 }
 
@@ -168,7 +175,8 @@ std::vector<float> to_unit_f(const std::vector<uint8_t>& rgb, int w, int h) {
 void random_pose(std::mt19937* rng, double max_angle, double max_t, Eigen::Matrix3f* R,
                  Eigen::Vector3f* t) {
   std::uniform_real_distribution<float> u(-1, 1);
-  const Eigen::Vector3f aa = Eigen::Vector3f(u(*rng), u(*rng), u(*rng)) * static_cast<float>(max_angle);
+  const Eigen::Vector3f aa =
+      Eigen::Vector3f(u(*rng), u(*rng), u(*rng)) * static_cast<float>(max_angle);
   *R = geometry::angle_axis_to_rotation_matrix(aa);
   *t = Eigen::Vector3f(u(*rng), u(*rng), u(*rng)) * static_cast<float>(max_t);
 }
@@ -206,7 +214,9 @@ TEST(CostVolumeConfig, LabelsAreNumpyLinspace) {
   std::vector<float> base = {0.5f, 1.0f, 2.0f, 0.25f, 1.5f, 0.3f, 0.7f, 2.2f}, Z(8 * 8);
   ASSERT_EQ(cost_volume_labels_f32(c, base.data(), Z.data()), Status::kOk);
   for (int l = 0; l < 8; ++l)
-    for (int p = 0; p < 8; ++p) EXPECT_EQ(Z[static_cast<size_t>(l * 8 + p)], base[static_cast<size_t>(p)] * cost_volume_label_scale(c, l));
+    for (int p = 0; p < 8; ++p)
+      EXPECT_EQ(Z[static_cast<size_t>(l * 8 + p)],
+                base[static_cast<size_t>(p)] * cost_volume_label_scale(c, l));
   EXPECT_EQ(cost_volume_labels_f32(c, nullptr, Z.data()), Status::kInvalidArgument);
 }
 
@@ -241,7 +251,8 @@ TEST(CostVolume, DownsampleIsRoundedBoxMean) {
       for (int c = 0; c < 3; ++c) {
         int s = 0;
         for (int dy = 0; dy < 2; ++dy)
-          for (int dx = 0; dx < 2; ++dx) s += img[static_cast<size_t>(((2 * y + dy) * 10 + 2 * x + dx) * 3 + c)];
+          for (int dx = 0; dx < 2; ++dx)
+            s += img[static_cast<size_t>(((2 * y + dy) * 10 + 2 * x + dx) * 3 + c)];
         EXPECT_EQ(out[static_cast<size_t>((y * 5 + x) * 3 + c)], static_cast<uint8_t>((s + 2) / 4));
       }
 }
@@ -281,24 +292,28 @@ TEST(CostVolumeF32, MatchesNaiveOnRandomScenes) {
     ASSERT_EQ(cost_volume_frame_f32(c, k, kf.data(), ff.data(), R, t, base.data(), rho.data(),
                                     conf.data(), s.data(), cost_volume_frame_f32_scratch_bytes(c)),
               Status::kOk);
-    const NaiveFrame nv = naive_frame(c.labels, c.band == CostVolumeBand::kNarrow, w, h, k,
-                                      to_unit(key, w, h), to_unit(frame, w, h), R.cast<double>(),
-                                      t.cast<double>(), base);
-    for (size_t i = 0; i < rho.size(); ++i) max_rho = std::max(max_rho, std::fabs(rho[i] - nv.rho[i]));
+    const NaiveFrame nv =
+        naive_frame(c.labels, c.band == CostVolumeBand::kNarrow, w, h, k, to_unit(key, w, h),
+                    to_unit(frame, w, h), R.cast<double>(), t.cast<double>(), base);
+    for (size_t i = 0; i < rho.size(); ++i)
+      max_rho = std::max(max_rho, std::fabs(rho[i] - nv.rho[i]));
     for (size_t p = 0; p < plane; ++p) {
       ++pixels;
       const double d = std::fabs(conf[p] - nv.conf[p]);
-      if (d > 1e-4) ++mask_diff;  // a validity decision at the exact border of M0
-      else max_conf = std::max(max_conf, d);
+      if (d > 1e-4)
+        ++mask_diff;  // a validity decision at the exact border of M0
+      else
+        max_conf = std::max(max_conf, d);
     }
     if (c.band == CostVolumeBand::kNarrow) {
       EXPECT_EQ(conf[5], 0.0f);
       EXPECT_EQ(conf[plane / 2], 0.0f);
     }
   }
-  std::printf("float reference vs naive float64: max |drho| %.3g, max |dconf| %.3g, validity "
-              "disagreements %lld of %lld pixels\n",
-              max_rho, max_conf, static_cast<long long>(mask_diff), static_cast<long long>(pixels));
+  std::printf(
+      "float reference vs naive float64: max |drho| %.3g, max |dconf| %.3g, validity "
+      "disagreements %lld of %lld pixels\n",
+      max_rho, max_conf, static_cast<long long>(mask_diff), static_cast<long long>(pixels));
   EXPECT_LT(max_rho, 2e-5);
   EXPECT_LT(max_conf, 1e-4);
   EXPECT_LE(mask_diff, pixels / 1000);
@@ -318,20 +333,24 @@ TEST(CostVolumeF32, AggregationMatchesNaive) {
   std::vector<double> num(vol, 0), den(plane, 0);
   for (int i = 0; i < 4; ++i) {
     imgs.push_back(random_image(&rng, w, h));
-    random_pose(&rng, 0.02, 0.05, &frames[static_cast<size_t>(i)].R, &frames[static_cast<size_t>(i)].t);
+    random_pose(&rng, 0.02, 0.05, &frames[static_cast<size_t>(i)].R,
+                &frames[static_cast<size_t>(i)].t);
     frames[static_cast<size_t>(i)].rgb = imgs.back().data();
-    const NaiveFrame nv = naive_frame(8, false, w, h, k, to_unit(key, w, h), to_unit(imgs.back(), w, h),
-                                      frames[static_cast<size_t>(i)].R.cast<double>(),
-                                      frames[static_cast<size_t>(i)].t.cast<double>(), {});
+    const NaiveFrame nv =
+        naive_frame(8, false, w, h, k, to_unit(key, w, h), to_unit(imgs.back(), w, h),
+                    frames[static_cast<size_t>(i)].R.cast<double>(),
+                    frames[static_cast<size_t>(i)].t.cast<double>(), {});
     for (size_t p = 0; p < plane; ++p) {
       den[p] += nv.conf[p];
-      for (int l = 0; l < 8; ++l) num[static_cast<size_t>(l) * plane + p] += nv.conf[p] * nv.rho[static_cast<size_t>(l) * plane + p];
+      for (int l = 0; l < 8; ++l)
+        num[static_cast<size_t>(l) * plane + p] +=
+            nv.conf[p] * nv.rho[static_cast<size_t>(l) * plane + p];
     }
   }
   std::vector<float> C(vol), Z(vol);
   Scratch s(cost_volume_f32_scratch_bytes(c));
-  ASSERT_EQ(cost_volume_f32(c, k, key.data(), frames.data(), 4, nullptr, C.data(), Z.data(), s.data(),
-                            cost_volume_f32_scratch_bytes(c)),
+  ASSERT_EQ(cost_volume_f32(c, k, key.data(), frames.data(), 4, nullptr, C.data(), Z.data(),
+                            s.data(), cost_volume_f32_scratch_bytes(c)),
             Status::kOk);
   double max_err = 0;
   int zero_den = 0;
@@ -439,7 +458,8 @@ PlaneScene plane_scene(double plane_z, int nframes, double baseline, double texe
   ps.key = render(Eigen::Vector3d::Zero());
   for (int i = 0; i < nframes; ++i) {
     const double a = 2.0 * M_PI * i / nframes;
-    ps.frames.push_back(render(baseline * Eigen::Vector3d(std::cos(a), 0.7 * std::sin(a), 0.1 * i)));
+    ps.frames.push_back(
+        render(baseline * Eigen::Vector3d(std::cos(a), 0.7 * std::sin(a), 0.1 * i)));
   }
   return ps;
 }
@@ -448,7 +468,8 @@ TEST(CostVolumeScene, FrontoParallelPlaneMinimumAtTrueLabel) {
   CostVolumeConfig c;
   c.frames = 4;
   // Between labels 11 and 12 (a third of a step from 12): the nearest label is 12.
-  const double inv = cost_volume_label_scale(c, 12) - 0.3 * (cost_volume_label_scale(c, 12) - cost_volume_label_scale(c, 11));
+  const double inv = cost_volume_label_scale(c, 12) -
+                     0.3 * (cost_volume_label_scale(c, 12) - cost_volume_label_scale(c, 11));
   const PlaneScene ps = plane_scene(1.0 / inv, 4, 0.08, 256);
   const size_t plane = 320 * 240;
   const int want = nearest_label(c, inv);
@@ -465,9 +486,10 @@ TEST(CostVolumeScene, FrontoParallelPlaneMinimumAtTrueLabel) {
         ok += argmin_label(C, plane, c.labels, p) == want;
       }
     const double frac = static_cast<double>(ok) / static_cast<double>(total);
-    std::printf("fronto-parallel plane at %.3f m (%d frames): minimum at the true label for "
-                "%.2f%% of %lld textured pixels\n",
-                1.0 / inv, nframes, 100 * frac, static_cast<long long>(total));
+    std::printf(
+        "fronto-parallel plane at %.3f m (%d frames): minimum at the true label for "
+        "%.2f%% of %lld textured pixels\n",
+        1.0 / inv, nframes, 100 * frac, static_cast<long long>(total));
     EXPECT_GT(total, 20000);
     if (nframes == 4) EXPECT_GE(frac, 0.95);
   }
@@ -495,16 +517,19 @@ TEST(CostVolumeScene, ReducedConfigurationsAgreeWithFull) {
           if (!textured(ps.key.rgb, 320, 240, fx, fy)) continue;
           ++total;
           const int lf = argmin_label(Cf, 320 * 240, 32, static_cast<size_t>(fy * 320 + fx));
-          const int lr = argmin_label(C, static_cast<size_t>(w * h), labels, static_cast<size_t>(y * w + x));
-          ok += std::fabs(cost_volume_label_scale(c, lr) - cost_volume_label_scale(full, lf)) <= step * 1.0001;
+          const int lr =
+              argmin_label(C, static_cast<size_t>(w * h), labels, static_cast<size_t>(y * w + x));
+          ok += std::fabs(cost_volume_label_scale(c, lr) - cost_volume_label_scale(full, lf)) <=
+                step * 1.0001;
           at_true += lr == nearest_label(c, inv);
         }
       const double frac = static_cast<double>(ok) / static_cast<double>(total);
-      std::printf("labels %2d %s: minimum within one label of the 32-label full one for %.2f%%, "
-                  "at the true label for %.2f%% of %lld textured pixels\n",
-                  labels, res == CostVolumeResolution::kHalf ? "half" : "full", 100 * frac,
-                  100.0 * static_cast<double>(at_true) / static_cast<double>(total),
-                  static_cast<long long>(total));
+      std::printf(
+          "labels %2d %s: minimum within one label of the 32-label full one for %.2f%%, "
+          "at the true label for %.2f%% of %lld textured pixels\n",
+          labels, res == CostVolumeResolution::kHalf ? "half" : "full", 100 * frac,
+          100.0 * static_cast<double>(at_true) / static_cast<double>(total),
+          static_cast<long long>(total));
       EXPECT_GE(frac, 0.95);
     }
 }
@@ -532,7 +557,9 @@ TEST(CostVolumeScene, SyntheticSourceMinimumAtTrueLabel) {
   const Rendered& key = all[0];
   double baseline = 0;
   for (int i = 1; i < 11; ++i)
-    baseline = std::max(baseline, (all[static_cast<size_t>(i)].w2c.camera_centre() - key.w2c.camera_centre()).norm());
+    baseline = std::max(
+        baseline,
+        (all[static_cast<size_t>(i)].w2c.camera_centre() - key.w2c.camera_centre()).norm());
   CostVolumeConfig c;
   c.frames = 10;
   const std::vector<Rendered> frames(all.begin() + 1, all.end());
@@ -557,10 +584,11 @@ TEST(CostVolumeScene, SyntheticSourceMinimumAtTrueLabel) {
       near += std::abs(got - want) <= 1;
     }
   const double frac = static_cast<double>(ok) / static_cast<double>(total);
-  std::printf("SyntheticSource scene 0 (10 frames, max baseline %.3f m): minimum at the true "
-              "label for %.2f%%, within one label for %.2f%% of %lld textured smooth pixels\n",
-              baseline, 100 * frac, 100.0 * static_cast<double>(near) / static_cast<double>(total),
-              static_cast<long long>(total));
+  std::printf(
+      "SyntheticSource scene 0 (10 frames, max baseline %.3f m): minimum at the true "
+      "label for %.2f%%, within one label for %.2f%% of %lld textured smooth pixels\n",
+      baseline, 100 * frac, 100.0 * static_cast<double>(near) / static_cast<double>(total),
+      static_cast<long long>(total));
   EXPECT_GT(total, 5000);
   EXPECT_GE(frac, 0.6);
   EXPECT_GE(static_cast<double>(near) / static_cast<double>(total), 0.85);
@@ -656,7 +684,8 @@ void compare_fast(const FastCase& fc, const Rendered& key, const std::vector<Ren
     key_cv = key.rgb;
   }
   // Σ_i conf_i of the float reference (conditioning of the weighted mean).
-  std::vector<float> den(plane, 0.0f), key_chw(3 * plane), fr_chw(3 * plane), rho(static_cast<size_t>(n) * plane), conf(plane);
+  std::vector<float> den(plane, 0.0f), key_chw(3 * plane), fr_chw(3 * plane),
+      rho(static_cast<size_t>(n) * plane), conf(plane);
   {
     std::vector<uint8_t> img(plane * 3);
     Scratch sfr(cost_volume_frame_f32_scratch_bytes(c));
@@ -667,9 +696,15 @@ void compare_fast(const FastCase& fc, const Rendered& key, const std::vector<Ren
       } else {
         img = src;
       }
-      ASSERT_EQ(geometry::decimate_rgb_u8(img.data(), w, h, 0, i == 0 ? key_chw.data() : fr_chw.data()), Status::kOk);
+      ASSERT_EQ(
+          geometry::decimate_rgb_u8(img.data(), w, h, 0, i == 0 ? key_chw.data() : fr_chw.data()),
+          Status::kOk);
       if (i == 0) continue;
-      ASSERT_EQ(cost_volume_frame_f32(c, geometry::kCanonicalIntrinsics, key_chw.data(), fr_chw.data(), fr[i - 1].R, fr[i - 1].t, base, rho.data(), conf.data(), sfr.data(), cost_volume_frame_f32_scratch_bytes(c)), Status::kOk);
+      ASSERT_EQ(
+          cost_volume_frame_f32(c, geometry::kCanonicalIntrinsics, key_chw.data(), fr_chw.data(),
+                                fr[i - 1].R, fr[i - 1].t, base, rho.data(), conf.data(), sfr.data(),
+                                cost_volume_frame_f32_scratch_bytes(c)),
+          Status::kOk);
       for (size_t p = 0; p < plane; ++p) den[p] += conf[p];
     }
   }
@@ -678,11 +713,14 @@ void compare_fast(const FastCase& fc, const Rendered& key, const std::vector<Ren
   for (size_t p = 0; p < plane; ++p) {
     const int8_t* px = tensor.data() + p * static_cast<size_t>(channels);
     for (int ch = 0; ch < 3; ++ch)
-      ASSERT_EQ(px[ch], quantize_ref(geometry::u8_to_unit(key_cv[3 * p + static_cast<size_t>(ch)]), 1.0f / 255, 0));
+      ASSERT_EQ(px[ch], quantize_ref(geometry::u8_to_unit(key_cv[3 * p + static_cast<size_t>(ch)]),
+                                     1.0f / 255, 0));
     for (int ch = 3; ch < fc.cost_channel; ++ch) ASSERT_EQ(px[ch], 77) << "untouched channel";
     for (int l = 0; l < n; ++l) {
       const int cc = fc.cost_channel + l;
-      const int want = quantize_ref(C[static_cast<size_t>(l) * plane + p], qs.scale[static_cast<size_t>(cc)], qs.zp[static_cast<size_t>(cc)]);
+      const int want =
+          quantize_ref(C[static_cast<size_t>(l) * plane + p], qs.scale[static_cast<size_t>(cc)],
+                       qs.zp[static_cast<size_t>(cc)]);
       const int d = std::abs(px[cc] - want);
       if (den[p] < kWellConditioned) {  // Σ conf tiny: the float weights are rounding noise
         max_d_ill = std::max(max_d_ill, d);
@@ -707,13 +745,15 @@ void compare_fast(const FastCase& fc, const Rendered& key, const std::vector<Ren
     if (ch >= 3 && ch < static_cast<size_t>(fc.cost_channel)) continue;
     ASSERT_EQ(tensor[i], again[i]) << "not deterministic at " << i;
   }
-  std::printf("fast vs float: labels %2d %s %s, %2zu frames, cost channel %d: max |dq| %d LSB, "
-              "%.4f%% at 1 LSB, %lld entries > 1 LSB; sum conf < %.0e: %lld entries > 1 LSB (max "
-              "%d); scratch %zu bytes\n",
-              n, c.resolution == CostVolumeResolution::kHalf ? "half" : "full",
-              c.band == CostVolumeBand::kNarrow ? "NB" : "FB", frames.size(), fc.cost_channel, max_d,
-              100.0 * static_cast<double>(*diff1) / static_cast<double>(*entries),
-              static_cast<long long>(*over1), kWellConditioned, static_cast<long long>(ill), max_d_ill, bytes);
+  std::printf(
+      "fast vs float: labels %2d %s %s, %2zu frames, cost channel %d: max |dq| %d LSB, "
+      "%.4f%% at 1 LSB, %lld entries > 1 LSB; sum conf < %.0e: %lld entries > 1 LSB (max "
+      "%d); scratch %zu bytes\n",
+      n, c.resolution == CostVolumeResolution::kHalf ? "half" : "full",
+      c.band == CostVolumeBand::kNarrow ? "NB" : "FB", frames.size(), fc.cost_channel, max_d,
+      100.0 * static_cast<double>(*diff1) / static_cast<double>(*entries),
+      static_cast<long long>(*over1), kWellConditioned, static_cast<long long>(ill), max_d_ill,
+      bytes);
 }
 
 class CostVolumeFast : public ::testing::Test {
@@ -756,9 +796,10 @@ TEST_F(CostVolumeFast, MatchesFloatWithinOneLsbAllConfigurations) {
         const std::vector<Rendered> fr(frames_->begin() + 1, frames_->begin() + 1 + nf);
         compare_fast(fc, key, fr, nullptr, &rng, &over1, &diff1, &entries);
       }
-  std::printf("fixed band, all configurations: %lld of %lld cost entries > 1 LSB, %.4f%% at 1 LSB\n",
-              static_cast<long long>(over1), static_cast<long long>(entries),
-              100.0 * static_cast<double>(diff1) / static_cast<double>(entries));
+  std::printf(
+      "fixed band, all configurations: %lld of %lld cost entries > 1 LSB, %.4f%% at 1 LSB\n",
+      static_cast<long long>(over1), static_cast<long long>(entries),
+      100.0 * static_cast<double>(diff1) / static_cast<double>(entries));
   EXPECT_EQ(over1, 0);
 }
 
@@ -772,9 +813,10 @@ TEST_F(CostVolumeFast, NarrowBandAndRefineLayout) {
     fc.c.band = CostVolumeBand::kNarrow;
     fc.c.resolution = res;
     fc.c.frames = 5;
-    fc.cost_channel = 4;  // refine_input: RGB, D_nb1, C
+    fc.cost_channel = 4;   // refine_input: RGB, D_nb1, C
     fc.cost_range = 0.1f;  // finer steps: 0.1/255 per LSB
-    const int w = fc.c.cv_width(), h = fc.c.cv_height(), step = res == CostVolumeResolution::kHalf ? 2 : 1;
+    const int w = fc.c.cv_width(), h = fc.c.cv_height(),
+              step = res == CostVolumeResolution::kHalf ? 2 : 1;
     // D_prev: the true inverse depth with a 5% bias and a few invalid pixels.
     std::vector<float> base(static_cast<size_t>(w * h));
     for (int y = 0; y < h; ++y)
@@ -849,7 +891,8 @@ TEST_F(CostVolumeFast, AnyThreadCountGivesTheSameBytes) {
                                         << (narrow ? ", narrow" : ", fixed"));
         const int w = c.cv_width(), h = c.cv_height();
         std::vector<float> base(static_cast<size_t>(w * h));
-        for (size_t p = 0; p < base.size(); ++p) base[p] = 0.3f + 0.001f * static_cast<float>(p % 997);
+        for (size_t p = 0; p < base.size(); ++p)
+          base[p] = 0.3f + 0.001f * static_cast<float>(p % 997);
         const int channels = 3 + labels;
         std::vector<float> scale(static_cast<size_t>(channels), 0.002f);
         std::vector<int32_t> zp(static_cast<size_t>(channels), -128);
@@ -921,7 +964,8 @@ TEST(CostVolumeFastUnit, FlatCostsGiveZeroConfidenceAndZeroCost) {
 TEST(CostVolumeF32, NoHeapAllocation) {
   if (!test::alloc_counter_active()) GTEST_SKIP() << "allocation counter inactive";
   CostVolumeConfig c;
-  c.labels = 8, c.width = 40, c.height = 30, c.frames = 2, c.resolution = CostVolumeResolution::kHalf;
+  c.labels = 8, c.width = 40, c.height = 30, c.frames = 2,
+  c.resolution = CostVolumeResolution::kHalf;
   std::mt19937 rng(1);
   const std::vector<uint8_t> key = random_image(&rng, 40, 30), img = random_image(&rng, 40, 30);
   CostVolumeFrame f[2];

@@ -96,8 +96,8 @@ void build_nets(int labels, int w, int h, double width, uint32_t seed, Nets* n,
     c.height_px = h;
     quant::DtqWriter wr;
     std::string error;
-    ASSERT_EQ(quant::build_network(c, seed == 0 ? quant::zero_weights() : quant::random_weights(seed),
-                                   &wr, &error),
+    ASSERT_EQ(quant::build_network(
+                  c, seed == 0 ? quant::zero_weights() : quant::random_weights(seed), &wr, &error),
               Status::kOk)
         << error;
     ASSERT_EQ(n->blob[i].assign(wr, &error), Status::kOk) << error;
@@ -185,14 +185,16 @@ TEST(MapperNetworks, FixedBandOnly) {
   const KernelTable& k = default_kernels();
   size_t b_full = 0, b_fb = 0;
   ErrorInfo err;
-  ASSERT_EQ(Mapper::required_arena_bytes(nets.view, k, k.runnable, full, &b_full, &err), Status::kOk);
+  ASSERT_EQ(Mapper::required_arena_bytes(nets.view, k, k.runnable, full, &b_full, &err),
+            Status::kOk);
   ASSERT_EQ(Mapper::required_arena_bytes(only_fb, k, k.runnable, fb, &b_fb, &err), Status::kOk)
       << err.message();
   EXPECT_LT(b_fb, b_full);
   Arena a1 = make_arena(b_full), a2 = make_arena(b_fb);
   Mapper m_full, m_fb;
   ASSERT_EQ(m_full.init(nets.view, k, {a1.get(), b_full}, full), Status::kOk);
-  ASSERT_EQ(m_fb.init(only_fb, k, {a2.get(), b_fb}, fb), Status::kOk) << m_fb.last_error().message();
+  ASSERT_EQ(m_fb.init(only_fb, k, {a2.get(), b_fb}, fb), Status::kOk)
+      << m_fb.last_error().message();
   EXPECT_NE(m_fb.engine(kMapperFb), nullptr);
   EXPECT_EQ(m_fb.engine(kMapperNb), nullptr);
   const std::vector<float> d_full = map_sequence(&m_full, s, 0);
@@ -364,7 +366,8 @@ TEST(MapperNetworks, ZeroAllocationsPerKeyframe) {
   const int64_t before = test::allocation_count();
   for (int rep = 0; rep < 2; ++rep) {
     ASSERT_EQ(m.set_keyframe(s.rgb[0].data(), s.pose[0]), Status::kOk);
-    for (size_t i = 1; i < s.rgb.size(); ++i) ASSERT_EQ(m.add_frame(s.rgb[i].data(), s.pose[i]), Status::kOk);
+    for (size_t i = 1; i < s.rgb.size(); ++i)
+      ASSERT_EQ(m.add_frame(s.rgb[i].data(), s.pose[i]), Status::kOk);
     ASSERT_EQ(m.compute_depth(3, d.data()), Status::kOk);
   }
   EXPECT_EQ(test::allocation_count() - before, 0);
@@ -406,7 +409,9 @@ TEST(MapperFifo, KeepsTheNewestFramesAndSurvivesKeyframeReplacement) {
   }
   ASSERT_EQ(m.set_keyframe(img[0].data(), pose[0]), Status::kOk);
   EXPECT_EQ(m.compute_depth(1, d.data()), Status::kInvalidArgument);  // empty buffer
-  for (int i = 1; i <= 5; ++i) ASSERT_EQ(m.add_frame(img[static_cast<size_t>(i)].data(), pose[static_cast<size_t>(i)]), Status::kOk);
+  for (int i = 1; i <= 5; ++i)
+    ASSERT_EQ(m.add_frame(img[static_cast<size_t>(i)].data(), pose[static_cast<size_t>(i)]),
+              Status::kOk);
   ASSERT_EQ(m.num_frames(), 3);
   for (int i = 0; i < 3; ++i) {  // frames 3, 4, 5 remain, oldest first
     EXPECT_DOUBLE_EQ(m.frame_pose(i).t.x(), 0.01 * (3 + i));
@@ -446,8 +451,11 @@ class ArgminEstimator final : public DepthEstimator {
       for (int32_t p = 0; p < P; ++p) {
         const double b = in.depth[p];
         const double z0 = in.label_depth[p];
-        const double zn = in.label_depth[static_cast<size_t>(in.labels - 1) * static_cast<size_t>(P) + static_cast<size_t>(p)];
-        max_label_error = std::max(max_label_error, std::fabs(z0 - 0.8 * b) + std::fabs(zn - 1.2 * b));
+        const double zn =
+            in.label_depth[static_cast<size_t>(in.labels - 1) * static_cast<size_t>(P) +
+                           static_cast<size_t>(p)];
+        max_label_error =
+            std::max(max_label_error, std::fabs(z0 - 0.8 * b) + std::fabs(zn - 1.2 * b));
       }
     }
     cost_volume_argmin_depth(in.cost, in.label_depth, in.labels, P, d);
@@ -513,11 +521,14 @@ DepthErrors l1_rel(const std::vector<float>& inv, const Seq& s) {
 }
 
 TEST(MapperOracle, ArgminDepthIsCloseToTheTruthOnTexturedPixels) {
-  const int step = std::getenv("MAPPER_ORACLE_STEP") ? std::atoi(std::getenv("MAPPER_ORACLE_STEP")) : 5;
-  const double fps = std::getenv("MAPPER_ORACLE_FPS") ? std::atof(std::getenv("MAPPER_ORACLE_FPS")) : 10;
+  const int step =
+      std::getenv("MAPPER_ORACLE_STEP") ? std::atoi(std::getenv("MAPPER_ORACLE_STEP")) : 5;
+  const double fps =
+      std::getenv("MAPPER_ORACLE_FPS") ? std::atof(std::getenv("MAPPER_ORACLE_FPS")) : 10;
   const Seq s = render(320, 240, 11, step, 5, fps);  // keyframe + 10 frames
   double baseline = 0;
-  for (const Se3& p : s.pose) baseline = std::max(baseline, (p.camera_centre() - s.pose[0].camera_centre()).norm());
+  for (const Se3& p : s.pose)
+    baseline = std::max(baseline, (p.camera_centre() - s.pose[0].camera_centre()).norm());
   ArgminEstimator est;
   const MapperOptions o = options(32, 320, 240, CostVolumeResolution::kFull, 10);
   size_t bytes = 0;
@@ -530,17 +541,18 @@ TEST(MapperOracle, ArgminDepthIsCloseToTheTruthOnTexturedPixels) {
   m.clear();
   const std::vector<float> nb = map_sequence(&m, s, 3);
   const DepthErrors enb = l1_rel(nb, s);
-  std::printf("argmin oracle, SyntheticSource scene (seed 5, fps 10), 320x240, 32 labels, 10 frames "
-              "(baseline up to %.3f m), %lld textured smooth pixels:\n"
-              "  FB only:        L1-rel %.4f  median rel %.4f  L1-rel of the best 95%% %.4f  "
-              "L1-inv %.4f  within one FB label %.3f\n"
-              "  FB + 3 NB:      L1-rel %.4f  median rel %.4f  L1-rel of the best 95%% %.4f  "
-              "L1-inv %.4f  within one FB label %.3f\n"
-              "  (the mean is dominated by the few pixels whose argmin is the 100 m label); NB "
-              "label error %.2e\n",
-              baseline, static_cast<long long>(enb.n), efb.l1_rel, efb.median, efb.trimmed95,
-              efb.l1_inv, efb.within_label, enb.l1_rel, enb.median, enb.trimmed95, enb.l1_inv,
-              enb.within_label, est.max_label_error);
+  std::printf(
+      "argmin oracle, SyntheticSource scene (seed 5, fps 10), 320x240, 32 labels, 10 frames "
+      "(baseline up to %.3f m), %lld textured smooth pixels:\n"
+      "  FB only:        L1-rel %.4f  median rel %.4f  L1-rel of the best 95%% %.4f  "
+      "L1-inv %.4f  within one FB label %.3f\n"
+      "  FB + 3 NB:      L1-rel %.4f  median rel %.4f  L1-rel of the best 95%% %.4f  "
+      "L1-inv %.4f  within one FB label %.3f\n"
+      "  (the mean is dominated by the few pixels whose argmin is the 100 m label); NB "
+      "label error %.2e\n",
+      baseline, static_cast<long long>(enb.n), efb.l1_rel, efb.median, efb.trimmed95, efb.l1_inv,
+      efb.within_label, enb.l1_rel, enb.median, enb.trimmed95, enb.l1_inv, enb.within_label,
+      est.max_label_error);
   ASSERT_GT(enb.n, 5000);
   EXPECT_GT(efb.within_label, 0.95);
   EXPECT_LT(efb.median, 0.10);
@@ -563,24 +575,29 @@ TEST(MapperInt8, QuantizedModelsRunEndToEnd) {
   std::vector<CostVolumeFrame> frames(4);
   for (int i = 0; i < 4; ++i) {
     frames[static_cast<size_t>(i)].rgb = s.rgb[static_cast<size_t>(i + 1)].data();
-    cost_volume_frame_pose(s.pose[0], s.pose[static_cast<size_t>(i + 1)], &frames[static_cast<size_t>(i)].R,
-                           &frames[static_cast<size_t>(i)].t);
+    cost_volume_frame_pose(s.pose[0], s.pose[static_cast<size_t>(i + 1)],
+                           &frames[static_cast<size_t>(i)].R, &frames[static_cast<size_t>(i)].t);
   }
   std::vector<float> key(static_cast<size_t>(3 * P));
   for (int p = 0; p < P; ++p)
-    for (int c = 0; c < 3; ++c) key[static_cast<size_t>(c * P + p)] = geometry::u8_to_unit(s.rgb[0][static_cast<size_t>(3 * p + c)]);
+    for (int c = 0; c < 3; ++c)
+      key[static_cast<size_t>(c * P + p)] =
+          geometry::u8_to_unit(s.rgb[0][static_cast<size_t>(3 * p + c)]);
   std::vector<float> C(static_cast<size_t>(N * P)), base(static_cast<size_t>(P), 0.5f);
   CostVolumeConfig nbcfg = cfg;
   nbcfg.band = CostVolumeBand::kNarrow;
-  const size_t sbytes = std::max(cost_volume_f32_scratch_bytes(cfg), cost_volume_f32_scratch_bytes(nbcfg));
+  const size_t sbytes =
+      std::max(cost_volume_f32_scratch_bytes(cfg), cost_volume_f32_scratch_bytes(nbcfg));
   Arena scratch = make_arena(sbytes);
   const auto nhwc = [&](int extra_ch, const std::vector<float>& extra) {
     std::vector<float> x(static_cast<size_t>(P * (3 + extra_ch + N)));
     const int ch = 3 + extra_ch + N;
     for (int p = 0; p < P; ++p) {
-      for (int c = 0; c < 3; ++c) x[static_cast<size_t>(p * ch + c)] = key[static_cast<size_t>(c * P + p)];
+      for (int c = 0; c < 3; ++c)
+        x[static_cast<size_t>(p * ch + c)] = key[static_cast<size_t>(c * P + p)];
       if (extra_ch) x[static_cast<size_t>(p * ch + 3)] = extra[static_cast<size_t>(p)];
-      for (int l = 0; l < N; ++l) x[static_cast<size_t>(p * ch + 3 + extra_ch + l)] = C[static_cast<size_t>(l * P + p)];
+      for (int l = 0; l < N; ++l)
+        x[static_cast<size_t>(p * ch + 3 + extra_ch + l)] = C[static_cast<size_t>(l * P + p)];
     }
     return x;
   };
@@ -615,8 +632,7 @@ TEST(MapperInt8, QuantizedModelsRunEndToEnd) {
     qo.int8_softmax = true;
     ASSERT_EQ(quant::quantize_model(g, cal, qo, &qm, &error), Status::kOk) << error;
     static const char* const kIn[3] = {"fb_input", "nb_input", "refine_input"};
-    ASSERT_TRUE(quant::make_graph_input_s8(&qm.graph, kIn[i]))
-        << "no quantize op after " << kIn[i];
+    ASSERT_TRUE(quant::make_graph_input_s8(&qm.graph, kIn[i])) << "no quantize op after " << kIn[i];
     quant::DtqWriter qw;
     ASSERT_EQ(quant::graph_to_writer(qm.graph, &qw, &error), Status::kOk) << error;
     ASSERT_EQ(qnets.blob[i].assign(qw, &error), Status::kOk) << error;
@@ -634,7 +650,8 @@ TEST(MapperInt8, QuantizedModelsRunEndToEnd) {
   Arena fa = make_arena(fbytes), qa = make_arena(qbytes), qb = make_arena(qbytes);
   Mapper fm, qm1, qm2;
   ASSERT_EQ(fm.init(fnets.view, k, {fa.get(), fbytes}, o), Status::kOk);
-  ASSERT_EQ(qm1.init(qnets.view, k, {qa.get(), qbytes}, o), Status::kOk) << qm1.last_error().message();
+  ASSERT_EQ(qm1.init(qnets.view, k, {qa.get(), qbytes}, o), Status::kOk)
+      << qm1.last_error().message();
   ASSERT_EQ(qm2.init(qnets.view, k, {qb.get(), qbytes}, o), Status::kOk);
   const std::vector<float> df = map_sequence(&fm, s, 2);
   const std::vector<float> dq = map_sequence(&qm1, s, 2);
@@ -649,10 +666,11 @@ TEST(MapperInt8, QuantizedModelsRunEndToEnd) {
     range = std::max(range, static_cast<double>(std::fabs(df[i])));
   }
   mean_diff /= static_cast<double>(df.size());
-  std::printf("int8 mapper (fast cost-volume path, int8 softmax): input %s, arena %zu bytes "
-              "(float %zu); |D_int8 - D_f32| mean %.4g max %.4g (max |D_f32| %.4g)\n",
-              dtype_name(qm1.engine(kMapperFb)->input_view(0).dtype), qbytes, fbytes, mean_diff,
-              max_diff, range);
+  std::printf(
+      "int8 mapper (fast cost-volume path, int8 softmax): input %s, arena %zu bytes "
+      "(float %zu); |D_int8 - D_f32| mean %.4g max %.4g (max |D_f32| %.4g)\n",
+      dtype_name(qm1.engine(kMapperFb)->input_view(0).dtype), qbytes, fbytes, mean_diff, max_diff,
+      range);
   EXPECT_EQ(qm1.engine(kMapperFb)->input_view(0).dtype, DType::kS8);
 }
 
@@ -660,20 +678,23 @@ TEST(MapperInt8, QuantizedModelsRunEndToEnd) {
 
 TEST(MapperArena, BytesPerConfiguration) {
   const KernelTable& k = default_kernels();
-  std::printf("| labels | resolution | input | network | mapper arena (bytes, float graphs width 1.0) | of which engines |\n");
+  std::printf(
+      "| labels | resolution | input | network | mapper arena (bytes, float graphs width 1.0) | of which engines |\n");
   const int inputs[2][2] = {{320, 240}, {256, 192}};
   for (const auto& in : inputs) {
     for (int labels : {32, 16, 8}) {
       for (int half = 0; half < 2; ++half) {
-        const MapperOptions o = options(labels, in[0], in[1],
-                                        half ? CostVolumeResolution::kHalf : CostVolumeResolution::kFull, 10);
+        const MapperOptions o =
+            options(labels, in[0], in[1],
+                    half ? CostVolumeResolution::kHalf : CostVolumeResolution::kFull, 10);
         // Networks at the padded size (160x120 cost volume -> 160x128 networks).
         const int w = o.cost_volume.net_width(), h = o.cost_volume.net_height();
         Nets nets;
         build_nets(labels, w, h, 1.0, 0, &nets);
         size_t bytes = 0;
         ErrorInfo err;
-        ASSERT_EQ(Mapper::required_arena_bytes(nets.view, k, k.runnable, o, &bytes, &err), Status::kOk)
+        ASSERT_EQ(Mapper::required_arena_bytes(nets.view, k, k.runnable, o, &bytes, &err),
+                  Status::kOk)
             << err.message();
         size_t eng = 0;
         for (int i = 0; i < kMapperNets; ++i) {
@@ -681,8 +702,8 @@ TEST(MapperArena, BytesPerConfiguration) {
           ASSERT_EQ(required_arena_bytes(nets.view[i], k, k.runnable, {}, &r), Status::kOk);
           eng += (r.total_bytes + 63) / 64 * 64;
         }
-        std::printf("| %d | %s | %dx%d | %dx%d | %zu | %zu |\n", labels, half ? "half" : "full", in[0],
-                    in[1], w, h, bytes, eng);
+        std::printf("| %d | %s | %dx%d | %dx%d | %zu | %zu |\n", labels, half ? "half" : "full",
+                    in[0], in[1], w, h, bytes, eng);
       }
     }
   }

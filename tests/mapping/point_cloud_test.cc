@@ -33,9 +33,9 @@ TEST(PointCloud, PointsReprojectToTheirPixelAndSkipInvalid) {
   const geometry::NormalizedIntrinsics k = geometry::kCanonicalIntrinsics;
   std::vector<ColouredPoint> pts(w * h);
   size_t n = 0;
-  ASSERT_EQ(keyframe_point_cloud(inv.data(), rgb.data(), w, h, k, T, 3.95f, pts.data(), pts.size(),
-                                 &n),
-            Status::kOk);
+  ASSERT_EQ(
+      keyframe_point_cloud(inv.data(), rgb.data(), w, h, k, T, 3.95f, pts.data(), pts.size(), &n),
+      Status::kOk);
   // Depth <= 3.95 m: p <= 34; minus the four invalid pixels.
   EXPECT_EQ(n, 35u - 4u);
   const geometry::PinholeCamera cam = geometry::PinholeCamera::from_normalized(k, w, h);

@@ -162,11 +162,11 @@ TEST(DeeptamGraphs, TotalsMatchArchitectureAndPlannerIsTight) {
     EXPECT_EQ(f.macs_all, e.macs_all) << e.arch;
     const double ratio = static_cast<double>(f.arena.scratch_bytes) /
                          static_cast<double>(f.arena.live_lower_bound_bytes);
-    std::printf("  %-15s params %10lld macs %12lld arena %10zu scratch %10zu lower bound %10zu "
-                "ratio %.4f\n",
-                e.arch, static_cast<long long>(f.params), static_cast<long long>(f.macs),
-                f.arena.total_bytes, f.arena.scratch_bytes, f.arena.live_lower_bound_bytes,
-                ratio);
+    std::printf(
+        "  %-15s params %10lld macs %12lld arena %10zu scratch %10zu lower bound %10zu "
+        "ratio %.4f\n",
+        e.arch, static_cast<long long>(f.params), static_cast<long long>(f.macs),
+        f.arena.total_bytes, f.arena.scratch_bytes, f.arena.live_lower_bound_bytes, ratio);
     EXPECT_LE(ratio, 1.15) << e.arch << ": planner scratch " << f.arena.scratch_bytes
                            << " vs live lower bound " << f.arena.live_lower_bound_bytes;
     if (std::string(e.arch).rfind("tracking", 0) == 0) {
@@ -389,20 +389,22 @@ TEST(DeeptamGraphs, ConvAndTconvLayoutsMatchTfFormulas) {
   const int oh = 3, ow = 6, pt = 1, pl = 0;  // TF SAME: rows total 2 -> 1,1; cols total 1 -> 0,1
   const std::vector<float> x = random_vector(size_t{h} * w * cin, 1);
   const std::vector<float> kc = random_vector(size_t{kh} * kw * cin * cout, 2);  // [kh,kw,Cin,Cout]
-  const std::vector<float> kt = random_vector(size_t{16} * cout * cin, 3);        // [4,4,Cout,Cin]
+  const std::vector<float> kt = random_vector(size_t{16} * cout * cin, 3);       // [4,4,Cout,Cin]
   const std::vector<float> bias = random_vector(cout, 4);
   DtqWriter wr;
   const int32_t xi = wr.add_activation("x", DType::kF32, {1, h, w, cin});
   const int32_t yc = wr.add_activation("conv", DType::kF32, {1, oh, ow, cout});
   const int32_t yt = wr.add_activation("tconv", DType::kF32, {1, 2 * h, 2 * w, cout});
   wr.add_op(OpType::kConv2d, "conv",
-            {xi, wr.add_constant_f32("ck", {cout, kh, kw, cin},
-                                     graph_layout::conv_tf_to_ohwi(kc, kh, kw, cin, cout)),
+            {xi,
+             wr.add_constant_f32("ck", {cout, kh, kw, cin},
+                                 graph_layout::conv_tf_to_ohwi(kc, kh, kw, cin, cout)),
              wr.add_constant_f32("cb", {cout}, bias)},
             {yc}, {sh, sw, 1, 1, 0, 1, 0, 0});
   wr.add_op(OpType::kTConv2d, "tconv",
-            {xi, wr.add_constant_f32("tk", {cout, 4, 4, cin},
-                                     graph_layout::tconv_tf_to_ohwi(kt, 4, 4, cin, cout)),
+            {xi,
+             wr.add_constant_f32("tk", {cout, 4, 4, cin},
+                                 graph_layout::tconv_tf_to_ohwi(kt, 4, 4, cin, cout)),
              wr.add_constant_f32("tb", {cout}, bias)},
             {yt}, {2, 2, 1, 0, 1, 0, 0, 0});
   wr.set_inputs({xi});
@@ -457,11 +459,12 @@ TEST(DeeptamGraphs, DenseChannelMajorAndHypothesisPermutationAreExact) {
   const int32_t xi = wr.add_activation("x", DType::kF32, {1, h, w, c});
   const int32_t f = wr.add_activation("f", DType::kF32, {1, 1, 1, nout});
   const int32_t y = wr.add_activation("y", DType::kF32, {1, 64, 1, v});
-  wr.add_op(OpType::kFullyConnected, "fc",
-            {xi, wr.add_constant_f32("k", {nout, 1, 1, nin},
-                                     graph_layout::dense_tf_to_fc(k, nin, nout, 64)),
-             wr.add_constant_f32("b", {nout}, graph_layout::permute_hypothesis_bias(bias, 64))},
-            {f}, {static_cast<int32_t>(FlattenOrder::kChannelMajor), 0, 0});
+  wr.add_op(
+      OpType::kFullyConnected, "fc",
+      {xi,
+       wr.add_constant_f32("k", {nout, 1, 1, nin}, graph_layout::dense_tf_to_fc(k, nin, nout, 64)),
+       wr.add_constant_f32("b", {nout}, graph_layout::permute_hypothesis_bias(bias, 64))},
+      {f}, {static_cast<int32_t>(FlattenOrder::kChannelMajor), 0, 0});
   wr.add_op(OpType::kReshape, "hyp", {f}, {y});
   wr.set_inputs({xi});
   wr.set_outputs({y});
@@ -487,7 +490,8 @@ TEST(DeeptamGraphs, DenseChannelMajorAndHypothesisPermutationAreExact) {
   }
   std::vector<double> want(static_cast<size_t>(nout));
   for (int j = 0; j < 64; ++j)
-    for (int i = 0; i < v; ++i) want[static_cast<size_t>(j * v + i)] = fo[static_cast<size_t>(i * 64 + j)];
+    for (int i = 0; i < v; ++i)
+      want[static_cast<size_t>(j * v + i)] = fo[static_cast<size_t>(i * 64 + j)];
   EXPECT_LT(rel_error(out[0], want), 1e-6);
 }
 
@@ -596,24 +600,27 @@ TEST(DeeptamGraphsGolden, TrackingLevel1) {
   ASSERT_NO_FATAL_FAILURE(build(cfg, z.weights(), &b));
   Runner r;
   std::vector<std::vector<float>> out;
-  ASSERT_NO_FATAL_FAILURE(r.run(b.model, {nhwc_concat({&z["inputs/flow_input"]}),
-                                          nhwc_concat({&z["inputs/depth_input"]})},
-                                &out));
+  ASSERT_NO_FATAL_FAILURE(r.run(
+      b.model, {nhwc_concat({&z["inputs/flow_input"]}), nhwc_concat({&z["inputs/depth_input"]})},
+      &out));
   ASSERT_EQ(out.size(), 3u);
   // predict_motion_samples [1,6,64] = 0.1 * motion_predict; ours [1,64,1,6], row j.
   const Npy& s = z["outputs/predict_motion_samples"];
   std::vector<double> want(64 * 6);
   for (int j = 0; j < 64; ++j)
-    for (int k = 0; k < 6; ++k) want[static_cast<size_t>(j * 6 + k)] = 10.0 * s.data[static_cast<size_t>(k * 64 + j)];
+    for (int k = 0; k < 6; ++k)
+      want[static_cast<size_t>(j * 6 + k)] = 10.0 * s.data[static_cast<size_t>(k * 64 + j)];
   ASSERT_EQ(out[0].size(), want.size());
   EXPECT_LT(rel_error(out[0], want), kGoldenTol) << "motion hypotheses";
   const char* flows[][2] = {{"outputs/predict_flow3_near", "outputs/predict_flow3_far"},
                             {"outputs/predict_flow0_near", "outputs/predict_flow0_far"}};
   for (int i = 0; i < 2; ++i) {
     const std::vector<float>& o = out[static_cast<size_t>(1 + i)];
-    EXPECT_LT(rel_error(nhwc_channels(o, 4, 0, 2), nhwc_ref(z[flows[i][0]], 0, 2, 100.0)), kGoldenTol)
+    EXPECT_LT(rel_error(nhwc_channels(o, 4, 0, 2), nhwc_ref(z[flows[i][0]], 0, 2, 100.0)),
+              kGoldenTol)
         << flows[i][0];
-    EXPECT_LT(rel_error(nhwc_channels(o, 4, 2, 4), nhwc_ref(z[flows[i][1]], 0, 2, 100.0)), kGoldenTol)
+    EXPECT_LT(rel_error(nhwc_channels(o, 4, 2, 4), nhwc_ref(z[flows[i][1]], 0, 2, 100.0)),
+              kGoldenTol)
         << flows[i][1];
   }
 }
@@ -632,7 +639,8 @@ TEST(DeeptamGraphsGolden, MappingFixedBand) {
   ASSERT_NO_FATAL_FAILURE(build(cfg, z.weights(), &b));
   Runner r;
   std::vector<std::vector<float>> out;
-  ASSERT_NO_FATAL_FAILURE(r.run(b.model, {nhwc_concat({&z["inputs/image"], &z["inputs/cv"]})}, &out));
+  ASSERT_NO_FATAL_FAILURE(
+      r.run(b.model, {nhwc_concat({&z["inputs/image"], &z["inputs/cv"]})}, &out));
   const std::vector<double> raw = nhwc_ref(z["outputs/predict_depth0_raw"], 0, 1, 1.0);
   EXPECT_LT(rel_error(out[0], raw), kGoldenTol) << "r";
   std::vector<double> s(raw.size());
@@ -658,10 +666,10 @@ TEST(DeeptamGraphsGolden, MappingNarrowBand) {
   for (float& v : d_prev) v /= 0.8f;
   Runner r;
   std::vector<std::vector<float>> out;
-  ASSERT_NO_FATAL_FAILURE(r.run(b.model,
-                                {nhwc_concat({&z["inputs/image"], &z["inputs/cv"]}), d_prev,
-                                 nhwc_concat({&z["inputs/cv"]})},
-                                &out));
+  ASSERT_NO_FATAL_FAILURE(r.run(
+      b.model,
+      {nhwc_concat({&z["inputs/image"], &z["inputs/cv"]}), d_prev, nhwc_concat({&z["inputs/cv"]})},
+      &out));
   EXPECT_LT(rel_error(out[0], nhwc_ref(z["outputs/cost"], 0, 8, 1.0)), kGoldenTol) << "cost";
   EXPECT_LT(rel_error(out[1], nhwc_ref(z["outputs/predict_depth"], 0, 1, 1.0)), kGoldenTol)
       << "D_nb1";

@@ -124,8 +124,8 @@ TEST(NpzReader, EmbeddedCompressedArchive) {
   NpzFile f;
   std::string err;
   ASSERT_EQ(parse(bytes_of(kCompressed, sizeof(kCompressed)), &f, &err), Status::kOk) << err;
-  EXPECT_EQ(f.names, (std::vector<std::string>{"f4", "f8", "i4", "i8", "u1", "i1", "scalar",
-                                               "empty"}));
+  EXPECT_EQ(f.names,
+            (std::vector<std::string>{"f4", "f8", "i4", "i8", "u1", "i1", "scalar", "empty"}));
   const NpyArray* a = f.find("f4");
   ASSERT_NE(a, nullptr);
   EXPECT_EQ(a->dtype, NpyDType::kFloat32);
@@ -154,7 +154,8 @@ TEST(NpzReader, EmbeddedCompressedArchive) {
   EXPECT_TRUE(shape.empty());
   EXPECT_EQ(f.get_float("i4", &v, &shape, &err), Status::kUnsupported);
   EXPECT_NE(err.find("array 'i4': array has dtype <i4; a float32 value needs <f2, <f4 or <f8"),
-            std::string::npos) << err;
+            std::string::npos)
+      << err;
   EXPECT_EQ(f.get_float("missing", &v, &shape, &err), Status::kInvalidArgument);
   EXPECT_NE(err.find("no array 'missing'"), std::string::npos) << err;
 }
@@ -181,8 +182,7 @@ TEST(NpzReader, CorruptAndTruncatedArchives) {
   }
   std::vector<uint8_t> cut(good.begin(), good.end() - 30);
   EXPECT_EQ(parse(cut, &f, &err), Status::kModelCorrupt);
-  EXPECT_NE(err.find("no end-of-central-directory record (truncated?)"), std::string::npos)
-      << err;
+  EXPECT_NE(err.find("no end-of-central-directory record (truncated?)"), std::string::npos) << err;
   EXPECT_TRUE(f.arrays.empty());
   // Data cut from the front, directory intact: offsets point at the wrong bytes.
   cut.assign(good.begin() + 100, good.end());
@@ -251,7 +251,8 @@ std::vector<uint8_t> npy(const std::string& header_dict, size_t data_bytes, int 
 
 // fp16 arrays (the training milestones) widen exactly: normal, subnormal, zero, inf and NaN.
 TEST(NpyParser, Float16WidensExactly) {
-  const uint16_t halves[] = {0x3C00, 0xC000, 0x3555, 0x0001, 0x03FF, 0x8000, 0x7BFF, 0x7C00, 0x7E00};
+  const uint16_t halves[] = {0x3C00, 0xC000, 0x3555, 0x0001, 0x03FF,
+                             0x8000, 0x7BFF, 0x7C00, 0x7E00};
   std::vector<uint8_t> b = npy("{'descr': '<f2', 'fortran_order': False, 'shape': (9,), }", 0);
   for (uint16_t h : halves) {
     b.push_back(static_cast<uint8_t>(h));
@@ -282,13 +283,14 @@ TEST(NpyParser, HeadersAndRejections) {
   auto p = [&](const std::vector<uint8_t>& b) { return parse_npy(b.data(), b.size(), &a, &err); };
   for (int major : {1, 2, 3}) {
     ASSERT_EQ(p(npy("{'descr': '<f4', 'fortran_order': False, 'shape': (2, 3), }", 24, major)),
-              Status::kOk) << err;
+              Status::kOk)
+        << err;
     EXPECT_EQ(a.shape, (std::vector<int64_t>{2, 3}));
   }
   ASSERT_EQ(p(npy("{'descr': '<i8', 'fortran_order': False, 'shape': (5,), }", 40)), Status::kOk);
   EXPECT_EQ(a.dtype, NpyDType::kInt64);
-  ASSERT_EQ(p(npy("{\"shape\": (), \"fortran_order\": False, \"descr\": \"|u1\"}", 1)),
-            Status::kOk) << err;
+  ASSERT_EQ(p(npy("{\"shape\": (), \"fortran_order\": False, \"descr\": \"|u1\"}", 1)), Status::kOk)
+      << err;
   EXPECT_TRUE(a.shape.empty());
 
   EXPECT_EQ(p(npy("{'descr': '<f8', 'fortran_order': True, 'shape': (2, 3), }", 48)),
@@ -305,13 +307,14 @@ TEST(NpyParser, HeadersAndRejections) {
   EXPECT_NE(err.find("structured"), std::string::npos) << err;
   EXPECT_EQ(p(npy("{'descr': '<f4', 'fortran_order': False, 'shape': (2, 3), }", 20)),
             Status::kModelCorrupt);
-  EXPECT_NE(err.find("array data is truncated: 20 bytes for 6 elements of <f4"),
-            std::string::npos) << err;
+  EXPECT_NE(err.find("array data is truncated: 20 bytes for 6 elements of <f4"), std::string::npos)
+      << err;
   EXPECT_EQ(p(npy("{'descr': '<f4', 'fortran_order': False, 'shape': (2,), }", 12)),
             Status::kModelCorrupt);
   EXPECT_NE(err.find("4 trailing bytes"), std::string::npos) << err;
   EXPECT_EQ(p(npy("{'descr': '<f4', 'fortran_order': False, 'shape': (99999999999, "
-                  "99999999999, 99999999999), }", 0)),
+                  "99999999999, 99999999999), }",
+                  0)),
             Status::kModelCorrupt);
   EXPECT_EQ(p(npy("{'descr': '<f4', 'shape': (2,), }", 8)), Status::kModelCorrupt);
   EXPECT_NE(err.find("missing descr, fortran_order or shape"), std::string::npos) << err;
@@ -429,9 +432,7 @@ TEST(NpzReader, NumpyRoundTrip) {
   const fs::path dir = fs::temp_directory_path() / ("deeptam_npz_" + std::to_string(::getpid()));
   fs::create_directories(dir);
   const std::string script = (dir / "make.py").string();
-  {
-    std::ofstream(script) << kScript;
-  }
+  { std::ofstream(script) << kScript; }
   ASSERT_EQ(std::system(("/usr/bin/python3 " + script + " " + dir.string()).c_str()), 0);
   auto val = [](size_t i) { return static_cast<double>(i % 97) * 0.25 - 12.0; };
   for (const char* name : {"stored.npz", "compressed.npz"}) {

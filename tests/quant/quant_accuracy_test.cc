@@ -29,13 +29,13 @@
 #include <string>
 #include <vector>
 
+#include "cli/model_dir.h"
+#include "cli/quant_pipeline.h"
 #include "quant/calibrate.h"
 #include "quant/calibrate_pipeline.h"
 #include "quant/deeptam_graphs.h"
 #include "quant/quantize.h"
 #include "quant/report.h"
-#include "cli/model_dir.h"
-#include "cli/quant_pipeline.h"
 
 namespace deeptam {
 namespace quant {
@@ -54,7 +54,7 @@ constexpr double kDepthVsFloatMax = 0.3;
 constexpr double kRpeRatio = 0.5;
 constexpr double kDepthRatio = 0.5;
 
-const char* const kNames[6] = {"tracking1", "tracking2", "tracking3",
+const char* const kNames[6] = {"tracking1",  "tracking2",  "tracking3",
                                "mapping_fb", "mapping_nb", "mapping_refine"};
 
 std::string data_dir() {
@@ -98,7 +98,7 @@ Graph random_graph(const std::string& arch) {
 // float32 end-task results.
 struct Shared {
   std::vector<PipelineFrame> frames;
-  Graph nets[6];  // tracking1-3, mapping_fb/nb/refine
+  Graph nets[6];              // tracking1-3, mapping_fb/nb/refine
   cli::ModelDirNets present;  // which of them (all six for the random models)
   PipelineOptions po;
   std::vector<CalibSample> samples[6];
@@ -124,7 +124,8 @@ const Shared& shared() {
   if (dir != nullptr && *dir) {
     if (!cli::load_model_dir(dir, s->nets, s->nets + 3, &s->present, &error) ||
         s->present.tracking_levels == 0 || !s->present.mapping) {
-      ADD_FAILURE() << dir << ": " << (error.empty() ? "needs both tracking and mapping models" : error);
+      ADD_FAILURE() << dir << ": "
+                    << (error.empty() ? "needs both tracking and mapping models" : error);
       return *s;
     }
     s->model_desc = dir;
@@ -147,7 +148,7 @@ const Shared& shared() {
   }
   s->float_row.model = "float32";
   if (!cli::end_task_figures(s->frames, s->float_poses, s->float_depth, nullptr, nullptr,
-                               &s->float_row, &error)) {
+                             &s->float_row, &error)) {
     ADD_FAILURE() << error;
     return *s;
   }
@@ -198,14 +199,15 @@ CheckResult accuracy_check(const QuantizeOptions& opts) {
                 kNames[i], calib.size(), held.size(), r.output_sqnr_db[i], bound);
     if (!(r.output_sqnr_db[i] >= bound)) {
       r.failures.push_back(std::string(kNames[i]) + ": output SQNR " +
-                           std::to_string(r.output_sqnr_db[i]) + " dB below " + std::to_string(bound));
+                           std::to_string(r.output_sqnr_db[i]) + " dB below " +
+                           std::to_string(bound));
     }
   }
   r.row.model = range_method_name(opts.range.method);
   std::vector<geometry::Se3> poses;
   std::vector<MappedKeyframe> depth;
-  if (!cli::end_task_row(r.int8, r.int8 + 3, s.frames, s.po, &s.float_poses,
-                           &s.float_depth, &r.row, &poses, &depth, &error)) {
+  if (!cli::end_task_row(r.int8, r.int8 + 3, s.frames, s.po, &s.float_poses, &s.float_depth, &r.row,
+                         &poses, &depth, &error)) {
     r.failures.push_back("end task: " + error);
     return r;
   }
@@ -217,8 +219,9 @@ CheckResult accuracy_check(const QuantizeOptions& opts) {
                          " m above " + std::to_string(rpe_bound));
   }
   if (!(r.row.depth_l1_rel_vs_float <= depth_bound)) {
-    r.failures.push_back("depth L1-rel int8 vs float " + std::to_string(r.row.depth_l1_rel_vs_float) +
-                         " above " + std::to_string(depth_bound));
+    r.failures.push_back("depth L1-rel int8 vs float " +
+                         std::to_string(r.row.depth_l1_rel_vs_float) + " above " +
+                         std::to_string(depth_bound));
   }
   return r;
 }
@@ -229,15 +232,16 @@ std::string joined(const std::vector<std::string>& v) {
   return s;
 }
 
-#define SKIP_WITHOUT_DATA()                                                              \
-  do {                                                                                   \
-    if (!have_data()) GTEST_SKIP() << "no 7-Scenes frames under " << sequence_dir();     \
-    ASSERT_TRUE(shared().ok);                                                            \
+#define SKIP_WITHOUT_DATA()                                                          \
+  do {                                                                               \
+    if (!have_data()) GTEST_SKIP() << "no 7-Scenes frames under " << sequence_dir(); \
+    ASSERT_TRUE(shared().ok);                                                        \
   } while (0)
 
 TEST(QuantAccuracy, Int8WithinBoundsOnRealSubsequence) {
   SKIP_WITHOUT_DATA();
-  std::printf("models: %s; %zu frames (400-459)\n", shared().model_desc.c_str(), shared().frames.size());
+  std::printf("models: %s; %zu frames (400-459)\n", shared().model_desc.c_str(),
+              shared().frames.size());
   QuantizeOptions o;
   o.range.method = RangeMethod::kMse;  // bounds measured with mse (the CLI default: percentile)
   if (const char* fault = std::getenv("DEEPTAM_QUANT_FAULT")) {
@@ -317,7 +321,8 @@ TEST(QuantAccuracy, PipelineCalibrationUsesEveryInputAndIsDeterministic) {
     for (int k = 0; k < 2; ++k) {
       Calibration cal;
       QuantizedModel q;
-      ASSERT_EQ(calibrate(s.nets[3 + i], k == 0 ? s.samples[3 + i] : again[i], ro, &cal, &error), Status::kOk);
+      ASSERT_EQ(calibrate(s.nets[3 + i], k == 0 ? s.samples[3 + i] : again[i], ro, &cal, &error),
+                Status::kOk);
       ASSERT_EQ(quantize_model(s.nets[3 + i], cal, o, &q, &error), Status::kOk) << error;
       ASSERT_EQ(graph_serialize(q.graph, &bytes[k], &error), Status::kOk);
     }
@@ -392,8 +397,10 @@ bool double_output_scale(Graph* g, const std::string& layer) {
   for (size_t c = 0; c + 3 < v.size(); c += 4) {  // mult_pos, shift_pos, mult_neg, shift_neg
     for (size_t k = 0; k < 4; k += 2) {
       if (v[c + k] == 0) continue;  // dead channel
-      if (v[c + k + 1] == -31) v[c + k] = 0;  // M / 2 below 2^-32: every output rounds to zp
-      else v[c + k + 1] -= 1;
+      if (v[c + k + 1] == -31)
+        v[c + k] = 0;  // M / 2 below 2^-32: every output rounds to zp
+      else
+        v[c + k + 1] -= 1;
     }
   }
   std::memcpy(t.bytes.data(), v.data(), v.size() * 4);
@@ -501,15 +508,14 @@ const ShippedFloat& shipped_float() {
   s->po.keyframe_every = 10;  // the model card's mapping-only setting (10 frames per keyframe)
   s->present.apply(&s->po);
   eval::EvalResult ev;
-  const bool tracked =
-      s->present.tracking_levels == 0 ||
-      (collect_tracking_samples(s->nets, s->frames, s->po, s->samples, &error, nullptr,
-                                &s->poses) == Status::kOk &&
-       cli::evaluate_poses(s->frames, s->poses, nullptr, &ev, &error));
-  const bool mapped = tracked && (!s->present.mapping ||
-                                  collect_mapping_samples(s->nets + 3, s->frames, s->po,
-                                                          s->samples + 3, &error, nullptr,
-                                                          &s->depth) == Status::kOk);
+  const bool tracked = s->present.tracking_levels == 0 ||
+                       (collect_tracking_samples(s->nets, s->frames, s->po, s->samples, &error,
+                                                 nullptr, &s->poses) == Status::kOk &&
+                        cli::evaluate_poses(s->frames, s->poses, nullptr, &ev, &error));
+  const bool mapped =
+      tracked &&
+      (!s->present.mapping || collect_mapping_samples(s->nets + 3, s->frames, s->po, s->samples + 3,
+                                                      &error, nullptr, &s->depth) == Status::kOk);
   if (!tracked || !mapped) {
     ADD_FAILURE() << error;
     return *s;
@@ -543,8 +549,8 @@ std::vector<std::string> shipped_check(const Graph int8[6], const cli::ModelDirN
       present.fixed_band_only != s.present.fixed_band_only) {
     return {"the int8 folder does not hold the same networks as the float folder (int8: " +
             std::to_string(present.tracking_levels) + " tracking level(s), mapping " +
-            (present.mapping ? "yes" : "no") + "; float: " +
-            std::to_string(s.present.tracking_levels) + ", " +
+            (present.mapping ? "yes" : "no") +
+            "; float: " + std::to_string(s.present.tracking_levels) + ", " +
             (s.present.mapping ? "yes" : "no") + ")"};
   }
   for (int i = 0; i < 6; ++i) {
@@ -571,9 +577,10 @@ std::vector<std::string> shipped_check(const Graph int8[6], const cli::ModelDirN
       failures.push_back("tracking: " + error);
     } else {
       const double rel = relative(ev.drift_m_per_s, s.drift);
-      std::printf("tracking-only drift (RPE 1 s): float32 %.5f m/s, int8 %.5f m/s: %.2f %% "
-                  "(bound %.0f %%)\n",
-                  s.drift, ev.drift_m_per_s, 100 * rel, 100 * kShippedRelative);
+      std::printf(
+          "tracking-only drift (RPE 1 s): float32 %.5f m/s, int8 %.5f m/s: %.2f %% "
+          "(bound %.0f %%)\n",
+          s.drift, ev.drift_m_per_s, 100 * rel, 100 * kShippedRelative);
       if (!(rel <= kShippedRelative)) {
         failures.push_back("tracking drift int8 " + std::to_string(ev.drift_m_per_s) +
                            " vs float " + std::to_string(s.drift) + ": " +
@@ -589,9 +596,11 @@ std::vector<std::string> shipped_check(const Graph int8[6], const cli::ModelDirN
       const double l1 = cli::mean_l1_rel(depth, nullptr);
       const double vs_float = cli::mean_l1_rel(depth, &s.depth);
       const double rel = relative(l1, s.l1_rel);
-      std::printf("mapping-only depth L1-rel (%zu keyframes): float32 %.4f, int8 %.4f: %.2f %% "
-                  "(bound %.0f %%); int8 vs float32 %.4f (bound %.2f)\n", depth.size(), s.l1_rel,
-                  l1, 100 * rel, 100 * kShippedRelative, vs_float, kShippedDepthVsFloatMax);
+      std::printf(
+          "mapping-only depth L1-rel (%zu keyframes): float32 %.4f, int8 %.4f: %.2f %% "
+          "(bound %.0f %%); int8 vs float32 %.4f (bound %.2f)\n",
+          depth.size(), s.l1_rel, l1, 100 * rel, 100 * kShippedRelative, vs_float,
+          kShippedDepthVsFloatMax);
       if (!(rel <= kShippedRelative)) {
         failures.push_back("depth L1-rel int8 " + std::to_string(l1) + " vs float " +
                            std::to_string(s.l1_rel) + ": " + std::to_string(100 * rel) +
@@ -613,12 +622,12 @@ bool load_shipped_int8(Graph int8[6], cli::ModelDirNets* present) {
   return ok;
 }
 
-#define SKIP_WITHOUT_SHIPPED_DATA()                                                \
-  do {                                                                             \
-    if (!have_shipped_data()) {                                                    \
-      GTEST_SKIP() << "no 7-Scenes frames 500-579 under " << sequence_dir();       \
-    }                                                                              \
-    ASSERT_TRUE(shipped_float().ok);                                               \
+#define SKIP_WITHOUT_SHIPPED_DATA()                                          \
+  do {                                                                       \
+    if (!have_shipped_data()) {                                              \
+      GTEST_SKIP() << "no 7-Scenes frames 500-579 under " << sequence_dir(); \
+    }                                                                        \
+    ASSERT_TRUE(shipped_float().ok);                                         \
   } while (0)
 
 TEST(QuantAccuracy, ShippedEdgeInt8WithinFivePercentOfFloat) {
@@ -628,7 +637,7 @@ TEST(QuantAccuracy, ShippedEdgeInt8WithinFivePercentOfFloat) {
   ASSERT_TRUE(load_shipped_int8(int8, &present));
   std::printf("models: %s vs %s (%d tracking level(s), mapping %s); %zu frames (500-579)\n",
               edge_dir("int8").c_str(), edge_dir("float").c_str(), present.tracking_levels,
-              !present.mapping           ? "none"
+              !present.mapping          ? "none"
               : present.fixed_band_only ? "fixed band only"
                                         : "fb + nb + refine",
               shipped_float().frames.size());
@@ -653,9 +662,12 @@ TEST(QuantAccuracy, ShippedDoubledLayerScaleFailsTheCheck) {
   ASSERT_TRUE(load_shipped_int8(int8, &present));
   // One layer in the middle of each shipped network (flow encoder / depth encoder); each fault
   // is checked on the side of the pipeline it is in (the other side is ShippedEdge's check).
-  const struct { int net; const char* layer; CheckScope scope; } kFaults[] = {
-      {0, "net_F1/flowdepth/conv2_1x", kCheckTracking},
-      {3, "net_D_fb/depth_encoder/conv2y", kCheckMapping}};
+  const struct {
+    int net;
+    const char* layer;
+    CheckScope scope;
+  } kFaults[] = {{0, "net_F1/flowdepth/conv2_1x", kCheckTracking},
+                 {3, "net_D_fb/depth_encoder/conv2y", kCheckMapping}};
   for (const auto& f : kFaults) {
     if (!present.has(f.net)) continue;
     Graph faulty[6];

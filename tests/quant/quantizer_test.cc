@@ -81,7 +81,8 @@ std::vector<float> structured(const GraphTensor& t, std::mt19937* rng, double ga
     const double fx = 0.05 + 0.3 * u(*rng), fy = 0.05 + 0.3 * u(*rng), ph = 6.28 * u(*rng);
     for (int32_t y = 0; y < h; ++y) {
       for (int32_t x = 0; x < w; ++x) {
-        const double s = std::sin(fx * x + ph) * std::cos(fy * y - ph) * 0.8 + 0.2 * (2 * u(*rng) - 1);
+        const double s =
+            std::sin(fx * x + ph) * std::cos(fy * y - ph) * 0.8 + 0.2 * (2 * u(*rng) - 1);
         v[static_cast<size_t>((y * w + x) * c + k)] = static_cast<float>(off + amp * s);
       }
     }
@@ -127,7 +128,9 @@ QuantReport evaluate(const Graph& g, const QuantizedModel& q, const std::vector<
 }
 
 // The accuracy check of this suite: every graph output above the bound.
-bool accuracy_ok(const QuantReport& r, double bound_db) { return r.min_output_sqnr_db() >= bound_db; }
+bool accuracy_ok(const QuantReport& r, double bound_db) {
+  return r.min_output_sqnr_db() >= bound_db;
+}
 
 // Every s8 concat: inputs carry the output's params, and the engine elides it.
 void expect_zero_copy_concats(const Graph& qg, int expected_concats) {
@@ -162,7 +165,8 @@ TEST(Quantize, TrackingRunsWithZeroCopyConcatsAndAccurateOutput) {
     EXPECT_EQ(q.graph.tensors[static_cast<size_t>(q.graph.inputs[i])].name,
               g.tensors[static_cast<size_t>(g.inputs[i])].name);
   }
-  EXPECT_EQ(q.graph.tensors[static_cast<size_t>(q.graph.outputs[0])].name, "net_M1/motion/motion_predict");
+  EXPECT_EQ(q.graph.tensors[static_cast<size_t>(q.graph.outputs[0])].name,
+            "net_M1/motion/motion_predict");
   expect_zero_copy_concats(q.graph, 4);
   // Quantize/dequantize only at the edges.
   int converts = 0;
@@ -191,7 +195,8 @@ TEST(Quantize, MultiInputCalibrationUsesEveryInput) {
   EXPECT_EQ(a.inputs[0].zero_point, b.inputs[0].zero_point);
   const auto first = [](const QuantizedModel& q, const std::string& layer) {
     const int32_t op = q.graph.find_op(layer);
-    const GraphTensor& x = q.graph.tensors[static_cast<size_t>(q.graph.ops[static_cast<size_t>(op)].inputs[0])];
+    const GraphTensor& x =
+        q.graph.tensors[static_cast<size_t>(q.graph.ops[static_cast<size_t>(op)].inputs[0])];
     return x.quant.scale;
   };
   EXPECT_NE(first(a, "net_M1/motion/motion_conv1_by"), first(b, "net_M1/motion/motion_conv1_by"));
@@ -280,7 +285,8 @@ TEST(Quantize, FixedBandWithMixedPrecisionAndEstimators) {
     QuantizedModel qm;
     ASSERT_EQ(quantize_model(g, cal, o, &qm, &error), Status::kOk) << error;
     const QuantReport rr = evaluate(g, qm, held);
-    std::printf("fixed band, %s: min output SQNR %.2f dB\n", range_method_name(m), rr.min_output_sqnr_db());
+    std::printf("fixed band, %s: min output SQNR %.2f dB\n", range_method_name(m),
+                rr.min_output_sqnr_db());
     EXPECT_TRUE(accuracy_ok(rr, kFixedBandOutputSqnrDb)) << range_method_name(m);
   }
 }
@@ -301,7 +307,8 @@ TEST(Quantize, NarrowBandAddsAndFloatSoftArgmin) {
     if (op.type != OpType::kAdd) continue;
     ++adds;
     ASSERT_EQ(op.inputs.size(), 4u);  // three summands and the rescale table
-    EXPECT_EQ(q.graph.tensors[static_cast<size_t>(op.inputs[3])].dims, (std::vector<int32_t>{4, 2}));
+    EXPECT_EQ(q.graph.tensors[static_cast<size_t>(op.inputs[3])].dims,
+              (std::vector<int32_t>{4, 2}));
   }
   EXPECT_EQ(adds, 3);
   EXPECT_FALSE(q.inputs[0].per_channel);
@@ -326,7 +333,8 @@ TEST(Quantize, RangeEstimators) {
   s.max = *std::max_element(v.begin(), v.end());
   s.hist.assign(2048, 0);
   for (double x : v) {
-    const int64_t b = std::min<int64_t>(2047, static_cast<int64_t>((x - s.min) / (s.max - s.min) * 2048));
+    const int64_t b =
+        std::min<int64_t>(2047, static_cast<int64_t>((x - s.min) / (s.max - s.min) * 2048));
     ++s.hist[static_cast<size_t>(b)];
   }
   s.count = static_cast<int64_t>(v.size());
@@ -353,7 +361,8 @@ TEST(Quantize, OfflineTablesMatchTheOracle) {
   for (double s_in : {0.01, 0.05, 0.2}) {
     EXPECT_EQ(softmax_exp_table(s_in), test::softmax_exp_table(s_in));
     for (int32_t zp_in : {-128, -3, 40}) {
-      EXPECT_EQ(abs_tanh_lut(s_in, zp_in, 1.0 / 255, -128), test::abs_tanh_table(s_in, zp_in, 1.0 / 255, -128));
+      EXPECT_EQ(abs_tanh_lut(s_in, zp_in, 1.0 / 255, -128),
+                test::abs_tanh_table(s_in, zp_in, 1.0 / 255, -128));
     }
   }
   std::vector<int32_t> t;

@@ -33,11 +33,11 @@ std::string data_dir() {
 
 std::string ckpt_dir() { return data_dir() + "/tf_checkpoints"; }
 
-#define SKIP_WITHOUT_FIXTURES()                                                     \
-  do {                                                                              \
-    if (!fs::is_directory(ckpt_dir())) {                                            \
-      GTEST_SKIP() << "no " << ckpt_dir() << " (set DEEPTAM_DATA_DIR)";             \
-    }                                                                               \
+#define SKIP_WITHOUT_FIXTURES()                                         \
+  do {                                                                  \
+    if (!fs::is_directory(ckpt_dir())) {                                \
+      GTEST_SKIP() << "no " << ckpt_dir() << " (set DEEPTAM_DATA_DIR)"; \
+    }                                                                   \
   } while (0)
 
 struct Fixture {
@@ -48,16 +48,13 @@ struct Fixture {
 };
 
 const Fixture kHalfPlusTwo{"saved_model_half_plus_two_cpu/00000123", "variables/variables", 5, 20};
-const Fixture kHalfPlusTwoTf2{"saved_model_half_plus_two_tf2_cpu/00000123",
-                              "variables/variables", 4, 631};
-const Fixture kLenetMnist{"lenet_mnist_savedmodel_tensorspace", "variables/variables", 32,
-                          533120};
+const Fixture kHalfPlusTwoTf2{"saved_model_half_plus_two_tf2_cpu/00000123", "variables/variables",
+                              4, 631};
+const Fixture kLenetMnist{"lenet_mnist_savedmodel_tensorspace", "variables/variables", 32, 533120};
 const Fixture kTrafficSign{"lenet_traffic_sign_ckpt", "first_attempt", 26, 2368988};
 const Fixture kAll[] = {kHalfPlusTwo, kHalfPlusTwoTf2, kLenetMnist, kTrafficSign};
 
-std::string prefix_of(const Fixture& f) {
-  return ckpt_dir() + "/" + f.dir + "/" + f.prefix;
-}
+std::string prefix_of(const Fixture& f) { return ckpt_dir() + "/" + f.dir + "/" + f.prefix; }
 
 std::vector<uint8_t> read_file(const std::string& path) {
   std::ifstream in(path, std::ios::binary);
@@ -67,7 +64,8 @@ std::vector<uint8_t> read_file(const std::string& path) {
 
 void write_file(const std::string& path, const std::vector<uint8_t>& bytes) {
   std::ofstream out(path, std::ios::binary | std::ios::trunc);
-  out.write(reinterpret_cast<const char*>(bytes.data()), static_cast<std::streamsize>(bytes.size()));
+  out.write(reinterpret_cast<const char*>(bytes.data()),
+            static_cast<std::streamsize>(bytes.size()));
 }
 
 // One line of a *.TENSORS.txt listing.
@@ -261,8 +259,8 @@ TEST(TfCheckpoint, HalfPlusTwoTf2ValuesAndStringTensor) {
   // A trailing ".index" is accepted.
   ASSERT_EQ(ck.open(prefix_of(kHalfPlusTwoTf2) + ".index", &err), Status::kOk) << err;
   const std::pair<const char*, float> expected[] = {{"a/.ATTRIBUTES/VARIABLE_VALUE", 0.5f},
-                                                   {"b/.ATTRIBUTES/VARIABLE_VALUE", 2.0f},
-                                                   {"c/.ATTRIBUTES/VARIABLE_VALUE", 3.0f}};
+                                                    {"b/.ATTRIBUTES/VARIABLE_VALUE", 2.0f},
+                                                    {"c/.ATTRIBUTES/VARIABLE_VALUE", 3.0f}};
   for (const auto& [name, value] : expected) {
     std::vector<float> v;
     ASSERT_EQ(ck.read_float(name, &v, nullptr, &err), Status::kOk) << err;
@@ -281,8 +279,7 @@ TEST(TfCheckpoint, HalfPlusTwoTf2ValuesAndStringTensor) {
   EXPECT_NE(s[0].find("VARIABLE_VALUE"), std::string::npos);
   // A float read of the string tensor is rejected, naming the dtype.
   std::vector<float> v;
-  EXPECT_EQ(ck.read_float("_CHECKPOINTABLE_OBJECT_GRAPH", &v, nullptr, &err),
-            Status::kUnsupported);
+  EXPECT_EQ(ck.read_float("_CHECKPOINTABLE_OBJECT_GRAPH", &v, nullptr, &err), Status::kUnsupported);
   EXPECT_NE(err.find("has dtype string"), std::string::npos) << err;
   EXPECT_NE(err.find("read_float needs float32"), std::string::npos) << err;
   std::vector<uint8_t> raw;
@@ -381,7 +378,8 @@ TEST(TfCheckpointCorrupt, TruncatedIndex) {
     write_file(tc.index_path(), std::vector<uint8_t>(index.begin(), index.begin() + 40));
     EXPECT_EQ(open_err(tc.prefix(), &err), Status::kModelCorrupt);
     EXPECT_NE(err.find("shorter than the 48-byte table footer: truncated .index?"),
-              std::string::npos) << err;
+              std::string::npos)
+        << err;
     // Footer cut: the magic is no longer at the end.
     write_file(tc.index_path(), std::vector<uint8_t>(index.begin(), index.end() - 1));
     EXPECT_EQ(open_err(tc.prefix(), &err), Status::kModelCorrupt);
@@ -427,7 +425,8 @@ TEST(TfCheckpointCorrupt, FlippedByteInSnappyBlock) {
       EXPECT_EQ(open_err(tc.prefix(), &err), Status::kModelCorrupt) << at;
       EXPECT_NE(err.find("data block 0 at offset 0 (offset 0, size " + std::to_string(b.size) +
                          "): block CRC32C mismatch"),
-                std::string::npos) << err;
+                std::string::npos)
+          << err;
     }
   }
 }
@@ -512,7 +511,8 @@ TEST(TfCheckpointCorrupt, TruncatedShard) {
   EXPECT_EQ(open_err(tc.prefix(), &err), Status::kModelCorrupt);
   EXPECT_NE(err.find("tensor 'beta2_power': bytes [2368984, 2368988) extend past the end of "
                      "shard"),
-            std::string::npos) << err;
+            std::string::npos)
+      << err;
   EXPECT_NE(err.find("(2368987 bytes)"), std::string::npos) << err;
 }
 
@@ -528,7 +528,8 @@ TEST(TfCheckpointCorrupt, FlippedDataByte) {
   std::vector<float> v;
   EXPECT_EQ(ck.read_float("Variable_2", &v, nullptr, &err), Status::kModelCorrupt);
   EXPECT_NE(err.find("tensor 'Variable_2': data CRC32C mismatch (index says 0xebcea4b1"),
-            std::string::npos) << err;
+            std::string::npos)
+      << err;
   EXPECT_TRUE(v.empty());
   // Neighbours are unaffected.
   EXPECT_EQ(ck.read_float("Variable_1/Adam_1", &v, nullptr, &err), Status::kOk) << err;
@@ -561,8 +562,9 @@ TEST(TfCheckpointCorrupt, FlippedStringTensorBytes) {
 class SyntheticBundle : public ::testing::Test {
  protected:
   void SetUp() override {
-    dir_ = fs::temp_directory_path() / ("deeptam_tfsyn_" + std::to_string(::getpid()) + "_" +
-                                        ::testing::UnitTest::GetInstance()->current_test_info()->name());
+    dir_ = fs::temp_directory_path() /
+           ("deeptam_tfsyn_" + std::to_string(::getpid()) + "_" +
+            ::testing::UnitTest::GetInstance()->current_test_info()->name());
     fs::create_directories(dir_);
     prefix_ = (dir_ / "model.ckpt-7").string();
   }
@@ -589,8 +591,7 @@ TEST_F(SyntheticBundle, DtypesShardsAndManyBlocks) {
   };
   const auto bf0 = as_bytes(f0), bi0 = as_bytes(i0), bd0 = as_bytes(d0), bl1 = as_bytes(l1),
              bf1 = as_bytes(f1);
-  const int64_t of0 = append(&shard0, bf0), oi0 = append(&shard0, bi0),
-                od0 = append(&shard0, bd0);
+  const int64_t of0 = append(&shard0, bf0), oi0 = append(&shard0, bi0), od0 = append(&shard0, bd0);
   const int64_t ol1 = append(&shard1, bl1), of1 = append(&shard1, bf1);
   const std::vector<std::pair<std::string, std::string>> kv = {
       {"", header_proto(2)},
@@ -630,7 +631,8 @@ TEST_F(SyntheticBundle, DtypesShardsAndManyBlocks) {
     // Non-float dtypes are reported, and read_float rejects them by name.
     EXPECT_EQ(ck.read_float("step", &v, nullptr, &err), Status::kUnsupported);
     EXPECT_NE(err.find("tensor 'step' has dtype int64 (shape [2]); read_float needs float32"),
-              std::string::npos) << err;
+              std::string::npos)
+        << err;
     EXPECT_EQ(ck.read_float("net/conv1/kernel/Adam", &v, nullptr, &err), Status::kUnsupported);
     EXPECT_NE(err.find("dtype float64"), std::string::npos) << err;
   }
@@ -639,9 +641,11 @@ TEST_F(SyntheticBundle, DtypesShardsAndManyBlocks) {
   TfCheckpoint ck;
   std::string err;
   EXPECT_EQ(ck.open(prefix_, &err), Status::kInvalidArgument);
-  EXPECT_NE(err.find("missing shard file '" + prefix_ + ".data-00001-of-00002' (needed by "
+  EXPECT_NE(err.find("missing shard file '" + prefix_ +
+                     ".data-00001-of-00002' (needed by "
                      "tensor 'net/conv1/kernel/Adam_1')"),
-            std::string::npos) << err;
+            std::string::npos)
+      << err;
 }
 
 TEST_F(SyntheticBundle, MalformedTables) {
@@ -654,28 +658,48 @@ TEST_F(SyntheticBundle, MalformedTables) {
     const char* message;
   };
   const std::vector<Case> cases = {
-      {"no header", {{"a", ok_entry}}, Status::kModelCorrupt,
+      {"no header",
+       {{"a", ok_entry}},
+       Status::kModelCorrupt,
        "missing BundleHeaderProto under key \"\" before 'a'"},
       {"empty table", {}, Status::kModelCorrupt, "missing BundleHeaderProto"},
-      {"big endian", {{"", header_proto(1, 1)}, {"a", ok_entry}}, Status::kUnsupported,
+      {"big endian",
+       {{"", header_proto(1, 1)}, {"a", ok_entry}},
+       Status::kUnsupported,
        "big-endian tensor bundle"},
       {"zero shards", {{"", header_proto(0)}}, Status::kModelCorrupt, "invalid num_shards 0"},
-      {"shard out of range", {{"", header_proto(1)}, {"a", entry_proto(kTfFloat, {1}, 3, 0, 4, 0)}},
-       Status::kModelCorrupt, "tensor 'a': shard_id 3 but the bundle has 1 shard(s)"},
-      {"size mismatch", {{"", header_proto(1)}, {"a", entry_proto(kTfFloat, {2, 3}, 0, 0, 4, 0)}},
-       Status::kModelCorrupt, "tensor 'a': size 4 bytes does not match float32 shape with 6 elements"},
-      {"negative dim", {{"", header_proto(1)}, {"a", entry_proto(kTfFloat, {-1}, 0, 0, 4, 0)}},
-       Status::kModelCorrupt, "tensor 'a': dimension 0 is -1"},
-      {"unsorted keys", {{"", header_proto(1)}, {"b", ok_entry}, {"a", ok_entry}},
-       Status::kModelCorrupt, "does not sort after"},
-      {"duplicate keys", {{"", header_proto(1)}, {"a", ok_entry}, {"a", ok_entry}},
-       Status::kModelCorrupt, "does not sort after"},
-      {"bad entry proto", {{"", header_proto(1)}, {"a", std::string("\x0a\x05\x01", 3)}},
-       Status::kModelCorrupt, "BundleEntryProto of 'a': length of field 1 runs past the message"},
-      {"dtype wire type", {{"", header_proto(1)}, {"a", std::string("\x0d\x01\x02\x03\x04", 5)}},
-       Status::kModelCorrupt, "dtype (field 1) has wire type 5, expected 0"},
-      {"beyond shard", {{"", header_proto(1)}, {"a", entry_proto(kTfFloat, {2}, 0, 0, 8, 0)}},
-       Status::kModelCorrupt, "tensor 'a': bytes [0, 8) extend past the end of shard"},
+      {"shard out of range",
+       {{"", header_proto(1)}, {"a", entry_proto(kTfFloat, {1}, 3, 0, 4, 0)}},
+       Status::kModelCorrupt,
+       "tensor 'a': shard_id 3 but the bundle has 1 shard(s)"},
+      {"size mismatch",
+       {{"", header_proto(1)}, {"a", entry_proto(kTfFloat, {2, 3}, 0, 0, 4, 0)}},
+       Status::kModelCorrupt,
+       "tensor 'a': size 4 bytes does not match float32 shape with 6 elements"},
+      {"negative dim",
+       {{"", header_proto(1)}, {"a", entry_proto(kTfFloat, {-1}, 0, 0, 4, 0)}},
+       Status::kModelCorrupt,
+       "tensor 'a': dimension 0 is -1"},
+      {"unsorted keys",
+       {{"", header_proto(1)}, {"b", ok_entry}, {"a", ok_entry}},
+       Status::kModelCorrupt,
+       "does not sort after"},
+      {"duplicate keys",
+       {{"", header_proto(1)}, {"a", ok_entry}, {"a", ok_entry}},
+       Status::kModelCorrupt,
+       "does not sort after"},
+      {"bad entry proto",
+       {{"", header_proto(1)}, {"a", std::string("\x0a\x05\x01", 3)}},
+       Status::kModelCorrupt,
+       "BundleEntryProto of 'a': length of field 1 runs past the message"},
+      {"dtype wire type",
+       {{"", header_proto(1)}, {"a", std::string("\x0d\x01\x02\x03\x04", 5)}},
+       Status::kModelCorrupt,
+       "dtype (field 1) has wire type 5, expected 0"},
+      {"beyond shard",
+       {{"", header_proto(1)}, {"a", entry_proto(kTfFloat, {2}, 0, 0, 8, 0)}},
+       Status::kModelCorrupt,
+       "tensor 'a': bytes [0, 8) extend past the end of shard"},
   };
   for (const Case& c : cases) {
     SCOPED_TRACE(c.what);

@@ -62,7 +62,8 @@ TEST(WeightSources, NpzAndTfCheckpointGiveTheSameModel) {
   TfCheckpoint ckpt;
   ASSERT_EQ(ckpt.open(prefix, &error), Status::kOk) << error;
   UsedNames used_ckpt = std::make_shared<std::set<std::string>>();
-  const std::vector<uint8_t> b = build_bytes(level1_config(), checkpoint_weight_source(&ckpt, used_ckpt));
+  const std::vector<uint8_t> b =
+      build_bytes(level1_config(), checkpoint_weight_source(&ckpt, used_ckpt));
   fs::remove_all(dir);
   EXPECT_EQ(a, b);
   EXPECT_EQ(*used_npz, *used_ckpt);
@@ -82,7 +83,8 @@ TEST(WeightSources, MissingAndMisShapedVariablesAreNamed) {
             std::string::npos)
       << error;
   EXPECT_EQ(ws("net_F1/flowdepth/nope/kernel", {1}, &v, &error), Status::kInvalidArgument);
-  EXPECT_NE(error.find("missing variable 'net_F1/flowdepth/nope/kernel'"), std::string::npos) << error;
+  EXPECT_NE(error.find("missing variable 'net_F1/flowdepth/nope/kernel'"), std::string::npos)
+      << error;
 
   DtqWriter w;
   NetConfig wrong = level1_config();
@@ -93,11 +95,14 @@ TEST(WeightSources, MissingAndMisShapedVariablesAreNamed) {
 
 TEST(WeightSources, UnknownVariablesAreListedOptimizerStateAndOtherNetworksAreNot) {
   const std::set<std::string> used = {"net_F1/flowdepth/conv0y/kernel"};
-  const std::vector<std::string> all = {
-      "net_F1/flowdepth/conv0y/kernel",      "net_F1/flowdepth/conv0y/kernel/Adam",
-      "net_F1/flowdepth/conv0y/kernel/Adam_1", "net_F1/flowdepth/typo/kernel",
-      "net_F2/flowdepth/conv0y/kernel",      "global_step",
-      "beta1_power",                         "net_M1/motion/extra/bias"};
+  const std::vector<std::string> all = {"net_F1/flowdepth/conv0y/kernel",
+                                        "net_F1/flowdepth/conv0y/kernel/Adam",
+                                        "net_F1/flowdepth/conv0y/kernel/Adam_1",
+                                        "net_F1/flowdepth/typo/kernel",
+                                        "net_F2/flowdepth/conv0y/kernel",
+                                        "global_step",
+                                        "beta1_power",
+                                        "net_M1/motion/extra/bias"};
   EXPECT_EQ(unknown_variables(all, used, "tracking1"),
             (std::vector<std::string>{"net_F1/flowdepth/typo/kernel", "net_M1/motion/extra/bias"}));
   EXPECT_EQ(unknown_variables({"net_D_iter_D_refine/net_D_single_refine/x/kernel",

@@ -239,7 +239,8 @@ def check(src):
     for helper, (names, rooms) in HELPERS.items():
         defs = ['%s:%d' % (rel, line) for rel, (room, funcs) in sorted(parsed.items())
                 if room in rooms for name, line, _ in funcs if name.split('::')[-1] in names]
-        if len(defs) > 1:
+        # Overloads side by side in one file are one definition place.
+        if len({d.rsplit(':', 1)[0] for d in defs}) > 1:
             breaches.append('%s() is defined %d times in %s/: %s' % (
                 '() / '.join(names), len(defs), '/, '.join(rooms), ', '.join(defs)))
     return breaches

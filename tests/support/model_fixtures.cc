@@ -78,7 +78,8 @@ struct Layer {
   }
 
   int32_t act(const std::string& name, std::vector<int32_t> dims, float scale, int32_t zp) {
-    return s8 ? w->add_activation(name, DType::kS8, std::move(dims), QuantSpec::per_tensor(scale, zp))
+    return s8 ? w->add_activation(name, DType::kS8, std::move(dims),
+                                  QuantSpec::per_tensor(scale, zp))
               : w->add_activation(name, DType::kF32, std::move(dims));
   }
 };
@@ -113,8 +114,8 @@ DtqWriter make_tiny(bool s8) {
   const int32_t y3 = L.act("add3", {1, 8, 8, 4}, 0.05f, 3);
   in = {y0, y2};
   if (s8) {
-    in.push_back(w.add_constant_s32("add3/rescale", {3, 2},
-                                    {1 << 30, -1, 1 << 30, -1, (1 << 30) + 7, 0}));
+    in.push_back(
+        w.add_constant_s32("add3/rescale", {3, 2}, {1 << 30, -1, 1 << 30, -1, (1 << 30) + 7, 0}));
   }
   w.add_op(OpType::kAdd, "add3", in, {y3});
 

@@ -17,7 +17,8 @@ namespace test {
 ///   x [1,8,8,3] -> conv0 3x3 s1 SAME lrelu -> y0 [1,8,8,4]
 ///               -> conv1 3x3 s2 SAME relu  -> y1 [1,4,4,8]
 ///               -> tconv2 4x4 s2 (pad_top/left 1) -> y2 [1,8,8,4]
-///   add3(y0, y2) -> y3;  concat4(y3, y0) -> y4 [1,8,8,8];  fc5(y4, channel-major) -> out [1,1,1,10]
+///   add3(y0, y2) -> y3;  concat4(y3, y0) -> y4 [1,8,8,8];  fc5(y4, channel-major) -> out
+///   [1,1,1,10]
 /// s8: s8 activations, per-channel s8 weights, s32 bias and requant tables. f32: all float.
 quant::DtqWriter make_tiny_conv_writer_s8();
 quant::DtqWriter make_tiny_conv_writer_f32();

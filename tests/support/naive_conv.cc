@@ -81,8 +81,8 @@ std::vector<double> naive_conv_f64(const ConvShape& s, const std::vector<double>
 }
 
 std::vector<float> naive_conv_f32_ordered(const ConvShape& s, const std::vector<float>& x,
-                                         const std::vector<float>& w,
-                                         const std::vector<float>& b) {
+                                          const std::vector<float>& w,
+                                          const std::vector<float>& b) {
   return naive_conv_in(s, x, w, b);
 }
 

@@ -32,8 +32,7 @@ std::vector<double> naive_conv_f64(const ConvShape& s, const std::vector<double>
 /// The f32 reference kernels' documented sum, serially in float: bias, then for each output
 /// the taps u, v, c ascending (for_each_tap visits them so); no activation.
 std::vector<float> naive_conv_f32_ordered(const ConvShape& s, const std::vector<float>& x,
-                                         const std::vector<float>& w,
-                                         const std::vector<float>& b);
+                                          const std::vector<float>& w, const std::vector<float>& b);
 
 /// Exact accumulators: bias[o] + sum w * (x - zp_in[c]) (zp_in has in_c entries).
 std::vector<int64_t> naive_conv_acc(const ConvShape& s, const std::vector<int32_t>& x,

@@ -139,8 +139,8 @@ bool read_spec(const std::string& dir, Spec* spec, std::string* error) {
   return true;
 }
 
-bool rebuild_checkpoint(const std::string& fixture_dir, const Spec& spec, const std::string& out_dir,
-                        std::string* prefix, std::string* error) {
+bool rebuild_checkpoint(const std::string& fixture_dir, const Spec& spec,
+                        const std::string& out_dir, std::string* prefix, std::string* error) {
   const std::string index_path = fixture_dir + "/" + spec.checkpoint + ".index";
   std::vector<uint8_t> index;
   if (!read_file(index_path, &index)) {
@@ -154,13 +154,15 @@ bool rebuild_checkpoint(const std::string& fixture_dir, const Spec& spec, const 
     return false;
   }
   if (header.num_shards != 1) {
-    *error = index_path + ": expected one shard, the bundle has " + std::to_string(header.num_shards);
+    *error =
+        index_path + ": expected one shard, the bundle has " + std::to_string(header.num_shards);
     return false;
   }
   *prefix = out_dir + "/" + spec.checkpoint;
   {
     std::ofstream out(*prefix + ".index", std::ios::binary);
-    out.write(reinterpret_cast<const char*>(index.data()), static_cast<std::streamsize>(index.size()));
+    out.write(reinterpret_cast<const char*>(index.data()),
+              static_cast<std::streamsize>(index.size()));
     if (!out) {
       *error = "cannot write " + *prefix + ".index";
       return false;
@@ -220,7 +222,8 @@ bool rebuild_checkpoint(const std::string& fixture_dir, const Spec& spec, const 
   return true;
 }
 
-std::vector<float> nhwc_channels(const std::vector<float>& nhwc, int64_t c_total, int64_t b, int64_t e) {
+std::vector<float> nhwc_channels(const std::vector<float>& nhwc, int64_t c_total, int64_t b,
+                                 int64_t e) {
   std::vector<float> out;
   for (size_t p = 0; p < nhwc.size(); p += static_cast<size_t>(c_total)) {
     out.insert(out.end(), nhwc.begin() + static_cast<int64_t>(p) + b,

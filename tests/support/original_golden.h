@@ -48,11 +48,12 @@ bool read_spec(const std::string& dir, Spec* spec, std::string* error);
 /// tensor at its offset, zeros elsewhere. Every tensor's data CRC32C is checked against the index
 /// TensorFlow wrote, so a generator that drifts from golden_values.py fails here, naming the
 /// tensor. *prefix = the checkpoint path to give `deeptam convert`.
-bool rebuild_checkpoint(const std::string& fixture_dir, const Spec& spec, const std::string& out_dir,
-                        std::string* prefix, std::string* error);
+bool rebuild_checkpoint(const std::string& fixture_dir, const Spec& spec,
+                        const std::string& out_dir, std::string* prefix, std::string* error);
 
 /// Channels [b, e) of an NHWC buffer with c_total channels per pixel.
-std::vector<float> nhwc_channels(const std::vector<float>& nhwc, int64_t c_total, int64_t b, int64_t e);
+std::vector<float> nhwc_channels(const std::vector<float>& nhwc, int64_t c_total, int64_t b,
+                                 int64_t e);
 
 /// NCHW [1,C,H,W] arrays -> one NHWC buffer with their channels concatenated in order.
 std::vector<float> nhwc_concat(const std::vector<const std::vector<float>*>& parts,

@@ -120,8 +120,6 @@ std::vector<uint8_t> build_index(const std::vector<std::pair<std::string, std::s
 
 uint32_t mcrc(const std::vector<uint8_t>& b) { return crc32c_mask(crc32c(b.data(), b.size())); }
 
-
-
 bool write_float_bundle(
     const std::string& prefix,
     const std::map<std::string, std::pair<std::vector<int64_t>, std::vector<float>>>& vars) {

@@ -195,7 +195,8 @@ TEST(SystemOracle, BootstrapWithoutDepthThenMappedKeyframes) {
       EXPECT_EQ(fr.depth_source, KeyframeDepthSource::kMapped);
       EXPECT_EQ(fr.keyframe_id, 0);
       // The first keyframe's mapped depth against the truth of frame 0.
-      const double e = median_rel_error(r.sys.keyframe_depth(), s.depth[0], static_cast<size_t>(W * H));
+      const double e =
+          median_rel_error(r.sys.keyframe_depth(), s.depth[0], static_cast<size_t>(W * H));
       std::printf("bootstrap keyframe mapped at frame %d from %d frames: median rel error %.4f\n",
                   i, fr.mapper_frames, e);
       EXPECT_LT(e, 0.15);
@@ -208,11 +209,13 @@ TEST(SystemOracle, BootstrapWithoutDepthThenMappedKeyframes) {
       const double e = median_rel_error(r.sys.keyframe_depth(), s.depth[static_cast<size_t>(i)],
                                         static_cast<size_t>(W * H));
       std::printf("keyframe %d at frame %d (%s), mapped from %d frames: median rel error %.4f\n",
-                  fr.keyframe_id, i, tracking::keyframe_reason_name(fr.reason), fr.mapper_frames, e);
+                  fr.keyframe_id, i, tracking::keyframe_reason_name(fr.reason), fr.mapper_frames,
+                  e);
       EXPECT_LT(e, 0.2);
     }
     EXPECT_FALSE(fr.lost) << "frame " << i << " failure bits " << fr.track.failure_reasons;
-    max_t_err = std::max(max_t_err, (fr.world_to_camera.t - s.pose[static_cast<size_t>(i)].t).norm());
+    max_t_err =
+        std::max(max_t_err, (fr.world_to_camera.t - s.pose[static_cast<size_t>(i)].t).norm());
   }
   EXPECT_EQ(bootstrap_done_at, o.bootstrap_frames);
   EXPECT_GE(mapped_keyframes, 1);
@@ -234,7 +237,8 @@ TEST(SystemOracle, SensorDepthBootstrapAndRefinement) {
   for (int i = 0; i < N; ++i) {
     r.motion.truth = s.pose[static_cast<size_t>(i)];
     SystemFrameResult fr;
-    ASSERT_EQ(r.sys.feed_frame(s.rgb[static_cast<size_t>(i)].data(), s.inv[static_cast<size_t>(i)].data(), &fr),
+    ASSERT_EQ(r.sys.feed_frame(s.rgb[static_cast<size_t>(i)].data(),
+                               s.inv[static_cast<size_t>(i)].data(), &fr),
               Status::kOk);
     if (i == 0) {
       EXPECT_EQ(fr.state, SystemState::kTracking);
@@ -319,7 +323,7 @@ struct Models {
 };
 
 void build_models(Models* m) {
-  const char* arch[6] = {"tracking1", "tracking2", "tracking3",
+  const char* arch[6] = {"tracking1",  "tracking2",  "tracking3",
                          "mapping_fb", "mapping_nb", "mapping_refine"};
   for (int i = 0; i < 6; ++i) {
     quant::NetConfig c;
@@ -361,7 +365,8 @@ TEST(SystemNetworks, FullLoopRunsAndIsDeterministic) {
       << err.message();
   Arena a1 = make_arena(bytes), a2 = make_arena(bytes);
   DeepTamSystem s1, s2;
-  ASSERT_EQ(s1.init(m.track, m.map, k, {a1.get(), bytes}, o), Status::kOk) << s1.last_error().message();
+  ASSERT_EQ(s1.init(m.track, m.map, k, {a1.get(), bytes}, o), Status::kOk)
+      << s1.last_error().message();
   ASSERT_EQ(s2.init(m.track, m.map, k, {a2.get(), bytes}, o), Status::kOk);
   // Wrong order of the mapping models is a clear error.
   {
@@ -386,9 +391,10 @@ TEST(SystemNetworks, FullLoopRunsAndIsDeterministic) {
   if (test::alloc_counter_active()) EXPECT_EQ(test::allocation_count() - before, 0);
   EXPECT_GE(mapped, 1);
   EXPECT_EQ(std::memcmp(s1.keyframe_depth(), s2.keyframe_depth(), 320 * 240 * sizeof(float)), 0);
-  std::printf("network loop (random float weights, width 0.0625, 8 labels): arena %zu bytes, %d "
-              "keyframes, %d mappings, state %s\n",
-              bytes, s1.keyframes(), mapped, system_state_name(s1.state()));
+  std::printf(
+      "network loop (random float weights, width 0.0625, 8 labels): arena %zu bytes, %d "
+      "keyframes, %d mappings, state %s\n",
+      bytes, s1.keyframes(), mapped, system_state_name(s1.state()));
 }
 
 }  // namespace

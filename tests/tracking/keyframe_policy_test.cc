@@ -23,7 +23,8 @@ Se3 pose_at(const Eigen::Vector3d& c, const Eigen::Matrix3d& R = Eigen::Matrix3d
 }
 
 Eigen::Matrix3d rot(const Eigen::Vector3d& axis, double deg) {
-  return geometry::angle_axis_to_rotation_matrix(Eigen::Vector3d(axis.normalized() * deg * kPi / 180));
+  return geometry::angle_axis_to_rotation_matrix(
+      Eigen::Vector3d(axis.normalized() * deg * kPi / 180));
 }
 
 TEST(KeyframePolicy, DistanceThreshold) {
@@ -47,8 +48,8 @@ TEST(KeyframePolicy, DistanceThreshold) {
 TEST(KeyframePolicy, AngleThreshold) {
   const KeyframePolicy p;
   const Se3 key = pose_at({0, 0, 0});
-  for (const Eigen::Vector3d axis : {Eigen::Vector3d(1, 0, 0), Eigen::Vector3d(0, 1, 0),
-                                     Eigen::Vector3d(1, 1, 0)}) {
+  for (const Eigen::Vector3d axis :
+       {Eigen::Vector3d(1, 0, 0), Eigen::Vector3d(0, 1, 0), Eigen::Vector3d(1, 1, 0)}) {
     EXPECT_NEAR(KeyframePolicy::optical_axis_angle_deg(key, pose_at({0, 0, 0}, rot(axis, 6.0))),
                 6.0, 1e-9);
     EXPECT_EQ(p.evaluate(key, pose_at({0, 0, 0}, rot(axis, 6.0 - 1e-6)), 100, 100),
@@ -84,8 +85,7 @@ TEST(KeyframePolicy, ValidPixelRuleCountsPixels) {
   o.valid_pixel_ratio = 0;  // disabled
   EXPECT_EQ(KeyframePolicy(o).evaluate(key, key, 0, 600), KeyframeReason::kNone);
   // Order: distance, angle, then pixels.
-  EXPECT_EQ(p.evaluate(key, pose_at({0, 0, 0}, rot({1, 0, 0}, 7)), 0, 600),
-            KeyframeReason::kAngle);
+  EXPECT_EQ(p.evaluate(key, pose_at({0, 0, 0}, rot({1, 0, 0}, 7)), 0, 600), KeyframeReason::kAngle);
   EXPECT_STREQ(keyframe_reason_name(KeyframeReason::kValidPixels), "valid_pixels");
 }
 

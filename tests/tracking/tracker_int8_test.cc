@@ -76,7 +76,8 @@ TEST(Int8Tracker, QuantizedModelsTrackEndToEnd) {
     const int lw = kW >> (3 - l), lh = kH >> (3 - l);
     for (int i = 1; i < kFrames; ++i) {
       quant::CalibSample s;
-      std::vector<float> flow(static_cast<size_t>(lw * lh * 14)), dep(static_cast<size_t>(lw * lh * 2));
+      std::vector<float> flow(static_cast<size_t>(lw * lh * 14)),
+          dep(static_cast<size_t>(lw * lh * 2));
       const geometry::RelativePose guess =
           geometry::to_relative_pose(geometry::relative_pose(pose[0], pose[i - 1]));
       ASSERT_EQ(geometry::build_tracking_input(

@@ -89,9 +89,9 @@ void render_sequence(uint64_t seed, int frames, Sequence* seq) {
 class Oracle final : public MotionEstimator {
  public:
   const Tracker* tracker = nullptr;
-  Se3 truth;                       // world-to-camera of the frame being tracked
-  const uint8_t* rgb = nullptr;    // its image
-  RelativePose expected_guess;     // level-1 input guess the tracker must use
+  Se3 truth;                     // world-to-camera of the frame being tracked
+  const uint8_t* rgb = nullptr;  // its image
+  RelativePose expected_guess;   // level-1 input guess the tracker must use
   double fraction[kNumLevels] = {0.5, 0.75, 1.0};
   double noise = 1e-3;
   int calls = 0;
@@ -120,9 +120,9 @@ class Oracle final : public MotionEstimator {
       }
     }
     if (in.level == 1) {
-      max_guess_error = std::max(
-          max_guess_error, static_cast<double>((in.guess.r - expected_guess.r).norm() +
-                                               (in.guess.t - expected_guess.t).norm()));
+      max_guess_error =
+          std::max(max_guess_error, static_cast<double>((in.guess.r - expected_guess.r).norm() +
+                                                        (in.guess.t - expected_guess.t).norm()));
     }
     const Se3 key_to_true = geometry::relative_pose(tracker->keyframe_pose(), truth);
     const Se3 guess = geometry::from_relative_pose(in.guess);
@@ -173,7 +173,7 @@ TEST_F(OracleTrackerTest, ReproducesTrueTrajectoryWithKeyframeSwitching) {
   ASSERT_EQ(static_cast<int>(seq_->rgb.size()), kFrames);
   Oracle oracle;
   TrackerOptions opt;
-  opt.iterations = 1;  // the oracle scripts the guesses of one pass
+  opt.iterations = 1;                       // the oracle scripts the guesses of one pass
   opt.quality.max_frame_translation_m = 0;  // the oracle is exact: only check the plumbing
   size_t bytes = 0;
   ASSERT_EQ(Tracker::required_arena_bytes(opt, &bytes), Status::kOk);
@@ -235,8 +235,8 @@ TEST_F(OracleTrackerTest, ReproducesTrueTrajectoryWithKeyframeSwitching) {
     for (int l = 0; l < kNumLevels; ++l) {
       EXPECT_LT((r.levels[l].covariance - cov).cwiseAbs().maxCoeff(), 1e-9) << "level " << l + 1;
     }
-    EXPECT_NEAR(r.levels[2].translation_spread_m,
-                std::sqrt(cov.bottomRightCorner<3, 3>().trace()), 1e-6);
+    EXPECT_NEAR(r.levels[2].translation_spread_m, std::sqrt(cov.bottomRightCorner<3, 3>().trace()),
+                1e-6);
     EXPECT_FALSE(r.failed) << "reasons " << r.failure_reasons;
     // Quality sums the normalized spreads of all three levels (reference spreads 0.01).
     const double spreads = std::sqrt(cov.bottomRightCorner<3, 3>().trace()) / 0.01 +
@@ -245,9 +245,10 @@ TEST_F(OracleTrackerTest, ReproducesTrueTrajectoryWithKeyframeSwitching) {
     EXPECT_GT(r.rendered_pixels, 0);
     EXPECT_EQ(r.key_valid_pixels, tracker.keyframe_valid_pixels());
   }
-  std::printf("oracle: %d frames, %zu keyframes, max position error %.3g m, max rotation error "
-              "%.3g rad\n",
-              kFrames, keyframes.size(), max_t, max_r);
+  std::printf(
+      "oracle: %d frames, %zu keyframes, max position error %.3g m, max rotation error "
+      "%.3g rad\n",
+      kFrames, keyframes.size(), max_t, max_r);
   // float32 composition: ~1e-8 observed. A right-multiplied increment (guess ∘ δ) gives ~4e-5.
   EXPECT_LT(max_t, 1e-6);
   EXPECT_LT(max_r, 1e-6);
@@ -279,8 +280,8 @@ TEST_F(OracleTrackerTest, SingleFrameLeftComposition) {
   oracle.truth = seq_->world_to_camera[i];
   oracle.rgb = seq_->rgb[i].data();
   const Se3 guess = seq_->world_to_camera[2];
-  oracle.expected_guess = geometry::to_relative_pose(
-      geometry::relative_pose(seq_->world_to_camera[0], guess));
+  oracle.expected_guess =
+      geometry::to_relative_pose(geometry::relative_pose(seq_->world_to_camera[0], guess));
   TrackResult r;
   const ImageRef im{seq_->rgb[i].data(), ImageFormat::kRgbU8Hwc, kW, kH};
   ASSERT_EQ(tracker.track(im, guess, &r), Status::kOk);
@@ -337,7 +338,8 @@ TEST_F(OracleTrackerTest, FloatKeyframeImageMatchesU8) {
   oracle.tracker = &tracker;
   std::vector<float> chw(3 * kW * kH);
   for (int p = 0; p < kW * kH; ++p) {
-    for (int c = 0; c < 3; ++c) chw[c * kW * kH + p] = geometry::u8_to_unit(seq_->rgb[0][3 * p + c]);
+    for (int c = 0; c < 3; ++c)
+      chw[c * kW * kH + p] = geometry::u8_to_unit(seq_->rgb[0][3 * p + c]);
   }
   TrackResult a, b;
   const int i = 3;
@@ -376,12 +378,12 @@ TEST(TrackerArgs, Errors) {
   EXPECT_EQ(tracker.track(ImageRef{rgb.data(), ImageFormat::kRgbU8Hwc, kW, kH}, Se3{}, &r),
             Status::kInvalidArgument);  // no keyframe
   std::vector<float> d(kW * kH, 0.5f);
-  EXPECT_EQ(tracker.set_keyframe(ImageRef{rgb.data(), ImageFormat::kRgbU8Hwc, 160, 120}, d.data(),
-                                 Se3{}),
-            Status::kInvalidArgument);
-  EXPECT_EQ(tracker.set_keyframe(ImageRef{rgb.data(), ImageFormat::kRgbU8Hwc, kW, kH}, d.data(),
-                                 Se3{}),
-            Status::kOk);
+  EXPECT_EQ(
+      tracker.set_keyframe(ImageRef{rgb.data(), ImageFormat::kRgbU8Hwc, 160, 120}, d.data(), Se3{}),
+      Status::kInvalidArgument);
+  EXPECT_EQ(
+      tracker.set_keyframe(ImageRef{rgb.data(), ImageFormat::kRgbU8Hwc, kW, kH}, d.data(), Se3{}),
+      Status::kOk);
   EXPECT_EQ(tracker.keyframe_valid_pixels(), kW * kH);
 }
 

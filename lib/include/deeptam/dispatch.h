@@ -24,8 +24,7 @@ const KernelTable& default_kernels();
 /// *options is left as is and kOk. With a known name the CPU runs: force_isa is set.
 /// kInvalidArgument for an unknown name, kUnsupported for a path the CPU or build lacks; `why`
 /// (optional, >= 128 bytes) receives a message.
-Status isa_options_from_env(EngineOptions* options, char* why = nullptr,
-                            int why_bytes = 0);
+Status isa_options_from_env(EngineOptions* options, char* why = nullptr, int why_bytes = 0);
 
 }  // namespace deeptam
 

@@ -66,8 +66,8 @@ struct ArenaRequirements {
   size_t alignment = 64;        ///< the arena must start at this alignment
   /// Lower bound for scratch: the largest sum of bytes live at any op (no fragmentation).
   size_t live_lower_bound_bytes = 0;
-  int32_t num_buffers = 0;       ///< planned buffers (after aliasing)
-  int32_t num_elided_ops = 0;    ///< zero-copy concats / reshapes
+  int32_t num_buffers = 0;     ///< planned buffers (after aliasing)
+  int32_t num_elided_ops = 0;  ///< zero-copy concats / reshapes
 };
 
 /// Planner stack usage limits (planning uses fixed arrays on the stack, about 64 KiB).

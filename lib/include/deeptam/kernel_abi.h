@@ -91,7 +91,7 @@ constexpr int kNumStageKernels = static_cast<int>(StageKernel::kCount);
 struct KernelTable {
   KernelList lists[static_cast<int>(OpType::kCount)][kNumDomains];
   KernelList stages[kNumStageKernels];  ///< preference order, the reference last
-  IsaSet compiled;  ///< paths this table holds kernels for
+  IsaSet compiled;                      ///< paths this table holds kernels for
   IsaSet runnable;  ///< compiled paths this machine executes (what Engine::init may choose)
 
   const KernelList& list(OpType op, KernelDomain d) const {

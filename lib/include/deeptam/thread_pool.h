@@ -76,7 +76,7 @@ class WorkerPool final : public ThreadPool {
   void stop();
 
   int32_t threads_ = 1;
-  int32_t started_ = 0;  // worker threads running
+  int32_t started_ = 0;                 // worker threads running
   uint64_t handles_[kMaxThreads] = {};  // pthread_t of workers 1..started_
   Task task_ = nullptr;
   void* ctx_ = nullptr;

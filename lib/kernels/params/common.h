@@ -122,7 +122,8 @@ static inline bool tile_rows(const KernelCall& call, int32_t b, int32_t out_h, i
                              int32_t* y1) {
   const int64_t first = int64_t{b} * out_h;
   const int64_t lo = call.tile_begin > first ? int64_t{call.tile_begin} : first;
-  const int64_t hi = int64_t{call.tile_end} < first + out_h ? int64_t{call.tile_end} : first + out_h;
+  const int64_t hi =
+      int64_t{call.tile_end} < first + out_h ? int64_t{call.tile_end} : first + out_h;
   if (lo >= hi) return false;
   *y0 = static_cast<int32_t>(lo - first);
   *y1 = static_cast<int32_t>(hi - first);

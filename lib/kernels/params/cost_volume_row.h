@@ -48,9 +48,7 @@ struct CostVolumeRowArgs {
 static inline const CostVolumeRowArgs& cost_volume_row_args(const KernelCall& call) {
   return *static_cast<const CostVolumeRowArgs*>(call.args);
 }
-static inline bool cost_volume_row_supports(const KernelCall& call) {
-  return call.args != nullptr;
-}
+static inline bool cost_volume_row_supports(const KernelCall& call) { return call.args != nullptr; }
 static inline size_t cost_volume_row_workspace(const KernelCall& /*call*/) { return 0; }
 
 }  // namespace deeptam

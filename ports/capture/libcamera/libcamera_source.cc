@@ -29,10 +29,9 @@ namespace lc = libcamera;
 
 namespace {
 
-constexpr lc::PixelFormat kPreferred[] = {lc::formats::BGR888, lc::formats::RGB888,
-                                          lc::formats::YUYV,   lc::formats::NV12,
-                                          lc::formats::UYVY,   lc::formats::R8,
-                                          lc::formats::MJPEG};
+constexpr lc::PixelFormat kPreferred[] = {
+    lc::formats::BGR888, lc::formats::RGB888, lc::formats::YUYV, lc::formats::NV12,
+    lc::formats::UYVY,   lc::formats::R8,     lc::formats::MJPEG};
 
 void format_to(char* dst, size_t cap, const char* fmt, va_list ap) {
   if (cap == 0) return;
@@ -203,16 +202,16 @@ int count_cameras() {
   return n;
 }
 
-#define LC_FAIL(status, ...)                                                         \
-  do {                                                                               \
-    int n_ = std::snprintf(error_, sizeof error_, "libcamera: ");                    \
-    if (impl_ && impl_->id[0] != '\0') {                                             \
-      n_ += std::snprintf(error_ + n_, sizeof error_ - static_cast<size_t>(n_), "%s: ", \
-                          impl_->id);                                                \
-    }                                                                                \
-    std::snprintf(error_ + n_, sizeof error_ - static_cast<size_t>(n_), __VA_ARGS__); \
-    close();                                                                         \
-    return status;                                                                   \
+#define LC_FAIL(status, ...)                                                                      \
+  do {                                                                                            \
+    int n_ = std::snprintf(error_, sizeof error_, "libcamera: ");                                 \
+    if (impl_ && impl_->id[0] != '\0') {                                                          \
+      n_ +=                                                                                       \
+          std::snprintf(error_ + n_, sizeof error_ - static_cast<size_t>(n_), "%s: ", impl_->id); \
+    }                                                                                             \
+    std::snprintf(error_ + n_, sizeof error_ - static_cast<size_t>(n_), __VA_ARGS__);             \
+    close();                                                                                      \
+    return status;                                                                                \
   } while (0)
 
 Status LibcameraSource::open(const LibcameraOptions& o) {
@@ -287,7 +286,8 @@ Status LibcameraSource::open(const LibcameraOptions& o) {
   }
   m.stream = sc.stream();
   m.allocator = std::make_unique<lc::FrameBufferAllocator>(m.camera);
-  if (m.allocator->allocate(m.stream) < 0) LC_FAIL(Status::kDeviceError, "buffer allocation failed");
+  if (m.allocator->allocate(m.stream) < 0)
+    LC_FAIL(Status::kDeviceError, "buffer allocation failed");
   const auto& buffers = m.allocator->buffers(m.stream);
   const int n = static_cast<int>(buffers.size() < static_cast<size_t>(kMaxRequests)
                                      ? buffers.size()
@@ -296,7 +296,8 @@ Status LibcameraSource::open(const LibcameraOptions& o) {
     lc::FrameBuffer* fb = buffers[static_cast<size_t>(i)].get();
     Impl::Slot& slot = m.slots[i];
     const auto& planes = fb->planes();
-    if (planes.empty() || planes.size() > 3) LC_FAIL(Status::kUnsupported, "%zu planes", planes.size());
+    if (planes.empty() || planes.size() > 3)
+      LC_FAIL(Status::kUnsupported, "%zu planes", planes.size());
     slot.num_planes = static_cast<int>(planes.size());
     for (size_t p = 0; p < planes.size(); ++p) {
       // One mapping per distinct dmabuf, from offset 0 to the end of its last plane.
@@ -358,7 +359,8 @@ void LibcameraSource::close() {
     m.camera->disconnected.disconnect(&m);
   }
   for (int i = 0; i < kMaxRequests; ++i) {
-    for (int k = 0; k < m.slots[i].num_maps; ++k) ::munmap(m.slots[i].maps[k].base, m.slots[i].maps[k].length);
+    for (int k = 0; k < m.slots[i].num_maps; ++k)
+      ::munmap(m.slots[i].maps[k].base, m.slots[i].maps[k].length);
     m.slots[i] = Impl::Slot();
     m.requests[i].reset();
   }
@@ -385,8 +387,10 @@ Status LibcameraSource::next(Frame* frame) {
   Impl& m = *impl_;
   const Status bs = check_frame_buffers(info_, *frame);
   if (bs != Status::kOk) {
-    std::snprintf(error_, sizeof error_, "libcamera: %s: frame buffers: rgb needs %zu bytes, "
-                  "64-byte aligned", m.id, info_.rgb_bytes());
+    std::snprintf(error_, sizeof error_,
+                  "libcamera: %s: frame buffers: rgb needs %zu bytes, "
+                  "64-byte aligned",
+                  m.id, info_.rgb_bytes());
     return bs;
   }
   frame->end_of_stream = false;
@@ -427,11 +431,12 @@ Status LibcameraSource::next(Frame* frame) {
                                 : s.plane_length[0];
         if (layout_.format == PixelFormat::kNv12 && s.num_planes >= 2) {
           cs = convert_nv12_planes_to_rgb(s.plane[0], layout_.stride, s.plane[1], layout_.stride,
-                                          layout_.width, layout_.height, layout_.matrix,
-                                          frame->rgb, static_cast<size_t>(layout_.width) * 3);
+                                          layout_.width, layout_.height, layout_.matrix, frame->rgb,
+                                          static_cast<size_t>(layout_.width) * 3);
         } else {
-          cs = convert_to_rgb(layout_, s.plane[0], used < s.plane_length[0] ? used : s.plane_length[0],
-                              frame->rgb, static_cast<size_t>(layout_.width) * 3);
+          cs = convert_to_rgb(layout_, s.plane[0],
+                              used < s.plane_length[0] ? used : s.plane_length[0], frame->rgb,
+                              static_cast<size_t>(layout_.width) * 3);
         }
       }
     }

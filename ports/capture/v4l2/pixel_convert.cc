@@ -40,9 +40,7 @@ constexpr YuvCoeffs kCoeffs[4] = {
     make_coeffs(0.2126, 0.0722, false),  // kBt709Full
 };
 
-inline uint8_t clamp_u8(int32_t v) {
-  return static_cast<uint8_t>(v < 0 ? 0 : (v > 255 ? 255 : v));
-}
+inline uint8_t clamp_u8(int32_t v) { return static_cast<uint8_t>(v < 0 ? 0 : (v > 255 ? 255 : v)); }
 
 inline void yuv_pixel(const YuvCoeffs& k, int32_t y, int32_t u, int32_t v, uint8_t* out) {
   const int32_t yy = k.cy * (y - k.y0) + (1 << 15);
@@ -74,13 +72,20 @@ void packed422_to_rgb(const uint8_t* src, size_t stride, int32_t w, int32_t h, Y
 
 const char* pixel_format_name(PixelFormat f) {
   switch (f) {
-    case PixelFormat::kYuyv: return "YUYV";
-    case PixelFormat::kUyvy: return "UYVY";
-    case PixelFormat::kNv12: return "NV12";
-    case PixelFormat::kRgb24: return "RGB24";
-    case PixelFormat::kBgr24: return "BGR24";
-    case PixelFormat::kGrey: return "GREY";
-    case PixelFormat::kMjpeg: return "MJPEG";
+    case PixelFormat::kYuyv:
+      return "YUYV";
+    case PixelFormat::kUyvy:
+      return "UYVY";
+    case PixelFormat::kNv12:
+      return "NV12";
+    case PixelFormat::kRgb24:
+      return "RGB24";
+    case PixelFormat::kBgr24:
+      return "BGR24";
+    case PixelFormat::kGrey:
+      return "GREY";
+    case PixelFormat::kMjpeg:
+      return "MJPEG";
   }
   return "?";
 }
@@ -99,12 +104,17 @@ size_t min_stride(PixelFormat format, int32_t width) {
   const size_t w = static_cast<size_t>(width);
   switch (format) {
     case PixelFormat::kYuyv:
-    case PixelFormat::kUyvy: return (w + 1) / 2 * 4;
-    case PixelFormat::kNv12: return (w + 1) / 2 * 2;  // the chroma line is the wider one
+    case PixelFormat::kUyvy:
+      return (w + 1) / 2 * 4;
+    case PixelFormat::kNv12:
+      return (w + 1) / 2 * 2;  // the chroma line is the wider one
     case PixelFormat::kRgb24:
-    case PixelFormat::kBgr24: return w * 3;
-    case PixelFormat::kGrey: return w;
-    case PixelFormat::kMjpeg: return 0;
+    case PixelFormat::kBgr24:
+      return w * 3;
+    case PixelFormat::kGrey:
+      return w;
+    case PixelFormat::kMjpeg:
+      return 0;
   }
   return 0;
 }
@@ -122,8 +132,8 @@ void yuv_to_rgb_pixel(YuvMatrix matrix, int y, int u, int v, uint8_t* rgb) {
 }
 
 Status convert_nv12_planes_to_rgb(const uint8_t* y, size_t y_stride, const uint8_t* uv,
-                                  size_t uv_stride, int32_t w, int32_t h, YuvMatrix m,
-                                  uint8_t* rgb, size_t rgb_stride) {
+                                  size_t uv_stride, int32_t w, int32_t h, YuvMatrix m, uint8_t* rgb,
+                                  size_t rgb_stride) {
   if (y == nullptr || uv == nullptr || rgb == nullptr || w <= 0 || h <= 0) {
     return Status::kInvalidArgument;
   }
@@ -217,9 +227,8 @@ Status convert_to_rgb(const PixelLayout& l, const uint8_t* data, size_t bytes, u
                        rgb_stride);
       return Status::kOk;
     case PixelFormat::kNv12:
-      return convert_nv12_planes_to_rgb(data, l.stride,
-                                        data + l.stride * static_cast<size_t>(h), l.stride, w,
-                                        h, l.matrix, rgb, rgb_stride);
+      return convert_nv12_planes_to_rgb(data, l.stride, data + l.stride * static_cast<size_t>(h),
+                                        l.stride, w, h, l.matrix, rgb, rgb_stride);
     case PixelFormat::kRgb24:
       for (int32_t r = 0; r < h; ++r) {
         std::memcpy(rgb + static_cast<size_t>(r) * rgb_stride,
@@ -244,7 +253,8 @@ Status convert_to_rgb(const PixelLayout& l, const uint8_t* data, size_t bytes, u
         for (int32_t x = 0; x < w; ++x, o += 3) o[0] = o[1] = o[2] = s[x];
       }
       return Status::kOk;
-    case PixelFormat::kMjpeg: break;
+    case PixelFormat::kMjpeg:
+      break;
   }
   return Status::kInvalidArgument;
 }

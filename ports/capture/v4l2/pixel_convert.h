@@ -63,8 +63,8 @@ Status convert_to_rgb(const PixelLayout& layout, const uint8_t* data, size_t byt
 /// NV12 with separate planes (libcamera hands each plane its own offset). Unchecked apart from
 /// null pointers: the planes must hold height and ceil(height/2) lines of their strides.
 Status convert_nv12_planes_to_rgb(const uint8_t* y, size_t y_stride, const uint8_t* uv,
-                                  size_t uv_stride, int32_t width, int32_t height,
-                                  YuvMatrix matrix, uint8_t* rgb, size_t rgb_stride);
+                                  size_t uv_stride, int32_t width, int32_t height, YuvMatrix matrix,
+                                  uint8_t* rgb, size_t rgb_stride);
 
 /// One YCbCr sample -> RGB with the fixed-point arithmetic of convert_to_rgb() (the scalar
 /// definition the converters follow, exposed for tests).

@@ -15,9 +15,8 @@ namespace v4l2 {
 namespace {
 
 // Auto choice, best first: raw formats need no decoder and allocate nothing.
-constexpr PixelFormat kPreference[] = {PixelFormat::kYuyv,  PixelFormat::kUyvy,
-                                       PixelFormat::kNv12,  PixelFormat::kRgb24,
-                                       PixelFormat::kBgr24, PixelFormat::kGrey,
+constexpr PixelFormat kPreference[] = {PixelFormat::kYuyv,  PixelFormat::kUyvy,  PixelFormat::kNv12,
+                                       PixelFormat::kRgb24, PixelFormat::kBgr24, PixelFormat::kGrey,
                                        PixelFormat::kMjpeg};
 
 void copy_str(char* dst, size_t cap, const void* src, size_t src_cap) {
@@ -64,13 +63,20 @@ void fourcc_string(uint32_t fourcc, char out[5]) {
 
 uint32_t v4l2_fourcc_of(PixelFormat f) {
   switch (f) {
-    case PixelFormat::kYuyv: return V4L2_PIX_FMT_YUYV;
-    case PixelFormat::kUyvy: return V4L2_PIX_FMT_UYVY;
-    case PixelFormat::kNv12: return V4L2_PIX_FMT_NV12;
-    case PixelFormat::kRgb24: return V4L2_PIX_FMT_RGB24;
-    case PixelFormat::kBgr24: return V4L2_PIX_FMT_BGR24;
-    case PixelFormat::kGrey: return V4L2_PIX_FMT_GREY;
-    case PixelFormat::kMjpeg: return V4L2_PIX_FMT_MJPEG;
+    case PixelFormat::kYuyv:
+      return V4L2_PIX_FMT_YUYV;
+    case PixelFormat::kUyvy:
+      return V4L2_PIX_FMT_UYVY;
+    case PixelFormat::kNv12:
+      return V4L2_PIX_FMT_NV12;
+    case PixelFormat::kRgb24:
+      return V4L2_PIX_FMT_RGB24;
+    case PixelFormat::kBgr24:
+      return V4L2_PIX_FMT_BGR24;
+    case PixelFormat::kGrey:
+      return V4L2_PIX_FMT_GREY;
+    case PixelFormat::kMjpeg:
+      return V4L2_PIX_FMT_MJPEG;
   }
   return 0;
 }
@@ -248,9 +254,8 @@ Status V4l2Source::negotiate(const V4l2Options& o) {
       return fail(Status::kUnsupported,
                   "no supported pixel format (device offers: %s; supported: YUYV UYVY NV12 RGB3 "
                   "BGR3 GREY%s)",
-                  num_formats_ ? offered : "nothing", pixel_format_supported(PixelFormat::kMjpeg)
-                                                          ? " MJPG JPEG"
-                                                          : "");
+                  num_formats_ ? offered : "nothing",
+                  pixel_format_supported(PixelFormat::kMjpeg) ? " MJPG JPEG" : "");
     }
   }
 
@@ -263,7 +268,8 @@ Status V4l2Source::negotiate(const V4l2Options& o) {
     want_h = o.calibration.height;
   }
   if (want_w == 0 || want_h == 0) {  // keep the driver's current size
-    if (xioctl(VIDIOC_G_FMT, &f) != 0) return fail_errno(Status::kDeviceError, "VIDIOC_G_FMT", errno);
+    if (xioctl(VIDIOC_G_FMT, &f) != 0)
+      return fail_errno(Status::kDeviceError, "VIDIOC_G_FMT", errno);
     want_w = static_cast<int32_t>(f.fmt.pix.width);
     want_h = static_cast<int32_t>(f.fmt.pix.height);
     std::memset(&f, 0, sizeof f);
@@ -356,8 +362,8 @@ Status V4l2Source::start_streaming(const V4l2Options& o) {
     return fail(Status::kDeviceError, "insufficient buffer memory (REQBUFS granted %u of %d)",
                 req.count, o.buffers);
   }
-  const int n = req.count > static_cast<uint32_t>(kMaxBuffers) ? kMaxBuffers
-                                                               : static_cast<int>(req.count);
+  const int n =
+      req.count > static_cast<uint32_t>(kMaxBuffers) ? kMaxBuffers : static_cast<int>(req.count);
   for (int i = 0; i < n; ++i) {
     v4l2_buffer b;
     std::memset(&b, 0, sizeof b);
@@ -401,7 +407,8 @@ void V4l2Source::close() {
     (void)xioctl(VIDIOC_STREAMOFF, &type);
   }
   for (int i = 0; i < num_buffers_; ++i) {
-    if (buffers_[i].start != nullptr) (void)sys_.munmap(sys_.ctx, buffers_[i].start, buffers_[i].length);
+    if (buffers_[i].start != nullptr)
+      (void)sys_.munmap(sys_.ctx, buffers_[i].start, buffers_[i].length);
     buffers_[i] = Buffer();
   }
   if (!unplugged_) {
@@ -419,9 +426,7 @@ void V4l2Source::close() {
   errno = saved;
 }
 
-Status V4l2Source::rewind() {
-  return fail(Status::kUnsupported, "a live camera cannot rewind");
-}
+Status V4l2Source::rewind() { return fail(Status::kUnsupported, "a live camera cannot rewind"); }
 
 Status V4l2Source::next(Frame* frame) {
   if (frame == nullptr) return fail(Status::kInvalidArgument, "null frame");

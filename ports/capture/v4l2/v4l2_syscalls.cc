@@ -21,8 +21,8 @@ int sys_poll(void*, struct pollfd* fds, nfds_t nfds, int timeout_ms) {
   return ::poll(fds, nfds, timeout_ms);
 }
 
-constexpr Syscalls kSystem = {sys_open, sys_close, sys_ioctl, sys_mmap, sys_munmap, sys_poll,
-                              nullptr};
+constexpr Syscalls kSystem = {sys_open,   sys_close, sys_ioctl, sys_mmap,
+                              sys_munmap, sys_poll,  nullptr};
 
 }  // namespace
 

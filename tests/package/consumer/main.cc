@@ -34,7 +34,8 @@ int main(int argc, char** argv) {
   }
   std::printf("required_arena_bytes %zu\n", req.total_bytes);
 #if CONSUMER_HAVE_V4L2
-  std::printf("capture_v4l2 %s\n", deeptam::capture::pixel_format_name(deeptam::capture::PixelFormat::kNv12));
+  std::printf("capture_v4l2 %s\n",
+              deeptam::capture::pixel_format_name(deeptam::capture::PixelFormat::kNv12));
 #endif
   std::free(blob);
   return 0;

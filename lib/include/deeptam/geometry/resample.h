@@ -39,11 +39,11 @@ struct CameraCalibration {
 struct ResamplePlan {
   CameraCalibration source;
   int32_t out_width = 0, out_height = 0;
-  double sx = 0, sy = 0;                  ///< target focal / source focal
+  double sx = 0, sy = 0;  ///< target focal / source focal
   int32_t resized_width = 0, resized_height = 0;
-  int32_t x0 = 0, y0 = 0;                 ///< crop origin in the resized image (may be < 0)
-  bool bilinear = false;                  ///< true: PIL BILINEAR (sx > 1), else LANCZOS
-  bool needs_padding = false;             ///< the crop leaves the resized image (border fill)
+  int32_t x0 = 0, y0 = 0;      ///< crop origin in the resized image (may be < 0)
+  bool bilinear = false;       ///< true: PIL BILINEAR (sx > 1), else LANCZOS
+  bool needs_padding = false;  ///< the crop leaves the resized image (border fill)
 };
 
 /// Computes the plan. kInvalidArgument: non-positive focal lengths or sizes, or a resized size

@@ -53,9 +53,9 @@ constexpr double kRotationTolerance = 1e-3;
 
 enum class PoseError : uint8_t {
   kNone = 0,
-  kNonFinite,        ///< a NaN or Inf in R or t
-  kNotOrthonormal,   ///< max |RᵀR − I| > tolerance
-  kReflection,       ///< det R <= 0
+  kNonFinite,       ///< a NaN or Inf in R or t
+  kNotOrthonormal,  ///< max |RᵀR − I| > tolerance
+  kReflection,      ///< det R <= 0
 };
 /// A short lower-case description ("a rotation or translation entry is NaN or Inf", ...).
 const char* pose_error_message(PoseError e);

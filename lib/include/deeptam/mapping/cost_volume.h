@@ -1,17 +1,18 @@
 // Plane-sweep cost volumes of the DeepTAM mapper (docs/design.md §7.1 per frame, §7.2
 // aggregation over frames), for every reduced configuration: labels N (32 / 16 / 8, any N in
-// [2, kMaxCostVolumeLabels]), fixed or narrow band, full or half resolution, 1..kMaxCostVolumeFrames
-// frames besides the keyframe. docs/mapping.md describes both paths and their numbers.
+// [2, kMaxCostVolumeLabels]), fixed or narrow band, full or half
+// resolution, 1..kMaxCostVolumeFrames frames besides the keyframe. docs/mapping.md describes both
+// paths and their numbers.
 //
 // Two implementations:
 //  * float32 reference (`*_f32`): §7.1 literally, one geometry::depth_to_flow and one
 //    geometry::warp_bilinear per label, outputs ρ (N×h×w), conf (h×w), Z (N×h×w), and the
 //    confidence-weighted aggregation C (N×h×w), planar (the reference's NCHW without batch).
 //  * fixed-point fast path (`cost_volume_s8`): integer bilinear sampling of u8 images, exact
-//    integer costs, a Q30 confidence from a table of (1 − exp(−10Δ²))/Δ², 64-bit integer aggregation, and the
-//    normative requantization (lib/kernels/requant.h) straight into the int8 NHWC network input
-//    (fb_input / nb_input / refine_input). No float cost volume exists in between. It streams
-//    the image row by row, so its scratch does not grow with the image height.
+//    integer costs, a Q30 confidence from a table of (1 − exp(−10Δ²))/Δ², 64-bit integer
+//    aggregation, and the normative requantization (lib/kernels/requant.h) straight into the int8
+//    NHWC network input (fb_input / nb_input / refine_input). No float cost volume exists in
+//    between. It streams the image row by row, so its scratch does not grow with the image height.
 //
 // Conventions: images are RGB; u8 interleaved H×W×3 (the camera / resampler output), or float
 // planar 3×H×W in [−0.5, 0.5] (v = u8/255 − 0.5). Depth and labels are inverse depth (m⁻¹).
@@ -54,11 +55,11 @@ constexpr int32_t kMaxCostVolumeFrames = 16;
 /// One cost-volume configuration. Defaults: the original DeepTAM (32 labels, fixed band, full
 /// 320×240, up to 10 frames).
 struct CostVolumeConfig {
-  int32_t labels = 32;                                       ///< N, 2..kMaxCostVolumeLabels
+  int32_t labels = 32;  ///< N, 2..kMaxCostVolumeLabels
   CostVolumeBand band = CostVolumeBand::kFixed;
   CostVolumeResolution resolution = CostVolumeResolution::kFull;
   int32_t frames = 10;  ///< most frames (keyframe excluded) one call aggregates, 1..16
-  int32_t width = geometry::kCanonicalWidth;    ///< input image size (before any downsampling)
+  int32_t width = geometry::kCanonicalWidth;  ///< input image size (before any downsampling)
   int32_t height = geometry::kCanonicalHeight;
 
   /// Size of the cost volume (and of the network input): the input size, or half of it.
@@ -117,10 +118,11 @@ size_t cost_volume_frame_f32_scratch_bytes(const CostVolumeConfig& config);
 /// 16/32, 11/32, summed R, G, B in float32); ρ = (Σ 3×3 A, zero padded, raster order)·(1/9);
 /// M = M0·Π_l[warp(M0) ≠ 0]; conf = M·(1 − (Σ_l exp(−10(ρ_l − ρ*)²) − 1)/(N − 1)).
 /// key_chw / frame_chw: float 3×h×w in [−0.5, 0.5]. rho: N×h×w, conf: h×w (outputs).
-Status cost_volume_frame_f32(const CostVolumeConfig& config, const geometry::NormalizedIntrinsics& k,
-                             const float* key_chw, const float* frame_chw,
-                             const Eigen::Matrix3f& R, const Eigen::Vector3f& t, const float* base,
-                             float* rho, float* conf, void* scratch, size_t scratch_bytes);
+Status cost_volume_frame_f32(const CostVolumeConfig& config,
+                             const geometry::NormalizedIntrinsics& k, const float* key_chw,
+                             const float* frame_chw, const Eigen::Matrix3f& R,
+                             const Eigen::Vector3f& t, const float* base, float* rho, float* conf,
+                             void* scratch, size_t scratch_bytes);
 
 /// §7.2 running sums, in frame order: num (N×h×w) += conf·ρ, den (h×w) += conf. Zero num and
 /// den before the first frame (cost_volume_clear_f32).
@@ -160,15 +162,15 @@ Status cost_volume_f32(const CostVolumeConfig& config, const geometry::Normalize
 /// S = Σ_{3×3} (5·D_R + 16·D_G + 11·D_B) (D = |K − Ĩ| in Q10) is an exact integer with
 /// ρ = S / kCostVolumeCostDenominator.
 constexpr int64_t kCostVolumeCostDenominator = int64_t{9} * 32 * 510 * 1024;  // 150,405,120
-constexpr int64_t kCostVolumeConfOne = int64_t{1} << 30;  ///< conf in Q30
+constexpr int64_t kCostVolumeConfOne = int64_t{1} << 30;                      ///< conf in Q30
 
 /// Integer parameters for writing one network input tensor, prepared once (e.g. at Mapper
 /// init) from the tensor's float quantization; the per-call path uses only these integers.
 struct CostVolumeQuant {
   int32_t labels = 0;
-  int32_t channels = 0;      ///< channels of the input tensor (3 + N, or 4 + N for refine)
-  int32_t cost_channel = 0;  ///< channel of C_0 (3 for fb_input / nb_input, 4 for refine_input)
-  bool write_rgb = true;     ///< also write the keyframe RGB into channels 0..2
+  int32_t channels = 0;         ///< channels of the input tensor (3 + N, or 4 + N for refine)
+  int32_t cost_channel = 0;     ///< channel of C_0 (3 for fb_input / nb_input, 4 for refine_input)
+  bool write_rgb = true;        ///< also write the keyframe RGB into channels 0..2
   int8_t rgb_lut[3][256] = {};  ///< q of u8/255 − 0.5 per RGB channel (quantize_s8 rounding)
   int32_t mult[kMaxCostVolumeLabels] = {};   ///< C_l: q = zp + round(S̄·mult·2^(shift−31))
   int32_t shift[kMaxCostVolumeLabels] = {};  ///< (S̄ = aggregated cost in 1/denominator units)

@@ -68,10 +68,10 @@ enum class DepthStage : uint8_t { kFixedBand = 0, kNarrowBand = 1, kRefine = 2 }
 /// What one stage sees (cost-volume size h×w, planar float, valid during the call only).
 struct DepthStageInputs {
   DepthStage stage = DepthStage::kFixedBand;
-  int32_t iteration = 0;            ///< narrow-band iteration (0-based); 0 for the fixed band
+  int32_t iteration = 0;  ///< narrow-band iteration (0-based); 0 for the fixed band
   int32_t width = 0, height = 0, labels = 0;
-  const float* key_image = nullptr;  ///< 3×h×w in [−0.5, 0.5]
-  const float* cost = nullptr;       ///< aggregated C, N×h×w (§7.2)
+  const float* key_image = nullptr;    ///< 3×h×w in [−0.5, 0.5]
+  const float* cost = nullptr;         ///< aggregated C, N×h×w (§7.2)
   const float* label_depth = nullptr;  ///< label tensor Z, N×h×w (inverse depth)
   /// Narrow band: the current estimate D_prev (the band centre); refine: D_nb1. Null for FB.
   const float* depth = nullptr;
@@ -88,10 +88,10 @@ class DepthEstimator {
 
 /// Timings are not measured here (lib/ has no clock); counts only.
 struct MapperStats {
-  int32_t frames_used = 0;           ///< buffered frames the last compute_depth() aggregated
-  int32_t nb_iterations = 0;         ///< narrow-band iterations it ran
-  int32_t cost_volume_calls = 0;     ///< cost volumes it built (1 + N, + N for int8 refine)
-  int64_t valid_pixels = 0;          ///< pixels with finite D > 0 in its result
+  int32_t frames_used = 0;        ///< buffered frames the last compute_depth() aggregated
+  int32_t nb_iterations = 0;      ///< narrow-band iterations it ran
+  int32_t cost_volume_calls = 0;  ///< cost volumes it built (1 + N, + N for int8 refine)
+  int64_t valid_pixels = 0;       ///< pixels with finite D > 0 in its result
 };
 
 /// The mapper of one camera. Not copyable or movable after init (engines point into it); not
@@ -184,21 +184,21 @@ class Mapper {
   uint8_t* arena_ = nullptr;
   // Arena regions (see mapper.cc for the layout).
   uint8_t* key_rgb_ = nullptr;
-  uint8_t* frames_rgb_ = nullptr;   ///< capacity × W×H×3 ring
-  uint8_t* key_small_ = nullptr;    ///< keyframe at the cost-volume size (half resolution)
-  float* key_f32_ = nullptr;        ///< 3×h×w
-  float* cost_f32_ = nullptr;       ///< N×h×w (float path / estimator)
-  float* labels_f32_ = nullptr;     ///< N×h×w
+  uint8_t* frames_rgb_ = nullptr;  ///< capacity × W×H×3 ring
+  uint8_t* key_small_ = nullptr;   ///< keyframe at the cost-volume size (half resolution)
+  float* key_f32_ = nullptr;       ///< 3×h×w
+  float* cost_f32_ = nullptr;      ///< N×h×w (float path / estimator)
+  float* labels_f32_ = nullptr;    ///< N×h×w
   void* cv_scratch_ = nullptr;
   size_t cv_scratch_bytes_ = 0;
-  void* net_input_ = nullptr;       ///< shared by fb_input / nb_input / refine_input
-  void* dprev_input_ = nullptr;     ///< NB d_prev (f32 or s8)
+  void* net_input_ = nullptr;    ///< shared by fb_input / nb_input / refine_input
+  void* dprev_input_ = nullptr;  ///< NB d_prev (f32 or s8)
   void* outputs_[kMapperNets][4] = {};
-  float* depth_ = nullptr;          ///< current estimate D, h×w
-  float* d_nb1_ = nullptr;          ///< h×w
-  float* tmp_f32_ = nullptr;        ///< h×w (NB host soft-argmin, dequantized outputs)
+  float* depth_ = nullptr;    ///< current estimate D, h×w
+  float* d_nb1_ = nullptr;    ///< h×w
+  float* tmp_f32_ = nullptr;  ///< h×w (NB host soft-argmin, dequantized outputs)
   // Per-net I/O indices and quantization (prepared at init).
-  int32_t in_index_[kMapperNets] = {-1, -1, -1};  ///< fb_input / nb_input / refine_input
+  int32_t in_index_[kMapperNets] = {-1, -1, -1};   ///< fb_input / nb_input / refine_input
   int32_t dprev_index_ = -1;                       ///< NB d_prev graph input, -1 if absent
   int32_t out_index_[kMapperNets] = {-1, -1, -1};  ///< s / D_nb1 (or L) / D_nb2
   int32_t nb_cost_output_ = -1;                    ///< NB learned cost L
@@ -207,7 +207,7 @@ class Mapper {
   // FIFO.
   geometry::Se3 key_pose_;
   geometry::Se3 poses_[kMaxCostVolumeFrames];
-  int32_t head_ = 0;   ///< slot of the oldest frame
+  int32_t head_ = 0;  ///< slot of the oldest frame
   int32_t count_ = 0;
   CostVolumeFrame cv_frames_[kMaxCostVolumeFrames];
   bool has_keyframe_ = false;

@@ -7,8 +7,8 @@
 //   DEEPTAM_RETURN_IF_ERROR(deeptam::system::DeepTamSystem::required_arena_bytes(
 //       tracking_models, mapping_models, kernels, kernels.runnable, opt, &bytes));
 //   deeptam::system::DeepTamSystem sys;                  // one 64-byte aligned arena of `bytes`
-//   DEEPTAM_RETURN_IF_ERROR(sys.init(tracking_models, mapping_models, kernels, {arena, bytes}, opt));
-//   for each frame: sys.feed_frame(rgb, sensor_inverse_depth_or_null, &result);   // no heap
+//   DEEPTAM_RETURN_IF_ERROR(sys.init(tracking_models, mapping_models, kernels, {arena, bytes},
+//   opt)); for each frame: sys.feed_frame(rgb, sensor_inverse_depth_or_null, &result);   // no heap
 //
 // Per frame: track against the active keyframe (guess: the previous estimate); buffer the frame
 // in the mapper; on a keyframe-policy decision the frame becomes the keyframe and its depth is
@@ -93,10 +93,10 @@ enum class KeyframeDepthSource : uint8_t {
 const char* keyframe_depth_source_name(KeyframeDepthSource s);
 
 struct SystemFrameResult {
-  geometry::Se3 world_to_camera;  ///< the trajectory entry of this frame
+  geometry::Se3 world_to_camera;                    ///< the trajectory entry of this frame
   SystemState state = SystemState::kUninitialised;  ///< after this frame
-  bool tracked = false;           ///< track() ran against a keyframe
-  bool tracking_failed = false;   ///< the tracker's failure flag on the active keyframe
+  bool tracked = false;                             ///< track() ran against a keyframe
+  bool tracking_failed = false;  ///< the tracker's failure flag on the active keyframe
   /// The failed frame was re-tracked successfully against a previous keyframe, which became
   /// active again.
   bool retracked = false;
@@ -104,19 +104,19 @@ struct SystemFrameResult {
   /// Tracking was lost (failed, re-tracking failed too): a new bootstrap started at this frame,
   /// at the last good pose. Always reported, never hidden.
   bool lost = false;
-  bool new_keyframe = false;        ///< this frame became the active keyframe
+  bool new_keyframe = false;  ///< this frame became the active keyframe
   tracking::KeyframeReason reason = tracking::KeyframeReason::kNone;
   /// The active keyframe's depth was (re)computed by the mapper during this frame (bootstrap
   /// completion, new keyframe, or refinement).
   bool keyframe_mapped = false;
   bool bootstrap_completed = false;  ///< the bootstrap keyframe got its mapped depth now
   KeyframeDepthSource depth_source = KeyframeDepthSource::kNone;  ///< of the active keyframe
-  int32_t keyframe_id = -1;          ///< id of the active keyframe (0, 1, ... in creation order)
-  int64_t keyframe_frame = -1;       ///< its frame number (0-based count of feed_frame calls)
-  int32_t keyframes = 0;             ///< keyframes created so far
-  int32_t lost_count = 0;            ///< times tracking was lost so far
-  int32_t mapper_frames = 0;         ///< frames in the mapper's buffer
-  tracking::TrackResult track;       ///< valid when tracked (the active keyframe's attempt)
+  int32_t keyframe_id = -1;     ///< id of the active keyframe (0, 1, ... in creation order)
+  int64_t keyframe_frame = -1;  ///< its frame number (0-based count of feed_frame calls)
+  int32_t keyframes = 0;        ///< keyframes created so far
+  int32_t lost_count = 0;       ///< times tracking was lost so far
+  int32_t mapper_frames = 0;    ///< frames in the mapper's buffer
+  tracking::TrackResult track;  ///< valid when tracked (the active keyframe's attempt)
 };
 
 /// The full loop of one camera. Not copyable or movable after init; not thread safe. Tracker,
@@ -186,8 +186,8 @@ class DeepTamSystem {
     KeyframeDepthSource source = KeyframeDepthSource::kNone;
   };
   Status init_store(ByteSpan arena, size_t offset, const Layout& l);
-  Status start_bootstrap(const uint8_t* rgb, const float* inverse_depth,
-                         const geometry::Se3& pose, SystemFrameResult* out);
+  Status start_bootstrap(const uint8_t* rgb, const float* inverse_depth, const geometry::Se3& pose,
+                         SystemFrameResult* out);
   Status new_keyframe(const uint8_t* rgb, const float* inverse_depth, const geometry::Se3& pose,
                       SystemFrameResult* out);
   Status map_active_keyframe();
@@ -199,10 +199,10 @@ class DeepTamSystem {
   mapping::Mapper mapper_;
   tracking::KeyframePolicy policy_;
   StoredKeyframe store_[kMaxStoredKeyframes];
-  int32_t active_ = -1;        ///< slot of the active keyframe
-  int32_t newest_ = -1;        ///< slot of the newest keyframe
-  float* mapped_ = nullptr;    ///< mapper output, cv size
-  float* plane_ = nullptr;     ///< bootstrap plane, W×H
+  int32_t active_ = -1;      ///< slot of the active keyframe
+  int32_t newest_ = -1;      ///< slot of the newest keyframe
+  float* mapped_ = nullptr;  ///< mapper output, cv size
+  float* plane_ = nullptr;   ///< bootstrap plane, W×H
   SystemState state_ = SystemState::kUninitialised;
   geometry::Se3 last_pose_;
   int64_t frame_counter_ = 0;

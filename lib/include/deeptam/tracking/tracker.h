@@ -56,7 +56,7 @@ using Vector6d = Eigen::Matrix<double, 6, 1>;
 
 /// What one level sees, handed to a MotionEstimator. Pointers are valid during the call only.
 struct LevelInputs {
-  int32_t level = 0;          ///< 1..3
+  int32_t level = 0;              ///< 1..3
   int32_t width = 0, height = 0;  ///< the level's size (80×60, 160×120, 320×240)
   /// NHWC float32 [1,H,W,14] / [1,H,W,2] from geometry::build_tracking_input (non-finite → 0).
   const float* flow_input = nullptr;
@@ -100,10 +100,10 @@ struct QualityOptions {
 /// Bits of TrackResult::failure_reasons.
 enum FailureReason : uint32_t {
   kFailureNone = 0,
-  kFailureNonFinite = 1u << 0,         ///< a hypothesis or the pose is NaN / inf
-  kFailureSpread = 1u << 1,            ///< level-3 hypotheses disagree (σ_t or σ_r too large)
-  kFailureLowOverlap = 1u << 2,        ///< too few rendered keyframe pixels at level 3
-  kFailureLargeMotion = 1u << 3,       ///< estimate far from the guess
+  kFailureNonFinite = 1u << 0,    ///< a hypothesis or the pose is NaN / inf
+  kFailureSpread = 1u << 1,       ///< level-3 hypotheses disagree (σ_t or σ_r too large)
+  kFailureLowOverlap = 1u << 2,   ///< too few rendered keyframe pixels at level 3
+  kFailureLargeMotion = 1u << 3,  ///< estimate far from the guess
 };
 
 struct TrackerOptions {
@@ -130,8 +130,8 @@ struct LevelResult {
   geometry::RelativePose result;     ///< compose_increment(guess, increment)
   /// Σ = (1/64) Σ_j (δξ_j − δξ)(δξ_j − δξ)ᵀ (order r, t), WITHOUT the 0.1·I epsilon.
   Matrix6d covariance = Matrix6d::Zero();
-  double translation_spread_m = 0;   ///< sqrt(tr Σ_tt)
-  double rotation_spread_rad = 0;    ///< sqrt(tr Σ_rr)
+  double translation_spread_m = 0;  ///< sqrt(tr Σ_tt)
+  double rotation_spread_rad = 0;   ///< sqrt(tr Σ_rr)
 };
 
 struct TrackResult {
@@ -163,9 +163,8 @@ class Tracker {
   /// kernels.runnable for this host, or a board's set). Pure. Validates the models first
   /// (kInvalidArgument with the reason in *err: wrong role / arch / level / resolution, wrong
   /// input or output shape or dtype, for the model at models[i], i = level − 1).
-  static Status required_arena_bytes(const ModelView models[kNumLevels],
-                                     const KernelTable& kernels, IsaSet isa,
-                                     const TrackerOptions& options, size_t* bytes,
+  static Status required_arena_bytes(const ModelView models[kNumLevels], const KernelTable& kernels,
+                                     IsaSet isa, const TrackerOptions& options, size_t* bytes,
                                      ErrorInfo* err = nullptr);
   /// Arena bytes of init(estimator, ...) (no networks).
   static Status required_arena_bytes(const TrackerOptions& options, size_t* bytes,
@@ -248,8 +247,8 @@ void combine_hypotheses(const float* hypotheses, geometry::RelativePose* mean,
 /// role "tracking", arch "tracking<level>", level, resolution "<W_l>x<H_l>", inputs flow_input
 /// [1,H_l,W_l,14] and depth_input [1,H_l,W_l,2] (f32, s8 or u8), output motion_predict
 /// [1,64,1,6] (f32 or s8). kInvalidArgument with a message in *err.
-Status validate_tracking_model(const ModelView& model, int32_t level, int32_t width,
-                               int32_t height, ErrorInfo* err);
+Status validate_tracking_model(const ModelView& model, int32_t level, int32_t width, int32_t height,
+                               ErrorInfo* err);
 
 // ---------------------------------------------------------------------------------------------
 // Keyframe policy (§6.4)
@@ -297,10 +296,10 @@ struct SequenceOptions {
 };
 
 struct FrameResult {
-  geometry::Se3 world_to_camera;  ///< the estimate appended to the trajectory
-  bool initialised = false;       ///< a keyframe exists after this frame
-  bool tracked = false;           ///< track() ran (false for the bootstrap frame)
-  bool new_keyframe = false;      ///< this frame became the keyframe
+  geometry::Se3 world_to_camera;                  ///< the estimate appended to the trajectory
+  bool initialised = false;                       ///< a keyframe exists after this frame
+  bool tracked = false;                           ///< track() ran (false for the bootstrap frame)
+  bool new_keyframe = false;                      ///< this frame became the keyframe
   KeyframeReason reason = KeyframeReason::kNone;  ///< the rule that fired (or kNone)
   /// A rule fired but the frame had no depth, so no keyframe was created.
   bool keyframe_skipped_no_depth = false;
@@ -317,8 +316,7 @@ class SequenceTracker {
   /// tracked with the previous estimate as guess, then the policy decides whether it becomes the
   /// keyframe (its estimated pose, `inverse_depth` as depth). `inverse_depth` may be nullptr (no
   /// depth for this frame). No heap allocation.
-  Status feed_frame(const geometry::ImageRef& image, const float* inverse_depth,
-                    FrameResult* out);
+  Status feed_frame(const geometry::ImageRef& image, const float* inverse_depth, FrameResult* out);
   /// Forgets the trajectory; the next frame with depth bootstraps again.
   void reset();
   bool initialised() const { return initialised_; }
