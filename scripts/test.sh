@@ -76,6 +76,12 @@ for s in "${STAGES[@]}"; do
       # ctest ran it under -cpu max (neon_dot chosen); cortex-a53 must pick the plain NEON paths.
       qemu-aarch64 -L "$(qemu_root aarch64-linux-gnu)" -cpu cortex-a53 build/aarch64/tests/arm_kernels_test \
         --gtest_brief=1
+      # The renderer draws the same scenes and frames as on x86-64 (its hash is pinned there) and
+      # its portable math gives the same bits (docs/boards.md).
+      cmake --build --preset aarch64 -j "$JOBS" --target portable_math_test renderer_options_test
+      qemu-aarch64 -L "$(qemu_root aarch64-linux-gnu)" build/aarch64/tests/portable_math_test --gtest_brief=1
+      qemu-aarch64 -L "$(qemu_root aarch64-linux-gnu)" build/aarch64/tests/renderer_options_test \
+        --gtest_brief=1 --gtest_filter='SyntheticRenderOptions.DefaultOutputUnchanged'
       # One end-to-end run on the board's code path: the full loop (int8 tracking and mapping,
       # random-weight models) over 12 rendered frames, prepared on the host, run under qemu
       # (tests/reliability/reliability_driver; it fails on any error or a damaged arena guard).
