@@ -30,6 +30,9 @@ add_executable(dtq_reader_fuzz
   ${PROJECT_SOURCE_DIR}/lib/core/error.cc
   ${PROJECT_SOURCE_DIR}/lib/core/names.cc)
 target_include_directories(dtq_reader_fuzz PRIVATE ${PROJECT_SOURCE_DIR}/lib/include ${PROJECT_SOURCE_DIR})
+find_package(Eigen3 3.3 REQUIRED NO_MODULE)  # the cost-volume row reference kernel's vectors
+target_link_libraries(dtq_reader_fuzz PRIVATE Eigen3::Eigen)
+target_compile_definitions(dtq_reader_fuzz PRIVATE EIGEN_DONT_VECTORIZE)
 target_compile_options(dtq_reader_fuzz PRIVATE ${fuzz_flags} $<$<COMPILE_LANGUAGE:CXX>:-fno-exceptions>)
 target_link_options(dtq_reader_fuzz PRIVATE ${fuzz_flags})
 deeptam_set_warnings(dtq_reader_fuzz)

@@ -29,7 +29,7 @@ namespace deeptam {
   /* new ops: append above this line */
 // clang-format on
 
-#define DEEPTAM_OP_ENUMERATOR(e, number, name) e = number,
+#define DEEPTAM_OP_ENUMERATOR(e, number, name) e = (number),
 enum class OpType : uint16_t {
   kInvalid = 0,
   DEEPTAM_OPS(DEEPTAM_OP_ENUMERATOR) kCount  ///< one past the last op (the numbers are consecutive)
