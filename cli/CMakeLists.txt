@@ -24,4 +24,11 @@ if(TARGET deeptam_capture_libcamera)
   target_compile_definitions(deeptam_cli PRIVATE DEEPTAM_HAVE_LIBCAMERA=1)
 endif()
 deeptam_set_warnings(deeptam_cli)
+# The command is glue around lib/ and host/ (which keep their -O3): at -O1 its files, each a
+# large instantiation of CLI11 and nlohmann-json, compile in about two thirds of the time (a
+# third of a host build is this folder), and nothing it prints changes (IEEE float at every
+# level, -ffp-contract=off).
+if(CMAKE_BUILD_TYPE STREQUAL "Release")
+  target_compile_options(deeptam_cli PRIVATE -O1)
+endif()
 install(TARGETS deeptam_cli RUNTIME DESTINATION ${CMAKE_INSTALL_BINDIR})

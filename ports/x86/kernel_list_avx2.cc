@@ -21,6 +21,16 @@ Status tconv2d_s8_avx2(const KernelCall& call);
 size_t tconv2d_s8_avx2_pack_bytes(const KernelCall& call);
 Status tconv2d_s8_avx2_pack(const KernelCall& call, void* packed);
 Status cost_volume_row_avx2(const KernelCall& call);
+bool conv2d_f32_avx2_supports(const KernelCall& call);
+size_t conv2d_f32_avx2_workspace(const KernelCall& call);
+Status conv2d_f32_avx2(const KernelCall& call);
+size_t conv2d_f32_avx2_pack_bytes(const KernelCall& call);
+Status conv2d_f32_avx2_pack(const KernelCall& call, void* packed);
+bool tconv2d_f32_avx2_supports(const KernelCall& call);
+size_t tconv2d_f32_avx2_workspace(const KernelCall& call);
+Status tconv2d_f32_avx2(const KernelCall& call);
+size_t tconv2d_f32_avx2_pack_bytes(const KernelCall& call);
+Status tconv2d_f32_avx2_pack(const KernelCall& call, void* packed);
 
 namespace {
 
@@ -31,6 +41,14 @@ constexpr KernelEntry kConv2dS8[] = {
 constexpr KernelEntry kTConv2dS8[] = {
     {"tconv2d_s8_avx2", Isa::kAvx2, tconv2d_s8_avx2_supports, tconv2d_s8_avx2_workspace,
      tconv2d_s8_avx2, tconv2d_s8_avx2_pack_bytes, tconv2d_s8_avx2_pack, output_row_tiles},
+};
+constexpr KernelEntry kConv2dF32[] = {
+    {"conv2d_f32_avx2", Isa::kAvx2, conv2d_f32_avx2_supports, conv2d_f32_avx2_workspace,
+     conv2d_f32_avx2, conv2d_f32_avx2_pack_bytes, conv2d_f32_avx2_pack, output_row_tiles},
+};
+constexpr KernelEntry kTConv2dF32[] = {
+    {"tconv2d_f32_avx2", Isa::kAvx2, tconv2d_f32_avx2_supports, tconv2d_f32_avx2_workspace,
+     tconv2d_f32_avx2, tconv2d_f32_avx2_pack_bytes, tconv2d_f32_avx2_pack, output_row_tiles},
 };
 
 constexpr KernelEntry kCostVolumeRow[] = {
@@ -47,7 +65,16 @@ KernelList list_of(const KernelEntry (&e)[N]) {
 }  // namespace avx2
 
 KernelList avx2_kernels(OpType op, KernelDomain domain) {
-  if (domain != KernelDomain::kS8) return KernelList{};
+  if (domain == KernelDomain::kF32) {
+    switch (op) {
+      case OpType::kConv2d:
+        return avx2::list_of(avx2::kConv2dF32);
+      case OpType::kTConv2d:
+        return avx2::list_of(avx2::kTConv2dF32);
+      default:
+        return KernelList{};
+    }
+  }
   switch (op) {
     case OpType::kConv2d:
       return avx2::list_of(avx2::kConv2dS8);
