@@ -66,6 +66,11 @@ deeptam_set_warnings(deeptam_kernels_bench)
 add_executable(deeptam_mapping_bench cost_volume_bench.cc)
 target_link_libraries(deeptam_mapping_bench PRIVATE deeptam benchmark::benchmark)
 deeptam_set_warnings(deeptam_mapping_bench)
+# deeptam_tracking_input_bench: a tracking frame's work outside the networks, per level (the
+# host calibration of host/perf_model's tracking_input_cycles).
+add_executable(deeptam_tracking_input_bench tracking_input_bench.cc)
+target_link_libraries(deeptam_tracking_input_bench PRIVATE deeptam benchmark::benchmark)
+deeptam_set_warnings(deeptam_tracking_input_bench)
 
 # deeptam_render_bench: Google Benchmark of the synthetic renderer (host/synthetic/).
 if(TARGET deeptam_synthetic)

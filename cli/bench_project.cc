@@ -10,6 +10,7 @@
 
 #include <CLI/CLI.hpp>
 
+#include <algorithm>
 #include <cmath>
 #include <cstdio>
 #include <cstdlib>
@@ -133,6 +134,13 @@ void add_bench_project_options(CLI::App* cmd, ProjectBenchOptions* o) {
       cmd->add_option("--project-nb-iterations", o->edge.nb_iterations,
                       "--project: narrow-band iterations per keyframe (default: the model's, "
                       "else 3)");
+  cmd->add_flag("--project-ops", o->ops, "--project: every op of the projected networks");
+  std::string classes;
+  for (const std::string& c : perf::kernel_classes()) classes += (classes.empty() ? "" : ", ") + c;
+  cmd->add_option("--project-kernel", o->kernels,
+                  "--project: CLASS=FACTOR, the compute of that kernel class FACTOR x faster "
+                  "than the loop table (a new kernel's measured speed-up); classes: " +
+                      classes);
 }
 
 namespace {
@@ -205,98 +213,230 @@ Status resolve_project(const ProjectBenchOptions& o, perf::Board* board, perf::E
                  known->cores);
     return Status::kInvalidArgument;
   }
+  for (const std::string& k : o.kernels) {
+    const size_t eq = k.find('=');
+    const std::string cls = k.substr(0, eq);
+    const double factor = eq == std::string::npos ? 0.0 : std::atof(k.c_str() + eq + 1);
+    const auto& known_classes = perf::kernel_classes();
+    if (std::find(known_classes.begin(), known_classes.end(), cls) == known_classes.end() ||
+        !(factor > 0)) {
+      std::fprintf(stderr, "%s: --project-kernel %s: not CLASS=FACTOR with a known class and a "
+                   "factor > 0\n", tool, k.c_str());
+      return Status::kInvalidArgument;
+    }
+    threaded.speedups.push_back({cls, factor});
+  }
   *edge = o.edge;
   return apply_project_model(o, tool, edge, model_desc);
 }
 
-Status print_projection(const perf::Board& b, const perf::EdgeConfig& e,
-                        const std::string& model_desc, bool json) {
-  const char* tool = "deeptam bench";
-  const perf::Board* board = &b;
+namespace {
+
+// The projected networks and the frame / keyframe figures of one projection.
+struct Projection {
   perf::NetProjection levels[3], fb, nb, refine;
+  perf::TrackingProjection tr;
+  perf::KeyframeProjection kf;
+  double fps = 0;
+};
+
+Status project_all(const perf::Board& board, const perf::EdgeConfig& e, Projection* p) {
+  const char* tool = "deeptam bench";
   for (int l = 0; l < 3; ++l) {
     DEEPTAM_RETURN_IF_ERROR(
-        project_edge_network("tracking" + std::to_string(l + 1), e, *board, tool, &levels[l]));
+        project_edge_network("tracking" + std::to_string(l + 1), e, board, tool, &p->levels[l]));
   }
-  DEEPTAM_RETURN_IF_ERROR(project_edge_network("mapping_fb", e, *board, tool, &fb));
-  DEEPTAM_RETURN_IF_ERROR(project_edge_network("mapping_nb", e, *board, tool, &nb));
-  DEEPTAM_RETURN_IF_ERROR(project_edge_network("mapping_refine", e, *board, tool, &refine));
-  const perf::TrackingProjection tr = perf::project_tracking(
-      levels, *board, e.width_px, e.height_px, e.iterations, e.tracking_levels);
-  const perf::KeyframeProjection kf =
-      perf::project_keyframe(fb, nb, refine, *board, e.nb_iterations, e.cost_volumes(), e.labels,
-                             e.width_px, e.height_px, e.frames);
-  const double fps = tr.ms > 0 ? 1000.0 / tr.ms : 0;
+  DEEPTAM_RETURN_IF_ERROR(project_edge_network("mapping_fb", e, board, tool, &p->fb));
+  DEEPTAM_RETURN_IF_ERROR(project_edge_network("mapping_nb", e, board, tool, &p->nb));
+  DEEPTAM_RETURN_IF_ERROR(project_edge_network("mapping_refine", e, board, tool, &p->refine));
+  p->tr = perf::project_tracking(p->levels, board, e.width_px, e.height_px, e.iterations,
+                                 e.tracking_levels);
+  p->kf = perf::project_keyframe(p->fb, p->nb, p->refine, board, e.nb_iterations,
+                                 e.cost_volumes(), e.labels, e.width_px, e.height_px, e.frames);
+  p->fps = p->tr.ms > 0 ? 1000.0 / p->tr.ms : 0;
+  return Status::kOk;
+}
+
+// How much faster the networks alone, the tracking inputs alone, or both would have to be for
+// a tracking frame of `target_ms` (0: not reachable that way).
+struct Needed {
+  double networks = 0, inputs = 0, both = 0;
+};
+
+Needed needed_for(const perf::TrackingProjection& tr, double target_ms) {
+  const double inputs = tr.iterations * tr.input_ms, nets = tr.ms - inputs;
+  Needed n;
+  n.both = tr.ms / target_ms;
+  n.networks = inputs < target_ms ? nets / (target_ms - inputs) : 0;
+  n.inputs = nets < target_ms ? inputs / (target_ms - nets) : 0;
+  return n;
+}
+
+io::Json needed_json(const perf::TrackingProjection& tr, double fps) {
+  const Needed n = needed_for(tr, 1000.0 / fps);
+  const auto factor = [](double v) { return v > 0 ? four_digits(std::max(1.0, v)) : nullptr; };
+  return {{"fps", fps},
+          {"networks_x", factor(n.networks)},
+          {"inputs_x", factor(n.inputs)},
+          {"both_x", four_digits(std::max(1.0, n.both))}};
+}
+
+io::Json ops_json(const perf::NetProjection& n) {
+  io::Json ops = io::Json::array();
+  for (const perf::OpProjection& op : n.ops) {
+    const perf::LayerShape& l = op.shape;
+    ops.push_back({{"name", l.name},
+                   {"op", op_type_name(l.op)},
+                   {"class", op.kernel_class},
+                   {"in", {l.h, l.w, l.cin}},
+                   {"out", {l.ho, l.wo, l.cout}},
+                   {"kernel", {l.kh, l.kw}},
+                   {"stride", {l.sh, l.sw}},
+                   {"macs", op.macs},
+                   {"tile_macs", op.tile_macs},
+                   {"compute_ms", four_digits(op.compute_ms)},
+                   {"memory_ms", four_digits(op.memory_ms)},
+                   {"ms", four_digits(op.ms)}});
+  }
+  return ops;
+}
+
+void print_json(const perf::Board& board, const perf::EdgeConfig& e,
+                const std::string& model_desc, const Projection& p, bool ops) {
   const auto runs = [&](int l) { return l < e.tracking_levels ? e.iterations : 0; };
-  const double kf_nets = kf.ms - kf.cost_volume_ms;
-  if (json) {
-    io::Json model = {
-        {"source", model_desc},
-        {"width", four_digits(e.width)},
-        {"labels", e.labels},
-        {"cost_volume", std::to_string(e.width_px) + "x" + std::to_string(e.height_px)},
-        {"frames", e.frames},
-        {"tracking_levels", e.tracking_levels},
-        {"iterations", e.iterations},
-        {"nb_iterations", e.nb_iterations}};
-    io::Json tracking = {{"ms", four_digits(tr.ms)},
-                         {"fps", four_digits(fps)},
-                         {"input_ms", four_digits(tr.input_ms)},
-                         {"nets",
-                          {net_json(levels[0], runs(0)), net_json(levels[1], runs(1)),
-                           net_json(levels[2], runs(2))}}};
-    io::Json keyframe = {
-        {"ms", four_digits(kf.ms)},
-        {"networks_ms", four_digits(kf_nets)},
-        {"cost_volumes", kf.cost_volumes},
-        {"cost_volume_ms", four_digits(kf.cost_volume_ms)},
-        {"nets",
-         {net_json(fb, 1), net_json(nb, e.nb_iterations), net_json(refine, e.nb_iterations)}}};
-    io::Json j = {
-        {"board", board->name},
-        {"example", board->example},
-        {"mca_cpu", board->mca_cpu},
-        {"ghz", four_digits(board->ghz)},
-        {"dram_gbs", four_digits(board->dram_gbs)},
-        {"path", isa_name(board->loops.isa)},
-        {"cores", board->cores},
-        {"threads", board->threads},
-        {"dram_total_gbs", four_digits(board->dram_total_gbs)},
-        {"barrier_us", four_digits(board->barrier_us)},
-        {"model", std::move(model)},
-        {"tracking", std::move(tracking)},
-        {"keyframe", std::move(keyframe)},
-        {"targets", {{"tracking_fps_ge_30", fps >= 30}, {"keyframe_lt_1s", kf.ms < 1000}}}};
-    std::fputs(io::json_document(j).c_str(), stdout);
-    return Status::kOk;
+  const auto net = [&](const perf::NetProjection& n, int r) {
+    io::Json j = net_json(n, r);
+    if (ops) j["ops"] = ops_json(n);
+    return j;
+  };
+  io::Json model = {{"source", model_desc},
+                    {"width", four_digits(e.width)},
+                    {"labels", e.labels},
+                    {"cost_volume", std::to_string(e.width_px) + "x" + std::to_string(e.height_px)},
+                    {"frames", e.frames},
+                    {"tracking_levels", e.tracking_levels},
+                    {"iterations", e.iterations},
+                    {"nb_iterations", e.nb_iterations}};
+  io::Json tracking = {
+      {"ms", four_digits(p.tr.ms)},
+      {"fps", four_digits(p.fps)},
+      {"input_ms", four_digits(p.tr.input_ms)},
+      {"inputs_ms", four_digits(p.tr.iterations * p.tr.input_ms)},
+      {"nets", {net(p.levels[0], runs(0)), net(p.levels[1], runs(1)), net(p.levels[2], runs(2))}},
+      {"needed", {needed_json(p.tr, 30), needed_json(p.tr, 60)}}};
+  io::Json keyframe = {
+      {"ms", four_digits(p.kf.ms)},
+      {"networks_ms", four_digits(p.kf.ms - p.kf.cost_volume_ms)},
+      {"cost_volumes", p.kf.cost_volumes},
+      {"cost_volume_ms", four_digits(p.kf.cost_volume_ms)},
+      {"nets", {net(p.fb, 1), net(p.nb, e.nb_iterations), net(p.refine, e.nb_iterations)}}};
+  io::Json speedups = io::Json::object();
+  for (const perf::KernelSpeedup& k : board.speedups) speedups[k.kernel_class] = k.factor;
+  io::Json j = {
+      {"board", board.name},
+      {"example", board.example},
+      {"mca_cpu", board.mca_cpu},
+      {"ghz", four_digits(board.ghz)},
+      {"dram_gbs", four_digits(board.dram_gbs)},
+      {"path", isa_name(board.loops.isa)},
+      {"cores", board.cores},
+      {"threads", board.threads},
+      {"dram_total_gbs", four_digits(board.dram_total_gbs)},
+      {"barrier_us", four_digits(board.barrier_us)},
+      {"tracking_input_cycles", four_digits(board.tracking_input_cycles)},
+      {"kernel_speedups", std::move(speedups)},
+      {"model", std::move(model)},
+      {"tracking", std::move(tracking)},
+      {"keyframe", std::move(keyframe)},
+      {"targets",
+       {{"tracking_fps_ge_30", p.fps >= 30},
+        {"tracking_fps_ge_60", p.fps >= 60},
+        {"keyframe_lt_500ms", p.kf.ms < 500},
+        {"keyframe_lt_1s", p.kf.ms < 1000}}}};
+  std::fputs(io::json_document(j).c_str(), stdout);
+}
+
+void ops_table(const perf::NetProjection& n) {
+  std::printf("\n%s, per op:\n\n", n.name.c_str());
+  std::printf("| op | type | class | in | out | k | s | MMAC | compute ms | memory ms | ms |\n");
+  std::printf("|---|---|---|---|---|---|---|---|---|---|---|\n");
+  for (const perf::OpProjection& op : n.ops) {
+    const perf::LayerShape& l = op.shape;
+    std::printf("| %s | %s | %s | %dx%dx%d | %dx%dx%d | %dx%d | %dx%d | %.2f | %.3f | %.3f | %.3f |\n",
+                l.name.c_str(), op_type_name(l.op), op.kernel_class.c_str(), l.h, l.w, l.cin,
+                l.ho, l.wo, l.cout, l.kh, l.kw, l.sh, l.sw, static_cast<double>(op.macs) * 1e-6,
+                op.compute_ms, op.memory_ms, op.ms);
   }
+}
+
+void print_needed(const perf::TrackingProjection& tr, double fps) {
+  const Needed n = needed_for(tr, 1000.0 / fps);
+  if (n.both <= 1) return;
+  char nets[48] = "not enough alone", in[48] = "not enough alone";
+  if (n.networks > 0) std::snprintf(nets, sizeof nets, "%.2fx faster", n.networks);
+  if (n.inputs > 0) std::snprintf(in, sizeof in, "%.2fx faster", n.inputs);
+  std::printf("  needed for %.0f fps: networks %s (inputs as they are), or tracking inputs %s "
+              "(networks as they are), or both %.2fx faster\n",
+              fps, nets, in, n.both);
+}
+
+void print_text(const perf::Board& board, const perf::EdgeConfig& e,
+                const std::string& model_desc, const Projection& p, bool ops) {
   std::printf(
       "projected on %s (%s), %d of %d cores (the engine's pool: layers split by rows / "
       "channel blocks, %.1f us per barrier), path %s, loops timed with llvm-mca -mcpu=%s, "
       "DRAM %.1f GB/s per core, %.1f GB/s shared\n",
-      board->name, board->example, board->threads, board->cores, board->barrier_us,
-      isa_name(board->loops.isa), board->mca_cpu, board->dram_gbs, board->dram_total_gbs);
+      board.name, board.example, board.threads, board.cores, board.barrier_us,
+      isa_name(board.loops.isa), board.mca_cpu, board.dram_gbs, board.dram_total_gbs);
   std::printf(
       "model: %s: width %g, %d labels, cost volume %dx%d x %d frames, %d "
-      "tracking level(s) x %d pass(es), %d narrow-band iterations\n\n",
+      "tracking level(s) x %d pass(es), %d narrow-band iterations\n",
       model_desc.c_str(), e.width, e.labels, e.width_px, e.height_px, e.frames, e.tracking_levels,
       e.iterations, e.nb_iterations);
-  std::printf("| network | runs | MMAC | tile MMAC | compute ms | memory ms | ms per run |\n");
+  for (const perf::KernelSpeedup& k : board.speedups) {
+    std::printf("what-if: %s %.3gx faster than the loop table\n", k.kernel_class.c_str(),
+                k.factor);
+  }
+  const auto runs = [&](int l) { return l < e.tracking_levels ? e.iterations : 0; };
+  std::printf("\n| network | runs | MMAC | tile MMAC | compute ms | memory ms | ms per run |\n");
   std::printf("|---|---|---|---|---|---|---|\n");
-  for (int l = 0; l < 3; ++l) net_row(levels[l], runs(l));
-  net_row(fb, 1);
-  net_row(nb, e.nb_iterations);
-  net_row(refine, e.nb_iterations);
+  for (int l = 0; l < 3; ++l) net_row(p.levels[l], runs(l));
+  net_row(p.fb, 1);
+  net_row(p.nb, e.nb_iterations);
+  net_row(p.refine, e.nb_iterations);
+  if (ops) {
+    for (int l = 0; l < e.tracking_levels; ++l) ops_table(p.levels[l]);
+    ops_table(p.fb);
+  }
+  const perf::TrackingProjection& tr = p.tr;
   std::printf(
-      "\ntracking frame: %.1f ms = %.1f fps (networks %.1f ms + tracking inputs %.1f ms)"
-      "  [target >= 30 fps: %s]\n",
-      tr.ms, fps, tr.ms - tr.iterations * tr.input_ms, tr.iterations * tr.input_ms,
-      fps >= 30 ? "met" : "NOT met");
+      "\ntracking frame: %.1f ms = %.1f fps (networks %.1f ms + tracking inputs %.1f ms, "
+      "%.0f cycles per level pixel, one core)  [target >= 30 fps: %s; >= 60 fps: %s]\n",
+      tr.ms, p.fps, tr.ms - tr.iterations * tr.input_ms, tr.iterations * tr.input_ms,
+      board.tracking_input_cycles, p.fps >= 30 ? "met" : "NOT met",
+      p.fps >= 60 ? "met" : "NOT met");
+  print_needed(tr, 30);
+  print_needed(tr, 60);
+  const perf::KeyframeProjection& kf = p.kf;
   std::printf(
       "keyframe mapped: %.0f ms = networks %.0f ms (fixed band %.1f + %d x (narrow band "
-      "%.1f + refine %.1f)) + %d cost volumes %.0f ms  [target < 1 s: %s]\n",
-      kf.ms, kf_nets, fb.ms, kf.nb_iterations, nb.ms, refine.ms, kf.cost_volumes, kf.cost_volume_ms,
+      "%.1f + refine %.1f)) + %d cost volumes %.0f ms  [target < 500 ms: %s; < 1 s: %s]\n",
+      kf.ms, kf.ms - kf.cost_volume_ms, p.fb.ms, kf.nb_iterations, p.nb.ms, p.refine.ms,
+      kf.cost_volumes, kf.cost_volume_ms, kf.ms < 500 ? "met" : "NOT met",
       kf.ms < 1000 ? "met" : "NOT met");
+}
+
+}  // namespace
+
+Status print_projection(const perf::Board& board, const perf::EdgeConfig& e,
+                        const std::string& model_desc, bool json, bool ops) {
+  Projection p;
+  DEEPTAM_RETURN_IF_ERROR(project_all(board, e, &p));
+  if (json) {
+    print_json(board, e, model_desc, p, ops);
+  } else {
+    print_text(board, e, model_desc, p, ops);
+  }
   return Status::kOk;
 }
 

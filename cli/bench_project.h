@@ -5,6 +5,7 @@
 #define DEEPTAM_CLI_BENCH_PROJECT_H_
 
 #include <string>
+#include <vector>
 
 #include "deeptam/status.h"
 #include "host/perf_model/perf_model.h"
@@ -24,6 +25,9 @@ struct ProjectBenchOptions {
   std::string model = "deeptam-edge";
   perf::EdgeConfig edge;
   int threads = 1;  ///< bench --threads: workers of the engine's pool on the board (1..cores)
+  bool ops = false;  ///< --project-ops: every op of every projected network (table or JSON)
+  /// --project-kernel CLASS=FACTOR (repeatable): what-if speed-ups (perf::Board::speedups).
+  std::vector<std::string> kernels;
   CLI::Option* nb_iterations_option = nullptr;  ///< to tell a given value from the default
   CLI::Option* width_option = nullptr;          ///< (width and labels come from the model)
   CLI::Option* labels_option = nullptr;
@@ -38,7 +42,7 @@ Status resolve_project(const ProjectBenchOptions& o, perf::Board* board, perf::E
 
 /// Prints the projection (a table, or one JSON object); the error printed where it happens.
 Status print_projection(const perf::Board& board, const perf::EdgeConfig& edge,
-                        const std::string& model_desc, bool json);
+                        const std::string& model_desc, bool json, bool ops = false);
 
 /// The float graph of `arch` (tracking1..3, mapping_fb / _nb / _refine) at `e`'s width, labels
 /// and mapping resolution, projected on `board` as its int8 model. The error is printed with

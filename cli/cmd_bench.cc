@@ -286,7 +286,7 @@ void add_bench_command(CLI::App& app) {
       if (resolve_project(*project_opts, &board, &edge, &desc) != Status::kOk) {
         throw CLI::RuntimeError(2);
       }
-      if (print_projection(board, edge, desc, opts->json) != Status::kOk)
+      if (print_projection(board, edge, desc, opts->json, project_opts->ops) != Status::kOk)
         throw CLI::RuntimeError(1);
       return;
     }

@@ -61,7 +61,10 @@ std::vector<Board> make_boards() {
   b[0].loops = kDotN1;
   b[0].cost_volume_row_cycles = 187.1 / 4;
   b[0].cost_volume_rest_cycles = 10.2;
-  b[0].tracking_input_cycles = 60;
+  // Tracking inputs: 212 ns per level pixel on the x86 host at 2.45 GHz (one pass, the three
+  // levels, bench/tracking_input_bench.cc) = 520 cycles; an A76 is assumed to run this scalar
+  // float code at the host's cycles per pixel, an A72 at 1.33x and an A55 at 2x as many.
+  b[0].tracking_input_cycles = 520;
   b[0].cores = 4;
   b[0].dram_total_gbs = 12.0;  // assumed: ~70 % of the 17 GB/s peak with all cores streaming
   // Raspberry Pi 4: BCM2711, 4x Cortex-A72 at 1.8 GHz (boards since 2020), LPDDR4-3200, 32-bit
@@ -76,7 +79,7 @@ std::vector<Board> make_boards() {
   b[1].loops = kNeonA72;
   b[1].cost_volume_row_cycles = 322.2 / 4;
   b[1].cost_volume_rest_cycles = 13.6;
-  b[1].tracking_input_cycles = 80;
+  b[1].tracking_input_cycles = 693;
   b[1].cores = 4;
   b[1].dram_total_gbs = 8.0;  // assumed: ~60 % of the 12.8 GB/s peak
   // A typical Cortex-A55 board (e.g. RK3568 at 2.0 GHz, 2 GB LPDDR4; the RK3566 runs at 1.8),
@@ -94,7 +97,7 @@ std::vector<Board> make_boards() {
   b[2].softmax_cycles = 16;
   b[2].cost_volume_row_cycles = 468.0 / 4;
   b[2].cost_volume_rest_cycles = 20.4;
-  b[2].tracking_input_cycles = 120;
+  b[2].tracking_input_cycles = 1040;
   b[2].cores = 4;
   b[2].dram_total_gbs = 6.0;  // assumed
   b[2].barrier_us = 2.0;      // in-order cores, slower cache-line transfers (assumed)
@@ -141,9 +144,46 @@ std::string board_names() {
   return s;
 }
 
+std::string kernel_class(const LayerShape& l) {
+  switch (l.op) {
+    case OpType::kConv2d:
+      if (l.cout <= 4) return "conv_cout_le4";
+      return l.cin <= 4 ? "conv_cin_le4" : "conv";
+    case OpType::kTConv2d:
+      return "tconv";
+    case OpType::kFullyConnected:
+      return "fc";
+    default:
+      return op_type_name(l.op);
+  }
+}
+
+const std::vector<std::string>& kernel_classes() {
+  static const std::vector<std::string> names = [] {
+    std::vector<std::string> v = {"conv",  "conv_cout_le4",  "conv_cin_le4",
+                                  "tconv", "fc",             "tracking_input",
+                                  "cost_volume"};
+    for (const OpType op : {OpType::kAdd, OpType::kConcat, OpType::kCrop, OpType::kResizeNearest,
+                            OpType::kSoftmax, OpType::kSoftArgmin, OpType::kQuantize,
+                            OpType::kDequantize, OpType::kAbsTanh}) {
+      v.push_back(op_type_name(op));
+    }
+    return v;
+  }();
+  return names;
+}
+
+double speedup_of(const Board& b, const std::string& kernel_class) {
+  for (const KernelSpeedup& s : b.speedups) {
+    if (s.kernel_class == kernel_class && s.factor > 0) return s.factor;
+  }
+  return 1.0;
+}
+
 OpProjection project_layer(const LayerShape& l, const Board& b) {
   OpProjection p;
   p.shape = l;
+  p.kernel_class = kernel_class(l);
   const LoopTiming& t = b.loops;
   const double in_bytes = static_cast<double>(l.h) * l.w * l.cin * l.in_bytes_per_elem;
   const double out_elems = static_cast<double>(l.ho) * l.wo * l.cout;
@@ -214,7 +254,7 @@ OpProjection project_layer(const LayerShape& l, const Board& b) {
   const double share = static_cast<double>(ceil_div(units, workers)) / static_cast<double>(units);
   const double gbs =
       std::min(b.dram_gbs * static_cast<double>(workers), std::max(b.dram_gbs, b.dram_total_gbs));
-  p.compute_ms = ms_of(cycles * share, b);
+  p.compute_ms = ms_of(cycles * share, b) / speedup_of(b, p.kernel_class);
   p.memory_ms = bytes / (gbs * 1e6);
   p.ms = std::max(p.compute_ms, p.memory_ms) + (workers > 1 ? b.barrier_us * 1e-3 : 0.0);
   return p;
@@ -318,12 +358,17 @@ double cost_volume_ms(const Board& b, int32_t labels, int32_t width, int32_t hei
   const double cycles = row_pixels * (static_cast<double>(rows) *
                                           (b.cost_volume_row_cycles + b.cost_volume_rest_cycles) +
                                       (workers > 1 ? 2.0 * b.cost_volume_row_cycles : 0.0));
-  return ms_of(cycles, b);
+  return ms_of(cycles, b) / speedup_of(b, "cost_volume");
 }
 
-double tracking_input_ms(const Board& b, int32_t width, int32_t height) {
-  const double pixels = static_cast<double>(width) * height * (1.0 + 0.25 + 0.0625);
-  return ms_of(pixels * b.tracking_input_cycles, b);
+double tracking_input_ms(const Board& b, int32_t width, int32_t height, int32_t levels) {
+  // Level 3 is the frame, each coarser level a quarter of the one above.
+  const double shares[3] = {0.0625, 0.25, 1.0};
+  double pixels = 0;
+  for (int32_t l = 0; l < std::min(3, std::max(1, levels)); ++l) {
+    pixels += shares[l] * static_cast<double>(width) * height;
+  }
+  return ms_of(pixels * b.tracking_input_cycles, b) / speedup_of(b, "tracking_input");
 }
 
 TrackingProjection project_tracking(const NetProjection levels[3], const Board& board,
@@ -337,7 +382,7 @@ TrackingProjection project_tracking(const NetProjection levels[3], const Board& 
     t.levels[l] = levels[l];
     if (l < t.levels_run) nets += levels[l].ms;
   }
-  t.input_ms = tracking_input_ms(board, width, height);
+  t.input_ms = tracking_input_ms(board, width, height, t.levels_run);
   t.ms = t.iterations * (nets + t.input_ms);
   return t;
 }

@@ -44,6 +44,12 @@ struct LoopTiming {
   double fc_cycles = 0;                ///< cycles per fc iteration
 };
 
+/// A kernel class and its what-if speed factor (Board::speedups).
+struct KernelSpeedup {
+  std::string kernel_class;
+  double factor = 1;
+};
+
 /// One board profile: the core's clock and loop timings, memory system and RAM.
 struct Board {
   const char* name = "";     ///< cortex-a76 | cortex-a72 | cortex-a55
@@ -62,7 +68,11 @@ struct Board {
   /// llvm-mca, narrow band) and the scalar rest (box filter, confidence, aggregation; assumed).
   double cost_volume_row_cycles = 46.8;
   double cost_volume_rest_cycles = 10.2;
-  double tracking_input_cycles = 60;  ///< per pixel and level: virtual keyframe + warp + pyramid
+  /// Per pixel of a tracking level, all of build_tracking_input (decimation, three keyframe
+  /// renderings, packing): the host's measured cycles (bench/tracking_input_bench.cc) scaled by
+  /// the core's scalar speed against the host (assumed; docs/performance-arm.md "Tracking
+  /// inputs"). The input quantization and the valid-pixel count are not in it.
+  double tracking_input_cycles = 520;
   // The engine's thread pool (docs/core.md "Threads"): `threads` workers split every conv2d /
   // tconv2d by output rows and every fc by blocks of 16 channels (the slowest worker's share
   // counts), and the cost volumes by rows; other ops and the tracking inputs stay on one core.
@@ -70,6 +80,10 @@ struct Board {
   int32_t threads = 1;         ///< workers of the pool (1..cores); 1: the single-core model
   double dram_total_gbs = 12;  ///< sustained DRAM bandwidth of all cores together, GB/s (assumed)
   double barrier_us = 1.0;     ///< one barrier between two threaded layers, microseconds (assumed)
+  /// What-if speed-ups by kernel class (kernel_class()): the compute cycles of every op of that
+  /// class are divided by `factor` (a new kernel measured `factor` x faster than the one the
+  /// loop table describes). Empty: the loop table as it is.
+  std::vector<KernelSpeedup> speedups;
 };
 
 /// The built-in boards (cortex-a76, cortex-a72, cortex-a55), and lookup by name (nullptr if
@@ -91,8 +105,19 @@ struct LayerShape {
   int64_t weight_bytes = 0;
 };
 
+/// The kernel class of a layer, the key of Board::speedups: conv_cout_le4 (a conv2d with <= 4
+/// output channels), conv_cin_le4 (<= 4 input channels), conv (every other conv2d), tconv, fc,
+/// and for the other ops their op name (add, softmax, ...). Two work items outside the networks
+/// have their own: tracking_input and cost_volume.
+std::string kernel_class(const LayerShape& layer);
+/// The names kernel_class() can return (for --project-kernel's help and checks).
+const std::vector<std::string>& kernel_classes();
+/// factor of `kernel_class` in board.speedups (1 when absent).
+double speedup_of(const Board& board, const std::string& kernel_class);
+
 struct OpProjection {
   LayerShape shape;
+  std::string kernel_class;
   int64_t macs = 0;       ///< nominal MACs (model_stats' count)
   int64_t tile_macs = 0;  ///< MACs the tiles execute (padding of tiles and K included)
   double compute_ms = 0;
@@ -127,12 +152,12 @@ int64_t cost_volume_mac_eq(int32_t labels, int32_t width, int32_t height, int32_
 /// labels x width x height x frames x (cost_volume_row_cycles + cost_volume_rest_cycles).
 double cost_volume_ms(const Board& board, int32_t labels, int32_t width, int32_t height,
                       int32_t frames);
-/// Per-frame work of the tracker outside the networks: tracking inputs of the three levels
-/// (levels at W x H, W/2 x H/2, W/4 x H/4).
-double tracking_input_ms(const Board& board, int32_t width, int32_t height);
+/// Per-pass work of the tracker outside the networks: the tracking inputs of the levels run
+/// (level 3 at W x H, level 2 at W/2 x H/2, level 1 at W/4 x H/4; the first `levels` of them).
+/// On one core: the tracker builds them between the networks.
+double tracking_input_ms(const Board& board, int32_t width, int32_t height, int32_t levels = 3);
 
-/// Tracking frame: the first `levels_run` levels (`iterations` passes) plus their inputs (the
-/// inputs of all three levels are counted: conservative for a coarse model).
+/// Tracking frame: the first `levels_run` levels (`iterations` passes) plus their inputs.
 struct TrackingProjection {
   NetProjection levels[3];
   double input_ms = 0;
