@@ -1,34 +1,42 @@
 // deeptam simulate: host simulation of a Cortex-A board running the full loop on a sequence.
 //
-//   deeptam simulate --board cortex-a76|cortex-a72|cortex-a55 [--cores N] [--mem MB]
-//                    --sequence DIR [--frames A:B] [--model DIR] [--json]
+//   deeptam simulate --board cortex-a76|cortex-a72|cortex-a55 [--cores N] [--tracking-cores K]
+//                    [--mem MB] --sequence DIR [--frames A:B] [--model NAME|DIR|random] [--json]
 //
-// 1. Memory: the six int8 models (weights) plus DeepTamSystem::required_arena_bytes() for the
+// 1. Memory: the int8 models (weights) plus DeepTamSystem::required_arena_bytes() for the
 //    board's kernel set must fit --mem (default: the board's budget,
 //    host/perf_model/perf_model.cc).
 //    Without the NEON kernels in this build (an x86 host) their workspaces count as the
 //    reference kernels' (the output says so).
-// 2. Pipeline: the real DeepTamSystem (tracking, keyframes, mapping) runs on the host with the
-//    host's best int8 path (avx512vnni / avx2 / sse41 / neon_dot / ...). Every int8 path is
-//    bit-exact with the reference and so with the board's NEON path (tests/kernels), so the
-//    poses are the board's.
-// 3. Time: each processed frame costs the projected tracking time of the loaded models on the
-//    board (host/perf_model/perf_model.h), plus, when it mapped a keyframe, the projected fixed
-//    band + narrow-band iterations + refinement + the cost volumes the mapper actually built. With
-//    --cores >= 2 mapping runs on its own core and only tracking occupies the frame timeline.
-// 4. Real time: frames arrive at --camera-hz (30); a frame that arrives while the board is
-//    still busy is dropped (the system never sees it). Each dropped frame's pose is the last
+// 2. Pipeline: the real DeepTamSystem runs on the host with the host's best int8 path, with the
+//    models and system options of `deeptam run` (cli/run_full.cc full_loop_options: one
+//    definition). Every int8 path is bit-exact with the reference and so with the board's NEON
+//    path (tests/kernels), so the poses are the board's, and as long as no frame is dropped the
+//    trajectory is `deeptam run`'s, byte for byte.
+// 3. Time, the board's pool: with --cores 1 tracking and mapping share the core (a mapped
+//    keyframe delays the frames behind it). With N >= 2 cores, K of them track (--tracking-cores;
+//    default: the fewest that track within the camera period, at most N - 1) and the other N - K
+//    map keyframes: each side's time is projected on its own share of the cores and of the DRAM
+//    bandwidth (host/perf_model/perf_model.h), tracking never waits for a keyframe, and a mapped
+//    keyframe is ready when its mapping core finishes. The host runs the system synchronously
+//    (each keyframe mapped within the frame that makes it, as `deeptam run` does), so its poses
+//    stay `deeptam run`'s; the frames that the board would track before their keyframe's depth
+//    is ready (against the previous keyframe) are counted and reported, not re-tracked.
+// 4. Real time: frames arrive at --camera-hz (30); a frame that arrives while the tracking core
+//    is still busy is dropped (the system never sees it). Each dropped frame's pose is the last
 //    estimate (what an application would have), and the trajectory with those held poses is
 //    evaluated against the ground truth (TUM ATE / RPE, host/eval/trajectory_eval).
 //
-// Without --model, random-weight int8 models at the edge configuration are built (calibrated on
-// uniform random inputs): the timing and memory figures are the edge model's, the accuracy is
-// that of random weights and is printed as it is. --model DIR gives the six trained networks.
+// Without --model: the shipped default (deeptam-edge, int8; cli/model_dir.h). --model random
+// builds random-weight int8 models at --model-width / --model-labels (calibrated on uniform
+// random inputs): the timing and memory figures are that configuration's, the accuracy is that
+// of random weights and is printed as it is.
 //
 // --json prints one JSON object (host/io/json_out.h; figures that are not finite are null).
 #include <CLI/CLI.hpp>
 
 #include <algorithm>
+#include <cmath>
 #include <cstdio>
 #include <cstring>
 #include <memory>
@@ -38,6 +46,8 @@
 
 #include "cli/commands.h"
 #include "cli/mapped_file.h"
+#include "cli/model_dir.h"
+#include "cli/run_common.h"
 #include "cli/sequence_helpers.h"
 #include "cli/status_exit.h"
 #include "cli/stop_signal.h"
@@ -68,21 +78,22 @@ const char* const kArch[kNets] = {"tracking1",  "tracking2",  "tracking3",
 struct SimulateOptions {
   std::string board, sequence, frames, model, isa, layout = "auto", intrinsics, out;
   int cores = 1;
-  int threads = 0;    // --threads: host threads of the replay (0 = the cores available)
-  double mem_mb = 0;  // 0: the board's budget
+  int tracking_cores = 0;  // 0: the fewest that track within the camera period (<= cores - 1)
+  int threads = 0;         // --threads: host threads of the replay (0 = the cores available)
+  double mem_mb = 0;       // 0: the board's budget
   double camera_hz = 30;
   double depth_factor = 0;
   bool json = false, quiet = false, sensor_depth_all = false;
-  perf::EdgeConfig edge;  // the random models' configuration (without --model)
+  perf::EdgeConfig edge;  // --model random: the random models' configuration
 };
 
 Status sim_fail(const char* what, const std::string& msg) { return fail(kTool, what, msg); }
 
-// The six models, mapped from --model or built with random weights.
+// The models (cli/run_common.h's slots) and the options of `deeptam run` that load them.
 struct SimModels {
-  MappedFile files[kNets];
-  quant::ModelBlob blobs[kNets];
-  ModelView views[kNets];
+  LoadedModels loaded;
+  RunOptions run;
+  const ModelView* views = loaded.views;
   size_t weights_bytes = 0;
   std::string desc;  // the "model" of the output
 };
@@ -90,11 +101,13 @@ struct SimModels {
 // The board's side: the memory fit on its kernel set and the projected network times.
 struct BoardFit {
   const perf::Board* board = nullptr;
+  perf::Board track_board, map_board;  // the pool's two partitions (one board at --cores 1)
+  int tracking_cores = 1, mapping_cores = 0;
   size_t arena_bytes = 0;
   bool board_kernels_here = false;  // this build has the board's kernels (NEON)
   double budget_mb = 0, need_mb = 0;
   bool fits = false;
-  perf::NetProjection nets[kNets];
+  perf::NetProjection nets[kNets];      // on the tracking partition (levels), mapping (the rest)
   perf::TrackingProjection tracking;
   perf::KeyframeProjection nominal_kf;  // full FIFO, int8 cost volumes: when the run maps none
 };
@@ -106,8 +119,11 @@ struct Replay {
   std::unique_ptr<uint8_t, AlignedFree> arena;
   bool initialised = false;
   perf::RealTimeReplay replay;
-  double mapping_busy_until = 0;  // --cores >= 2: the mapping core's timeline
+  double mapping_busy_until = 0;  // --cores >= 2: the mapping cores' timeline
   int64_t mappings = 0, mapping_overlaps = 0, failures = 0, lost = 0, tracked = 0;
+  // --cores >= 2: frames the board tracks before their keyframe's depth is ready (in total,
+  // and the most for one keyframe).
+  int64_t frames_before_ready = 0, max_frames_before_ready = 0;
   double kf_ms_sum = 0, kf_ms_max = 0;
   std::string host_kernel;
   dataset::List<dataset::StampedPose> gt, est;
@@ -170,54 +186,91 @@ Status random_int8_model(const std::string& arch, const perf::EdgeConfig& e,
   return Status::kOk;
 }
 
+// --model random: six random int8 models at o.edge; otherwise the folder (NAME: a shipped
+// model, default deeptam-edge) loaded as `deeptam run` loads it.
 Status load_models(const SimulateOptions& o, SimModels* m) {
-  for (int i = 0; i < kNets; ++i) {
-    const void* data = nullptr;
-    size_t size = 0;
-    std::string error;
-    if (!o.model.empty()) {
-      if (m->files[i].open(o.model + "/" + kArch[i] + ".dtq", &error) != Status::kOk) {
-        return sim_fail("model", error);
-      }
-      data = m->files[i].data();
-      size = m->files[i].size();
-    } else {
+  RunOptions& ro = m->run;
+  ro.isa = o.isa;
+  ro.threads = o.threads;
+  ro.iterations = o.edge.iterations;
+  ro.nb_iterations = o.edge.nb_iterations;
+  ro.sensor_depth_all = o.sensor_depth_all;
+  ro.quiet = o.quiet;
+  if (o.model == "random") {
+    for (int i = 0; i < kNets; ++i) {
       if (!o.quiet) std::fprintf(stderr, "%s: building random int8 %s...\n", kTool, kArch[i]);
-      DEEPTAM_RETURN_IF_ERROR(random_int8_model(kArch[i], o.edge, &m->blobs[i]));
-      data = m->blobs[i].data();
-      size = m->blobs[i].size();
+      quant::ModelBlob& blob = m->loaded.blobs[i];
+      DEEPTAM_RETURN_IF_ERROR(random_int8_model(kArch[i], o.edge, &blob));
+      ErrorInfo err;
+      if (ModelView::parse(blob.data(), blob.size(), &m->loaded.views[i], &err) != Status::kOk) {
+        return sim_fail(kArch[i], err.message());
+      }
+      m->weights_bytes += blob.size();
     }
-    ErrorInfo err;
-    if (ModelView::parse(data, size, &m->views[i], &err) != Status::kOk) {
-      return sim_fail(kArch[i], err.message());
-    }
-    m->weights_bytes += size;
+    char random[160];
+    std::snprintf(random, sizeof random,
+                  "random int8 weights (timing and memory only), width %.6g, %d labels",
+                  o.edge.width, static_cast<int>(o.edge.labels));
+    m->desc = random;
+    return Status::kOk;
   }
-  char random[160];
-  std::snprintf(random, sizeof random,
-                "random int8 weights (timing and memory only), width %.6g, %d labels", o.edge.width,
-                static_cast<int>(o.edge.labels));
-  m->desc = !o.model.empty() ? o.model : random;
-  return Status::kOk;
-}
-
-// As deeptam run's full loop.
-Status system_options(const SimulateOptions& o, const SimModels& m, system::SystemOptions* sopt) {
   std::string error;
-  if (!engine_isa_from(o.isa, &sopt->tracker.engine, &error)) return sim_fail("options", error);
-  if (!set_engine_threads(o.threads, &sopt->tracker.engine, &error)) {
-    return sim_fail("--threads", error);
+  if (!resolve_model_dir(o.model.empty() ? kDefaultModelName : o.model, "int8", &ro.model,
+                         &error)) {
+    return sim_fail("model", error);
   }
-  sopt->mapper.engine = sopt->tracker.engine;
-  sopt->mapper.cost_volume.labels = meta_int(m.views[3], "labels", 32);
-  sopt->mapper.cost_volume.frames = mapping::kReferenceKeepFrames;
-  sopt->nb_iterations = o.edge.nb_iterations;
-  sopt->sensor_depth_for_all_keyframes = o.sensor_depth_all;
-  sopt->tracker.iterations = o.edge.iterations;
+  ro.tracking_levels = tracking_levels_in(ro.model);
+  if (ro.tracking_levels == 0) return sim_fail("model", ro.model + " has no tracking1.dtq");
+  ro.fixed_band_only = fixed_band_only_in(ro.model);
+  if (ro.fixed_band_only) ro.nb_iterations = 0;  // as deeptam run: no narrow-band networks
+  DEEPTAM_RETURN_IF_ERROR(load_full_loop_models(ro, &m->loaded));
+  for (int i = 0; i < kNets; ++i) m->weights_bytes += m->loaded.files[i].size();
+  m->desc = ro.model;
   return Status::kOk;
 }
 
-// The memory fit on the board's kernel set and the projected times of the loaded models.
+// The tracking levels of the loaded models on board `b`.
+Status project_tracking_on(const perf::Board& b, const SimModels& m,
+                           const system::SystemOptions& sopt, perf::NetProjection levels[3],
+                           perf::TrackingProjection* out) {
+  std::string error;
+  for (int i = 0; i < sopt.tracker.levels; ++i) {
+    if (perf::project_model(kArch[i], m.views[i], /*as_int8=*/false, b, &levels[i], &error) !=
+        Status::kOk) {
+      return sim_fail(kArch[i], error);
+    }
+  }
+  *out = perf::project_tracking(levels, b, sopt.tracker.width, sopt.tracker.height,
+                                sopt.tracker.iterations, sopt.tracker.levels);
+  return Status::kOk;
+}
+
+// The tracking cores of the pool: --tracking-cores, else the fewest whose projected tracking
+// frame fits the camera period (all but one core at most: mapping keeps one).
+Status tracking_cores_of(const SimulateOptions& o, const SimModels& m,
+                         const system::SystemOptions& sopt, BoardFit* f) {
+  f->tracking_cores = 1;
+  if (o.cores <= 1) return Status::kOk;
+  if (o.tracking_cores > 0) {
+    if (o.tracking_cores >= o.cores) {
+      return sim_fail("--tracking-cores", "must leave at least one of the --cores for mapping");
+    }
+    f->tracking_cores = o.tracking_cores;
+    return Status::kOk;
+  }
+  for (int k = 1; k < o.cores; ++k) {
+    f->tracking_cores = k;
+    perf::NetProjection levels[3];
+    perf::TrackingProjection t;
+    DEEPTAM_RETURN_IF_ERROR(
+        project_tracking_on(perf::partition(*f->board, k, o.cores), m, sopt, levels, &t));
+    if (t.ms <= 1000.0 / o.camera_hz) break;
+  }
+  return Status::kOk;
+}
+
+// The memory fit on the board's kernel set and the projected times of the loaded models on
+// the pool's partitions.
 Status fit_board(const SimulateOptions& o, const SimModels& m, const system::SystemOptions& sopt,
                  BoardFit* f) {
   const perf::Board& board = *f->board;
@@ -233,19 +286,25 @@ Status fit_board(const SimulateOptions& o, const SimModels& m, const system::Sys
   f->budget_mb = o.mem_mb > 0 ? o.mem_mb : static_cast<double>(board.budget_mb);
   f->need_mb = static_cast<double>(m.weights_bytes + f->arena_bytes) / (1024.0 * 1024.0);
   f->fits = f->need_mb <= f->budget_mb;
+  DEEPTAM_RETURN_IF_ERROR(tracking_cores_of(o, m, sopt, f));
+  f->mapping_cores = o.cores - f->tracking_cores;
+  f->track_board = perf::partition(board, f->tracking_cores, o.cores);
+  f->map_board =
+      f->mapping_cores > 0 ? perf::partition(board, f->mapping_cores, o.cores) : f->track_board;
+  DEEPTAM_RETURN_IF_ERROR(project_tracking_on(f->track_board, m, sopt, f->nets, &f->tracking));
   std::string error;
-  for (int i = 0; i < kNets; ++i) {
-    if (perf::project_model(kArch[i], m.views[i], /*as_int8=*/false, board, &f->nets[i], &error) !=
-        Status::kOk) {
+  for (int i = 3; i < kNets; ++i) {
+    if (m.views[i].num_ops() == 0) continue;  // a fixed-band-only folder has no NB / refine
+    if (perf::project_model(kArch[i], m.views[i], /*as_int8=*/false, f->map_board, &f->nets[i],
+                            &error) != Status::kOk) {
       return sim_fail(kArch[i], error);
     }
   }
-  f->tracking = perf::project_tracking(f->nets, board, sopt.tracker.width, sopt.tracker.height,
-                                       sopt.tracker.iterations);
   const mapping::CostVolumeConfig& cvc = sopt.mapper.cost_volume;
-  f->nominal_kf = perf::project_keyframe(f->nets[3], f->nets[4], f->nets[5], board,
-                                         sopt.nb_iterations, 1 + 2 * sopt.nb_iterations, cvc.labels,
-                                         sopt.tracker.width, sopt.tracker.height, cvc.frames);
+  const int32_t nb = sopt.mapper.fixed_band_only ? 0 : sopt.nb_iterations;
+  f->nominal_kf = perf::project_keyframe(f->nets[3], f->nets[4], f->nets[5], f->map_board, nb,
+                                         1 + 2 * nb, cvc.labels, cvc.cv_width(), cvc.cv_height(),
+                                         cvc.frames);
   return Status::kOk;
 }
 
@@ -333,15 +392,22 @@ Status process_frame(const SimulateOptions& o, const BoardFit& f, const SimModel
     const mapping::MapperStats& st = r->sys.mapper().stats();
     const mapping::CostVolumeConfig& cvc = sopt->mapper.cost_volume;
     const perf::KeyframeProjection kf = perf::project_keyframe(
-        f.nets[3], f.nets[4], f.nets[5], *f.board, st.nb_iterations, st.cost_volume_calls,
+        f.nets[3], f.nets[4], f.nets[5], f.map_board, st.nb_iterations, st.cost_volume_calls,
         cvc.labels, cvc.cv_width(), cvc.cv_height(), st.frames_used);
     ++r->mappings;
     r->kf_ms_sum += kf.ms;
     r->kf_ms_max = std::max(r->kf_ms_max, kf.ms);
-    if (o.cores >= 2) {
-      const double now = static_cast<double>(n) * (1000.0 / o.camera_hz);  // arrival time
-      if (now < r->mapping_busy_until) ++r->mapping_overlaps;  // would have waited for the core
-      r->mapping_busy_until = std::max(now, r->mapping_busy_until) + kf.ms;
+    if (f.mapping_cores > 0) {
+      // The keyframe is handed to the mapping cores once this frame is tracked; frames that
+      // arrive before its depth is ready are tracked against the previous keyframe on the board.
+      const double period = 1000.0 / o.camera_hz;
+      const double handed = static_cast<double>(n) * period + ms;
+      if (handed < r->mapping_busy_until) ++r->mapping_overlaps;  // waits for the mapping cores
+      r->mapping_busy_until = std::max(handed, r->mapping_busy_until) + kf.ms;
+      const auto before = static_cast<int64_t>(
+          std::ceil((r->mapping_busy_until - static_cast<double>(n) * period) / period) - 1);
+      r->frames_before_ready += std::max<int64_t>(0, before);
+      r->max_frames_before_ready = std::max(r->max_frames_before_ready, before);
     } else {
       ms += kf.ms;
     }
@@ -429,6 +495,8 @@ io::Json simulate_json(const SimulateOptions& o, const BoardFit& f, const SimMod
   js["board"] = f.board->name;
   js["example"] = f.board->example;
   js["cores"] = o.cores;
+  js["tracking_cores"] = f.tracking_cores;
+  js["mapping_cores"] = f.mapping_cores;
   js["board_path"] = isa_name(f.board->loops.isa);
   js["host_kernel"] = r.host_kernel;
   js["model"] = m.desc;
@@ -443,6 +511,8 @@ io::Json simulate_json(const SimulateOptions& o, const BoardFit& f, const SimMod
   js["keyframes"] = r.sys.keyframes();
   js["keyframes_mapped"] = r.mappings;
   js["mapping_overlaps"] = r.mapping_overlaps;
+  js["frames_before_keyframe_ready"] = r.frames_before_ready;
+  js["frames_before_keyframe_ready_max"] = r.max_frames_before_ready;
   js["latency_ms_mean"] = r.replay.mean_latency_ms();
   js["latency_ms_max"] = r.replay.max_latency_ms();
   js["frames"] = r.replay.frames();
@@ -487,10 +557,14 @@ void print_report(const SimulateOptions& o, const BoardFit& f, const SimModels& 
       "(mean of the %lld mapped of %d keyframes; nominal %.0f ms)\n",
       f.tracking.ms, f.tracking.ms > 0 ? 1000.0 / f.tracking.ms : 0.0, keyframe_ms(f, r),
       static_cast<long long>(r.mappings), r.sys.keyframes(), f.nominal_kf.ms);
-  const std::string cores = o.cores >= 2 ? ", mapping on its own core (" +
-                                               std::to_string(r.mapping_overlaps) +
-                                               " mappings waited for it)"
-                                         : "";
+  const std::string cores =
+      f.mapping_cores > 0
+          ? "; tracking on " + std::to_string(f.tracking_cores) + " core(s), mapping on " +
+                std::to_string(f.mapping_cores) + " (" + std::to_string(r.mapping_overlaps) +
+                " mappings waited for them; " + std::to_string(r.frames_before_ready) +
+                " frames tracked before their keyframe was ready, at most " +
+                std::to_string(r.max_frames_before_ready) + " for one)"
+          : "";
   std::printf(
       "real time at %.0f Hz: %lld frames, %lld processed, %lld dropped; %.1f fps; "
       "latency mean %.1f ms, max %.1f ms%s\n",
@@ -519,12 +593,15 @@ Status simulate(const SimulateOptions& o) {
   if (f.board == nullptr) {
     return sim_fail("--board", "unknown board '" + o.board + "' (" + perf::board_names() + ")");
   }
-  if (o.cores < 1) return sim_fail("--cores", "must be >= 1");
+  if (o.cores < 1 || o.cores > f.board->cores) {
+    return sim_fail("--cores", "must be 1.." + std::to_string(f.board->cores) + " on " +
+                                   f.board->name);
+  }
   if (!(o.camera_hz > 0)) return sim_fail("--camera-hz", "must be > 0");
   std::unique_ptr<SimModels> m(new SimModels);
   DEEPTAM_RETURN_IF_ERROR(load_models(o, m.get()));
   system::SystemOptions sopt;
-  DEEPTAM_RETURN_IF_ERROR(system_options(o, *m, &sopt));
+  DEEPTAM_RETURN_IF_ERROR(full_loop_options(m->run, m->loaded, &sopt));
   DEEPTAM_RETURN_IF_ERROR(fit_board(o, *m, sopt, &f));
   if (!f.fits) return report_no_fit(o, f, *m);
   std::unique_ptr<Replay> r(new Replay(o.camera_hz));
@@ -549,19 +626,25 @@ void add_simulate_command(CLI::App& app) {
       "Host simulation of a Cortex-A board: memory fit, projected time, real-time "
       "replay with drops, accuracy");
   cmd->add_option("--board", o->board, perf::board_names())->required();
-  cmd->add_option("--cores", o->cores, "Cores: with 2 or more, mapping runs on its own core")
+  cmd->add_option("--cores", o->cores,
+                  "Cores of the board: with 2 or more, tracking and mapping run side by side")
       ->capture_default_str();
+  cmd->add_option("--tracking-cores", o->tracking_cores,
+                  "With --cores >= 2: cores that track, the others map (default: the fewest that "
+                  "track within the camera period)");
   cmd->add_option("--mem", o->mem_mb, "Memory budget in MiB (default: the board's)");
   cmd->add_option("--sequence", o->sequence, "Sequence folder (TUM RGB-D or 7-Scenes)")->required();
   cmd->add_option("--frames", o->frames, "Inclusive 0-based range A:B in rgb.txt order");
   cmd->add_option("--model", o->model,
-                  "Folder with the six int8 .dtq models (default: random int8 models at the edge "
-                  "configuration)");
-  cmd->add_option("--model-width", o->edge.width, "Without --model: width multiplier")
+                  "Shipped model NAME or folder of int8 .dtq models, as deeptam run (default: "
+                  "deeptam-edge), or 'random': random int8 models at --model-width / "
+                  "--model-labels");
+  cmd->add_option("--model-width", o->edge.width, "--model random: width multiplier")
       ->capture_default_str();
-  cmd->add_option("--model-labels", o->edge.labels, "Without --model: depth labels")
+  cmd->add_option("--model-labels", o->edge.labels, "--model random: depth labels")
       ->capture_default_str();
-  cmd->add_option("--nb-iterations", o->edge.nb_iterations, "Narrow-band iterations per mapping")
+  cmd->add_option("--nb-iterations", o->edge.nb_iterations,
+                  "Narrow-band iterations per mapping (0 with a fixed-band-only model)")
       ->capture_default_str()
       ->check(CLI::Range(0, mapping::kMaxNarrowBandIterations));
   cmd->add_option("--camera-hz", o->camera_hz, "Camera rate of the replay")->capture_default_str();

@@ -16,6 +16,7 @@
 #include "deeptam/geometry/se3.h"
 #include "deeptam/mapping/mapper.h"
 #include "deeptam/model.h"
+#include "deeptam/system/deeptam_system.h"
 #include "deeptam/tracking/tracker.h"
 #include "host/dataset/dataset_source.h"
 #include "host/io/json_out.h"
@@ -85,6 +86,17 @@ struct LoadedModels {
 /// m->views[slot]. Without either, the error `no_model_msg`. Errors are printed.
 Status load_model(const RunOptions& o, const std::string& arch, const int* random_labels,
                   const char* no_model_msg, int slot, LoadedModels* m);
+
+/// The full loop's networks by slot: kFullLoopArch[i] in slot i (a coarse tracking model and
+/// a fixed-band-only folder leave their missing slots empty).
+constexpr const char* kFullLoopArch[LoadedModels::kSlots] = {
+    "tracking1", "tracking2", "tracking3", "mapping_fb", "mapping_nb", "mapping_refine"};
+/// The full loop's models of `o` (run_full.cc; `deeptam simulate` loads the same).
+Status load_full_loop_models(const RunOptions& o, LoadedModels* m);
+/// The full loop's system options for `o` and its models (one definition, so `deeptam
+/// simulate` runs exactly the system `deeptam run` does). Errors are printed.
+Status full_loop_options(const RunOptions& o, const LoadedModels& models,
+                         system::SystemOptions* sopt);
 
 /// DEEPTAM_ISA, then --isa, and --threads into the engine options. Errors are printed.
 Status engine_isa_options(const RunOptions& o, EngineOptions* engine);

@@ -46,28 +46,37 @@ struct FullRun {
   SteadyClock::time_point t_start;
 };
 
-// The six models (a coarse tracking model and a fixed-band-only folder have fewer) and the
-// system's options.
+// The six models and the system's options.
 Status init_options(const RunOptions& o, FullRun* r) {
-  static const char* const kArch[6] = {"tracking1",  "tracking2",  "tracking3",
-                                       "mapping_fb", "mapping_nb", "mapping_refine"};
+  DEEPTAM_RETURN_IF_ERROR(load_full_loop_models(o, &r->models));
+  return full_loop_options(o, r->models, &r->sopt);
+}
+
+}  // namespace
+
+Status load_full_loop_models(const RunOptions& o, LoadedModels* m) {
   for (int i = 0; i < 6; ++i) {
     if (i < 3 && i >= o.tracking_levels) continue;  // a coarse tracking model
     if (i > 3 && o.fixed_band_only) continue;
-    DEEPTAM_RETURN_IF_ERROR(load_model(o, kArch[i], &o.random_labels,
+    DEEPTAM_RETURN_IF_ERROR(load_model(o, kFullLoopArch[i], &o.random_labels,
                                        "give --model DIR (tracking1.dtq tracking2.dtq "
                                        "tracking3.dtq mapping_fb.dtq mapping_nb.dtq "
                                        "mapping_refine.dtq) or --random-width W",
-                                       i, &r->models));
+                                       i, m));
   }
-  system::SystemOptions& sopt = r->sopt;
+  return Status::kOk;
+}
+
+Status full_loop_options(const RunOptions& o, const LoadedModels& models,
+                         system::SystemOptions* out) {
+  system::SystemOptions& sopt = *out;
   sopt.policy = o.policy;
   sopt.tracker.iterations = o.iterations;
   sopt.tracker.levels = o.tracking_levels;
   DEEPTAM_RETURN_IF_ERROR(engine_isa_options(o, &sopt.tracker.engine));
   sopt.mapper.engine = sopt.tracker.engine;
   // Labels and resolution from the fixed-band model.
-  cost_volume_from_model(r->models.views[3], sopt.tracker.width, sopt.tracker.height,
+  cost_volume_from_model(models.views[3], sopt.tracker.width, sopt.tracker.height,
                          &sopt.mapper.cost_volume);
   sopt.mapper.cost_volume.frames = mapping::kReferenceKeepFrames;
   sopt.nb_iterations = o.nb_iterations;
@@ -76,6 +85,8 @@ Status init_options(const RunOptions& o, FullRun* r) {
   sopt.sensor_depth_for_all_keyframes = o.sensor_depth_all;
   return Status::kOk;
 }
+
+namespace {
 
 io::Json full_summary(const RunOptions& o, const FullRun& r, const BadFrames& bad,
                       const std::string& status) {

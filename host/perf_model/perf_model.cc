@@ -131,6 +131,15 @@ const std::vector<Board>& boards() {
   return b;
 }
 
+Board partition(const Board& board, int32_t cores, int32_t of) {
+  Board b = board;
+  b.threads = std::max(1, cores);
+  if (of > cores && of > 0) {
+    b.dram_total_gbs = std::max(b.dram_gbs, board.dram_total_gbs * b.threads / of);
+  }
+  return b;
+}
+
 const Board* find_board(const std::string& name) {
   for (const Board& b : boards()) {
     if (name == b.name) return &b;

@@ -86,6 +86,11 @@ struct Board {
   std::vector<KernelSpeedup> speedups;
 };
 
+/// `cores` of the board's `of` cores as a board of their own: a pool of `cores` workers, and the
+/// shared DRAM bandwidth in proportion (the other cores stream at the same time: tracking and
+/// mapping side by side in `deeptam simulate`).
+Board partition(const Board& board, int32_t cores, int32_t of);
+
 /// The built-in boards (cortex-a76, cortex-a72, cortex-a55), and lookup by name (nullptr if
 /// unknown).
 const std::vector<Board>& boards();
