@@ -2,7 +2,7 @@
 // the three levels' inputs (decimation, three keyframe renderings, 14 + 2 channel packing) at
 // 320x240, one level per benchmark, single thread. host/perf_model prices this work on a board
 // at the host's cycles per pixel (docs/performance-arm.md "Tracking inputs"); this benchmark is
-// where those cycles come from. The keyframe is a slanted plane seen from a pose 2 cm and 1 deg
+// where those cycles come from; threads 2 runs the same work over a pool (its speed-up here). The keyframe is a slanted plane seen from a pose 2 cm and 1 deg
 // off (every pixel renders).
 #include <benchmark/benchmark.h>
 
@@ -13,13 +13,21 @@
 
 #include "deeptam/geometry/camera.h"
 #include "deeptam/geometry/tracking_input.h"
+#include "deeptam/thread_pool.h"
 
 namespace {
 
 using namespace deeptam;
 
+// range(0): level; range(1): threads (1: no pool; the pool splits the level into four tasks).
 void BM_TrackingInput(benchmark::State& state) {
   const int32_t level = static_cast<int32_t>(state.range(0));
+  const int32_t threads = static_cast<int32_t>(state.range(1));
+  WorkerPool pool;
+  if (threads > 1 && pool.start(threads) != Status::kOk) {
+    state.SkipWithError("pool");
+    return;
+  }
   const int32_t W = geometry::kCanonicalWidth, H = geometry::kCanonicalHeight;
   const size_t P = static_cast<size_t>(W) * H;
   std::mt19937 rng(5);
@@ -45,7 +53,8 @@ void BM_TrackingInput(benchmark::State& state) {
   for (auto _ : state) {
     if (geometry::build_tracking_input(key_im, inv.data(), cur_im, geometry::kCanonicalIntrinsics,
                                        guess, level, flow.data(), depth.data(), scratch.data(),
-                                       scratch_bytes) != Status::kOk) {
+                                       scratch_bytes,
+                                       threads > 1 ? &pool : nullptr) != Status::kOk) {
       state.SkipWithError("build_tracking_input failed");
       break;
     }
@@ -59,5 +68,9 @@ void BM_TrackingInput(benchmark::State& state) {
 
 }  // namespace
 
-BENCHMARK(BM_TrackingInput)->Arg(1)->Arg(2)->Arg(3)->ArgName("level")->Unit(benchmark::kMicrosecond);
+BENCHMARK(BM_TrackingInput)
+    ->ArgsProduct({{1, 2, 3}, {1, 2}})
+    ->ArgNames({"level", "threads"})
+    ->UseRealTime()
+    ->Unit(benchmark::kMicrosecond);
 BENCHMARK_MAIN();

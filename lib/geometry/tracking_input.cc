@@ -1,7 +1,10 @@
 // One tracking level's network inputs (docs/design.md §5.1 A/B): decimation, three renderings,
 // 14 + 2 channel NHWC packing with non-finite → 0. Scratch layout (floats, level size P = W_l·H_l):
 // key image 3P | key depth P | 1.2·depth P | near img 3P | near dep P | far img 3P | far dep P |
-// near2 img 3P | near2 dep P | splat weights P  = 18P.
+// near2 img 3P | near2 dep P | splat weights 3 x P | current image 3P  = 23P. The three
+// renderings and the current image's decimation are independent (each its own output and splat
+// weights): with a pool they run as four tasks over its workers, each the same sequential code,
+// so the outputs are the same bytes for any thread count.
 #include "deeptam/geometry/tracking_input.h"
 
 #include <cmath>
@@ -13,7 +16,8 @@ namespace deeptam {
 namespace geometry {
 namespace {
 
-constexpr size_t kScratchPlanes = 18;
+constexpr size_t kScratchPlanes = 23;
+constexpr int32_t kTasks = 4;  // near, far, near2 renderings; current image decimation
 
 bool level_size(int32_t width, int32_t height, int32_t level, int32_t* w, int32_t* h) {
   const int32_t steps = tracking_level_steps(level);
@@ -34,6 +38,44 @@ Status decimate_image(const ImageRef& im, int32_t steps, float* out_chw) {
 
 inline float finite_or_zero(float v) { return std::isfinite(v) ? v : 0.0f; }
 
+// The four independent tasks of one level over its scratch planes.
+struct LevelTasks {
+  float *key_img, *key_dep, *key_dep12, *near_img, *near_dep, *far_img, *far_dep, *near2_img,
+      *near2_dep, *wsum, *cur_img;
+  size_t P;
+  int32_t w, h, steps;
+  NormalizedIntrinsics k;
+  Eigen::Matrix3f R;
+  Eigen::Vector3f t;
+  const ImageRef* current;
+  int32_t workers = 1;
+  Status status[kTasks] = {Status::kOk, Status::kOk, Status::kOk, Status::kOk};
+
+  Status run(int32_t task) {
+    const size_t wsum_bytes = P * sizeof(float);
+    TransferOptions near_opt, far_opt;
+    far_opt.pass_near = false;
+    switch (task) {
+      case 0:
+        return transfer_keyframe(key_img, 3, key_dep, w, h, k, R, t, near_opt, near_img, near_dep,
+                                 wsum, wsum_bytes);
+      case 1:
+        return transfer_keyframe(key_img, 3, key_dep, w, h, k, R, t, far_opt, far_img, far_dep,
+                                 wsum + P, wsum_bytes);
+      case 2:
+        return transfer_keyframe(key_img, 3, key_dep12, w, h, k, R, t, near_opt, near2_img,
+                                 near2_dep, wsum + 2 * P, wsum_bytes);
+      default:
+        return decimate_image(*current, steps, cur_img);
+    }
+  }
+  // Worker `worker` of n runs tasks worker, worker + n, ...
+  static void run_worker(void* ctx, int32_t worker) {
+    LevelTasks* self = static_cast<LevelTasks*>(ctx);
+    for (int32_t i = worker; i < kTasks; i += self->workers) self->status[i] = self->run(i);
+  }
+};
+
 }  // namespace
 
 int32_t tracking_level_steps(int32_t level) { return level >= 1 && level <= 3 ? 3 - level : -1; }
@@ -47,7 +89,8 @@ size_t tracking_input_scratch_bytes(int32_t width, int32_t height, int32_t level
 Status build_tracking_input(const ImageRef& key_image, const float* key_inverse_depth,
                             const ImageRef& current_image, const NormalizedIntrinsics& k,
                             const RelativePose& guess, int32_t level, float* flow_input,
-                            float* depth_input, void* scratch, size_t scratch_bytes) {
+                            float* depth_input, void* scratch, size_t scratch_bytes,
+                            ThreadPool* pool) {
   int32_t w, h;
   if (key_image.data == nullptr || current_image.data == nullptr || key_inverse_depth == nullptr ||
       flow_input == nullptr || scratch == nullptr || key_image.width != current_image.width ||
@@ -60,35 +103,45 @@ Status build_tracking_input(const ImageRef& key_image, const float* key_inverse_
   const int32_t steps = tracking_level_steps(level);
   const size_t P = static_cast<size_t>(w) * static_cast<size_t>(h);
   float* s = static_cast<float*>(scratch);
-  float* key_img = s;
-  float* key_dep = key_img + 3 * P;
-  float* key_dep12 = key_dep + P;
-  float* near_img = key_dep12 + P;
-  float* near_dep = near_img + 3 * P;
-  float* far_img = near_dep + P;
-  float* far_dep = far_img + 3 * P;
-  float* near2_img = far_dep + P;
-  float* near2_dep = near2_img + 3 * P;
-  float* wsum = near2_dep + P;
-  const size_t wsum_bytes = P * sizeof(float);
+  LevelTasks t;
+  t.key_img = s;
+  t.key_dep = t.key_img + 3 * P;
+  t.key_dep12 = t.key_dep + P;
+  t.near_img = t.key_dep12 + P;
+  t.near_dep = t.near_img + 3 * P;
+  t.far_img = t.near_dep + P;
+  t.far_dep = t.far_img + 3 * P;
+  t.near2_img = t.far_dep + P;
+  t.near2_dep = t.near2_img + 3 * P;
+  t.wsum = t.near2_dep + P;
+  t.cur_img = t.wsum + 3 * P;
+  t.P = P;
+  t.w = w;
+  t.h = h;
+  t.steps = steps;
+  t.k = k;
+  t.current = &current_image;
 
-  DEEPTAM_RETURN_IF_ERROR(decimate_image(key_image, steps, key_img));
+  DEEPTAM_RETURN_IF_ERROR(decimate_image(key_image, steps, t.key_img));
   DEEPTAM_RETURN_IF_ERROR(
-      decimate(key_inverse_depth, 1, key_image.width, key_image.height, steps, key_dep));
-  for (size_t i = 0; i < P; ++i) key_dep12[i] = 1.2f * key_dep[i];  // TF: depth_key * 1.2 (f32)
+      decimate(key_inverse_depth, 1, key_image.width, key_image.height, steps, t.key_dep));
+  for (size_t i = 0; i < P; ++i) t.key_dep12[i] = 1.2f * t.key_dep[i];  // TF: depth_key * 1.2
 
-  const Eigen::Matrix3f R = angle_axis_to_rotation_matrix(guess.r);
-  TransferOptions near_opt, far_opt;
-  far_opt.pass_near = false;
-  DEEPTAM_RETURN_IF_ERROR(transfer_keyframe(key_img, 3, key_dep, w, h, k, R, guess.t, near_opt,
-                                            near_img, near_dep, wsum, wsum_bytes));
-  DEEPTAM_RETURN_IF_ERROR(transfer_keyframe(key_img, 3, key_dep, w, h, k, R, guess.t, far_opt,
-                                            far_img, far_dep, wsum, wsum_bytes));
-  DEEPTAM_RETURN_IF_ERROR(transfer_keyframe(key_img, 3, key_dep12, w, h, k, R, guess.t, near_opt,
-                                            near2_img, near2_dep, wsum, wsum_bytes));
-  // The current image goes through the key-image slot, which is no longer needed.
-  DEEPTAM_RETURN_IF_ERROR(decimate_image(current_image, steps, key_img));
-  const float* cur_img = key_img;
+  t.R = angle_axis_to_rotation_matrix(guess.r);
+  t.t = guess.t;
+  if (pool != nullptr && pool->num_threads() > 1) {
+    t.workers = pool->num_threads();
+    pool->run(&LevelTasks::run_worker, &t);
+  } else {
+    for (int32_t i = 0; i < kTasks; ++i) t.status[i] = t.run(i);
+  }
+  for (int32_t i = 0; i < kTasks; ++i) DEEPTAM_RETURN_IF_ERROR(t.status[i]);
+  const float* near_img = t.near_img;
+  const float* near_dep = t.near_dep;
+  const float* far_img = t.far_img;
+  const float* far_dep = t.far_dep;
+  const float* near2_img = t.near2_img;
+  const float* cur_img = t.cur_img;
 
   for (size_t q = 0; q < P; ++q) {
     float* o = flow_input + q * 14;

@@ -4,7 +4,9 @@
 #include <gtest/gtest.h>
 
 #include <cmath>
+#include <algorithm>
 #include <cstdint>
+#include <cstring>
 #include <limits>
 #include <random>
 #include <vector>
@@ -18,6 +20,7 @@
 #include "deeptam/geometry/rotation.h"
 #include "deeptam/geometry/se3.h"
 #include "deeptam/geometry/tracking_input.h"
+#include "deeptam/thread_pool.h"
 #include "tests/support/alloc_counter.h"
 
 namespace deeptam {
@@ -331,6 +334,51 @@ TEST(TrackingInput, ChannelLayoutOfArchitecture51) {
   }
   EXPECT_EQ(tracking_input_scratch_bytes(W, H, 0), 0u);
   EXPECT_EQ(tracking_input_scratch_bytes(322, 240, 1), 0u);  // not divisible by 4
+}
+
+// The pool runs the three renderings and the current image's decimation as tasks: the same bytes
+// as without it, for 1..4 threads, every level, odd level sizes (100x76 -> 25x19 at level 1),
+// invalid depths and a motion that leaves holes.
+TEST(TrackingInput, SameBytesForAnyThreadCount) {
+  const int W = 100, H = 76;
+  const size_t P = W * H;
+  std::mt19937 rng(23);
+  std::uniform_int_distribution<int> U8(0, 255);
+  std::uniform_real_distribution<float> inv_depth(0.2f, 2.0f);
+  std::vector<uint8_t> key(P * 3), cur(P * 3);
+  for (auto& v : key) v = static_cast<uint8_t>(U8(rng));
+  for (auto& v : cur) v = static_cast<uint8_t>(U8(rng));
+  std::vector<float> inv(P);
+  for (float& v : inv) v = inv_depth(rng);
+  for (size_t i = 0; i < P; i += 37) inv[i] = i % 2 ? kNan : -1.0f;
+  RelativePose guess;
+  guess.r = {0.03f, -0.02f, 0.01f};
+  guess.t = {0.05f, -0.02f, 0.1f};
+  for (int level = 1; level <= 3; ++level) {
+    const int steps = tracking_level_steps(level);
+    const size_t p = static_cast<size_t>((W >> steps) * (H >> steps));
+    std::vector<uint8_t> scratch(tracking_input_scratch_bytes(W, H, level));
+    std::vector<float> flow1(p * 14), depth1(p * 2);
+    const ImageRef k_im{key.data(), ImageFormat::kRgbU8Hwc, W, H};
+    const ImageRef c_im{cur.data(), ImageFormat::kRgbU8Hwc, W, H};
+    ASSERT_EQ(build_tracking_input(k_im, inv.data(), c_im, kCanonicalIntrinsics, guess, level,
+                                   flow1.data(), depth1.data(), scratch.data(), scratch.size()),
+              Status::kOk);
+    for (int32_t threads = 1; threads <= 4; ++threads) {
+      WorkerPool pool;
+      ASSERT_EQ(pool.start(threads), Status::kOk);
+      std::vector<float> flow(p * 14, -7.0f), depth(p * 2, -7.0f);
+      std::fill(scratch.begin(), scratch.end(), uint8_t{0xAB});
+      ASSERT_EQ(build_tracking_input(k_im, inv.data(), c_im, kCanonicalIntrinsics, guess, level,
+                                     flow.data(), depth.data(), scratch.data(), scratch.size(),
+                                     &pool),
+                Status::kOk);
+      EXPECT_EQ(0, std::memcmp(flow.data(), flow1.data(), flow.size() * sizeof(float)))
+          << "level " << level << ", " << threads << " threads";
+      EXPECT_EQ(0, std::memcmp(depth.data(), depth1.data(), depth.size() * sizeof(float)))
+          << "level " << level << ", " << threads << " threads";
+    }
+  }
 }
 
 TEST(TransferKeyFrame, RejectsBadArguments) {

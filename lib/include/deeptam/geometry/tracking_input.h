@@ -14,6 +14,7 @@
 #include "deeptam/geometry/camera.h"
 #include "deeptam/geometry/rotation.h"
 #include "deeptam/status.h"
+#include "deeptam/thread_pool.h"
 
 namespace deeptam {
 namespace geometry {
@@ -46,10 +47,14 @@ size_t tracking_input_scratch_bytes(int32_t width, int32_t height, int32_t level
 /// depth_input may be nullptr. scratch: tracking_input_scratch_bytes() bytes, 4-byte aligned.
 /// kInvalidArgument: null pointers, sizes that differ or are not divisible by 2^steps, a level
 /// outside 1..3, scratch too small or misaligned. No allocation; thread safe for disjoint buffers.
+/// With a pool of more than one thread the three renderings and the current image's decimation
+/// run as four tasks over its workers (not reentrant: the pool must not be running); the outputs
+/// are the same bytes for any thread count.
 Status build_tracking_input(const ImageRef& key_image, const float* key_inverse_depth,
                             const ImageRef& current_image, const NormalizedIntrinsics& k,
                             const RelativePose& guess, int32_t level, float* flow_input,
-                            float* depth_input, void* scratch, size_t scratch_bytes);
+                            float* depth_input, void* scratch, size_t scratch_bytes,
+                            ThreadPool* pool = nullptr);
 
 }  // namespace geometry
 }  // namespace deeptam
