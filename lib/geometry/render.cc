@@ -34,12 +34,22 @@ inline bool footprint(float u, float v, int32_t w, int32_t h, Footprint* f) {
   return true;
 }
 
+// What pass 1 computed for a source pixel, reused by pass 2 (the same projection and footprint:
+// computing them once halves the projections, the values are the same bits).
+struct SplatSource {
+  int32_t i0, j0;  // i0 == kNoSplat: the pixel does not splat
+  float a, b, z2;
+};
+constexpr int32_t kNoSplat = std::numeric_limits<int32_t>::min();
+
 }  // namespace
 
 size_t transfer_keyframe_scratch_bytes(int32_t width, int32_t height) {
   if (width < 1 || height < 1) return 0;
-  return static_cast<size_t>(width) * static_cast<size_t>(height) * sizeof(float);
+  const size_t plane = static_cast<size_t>(width) * static_cast<size_t>(height);
+  return plane * (sizeof(float) + sizeof(SplatSource));
 }
+
 
 Status transfer_keyframe(const float* image, int32_t channels, const float* depth, int32_t width,
                          int32_t height, const NormalizedIntrinsics& k, const Eigen::Matrix3f& R,
@@ -60,6 +70,7 @@ Status transfer_keyframe(const float* image, int32_t channels, const float* dept
   const bool keep_max = options.pass_near == inverse;
   float* zbuf = depth2;
   float* wsum = static_cast<float*>(scratch);
+  SplatSource* src_of = reinterpret_cast<SplatSource*>(wsum + plane);
   const float init = keep_max ? 0.0f : std::numeric_limits<float>::infinity();
   for (size_t q = 0; q < plane; ++q) {
     zbuf[q] = init;
@@ -70,6 +81,9 @@ Status transfer_keyframe(const float* image, int32_t channels, const float* dept
   // Pass 1: z-buffer over the full 2x2 footprint.
   for (int32_t y = 0; y < height; ++y) {
     for (int32_t x = 0; x < width; ++x) {
+      SplatSource& sp = src_of[static_cast<size_t>(y) * static_cast<size_t>(width) +
+                               static_cast<size_t>(x)];
+      sp.i0 = kNoSplat;
       float d;
       if (!detail::metric_depth(depth[y * width + x], options.inverse_depth, &d)) continue;
       const detail::Projected p = detail::project_pixel(cam, x, y, d, R, t);
@@ -77,6 +91,7 @@ Status transfer_keyframe(const float* image, int32_t channels, const float* dept
       Footprint f;
       if (!footprint(p.u, p.v, width, height, &f)) continue;
       const float z2 = inverse ? 1.0f / p.z : p.z;
+      sp = SplatSource{f.i0, f.j0, f.a, f.b, z2};
       for (int n = 0; n < 4; ++n) {
         const int qx = f.i0 + (n & 1), qy = f.j0 + (n >> 1);
         if (qx < 0 || qx >= width || qy < 0 || qy >= height) continue;
@@ -88,13 +103,11 @@ Status transfer_keyframe(const float* image, int32_t channels, const float* dept
   // Pass 2: visibility-tested bilinear splatting, source raster order, footprint order.
   for (int32_t y = 0; y < height; ++y) {
     for (int32_t x = 0; x < width; ++x) {
-      float d;
-      if (!detail::metric_depth(depth[y * width + x], options.inverse_depth, &d)) continue;
-      const detail::Projected p = detail::project_pixel(cam, x, y, d, R, t);
-      if (!std::isfinite(p.u) || !std::isfinite(p.v) || !std::isfinite(p.z)) continue;
-      Footprint f;
-      if (!footprint(p.u, p.v, width, height, &f)) continue;
-      const float z2 = inverse ? 1.0f / p.z : p.z;
+      const SplatSource& sp = src_of[static_cast<size_t>(y) * static_cast<size_t>(width) +
+                                     static_cast<size_t>(x)];
+      if (sp.i0 == kNoSplat) continue;
+      const Footprint f{sp.i0, sp.j0, sp.a, sp.b};
+      const float z2 = sp.z2;
       const float wts[4] = {(1.0f - f.a) * (1.0f - f.b), f.a * (1.0f - f.b), (1.0f - f.a) * f.b,
                             f.a * f.b};
       for (int n = 0; n < 4; ++n) {

@@ -1,9 +1,9 @@
 // One tracking level's network inputs (docs/design.md §5.1 A/B): decimation, three renderings,
 // 14 + 2 channel NHWC packing with non-finite → 0. Scratch layout (floats, level size P = W_l·H_l):
 // key image 3P | key depth P | 1.2·depth P | near img 3P | near dep P | far img 3P | far dep P |
-// near2 img 3P | near2 dep P | splat weights 3 x P | current image 3P  = 23P. The three
-// renderings and the current image's decimation are independent (each its own output and splat
-// weights): with a pool they run as four tasks over its workers, each the same sequential code,
+// near2 img 3P | near2 dep P | current image 3P (20P) | three transfer_keyframe scratches. The
+// three renderings and the current image's decimation are independent (each its own output and
+// scratch): with a pool they run as four tasks over its workers, each the same sequential code,
 // so the outputs are the same bytes for any thread count.
 #include "deeptam/geometry/tracking_input.h"
 
@@ -16,7 +16,7 @@ namespace deeptam {
 namespace geometry {
 namespace {
 
-constexpr size_t kScratchPlanes = 23;
+constexpr size_t kScratchPlanes = 20;
 constexpr int32_t kTasks = 4;  // near, far, near2 renderings; current image decimation
 
 bool level_size(int32_t width, int32_t height, int32_t level, int32_t* w, int32_t* h) {
@@ -42,7 +42,7 @@ inline float finite_or_zero(float v) { return std::isfinite(v) ? v : 0.0f; }
 struct LevelTasks {
   float *key_img, *key_dep, *key_dep12, *near_img, *near_dep, *far_img, *far_dep, *near2_img,
       *near2_dep, *wsum, *cur_img;
-  size_t P;
+  size_t P, wsum_bytes;  // wsum: three transfer_keyframe scratches of wsum_bytes each
   int32_t w, h, steps;
   NormalizedIntrinsics k;
   Eigen::Matrix3f R;
@@ -52,19 +52,19 @@ struct LevelTasks {
   Status status[kTasks] = {Status::kOk, Status::kOk, Status::kOk, Status::kOk};
 
   Status run(int32_t task) {
-    const size_t wsum_bytes = P * sizeof(float);
+    uint8_t* const scratch = reinterpret_cast<uint8_t*>(wsum);
     TransferOptions near_opt, far_opt;
     far_opt.pass_near = false;
     switch (task) {
       case 0:
         return transfer_keyframe(key_img, 3, key_dep, w, h, k, R, t, near_opt, near_img, near_dep,
-                                 wsum, wsum_bytes);
+                                 scratch, wsum_bytes);
       case 1:
         return transfer_keyframe(key_img, 3, key_dep, w, h, k, R, t, far_opt, far_img, far_dep,
-                                 wsum + P, wsum_bytes);
+                                 scratch + wsum_bytes, wsum_bytes);
       case 2:
         return transfer_keyframe(key_img, 3, key_dep12, w, h, k, R, t, near_opt, near2_img,
-                                 near2_dep, wsum + 2 * P, wsum_bytes);
+                                 near2_dep, scratch + 2 * wsum_bytes, wsum_bytes);
       default:
         return decimate_image(*current, steps, cur_img);
     }
@@ -83,7 +83,8 @@ int32_t tracking_level_steps(int32_t level) { return level >= 1 && level <= 3 ? 
 size_t tracking_input_scratch_bytes(int32_t width, int32_t height, int32_t level) {
   int32_t w, h;
   if (!level_size(width, height, level, &w, &h)) return 0;
-  return kScratchPlanes * static_cast<size_t>(w) * static_cast<size_t>(h) * sizeof(float);
+  return kScratchPlanes * static_cast<size_t>(w) * static_cast<size_t>(h) * sizeof(float) +
+         3 * transfer_keyframe_scratch_bytes(w, h);
 }
 
 Status build_tracking_input(const ImageRef& key_image, const float* key_inverse_depth,
@@ -113,8 +114,9 @@ Status build_tracking_input(const ImageRef& key_image, const float* key_inverse_
   t.far_dep = t.far_img + 3 * P;
   t.near2_img = t.far_dep + P;
   t.near2_dep = t.near2_img + 3 * P;
-  t.wsum = t.near2_dep + P;
-  t.cur_img = t.wsum + 3 * P;
+  t.cur_img = t.near2_dep + P;
+  t.wsum = t.cur_img + 3 * P;
+  t.wsum_bytes = transfer_keyframe_scratch_bytes(w, h);
   t.P = P;
   t.w = w;
   t.h = h;

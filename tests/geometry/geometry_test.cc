@@ -383,19 +383,21 @@ TEST(TrackingInput, SameBytesForAnyThreadCount) {
 
 TEST(TransferKeyFrame, RejectsBadArguments) {
   float img[12] = {}, dep[4] = {}, o[12], d[4];
-  alignas(4) uint8_t s[16];
+  const size_t n = transfer_keyframe_scratch_bytes(2, 2);
+  ASSERT_LE(n, 128u);
+  alignas(4) uint8_t s[128 + 4];
   const Eigen::Matrix3f I = Eigen::Matrix3f::Identity();
   EXPECT_EQ(
-      transfer_keyframe(img, 3, dep, 2, 2, kCanonicalIntrinsics, I, {0, 0, 0}, {}, o, d, s, 15),
+      transfer_keyframe(img, 3, dep, 2, 2, kCanonicalIntrinsics, I, {0, 0, 0}, {}, o, d, s, n - 1),
       Status::kInvalidArgument);
   EXPECT_EQ(
-      transfer_keyframe(nullptr, 3, dep, 2, 2, kCanonicalIntrinsics, I, {0, 0, 0}, {}, o, d, s, 16),
+      transfer_keyframe(nullptr, 3, dep, 2, 2, kCanonicalIntrinsics, I, {0, 0, 0}, {}, o, d, s, n),
       Status::kInvalidArgument);
   EXPECT_EQ(
-      transfer_keyframe(img, 3, dep, 2, 2, kCanonicalIntrinsics, I, {0, 0, 0}, {}, o, d, s + 1, 15),
+      transfer_keyframe(img, 3, dep, 2, 2, kCanonicalIntrinsics, I, {0, 0, 0}, {}, o, d, s + 1, n),
       Status::kInvalidArgument);
   EXPECT_EQ(
-      transfer_keyframe(img, 3, dep, 2, 2, kCanonicalIntrinsics, I, {0, 0, 0}, {}, o, d, s, 16),
+      transfer_keyframe(img, 3, dep, 2, 2, kCanonicalIntrinsics, I, {0, 0, 0}, {}, o, d, s, n),
       Status::kOk);
 }
 
