@@ -411,7 +411,7 @@ void print_text(const perf::Board& board, const perf::EdgeConfig& e,
   const perf::TrackingProjection& tr = p.tr;
   std::printf(
       "\ntracking frame: %.1f ms = %.1f fps (networks %.1f ms + tracking inputs %.1f ms, "
-      "%.0f cycles per level pixel, one core)  [target >= 30 fps: %s; >= 60 fps: %s]\n",
+      "%.0f cycles per level pixel on one core)  [target >= 30 fps: %s; >= 60 fps: %s]\n",
       tr.ms, p.fps, tr.ms - tr.iterations * tr.input_ms, tr.iterations * tr.input_ms,
       board.tracking_input_cycles, p.fps >= 30 ? "met" : "NOT met",
       p.fps >= 60 ? "met" : "NOT met");

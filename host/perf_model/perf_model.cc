@@ -62,9 +62,11 @@ std::vector<Board> make_boards() {
   b[0].cost_volume_row_cycles = 187.1 / 4;
   b[0].cost_volume_rest_cycles = 10.2;
   // Tracking inputs: 212 ns per level pixel on the x86 host at 2.45 GHz (one pass, the three
-  // levels, bench/tracking_input_bench.cc) = 520 cycles; an A76 is assumed to run this scalar
-  // float code at the host's cycles per pixel, an A72 at 1.33x and an A55 at 2x as many.
-  b[0].tracking_input_cycles = 520;
+  // levels, bench/tracking_input_bench.cc, before pass 2 of the renderings reused pass 1's
+  // projections) = 520 cycles, times 0.871 for that change (callgrind: 144.5 M against 165.8 M
+  // instructions per level-3 input) = 453; an A76 is assumed to run this scalar float code at
+  // the host's cycles per pixel, an A72 at 1.33x and an A55 at 2x as many.
+  b[0].tracking_input_cycles = 453;
   b[0].cores = 4;
   b[0].dram_total_gbs = 12.0;  // assumed: ~70 % of the 17 GB/s peak with all cores streaming
   // Raspberry Pi 4: BCM2711, 4x Cortex-A72 at 1.8 GHz (boards since 2020), LPDDR4-3200, 32-bit
@@ -79,7 +81,7 @@ std::vector<Board> make_boards() {
   b[1].loops = kNeonA72;
   b[1].cost_volume_row_cycles = 322.2 / 4;
   b[1].cost_volume_rest_cycles = 13.6;
-  b[1].tracking_input_cycles = 693;
+  b[1].tracking_input_cycles = 604;
   b[1].cores = 4;
   b[1].dram_total_gbs = 8.0;  // assumed: ~60 % of the 12.8 GB/s peak
   // A typical Cortex-A55 board (e.g. RK3568 at 2.0 GHz, 2 GB LPDDR4; the RK3566 runs at 1.8),
@@ -97,7 +99,7 @@ std::vector<Board> make_boards() {
   b[2].softmax_cycles = 16;
   b[2].cost_volume_row_cycles = 468.0 / 4;
   b[2].cost_volume_rest_cycles = 20.4;
-  b[2].tracking_input_cycles = 1040;
+  b[2].tracking_input_cycles = 906;
   b[2].cores = 4;
   b[2].dram_total_gbs = 6.0;  // assumed
   b[2].barrier_us = 2.0;      // in-order cores, slower cache-line transfers (assumed)
@@ -370,14 +372,31 @@ double cost_volume_ms(const Board& b, int32_t labels, int32_t width, int32_t hei
   return ms_of(cycles, b) / speedup_of(b, "cost_volume");
 }
 
+double tracking_input_share(int32_t threads) {
+  // Shares of one level's input work (callgrind, level 3): the three renderings 0.30 each and
+  // the current image's decimation 0.02 are the pool's four tasks (worker w runs tasks w, w + n,
+  // ...); the key decimation and the packing (0.08) run on the calling thread.
+  const double task[4] = {0.30, 0.30, 0.30, 0.02};
+  const int32_t n = std::min(4, std::max(1, threads));
+  double slowest = 0;
+  for (int32_t w = 0; w < n; ++w) {
+    double sum = 0;
+    for (int32_t i = w; i < 4; i += n) sum += task[i];
+    slowest = std::max(slowest, sum);
+  }
+  return 0.08 + slowest;
+}
+
 double tracking_input_ms(const Board& b, int32_t width, int32_t height, int32_t levels) {
   // Level 3 is the frame, each coarser level a quarter of the one above.
   const double shares[3] = {0.0625, 0.25, 1.0};
+  const int32_t n = std::min(3, std::max(1, levels));
   double pixels = 0;
-  for (int32_t l = 0; l < std::min(3, std::max(1, levels)); ++l) {
-    pixels += shares[l] * static_cast<double>(width) * height;
-  }
-  return ms_of(pixels * b.tracking_input_cycles, b) / speedup_of(b, "tracking_input");
+  for (int32_t l = 0; l < n; ++l) pixels += shares[l] * static_cast<double>(width) * height;
+  const double barriers = b.threads > 1 ? n * b.barrier_us * 1e-3 : 0.0;
+  return ms_of(pixels * b.tracking_input_cycles * tracking_input_share(b.threads), b) /
+             speedup_of(b, "tracking_input") +
+         barriers;
 }
 
 TrackingProjection project_tracking(const NetProjection levels[3], const Board& board,

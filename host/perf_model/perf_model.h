@@ -68,11 +68,11 @@ struct Board {
   /// llvm-mca, narrow band) and the scalar rest (box filter, confidence, aggregation; assumed).
   double cost_volume_row_cycles = 46.8;
   double cost_volume_rest_cycles = 10.2;
-  /// Per pixel of a tracking level, all of build_tracking_input (decimation, three keyframe
-  /// renderings, packing): the host's measured cycles (bench/tracking_input_bench.cc) scaled by
-  /// the core's scalar speed against the host (assumed; docs/performance-arm.md "Tracking
-  /// inputs"). The input quantization and the valid-pixel count are not in it.
-  double tracking_input_cycles = 520;
+  /// Per pixel of a tracking level on one core, all of build_tracking_input (decimation, three
+  /// keyframe renderings, packing): the host's measured cycles (bench/tracking_input_bench.cc)
+  /// scaled by the core's scalar speed against the host (assumed; docs/performance-arm.md
+  /// "Tracking inputs"). The input quantization and the valid-pixel count are not in it.
+  double tracking_input_cycles = 453;
   // The engine's thread pool (docs/core.md "Threads"): `threads` workers split every conv2d /
   // tconv2d by output rows and every fc by blocks of 16 channels (the slowest worker's share
   // counts), and the cost volumes by rows; other ops and the tracking inputs stay on one core.
@@ -157,9 +157,13 @@ int64_t cost_volume_mac_eq(int32_t labels, int32_t width, int32_t height, int32_
 /// labels x width x height x frames x (cost_volume_row_cycles + cost_volume_rest_cycles).
 double cost_volume_ms(const Board& board, int32_t labels, int32_t width, int32_t height,
                       int32_t frames);
+/// Share of one level's single-core input time that the slowest of `threads` workers takes (1
+/// at one thread): the renderings and the current image's decimation are the pool's tasks
+/// (lib/geometry/tracking_input.cc), the rest stays on the calling thread.
+double tracking_input_share(int32_t threads);
 /// Per-pass work of the tracker outside the networks: the tracking inputs of the levels run
-/// (level 3 at W x H, level 2 at W/2 x H/2, level 1 at W/4 x H/4; the first `levels` of them).
-/// On one core: the tracker builds them between the networks.
+/// (level 3 at W x H, level 2 at W/2 x H/2, level 1 at W/4 x H/4; the first `levels` of them)
+/// on board.threads workers, one pool run (barrier) per level.
 double tracking_input_ms(const Board& board, int32_t width, int32_t height, int32_t levels = 3);
 
 /// Tracking frame: the first `levels_run` levels (`iterations` passes) plus their inputs.
