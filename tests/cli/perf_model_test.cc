@@ -177,8 +177,61 @@ TEST(PerfModel, TrackingRunsOnlyTheModelsLevels) {
   levels[2].ms = 100;
   const double in = tracking_input_ms(a76(), 320, 240);
   EXPECT_NEAR(project_tracking(levels, a76(), 320, 240, 1).ms, 111 + in, 1e-9);
-  EXPECT_NEAR(project_tracking(levels, a76(), 320, 240, 3, 1).ms, 3 * (1 + in), 1e-9);
-  EXPECT_NEAR(project_tracking(levels, a76(), 320, 240, 2, 2).ms, 2 * (11 + in), 1e-9);
+  EXPECT_NEAR(project_tracking(levels, a76(), 320, 240, 3, 1).ms,
+              3 * (1 + tracking_input_ms(a76(), 320, 240, 1)), 1e-9);
+  EXPECT_NEAR(project_tracking(levels, a76(), 320, 240, 2, 2).ms,
+              2 * (11 + tracking_input_ms(a76(), 320, 240, 2)), 1e-9);
+  // The inputs of the levels run only: 80x60 + 160x120 pixels at the board's cycles per pixel.
+  EXPECT_NEAR(tracking_input_ms(a76(), 320, 240, 2),
+              (80.0 * 60 + 160.0 * 120) * a76().tracking_input_cycles / 2.4e6, 1e-9);
+}
+
+// The pool builds a level's inputs as four tasks (three renderings of 0.30 of the work each,
+// the current image's decimation 0.02) round-robin over its workers; 0.08 stays serial; one
+// barrier per level.
+TEST(PerfModel, TrackingInputsSplitOverThePool) {
+  EXPECT_DOUBLE_EQ(tracking_input_share(1), 1.0);
+  EXPECT_DOUBLE_EQ(tracking_input_share(2), 0.08 + 0.60);  // tasks 0+2 on worker 0
+  EXPECT_DOUBLE_EQ(tracking_input_share(3), 0.08 + 0.32);  // tasks 0+3 on worker 0
+  EXPECT_DOUBLE_EQ(tracking_input_share(4), 0.08 + 0.30);
+  EXPECT_DOUBLE_EQ(tracking_input_share(8), tracking_input_share(4));
+  Board b = a76();
+  b.threads = 4;
+  EXPECT_NEAR(tracking_input_ms(b, 320, 240),
+              tracking_input_ms(a76(), 320, 240) * 0.38 + 3 * b.barrier_us * 1e-3, 1e-9);
+}
+
+// What-if speed-ups divide the compute of their kernel class only; partitions of the pool.
+TEST(PerfModel, KernelClassesSpeedupsAndPartitions) {
+  LayerShape l = small_conv();  // 3 -> 4 channels
+  EXPECT_EQ(kernel_class(l), "conv_cout_le4");
+  l.cout = 16;
+  EXPECT_EQ(kernel_class(l), "conv_cin_le4");
+  l.cin = 8;
+  EXPECT_EQ(kernel_class(l), "conv");
+  l = small_conv();
+  for (const std::string& c : {"conv_cout_le4", "conv", "tracking_input", "cost_volume", "add"}) {
+    EXPECT_NE(std::find(kernel_classes().begin(), kernel_classes().end(), c),
+              kernel_classes().end())
+        << c;
+  }
+  Board b = a76();
+  b.speedups = {{"conv_cout_le4", 2.0}, {"tracking_input", 4.0}};
+  EXPECT_DOUBLE_EQ(speedup_of(b, "conv"), 1.0);
+  EXPECT_NEAR(project_layer(l, b).compute_ms, project_layer(l, a76()).compute_ms / 2, 1e-15);
+  l.cin = 8;
+  l.cout = 16;
+  EXPECT_DOUBLE_EQ(project_layer(l, b).compute_ms, project_layer(l, a76()).compute_ms);
+  EXPECT_NEAR(tracking_input_ms(b, 320, 240), tracking_input_ms(a76(), 320, 240) / 4, 1e-12);
+  EXPECT_NEAR(cost_volume_ms(b, 8, 10, 10, 2), cost_volume_ms(a76(), 8, 10, 10, 2), 1e-15);
+  // One of four cores: one worker, a quarter of the shared bandwidth but never below one
+  // core's; three of four: three workers and three quarters.
+  const Board one = partition(a76(), 1, 4), three = partition(a76(), 3, 4);
+  EXPECT_EQ(one.threads, 1);
+  EXPECT_DOUBLE_EQ(one.dram_total_gbs, std::max(a76().dram_gbs, a76().dram_total_gbs / 4));
+  EXPECT_EQ(three.threads, 3);
+  EXPECT_DOUBLE_EQ(three.dram_total_gbs, a76().dram_total_gbs * 3 / 4);
+  EXPECT_EQ(partition(a76(), 4, 4).dram_total_gbs, a76().dram_total_gbs);
 }
 
 // 50 ms per frame at 30 Hz: frame 0 busy until 50 ms, frame 1 (33.3 ms) dropped, frame 2
@@ -253,7 +306,8 @@ int simulate(const std::string& args, std::string* json, std::string* messages) 
   const char* d = mkdtemp(tmpl);
   const std::string out = d ? d : "/tmp";
   const std::string cmd = deeptam_binary() + " simulate --sequence " + sequence_dir() +
-                          " --model-width 0.125 --model-labels 8 --quiet --json " + args + " > " +
+                          " --model random --model-width 0.125 --model-labels 8 --quiet --json " +
+                          args + " > " +
                           out + "/out.json 2> " + out + "/err.txt";
   const int rc = std::system(cmd.c_str());
   *json = read_text(out + "/out.json");
@@ -332,6 +386,43 @@ TEST(Simulate, UnknownBoardIsAClearError) {
 
 // --out may be a path whose parents do not exist yet (mkdir -p); one that cannot be created is
 // an error naming the folder (checked before the first frame, cli/cli_util.h).
+// Without --model, simulate runs the shipped model with deeptam run's system: at a camera rate
+// that drops nothing, its trajectory is deeptam run's byte for byte. The pool: 4 cores are
+// split into tracking and mapping cores, --tracking-cores must leave one for mapping.
+TEST(Simulate, ShippedModelByDefaultAndTheTrajectoryOfDeeptamRun) {
+  const std::string bin = deeptam_binary();
+  if (access(bin.c_str(), X_OK) != 0) GTEST_SKIP() << "deeptam program not built: " << bin;
+  const std::string edge = std::string(DEEPTAM_SOURCE_DIR) + "/models/deeptam-edge/int8";
+  if (access((edge + "/tracking1.dtq").c_str(), R_OK) != 0) GTEST_SKIP() << "no " << edge;
+  ASSERT_FALSE(sequence_dir().empty()) << "deeptam render failed";
+  char tmpl[] = "/tmp/deeptam_simulate_run_XXXXXX";
+  const char* d = mkdtemp(tmpl);
+  ASSERT_NE(d, nullptr);
+  const std::string dir = d;
+  const std::string env = "DEEPTAM_MODELS_DIR=" + std::string(DEEPTAM_SOURCE_DIR) + "/models ";
+  ASSERT_EQ(std::system((env + bin + " run --sequence " + sequence_dir() + " --threads 1 --quiet" +
+                         " --out " + dir + "/run > /dev/null 2>&1")
+                            .c_str()),
+            0);
+  const std::string sim = env + bin + " simulate --board cortex-a76 --cores 4 --camera-hz 1" +
+                          " --threads 2 --quiet --json --sequence " + sequence_dir();
+  ASSERT_EQ(std::system((sim + " --trajectory " + dir + "/sim.txt > " + dir + "/sim.json 2> " +
+                         dir + "/err.txt")
+                            .c_str()),
+            0)
+      << read_text(dir + "/err.txt");
+  const std::string js = read_text(dir + "/sim.json");
+  EXPECT_NE(js.find("deeptam-edge/int8\""), std::string::npos) << js;
+  EXPECT_EQ(json_int(js, "dropped_frames"), 0) << js;
+  EXPECT_EQ(json_int(js, "tracking_cores") + json_int(js, "mapping_cores"), 4) << js;
+  EXPECT_GE(json_int(js, "mapping_cores"), 1) << js;
+  const std::string run_traj = read_text(dir + "/run/trajectory.txt");
+  EXPECT_FALSE(run_traj.empty());
+  EXPECT_EQ(read_text(dir + "/sim.txt"), run_traj);
+  EXPECT_NE(std::system((sim + " --tracking-cores 4 > /dev/null 2>&1").c_str()), 0);
+  EXPECT_NE(std::system((sim + " --cores 5 > /dev/null 2>&1").c_str()), 0);
+}
+
 TEST(RunCommand, OutputFolderAndKeyframeOptions) {
   const std::string bin = deeptam_binary();
   if (access(bin.c_str(), X_OK) != 0) GTEST_SKIP() << "deeptam program not built: " << bin;
