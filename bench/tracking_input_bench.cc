@@ -2,8 +2,8 @@
 // the three levels' inputs (decimation, three keyframe renderings, 14 + 2 channel packing) at
 // 320x240, one level per benchmark, single thread. host/perf_model prices this work on a board
 // at the host's cycles per pixel (docs/performance-arm.md "Tracking inputs"); this benchmark is
-// where those cycles come from; threads 2 runs the same work over a pool (its speed-up here). The keyframe is a slanted plane seen from a pose 2 cm and 1 deg
-// off (every pixel renders).
+// where those cycles come from; threads 2 runs the same work over a pool (its speed-up here). The
+// keyframe is a slanted plane seen from a pose 2 cm and 1 deg off (every pixel renders).
 #include <benchmark/benchmark.h>
 
 #include <cmath>
@@ -38,7 +38,8 @@ void BM_TrackingInput(benchmark::State& state) {
   std::vector<float> inv(P);
   for (int32_t y = 0; y < H; ++y) {
     for (int32_t x = 0; x < W; ++x) {
-      inv[static_cast<size_t>(y) * W + static_cast<size_t>(x)] = 0.4f + 0.001f * static_cast<float>(x);
+      inv[static_cast<size_t>(y) * W + static_cast<size_t>(x)] =
+          0.4f + 0.001f * static_cast<float>(x);
     }
   }
   const geometry::ImageRef key_im{key.data(), geometry::ImageFormat::kRgbU8Hwc, W, H};
@@ -61,9 +62,9 @@ void BM_TrackingInput(benchmark::State& state) {
     benchmark::DoNotOptimize(flow.data());
   }
   state.counters["level_pixels"] = static_cast<double>(lp);
-  state.counters["ns_per_level_pixel"] = benchmark::Counter(
-      static_cast<double>(lp) * static_cast<double>(state.iterations()),
-      benchmark::Counter::kIsRate | benchmark::Counter::kInvert);
+  state.counters["ns_per_level_pixel"] =
+      benchmark::Counter(static_cast<double>(lp) * static_cast<double>(state.iterations()),
+                         benchmark::Counter::kIsRate | benchmark::Counter::kInvert);
 }
 
 }  // namespace

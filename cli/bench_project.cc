@@ -220,8 +220,10 @@ Status resolve_project(const ProjectBenchOptions& o, perf::Board* board, perf::E
     const auto& known_classes = perf::kernel_classes();
     if (std::find(known_classes.begin(), known_classes.end(), cls) == known_classes.end() ||
         !(factor > 0)) {
-      std::fprintf(stderr, "%s: --project-kernel %s: not CLASS=FACTOR with a known class and a "
-                   "factor > 0\n", tool, k.c_str());
+      std::fprintf(stderr,
+                   "%s: --project-kernel %s: not CLASS=FACTOR with a known class and a "
+                   "factor > 0\n",
+                   tool, k.c_str());
       return Status::kInvalidArgument;
     }
     threaded.speedups.push_back({cls, factor});
@@ -251,8 +253,8 @@ Status project_all(const perf::Board& board, const perf::EdgeConfig& e, Projecti
   DEEPTAM_RETURN_IF_ERROR(project_edge_network("mapping_refine", e, board, tool, &p->refine));
   p->tr = perf::project_tracking(p->levels, board, e.width_px, e.height_px, e.iterations,
                                  e.tracking_levels);
-  p->kf = perf::project_keyframe(p->fb, p->nb, p->refine, board, e.nb_iterations,
-                                 e.cost_volumes(), e.labels, e.width_px, e.height_px, e.frames);
+  p->kf = perf::project_keyframe(p->fb, p->nb, p->refine, board, e.nb_iterations, e.cost_volumes(),
+                                 e.labels, e.width_px, e.height_px, e.frames);
   p->fps = p->tr.ms > 0 ? 1000.0 / p->tr.ms : 0;
   return Status::kOk;
 }
@@ -301,8 +303,8 @@ io::Json ops_json(const perf::NetProjection& n) {
   return ops;
 }
 
-void print_json(const perf::Board& board, const perf::EdgeConfig& e,
-                const std::string& model_desc, const Projection& p, bool ops) {
+void print_json(const perf::Board& board, const perf::EdgeConfig& e, const std::string& model_desc,
+                const Projection& p, bool ops) {
   const auto runs = [&](int l) { return l < e.tracking_levels ? e.iterations : 0; };
   const auto net = [&](const perf::NetProjection& n, int r) {
     io::Json j = net_json(n, r);
@@ -332,27 +334,26 @@ void print_json(const perf::Board& board, const perf::EdgeConfig& e,
       {"nets", {net(p.fb, 1), net(p.nb, e.nb_iterations), net(p.refine, e.nb_iterations)}}};
   io::Json speedups = io::Json::object();
   for (const perf::KernelSpeedup& k : board.speedups) speedups[k.kernel_class] = k.factor;
-  io::Json j = {
-      {"board", board.name},
-      {"example", board.example},
-      {"mca_cpu", board.mca_cpu},
-      {"ghz", four_digits(board.ghz)},
-      {"dram_gbs", four_digits(board.dram_gbs)},
-      {"path", isa_name(board.loops.isa)},
-      {"cores", board.cores},
-      {"threads", board.threads},
-      {"dram_total_gbs", four_digits(board.dram_total_gbs)},
-      {"barrier_us", four_digits(board.barrier_us)},
-      {"tracking_input_cycles", four_digits(board.tracking_input_cycles)},
-      {"kernel_speedups", std::move(speedups)},
-      {"model", std::move(model)},
-      {"tracking", std::move(tracking)},
-      {"keyframe", std::move(keyframe)},
-      {"targets",
-       {{"tracking_fps_ge_30", p.fps >= 30},
-        {"tracking_fps_ge_60", p.fps >= 60},
-        {"keyframe_lt_500ms", p.kf.ms < 500},
-        {"keyframe_lt_1s", p.kf.ms < 1000}}}};
+  io::Json j = {{"board", board.name},
+                {"example", board.example},
+                {"mca_cpu", board.mca_cpu},
+                {"ghz", four_digits(board.ghz)},
+                {"dram_gbs", four_digits(board.dram_gbs)},
+                {"path", isa_name(board.loops.isa)},
+                {"cores", board.cores},
+                {"threads", board.threads},
+                {"dram_total_gbs", four_digits(board.dram_total_gbs)},
+                {"barrier_us", four_digits(board.barrier_us)},
+                {"tracking_input_cycles", four_digits(board.tracking_input_cycles)},
+                {"kernel_speedups", std::move(speedups)},
+                {"model", std::move(model)},
+                {"tracking", std::move(tracking)},
+                {"keyframe", std::move(keyframe)},
+                {"targets",
+                 {{"tracking_fps_ge_30", p.fps >= 30},
+                  {"tracking_fps_ge_60", p.fps >= 60},
+                  {"keyframe_lt_500ms", p.kf.ms < 500},
+                  {"keyframe_lt_1s", p.kf.ms < 1000}}}};
   std::fputs(io::json_document(j).c_str(), stdout);
 }
 
@@ -362,10 +363,11 @@ void ops_table(const perf::NetProjection& n) {
   std::printf("|---|---|---|---|---|---|---|---|---|---|---|\n");
   for (const perf::OpProjection& op : n.ops) {
     const perf::LayerShape& l = op.shape;
-    std::printf("| %s | %s | %s | %dx%dx%d | %dx%dx%d | %dx%d | %dx%d | %.2f | %.3f | %.3f | %.3f |\n",
-                l.name.c_str(), op_type_name(l.op), op.kernel_class.c_str(), l.h, l.w, l.cin,
-                l.ho, l.wo, l.cout, l.kh, l.kw, l.sh, l.sw, static_cast<double>(op.macs) * 1e-6,
-                op.compute_ms, op.memory_ms, op.ms);
+    std::printf(
+        "| %s | %s | %s | %dx%dx%d | %dx%dx%d | %dx%d | %dx%d | %.2f | %.3f | %.3f | %.3f |\n",
+        l.name.c_str(), op_type_name(l.op), op.kernel_class.c_str(), l.h, l.w, l.cin, l.ho, l.wo,
+        l.cout, l.kh, l.kw, l.sh, l.sw, static_cast<double>(op.macs) * 1e-6, op.compute_ms,
+        op.memory_ms, op.ms);
   }
 }
 
@@ -375,13 +377,14 @@ void print_needed(const perf::TrackingProjection& tr, double fps) {
   char nets[48] = "not enough alone", in[48] = "not enough alone";
   if (n.networks > 0) std::snprintf(nets, sizeof nets, "%.2fx faster", n.networks);
   if (n.inputs > 0) std::snprintf(in, sizeof in, "%.2fx faster", n.inputs);
-  std::printf("  needed for %.0f fps: networks %s (inputs as they are), or tracking inputs %s "
-              "(networks as they are), or both %.2fx faster\n",
-              fps, nets, in, n.both);
+  std::printf(
+      "  needed for %.0f fps: networks %s (inputs as they are), or tracking inputs %s "
+      "(networks as they are), or both %.2fx faster\n",
+      fps, nets, in, n.both);
 }
 
-void print_text(const perf::Board& board, const perf::EdgeConfig& e,
-                const std::string& model_desc, const Projection& p, bool ops) {
+void print_text(const perf::Board& board, const perf::EdgeConfig& e, const std::string& model_desc,
+                const Projection& p, bool ops) {
   std::printf(
       "projected on %s (%s), %d of %d cores (the engine's pool: layers split by rows / "
       "channel blocks, %.1f us per barrier), path %s, loops timed with llvm-mca -mcpu=%s, "
@@ -394,8 +397,7 @@ void print_text(const perf::Board& board, const perf::EdgeConfig& e,
       model_desc.c_str(), e.width, e.labels, e.width_px, e.height_px, e.frames, e.tracking_levels,
       e.iterations, e.nb_iterations);
   for (const perf::KernelSpeedup& k : board.speedups) {
-    std::printf("what-if: %s %.3gx faster than the loop table\n", k.kernel_class.c_str(),
-                k.factor);
+    std::printf("what-if: %s %.3gx faster than the loop table\n", k.kernel_class.c_str(), k.factor);
   }
   const auto runs = [&](int l) { return l < e.tracking_levels ? e.iterations : 0; };
   std::printf("\n| network | runs | MMAC | tile MMAC | compute ms | memory ms | ms per run |\n");

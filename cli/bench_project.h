@@ -24,7 +24,7 @@ struct ProjectBenchOptions {
   /// only) is projected; empty: the full three-level pipeline of `edge`.
   std::string model = "deeptam-edge";
   perf::EdgeConfig edge;
-  int threads = 1;  ///< bench --threads: workers of the engine's pool on the board (1..cores)
+  int threads = 1;   ///< bench --threads: workers of the engine's pool on the board (1..cores)
   bool ops = false;  ///< --project-ops: every op of every projected network (table or JSON)
   /// --project-kernel CLASS=FACTOR (repeatable): what-if speed-ups (perf::Board::speedups).
   std::vector<std::string> kernels;

@@ -107,7 +107,7 @@ struct BoardFit {
   bool board_kernels_here = false;  // this build has the board's kernels (NEON)
   double budget_mb = 0, need_mb = 0;
   bool fits = false;
-  perf::NetProjection nets[kNets];      // on the tracking partition (levels), mapping (the rest)
+  perf::NetProjection nets[kNets];  // on the tracking partition (levels), mapping (the rest)
   perf::TrackingProjection tracking;
   perf::KeyframeProjection nominal_kf;  // full FIFO, int8 cost volumes: when the run maps none
 };
@@ -302,9 +302,9 @@ Status fit_board(const SimulateOptions& o, const SimModels& m, const system::Sys
   }
   const mapping::CostVolumeConfig& cvc = sopt.mapper.cost_volume;
   const int32_t nb = sopt.mapper.fixed_band_only ? 0 : sopt.nb_iterations;
-  f->nominal_kf = perf::project_keyframe(f->nets[3], f->nets[4], f->nets[5], f->map_board, nb,
-                                         1 + 2 * nb, cvc.labels, cvc.cv_width(), cvc.cv_height(),
-                                         cvc.frames);
+  f->nominal_kf =
+      perf::project_keyframe(f->nets[3], f->nets[4], f->nets[5], f->map_board, nb, 1 + 2 * nb,
+                             cvc.labels, cvc.cv_width(), cvc.cv_height(), cvc.frames);
   return Status::kOk;
 }
 
@@ -594,8 +594,8 @@ Status simulate(const SimulateOptions& o) {
     return sim_fail("--board", "unknown board '" + o.board + "' (" + perf::board_names() + ")");
   }
   if (o.cores < 1 || o.cores > f.board->cores) {
-    return sim_fail("--cores", "must be 1.." + std::to_string(f.board->cores) + " on " +
-                                   f.board->name);
+    return sim_fail("--cores",
+                    "must be 1.." + std::to_string(f.board->cores) + " on " + f.board->name);
   }
   if (!(o.camera_hz > 0)) return sim_fail("--camera-hz", "must be > 0");
   std::unique_ptr<SimModels> m(new SimModels);

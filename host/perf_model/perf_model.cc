@@ -171,12 +171,11 @@ std::string kernel_class(const LayerShape& l) {
 
 const std::vector<std::string>& kernel_classes() {
   static const std::vector<std::string> names = [] {
-    std::vector<std::string> v = {"conv",  "conv_cout_le4",  "conv_cin_le4",
-                                  "tconv", "fc",             "tracking_input",
-                                  "cost_volume"};
-    for (const OpType op : {OpType::kAdd, OpType::kConcat, OpType::kCrop, OpType::kResizeNearest,
-                            OpType::kSoftmax, OpType::kSoftArgmin, OpType::kQuantize,
-                            OpType::kDequantize, OpType::kAbsTanh}) {
+    std::vector<std::string> v = {"conv", "conv_cout_le4",  "conv_cin_le4", "tconv",
+                                  "fc",   "tracking_input", "cost_volume"};
+    for (const OpType op :
+         {OpType::kAdd, OpType::kConcat, OpType::kCrop, OpType::kResizeNearest, OpType::kSoftmax,
+          OpType::kSoftArgmin, OpType::kQuantize, OpType::kDequantize, OpType::kAbsTanh}) {
       v.push_back(op_type_name(op));
     }
     return v;

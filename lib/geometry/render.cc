@@ -50,7 +50,6 @@ size_t transfer_keyframe_scratch_bytes(int32_t width, int32_t height) {
   return plane * (sizeof(float) + sizeof(SplatSource));
 }
 
-
 Status transfer_keyframe(const float* image, int32_t channels, const float* depth, int32_t width,
                          int32_t height, const NormalizedIntrinsics& k, const Eigen::Matrix3f& R,
                          const Eigen::Vector3f& t, const TransferOptions& options, float* image2,
@@ -81,8 +80,8 @@ Status transfer_keyframe(const float* image, int32_t channels, const float* dept
   // Pass 1: z-buffer over the full 2x2 footprint.
   for (int32_t y = 0; y < height; ++y) {
     for (int32_t x = 0; x < width; ++x) {
-      SplatSource& sp = src_of[static_cast<size_t>(y) * static_cast<size_t>(width) +
-                               static_cast<size_t>(x)];
+      SplatSource& sp =
+          src_of[static_cast<size_t>(y) * static_cast<size_t>(width) + static_cast<size_t>(x)];
       sp.i0 = kNoSplat;
       float d;
       if (!detail::metric_depth(depth[y * width + x], options.inverse_depth, &d)) continue;
@@ -103,8 +102,8 @@ Status transfer_keyframe(const float* image, int32_t channels, const float* dept
   // Pass 2: visibility-tested bilinear splatting, source raster order, footprint order.
   for (int32_t y = 0; y < height; ++y) {
     for (int32_t x = 0; x < width; ++x) {
-      const SplatSource& sp = src_of[static_cast<size_t>(y) * static_cast<size_t>(width) +
-                                     static_cast<size_t>(x)];
+      const SplatSource& sp =
+          src_of[static_cast<size_t>(y) * static_cast<size_t>(width) + static_cast<size_t>(x)];
       if (sp.i0 == kNoSplat) continue;
       const Footprint f{sp.i0, sp.j0, sp.a, sp.b};
       const float z2 = sp.z2;

@@ -565,9 +565,9 @@ Status Tracker::track(const geometry::ImageRef& image, const geometry::Se3& worl
       in.guess = rel;
       // The engines' pool also builds the inputs (four tasks per level, the same bytes).
       ThreadPool* pool = options_.engine.threads > 1 ? options_.engine.pool : nullptr;
-      Status s = geometry::build_tracking_input(key, key_depth_, image, options_.intrinsics, rel,
-                                                level, flow_f32_, depth_f32_, scratch_,
-                                                scratch_bytes_, pool);
+      Status s =
+          geometry::build_tracking_input(key, key_depth_, image, options_.intrinsics, rel, level,
+                                         flow_f32_, depth_f32_, scratch_, scratch_bytes_, pool);
       if (s != Status::kOk) {
         return error_.set(s, "tracker: level-%d input could not be built", level);
       }

@@ -307,8 +307,7 @@ int simulate(const std::string& args, std::string* json, std::string* messages) 
   const std::string out = d ? d : "/tmp";
   const std::string cmd = deeptam_binary() + " simulate --sequence " + sequence_dir() +
                           " --model random --model-width 0.125 --model-labels 8 --quiet --json " +
-                          args + " > " +
-                          out + "/out.json 2> " + out + "/err.txt";
+                          args + " > " + out + "/out.json 2> " + out + "/err.txt";
   const int rc = std::system(cmd.c_str());
   *json = read_text(out + "/out.json");
   *messages = read_text(out + "/err.txt");

@@ -3,8 +3,8 @@
 // input layout, argument checks and zero heap allocations per call.
 #include <gtest/gtest.h>
 
-#include <cmath>
 #include <algorithm>
+#include <cmath>
 #include <cstdint>
 #include <cstring>
 #include <limits>
@@ -369,10 +369,10 @@ TEST(TrackingInput, SameBytesForAnyThreadCount) {
       ASSERT_EQ(pool.start(threads), Status::kOk);
       std::vector<float> flow(p * 14, -7.0f), depth(p * 2, -7.0f);
       std::fill(scratch.begin(), scratch.end(), uint8_t{0xAB});
-      ASSERT_EQ(build_tracking_input(k_im, inv.data(), c_im, kCanonicalIntrinsics, guess, level,
-                                     flow.data(), depth.data(), scratch.data(), scratch.size(),
-                                     &pool),
-                Status::kOk);
+      ASSERT_EQ(
+          build_tracking_input(k_im, inv.data(), c_im, kCanonicalIntrinsics, guess, level,
+                               flow.data(), depth.data(), scratch.data(), scratch.size(), &pool),
+          Status::kOk);
       EXPECT_EQ(0, std::memcmp(flow.data(), flow1.data(), flow.size() * sizeof(float)))
           << "level " << level << ", " << threads << " threads";
       EXPECT_EQ(0, std::memcmp(depth.data(), depth1.data(), depth.size() * sizeof(float)))
