@@ -2,7 +2,9 @@
 # Thread speed-up of the full loop (issue #25 acceptance 3), old (1 thread) and new (N threads)
 # alternated in one run: `deeptam run` on 7-Scenes redkitchen with the shipped model, R times
 # each, medians of summary.json's wall_ms_per_tracking_frame and wall_ms_per_keyframe_mapping,
-# and a byte comparison of trajectory.txt and the keyframe depth maps across thread counts.
+# and a byte comparison of trajectory.txt and the keyframe depth maps across thread counts; then
+# the tracking inputs alone (bench/tracking_input_bench.cc, per level, 1 and 2 threads in one
+# run, medians of REPEATS): the pool speed-up host/perf_model's tracking_input_share() assumes.
 # Usage: scripts/bench_threads.sh        env: BUILD (default build/host-release), THREADS (2),
 #        FRAMES (400:459), REPEATS (3), SEQ (../shared/data/rgbd/7scenes_redkitchen_0000-0599)
 # Wall time: on a machine shared with other work the figures are noisy (say so when quoting).
@@ -39,4 +41,18 @@ for key in ("wall_ms_per_tracking_frame", "wall_ms_per_keyframe_mapping"):
     print(f"{key}: 1 thread {a:.1f} ms, {threads} threads {b:.1f} ms: {a / b:.2f}x")
 EOF
 ((status == 0)) && echo "outputs identical for 1 and $THREADS threads"
+TI=$BUILD/bench/deeptam_tracking_input_bench
+if [[ -x $TI ]]; then
+  "$TI" --benchmark_repetitions="$REPEATS" --benchmark_report_aggregates_only=true \
+    --benchmark_format=json 2>/dev/null | python3 -c '
+import json, sys
+rows = {b["run_name"]: b["real_time"] for b in json.load(sys.stdin)["benchmarks"]
+        if b.get("aggregate_name") == "median"}
+for level in (1, 2, 3):
+    a = rows.get(f"BM_TrackingInput/level:{level}/threads:1/real_time")
+    b = rows.get(f"BM_TrackingInput/level:{level}/threads:2/real_time")
+    if a and b:
+        print(f"tracking input level {level}: 1 thread {a / 1e3:.2f} ms, 2 threads {b / 1e3:.2f} ms: {a / b:.2f}x")
+'
+fi
 exit $status
