@@ -63,8 +63,17 @@ add_executable(deeptam_kernels_bench kernels_bench.cc)
 target_link_libraries(deeptam_kernels_bench PRIVATE deeptam_bench_layers benchmark::benchmark)
 deeptam_set_warnings(deeptam_kernels_bench)
 # deeptam_mapping_bench: cost rows of the reduced cost-volume configurations (docs/mapping.md).
+# On AVX2 builds it also times the pre-#25 cost volume (bench/cost_volume_old/) in the same run.
 add_executable(deeptam_mapping_bench cost_volume_bench.cc)
 target_link_libraries(deeptam_mapping_bench PRIVATE deeptam benchmark::benchmark)
+target_include_directories(deeptam_mapping_bench PRIVATE ${PROJECT_SOURCE_DIR})
+if(DEEPTAM_ENABLE_AVX2)
+  target_sources(deeptam_mapping_bench PRIVATE cost_volume_old/cost_volume_old.cc
+                 cost_volume_old/cost_volume_old_avx2.cc)
+  set_source_files_properties(cost_volume_old/cost_volume_old_avx2.cc PROPERTIES
+                              COMPILE_OPTIONS "${DEEPTAM_AVX2_FLAGS}")
+  target_compile_definitions(deeptam_mapping_bench PRIVATE DEEPTAM_BENCH_OLD_COST_VOLUME=1)
+endif()
 deeptam_set_warnings(deeptam_mapping_bench)
 
 # deeptam_render_bench: Google Benchmark of the synthetic renderer (host/synthetic/).

@@ -1,8 +1,10 @@
 // deeptam_mapping_bench: the cost row of every reduced cost-volume configuration (labels
 // 32/16/8 × full/half resolution, fixed band, 10 frames): label-pixels, MAC-equivalent
-// operations, scratch bytes and ms of the fixed-point fast path (into the int8 network input)
-// and of the float32 reference. Single thread. Google Benchmark; `--rows` prints only the table
-// of docs/mapping.md (one timed run of each configuration).
+// operations, scratch bytes and ms of the fixed-point fast path (into the int8 network input,
+// with the row kernel the default kernel table picks) and of the float32 reference. Single
+// thread. On AVX2 builds BM_CostVolumeS8Old times the pre-#25 fast path (bench/cost_volume_old/)
+// in the same binary. Google Benchmark; `--rows` prints only the table of docs/mapping.md (best
+// of three timed runs of each configuration).
 #include <benchmark/benchmark.h>
 
 #include <chrono>
@@ -13,9 +15,13 @@
 #include <string>
 #include <vector>
 
+#include "deeptam/dispatch.h"
 #include "deeptam/geometry/camera.h"
 #include "deeptam/geometry/rotation.h"
 #include "deeptam/mapping/cost_volume.h"
+#if DEEPTAM_BENCH_OLD_COST_VOLUME
+#include "bench/cost_volume_old/cost_volume_old.h"
+#endif
 
 namespace {
 
@@ -85,6 +91,7 @@ struct FastRunner {
         scratch(cost_volume_scratch_bytes(cfg)) {
     QuantParams qp{scale.data(), zp.data(), 3 + c.labels, 3};
     if (cost_volume_prepare_s8(c, qp, 3 + c.labels, 3, true, &q) != Status::kOk) std::abort();
+    cost_volume_select_kernel(default_kernels(), EngineOptions{}, &q);
     out.data = tensor.data();
     out.dtype = DType::kS8;
     out.h = c.cv_height(), out.w = c.cv_width(), out.c = 3 + c.labels, out.pixel_stride = out.c;
@@ -99,6 +106,24 @@ struct FastRunner {
     }
   }
 };
+
+#if DEEPTAM_BENCH_OLD_COST_VOLUME
+// The pre-#25 fast path on the same inputs and quantization.
+struct OldRunner {
+  FastRunner f;
+  Aligned scratch;
+  explicit OldRunner(const CostVolumeConfig& cfg)
+      : f(cfg), scratch(bench_old::old_cost_volume_scratch_bytes(cfg)) {}
+  void run() {
+    const Inputs& in = inputs();
+    if (bench_old::old_cost_volume_s8(f.c, f.q, geometry::kCanonicalIntrinsics,
+                                      in.images[0].data(), in.frames.data(), kFrames, f.out,
+                                      scratch.data()) != Status::kOk) {
+      std::abort();
+    }
+  }
+};
+#endif
 
 struct FloatRunner {
   CostVolumeConfig c;
@@ -126,6 +151,13 @@ void BM_CostVolumeS8(benchmark::State& state) {
   state.counters["MACeq"] = static_cast<double>(ops.mac_equivalent);
   state.counters["scratch"] = static_cast<double>(cost_volume_scratch_bytes(r.c));
 }
+#if DEEPTAM_BENCH_OLD_COST_VOLUME
+void BM_CostVolumeS8Old(benchmark::State& state) {
+  OldRunner r(config(static_cast<int>(state.range(0)), state.range(1) != 0));
+  for (auto _ : state) r.run();
+}
+BENCHMARK(BM_CostVolumeS8Old)->ArgsProduct({{32, 16, 8}, {0, 1}})->Unit(benchmark::kMillisecond);
+#endif
 void BM_CostVolumeF32(benchmark::State& state) {
   FloatRunner r(config(static_cast<int>(state.range(0)), state.range(1) != 0));
   for (auto _ : state) r.run();

@@ -30,12 +30,11 @@ using geometry::PinholeCamera;
 constexpr size_t kAlign = 64;
 constexpr float kWeightR = 0.15625f, kWeightG = 0.5f, kWeightB = 0.34375f;  // 5/32 16/32 11/32
 constexpr float kConfidenceAlpha = 10.0f;
-// Fixed point: the exp table has one entry per 2^15 cost units, i.e. a step of exactly 1/4590
+// Fixed point: the g table has one entry per 2^15 cost units, i.e. a step of exactly 1/4590
 // in ρ (denominator = 4590 · 2^15).
-constexpr int32_t kExpStepBits = 15;
-constexpr int32_t kExpEntries =
-    static_cast<int32_t>(kCostVolumeCostDenominator >> kExpStepBits) + 2;
-static_assert((kCostVolumeCostDenominator & ((1 << kExpStepBits) - 1)) == 0, "table step");
+static_assert(kCostVolumeCostDenominator >> kCostVolumeGStepBits == kCostVolumeGEntries - 2,
+              "table step");
+static_assert((kCostVolumeCostDenominator & ((1 << kCostVolumeGStepBits) - 1)) == 0, "table step");
 
 size_t plane_of(const CostVolumeConfig& c) {
   return static_cast<size_t>(c.cv_width()) * static_cast<size_t>(c.cv_height());
@@ -72,27 +71,18 @@ Status check_pose_args(const CostVolumeConfig& config, const void* a, const void
 
 // ---- fixed-point sampling ---------------------------------------------------------------
 
-// φ(r) = (1 − exp(−10·r²)) / r² (φ(0) = 10) in Q26 at r = i/4590, i.e. one entry per 2^15
-// cost units. With g = 1 − exp(−10Δ²) = Δ²·φ(Δ), g keeps full absolute precision near Δ = 0.
-void fill_phi_table(int32_t* table) {
-  for (int32_t i = 0; i < kExpEntries; ++i) {
-    const double r = static_cast<double>(i) / static_cast<double>(kExpEntries - 2);
-    const double phi = i == 0 ? 10.0 : -std::expm1(-10.0 * r * r) / (r * r);
-    table[i] = static_cast<int32_t>(std::floor(phi * 67108864.0 + 0.5));
+// The packed g table of lib/kernels/params/cost_volume_row.h: G_i = round(g(i/4590)·2^20) and
+// G_{i+1} − G_i (g increases by at most 2.7/4590 per step: < 2^10).
+void fill_g_table(uint32_t* table) {
+  const auto g_q = [](int32_t i) {
+    const double r = static_cast<double>(i) / static_cast<double>(kCostVolumeGEntries - 2);
+    return static_cast<uint32_t>(
+        std::floor(-std::expm1(-10.0 * r * r) * double{1 << kCostVolumeGBits} + 0.5));
+  };
+  for (int32_t i = 0; i < kCostVolumeGEntries; ++i) {
+    const uint32_t g0 = g_q(i), g1 = g_q(i + 1);
+    table[i] = g0 | ((g1 - g0) << 21);
   }
-}
-
-// g(Δ) = 1 − exp(−10·Δ²) in Q30 for Δ = ds / denominator: Δ²·2^30 = ds² / 4590² exactly
-// (denominator = 4590·2^15), rounded; φ linearly interpolated from the table.
-inline uint64_t one_minus_exp_q30(const int32_t* table, uint32_t ds) {
-  const auto i = static_cast<size_t>(ds >> kExpStepBits);
-  const auto frac = static_cast<int64_t>(ds & ((1u << kExpStepBits) - 1));
-  const int64_t t0 = table[i], t1 = table[i + 1];
-  const auto phi =
-      static_cast<uint64_t>(t0 + (((t1 - t0) * frac + (1 << (kExpStepBits - 1))) >> kExpStepBits));
-  constexpr uint64_t kSq = uint64_t{4590} * 4590;
-  const uint64_t d2 = (uint64_t{ds} * ds + kSq / 2) / kSq;  // Q30, <= 2^30
-  return (d2 * phi + (uint64_t{1} << 25)) >> 26;            // Q30
 }
 
 // Shared by the workers: the exp table and the downsampled images. Per worker (its band of
@@ -101,12 +91,14 @@ struct S8Rows {
   uint32_t* ring;  // frames × 3 × N × w
   uint8_t* mask;   // frames × 3 × w
   uint32_t* cost;  // N × w (box-filtered row of one frame)
+  uint32_t* best;  // w
+  uint32_t* conf;  // w
   uint64_t* num;   // N × w
   uint64_t* den;   // w
 };
 
 struct S8Layout {
-  int32_t* table;
+  uint32_t* table;
   uint8_t* key_ds;     // half resolution only
   uint8_t* frames_ds;  // half resolution only: frames × plane × 3
   S8Rows rows[kMaxThreads];
@@ -119,7 +111,7 @@ S8Layout s8_layout(const CostVolumeConfig& c, int32_t threads, void* base) {
   const bool half = c.resolution == CostVolumeResolution::kHalf;
   Carve cv(base);
   S8Layout s{};
-  s.table = cv.take<int32_t>(static_cast<size_t>(kExpEntries));
+  s.table = cv.take<uint32_t>(static_cast<size_t>(kCostVolumeGEntries));
   s.key_ds = half ? cv.take<uint8_t>(plane_of(c) * 3) : nullptr;
   s.frames_ds = half ? cv.take<uint8_t>(f * plane_of(c) * 3) : nullptr;
   for (int32_t t = 0; t < threads; ++t) {
@@ -127,6 +119,8 @@ S8Layout s8_layout(const CostVolumeConfig& c, int32_t threads, void* base) {
     r.ring = cv.take<uint32_t>(f * 3 * n * w);
     r.mask = cv.take<uint8_t>(f * 3 * w);
     r.cost = cv.take<uint32_t>(n * w);
+    r.best = cv.take<uint32_t>(w);
+    r.conf = cv.take<uint32_t>(w);
     r.num = cv.take<uint64_t>(n * w);
     r.den = cv.take<uint64_t>(w);
   }
@@ -532,69 +526,43 @@ void s8_band(void* ctx, int32_t worker) {
   const auto row_m = [&](int32_t i, int32_t y) {
     return r.mask + (static_cast<size_t>(i) * 3 + static_cast<size_t>(y % 3)) * W;
   };
-  const auto sample_row = [&](int32_t i, int32_t y) {
+  // Samples row y_s of frame i (y_s < 0: none), then adds row y_a of it to the sums (y_a < 0:
+  // none); the kernel samples first, so y_s = y_a + 1 is in the ring when y_a is box-filtered.
+  const auto frame_row = [&](int32_t i, int32_t y_s, int32_t y_a) {
     CostVolumeRowArgs& g = fa[i];
-    g.y = y;
-    g.base_row = c.base != nullptr ? c.base + static_cast<size_t>(y) * W : nullptr;
-    g.key_row = c.key + 3 * static_cast<size_t>(y) * W;
-    g.a = row_a(i, y);
-    g.mask = row_m(i, y);
+    g.a = nullptr;
+    g.num = nullptr;
+    if (y_s >= 0) {
+      g.y = y_s;
+      g.base_row = c.base != nullptr ? c.base + static_cast<size_t>(y_s) * W : nullptr;
+      g.key_row = c.key + 3 * static_cast<size_t>(y_s) * W;
+      g.a = row_a(i, y_s);
+      g.mask = row_m(i, y_s);
+    }
+    if (y_a >= 0) {
+      g.rows[0] = y_a > 0 ? row_a(i, y_a - 1) : nullptr;
+      g.rows[1] = row_a(i, y_a);
+      g.rows[2] = y_a + 1 < h ? row_a(i, y_a + 1) : nullptr;
+      g.acc_mask = row_m(i, y_a);
+      g.table = c.s->table;
+      g.cost = r.cost;
+      g.best = r.best;
+      g.conf = r.conf;
+      g.num = r.num;
+      g.den = r.den;
+    }
     KernelCall call;
     call.args = &g;
     static_cast<void>(c.row->run(call));  // a row kernel accepts every row
   };
   for (int32_t i = 0; i < n; ++i) {
-    if (y_begin > 0) sample_row(i, y_begin - 1);
-    sample_row(i, y_begin);
+    if (y_begin > 0) frame_row(i, y_begin - 1, -1);
+    frame_row(i, y_begin, -1);
   }
-  const auto nm1 = static_cast<uint64_t>(nl - 1);
-  const int32_t* table = c.s->table;
   for (int32_t y = y_begin; y < y_end; ++y) {
     std::memset(r.num, 0, static_cast<size_t>(nl) * W * sizeof(uint64_t));
     std::memset(r.den, 0, W * sizeof(uint64_t));
-    for (int32_t i = 0; i < n; ++i) {
-      if (y + 1 < h) sample_row(i, y + 1);
-      // 3×3 box sum with zero padding: S = Σ rows Σ columns A (exact, < 2^28).
-      const uint32_t* r0 = y > 0 ? row_a(i, y - 1) : nullptr;
-      const uint32_t* r1 = row_a(i, y);
-      const uint32_t* r2 = y + 1 < h ? row_a(i, y + 1) : nullptr;
-      for (int32_t l = 0; l < nl; ++l) {
-        const size_t o = static_cast<size_t>(l) * W;
-        uint32_t* cost = r.cost + o;
-        for (size_t x = 0; x < W; ++x) {
-          cost[x] = r1[o + x] + (r0 != nullptr ? r0[o + x] : 0u) + (r2 != nullptr ? r2[o + x] : 0u);
-        }
-        uint32_t prev = 0;
-        for (size_t x = 0; x < W; ++x) {
-          const uint32_t cur = cost[x];
-          const uint32_t next = x + 1 < W ? cost[x + 1] : 0u;
-          cost[x] = prev + cur + next;
-          prev = cur;
-        }
-      }
-      // Confidence (Q30) and the aggregation sums (exact in uint64: < 16 · 2^30 · 2^27.2).
-      const uint8_t* m = row_m(i, y);
-      for (size_t x = 0; x < W; ++x) {
-        if (m[x] == 0) continue;  // conf = 0: adds nothing
-        uint32_t best = r.cost[x];
-        for (int32_t l = 1; l < nl; ++l) {
-          const uint32_t v = r.cost[static_cast<size_t>(l) * W + x];
-          best = v < best ? v : best;
-        }
-        // conf = (Σ_l g_l) / (N − 1): the minimum's own term g(0) = 0 is the "− 1".
-        uint64_t g = 0;
-        for (int32_t l = 0; l < nl; ++l) {
-          g += one_minus_exp_q30(table, r.cost[static_cast<size_t>(l) * W + x] - best);
-        }
-        const uint64_t conf = (g + nm1 / 2) / nm1;  // Q30, < 2^30
-        if (conf == 0) continue;
-        r.den[x] += conf;
-        for (int32_t l = 0; l < nl; ++l) {
-          const size_t o = static_cast<size_t>(l) * W + x;
-          r.num[o] += conf * r.cost[o];
-        }
-      }
-    }
+    for (int32_t i = 0; i < n; ++i) frame_row(i, y + 1 < h ? y + 1 : -1, y);
     // Quantize the row into the network input: S̄ = round(num / den) (< 2^28), then the
     // normative requantization with M = 1/(denominator · s_l).
     for (size_t x = 0; x < W; ++x) {
@@ -648,7 +616,7 @@ Status cost_volume_s8(const CostVolumeConfig& config, const CostVolumeQuant& q,
 
   const bool half = config.resolution == CostVolumeResolution::kHalf;
   const size_t plane = plane_of(config);
-  fill_phi_table(s.table);
+  fill_g_table(s.table);
   const uint8_t* key = key_rgb;
   if (half) {
     DEEPTAM_RETURN_IF_ERROR(downsample2_rgb_u8(key_rgb, config.width, config.height, s.key_ds));
@@ -656,15 +624,7 @@ Status cost_volume_s8(const CostVolumeConfig& config, const CostVolumeQuant& q,
   }
   float lambda[kMaxCostVolumeLabels];
   for (int32_t l = 0; l < nl; ++l) lambda[l] = cost_volume_label_scale(config, l);
-  // Fixed band: z = 1·λ_l is the same at every pixel, so its metric depth 1/z (the same float
-  // division metric_depth does) is computed once per label, not once per label-pixel.
   const bool narrow = config.band == CostVolumeBand::kNarrow;
-  float fixed_d[kMaxCostVolumeLabels];
-  uint8_t fixed_ok[kMaxCostVolumeLabels];
-  for (int32_t l = 0; l < nl; ++l) {
-    fixed_d[l] = 0.0f;
-    fixed_ok[l] = !narrow && geometry::detail::metric_depth(1.0f * lambda[l], true, &fixed_d[l]);
-  }
   const PinholeCamera cam = PinholeCamera::from_normalized(k, w, h);
   CostVolumeRowArgs fa[kMaxCostVolumeFrames];
   for (int32_t i = 0; i < n; ++i) {
@@ -677,8 +637,6 @@ Status cost_volume_s8(const CostVolumeConfig& config, const CostVolumeQuant& q,
     }
     set_row_frame(cam, frames[i].R, frames[i].t, w, h, nl, &g);
     g.lambda = lambda;
-    g.depth = fixed_d;
-    g.depth_ok = fixed_ok;
   }
   S8Call call{&s,
               &q,

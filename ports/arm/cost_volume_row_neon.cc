@@ -11,6 +11,7 @@
 #if defined(__aarch64__)
 #include <arm_neon.h>
 
+#include <cfloat>
 #include <cstddef>
 #include <cstdint>
 #include <cstring>
@@ -29,10 +30,6 @@ inline uint32x4_t in_range(int32x4_t v, int32_t lo, int32_t hi) {  // lo <= v <=
 }
 
 inline bool any(uint32x4_t m) { return vmaxvq_u32(m) != 0; }
-
-inline float32x4_t mask_one(uint32x4_t m, float32x4_t one) {
-  return vreinterpretq_f32_u32(vandq_u32(m, vreinterpretq_u32_f32(one)));
-}
 
 // Q10 of one channel: ((wy·(top7 − bot7) + 2^15·bot7) + 2048) >> 12 with top7, bot7 the
 // rounded Q7 horizontal passes.
@@ -68,10 +65,7 @@ inline int32x4_t tap(uint32x4_t px, int c, uint32x4_t in) {
   return vreinterpretq_s32_u32(vandq_u32(vreinterpretq_u32_s32(v), in));
 }
 
-}  // namespace
-
-Status cost_volume_row_neon(const KernelCall& call) {
-  const CostVolumeRowArgs& g = cost_volume_row_args(call);
+void sample_row(const CostVolumeRowArgs& g) {
   const int32_t w = g.width, h = g.height, n = g.labels, y = g.y;
   const bool narrow = g.base_row != nullptr;
   const size_t W = static_cast<size_t>(w);
@@ -87,18 +81,20 @@ Status cost_volume_row_neon(const KernelCall& call) {
   const int32x4_t vw = vdupq_n_s32(w);
   const float32x4_t one = vdupq_n_f32(1.0f), half = vdupq_n_f32(0.5f);
   const float32x4_t zero = vdupq_n_f32(0.0f), minus_one = vdupq_n_f32(-1.0f);
-  const float32x4_t inf = vdupq_n_f32(__builtin_inff());
+  const float32x4_t fmax = vdupq_n_f32(FLT_MAX);
   const float32x4_t fW = vdupq_n_f32(static_cast<float>(w)),
                     fH = vdupq_n_f32(static_cast<float>(h));
   const float32x4_t q15 = vdupq_n_f32(32768.0f);
+  const int32x4_t one_q15 = vdupq_n_s32(1 << 15), frac_mask = vdupq_n_s32((1 << 15) - 1);
+  const int32x4_t hi_x = vdupq_n_s32((w - 2) * (1 << 15)), hi_y = vdupq_n_s32((h - 2) * (1 << 15));
   const auto fy0 = static_cast<float>(y);
-  const float32x4_t vfy0 = vdupq_n_f32(fy0), vcy_px = vdupq_n_f32(fy0 + 0.5f);
-  const float32x4_t ny = vdupq_n_f32((fy0 + 0.5f - g.cy) * g.inv_fy);
-  const float32x4_t cx = vdupq_n_f32(g.cx), cy = vdupq_n_f32(g.cy);
-  const float32x4_t fx = vdupq_n_f32(g.fx), fy = vdupq_n_f32(g.fy), inv_fx = vdupq_n_f32(g.inv_fx);
-  float32x4_t R[9];
-  for (int i = 0; i < 9; ++i) R[i] = vdupq_n_f32(g.r[i]);
-  const float32x4_t t0 = vdupq_n_f32(g.t[0]), t1 = vdupq_n_f32(g.t[1]), t2 = vdupq_n_f32(g.t[2]);
+  const float ru = g.eu[0] + fy0 * g.eu[2], rv = g.ev[0] + fy0 * g.ev[2],
+              rd = g.ed[0] + fy0 * g.ed[2];
+  const float32x4_t eu1 = vdupq_n_f32(g.eu[1]), ev1 = vdupq_n_f32(g.ev[1]),
+                    ed1 = vdupq_n_f32(g.ed[1]);
+  const float32x4_t eu3 = vdupq_n_f32(g.eu[3]), ev3 = vdupq_n_f32(g.ev[3]),
+                    ed3 = vdupq_n_f32(g.ed[3]);
+  const float32x4_t vru = vdupq_n_f32(ru), vrv = vdupq_n_f32(rv), vrd = vdupq_n_f32(rd);
   const bool row_interior = y >= 2 && y <= h - 3;
   const int32_t lane_init[kLanes] = {0, 1, 2, 3};
   const int32x4_t lane = vld1q_s32(lane_init);
@@ -120,69 +116,50 @@ Status cost_volume_row_neon(const KernelCall& call) {
     const int32x4_t k0 = vld1q_s32(kq[0]), k1 = vld1q_s32(kq[1]), k2 = vld1q_s32(kq[2]);
     const float32x4_t b = vld1q_f32(bq);
     const float32x4_t fx0 = vcvtq_f32_s32(xs);
-    const float32x4_t vcx_px = vaddq_f32(fx0, half);
-    const float32x4_t nx = vmulq_f32(vsubq_f32(vcx_px, cx), inv_fx);
+    const float32x4_t xu = vmulq_f32(fx0, eu1), xv = vmulq_f32(fx0, ev1), xd = vmulq_f32(fx0, ed1);
     uint32x4_t all_valid =
         row_interior ? vandq_u32(in_range(xs, 2, w - 3), active) : vdupq_n_u32(0);
     for (int32_t l = 0; l < n; ++l) {
-      float32x4_t d;
+      float32x4_t cu, cv, cd;
       uint32x4_t ok;
       if (narrow) {
-        d = vdivq_f32(one, vmulq_f32(b, vdupq_n_f32(g.lambda[l])));
-        ok = vandq_u32(vandq_u32(vcgtq_f32(d, zero), vcltq_f32(d, inf)), active);
+        const float32x4_t q = vmulq_f32(b, vdupq_n_f32(g.lambda[l]));
+        ok = vandq_u32(vandq_u32(vcgtq_f32(q, zero), vcleq_f32(q, fmax)), active);
+        cu = vaddq_f32(vru, vmulq_f32(q, eu3));
+        cv = vaddq_f32(vrv, vmulq_f32(q, ev3));
+        cd = vaddq_f32(vrd, vmulq_f32(q, ed3));
       } else {
-        d = vdupq_n_f32(g.depth[l]);
-        ok = g.depth_ok[l] != 0 ? active : vdupq_n_u32(0);
+        const float q = g.lambda[l];
+        ok = q > 0.0f && q <= FLT_MAX ? active : vdupq_n_u32(0);
+        cu = vdupq_n_f32(ru + q * g.eu[3]);
+        cv = vdupq_n_f32(rv + q * g.ev[3]);
+        cd = vdupq_n_f32(rd + q * g.ed[3]);
       }
       int32x4_t i0 = vdupq_n_s32(0), i1 = i0, i2 = i0;
       uint32x4_t valid = vdupq_n_u32(0);
       if (any(ok)) {
-        // geometry::detail::project_pixel, operation for operation.
-        const float32x4_t X0 = vmulq_f32(d, nx), X1 = vmulq_f32(d, ny), X2 = d;
-        const float32x4_t Y0 = vaddq_f32(
-            vaddq_f32(vmulq_f32(R[0], X0), vaddq_f32(vmulq_f32(R[1], X1), vmulq_f32(R[2], X2))),
-            t0);
-        const float32x4_t Y1 = vaddq_f32(
-            vaddq_f32(vmulq_f32(R[3], X0), vaddq_f32(vmulq_f32(R[4], X1), vmulq_f32(R[5], X2))),
-            t1);
-        const float32x4_t Y2 = vaddq_f32(
-            vaddq_f32(vmulq_f32(R[6], X0), vaddq_f32(vmulq_f32(R[7], X1), vmulq_f32(R[8], X2))),
-            t2);
-        const float32x4_t u = vaddq_f32(vmulq_f32(fx, vdivq_f32(Y0, Y2)), cx);
-        const float32x4_t v = vaddq_f32(vmulq_f32(fy, vdivq_f32(Y1, Y2)), cy);
-        const float32x4_t sx = vaddq_f32(fx0, vsubq_f32(u, vcx_px));
-        const float32x4_t sy = vaddq_f32(vfy0, vsubq_f32(v, vcy_px));
+        const float32x4_t r = vdivq_f32(one, vaddq_f32(cd, xd));
+        const float32x4_t sx = vmulq_f32(vaddq_f32(cu, xu), r);
+        const float32x4_t sy = vmulq_f32(vaddq_f32(cv, xv), r);
         const uint32x4_t inside =
             vandq_u32(vandq_u32(vcgtq_f32(sx, minus_one), vcgtq_f32(sy, minus_one)),
                       vandq_u32(vcltq_f32(sx, fW), vcltq_f32(sy, fH)));
         const uint32x4_t inb = vandq_u32(ok, inside);
         if (any(inb)) {
-          // Lanes outside `inb` may hold any float here; every use below is masked by inb.
-          const int32x4_t ix = vcvtq_s32_f32(vrndmq_f32(sx));
-          const int32x4_t iy = vcvtq_s32_f32(vrndmq_f32(sy));
+          // Lanes outside `inb` may hold any value here; every use below is masked by inb.
+          const int32x4_t px = vcvtq_s32_f32(vrndmq_f32(vaddq_f32(vmulq_f32(sx, q15), half)));
+          const int32x4_t py = vcvtq_s32_f32(vrndmq_f32(vaddq_f32(vmulq_f32(sy, q15), half)));
+          const int32x4_t ix = vshrq_n_s32(px, 15), iy = vshrq_n_s32(py, 15);
           const int32x4_t ixc = vaddq_s32(ix, vdupq_n_s32(1)), iyc = vaddq_s32(iy, vdupq_n_s32(1));
-          const float32x4_t dx = vsubq_f32(vcvtq_f32_s32(ixc), sx);
-          const float32x4_t dy = vsubq_f32(vcvtq_f32_s32(iyc), sy);
           const uint32x4_t fx_in = vcgeq_s32(ix, vdupq_n_s32(0));
           const uint32x4_t fy_in = vcgeq_s32(iy, vdupq_n_s32(0));
           const uint32x4_t cx_in = vcltq_s32(ixc, vw);
           const uint32x4_t cy_in = vcltq_s32(iyc, vdupq_n_s32(h));
-          // interior() of each tap (it implies the tap is in the image).
-          const uint32x4_t col_f = in_range(ix, 2, w - 3), col_c = in_range(ixc, 2, w - 3);
-          const uint32x4_t row_f = in_range(iy, 2, h - 3), row_c = in_range(iyc, 2, h - 3);
-          const float32x4_t m_ff = mask_one(vandq_u32(col_f, row_f), one);
-          const float32x4_t m_cc = mask_one(vandq_u32(col_c, row_c), one);
-          const float32x4_t m_fc = mask_one(vandq_u32(col_f, row_c), one);
-          const float32x4_t m_cf = mask_one(vandq_u32(col_c, row_f), one);
-          const float32x4_t omdx = vsubq_f32(one, dx), omdy = vsubq_f32(one, dy);
-          const float32x4_t m =
-              vaddq_f32(vaddq_f32(vaddq_f32(vmulq_f32(vmulq_f32(dx, dy), m_ff),
-                                            vmulq_f32(vmulq_f32(omdx, omdy), m_cc)),
-                                  vmulq_f32(vmulq_f32(dx, omdy), m_fc)),
-                        vmulq_f32(vmulq_f32(omdx, dy), m_cf));
-          valid = vandq_u32(inb, vmvnq_u32(vceqq_f32(m, zero)));
-          const int32x4_t wx = vcvtq_s32_f32(vaddq_f32(vmulq_f32(dx, q15), half));
-          const int32x4_t wy = vcvtq_s32_f32(vaddq_f32(vmulq_f32(dy, q15), half));
+          const uint32x4_t in_x = vandq_u32(vcgtq_s32(px, one_q15), vcltq_s32(px, hi_x));
+          const uint32x4_t in_y = vandq_u32(vcgtq_s32(py, one_q15), vcltq_s32(py, hi_y));
+          valid = vandq_u32(inb, vandq_u32(in_x, in_y));
+          const int32x4_t wx = vsubq_s32(one_q15, vandq_s32(px, frac_mask));
+          const int32x4_t wy = vsubq_s32(one_q15, vandq_s32(py, frac_mask));
           const uint32x4_t in_ff = vandq_u32(inb, vandq_u32(fx_in, fy_in));
           const uint32x4_t in_cf = vandq_u32(inb, vandq_u32(cx_in, fy_in));
           const uint32x4_t in_fc = vandq_u32(inb, vandq_u32(fx_in, cy_in));
@@ -222,6 +199,14 @@ Status cost_volume_row_neon(const KernelCall& call) {
     vst1q_u32(mv, all_valid);
     for (int j = 0; j < rem; ++j) g.mask[x0 + j] = mv[j] != 0 ? 1 : 0;
   }
+}
+
+}  // namespace
+
+Status cost_volume_row_neon(const KernelCall& call) {
+  const CostVolumeRowArgs& g = cost_volume_row_args(call);
+  if (g.a != nullptr) sample_row(g);
+  if (g.num != nullptr) cost_volume_accumulate_row(g);
   return Status::kOk;
 }
 

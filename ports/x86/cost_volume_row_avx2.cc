@@ -1,14 +1,16 @@
 // cost_volume_row_avx2: the mapper's cost-volume sampling row
 // (lib/kernels/params/cost_volume_row.h), AVX2, 8 pixels of one label per step (x outer, labels
-// inner, so the key row and the pixel ray are loaded once per 8 pixels). Layouts: key row and frame
-// u8 RGB interleaved; a label-major uint32 [labels][w]; mask u8 [w]. supports(): every row the
-// reference takes. Workspace: none (stack only). Float32: the reference's operations in its order,
-// compiled without FMA contraction (ports/CMakeLists.txt), so sample positions and mask decisions
-// are bit-identical; the 4 taps are masked gathers (masked-off lanes read nothing). Integer
-// sampling uses wx·a + (2^15 − wx)·b = wx·(a − b) + 2^15·b (exact). Matches
-// cost_volume_row_reference (and so lib/kernels/requant.h downstream) bit for bit.
+// inner, so the key row and the pixel terms of the warp are computed once per 8 pixels), then
+// the row's box / confidence / aggregation (cost_volume_accumulate_row, compiled here with AVX2).
+// Layouts: key row and frame u8 RGB interleaved; a label-major uint32 [labels][w]; mask u8 [w].
+// supports(): every row the reference takes. Workspace: none (stack only). Float32: the
+// reference's warp expression in every lane (mul, add, one divps; -ffp-contract=off,
+// ports/CMakeLists.txt), so sample positions are bit-identical; the 4 taps are masked gathers
+// (masked-off lanes read nothing). Integer sampling uses wx·a + (2^15 − wx)·b = wx·(a − b) +
+// 2^15·b (exact). Matches cost_volume_row_reference bit for bit.
 #include <immintrin.h>
 
+#include <cfloat>
 #include <cstddef>
 #include <cstdint>
 #include <cstring>
@@ -21,6 +23,7 @@ namespace avx2 {
 namespace {
 
 constexpr int kLanes = 8;
+constexpr int kMaxLabels = 64;  // CostVolumeRowArgs::labels <= 64
 
 inline __m256i in_range(__m256i v, int32_t lo, int32_t hi) {  // lo <= v <= hi
   return _mm256_and_si256(_mm256_cmpgt_epi32(v, _mm256_set1_epi32(lo - 1)),
@@ -58,46 +61,164 @@ inline __m256i tap(__m256i px, int c, __m256i in) {
   return _mm256_and_si256(_mm256_sub_epi32(_mm256_add_epi32(u, u), _mm256_set1_epi32(255)), in);
 }
 
-inline __m256i weighted_abs(__m256i k, __m256i i, int weight) {
-  const __m256i d = _mm256_abs_epi32(_mm256_sub_epi32(k, i));
-  return _mm256_mullo_epi32(d, _mm256_set1_epi32(weight));
-}
-
 }  // namespace
 
-Status cost_volume_row_avx2(const KernelCall& call) {
-  const CostVolumeRowArgs& g = cost_volume_row_args(call);
+namespace {
+
+// Q15 sample positions of one label's 8 pixels (lib/kernels/params/cost_volume_row.h); `inb`:
+// the lanes inside the image with a usable q, `valid`: those whose taps reach the interior.
+struct Positions {
+  __m256i px, py, inb, valid;
+};
+
+// The tap bytes of one label's 8 pixels and the Q10 sample value of each channel.
+struct Taps {
+  __m256i ff, cf, fc, cc;
+};
+
+struct Frame {
+  const uint8_t* data;
+  __m256i last, vw, vh;
+};
+
+inline __m256i tap_in(__m256i ix, __m256i iy, const Frame& f, __m256i inb, int dx, int dy) {
+  const __m256i x = _mm256_add_epi32(ix, _mm256_set1_epi32(dx));
+  const __m256i y = _mm256_add_epi32(iy, _mm256_set1_epi32(dy));
+  const __m256i minus_one = _mm256_set1_epi32(-1);
+  const __m256i in_x = dx == 0 ? _mm256_cmpgt_epi32(x, minus_one) : _mm256_cmpgt_epi32(f.vw, x);
+  const __m256i in_y = dy == 0 ? _mm256_cmpgt_epi32(y, minus_one) : _mm256_cmpgt_epi32(f.vh, y);
+  return _mm256_and_si256(inb, _mm256_and_si256(in_x, in_y));
+}
+
+inline Taps gather_taps(const Positions& p, const Frame& f) {
+  const __m256i ix = _mm256_srai_epi32(p.px, 15), iy = _mm256_srai_epi32(p.py, 15);
+  const __m256i rf = _mm256_add_epi32(_mm256_mullo_epi32(iy, f.vw), ix);
+  const __m256i rc = _mm256_add_epi32(rf, f.vw);
+  const __m256i one = _mm256_set1_epi32(1);
+  Taps t;
+  t.ff = gather_px(f.data, rf, tap_in(ix, iy, f, p.inb, 0, 0), f.last);
+  t.cf = gather_px(f.data, _mm256_add_epi32(rf, one), tap_in(ix, iy, f, p.inb, 1, 0), f.last);
+  t.fc = gather_px(f.data, rc, tap_in(ix, iy, f, p.inb, 0, 1), f.last);
+  t.cc = gather_px(f.data, _mm256_add_epi32(rc, one), tap_in(ix, iy, f, p.inb, 1, 1), f.last);
+  return t;
+}
+
+// a = 5·|K_R − Ĩ_R| + 16·|K_G − Ĩ_G| + 11·|K_B − Ĩ_B| of one label's 8 pixels.
+inline __m256i weighted_difference(const Positions& p, const Taps& t, const Frame& f,
+                                   const __m256i k[3]) {
+  const __m256i ix = _mm256_srai_epi32(p.px, 15), iy = _mm256_srai_epi32(p.py, 15);
+  const __m256i in_ff = tap_in(ix, iy, f, p.inb, 0, 0), in_cf = tap_in(ix, iy, f, p.inb, 1, 0);
+  const __m256i in_fc = tap_in(ix, iy, f, p.inb, 0, 1), in_cc = tap_in(ix, iy, f, p.inb, 1, 1);
+  const __m256i one_q15 = _mm256_set1_epi32(1 << 15), frac = _mm256_set1_epi32((1 << 15) - 1);
+  const __m256i wx = _mm256_sub_epi32(one_q15, _mm256_and_si256(p.px, frac));
+  const __m256i wy = _mm256_sub_epi32(one_q15, _mm256_and_si256(p.py, frac));
+  __m256i d[3];
+  for (int c = 0; c < 3; ++c) {
+    // Lanes without inb sampled nothing: their Ĩ is 0, as in the reference.
+    const __m256i i = _mm256_and_si256(
+        lerp_q10(wx, wy, tap(t.ff, c, in_ff), tap(t.cf, c, in_cf), tap(t.fc, c, in_fc),
+                 tap(t.cc, c, in_cc)),
+        p.inb);
+    d[c] = _mm256_abs_epi32(_mm256_sub_epi32(k[c], i));
+  }
+  return _mm256_add_epi32(
+      _mm256_add_epi32(_mm256_mullo_epi32(d[0], _mm256_set1_epi32(5)), _mm256_slli_epi32(d[1], 4)),
+      _mm256_mullo_epi32(d[2], _mm256_set1_epi32(11)));
+}
+
+// The per-row constants of the warp and the image bounds, as 8 lanes.
+struct Warp {
+  float ru, rv, rd;  // E_k at x = 0, q = 0 of this row
+  __m256 eu3, ev3, ed3, vru, vrv, vrd;
+  __m256 fW, fH;
+  __m256i hi_x, hi_y;
+};
+
+// Pass 1 of one label: the float32 warp, the Q15 positions and the masks.
+inline Positions positions(const CostVolumeRowArgs& g, const Warp& wp, int32_t l, __m256 b,
+                           __m256i active, __m256 xu, __m256 xv, __m256 xd) {
+  const __m256 zero = _mm256_setzero_ps(), minus_one = _mm256_set1_ps(-1.0f);
+  __m256 cu, cv, cd;
+  __m256i ok;
+  if (g.base_row != nullptr) {
+    const __m256 q = _mm256_mul_ps(b, _mm256_set1_ps(g.lambda[l]));
+    ok = _mm256_castps_si256(_mm256_and_ps(_mm256_cmp_ps(q, zero, _CMP_GT_OQ),
+                                           _mm256_cmp_ps(q, _mm256_set1_ps(FLT_MAX), _CMP_LE_OQ)));
+    ok = _mm256_and_si256(ok, active);
+    cu = _mm256_add_ps(wp.vru, _mm256_mul_ps(q, wp.eu3));
+    cv = _mm256_add_ps(wp.vrv, _mm256_mul_ps(q, wp.ev3));
+    cd = _mm256_add_ps(wp.vrd, _mm256_mul_ps(q, wp.ed3));
+  } else {
+    const float q = g.lambda[l];
+    ok = q > 0.0f && q <= FLT_MAX ? active : _mm256_setzero_si256();
+    cu = _mm256_set1_ps(wp.ru + q * g.eu[3]);
+    cv = _mm256_set1_ps(wp.rv + q * g.ev[3]);
+    cd = _mm256_set1_ps(wp.rd + q * g.ed[3]);
+  }
+  const __m256 r = _mm256_div_ps(_mm256_set1_ps(1.0f), _mm256_add_ps(cd, xd));
+  const __m256 sx = _mm256_mul_ps(_mm256_add_ps(cu, xu), r);
+  const __m256 sy = _mm256_mul_ps(_mm256_add_ps(cv, xv), r);
+  const __m256 inside = _mm256_and_ps(
+      _mm256_and_ps(_mm256_cmp_ps(sx, minus_one, _CMP_GT_OQ),
+                    _mm256_cmp_ps(sy, minus_one, _CMP_GT_OQ)),
+      _mm256_and_ps(_mm256_cmp_ps(sx, wp.fW, _CMP_LT_OQ), _mm256_cmp_ps(sy, wp.fH, _CMP_LT_OQ)));
+  Positions p;
+  p.inb = _mm256_and_si256(ok, _mm256_castps_si256(inside));
+  // Lanes outside inb may hold any value; every use is masked by inb (zeroed here so that the
+  // gathers' indices stay small).
+  const __m256 q15 = _mm256_set1_ps(32768.0f), half = _mm256_set1_ps(0.5f);
+  p.px = _mm256_and_si256(
+      p.inb, _mm256_cvttps_epi32(_mm256_floor_ps(_mm256_add_ps(_mm256_mul_ps(sx, q15), half))));
+  p.py = _mm256_and_si256(
+      p.inb, _mm256_cvttps_epi32(_mm256_floor_ps(_mm256_add_ps(_mm256_mul_ps(sy, q15), half))));
+  const __m256i one_q15 = _mm256_set1_epi32(1 << 15);
+  const __m256i in_x =
+      _mm256_and_si256(_mm256_cmpgt_epi32(p.px, one_q15), _mm256_cmpgt_epi32(wp.hi_x, p.px));
+  const __m256i in_y =
+      _mm256_and_si256(_mm256_cmpgt_epi32(p.py, one_q15), _mm256_cmpgt_epi32(wp.hi_y, p.py));
+  p.valid = _mm256_and_si256(p.inb, _mm256_and_si256(in_x, in_y));
+  return p;
+}
+
+// Per block of 8 pixels, three passes over the labels (warp; gathers; interpolation), so that
+// the gathers of consecutive labels do not wait on each other's arithmetic.
+void sample_row(const CostVolumeRowArgs& g) {
   const int32_t w = g.width, h = g.height, n = g.labels, y = g.y;
   const bool narrow = g.base_row != nullptr;
   const size_t W = static_cast<size_t>(w);
   // A 1-pixel image has no byte before its last pixel: gather from a padded copy of it (then
   // no lane takes the last-pixel path).
   alignas(16) uint8_t tiny[8] = {};
-  const uint8_t* frame = g.frame;
+  Frame f;
+  f.data = g.frame;
   if (static_cast<int64_t>(w) * h < 2) {
     std::memcpy(tiny, g.frame, 3);
-    frame = tiny;
+    f.data = tiny;
   }
-  const __m256i last = _mm256_set1_epi32(frame == tiny ? -1 : w * h - 1);
-  const __m256i vw = _mm256_set1_epi32(w);
-  const __m256 one = _mm256_set1_ps(1.0f), half = _mm256_set1_ps(0.5f);
-  const __m256 zero = _mm256_setzero_ps(), minus_one = _mm256_set1_ps(-1.0f);
-  const __m256 inf = _mm256_set1_ps(__builtin_inff());
-  const __m256 fW = _mm256_set1_ps(static_cast<float>(w)),
-               fH = _mm256_set1_ps(static_cast<float>(h));
-  const __m256 q15 = _mm256_set1_ps(32768.0f);
+  f.last = _mm256_set1_epi32(f.data == tiny ? -1 : w * h - 1);
+  f.vw = _mm256_set1_epi32(w);
+  f.vh = _mm256_set1_epi32(h);
+  Warp wp;
   const auto fy0 = static_cast<float>(y);
-  const __m256 vfy0 = _mm256_set1_ps(fy0), vcy_px = _mm256_set1_ps(fy0 + 0.5f);
-  const __m256 ny = _mm256_set1_ps((fy0 + 0.5f - g.cy) * g.inv_fy);
-  const __m256 cx = _mm256_set1_ps(g.cx), cy = _mm256_set1_ps(g.cy);
-  const __m256 fx = _mm256_set1_ps(g.fx), fy = _mm256_set1_ps(g.fy),
-               inv_fx = _mm256_set1_ps(g.inv_fx);
-  __m256 R[9];
-  for (int i = 0; i < 9; ++i) R[i] = _mm256_set1_ps(g.r[i]);
-  const __m256 t0 = _mm256_set1_ps(g.t[0]), t1 = _mm256_set1_ps(g.t[1]),
-               t2 = _mm256_set1_ps(g.t[2]);
+  wp.ru = g.eu[0] + fy0 * g.eu[2];
+  wp.rv = g.ev[0] + fy0 * g.ev[2];
+  wp.rd = g.ed[0] + fy0 * g.ed[2];
+  wp.eu3 = _mm256_set1_ps(g.eu[3]);
+  wp.ev3 = _mm256_set1_ps(g.ev[3]);
+  wp.ed3 = _mm256_set1_ps(g.ed[3]);
+  wp.vru = _mm256_set1_ps(wp.ru);
+  wp.vrv = _mm256_set1_ps(wp.rv);
+  wp.vrd = _mm256_set1_ps(wp.rd);
+  wp.fW = _mm256_set1_ps(static_cast<float>(w));
+  wp.fH = _mm256_set1_ps(static_cast<float>(h));
+  wp.hi_x = _mm256_set1_epi32((w - 2) * (1 << 15));
+  wp.hi_y = _mm256_set1_epi32((h - 2) * (1 << 15));
+  const __m256 eu1 = _mm256_set1_ps(g.eu[1]), ev1 = _mm256_set1_ps(g.ev[1]),
+               ed1 = _mm256_set1_ps(g.ed[1]);
   const bool row_interior = y >= 2 && y <= h - 3;
   const __m256i lane = _mm256_setr_epi32(0, 1, 2, 3, 4, 5, 6, 7);
+  Positions pos[kMaxLabels];
+  Taps taps[kMaxLabels];
 
   for (int32_t x0 = 0; x0 < w; x0 += kLanes) {
     const int32_t rem = w - x0 < kLanes ? w - x0 : kLanes;
@@ -113,111 +234,21 @@ Status cost_volume_row_avx2(const KernelCall& call) {
       for (int c = 0; c < 3; ++c) kq[c][j] = (2 * int32_t{kp[c]} - 255) * 1024;
       if (narrow) bq[j] = g.base_row[x0 + j];
     }
-    const __m256i k0 = _mm256_load_si256(reinterpret_cast<const __m256i*>(kq[0]));
-    const __m256i k1 = _mm256_load_si256(reinterpret_cast<const __m256i*>(kq[1]));
-    const __m256i k2 = _mm256_load_si256(reinterpret_cast<const __m256i*>(kq[2]));
+    __m256i k[3];
+    for (int c = 0; c < 3; ++c) k[c] = _mm256_load_si256(reinterpret_cast<const __m256i*>(kq[c]));
     const __m256 b = _mm256_load_ps(bq);
     const __m256 fx0 = _mm256_cvtepi32_ps(xs);
-    const __m256 nx = _mm256_mul_ps(_mm256_sub_ps(_mm256_add_ps(fx0, half), cx), inv_fx);
-    const __m256 vcx_px = _mm256_add_ps(fx0, half);
+    const __m256 xu = _mm256_mul_ps(fx0, eu1), xv = _mm256_mul_ps(fx0, ev1),
+                 xd = _mm256_mul_ps(fx0, ed1);
     __m256i all_valid =
         row_interior ? _mm256_and_si256(in_range(xs, 2, w - 3), active) : _mm256_setzero_si256();
     for (int32_t l = 0; l < n; ++l) {
-      __m256 d;
-      __m256i ok;
-      if (narrow) {
-        d = _mm256_div_ps(one, _mm256_mul_ps(b, _mm256_set1_ps(g.lambda[l])));
-        ok = _mm256_castps_si256(
-            _mm256_and_ps(_mm256_cmp_ps(d, zero, _CMP_GT_OQ), _mm256_cmp_ps(d, inf, _CMP_LT_OQ)));
-        ok = _mm256_and_si256(ok, active);
-      } else {
-        d = _mm256_set1_ps(g.depth[l]);
-        ok = g.depth_ok[l] != 0 ? active : _mm256_setzero_si256();
-      }
-      __m256i i0 = _mm256_setzero_si256(), i1 = i0, i2 = i0;
-      __m256i valid = _mm256_setzero_si256();
-      if (!_mm256_testz_si256(ok, ok)) {
-        // geometry::detail::project_pixel, operation for operation.
-        const __m256 X0 = _mm256_mul_ps(d, nx), X1 = _mm256_mul_ps(d, ny), X2 = d;
-        const __m256 Y0 = _mm256_add_ps(
-            _mm256_add_ps(_mm256_mul_ps(R[0], X0),
-                          _mm256_add_ps(_mm256_mul_ps(R[1], X1), _mm256_mul_ps(R[2], X2))),
-            t0);
-        const __m256 Y1 = _mm256_add_ps(
-            _mm256_add_ps(_mm256_mul_ps(R[3], X0),
-                          _mm256_add_ps(_mm256_mul_ps(R[4], X1), _mm256_mul_ps(R[5], X2))),
-            t1);
-        const __m256 Y2 = _mm256_add_ps(
-            _mm256_add_ps(_mm256_mul_ps(R[6], X0),
-                          _mm256_add_ps(_mm256_mul_ps(R[7], X1), _mm256_mul_ps(R[8], X2))),
-            t2);
-        const __m256 u = _mm256_add_ps(_mm256_mul_ps(fx, _mm256_div_ps(Y0, Y2)), cx);
-        const __m256 v = _mm256_add_ps(_mm256_mul_ps(fy, _mm256_div_ps(Y1, Y2)), cy);
-        const __m256 sx = _mm256_add_ps(fx0, _mm256_sub_ps(u, vcx_px));
-        const __m256 sy = _mm256_add_ps(vfy0, _mm256_sub_ps(v, vcy_px));
-        const __m256 inside = _mm256_and_ps(
-            _mm256_and_ps(_mm256_cmp_ps(sx, minus_one, _CMP_GT_OQ),
-                          _mm256_cmp_ps(sy, minus_one, _CMP_GT_OQ)),
-            _mm256_and_ps(_mm256_cmp_ps(sx, fW, _CMP_LT_OQ), _mm256_cmp_ps(sy, fH, _CMP_LT_OQ)));
-        const __m256i inb = _mm256_and_si256(ok, _mm256_castps_si256(inside));
-        if (!_mm256_testz_si256(inb, inb)) {
-          // Lanes outside `inb` may hold any float here; every use below is masked by inb.
-          const __m256i ix = _mm256_cvttps_epi32(_mm256_floor_ps(sx));
-          const __m256i iy = _mm256_cvttps_epi32(_mm256_floor_ps(sy));
-          const __m256i one_i = _mm256_set1_epi32(1);
-          const __m256i ixc = _mm256_add_epi32(ix, one_i), iyc = _mm256_add_epi32(iy, one_i);
-          const __m256 dx = _mm256_sub_ps(_mm256_cvtepi32_ps(ixc), sx);
-          const __m256 dy = _mm256_sub_ps(_mm256_cvtepi32_ps(iyc), sy);
-          const __m256i fx_in = _mm256_cmpgt_epi32(ix, _mm256_set1_epi32(-1));
-          const __m256i fy_in = _mm256_cmpgt_epi32(iy, _mm256_set1_epi32(-1));
-          const __m256i cx_in = _mm256_cmpgt_epi32(vw, ixc);
-          const __m256i cy_in = _mm256_cmpgt_epi32(_mm256_set1_epi32(h), iyc);
-          // interior() of each tap (it implies the tap is in the image).
-          const __m256i col_f = in_range(ix, 2, w - 3), col_c = in_range(ixc, 2, w - 3);
-          const __m256i row_f = in_range(iy, 2, h - 3), row_c = in_range(iyc, 2, h - 3);
-          const __m256 m_ff =
-              _mm256_and_ps(_mm256_castsi256_ps(_mm256_and_si256(col_f, row_f)), one);
-          const __m256 m_cc =
-              _mm256_and_ps(_mm256_castsi256_ps(_mm256_and_si256(col_c, row_c)), one);
-          const __m256 m_fc =
-              _mm256_and_ps(_mm256_castsi256_ps(_mm256_and_si256(col_f, row_c)), one);
-          const __m256 m_cf =
-              _mm256_and_ps(_mm256_castsi256_ps(_mm256_and_si256(col_c, row_f)), one);
-          const __m256 omdx = _mm256_sub_ps(one, dx), omdy = _mm256_sub_ps(one, dy);
-          const __m256 m = _mm256_add_ps(
-              _mm256_add_ps(_mm256_add_ps(_mm256_mul_ps(_mm256_mul_ps(dx, dy), m_ff),
-                                          _mm256_mul_ps(_mm256_mul_ps(omdx, omdy), m_cc)),
-                            _mm256_mul_ps(_mm256_mul_ps(dx, omdy), m_fc)),
-              _mm256_mul_ps(_mm256_mul_ps(omdx, dy), m_cf));
-          valid = _mm256_and_si256(inb, _mm256_castps_si256(_mm256_cmp_ps(m, zero, _CMP_NEQ_UQ)));
-          const __m256i wx = _mm256_cvttps_epi32(_mm256_add_ps(_mm256_mul_ps(dx, q15), half));
-          const __m256i wy = _mm256_cvttps_epi32(_mm256_add_ps(_mm256_mul_ps(dy, q15), half));
-          const __m256i in_ff = _mm256_and_si256(inb, _mm256_and_si256(fx_in, fy_in));
-          const __m256i in_cf = _mm256_and_si256(inb, _mm256_and_si256(cx_in, fy_in));
-          const __m256i in_fc = _mm256_and_si256(inb, _mm256_and_si256(fx_in, cy_in));
-          const __m256i in_cc = _mm256_and_si256(inb, _mm256_and_si256(cx_in, cy_in));
-          const __m256i rf = _mm256_mullo_epi32(iy, vw), rc = _mm256_add_epi32(rf, vw);
-          const __m256i p_ff = gather_px(frame, _mm256_add_epi32(rf, ix), in_ff, last);
-          const __m256i p_cf = gather_px(frame, _mm256_add_epi32(rf, ixc), in_cf, last);
-          const __m256i p_fc = gather_px(frame, _mm256_add_epi32(rc, ix), in_fc, last);
-          const __m256i p_cc = gather_px(frame, _mm256_add_epi32(rc, ixc), in_cc, last);
-          i0 = lerp_q10(wx, wy, tap(p_ff, 0, in_ff), tap(p_cf, 0, in_cf), tap(p_fc, 0, in_fc),
-                        tap(p_cc, 0, in_cc));
-          i1 = lerp_q10(wx, wy, tap(p_ff, 1, in_ff), tap(p_cf, 1, in_cf), tap(p_fc, 1, in_fc),
-                        tap(p_cc, 1, in_cc));
-          i2 = lerp_q10(wx, wy, tap(p_ff, 2, in_ff), tap(p_cf, 2, in_cf), tap(p_fc, 2, in_fc),
-                        tap(p_cc, 2, in_cc));
-          // Lanes without inb sampled nothing: their Ĩ is 0, as in the reference.
-          i0 = _mm256_and_si256(i0, inb);
-          i1 = _mm256_and_si256(i1, inb);
-          i2 = _mm256_and_si256(i2, inb);
-        }
-      }
-      all_valid = _mm256_and_si256(all_valid, valid);
-      const __m256i a = _mm256_add_epi32(
-          _mm256_add_epi32(weighted_abs(k0, i0, 5),
-                           _mm256_slli_epi32(_mm256_abs_epi32(_mm256_sub_epi32(k1, i1)), 4)),
-          weighted_abs(k2, i2, 11));
+      pos[l] = positions(g, wp, l, b, active, xu, xv, xd);
+      all_valid = _mm256_and_si256(all_valid, pos[l].valid);
+    }
+    for (int32_t l = 0; l < n; ++l) taps[l] = gather_taps(pos[l], f);
+    for (int32_t l = 0; l < n; ++l) {
+      const __m256i a = weighted_difference(pos[l], taps[l], f, k);
       uint32_t* dst = g.a + static_cast<size_t>(l) * W + static_cast<size_t>(x0);
       if (rem == kLanes) {
         _mm256_storeu_si256(reinterpret_cast<__m256i*>(dst), a);
@@ -231,6 +262,14 @@ Status cost_volume_row_avx2(const KernelCall& call) {
     _mm256_store_si256(reinterpret_cast<__m256i*>(mv), all_valid);
     for (int j = 0; j < rem; ++j) g.mask[x0 + j] = mv[j] != 0 ? 1 : 0;
   }
+}
+
+}  // namespace
+
+Status cost_volume_row_avx2(const KernelCall& call) {
+  const CostVolumeRowArgs& g = cost_volume_row_args(call);
+  if (g.a != nullptr) sample_row(g);
+  if (g.num != nullptr) cost_volume_accumulate_row(g);
   return Status::kOk;
 }
 

@@ -8,6 +8,7 @@
 // lib/kernels/requant.h downstream) bit for bit.
 #include <smmintrin.h>
 
+#include <cfloat>
 #include <cstddef>
 #include <cstdint>
 #include <cstring>
@@ -70,10 +71,7 @@ inline __m128i weighted_abs(__m128i k, __m128i i, int weight) {
   return _mm_mullo_epi32(d, _mm_set1_epi32(weight));
 }
 
-}  // namespace
-
-Status cost_volume_row_sse41(const KernelCall& call) {
-  const CostVolumeRowArgs& g = cost_volume_row_args(call);
+void sample_row(const CostVolumeRowArgs& g) {
   const int32_t w = g.width, h = g.height, n = g.labels, y = g.y;
   const bool narrow = g.base_row != nullptr;
   const size_t W = static_cast<size_t>(w);
@@ -89,17 +87,17 @@ Status cost_volume_row_sse41(const KernelCall& call) {
   const __m128i vw = _mm_set1_epi32(w);
   const __m128 one = _mm_set1_ps(1.0f), half = _mm_set1_ps(0.5f);
   const __m128 zero = _mm_setzero_ps(), minus_one = _mm_set1_ps(-1.0f);
-  const __m128 inf = _mm_set1_ps(__builtin_inff());
+  const __m128 fmax = _mm_set1_ps(FLT_MAX);
   const __m128 fW = _mm_set1_ps(static_cast<float>(w)), fH = _mm_set1_ps(static_cast<float>(h));
   const __m128 q15 = _mm_set1_ps(32768.0f);
+  const __m128i one_q15 = _mm_set1_epi32(1 << 15), frac_mask = _mm_set1_epi32((1 << 15) - 1);
+  const __m128i hi_x = _mm_set1_epi32((w - 2) * (1 << 15)), hi_y = _mm_set1_epi32((h - 2) * (1 << 15));
   const auto fy0 = static_cast<float>(y);
-  const __m128 vfy0 = _mm_set1_ps(fy0), vcy_px = _mm_set1_ps(fy0 + 0.5f);
-  const __m128 ny = _mm_set1_ps((fy0 + 0.5f - g.cy) * g.inv_fy);
-  const __m128 cx = _mm_set1_ps(g.cx), cy = _mm_set1_ps(g.cy);
-  const __m128 fx = _mm_set1_ps(g.fx), fy = _mm_set1_ps(g.fy), inv_fx = _mm_set1_ps(g.inv_fx);
-  __m128 R[9];
-  for (int i = 0; i < 9; ++i) R[i] = _mm_set1_ps(g.r[i]);
-  const __m128 t0 = _mm_set1_ps(g.t[0]), t1 = _mm_set1_ps(g.t[1]), t2 = _mm_set1_ps(g.t[2]);
+  const float ru = g.eu[0] + fy0 * g.eu[2], rv = g.ev[0] + fy0 * g.ev[2],
+              rd = g.ed[0] + fy0 * g.ed[2];
+  const __m128 eu1 = _mm_set1_ps(g.eu[1]), ev1 = _mm_set1_ps(g.ev[1]), ed1 = _mm_set1_ps(g.ed[1]);
+  const __m128 eu3 = _mm_set1_ps(g.eu[3]), ev3 = _mm_set1_ps(g.ev[3]), ed3 = _mm_set1_ps(g.ed[3]);
+  const __m128 vru = _mm_set1_ps(ru), vrv = _mm_set1_ps(rv), vrd = _mm_set1_ps(rd);
   const bool row_interior = y >= 2 && y <= h - 3;
   const __m128i lane = _mm_setr_epi32(0, 1, 2, 3);
 
@@ -122,74 +120,54 @@ Status cost_volume_row_sse41(const KernelCall& call) {
     const __m128i k2 = _mm_load_si128(reinterpret_cast<const __m128i*>(kq[2]));
     const __m128 b = _mm_load_ps(bq);
     const __m128 fx0 = _mm_cvtepi32_ps(xs);
-    const __m128 nx = _mm_mul_ps(_mm_sub_ps(_mm_add_ps(fx0, half), cx), inv_fx);
-    const __m128 vcx_px = _mm_add_ps(fx0, half);
+    const __m128 xu = _mm_mul_ps(fx0, eu1), xv = _mm_mul_ps(fx0, ev1), xd = _mm_mul_ps(fx0, ed1);
     __m128i all_valid =
         row_interior ? _mm_and_si128(in_range(xs, 2, w - 3), active) : _mm_setzero_si128();
     for (int32_t l = 0; l < n; ++l) {
-      __m128 d;
+      __m128 cu, cv, cd;
       __m128i ok;
       if (narrow) {
-        d = _mm_div_ps(one, _mm_mul_ps(b, _mm_set1_ps(g.lambda[l])));
-        ok = _mm_castps_si128(_mm_and_ps(_mm_cmpgt_ps(d, zero), _mm_cmplt_ps(d, inf)));
+        const __m128 q = _mm_mul_ps(b, _mm_set1_ps(g.lambda[l]));
+        ok = _mm_castps_si128(_mm_and_ps(_mm_cmpgt_ps(q, zero), _mm_cmple_ps(q, fmax)));
         ok = _mm_and_si128(ok, active);
+        cu = _mm_add_ps(vru, _mm_mul_ps(q, eu3));
+        cv = _mm_add_ps(vrv, _mm_mul_ps(q, ev3));
+        cd = _mm_add_ps(vrd, _mm_mul_ps(q, ed3));
       } else {
-        d = _mm_set1_ps(g.depth[l]);
-        ok = g.depth_ok[l] != 0 ? active : _mm_setzero_si128();
+        const float q = g.lambda[l];
+        ok = q > 0.0f && q <= FLT_MAX ? active : _mm_setzero_si128();
+        cu = _mm_set1_ps(ru + q * g.eu[3]);
+        cv = _mm_set1_ps(rv + q * g.ev[3]);
+        cd = _mm_set1_ps(rd + q * g.ed[3]);
       }
       __m128i i0 = _mm_setzero_si128(), i1 = i0, i2 = i0;
       __m128i valid = _mm_setzero_si128();
       if (!_mm_testz_si128(ok, ok)) {
-        // geometry::detail::project_pixel, operation for operation.
-        const __m128 X0 = _mm_mul_ps(d, nx), X1 = _mm_mul_ps(d, ny), X2 = d;
-        const __m128 Y0 =
-            _mm_add_ps(_mm_add_ps(_mm_mul_ps(R[0], X0),
-                                  _mm_add_ps(_mm_mul_ps(R[1], X1), _mm_mul_ps(R[2], X2))),
-                       t0);
-        const __m128 Y1 =
-            _mm_add_ps(_mm_add_ps(_mm_mul_ps(R[3], X0),
-                                  _mm_add_ps(_mm_mul_ps(R[4], X1), _mm_mul_ps(R[5], X2))),
-                       t1);
-        const __m128 Y2 =
-            _mm_add_ps(_mm_add_ps(_mm_mul_ps(R[6], X0),
-                                  _mm_add_ps(_mm_mul_ps(R[7], X1), _mm_mul_ps(R[8], X2))),
-                       t2);
-        const __m128 u = _mm_add_ps(_mm_mul_ps(fx, _mm_div_ps(Y0, Y2)), cx);
-        const __m128 v = _mm_add_ps(_mm_mul_ps(fy, _mm_div_ps(Y1, Y2)), cy);
-        const __m128 sx = _mm_add_ps(fx0, _mm_sub_ps(u, vcx_px));
-        const __m128 sy = _mm_add_ps(vfy0, _mm_sub_ps(v, vcy_px));
+        const __m128 r = _mm_div_ps(one, _mm_add_ps(cd, xd));
+        const __m128 sx = _mm_mul_ps(_mm_add_ps(cu, xu), r);
+        const __m128 sy = _mm_mul_ps(_mm_add_ps(cv, xv), r);
         const __m128 inside =
             _mm_and_ps(_mm_and_ps(_mm_cmpgt_ps(sx, minus_one), _mm_cmpgt_ps(sy, minus_one)),
                        _mm_and_ps(_mm_cmplt_ps(sx, fW), _mm_cmplt_ps(sy, fH)));
         const __m128i inb = _mm_and_si128(ok, _mm_castps_si128(inside));
         if (!_mm_testz_si128(inb, inb)) {
-          // Lanes outside `inb` may hold any float here; every use below is masked by inb.
-          const __m128i ix = _mm_cvttps_epi32(_mm_floor_ps(sx));
-          const __m128i iy = _mm_cvttps_epi32(_mm_floor_ps(sy));
+          // Lanes outside `inb` may hold any value here; every use below is masked by inb.
+          const __m128i px = _mm_cvttps_epi32(_mm_floor_ps(_mm_add_ps(_mm_mul_ps(sx, q15), half)));
+          const __m128i py = _mm_cvttps_epi32(_mm_floor_ps(_mm_add_ps(_mm_mul_ps(sy, q15), half)));
+          const __m128i ix = _mm_srai_epi32(px, 15), iy = _mm_srai_epi32(py, 15);
           const __m128i one_i = _mm_set1_epi32(1);
           const __m128i ixc = _mm_add_epi32(ix, one_i), iyc = _mm_add_epi32(iy, one_i);
-          const __m128 dx = _mm_sub_ps(_mm_cvtepi32_ps(ixc), sx);
-          const __m128 dy = _mm_sub_ps(_mm_cvtepi32_ps(iyc), sy);
           const __m128i fx_in = _mm_cmpgt_epi32(ix, _mm_set1_epi32(-1));
           const __m128i fy_in = _mm_cmpgt_epi32(iy, _mm_set1_epi32(-1));
           const __m128i cx_in = _mm_cmpgt_epi32(vw, ixc);
           const __m128i cy_in = _mm_cmpgt_epi32(_mm_set1_epi32(h), iyc);
-          // interior() of each tap (it implies the tap is in the image).
-          const __m128i col_f = in_range(ix, 2, w - 3), col_c = in_range(ixc, 2, w - 3);
-          const __m128i row_f = in_range(iy, 2, h - 3), row_c = in_range(iyc, 2, h - 3);
-          const __m128 m_ff = _mm_and_ps(_mm_castsi128_ps(_mm_and_si128(col_f, row_f)), one);
-          const __m128 m_cc = _mm_and_ps(_mm_castsi128_ps(_mm_and_si128(col_c, row_c)), one);
-          const __m128 m_fc = _mm_and_ps(_mm_castsi128_ps(_mm_and_si128(col_f, row_c)), one);
-          const __m128 m_cf = _mm_and_ps(_mm_castsi128_ps(_mm_and_si128(col_c, row_f)), one);
-          const __m128 omdx = _mm_sub_ps(one, dx), omdy = _mm_sub_ps(one, dy);
-          const __m128 m =
-              _mm_add_ps(_mm_add_ps(_mm_add_ps(_mm_mul_ps(_mm_mul_ps(dx, dy), m_ff),
-                                               _mm_mul_ps(_mm_mul_ps(omdx, omdy), m_cc)),
-                                    _mm_mul_ps(_mm_mul_ps(dx, omdy), m_fc)),
-                         _mm_mul_ps(_mm_mul_ps(omdx, dy), m_cf));
-          valid = _mm_and_si128(inb, _mm_castps_si128(_mm_cmpneq_ps(m, zero)));
-          const __m128i wx = _mm_cvttps_epi32(_mm_add_ps(_mm_mul_ps(dx, q15), half));
-          const __m128i wy = _mm_cvttps_epi32(_mm_add_ps(_mm_mul_ps(dy, q15), half));
+          const __m128i in_x =
+              _mm_and_si128(_mm_cmpgt_epi32(px, one_q15), _mm_cmpgt_epi32(hi_x, px));
+          const __m128i in_y =
+              _mm_and_si128(_mm_cmpgt_epi32(py, one_q15), _mm_cmpgt_epi32(hi_y, py));
+          valid = _mm_and_si128(inb, _mm_and_si128(in_x, in_y));
+          const __m128i wx = _mm_sub_epi32(one_q15, _mm_and_si128(px, frac_mask));
+          const __m128i wy = _mm_sub_epi32(one_q15, _mm_and_si128(py, frac_mask));
           const __m128i in_ff = _mm_and_si128(inb, _mm_and_si128(fx_in, fy_in));
           const __m128i in_cf = _mm_and_si128(inb, _mm_and_si128(cx_in, fy_in));
           const __m128i in_fc = _mm_and_si128(inb, _mm_and_si128(fx_in, cy_in));
@@ -229,6 +207,14 @@ Status cost_volume_row_sse41(const KernelCall& call) {
     _mm_store_si128(reinterpret_cast<__m128i*>(mv), all_valid);
     for (int j = 0; j < rem; ++j) g.mask[x0 + j] = mv[j] != 0 ? 1 : 0;
   }
+}
+
+}  // namespace
+
+Status cost_volume_row_sse41(const KernelCall& call) {
+  const CostVolumeRowArgs& g = cost_volume_row_args(call);
+  if (g.a != nullptr) sample_row(g);
+  if (g.num != nullptr) cost_volume_accumulate_row(g);
   return Status::kOk;
 }
 

@@ -101,8 +101,8 @@ struct RowCase {
   bool narrow = false;
   Pose pose;
   geometry::NormalizedIntrinsics k = geometry::kCanonicalIntrinsics;
-  std::vector<float> lambda, depth, base;
-  std::vector<uint8_t> depth_ok, key, frame;
+  std::vector<float> lambda, base;
+  std::vector<uint8_t> key, frame;
 
   std::string describe() const {
     char b[160];
@@ -141,9 +141,6 @@ RowCase random_row_case(Rng* rng) {
     float lam = mapping::cost_volume_label_scale(cfg, l);
     if (rng->chance(0.03)) lam = rng->pick(std::vector<float>{0.0f, -0.5f, 1e-30f, 1e30f});
     c.lambda.push_back(lam);
-    const float d = 1.0f / (1.0f * lam);
-    c.depth.push_back(d);
-    c.depth_ok.push_back(d > 0.0f && std::isfinite(d) ? 1 : 0);
   }
   if (c.narrow) {
     for (int32_t x = 0; x < c.w; ++x) {
@@ -167,8 +164,6 @@ CostVolumeRowArgs row_args(const RowCase& c) {
   mapping::set_row_frame(cam, c.pose.R, c.pose.t, c.w, c.h, c.labels, &g);
   g.y = c.y;
   g.lambda = c.lambda.data();
-  g.depth = c.depth.data();
-  g.depth_ok = c.depth_ok.data();
   g.base_row = c.narrow ? c.base.data() : nullptr;
   g.key_row = c.key.data();
   g.frame = c.frame.data();
