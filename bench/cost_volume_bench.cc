@@ -7,7 +7,7 @@
 // of three timed runs of each configuration).
 #include <benchmark/benchmark.h>
 
-#include <chrono>
+#include <ctime>
 #include <cstdint>
 #include <cstdio>
 #include <cstring>
@@ -166,14 +166,20 @@ void BM_CostVolumeF32(benchmark::State& state) {
 BENCHMARK(BM_CostVolumeS8)->ArgsProduct({{32, 16, 8}, {0, 1}})->Unit(benchmark::kMillisecond);
 BENCHMARK(BM_CostVolumeF32)->ArgsProduct({{32, 16, 8}, {0, 1}})->Unit(benchmark::kMillisecond);
 
+// Thread CPU ms (the host is shared: wall time counts other processes), best of `reps`.
+double thread_ms() {
+  timespec ts{};
+  clock_gettime(CLOCK_THREAD_CPUTIME_ID, &ts);
+  return static_cast<double>(ts.tv_sec) * 1e3 + static_cast<double>(ts.tv_nsec) * 1e-6;
+}
+
 template <typename R>
 double ms_of(R* r, int reps) {
   double best = 1e30;
   for (int i = 0; i < reps; ++i) {
-    const auto t0 = std::chrono::steady_clock::now();
+    const double t0 = thread_ms();
     r->run();
-    const auto t1 = std::chrono::steady_clock::now();
-    best = std::min(best, std::chrono::duration<double, std::milli>(t1 - t0).count());
+    best = std::min(best, thread_ms() - t0);
   }
   return best;
 }
@@ -181,19 +187,24 @@ double ms_of(R* r, int reps) {
 void print_rows(int reps) {
   std::printf(
       "| labels | resolution | frames | label-pixels | MAC-eq (M) | fast scratch (bytes) | "
-      "fast ms | float scratch (bytes) | float ms |\n");
-  std::printf("|---|---|---|---|---|---|---|---|---|\n");
+      "fast ms | pre-#25 fast ms | float scratch (bytes) | float ms |\n");
+  std::printf("|---|---|---|---|---|---|---|---|---|---|\n");
   for (const int labels : {32, 16, 8})
     for (const bool half : {false, true}) {
       const CostVolumeConfig c = config(labels, half);
       FastRunner fr(c);
       FloatRunner flr(c);
       const CostVolumeOps ops = cost_volume_ops(c, kFrames);
-      std::printf("| %d | %s %dx%d | %d | %lld | %.1f | %zu | %.1f | %zu | %.1f |\n", labels,
+      char old_ms[32] = "-";
+#if DEEPTAM_BENCH_OLD_COST_VOLUME
+      OldRunner old(c);
+      std::snprintf(old_ms, sizeof old_ms, "%.1f", ms_of(&old, reps));
+#endif
+      std::printf("| %d | %s %dx%d | %d | %lld | %.1f | %zu | %.1f | %s | %zu | %.1f |\n", labels,
                   half ? "half" : "full", c.cv_width(), c.cv_height(), kFrames,
                   static_cast<long long>(ops.label_pixels),
                   static_cast<double>(ops.mac_equivalent) / 1e6, cost_volume_scratch_bytes(c),
-                  ms_of(&fr, reps), cost_volume_f32_scratch_bytes(c), ms_of(&flr, reps));
+                  ms_of(&fr, reps), old_ms, cost_volume_f32_scratch_bytes(c), ms_of(&flr, reps));
     }
 }
 

@@ -45,22 +45,6 @@ inline __m256i lerp_q10(__m256i wx, __m256i wy, __m256i ff, __m256i cf, __m256i 
   return _mm256_srai_epi32(_mm256_add_epi32(v, _mm256_set1_epi32(2048)), 12);
 }
 
-// 32 bits at byte 3·idx of the frame for the lanes of `in` (0 elsewhere); the last pixel is read
-// from one byte earlier and shifted, so nothing past the image is touched.
-inline __m256i gather_px(const uint8_t* frame, __m256i idx, __m256i in, __m256i last) {
-  const __m256i is_last = _mm256_cmpeq_epi32(idx, last);
-  const __m256i off = _mm256_add_epi32(_mm256_add_epi32(idx, _mm256_add_epi32(idx, idx)), is_last);
-  const __m256i raw = _mm256_mask_i32gather_epi32(_mm256_setzero_si256(),
-                                                  reinterpret_cast<const int*>(frame), off, in, 1);
-  return _mm256_srlv_epi32(raw, _mm256_and_si256(is_last, _mm256_set1_epi32(8)));
-}
-
-// v = 2·u8 − 255 of byte `c` of each lane, 0 where the tap is outside the image.
-inline __m256i tap(__m256i px, int c, __m256i in) {
-  const __m256i u = _mm256_and_si256(_mm256_srli_epi32(px, 8 * c), _mm256_set1_epi32(0xff));
-  return _mm256_and_si256(_mm256_sub_epi32(_mm256_add_epi32(u, u), _mm256_set1_epi32(255)), in);
-}
-
 }  // namespace
 
 namespace {
@@ -71,14 +55,17 @@ struct Positions {
   __m256i px, py, inb, valid;
 };
 
-// The tap bytes of one label's 8 pixels and the Q10 sample value of each channel.
+// The two rows of taps of one label's 8 pixels: 64 bits at byte 3·(iy·w + ix) of the frame
+// (pixels ix and ix + 1) for the floor row and the row below, gathered 4 lanes at a time in the
+// lane order 0 1 4 5 | 2 3 6 7 (so that the byte shuffles below give the natural order).
 struct Taps {
-  __m256i ff, cf, fc, cc;
+  __m256i lo[2], hi[2];  // [row]: lanes 0 1 4 5, lanes 2 3 6 7
 };
 
 struct Frame {
   const uint8_t* data;
-  __m256i last, vw, vh;
+  __m256i vw, vh;
+  int32_t limit;  // the last byte offset a 64-bit load may start at
 };
 
 inline __m256i tap_in(__m256i ix, __m256i iy, const Frame& f, __m256i inb, int dx, int dy) {
@@ -90,17 +77,63 @@ inline __m256i tap_in(__m256i ix, __m256i iy, const Frame& f, __m256i inb, int d
   return _mm256_and_si256(inb, _mm256_and_si256(in_x, in_y));
 }
 
+// One row of taps: the 8 bytes at 3·idx, read from a clamped offset and shifted back, so that
+// nothing outside the frame is read (lanes with `in` clear read nothing and give 0).
+inline void gather_row(const Frame& f, __m256i idx, __m256i in, __m256i* lo, __m256i* hi) {
+  const __m256i perm = _mm256_setr_epi32(0, 1, 4, 5, 2, 3, 6, 7);
+  const __m256i off = _mm256_add_epi32(idx, _mm256_add_epi32(idx, idx));
+  const __m256i off_c =
+      _mm256_min_epi32(_mm256_max_epi32(off, _mm256_setzero_si256()), _mm256_set1_epi32(f.limit));
+  const __m256i sh = _mm256_slli_epi32(_mm256_sub_epi32(off, off_c), 3);  // bits, −24..40
+  const __m256i o = _mm256_permutevar8x32_epi32(off_c, perm);
+  const __m256i m = _mm256_permutevar8x32_epi32(in, perm);
+  const __m256i right = _mm256_permutevar8x32_epi32(_mm256_max_epi32(sh, _mm256_setzero_si256()), perm);
+  const __m256i left = _mm256_permutevar8x32_epi32(
+      _mm256_max_epi32(_mm256_sub_epi32(_mm256_setzero_si256(), sh), _mm256_setzero_si256()), perm);
+  const auto* base = reinterpret_cast<const long long*>(f.data);  // NOLINT(google-runtime-int)
+  for (int half = 0; half < 2; ++half) {
+    const __m128i oh = half == 0 ? _mm256_castsi256_si128(o) : _mm256_extracti128_si256(o, 1);
+    const __m128i mh = half == 0 ? _mm256_castsi256_si128(m) : _mm256_extracti128_si256(m, 1);
+    const __m128i rh = half == 0 ? _mm256_castsi256_si128(right) : _mm256_extracti128_si256(right, 1);
+    const __m128i lh = half == 0 ? _mm256_castsi256_si128(left) : _mm256_extracti128_si256(left, 1);
+    __m256i v = _mm256_mask_i32gather_epi64(_mm256_setzero_si256(), base, oh,
+                                            _mm256_cvtepi32_epi64(mh), 1);
+    v = _mm256_sllv_epi64(_mm256_srlv_epi64(v, _mm256_cvtepu32_epi64(rh)), _mm256_cvtepu32_epi64(lh));
+    *(half == 0 ? lo : hi) = v;
+  }
+}
+
 inline Taps gather_taps(const Positions& p, const Frame& f) {
   const __m256i ix = _mm256_srai_epi32(p.px, 15), iy = _mm256_srai_epi32(p.py, 15);
   const __m256i rf = _mm256_add_epi32(_mm256_mullo_epi32(iy, f.vw), ix);
-  const __m256i rc = _mm256_add_epi32(rf, f.vw);
-  const __m256i one = _mm256_set1_epi32(1);
+  const __m256i minus_one = _mm256_set1_epi32(-1);
+  const __m256i any_x = _mm256_or_si256(_mm256_cmpgt_epi32(ix, minus_one),
+                                        _mm256_cmpgt_epi32(f.vw, _mm256_add_epi32(ix, _mm256_set1_epi32(1))));
+  const __m256i in = _mm256_and_si256(p.inb, any_x);
+  const __m256i in_f = _mm256_and_si256(in, _mm256_cmpgt_epi32(iy, minus_one));
+  const __m256i in_c = _mm256_and_si256(in, _mm256_cmpgt_epi32(f.vh, _mm256_add_epi32(iy, _mm256_set1_epi32(1))));
   Taps t;
-  t.ff = gather_px(f.data, rf, tap_in(ix, iy, f, p.inb, 0, 0), f.last);
-  t.cf = gather_px(f.data, _mm256_add_epi32(rf, one), tap_in(ix, iy, f, p.inb, 1, 0), f.last);
-  t.fc = gather_px(f.data, rc, tap_in(ix, iy, f, p.inb, 0, 1), f.last);
-  t.cc = gather_px(f.data, _mm256_add_epi32(rc, one), tap_in(ix, iy, f, p.inb, 1, 1), f.last);
+  gather_row(f, rf, in_f, &t.lo[0], &t.hi[0]);
+  gather_row(f, _mm256_add_epi32(rf, f.vw), in_c, &t.lo[1], &t.hi[1]);
   return t;
+}
+
+// Byte `c` (floor tap) and byte c + 3 (ceil tap) of each lane's 64 bits, as int32 lanes in the
+// natural order.
+inline void split(const __m256i& lo, const __m256i& hi, int c, __m256i* fl, __m256i* ce) {
+  const char z = static_cast<char>(0x80);
+  const auto b = [](int i) { return static_cast<char>(i); };
+  const __m128i ctrl = _mm_setr_epi8(b(c), z, z, z, b(8 + c), z, z, z, b(c + 3), z, z, z,
+                                     b(11 + c), z, z, z);
+  const __m256i k = _mm256_broadcastsi128_si256(ctrl);
+  const __m256i a = _mm256_shuffle_epi8(lo, k), bb = _mm256_shuffle_epi8(hi, k);
+  *fl = _mm256_unpacklo_epi64(a, bb);
+  *ce = _mm256_unpackhi_epi64(a, bb);
+}
+
+// v = 2·u8 − 255 of a tap, 0 where the tap is outside the image.
+inline __m256i value(__m256i u, __m256i in) {
+  return _mm256_and_si256(_mm256_sub_epi32(_mm256_add_epi32(u, u), _mm256_set1_epi32(255)), in);
 }
 
 // a = 5·|K_R − Ĩ_R| + 16·|K_G − Ĩ_G| + 11·|K_B − Ĩ_B| of one label's 8 pixels.
@@ -114,10 +147,12 @@ inline __m256i weighted_difference(const Positions& p, const Taps& t, const Fram
   const __m256i wy = _mm256_sub_epi32(one_q15, _mm256_and_si256(p.py, frac));
   __m256i d[3];
   for (int c = 0; c < 3; ++c) {
+    __m256i ff, cf, fc, cc;
+    split(t.lo[0], t.hi[0], c, &ff, &cf);
+    split(t.lo[1], t.hi[1], c, &fc, &cc);
     // Lanes without inb sampled nothing: their Ĩ is 0, as in the reference.
     const __m256i i = _mm256_and_si256(
-        lerp_q10(wx, wy, tap(t.ff, c, in_ff), tap(t.cf, c, in_cf), tap(t.fc, c, in_fc),
-                 tap(t.cc, c, in_cc)),
+        lerp_q10(wx, wy, value(ff, in_ff), value(cf, in_cf), value(fc, in_fc), value(cc, in_cc)),
         p.inb);
     d[c] = _mm256_abs_epi32(_mm256_sub_epi32(k[c], i));
   }
@@ -186,16 +221,16 @@ void sample_row(const CostVolumeRowArgs& g) {
   const int32_t w = g.width, h = g.height, n = g.labels, y = g.y;
   const bool narrow = g.base_row != nullptr;
   const size_t W = static_cast<size_t>(w);
-  // A 1-pixel image has no byte before its last pixel: gather from a padded copy of it (then
-  // no lane takes the last-pixel path).
-  alignas(16) uint8_t tiny[8] = {};
+  // An image of fewer than 8 bytes is read from a zero-padded copy.
+  alignas(16) uint8_t tiny[16] = {};
   Frame f;
   f.data = g.frame;
-  if (static_cast<int64_t>(w) * h < 2) {
-    std::memcpy(tiny, g.frame, 3);
+  f.limit = 3 * w * h - 8;
+  if (f.limit < 0) {
+    std::memcpy(tiny, g.frame, 3 * static_cast<size_t>(w) * static_cast<size_t>(h));
     f.data = tiny;
+    f.limit = 8;
   }
-  f.last = _mm256_set1_epi32(f.data == tiny ? -1 : w * h - 1);
   f.vw = _mm256_set1_epi32(w);
   f.vh = _mm256_set1_epi32(h);
   Warp wp;
