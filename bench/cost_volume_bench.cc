@@ -7,10 +7,10 @@
 // of three timed runs of each configuration).
 #include <benchmark/benchmark.h>
 
-#include <ctime>
 #include <cstdint>
 #include <cstdio>
 #include <cstring>
+#include <ctime>
 #include <random>
 #include <string>
 #include <vector>
@@ -116,8 +116,8 @@ struct OldRunner {
       : f(cfg), scratch(bench_old::old_cost_volume_scratch_bytes(cfg)) {}
   void run() {
     const Inputs& in = inputs();
-    if (bench_old::old_cost_volume_s8(f.c, f.q, geometry::kCanonicalIntrinsics,
-                                      in.images[0].data(), in.frames.data(), kFrames, f.out,
+    if (bench_old::old_cost_volume_s8(f.c, f.q, geometry::kCanonicalIntrinsics, in.images[0].data(),
+                                      in.frames.data(), kFrames, f.out,
                                       scratch.data()) != Status::kOk) {
       std::abort();
     }

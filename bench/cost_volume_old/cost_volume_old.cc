@@ -231,8 +231,8 @@ size_t old_cost_volume_scratch_bytes(const CostVolumeConfig& config) {
 
 Status old_cost_volume_s8(const CostVolumeConfig& config, const CostVolumeQuant& q,
                           const geometry::NormalizedIntrinsics& k, const uint8_t* key_rgb,
-                          const mapping::CostVolumeFrame* frames, int32_t n,
-                          const TensorView& out, void* scratch) {
+                          const mapping::CostVolumeFrame* frames, int32_t n, const TensorView& out,
+                          void* scratch) {
   const int32_t w = config.cv_width(), h = config.cv_height(), nl = config.labels;
   const S8Layout s = s8_layout(config, scratch);
   const bool half = config.resolution == CostVolumeResolution::kHalf;

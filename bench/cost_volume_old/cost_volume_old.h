@@ -37,8 +37,8 @@ size_t old_cost_volume_scratch_bytes(const mapping::CostVolumeConfig& config);
 Status old_cost_volume_s8(const mapping::CostVolumeConfig& config,
                           const mapping::CostVolumeQuant& q,
                           const geometry::NormalizedIntrinsics& k, const uint8_t* key_rgb,
-                          const mapping::CostVolumeFrame* frames, int32_t n,
-                          const TensorView& out, void* scratch);
+                          const mapping::CostVolumeFrame* frames, int32_t n, const TensorView& out,
+                          void* scratch);
 
 }  // namespace bench_old
 }  // namespace deeptam

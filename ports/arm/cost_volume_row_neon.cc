@@ -1,12 +1,13 @@
 // cost_volume_row_neon: the mapper's cost-volume sampling row
 // (lib/kernels/params/cost_volume_row.h), aarch64 NEON (Advanced SIMD), 4 pixels of one label per
-// step (x outer, labels inner). Layouts: key row and frame u8 RGB interleaved; a label-major uint32
-// [labels][w]; mask u8 [w]. supports(): every row the reference takes. Workspace: none (stack
-// only). Float32: the reference's operations in its order (FDIV, FRINTM, FCVTZS), compiled without
-// FMA contraction (ports/CMakeLists.txt), so sample positions and mask decisions are bit-identical.
-// The 4 taps are 32-bit scalar loads per lane (no gather in NEON; the last pixel is read from one
-// byte earlier). Integer sampling uses wx·a + (2^15 − wx)·b = wx·(a − b) + 2^15·b (exact). Matches
-// cost_volume_row_reference (and so lib/kernels/requant.h downstream) bit for bit.
+// step (x outer, labels inner), then the row's box / confidence / aggregation
+// (cost_volume_accumulate_row, compiled here with NEON). Layouts: key row and frame u8 RGB
+// interleaved; a label-major uint32 [labels][w]; mask u8 [w]. supports(): every row the reference
+// takes. Workspace: none (stack only). Float32: the reference's warp expression in every lane
+// (FMUL, FADD, one FDIV, FRINTM, FCVTZS), compiled without FMA contraction (ports/CMakeLists.txt),
+// so sample positions are bit-identical. The 4 taps are 32-bit scalar loads per lane (no gather
+// in NEON; the last pixel is read from one byte earlier). Integer sampling uses wx·a + (2^15 −
+// wx)·b = wx·(a − b) + 2^15·b (exact). Matches cost_volume_row_reference bit for bit.
 // armv7 NEON lacks vector FDIV / FRINTM: there this file is empty and the reference runs.
 #if defined(__aarch64__)
 #include <arm_neon.h>

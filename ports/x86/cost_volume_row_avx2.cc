@@ -87,18 +87,21 @@ inline void gather_row(const Frame& f, __m256i idx, __m256i in, __m256i* lo, __m
   const __m256i sh = _mm256_slli_epi32(_mm256_sub_epi32(off, off_c), 3);  // bits, −24..40
   const __m256i o = _mm256_permutevar8x32_epi32(off_c, perm);
   const __m256i m = _mm256_permutevar8x32_epi32(in, perm);
-  const __m256i right = _mm256_permutevar8x32_epi32(_mm256_max_epi32(sh, _mm256_setzero_si256()), perm);
+  const __m256i right =
+      _mm256_permutevar8x32_epi32(_mm256_max_epi32(sh, _mm256_setzero_si256()), perm);
   const __m256i left = _mm256_permutevar8x32_epi32(
       _mm256_max_epi32(_mm256_sub_epi32(_mm256_setzero_si256(), sh), _mm256_setzero_si256()), perm);
   const auto* base = reinterpret_cast<const long long*>(f.data);  // NOLINT(google-runtime-int)
   for (int half = 0; half < 2; ++half) {
     const __m128i oh = half == 0 ? _mm256_castsi256_si128(o) : _mm256_extracti128_si256(o, 1);
     const __m128i mh = half == 0 ? _mm256_castsi256_si128(m) : _mm256_extracti128_si256(m, 1);
-    const __m128i rh = half == 0 ? _mm256_castsi256_si128(right) : _mm256_extracti128_si256(right, 1);
+    const __m128i rh =
+        half == 0 ? _mm256_castsi256_si128(right) : _mm256_extracti128_si256(right, 1);
     const __m128i lh = half == 0 ? _mm256_castsi256_si128(left) : _mm256_extracti128_si256(left, 1);
-    __m256i v = _mm256_mask_i32gather_epi64(_mm256_setzero_si256(), base, oh,
-                                            _mm256_cvtepi32_epi64(mh), 1);
-    v = _mm256_sllv_epi64(_mm256_srlv_epi64(v, _mm256_cvtepu32_epi64(rh)), _mm256_cvtepu32_epi64(lh));
+    __m256i v =
+        _mm256_mask_i32gather_epi64(_mm256_setzero_si256(), base, oh, _mm256_cvtepi32_epi64(mh), 1);
+    v = _mm256_sllv_epi64(_mm256_srlv_epi64(v, _mm256_cvtepu32_epi64(rh)),
+                          _mm256_cvtepu32_epi64(lh));
     *(half == 0 ? lo : hi) = v;
   }
 }
@@ -107,11 +110,13 @@ inline Taps gather_taps(const Positions& p, const Frame& f) {
   const __m256i ix = _mm256_srai_epi32(p.px, 15), iy = _mm256_srai_epi32(p.py, 15);
   const __m256i rf = _mm256_add_epi32(_mm256_mullo_epi32(iy, f.vw), ix);
   const __m256i minus_one = _mm256_set1_epi32(-1);
-  const __m256i any_x = _mm256_or_si256(_mm256_cmpgt_epi32(ix, minus_one),
-                                        _mm256_cmpgt_epi32(f.vw, _mm256_add_epi32(ix, _mm256_set1_epi32(1))));
+  const __m256i any_x =
+      _mm256_or_si256(_mm256_cmpgt_epi32(ix, minus_one),
+                      _mm256_cmpgt_epi32(f.vw, _mm256_add_epi32(ix, _mm256_set1_epi32(1))));
   const __m256i in = _mm256_and_si256(p.inb, any_x);
   const __m256i in_f = _mm256_and_si256(in, _mm256_cmpgt_epi32(iy, minus_one));
-  const __m256i in_c = _mm256_and_si256(in, _mm256_cmpgt_epi32(f.vh, _mm256_add_epi32(iy, _mm256_set1_epi32(1))));
+  const __m256i in_c =
+      _mm256_and_si256(in, _mm256_cmpgt_epi32(f.vh, _mm256_add_epi32(iy, _mm256_set1_epi32(1))));
   Taps t;
   gather_row(f, rf, in_f, &t.lo[0], &t.hi[0]);
   gather_row(f, _mm256_add_epi32(rf, f.vw), in_c, &t.lo[1], &t.hi[1]);
@@ -123,8 +128,8 @@ inline Taps gather_taps(const Positions& p, const Frame& f) {
 inline void split(const __m256i& lo, const __m256i& hi, int c, __m256i* fl, __m256i* ce) {
   const char z = static_cast<char>(0x80);
   const auto b = [](int i) { return static_cast<char>(i); };
-  const __m128i ctrl = _mm_setr_epi8(b(c), z, z, z, b(8 + c), z, z, z, b(c + 3), z, z, z,
-                                     b(11 + c), z, z, z);
+  const __m128i ctrl =
+      _mm_setr_epi8(b(c), z, z, z, b(8 + c), z, z, z, b(c + 3), z, z, z, b(11 + c), z, z, z);
   const __m256i k = _mm256_broadcastsi128_si256(ctrl);
   const __m256i a = _mm256_shuffle_epi8(lo, k), bb = _mm256_shuffle_epi8(hi, k);
   *fl = _mm256_unpacklo_epi64(a, bb);

@@ -1,11 +1,12 @@
 // cost_volume_row_sse41: the mapper's cost-volume sampling row
-// (lib/kernels/params/cost_volume_row.h), SSE4.1, 4 pixels of one label per step; the same
-// algorithm as cost_volume_row_avx2 with the gathers done as 32-bit scalar loads per lane. Layouts:
-// key row and frame u8 RGB interleaved; a label-major uint32 [labels][w]; mask u8 [w]. supports():
-// every row the reference takes. Workspace: none (stack only). Float32: the reference's operations
-// in its order, compiled without FMA contraction (ports/CMakeLists.txt). Integer sampling uses wx·a
-// + (2^15 − wx)·b = wx·(a − b) + 2^15·b (exact). Matches cost_volume_row_reference (and so
-// lib/kernels/requant.h downstream) bit for bit.
+// (lib/kernels/params/cost_volume_row.h), SSE4.1, 4 pixels of one label per step, the taps as
+// 32-bit scalar loads per lane, then the row's box / confidence / aggregation
+// (cost_volume_accumulate_row, compiled here with SSE4.1). Layouts: key row and frame u8 RGB
+// interleaved; a label-major uint32 [labels][w]; mask u8 [w]. supports(): every row the
+// reference takes. Workspace: none (stack only). Float32: the reference's warp expression in every
+// lane (mul, add, one divps), compiled without FMA contraction (ports/CMakeLists.txt). Integer
+// sampling uses wx·a + (2^15 − wx)·b = wx·(a − b) + 2^15·b (exact). Matches
+// cost_volume_row_reference bit for bit.
 #include <smmintrin.h>
 
 #include <cfloat>
@@ -91,7 +92,8 @@ void sample_row(const CostVolumeRowArgs& g) {
   const __m128 fW = _mm_set1_ps(static_cast<float>(w)), fH = _mm_set1_ps(static_cast<float>(h));
   const __m128 q15 = _mm_set1_ps(32768.0f);
   const __m128i one_q15 = _mm_set1_epi32(1 << 15), frac_mask = _mm_set1_epi32((1 << 15) - 1);
-  const __m128i hi_x = _mm_set1_epi32((w - 2) * (1 << 15)), hi_y = _mm_set1_epi32((h - 2) * (1 << 15));
+  const __m128i hi_x = _mm_set1_epi32((w - 2) * (1 << 15)),
+                hi_y = _mm_set1_epi32((h - 2) * (1 << 15));
   const auto fy0 = static_cast<float>(y);
   const float ru = g.eu[0] + fy0 * g.eu[2], rv = g.ev[0] + fy0 * g.ev[2],
               rd = g.ed[0] + fy0 * g.ed[2];

@@ -55,7 +55,7 @@ struct CostVolumeRowArgs {
   uint32_t* a = nullptr;                      ///< out: labels x w weighted differences
   uint8_t* mask = nullptr;                    ///< out: w validity bytes
   // Accumulation of row acc_y (cost_volume_accumulate_row).
-  const uint32_t* rows[3] = {};  ///< a of rows acc_y − 1 (null at the top), acc_y, acc_y + 1
+  const uint32_t* rows[3] = {};       ///< a of rows acc_y − 1 (null at the top), acc_y, acc_y + 1
   const uint8_t* acc_mask = nullptr;  ///< mask of row acc_y
   const uint32_t* table = nullptr;    ///< kCostVolumeGEntries entries (kCostVolumeGBits)
   uint32_t* cost = nullptr;           ///< scratch: labels x w box sums S
@@ -80,9 +80,7 @@ namespace cost_volume_detail {
 template <bool kTop, bool kBottom>
 inline void box_row(const uint32_t* r0, const uint32_t* r1, const uint32_t* r2, size_t w,
                     uint32_t* s) {
-  const auto col = [&](size_t x) {
-    return r1[x] + (kTop ? r0[x] : 0u) + (kBottom ? r2[x] : 0u);
-  };
+  const auto col = [&](size_t x) { return r1[x] + (kTop ? r0[x] : 0u) + (kBottom ? r2[x] : 0u); };
   if (w == 1) {
     s[0] = col(0);
     return;
@@ -135,14 +133,15 @@ static inline void cost_volume_accumulate_row(const CostVolumeRowArgs& g) {
     const __m256i frac = _mm256_set1_epi32((1 << kCostVolumeGStepBits) - 1);
     const __m256i round = _mm256_set1_epi32(1 << (kCostVolumeGStepBits - 1));
     for (; x + 8 <= w; x += 8) {
-      const __m256i d = _mm256_sub_epi32(_mm256_loadu_si256(reinterpret_cast<const __m256i*>(s + x)),
-                                         _mm256_loadu_si256(reinterpret_cast<const __m256i*>(best + x)));
+      const __m256i d =
+          _mm256_sub_epi32(_mm256_loadu_si256(reinterpret_cast<const __m256i*>(s + x)),
+                           _mm256_loadu_si256(reinterpret_cast<const __m256i*>(best + x)));
       const __m256i e = _mm256_i32gather_epi32(reinterpret_cast<const int*>(g.table),
                                                _mm256_srli_epi32(d, kCostVolumeGStepBits), 4);
       const __m256i step = _mm256_mullo_epi32(_mm256_srli_epi32(e, 21), _mm256_and_si256(d, frac));
-      const __m256i gq = _mm256_add_epi32(
-          _mm256_and_si256(e, low),
-          _mm256_srli_epi32(_mm256_add_epi32(step, round), kCostVolumeGStepBits));
+      const __m256i gq =
+          _mm256_add_epi32(_mm256_and_si256(e, low),
+                           _mm256_srli_epi32(_mm256_add_epi32(step, round), kCostVolumeGStepBits));
       __m256i* c = reinterpret_cast<__m256i*>(conf + x);
       _mm256_storeu_si256(c, _mm256_add_epi32(_mm256_loadu_si256(c), gq));
     }
