@@ -8,9 +8,9 @@
 // Engine::init; packed into the workspace by run() when call.packed is null): weights
 // [Cout/L][taps][Cin/2][L][2] int16, bias, requant, zp_in. supports(): everything
 // conv2d_s8_reference accepts with kh <= 16, weights < 2^29 elements. pack_bytes: P =
-// align64(nocb*kh*kw*k2*4L) + align64(nocb*4L) + nocb*16L + align64(2*cin2). Workspace: P + (kh +
-// 1) * align64(Wp * 2 * cin2) + 64, Wp = in_w + pad_left + pad_right, cin2 = 2*ceil(Cin/2). P is
-// always included (the no-pack case; the ABI gives workspace() no way to
+// align64(nocb*kh*kw*k2*4L) + align64(nocb*4L) + nocb*sizeof(MaddRequant<L>) + align64(2*cin2).
+// Workspace: P + (kh + 1) * align64(Wp * 2 * cin2) + 64, Wp = in_w + pad_left + pad_right, cin2 =
+// 2*ceil(Cin/2). P is always included (the no-pack case; the ABI gives workspace() no way to
 //   know that the engine packs).
 // Requantization matches lib/kernels/requant.h (bit-exact, see conv_s8_core_madd_x86.h).
 #define DEEPTAM_MADD_NS sse41

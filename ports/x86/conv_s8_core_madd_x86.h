@@ -24,6 +24,10 @@
 //                                          then pminsd/pmaxsd)
 //   q = (r + 1 + 2 zp_out) >> 1            = floor((p + 2^(total-1)) / 2^total) + zp_out
 //   y = saturate_s8(max(q, qmin))          packssdw + packsswb clamp to [-128, 127]
+// AVX2, narrow block (every live pair of the 8 channels has shift <= -2, i.e. total - 1 >= 32;
+// the usual case, decided at pack time): r = hi32(p) >> (total - 33) with vpsravd, a floor of a
+// floor equal to p >> (total - 1) and within int32, so no 64-bit shift and no clamp (about half
+// the epilogue ops). max(qmin) is skipped when qmin is -128 (the packs saturate there).
 #ifndef DEEPTAM_PORTS_X86_CONV_S8_CORE_MADD_X86_H_
 #define DEEPTAM_PORTS_X86_CONV_S8_CORE_MADD_X86_H_
 
@@ -50,11 +54,14 @@ namespace {
 constexpr size_t kAlign = 64;
 constexpr size_t align_up(size_t v) { return (v + kAlign - 1) & ~(kAlign - 1); }
 
-/// Requantization constants of one block of L output channels.
+/// Requantization constants of one block of L output channels. tm1_* = total - 1, or, in a
+/// narrow block (AVX2 only: every live pair has shift <= -2, i.e. total - 1 >= 32, the usual
+/// case), total - 33.
 template <int L>
 struct alignas(32) MaddRequant {
   static constexpr size_t kN = static_cast<size_t>(L);
   int32_t mult_pos[kN], mult_neg[kN], tm1_pos[kN], tm1_neg[kN];
+  int32_t narrow;
 };
 
 // ---------------------------------------------------------------------------------------------
@@ -89,14 +96,21 @@ struct Avx2 {
     const __m256i neg = _mm256_cmpgt_epi32(_mm256_setzero_si256(), acc);
     const __m256i mult = _mm256_blendv_epi8(load(q.mult_pos), load(q.mult_neg), neg);
     const __m256i tm1 = _mm256_blendv_epi8(load(q.tm1_pos), load(q.tm1_neg), neg);
-    const __m256i lo32 = _mm256_set1_epi64x(0xFFFFFFFFll);
     __m256i pe = _mm256_mul_epi32(acc, mult);
     __m256i po = _mm256_mul_epi32(_mm256_srli_epi64(acc, 32), _mm256_srli_epi64(mult, 32));
-    pe = clamp64(sra64(pe, _mm256_and_si256(tm1, lo32)));
-    po = clamp64(sra64(po, _mm256_srli_epi64(tm1, 32)));
-    __m256i r = _mm256_blend_epi32(pe, _mm256_slli_epi64(po, 32), 0xAA);
+    __m256i r;
+    if (q.narrow != 0) {
+      // floor(hi32(p) / 2^(total-33)) = floor(p / 2^(total-1)), which fits int32: no clamp.
+      r = _mm256_blend_epi32(_mm256_srli_epi64(pe, 32), po, 0xAA);
+      r = _mm256_srav_epi32(r, tm1);
+    } else {
+      const __m256i lo32 = _mm256_set1_epi64x(0xFFFFFFFFll);
+      pe = clamp64(sra64(pe, _mm256_and_si256(tm1, lo32)));
+      po = clamp64(sra64(po, _mm256_srli_epi64(tm1, 32)));
+      r = _mm256_blend_epi32(pe, _mm256_slli_epi64(po, 32), 0xAA);
+    }
     r = _mm256_srai_epi32(_mm256_add_epi32(r, _mm256_set1_epi32(zp2p1)), 1);
-    r = _mm256_max_epi32(r, _mm256_set1_epi32(qmin));
+    if (qmin > -128) r = _mm256_max_epi32(r, _mm256_set1_epi32(qmin));
     const __m256i p16 = _mm256_packs_epi32(r, r);     // per 128-bit half: r0..3 r0..3
     const __m256i p8 = _mm256_packs_epi16(p16, p16);  // per half: r0..3 x4
     const __m128i y =
@@ -208,14 +222,24 @@ static inline void madd_pack_requant(const int32_t* table, int32_t cout, MaddReq
   const int32_t nocb = (cout + L - 1) / L;
   for (int32_t ob = 0; ob < nocb; ++ob) {
     MaddRequant<L>& r = dst[ob];
+    // The narrow path needs a per-lane 32-bit shift (vpsravd): AVX2 (L == 8) only.
+    bool narrow = L == 8;
+    for (int32_t j = 0; j < L && ob * L + j < cout; ++j) {
+      const RequantChannel rc = requant_channel(table, ob * L + j);
+      narrow = narrow && (rc.mult_pos == 0 || rc.shift_pos <= -2) &&
+               (rc.mult_neg == 0 || rc.shift_neg <= -2);
+    }
+    const int32_t bias_tm1 = narrow ? 32 : 0;
+    r.narrow = narrow ? 1 : 0;
     for (int32_t j = 0; j < L; ++j) {
       const int32_t o = ob * L + j;
       if (o < cout) {
         const RequantChannel rc = requant_channel(table, o);
         r.mult_pos[j] = rc.mult_pos;
         r.mult_neg[j] = rc.mult_neg;
-        r.tm1_pos[j] = 30 - rc.shift_pos;  // total - 1
-        r.tm1_neg[j] = 30 - rc.shift_neg;
+        // total - 1 (narrow: total - 33; a dead pair, mult 0, gives 0 whatever its shift).
+        r.tm1_pos[j] = rc.mult_pos == 0 && narrow ? 0 : 30 - rc.shift_pos - bias_tm1;
+        r.tm1_neg[j] = rc.mult_neg == 0 && narrow ? 0 : 30 - rc.shift_neg - bias_tm1;
       } else {
         r.mult_pos[j] = r.mult_neg[j] = r.tm1_pos[j] = r.tm1_neg[j] = 0;
       }
@@ -418,7 +442,8 @@ static inline void madd_run_all_blocks(MaddTileArgs<A::kLanes> t, int32_t cout, 
 // ---------------------------------------------------------------------------------------------
 // conv2d driver.
 // Packed region P: weights align64(nocb*kh*kw*k2*4L) | bias align64(nocb*L*4) |
-//   requant nocb*16L | zp16 align64(2*cin2). Workspace: P + (kh + 1) * align64(Wp*2*cin2) + 64.
+//   requant nocb*sizeof(MaddRequant<L>) | zp16 align64(2*cin2). Workspace: P + (kh + 1) *
+//   align64(Wp*2*cin2) + 64.
 // ---------------------------------------------------------------------------------------------
 struct MaddConvLayout {
   int32_t nocb = 0, k2 = 0, cin2 = 0, wp = 0, slots = 0, left = 0;

@@ -20,6 +20,9 @@ size_t tconv2d_s8_avx2_workspace(const KernelCall& call);
 Status tconv2d_s8_avx2(const KernelCall& call);
 size_t tconv2d_s8_avx2_pack_bytes(const KernelCall& call);
 Status tconv2d_s8_avx2_pack(const KernelCall& call, void* packed);
+bool fc_s8_avx2_supports(const KernelCall& call);
+size_t fc_s8_avx2_workspace(const KernelCall& call);
+Status fc_s8_avx2(const KernelCall& call);
 Status cost_volume_row_avx2(const KernelCall& call);
 
 namespace {
@@ -31,6 +34,10 @@ constexpr KernelEntry kConv2dS8[] = {
 constexpr KernelEntry kTConv2dS8[] = {
     {"tconv2d_s8_avx2", Isa::kAvx2, tconv2d_s8_avx2_supports, tconv2d_s8_avx2_workspace,
      tconv2d_s8_avx2, tconv2d_s8_avx2_pack_bytes, tconv2d_s8_avx2_pack, output_row_tiles},
+};
+constexpr KernelEntry kFcS8[] = {
+    {"fc_s8_avx2", Isa::kAvx2, fc_s8_avx2_supports, fc_s8_avx2_workspace, fc_s8_avx2, nullptr,
+     nullptr, output_channel_tiles},
 };
 
 constexpr KernelEntry kCostVolumeRow[] = {
@@ -53,6 +60,8 @@ KernelList avx2_kernels(OpType op, KernelDomain domain) {
       return avx2::list_of(avx2::kConv2dS8);
     case OpType::kTConv2d:
       return avx2::list_of(avx2::kTConv2dS8);
+    case OpType::kFullyConnected:
+      return avx2::list_of(avx2::kFcS8);
     default:
       return KernelList{};
   }

@@ -9,8 +9,9 @@
 // Engine::init; packed into the workspace by run() when call.packed is null): weights
 // [Cout/L][taps][Cin/2][L][2] int16, bias, requant, zp_in. supports(): everything
 // tconv2d_s8_reference accepts with ceil(kh/sh) <= 16, kh*kw <= 4096, weights < 2^29 elements.
-// pack_bytes: P = align64(sh*sw*nocb*JH*JW*k2*4L) + align64(sh*sw*nocb*4L) + nocb*16L +
-// align64(2*cin2). Workspace: P + (JH + 1) * align64(Wp * 2 * cin2) + 64, JH = ceil(kh/sh), Wp = JW
+// pack_bytes: P = align64(sh*sw*nocb*JH*JW*k2*4L) + align64(sh*sw*nocb*4L) +
+// nocb*sizeof(MaddRequant<L>) + align64(2*cin2). Workspace: P + (JH + 1) * align64(Wp * 2 * cin2) +
+// 64, JH = ceil(kh/sh), Wp = JW
 // - 1 + max(in_w, (out_w - 1 + pl)/sw + 1). P is always included (the no-pack case; the ABI gives
 // workspace() no way to
 //   know that the engine packs).
