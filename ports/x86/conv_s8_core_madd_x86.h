@@ -289,6 +289,23 @@ static inline void madd_convert_row(const uint8_t* src, int64_t src_stride, int3
   }
 }
 
+/// A row whose pixels are packed (pixel stride == cin == cin2, even cin) with zero points that
+/// repeat every 8 values (one per tensor, or cin in {2, 4, 8}) is one contiguous vector of
+/// in_w * cin values: converted 8 at a time, no per-pixel tail (the small-cin input layers).
+static inline void madd_convert_packed_row(const uint8_t* src, int32_t n, bool s8, __m128i zpat,
+                                           const int16_t* zp16, int32_t cin, int16_t* dst) {
+  int32_t k = 0;
+  for (; k + 8 <= n; k += 8) {
+    const __m128i b = _mm_loadl_epi64(reinterpret_cast<const __m128i*>(src + k));
+    const __m128i v = s8 ? _mm_cvtepi8_epi16(b) : _mm_cvtepu8_epi16(b);
+    _mm_storeu_si128(reinterpret_cast<__m128i*>(dst + k), _mm_sub_epi16(v, zpat));
+  }
+  for (; k < n; ++k) {
+    const int32_t v = s8 ? static_cast<int32_t>(static_cast<int8_t>(src[k])) : int32_t{src[k]};
+    dst[k] = static_cast<int16_t>(v - zp16[k % cin]);
+  }
+}
+
 struct MaddRowCache {
   uint8_t* base = nullptr;  // slots rows, then the pad row
   const uint8_t* pad_row = nullptr;
@@ -298,12 +315,19 @@ struct MaddRowCache {
   const uint8_t* src = nullptr;
   int64_t src_row_stride = 0, src_pix_stride = 0;
   int32_t in_h = 0, in_w = 0, left = 0, cin = 0, cin2 = 0, wp = 0;
-  bool s8 = true;
+  bool s8 = true, packed_row = false;
   const int16_t* zp16 = nullptr;
+  __m128i zpat = _mm_setzero_si128();
 
-  void init() {
+  void init(bool per_tensor_zp) {
     std::memset(base, 0, static_cast<size_t>(int64_t{slots + 1} * row_bytes));
     pad_row = base + int64_t{slots} * row_bytes;
+    packed_row = src_pix_stride == cin && cin == cin2 && (per_tensor_zp || 8 % cin == 0);
+    if (packed_row) {
+      alignas(16) int16_t pat[8];
+      for (int32_t k = 0; k < 8; ++k) pat[k] = zp16[k % cin];
+      zpat = _mm_load_si128(reinterpret_cast<const __m128i*>(pat));
+    }
   }
   void reset(const uint8_t* image) {
     src = image;
@@ -314,8 +338,12 @@ struct MaddRowCache {
     const int32_t s = iy % slots;
     uint8_t* r = base + s * row_bytes;
     if (held[s] != iy) {
-      madd_convert_row(src + iy * src_row_stride, src_pix_stride, in_w, cin, cin2, s8, zp16,
-                       reinterpret_cast<int16_t*>(r) + int64_t{left} * cin2);
+      int16_t* d = reinterpret_cast<int16_t*>(r) + int64_t{left} * cin2;
+      if (packed_row) {
+        madd_convert_packed_row(src + iy * src_row_stride, in_w * cin, s8, zpat, zp16, cin, d);
+      } else {
+        madd_convert_row(src + iy * src_row_stride, src_pix_stride, in_w, cin, cin2, s8, zp16, d);
+      }
       held[s] = iy;
     }
     return r;
@@ -595,7 +623,7 @@ static inline Status madd_run(const KernelCall& call, bool transposed) {
   rc.wp = l.wp;
   rc.s8 = x.dtype == DType::kS8;
   rc.zp16 = reinterpret_cast<const int16_t*>(pk + l.zp);
-  rc.init();
+  rc.init(x.quant.count == 1);
 
   const int64_t pix_bytes = int64_t{2} * l.cin2;
   MaddTileArgs<L> t;

@@ -10,6 +10,11 @@ namespace deeptam {
 namespace ports {
 namespace avx2 {
 
+bool conv2d_s8_cout4_avx2_supports(const KernelCall& call);
+size_t conv2d_s8_cout4_avx2_workspace(const KernelCall& call);
+Status conv2d_s8_cout4_avx2(const KernelCall& call);
+size_t conv2d_s8_cout4_avx2_pack_bytes(const KernelCall& call);
+Status conv2d_s8_cout4_avx2_pack(const KernelCall& call, void* packed);
 bool conv2d_s8_avx2_supports(const KernelCall& call);
 size_t conv2d_s8_avx2_workspace(const KernelCall& call);
 Status conv2d_s8_avx2(const KernelCall& call);
@@ -28,6 +33,10 @@ Status cost_volume_row_avx2(const KernelCall& call);
 namespace {
 
 constexpr KernelEntry kConv2dS8[] = {
+    // 1-4 output channels first: the reduction along the lanes (conv_s8_cout4_x86.h).
+    {"conv2d_s8_cout4_avx2", Isa::kAvx2, conv2d_s8_cout4_avx2_supports,
+     conv2d_s8_cout4_avx2_workspace, conv2d_s8_cout4_avx2, conv2d_s8_cout4_avx2_pack_bytes,
+     conv2d_s8_cout4_avx2_pack, output_row_tiles},
     {"conv2d_s8_avx2", Isa::kAvx2, conv2d_s8_avx2_supports, conv2d_s8_avx2_workspace,
      conv2d_s8_avx2, conv2d_s8_avx2_pack_bytes, conv2d_s8_avx2_pack, output_row_tiles},
 };

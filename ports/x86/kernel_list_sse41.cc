@@ -10,6 +10,11 @@ namespace deeptam {
 namespace ports {
 namespace sse41 {
 
+bool conv2d_s8_cout4_sse41_supports(const KernelCall& call);
+size_t conv2d_s8_cout4_sse41_workspace(const KernelCall& call);
+Status conv2d_s8_cout4_sse41(const KernelCall& call);
+size_t conv2d_s8_cout4_sse41_pack_bytes(const KernelCall& call);
+Status conv2d_s8_cout4_sse41_pack(const KernelCall& call, void* packed);
 bool conv2d_s8_sse41_supports(const KernelCall& call);
 size_t conv2d_s8_sse41_workspace(const KernelCall& call);
 Status conv2d_s8_sse41(const KernelCall& call);
@@ -25,6 +30,10 @@ Status cost_volume_row_sse41(const KernelCall& call);
 namespace {
 
 constexpr KernelEntry kConv2dS8[] = {
+    // 1-4 output channels first: the reduction along the lanes (conv_s8_cout4_x86.h).
+    {"conv2d_s8_cout4_sse41", Isa::kSse41, conv2d_s8_cout4_sse41_supports,
+     conv2d_s8_cout4_sse41_workspace, conv2d_s8_cout4_sse41, conv2d_s8_cout4_sse41_pack_bytes,
+     conv2d_s8_cout4_sse41_pack, output_row_tiles},
     {"conv2d_s8_sse41", Isa::kSse41, conv2d_s8_sse41_supports, conv2d_s8_sse41_workspace,
      conv2d_s8_sse41, conv2d_s8_sse41_pack_bytes, conv2d_s8_sse41_pack, output_row_tiles},
 };

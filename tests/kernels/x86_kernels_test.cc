@@ -195,11 +195,20 @@ int64_t macs(const ConvShape& s) {
   return int64_t{s.n} * s.out_h * s.out_w * s.out_c * s.k_h * s.k_w * s.in_c;
 }
 
-ConvShape random_shape(test::Rng& rng, bool transposed) {
+// Kernels for 1-4 output channels only (conv2d_s8_cout4_*): the generic shape tests give them
+// shapes with out_c in 1..4, and expect them to decline the others.
+bool cout4_only(const KernelEntry& k) { return std::strstr(k.name, "_cout4_") != nullptr; }
+
+int expected_support(const KernelEntry& k, const ConvShape& s) {
+  return cout4_only(k) && s.out_c > 4 ? 0 : 1;
+}
+
+ConvShape random_shape(test::Rng& rng, bool transposed, const KernelEntry* k = nullptr) {
   for (;;) {
     ConvShape s = transposed ? test::random_tconv_shape(rng, 33) : test::random_conv_shape(rng, 33);
     if (rng.chance(0.5)) s.in_c = edge_channels(rng);
     if (rng.chance(0.5)) s.out_c = edge_channels(rng);
+    if (k != nullptr && cout4_only(*k)) s.out_c = rng.uniform(1, 4);
     if (macs(s) <= 3000000) return s;
   }
 }
@@ -215,7 +224,7 @@ void conv_family_test(OpType op, bool transposed, int base_iterations) {
     const int n = test::iterations(base_iterations);
     for (int i = 0; i < n; ++i) {
       SCOPED_TRACE(i);
-      const ConvShape s = random_shape(rng, transposed);
+      const ConvShape s = random_shape(rng, transposed, k);
       ran += compare_conv(ref, *k, test::random_conv_s8_case(rng, s));
       if (testing::Test::HasFailure()) return;
     }
@@ -260,7 +269,7 @@ TEST(X86KernelsTest, Conv2dS8DeepTamShapes) {
       {5, 1, 2, 1, 9, 8, 128, 128}, {1, 5, 1, 2, 5, 8, 128, 128}, {3, 1, 2, 1, 6, 5, 256, 512},
       {1, 3, 1, 1, 3, 5, 512, 512}, {3, 3, 1, 1, 8, 8, 88, 24},   {3, 3, 1, 1, 8, 8, 24, 1},
       {1, 1, 1, 1, 4, 4, 128, 6},   {9, 1, 2, 1, 17, 5, 36, 32},  {5, 5, 4, 4, 17, 13, 14, 32},
-      {3, 1, 1, 1, 5, 3, 96, 96}};
+      {3, 1, 1, 1, 5, 3, 96, 96},   {3, 3, 1, 1, 7, 9, 24, 4},    {3, 3, 1, 1, 13, 21, 32, 1}};
   DEEPTAM_PORTS_OR_SKIP(ports, OpType::kConv2d);
   for (const KernelEntry* k : ports) {
     test::Rng rng(seed);
@@ -277,7 +286,8 @@ TEST(X86KernelsTest, Conv2dS8DeepTamShapes) {
       test::tf_same_padding(s.in_h, s.k_h, s.s_h, &s.out_h, &s.pad_top, &s.pad_bottom);
       test::tf_same_padding(s.in_w, s.k_w, s.s_w, &s.out_w, &s.pad_left, &s.pad_right);
       for (int rep = 0; rep < 3; ++rep) {
-        EXPECT_EQ(compare_conv(ref, *k, test::random_conv_s8_case(rng, s)), 1) << k->name;
+        EXPECT_EQ(compare_conv(ref, *k, test::random_conv_s8_case(rng, s)), expected_support(*k, s))
+            << k->name;
       }
       if (testing::Test::HasFailure()) return;
     }
@@ -304,7 +314,8 @@ TEST(X86KernelsTest, Conv2dS8PointwiseShapes) {
       s.k_h = s.k_w = 1;
       s.out_h = s.in_h;
       s.out_w = s.in_w;
-      EXPECT_EQ(compare_conv(ref, *k, test::random_conv_s8_case(rng, s)), 1) << k->name;
+      EXPECT_EQ(compare_conv(ref, *k, test::random_conv_s8_case(rng, s)), expected_support(*k, s))
+            << k->name;
       if (testing::Test::HasFailure()) return;
     }
   }
@@ -335,9 +346,52 @@ TEST(X86KernelsTest, Conv2dS8WideRowsFewChannels) {
       s.s_w = rng.uniform(1, 4);
       test::tf_same_padding(s.in_h, s.k_h, s.s_h, &s.out_h, &s.pad_top, &s.pad_bottom);
       test::tf_same_padding(s.in_w, s.k_w, s.s_w, &s.out_w, &s.pad_left, &s.pad_right);
-      EXPECT_EQ(compare_conv(ref, *k, test::random_conv_s8_case(rng, s)), 1) << k->name;
+      EXPECT_EQ(compare_conv(ref, *k, test::random_conv_s8_case(rng, s)), expected_support(*k, s))
+            << k->name;
       if (testing::Test::HasFailure()) return;
     }
+  }
+}
+
+// 1-4 output channels (the prediction heads refine1/conv2 24 -> 1, predict_flow3/conv2 24 -> 4),
+// which conv2d_s8_cout4_* takes: odd sizes, every kh x kw up to 5 x 5 with strides 1-4 (the
+// padded run tail and the tail pixel group), SAME and VALID, batch 2, dense and strided outputs;
+// every port of the table must match the reference.
+TEST(X86KernelsTest, Conv2dS8FewOutputChannels) {
+  const uint64_t seed = test::test_seed();
+  DEEPTAM_TRACE_SEED(seed);
+  const KernelEntry& ref = test::reference_entry(OpType::kConv2d, KernelDomain::kS8);
+  DEEPTAM_PORTS_OR_SKIP(ports, OpType::kConv2d);
+  for (const KernelEntry* k : ports) {
+    test::Rng rng(seed);
+    int ran = 0;
+    const int n = test::iterations(300);
+    for (int i = 0; i < n; ++i) {
+      SCOPED_TRACE(i);
+      ConvShape s;
+      s.n = rng.chance(0.2) ? 2 : 1;
+      s.in_h = rng.uniform(1, 13);
+      s.in_w = rng.uniform(1, 41);
+      s.in_c = rng.chance(0.5) ? edge_channels(rng) : rng.uniform(1, 40);
+      s.out_c = rng.uniform(1, 4);
+      s.k_h = rng.uniform(1, 5);
+      s.k_w = rng.uniform(1, 5);
+      s.s_h = rng.uniform(1, 4);
+      s.s_w = rng.uniform(1, 4);
+      if (rng.chance(0.7)) {
+        test::tf_same_padding(s.in_h, s.k_h, s.s_h, &s.out_h, &s.pad_top, &s.pad_bottom);
+        test::tf_same_padding(s.in_w, s.k_w, s.s_w, &s.out_w, &s.pad_left, &s.pad_right);
+      } else {
+        if (s.in_h < s.k_h || s.in_w < s.k_w) continue;
+        s.out_h = (s.in_h - s.k_h) / s.s_h + 1;
+        s.out_w = (s.in_w - s.k_w) / s.s_w + 1;
+      }
+      const int r = compare_conv(ref, *k, test::random_conv_s8_case(rng, s));
+      EXPECT_EQ(r, 1) << k->name;
+      ran += r;
+      if (testing::Test::HasFailure()) return;
+    }
+    std::printf("[ %-8s ] %s: %d few-output-channel cases byte-identical\n", "CASES", k->name, ran);
   }
 }
 
@@ -362,7 +416,8 @@ TEST(X86KernelsTest, TConv2dS8DeepTamShapes) {
       s.pad_top = s.pad_left = 1;
       s.out_h = 2 * s.in_h;
       s.out_w = 2 * s.in_w;
-      EXPECT_EQ(compare_conv(ref, *k, test::random_conv_s8_case(rng, s)), 1) << k->name;
+      EXPECT_EQ(compare_conv(ref, *k, test::random_conv_s8_case(rng, s)), expected_support(*k, s))
+            << k->name;
       if (testing::Test::HasFailure()) return;
     }
   }
@@ -385,7 +440,7 @@ void requant_path_test(OpType op, bool transposed, int base_iterations) {
     const int n = test::iterations(base_iterations);
     for (int i = 0; i < n; ++i) {
       SCOPED_TRACE(i);
-      const ConvShape s = random_shape(rng, transposed);
+      const ConvShape s = random_shape(rng, transposed, k);
       ConvS8Case c = test::random_conv_s8_case(rng, s);
       const int variant = i % 3;
       for (int o = 0; o < s.out_c; ++o) {
