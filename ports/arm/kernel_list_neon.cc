@@ -11,6 +11,11 @@ namespace deeptam {
 namespace ports {
 namespace neon {
 
+bool conv2d_s8_cout4_neon_supports(const KernelCall& call);
+size_t conv2d_s8_cout4_neon_workspace(const KernelCall& call);
+Status conv2d_s8_cout4_neon(const KernelCall& call);
+size_t conv2d_s8_cout4_neon_pack_bytes(const KernelCall& call);
+Status conv2d_s8_cout4_neon_pack(const KernelCall& call, void* packed);
 bool conv2d_s8_neon_supports(const KernelCall& call);
 size_t conv2d_s8_neon_workspace(const KernelCall& call);
 Status conv2d_s8_neon(const KernelCall& call);
@@ -33,6 +38,10 @@ Status cost_volume_row_neon(const KernelCall& call);
 namespace {
 
 constexpr KernelEntry kConv2dS8[] = {
+    // 1-4 output channels first (ports/arm/conv2d_s8_cout4_neon.cc).
+    {"conv2d_s8_cout4_neon", Isa::kNeon, neon::conv2d_s8_cout4_neon_supports,
+     neon::conv2d_s8_cout4_neon_workspace, neon::conv2d_s8_cout4_neon,
+     neon::conv2d_s8_cout4_neon_pack_bytes, neon::conv2d_s8_cout4_neon_pack, output_row_tiles},
     {"conv2d_s8_neon", Isa::kNeon, neon::conv2d_s8_neon_supports, neon::conv2d_s8_neon_workspace,
      neon::conv2d_s8_neon, neon::conv2d_s8_neon_pack_bytes, neon::conv2d_s8_neon_pack,
      output_row_tiles},

@@ -8,6 +8,16 @@
 
 namespace deeptam {
 namespace ports {
+namespace neon {
+
+bool conv2d_s8_cout4_neon_supports(const KernelCall& call);
+size_t conv2d_s8_cout4_neon_workspace(const KernelCall& call);
+Status conv2d_s8_cout4_neon(const KernelCall& call);
+size_t conv2d_s8_cout4_neon_pack_bytes(const KernelCall& call);
+Status conv2d_s8_cout4_neon_pack(const KernelCall& call, void* packed);
+
+}  // namespace neon
+
 namespace neon_dot {
 
 bool conv2d_s8_neon_dot_supports(const KernelCall& call);
@@ -29,6 +39,11 @@ Status fc_s8_neon_dot(const KernelCall& call);
 namespace {
 
 constexpr KernelEntry kConv2dS8[] = {
+    // 1-4 output channels first: the plain NEON kernel (ports/arm/conv2d_s8_cout4_neon.cc)
+    // beats the SDOT tile there, which fills 1-4 of its lanes.
+    {"conv2d_s8_cout4_neon", Isa::kNeon, neon::conv2d_s8_cout4_neon_supports,
+     neon::conv2d_s8_cout4_neon_workspace, neon::conv2d_s8_cout4_neon,
+     neon::conv2d_s8_cout4_neon_pack_bytes, neon::conv2d_s8_cout4_neon_pack, output_row_tiles},
     {"conv2d_s8_neon_dot", Isa::kNeonDot, neon_dot::conv2d_s8_neon_dot_supports,
      neon_dot::conv2d_s8_neon_dot_workspace, neon_dot::conv2d_s8_neon_dot,
      neon_dot::conv2d_s8_neon_dot_pack_bytes, neon_dot::conv2d_s8_neon_dot_pack, output_row_tiles},

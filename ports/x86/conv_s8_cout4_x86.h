@@ -76,8 +76,8 @@ static inline Cout4Layout c4_layout(const ConvGeometry& g) {
   l.rq = l.bias + align_up(static_cast<size_t>(4 * L));
   l.zp = l.rq + sizeof(MaddRequant<L>);
   l.pack_total = align_up(l.zp + align_up(static_cast<size_t>(2 * l.cin2)));
-  l.row_bytes = align_up(
-      static_cast<size_t>(int64_t{l.wp + l.mr * g.stride_w} * 2 * l.cin2 + 4 * L));
+  l.row_bytes =
+      align_up(static_cast<size_t>(int64_t{l.wp + l.mr * g.stride_w} * 2 * l.cin2 + 4 * L));
   l.rows = l.pack_total;
   l.total = l.rows + static_cast<size_t>(g.kernel_h + 1) * l.row_bytes + kAlign;
   return l;

@@ -72,7 +72,8 @@ void rows(const int8_t* w, int32_t nin, const int16_t* xf, uint32_t* dot) {
   for (int32_t k = 0; k < nmain; k += 16) {
     const __m256i xv = _mm256_load_si256(reinterpret_cast<const __m256i*>(xf + k));
     for (int r = 0; r < R; ++r) {
-      const __m128i wb = _mm_loadu_si128(reinterpret_cast<const __m128i*>(w + int64_t{r} * nin + k));
+      const __m128i wb =
+          _mm_loadu_si128(reinterpret_cast<const __m128i*>(w + int64_t{r} * nin + k));
       acc[r] = _mm256_add_epi32(acc[r], _mm256_madd_epi16(_mm256_cvtepi8_epi16(wb), xv));
     }
   }

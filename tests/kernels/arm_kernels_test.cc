@@ -197,13 +197,20 @@ std::vector<ConvShape> conv_shapes(test::Rng& rng) {
       shapes.push_back(s);
     }
   }
+  for (int i = 0; i < test::iterations(80); ++i) {  // 1-4 output channels (conv2d_s8_cout4_neon)
+    ConvShape s = test::random_conv_shape(rng, 33);
+    s.out_c = rng.uniform(1, 4);
+    shapes.push_back(s);
+  }
   struct Geo {
     int kh, kw, sh, sw, h, w, cin, cout;
   };
   for (const Geo g : {Geo{3, 1, 2, 1, 16, 6, 32, 64}, Geo{1, 3, 1, 2, 8, 15, 64, 96},
                       Geo{3, 1, 1, 1, 5, 9, 96, 128}, Geo{1, 1, 1, 1, 3, 7, 256, 33},
                       Geo{5, 5, 4, 4, 13, 11, 14, 31}, Geo{3, 3, 1, 1, 4, 5, 100, 24},
-                      Geo{9, 9, 1, 1, 3, 2, 5, 17}}) {
+                      Geo{9, 9, 1, 1, 3, 2, 5, 17}, Geo{3, 3, 1, 1, 9, 13, 24, 1},
+                      Geo{3, 3, 1, 1, 5, 6, 24, 4}, Geo{3, 3, 1, 1, 7, 5, 48, 3},
+                      Geo{3, 3, 2, 3, 11, 17, 7, 2}, Geo{5, 1, 4, 1, 17, 9, 2, 1}}) {
     ConvShape s;
     s.k_h = g.kh;
     s.k_w = g.kw;
@@ -228,10 +235,12 @@ TEST(ArmKernelsTest, Conv2dS8MatchesReference) {
   const std::vector<const KernelEntry*> entries = runnable_arm_entries(OpType::kConv2d);
   if (entries.empty()) GTEST_SKIP() << "no ARM conv2d_s8 kernel runs here";
   const std::vector<ConvShape> shapes = conv_shapes(rng);
-  int ran = 0;
+  int ran = 0, expected = 0;
   for (size_t i = 0; i < shapes.size(); ++i) {
     const ConvS8Case c = test::random_conv_s8_case(rng, shapes[i]);
     for (const KernelEntry* k : entries) {
+      // conv2d_s8_cout4_* takes 1-4 output channels only; every other entry takes every case.
+      expected += std::strstr(k->name, "_cout4_") != nullptr && shapes[i].out_c > 4 ? 0 : 1;
       for (const bool use_pack : {false, true}) {
         S8Call t;  // fresh outputs per run
         build_conv_call(c, &t);
@@ -244,7 +253,7 @@ TEST(ArmKernelsTest, Conv2dS8MatchesReference) {
     }
   }
   std::printf("conv2d_s8: %d kernel runs on %zu cases\n", ran, shapes.size());
-  EXPECT_GE(ran, static_cast<int>(shapes.size() * entries.size()));  // all cases are accepted
+  EXPECT_EQ(ran, expected);  // every entry takes every case its contract covers
 }
 
 // tconv2d cases: random shapes (incl. the DeepTAM k4 s2 crop 1 case), a channel
@@ -381,7 +390,8 @@ TEST(ArmKernelsTest, FcS8MatchesReference) {
 }
 
 // Inputs all -128 / all 127 with zero points at both ends, weights at the range
-// ends, and multipliers with shifts -31 and 30 on every entry.
+// ends, and multipliers with shifts -31 and 30 on every entry (9 output channels, and 3 for the
+// few-output-channel kernel).
 TEST(ArmKernelsTest, Conv2dS8Extremes) {
   const uint64_t seed = test::test_seed();
   DEEPTAM_TRACE_SEED(seed);
@@ -396,7 +406,7 @@ TEST(ArmKernelsTest, Conv2dS8Extremes) {
         s.in_h = 5;
         s.in_w = 6;
         s.in_c = 17;
-        s.out_c = 9;
+        s.out_c = wv == -127 ? 3 : 9;  // 3: conv2d_s8_cout4_neon takes it too
         s.k_h = 3;
         s.k_w = 3;
         s.s_h = 2;
@@ -422,6 +432,7 @@ TEST(ArmKernelsTest, Conv2dS8Extremes) {
           c.bias[static_cast<size_t>(o)] = (o % 2 ? 1 : -1) * int64_t{o} * 100000;
         }
         for (const KernelEntry* k : entries) {
+          if (s.out_c > 4 && std::strstr(k->name, "_cout4_") != nullptr) continue;
           for (const bool use_pack : {false, true}) {
             S8Call t;
             build_conv_call(c, &t);

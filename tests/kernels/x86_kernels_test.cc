@@ -315,7 +315,7 @@ TEST(X86KernelsTest, Conv2dS8PointwiseShapes) {
       s.out_h = s.in_h;
       s.out_w = s.in_w;
       EXPECT_EQ(compare_conv(ref, *k, test::random_conv_s8_case(rng, s)), expected_support(*k, s))
-            << k->name;
+          << k->name;
       if (testing::Test::HasFailure()) return;
     }
   }
@@ -347,7 +347,7 @@ TEST(X86KernelsTest, Conv2dS8WideRowsFewChannels) {
       test::tf_same_padding(s.in_h, s.k_h, s.s_h, &s.out_h, &s.pad_top, &s.pad_bottom);
       test::tf_same_padding(s.in_w, s.k_w, s.s_w, &s.out_w, &s.pad_left, &s.pad_right);
       EXPECT_EQ(compare_conv(ref, *k, test::random_conv_s8_case(rng, s)), expected_support(*k, s))
-            << k->name;
+          << k->name;
       if (testing::Test::HasFailure()) return;
     }
   }
@@ -417,7 +417,7 @@ TEST(X86KernelsTest, TConv2dS8DeepTamShapes) {
       s.out_h = 2 * s.in_h;
       s.out_w = 2 * s.in_w;
       EXPECT_EQ(compare_conv(ref, *k, test::random_conv_s8_case(rng, s)), expected_support(*k, s))
-            << k->name;
+          << k->name;
       if (testing::Test::HasFailure()) return;
     }
   }
