@@ -237,6 +237,20 @@ double median_ms_impl(void (*fn)(void*), void* ctx, int min_iters, double min_ms
   return t[t.size() / 2];
 }
 
+namespace {
+
+// DEEPTAM_BENCH_SKIP_KERNELS=name,name: entries the bench passes over, so that a kernel can be
+// timed against the one the table would choose without it (old vs new in one binary).
+bool skipped(const char* name) {
+  static const std::vector<std::string> skip = [] {
+    const char* e = std::getenv("DEEPTAM_BENCH_SKIP_KERNELS");
+    return e != nullptr ? split_list(e) : std::vector<std::string>{};
+  }();
+  return std::find(skip.begin(), skip.end(), name) != skip.end();
+}
+
+}  // namespace
+
 const KernelEntry* choose_kernel(const Layer& layer, IsaSet allowed) {
   TensorView in[4], out[1];
   const KernelCall call = layer.call(in, out);
@@ -245,7 +259,7 @@ const KernelEntry* choose_kernel(const Layer& layer, IsaSet allowed) {
     const KernelEntry& e = list.entries[i];
     const bool ok_isa = e.isa == Isa::kReference ||
                         (allowed.contains(e.isa) && default_kernels().runnable.contains(e.isa));
-    if (ok_isa && e.supports(call)) return &e;
+    if (ok_isa && !(e.isa != Isa::kReference && skipped(e.name)) && e.supports(call)) return &e;
   }
   return nullptr;
 }

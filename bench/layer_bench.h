@@ -96,7 +96,8 @@ double median_wall_ms(F&& fn, int min_iters, double min_ms) {
 }
 
 /// The kernel the planner would choose for this layer among paths `allowed` (and the host):
-/// the first supporting entry of the default table, or null.
+/// the first supporting entry of the default table, or null. Port entries named in
+/// DEEPTAM_BENCH_SKIP_KERNELS (comma-separated) are passed over (old kernel vs new, one binary).
 const KernelEntry* choose_kernel(const Layer& layer, IsaSet allowed);
 
 /// Measured int8 MAC peak (GMAC/s) of one core for a path: AVX-512 VNNI = vpdpbusd zmm chains

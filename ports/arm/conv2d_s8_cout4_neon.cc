@@ -1,6 +1,7 @@
 // conv2d_s8_cout4_neon: 2-D convolution with 1-4 output channels, int8 in/out, exact int32
-// accumulator, plain NEON (aarch64 ASIMD, or armv7 NEON behind the HWCAP_NEON check). Listed
-// first in both the neon and the neon_dot tables: it runs on every core either table serves.
+// accumulator, plain NEON (aarch64 ASIMD, or armv7 NEON behind the HWCAP_NEON check). First in
+// the neon table for Cout <= 4 and, as conv2d_s8_cout2_neon (same code, Cout <= 2), in the
+// neon_dot table: it runs on every core either table serves.
 // Layouts: x NHWC s8 or u8 (pixel_stride >= Cin; zero points per tensor or per channel), weights
 // OHWI s8, bias s32 [Cout], requant s32 [Cout, 4], y NHWC s8 (pixel_stride >= Cout).
 // Method: conv2d_s8_neon's row buffer (per output row, the kh input rows as int16 x - zp, pads 0)
@@ -198,7 +199,8 @@ void group(const RowArgs& a, int32_t ox0, int32_t n) {
 template <int C>
 void row(const RowArgs& a) {
   constexpr int kPx = static_cast<int>(kVecs) * pixels_per_vec(C);
-  for (int32_t ox = 0; ox < a.out_w; ox += kPx) group<C>(a, ox, a.out_w - ox < kPx ? a.out_w - ox : kPx);
+  for (int32_t ox = 0; ox < a.out_w; ox += kPx)
+    group<C>(a, ox, a.out_w - ox < kPx ? a.out_w - ox : kPx);
 }
 
 template <typename T>
@@ -251,6 +253,13 @@ void run_typed(const KernelCall& call, const ConvGeometry& g, const Layout& l, c
 
 bool conv2d_s8_cout4_neon_supports(const KernelCall& call) {
   return arm_entry::conv_supports(call, accepts);
+}
+
+// The neon_dot table's entry: with 3-4 output channels the SDOT tile (4 px x 16 oc, 4 MACs per
+// lane) still outruns VMLAL at 4 MACs per instruction, with 1-2 it does not.
+bool conv2d_s8_cout2_neon_supports(const KernelCall& call) {
+  ConvGeometry g;
+  return accepts(call, &g) && g.out_c <= 2;
 }
 
 size_t conv2d_s8_cout4_neon_workspace(const KernelCall& call) {

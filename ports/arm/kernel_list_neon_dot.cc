@@ -10,7 +10,7 @@ namespace deeptam {
 namespace ports {
 namespace neon {
 
-bool conv2d_s8_cout4_neon_supports(const KernelCall& call);
+bool conv2d_s8_cout2_neon_supports(const KernelCall& call);
 size_t conv2d_s8_cout4_neon_workspace(const KernelCall& call);
 Status conv2d_s8_cout4_neon(const KernelCall& call);
 size_t conv2d_s8_cout4_neon_pack_bytes(const KernelCall& call);
@@ -39,9 +39,9 @@ Status fc_s8_neon_dot(const KernelCall& call);
 namespace {
 
 constexpr KernelEntry kConv2dS8[] = {
-    // 1-4 output channels first: the plain NEON kernel (ports/arm/conv2d_s8_cout4_neon.cc)
-    // beats the SDOT tile there, which fills 1-4 of its lanes.
-    {"conv2d_s8_cout4_neon", Isa::kNeon, neon::conv2d_s8_cout4_neon_supports,
+    // 1-2 output channels first: the plain NEON kernel (ports/arm/conv2d_s8_cout4_neon.cc) beats
+    // the SDOT tile there, which fills 1-2 of its 16 lanes.
+    {"conv2d_s8_cout2_neon", Isa::kNeon, neon::conv2d_s8_cout2_neon_supports,
      neon::conv2d_s8_cout4_neon_workspace, neon::conv2d_s8_cout4_neon,
      neon::conv2d_s8_cout4_neon_pack_bytes, neon::conv2d_s8_cout4_neon_pack, output_row_tiles},
     {"conv2d_s8_neon_dot", Isa::kNeonDot, neon_dot::conv2d_s8_neon_dot_supports,

@@ -239,8 +239,11 @@ TEST(ArmKernelsTest, Conv2dS8MatchesReference) {
   for (size_t i = 0; i < shapes.size(); ++i) {
     const ConvS8Case c = test::random_conv_s8_case(rng, shapes[i]);
     for (const KernelEntry* k : entries) {
-      // conv2d_s8_cout4_* takes 1-4 output channels only; every other entry takes every case.
-      expected += std::strstr(k->name, "_cout4_") != nullptr && shapes[i].out_c > 4 ? 0 : 1;
+      // conv2d_s8_cout4_* / _cout2_* take 1-4 / 1-2 output channels only; every other entry
+      // takes every case.
+      const bool limited = (std::strstr(k->name, "_cout4_") != nullptr && shapes[i].out_c > 4) ||
+                           (std::strstr(k->name, "_cout2_") != nullptr && shapes[i].out_c > 2);
+      expected += limited ? 0 : 1;
       for (const bool use_pack : {false, true}) {
         S8Call t;  // fresh outputs per run
         build_conv_call(c, &t);
@@ -390,8 +393,8 @@ TEST(ArmKernelsTest, FcS8MatchesReference) {
 }
 
 // Inputs all -128 / all 127 with zero points at both ends, weights at the range
-// ends, and multipliers with shifts -31 and 30 on every entry (9 output channels, and 3 for the
-// few-output-channel kernel).
+// ends, and multipliers with shifts -31 and 30 on every entry (9 output channels, and 1 and 3 for
+// the few-output-channel kernels).
 TEST(ArmKernelsTest, Conv2dS8Extremes) {
   const uint64_t seed = test::test_seed();
   DEEPTAM_TRACE_SEED(seed);
@@ -406,7 +409,7 @@ TEST(ArmKernelsTest, Conv2dS8Extremes) {
         s.in_h = 5;
         s.in_w = 6;
         s.in_c = 17;
-        s.out_c = wv == -127 ? 3 : 9;  // 3: conv2d_s8_cout4_neon takes it too
+        s.out_c = wv == -127 ? 3 : (wv == 127 ? 9 : 1);  // 1, 3: the few-output-channel kernels
         s.k_h = 3;
         s.k_w = 3;
         s.s_h = 2;
@@ -432,6 +435,7 @@ TEST(ArmKernelsTest, Conv2dS8Extremes) {
           c.bias[static_cast<size_t>(o)] = (o % 2 ? 1 : -1) * int64_t{o} * 100000;
         }
         for (const KernelEntry* k : entries) {
+          if (s.out_c > 2 && std::strstr(k->name, "_cout2_") != nullptr) continue;
           if (s.out_c > 4 && std::strstr(k->name, "_cout4_") != nullptr) continue;
           for (const bool use_pack : {false, true}) {
             S8Call t;
