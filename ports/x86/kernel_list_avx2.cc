@@ -10,6 +10,11 @@ namespace deeptam {
 namespace ports {
 namespace avx2 {
 
+bool conv2d_s8_cout4_avx2_supports(const KernelCall& call);
+size_t conv2d_s8_cout4_avx2_workspace(const KernelCall& call);
+Status conv2d_s8_cout4_avx2(const KernelCall& call);
+size_t conv2d_s8_cout4_avx2_pack_bytes(const KernelCall& call);
+Status conv2d_s8_cout4_avx2_pack(const KernelCall& call, void* packed);
 bool conv2d_s8_avx2_supports(const KernelCall& call);
 size_t conv2d_s8_avx2_workspace(const KernelCall& call);
 Status conv2d_s8_avx2(const KernelCall& call);
@@ -20,6 +25,9 @@ size_t tconv2d_s8_avx2_workspace(const KernelCall& call);
 Status tconv2d_s8_avx2(const KernelCall& call);
 size_t tconv2d_s8_avx2_pack_bytes(const KernelCall& call);
 Status tconv2d_s8_avx2_pack(const KernelCall& call, void* packed);
+bool fc_s8_avx2_supports(const KernelCall& call);
+size_t fc_s8_avx2_workspace(const KernelCall& call);
+Status fc_s8_avx2(const KernelCall& call);
 Status cost_volume_row_avx2(const KernelCall& call);
 bool conv2d_f32_avx2_supports(const KernelCall& call);
 size_t conv2d_f32_avx2_workspace(const KernelCall& call);
@@ -35,12 +43,20 @@ Status tconv2d_f32_avx2_pack(const KernelCall& call, void* packed);
 namespace {
 
 constexpr KernelEntry kConv2dS8[] = {
+    // 1-4 output channels first: the reduction along the lanes (conv_s8_cout4_x86.h).
+    {"conv2d_s8_cout4_avx2", Isa::kAvx2, conv2d_s8_cout4_avx2_supports,
+     conv2d_s8_cout4_avx2_workspace, conv2d_s8_cout4_avx2, conv2d_s8_cout4_avx2_pack_bytes,
+     conv2d_s8_cout4_avx2_pack, output_row_tiles},
     {"conv2d_s8_avx2", Isa::kAvx2, conv2d_s8_avx2_supports, conv2d_s8_avx2_workspace,
      conv2d_s8_avx2, conv2d_s8_avx2_pack_bytes, conv2d_s8_avx2_pack, output_row_tiles},
 };
 constexpr KernelEntry kTConv2dS8[] = {
     {"tconv2d_s8_avx2", Isa::kAvx2, tconv2d_s8_avx2_supports, tconv2d_s8_avx2_workspace,
      tconv2d_s8_avx2, tconv2d_s8_avx2_pack_bytes, tconv2d_s8_avx2_pack, output_row_tiles},
+};
+constexpr KernelEntry kFcS8[] = {
+    {"fc_s8_avx2", Isa::kAvx2, fc_s8_avx2_supports, fc_s8_avx2_workspace, fc_s8_avx2, nullptr,
+     nullptr, output_channel_tiles},
 };
 constexpr KernelEntry kConv2dF32[] = {
     {"conv2d_f32_avx2", Isa::kAvx2, conv2d_f32_avx2_supports, conv2d_f32_avx2_workspace,
@@ -80,6 +96,8 @@ KernelList avx2_kernels(OpType op, KernelDomain domain) {
       return avx2::list_of(avx2::kConv2dS8);
     case OpType::kTConv2d:
       return avx2::list_of(avx2::kTConv2dS8);
+    case OpType::kFullyConnected:
+      return avx2::list_of(avx2::kFcS8);
     default:
       return KernelList{};
   }
