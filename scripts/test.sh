@@ -8,7 +8,7 @@
 #      form: the cross-built deeptam command, the V4L2 capture test and one `deeptam run` compared
 #      with x86 byte for byte
 #   4. fuzz: every libFuzzer target for DEEPTAM_FUZZ_SECONDS (default 10 s each; 6 targets, ~1 min)
-#   0. lint (first, it is the quickest to fail; ~3 min on 2 idle cores): scripts/format.sh --check,
+#   0. lint (first, it is the quickest to fail; under 2 min on 2 idle cores): scripts/format.sh --check,
 #      clang-tidy with the repository's .clang-tidy on lib/ and ports/ (DEEPTAM_TIDY=changed: only
 #      the files changed against DEEPTAM_TIDY_BASE, default main), and the tree checks of
 #      tests/repo (layering, include guards, function size and one-copy helpers)

@@ -6,8 +6,7 @@
 # env: BUILD (default build/host-release), CLANG_TIDY (default clang-tidy-14), JOBS (default nproc),
 #      DEEPTAM_TIDY=changed: only the lib/ and ports/ .cc files changed against DEEPTAM_TIDY_BASE
 #      (default main), committed or not, and those that include a changed header directly.
-# A whole run is about 4.5 CPU-minutes (68 files; the Eigen-heavy ones take longest): a little over
-# 2 minutes on two idle cores.
+# A whole run (87 files; the Eigen-heavy ones take longest) is 72 s on two idle cores.
 set -euo pipefail
 cd "$(dirname "$0")/.."
 BUILD=${BUILD:-build/host-release}

@@ -195,12 +195,16 @@ int64_t macs(const ConvShape& s) {
   return int64_t{s.n} * s.out_h * s.out_w * s.out_c * s.k_h * s.k_w * s.in_c;
 }
 
-// Kernels for 1-4 output channels only (conv2d_s8_cout4_*): the generic shape tests give them
-// shapes with out_c in 1..4, and expect them to decline the others.
-bool cout4_only(const KernelEntry& k) { return std::strstr(k.name, "_cout4_") != nullptr; }
+// Kernels for few output channels only (conv2d_s8_cout<N>_*: cout4 on x86 and NEON, cout2 in the
+// NEON dot-product table, which this test also runs on ARM): the generic shape tests give them
+// shapes with out_c in 1..N, and expect them to decline the others. 0: no such limit.
+int32_t cout_limit(const KernelEntry& k) {
+  const char* p = std::strstr(k.name, "_cout");
+  return p != nullptr && p[5] >= '1' && p[5] <= '9' && p[6] == '_' ? p[5] - '0' : 0;
+}
 
 int expected_support(const KernelEntry& k, const ConvShape& s) {
-  return cout4_only(k) && s.out_c > 4 ? 0 : 1;
+  return cout_limit(k) > 0 && s.out_c > cout_limit(k) ? 0 : 1;
 }
 
 ConvShape random_shape(test::Rng& rng, bool transposed, const KernelEntry* k = nullptr) {
@@ -208,7 +212,7 @@ ConvShape random_shape(test::Rng& rng, bool transposed, const KernelEntry* k = n
     ConvShape s = transposed ? test::random_tconv_shape(rng, 33) : test::random_conv_shape(rng, 33);
     if (rng.chance(0.5)) s.in_c = edge_channels(rng);
     if (rng.chance(0.5)) s.out_c = edge_channels(rng);
-    if (k != nullptr && cout4_only(*k)) s.out_c = rng.uniform(1, 4);
+    if (k != nullptr && cout_limit(*k) > 0) s.out_c = rng.uniform(1, cout_limit(*k));
     if (macs(s) <= 3000000) return s;
   }
 }
@@ -373,7 +377,7 @@ TEST(X86KernelsTest, Conv2dS8FewOutputChannels) {
       s.in_h = rng.uniform(1, 13);
       s.in_w = rng.uniform(1, 41);
       s.in_c = rng.chance(0.5) ? edge_channels(rng) : rng.uniform(1, 40);
-      s.out_c = rng.uniform(1, 4);
+      s.out_c = rng.uniform(1, cout_limit(*k) > 0 ? cout_limit(*k) : 4);
       s.k_h = rng.uniform(1, 5);
       s.k_w = rng.uniform(1, 5);
       s.s_h = rng.uniform(1, 4);
