@@ -34,11 +34,8 @@ Status conv2d_f32_reference(const KernelCall& call) {
     if (!tile_rows(call, b, g.out_h, &y0, &y1)) continue;
     for (int32_t oy = y0; oy < y1; ++oy) {
       for (int32_t ox = 0; ox < g.out_w; ++ox) {
-        const auto source = [&](int32_t u, int32_t v) -> const float* {
-          const int32_t iy = oy * g.stride_h + u - g.pad_top;
-          const int32_t ix = ox * g.stride_w + v - g.pad_left;
-          if (iy < 0 || iy >= g.in_h || ix < 0 || ix >= g.in_w) return nullptr;
-          return x.pixel<const float>(b, iy, ix);
+        const auto source = [&](int32_t u, int32_t v) {
+          return conv_f32_source(g, x, /*transposed=*/false, b, oy, ox, u, v);
         };
         conv_f32_pixel(g, weights, bias, source, y.pixel<float>(b, oy, ox));
       }

@@ -33,11 +33,8 @@ Status tconv2d_f32_reference(const KernelCall& call) {
     if (!tile_rows(call, b, g.out_h, &y0, &y1)) continue;
     for (int32_t oy = y0; oy < y1; ++oy) {
       for (int32_t ox = 0; ox < g.out_w; ++ox) {
-        const auto source = [&](int32_t u, int32_t v) -> const float* {
-          const int32_t iy = tconv_source_index(oy, u, g.stride_h, g.pad_top, g.in_h);
-          const int32_t ix = tconv_source_index(ox, v, g.stride_w, g.pad_left, g.in_w);
-          if (iy < 0 || ix < 0) return nullptr;
-          return x.pixel<const float>(b, iy, ix);
+        const auto source = [&](int32_t u, int32_t v) {
+          return conv_f32_source(g, x, /*transposed=*/true, b, oy, ox, u, v);
         };
         conv_f32_pixel(g, weights, bias, source, y.pixel<float>(b, oy, ox));
       }

@@ -153,27 +153,10 @@ Status run_conv(const KernelCall& call, bool transposed) {
     if (!tile_rows(call, b, g.out_h, &y0, &y1)) continue;
     for (int32_t oy = y0; oy < y1; ++oy) {
       for (int32_t ox = 0; ox < g.out_w; ++ox) {
-        float* out = y.pixel<float>(b, oy, ox);
-        if (transposed) {
-          conv_pixel(
-              g, packed, bias,
-              [&](int32_t u, int32_t v) -> const float* {
-                const int32_t iy = tconv_source_index(oy, u, g.stride_h, g.pad_top, g.in_h);
-                const int32_t ix = tconv_source_index(ox, v, g.stride_w, g.pad_left, g.in_w);
-                return iy < 0 || ix < 0 ? nullptr : x.pixel<const float>(b, iy, ix);
-              },
-              out);
-        } else {
-          conv_pixel(
-              g, packed, bias,
-              [&](int32_t u, int32_t v) -> const float* {
-                const int32_t iy = oy * g.stride_h + u - g.pad_top;
-                const int32_t ix = ox * g.stride_w + v - g.pad_left;
-                if (iy < 0 || iy >= g.in_h || ix < 0 || ix >= g.in_w) return nullptr;
-                return x.pixel<const float>(b, iy, ix);
-              },
-              out);
-        }
+        const auto source = [&](int32_t u, int32_t v) {
+          return conv_f32_source(g, x, transposed, b, oy, ox, u, v);
+        };
+        conv_pixel(g, packed, bias, source, y.pixel<float>(b, oy, ox));
       }
     }
   }

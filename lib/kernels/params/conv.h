@@ -112,6 +112,23 @@ static inline int32_t tconv_source_index(int32_t out, int32_t k, int32_t stride,
   return i < in_size ? i : -1;
 }
 
+/// The float input pixel that tap (u, v) of output pixel (b, oy, ox) reads, or nullptr where it
+/// lies in the padding: conv2d (`transposed` false) or the gather form of tconv2d. The float
+/// reference and its ports take their taps from here.
+static inline const float* conv_f32_source(const ConvGeometry& g, const TensorView& x,
+                                           bool transposed, int32_t b, int32_t oy, int32_t ox,
+                                           int32_t u, int32_t v) {
+  if (transposed) {
+    const int32_t iy = tconv_source_index(oy, u, g.stride_h, g.pad_top, g.in_h);
+    const int32_t ix = tconv_source_index(ox, v, g.stride_w, g.pad_left, g.in_w);
+    return iy < 0 || ix < 0 ? nullptr : x.pixel<const float>(b, iy, ix);
+  }
+  const int32_t iy = oy * g.stride_h + u - g.pad_top;
+  const int32_t ix = ox * g.stride_w + v - g.pad_left;
+  if (iy < 0 || iy >= g.in_h || ix < 0 || ix >= g.in_w) return nullptr;
+  return x.pixel<const float>(b, iy, ix);
+}
+
 /// Outputs [o0, o0 + N) of one pixel of the float32 reference convolution (conv2d and tconv2d):
 /// out[o] = act(bias[o] + sum over the taps (u, v ascending) that have a source pixel, c
 /// ascending, of w[o,u,v,c] * x[c]); `source(u, v)` is the tap's input pixel or nullptr
