@@ -25,18 +25,7 @@ using test::ConvShape;
 using test::HostTensor;
 
 std::vector<const KernelEntry*> float_ports(OpType op) {
-  std::vector<const KernelEntry*> out;
-  const KernelList& list = default_kernels().list(op, KernelDomain::kF32);
-  for (int32_t i = 0; i < list.count; ++i) {
-    const KernelEntry& e = list.entries[i];
-    if (e.isa == Isa::kReference) continue;
-    if (!host_isa().contains(e.isa)) {
-      std::printf("[ NOT RUN  ] %s (host lacks %s)\n", e.name, isa_name(e.isa));
-      continue;
-    }
-    out.push_back(&e);
-  }
-  return out;
+  return test::runnable_ports(default_kernels().list(op, KernelDomain::kF32));
 }
 
 struct Case {

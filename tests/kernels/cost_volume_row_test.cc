@@ -42,20 +42,7 @@ using test::Rng;
 const KernelList& row_kernels() { return default_kernels().stage(StageKernel::kCostVolumeRow); }
 
 // The port entries this CPU runs; the others are printed once.
-std::vector<const KernelEntry*> runnable_entries() {
-  std::vector<const KernelEntry*> out;
-  const KernelList& k = row_kernels();
-  for (int32_t i = 0; i < k.count; ++i) {
-    const KernelEntry& e = k.entries[i];
-    if (e.isa == Isa::kReference) continue;
-    if (default_kernels().runnable.contains(e.isa)) {
-      out.push_back(&e);
-    } else {
-      std::printf("[ NOT RUN  ] %s: this CPU lacks %s\n", e.name, isa_name(e.isa));
-    }
-  }
-  return out;
-}
+std::vector<const KernelEntry*> runnable_entries() { return test::runnable_ports(row_kernels()); }
 
 struct Pose {
   Eigen::Matrix3f R = Eigen::Matrix3f::Identity();

@@ -39,18 +39,7 @@ constexpr size_t kWsGuard = 64;
 
 // Port entries (non-reference) of (op, s8) that this host runs; the others are printed.
 std::vector<const KernelEntry*> port_entries(OpType op) {
-  std::vector<const KernelEntry*> out;
-  const KernelList& list = default_kernels().list(op, KernelDomain::kS8);
-  for (int32_t i = 0; i < list.count; ++i) {
-    const KernelEntry& e = list.entries[i];
-    if (e.isa == Isa::kReference) continue;
-    if (!host_isa().contains(e.isa)) {
-      std::printf("[ NOT RUN  ] %s (host lacks %s)\n", e.name, isa_name(e.isa));
-      continue;
-    }
-    out.push_back(&e);
-  }
-  return out;
+  return test::runnable_ports(default_kernels().list(op, KernelDomain::kS8));
 }
 
 // Declares `var`, the ports of `op` this host runs; when there are none, returns from the enclosing

@@ -5,6 +5,7 @@
 #include <cstdlib>
 #include <sstream>
 
+#include "deeptam/dispatch.h"
 #include "lib/kernels/reference_kernels.h"
 
 namespace deeptam {
@@ -98,6 +99,20 @@ const KernelEntry& reference_entry(OpType op, KernelDomain domain) {
   EXPECT_EQ(list.count, 1) << op_type_name(op);
   static const KernelEntry kNone = {"none", Isa::kReference, nullptr, nullptr, nullptr};
   return list.count >= 1 ? list.entries[0] : kNone;
+}
+
+std::vector<const KernelEntry*> runnable_ports(const KernelList& list) {
+  std::vector<const KernelEntry*> out;
+  for (int32_t i = 0; i < list.count; ++i) {
+    const KernelEntry& e = list.entries[i];
+    if (e.isa == Isa::kReference) continue;
+    if (default_kernels().runnable.contains(e.isa)) {
+      out.push_back(&e);
+    } else {
+      std::printf("[ NOT RUN  ] %s (host lacks %s)\n", e.name, isa_name(e.isa));
+    }
+  }
+  return out;
 }
 
 }  // namespace test

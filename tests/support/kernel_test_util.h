@@ -152,6 +152,11 @@ struct CallBuilder {
 /// The single reference entry of (op, domain); fails the test when absent.
 const KernelEntry& reference_entry(OpType op, KernelDomain domain);
 
+/// The port (non-reference) entries of `list` this host runs, in preference order; the others
+/// are printed by name as "[ NOT RUN  ]" (not gtest's SKIPPED marker, which ctest reads as a
+/// skip of the whole test).
+std::vector<const KernelEntry*> runnable_ports(const KernelList& list);
+
 }  // namespace test
 }  // namespace deeptam
 
