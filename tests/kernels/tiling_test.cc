@@ -167,7 +167,10 @@ void conv_s8_cases(OpType op) {
   DEEPTAM_TRACE_SEED(seed);
   for_each_tiled_kernel(op, KernelDomain::kS8, [&](const KernelEntry& k, int* checked) {
     test::Rng rng(seed);
-    for (int i = 0; i < test::iterations(60); ++i) {
+    // Kernels for few output channels (conv2d_s8_cout2_*) support a small share of random shapes:
+    // draw until each kernel has its cases, whatever the seed.
+    const int want = test::iterations(60);
+    for (int drawn = 0; *checked < want && drawn < 100 * want; ++drawn) {
       const test::ConvShape s = op == OpType::kConv2d ? test::random_conv_shape(rng, 40)
                                                       : test::random_tconv_shape(rng, 40);
       const test::ConvS8Case c = test::random_conv_s8_case(rng, s);
