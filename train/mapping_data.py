@@ -92,12 +92,20 @@ def resize_inv(inv, size):
     return np.ascontiguousarray(inv[ys[:, None], xs[None, :]], np.float32)
 
 
-def partner_lists(store):
-    """{(q, i): [j, ...]} from the store's pairs, without j == i (a mapping frame needs a baseline)."""
+def partner_lists(store, min_baseline=0.0):
+    """{(q, i): [j, ...]} from the store's pairs, without j == i and without frames closer than min_baseline
+    metres to the keyframe (a mapping frame needs a baseline; the standing-still and rotation-in-place
+    sequences of the generalization mix have none)."""
     out = {}
     for q, i, j in store.pairs:
-        if i != j:
-            out.setdefault((int(q), int(i)), []).append(int(j))
+        if i == j:
+            continue
+        if min_baseline > 0:
+            Tk, Tc = store.w2c[q][i], store.w2c[q][j]
+            ck, cc = -Tk[:3, :3].T @ Tk[:3, 3], -Tc[:3, :3].T @ Tc[:3, 3]
+            if np.linalg.norm(ck - cc) < min_baseline:
+                continue
+        out.setdefault((int(q), int(i)), []).append(int(j))
     return out
 
 
@@ -185,9 +193,10 @@ class MappingCache:
         return bool(self.done.all()) and (self.nb_path is None or bool(self.nb_done.all()))
 
 
-def cache_dir_name(resolution, labels, frames, samples, seed, real_fraction):
-    return 'mapping_%dx%d_L%d_n%d_S%d_seed%d_real%g' % (resolution[0], resolution[1], labels, frames, samples, seed,
+def cache_dir_name(resolution, labels, frames, samples, seed, real_fraction, min_baseline=0.0):
+    name = 'mapping_%dx%d_L%d_n%d_S%d_seed%d_real%g' % (resolution[0], resolution[1], labels, frames, samples, seed,
                                                         real_fraction)
+    return name + ('_minb%g' % min_baseline if min_baseline > 0 else '')
 
 
 def default_stores(cache_dir=td.DEFAULT_CACHE, dp=None):
@@ -274,17 +283,18 @@ def _run_pool(fn, jobs, workers, log, what):
 
 def build_cache(cache_root=td.DEFAULT_CACHE, resolution=DEFAULT_RESOLUTION, labels=DEFAULT_LABELS,
                 frames=DEFAULT_FRAMES, samples=6000, seed=1, real_fraction=0.25, min_frames=1, workers=2,
-                stores=None, dp=None, log=print, name=None):
+                stores=None, dp=None, log=print, name=None, min_baseline=0.0):
     """Draw `samples` frame sets (a fraction real_fraction from 7-Scenes 0-399) and fill the fixed-band cache.
     Idempotent and resumable: finished samples are kept (done.u8). Returns the cache folder."""
     W, H = parse_resolution(resolution)
-    path = os.path.join(cache_root, name or cache_dir_name((W, H), labels, frames, samples, seed, real_fraction))
+    path = os.path.join(cache_root, name or cache_dir_name((W, H), labels, frames, samples, seed, real_fraction,
+                                                           min_baseline))
     meta_path = os.path.join(path, 'samples.json')
     if not os.path.exists(meta_path):
         dp = dp or td.import_deeptam_py()
         stores = stores if stores is not None else default_stores(cache_root, dp)
         rng = np.random.default_rng(seed)
-        plists = [partner_lists(st) for st in stores]
+        plists = [partner_lists(st, min_baseline) for st in stores]
         keys = [sorted(p) for p in plists]
         weights = np.asarray([1.0 - real_fraction, real_fraction] if len(stores) == 2 else [1.0] * len(stores))
         weights = weights / weights.sum()
@@ -300,7 +310,7 @@ def build_cache(cache_root=td.DEFAULT_CACHE, resolution=DEFAULT_RESOLUTION, labe
                                  ('cv_fb.f16', np.float16, (S, L, H, W)), ('done.u8', np.uint8, (S,))):
             np.memmap(os.path.join(path, fname), dt, 'w+', shape=shape).flush()
         meta = dict(config=dict(resolution=[W, H], labels=labels, frames=frames, seed=seed,
-                                real_fraction=real_fraction, min_frames=min_frames),
+                                real_fraction=real_fraction, min_frames=min_frames, min_baseline=min_baseline),
                     stores=[st.name for st in stores], samples=chosen)
         with open(meta_path + '.tmp', 'w') as f:
             json.dump(meta, f)

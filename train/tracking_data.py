@@ -293,16 +293,39 @@ def textures_without_gpl(cache_dir, src=TEXTURES_DIR):
     return out
 
 
+# Motion profiles of the generalization mix (the suite's kinds, scripts/generalization_suite.py; training
+# caches use seeds below 100,000, the suite seeds from 7,000,000). 'mixed' at 10 frames/s is the mix of the
+# earlier runs; the others run at 30 frames/s like the cameras: handheld, fast (10 cm and 5 degrees per
+# frame, with motion blur), rotation in place at 60 degrees/s (no translation to find) and standing still
+# (zero motion: the networks learn to output none).
+MOTIONS = {
+    'mixed': dict(trajectory='mixed', fps=10.0),
+    'handheld': dict(trajectory='handheld', fps=30.0, max_speed=1.0, max_angular=60.0),
+    'fast': dict(trajectory='handheld', fps=30.0, max_speed=3.0, max_angular=150.0, exact_limits=True,
+                 motion_blur=0.5),
+    'rotation': dict(trajectory='rotation', fps=30.0, max_angular=60.0, exact_limits=True),
+    'still': dict(trajectory='still', fps=30.0),
+}
+
+
+def _variants(cfg):
+    """(sensor, motion) of each variant, None for the default: every sensor with every motion."""
+    return [(se, mo) for mo in cfg.get('motions') or [None] for se in cfg.get('sensors') or [None]]
+
+
 def _synthetic_settings(cfg, variant):
     s = dict(scenes=cfg['scenes_per_variant'], frames=cfg['frames'], seed=cfg['seed'] + 1000 * variant,
              textures=cfg['textures'], threads=1, fps=cfg['fps'], trajectory='mixed')
-    sensors = cfg.get('sensors')
-    if sensors:                # one depth sensor model per variant, and a share of blob dropouts
+    if not (cfg.get('sensors') or cfg.get('motions')):
+        if variant == 1:       # Kinect-like keyframe depth on half of the scenes
+            s.update(depth_noise=True, depth_holes=True)
+        return s
+    sensor, motion = _variants(cfg)[variant]
+    if motion is not None:
+        s.update(MOTIONS[motion])
+    if sensor is not None:     # one depth sensor model per variant, and a share of blob dropouts
         rng = np.random.default_rng(cfg['seed'] * 7919 + variant)
-        s.update(sensor=sensors[variant % len(sensors)],
-                 depth_hole_fraction=float(rng.choice([0.0, rng.uniform(0.0, 0.75)])))
-    elif variant == 1:         # Kinect-like keyframe depth on half of the scenes
-        s.update(depth_noise=True, depth_holes=True)
+        s.update(sensor=sensor, depth_hole_fraction=float(rng.choice([0.0, rng.uniform(0.0, 0.75)])))
     return s
 
 
@@ -339,27 +362,35 @@ def _render_scene_job(job):
 
 
 def build_synthetic_cache(cache_dir=DEFAULT_CACHE, scenes=240, frames=40, seed=1, fps=10.0, workers=2,
-                          max_gap=12, py_dir=None, log=print, sensors=None):
+                          max_gap=12, py_dir=None, log=print, sensors=None, motions=None):
     """Render `scenes` synthetic sequences of `frames` frames (half with Kinect-like depth noise and holes) into
     cache_dir (synth_rgb.u8, synth_inv.f32, synth_meta.json with poses and pairs). Idempotent: an existing
     complete cache with the same configuration is reused. `sensors` (e.g. ['exact', 'structured-light',
     'tof', 'active-stereo']): the scenes are split evenly over these depth sensor models instead, each
-    variant with no blob dropouts or a share of them drawn from [0, 0.75] (docs/renderer.md)."""
+    variant with no blob dropouts or a share of them drawn from [0, 0.75] (docs/renderer.md). `motions` (names of
+    MOTIONS): every sensor (or the default depth) with every motion profile, the scenes split evenly."""
+    unknown = [m for m in motions or [] if m not in MOTIONS]
+    assert not unknown, 'unknown motion profiles %s (known: %s)' % (unknown, ', '.join(MOTIONS))
     os.makedirs(cache_dir, exist_ok=True)
     meta_path = os.path.join(cache_dir, 'synth_meta.json')
-    variants = len(sensors) if sensors else 2
-    cfg = dict(scenes=scenes, frames=frames, seed=seed, fps=fps, max_gap=max_gap, sensors=sensors,
+    variants = len(sensors or [None]) * len(motions or [None]) if (sensors or motions) else 2
+    cfg = dict(scenes=scenes, frames=frames, seed=seed, fps=fps, max_gap=max_gap, sensors=sensors, motions=motions,
                scenes_per_variant=(scenes + variants - 1) // variants,
                textures=textures_without_gpl(cache_dir), py_dir=py_dir)
     cfg['scenes'] = variants * cfg['scenes_per_variant']
     key = {k: cfg[k] for k in ('scenes', 'frames', 'seed', 'fps', 'max_gap')}
     if sensors:
         key['sensors'] = list(sensors)
+    if motions:
+        key['motions'] = list(motions)
     if os.path.exists(meta_path):
         with open(meta_path) as f:
             meta = json.load(f)
         if meta.get('config') == key and meta.get('complete'):
             return meta
+        if meta.get('complete'):   # never render over a finished cache of another configuration
+            raise RuntimeError('%s holds a synthetic cache of another configuration (%s, asked for %s): '
+                               'choose another cache folder or delete it' % (cache_dir, meta.get('config'), key))
     shape = (cfg['scenes'], frames, H_FULL, W_FULL)
     np.memmap(os.path.join(cache_dir, 'synth_rgb.u8'), np.uint8, 'w+', shape=shape + (3,)).flush()
     np.memmap(os.path.join(cache_dir, 'synth_inv.f32'), np.float32, 'w+', shape=shape).flush()
@@ -558,10 +589,14 @@ def main(argv=None):
     ap.add_argument('--fps', type=float, default=10.0)
     ap.add_argument('--seed', type=int, default=1)
     ap.add_argument('--workers', type=int, default=2)
+    ap.add_argument('--sensors', default='', help='comma-separated depth sensor models (docs/renderer.md)')
+    ap.add_argument('--motions', default='', help='comma-separated motion profiles (%s)' % ', '.join(MOTIONS))
     ap.add_argument('--level', type=int, default=1)
     ap.add_argument('--time-samples', type=int, default=200)
     a = ap.parse_args(argv)
-    meta = build_synthetic_cache(a.cache, a.scenes, a.frames, a.seed, a.fps, a.workers)
+    meta = build_synthetic_cache(a.cache, a.scenes, a.frames, a.seed, a.fps, a.workers,
+                                 sensors=[x for x in a.sensors.split(',') if x] or None,
+                                 motions=[x for x in a.motions.split(',') if x] or None)
     print('synthetic: %d scenes x %d frames, %d pairs, render %.0f s' % (
         meta['config']['scenes'], meta['config']['frames'], sum(len(p) for p in meta['pairs']),
         meta.get('render_seconds', 0)))

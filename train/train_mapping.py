@@ -237,6 +237,9 @@ def parse_args(argv=None):
     ap.add_argument('--clip', type=float, default=10.0)
     ap.add_argument('--no-flip', action='store_true')
     ap.add_argument('--real-fraction', type=float, default=0.25)
+    ap.add_argument('--min-baseline', type=float, default=0.0,
+                    help='metres: frames closer to the keyframe are not drawn into frame sets (the still and '
+                         'rotation-in-place sequences of a generalization cache have no baseline)')
     ap.add_argument('--cache', default=td.DEFAULT_CACHE)
     ap.add_argument('--workers', type=int, default=2, help='processes that build the cost-volume cache')
     ap.add_argument('--threads', type=int, default=2)
@@ -347,7 +350,7 @@ def main(argv=None):
         return
 
     path = md.build_cache(args.cache, args.size, args.labels, args.frames, args.samples, args.data_seed,
-                          args.real_fraction, workers=args.workers, dp=dp, log=log)
+                          args.real_fraction, workers=args.workers, dp=dp, log=log, min_baseline=args.min_baseline)
     tag = None
     if args.stage != 'fb':
         tag = md.build_nb_cache(path, fb, args.fb, workers=args.workers, log=log)

@@ -415,6 +415,15 @@ def parse_args(argv=None):
     ap.add_argument('--clip', type=float, default=10.0)
     ap.add_argument('--real-fraction', type=float, default=0.25)
     ap.add_argument('--cache', default=td.DEFAULT_CACHE)
+    ap.add_argument('--sensors', default='',
+                    help='comma-separated depth sensor models of the synthetic cache (exact, structured-light, '
+                         'tof, active-stereo; default: the Kinect-like mix of the earlier runs)')
+    ap.add_argument('--motions', default='',
+                    help='comma-separated motion profiles of the synthetic cache (%s)' % ', '.join(td.MOTIONS))
+    ap.add_argument('--synth-scenes', type=int, default=240, help='synthetic sequences in the cache')
+    ap.add_argument('--synth-frames', type=int, default=40, help='frames per synthetic sequence')
+    ap.add_argument('--synth-seed', type=int, default=1, help='seed of the synthetic cache')
+    ap.add_argument('--render-workers', type=int, default=2, help='processes that render the cache')
     ap.add_argument('--workers', type=int, default=1)
     ap.add_argument('--threads', type=int, default=2)
     ap.add_argument('--bf16', type=int, default=0,
@@ -495,7 +504,11 @@ def main(argv=None):
             r['drift'], r['drift_identity'] = track_sequence(dp, models, val_data, args)
         print(json.dumps(r))
         return
-    meta = td.build_synthetic_cache(args.cache, log=log)   # no-op when the cache exists
+    meta = td.build_synthetic_cache(args.cache, scenes=args.synth_scenes, frames=args.synth_frames,
+                                    seed=args.synth_seed,
+                                    workers=args.render_workers, log=log,
+                                    sensors=[x for x in args.sensors.split(',') if x] or None,
+                                    motions=[x for x in args.motions.split(',') if x] or None)
     noise = dict(td.GUESS_NOISE[args.level])
     if args.noise_scale_max is not None:
         noise['scale_max'] = max(noise['scale_min'], args.noise_scale_max)

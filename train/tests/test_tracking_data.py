@@ -181,3 +181,38 @@ class LossTest(unittest.TestCase):
 
 if __name__ == '__main__':
     unittest.main()
+
+
+class MixTest(unittest.TestCase):
+    """The generalization mix: every sensor with every motion; the default cache keeps its old settings."""
+
+    def cfg(self, sensors=None, motions=None):
+        return dict(scenes_per_variant=3, frames=5, seed=1, textures='', fps=10.0, sensors=sensors, motions=motions)
+
+    def test_default_variants_unchanged(self):
+        c = self.cfg()
+        self.assertEqual(td._synthetic_settings(c, 0)['trajectory'], 'mixed')
+        self.assertNotIn('depth_noise', td._synthetic_settings(c, 0))
+        self.assertTrue(td._synthetic_settings(c, 1)['depth_noise'])
+
+    def test_every_sensor_with_every_motion(self):
+        sensors, motions = ['exact', 'tof'], ['fast', 'rotation', 'still']
+        c = self.cfg(sensors, motions)
+        seen = set()
+        for v in range(len(sensors) * len(motions)):
+            s = td._synthetic_settings(c, v)
+            motion = [m for m in motions if all(s.get(k) == x for k, x in td.MOTIONS[m].items())]
+            self.assertEqual(len(motion), 1, s)
+            seen.add((s['sensor'], motion[0]))
+            self.assertEqual(s['seed'], 1 + 1000 * v)
+        self.assertEqual(seen, {(a, b) for a in sensors for b in motions})
+        self.assertEqual(td._synthetic_settings(c, 0)['fps'], 30.0)
+
+    def test_sensors_only_as_before(self):
+        c = self.cfg(['structured-light', 'tof', 'active-stereo'])
+        self.assertEqual([td._synthetic_settings(c, v)['sensor'] for v in range(3)],
+                         ['structured-light', 'tof', 'active-stereo'])
+
+    def test_unknown_motion_named(self):
+        with self.assertRaisesRegex(AssertionError, 'unknown motion profiles'):
+            td.build_synthetic_cache('/nonexistent/never-written', motions=['sideways'])
