@@ -50,92 +50,139 @@ size_t transfer_keyframe_scratch_bytes(int32_t width, int32_t height) {
   return plane * (sizeof(float) + sizeof(SplatSource));
 }
 
-Status transfer_keyframe(const float* image, int32_t channels, const float* depth, int32_t width,
-                         int32_t height, const NormalizedIntrinsics& k, const Eigen::Matrix3f& R,
-                         const Eigen::Vector3f& t, const TransferOptions& options, float* image2,
-                         float* depth2, void* scratch, size_t scratch_bytes) {
-  if (image == nullptr || depth == nullptr || image2 == nullptr || depth2 == nullptr ||
-      scratch == nullptr || channels < 1 || width < 1 || height < 1 ||
-      scratch_bytes < transfer_keyframe_scratch_bytes(width, height) ||
-      reinterpret_cast<uintptr_t>(scratch) % alignof(float) != 0) {
-    return Status::kInvalidArgument;
+namespace {
+
+bool transfer_args_ok(const TransferArgs& a, int32_t row_begin, int32_t row_end) {
+  return a.image != nullptr && a.depth != nullptr && a.image2 != nullptr && a.depth2 != nullptr &&
+         a.scratch != nullptr && a.channels >= 1 && a.width >= 1 && a.height >= 1 &&
+         a.scratch_bytes >= transfer_keyframe_scratch_bytes(a.width, a.height) &&
+         reinterpret_cast<uintptr_t>(a.scratch) % alignof(float) == 0 && row_begin >= 0 &&
+         row_begin <= row_end && row_end <= a.height;
+}
+
+size_t plane_of(const TransferArgs& a) {
+  return static_cast<size_t>(a.width) * static_cast<size_t>(a.height);
+}
+
+SplatSource* sources_of(const TransferArgs& a) {
+  return reinterpret_cast<SplatSource*>(static_cast<float*>(a.scratch) + plane_of(a));
+}
+
+// "Nearest" is the largest inverse depth or the smallest metric depth (the z-buffer holds the
+// output representation), so metric depth flips the comparisons.
+bool keeps_max(const TransferOptions& o) { return o.pass_near == o.inverse_depth; }
+
+}  // namespace
+
+Status transfer_keyframe_project(const TransferArgs& a, int32_t row_begin, int32_t row_end) {
+  if (!transfer_args_ok(a, row_begin, row_end)) return Status::kInvalidArgument;
+  const PinholeCamera cam = PinholeCamera::from_normalized(a.k, a.width, a.height);
+  const bool inverse = a.options.inverse_depth;
+  SplatSource* src_of = sources_of(a);
+  for (int32_t y = row_begin; y < row_end; ++y) {
+    for (int32_t x = 0; x < a.width; ++x) {
+      SplatSource& sp =
+          src_of[static_cast<size_t>(y) * static_cast<size_t>(a.width) + static_cast<size_t>(x)];
+      sp.i0 = kNoSplat;
+      float d;
+      if (!detail::metric_depth(a.depth[y * a.width + x], inverse, &d)) continue;
+      const detail::Projected p = detail::project_pixel(cam, x, y, d, a.R, a.t);
+      if (!std::isfinite(p.u) || !std::isfinite(p.v) || !std::isfinite(p.z)) continue;
+      Footprint f;
+      if (!footprint(p.u, p.v, a.width, a.height, &f)) continue;
+      sp = SplatSource{f.i0, f.j0, f.a, f.b, inverse ? 1.0f / p.z : p.z};
+    }
   }
-  const PinholeCamera cam = PinholeCamera::from_normalized(k, width, height);
-  const size_t plane = static_cast<size_t>(width) * static_cast<size_t>(height);
-  const float tau = options.depth_visible_threshold;
-  // The z-buffer holds the output representation: inverse depth 1/Zc, or metric Zc. "Nearest"
-  // is the largest inverse depth or the smallest metric depth, so metric flips the comparisons.
-  const bool inverse = options.inverse_depth;
-  const bool keep_max = options.pass_near == inverse;
-  float* zbuf = depth2;
-  float* wsum = static_cast<float*>(scratch);
-  SplatSource* src_of = reinterpret_cast<SplatSource*>(wsum + plane);
+  return Status::kOk;
+}
+
+Status transfer_keyframe_render(const TransferArgs& a, int32_t row_begin, int32_t row_end) {
+  if (!transfer_args_ok(a, row_begin, row_end)) return Status::kInvalidArgument;
+  const int32_t width = a.width, height = a.height;
+  const size_t plane = plane_of(a);
+  const float tau = a.options.depth_visible_threshold;
+  const bool keep_max = keeps_max(a.options);
+  float* zbuf = a.depth2;
+  float* wsum = static_cast<float*>(a.scratch);
+  const SplatSource* src_of = sources_of(a);
+  const size_t q0 = static_cast<size_t>(row_begin) * static_cast<size_t>(width);
+  const size_t q1 = static_cast<size_t>(row_end) * static_cast<size_t>(width);
   const float init = keep_max ? 0.0f : std::numeric_limits<float>::infinity();
-  for (size_t q = 0; q < plane; ++q) {
+  for (size_t q = q0; q < q1; ++q) {
     zbuf[q] = init;
     wsum[q] = 0.0f;
   }
-  for (size_t i = 0; i < plane * static_cast<size_t>(channels); ++i) image2[i] = 0.0f;
-
-  // Pass 1: z-buffer over the full 2x2 footprint.
-  for (int32_t y = 0; y < height; ++y) {
-    for (int32_t x = 0; x < width; ++x) {
-      SplatSource& sp =
-          src_of[static_cast<size_t>(y) * static_cast<size_t>(width) + static_cast<size_t>(x)];
-      sp.i0 = kNoSplat;
-      float d;
-      if (!detail::metric_depth(depth[y * width + x], options.inverse_depth, &d)) continue;
-      const detail::Projected p = detail::project_pixel(cam, x, y, d, R, t);
-      if (!std::isfinite(p.u) || !std::isfinite(p.v) || !std::isfinite(p.z)) continue;
-      Footprint f;
-      if (!footprint(p.u, p.v, width, height, &f)) continue;
-      const float z2 = inverse ? 1.0f / p.z : p.z;
-      sp = SplatSource{f.i0, f.j0, f.a, f.b, z2};
-      for (int n = 0; n < 4; ++n) {
-        const int qx = f.i0 + (n & 1), qy = f.j0 + (n >> 1);
-        if (qx < 0 || qx >= width || qy < 0 || qy >= height) continue;
-        float& z = zbuf[qy * width + qx];
-        if (keep_max ? z2 > z : z2 < z) z = z2;
-      }
+  for (int32_t c = 0; c < a.channels; ++c) {
+    for (size_t q = q0; q < q1; ++q) a.image2[static_cast<size_t>(c) * plane + q] = 0.0f;
+  }
+  // The taps n of a footprint that land in the rows [row_begin, row_end).
+  const auto in_rows = [&](const SplatSource& sp, int n, size_t* q) {
+    const int qx = sp.i0 + (n & 1), qy = sp.j0 + (n >> 1);
+    if (qx < 0 || qx >= width || qy < row_begin || qy >= row_end || qy >= height) return false;
+    *q = static_cast<size_t>(qy) * static_cast<size_t>(width) + static_cast<size_t>(qx);
+    return true;
+  };
+  // Pass 1: z-buffer over the full 2x2 footprint (a maximum or minimum: any order).
+  for (size_t s = 0; s < plane; ++s) {
+    const SplatSource& sp = src_of[s];
+    if (sp.i0 == kNoSplat || sp.j0 + 1 < row_begin || sp.j0 >= row_end) continue;
+    for (int n = 0; n < 4; ++n) {
+      size_t q;
+      if (!in_rows(sp, n, &q)) continue;
+      float& z = zbuf[q];
+      if (keep_max ? sp.z2 > z : sp.z2 < z) z = sp.z2;
     }
   }
   // Pass 2: visibility-tested bilinear splatting, source raster order, footprint order.
-  for (int32_t y = 0; y < height; ++y) {
-    for (int32_t x = 0; x < width; ++x) {
-      const SplatSource& sp =
-          src_of[static_cast<size_t>(y) * static_cast<size_t>(width) + static_cast<size_t>(x)];
-      if (sp.i0 == kNoSplat) continue;
-      const Footprint f{sp.i0, sp.j0, sp.a, sp.b};
-      const float z2 = sp.z2;
-      const float wts[4] = {(1.0f - f.a) * (1.0f - f.b), f.a * (1.0f - f.b), (1.0f - f.a) * f.b,
-                            f.a * f.b};
-      for (int n = 0; n < 4; ++n) {
-        const int qx = f.i0 + (n & 1), qy = f.j0 + (n >> 1);
-        if (qx < 0 || qx >= width || qy < 0 || qy >= height) continue;
-        const size_t q =
-            static_cast<size_t>(qy) * static_cast<size_t>(width) + static_cast<size_t>(qx);
-        const float old = zbuf[q];
-        const bool visible = keep_max ? z2 >= tau * old : tau * z2 <= old;
-        if (!visible) continue;
-        wsum[q] += wts[n];
-        const size_t src =
-            static_cast<size_t>(y) * static_cast<size_t>(width) + static_cast<size_t>(x);
-        for (int32_t c = 0; c < channels; ++c) {
-          image2[static_cast<size_t>(c) * plane + q] +=
-              wts[n] * image[static_cast<size_t>(c) * plane + src];
-        }
+  for (size_t s = 0; s < plane; ++s) {
+    const SplatSource& sp = src_of[s];
+    if (sp.i0 == kNoSplat || sp.j0 + 1 < row_begin || sp.j0 >= row_end) continue;
+    const float wts[4] = {(1.0f - sp.a) * (1.0f - sp.b), sp.a * (1.0f - sp.b), (1.0f - sp.a) * sp.b,
+                          sp.a * sp.b};
+    for (int n = 0; n < 4; ++n) {
+      size_t q;
+      if (!in_rows(sp, n, &q)) continue;
+      const float old = zbuf[q];
+      const bool visible = keep_max ? sp.z2 >= tau * old : tau * sp.z2 <= old;
+      if (!visible) continue;
+      wsum[q] += wts[n];
+      for (int32_t c = 0; c < a.channels; ++c) {
+        a.image2[static_cast<size_t>(c) * plane + q] +=
+            wts[n] * a.image[static_cast<size_t>(c) * plane + s];
       }
     }
   }
   const float nan = std::numeric_limits<float>::quiet_NaN();
-  for (size_t q = 0; q < plane; ++q) {
-    const float s = wsum[q];
-    for (int32_t c = 0; c < channels; ++c) {
-      float& v = image2[static_cast<size_t>(c) * plane + q];
-      v = s != 0.0f ? v / s : nan;
+  for (size_t q = q0; q < q1; ++q) {
+    const float sum = wsum[q];
+    for (int32_t c = 0; c < a.channels; ++c) {
+      float& v = a.image2[static_cast<size_t>(c) * plane + q];
+      v = sum != 0.0f ? v / sum : nan;
     }
   }
   return Status::kOk;
+}
+
+Status transfer_keyframe(const float* image, int32_t channels, const float* depth, int32_t width,
+                         int32_t height, const NormalizedIntrinsics& k, const Eigen::Matrix3f& R,
+                         const Eigen::Vector3f& t, const TransferOptions& options, float* image2,
+                         float* depth2, void* scratch, size_t scratch_bytes) {
+  TransferArgs a;
+  a.image = image;
+  a.channels = channels;
+  a.depth = depth;
+  a.width = width;
+  a.height = height;
+  a.k = k;
+  a.R = R;
+  a.t = t;
+  a.options = options;
+  a.image2 = image2;
+  a.depth2 = depth2;
+  a.scratch = scratch;
+  a.scratch_bytes = scratch_bytes;
+  DEEPTAM_RETURN_IF_ERROR(transfer_keyframe_project(a, 0, height));
+  return transfer_keyframe_render(a, 0, height);
 }
 
 Status depth_to_flow(const float* depth, int32_t width, int32_t height,

@@ -1,10 +1,9 @@
 // One tracking level's network inputs (docs/design.md §5.1 A/B): decimation, three renderings,
 // 14 + 2 channel NHWC packing with non-finite → 0. Scratch layout (floats, level size P = W_l·H_l):
 // key image 3P | key depth P | 1.2·depth P | near img 3P | near dep P | far img 3P | far dep P |
-// near2 img 3P | near2 dep P | current image 3P (20P) | three transfer_keyframe scratches. The
-// three renderings and the current image's decimation are independent (each its own output and
-// scratch): with a pool they run as four tasks over its workers, each the same sequential code,
-// so the outputs are the same bytes for any thread count.
+// near2 img 3P | near2 dep P | current image 3P (20P) | three transfer_keyframe scratches. With
+// a pool the renderings are split by rows over its workers (LevelWork below); every split gives
+// the same bytes, so the outputs do not depend on the thread count.
 #include "deeptam/geometry/tracking_input.h"
 
 #include <cmath>
@@ -17,7 +16,7 @@ namespace geometry {
 namespace {
 
 constexpr size_t kScratchPlanes = 20;
-constexpr int32_t kTasks = 4;  // near, far, near2 renderings; current image decimation
+constexpr int32_t kMaxWorkers = 64;  // more workers than this share the bands of the first 64
 
 bool level_size(int32_t width, int32_t height, int32_t level, int32_t* w, int32_t* h) {
   const int32_t steps = tracking_level_steps(level);
@@ -38,8 +37,12 @@ Status decimate_image(const ImageRef& im, int32_t steps, float* out_chw) {
 
 inline float finite_or_zero(float v) { return std::isfinite(v) ? v : 0.0f; }
 
-// The four independent tasks of one level over its scratch planes.
-struct LevelTasks {
+// The work of one level over its scratch planes: three renderings (near, far, near2) and the
+// current image's decimation, then the packing of the network inputs. With n workers each
+// rendering is split by rows (transfer_keyframe_project / _render, the same bytes for any
+// split): worker w projects source band w of all three and renders target band w of all three,
+// with a barrier between the phases, then packs band w of the inputs.
+struct LevelWork {
   float *key_img, *key_dep, *key_dep12, *near_img, *near_dep, *far_img, *far_dep, *near2_img,
       *near2_dep, *wsum, *cur_img;
   size_t P, wsum_bytes;  // wsum: three transfer_keyframe scratches of wsum_bytes each
@@ -48,31 +51,68 @@ struct LevelTasks {
   Eigen::Matrix3f R;
   Eigen::Vector3f t;
   const ImageRef* current;
+  float* flow_input;
+  float* depth_input;
+  ThreadPool* pool = nullptr;
   int32_t workers = 1;
-  Status status[kTasks] = {Status::kOk, Status::kOk, Status::kOk, Status::kOk};
+  Status status[kMaxWorkers];
 
-  Status run(int32_t task) {
-    uint8_t* const scratch = reinterpret_cast<uint8_t*>(wsum);
-    TransferOptions near_opt, far_opt;
-    far_opt.pass_near = false;
-    switch (task) {
-      case 0:
-        return transfer_keyframe(key_img, 3, key_dep, w, h, k, R, t, near_opt, near_img, near_dep,
-                                 scratch, wsum_bytes);
-      case 1:
-        return transfer_keyframe(key_img, 3, key_dep, w, h, k, R, t, far_opt, far_img, far_dep,
-                                 scratch + wsum_bytes, wsum_bytes);
-      case 2:
-        return transfer_keyframe(key_img, 3, key_dep12, w, h, k, R, t, near_opt, near2_img,
-                                 near2_dep, scratch + 2 * wsum_bytes, wsum_bytes);
-      default:
-        return decimate_image(*current, steps, cur_img);
+  TransferArgs rendering(int32_t i) const {
+    TransferArgs a;
+    a.image = key_img;
+    a.channels = 3;
+    a.depth = i == 2 ? key_dep12 : key_dep;  // near2: TF's depth_key * 1.2
+    a.width = w;
+    a.height = h;
+    a.k = k;
+    a.R = R;
+    a.t = t;
+    a.options.pass_near = i != 1;
+    a.image2 = i == 0 ? near_img : (i == 1 ? far_img : near2_img);
+    a.depth2 = i == 0 ? near_dep : (i == 1 ? far_dep : near2_dep);
+    a.scratch = reinterpret_cast<uint8_t*>(wsum) + static_cast<size_t>(i) * wsum_bytes;
+    a.scratch_bytes = wsum_bytes;
+    return a;
+  }
+
+  void pack_rows(int32_t y0, int32_t y1) const {
+    for (size_t q = static_cast<size_t>(y0) * static_cast<size_t>(w);
+         q < static_cast<size_t>(y1) * static_cast<size_t>(w); ++q) {
+      float* o = flow_input + q * 14;
+      for (size_t c = 0; c < 3; ++c) {
+        o[c] = finite_or_zero(near_img[c * P + q]);
+        o[3 + c] = finite_or_zero(far_img[c * P + q]);
+        o[6 + c] = finite_or_zero(near2_img[c * P + q]);
+        o[11 + c] = finite_or_zero(cur_img[c * P + q]);
+      }
+      o[9] = finite_or_zero(near_dep[q]);
+      o[10] = finite_or_zero(far_dep[q]);
+      if (depth_input != nullptr) {
+        depth_input[q * 2] = o[9];
+        depth_input[q * 2 + 1] = o[10];
+      }
     }
   }
-  // Worker `worker` of n runs tasks worker, worker + n, ...
+
+  Status run(int32_t worker) {
+    const int32_t y0 = static_cast<int32_t>(int64_t{h} * worker / workers);
+    const int32_t y1 = static_cast<int32_t>(int64_t{h} * (worker + 1) / workers);
+    Status s = Status::kOk;
+    const auto keep = [&s](Status r) {
+      if (s == Status::kOk) s = r;
+    };
+    TransferArgs r[3] = {rendering(0), rendering(1), rendering(2)};
+    for (const TransferArgs& a : r) keep(transfer_keyframe_project(a, y0, y1));
+    if (worker == workers - 1) keep(decimate_image(*current, steps, cur_img));
+    if (pool != nullptr) pool->barrier(worker);
+    for (const TransferArgs& a : r) keep(transfer_keyframe_render(a, y0, y1));
+    if (pool != nullptr) pool->barrier(worker);
+    if (s == Status::kOk) pack_rows(y0, y1);
+    return s;
+  }
   static void run_worker(void* ctx, int32_t worker) {
-    LevelTasks* self = static_cast<LevelTasks*>(ctx);
-    for (int32_t i = worker; i < kTasks; i += self->workers) self->status[i] = self->run(i);
+    LevelWork* self = static_cast<LevelWork*>(ctx);
+    self->status[worker] = self->run(worker);
   }
 };
 
@@ -104,7 +144,7 @@ Status build_tracking_input(const ImageRef& key_image, const float* key_inverse_
   const int32_t steps = tracking_level_steps(level);
   const size_t P = static_cast<size_t>(w) * static_cast<size_t>(h);
   float* s = static_cast<float*>(scratch);
-  LevelTasks t;
+  LevelWork t;
   t.key_img = s;
   t.key_dep = t.key_img + 3 * P;
   t.key_dep12 = t.key_dep + P;
@@ -131,35 +171,16 @@ Status build_tracking_input(const ImageRef& key_image, const float* key_inverse_
 
   t.R = angle_axis_to_rotation_matrix(guess.r);
   t.t = guess.t;
-  if (pool != nullptr && pool->num_threads() > 1) {
+  t.flow_input = flow_input;
+  t.depth_input = depth_input;
+  if (pool != nullptr && pool->num_threads() > 1 && pool->num_threads() <= kMaxWorkers) {
+    t.pool = pool;
     t.workers = pool->num_threads();
-    pool->run(&LevelTasks::run_worker, &t);
+    pool->run(&LevelWork::run_worker, &t);
   } else {
-    for (int32_t i = 0; i < kTasks; ++i) t.status[i] = t.run(i);
+    t.status[0] = t.run(0);
   }
-  for (int32_t i = 0; i < kTasks; ++i) DEEPTAM_RETURN_IF_ERROR(t.status[i]);
-  const float* near_img = t.near_img;
-  const float* near_dep = t.near_dep;
-  const float* far_img = t.far_img;
-  const float* far_dep = t.far_dep;
-  const float* near2_img = t.near2_img;
-  const float* cur_img = t.cur_img;
-
-  for (size_t q = 0; q < P; ++q) {
-    float* o = flow_input + q * 14;
-    for (size_t c = 0; c < 3; ++c) {
-      o[c] = finite_or_zero(near_img[c * P + q]);
-      o[3 + c] = finite_or_zero(far_img[c * P + q]);
-      o[6 + c] = finite_or_zero(near2_img[c * P + q]);
-      o[11 + c] = finite_or_zero(cur_img[c * P + q]);
-    }
-    o[9] = finite_or_zero(near_dep[q]);
-    o[10] = finite_or_zero(far_dep[q]);
-    if (depth_input != nullptr) {
-      depth_input[q * 2] = o[9];
-      depth_input[q * 2 + 1] = o[10];
-    }
-  }
+  for (int32_t i = 0; i < t.workers; ++i) DEEPTAM_RETURN_IF_ERROR(t.status[i]);
   return Status::kOk;
 }
 

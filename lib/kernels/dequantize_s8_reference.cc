@@ -3,6 +3,7 @@
 // Layouts: input NHWC s8/u8 (pixel_stride >= C), output NHWC f32 of the same shape
 // (pixel_stride >= C). supports(): equal shapes, quantized input. Workspace: 0 bytes.
 // No rounding to int8 (requant.h does not apply); one float multiply, exact for |q - zp| <= 255.
+// Tiles: output rows (output_row_tiles).
 #include "lib/kernels/params/common.h"
 #include "lib/kernels/reference_kernels.h"
 
@@ -10,9 +11,11 @@ namespace deeptam {
 namespace {
 
 template <typename T>
-void run(const TensorView& x, const TensorView& y) {
+void run(const KernelCall& call, const TensorView& x, const TensorView& y) {
   for (int32_t b = 0; b < y.n; ++b) {
-    for (int32_t iy = 0; iy < y.h; ++iy) {
+    int32_t y0 = 0, y1 = 0;
+    if (!tile_rows(call, b, y.h, &y0, &y1)) continue;
+    for (int32_t iy = y0; iy < y1; ++iy) {
       for (int32_t ix = 0; ix < y.w; ++ix) {
         const T* in = x.pixel<const T>(b, iy, ix);
         float* out = y.pixel<float>(b, iy, ix);
@@ -42,9 +45,9 @@ size_t dequantize_s8_reference_workspace(const KernelCall&) { return 0; }
 Status dequantize_s8_reference(const KernelCall& call) {
   if (!dequantize_s8_reference_supports(call)) return Status::kInvalidArgument;
   if (call.inputs[0].dtype == DType::kU8) {
-    run<uint8_t>(call.inputs[0], call.outputs[0]);
+    run<uint8_t>(call, call.inputs[0], call.outputs[0]);
   } else {
-    run<int8_t>(call.inputs[0], call.outputs[0]);
+    run<int8_t>(call, call.inputs[0], call.outputs[0]);
   }
   return Status::kOk;
 }

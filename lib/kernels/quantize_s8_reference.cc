@@ -8,7 +8,8 @@
 //                 q = clamp(q_in - zp_in[c] + zp_out[c], -128, 127) (exact, no rounding).
 // supports(): equal shapes; output s8 with per-tensor or per-channel params; integer inputs
 // quantized per tensor or per channel with scales equal to the output's. Workspace: 0 bytes.
-// No int32 accumulator is requantized here (requant.h does not apply).
+// No int32 accumulator is requantized here (requant.h does not apply). Tiles: output rows
+// (output_row_tiles); each element is computed alone, so any split gives the same bytes.
 #include <cmath>
 
 #include "lib/kernels/params/common.h"
@@ -30,9 +31,11 @@ int8_t quantize_one(float x, float scale, int32_t zp) {
 }
 
 template <typename T>
-void requantize_zero_point(const TensorView& x, const TensorView& y) {
+void requantize_zero_point(const KernelCall& call, const TensorView& x, const TensorView& y) {
   for (int32_t b = 0; b < y.n; ++b) {
-    for (int32_t iy = 0; iy < y.h; ++iy) {
+    int32_t y0 = 0, y1 = 0;
+    if (!tile_rows(call, b, y.h, &y0, &y1)) continue;
+    for (int32_t iy = y0; iy < y1; ++iy) {
       for (int32_t ix = 0; ix < y.w; ++ix) {
         const T* in = x.pixel<const T>(b, iy, ix);
         int8_t* out = y.pixel<int8_t>(b, iy, ix);
@@ -72,15 +75,17 @@ Status quantize_s8_reference(const KernelCall& call) {
   const TensorView& x = call.inputs[0];
   const TensorView& y = call.outputs[0];
   if (x.dtype == DType::kU8) {
-    requantize_zero_point<uint8_t>(x, y);
+    requantize_zero_point<uint8_t>(call, x, y);
     return Status::kOk;
   }
   if (x.dtype == DType::kS8) {
-    requantize_zero_point<int8_t>(x, y);
+    requantize_zero_point<int8_t>(call, x, y);
     return Status::kOk;
   }
   for (int32_t b = 0; b < y.n; ++b) {
-    for (int32_t iy = 0; iy < y.h; ++iy) {
+    int32_t y0 = 0, y1 = 0;
+    if (!tile_rows(call, b, y.h, &y0, &y1)) continue;
+    for (int32_t iy = y0; iy < y1; ++iy) {
       for (int32_t ix = 0; ix < y.w; ++ix) {
         const float* in = x.pixel<const float>(b, iy, ix);
         int8_t* out = y.pixel<int8_t>(b, iy, ix);

@@ -1,6 +1,7 @@
 // The dequantize op (OpType::kDequantize, deeptam/ops.h): s8 -> f32.
 #include <cstdint>
 
+#include "lib/kernels/params/common.h"
 #include "lib/kernels/reference_kernels.h"
 #include "lib/ops/op.h"
 
@@ -22,7 +23,7 @@ Status check_dequantize(const OpCheck& c) {
 }
 
 // clang-format off: one row per kernel reads better than wrapped initializers.
-constexpr KernelEntry kS8[] = {DEEPTAM_REF_ENTRY(dequantize_s8_reference)};
+constexpr KernelEntry kS8[] = {DEEPTAM_REF_TILED_ENTRY(dequantize_s8_reference, output_row_tiles)};
 // clang-format on
 
 }  // namespace

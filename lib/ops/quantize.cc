@@ -2,6 +2,7 @@
 // the output tensor's params.
 #include <cstdint>
 
+#include "lib/kernels/params/common.h"
 #include "lib/kernels/reference_kernels.h"
 #include "lib/ops/op.h"
 
@@ -25,7 +26,7 @@ Status check_quantize(const OpCheck& c) {
 }
 
 // clang-format off: one row per kernel reads better than wrapped initializers.
-constexpr KernelEntry kS8[] = {DEEPTAM_REF_ENTRY(quantize_s8_reference)};
+constexpr KernelEntry kS8[] = {DEEPTAM_REF_TILED_ENTRY(quantize_s8_reference, output_row_tiles)};
 // clang-format on
 
 }  // namespace

@@ -31,6 +31,9 @@ size_t fc_s8_neon_workspace(const KernelCall& call);
 Status fc_s8_neon(const KernelCall& call);
 #if defined(__aarch64__)
 Status cost_volume_row_neon(const KernelCall& call);
+bool quantize_s8_neon_supports(const KernelCall& call);
+size_t quantize_s8_neon_workspace(const KernelCall& call);
+Status quantize_s8_neon(const KernelCall& call);
 #endif
 
 }  // namespace neon
@@ -62,11 +65,18 @@ constexpr KernelEntry kCostVolumeRow[] = {
     {"cost_volume_row_neon", Isa::kNeon, cost_volume_row_supports, cost_volume_row_workspace,
      neon::cost_volume_row_neon},
 };
+constexpr KernelEntry kQuantizeS8[] = {
+    {"quantize_s8_neon", Isa::kNeon, neon::quantize_s8_neon_supports,
+     neon::quantize_s8_neon_workspace, neon::quantize_s8_neon, nullptr, nullptr, output_row_tiles},
+};
 #endif
 
 }  // namespace
 
 KernelList neon_kernels(OpType op, KernelDomain domain) {
+#if defined(__aarch64__)
+  if (op == OpType::kQuantize && domain == KernelDomain::kS8) return list_of(kQuantizeS8);
+#endif
   return s8_kernel_list(op, domain, kConv2dS8, kTConv2dS8, kFcS8);
 }
 

@@ -39,6 +39,9 @@ size_t tconv2d_f32_avx2_workspace(const KernelCall& call);
 Status tconv2d_f32_avx2(const KernelCall& call);
 size_t tconv2d_f32_avx2_pack_bytes(const KernelCall& call);
 Status tconv2d_f32_avx2_pack(const KernelCall& call, void* packed);
+bool quantize_s8_avx2_supports(const KernelCall& call);
+size_t quantize_s8_avx2_workspace(const KernelCall& call);
+Status quantize_s8_avx2(const KernelCall& call);
 
 namespace {
 
@@ -65,6 +68,10 @@ constexpr KernelEntry kConv2dF32[] = {
 constexpr KernelEntry kTConv2dF32[] = {
     {"tconv2d_f32_avx2", Isa::kAvx2, tconv2d_f32_avx2_supports, tconv2d_f32_avx2_workspace,
      tconv2d_f32_avx2, tconv2d_f32_avx2_pack_bytes, tconv2d_f32_avx2_pack, output_row_tiles},
+};
+constexpr KernelEntry kQuantizeS8[] = {
+    {"quantize_s8_avx2", Isa::kAvx2, quantize_s8_avx2_supports, quantize_s8_avx2_workspace,
+     quantize_s8_avx2, nullptr, nullptr, output_row_tiles},
 };
 
 constexpr KernelEntry kCostVolumeRow[] = {
@@ -98,6 +105,8 @@ KernelList avx2_kernels(OpType op, KernelDomain domain) {
       return avx2::list_of(avx2::kTConv2dS8);
     case OpType::kFullyConnected:
       return avx2::list_of(avx2::kFcS8);
+    case OpType::kQuantize:
+      return avx2::list_of(avx2::kQuantizeS8);
     default:
       return KernelList{};
   }

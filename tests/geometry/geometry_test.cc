@@ -336,9 +336,9 @@ TEST(TrackingInput, ChannelLayoutOfArchitecture51) {
   EXPECT_EQ(tracking_input_scratch_bytes(322, 240, 1), 0u);  // not divisible by 4
 }
 
-// The pool runs the three renderings and the current image's decimation as tasks: the same bytes
-// as without it, for 1..4 threads, every level, odd level sizes (100x76 -> 25x19 at level 1),
-// invalid depths and a motion that leaves holes.
+// The pool splits the three renderings by rows: the same bytes as without it, for 1..4 threads,
+// every level, odd level sizes (100x76 -> 25x19 at level 1), invalid depths and a motion that
+// leaves holes.
 TEST(TrackingInput, SameBytesForAnyThreadCount) {
   const int W = 100, H = 76;
   const size_t P = W * H;
@@ -378,6 +378,66 @@ TEST(TrackingInput, SameBytesForAnyThreadCount) {
       EXPECT_EQ(0, std::memcmp(depth.data(), depth1.data(), depth.size() * sizeof(float)))
           << "level " << level << ", " << threads << " threads";
     }
+  }
+}
+
+// The two phases over random row partitions (empty bands, single rows, uneven bands), each phase
+// split its own way, give transfer_keyframe's bytes: near and far pass, inverse and metric
+// depth, invalid depths, points behind the camera and footprints across band borders.
+TEST(TransferKeyFrame, AnyRowSplitGivesTheSameBytes) {
+  std::mt19937 rng(5);
+  std::uniform_real_distribution<float> unit(0.0f, 1.0f);
+  for (int it = 0; it < 40; ++it) {
+    const int W = 3 + static_cast<int>(unit(rng) * 40), H = 2 + static_cast<int>(unit(rng) * 30);
+    const int C = 1 + it % 3;
+    const size_t P = static_cast<size_t>(W * H);
+    std::vector<float> img(P * C), dep(P);
+    for (float& v : img) v = unit(rng);
+    for (size_t i = 0; i < P; ++i) {
+      dep[i] = i % 29 == 0 ? kNan : 0.2f + 3.0f * unit(rng);
+      if (i % 31 == 0) dep[i] = -1.0f;
+    }
+    TransferArgs a;
+    a.image = img.data();
+    a.channels = C;
+    a.depth = dep.data();
+    a.width = W;
+    a.height = H;
+    a.k = kCanonicalIntrinsics;
+    a.R = angle_axis_to_rotation_matrix(
+        Eigen::Vector3f(0.2f * unit(rng) - 0.1f, 0.2f * unit(rng) - 0.1f, 0.1f * unit(rng)));
+    a.t =
+        Eigen::Vector3f(0.6f * unit(rng) - 0.3f, 0.4f * unit(rng) - 0.2f, 0.8f * unit(rng) - 0.4f);
+    a.options.pass_near = it % 2 == 0;
+    a.options.inverse_depth = it % 4 < 2;
+    std::vector<uint8_t> scratch(transfer_keyframe_scratch_bytes(W, H));
+    std::vector<float> img_ref(P * C), dep_ref(P), img_out(P * C, -3.0f), dep_out(P, -3.0f);
+    ASSERT_EQ(transfer_keyframe(img.data(), C, dep.data(), W, H, a.k, a.R, a.t, a.options,
+                                img_ref.data(), dep_ref.data(), scratch.data(), scratch.size()),
+              Status::kOk);
+    std::fill(scratch.begin(), scratch.end(), uint8_t{0xCD});
+    a.image2 = img_out.data();
+    a.depth2 = dep_out.data();
+    a.scratch = scratch.data();
+    a.scratch_bytes = scratch.size();
+    for (int phase = 0; phase < 2; ++phase) {
+      std::vector<int> cuts = {0, H};
+      for (int c = static_cast<int>(unit(rng) * 6); c > 0; --c) {
+        cuts.push_back(static_cast<int>(unit(rng) * static_cast<float>(H + 1)));
+      }
+      std::sort(cuts.begin(), cuts.end());
+      for (size_t b = 0; b + 1 < cuts.size(); ++b) {
+        ASSERT_EQ(phase == 0 ? transfer_keyframe_project(a, cuts[b], cuts[b + 1])
+                             : transfer_keyframe_render(a, cuts[b], cuts[b + 1]),
+                  Status::kOk);
+      }
+    }
+    ASSERT_EQ(0, std::memcmp(img_out.data(), img_ref.data(), img_ref.size() * sizeof(float)))
+        << "image, case " << it;
+    ASSERT_EQ(0, std::memcmp(dep_out.data(), dep_ref.data(), dep_ref.size() * sizeof(float)))
+        << "depth, case " << it;
+    EXPECT_EQ(transfer_keyframe_project(a, 0, H + 1), Status::kInvalidArgument);
+    EXPECT_EQ(transfer_keyframe_render(a, 2, 1), Status::kInvalidArgument);
   }
 }
 

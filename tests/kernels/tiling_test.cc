@@ -278,5 +278,47 @@ void fc_cases(KernelDomain d) {
 TEST(TilingTest, FcS8) { fc_cases(KernelDomain::kS8); }
 TEST(TilingTest, FcF32) { fc_cases(KernelDomain::kF32); }
 
+// quantize (f32 -> s8) and dequantize (s8 -> f32): dense and padded pixels, per tensor and per
+// channel.
+void convert_cases(OpType op) {
+  const uint64_t seed = test::test_seed();
+  DEEPTAM_TRACE_SEED(seed);
+  const bool to_s8 = op == OpType::kQuantize;
+  for_each_tiled_kernel(op, KernelDomain::kS8, [&](const KernelEntry& k, int* checked) {
+    test::Rng rng(seed);
+    for (int i = 0; i < test::iterations(40); ++i) {
+      const int32_t n = rng.chance(0.2) ? 2 : 1, h = rng.size(9), w = rng.size(20),
+                    c = rng.size(20);
+      const bool dense = rng.chance(0.5), per_channel = rng.chance(0.5);
+      HostTensor x(to_s8 ? DType::kF32 : DType::kS8, n, h, w, c, dense ? c : c + 2);
+      HostTensor y(to_s8 ? DType::kS8 : DType::kF32, n, h, w, c, dense ? c : c + 1);
+      std::vector<float> sc(size_t(per_channel ? c : 1));
+      std::vector<int32_t> zp(sc.size());
+      for (size_t j = 0; j < sc.size(); ++j) {
+        sc[j] = static_cast<float>(rng.real(0.01, 0.1));
+        zp[j] = rng.uniform(-128, 127);
+      }
+      (to_s8 ? y : x).set_quant(sc, zp, 3);
+      for (int64_t e = 0; e < x.view().elements(); ++e) {
+        if (to_s8) {
+          x.flat<float>(e) = static_cast<float>(rng.real(-10.0, 10.0));
+        } else {
+          x.flat<int8_t>(e) = static_cast<int8_t>(rng.uniform(-128, 127));
+        }
+      }
+      test::CallBuilder cb;
+      cb.in(x).out(y);
+      check_tiles(k, cb, &y, true,
+                  std::to_string(n) + "x" + std::to_string(h) + "x" + std::to_string(w) + "x" +
+                      std::to_string(c),
+                  checked);
+      if (testing::Test::HasFatalFailure()) return;
+    }
+  });
+}
+
+TEST(TilingTest, QuantizeS8) { convert_cases(OpType::kQuantize); }
+TEST(TilingTest, DequantizeS8) { convert_cases(OpType::kDequantize); }
+
 }  // namespace
 }  // namespace deeptam

@@ -42,6 +42,33 @@ Status transfer_keyframe(const float* image, int32_t channels, const float* dept
                          const Eigen::Vector3f& t, const TransferOptions& options, float* image2,
                          float* depth2, void* scratch, size_t scratch_bytes);
 
+/// The arguments of transfer_keyframe, for its two phases below.
+struct TransferArgs {
+  const float* image = nullptr;
+  int32_t channels = 0;
+  const float* depth = nullptr;
+  int32_t width = 0, height = 0;
+  NormalizedIntrinsics k;
+  Eigen::Matrix3f R = Eigen::Matrix3f::Identity();
+  Eigen::Vector3f t = Eigen::Vector3f::Zero();
+  TransferOptions options;
+  float* image2 = nullptr;
+  float* depth2 = nullptr;
+  void* scratch = nullptr;
+  size_t scratch_bytes = 0;
+};
+
+/// transfer_keyframe in two phases that a thread pool can split by rows, the same bytes for
+/// any split. Phase 1 projects the source rows [row_begin, row_end) into the scratch; once
+/// every source row is projected (a barrier), phase 2 renders the target rows [row_begin,
+/// row_end) from all projections: z-buffer, visibility-tested splatting (each target pixel
+/// adds its sources in source raster order, as the whole call does) and normalisation. The
+/// ranges of each phase must partition [0, H); phase 2 writes only its rows of image2 and
+/// depth2 and reads no other target rows. kInvalidArgument as transfer_keyframe, or for a row
+/// range outside [0, H].
+Status transfer_keyframe_project(const TransferArgs& a, int32_t row_begin, int32_t row_end);
+Status transfer_keyframe_render(const TransferArgs& a, int32_t row_begin, int32_t row_end);
+
 /// §4.2 DepthToFlow: flow[0/1, y, x] = (u − (x+0.5), v − (y+0.5)) of the projection of pixel
 /// (x, y) at its depth; NaN where the depth is invalid; no test on the projected z (±inf where
 /// it is 0, mirrored where negative). normalize_flow multiplies by float(1/W), float(1/H).

@@ -1,0 +1,70 @@
+// What the vector quantize kernels (float32 -> s8, quantize_s8_reference.cc) share: the runs of
+// contiguous elements of a tile, and the per-lane parameter tables. ISA-neutral.
+//
+// Runs: with dense pixels (pixel_stride == C on both sides) the rows of a tile are one run of
+// rows·W·C elements; otherwise each pixel is a run of C. A run starts at channel 0.
+// Tables: the channel of element e of a run is e mod P (P = C per channel, 1 per tensor), so a
+// vector of L lanes starting at channel k needs the parameters of channels k, k+1, ... mod P;
+// the workspace holds them for every k in [0, P): scale[k·L + j], zero_point[k·L + j].
+#ifndef DEEPTAM_LIB_KERNELS_PARAMS_QUANTIZE_H_
+#define DEEPTAM_LIB_KERNELS_PARAMS_QUANTIZE_H_
+
+#include <cstddef>
+#include <cstdint>
+
+#include "deeptam/kernel_abi.h"
+#include "lib/kernels/params/common.h"
+
+namespace deeptam {
+
+/// The period P of the output's parameters along a run.
+static inline int32_t quantize_period(const TensorView& y) { return y.quant.count > 1 ? y.c : 1; }
+
+/// Workspace bytes of the tables for `lanes` lanes.
+static inline size_t quantize_tables_bytes(const KernelCall& call, int32_t lanes) {
+  if (call.outputs == nullptr || call.num_outputs < 1) return 0;
+  return static_cast<size_t>(quantize_period(call.outputs[0])) * static_cast<size_t>(lanes) *
+         (sizeof(float) + sizeof(int32_t));
+}
+
+/// Fills the tables in the workspace; returns the scales (the zero points follow them).
+static inline float* quantize_fill_tables(const KernelCall& call, int32_t lanes) {
+  const TensorView& y = call.outputs[0];
+  const int32_t p = quantize_period(y);
+  auto* scale = static_cast<float*>(call.workspace);
+  auto* zp = reinterpret_cast<int32_t*>(scale + static_cast<ptrdiff_t>(p) * lanes);
+  for (int32_t k = 0; k < p; ++k) {
+    for (int32_t j = 0; j < lanes; ++j) {
+      const int32_t c = (k + j) % p;
+      scale[k * lanes + j] = quant_scale(y.quant, c);
+      zp[k * lanes + j] = quant_zero_point(y.quant, c);
+    }
+  }
+  return scale;
+}
+
+/// Calls run(x, y, n) for every run of the call's tile (float32 input, s8 output).
+template <typename Run>
+inline void quantize_for_each_run(const KernelCall& call, Run run) {
+  const TensorView& x = call.inputs[0];
+  const TensorView& y = call.outputs[0];
+  const bool dense = x.pixel_stride == x.c && y.pixel_stride == y.c;
+  for (int32_t b = 0; b < y.n; ++b) {
+    int32_t y0 = 0, y1 = 0;
+    if (!tile_rows(call, b, y.h, &y0, &y1)) continue;
+    if (dense) {
+      run(x.pixel<const float>(b, y0, 0), y.pixel<int8_t>(b, y0, 0),
+          int64_t{y1 - y0} * y.w * y.c);
+      continue;
+    }
+    for (int32_t iy = y0; iy < y1; ++iy) {
+      for (int32_t ix = 0; ix < y.w; ++ix) {
+        run(x.pixel<const float>(b, iy, ix), y.pixel<int8_t>(b, iy, ix), int64_t{y.c});
+      }
+    }
+  }
+}
+
+}  // namespace deeptam
+
+#endif  // DEEPTAM_LIB_KERNELS_PARAMS_QUANTIZE_H_
