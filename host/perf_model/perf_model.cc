@@ -372,18 +372,13 @@ double cost_volume_ms(const Board& b, int32_t labels, int32_t width, int32_t hei
 }
 
 double tracking_input_share(int32_t threads) {
-  // Shares of one level's input work (callgrind, level 3): the three renderings 0.30 each and
-  // the current image's decimation 0.02 are the pool's four tasks (worker w runs tasks w, w + n,
-  // ...); the key decimation and the packing (0.08) run on the calling thread.
-  const double task[4] = {0.30, 0.30, 0.30, 0.02};
-  const int32_t n = std::min(4, std::max(1, threads));
-  double slowest = 0;
-  for (int32_t w = 0; w < n; ++w) {
-    double sum = 0;
-    for (int32_t i = w; i < 4; i += n) sum += task[i];
-    slowest = std::max(slowest, sum);
-  }
-  return 0.08 + slowest;
+  // Shares of one level's input work (perf, level 3, one thread): the key image and depth
+  // decimations and the 1.2·depth plane (0.03) run on the calling thread; the projections
+  // (0.22), renderings (0.60), the current image's decimation and the packing split by rows
+  // over the workers (lib/geometry/tracking_input.cc). Each band of a rendering scans every
+  // source's projection: that extra scan per worker is not priced.
+  const double serial = 0.03;
+  return serial + (1.0 - serial) / std::max(1, threads);
 }
 
 double tracking_input_ms(const Board& b, int32_t width, int32_t height, int32_t levels) {
@@ -392,7 +387,8 @@ double tracking_input_ms(const Board& b, int32_t width, int32_t height, int32_t 
   const int32_t n = std::min(3, std::max(1, levels));
   double pixels = 0;
   for (int32_t l = 0; l < n; ++l) pixels += shares[l] * static_cast<double>(width) * height;
-  const double barriers = b.threads > 1 ? n * b.barrier_us * 1e-3 : 0.0;
+  // Per level: the pool run and the two barriers between its phases.
+  const double barriers = b.threads > 1 ? 3 * n * b.barrier_us * 1e-3 : 0.0;
   return ms_of(pixels * b.tracking_input_cycles * tracking_input_share(b.threads), b) /
              speedup_of(b, "tracking_input") +
          barriers;

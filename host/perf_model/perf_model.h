@@ -158,12 +158,12 @@ int64_t cost_volume_mac_eq(int32_t labels, int32_t width, int32_t height, int32_
 double cost_volume_ms(const Board& board, int32_t labels, int32_t width, int32_t height,
                       int32_t frames);
 /// Share of one level's single-core input time that the slowest of `threads` workers takes (1
-/// at one thread): the renderings and the current image's decimation are the pool's tasks
-/// (lib/geometry/tracking_input.cc), the rest stays on the calling thread.
+/// at one thread): the renderings, the current image's decimation and the packing split by rows
+/// over the pool (lib/geometry/tracking_input.cc), the key decimations stay on the calling thread.
 double tracking_input_share(int32_t threads);
 /// Per-pass work of the tracker outside the networks: the tracking inputs of the levels run
 /// (level 3 at W x H, level 2 at W/2 x H/2, level 1 at W/4 x H/4; the first `levels` of them)
-/// on board.threads workers, one pool run (barrier) per level.
+/// on board.threads workers, one pool run with two barriers per level.
 double tracking_input_ms(const Board& board, int32_t width, int32_t height, int32_t levels = 3);
 
 /// Tracking frame: the first `levels_run` levels (`iterations` passes) plus their inputs.

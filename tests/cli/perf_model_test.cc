@@ -186,19 +186,18 @@ TEST(PerfModel, TrackingRunsOnlyTheModelsLevels) {
               (80.0 * 60 + 160.0 * 120) * a76().tracking_input_cycles / 2.4e6, 1e-9);
 }
 
-// The pool builds a level's inputs as four tasks (three renderings of 0.30 of the work each,
-// the current image's decimation 0.02) round-robin over its workers; 0.08 stays serial; one
-// barrier per level.
+// The pool splits a level's renderings, decimation and packing by rows over its workers; 0.03
+// (the key decimations) stays serial; a pool run and two barriers per level.
 TEST(PerfModel, TrackingInputsSplitOverThePool) {
   EXPECT_DOUBLE_EQ(tracking_input_share(1), 1.0);
-  EXPECT_DOUBLE_EQ(tracking_input_share(2), 0.08 + 0.60);  // tasks 0+2 on worker 0
-  EXPECT_DOUBLE_EQ(tracking_input_share(3), 0.08 + 0.32);  // tasks 0+3 on worker 0
-  EXPECT_DOUBLE_EQ(tracking_input_share(4), 0.08 + 0.30);
-  EXPECT_DOUBLE_EQ(tracking_input_share(8), tracking_input_share(4));
+  EXPECT_DOUBLE_EQ(tracking_input_share(2), 0.03 + 0.97 / 2);  // rows split over the workers
+  EXPECT_DOUBLE_EQ(tracking_input_share(4), 0.03 + 0.97 / 4);
+  EXPECT_LT(tracking_input_share(8), tracking_input_share(4));
   Board b = a76();
   b.threads = 4;
   EXPECT_NEAR(tracking_input_ms(b, 320, 240),
-              tracking_input_ms(a76(), 320, 240) * 0.38 + 3 * b.barrier_us * 1e-3, 1e-9);
+              tracking_input_ms(a76(), 320, 240) * (0.03 + 0.97 / 4) + 9 * b.barrier_us * 1e-3,
+              1e-9);
 }
 
 // What-if speed-ups divide the compute of their kernel class only; partitions of the pool.
