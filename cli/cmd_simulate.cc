@@ -77,7 +77,7 @@ const char* const kArch[kNets] = {"tracking1",  "tracking2",  "tracking3",
 
 struct SimulateOptions {
   std::string board, sequence, frames, model, isa, layout = "auto", intrinsics, out;
-  int cores = 1;
+  int cores = 0;  // 0: all of the board's cores
   int tracking_cores = 0;  // 0: the fewest that track within the camera period (<= cores - 1)
   int threads = 0;         // --threads: host threads of the replay (0 = the cores available)
   double mem_mb = 0;       // 0: the board's budget
@@ -587,12 +587,15 @@ void print_report(const SimulateOptions& o, const BoardFit& f, const SimModels& 
   std::printf("host time %.1f s\n", r.host_s);
 }
 
-Status simulate(const SimulateOptions& o) {
+Status simulate(const SimulateOptions& options) {
   BoardFit f;
-  f.board = perf::find_board(o.board);
+  f.board = perf::find_board(options.board);
   if (f.board == nullptr) {
-    return sim_fail("--board", "unknown board '" + o.board + "' (" + perf::board_names() + ")");
+    return sim_fail("--board",
+                    "unknown board '" + options.board + "' (" + perf::board_names() + ")");
   }
+  SimulateOptions o = options;
+  if (o.cores == 0) o.cores = f.board->cores;
   if (o.cores < 1 || o.cores > f.board->cores) {
     return sim_fail("--cores",
                     "must be 1.." + std::to_string(f.board->cores) + " on " + f.board->name);
@@ -627,8 +630,8 @@ void add_simulate_command(CLI::App& app) {
       "replay with drops, accuracy");
   cmd->add_option("--board", o->board, perf::board_names())->required();
   cmd->add_option("--cores", o->cores,
-                  "Cores of the board: with 2 or more, tracking and mapping run side by side")
-      ->capture_default_str();
+                  "Cores of the board (default: all of them): with 2 or more, tracking and "
+                  "mapping run side by side");
   cmd->add_option("--tracking-cores", o->tracking_cores,
                   "With --cores >= 2: cores that track, the others map (default: the fewest that "
                   "track within the camera period)");

@@ -64,9 +64,11 @@ std::vector<Board> make_boards() {
   // Tracking inputs: 212 ns per level pixel on the x86 host at 2.45 GHz (one pass, the three
   // levels, bench/tracking_input_bench.cc, before pass 2 of the renderings reused pass 1's
   // projections) = 520 cycles, times 0.871 for that change (callgrind: 144.5 M against 165.8 M
-  // instructions per level-3 input) = 453; an A76 is assumed to run this scalar float code at
+  // instructions per level-3 input) = 453, times 0.689 for the row-split renderings (far reuses
+  // near's projections, phase 2 templated on the channel count and z-buffer direction:
+  // callgrind 99.6 M against 144.5 M) = 312; an A76 is assumed to run this scalar float code at
   // the host's cycles per pixel, an A72 at 1.33x and an A55 at 2x as many.
-  b[0].tracking_input_cycles = 453;
+  b[0].tracking_input_cycles = 312;
   b[0].cores = 4;
   b[0].dram_total_gbs = 12.0;  // assumed: ~70 % of the 17 GB/s peak with all cores streaming
   // Raspberry Pi 4: BCM2711, 4x Cortex-A72 at 1.8 GHz (boards since 2020), LPDDR4-3200, 32-bit
@@ -81,7 +83,7 @@ std::vector<Board> make_boards() {
   b[1].loops = kNeonA72;
   b[1].cost_volume_row_cycles = 322.2 / 4;
   b[1].cost_volume_rest_cycles = 13.6;
-  b[1].tracking_input_cycles = 604;
+  b[1].tracking_input_cycles = 416;
   b[1].cores = 4;
   b[1].dram_total_gbs = 8.0;  // assumed: ~60 % of the 12.8 GB/s peak
   // A typical Cortex-A55 board (e.g. RK3568 at 2.0 GHz, 2 GB LPDDR4; the RK3566 runs at 1.8),
@@ -99,7 +101,7 @@ std::vector<Board> make_boards() {
   b[2].softmax_cycles = 16;
   b[2].cost_volume_row_cycles = 468.0 / 4;
   b[2].cost_volume_rest_cycles = 20.4;
-  b[2].tracking_input_cycles = 906;
+  b[2].tracking_input_cycles = 624;
   b[2].cores = 4;
   b[2].dram_total_gbs = 6.0;  // assumed
   b[2].barrier_us = 2.0;      // in-order cores, slower cache-line transfers (assumed)
@@ -372,12 +374,12 @@ double cost_volume_ms(const Board& b, int32_t labels, int32_t width, int32_t hei
 }
 
 double tracking_input_share(int32_t threads) {
-  // Shares of one level's input work (perf, level 3, one thread): the key image and depth
-  // decimations and the 1.2·depth plane (0.03) run on the calling thread; the projections
-  // (0.22), renderings (0.60), the current image's decimation and the packing split by rows
-  // over the workers (lib/geometry/tracking_input.cc). Each band of a rendering scans every
-  // source's projection: that extra scan per worker is not priced.
-  const double serial = 0.03;
+  // Shares of one level's input work (callgrind, level 3, one thread): the key image and depth
+  // decimations and the 1.2·depth plane (0.04) run on the calling thread; the projections
+  // (0.17), the z-buffers and splatting (0.68), the current image's decimation and the packing
+  // split by rows over the workers (lib/geometry/tracking_input.cc). Each band of a rendering
+  // scans every source's projection: that extra scan per worker is not priced.
+  const double serial = 0.04;
   return serial + (1.0 - serial) / std::max(1, threads);
 }
 

@@ -96,57 +96,60 @@ Status transfer_keyframe_project(const TransferArgs& a, int32_t row_begin, int32
   return Status::kOk;
 }
 
-Status transfer_keyframe_render(const TransferArgs& a, int32_t row_begin, int32_t row_end) {
-  if (!transfer_args_ok(a, row_begin, row_end)) return Status::kInvalidArgument;
-  const int32_t width = a.width, height = a.height;
+namespace {
+
+// Phase 2 over the target rows [r0, r1). Templated on the z-buffer direction and the channel
+// count (3, or 0 for any): the hot loops carry no per-tap branch on either.
+template <bool kKeepMax, int kChannels>
+void render_rows(const TransferArgs& a, const SplatSource* src_of, int32_t r0, int32_t r1) {
+  const int32_t width = a.width;
+  const int32_t channels = kChannels > 0 ? kChannels : a.channels;
   const size_t plane = plane_of(a);
   const float tau = a.options.depth_visible_threshold;
-  const bool keep_max = keeps_max(a.options);
   float* zbuf = a.depth2;
   float* wsum = static_cast<float*>(a.scratch);
-  const SplatSource* src_of = sources_of(a);
-  const size_t q0 = static_cast<size_t>(row_begin) * static_cast<size_t>(width);
-  const size_t q1 = static_cast<size_t>(row_end) * static_cast<size_t>(width);
-  const float init = keep_max ? 0.0f : std::numeric_limits<float>::infinity();
+  const size_t q0 = static_cast<size_t>(r0) * static_cast<size_t>(width);
+  const size_t q1 = static_cast<size_t>(r1) * static_cast<size_t>(width);
+  const float init = kKeepMax ? 0.0f : std::numeric_limits<float>::infinity();
   for (size_t q = q0; q < q1; ++q) {
     zbuf[q] = init;
     wsum[q] = 0.0f;
   }
-  for (int32_t c = 0; c < a.channels; ++c) {
+  for (int32_t c = 0; c < channels; ++c) {
     for (size_t q = q0; q < q1; ++q) a.image2[static_cast<size_t>(c) * plane + q] = 0.0f;
   }
-  // The taps n of a footprint that land in the rows [row_begin, row_end).
+  // The taps n of a footprint that land in the rows [r0, r1) (r1 <= height).
   const auto in_rows = [&](const SplatSource& sp, int n, size_t* q) {
     const int qx = sp.i0 + (n & 1), qy = sp.j0 + (n >> 1);
-    if (qx < 0 || qx >= width || qy < row_begin || qy >= row_end || qy >= height) return false;
+    if (qx < 0 || qx >= width || qy < r0 || qy >= r1) return false;
     *q = static_cast<size_t>(qy) * static_cast<size_t>(width) + static_cast<size_t>(qx);
     return true;
   };
   // Pass 1: z-buffer over the full 2x2 footprint (a maximum or minimum: any order).
   for (size_t s = 0; s < plane; ++s) {
     const SplatSource& sp = src_of[s];
-    if (sp.i0 == kNoSplat || sp.j0 + 1 < row_begin || sp.j0 >= row_end) continue;
+    if (sp.i0 == kNoSplat || sp.j0 + 1 < r0 || sp.j0 >= r1) continue;
     for (int n = 0; n < 4; ++n) {
       size_t q;
       if (!in_rows(sp, n, &q)) continue;
       float& z = zbuf[q];
-      if (keep_max ? sp.z2 > z : sp.z2 < z) z = sp.z2;
+      if (kKeepMax ? sp.z2 > z : sp.z2 < z) z = sp.z2;
     }
   }
   // Pass 2: visibility-tested bilinear splatting, source raster order, footprint order.
   for (size_t s = 0; s < plane; ++s) {
     const SplatSource& sp = src_of[s];
-    if (sp.i0 == kNoSplat || sp.j0 + 1 < row_begin || sp.j0 >= row_end) continue;
+    if (sp.i0 == kNoSplat || sp.j0 + 1 < r0 || sp.j0 >= r1) continue;
     const float wts[4] = {(1.0f - sp.a) * (1.0f - sp.b), sp.a * (1.0f - sp.b), (1.0f - sp.a) * sp.b,
                           sp.a * sp.b};
     for (int n = 0; n < 4; ++n) {
       size_t q;
       if (!in_rows(sp, n, &q)) continue;
       const float old = zbuf[q];
-      const bool visible = keep_max ? sp.z2 >= tau * old : tau * sp.z2 <= old;
+      const bool visible = kKeepMax ? sp.z2 >= tau * old : tau * sp.z2 <= old;
       if (!visible) continue;
       wsum[q] += wts[n];
-      for (int32_t c = 0; c < a.channels; ++c) {
+      for (int32_t c = 0; c < channels; ++c) {
         a.image2[static_cast<size_t>(c) * plane + q] +=
             wts[n] * a.image[static_cast<size_t>(c) * plane + s];
       }
@@ -155,10 +158,27 @@ Status transfer_keyframe_render(const TransferArgs& a, int32_t row_begin, int32_
   const float nan = std::numeric_limits<float>::quiet_NaN();
   for (size_t q = q0; q < q1; ++q) {
     const float sum = wsum[q];
-    for (int32_t c = 0; c < a.channels; ++c) {
+    for (int32_t c = 0; c < channels; ++c) {
       float& v = a.image2[static_cast<size_t>(c) * plane + q];
       v = sum != 0.0f ? v / sum : nan;
     }
+  }
+}
+
+}  // namespace
+
+Status transfer_keyframe_render(const TransferArgs& a, int32_t row_begin, int32_t row_end) {
+  if (!transfer_args_ok(a, row_begin, row_end)) return Status::kInvalidArgument;
+  const SplatSource* src_of =
+      a.projections != nullptr
+          ? reinterpret_cast<const SplatSource*>(static_cast<const float*>(a.projections) +
+                                                 plane_of(a))
+          : sources_of(a);
+  const bool three = a.channels == 3;
+  if (keeps_max(a.options)) {
+    (three ? render_rows<true, 3> : render_rows<true, 0>)(a, src_of, row_begin, row_end);
+  } else {
+    (three ? render_rows<false, 3> : render_rows<false, 0>)(a, src_of, row_begin, row_end);
   }
   return Status::kOk;
 }

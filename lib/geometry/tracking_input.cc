@@ -40,8 +40,9 @@ inline float finite_or_zero(float v) { return std::isfinite(v) ? v : 0.0f; }
 // The work of one level over its scratch planes: three renderings (near, far, near2) and the
 // current image's decimation, then the packing of the network inputs. With n workers each
 // rendering is split by rows (transfer_keyframe_project / _render, the same bytes for any
-// split): worker w projects source band w of all three and renders target band w of all three,
-// with a barrier between the phases, then packs band w of the inputs.
+// split): worker w projects source band w of near and near2 (far renders near's projections:
+// the same depth and pose) and renders target band w of all three, with a barrier between the
+// phases, then packs band w of the inputs.
 struct LevelWork {
   float *key_img, *key_dep, *key_dep12, *near_img, *near_dep, *far_img, *far_dep, *near2_img,
       *near2_dep, *wsum, *cur_img;
@@ -72,6 +73,8 @@ struct LevelWork {
     a.depth2 = i == 0 ? near_dep : (i == 1 ? far_dep : near2_dep);
     a.scratch = reinterpret_cast<uint8_t*>(wsum) + static_cast<size_t>(i) * wsum_bytes;
     a.scratch_bytes = wsum_bytes;
+    // far: the same depth, camera and pose as near, so near's projections
+    if (i == 1) a.projections = wsum;
     return a;
   }
 
@@ -102,7 +105,8 @@ struct LevelWork {
       if (s == Status::kOk) s = r;
     };
     TransferArgs r[3] = {rendering(0), rendering(1), rendering(2)};
-    for (const TransferArgs& a : r) keep(transfer_keyframe_project(a, y0, y1));
+    keep(transfer_keyframe_project(r[0], y0, y1));
+    keep(transfer_keyframe_project(r[2], y0, y1));
     if (worker == workers - 1) keep(decimate_image(*current, steps, cur_img));
     if (pool != nullptr) pool->barrier(worker);
     for (const TransferArgs& a : r) keep(transfer_keyframe_render(a, y0, y1));

@@ -186,17 +186,17 @@ TEST(PerfModel, TrackingRunsOnlyTheModelsLevels) {
               (80.0 * 60 + 160.0 * 120) * a76().tracking_input_cycles / 2.4e6, 1e-9);
 }
 
-// The pool splits a level's renderings, decimation and packing by rows over its workers; 0.03
+// The pool splits a level's renderings, decimation and packing by rows over its workers; 0.04
 // (the key decimations) stays serial; a pool run and two barriers per level.
 TEST(PerfModel, TrackingInputsSplitOverThePool) {
   EXPECT_DOUBLE_EQ(tracking_input_share(1), 1.0);
-  EXPECT_DOUBLE_EQ(tracking_input_share(2), 0.03 + 0.97 / 2);  // rows split over the workers
-  EXPECT_DOUBLE_EQ(tracking_input_share(4), 0.03 + 0.97 / 4);
+  EXPECT_DOUBLE_EQ(tracking_input_share(2), 0.04 + 0.96 / 2);  // rows split over the workers
+  EXPECT_DOUBLE_EQ(tracking_input_share(4), 0.04 + 0.96 / 4);
   EXPECT_LT(tracking_input_share(8), tracking_input_share(4));
   Board b = a76();
   b.threads = 4;
   EXPECT_NEAR(tracking_input_ms(b, 320, 240),
-              tracking_input_ms(a76(), 320, 240) * (0.03 + 0.97 / 4) + 9 * b.barrier_us * 1e-3,
+              tracking_input_ms(a76(), 320, 240) * (0.04 + 0.96 / 4) + 9 * b.barrier_us * 1e-3,
               1e-9);
 }
 
@@ -347,6 +347,7 @@ TEST(Simulate, RunsOnASyntheticSequenceAndPrintsTheKeys) {
   }
   EXPECT_NE(js.find("\"board\": \"cortex-a76\""), std::string::npos) << js;
   EXPECT_NE(js.find("\"fits_memory\": true"), std::string::npos) << js;
+  EXPECT_EQ(json_int(js, "cores"), 4) << "--cores defaults to the board's cores\n" << js;
   EXPECT_EQ(json_int(js, "frames"), 12) << js;
   EXPECT_EQ(json_int(js, "processed_frames") + json_int(js, "dropped_frames"), 12) << js;
   EXPECT_GT(json_int(js, "weights_bytes"), 0) << js;

@@ -438,6 +438,25 @@ TEST(TransferKeyFrame, AnyRowSplitGivesTheSameBytes) {
         << "depth, case " << it;
     EXPECT_EQ(transfer_keyframe_project(a, 0, H + 1), Status::kInvalidArgument);
     EXPECT_EQ(transfer_keyframe_render(a, 2, 1), Status::kInvalidArgument);
+    // The other pass from these projections (TransferArgs::projections), no phase 1 of its own.
+    TransferArgs b = a;
+    b.options.pass_near = !a.options.pass_near;
+    std::vector<uint8_t> scratch_b(scratch.size(), uint8_t{0xEF});
+    std::vector<float> img_b(P * C), dep_b(P);
+    b.scratch = scratch_b.data();
+    b.projections = scratch.data();
+    b.image2 = img_out.data();
+    b.depth2 = dep_out.data();
+    ASSERT_EQ(transfer_keyframe(img.data(), C, dep.data(), W, H, b.k, b.R, b.t, b.options,
+                                img_b.data(), dep_b.data(), scratch_b.data(), scratch_b.size()),
+              Status::kOk);
+    std::fill(scratch_b.begin(), scratch_b.end(), uint8_t{0xEF});
+    ASSERT_EQ(transfer_keyframe_render(b, 0, H / 2), Status::kOk);
+    ASSERT_EQ(transfer_keyframe_render(b, H / 2, H), Status::kOk);
+    ASSERT_EQ(0, std::memcmp(img_out.data(), img_b.data(), img_b.size() * sizeof(float)))
+        << "image from shared projections, case " << it;
+    ASSERT_EQ(0, std::memcmp(dep_out.data(), dep_b.data(), dep_b.size() * sizeof(float)))
+        << "depth from shared projections, case " << it;
   }
 }
 

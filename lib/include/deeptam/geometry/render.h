@@ -56,12 +56,18 @@ struct TransferArgs {
   float* depth2 = nullptr;
   void* scratch = nullptr;
   size_t scratch_bytes = 0;
+  /// Optional: the scratch of another rendering whose phase 1 ran on the same image size,
+  /// depth, intrinsics, pose and depth representation (pass_near and the threshold may
+  /// differ: the projections do not depend on them). Phase 2 reads its projections instead of
+  /// this scratch's, so this rendering needs no phase 1.
+  const void* projections = nullptr;
 };
 
 /// transfer_keyframe in two phases that a thread pool can split by rows, the same bytes for
 /// any split. Phase 1 projects the source rows [row_begin, row_end) into the scratch; once
 /// every source row is projected (a barrier), phase 2 renders the target rows [row_begin,
-/// row_end) from all projections: z-buffer, visibility-tested splatting (each target pixel
+/// row_end) from all projections (its own, or TransferArgs::projections): z-buffer,
+/// visibility-tested splatting (each target pixel
 /// adds its sources in source raster order, as the whole call does) and normalisation. The
 /// ranges of each phase must partition [0, H); phase 2 writes only its rows of image2 and
 /// depth2 and reads no other target rows. kInvalidArgument as transfer_keyframe, or for a row
