@@ -77,7 +77,7 @@ const char* const kArch[kNets] = {"tracking1",  "tracking2",  "tracking3",
 
 struct SimulateOptions {
   std::string board, sequence, frames, model, isa, layout = "auto", intrinsics, out;
-  int cores = 0;  // 0: all of the board's cores
+  int cores = 0;           // 0: all of the board's cores
   int tracking_cores = 0;  // 0: the fewest that track within the camera period (<= cores - 1)
   int threads = 0;         // --threads: host threads of the replay (0 = the cores available)
   double mem_mb = 0;       // 0: the board's budget

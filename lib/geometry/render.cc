@@ -169,11 +169,10 @@ void render_rows(const TransferArgs& a, const SplatSource* src_of, int32_t r0, i
 
 Status transfer_keyframe_render(const TransferArgs& a, int32_t row_begin, int32_t row_end) {
   if (!transfer_args_ok(a, row_begin, row_end)) return Status::kInvalidArgument;
-  const SplatSource* src_of =
-      a.projections != nullptr
-          ? reinterpret_cast<const SplatSource*>(static_cast<const float*>(a.projections) +
-                                                 plane_of(a))
-          : sources_of(a);
+  const SplatSource* src_of = a.projections != nullptr
+                                  ? reinterpret_cast<const SplatSource*>(
+                                        static_cast<const float*>(a.projections) + plane_of(a))
+                                  : sources_of(a);
   const bool three = a.channels == 3;
   if (keeps_max(a.options)) {
     (three ? render_rows<true, 3> : render_rows<true, 0>)(a, src_of, row_begin, row_end);

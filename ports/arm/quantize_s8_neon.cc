@@ -15,7 +15,6 @@
 #include "deeptam/kernel_abi.h"
 #include "lib/kernels/params/common.h"
 #include "lib/kernels/params/quantize.h"
-#include "lib/kernels/reference_kernels.h"
 
 namespace deeptam {
 namespace ports {
@@ -35,9 +34,9 @@ inline int16x4_t quantize4(float32x4_t x, float32x4_t scale, int32x4_t zp) {
 }
 
 inline int8x8_t quantize8(const float* x, const float* scale, const int32_t* zp) {
-  return vqmovn_s16(vcombine_s16(quantize4(vld1q_f32(x), vld1q_f32(scale), vld1q_s32(zp)),
-                                 quantize4(vld1q_f32(x + 4), vld1q_f32(scale + 4),
-                                           vld1q_s32(zp + 4))));
+  return vqmovn_s16(
+      vcombine_s16(quantize4(vld1q_f32(x), vld1q_f32(scale), vld1q_s32(zp)),
+                   quantize4(vld1q_f32(x + 4), vld1q_f32(scale + 4), vld1q_s32(zp + 4))));
 }
 
 void quantize_run(const float* x, int8_t* y, int64_t n, const float* scales, const int32_t* zps,
@@ -61,24 +60,14 @@ void quantize_run(const float* x, int8_t* y, int64_t n, const float* scales, con
 
 }  // namespace
 
-bool quantize_s8_neon_supports(const KernelCall& call) {
-  return quantize_s8_reference_supports(call) && call.inputs[0].dtype == DType::kF32;
-}
+bool quantize_s8_neon_supports(const KernelCall& call) { return quantize_f32_supported(call); }
 
 size_t quantize_s8_neon_workspace(const KernelCall& call) {
   return quantize_tables_bytes(call, kLanes);
 }
 
 Status quantize_s8_neon(const KernelCall& call) {
-  if (!quantize_s8_neon_supports(call)) return Status::kInvalidArgument;
-  if (call.workspace_bytes < quantize_s8_neon_workspace(call)) return Status::kInvalidArgument;
-  const int32_t period = quantize_period(call.outputs[0]);
-  const float* scales = quantize_fill_tables(call, kLanes);
-  const auto* zps = reinterpret_cast<const int32_t*>(scales + static_cast<ptrdiff_t>(period) * kLanes);
-  quantize_for_each_run(call, [&](const float* x, int8_t* y, int64_t n) {
-    quantize_run(x, y, n, scales, zps, period);
-  });
-  return Status::kOk;
+  return quantize_f32_runs(call, kLanes, quantize_run);
 }
 
 }  // namespace neon

@@ -13,7 +13,6 @@
 #include "deeptam/kernel_abi.h"
 #include "lib/kernels/params/common.h"
 #include "lib/kernels/params/quantize.h"
-#include "lib/kernels/reference_kernels.h"
 
 namespace deeptam {
 namespace ports {
@@ -41,9 +40,9 @@ void quantize_run(const float* x, int8_t* y, int64_t n, const float* scales, con
   int32_t k = 0;
   int64_t e = 0;
   for (; e + kLanes <= n; e += kLanes) {
-    const __m128i q = quantize8(
-        _mm256_loadu_ps(x + e), _mm256_loadu_ps(scales + k * kLanes),
-        _mm256_loadu_si256(reinterpret_cast<const __m256i*>(zps + k * kLanes)));
+    const __m128i q =
+        quantize8(_mm256_loadu_ps(x + e), _mm256_loadu_ps(scales + k * kLanes),
+                  _mm256_loadu_si256(reinterpret_cast<const __m256i*>(zps + k * kLanes)));
     _mm_storel_epi64(reinterpret_cast<__m128i*>(y + e), q);
     k += step;
     if (k >= period) k -= period;
@@ -53,32 +52,23 @@ void quantize_run(const float* x, int8_t* y, int64_t n, const float* scales, con
   alignas(32) float in[kLanes] = {};
   std::memcpy(in, x + e, rest * sizeof(float));
   alignas(16) int8_t out[16];
-  _mm_store_si128(reinterpret_cast<__m128i*>(out),
-                  quantize8(_mm256_load_ps(in), _mm256_loadu_ps(scales + k * kLanes),
-                            _mm256_loadu_si256(reinterpret_cast<const __m256i*>(zps + k * kLanes))));
+  _mm_store_si128(
+      reinterpret_cast<__m128i*>(out),
+      quantize8(_mm256_load_ps(in), _mm256_loadu_ps(scales + k * kLanes),
+                _mm256_loadu_si256(reinterpret_cast<const __m256i*>(zps + k * kLanes))));
   std::memcpy(y + e, out, rest);
 }
 
 }  // namespace
 
-bool quantize_s8_avx2_supports(const KernelCall& call) {
-  return quantize_s8_reference_supports(call) && call.inputs[0].dtype == DType::kF32;
-}
+bool quantize_s8_avx2_supports(const KernelCall& call) { return quantize_f32_supported(call); }
 
 size_t quantize_s8_avx2_workspace(const KernelCall& call) {
   return quantize_tables_bytes(call, kLanes);
 }
 
 Status quantize_s8_avx2(const KernelCall& call) {
-  if (!quantize_s8_avx2_supports(call)) return Status::kInvalidArgument;
-  if (call.workspace_bytes < quantize_s8_avx2_workspace(call)) return Status::kInvalidArgument;
-  const int32_t period = quantize_period(call.outputs[0]);
-  const float* scales = quantize_fill_tables(call, kLanes);
-  const auto* zps = reinterpret_cast<const int32_t*>(scales + static_cast<ptrdiff_t>(period) * kLanes);
-  quantize_for_each_run(call, [&](const float* x, int8_t* y, int64_t n) {
-    quantize_run(x, y, n, scales, zps, period);
-  });
-  return Status::kOk;
+  return quantize_f32_runs(call, kLanes, quantize_run);
 }
 
 }  // namespace avx2

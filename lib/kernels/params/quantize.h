@@ -14,6 +14,7 @@
 
 #include "deeptam/kernel_abi.h"
 #include "lib/kernels/params/common.h"
+#include "lib/kernels/reference_kernels.h"
 
 namespace deeptam {
 
@@ -53,8 +54,7 @@ inline void quantize_for_each_run(const KernelCall& call, Run run) {
     int32_t y0 = 0, y1 = 0;
     if (!tile_rows(call, b, y.h, &y0, &y1)) continue;
     if (dense) {
-      run(x.pixel<const float>(b, y0, 0), y.pixel<int8_t>(b, y0, 0),
-          int64_t{y1 - y0} * y.w * y.c);
+      run(x.pixel<const float>(b, y0, 0), y.pixel<int8_t>(b, y0, 0), int64_t{y1 - y0} * y.w * y.c);
       continue;
     }
     for (int32_t iy = y0; iy < y1; ++iy) {
@@ -63,6 +63,27 @@ inline void quantize_for_each_run(const KernelCall& call, Run run) {
       }
     }
   }
+}
+
+/// What a vector quantize kernel supports: the reference's cases with a float32 input.
+static inline bool quantize_f32_supported(const KernelCall& call) {
+  return quantize_s8_reference_supports(call) && call.inputs[0].dtype == DType::kF32;
+}
+
+/// The body of a vector quantize kernel of `lanes` lanes: checks the call and its workspace,
+/// fills the tables and calls run(x, y, n, scales, zero_points, period) for every run of the
+/// tile.
+template <typename Run>
+inline Status quantize_f32_runs(const KernelCall& call, int32_t lanes, Run run) {
+  if (!quantize_f32_supported(call)) return Status::kInvalidArgument;
+  if (call.workspace_bytes < quantize_tables_bytes(call, lanes)) return Status::kInvalidArgument;
+  const int32_t period = quantize_period(call.outputs[0]);
+  const float* scales = quantize_fill_tables(call, lanes);
+  const auto* zps =
+      reinterpret_cast<const int32_t*>(scales + static_cast<ptrdiff_t>(period) * lanes);
+  quantize_for_each_run(
+      call, [&](const float* x, int8_t* y, int64_t n) { run(x, y, n, scales, zps, period); });
+  return Status::kOk;
 }
 
 }  // namespace deeptam
