@@ -182,6 +182,12 @@ if(NOT CMAKE_CROSSCOMPILING AND NOT DEEPTAM_SANITIZE AND EXISTS ${DEEPTAM_PYTHON
            WORKING_DIRECTORY ${PROJECT_SOURCE_DIR})
   set_tests_properties(python_twins PROPERTIES LABELS python TIMEOUT 600
                        ENVIRONMENT "OMP_NUM_THREADS=2;PYTHONDONTWRITEBYTECODE=1")
+  # the synthetic training mix (depth sensors x motion profiles) and the cache's guard
+  add_test(NAME python_training_mix
+           COMMAND ${DEEPTAM_PYTHON} -m unittest -v train.tests.test_tracking_data.MixTest
+           WORKING_DIRECTORY ${PROJECT_SOURCE_DIR})
+  set_tests_properties(python_training_mix PROPERTIES LABELS python TIMEOUT 120
+                       ENVIRONMENT "PYTHONDONTWRITEBYTECODE=1")
   # mapping training data/losses/export: needs this build's deeptam_py (cost volumes) and CLI (convert)
   if(TARGET deeptam_py AND TARGET deeptam_cli AND EXISTS ${PROJECT_SOURCE_DIR}/train/tests/test_mapping.py)
     add_test(NAME python_mapping_training

@@ -213,6 +213,16 @@ class MixTest(unittest.TestCase):
         self.assertEqual([td._synthetic_settings(c, v)['sensor'] for v in range(3)],
                          ['structured-light', 'tof', 'active-stereo'])
 
+    def test_never_renders_over_another_finished_cache(self):
+        import json
+        import tempfile
+        with tempfile.TemporaryDirectory() as d:
+            with open(os.path.join(d, 'synth_meta.json'), 'w') as f:
+                json.dump(dict(config=dict(scenes=1, frames=2, seed=3, fps=10.0, max_gap=12), complete=True), f)
+            with self.assertRaisesRegex(RuntimeError, 'another configuration'):
+                td.build_synthetic_cache(d, scenes=2, frames=2, motions=['still'])
+            self.assertFalse(os.path.exists(os.path.join(d, 'synth_rgb.u8')))
+
     def test_unknown_motion_named(self):
         with self.assertRaisesRegex(AssertionError, 'unknown motion profiles'):
             td.build_synthetic_cache('/nonexistent/never-written', motions=['sideways'])
