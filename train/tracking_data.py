@@ -308,6 +308,11 @@ MOTIONS = {
 }
 
 
+def name_list(arg):
+    """The names of a comma-separated command-line list ('' and empty items: none), or None."""
+    return [x for x in arg.split(',') if x] or None
+
+
 def _variants(cfg):
     """(sensor, motion) of each variant, None for the default: every sensor with every motion."""
     return [(se, mo) for mo in cfg.get('motions') or [None] for se in cfg.get('sensors') or [None]]
@@ -595,8 +600,7 @@ def main(argv=None):
     ap.add_argument('--time-samples', type=int, default=200)
     a = ap.parse_args(argv)
     meta = build_synthetic_cache(a.cache, a.scenes, a.frames, a.seed, a.fps, a.workers,
-                                 sensors=[x for x in a.sensors.split(',') if x] or None,
-                                 motions=[x for x in a.motions.split(',') if x] or None)
+                                 sensors=name_list(a.sensors), motions=name_list(a.motions))
     print('synthetic: %d scenes x %d frames, %d pairs, render %.0f s' % (
         meta['config']['scenes'], meta['config']['frames'], sum(len(p) for p in meta['pairs']),
         meta.get('render_seconds', 0)))

@@ -507,8 +507,7 @@ def main(argv=None):
     meta = td.build_synthetic_cache(args.cache, scenes=args.synth_scenes, frames=args.synth_frames,
                                     seed=args.synth_seed,
                                     workers=args.render_workers, log=log,
-                                    sensors=[x for x in args.sensors.split(',') if x] or None,
-                                    motions=[x for x in args.motions.split(',') if x] or None)
+                                    sensors=td.name_list(args.sensors), motions=td.name_list(args.motions))
     noise = dict(td.GUESS_NOISE[args.level])
     if args.noise_scale_max is not None:
         noise['scale_max'] = max(noise['scale_min'], args.noise_scale_max)

@@ -16,7 +16,7 @@ namespace geometry {
 namespace {
 
 constexpr size_t kScratchPlanes = 20;
-constexpr int32_t kMaxWorkers = 64;  // more workers than this share the bands of the first 64
+constexpr int32_t kMaxWorkers = 64;  // a larger pool leaves the level to the calling thread
 
 bool level_size(int32_t width, int32_t height, int32_t level, int32_t* w, int32_t* h) {
   const int32_t steps = tracking_level_steps(level);
