@@ -65,7 +65,8 @@ struct Taps {
 struct Frame {
   const uint8_t* data;
   __m256i vw, vh;
-  int32_t limit;  // the last byte offset a 64-bit load may start at
+  int32_t limit;               // the last byte offset a 64-bit load may start at
+  __m256i inside_x, inside_y;  // (w − 2)·2^15, (h − 1)·2^15: the fast path's bounds of p
 };
 
 inline __m256i tap_in(__m256i ix, __m256i iy, const Frame& f, __m256i inb, int dx, int dy) {
@@ -166,6 +167,77 @@ inline __m256i weighted_difference(const Positions& p, const Taps& t, const Fram
       _mm256_mullo_epi32(d[2], _mm256_set1_epi32(11)));
 }
 
+// The fast path of one label's 8 pixels, taken when every lane samples inside the image and
+// all four taps of every lane lie in it (ix in 0..w-3, iy in 0..h-2: nothing to zero, nothing
+// to clamp; ix <= w-3 keeps the 8-byte loads of the last row inside the frame). The two tap rows
+// are gathered as 64 bits per lane (pixels ix and ix + 1, RGB) and each channel's two taps are
+// shuffled into one dword X = u_ff | u_cf << 16, so that one pmaddwd gives the horizontal pass
+// exactly:
+//   top = 2^15·v_ff + ux·(v_cf − v_ff) = (ux·(u_cf − u_ff))·2 + u_ff·2^16 − 255·2^15
+// with v = 2u − 255 and ux = p_x mod 2^15 (pmaddwd of X with the pair (−ux, ux)); the vertical
+// pass 2^15·top7 + uy·(bot7 − top7) is one pmaddwd of the pair (bot7, top7) with (uy, −uy)
+// (|top7|, |bot7| <= 255·2^7 fit int16; the sum stays below 2^31).
+inline bool all_taps_inside(const Positions& p, const Frame& f) {
+  const __m256i minus_one = _mm256_set1_epi32(-1);
+  const __m256i ok = _mm256_and_si256(
+      _mm256_and_si256(p.inb, _mm256_and_si256(_mm256_cmpgt_epi32(p.px, minus_one),
+                                               _mm256_cmpgt_epi32(p.py, minus_one))),
+      _mm256_and_si256(_mm256_cmpgt_epi32(f.inside_x, p.px), _mm256_cmpgt_epi32(f.inside_y, p.py)));
+  return _mm256_movemask_epi8(ok) == -1;
+}
+
+// Both taps of channel c of the 8 lanes of one row, X = u_ff | u_cf << 16, from the gathered
+// 64-bit rows in the lane order 0 1 4 5 | 2 3 6 7.
+inline __m256i tap_pair(__m256i lo, __m256i hi, int c) {
+  const char z = static_cast<char>(0x80);
+  const auto b = [](int i) { return static_cast<char>(i); };
+  const __m128i ctrl =
+      _mm_setr_epi8(b(c), z, b(c + 3), z, b(8 + c), z, b(11 + c), z, z, z, z, z, z, z, z, z);
+  const __m256i k = _mm256_broadcastsi128_si256(ctrl);
+  return _mm256_unpacklo_epi64(_mm256_shuffle_epi8(lo, k), _mm256_shuffle_epi8(hi, k));
+}
+
+// (top + 128) >> 8 of one row: the Q7 horizontal pass.
+inline __m256i horizontal_q7(__m256i x, __m256i wh) {
+  const __m256i m = _mm256_madd_epi16(x, wh);
+  const __m256i top = _mm256_add_epi32(_mm256_add_epi32(m, m), _mm256_slli_epi32(x, 16));
+  return _mm256_srai_epi32(_mm256_add_epi32(top, _mm256_set1_epi32(128 - 255 * (1 << 15))), 8);
+}
+
+inline __m256i weighted_difference_inside(const Positions& p, const Frame& f, const __m256i k[3]) {
+  const __m256i ix = _mm256_srai_epi32(p.px, 15), iy = _mm256_srai_epi32(p.py, 15);
+  const __m256i off =
+      _mm256_mullo_epi32(_mm256_add_epi32(_mm256_mullo_epi32(iy, f.vw), ix), _mm256_set1_epi32(3));
+  const __m256i perm = _mm256_setr_epi32(0, 1, 4, 5, 2, 3, 6, 7);
+  const __m256i o0 = _mm256_permutevar8x32_epi32(off, perm);
+  const __m256i o1 = _mm256_add_epi32(o0, _mm256_add_epi32(f.vw, _mm256_add_epi32(f.vw, f.vw)));
+  const auto* base = reinterpret_cast<const long long*>(f.data);  // NOLINT(google-runtime-int)
+  __m256i rows[2][2];
+  for (int r = 0; r < 2; ++r) {
+    const __m256i o = r == 0 ? o0 : o1;
+    rows[r][0] = _mm256_i32gather_epi64(base, _mm256_castsi256_si128(o), 1);
+    rows[r][1] = _mm256_i32gather_epi64(base, _mm256_extracti128_si256(o, 1), 1);
+  }
+  const __m256i frac = _mm256_set1_epi32((1 << 15) - 1), low16 = _mm256_set1_epi32(0xffff);
+  const __m256i ux = _mm256_and_si256(p.px, frac), uy = _mm256_and_si256(p.py, frac);
+  const __m256i zero = _mm256_setzero_si256();
+  const __m256i wh = _mm256_or_si256(_mm256_slli_epi32(ux, 16),
+                                     _mm256_and_si256(_mm256_sub_epi32(zero, ux), low16));
+  const __m256i wv = _mm256_or_si256(uy, _mm256_slli_epi32(_mm256_sub_epi32(zero, uy), 16));
+  __m256i d[3];
+  for (int c = 0; c < 3; ++c) {
+    const __m256i top7 = horizontal_q7(tap_pair(rows[0][0], rows[0][1], c), wh);
+    const __m256i bot7 = horizontal_q7(tap_pair(rows[1][0], rows[1][1], c), wh);
+    const __m256i pair = _mm256_blend_epi16(bot7, _mm256_slli_epi32(top7, 16), 0xAA);
+    const __m256i v = _mm256_add_epi32(_mm256_madd_epi16(pair, wv), _mm256_slli_epi32(top7, 15));
+    const __m256i i = _mm256_srai_epi32(_mm256_add_epi32(v, _mm256_set1_epi32(2048)), 12);
+    d[c] = _mm256_abs_epi32(_mm256_sub_epi32(k[c], i));
+  }
+  return _mm256_add_epi32(
+      _mm256_add_epi32(_mm256_mullo_epi32(d[0], _mm256_set1_epi32(5)), _mm256_slli_epi32(d[1], 4)),
+      _mm256_mullo_epi32(d[2], _mm256_set1_epi32(11)));
+}
+
 // The per-row constants of the warp and the image bounds, as 8 lanes.
 struct Warp {
   float ru, rv, rd;  // E_k at x = 0, q = 0 of this row
@@ -238,6 +310,8 @@ void sample_row(const CostVolumeRowArgs& g) {
   }
   f.vw = _mm256_set1_epi32(w);
   f.vh = _mm256_set1_epi32(h);
+  f.inside_x = _mm256_set1_epi32((w - 2) * (1 << 15));
+  f.inside_y = _mm256_set1_epi32((h - 1) * (1 << 15));
   Warp wp;
   const auto fy0 = static_cast<float>(y);
   wp.ru = g.eu[0] + fy0 * g.eu[2];
@@ -286,9 +360,14 @@ void sample_row(const CostVolumeRowArgs& g) {
       pos[l] = positions(g, wp, l, b, active, xu, xv, xd);
       all_valid = _mm256_and_si256(all_valid, pos[l].valid);
     }
-    for (int32_t l = 0; l < n; ++l) taps[l] = gather_taps(pos[l], f);
+    bool inside[kMaxLabels];
     for (int32_t l = 0; l < n; ++l) {
-      const __m256i a = weighted_difference(pos[l], taps[l], f, k);
+      inside[l] = all_taps_inside(pos[l], f);
+      if (!inside[l]) taps[l] = gather_taps(pos[l], f);
+    }
+    for (int32_t l = 0; l < n; ++l) {
+      const __m256i a = inside[l] ? weighted_difference_inside(pos[l], f, k)
+                                  : weighted_difference(pos[l], taps[l], f, k);
       uint32_t* dst = g.a + static_cast<size_t>(l) * W + static_cast<size_t>(x0);
       if (rem == kLanes) {
         _mm256_storeu_si256(reinterpret_cast<__m256i*>(dst), a);
