@@ -67,6 +67,7 @@ struct Frame {
   __m256i vw, vh;
   int32_t limit;               // the last byte offset a 64-bit load may start at
   __m256i inside_x, inside_y;  // (w − 2)·2^15, (h − 1)·2^15: the fast path's bounds of p
+  int32_t row_bytes;           // 3·w
 };
 
 inline __m256i tap_in(__m256i ix, __m256i iy, const Frame& f, __m256i inb, int dx, int dy) {
@@ -167,12 +168,13 @@ inline __m256i weighted_difference(const Positions& p, const Taps& t, const Fram
       _mm256_mullo_epi32(d[2], _mm256_set1_epi32(11)));
 }
 
-// The fast path of one label's 8 pixels, taken when every lane samples inside the image and
-// all four taps of every lane lie in it (ix in 0..w-3, iy in 0..h-2: nothing to zero, nothing
-// to clamp; ix <= w-3 keeps the 8-byte loads of the last row inside the frame). The two tap rows
-// are gathered as 64 bits per lane (pixels ix and ix + 1, RGB) and each channel's two taps are
-// shuffled into one dword X = u_ff | u_cf << 16, so that one pmaddwd gives the horizontal pass
-// exactly:
+// The fast path of one label's 8 pixels, taken when every lane that samples inside the image
+// has all four taps in it (ix in 0..w-3, iy in 0..h-2: nothing to clamp; ix <= w-3 keeps the
+// 8-byte loads of the last row inside the frame). Lanes that sample nothing have p = 0
+// (positions()), so they load from offset 0 and their Ĩ is masked to 0, as in the reference. The
+// two tap rows are loaded as 64 bits per lane (pixels ix and ix + 1, RGB) and each channel's two
+// taps are shuffled into one dword X = u_ff | u_cf << 16, so that one pmaddwd gives the
+// horizontal pass exactly:
 //   top = 2^15·v_ff + ux·(v_cf − v_ff) = (ux·(u_cf − u_ff))·2 + u_ff·2^16 − 255·2^15
 // with v = 2u − 255 and ux = p_x mod 2^15 (pmaddwd of X with the pair (−ux, ux)); the vertical
 // pass 2^15·top7 + uy·(bot7 − top7) is one pmaddwd of the pair (bot7, top7) with (uy, −uy)
@@ -180,13 +182,12 @@ inline __m256i weighted_difference(const Positions& p, const Taps& t, const Fram
 inline bool all_taps_inside(const Positions& p, const Frame& f) {
   const __m256i minus_one = _mm256_set1_epi32(-1);
   const __m256i ok = _mm256_and_si256(
-      _mm256_and_si256(p.inb, _mm256_and_si256(_mm256_cmpgt_epi32(p.px, minus_one),
-                                               _mm256_cmpgt_epi32(p.py, minus_one))),
+      _mm256_and_si256(_mm256_cmpgt_epi32(p.px, minus_one), _mm256_cmpgt_epi32(p.py, minus_one)),
       _mm256_and_si256(_mm256_cmpgt_epi32(f.inside_x, p.px), _mm256_cmpgt_epi32(f.inside_y, p.py)));
   return _mm256_movemask_epi8(ok) == -1;
 }
 
-// Both taps of channel c of the 8 lanes of one row, X = u_ff | u_cf << 16, from the gathered
+// Both taps of channel c of the 8 lanes of one row, X = u_ff | u_cf << 16, from the loaded
 // 64-bit rows in the lane order 0 1 4 5 | 2 3 6 7.
 inline __m256i tap_pair(__m256i lo, __m256i hi, int c) {
   const char z = static_cast<char>(0x80);
@@ -204,20 +205,29 @@ inline __m256i horizontal_q7(__m256i x, __m256i wh) {
   return _mm256_srai_epi32(_mm256_add_epi32(top, _mm256_set1_epi32(128 - 255 * (1 << 15))), 8);
 }
 
+// The two tap rows of the 8 lanes: 64 bits at byte 3·(iy·w + ix) of the frame and of the row
+// below, loaded one lane at a time (plain loads cost a fraction of a gather) in the lane order
+// 0 1 4 5 | 2 3 6 7 of tap_pair.
+inline void load_tap_rows(const Frame& f, __m256i off, __m256i rows[2][2]) {
+  alignas(32) int32_t o[kLanes];
+  _mm256_store_si256(reinterpret_cast<__m256i*>(o), off);
+  for (int r = 0; r < 2; ++r) {
+    const uint8_t* b = f.data + (r == 0 ? 0 : f.row_bytes);
+    const auto two = [&](int j, int k) {
+      const __m128i q = _mm_loadl_epi64(reinterpret_cast<const __m128i*>(b + o[j]));
+      return _mm_castpd_si128(
+          _mm_loadh_pd(_mm_castsi128_pd(q), reinterpret_cast<const double*>(b + o[k])));
+    };
+    rows[r][0] = _mm256_inserti128_si256(_mm256_castsi128_si256(two(0, 1)), two(4, 5), 1);
+    rows[r][1] = _mm256_inserti128_si256(_mm256_castsi128_si256(two(2, 3)), two(6, 7), 1);
+  }
+}
+
 inline __m256i weighted_difference_inside(const Positions& p, const Frame& f, const __m256i k[3]) {
   const __m256i ix = _mm256_srai_epi32(p.px, 15), iy = _mm256_srai_epi32(p.py, 15);
-  const __m256i off =
-      _mm256_mullo_epi32(_mm256_add_epi32(_mm256_mullo_epi32(iy, f.vw), ix), _mm256_set1_epi32(3));
-  const __m256i perm = _mm256_setr_epi32(0, 1, 4, 5, 2, 3, 6, 7);
-  const __m256i o0 = _mm256_permutevar8x32_epi32(off, perm);
-  const __m256i o1 = _mm256_add_epi32(o0, _mm256_add_epi32(f.vw, _mm256_add_epi32(f.vw, f.vw)));
-  const auto* base = reinterpret_cast<const long long*>(f.data);  // NOLINT(google-runtime-int)
+  const __m256i idx = _mm256_add_epi32(_mm256_mullo_epi32(iy, f.vw), ix);
   __m256i rows[2][2];
-  for (int r = 0; r < 2; ++r) {
-    const __m256i o = r == 0 ? o0 : o1;
-    rows[r][0] = _mm256_i32gather_epi64(base, _mm256_castsi256_si128(o), 1);
-    rows[r][1] = _mm256_i32gather_epi64(base, _mm256_extracti128_si256(o, 1), 1);
-  }
+  load_tap_rows(f, _mm256_add_epi32(idx, _mm256_add_epi32(idx, idx)), rows);
   const __m256i frac = _mm256_set1_epi32((1 << 15) - 1), low16 = _mm256_set1_epi32(0xffff);
   const __m256i ux = _mm256_and_si256(p.px, frac), uy = _mm256_and_si256(p.py, frac);
   const __m256i zero = _mm256_setzero_si256();
@@ -230,7 +240,8 @@ inline __m256i weighted_difference_inside(const Positions& p, const Frame& f, co
     const __m256i bot7 = horizontal_q7(tap_pair(rows[1][0], rows[1][1], c), wh);
     const __m256i pair = _mm256_blend_epi16(bot7, _mm256_slli_epi32(top7, 16), 0xAA);
     const __m256i v = _mm256_add_epi32(_mm256_madd_epi16(pair, wv), _mm256_slli_epi32(top7, 15));
-    const __m256i i = _mm256_srai_epi32(_mm256_add_epi32(v, _mm256_set1_epi32(2048)), 12);
+    const __m256i i = _mm256_and_si256(
+        _mm256_srai_epi32(_mm256_add_epi32(v, _mm256_set1_epi32(2048)), 12), p.inb);
     d[c] = _mm256_abs_epi32(_mm256_sub_epi32(k[c], i));
   }
   return _mm256_add_epi32(
@@ -276,8 +287,8 @@ inline Positions positions(const CostVolumeRowArgs& g, const Warp& wp, int32_t l
       _mm256_and_ps(_mm256_cmp_ps(sx, wp.fW, _CMP_LT_OQ), _mm256_cmp_ps(sy, wp.fH, _CMP_LT_OQ)));
   Positions p;
   p.inb = _mm256_and_si256(ok, _mm256_castps_si256(inside));
-  // Lanes outside inb may hold any value; every use is masked by inb (zeroed here so that the
-  // gathers' indices stay small).
+  // Lanes outside inb may hold any value; every use is masked by inb (zeroed here: the fast
+  // path loads their taps from offset 0, and the gathers' indices stay small).
   const __m256 q15 = _mm256_set1_ps(32768.0f), half = _mm256_set1_ps(0.5f);
   p.px = _mm256_and_si256(
       p.inb, _mm256_cvttps_epi32(_mm256_floor_ps(_mm256_add_ps(_mm256_mul_ps(sx, q15), half))));
@@ -312,6 +323,7 @@ void sample_row(const CostVolumeRowArgs& g) {
   f.vh = _mm256_set1_epi32(h);
   f.inside_x = _mm256_set1_epi32((w - 2) * (1 << 15));
   f.inside_y = _mm256_set1_epi32((h - 1) * (1 << 15));
+  f.row_bytes = 3 * w;
   Warp wp;
   const auto fy0 = static_cast<float>(y);
   wp.ru = g.eu[0] + fy0 * g.eu[2];
