@@ -116,7 +116,7 @@ for s in "${STAGES[@]}"; do
       stage "fuzz: libFuzzer targets, ${DEEPTAM_FUZZ_SECONDS} s each"
       cmake --preset fuzz -DDEEPTAM_FUZZ_SECONDS="$DEEPTAM_FUZZ_SECONDS" >/dev/null
       cmake --build --preset fuzz -j "$JOBS" --target deeptam_fuzzers
-      ctest --preset fuzz
+      ctest --preset fuzz -j "$JOBS"  # one fuzzer per core: the same seconds of fuzzing each
       ;;
     *) echo "unknown stage $s (lint release asan aarch64 fuzz)"; exit 2 ;;
   esac
