@@ -39,7 +39,10 @@ bool sample(const CostVolumeRowArgs& g, float cu, float cv, float cd, float fx0,
   const auto py = static_cast<int32_t>(std::floor(sy * 32768.0f + 0.5f));
   const int32_t ix = px >> 15, iy = py >> 15;
   const int32_t wx = kOne - (px & (kOne - 1)), wy = kOne - (py & (kOne - 1));
-  const bool fx_in = ix >= 0, fy_in = iy >= 0, cx_in = ix + 1 <= w - 1, cy_in = iy + 1 <= h - 1;
+  // A position within 2^-16 px below w (or h) rounds to p = w·2^15: a tap index may then be w or
+  // w + 1 (h or h + 1), outside the image on the far side as well.
+  const bool fx_in = ix >= 0 && ix <= w - 1, fy_in = iy >= 0 && iy <= h - 1;
+  const bool cx_in = ix + 1 >= 0 && ix + 1 <= w - 1, cy_in = iy + 1 >= 0 && iy + 1 <= h - 1;
   const auto at = [&](bool in, int32_t xx, int32_t yy, int c) {
     return in ? 2 * int32_t{g.frame[3 * (static_cast<size_t>(yy) * static_cast<size_t>(w) +
                                          static_cast<size_t>(xx)) +

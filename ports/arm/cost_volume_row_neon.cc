@@ -152,8 +152,10 @@ void sample_row(const CostVolumeRowArgs& g) {
           const int32x4_t py = vcvtq_s32_f32(vrndmq_f32(vaddq_f32(vmulq_f32(sy, q15), half)));
           const int32x4_t ix = vshrq_n_s32(px, 15), iy = vshrq_n_s32(py, 15);
           const int32x4_t ixc = vaddq_s32(ix, vdupq_n_s32(1)), iyc = vaddq_s32(iy, vdupq_n_s32(1));
-          const uint32x4_t fx_in = vcgeq_s32(ix, vdupq_n_s32(0));
-          const uint32x4_t fy_in = vcgeq_s32(iy, vdupq_n_s32(0));
+          // Both bounds: a position just below w (h) rounds onto index w (h).
+          const uint32x4_t fx_in = vandq_u32(vcgeq_s32(ix, vdupq_n_s32(0)), vcltq_s32(ix, vw));
+          const uint32x4_t fy_in =
+              vandq_u32(vcgeq_s32(iy, vdupq_n_s32(0)), vcltq_s32(iy, vdupq_n_s32(h)));
           const uint32x4_t cx_in = vcltq_s32(ixc, vw);
           const uint32x4_t cy_in = vcltq_s32(iyc, vdupq_n_s32(h));
           const uint32x4_t in_x = vandq_u32(vcgtq_s32(px, one_q15), vcltq_s32(px, hi_x));

@@ -5,8 +5,9 @@
 // Layouts: key row and frame u8 RGB interleaved; a label-major uint32 [labels][w]; mask u8 [w].
 // supports(): every row the reference takes. Workspace: none (stack only). Float32: the
 // reference's warp expression in every lane (mul, add, one divps; -ffp-contract=off,
-// ports/CMakeLists.txt), so sample positions are bit-identical; the 4 taps are masked gathers
-// (masked-off lanes read nothing). Integer sampling uses wx·a + (2^15 − wx)·b = wx·(a − b) +
+// ports/CMakeLists.txt), so sample positions are bit-identical; the taps are plain 64-bit loads
+// (no gathers): on the inside path straight from the frame, on the border path from a clamped
+// offset, shifted back and masked. Integer sampling uses wx·a + (2^15 − wx)·b = wx·(a − b) +
 // 2^15·b (exact). Matches cost_volume_row_reference bit for bit.
 #include <immintrin.h>
 
@@ -56,7 +57,7 @@ struct Positions {
 };
 
 // The two rows of taps of one label's 8 pixels: 64 bits at byte 3·(iy·w + ix) of the frame
-// (pixels ix and ix + 1) for the floor row and the row below, gathered 4 lanes at a time in the
+// (pixels ix and ix + 1) for the floor row and the row below, 4 lanes per register in the
 // lane order 0 1 4 5 | 2 3 6 7 (so that the byte shuffles below give the natural order).
 struct Taps {
   __m256i lo[2], hi[2];  // [row]: lanes 0 1 4 5, lanes 2 3 6 7
@@ -74,54 +75,58 @@ inline __m256i tap_in(__m256i ix, __m256i iy, const Frame& f, __m256i inb, int d
   const __m256i x = _mm256_add_epi32(ix, _mm256_set1_epi32(dx));
   const __m256i y = _mm256_add_epi32(iy, _mm256_set1_epi32(dy));
   const __m256i minus_one = _mm256_set1_epi32(-1);
-  const __m256i in_x = dx == 0 ? _mm256_cmpgt_epi32(x, minus_one) : _mm256_cmpgt_epi32(f.vw, x);
-  const __m256i in_y = dy == 0 ? _mm256_cmpgt_epi32(y, minus_one) : _mm256_cmpgt_epi32(f.vh, y);
+  // Both bounds for every tap: a position just below w (h) rounds onto index w (h).
+  const __m256i in_x =
+      _mm256_and_si256(_mm256_cmpgt_epi32(x, minus_one), _mm256_cmpgt_epi32(f.vw, x));
+  const __m256i in_y =
+      _mm256_and_si256(_mm256_cmpgt_epi32(y, minus_one), _mm256_cmpgt_epi32(f.vh, y));
   return _mm256_and_si256(inb, _mm256_and_si256(in_x, in_y));
 }
 
-// One row of taps: the 8 bytes at 3·idx, read from a clamped offset and shifted back, so that
-// nothing outside the frame is read (lanes with `in` clear read nothing and give 0).
-inline void gather_row(const Frame& f, __m256i idx, __m256i in, __m256i* lo, __m256i* hi) {
+// The 64 bits at b + o[j] of the 8 lanes, in the lane order 0 1 4 5 (lo) | 2 3 6 7 (hi), by
+// plain loads (a fraction of a gather's cost). Every o[j] must be a readable offset.
+inline void load_lanes(const uint8_t* b, const int32_t o[kLanes], __m256i* lo, __m256i* hi) {
+  const auto two = [&](int j, int k) {
+    const __m128i q = _mm_loadl_epi64(reinterpret_cast<const __m128i*>(b + o[j]));
+    return _mm_castpd_si128(
+        _mm_loadh_pd(_mm_castsi128_pd(q), reinterpret_cast<const double*>(b + o[k])));
+  };
+  *lo = _mm256_inserti128_si256(_mm256_castsi128_si256(two(0, 1)), two(4, 5), 1);
+  *hi = _mm256_inserti128_si256(_mm256_castsi128_si256(two(2, 3)), two(6, 7), 1);
+}
+
+// One row of taps on the border path: the 8 bytes at 3·idx, read from a clamped offset and
+// shifted back, so that nothing outside the frame is read. Taps outside the image come out as
+// whatever bytes lie there; weighted_difference masks each tap by its own test (tap_in).
+inline void border_row(const Frame& f, __m256i idx, __m256i* lo, __m256i* hi) {
   const __m256i perm = _mm256_setr_epi32(0, 1, 4, 5, 2, 3, 6, 7);
   const __m256i off = _mm256_add_epi32(idx, _mm256_add_epi32(idx, idx));
   const __m256i off_c =
       _mm256_min_epi32(_mm256_max_epi32(off, _mm256_setzero_si256()), _mm256_set1_epi32(f.limit));
   const __m256i sh = _mm256_slli_epi32(_mm256_sub_epi32(off, off_c), 3);  // bits, −24..40
-  const __m256i o = _mm256_permutevar8x32_epi32(off_c, perm);
-  const __m256i m = _mm256_permutevar8x32_epi32(in, perm);
   const __m256i right =
       _mm256_permutevar8x32_epi32(_mm256_max_epi32(sh, _mm256_setzero_si256()), perm);
   const __m256i left = _mm256_permutevar8x32_epi32(
       _mm256_max_epi32(_mm256_sub_epi32(_mm256_setzero_si256(), sh), _mm256_setzero_si256()), perm);
-  const auto* base = reinterpret_cast<const long long*>(f.data);  // NOLINT(google-runtime-int)
+  alignas(32) int32_t o[kLanes];
+  _mm256_store_si256(reinterpret_cast<__m256i*>(o), off_c);  // clamped: always readable
+  __m256i v[2];
+  load_lanes(f.data, o, &v[0], &v[1]);
   for (int half = 0; half < 2; ++half) {
-    const __m128i oh = half == 0 ? _mm256_castsi256_si128(o) : _mm256_extracti128_si256(o, 1);
-    const __m128i mh = half == 0 ? _mm256_castsi256_si128(m) : _mm256_extracti128_si256(m, 1);
     const __m128i rh =
         half == 0 ? _mm256_castsi256_si128(right) : _mm256_extracti128_si256(right, 1);
     const __m128i lh = half == 0 ? _mm256_castsi256_si128(left) : _mm256_extracti128_si256(left, 1);
-    __m256i v =
-        _mm256_mask_i32gather_epi64(_mm256_setzero_si256(), base, oh, _mm256_cvtepi32_epi64(mh), 1);
-    v = _mm256_sllv_epi64(_mm256_srlv_epi64(v, _mm256_cvtepu32_epi64(rh)),
-                          _mm256_cvtepu32_epi64(lh));
-    *(half == 0 ? lo : hi) = v;
+    *(half == 0 ? lo : hi) = _mm256_sllv_epi64(
+        _mm256_srlv_epi64(v[half], _mm256_cvtepu32_epi64(rh)), _mm256_cvtepu32_epi64(lh));
   }
 }
 
-inline Taps gather_taps(const Positions& p, const Frame& f) {
+inline Taps border_taps(const Positions& p, const Frame& f) {
   const __m256i ix = _mm256_srai_epi32(p.px, 15), iy = _mm256_srai_epi32(p.py, 15);
   const __m256i rf = _mm256_add_epi32(_mm256_mullo_epi32(iy, f.vw), ix);
-  const __m256i minus_one = _mm256_set1_epi32(-1);
-  const __m256i any_x =
-      _mm256_or_si256(_mm256_cmpgt_epi32(ix, minus_one),
-                      _mm256_cmpgt_epi32(f.vw, _mm256_add_epi32(ix, _mm256_set1_epi32(1))));
-  const __m256i in = _mm256_and_si256(p.inb, any_x);
-  const __m256i in_f = _mm256_and_si256(in, _mm256_cmpgt_epi32(iy, minus_one));
-  const __m256i in_c =
-      _mm256_and_si256(in, _mm256_cmpgt_epi32(f.vh, _mm256_add_epi32(iy, _mm256_set1_epi32(1))));
   Taps t;
-  gather_row(f, rf, in_f, &t.lo[0], &t.hi[0]);
-  gather_row(f, _mm256_add_epi32(rf, f.vw), in_c, &t.lo[1], &t.hi[1]);
+  border_row(f, rf, &t.lo[0], &t.hi[0]);
+  border_row(f, _mm256_add_epi32(rf, f.vw), &t.lo[1], &t.hi[1]);
   return t;
 }
 
@@ -206,21 +211,12 @@ inline __m256i horizontal_q7(__m256i x, __m256i wh) {
 }
 
 // The two tap rows of the 8 lanes: 64 bits at byte 3·(iy·w + ix) of the frame and of the row
-// below, loaded one lane at a time (plain loads cost a fraction of a gather) in the lane order
-// 0 1 4 5 | 2 3 6 7 of tap_pair.
+// below, in the lane order 0 1 4 5 | 2 3 6 7 of tap_pair.
 inline void load_tap_rows(const Frame& f, __m256i off, __m256i rows[2][2]) {
   alignas(32) int32_t o[kLanes];
   _mm256_store_si256(reinterpret_cast<__m256i*>(o), off);
-  for (int r = 0; r < 2; ++r) {
-    const uint8_t* b = f.data + (r == 0 ? 0 : f.row_bytes);
-    const auto two = [&](int j, int k) {
-      const __m128i q = _mm_loadl_epi64(reinterpret_cast<const __m128i*>(b + o[j]));
-      return _mm_castpd_si128(
-          _mm_loadh_pd(_mm_castsi128_pd(q), reinterpret_cast<const double*>(b + o[k])));
-    };
-    rows[r][0] = _mm256_inserti128_si256(_mm256_castsi128_si256(two(0, 1)), two(4, 5), 1);
-    rows[r][1] = _mm256_inserti128_si256(_mm256_castsi128_si256(two(2, 3)), two(6, 7), 1);
-  }
+  load_lanes(f.data, o, &rows[0][0], &rows[0][1]);
+  load_lanes(f.data + f.row_bytes, o, &rows[1][0], &rows[1][1]);
 }
 
 inline __m256i weighted_difference_inside(const Positions& p, const Frame& f, const __m256i k[3]) {
@@ -288,7 +284,7 @@ inline Positions positions(const CostVolumeRowArgs& g, const Warp& wp, int32_t l
   Positions p;
   p.inb = _mm256_and_si256(ok, _mm256_castps_si256(inside));
   // Lanes outside inb may hold any value; every use is masked by inb (zeroed here: the fast
-  // path loads their taps from offset 0, and the gathers' indices stay small).
+  // path loads their taps from offset 0).
   const __m256 q15 = _mm256_set1_ps(32768.0f), half = _mm256_set1_ps(0.5f);
   p.px = _mm256_and_si256(
       p.inb, _mm256_cvttps_epi32(_mm256_floor_ps(_mm256_add_ps(_mm256_mul_ps(sx, q15), half))));
@@ -303,8 +299,8 @@ inline Positions positions(const CostVolumeRowArgs& g, const Warp& wp, int32_t l
   return p;
 }
 
-// Per block of 8 pixels, three passes over the labels (warp; gathers; interpolation), so that
-// the gathers of consecutive labels do not wait on each other's arithmetic.
+// Per block of 8 pixels: the warp of every label, the border path's taps of the labels that
+// need it, then each label's interpolation (inside path: its loads and interpolation).
 void sample_row(const CostVolumeRowArgs& g) {
   const int32_t w = g.width, h = g.height, n = g.labels, y = g.y;
   const bool narrow = g.base_row != nullptr;
@@ -375,7 +371,7 @@ void sample_row(const CostVolumeRowArgs& g) {
     bool inside[kMaxLabels];
     for (int32_t l = 0; l < n; ++l) {
       inside[l] = all_taps_inside(pos[l], f);
-      if (!inside[l]) taps[l] = gather_taps(pos[l], f);
+      if (!inside[l]) taps[l] = border_taps(pos[l], f);
     }
     for (int32_t l = 0; l < n; ++l) {
       const __m256i a = inside[l] ? weighted_difference_inside(pos[l], f, k)

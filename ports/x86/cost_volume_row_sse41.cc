@@ -159,8 +159,11 @@ void sample_row(const CostVolumeRowArgs& g) {
           const __m128i ix = _mm_srai_epi32(px, 15), iy = _mm_srai_epi32(py, 15);
           const __m128i one_i = _mm_set1_epi32(1);
           const __m128i ixc = _mm_add_epi32(ix, one_i), iyc = _mm_add_epi32(iy, one_i);
-          const __m128i fx_in = _mm_cmpgt_epi32(ix, _mm_set1_epi32(-1));
-          const __m128i fy_in = _mm_cmpgt_epi32(iy, _mm_set1_epi32(-1));
+          // Both bounds: a position just below w (h) rounds onto index w (h).
+          const __m128i fx_in =
+              _mm_and_si128(_mm_cmpgt_epi32(ix, _mm_set1_epi32(-1)), _mm_cmpgt_epi32(vw, ix));
+          const __m128i fy_in = _mm_and_si128(_mm_cmpgt_epi32(iy, _mm_set1_epi32(-1)),
+                                              _mm_cmpgt_epi32(_mm_set1_epi32(h), iy));
           const __m128i cx_in = _mm_cmpgt_epi32(vw, ixc);
           const __m128i cy_in = _mm_cmpgt_epi32(_mm_set1_epi32(h), iyc);
           const __m128i in_x =

@@ -217,6 +217,68 @@ TEST(CostVolumeRow, EveryKernelMatchesTheReferenceRow) {
               100.0 * static_cast<double>(valid_px) / static_cast<double>(px > 0 ? px : 1));
 }
 
+// A sample position within 2^-16 px below the far edge (x just below w, or y just below h)
+// rounds to p = w·2^15 (h·2^15): its tap index is w (h), outside the image, so every tap is 0
+// and a = 5·|K_R| + 16·|K_G| + 11·|K_B|. Every kernel, the reference included, must give that and
+// read nothing past the frame (an exactly sized heap block: ASan's stage catches a read past it).
+TEST(CostVolumeRow, PositionsRoundedOntoTheFarEdgeSampleZero) {
+  Rng rng(test::test_seed() ^ 0xed9e);
+  std::vector<const KernelEntry*> entries = runnable_entries();
+  const std::vector<float> lambda = {0.5f, 1.0f};
+  int checked = 0;
+  for (const int32_t w : {5, 9, 17, 40, 160, 255}) {
+    for (const int32_t h : {3, 8, 120, 240}) {
+      for (const bool along_y : {true, false}) {
+        const std::vector<uint8_t> key = random_image(&rng, w, 1);
+        std::vector<uint8_t> frame = random_image(&rng, w, h);
+        for (uint8_t& v : frame) v = static_cast<uint8_t>(v | 1);  // no tap is 0 by chance
+        CostVolumeRowArgs g;
+        // sx = x, sy = just below h (or sx = just below w, sy = h / 2): D = 1, no q terms.
+        const float edge_x = std::nextafter(static_cast<float>(w), 0.0f);
+        const float edge_y = std::nextafter(static_cast<float>(h), 0.0f);
+        g.eu[0] = along_y ? 0.0f : edge_x;
+        g.eu[1] = along_y ? 1.0f : 0.0f;
+        g.ev[0] = along_y ? edge_y : static_cast<float>(h / 2);
+        g.ed[0] = 1.0f;
+        g.width = w;
+        g.height = h;
+        g.labels = 2;
+        g.y = h / 2;
+        g.lambda = lambda.data();
+        g.key_row = key.data();
+        g.frame = frame.data();
+        std::vector<KernelFn> fns = {cost_volume_row_reference};
+        for (const KernelEntry* e : entries) fns.push_back(e->run);
+        for (const KernelFn fn : fns) {
+          std::vector<uint32_t> a(2 * static_cast<size_t>(w), 0xA5A5A5A5u);
+          std::vector<uint8_t> mask(static_cast<size_t>(w), 7);
+          g.a = a.data();
+          g.mask = mask.data();
+          KernelCall call;
+          call.args = &g;
+          ASSERT_EQ(fn(call), Status::kOk);
+          for (int32_t x = 0; x < w; ++x) {
+            const uint8_t* k = key.data() + 3 * static_cast<size_t>(x);
+            const auto kq = [&](int c) {
+              const int32_t v = (2 * int32_t{k[c]} - 255) * 1024;
+              return static_cast<uint32_t>(v < 0 ? -v : v);
+            };
+            const uint32_t want = 5u * kq(0) + 16u * kq(1) + 11u * kq(2);
+            for (int l = 0; l < 2; ++l) {
+              ASSERT_EQ(a[static_cast<size_t>(l * w + x)], want)
+                  << (fn == cost_volume_row_reference ? "reference" : "port") << ", w " << w
+                  << " h " << h << (along_y ? " y" : " x") << " edge, x " << x << " label " << l;
+            }
+            ASSERT_EQ(mask[static_cast<size_t>(x)], 0) << "x " << x;
+          }
+          ++checked;
+        }
+      }
+    }
+  }
+  EXPECT_GT(checked, 48);
+}
+
 // ---- whole cost volumes ------------------------------------------------------------------
 
 struct Scratch {
