@@ -10,7 +10,6 @@
 
 #include <cstddef>
 #include <cstdint>
-#include <cstring>
 
 #include "deeptam/kernel_abi.h"
 #include "lib/kernels/params/common.h"
@@ -39,23 +38,9 @@ inline int8x8_t quantize8(const float* x, const float* scale, const int32_t* zp)
                    quantize4(vld1q_f32(x + 4), vld1q_f32(scale + 4), vld1q_s32(zp + 4))));
 }
 
-void quantize_run(const float* x, int8_t* y, int64_t n, const float* scales, const int32_t* zps,
-                  int32_t period) {
-  const int32_t step = kLanes % period;
-  int32_t k = 0;
-  int64_t e = 0;
-  for (; e + kLanes <= n; e += kLanes) {
-    vst1_s8(y + e, quantize8(x + e, scales + k * kLanes, zps + k * kLanes));
-    k += step;
-    if (k >= period) k -= period;
-  }
-  if (e == n) return;
-  const auto rest = static_cast<size_t>(n - e);
-  float in[kLanes] = {};
-  std::memcpy(in, x + e, rest * sizeof(float));
-  int8_t out[kLanes];
-  vst1_s8(out, quantize8(in, scales + k * kLanes, zps + k * kLanes));
-  std::memcpy(y + e, out, rest);
+// kLanes floats at x into kLanes bytes at y (quantize_f32_runs' block).
+void quantize_block(const float* x, const float* scale, const int32_t* zp, int8_t* y) {
+  vst1_s8(y, quantize8(x, scale, zp));
 }
 
 }  // namespace
@@ -67,7 +52,7 @@ size_t quantize_s8_neon_workspace(const KernelCall& call) {
 }
 
 Status quantize_s8_neon(const KernelCall& call) {
-  return quantize_f32_runs(call, kLanes, quantize_run);
+  return quantize_f32_runs<kLanes>(call, quantize_block);
 }
 
 }  // namespace neon

@@ -8,7 +8,6 @@
 
 #include <cstddef>
 #include <cstdint>
-#include <cstring>
 
 #include "deeptam/kernel_abi.h"
 #include "lib/kernels/params/common.h"
@@ -34,29 +33,11 @@ inline __m128i quantize8(__m256 x, __m256 scale, __m256i zp) {
   return _mm_packs_epi16(w, w);  // in range already: the saturation changes nothing
 }
 
-void quantize_run(const float* x, int8_t* y, int64_t n, const float* scales, const int32_t* zps,
-                  int32_t period) {
-  const int32_t step = kLanes % period;
-  int32_t k = 0;
-  int64_t e = 0;
-  for (; e + kLanes <= n; e += kLanes) {
-    const __m128i q =
-        quantize8(_mm256_loadu_ps(x + e), _mm256_loadu_ps(scales + k * kLanes),
-                  _mm256_loadu_si256(reinterpret_cast<const __m256i*>(zps + k * kLanes)));
-    _mm_storel_epi64(reinterpret_cast<__m128i*>(y + e), q);
-    k += step;
-    if (k >= period) k -= period;
-  }
-  if (e == n) return;
-  const auto rest = static_cast<size_t>(n - e);
-  alignas(32) float in[kLanes] = {};
-  std::memcpy(in, x + e, rest * sizeof(float));
-  alignas(16) int8_t out[16];
-  _mm_store_si128(
-      reinterpret_cast<__m128i*>(out),
-      quantize8(_mm256_load_ps(in), _mm256_loadu_ps(scales + k * kLanes),
-                _mm256_loadu_si256(reinterpret_cast<const __m256i*>(zps + k * kLanes))));
-  std::memcpy(y + e, out, rest);
+// kLanes floats at x into kLanes bytes at y (quantize_f32_runs' block).
+void quantize_block(const float* x, const float* scale, const int32_t* zp, int8_t* y) {
+  _mm_storel_epi64(reinterpret_cast<__m128i*>(y),
+                   quantize8(_mm256_loadu_ps(x), _mm256_loadu_ps(scale),
+                             _mm256_loadu_si256(reinterpret_cast<const __m256i*>(zp))));
 }
 
 }  // namespace
@@ -68,7 +49,7 @@ size_t quantize_s8_avx2_workspace(const KernelCall& call) {
 }
 
 Status quantize_s8_avx2(const KernelCall& call) {
-  return quantize_f32_runs(call, kLanes, quantize_run);
+  return quantize_f32_runs<kLanes>(call, quantize_block);
 }
 
 }  // namespace avx2

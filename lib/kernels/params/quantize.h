@@ -11,6 +11,7 @@
 
 #include <cstddef>
 #include <cstdint>
+#include <cstring>
 
 #include "deeptam/kernel_abi.h"
 #include "lib/kernels/params/common.h"
@@ -70,19 +71,36 @@ static inline bool quantize_f32_supported(const KernelCall& call) {
   return quantize_s8_reference_supports(call) && call.inputs[0].dtype == DType::kF32;
 }
 
-/// The body of a vector quantize kernel of `lanes` lanes: checks the call and its workspace,
-/// fills the tables and calls run(x, y, n, scales, zero_points, period) for every run of the
-/// tile.
-template <typename Run>
-inline Status quantize_f32_runs(const KernelCall& call, int32_t lanes, Run run) {
+/// The body of a vector quantize kernel of kLanes lanes: checks the call and its workspace,
+/// fills the tables and walks every run of the tile in blocks of kLanes elements, calling
+/// block(x, scales, zero_points, y) to quantize kLanes floats at x into kLanes bytes at y with the
+/// parameters of the block's first channel. A run's last partial block goes through zero-padded
+/// copies, so nothing past the run is read or written.
+template <int32_t kLanes, typename Block>
+inline Status quantize_f32_runs(const KernelCall& call, Block block) {
   if (!quantize_f32_supported(call)) return Status::kInvalidArgument;
-  if (call.workspace_bytes < quantize_tables_bytes(call, lanes)) return Status::kInvalidArgument;
+  if (call.workspace_bytes < quantize_tables_bytes(call, kLanes)) return Status::kInvalidArgument;
   const int32_t period = quantize_period(call.outputs[0]);
-  const float* scales = quantize_fill_tables(call, lanes);
+  const float* scales = quantize_fill_tables(call, kLanes);
   const auto* zps =
-      reinterpret_cast<const int32_t*>(scales + static_cast<ptrdiff_t>(period) * lanes);
-  quantize_for_each_run(
-      call, [&](const float* x, int8_t* y, int64_t n) { run(x, y, n, scales, zps, period); });
+      reinterpret_cast<const int32_t*>(scales + static_cast<ptrdiff_t>(period) * kLanes);
+  const int32_t step = kLanes % period;
+  quantize_for_each_run(call, [&](const float* x, int8_t* y, int64_t n) {
+    int32_t k = 0;  // channel of the block's first element (a run starts at channel 0)
+    int64_t e = 0;
+    for (; e + kLanes <= n; e += kLanes) {
+      block(x + e, scales + k * kLanes, zps + k * kLanes, y + e);
+      k += step;
+      if (k >= period) k -= period;
+    }
+    if (e == n) return;
+    const auto rest = static_cast<size_t>(n - e);
+    alignas(32) float in[static_cast<size_t>(kLanes)] = {};
+    std::memcpy(in, x + e, rest * sizeof(float));
+    alignas(16) int8_t out[static_cast<size_t>(kLanes)];
+    block(in, scales + k * kLanes, zps + k * kLanes, out);
+    std::memcpy(y + e, out, rest);
+  });
   return Status::kOk;
 }
 
