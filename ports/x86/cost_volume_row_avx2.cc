@@ -66,9 +66,17 @@ struct Taps {
 struct Frame {
   const uint8_t* data;
   __m256i vw, vh;
-  int32_t limit;               // the last byte offset a 64-bit load may start at
-  __m256i inside_x, inside_y;  // (w − 2)·2^15, (h − 1)·2^15: the fast path's bounds of p
-  int32_t row_bytes;           // 3·w
+  int32_t limit;      // the last byte offset a 64-bit load may start at
+  int32_t row_bytes;  // 3·w
+};
+
+// The per-row constants of the warp and the image bounds, as 8 lanes.
+struct Warp {
+  float ru, rv, rd;  // E_k at x = 0, q = 0 of this row
+  __m256 eu3, ev3, ed3, vru, vrv, vrd;
+  __m256 fW, fH;
+  __m256i hi_x, hi_y;  // (w − 2)·2^15, (h − 2)·2^15: the interior bounds of valid p
+  __m256i inside_y;    // (h − 1)·2^15: with hi_x, the inside path's bounds of p
 };
 
 inline __m256i tap_in(__m256i ix, __m256i iy, const Frame& f, __m256i inb, int dx, int dy) {
@@ -184,11 +192,11 @@ inline __m256i weighted_difference(const Positions& p, const Taps& t, const Fram
 // with v = 2u − 255 and ux = p_x mod 2^15 (pmaddwd of X with the pair (−ux, ux)); the vertical
 // pass 2^15·top7 + uy·(bot7 − top7) is one pmaddwd of the pair (bot7, top7) with (uy, −uy)
 // (|top7|, |bot7| <= 255·2^7 fit int16; the sum stays below 2^31).
-inline bool all_taps_inside(const Positions& p, const Frame& f) {
+inline bool all_taps_inside(const Positions& p, const Warp& wp) {
   const __m256i minus_one = _mm256_set1_epi32(-1);
   const __m256i ok = _mm256_and_si256(
       _mm256_and_si256(_mm256_cmpgt_epi32(p.px, minus_one), _mm256_cmpgt_epi32(p.py, minus_one)),
-      _mm256_and_si256(_mm256_cmpgt_epi32(f.inside_x, p.px), _mm256_cmpgt_epi32(f.inside_y, p.py)));
+      _mm256_and_si256(_mm256_cmpgt_epi32(wp.hi_x, p.px), _mm256_cmpgt_epi32(wp.inside_y, p.py)));
   return _mm256_movemask_epi8(ok) == -1;
 }
 
@@ -244,14 +252,6 @@ inline __m256i weighted_difference_inside(const Positions& p, const Frame& f, co
       _mm256_add_epi32(_mm256_mullo_epi32(d[0], _mm256_set1_epi32(5)), _mm256_slli_epi32(d[1], 4)),
       _mm256_mullo_epi32(d[2], _mm256_set1_epi32(11)));
 }
-
-// The per-row constants of the warp and the image bounds, as 8 lanes.
-struct Warp {
-  float ru, rv, rd;  // E_k at x = 0, q = 0 of this row
-  __m256 eu3, ev3, ed3, vru, vrv, vrd;
-  __m256 fW, fH;
-  __m256i hi_x, hi_y;
-};
 
 // Pass 1 of one label: the float32 warp, the Q15 positions and the masks.
 inline Positions positions(const CostVolumeRowArgs& g, const Warp& wp, int32_t l, __m256 b,
@@ -317,8 +317,6 @@ void sample_row(const CostVolumeRowArgs& g) {
   }
   f.vw = _mm256_set1_epi32(w);
   f.vh = _mm256_set1_epi32(h);
-  f.inside_x = _mm256_set1_epi32((w - 2) * (1 << 15));
-  f.inside_y = _mm256_set1_epi32((h - 1) * (1 << 15));
   f.row_bytes = 3 * w;
   Warp wp;
   const auto fy0 = static_cast<float>(y);
@@ -335,6 +333,7 @@ void sample_row(const CostVolumeRowArgs& g) {
   wp.fH = _mm256_set1_ps(static_cast<float>(h));
   wp.hi_x = _mm256_set1_epi32((w - 2) * (1 << 15));
   wp.hi_y = _mm256_set1_epi32((h - 2) * (1 << 15));
+  wp.inside_y = _mm256_set1_epi32((h - 1) * (1 << 15));
   const __m256 eu1 = _mm256_set1_ps(g.eu[1]), ev1 = _mm256_set1_ps(g.ev[1]),
                ed1 = _mm256_set1_ps(g.ed[1]);
   const bool row_interior = y >= 2 && y <= h - 3;
@@ -370,7 +369,7 @@ void sample_row(const CostVolumeRowArgs& g) {
     }
     bool inside[kMaxLabels];
     for (int32_t l = 0; l < n; ++l) {
-      inside[l] = all_taps_inside(pos[l], f);
+      inside[l] = all_taps_inside(pos[l], wp);
       if (!inside[l]) taps[l] = border_taps(pos[l], f);
     }
     for (int32_t l = 0; l < n; ++l) {

@@ -223,7 +223,7 @@ TEST(CostVolumeRow, EveryKernelMatchesTheReferenceRow) {
 // read nothing past the frame (an exactly sized heap block: ASan's stage catches a read past it).
 TEST(CostVolumeRow, PositionsRoundedOntoTheFarEdgeSampleZero) {
   Rng rng(test::test_seed() ^ 0xed9e);
-  std::vector<const KernelEntry*> entries = runnable_entries();
+  const std::vector<const KernelEntry*> entries = runnable_entries();
   const std::vector<float> lambda = {0.5f, 1.0f};
   int checked = 0;
   for (const int32_t w : {5, 9, 17, 40, 160, 255}) {
@@ -276,7 +276,7 @@ TEST(CostVolumeRow, PositionsRoundedOntoTheFarEdgeSampleZero) {
       }
     }
   }
-  EXPECT_GT(checked, 48);
+  EXPECT_EQ(checked, 48 * static_cast<int>(1 + entries.size()));  // 48 edge rows per kernel
 }
 
 // ---- whole cost volumes ------------------------------------------------------------------
