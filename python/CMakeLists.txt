@@ -41,7 +41,11 @@ if(DEEPTAM_BUILD_TESTS)
     # An ASan-built module in an uninstrumented interpreter: the runtime must come first in the
     # library list, and libstdc++ with it (else ASan's __cxa_throw interceptor has nothing to
     # forward to: a pybind11 exception aborts). CPython never frees its globals: no leak check.
-    execute_process(COMMAND ${CMAKE_CXX_COMPILER} -print-file-name=libasan.so
+    set(asan_rt_name libasan.so)
+    if(CMAKE_CXX_COMPILER_ID MATCHES "Clang")
+      set(asan_rt_name libclang_rt.asan-${CMAKE_SYSTEM_PROCESSOR}.so)
+    endif()
+    execute_process(COMMAND ${CMAKE_CXX_COMPILER} -print-file-name=${asan_rt_name}
                     OUTPUT_VARIABLE asan_rt OUTPUT_STRIP_TRAILING_WHITESPACE)
     execute_process(COMMAND ${CMAKE_CXX_COMPILER} -print-file-name=libstdc++.so
                     OUTPUT_VARIABLE stdcxx_rt OUTPUT_STRIP_TRAILING_WHITESPACE)

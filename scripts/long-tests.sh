@@ -93,27 +93,27 @@ for s in "${STAGES[@]}"; do
       ;;
     fuzz-long)
       stage "fuzz: $RUNS executions per target"
-      cmake --preset fuzz >/dev/null
-      cmake --build --preset fuzz -j "$JOBS" --target deeptam_fuzzers
-      for f in build/fuzz/tests/fuzz/*_fuzz; do
+      cmake --preset host-asan >/dev/null
+      cmake --build --preset host-asan -j "$JOBS" --target deeptam_fuzzers
+      for f in build/host-asan/tests/fuzz/*_fuzz; do
         name=$(basename "$f")
         [[ -z ${FUZZ_TARGETS:-} || " $FUZZ_TARGETS " == *" $name "* ]] || continue
-        work=build/fuzz/long_corpus/$name
+        work=build/host-asan/long_corpus/$name
         mkdir -p "$work"
         # Seeds: the committed corpus and the CTest run's corpus (tf_index_fuzz's seeds are the
         # checkpoint fixtures that tests/fuzz/CMakeLists.txt copies there).
         seeds=()
-        for d in "tests/fuzz/corpus/$name" "build/fuzz/tests/fuzz/${name}_corpus" \
-                 "build/fuzz/tests/fuzz/${name%_fuzz}_corpus"; do
+        for d in "tests/fuzz/corpus/$name" "build/host-asan/tests/fuzz/${name}_corpus" \
+                 "build/host-asan/tests/fuzz/${name%_fuzz}_corpus"; do
           [[ -d $d ]] && seeds+=("$d")
         done
         echo "--- $name (seeds: ${seeds[*]:-none})"
         # The full log is kept; a crash, leak or timeout makes the fuzzer exit non-zero and
-        # fails the stage (its reproducer is build/fuzz/long_corpus/NAME-crash-*).
-        log=build/fuzz/long_corpus/$name.log
+        # fails the stage (its reproducer is build/host-asan/long_corpus/NAME-crash-*).
+        log=build/host-asan/long_corpus/$name.log
         rc=0
         "$f" -runs="$RUNS" -timeout=10 -rss_limit_mb=2048 -print_final_stats=1 \
-          -artifact_prefix="build/fuzz/long_corpus/$name-" "$work" "${seeds[@]}" >"$log" 2>&1 || rc=$?
+          -artifact_prefix="build/host-asan/long_corpus/$name-" "$work" "${seeds[@]}" >"$log" 2>&1 || rc=$?
         grep -E "^(#[0-9]+[[:space:]]+DONE|stat::(number_of_executed_units|average_exec_per_sec|peak_rss_mb))" "$log" || true
         echo "$name: exit $rc"
         ((rc == 0)) || { tail -30 "$log"; exit 1; }

@@ -2,6 +2,7 @@
 # The test command (README, .ci/run): installs what is missing, then builds and runs
 #   1. host-release: the whole suite (ctest), then the int8 full loop at 1-4 threads (identical)
 #   2. host-asan: core, kernel and weight-loader tests under AddressSanitizer + UndefinedBehaviorSanitizer
+#      (clang; the same build holds the fuzzers of stage 4, so the library is compiled once for both)
 #   3. aarch64: core + kernel tests cross-compiled and run under qemu-aarch64 (-cpu max), then
 #      the ARM kernel test again under -cpu cortex-a53 (plain NEON, no dot product), the
 #      end-to-end loop at 1-4 threads under qemu (identical outputs), and the board build's short
@@ -114,8 +115,8 @@ for s in "${STAGES[@]}"; do
       ;;
     fuzz)
       stage "fuzz: libFuzzer targets, ${DEEPTAM_FUZZ_SECONDS} s each"
-      cmake --preset fuzz -DDEEPTAM_FUZZ_SECONDS="$DEEPTAM_FUZZ_SECONDS" >/dev/null
-      cmake --build --preset fuzz -j "$JOBS" --target deeptam_fuzzers
+      cmake --preset host-asan -DDEEPTAM_FUZZ_SECONDS="$DEEPTAM_FUZZ_SECONDS" >/dev/null
+      cmake --build --preset host-asan -j "$JOBS" --target deeptam_fuzzers
       ctest --preset fuzz -j "$JOBS"  # one fuzzer per core: the same seconds of fuzzing each
       ;;
     *) echo "unknown stage $s (lint release asan aarch64 fuzz)"; exit 2 ;;

@@ -42,12 +42,14 @@ size_t plane_of(const CostVolumeConfig& c) {
 bool aligned(const void* p) { return (reinterpret_cast<uintptr_t>(p) % kAlign) == 0; }
 
 // Bump allocator over caller scratch (layout only; sizes match the *_scratch_bytes queries).
+// A null base sizes the layout: every take() then returns null (offsetting a null pointer is
+// undefined behaviour, which clang's UBSan reports).
 class Carve {
  public:
   explicit Carve(void* base) : p_(static_cast<uint8_t*>(base)) {}
   template <typename T>
   T* take(size_t count) {
-    T* r = reinterpret_cast<T*>(p_ + used_);
+    T* r = p_ != nullptr ? reinterpret_cast<T*>(p_ + used_) : nullptr;
     used_ += arena_align_up(count * sizeof(T));
     return r;
   }

@@ -11,6 +11,7 @@
 #include <gtest/gtest.h>
 
 #include <algorithm>
+#include <array>
 #include <cstdio>
 #include <cstring>
 #include <limits>
@@ -395,9 +396,13 @@ TEST(X86KernelsTest, TConv2dS8DeepTamShapes) {
   DEEPTAM_PORTS_OR_SKIP(ports, OpType::kTConv2d);
   for (const KernelEntry* k : ports) {
     test::Rng rng(seed);
-    for (const int* g :
-         {(const int[]){3, 4, 512, 256}, (const int[]){5, 7, 384, 128},
-          (const int[]){8, 10, 128, 64}, (const int[]){6, 5, 4, 4}, (const int[]){7, 9, 97, 32}}) {
+    // std::array, not compound literals: a compound literal's lifetime ends with the
+    // initializer list's full expression (clang's ASan: stack-use-after-scope).
+    for (const std::array<int, 4>& g : {std::array<int, 4>{3, 4, 512, 256},
+                                        {5, 7, 384, 128},
+                                        {8, 10, 128, 64},
+                                        {6, 5, 4, 4},
+                                        {7, 9, 97, 32}}) {
       ConvShape s;
       s.transposed = true;
       s.in_h = g[0];
