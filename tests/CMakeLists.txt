@@ -1,6 +1,13 @@
 # Every tests/<label>/*_test.cc is one GoogleTest executable, registered with CTest under the
 # label <label> (unit, kernels, golden, data, fuzz, ...). Helpers shared by tests live in
 # tests/support/.
+
+# Test code is glue around the library, which keeps the preset's optimisation: at -O1 the test
+# files compile about a quarter faster than at -O3 (the largest part of a build) and the
+# suite runs as fast (docs/reliability.md, CI time).
+if(CMAKE_BUILD_TYPE STREQUAL "Release")
+  add_compile_options(-O1)
+endif()
 if(CMAKE_CROSSCOMPILING OR DEEPTAM_SANITIZE)
   # Cross builds (and sanitizer builds) compile GoogleTest from Debian's sources.
   set(INSTALL_GTEST OFF CACHE BOOL "" FORCE)
