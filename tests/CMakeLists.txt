@@ -2,9 +2,9 @@
 # label <label> (unit, kernels, golden, data, fuzz, ...). Helpers shared by tests live in
 # tests/support/.
 
-# Test code is glue around the library, which keeps the preset's optimisation: at -O1 the test
-# files compile about a quarter faster than at -O3 (the largest part of a build) and the
-# suite runs as fast (docs/reliability.md, CI time).
+# Test code is mostly glue around the library, which keeps the preset's optimisation: at -O1
+# the test files (the largest part of a build) take about 30 % less compile time than at -O3,
+# and the gtest binaries run within 3 % of their -O3 time (docs/reliability.md, CI time).
 if(CMAKE_BUILD_TYPE STREQUAL "Release")
   add_compile_options(-O1)
 endif()
