@@ -88,6 +88,11 @@ Status run_sequence(RunOptions o) {
   if (o.random_resolution != "full" && o.random_resolution != "half") {
     return run_fail("--random-resolution", "'" + o.random_resolution + "' is not full or half");
   }
+  if (!o.background_mapping.empty() && (o.mapping_only || o.tracking_only)) {
+    return run_fail("--background-mapping",
+                    "is for the full loop (no --tracking-only or "
+                    "--mapping-only)");
+  }
   if (o.mapping_only) {
     if (o.tracking_only) return run_fail("--mapping-only", "excludes --tracking-only");
     if (!o.camera.empty()) {
@@ -162,6 +167,13 @@ void add_run_command(CLI::App& app) {
   cmd->add_option("--refine-every", o->refine_every,
                   "Full loop: re-map the active keyframe every N buffered frames (0 = once)")
       ->capture_default_str();
+  cmd->add_option("--background-mapping", o->background_mapping,
+                  "Full loop: map keyframes on their own thread and pool while tracking goes on "
+                  "against the previous keyframe. LAG (frames): a mapped keyframe is used from "
+                  "the LAG-th frame after the one that made it, waiting for its mapping if need "
+                  "be (results independent of timing); ready: from the first frame after its "
+                  "mapping finished (live cameras; results depend on timing). Of --threads N, "
+                  "N - N/2 track and N/2 (at least 1) map");
   cmd->add_option("--random-labels", o->random_labels,
                   "With --random-width: depth labels of the random mapping graphs")
       ->capture_default_str();

@@ -46,6 +46,9 @@ struct RunOptions {
   // Full loop.
   int nb_iterations = mapping::kDefaultNarrowBandIterations;
   int refine_every = 0;
+  // --background-mapping: "" = keyframes mapped inside the frame; "ready" or a frame count (the
+  // keyframe's activation, SystemOptions::activate_after_frames).
+  std::string background_mapping;
   int random_labels = 8;
   bool sensor_depth_all = false;
   bool no_sensor_depth = false;

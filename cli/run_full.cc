@@ -1,6 +1,8 @@
 // deeptam run without --tracking-only / --mapping-only: the full loop of lib/system
 // (cli/cmd_run.cc).
+#include <algorithm>
 #include <cstdio>
+#include <cstdlib>
 #include <memory>
 #include <string>
 #include <vector>
@@ -8,6 +10,7 @@
 #include "cli/cli_util.h"
 #include "cli/run_common.h"
 #include "cli/sequence_helpers.h"
+#include "cli/threads_option.h"
 #include "deeptam/dispatch.h"
 #include "deeptam/system/deeptam_system.h"
 #include "ports/capture/calibration.h"
@@ -27,10 +30,42 @@ struct KeyframeEntry {
   int mapper_frames = 0;
 };
 
+// The mapping thread of --background-mapping: each task's wall time is its keyframe's mapping
+// time in summary.json.
+class TimedRunner final : public BackgroundRunner {
+ public:
+  Status start_thread() { return thread_.start_thread(); }
+  void start(Task task, void* ctx) override {
+    task_ = task;
+    ctx_ = ctx;
+    thread_.start(&TimedRunner::timed, this);
+  }
+  bool finished() const override { return thread_.finished(); }
+  void wait() override { thread_.wait(); }
+  double last_ms() const { return last_ms_; }  // of the last task, once it has finished
+
+ private:
+  static void timed(void* self) {
+    TimedRunner* r = static_cast<TimedRunner*>(self);
+    const SteadyClock::time_point t0 = SteadyClock::now();
+    r->task_(r->ctx_);
+    r->last_ms_ = ms_since(t0);
+  }
+  BackgroundThread thread_;
+  Task task_ = nullptr;
+  void* ctx_ = nullptr;
+  double last_ms_ = 0;
+};
+
 // What a full-loop run has done so far, for its summary.json and its last line.
 struct FullRun {
   LoadedModels models;
   system::SystemOptions sopt;
+  // --background-mapping: the mapping pool and thread (declared before the arena and the system,
+  // which must go first).
+  WorkerPool mapping_pool;
+  TimedRunner runner;
+  bool background = false;
   size_t arena_bytes = 0;
   std::unique_ptr<uint8_t, AlignedFree> arena;
   system::DeepTamSystem sys;
@@ -42,14 +77,51 @@ struct FullRun {
   std::vector<KeyframeEntry> keyframes;
   int64_t total = 0;  // the source's frame count (-1: a camera)
   int64_t frames = 0, failures = 0, retracked = 0, lost = 0, mappings = 0;
-  double t_read = 0, t_resample = 0, t_system = 0, t_map_total = 0;
+  // Mappings inside feed_frame() and those frames' wall time (all of them without a runner; the
+  // bootstrap's with one); frames that waited for, or ran beside, a background mapping.
+  int64_t frame_mappings = 0, waited = 0, beside_mapping = 0;
+  double t_read = 0, t_resample = 0, t_system = 0, t_map_total = 0, t_frame_mappings = 0;
   SteadyClock::time_point t_start;
 };
 
-// The six models and the system's options.
+// The six models and the system's options; with --background-mapping the threads split into a
+// tracking pool and a mapping pool, and the mapping thread.
 Status init_options(const RunOptions& o, FullRun* r) {
   DEEPTAM_RETURN_IF_ERROR(load_full_loop_models(o, &r->models));
-  return full_loop_options(o, r->models, &r->sopt);
+  if (o.background_mapping.empty()) return full_loop_options(o, r->models, &r->sopt);
+  int lag = 0;
+  if (o.background_mapping != "ready") {
+    char* end = nullptr;
+    const long v = std::strtol(o.background_mapping.c_str(), &end, 10);
+    if (end == o.background_mapping.c_str() || *end != '\0' || v < 1 || v > 1000) {
+      return run_fail("--background-mapping",
+                      "'" + o.background_mapping + "' is not ready or a frame count 1..1000");
+    }
+    lag = static_cast<int>(v);
+  }
+  if (o.threads < 0) return run_fail("--threads", std::to_string(o.threads) + " is negative");
+  const int32_t n = resolve_threads(o.threads);
+  const int32_t mapping_threads = std::max<int32_t>(1, n / 2);
+  RunOptions tracking = o;
+  tracking.threads = n - n / 2;
+  DEEPTAM_RETURN_IF_ERROR(full_loop_options(tracking, r->models, &r->sopt));
+  EngineOptions& me = r->sopt.mapper.engine;
+  me.threads = mapping_threads;
+  me.pool = nullptr;
+  if (mapping_threads > 1) {
+    if (mapping_threads > kMaxThreads || r->mapping_pool.start(mapping_threads) != Status::kOk) {
+      return run_fail("--threads",
+                      "cannot start " + std::to_string(mapping_threads) + " mapping threads");
+    }
+    me.pool = &r->mapping_pool;
+  }
+  if (r->runner.start_thread() != Status::kOk) {
+    return run_fail("--background-mapping", "cannot start the mapping thread");
+  }
+  r->sopt.mapping_runner = &r->runner;
+  r->sopt.activate_after_frames = lag;
+  r->background = true;
+  return Status::kOk;
 }
 
 }  // namespace
@@ -117,15 +189,27 @@ io::Json full_summary(const RunOptions& o, const FullRun& r, const BadFrames& ba
   js["ms_per_mapping_frame"] = per_mapping;
   js["arena_bytes"] = r.arena_bytes;
   // Wall time of DeepTamSystem::feed_frame: tracking frames (no mapping in them) and the
-  // frames that mapped a keyframe (its tracking included), then every frame in order.
-  double track_ms = 0;
-  for (double v : r.frame_wall_ms) track_ms += v;
-  track_ms -= r.t_map_total;
-  const int64_t track_frames = r.frames - r.mappings;
-  js["threads"] = r.sopt.tracker.engine.threads;
+  // mappings (inside a frame, its tracking included; on the mapping thread, the task alone),
+  // then every frame in order.
+  double track_ms = 0, max_frame_ms = 0;
+  for (double v : r.frame_wall_ms) {
+    track_ms += v;
+    max_frame_ms = std::max(max_frame_ms, v);
+  }
+  track_ms -= r.t_frame_mappings;
+  const int64_t track_frames = r.frames - r.frame_mappings;
+  js["threads"] = r.sopt.tracker.engine.threads + (r.background ? r.sopt.mapper.engine.threads : 0);
+  js["background_mapping"] = r.background ? o.background_mapping : "off";
+  if (r.background) {
+    js["tracking_threads"] = r.sopt.tracker.engine.threads;
+    js["mapping_threads"] = r.sopt.mapper.engine.threads;
+    js["frames_beside_mapping"] = r.beside_mapping;
+    js["frames_waited_for_mapping"] = r.waited;
+  }
   js["wall_ms_per_tracking_frame"] =
       track_frames > 0 ? track_ms / static_cast<double>(track_frames) : 0.0;
   js["wall_ms_per_keyframe_mapping"] = per_mapping;
+  js["frame_wall_ms_max"] = max_frame_ms;
   js["frame_wall_ms"] = r.frame_wall_ms;
   io::Json kfs = io::Json::array();
   for (const KeyframeEntry& k : r.keyframes) {
@@ -220,12 +304,22 @@ Status system_frame(const RunOptions& o, const capture::Frame& frame, const RunE
   r->failures += fr.tracking_failed;
   r->retracked += fr.retracked;
   r->lost += fr.lost;
+  r->waited += fr.waited_for_mapping;
+  r->beside_mapping += fr.mapping_keyframe >= 0;
+  double map_ms = ms;
   if (fr.keyframe_mapped) {
     ++r->mappings;
-    r->t_map_total += ms;
+    // With a runner only the bootstrap's mapping runs inside the frame.
+    if (r->background && !fr.bootstrap_completed) {
+      map_ms = r->runner.last_ms();
+    } else {
+      ++r->frame_mappings;
+      r->t_frame_mappings += ms;
+    }
+    r->t_map_total += map_ms;
   }
   if (fr.new_keyframe || fr.keyframe_mapped) {
-    DEEPTAM_RETURN_IF_ERROR(record_keyframe(o, fr, ms, out->keyframe_dir(), end, r));
+    DEEPTAM_RETURN_IF_ERROR(record_keyframe(o, fr, map_ms, out->keyframe_dir(), end, r));
   }
   std::string error;
   if (out->append_pose(stamped_pose(frame.timestamp, fr.world_to_camera), &error) != Status::kOk) {

@@ -5,7 +5,8 @@
 #      (clang; the same build holds the fuzzers of stage 4, so the library is compiled once for both)
 #   3. aarch64: core + kernel tests cross-compiled and run under qemu-aarch64 (-cpu max), then
 #      the ARM kernel test again under -cpu cortex-a53 (plain NEON, no dot product), the
-#      end-to-end loop at 1-4 threads under qemu (identical outputs), and the board build's short
+#      end-to-end loop at 1-4 threads under qemu (mapping inside the frame and in the background;
+#      identical outputs per pair), and the board build's short
 #      form: the cross-built deeptam command, the V4L2 capture test and one `deeptam run` compared
 #      with x86 byte for byte
 #   4. fuzz: every libFuzzer target for DEEPTAM_FUZZ_SECONDS (default 10 s each; 6 targets, ~1 min)
@@ -51,12 +52,22 @@ for s in "${STAGES[@]}"; do
       rm -rf "$e2e" && mkdir -p "$e2e"
       drv=build/host-release/tests/reliability/reliability_driver
       "$drv" prepare --out "$e2e/data" --frames 12
-      for t in 1 2 3 4; do
-        "$drv" run --data "$e2e/data" --out "$e2e/out_t$t" --threads "$t"
-        cmp "$e2e/out_t1/trajectory.txt" "$e2e/out_t$t/trajectory.txt"
-        diff -r "$e2e/out_t1/keyframes" "$e2e/out_t$t/keyframes"
+      # Then with keyframes made and mapped (--exercise-mapping), inside feed_frame and on the
+      # background mapping thread (--background-lag 2: tracking and mapping pools split the threads).
+      for v in default mapping background; do
+        case $v in
+          default) opts=() ;;
+          mapping) opts=(--exercise-mapping 1) ;;
+          background) opts=(--exercise-mapping 1 --background-lag 2) ;;
+        esac
+        for t in 1 2 3 4; do
+          "$drv" run --data "$e2e/data" --out "$e2e/${v}_t$t" --threads "$t" "${opts[@]}"
+          cmp "$e2e/${v}_t1/trajectory.txt" "$e2e/${v}_t$t/trajectory.txt"
+          diff -r "$e2e/${v}_t1/keyframes" "$e2e/${v}_t$t/keyframes"
+        done
       done
-      echo "host e2e: trajectory and keyframes identical for 1, 2, 3 and 4 threads"
+      echo "host e2e: trajectory and keyframes identical for 1, 2, 3 and 4 threads (default," \
+        "mapping, background mapping)"
       ;;
     asan)
       stage "host-asan: core, kernel and weight-loader tests under ASan+UBSan"
@@ -92,18 +103,25 @@ for s in "${STAGES[@]}"; do
       e2e=build/aarch64/e2e
       rm -rf "$e2e" && mkdir -p "$e2e"
       build/host-release/tests/reliability/reliability_driver prepare --out "$e2e/data" --frames 12
-      qemu-aarch64 -L "$(qemu_root aarch64-linux-gnu)" -cpu max build/aarch64/tests/reliability/reliability_driver \
-        run --data "$e2e/data" --out "$e2e/out"
-      [[ $(wc -l <"$e2e/out/trajectory.txt") -eq 12 ]] || { echo "e2e: expected 12 poses"; exit 1; }
-      # The same loop split over 2, 3 and 4 threads (engine pool, cost volumes): byte-identical.
-      for t in 2 3 4; do
-        # timeout: a qemu whose guest pthread_create hangs (seen on one dev host) fails, not stalls
+      # Keyframes are made and mapped (--exercise-mapping): inside feed_frame at 1 and 3 threads,
+      # on the background mapping thread at 2 and 4 (tracking and mapping pools split them); each
+      # pair byte-identical. (The host stage runs all three variants at every count.)
+      # timeout: a qemu whose guest pthread_create hangs (seen on one dev host) fails, not stalls.
+      for run in "mapping 1" "mapping 3" "background 2" "background 4"; do
+        read -r v t <<<"$run"
+        opts=(--exercise-mapping 1)
+        [[ $v == background ]] && opts+=(--background-lag 2)
         timeout 900 qemu-aarch64 -L "$(qemu_root aarch64-linux-gnu)" -cpu max build/aarch64/tests/reliability/reliability_driver \
-          run --data "$e2e/data" --out "$e2e/out_t$t" --threads "$t"
-        cmp "$e2e/out/trajectory.txt" "$e2e/out_t$t/trajectory.txt"
-        diff -r "$e2e/out/keyframes" "$e2e/out_t$t/keyframes"
+          run --data "$e2e/data" --out "$e2e/${v}_t$t" --threads "$t" "${opts[@]}"
+        [[ $(wc -l <"$e2e/${v}_t$t/trajectory.txt") -eq 12 ]] || { echo "e2e: expected 12 poses"; exit 1; }
       done
-      echo "aarch64 e2e: trajectory and keyframes identical for 1, 2, 3 and 4 threads"
+      for v in mapping:1:3 background:2:4; do
+        IFS=: read -r name a b <<<"$v"
+        cmp "$e2e/${name}_t$a/trajectory.txt" "$e2e/${name}_t$b/trajectory.txt"
+        diff -r "$e2e/${name}_t$a/keyframes" "$e2e/${name}_t$b/keyframes"
+      done
+      echo "aarch64 e2e: trajectory and keyframes identical for 1 and 3 threads (mapping) and 2" \
+        "and 4 (background mapping)"
       # The board build (docs/boards.md): the cross-built command and the capture test with the
       # simulated V4L2 driver under qemu, and one `deeptam run` (full loop, shipped int8 model,
       # frames rendered on the host) byte-identical to the x86 build's (scripts/cross-run.sh;

@@ -237,6 +237,11 @@ if(NOT CMAKE_CROSSCOMPILING AND NOT DEEPTAM_SANITIZE AND TARGET deeptam_cli AND 
   add_test(NAME cli.run_outputs
            COMMAND ${DEEPTAM_PYTHON} -m unittest -v run_outputs_test.RunOutputs
            WORKING_DIRECTORY ${CMAKE_CURRENT_SOURCE_DIR}/cli)
+  add_test(NAME cli.background_mapping
+           COMMAND ${DEEPTAM_PYTHON} -m unittest -v background_mapping_test
+           WORKING_DIRECTORY ${CMAKE_CURRENT_SOURCE_DIR}/cli)
+  set_tests_properties(cli.background_mapping PROPERTIES TIMEOUT 600
+                       ENVIRONMENT "PYTHONDONTWRITEBYTECODE=1;DEEPTAM_CLI=$<TARGET_FILE:deeptam_cli>")
   add_test(NAME data.run_outputs_truncated_jpeg
            COMMAND ${DEEPTAM_PYTHON} -m unittest -v run_outputs_test.KitchenTruncatedJpeg
            WORKING_DIRECTORY ${CMAKE_CURRENT_SOURCE_DIR}/cli)
@@ -246,7 +251,7 @@ if(NOT CMAKE_CROSSCOMPILING AND NOT DEEPTAM_SANITIZE AND TARGET deeptam_cli AND 
   set_tests_properties(cli.run_outputs data.run_outputs_truncated_jpeg reliability.kill_run
                        PROPERTIES TIMEOUT 900
                        ENVIRONMENT "PYTHONDONTWRITEBYTECODE=1;DEEPTAM_CLI=$<TARGET_FILE:deeptam_cli>")
-  set_tests_properties(cli.run_outputs PROPERTIES LABELS cli)
+  set_tests_properties(cli.run_outputs cli.background_mapping PROPERTIES LABELS cli)
   set_tests_properties(data.run_outputs_truncated_jpeg PROPERTIES LABELS data
                        SKIP_REGULAR_EXPRESSION "skipped 'needs")
   set_tests_properties(reliability.kill_run PROPERTIES LABELS cli)

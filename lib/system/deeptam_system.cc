@@ -1,6 +1,7 @@
-// DeepTamSystem (docs/design.md §8.4, docs/design.md §8.4). Arena layout (64-byte
-// aligned): tracker | mapper | keyframe store (stored_keyframes × (u8 W·H·3 + float W·H)) |
-// mapper output (cost-volume size) | bootstrap plane W·H.
+// DeepTamSystem (docs/design.md §8.4). Arena layout (64-byte aligned): tracker | mapper |
+// keyframe store (stored_keyframes × (u8 W·H·3 + float W·H)) | mapper output (cost-volume size) |
+// bootstrap plane W·H | with a mapping runner: the queue of frames that arrive while it maps
+// (mapper capacity × u8 W·H·3).
 #include "deeptam/system/deeptam_system.h"
 #include "lib/core/model_lookup.h"
 
@@ -24,6 +25,16 @@ Status check_options(const SystemOptions& o, ErrorInfo* err) {
   if (o.nb_iterations < 0 || o.nb_iterations > mapping::kMaxNarrowBandIterations) {
     return err->set(Status::kInvalidArgument, "system: nb_iterations %d outside 0..%d",
                     o.nb_iterations, mapping::kMaxNarrowBandIterations);
+  }
+  if (o.mapping_runner != nullptr && o.stored_keyframes < 2) {
+    return err->set(Status::kInvalidArgument,
+                    "system: background mapping needs stored_keyframes >= 2 (got %d): the active "
+                    "keyframe stays while the next one is mapped",
+                    o.stored_keyframes);
+  }
+  if (o.activate_after_frames < 0) {
+    return err->set(Status::kInvalidArgument, "system: activate_after_frames %d is negative",
+                    o.activate_after_frames);
   }
   if (!(o.bootstrap_plane_depth_m > 0) || o.bootstrap_frames < 1 || o.refine_every < 0) {
     return err->set(Status::kInvalidArgument,
@@ -72,7 +83,7 @@ const char* keyframe_depth_source_name(KeyframeDepthSource s) {
 struct DeepTamSystem::Layout {
   size_t tracker_bytes = 0, mapper_bytes = 0;
   size_t store_off = 0, rgb_bytes = 0, depth_bytes = 0;
-  size_t mapped_off = 0, plane_off = 0, total = 0;
+  size_t mapped_off = 0, plane_off = 0, queue_off = 0, total = 0;
 };
 
 namespace {
@@ -91,6 +102,8 @@ void layout_rest(const SystemOptions& o, DeepTamSystem::Layout* l) {
   c += arena_align_up(Pm * sizeof(float));
   l->plane_off = c;
   c += arena_align_up(P * sizeof(float));
+  l->queue_off = c;
+  if (o.mapping_runner != nullptr) c += l->rgb_bytes * static_cast<size_t>(m.cost_volume.frames);
   l->total = c;
 }
 
@@ -142,6 +155,8 @@ Status DeepTamSystem::init_store(ByteSpan arena, size_t offset, const Layout& l)
   }
   mapped_ = reinterpret_cast<float*>(a + l.mapped_off);
   plane_ = reinterpret_cast<float*>(a + l.plane_off);
+  queue_rgb_ = options_.mapping_runner != nullptr ? a + l.queue_off : nullptr;
+  queue_stride_ = l.rgb_bytes;
   const size_t P =
       static_cast<size_t>(options_.tracker.width) * static_cast<size_t>(options_.tracker.height);
   const float inv = static_cast<float>(1.0 / options_.bootstrap_plane_depth_m);
@@ -169,6 +184,7 @@ Status DeepTamSystem::init(const ModelView tracking_models[tracking::kNumLevels]
                            const ModelView mapping_models[mapping::kMapperNets],
                            const KernelTable& kernels, ByteSpan arena,
                            const SystemOptions& options) {
+  stop_background();
   ready_ = false;
   error_.clear();
   Layout l;
@@ -194,6 +210,7 @@ Status DeepTamSystem::init(const ModelView tracking_models[tracking::kNumLevels]
 
 Status DeepTamSystem::init(tracking::MotionEstimator* motion, mapping::DepthEstimator* depth,
                            ByteSpan arena, const SystemOptions& options) {
+  stop_background();
   ready_ = false;
   error_.clear();
   Layout l;
@@ -215,7 +232,21 @@ Status DeepTamSystem::init(tracking::MotionEstimator* motion, mapping::DepthEsti
   return init_store(arena, 0, l);
 }
 
+DeepTamSystem::~DeepTamSystem() { stop_background(); }
+
+void DeepTamSystem::stop_background() {
+  if (background_slot_ < 0) return;
+  options_.mapping_runner->wait();
+  background_slot_ = -1;
+  queue_count_ = 0;
+}
+
+int32_t DeepTamSystem::mapping_keyframe() const {
+  return background_slot_ >= 0 ? store_[background_slot_].id : -1;
+}
+
 void DeepTamSystem::reset() {
+  stop_background();
   state_ = SystemState::kUninitialised;
   last_pose_ = options_.init_pose;
   frame_counter_ = 0;
@@ -256,9 +287,14 @@ Status DeepTamSystem::activate(int32_t slot) {
 }
 
 Status DeepTamSystem::map_active_keyframe() {
-  StoredKeyframe& k = store_[active_];
-  Status s = mapper_.compute_depth(options_.nb_iterations, mapped_);
+  const Status s = mapper_.compute_depth(options_.nb_iterations, mapped_);
   if (s != Status::kOk) return error_.set(s, "%s", mapper_.last_error().message());
+  return take_mapped(active_);
+}
+
+// The mapper's result becomes the depth of `slot`, which becomes active.
+Status DeepTamSystem::take_mapped(int32_t slot) {
+  StoredKeyframe& k = store_[slot];
   const int32_t W = options_.tracker.width, H = options_.tracker.height;
   const int32_t w = mapper_.depth_width(), h = mapper_.depth_height();
   if (w == W && h == H) {
@@ -275,12 +311,100 @@ Status DeepTamSystem::map_active_keyframe() {
     }
   }
   k.source = KeyframeDepthSource::kMapped;
-  return activate(active_);
+  return activate(slot);
+}
+
+// ---- background mapping ---------------------------------------------------------------------
+// While a task runs, it owns the mapper and mapped_; feed_frame() touches neither (frames go to
+// the queue) until finish_background() has waited for it.
+
+void DeepTamSystem::mapping_task(void* self) {
+  DeepTamSystem* s = static_cast<DeepTamSystem*>(self);
+  s->background_status_ = s->mapper_.compute_depth(s->options_.nb_iterations, s->mapped_);
+}
+
+void DeepTamSystem::start_background(int32_t slot, bool new_keyframe, SystemFrameResult* out) {
+  background_slot_ = slot;
+  background_new_ = new_keyframe;
+  background_since_ = frame_counter_;
+  background_status_ = Status::kOk;
+  queue_head_ = 0;
+  queue_count_ = 0;
+  out->mapping_started = true;
+  options_.mapping_runner->start(&DeepTamSystem::mapping_task, this);
+}
+
+// At the start of a frame: activates a background mapping that is due (activate_after_frames)
+// or, with 0, one that has finished.
+Status DeepTamSystem::poll_background(SystemFrameResult* out) {
+  if (background_slot_ < 0) return Status::kOk;
+  const int32_t after = options_.activate_after_frames;
+  if (after > 0) {
+    if (frame_counter_ - background_since_ < after) return Status::kOk;
+    out->waited_for_mapping = !options_.mapping_runner->finished();
+  } else if (!options_.mapping_runner->finished()) {
+    return Status::kOk;
+  }
+  return finish_background(out);
+}
+
+// Waits for the background mapping, hands its frames to the mapper and activates its keyframe.
+Status DeepTamSystem::finish_background(SystemFrameResult* out) {
+  options_.mapping_runner->wait();
+  const int32_t slot = background_slot_;
+  background_slot_ = -1;
+  if (background_status_ != Status::kOk) {
+    queue_count_ = 0;
+    return error_.set(background_status_, "%s", mapper_.last_error().message());
+  }
+  const int32_t cap = mapper_.capacity();
+  for (int32_t i = 0; i < queue_count_; ++i) {
+    const int32_t q = (queue_head_ + i) % cap;
+    const Status s =
+        mapper_.add_frame(queue_rgb_ + static_cast<size_t>(q) * queue_stride_, queue_pose_[q]);
+    if (s != Status::kOk) {
+      queue_count_ = 0;
+      return error_.set(s, "%s", mapper_.last_error().message());
+    }
+  }
+  queue_count_ = 0;
+  DEEPTAM_RETURN_IF_ERROR(take_mapped(slot));
+  out->keyframe_mapped = true;
+  out->new_keyframe = background_new_;
+  return Status::kOk;
+}
+
+// A tracked frame for the mapper: into its FIFO, or while a background mapping runs into the
+// queue (a ring of the same capacity: the oldest ages out as it would in the FIFO).
+Status DeepTamSystem::add_or_queue_frame(const uint8_t* rgb, const geometry::Se3& pose) {
+  if (background_slot_ < 0) {
+    const Status s = mapper_.add_frame(rgb, pose);
+    if (s != Status::kOk) return error_.set(s, "%s", mapper_.last_error().message());
+    return Status::kOk;
+  }
+  const int32_t cap = mapper_.capacity();
+  int32_t q = 0;
+  if (queue_count_ < cap) {
+    q = (queue_head_ + queue_count_) % cap;
+    ++queue_count_;
+  } else {
+    q = queue_head_;
+    queue_head_ = (queue_head_ + 1) % cap;
+  }
+  const size_t P =
+      static_cast<size_t>(options_.tracker.width) * static_cast<size_t>(options_.tracker.height);
+  std::memcpy(queue_rgb_ + static_cast<size_t>(q) * queue_stride_, rgb, 3 * P);
+  queue_pose_[q] = pose;
+  return Status::kOk;
 }
 
 Status DeepTamSystem::new_keyframe(const uint8_t* rgb, const float* inverse_depth,
                                    const geometry::Se3& pose, SystemFrameResult* out) {
-  const int32_t slot = (newest_ + 1) % options_.stored_keyframes;
+  int32_t slot = (newest_ + 1) % options_.stored_keyframes;
+  // The active keyframe stays in use while a background mapping makes the next one.
+  if (options_.mapping_runner != nullptr && slot == active_) {
+    slot = (slot + 1) % options_.stored_keyframes;
+  }
   StoredKeyframe& k = store_[slot];
   const size_t P =
       static_cast<size_t>(options_.tracker.width) * static_cast<size_t>(options_.tracker.height);
@@ -289,19 +413,25 @@ Status DeepTamSystem::new_keyframe(const uint8_t* rgb, const float* inverse_dept
   k.id = next_keyframe_id_++;
   k.frame = frame_counter_ - 1;
   newest_ = slot;
-  active_ = slot;
   frames_since_keyframe_ = 0;
   Status s = mapper_.set_keyframe(rgb, pose);  // the buffer stays (§8.1)
   if (s != Status::kOk) return error_.set(s, "%s", mapper_.last_error().message());
-  out->new_keyframe = true;
   const bool use_sensor = inverse_depth != nullptr && (state_ != SystemState::kTracking ||
                                                        options_.sensor_depth_for_all_keyframes);
+  const bool map_now = !use_sensor && state_ == SystemState::kTracking && mapper_.num_frames() > 0;
+  if (map_now && options_.mapping_runner != nullptr) {
+    k.source = KeyframeDepthSource::kNone;
+    start_background(slot, /*new_keyframe=*/true, out);
+    return Status::kOk;
+  }
+  active_ = slot;
+  out->new_keyframe = true;
   if (use_sensor) {
     std::memcpy(k.depth, inverse_depth, P * sizeof(float));
     k.source = KeyframeDepthSource::kSensor;
     return activate(slot);
   }
-  if (state_ == SystemState::kTracking && mapper_.num_frames() > 0) {
+  if (map_now) {
     DEEPTAM_RETURN_IF_ERROR(map_active_keyframe());
     out->keyframe_mapped = true;
     return Status::kOk;
@@ -330,6 +460,7 @@ void DeepTamSystem::fill_result(SystemFrameResult* out) const {
   out->keyframes = next_keyframe_id_;
   out->lost_count = lost_count_;
   out->mapper_frames = mapper_.num_frames();
+  out->mapping_keyframe = mapping_keyframe();
 }
 
 Status DeepTamSystem::feed_frame(const uint8_t* rgb, const float* inverse_depth,
@@ -345,6 +476,7 @@ Status DeepTamSystem::feed_frame(const uint8_t* rgb, const float* inverse_depth,
     fill_result(out);
     return Status::kOk;
   }
+  DEEPTAM_RETURN_IF_ERROR(poll_background(out));
   const geometry::ImageRef im{rgb, geometry::ImageFormat::kRgbU8Hwc, options_.tracker.width,
                               options_.tracker.height};
   Status s = tracker_.track(im, last_pose_, &out->track);
@@ -353,8 +485,11 @@ Status DeepTamSystem::feed_frame(const uint8_t* rgb, const float* inverse_depth,
   if (out->track.failed) {
     out->tracking_failed = true;
     bool recovered = false;
+    const int32_t failed_slot = active_;
+    // Re-tracking and a new bootstrap need the mapper: a background mapping finishes first (its
+    // keyframe, the newest, is then the first tried).
+    if (background_slot_ >= 0) DEEPTAM_RETURN_IF_ERROR(finish_background(out));
     if (options_.retrack_previous_keyframes && state_ == SystemState::kTracking) {
-      const int32_t failed_slot = active_;
       const int32_t K = options_.stored_keyframes;
       for (int32_t i = 0; i < K && !recovered; ++i) {
         const int32_t slot = (newest_ - i + K) % K;
@@ -391,8 +526,7 @@ Status DeepTamSystem::feed_frame(const uint8_t* rgb, const float* inverse_depth,
   }
   last_pose_ = out->track.world_to_current;
   if (state_ == SystemState::kBootstrapping) {
-    s = mapper_.add_frame(rgb, last_pose_);
-    if (s != Status::kOk) return error_.set(s, "%s", mapper_.last_error().message());
+    DEEPTAM_RETURN_IF_ERROR(add_or_queue_frame(rgb, last_pose_));
     ++frames_since_keyframe_;
     double baseline = 0;
     for (int32_t i = 0; i < mapper_.num_frames(); ++i) {
@@ -410,19 +544,30 @@ Status DeepTamSystem::feed_frame(const uint8_t* rgb, const float* inverse_depth,
     fill_result(out);
     return Status::kOk;
   }
+  if (background_slot_ >= 0) {
+    // The next keyframe (or a refinement) is being mapped: no keyframe decision until it is
+    // active.
+    DEEPTAM_RETURN_IF_ERROR(add_or_queue_frame(rgb, last_pose_));
+    ++frames_since_keyframe_;
+    fill_result(out);
+    return Status::kOk;
+  }
   const tracking::KeyframeReason reason = policy_.evaluate(
       keyframe_pose(), last_pose_, out->track.rendered_pixels, out->track.key_valid_pixels);
   out->reason = reason;
   if (reason != tracking::KeyframeReason::kNone) {
     DEEPTAM_RETURN_IF_ERROR(new_keyframe(rgb, inverse_depth, last_pose_, out));
   } else {
-    s = mapper_.add_frame(rgb, last_pose_);
-    if (s != Status::kOk) return error_.set(s, "%s", mapper_.last_error().message());
+    DEEPTAM_RETURN_IF_ERROR(add_or_queue_frame(rgb, last_pose_));
     ++frames_since_keyframe_;
     if (options_.refine_every > 0 && frames_since_keyframe_ % options_.refine_every == 0 &&
         store_[active_].source != KeyframeDepthSource::kSensor) {
-      DEEPTAM_RETURN_IF_ERROR(map_active_keyframe());
-      out->keyframe_mapped = true;
+      if (options_.mapping_runner != nullptr) {
+        start_background(active_, /*new_keyframe=*/false, out);
+      } else {
+        DEEPTAM_RETURN_IF_ERROR(map_active_keyframe());
+        out->keyframe_mapped = true;
+      }
     }
   }
   fill_result(out);

@@ -1,6 +1,7 @@
 // WorkerPool: POSIX threads started once; run() wakes them through an atomic run counter (futex
 // only when one sleeps) and barrier() is a sense-reversing atomic counter. No locks, no heap after
-// start(). See deeptam/thread_pool.h for why.
+// start(). BackgroundThread: one POSIX thread for one task at a time, woken the same way. See
+// deeptam/thread_pool.h for why.
 #include "deeptam/thread_pool.h"
 
 #include <pthread.h>
@@ -66,6 +67,11 @@ void* thread_main(void* p) {
   const StartArgs a = *args;
   __atomic_store_n(&args->pool, nullptr, __ATOMIC_RELEASE);  // start() may reuse its frame now
   a.pool->worker_loop(a.worker);
+  return nullptr;
+}
+
+void* background_main(void* p) {
+  static_cast<BackgroundThread*>(p)->thread_loop();
   return nullptr;
 }
 
@@ -184,6 +190,74 @@ void WorkerPool::barrier(int32_t worker) {
       sched_yield();
     }
   }
+}
+
+// ---- BackgroundThread -----------------------------------------------------------------------
+
+Status BackgroundThread::start_thread() {
+  if (started_) return Status::kInvalidArgument;
+  pthread_t t;
+  if (pthread_create(&t, nullptr, background_main, this) != 0) return Status::kDeviceError;
+  static_assert(sizeof(pthread_t) <= sizeof(uint64_t), "pthread_t fits the handle");
+  std::memcpy(&handle_, &t, sizeof t);
+  started_ = true;
+  return Status::kOk;
+}
+
+BackgroundThread::~BackgroundThread() {
+  if (!started_) return;
+  wait();
+  stopping_ = true;
+  requested_.fetch_add(1, std::memory_order_seq_cst);
+  futex_wake_all(&requested_);
+  pthread_t t;
+  std::memcpy(&t, &handle_, sizeof t);
+  pthread_join(t, nullptr);
+}
+
+void BackgroundThread::thread_loop() {
+  uint32_t seen = 0;
+  for (;;) {
+    // Tasks are rare (a keyframe every few frames): sleep at once, no spinning.
+    uint32_t now;
+    while ((now = requested_.load(std::memory_order_acquire)) == seen) {
+      futex_wait(&requested_, seen);
+    }
+    seen = now;
+    if (stopping_) return;
+    task_(ctx_);
+    // seq_cst pairs with wait()'s increment of waiters_: either the waiter is seen and woken, or
+    // it sees the completion before it sleeps.
+    completed_.store(now, std::memory_order_seq_cst);
+    if (waiters_.load(std::memory_order_seq_cst) > 0) futex_wake_all(&completed_);
+  }
+}
+
+void BackgroundThread::start(Task task, void* ctx) {
+  if (!started_) {
+    task(ctx);
+    return;
+  }
+  task_ = task;
+  ctx_ = ctx;
+  requested_.fetch_add(1, std::memory_order_seq_cst);
+  futex_wake_all(&requested_);
+}
+
+bool BackgroundThread::finished() const {
+  return completed_.load(std::memory_order_acquire) == requested_.load(std::memory_order_relaxed);
+}
+
+void BackgroundThread::wait() {
+  const uint32_t target = requested_.load(std::memory_order_relaxed);
+  for (int32_t i = 0; i < kSpinsBeforeYield; ++i) {
+    if (completed_.load(std::memory_order_acquire) == target) return;
+    cpu_relax();
+  }
+  waiters_.fetch_add(1, std::memory_order_seq_cst);
+  uint32_t now;
+  while ((now = completed_.load(std::memory_order_seq_cst)) != target) futex_wait(&completed_, now);
+  waiters_.fetch_sub(1, std::memory_order_relaxed);
 }
 
 }  // namespace deeptam

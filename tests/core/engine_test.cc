@@ -4,6 +4,7 @@
 #include <sys/mman.h>
 #include <unistd.h>
 
+#include <atomic>
 #include <cstdio>
 #include <cstdlib>
 #include <cstring>
@@ -594,6 +595,67 @@ TEST_F(EngineThreadsTest, AFailingWorkerStopsTheRunWithTheOpNamed) {
     EXPECT_NE(std::strstr(engine.last_error().message(), "conv2d_s8_failtest_reference"), nullptr)
         << engine.last_error().message();
   }
+}
+
+// ---- BackgroundThread (the system's mapping runner) --------------------------------------------
+
+struct CountTask {
+  std::atomic<int32_t> calls{0};
+  int64_t sum = 0;  // written by the task, read after wait(): visibility through the runner
+  int64_t add = 0;
+  static void run(void* p) {
+    CountTask* t = static_cast<CountTask*>(p);
+    // Long enough that wait() often finds the task still running.
+    volatile int64_t spin = 0;
+    for (int i = 0; i < 20000; ++i) spin = spin + i;
+    t->sum += t->add;
+    t->calls.fetch_add(1);
+  }
+};
+
+TEST(BackgroundThreadTest, RunsEachTaskOnceOnItsThreadAndWaitSeesItsWrites) {
+  BackgroundThread runner;
+  EXPECT_TRUE(runner.finished());  // none started
+  runner.wait();                   // returns at once
+  ASSERT_EQ(runner.start_thread(), Status::kOk);
+  EXPECT_EQ(runner.start_thread(), Status::kInvalidArgument);
+  CountTask t;
+  int64_t expect = 0;
+  for (int i = 0; i < 2000; ++i) {
+    t.add = i;
+    expect += i;
+    runner.start(&CountTask::run, &t);
+    if (i % 3 == 0) {
+      while (!runner.finished()) {
+      }
+    } else {
+      runner.wait();
+    }
+    EXPECT_TRUE(runner.finished());
+    ASSERT_EQ(t.sum, expect) << "task " << i;
+  }
+  EXPECT_EQ(t.calls.load(), 2000);
+}
+
+TEST(BackgroundThreadTest, WithoutItsThreadTheTaskRunsOnTheCaller) {
+  BackgroundThread runner;
+  CountTask t;
+  t.add = 5;
+  runner.start(&CountTask::run, &t);
+  EXPECT_EQ(t.calls.load(), 1);
+  EXPECT_EQ(t.sum, 5);
+  EXPECT_TRUE(runner.finished());
+}
+
+TEST(BackgroundThreadTest, DestructorWaitsForARunningTask) {
+  CountTask t;
+  t.add = 1;
+  {
+    BackgroundThread runner;
+    ASSERT_EQ(runner.start_thread(), Status::kOk);
+    runner.start(&CountTask::run, &t);
+  }
+  EXPECT_EQ(t.calls.load(), 1);
 }
 
 }  // namespace

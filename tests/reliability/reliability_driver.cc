@@ -20,6 +20,12 @@
 // Model options: --width W (0.125) --labels L (8) --resolution half|full (half), --cv-frames N
 // (10: frames per cost volume, the mapper's FIFO), --nb-iterations N (3). run and soak also take
 // --threads N (1): the engines and cost volumes split over N threads (the same bytes for any N).
+// run also takes --background-lag L (0): with L >= 1 keyframes are mapped on a background thread
+// (SystemOptions::mapping_runner) and become active L frames after the frame that made them;
+// the N threads are split, N - N/2 tracking and the rest (at least 1) mapping. --exercise-mapping 1
+// (run): the tracker's quality rules off (all but the non-finite one), keyframes at 1 m / 30
+// degrees, refinement every 3 frames: random weights then keep tracking, so keyframes are made
+// and mapped (with the defaults every frame after the first is lost).
 #include <sys/stat.h>
 
 #include <chrono>
@@ -78,7 +84,12 @@ struct Args {
   bool half = true;
   int cv_frames = mapping::kReferenceKeepFrames;  // mapper FIFO / frames per cost volume
   int nb_iterations = mapping::kDefaultNarrowBandIterations;
-  int threads = 1;  // run / soak: engine and cost-volume threads (results must not change)
+  int threads = 1;         // run / soak: engine and cost-volume threads (results must not change)
+  int background_lag = 0;  // run: 0 = keyframes mapped inside feed_frame()
+  // run: settings under which random weights make and map keyframes (otherwise every frame
+  // after the first is lost): the tracker's quality rules off but the non-finite one, new
+  // keyframes at 1 m / 30 degrees (no valid-pixel rule), refinement every 3 frames.
+  bool exercise_mapping = false;
 };
 
 bool parse_args(int argc, char** argv, Args* a, std::string* error) {
@@ -118,6 +129,10 @@ bool parse_args(int argc, char** argv, Args* a, std::string* error) {
       a->nb_iterations = std::atoi(v);
     else if (k == "--threads")
       a->threads = std::atoi(v);
+    else if (k == "--background-lag")
+      a->background_lag = std::atoi(v);
+    else if (k == "--exercise-mapping")
+      a->exercise_mapping = std::strcmp(v, "1") == 0;
     else if (k == "--resolution") {
       if (std::strcmp(v, "half") != 0 && std::strcmp(v, "full") != 0) {
         *error = "--resolution must be half or full";
@@ -130,8 +145,10 @@ bool parse_args(int argc, char** argv, Args* a, std::string* error) {
     }
   }
   if (a->sample_every < 1 || a->labels < 2 || !(a->width > 0) || a->cv_frames < 1 ||
-      a->nb_iterations < 0 || a->threads < 1 || a->threads > kMaxThreads) {
-    *error = "bad --sample-every, --labels, --width, --cv-frames, --nb-iterations or --threads";
+      a->nb_iterations < 0 || a->threads < 1 || a->threads > kMaxThreads || a->background_lag < 0) {
+    *error =
+        "bad --sample-every, --labels, --width, --cv-frames, --nb-iterations, --threads or "
+        "--background-lag";
     return false;
   }
   return true;
@@ -144,22 +161,50 @@ system::SystemOptions system_options(const Args& a, const geometry::Se3& init_po
   char why[256] = {0};
   *ok = isa_options_from_env(&o.tracker.engine, why, sizeof why) == Status::kOk;
   if (!*ok) *error = std::string("DEEPTAM_ISA: ") + why;
-  if (a.threads > 1) {
-    static WorkerPool pool;  // one pool for the process, started once
-    if (pool.num_threads() == 1 && pool.start(a.threads) != Status::kOk) {
+  // Pools and the mapping thread of the process, started once (they outlive every system).
+  static WorkerPool pool, mapping_pool;
+  static BackgroundThread mapping_thread;
+  const auto use_pool = [&](WorkerPool* p, int32_t n, EngineOptions* e) {
+    if (n < 2) return;
+    if (p->num_threads() == 1 && p->start(n) != Status::kOk) {
       *ok = false;
-      *error = "cannot start " + std::to_string(a.threads) + " threads";
+      *error = "cannot start " + std::to_string(n) + " threads";
     }
-    o.tracker.engine.threads = a.threads;
-    o.tracker.engine.pool = &pool;
-  }
+    e->threads = n;
+    e->pool = p;
+  };
   o.mapper.engine = o.tracker.engine;
+  if (a.background_lag > 0) {
+    use_pool(&pool, a.threads - a.threads / 2, &o.tracker.engine);
+    use_pool(&mapping_pool, a.threads / 2, &o.mapper.engine);
+    if (!mapping_thread.running() && mapping_thread.start_thread() != Status::kOk) {
+      *ok = false;
+      *error = "cannot start the mapping thread";
+    }
+    o.mapping_runner = &mapping_thread;
+    o.activate_after_frames = a.background_lag;
+  } else {
+    use_pool(&pool, a.threads, &o.tracker.engine);
+    o.mapper.engine = o.tracker.engine;
+  }
   o.mapper.cost_volume.labels = a.labels;
   o.mapper.cost_volume.resolution =
       a.half ? mapping::CostVolumeResolution::kHalf : mapping::CostVolumeResolution::kFull;
   o.mapper.cost_volume.frames = a.cv_frames;
   o.nb_iterations = a.nb_iterations;
   o.init_pose = init_pose;
+  if (a.exercise_mapping) {
+    o.tracker.quality.max_translation_spread_m = 0;
+    o.tracker.quality.max_rotation_spread_rad = 0;
+    o.tracker.quality.min_rendered_fraction = 0;
+    o.tracker.quality.max_frame_translation_m = 0;
+    o.tracker.quality.max_frame_rotation_rad = 0;
+    // Random poses move far: a keyframe only every few frames, each refined every 3.
+    o.policy.distance_threshold_m = 1.0;
+    o.policy.angle_threshold_deg = 30.0;
+    o.policy.valid_pixel_ratio = 0;
+    o.refine_every = 3;
+  }
   return o;
 }
 

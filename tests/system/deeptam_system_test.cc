@@ -10,6 +10,7 @@
 #include <cstdio>
 #include <cstdlib>
 #include <cstring>
+#include <functional>
 #include <limits>
 #include <memory>
 #include <string>
@@ -313,6 +314,257 @@ TEST(SystemOracle, ZeroAllocationsPerFrame) {
   }
   EXPECT_EQ(test::allocation_count() - before, 0);
   EXPECT_GE(r.sys.keyframes(), 2);
+}
+
+// ---- background mapping --------------------------------------------------------------------
+
+// A runner that runs its task only when asked (finish_now) or waited for: the latest a task can
+// finish, so the tests see exactly what the system does while a mapping is in flight.
+class DeferredRunner final : public BackgroundRunner {
+ public:
+  int started = 0;
+  void start(Task task, void* ctx) override {
+    ASSERT_TRUE(task_ == nullptr) << "a second task before the first was waited for";
+    task_ = task;
+    ctx_ = ctx;
+    ++started;
+  }
+  bool finished() const override { return task_ == nullptr; }
+  void wait() override { finish_now(); }
+  void finish_now() {
+    if (task_ == nullptr) return;
+    Task t = task_;
+    task_ = nullptr;
+    t(ctx_);
+  }
+
+ private:
+  Task task_ = nullptr;
+  void* ctx_ = nullptr;
+};
+
+struct FrameLog {
+  std::vector<SystemFrameResult> r;
+  std::vector<std::vector<float>> kf_depth;  // the active keyframe's depth after each frame
+};
+
+void run_oracle(const Seq& s, const SystemOptions& o, FrameLog* log, OracleRun* r,
+                const std::function<void(int, SystemFrameResult*)>& after = nullptr) {
+  init_oracle(o, r);
+  const size_t P = static_cast<size_t>(s.w * s.h);
+  for (size_t i = 0; i < s.rgb.size(); ++i) {
+    r->motion.truth = s.pose[i];
+    SystemFrameResult fr;
+    ASSERT_EQ(r->sys.feed_frame(s.rgb[i].data(), nullptr, &fr), Status::kOk)
+        << r->sys.last_error().message();
+    if (after) after(static_cast<int>(i), &fr);
+    log->r.push_back(fr);
+    const float* d = r->sys.keyframe_depth();
+    log->kf_depth.emplace_back(d, d + P);
+  }
+}
+
+TEST(SystemBackground, KeyframeActivatesAfterItsLagWithTheDepthMappedAtItsFrame) {
+  const int W = 128, H = 96, N = 30, kLag = 3;
+  const Seq s = render(W, H, N, 3, 10.0);
+  SystemOptions o = oracle_options(W, H);
+  o.init_pose = s.pose[0];
+  DeferredRunner runner;  // declared first: it must outlive the systems
+  FrameLog sync_log, bg_log;
+  OracleRun sync_run, bg_run;
+  run_oracle(s, o, &sync_log, &sync_run);
+  o.mapping_runner = &runner;
+  o.activate_after_frames = kLag;
+  run_oracle(s, o, &bg_log, &bg_run);
+  // The first keyframe after the bootstrap is made at the same frame in both runs (the poses are
+  // the oracle's so far); sync maps and activates it there, background kLag frames later.
+  int k = -1;
+  for (int i = 0; i < N && k < 0; ++i) {
+    if (sync_log.r[i].new_keyframe && sync_log.r[i].keyframe_id == 1) k = i;
+  }
+  ASSERT_GT(k, 0) << "no second keyframe in the sync run";
+  ASSERT_LT(k + kLag, N);
+  const SystemFrameResult& start = bg_log.r[static_cast<size_t>(k)];
+  EXPECT_TRUE(start.mapping_started);
+  EXPECT_FALSE(start.new_keyframe);
+  EXPECT_FALSE(start.keyframe_mapped);
+  EXPECT_EQ(start.mapping_keyframe, 1);
+  EXPECT_EQ(start.keyframe_id, 0);  // tracking goes on against keyframe 0
+  for (int i = k + 1; i < k + kLag; ++i) {
+    const SystemFrameResult& fr = bg_log.r[static_cast<size_t>(i)];
+    EXPECT_EQ(fr.keyframe_id, 0) << "frame " << i;
+    EXPECT_EQ(fr.mapping_keyframe, 1) << "frame " << i;
+    EXPECT_FALSE(fr.new_keyframe) << "frame " << i;  // no keyframe decision while mapping
+    EXPECT_FALSE(fr.mapping_started) << "frame " << i;
+  }
+  const SystemFrameResult& act = bg_log.r[static_cast<size_t>(k + kLag)];
+  EXPECT_TRUE(act.new_keyframe);
+  EXPECT_TRUE(act.keyframe_mapped);
+  EXPECT_TRUE(act.waited_for_mapping);  // the deferred runner had not run it
+  EXPECT_EQ(act.keyframe_id, 1);
+  EXPECT_EQ(act.keyframe_frame, k);
+  EXPECT_NE(act.mapping_keyframe, 1);  // (the policy may start the next one at once)
+  EXPECT_EQ(act.depth_source, KeyframeDepthSource::kMapped);
+  // The depth is the one the sync run mapped from the same buffer at frame k, bit for bit: the
+  // frames that arrived meanwhile waited in the queue.
+  EXPECT_EQ(std::memcmp(bg_log.kf_depth[static_cast<size_t>(k + kLag)].data(),
+                        sync_log.kf_depth[static_cast<size_t>(k)].data(),
+                        static_cast<size_t>(W * H) * sizeof(float)),
+            0);
+  // ... and then entered the mapper in order: its buffer holds the sync run's frames.
+  EXPECT_EQ(act.mapper_frames, sync_log.r[static_cast<size_t>(k + kLag)].mapper_frames);
+  EXPECT_GE(runner.started, 2);
+  double max_t_err = 0;
+  for (int i = 0; i < N; ++i) {
+    const SystemFrameResult& fr = bg_log.r[static_cast<size_t>(i)];
+    EXPECT_FALSE(fr.lost) << "frame " << i;
+    max_t_err =
+        std::max(max_t_err, (fr.world_to_camera.t - s.pose[static_cast<size_t>(i)].t).norm());
+  }
+  EXPECT_LT(max_t_err, 1e-3);
+  std::printf(
+      "background mapping, lag %d: keyframe 1 made at frame %d, active at %d; %d "
+      "keyframes (sync %d), %d mappings started\n",
+      kLag, k, k + kLag, bg_run.sys.keyframes(), sync_run.sys.keyframes(), runner.started);
+}
+
+TEST(SystemBackground, ARealThreadGivesTheDeferredRunnersResults) {
+  const int W = 128, H = 96, N = 30;
+  const Seq s = render(W, H, N, 3, 10.0);
+  SystemOptions o = oracle_options(W, H);
+  o.init_pose = s.pose[0];
+  o.refine_every = 4;
+  o.activate_after_frames = 2;
+  DeferredRunner deferred;
+  BackgroundThread thread;  // both declared first: they must outlive the systems
+  ASSERT_EQ(thread.start_thread(), Status::kOk);
+  o.mapping_runner = &deferred;
+  FrameLog a, b;
+  OracleRun ra, rb;
+  run_oracle(s, o, &a, &ra);
+  o.mapping_runner = &thread;
+  run_oracle(s, o, &b, &rb);
+  int refinements = 0, waits = 0;
+  for (size_t i = 0; i < a.r.size(); ++i) {
+    EXPECT_EQ(a.r[i].world_to_camera.t, b.r[i].world_to_camera.t) << "frame " << i;
+    EXPECT_EQ(a.r[i].world_to_camera.R, b.r[i].world_to_camera.R) << "frame " << i;
+    EXPECT_EQ(a.r[i].keyframe_id, b.r[i].keyframe_id) << "frame " << i;
+    EXPECT_EQ(a.r[i].mapping_keyframe, b.r[i].mapping_keyframe) << "frame " << i;
+    EXPECT_EQ(a.r[i].mapper_frames, b.r[i].mapper_frames) << "frame " << i;
+    EXPECT_EQ(a.kf_depth[i], b.kf_depth[i]) << "frame " << i;
+    refinements += b.r[i].keyframe_mapped && !b.r[i].new_keyframe && !b.r[i].bootstrap_completed;
+    waits += b.r[i].waited_for_mapping;
+  }
+  EXPECT_GE(refinements, 1);
+  std::printf(
+      "real thread = deferred runner over %d frames: %d keyframes, %d refinements, %d "
+      "frames waited for the thread\n",
+      N, rb.sys.keyframes(), refinements, waits);
+}
+
+TEST(SystemBackground, WithoutALagTheKeyframeIsUsedOnceItsMappingHasFinished) {
+  const int W = 128, H = 96, N = 30;
+  const Seq s = render(W, H, N, 3, 10.0);
+  SystemOptions o = oracle_options(W, H);
+  o.init_pose = s.pose[0];
+  DeferredRunner runner;
+  o.mapping_runner = &runner;
+  o.activate_after_frames = 0;
+  FrameLog log;
+  OracleRun r;
+  int started_at = -1, finish_at = -1, active_at = -1;
+  run_oracle(s, o, &log, &r, [&](int i, SystemFrameResult* fr) {
+    if (fr->mapping_started && started_at < 0) {
+      started_at = i;
+      finish_at = i + 6;  // the "thread" takes 6 frames
+    }
+    if (i == finish_at) runner.finish_now();
+    if (fr->keyframe_mapped && started_at >= 0 && active_at < 0) active_at = i;
+  });
+  ASSERT_GE(started_at, 0);
+  for (int i = started_at; i <= finish_at; ++i) {
+    EXPECT_EQ(log.r[static_cast<size_t>(i)].mapping_keyframe, 1) << "frame " << i;
+    EXPECT_FALSE(log.r[static_cast<size_t>(i)].waited_for_mapping);
+  }
+  EXPECT_EQ(active_at, finish_at + 1);  // the first frame that finds it finished
+  EXPECT_EQ(log.r[static_cast<size_t>(active_at)].keyframe_id, 1);
+}
+
+TEST(SystemBackground, FailureWhileMappingFinishesItThenRetracksOrBootstraps) {
+  const int W = 128, H = 96, N = 30;
+  const Seq s = render(W, H, N, 3, 10.0);
+  SystemOptions o = oracle_options(W, H);
+  o.init_pose = s.pose[0];
+  DeferredRunner runner;
+  o.mapping_runner = &runner;
+  o.activate_after_frames = 4;
+  FrameLog log;
+  OracleRun r;
+  int started_at = -1, lost_at = -1;
+  run_oracle(s, o, &log, &r, [&](int i, SystemFrameResult* fr) {
+    if (fr->mapping_started && started_at < 0) {
+      started_at = i;
+      r.motion.fail_calls = 100;  // the next frames fail against every keyframe
+    }
+    if (fr->lost && lost_at < 0) {
+      lost_at = i;
+      r.motion.fail_calls = 0;
+    }
+  });
+  ASSERT_GE(started_at, 0);
+  EXPECT_EQ(lost_at, started_at + 1);
+  const SystemFrameResult& fr = log.r[static_cast<size_t>(lost_at)];
+  EXPECT_TRUE(fr.keyframe_mapped);  // the mapping was finished first ...
+  EXPECT_EQ(fr.mapping_keyframe, -1);
+  EXPECT_EQ(fr.state, SystemState::kBootstrapping);  // ... then a new bootstrap started
+}
+
+TEST(SystemBackground, BadOptionsAreNamed) {
+  DeferredRunner runner;
+  SystemOptions o = oracle_options(128, 96);
+  o.mapping_runner = &runner;
+  o.stored_keyframes = 1;
+  size_t bytes = 0;
+  ErrorInfo err;
+  EXPECT_EQ(DeepTamSystem::required_arena_bytes(o, &bytes, &err), Status::kInvalidArgument);
+  EXPECT_NE(std::strstr(err.message(), "stored_keyframes >= 2"), nullptr) << err.message();
+  o.stored_keyframes = 2;
+  o.activate_after_frames = -1;
+  EXPECT_EQ(DeepTamSystem::required_arena_bytes(o, &bytes, &err), Status::kInvalidArgument);
+  EXPECT_NE(std::strstr(err.message(), "activate_after_frames"), nullptr) << err.message();
+  // The queue of frames is planned in the arena: exactly the mapper's capacity of images.
+  o.activate_after_frames = 2;
+  size_t with = 0, without = 0;
+  ASSERT_EQ(DeepTamSystem::required_arena_bytes(o, &with, &err), Status::kOk);
+  o.mapping_runner = nullptr;
+  ASSERT_EQ(DeepTamSystem::required_arena_bytes(o, &without, &err), Status::kOk);
+  EXPECT_EQ(with - without, static_cast<size_t>(o.mapper.cost_volume.frames) *
+                                ((static_cast<size_t>(128 * 96 * 3) + 63) / 64 * 64));
+}
+
+TEST(SystemBackground, ZeroAllocationsPerFrameOnARealThread) {
+  if (!test::alloc_counter_active()) GTEST_SKIP() << "allocation counter inactive";
+  const int W = 128, H = 96, N = 20;
+  const Seq s = render(W, H, N, 3, 10.0);
+  SystemOptions o = oracle_options(W, H);
+  o.init_pose = s.pose[0];
+  o.refine_every = 3;
+  BackgroundThread thread;
+  ASSERT_EQ(thread.start_thread(), Status::kOk);
+  o.mapping_runner = &thread;
+  o.activate_after_frames = 2;
+  OracleRun r;
+  init_oracle(o, &r);
+  const int64_t before = test::allocation_count();
+  int started = 0;
+  for (int i = 0; i < N; ++i) {
+    r.motion.truth = s.pose[static_cast<size_t>(i)];
+    SystemFrameResult fr;
+    ASSERT_EQ(r.sys.feed_frame(s.rgb[static_cast<size_t>(i)].data(), nullptr, &fr), Status::kOk);
+    started += fr.mapping_started;
+  }
+  EXPECT_EQ(test::allocation_count() - before, 0);
+  EXPECT_GE(started, 2);
 }
 
 // ---- random-weight float networks ----------------------------------------------------------

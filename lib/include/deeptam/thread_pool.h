@@ -49,6 +49,25 @@ class ThreadPool {
   ~ThreadPool() = default;
 };
 
+/// One task at a time on a thread other than the caller's: what DeepTamSystem needs to map a
+/// keyframe while the caller goes on tracking (SystemOptions::mapping_runner). Implementations
+/// must make start(), finished() and wait() free of heap allocation and locks.
+class BackgroundRunner {
+ public:
+  using Task = void (*)(void* ctx);
+  /// Starts task(ctx) on the runner's thread and returns at once. One task at a time: the
+  /// previous one must have been waited for.
+  virtual void start(Task task, void* ctx) = 0;
+  /// True once the started task has returned (its writes are visible to the caller then);
+  /// true when none was started. Never blocks.
+  virtual bool finished() const = 0;
+  /// Returns once the started task has returned (at once when it has, or none was started).
+  virtual void wait() = 0;
+
+ protected:
+  ~BackgroundRunner() = default;
+};
+
 /// Cores this process may run on (sched_getaffinity), at least 1.
 int32_t available_cores();
 
@@ -87,6 +106,40 @@ class WorkerPool final : public ThreadPool {
   alignas(64) std::atomic<int32_t> finished_{0};  // workers done with the current run
   alignas(64) std::atomic<int32_t> arrived_{0};   // barrier
   alignas(64) std::atomic<uint32_t> barrier_generation_{0};
+};
+
+/// The runner of ports/cpu: one POSIX thread started once by start_thread(), woken through an
+/// atomic counter (futex when it sleeps), as WorkerPool's workers. Not copyable or movable; the
+/// destructor waits for a running task, then stops and joins the thread.
+class BackgroundThread final : public BackgroundRunner {
+ public:
+  BackgroundThread() = default;
+  ~BackgroundThread();
+  BackgroundThread(const BackgroundThread&) = delete;
+  BackgroundThread& operator=(const BackgroundThread&) = delete;
+
+  /// Starts the thread. kInvalidArgument for a second call; kDeviceError when the OS refuses.
+  Status start_thread();
+  bool running() const { return started_; }
+
+  /// start() before start_thread() runs the task on the calling thread (a runner that is not
+  /// running yet still runs what it is given).
+  void start(Task task, void* ctx) override;
+  bool finished() const override;
+  void wait() override;
+
+  /// Implementation detail: the entry point of the thread.
+  void thread_loop();
+
+ private:
+  bool started_ = false;
+  uint64_t handle_ = 0;  // pthread_t
+  Task task_ = nullptr;
+  void* ctx_ = nullptr;
+  bool stopping_ = false;
+  alignas(64) std::atomic<uint32_t> requested_{0};  // futex word of the thread: tasks started
+  alignas(64) std::atomic<uint32_t> completed_{0};  // futex word of wait(): tasks returned
+  alignas(64) std::atomic<int32_t> waiters_{0};
 };
 
 }  // namespace deeptam

@@ -27,6 +27,7 @@
 #include "deeptam/mapping/mapper.h"
 #include "deeptam/model.h"
 #include "deeptam/status.h"
+#include "deeptam/thread_pool.h"
 #include "deeptam/tracking/tracker.h"
 
 namespace deeptam {
@@ -73,6 +74,21 @@ struct SystemOptions {
   /// Try re-tracking a failed frame against the stored keyframes (newest first) before
   /// declaring tracking lost.
   bool retrack_previous_keyframes = true;
+
+  // ---- background mapping (docs/mapping.md "Background mapping") ----
+  /// Null: a keyframe is mapped inside the feed_frame() that makes it (tracking waits for it).
+  /// Set: after the bootstrap, new keyframes and refinements are mapped by this runner's task
+  /// while feed_frame() goes on tracking against the previous keyframe; the mapped keyframe
+  /// becomes active later (activate_after_frames). The mapper's engines should then have their
+  /// own pool (MapperOptions::engine), not the tracker's: a pool runs one run() at a time. The
+  /// runner must outlive the system; stored_keyframes must be >= 2.
+  BackgroundRunner* mapping_runner = nullptr;
+  /// With a runner, a keyframe mapped in the background becomes active at the feed_frame()
+  /// this many frames after the one that made it, which waits for the mapping when it has not
+  /// finished: the results depend on this count, never on timing (recorded sequences, tests).
+  /// 0: at the first feed_frame() that finds the mapping finished; tracking never waits, and the
+  /// results depend on timing (live cameras).
+  int32_t activate_after_frames = 0;
 };
 
 /// What the system is doing.
@@ -117,13 +133,27 @@ struct SystemFrameResult {
   int32_t lost_count = 0;       ///< times tracking was lost so far
   int32_t mapper_frames = 0;    ///< frames in the mapper's buffer
   tracking::TrackResult track;  ///< valid when tracked (the active keyframe's attempt)
+
+  // ---- background mapping ----
+  /// A background mapping started at this frame (of keyframe mapping_keyframe: a new one, not
+  /// active yet, or a refinement of the active one).
+  bool mapping_started = false;
+  /// Id of the keyframe being mapped in the background after this frame; -1 when none.
+  int32_t mapping_keyframe = -1;
+  /// This frame waited for a background mapping (activate_after_frames reached before it
+  /// finished). keyframe_mapped (and new_keyframe for a new keyframe) report its activation.
+  bool waited_for_mapping = false;
 };
 
-/// The full loop of one camera. Not copyable or movable after init; not thread safe. Tracker,
-/// Mapper and the keyframe store live in the caller's arena; feed_frame() allocates nothing.
+/// The full loop of one camera. Not copyable or movable after init; call it from one thread
+/// (with a mapping runner, the system itself hands the mapper to the runner's thread and back).
+/// Tracker, Mapper and the keyframe store live in the caller's arena; feed_frame() allocates
+/// nothing.
 class DeepTamSystem {
  public:
   DeepTamSystem() = default;
+  /// Waits for a background mapping that is still running.
+  ~DeepTamSystem();
   DeepTamSystem(const DeepTamSystem&) = delete;
   DeepTamSystem& operator=(const DeepTamSystem&) = delete;
 
@@ -151,8 +181,11 @@ class DeepTamSystem {
   /// One frame: `rgb` u8 W×H×3; `inverse_depth` (W×H, m⁻¹, invalid = non-finite or <= 0) when
   /// the source has sensor depth, else nullptr. No heap allocation.
   Status feed_frame(const uint8_t* rgb, const float* inverse_depth, SystemFrameResult* out);
-  /// Forgets everything; the next frame bootstraps again at options.init_pose.
+  /// Forgets everything (after waiting for a background mapping); the next frame bootstraps
+  /// again at options.init_pose.
   void reset();
+  /// Id of the keyframe a background mapping is working on; -1 when none.
+  int32_t mapping_keyframe() const;
 
   bool ready() const { return ready_; }
   SystemState state() const { return state_; }
@@ -165,7 +198,8 @@ class DeepTamSystem {
   int32_t keyframe_id() const;
   int64_t keyframe_frame() const;
   KeyframeDepthSource keyframe_depth_source() const;
-  /// The mapper's last result at the cost-volume size (depth_width() × depth_height()).
+  /// The mapper's last result at the cost-volume size (depth_width() × depth_height()); while a
+  /// background mapping runs (mapping_keyframe() >= 0) it is being written.
   const float* mapped_depth() const { return mapped_; }
   int32_t mapped_width() const { return mapper_.depth_width(); }
   int32_t mapped_height() const { return mapper_.depth_height(); }
@@ -191,8 +225,16 @@ class DeepTamSystem {
   Status new_keyframe(const uint8_t* rgb, const float* inverse_depth, const geometry::Se3& pose,
                       SystemFrameResult* out);
   Status map_active_keyframe();
+  Status take_mapped(int32_t slot);
   Status activate(int32_t slot);
   void fill_result(SystemFrameResult* out) const;
+  // Background mapping.
+  static void mapping_task(void* self);
+  void start_background(int32_t slot, bool new_keyframe, SystemFrameResult* out);
+  Status poll_background(SystemFrameResult* out);
+  Status finish_background(SystemFrameResult* out);
+  Status add_or_queue_frame(const uint8_t* rgb, const geometry::Se3& pose);
+  void stop_background();
 
   SystemOptions options_;
   tracking::Tracker tracker_;
@@ -209,6 +251,17 @@ class DeepTamSystem {
   int32_t next_keyframe_id_ = 0;
   int32_t lost_count_ = 0;
   int32_t frames_since_keyframe_ = 0;
+  // Background mapping: the slot being mapped (-1: none), whether it is a new keyframe, the
+  // frame that started it, the task's status, and the frames that arrive meanwhile (a ring of
+  // the mapper's capacity; they enter the mapper once the task has finished).
+  int32_t background_slot_ = -1;
+  bool background_new_ = false;
+  int64_t background_since_ = 0;
+  Status background_status_ = Status::kOk;
+  uint8_t* queue_rgb_ = nullptr;
+  size_t queue_stride_ = 0;
+  geometry::Se3 queue_pose_[mapping::kMaxCostVolumeFrames];
+  int32_t queue_head_ = 0, queue_count_ = 0;
   bool ready_ = false;
   ErrorInfo error_;
 };
