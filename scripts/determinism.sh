@@ -6,6 +6,9 @@
 # by sha256 (tests/reliability/reliability_driver.cc writes them; docs/reliability.md).
 # Each path runs at 1 thread, and the default path (no DEEPTAM_ISA) of each architecture also at
 # 2, 3 and 4 threads (the engine's pool and the cost volumes): every row must be identical.
+# Then the loop with background mapping (--exercise-mapping 1 --background-lag 2: keyframes made
+# and mapped on their own thread and pool, active 2 frames later) at 1-4 threads natively and 2
+# and 4 under qemu: a second group of rows, identical among themselves.
 # Usage: scripts/determinism.sh        env: BUILD (host tree, default build/host-release),
 #        ARM_BUILD (default build/aarch64), FRAMES (default 40), JOBS
 set -euo pipefail
@@ -31,10 +34,10 @@ status=0
 printf '\n%-8s %-10s %-7s %-16s %-16s %-4s %s\n' arch path threads trajectory_sha256 depth_sha256 kfs note
 row() {  # arch isa threads command...   (isa "default": no DEEPTAM_ISA)
   local arch=$1 isa=$2 threads=$3; shift 3
-  local out=$WORK/out_${arch}_${isa}_t$threads log=$WORK/${arch}_${isa}_t$threads.log
+  local out=$WORK/out_${arch}_${isa}_t$threads$SUFFIX log=$WORK/${arch}_${isa}_t$threads$SUFFIX.log
   local env=(env)
   [[ $isa == default ]] || env=(env DEEPTAM_ISA="$isa")
-  if ! "${env[@]}" "$@" run --data "$WORK/data" --out "$out" --threads "$threads" >"$log" 2>&1; then
+  if ! "${env[@]}" "$@" run --data "$WORK/data" --out "$out" --threads "$threads" "${EXTRA[@]}" >"$log" 2>&1; then
     if grep -q "DEEPTAM_ISA" "$log"; then
       printf '%-8s %-10s %-7s %-16s %-16s %-4s %s\n' "$arch" "$isa" "$threads" n/a n/a - "$(tail -1 "$log" | cut -c1-90)"
       return
@@ -53,12 +56,17 @@ row() {  # arch isa threads command...   (isa "default": no DEEPTAM_ISA)
          <(cut -d' ' -f1-13 "$out/trajectory.txt") | head -4 || true
   fi
 }
+EXTRA=() SUFFIX=""
 for isa in reference sse41 avx2 avx512vnni; do row x86_64 "$isa" 1 "$HOST"; done
 for t in 2 3 4; do row x86_64 default "$t" "$HOST"; done
 source scripts/lib/qemu_root.sh
 QEMU=(qemu-aarch64 -L "$(qemu_root aarch64-linux-gnu)" -cpu max)
 for isa in reference neon neon_dot; do row aarch64 "$isa" 1 "${QEMU[@]}" "$ARM"; done
 for t in 2 3 4; do row aarch64 default "$t" "${QEMU[@]}" "$ARM"; done
+echo "background mapping (--exercise-mapping 1 --background-lag 2: keyframes made and mapped):"
+EXTRA=(--exercise-mapping 1 --background-lag 2) SUFFIX=_bg ref=""
+for t in 1 2 3 4; do row x86_64 default "$t" "$HOST"; done
+for t in 2 4; do row aarch64 default "$t" "${QEMU[@]}" "$ARM"; done
 echo
 sed -n 1p "$WORK/x86_64_reference_t1.log"
 if ((status == 0)); then echo "all identical"; else echo "NOT identical"; fi
