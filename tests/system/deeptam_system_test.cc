@@ -364,6 +364,15 @@ void run_oracle(const Seq& s, const SystemOptions& o, FrameLog* log, OracleRun* 
   }
 }
 
+// The oracle loop's options for `s` with `runner` and its activation rule.
+SystemOptions background_options(const Seq& s, BackgroundRunner* runner, int32_t after) {
+  SystemOptions o = oracle_options(s.w, s.h);
+  o.init_pose = s.pose[0];
+  o.mapping_runner = runner;
+  o.activate_after_frames = after;
+  return o;
+}
+
 TEST(SystemBackground, KeyframeActivatesAfterItsLagWithTheDepthMappedAtItsFrame) {
   const int W = 128, H = 96, N = 30, kLag = 3;
   const Seq s = render(W, H, N, 3, 10.0);
@@ -465,11 +474,8 @@ TEST(SystemBackground, ARealThreadGivesTheDeferredRunnersResults) {
 TEST(SystemBackground, WithoutALagTheKeyframeIsUsedOnceItsMappingHasFinished) {
   const int W = 128, H = 96, N = 30;
   const Seq s = render(W, H, N, 3, 10.0);
-  SystemOptions o = oracle_options(W, H);
-  o.init_pose = s.pose[0];
   DeferredRunner runner;
-  o.mapping_runner = &runner;
-  o.activate_after_frames = 0;
+  const SystemOptions o = background_options(s, &runner, 0);
   FrameLog log;
   OracleRun r;
   int started_at = -1, finish_at = -1, active_at = -1;
@@ -493,11 +499,8 @@ TEST(SystemBackground, WithoutALagTheKeyframeIsUsedOnceItsMappingHasFinished) {
 TEST(SystemBackground, FailureWhileMappingFinishesItThenRetracksOrBootstraps) {
   const int W = 128, H = 96, N = 30;
   const Seq s = render(W, H, N, 3, 10.0);
-  SystemOptions o = oracle_options(W, H);
-  o.init_pose = s.pose[0];
   DeferredRunner runner;
-  o.mapping_runner = &runner;
-  o.activate_after_frames = 4;
+  const SystemOptions o = background_options(s, &runner, 4);
   FrameLog log;
   OracleRun r;
   int started_at = -1, lost_at = -1;
