@@ -3,6 +3,9 @@
 #   presets      every preset's build and tests
 #   asan-full    the whole suite (all labels) under ASan+UBSan
 #   valgrind     the core label's test programs under valgrind memcheck (host-debug tree)
+#   tsan         ThreadSanitizer (clang, build/tsan): the engine's pool and the background
+#                mapping thread (engine_test, deeptam_system_test), and the int8 full loop of the
+#                reliability driver at 3 and 4 threads, inside the frame and in the background
 #   soak         scripts/soak.sh: 10,000 synthetic frames through the int8 full loop (RSS, arena
 #                guards, heap use in feed_frame, non-finite poses)
 #   determinism  scripts/determinism.sh: int8 full-loop outputs hashed on every ISA path
@@ -21,8 +24,8 @@
 #                (scripts/deb-test.sh); the amd64 .deb built; the libcamera source against a
 #                current libcamera (scripts/libcamera-current.sh, needs LIBCAMERA_SRC). Hours
 #                on 2 cores (qemu runs the int8 networks about 25x slower than the host).
-# Usage: scripts/long-tests.sh [presets] [asan-full] [valgrind] [soak] [determinism] [fuzz-long]
-#        [kill] [long-label] [board]
+# Usage: scripts/long-tests.sh [presets] [asan-full] [valgrind] [tsan] [soak] [determinism]
+#        [fuzz-long] [kill] [long-label] [board]
 #        (default: all)
 set -euo pipefail
 cd "$(dirname "$0")/.."
@@ -30,7 +33,7 @@ bash scripts/install-deps.sh
 JOBS=${JOBS:-$(nproc)}
 RUNS=${DEEPTAM_FUZZ_RUNS:-1000000}
 STAGES=("$@")
-((${#STAGES[@]})) || STAGES=(presets asan-full valgrind soak determinism fuzz-long kill long-label board)
+((${#STAGES[@]})) || STAGES=(presets asan-full valgrind tsan soak determinism fuzz-long kill long-label board)
 start=$(date +%s)
 stage() { echo; echo "=== $1 ($(($(date +%s) - start)) s elapsed) ==="; }
 for s in "${STAGES[@]}"; do
@@ -55,6 +58,24 @@ for s in "${STAGES[@]}"; do
       cmake --build --preset host-asan -j "$JOBS"
       ASAN_OPTIONS=detect_leaks=1:abort_on_error=1 UBSAN_OPTIONS=print_stacktrace=1:halt_on_error=1 \
         ctest --test-dir build/host-asan -j "$JOBS" --output-on-failure
+      ;;
+    tsan)
+      stage "ThreadSanitizer: thread pool, background mapping, the full loop at 3-4 threads"
+      cmake --preset host-asan -B build/tsan -DDEEPTAM_SANITIZE=thread -DDEEPTAM_BUILD_FUZZERS=OFF >/dev/null
+      cmake --build build/tsan -j "$JOBS" --target engine_test deeptam_system_test reliability_driver
+      export TSAN_OPTIONS=halt_on_error=1
+      build/tsan/tests/engine_test --gtest_filter='BackgroundThread*:EngineThreads*' --gtest_brief=1
+      build/tsan/tests/deeptam_system_test --gtest_filter='SystemBackground.*' --gtest_brief=1
+      cmake --preset host-release >/dev/null
+      cmake --build --preset host-release -j "$JOBS" --target reliability_driver
+      t=build/tsan/tsan-e2e
+      rm -rf "$t" && mkdir -p "$t"
+      build/host-release/tests/reliability/reliability_driver prepare --out "$t/data" --frames 12
+      build/tsan/tests/reliability/reliability_driver run --data "$t/data" --out "$t/mapping" \
+        --threads 3 --exercise-mapping 1
+      build/tsan/tests/reliability/reliability_driver run --data "$t/data" --out "$t/background" \
+        --threads 4 --exercise-mapping 1 --background-lag 2
+      unset TSAN_OPTIONS
       ;;
     valgrind)
       stage "valgrind memcheck: the core tests (host-debug)"
