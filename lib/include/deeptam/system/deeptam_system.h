@@ -75,7 +75,7 @@ struct SystemOptions {
   /// declaring tracking lost.
   bool retrack_previous_keyframes = true;
 
-  // ---- background mapping (docs/mapping.md "Background mapping") ----
+  // ---- background mapping (docs/mapping.md "Full system", item 4) ----
   /// Null: a keyframe is mapped inside the feed_frame() that makes it (tracking waits for it).
   /// Set: after the bootstrap, new keyframes and refinements are mapped by this runner's task
   /// while feed_frame() goes on tracking against the previous keyframe; the mapped keyframe
