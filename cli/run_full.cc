@@ -109,7 +109,7 @@ Status init_options(const RunOptions& o, FullRun* r) {
   me.threads = mapping_threads;
   me.pool = nullptr;
   if (mapping_threads > 1) {
-    if (mapping_threads > kMaxThreads || r->mapping_pool.start(mapping_threads) != Status::kOk) {
+    if (r->mapping_pool.start(mapping_threads) != Status::kOk) {  // also refuses > kMaxThreads
       return run_fail("--threads",
                       "cannot start " + std::to_string(mapping_threads) + " mapping threads");
     }

@@ -351,23 +351,19 @@ Status DeepTamSystem::poll_background(SystemFrameResult* out) {
 // Waits for the background mapping, hands its frames to the mapper and activates its keyframe.
 Status DeepTamSystem::finish_background(SystemFrameResult* out) {
   options_.mapping_runner->wait();
-  const int32_t slot = background_slot_;
+  const int32_t slot = background_slot_, queued = queue_count_;
   background_slot_ = -1;
+  queue_count_ = 0;
   if (background_status_ != Status::kOk) {
-    queue_count_ = 0;
     return error_.set(background_status_, "%s", mapper_.last_error().message());
   }
   const int32_t cap = mapper_.capacity();
-  for (int32_t i = 0; i < queue_count_; ++i) {
+  for (int32_t i = 0; i < queued; ++i) {
     const int32_t q = (queue_head_ + i) % cap;
     const Status s =
         mapper_.add_frame(queue_rgb_ + static_cast<size_t>(q) * queue_stride_, queue_pose_[q]);
-    if (s != Status::kOk) {
-      queue_count_ = 0;
-      return error_.set(s, "%s", mapper_.last_error().message());
-    }
+    if (s != Status::kOk) return error_.set(s, "%s", mapper_.last_error().message());
   }
-  queue_count_ = 0;
   DEEPTAM_RETURN_IF_ERROR(take_mapped(slot));
   out->keyframe_mapped = true;
   out->new_keyframe = background_new_;
@@ -544,23 +540,21 @@ Status DeepTamSystem::feed_frame(const uint8_t* rgb, const float* inverse_depth,
     fill_result(out);
     return Status::kOk;
   }
-  if (background_slot_ >= 0) {
-    // The next keyframe (or a refinement) is being mapped: no keyframe decision until it is
-    // active.
-    DEEPTAM_RETURN_IF_ERROR(add_or_queue_frame(rgb, last_pose_));
-    ++frames_since_keyframe_;
-    fill_result(out);
-    return Status::kOk;
-  }
-  const tracking::KeyframeReason reason = policy_.evaluate(
-      keyframe_pose(), last_pose_, out->track.rendered_pixels, out->track.key_valid_pixels);
+  // While the next keyframe (or a refinement) is being mapped in the background: no keyframe
+  // decision and no refinement until it is active.
+  const bool mapping_in_flight = background_slot_ >= 0;
+  const tracking::KeyframeReason reason =
+      mapping_in_flight ? tracking::KeyframeReason::kNone
+                        : policy_.evaluate(keyframe_pose(), last_pose_, out->track.rendered_pixels,
+                                           out->track.key_valid_pixels);
   out->reason = reason;
   if (reason != tracking::KeyframeReason::kNone) {
     DEEPTAM_RETURN_IF_ERROR(new_keyframe(rgb, inverse_depth, last_pose_, out));
   } else {
     DEEPTAM_RETURN_IF_ERROR(add_or_queue_frame(rgb, last_pose_));
     ++frames_since_keyframe_;
-    if (options_.refine_every > 0 && frames_since_keyframe_ % options_.refine_every == 0 &&
+    if (!mapping_in_flight && options_.refine_every > 0 &&
+        frames_since_keyframe_ % options_.refine_every == 0 &&
         store_[active_].source != KeyframeDepthSource::kSensor) {
       if (options_.mapping_runner != nullptr) {
         start_background(active_, /*new_keyframe=*/false, out);
