@@ -173,8 +173,8 @@ system::SystemOptions system_options(const Args& a, const geometry::Se3& init_po
     e->threads = n;
     e->pool = p;
   };
-  o.mapper.engine = o.tracker.engine;
   if (a.background_lag > 0) {
+    o.mapper.engine = o.tracker.engine;  // the ISA choice; each side gets its own pool
     use_pool(&pool, a.threads - a.threads / 2, &o.tracker.engine);
     use_pool(&mapping_pool, a.threads / 2, &o.mapper.engine);
     if (!mapping_thread.running() && mapping_thread.start_thread() != Status::kOk) {
