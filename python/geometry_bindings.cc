@@ -138,7 +138,7 @@ py::tuple py_transfer(const FArray& image, const FArray& depth, const FArray& k,
   opt.inverse_depth = inverse_depth;
   opt.depth_visible_threshold = threshold;
   FArray img2({c, h, w}), dep2({1, h, w});
-  std::vector<uint8_t> scratch(transfer_keyframe_scratch_bytes(w, h));
+  std::vector<uint8_t> scratch(transfer_keyframe_scratch_bytes(w, h, c));
   check(transfer_keyframe(image.data(), c, depth.data(), w, h, intrinsics(k),
                           angle_axis_to_rotation_matrix(vec3(rotation, "rotation")),
                           vec3(translation, "translation"), opt, img2.mutable_data(),

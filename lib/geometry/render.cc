@@ -44,19 +44,34 @@ constexpr int32_t kNoSplat = std::numeric_limits<int32_t>::min();
 
 }  // namespace
 
-size_t transfer_keyframe_scratch_bytes(int32_t width, int32_t height) {
-  if (width < 1 || height < 1) return 0;
-  const size_t plane = static_cast<size_t>(width) * static_cast<size_t>(height);
-  return plane * (sizeof(float) + sizeof(SplatSource));
+size_t transfer_keyframe_sums_bytes(int32_t width, int32_t height, int32_t channels) {
+  if (width < 1 || height < 1 || channels < 1) return 0;
+  return static_cast<size_t>(width) * static_cast<size_t>(height) *
+         (1 + static_cast<size_t>(channels)) * sizeof(float);
+}
+
+size_t transfer_keyframe_scratch_bytes(int32_t width, int32_t height, int32_t channels) {
+  if (width < 1 || height < 1 || channels < 1) return 0;
+  return static_cast<size_t>(width) * static_cast<size_t>(height) * sizeof(SplatSource) +
+         transfer_keyframe_sums_bytes(width, height, channels);
 }
 
 namespace {
 
+// The scratch bytes a rendering needs: the projections unless it reads another's, the sums
+// unless it has its own.
+size_t scratch_needed(const TransferArgs& a) {
+  const size_t all = transfer_keyframe_scratch_bytes(a.width, a.height, a.channels);
+  const size_t sums = transfer_keyframe_sums_bytes(a.width, a.height, a.channels);
+  return (a.projections != nullptr ? 0 : all - sums) + (a.sums != nullptr ? 0 : sums);
+}
+
 bool transfer_args_ok(const TransferArgs& a, int32_t row_begin, int32_t row_end) {
   return a.image != nullptr && a.depth != nullptr && a.image2 != nullptr && a.depth2 != nullptr &&
-         a.scratch != nullptr && a.channels >= 1 && a.width >= 1 && a.height >= 1 &&
-         a.scratch_bytes >= transfer_keyframe_scratch_bytes(a.width, a.height) &&
-         reinterpret_cast<uintptr_t>(a.scratch) % alignof(float) == 0 && row_begin >= 0 &&
+         a.channels >= 1 && a.width >= 1 && a.height >= 1 &&
+         (a.scratch != nullptr || scratch_needed(a) == 0) && a.scratch_bytes >= scratch_needed(a) &&
+         reinterpret_cast<uintptr_t>(a.scratch) % alignof(float) == 0 &&
+         reinterpret_cast<uintptr_t>(a.sums) % alignof(float) == 0 && row_begin >= 0 &&
          row_begin <= row_end && row_end <= a.height;
 }
 
@@ -64,8 +79,16 @@ size_t plane_of(const TransferArgs& a) {
   return static_cast<size_t>(a.width) * static_cast<size_t>(a.height);
 }
 
-SplatSource* sources_of(const TransferArgs& a) {
-  return reinterpret_cast<SplatSource*>(static_cast<float*>(a.scratch) + plane_of(a));
+// Scratch: the projections (one SplatSource per source pixel), then the splat sums, one block
+// of 1 + C floats per target pixel (the weight sum, then the channels): the sums of one target
+// share a cache line, and no two planes of sums sit a multiple of 4 KiB apart (the planar sums
+// made every channel's load wait on the previous channel's store: 4K aliasing).
+SplatSource* sources_of(const TransferArgs& a) { return static_cast<SplatSource*>(a.scratch); }
+float* sums_of(const TransferArgs& a) {
+  if (a.sums != nullptr) return a.sums;
+  return reinterpret_cast<float*>(
+      static_cast<uint8_t*>(a.scratch) +
+      (a.projections != nullptr ? 0 : plane_of(a) * sizeof(SplatSource)));
 }
 
 // "Nearest" is the largest inverse depth or the smallest metric depth (the z-buffer holds the
@@ -75,7 +98,9 @@ bool keeps_max(const TransferOptions& o) { return o.pass_near == o.inverse_depth
 }  // namespace
 
 Status transfer_keyframe_project(const TransferArgs& a, int32_t row_begin, int32_t row_end) {
-  if (!transfer_args_ok(a, row_begin, row_end)) return Status::kInvalidArgument;
+  if (!transfer_args_ok(a, row_begin, row_end) || a.projections != nullptr) {
+    return Status::kInvalidArgument;
+  }
   const PinholeCamera cam = PinholeCamera::from_normalized(a.k, a.width, a.height);
   const bool inverse = a.options.inverse_depth;
   SplatSource* src_of = sources_of(a);
@@ -98,26 +123,67 @@ Status transfer_keyframe_project(const TransferArgs& a, int32_t row_begin, int32
 
 namespace {
 
+// The outputs of one rendering over the target rows, and its z-buffer direction.
+template <bool kKeepMax, int kChannels>
+struct Target {
+  float* zbuf;
+  float* sums;  // per target pixel: the weight sum, then the channels
+  float* image2;
+  float tau;
+  int32_t channels;
+  size_t stride, plane;
+  explicit Target(const TransferArgs& a)
+      : zbuf(a.depth2),
+        sums(sums_of(a)),
+        image2(a.image2),
+        tau(a.options.depth_visible_threshold),
+        channels(kChannels > 0 ? kChannels : a.channels),
+        stride(1 + static_cast<size_t>(kChannels > 0 ? kChannels : a.channels)),
+        plane(plane_of(a)) {}
+  void clear(size_t q0, size_t q1) const {
+    const float init = kKeepMax ? 0.0f : std::numeric_limits<float>::infinity();
+    for (size_t q = q0; q < q1; ++q) zbuf[q] = init;
+    for (size_t i = q0 * stride; i < q1 * stride; ++i) sums[i] = 0.0f;
+  }
+  void depth_test(size_t q, float z2) const {
+    float& z = zbuf[q];
+    if (kKeepMax ? z2 > z : z2 < z) z = z2;
+  }
+  // `colour`: the source pixel's channels (a kChannels copy; with kChannels 0 the image at
+  // the pixel, channel stride `plane`).
+  void splat(size_t q, float z2, float wt, const float* colour) const {
+    const float old = zbuf[q];
+    const bool visible = kKeepMax ? z2 >= tau * old : tau * z2 <= old;
+    if (!visible) return;
+    float* o = sums + q * stride;
+    o[0] += wt;
+    for (int32_t c = 0; c < channels; ++c) {
+      o[1 + c] += wt * (kChannels > 0 ? colour[c] : colour[static_cast<size_t>(c) * plane]);
+    }
+  }
+  void normalise(size_t q0, size_t q1) const {
+    const float nan = std::numeric_limits<float>::quiet_NaN();
+    for (size_t q = q0; q < q1; ++q) {
+      const float* o = sums + q * stride;
+      const float sum = o[0];
+      for (int32_t c = 0; c < channels; ++c) {
+        image2[static_cast<size_t>(c) * plane + q] = sum != 0.0f ? o[1 + c] / sum : nan;
+      }
+    }
+  }
+};
+
 // Phase 2 over the target rows [r0, r1). Templated on the z-buffer direction and the channel
 // count (3, or 0 for any): the hot loops carry no per-tap branch on either.
-template <bool kKeepMax, int kChannels>
+template <int kChannels, bool kKeepMax>
 void render_rows(const TransferArgs& a, const SplatSource* src_of, int32_t r0, int32_t r1) {
   const int32_t width = a.width;
-  const int32_t channels = kChannels > 0 ? kChannels : a.channels;
   const size_t plane = plane_of(a);
-  const float tau = a.options.depth_visible_threshold;
-  float* zbuf = a.depth2;
-  float* wsum = static_cast<float*>(a.scratch);
+  const float* image = a.image;
+  const Target<kKeepMax, kChannels> target(a);
   const size_t q0 = static_cast<size_t>(r0) * static_cast<size_t>(width);
   const size_t q1 = static_cast<size_t>(r1) * static_cast<size_t>(width);
-  const float init = kKeepMax ? 0.0f : std::numeric_limits<float>::infinity();
-  for (size_t q = q0; q < q1; ++q) {
-    zbuf[q] = init;
-    wsum[q] = 0.0f;
-  }
-  for (int32_t c = 0; c < channels; ++c) {
-    for (size_t q = q0; q < q1; ++q) a.image2[static_cast<size_t>(c) * plane + q] = 0.0f;
-  }
+  target.clear(q0, q1);
   // The taps n of a footprint that land in the rows [r0, r1) (r1 <= height).
   const auto in_rows = [&](const SplatSource& sp, int n, size_t* q) {
     const int qx = sp.i0 + (n & 1), qy = sp.j0 + (n >> 1);
@@ -125,59 +191,58 @@ void render_rows(const TransferArgs& a, const SplatSource* src_of, int32_t r0, i
     *q = static_cast<size_t>(qy) * static_cast<size_t>(width) + static_cast<size_t>(qx);
     return true;
   };
-  // Pass 1: z-buffer over the full 2x2 footprint (a maximum or minimum: any order).
-  for (size_t s = 0; s < plane; ++s) {
-    const SplatSource& sp = src_of[s];
-    if (sp.i0 == kNoSplat || sp.j0 + 1 < r0 || sp.j0 >= r1) continue;
+  // The footprint's taps in the rows [r0, r1) (all four, or the tested ones at the borders);
+  // `sp` is a copy, so that the float stores of the passes cannot make its fields reload.
+  const auto for_taps = [&](const SplatSource& sp, const auto& tap) {
+    if (sp.i0 >= 0 && sp.i0 + 1 < width && sp.j0 >= r0 && sp.j0 + 1 < r1) {
+      const size_t q =
+          static_cast<size_t>(sp.j0) * static_cast<size_t>(width) + static_cast<size_t>(sp.i0);
+      const size_t row = static_cast<size_t>(width);
+      tap(0, q);
+      tap(1, q + 1);
+      tap(2, q + row);
+      tap(3, q + row + 1);
+      return;
+    }
     for (int n = 0; n < 4; ++n) {
       size_t q;
-      if (!in_rows(sp, n, &q)) continue;
-      float& z = zbuf[q];
-      if (kKeepMax ? sp.z2 > z : sp.z2 < z) z = sp.z2;
+      if (in_rows(sp, n, &q)) tap(n, q);
     }
+  };
+  // Pass 1: z-buffer over the full 2x2 footprint (a maximum or minimum: any order).
+  for (size_t s = 0; s < plane; ++s) {
+    const SplatSource sp = src_of[s];
+    if (sp.i0 == kNoSplat || sp.j0 + 1 < r0 || sp.j0 >= r1) continue;
+    for_taps(sp, [&](int, size_t q) { target.depth_test(q, sp.z2); });
   }
   // Pass 2: visibility-tested bilinear splatting, source raster order, footprint order.
   for (size_t s = 0; s < plane; ++s) {
-    const SplatSource& sp = src_of[s];
+    const SplatSource sp = src_of[s];
     if (sp.i0 == kNoSplat || sp.j0 + 1 < r0 || sp.j0 >= r1) continue;
     const float wts[4] = {(1.0f - sp.a) * (1.0f - sp.b), sp.a * (1.0f - sp.b), (1.0f - sp.a) * sp.b,
                           sp.a * sp.b};
-    for (int n = 0; n < 4; ++n) {
-      size_t q;
-      if (!in_rows(sp, n, &q)) continue;
-      const float old = zbuf[q];
-      const bool visible = kKeepMax ? sp.z2 >= tau * old : tau * sp.z2 <= old;
-      if (!visible) continue;
-      wsum[q] += wts[n];
-      for (int32_t c = 0; c < channels; ++c) {
-        a.image2[static_cast<size_t>(c) * plane + q] +=
-            wts[n] * a.image[static_cast<size_t>(c) * plane + s];
-      }
-    }
+    float copy[kChannels > 0 ? static_cast<size_t>(kChannels) : size_t{1}];
+    for (int c = 0; c < kChannels; ++c) copy[c] = image[static_cast<size_t>(c) * plane + s];
+    const float* colour = kChannels > 0 ? copy : image + s;
+    for_taps(sp, [&](int n, size_t q) { target.splat(q, sp.z2, wts[n], colour); });
   }
-  const float nan = std::numeric_limits<float>::quiet_NaN();
-  for (size_t q = q0; q < q1; ++q) {
-    const float sum = wsum[q];
-    for (int32_t c = 0; c < channels; ++c) {
-      float& v = a.image2[static_cast<size_t>(c) * plane + q];
-      v = sum != 0.0f ? v / sum : nan;
-    }
-  }
+  target.normalise(q0, q1);
+}
+
+const SplatSource* projections_of(const TransferArgs& a) {
+  return a.projections != nullptr ? static_cast<const SplatSource*>(a.projections) : sources_of(a);
 }
 
 }  // namespace
 
 Status transfer_keyframe_render(const TransferArgs& a, int32_t row_begin, int32_t row_end) {
   if (!transfer_args_ok(a, row_begin, row_end)) return Status::kInvalidArgument;
-  const SplatSource* src_of = a.projections != nullptr
-                                  ? reinterpret_cast<const SplatSource*>(
-                                        static_cast<const float*>(a.projections) + plane_of(a))
-                                  : sources_of(a);
   const bool three = a.channels == 3;
   if (keeps_max(a.options)) {
-    (three ? render_rows<true, 3> : render_rows<true, 0>)(a, src_of, row_begin, row_end);
+    (three ? render_rows<3, true> : render_rows<0, true>)(a, projections_of(a), row_begin, row_end);
   } else {
-    (three ? render_rows<false, 3> : render_rows<false, 0>)(a, src_of, row_begin, row_end);
+    (three ? render_rows<3, false> : render_rows<0, false>)(a, projections_of(a), row_begin,
+                                                            row_end);
   }
   return Status::kOk;
 }

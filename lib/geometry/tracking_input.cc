@@ -1,9 +1,11 @@
 // One tracking level's network inputs (docs/design.md §5.1 A/B): decimation, three renderings,
 // 14 + 2 channel NHWC packing with non-finite → 0. Scratch layout (floats, level size P = W_l·H_l):
 // key image 3P | key depth P | 1.2·depth P | near img 3P | near dep P | far img 3P | far dep P |
-// near2 img 3P | near2 dep P | current image 3P (20P) | three transfer_keyframe scratches. With
-// a pool the renderings are split by rows over its workers (LevelWork below); every split gives
-// the same bytes, so the outputs do not depend on the thread count.
+// near2 img 3P | near2 dep P | current image 3P (20P) | the projections of near and of near2 (far
+// renders near's) | one set of splat sums that the three renderings share (each worker renders
+// its own rows of the three one after the other). With a pool the renderings are split by rows
+// over its workers (LevelWork below); every split gives the same bytes, so the outputs do not
+// depend on the thread count.
 #include "deeptam/geometry/tracking_input.h"
 
 #include <cmath>
@@ -45,8 +47,10 @@ inline float finite_or_zero(float v) { return std::isfinite(v) ? v : 0.0f; }
 // phases, then packs band w of the inputs.
 struct LevelWork {
   float *key_img, *key_dep, *key_dep12, *near_img, *near_dep, *far_img, *far_dep, *near2_img,
-      *near2_dep, *wsum, *cur_img;
-  size_t P, wsum_bytes;  // wsum: three transfer_keyframe scratches of wsum_bytes each
+      *near2_dep, *cur_img;
+  uint8_t* projections[2];  // near's (far reads them too) and near2's
+  float* sums;              // the splat sums, shared
+  size_t P, projection_bytes;
   int32_t w, h, steps;
   NormalizedIntrinsics k;
   Eigen::Matrix3f R;
@@ -71,10 +75,13 @@ struct LevelWork {
     a.options.pass_near = i != 1;
     a.image2 = i == 0 ? near_img : (i == 1 ? far_img : near2_img);
     a.depth2 = i == 0 ? near_dep : (i == 1 ? far_dep : near2_dep);
-    a.scratch = reinterpret_cast<uint8_t*>(wsum) + static_cast<size_t>(i) * wsum_bytes;
-    a.scratch_bytes = wsum_bytes;
-    // far: the same depth, camera and pose as near, so near's projections
-    if (i == 1) a.projections = wsum;
+    a.sums = sums;
+    if (i == 1) {
+      a.projections = projections[0];  // far: the same depth, camera and pose as near
+    } else {
+      a.scratch = projections[i / 2];
+      a.scratch_bytes = projection_bytes;
+    }
     return a;
   }
 
@@ -127,8 +134,9 @@ int32_t tracking_level_steps(int32_t level) { return level >= 1 && level <= 3 ? 
 size_t tracking_input_scratch_bytes(int32_t width, int32_t height, int32_t level) {
   int32_t w, h;
   if (!level_size(width, height, level, &w, &h)) return 0;
+  const size_t sums = transfer_keyframe_sums_bytes(w, h, 3);
   return kScratchPlanes * static_cast<size_t>(w) * static_cast<size_t>(h) * sizeof(float) +
-         3 * transfer_keyframe_scratch_bytes(w, h);
+         2 * (transfer_keyframe_scratch_bytes(w, h, 3) - sums) + sums;
 }
 
 Status build_tracking_input(const ImageRef& key_image, const float* key_inverse_depth,
@@ -159,8 +167,11 @@ Status build_tracking_input(const ImageRef& key_image, const float* key_inverse_
   t.near2_img = t.far_dep + P;
   t.near2_dep = t.near2_img + 3 * P;
   t.cur_img = t.near2_dep + P;
-  t.wsum = t.cur_img + 3 * P;
-  t.wsum_bytes = transfer_keyframe_scratch_bytes(w, h);
+  t.projection_bytes =
+      transfer_keyframe_scratch_bytes(w, h, 3) - transfer_keyframe_sums_bytes(w, h, 3);
+  t.projections[0] = reinterpret_cast<uint8_t*>(t.cur_img + 3 * P);
+  t.projections[1] = t.projections[0] + t.projection_bytes;
+  t.sums = reinterpret_cast<float*>(t.projections[1] + t.projection_bytes);
   t.P = P;
   t.w = w;
   t.h = h;

@@ -45,7 +45,7 @@ TEST_P(Tkf2Fixture, NearAndFarPassesExact) {
   const float tau = fx.f("attr_depth_visible_threshold")[0];
   const bool inverse = fx.flag("attr_inverse_depth");
   const size_t plane = static_cast<size_t>(w) * static_cast<size_t>(h);
-  std::vector<uint8_t> scratch(transfer_keyframe_scratch_bytes(w, h));
+  std::vector<uint8_t> scratch(transfer_keyframe_scratch_bytes(w, h, c));
   for (const bool near : {true, false}) {
     const std::string sfx = near ? "_near" : "_far";
     const std::vector<float> want_img = fx.f("image2" + sfx), want_dep = fx.f("depth2" + sfx);

@@ -208,7 +208,7 @@ TEST(SyntheticPlane, RenderingAnIntegerShiftMovesTheImage) {
   for (size_t i = 0; i < img.size(); ++i)
     img[i] = static_cast<float>((i * 37) % 255) / 255.0f - 0.5f;
   std::vector<float> img2(3 * P), dep2(P);
-  std::vector<uint8_t> scratch(transfer_keyframe_scratch_bytes(Plane::W, Plane::H));
+  std::vector<uint8_t> scratch(transfer_keyframe_scratch_bytes(Plane::W, Plane::H, 3));
   ASSERT_EQ(transfer_keyframe(img.data(), 3, pl.inv_depth.data(), Plane::W, Plane::H,
                               kCanonicalIntrinsics, Eigen::Matrix3f::Identity(), {tx, 0, 0}, {},
                               img2.data(), dep2.data(), scratch.data(), scratch.size()),
@@ -282,7 +282,7 @@ TEST(TrackingInput, ChannelLayoutOfArchitecture51) {
     for (size_t i = 0; i < p; ++i) kdep12[i] = 1.2f * kdep[i];
     const Eigen::Matrix3f R = angle_axis_to_rotation_matrix(guess.r);
     std::vector<float> ni(3 * p), nd(p), fi(3 * p), fd(p), n2i(3 * p), n2d(p);
-    std::vector<uint8_t> ts(transfer_keyframe_scratch_bytes(w, h));
+    std::vector<uint8_t> ts(transfer_keyframe_scratch_bytes(w, h, 3));
     TransferOptions far;
     far.pass_near = false;
     ASSERT_EQ(transfer_keyframe(kimg.data(), 3, kdep.data(), w, h, kCanonicalIntrinsics, R, guess.t,
@@ -410,7 +410,7 @@ TEST(TransferKeyFrame, AnyRowSplitGivesTheSameBytes) {
         Eigen::Vector3f(0.6f * unit(rng) - 0.3f, 0.4f * unit(rng) - 0.2f, 0.8f * unit(rng) - 0.4f);
     a.options.pass_near = it % 2 == 0;
     a.options.inverse_depth = it % 4 < 2;
-    std::vector<uint8_t> scratch(transfer_keyframe_scratch_bytes(W, H));
+    std::vector<uint8_t> scratch(transfer_keyframe_scratch_bytes(W, H, C));
     std::vector<float> img_ref(P * C), dep_ref(P), img_out(P * C, -3.0f), dep_out(P, -3.0f);
     ASSERT_EQ(transfer_keyframe(img.data(), C, dep.data(), W, H, a.k, a.R, a.t, a.options,
                                 img_ref.data(), dep_ref.data(), scratch.data(), scratch.size()),
@@ -457,14 +457,44 @@ TEST(TransferKeyFrame, AnyRowSplitGivesTheSameBytes) {
         << "image from shared projections, case " << it;
     ASSERT_EQ(0, std::memcmp(dep_out.data(), dep_b.data(), dep_b.size() * sizeof(float)))
         << "depth from shared projections, case " << it;
+    // Both passes, band by band, with one set of splat sums outside the scratches
+    // (TransferArgs::sums): b then needs no scratch at all.
+    std::vector<float> sums(transfer_keyframe_sums_bytes(W, H, C) / sizeof(float), -7.0f);
+    std::vector<float> img_c(P * C, -5.0f), dep_c(P, -5.0f);
+    TransferArgs sa = a, sb = b;
+    sa.sums = sb.sums = sums.data();
+    sa.scratch_bytes = scratch.size() - sums.size() * sizeof(float);  // the projections only
+    sb.scratch = nullptr;
+    sb.scratch_bytes = 0;
+    sb.image2 = img_c.data();
+    sb.depth2 = dep_c.data();
+    EXPECT_EQ(transfer_keyframe_project(sb, 0, H), Status::kInvalidArgument);  // reads a's
+    const int cut = static_cast<int>(unit(rng) * static_cast<float>(H + 1));
+    for (const int band : {0, 1}) {
+      const int lo = band == 0 ? 0 : cut, hi = band == 0 ? cut : H;
+      ASSERT_EQ(transfer_keyframe_render(sa, lo, hi), Status::kOk);
+      ASSERT_EQ(transfer_keyframe_render(sb, lo, hi), Status::kOk);
+    }
+    ASSERT_EQ(0, std::memcmp(img_out.data(), img_ref.data(), img_ref.size() * sizeof(float)))
+        << "image with outside sums, case " << it;
+    ASSERT_EQ(0, std::memcmp(dep_out.data(), dep_ref.data(), dep_ref.size() * sizeof(float)))
+        << "depth with outside sums, case " << it;
+    ASSERT_EQ(0, std::memcmp(img_c.data(), img_b.data(), img_b.size() * sizeof(float)))
+        << "other pass with shared sums, case " << it;
+    ASSERT_EQ(0, std::memcmp(dep_c.data(), dep_b.data(), dep_b.size() * sizeof(float)))
+        << "other pass depth with shared sums, case " << it;
+    sa.scratch_bytes -= 1;
+    EXPECT_EQ(transfer_keyframe_render(sa, 0, H), Status::kInvalidArgument);
   }
 }
 
 TEST(TransferKeyFrame, RejectsBadArguments) {
   float img[12] = {}, dep[4] = {}, o[12], d[4];
-  const size_t n = transfer_keyframe_scratch_bytes(2, 2);
-  ASSERT_LE(n, 128u);
-  alignas(4) uint8_t s[128 + 4];
+  const size_t n = transfer_keyframe_scratch_bytes(2, 2, 3);
+  ASSERT_LE(n, 256u);
+  EXPECT_EQ(transfer_keyframe_scratch_bytes(2, 2, 0), 0u);
+  EXPECT_GT(n, transfer_keyframe_scratch_bytes(2, 2, 1));  // the sums grow with the channels
+  alignas(4) uint8_t s[256 + 4];
   const Eigen::Matrix3f I = Eigen::Matrix3f::Identity();
   EXPECT_EQ(
       transfer_keyframe(img, 3, dep, 2, 2, kCanonicalIntrinsics, I, {0, 0, 0}, {}, o, d, s, n - 1),
@@ -488,7 +518,7 @@ TEST(Memory, NoHeapAllocationPerCall) {
   std::vector<uint8_t> key(P * 3, 100), cur(P * 3, 120), rgb640(640 * 480 * 3, 90), rgb_out(P * 3);
   std::vector<float> inv(P, 0.5f), img(3 * P, 0.1f), img2(3 * P), dep2(P), flow(2 * P),
       warped(3 * P), flow_in(14 * P), depth_in(2 * P), depth640(640 * 480, 1.5f), depth_out(P);
-  std::vector<uint8_t> ts(transfer_keyframe_scratch_bytes(W, H));
+  std::vector<uint8_t> ts(transfer_keyframe_scratch_bytes(W, H, 3));
   std::vector<uint8_t> tis(tracking_input_scratch_bytes(W, H, 3));
   CameraCalibration cal;
   cal.fx = cal.fy = 525;

@@ -26,16 +26,19 @@ struct TransferOptions {
   float depth_visible_threshold = 0.9f;  ///< τ of the soft visibility test
 };
 
-/// Scratch bytes transfer_keyframe() needs for a W×H image (the splat weight sums).
-size_t transfer_keyframe_scratch_bytes(int32_t width, int32_t height);
+/// Scratch bytes transfer_keyframe() needs for a W×H image of `channels` channels: the
+/// projections, then the splat sums (transfer_keyframe_sums_bytes of them); 0 for an empty size
+/// or no channel.
+size_t transfer_keyframe_scratch_bytes(int32_t width, int32_t height, int32_t channels);
+size_t transfer_keyframe_sums_bytes(int32_t width, int32_t height, int32_t channels);
 
 /// §4.1 TransferKeyFrame2: forward-warps (renders) `image` with `depth` into the target view.
 /// Outputs: image2 (channels×H×W; holes NaN in all channels) and depth2 (1×H×W: the raw
 /// z-buffer; holes 0 (near) / +inf (far) in inverse depth, +inf (near) / 0 (far) in metric
 /// depth, whose z-buffer keeps Zc with the comparisons flipped; points behind the target camera
 /// can leave negative values in the far pass). `scratch` must hold
-/// transfer_keyframe_scratch_bytes(width, height) bytes, 4-byte aligned. Outputs must not alias
-/// inputs. kInvalidArgument: null pointer, channels < 1, size < 1, scratch too small or
+/// transfer_keyframe_scratch_bytes(width, height, channels) bytes, 4-byte aligned. Outputs must not
+/// alias inputs. kInvalidArgument: null pointer, channels < 1, size < 1, scratch too small or
 /// misaligned.
 Status transfer_keyframe(const float* image, int32_t channels, const float* depth, int32_t width,
                          int32_t height, const NormalizedIntrinsics& k, const Eigen::Matrix3f& R,
@@ -61,6 +64,12 @@ struct TransferArgs {
   /// differ: the projections do not depend on them). Phase 2 reads its projections instead of
   /// this scratch's, so this rendering needs no phase 1.
   const void* projections = nullptr;
+  /// Optional: phase 2's splat sums (transfer_keyframe_sums_bytes, 4-byte aligned) outside the
+  /// scratch. They live only during one phase-2 call, so renderings whose phase 2 runs one after
+  /// the other on the same rows may share them. The scratch then needs only the projections
+  /// (transfer_keyframe_scratch_bytes − transfer_keyframe_sums_bytes; none at all with
+  /// `projections`: scratch may be null).
+  float* sums = nullptr;
 };
 
 /// transfer_keyframe in two phases that a thread pool can split by rows, the same bytes for
@@ -71,7 +80,7 @@ struct TransferArgs {
 /// adds its sources in source raster order, as the whole call does) and normalisation. The
 /// ranges of each phase must partition [0, H); phase 2 writes only its rows of image2 and
 /// depth2 and reads no other target rows. kInvalidArgument as transfer_keyframe, or for a row
-/// range outside [0, H].
+/// range outside [0, H]; phase 1 of a rendering that reads another's projections is one too.
 Status transfer_keyframe_project(const TransferArgs& a, int32_t row_begin, int32_t row_end);
 Status transfer_keyframe_render(const TransferArgs& a, int32_t row_begin, int32_t row_end);
 
