@@ -8,6 +8,7 @@ before shipping weights.
     scripts/generalization_suite.py --peer build/opencv-peer/deeptam_opencv_odometry_peer
     scripts/generalization_suite.py --from build/generalization/results.json --update
     scripts/generalization_suite.py --reuse ...              # keep the complete runs under --out
+    scripts/generalization_suite.py --selection --models DIR1,DIR2 --precisions int8   # choose a model
 
 Sets:
 * real: 7-Scenes redkitchen 400-599 and 500-599 (Kinect v1), SUN3D frag1 (Asus Xtion,
@@ -27,7 +28,10 @@ standing still's, at most 1.5x RgbdOdometry's, int8 within 5 % of float32.
 
 The TUM frame pairs under shared/data have no ground-truth poses, so they give no pair error
 here. Model selection may use 7-Scenes 400-499 and rendered selection scenes only: nothing in
-this table may be used to choose a model.
+this table may be used to choose a model. `--selection` runs exactly those instead: 7-Scenes
+400-499 and the same sensor x motion grid rendered from seeds 8,000,000 on (under
+OUT/selection; it prints the table and never rewrites docs/validation.md). `--models` takes
+shipped model names or model folders.
 """
 import argparse
 import json
@@ -53,6 +57,8 @@ MOTIONS = {  # name: deeptam render options
     "still": ["--trajectory", "still"],
 }
 SEED_BASE = 7000000
+SELECTION = [("7-Scenes redkitchen 400-499 (selection)", "rgbd/7scenes_redkitchen_0000-0599", "400:499", "Kinect v1")]
+SEED_SELECTION = 8000000
 BEGIN, END = "<!-- generalization-table:begin -->", "<!-- generalization-table:end -->"
 
 
@@ -65,7 +71,7 @@ def run(cmd, log):
     return r.stdout
 
 
-def render_sets(binary, out, frames):
+def render_sets(binary, out, frames, seed_base=SEED_BASE):
     """The rendered sequences (made once, kept under OUT/render)."""
     sets = []
     for si, sensor in enumerate(SENSORS):
@@ -74,7 +80,7 @@ def render_sets(binary, out, frames):
             seq = os.path.join(d, "scene_0000")
             if not os.path.exists(os.path.join(seq, "groundtruth.txt")):
                 run([binary, "render", "--out", d, "--scenes", "1", "--frames", str(frames), "--size", "320x240",
-                     "--seed", str(SEED_BASE + 10 * si + mi), "--fps", "30", "--sensor", sensor, "--quiet"] + opts,
+                     "--seed", str(seed_base + 10 * si + mi), "--fps", "30", "--sensor", sensor, "--quiet"] + opts,
                     d + ".log")
             sets.append(("rendered %s, %s" % (sensor, motion), seq, "", sensor, motion))
     return sets
@@ -121,10 +127,13 @@ def complete(run_dir):
         return False
 
 
-def evaluate(binary, out, model, precision, name, seq, frames, mapping, reuse):
-    tag = "%s_%s_%s" % (model, precision, name.replace(" ", "_").replace(",", ""))
-    base = [binary, "run", "--sequence", seq, "--model", model, "--precision", precision, "--quiet"] + \
-        (["--frames", frames] if frames else [])
+def evaluate(binary, out, model, precision, name, seq, frames, mapping, reuse, run_args=()):
+    tag = "%s_%s_%s" % (os.path.basename(os.path.normpath(model)), precision,
+                        name.replace(" ", "_").replace(",", "").replace("(", "").replace(")", ""))
+    folder = os.path.join(model, precision)  # a model folder laid out like models/NAME (float/, int8/)
+    base = [binary, "run", "--sequence", seq, "--model", folder if os.path.isdir(folder) else model,
+            "--precision", precision, "--quiet"] + \
+        (["--frames", frames] if frames else []) + list(run_args)
     tdir = os.path.join(out, tag, "tracking")
     if not (reuse and complete(tdir)):
         run(base + ["--tracking-only", "--out", tdir], tdir + ".log")
@@ -184,6 +193,25 @@ def table(res):
     return "\n".join(out)
 
 
+def model_summary(res):
+    """Per model and precision: how many translating sets it beats standing still on, and the
+    geometric mean of its drift over standing still's there (the figure selection compares)."""
+    out = []
+    keys = sorted({(r["model"], r["precision"]) for r in res["rows"]})
+    for m, p in keys:
+        ratios = [r["drift_m_per_s"] / res["baselines"][r["set"]]["drift_m_per_s"] for r in res["rows"]
+                  if r["model"] == m and r["precision"] == p and res["baselines"][r["set"]]["drift_m_per_s"] > 1e-6]
+        still = [r["drift_m_per_s"] for r in res["rows"] if r["model"] == m and r["precision"] == p
+                 and res["baselines"][r["set"]]["drift_m_per_s"] <= 1e-6]
+        gm = 1.0
+        for x in ratios:
+            gm *= x ** (1.0 / len(ratios))
+        out.append("%s %s: beats still on %d of %d translating sets, drift / still geometric mean %.3f; "
+                   "mean drift on the other sets %.4f m/s" % (m, p, sum(x < 1 for x in ratios), len(ratios), gm,
+                                                               sum(still) / max(1, len(still))))
+    return "\n".join(out)
+
+
 def main():
     ap = argparse.ArgumentParser(description=__doc__, formatter_class=argparse.RawDescriptionHelpFormatter)
     ap.add_argument("--bin", default=os.path.join(ROOT, "build", "host-release", "deeptam"))
@@ -196,8 +224,15 @@ def main():
     ap.add_argument("--reuse", action="store_true",
                     help="keep the runs under --out whose summary.json says complete (same binary and models!)")
     ap.add_argument("--update", action="store_true", help="rewrite the table block of docs/validation.md")
+    ap.add_argument("--run-args", default="", help="more `deeptam run` options for every run (give its own --out)")
+    ap.add_argument("--selection", action="store_true",
+                    help="the selection sets (7-Scenes 400-499, rendered seeds 8,000,000 on) instead of the suite")
     a = ap.parse_args()
+    if a.selection and a.update:
+        sys.exit("generalization_suite.py: --selection never rewrites docs/validation.md (drop --update)")
     a.out = os.path.abspath(a.out)
+    if a.selection:
+        a.out = os.path.join(a.out, "selection")
     if a.from_json:
         res = json.load(open(a.from_json))
     else:
@@ -206,9 +241,9 @@ def main():
         os.makedirs(a.out, exist_ok=True)
         res = {"date": time.strftime("%Y-%m-%d"), "binary": os.path.relpath(a.bin, ROOT), "frames": a.frames,
                "rows": [], "baselines": {}, "peers": {}}
-        sets = [(n, os.path.join(DATA, s), f, sensor, None) for n, s, f, sensor in REAL
+        sets = [(n, os.path.join(DATA, s), f, sensor, None) for n, s, f, sensor in (SELECTION if a.selection else REAL)
                 if os.path.isdir(os.path.join(DATA, s))]
-        sets += render_sets(a.bin, a.out, a.frames)
+        sets += render_sets(a.bin, a.out, a.frames, SEED_SELECTION if a.selection else SEED_BASE)
         jobs = [(m, p, s) for s in sets for m in a.models.split(",") for p in a.precisions.split(",")]
         for name, seq, frames, sensor, motion in sets:
             sdir = os.path.join(a.out, "baselines", name.replace(" ", "_").replace(",", ""))
@@ -219,13 +254,16 @@ def main():
                 res["peers"][name] = p
         for i, (m, p, (name, seq, frames, sensor, motion)) in enumerate(jobs):
             print("[%d/%d] %s %s: %s" % (i + 1, len(jobs), m, p, name), file=sys.stderr, flush=True)
-            row = evaluate(a.bin, a.out, m, p, name, seq, frames, mapping=motion is None, reuse=a.reuse)
+            row = evaluate(a.bin, a.out, m, p, name, seq, frames, mapping=motion is None, reuse=a.reuse,
+                           run_args=a.run_args.split())
             row.update(model=m, precision=p, set=name, sensor=sensor)
             res["rows"].append(row)
         json.dump(res, open(os.path.join(a.out, "results.json"), "w"), indent=1)
         print("results: %s" % os.path.join(a.out, "results.json"), file=sys.stderr)
     t = table(res)
     print(t)
+    print()
+    print(model_summary(res))
     if a.update:
         replace_block(os.path.join(ROOT, "docs", "validation.md"), BEGIN, END, t, "generalization_suite.py")
 

@@ -195,6 +195,14 @@ if(NOT CMAKE_CROSSCOMPILING AND NOT DEEPTAM_SANITIZE AND EXISTS ${DEEPTAM_PYTHON
            WORKING_DIRECTORY ${PROJECT_SOURCE_DIR})
   set_tests_properties(python_training_mix PROPERTIES LABELS python TIMEOUT 120
                        ENVIRONMENT "PYTHONDONTWRITEBYTECODE=1")
+  # mapping targets: the exact depth of a cache rendered with depth sensor models (renders: deeptam_py)
+  if(TARGET deeptam_py)
+    add_test(NAME python_exact_depth
+             COMMAND ${DEEPTAM_PYTHON} -m unittest -v train.tests.test_tracking_data.ExactDepthTest
+             WORKING_DIRECTORY ${PROJECT_SOURCE_DIR})
+    set_tests_properties(python_exact_depth PROPERTIES LABELS python TIMEOUT 300
+                         ENVIRONMENT "PYTHONDONTWRITEBYTECODE=1;DEEPTAM_PY_DIR=$<TARGET_FILE_DIR:deeptam_py>")
+  endif()
   # mapping training data/losses/export: needs this build's deeptam_py (cost volumes) and CLI (convert)
   if(TARGET deeptam_py AND TARGET deeptam_cli AND EXISTS ${PROJECT_SOURCE_DIR}/train/tests/test_mapping.py)
     add_test(NAME python_mapping_training

@@ -3,7 +3,9 @@
 A sample is one keyframe plus up to N other frames of the same sequence, at the training resolution (W, H):
 
   key     [h, w, 3]      u8       keyframe RGB (the network sees u8/255 - 0.5, as lib/geometry's u8_to_unit)
-  gt      [h, w]         f16      ground-truth inverse depth of the keyframe (NaN = no depth)
+  gt      [h, w]         f16      ground-truth inverse depth of the keyframe (NaN = no depth): for synthetic
+                                  keyframes the renderer's exact depth, not the depth sensor model's output
+                                  the tracking cache holds (FrameStore.exact_depth; see exact_ground_truth)
   frames  [N, h, w, 3]   u8       the other frames (only the first nframes are used)
   poses   [N, 12]        f32      keyframe -> frame (R row-major, t) from the dataset's world-to-camera poses
   cv_fb   [L, h, w]      f16      fixed-band cost volume C_fb (deeptam_py.mapping.cost_volume: the shipped C++, 7.1-7.2)
@@ -124,7 +126,7 @@ def draw_frame_set(store, partners, keys, rng, max_frames, min_frames=1):
 def frame_set_inputs(store, q, i, js, size):
     """Resized keyframe, frames, GT inverse depth and keyframe->frame poses (float32 R, t)."""
     key = resize_rgb(store.rgb[q, i], size)
-    gt = resize_inv(store.inv[q, i], size)
+    gt = resize_inv(store.exact_depth(q, i), size)
     Tk = store.w2c[q][i]
     frames, Rs, ts = [], [], []
     for j in js:
@@ -311,12 +313,13 @@ def build_cache(cache_root=td.DEFAULT_CACHE, resolution=DEFAULT_RESOLUTION, labe
             np.memmap(os.path.join(path, fname), dt, 'w+', shape=shape).flush()
         meta = dict(config=dict(resolution=[W, H], labels=labels, frames=frames, seed=seed,
                                 real_fraction=real_fraction, min_frames=min_frames, min_baseline=min_baseline),
-                    stores=[st.name for st in stores], samples=chosen)
+                    stores=[st.name for st in stores], samples=chosen, gt='exact')
         with open(meta_path + '.tmp', 'w') as f:
             json.dump(meta, f)
         os.replace(meta_path + '.tmp', meta_path)
     c = MappingCache(path, 'r')
     if c.complete():
+        exact_ground_truth(path, cache_root, log)
         return path
     if stores is None:
         dp = dp or td.import_deeptam_py()
@@ -327,7 +330,35 @@ def build_cache(cache_root=td.DEFAULT_CACHE, resolution=DEFAULT_RESOLUTION, labe
     secs = _run_pool(_fb_job, [(path, s, min(c.S, s + chunk)) for s in todo], workers, log, 'fixed-band cache')
     with open(os.path.join(path, 'build_seconds_fb.txt'), 'a') as f:
         f.write('%.1f\n' % secs)
+    exact_ground_truth(path, cache_root, log)
     return path
+
+
+def exact_ground_truth(path, synth_dir, log=print):
+    """Make sure the synthetic keyframes' ground truth in cache `path` is the exact depth (samples.json "gt":
+    "exact"). Caches built before that held the depth sensor model's output there (biased, noisy,
+    misregistered by 1-2 px): their synthetic gt is re-rendered in place (the cost volumes do not depend on
+    it; about 0.2 s per keyframe)."""
+    meta_path = os.path.join(path, 'samples.json')
+    with open(meta_path) as f:
+        meta = json.load(f)
+    if meta.get('gt') == 'exact':
+        return
+    store = td.synthetic_store(3, synth_dir)
+    c = MappingCache(path, 'r+')
+    synth = [s for s, (si, _, _, _) in enumerate(meta['samples']) if meta['stores'][si] == 'synthetic']
+    t0 = time.time()
+    for n, s in enumerate(synth):
+        _, q, i, _ = meta['samples'][s]
+        c.gt[s] = resize_inv(store.exact_depth(q, i), (c.W, c.H))
+        if (n + 1) % 200 == 0 or n + 1 == len(synth):
+            c.gt.flush()
+            log('exact ground truth: %d/%d synthetic keyframes, %.0f s' % (n + 1, len(synth), time.time() - t0))
+    c.gt.flush()
+    meta['gt'] = 'exact'
+    with open(meta_path + '.tmp', 'w') as f:
+        json.dump(meta, f)
+    os.replace(meta_path + '.tmp', meta_path)
 
 
 def file_tag(npz_path):

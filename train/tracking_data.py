@@ -366,6 +366,35 @@ def _render_scene_job(job):
     return scene, poses, pairs
 
 
+def synthetic_exact_depth(cache_dir, scene, frames, dp=None, sources=None):
+    """The exact inverse depth ([len(frames), H, W] f32, NaN = no surface) of frames of one scene of the
+    synthetic cache: the same scene, camera path and colour, rendered with `--sensor exact` and no dropouts
+    (synth_inv.f32 holds the depth sensor model's output, which is what tracking keyframes see but not the
+    depth a mapping network should learn). `sources`: a dict kept between calls (one Source per variant)."""
+    dp = dp or import_deeptam_py()
+    with open(os.path.join(cache_dir, 'synth_meta.json')) as f:
+        key = json.load(f)['config']
+    variants = len(key.get('sensors') or [None]) * len(key.get('motions') or [None]) \
+        if (key.get('sensors') or key.get('motions')) else 2
+    cfg = dict(key, scenes_per_variant=key['scenes'] // variants, textures=textures_without_gpl(cache_dir))
+    variant, local = divmod(scene, cfg['scenes_per_variant'])
+    sources = {} if sources is None else sources
+    if variant not in sources:
+        settings = _synthetic_settings(cfg, variant)
+        settings.pop('depth_noise', None)
+        settings.pop('depth_holes', None)
+        settings.update(sensor='exact', depth_hole_fraction=0.0)
+        sources[variant] = dp.Source(**settings)
+    rb = np.zeros((H_FULL, W_FULL, 3), np.uint8)
+    db = np.zeros((H_FULL, W_FULL), np.float32)
+    out = np.empty((len(frames), H_FULL, W_FULL), np.float32)
+    for n, i in enumerate(frames):
+        sources[variant].render_into(local, int(i), rb, db)
+        with np.errstate(divide='ignore'):
+            out[n] = np.where(db > 0, 1.0 / db, np.nan)
+    return out, rb
+
+
 def build_synthetic_cache(cache_dir=DEFAULT_CACHE, scenes=240, frames=40, seed=1, fps=10.0, workers=2,
                           max_gap=12, py_dir=None, log=print, sensors=None, motions=None):
     """Render `scenes` synthetic sequences of `frames` frames (half with Kinect-like depth noise and holes) into
@@ -427,9 +456,10 @@ class FrameStore:
     (pure selection, so build_tracking_input on the decimated frames at level 3 equals the full-resolution
     call at the level; tested), with the list of valid (sequence, i, j) pairs."""
 
-    def __init__(self, name, level, rgb, inv_depth, w2c, pairs, frame_ids=None, forbidden=None):
+    def __init__(self, name, level, rgb, inv_depth, w2c, pairs, frame_ids=None, forbidden=None, exact=None):
         s = 1 << LEVEL_STEPS[level]
         self.name = name
+        self.exact = exact                  # (q, i) -> exact full-resolution inverse depth; None: inv_depth is
         self.level = level
         # rgb [S,F,H,W,3] -> decimated contiguous copy (level 1: 80x60, 336 MB for 10k frames)
         if s == 1:      # level 3: use the (memory-mapped) full-resolution frames as they are
@@ -449,6 +479,15 @@ class FrameStore:
     def __len__(self):
         return len(self.pairs)
 
+    def exact_depth(self, q, i):
+        """The ground-truth inverse depth of frame i of sequence q at full resolution (mapping targets): the
+        renderer's exact depth for a synthetic cache rendered with depth sensor models, else the stored depth
+        (7-Scenes: the sensor's is the only one)."""
+        if self.exact is not None:
+            return self.exact(q, i)
+        assert self.level == 3, 'the stored depth is decimated below level 3'
+        return np.asarray(self.inv[q, i], np.float32)
+
     def check_pair(self, q, i, j):
         if self.forbidden is not None:
             lo, hi = self.forbidden
@@ -464,7 +503,11 @@ def synthetic_store(level, cache_dir=DEFAULT_CACHE, meta=None):
     shape = (c['scenes'], c['frames'], H_FULL, W_FULL)
     rgb = np.memmap(os.path.join(cache_dir, 'synth_rgb.u8'), np.uint8, 'r', shape=shape + (3,))
     inv = np.memmap(os.path.join(cache_dir, 'synth_inv.f32'), np.float32, 'r', shape=shape)
-    return FrameStore('synthetic', level, rgb, inv, meta['w2c'], meta['pairs'])
+    sources = {}
+    exact = None
+    if set(c.get('sensors') or ['exact']) != {'exact'} or not (c.get('sensors') or c.get('motions')):
+        exact = lambda q, i: synthetic_exact_depth(cache_dir, q, [i], sources=sources)[0][0]  # noqa: E731
+    return FrameStore('synthetic', level, rgb, inv, meta['w2c'], meta['pairs'], exact=exact)
 
 
 def seven_scenes_store(level, split='train', cache_dir=DEFAULT_CACHE, max_gap=15, dp=None, data=None):

@@ -447,6 +447,9 @@ def main(argv=None):
         if step % args.val_every == 0:
             validate()
             plot_curves(args.out, train_csv, val_csv, last_val['r']['final'])
+            # every validated step's weights stay in the run folder, so selection can pick any of them
+            export_fp16(model, os.path.join(args.out, '%s_step%d.npz' % (arch, step)),
+                        dict(step=step, stage=args.stage, run=run, validation=last_val['r']))
         if time.time() - last_ckpt > 60 * args.ckpt_minutes:
             save()
             last_ckpt = time.time()

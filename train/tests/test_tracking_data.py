@@ -226,3 +226,33 @@ class MixTest(unittest.TestCase):
     def test_unknown_motion_named(self):
         with self.assertRaisesRegex(AssertionError, 'unknown motion profiles'):
             td.build_synthetic_cache('/nonexistent/never-written', motions=['sideways'])
+
+
+@unittest.skipIf(dp is None, 'deeptam_py not built')
+class ExactDepthTest(unittest.TestCase):
+    """Mapping targets: a cache rendered with depth sensor models gives the exact depth of the same frames."""
+
+    def test_sensor_cache_gives_exact_depth(self):
+        import tempfile
+        with tempfile.TemporaryDirectory() as d:
+            td.build_synthetic_cache(d, scenes=2, frames=3, seed=9, workers=1, sensors=['exact', 'tof'],
+                                     log=lambda *_: None)
+            store = td.synthetic_store(3, d)
+            exact_scene, tof_scene = 0, 1          # one scene per variant: exact, then tof
+            # the exact sensor: the same depth where the cached frame has any (it may carry blob dropouts)
+            e0, c0 = store.exact_depth(exact_scene, 2), np.asarray(store.inv[exact_scene, 2])
+            self.assertTrue(np.array_equal(e0[np.isfinite(c0)], c0[np.isfinite(c0)]))
+            self.assertTrue(np.isfinite(e0).all())
+            e1, c1 = store.exact_depth(tof_scene, 1), np.asarray(store.inv[tof_scene, 1])
+            both = np.isfinite(e1) & np.isfinite(c1)
+            self.assertGreater(np.isfinite(e1).mean(), np.isfinite(c1).mean())   # no sensor holes
+            self.assertFalse(np.array_equal(e1[both], c1[both]))                  # no bias, noise
+            self.assertLess(np.median(np.abs(c1[both] / e1[both] - 1)), 0.05)     # the same surfaces
+            # the same scene and camera path: the colour of the exact render is the cached colour
+            _, rgb = td.synthetic_exact_depth(d, tof_scene, [1])
+            self.assertTrue(np.array_equal(rgb, store.rgb[tof_scene, 1]))
+
+    def test_stored_depth_when_it_is_exact(self):
+        store = td.FrameStore('synthetic', 3, np.zeros((1, 2, 4, 4, 3), np.uint8),
+                              np.full((1, 2, 4, 4), 0.5, np.float32), np.tile(np.eye(4), (1, 2, 1, 1)), [[]])
+        self.assertTrue(np.array_equal(store.exact_depth(0, 1), np.full((4, 4), 0.5, np.float32)))
