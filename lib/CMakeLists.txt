@@ -31,6 +31,10 @@ foreach(folder geometry tracking mapping system)
     list(APPEND DEEPTAM_LIB_OBJECT_TARGETS deeptam_${folder})
   endif()
 endforeach()
+# No code reads the floating-point exception flags. Without the assumption that a float compare
+# or division may trap, the compiler if-converts and vectorizes the branch-free loops of the
+# geometry (transfer_keyframe_project). It changes no value (unlike -ffast-math's flags).
+target_compile_options(deeptam_geometry PRIVATE -fno-trapping-math)
 set(DEEPTAM_LIB_OBJECT_TARGETS ${DEEPTAM_LIB_OBJECT_TARGETS} PARENT_SCOPE)
 
 # The product. ports/ adds its objects (CPU dispatch, ISA kernels) to it.

@@ -68,7 +68,7 @@ std::vector<Board> make_boards() {
   // near's projections, phase 2 templated on the channel count and z-buffer direction:
   // callgrind 99.6 M against 144.5 M) = 312; an A76 is assumed to run this scalar float code at
   // the host's cycles per pixel, an A72 at 1.33x and an A55 at 2x as many.
-  b[0].tracking_input_cycles = 251;
+  b[0].tracking_input_cycles = 202;
   b[0].cores = 4;
   b[0].dram_total_gbs = 12.0;  // assumed: ~70 % of the 17 GB/s peak with all cores streaming
   // Raspberry Pi 4: BCM2711, 4x Cortex-A72 at 1.8 GHz (boards since 2020), LPDDR4-3200, 32-bit
@@ -83,7 +83,7 @@ std::vector<Board> make_boards() {
   b[1].loops = kNeonA72;
   b[1].cost_volume_row_cycles = 322.2 / 4;
   b[1].cost_volume_rest_cycles = 13.6;
-  b[1].tracking_input_cycles = 334;
+  b[1].tracking_input_cycles = 270;
   b[1].cores = 4;
   b[1].dram_total_gbs = 8.0;  // assumed: ~60 % of the 12.8 GB/s peak
   // A typical Cortex-A55 board (e.g. RK3568 at 2.0 GHz, 2 GB LPDDR4; the RK3566 runs at 1.8),
@@ -101,7 +101,7 @@ std::vector<Board> make_boards() {
   b[2].softmax_cycles = 16;
   b[2].cost_volume_row_cycles = 468.0 / 4;
   b[2].cost_volume_rest_cycles = 20.4;
-  b[2].tracking_input_cycles = 502;
+  b[2].tracking_input_cycles = 404;
   b[2].cores = 4;
   b[2].dram_total_gbs = 6.0;  // assumed
   b[2].barrier_us = 2.0;      // in-order cores, slower cache-line transfers (assumed)

@@ -72,7 +72,7 @@ struct Board {
   /// keyframe renderings, packing): the host's measured cycles (bench/tracking_input_bench.cc)
   /// scaled by the core's scalar speed against the host (assumed; docs/performance-arm.md
   /// "Tracking inputs"). The input quantization and the valid-pixel count are not in it.
-  double tracking_input_cycles = 251;
+  double tracking_input_cycles = 202;
   // The engine's thread pool (docs/core.md "Threads"): `threads` workers split every conv2d /
   // tconv2d by output rows and every fc by blocks of 16 channels (the slowest worker's share
   // counts), and the cost volumes by rows; other ops and the tracking inputs stay on one core.

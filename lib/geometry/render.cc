@@ -3,6 +3,7 @@
 // outputs equal the lmbspecialops CPU kernels bit for bit (shared/deeptam/fixtures).
 #include "deeptam/geometry/render.h"
 
+#include <algorithm>
 #include <cmath>
 #include <cstdint>
 #include <limits>
@@ -12,27 +13,6 @@
 namespace deeptam {
 namespace geometry {
 namespace {
-
-// Footprint anchor and in-image test. The float→int conversion truncates toward zero (the
-// reference's (int) cast); positions that cannot touch the image are rejected before the cast,
-// which also keeps huge values from overflowing.
-struct Footprint {
-  int i0, j0;
-  float a, b;
-};
-
-inline bool footprint(float u, float v, int32_t w, int32_t h, Footprint* f) {
-  const float um = u - 0.5f, vm = v - 0.5f;
-  if (!(um > -2.0f && um < static_cast<float>(w) && vm > -2.0f && vm < static_cast<float>(h))) {
-    return false;
-  }
-  f->i0 = static_cast<int>(um);
-  f->j0 = static_cast<int>(vm);
-  const float a = um - static_cast<float>(f->i0), b = vm - static_cast<float>(f->j0);
-  f->a = a > 0.0f ? a : 0.0f;
-  f->b = b > 0.0f ? b : 0.0f;
-  return true;
-}
 
 // What pass 1 computed for a source pixel, reused by pass 2 (the same projection and footprint:
 // computing them once halves the projections, the values are the same bits).
@@ -97,27 +77,64 @@ bool keeps_max(const TransferOptions& o) { return o.pass_near == o.inverse_depth
 
 }  // namespace
 
+namespace {
+
+inline bool finite(float v) { return std::fabs(v) <= std::numeric_limits<float>::max(); }
+
+// Phase 1 over the source rows [r0, r1), kChunk pixels at a time: first every pixel's projection
+// and footprint without a branch (invalid pixels get harmless stand-in values and a cleared
+// flag, so the compiler can vectorize the loop and its divisions), then the SplatSource records.
+// Footprint: anchor (i0, j0) = the truncation toward zero of (u − 0.5, v − 0.5) (the reference's
+// (int) cast), fractions clamped at 0; positions that cannot touch the image are rejected before
+// the cast, which also keeps huge values from overflowing.
+template <bool kInverse>
+void project_rows(const TransferArgs& a, int32_t r0, int32_t r1) {
+  constexpr int32_t kChunk = 64;
+  const PinholeCamera cam = PinholeCamera::from_normalized(a.k, a.width, a.height);
+  const float fw = static_cast<float>(a.width), fh = static_cast<float>(a.height);
+  SplatSource* src_of = sources_of(a);
+  alignas(16) int32_t i0s[kChunk], j0s[kChunk], oks[kChunk];
+  alignas(16) float as[kChunk], bs[kChunk], z2s[kChunk];
+  for (int32_t y = r0; y < r1; ++y) {
+    const float* depth_row = a.depth + static_cast<size_t>(y) * static_cast<size_t>(a.width);
+    for (int32_t x0 = 0; x0 < a.width; x0 += kChunk) {
+      const int32_t n = std::min(kChunk, a.width - x0);
+      for (int32_t j = 0; j < n; ++j) {
+        const float stored = depth_row[x0 + j];
+        const float d = kInverse ? 1.0f / stored : stored;
+        const bool ok_d = (d > 0.0f) & finite(d);  // & (no short circuit): no branch
+        const detail::Projected p =
+            detail::project_pixel(cam, x0 + j, y, ok_d ? d : 1.0f, a.R, a.t);
+        const float um = p.u - 0.5f, vm = p.v - 0.5f;
+        // the finiteness tests of p, then the footprint's in-image test (false for NaN)
+        const bool ok = ok_d & finite(p.u) & finite(p.v) & finite(p.z) & (um > -2.0f) & (um < fw) &
+                        (vm > -2.0f) & (vm < fh);
+        const float uc = ok ? um : 0.0f, vc = ok ? vm : 0.0f;  // no cast of a huge value
+        const auto i0 = static_cast<int32_t>(uc), j0 = static_cast<int32_t>(vc);
+        const float fa = uc - static_cast<float>(i0), fb = vc - static_cast<float>(j0);
+        i0s[j] = i0;
+        j0s[j] = j0;
+        oks[j] = ok ? 1 : 0;
+        as[j] = fa > 0.0f ? fa : 0.0f;
+        bs[j] = fb > 0.0f ? fb : 0.0f;
+        z2s[j] = kInverse ? 1.0f / (ok ? p.z : 1.0f) : p.z;
+      }
+      SplatSource* out =
+          src_of + static_cast<size_t>(y) * static_cast<size_t>(a.width) + static_cast<size_t>(x0);
+      for (int32_t j = 0; j < n; ++j) {
+        out[j] = SplatSource{oks[j] != 0 ? i0s[j] : kNoSplat, j0s[j], as[j], bs[j], z2s[j]};
+      }
+    }
+  }
+}
+
+}  // namespace
+
 Status transfer_keyframe_project(const TransferArgs& a, int32_t row_begin, int32_t row_end) {
   if (!transfer_args_ok(a, row_begin, row_end) || a.projections != nullptr) {
     return Status::kInvalidArgument;
   }
-  const PinholeCamera cam = PinholeCamera::from_normalized(a.k, a.width, a.height);
-  const bool inverse = a.options.inverse_depth;
-  SplatSource* src_of = sources_of(a);
-  for (int32_t y = row_begin; y < row_end; ++y) {
-    for (int32_t x = 0; x < a.width; ++x) {
-      SplatSource& sp =
-          src_of[static_cast<size_t>(y) * static_cast<size_t>(a.width) + static_cast<size_t>(x)];
-      sp.i0 = kNoSplat;
-      float d;
-      if (!detail::metric_depth(a.depth[y * a.width + x], inverse, &d)) continue;
-      const detail::Projected p = detail::project_pixel(cam, x, y, d, a.R, a.t);
-      if (!std::isfinite(p.u) || !std::isfinite(p.v) || !std::isfinite(p.z)) continue;
-      Footprint f;
-      if (!footprint(p.u, p.v, a.width, a.height, &f)) continue;
-      sp = SplatSource{f.i0, f.j0, f.a, f.b, inverse ? 1.0f / p.z : p.z};
-    }
-  }
+  (a.options.inverse_depth ? project_rows<true> : project_rows<false>)(a, row_begin, row_end);
   return Status::kOk;
 }
 
