@@ -75,10 +75,6 @@ float* sums_of(const TransferArgs& a) {
 // output representation), so metric depth flips the comparisons.
 bool keeps_max(const TransferOptions& o) { return o.pass_near == o.inverse_depth; }
 
-}  // namespace
-
-namespace {
-
 inline bool finite(float v) { return std::fabs(v) <= std::numeric_limits<float>::max(); }
 
 // Phase 1 over the source rows [r0, r1), kChunk pixels at a time: first every pixel's projection
