@@ -4,6 +4,7 @@
 #define DEEPTAM_LIB_GEOMETRY_PROJECTION_H_
 
 #include <cmath>
+#include <limits>
 
 #include <Eigen/Core>
 
@@ -17,10 +18,14 @@ struct Projected {
   float u, v, z;  // continuous target coordinates (0.5-centred) and target camera z
 };
 
+/// std::isfinite as a compare (false for NaN and ±inf), so that loops using it stay branch-free.
+static inline bool finite(float v) { return std::fabs(v) <= std::numeric_limits<float>::max(); }
+
 /// Metric depth of a stored depth value; false when the pixel is invalid (d <= 0 or non-finite).
+/// `&`, not `&&`: no branch (transfer_keyframe_project's loop vectorizes).
 static inline bool metric_depth(float stored, bool inverse_depth, float* d) {
   *d = inverse_depth ? 1.0f / stored : stored;
-  return *d > 0.0f && std::isfinite(*d);
+  return (*d > 0.0f) & finite(*d);
 }
 
 static inline Projected project_pixel(const PinholeCamera& cam, int x, int y, float d,

@@ -24,6 +24,11 @@ constexpr int32_t kNoSplat = std::numeric_limits<int32_t>::min();
 
 }  // namespace
 
+size_t transfer_keyframe_projection_bytes(int32_t width, int32_t height) {
+  if (width < 1 || height < 1) return 0;
+  return static_cast<size_t>(width) * static_cast<size_t>(height) * sizeof(SplatSource);
+}
+
 size_t transfer_keyframe_sums_bytes(int32_t width, int32_t height, int32_t channels) {
   if (width < 1 || height < 1 || channels < 1) return 0;
   return static_cast<size_t>(width) * static_cast<size_t>(height) *
@@ -31,8 +36,8 @@ size_t transfer_keyframe_sums_bytes(int32_t width, int32_t height, int32_t chann
 }
 
 size_t transfer_keyframe_scratch_bytes(int32_t width, int32_t height, int32_t channels) {
-  if (width < 1 || height < 1 || channels < 1) return 0;
-  return static_cast<size_t>(width) * static_cast<size_t>(height) * sizeof(SplatSource) +
+  if (channels < 1) return 0;
+  return transfer_keyframe_projection_bytes(width, height) +
          transfer_keyframe_sums_bytes(width, height, channels);
 }
 
@@ -41,9 +46,8 @@ namespace {
 // The scratch bytes a rendering needs: the projections unless it reads another's, the sums
 // unless it has its own.
 size_t scratch_needed(const TransferArgs& a) {
-  const size_t all = transfer_keyframe_scratch_bytes(a.width, a.height, a.channels);
-  const size_t sums = transfer_keyframe_sums_bytes(a.width, a.height, a.channels);
-  return (a.projections != nullptr ? 0 : all - sums) + (a.sums != nullptr ? 0 : sums);
+  return (a.projections != nullptr ? 0 : transfer_keyframe_projection_bytes(a.width, a.height)) +
+         (a.sums != nullptr ? 0 : transfer_keyframe_sums_bytes(a.width, a.height, a.channels));
 }
 
 bool transfer_args_ok(const TransferArgs& a, int32_t row_begin, int32_t row_end) {
@@ -68,14 +72,12 @@ float* sums_of(const TransferArgs& a) {
   if (a.sums != nullptr) return a.sums;
   return reinterpret_cast<float*>(
       static_cast<uint8_t*>(a.scratch) +
-      (a.projections != nullptr ? 0 : plane_of(a) * sizeof(SplatSource)));
+      (a.projections != nullptr ? 0 : transfer_keyframe_projection_bytes(a.width, a.height)));
 }
 
 // "Nearest" is the largest inverse depth or the smallest metric depth (the z-buffer holds the
 // output representation), so metric depth flips the comparisons.
 bool keeps_max(const TransferOptions& o) { return o.pass_near == o.inverse_depth; }
-
-inline bool finite(float v) { return std::fabs(v) <= std::numeric_limits<float>::max(); }
 
 // Phase 1 over the source rows [r0, r1), kChunk pixels at a time: first every pixel's projection
 // and footprint without a branch (invalid pixels get harmless stand-in values and a cleared
@@ -96,15 +98,14 @@ void project_rows(const TransferArgs& a, int32_t r0, int32_t r1) {
     for (int32_t x0 = 0; x0 < a.width; x0 += kChunk) {
       const int32_t n = std::min(kChunk, a.width - x0);
       for (int32_t j = 0; j < n; ++j) {
-        const float stored = depth_row[x0 + j];
-        const float d = kInverse ? 1.0f / stored : stored;
-        const bool ok_d = (d > 0.0f) & finite(d);  // & (no short circuit): no branch
+        float d;
+        const bool ok_d = detail::metric_depth(depth_row[x0 + j], kInverse, &d);
         const detail::Projected p =
             detail::project_pixel(cam, x0 + j, y, ok_d ? d : 1.0f, a.R, a.t);
         const float um = p.u - 0.5f, vm = p.v - 0.5f;
         // the finiteness tests of p, then the footprint's in-image test (false for NaN)
-        const bool ok = ok_d & finite(p.u) & finite(p.v) & finite(p.z) & (um > -2.0f) & (um < fw) &
-                        (vm > -2.0f) & (vm < fh);
+        const bool ok = ok_d & detail::finite(p.u) & detail::finite(p.v) & detail::finite(p.z) &
+                        (um > -2.0f) & (um < fw) & (vm > -2.0f) & (vm < fh);
         const float uc = ok ? um : 0.0f, vc = ok ? vm : 0.0f;  // no cast of a huge value
         const auto i0 = static_cast<int32_t>(uc), j0 = static_cast<int32_t>(vc);
         const float fa = uc - static_cast<float>(i0), fb = vc - static_cast<float>(j0);
@@ -136,67 +137,22 @@ Status transfer_keyframe_project(const TransferArgs& a, int32_t row_begin, int32
 
 namespace {
 
-// The outputs of one rendering over the target rows, and its z-buffer direction.
-template <bool kKeepMax, int kChannels>
-struct Target {
-  float* zbuf;
-  float* sums;  // per target pixel: the weight sum, then the channels
-  float* image2;
-  float tau;
-  int32_t channels;
-  size_t stride, plane;
-  explicit Target(const TransferArgs& a)
-      : zbuf(a.depth2),
-        sums(sums_of(a)),
-        image2(a.image2),
-        tau(a.options.depth_visible_threshold),
-        channels(kChannels > 0 ? kChannels : a.channels),
-        stride(1 + static_cast<size_t>(kChannels > 0 ? kChannels : a.channels)),
-        plane(plane_of(a)) {}
-  void clear(size_t q0, size_t q1) const {
-    const float init = kKeepMax ? 0.0f : std::numeric_limits<float>::infinity();
-    for (size_t q = q0; q < q1; ++q) zbuf[q] = init;
-    for (size_t i = q0 * stride; i < q1 * stride; ++i) sums[i] = 0.0f;
-  }
-  void depth_test(size_t q, float z2) const {
-    float& z = zbuf[q];
-    if (kKeepMax ? z2 > z : z2 < z) z = z2;
-  }
-  // `colour`: the source pixel's channels (a kChannels copy; with kChannels 0 the image at
-  // the pixel, channel stride `plane`).
-  void splat(size_t q, float z2, float wt, const float* colour) const {
-    const float old = zbuf[q];
-    const bool visible = kKeepMax ? z2 >= tau * old : tau * z2 <= old;
-    if (!visible) return;
-    float* o = sums + q * stride;
-    o[0] += wt;
-    for (int32_t c = 0; c < channels; ++c) {
-      o[1 + c] += wt * (kChannels > 0 ? colour[c] : colour[static_cast<size_t>(c) * plane]);
-    }
-  }
-  void normalise(size_t q0, size_t q1) const {
-    const float nan = std::numeric_limits<float>::quiet_NaN();
-    for (size_t q = q0; q < q1; ++q) {
-      const float* o = sums + q * stride;
-      const float sum = o[0];
-      for (int32_t c = 0; c < channels; ++c) {
-        image2[static_cast<size_t>(c) * plane + q] = sum != 0.0f ? o[1 + c] / sum : nan;
-      }
-    }
-  }
-};
-
 // Phase 2 over the target rows [r0, r1). Templated on the z-buffer direction and the channel
 // count (3, or 0 for any): the hot loops carry no per-tap branch on either.
 template <int kChannels, bool kKeepMax>
 void render_rows(const TransferArgs& a, const SplatSource* src_of, int32_t r0, int32_t r1) {
   const int32_t width = a.width;
-  const size_t plane = plane_of(a);
+  const int32_t channels = kChannels > 0 ? kChannels : a.channels;
+  const size_t plane = plane_of(a), stride = 1 + static_cast<size_t>(channels);
   const float* image = a.image;
-  const Target<kKeepMax, kChannels> target(a);
+  const float tau = a.options.depth_visible_threshold;
+  float* zbuf = a.depth2;
+  float* sums = sums_of(a);  // per target pixel: the weight sum, then the channels
   const size_t q0 = static_cast<size_t>(r0) * static_cast<size_t>(width);
   const size_t q1 = static_cast<size_t>(r1) * static_cast<size_t>(width);
-  target.clear(q0, q1);
+  const float init = kKeepMax ? 0.0f : std::numeric_limits<float>::infinity();
+  for (size_t q = q0; q < q1; ++q) zbuf[q] = init;
+  for (size_t i = q0 * stride; i < q1 * stride; ++i) sums[i] = 0.0f;
   // The taps n of a footprint that land in the rows [r0, r1) (r1 <= height).
   const auto in_rows = [&](const SplatSource& sp, int n, size_t* q) {
     const int qx = sp.i0 + (n & 1), qy = sp.j0 + (n >> 1);
@@ -226,7 +182,10 @@ void render_rows(const TransferArgs& a, const SplatSource* src_of, int32_t r0, i
   for (size_t s = 0; s < plane; ++s) {
     const SplatSource sp = src_of[s];
     if (sp.i0 == kNoSplat || sp.j0 + 1 < r0 || sp.j0 >= r1) continue;
-    for_taps(sp, [&](int, size_t q) { target.depth_test(q, sp.z2); });
+    for_taps(sp, [&](int, size_t q) {
+      float& z = zbuf[q];
+      if (kKeepMax ? sp.z2 > z : sp.z2 < z) z = sp.z2;
+    });
   }
   // Pass 2: visibility-tested bilinear splatting, source raster order, footprint order.
   for (size_t s = 0; s < plane; ++s) {
@@ -237,9 +196,24 @@ void render_rows(const TransferArgs& a, const SplatSource* src_of, int32_t r0, i
     float copy[kChannels > 0 ? static_cast<size_t>(kChannels) : size_t{1}];
     for (int c = 0; c < kChannels; ++c) copy[c] = image[static_cast<size_t>(c) * plane + s];
     const float* colour = kChannels > 0 ? copy : image + s;
-    for_taps(sp, [&](int n, size_t q) { target.splat(q, sp.z2, wts[n], colour); });
+    for_taps(sp, [&](int n, size_t q) {
+      const float old = zbuf[q];
+      const bool visible = kKeepMax ? sp.z2 >= tau * old : tau * sp.z2 <= old;
+      if (!visible) return;
+      float* o = sums + q * stride;
+      o[0] += wts[n];
+      for (int32_t c = 0; c < channels; ++c) {
+        o[1 + c] += wts[n] * (kChannels > 0 ? colour[c] : colour[static_cast<size_t>(c) * plane]);
+      }
+    });
   }
-  target.normalise(q0, q1);
+  const float nan = std::numeric_limits<float>::quiet_NaN();
+  for (size_t q = q0; q < q1; ++q) {
+    const float* o = sums + q * stride;
+    for (int32_t c = 0; c < channels; ++c) {
+      a.image2[static_cast<size_t>(c) * plane + q] = o[0] != 0.0f ? o[1 + c] / o[0] : nan;
+    }
+  }
 }
 
 const SplatSource* projections_of(const TransferArgs& a) {

@@ -134,9 +134,8 @@ int32_t tracking_level_steps(int32_t level) { return level >= 1 && level <= 3 ? 
 size_t tracking_input_scratch_bytes(int32_t width, int32_t height, int32_t level) {
   int32_t w, h;
   if (!level_size(width, height, level, &w, &h)) return 0;
-  const size_t sums = transfer_keyframe_sums_bytes(w, h, 3);
   return kScratchPlanes * static_cast<size_t>(w) * static_cast<size_t>(h) * sizeof(float) +
-         2 * (transfer_keyframe_scratch_bytes(w, h, 3) - sums) + sums;
+         2 * transfer_keyframe_projection_bytes(w, h) + transfer_keyframe_sums_bytes(w, h, 3);
 }
 
 Status build_tracking_input(const ImageRef& key_image, const float* key_inverse_depth,
@@ -167,8 +166,7 @@ Status build_tracking_input(const ImageRef& key_image, const float* key_inverse_
   t.near2_img = t.far_dep + P;
   t.near2_dep = t.near2_img + 3 * P;
   t.cur_img = t.near2_dep + P;
-  t.projection_bytes =
-      transfer_keyframe_scratch_bytes(w, h, 3) - transfer_keyframe_sums_bytes(w, h, 3);
+  t.projection_bytes = transfer_keyframe_projection_bytes(w, h);
   t.projections[0] = reinterpret_cast<uint8_t*>(t.cur_img + 3 * P);
   t.projections[1] = t.projections[0] + t.projection_bytes;
   t.sums = reinterpret_cast<float*>(t.projections[1] + t.projection_bytes);

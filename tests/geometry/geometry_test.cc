@@ -463,7 +463,7 @@ TEST(TransferKeyFrame, AnyRowSplitGivesTheSameBytes) {
     std::vector<float> img_c(P * C, -5.0f), dep_c(P, -5.0f);
     TransferArgs sa = a, sb = b;
     sa.sums = sb.sums = sums.data();
-    sa.scratch_bytes = scratch.size() - sums.size() * sizeof(float);  // the projections only
+    sa.scratch_bytes = transfer_keyframe_projection_bytes(W, H);  // the projections only
     sb.scratch = nullptr;
     sb.scratch_bytes = 0;
     sb.image2 = img_c.data();

@@ -27,9 +27,9 @@ struct TransferOptions {
 };
 
 /// Scratch bytes transfer_keyframe() needs for a W×H image of `channels` channels: the
-/// projections, then the splat sums (transfer_keyframe_sums_bytes of them); 0 for an empty size
-/// or no channel.
+/// projections, then the splat sums; 0 for an empty size or no channel.
 size_t transfer_keyframe_scratch_bytes(int32_t width, int32_t height, int32_t channels);
+size_t transfer_keyframe_projection_bytes(int32_t width, int32_t height);
 size_t transfer_keyframe_sums_bytes(int32_t width, int32_t height, int32_t channels);
 
 /// §4.1 TransferKeyFrame2: forward-warps (renders) `image` with `depth` into the target view.
@@ -67,8 +67,7 @@ struct TransferArgs {
   /// Optional: phase 2's splat sums (transfer_keyframe_sums_bytes, 4-byte aligned) outside the
   /// scratch. They live only during one phase-2 call, so renderings whose phase 2 runs one after
   /// the other on the same rows may share them. The scratch then needs only the projections
-  /// (transfer_keyframe_scratch_bytes − transfer_keyframe_sums_bytes; none at all with
-  /// `projections`: scratch may be null).
+  /// (transfer_keyframe_projection_bytes; none at all with `projections`: scratch may be null).
   float* sums = nullptr;
 };
 
