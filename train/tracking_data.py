@@ -366,20 +366,26 @@ def _render_scene_job(job):
     return scene, poses, pairs
 
 
-def synthetic_exact_depth(cache_dir, scene, frames, dp=None, sources=None):
+def _variant_count(sensors, motions):
+    """Variants of a synthetic cache: every sensor with every motion, or the default depth's two."""
+    return len(sensors or [None]) * len(motions or [None]) if (sensors or motions) else 2
+
+
+def synthetic_exact_depth(cache_dir, scene, frames, dp=None, sources=None, key=None):
     """The exact inverse depth ([len(frames), H, W] f32, NaN = no surface) of frames of one scene of the
     synthetic cache: the same scene, camera path and colour, rendered with `--sensor exact` and no dropouts
     (synth_inv.f32 holds the depth sensor model's output, which is what tracking keyframes see but not the
-    depth a mapping network should learn). `sources`: a dict kept between calls (one Source per variant)."""
+    depth a mapping network should learn). `sources`: a dict kept between calls (one Source per variant);
+    `key`: the cache's configuration (synth_meta.json "config", read when not given)."""
     dp = dp or import_deeptam_py()
-    with open(os.path.join(cache_dir, 'synth_meta.json')) as f:
-        key = json.load(f)['config']
-    variants = len(key.get('sensors') or [None]) * len(key.get('motions') or [None]) \
-        if (key.get('sensors') or key.get('motions')) else 2
-    cfg = dict(key, scenes_per_variant=key['scenes'] // variants, textures=textures_without_gpl(cache_dir))
-    variant, local = divmod(scene, cfg['scenes_per_variant'])
+    if key is None:
+        with open(os.path.join(cache_dir, 'synth_meta.json')) as f:
+            key = json.load(f)['config']
+    spv = key['scenes'] // _variant_count(key.get('sensors'), key.get('motions'))
+    variant, local = divmod(scene, spv)
     sources = {} if sources is None else sources
     if variant not in sources:
+        cfg = dict(key, scenes_per_variant=spv, textures=textures_without_gpl(cache_dir))
         settings = _synthetic_settings(cfg, variant)
         settings.pop('depth_noise', None)
         settings.pop('depth_holes', None)
@@ -407,7 +413,7 @@ def build_synthetic_cache(cache_dir=DEFAULT_CACHE, scenes=240, frames=40, seed=1
     assert not unknown, 'unknown motion profiles %s (known: %s)' % (unknown, ', '.join(MOTIONS))
     os.makedirs(cache_dir, exist_ok=True)
     meta_path = os.path.join(cache_dir, 'synth_meta.json')
-    variants = len(sensors or [None]) * len(motions or [None]) if (sensors or motions) else 2
+    variants = _variant_count(sensors, motions)
     cfg = dict(scenes=scenes, frames=frames, seed=seed, fps=fps, max_gap=max_gap, sensors=sensors, motions=motions,
                scenes_per_variant=(scenes + variants - 1) // variants,
                textures=textures_without_gpl(cache_dir), py_dir=py_dir)
@@ -506,7 +512,7 @@ def synthetic_store(level, cache_dir=DEFAULT_CACHE, meta=None):
     sources = {}
     exact = None
     if set(c.get('sensors') or ['exact']) != {'exact'} or not (c.get('sensors') or c.get('motions')):
-        exact = lambda q, i: synthetic_exact_depth(cache_dir, q, [i], sources=sources)[0][0]  # noqa: E731
+        exact = lambda q, i: synthetic_exact_depth(cache_dir, q, [i], sources=sources, key=c)[0][0]  # noqa: E731
     return FrameStore('synthetic', level, rgb, inv, meta['w2c'], meta['pairs'], exact=exact)
 
 
