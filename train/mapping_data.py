@@ -338,7 +338,7 @@ def exact_ground_truth(path, synth_dir, log=print):
     """Make sure the synthetic keyframes' ground truth in cache `path` is the exact depth (samples.json "gt":
     "exact"). Caches built before that held the depth sensor model's output there (biased, noisy,
     misregistered by 1-2 px): their synthetic gt is re-rendered in place (the cost volumes do not depend on
-    it; about 0.2 s per keyframe)."""
+    it; about 0.01 s per keyframe)."""
     meta_path = os.path.join(path, 'samples.json')
     with open(meta_path) as f:
         meta = json.load(f)
