@@ -8,6 +8,11 @@ namespace deeptam {
 namespace ports {
 namespace avx512vnni {
 
+bool conv2d_s8_cout4_avx512vnni_supports(const KernelCall& call);
+size_t conv2d_s8_cout4_avx512vnni_workspace(const KernelCall& call);
+Status conv2d_s8_cout4_avx512vnni(const KernelCall& call);
+size_t conv2d_s8_cout4_avx512vnni_pack_bytes(const KernelCall& call);
+Status conv2d_s8_cout4_avx512vnni_pack(const KernelCall& call, void* packed);
 bool conv2d_s8_6x64c4_avx512vnni_supports(const KernelCall& call);
 size_t conv2d_s8_6x64c4_avx512vnni_workspace(const KernelCall& call);
 Status conv2d_s8_6x64c4_avx512vnni(const KernelCall& call);
@@ -25,6 +30,10 @@ Status fc_s8_avx512vnni(const KernelCall& call);
 namespace {
 
 constexpr KernelEntry kConv2dS8[] = {
+    // 1-4 output channels first: the reduction along the lanes (conv2d_s8_cout4_avx512vnni.cc).
+    {"conv2d_s8_cout4_avx512vnni", Isa::kAvx512Vnni, conv2d_s8_cout4_avx512vnni_supports,
+     conv2d_s8_cout4_avx512vnni_workspace, conv2d_s8_cout4_avx512vnni,
+     conv2d_s8_cout4_avx512vnni_pack_bytes, conv2d_s8_cout4_avx512vnni_pack, output_row_tiles},
     {"conv2d_s8_6x64c4_avx512vnni", Isa::kAvx512Vnni, conv2d_s8_6x64c4_avx512vnni_supports,
      conv2d_s8_6x64c4_avx512vnni_workspace, conv2d_s8_6x64c4_avx512vnni,
      conv2d_s8_6x64c4_avx512vnni_pack_bytes, conv2d_s8_6x64c4_avx512vnni_pack, output_row_tiles},
