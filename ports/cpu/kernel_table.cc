@@ -33,6 +33,9 @@ void build_stage(TableStorage* s, int k) {
   dst->entries = s->stage_entries[k];
   dst->count = 0;
   const auto stage = static_cast<StageKernel>(k);
+#if DEEPTAM_HAVE_AVX512VNNI
+  append_to(dst, s->stage_entries[k], ports::avx512vnni_stage_kernels(stage));
+#endif
 #if DEEPTAM_HAVE_AVX2
   append_to(dst, s->stage_entries[k], ports::avx2_stage_kernels(stage));
 #endif

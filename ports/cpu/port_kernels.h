@@ -20,6 +20,7 @@ KernelList neon_kernels(OpType op, KernelDomain domain);
 
 /// Stage kernels of one ISA (deeptam/kernel_abi.h StageKernel), in preference order; only the
 /// ISAs that have some define this hook.
+KernelList avx512vnni_stage_kernels(StageKernel stage);
 KernelList avx2_stage_kernels(StageKernel stage);
 KernelList sse41_stage_kernels(StageKernel stage);
 KernelList neon_stage_kernels(StageKernel stage);

@@ -3,6 +3,7 @@
 // that runs no AVX-512 instruction (it is called on every CPU while the table is built).
 #include "deeptam/kernel_abi.h"
 #include "lib/kernels/params/common.h"
+#include "lib/kernels/params/cost_volume_row.h"
 
 namespace deeptam {
 namespace ports {
@@ -23,6 +24,7 @@ size_t tconv2d_s8_avx512vnni_workspace(const KernelCall& call);
 Status tconv2d_s8_avx512vnni(const KernelCall& call);
 size_t tconv2d_s8_avx512vnni_pack_bytes(const KernelCall& call);
 Status tconv2d_s8_avx512vnni_pack(const KernelCall& call, void* packed);
+Status cost_volume_row_avx512vnni(const KernelCall& call);
 bool fc_s8_avx512vnni_supports(const KernelCall& call);
 size_t fc_s8_avx512vnni_workspace(const KernelCall& call);
 Status fc_s8_avx512vnni(const KernelCall& call);
@@ -48,6 +50,11 @@ constexpr KernelEntry kFcS8[] = {
      fc_s8_avx512vnni, nullptr, nullptr, output_channel_tiles},
 };
 
+constexpr KernelEntry kCostVolumeRow[] = {
+    {"cost_volume_row_avx512vnni", Isa::kAvx512Vnni, cost_volume_row_supports,
+     cost_volume_row_workspace, cost_volume_row_avx512vnni},
+};
+
 template <size_t N>
 KernelList list_of(const KernelEntry (&e)[N]) {
   return KernelList{e, static_cast<int32_t>(N)};
@@ -68,6 +75,11 @@ KernelList avx512vnni_kernels(OpType op, KernelDomain domain) {
     default:
       return KernelList{};
   }
+}
+
+KernelList avx512vnni_stage_kernels(StageKernel stage) {
+  return stage == StageKernel::kCostVolumeRow ? avx512vnni::list_of(avx512vnni::kCostVolumeRow)
+                                              : KernelList{};
 }
 
 }  // namespace ports

@@ -501,7 +501,9 @@ TEST(CostVolumeRow, SelectionFollowsTheTableAndTheOverride) {
   if (runnable.contains(Isa::kNeon))
     EXPECT_STREQ(best != nullptr ? best->name : "", "cost_volume_row_neon");
 #elif defined(__x86_64__)
-  if (compiled_isa().contains(Isa::kAvx2) && runnable.contains(Isa::kAvx2)) {
+  if (compiled_isa().contains(Isa::kAvx512Vnni) && runnable.contains(Isa::kAvx512Vnni)) {
+    EXPECT_STREQ(best != nullptr ? best->name : "", "cost_volume_row_avx512vnni");
+  } else if (compiled_isa().contains(Isa::kAvx2) && runnable.contains(Isa::kAvx2)) {
     EXPECT_STREQ(best != nullptr ? best->name : "", "cost_volume_row_avx2");
   }
 #endif
