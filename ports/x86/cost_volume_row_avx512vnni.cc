@@ -117,9 +117,9 @@ Positions half_of(const Positions16& p, int h) {
 // nothing past the frame is touched).
 DEEPTAM_VBMI inline __m512i window(const Frame& f, int64_t off, int64_t total) {
   const int64_t n = total - off;
+  if (n >= 64) return _mm512_loadu_si512(f.data + off);  // a plain load: masked ones are slower
   if (n <= 0) return _mm512_setzero_si512();
-  const __mmask64 m = n >= 64 ? ~__mmask64{0} : ((__mmask64{1} << n) - 1);
-  return _mm512_maskz_loadu_epi8(m, f.data + off);
+  return _mm512_maskz_loadu_epi8((__mmask64{1} << n) - 1, f.data + off);
 }
 
 inline __m512i times3(__m512i v) { return _mm512_add_epi32(_mm512_add_epi32(v, v), v); }
