@@ -200,7 +200,6 @@ DEEPTAM_VBMI inline bool window_difference(const Positions16& p, const Warp16& w
 // paths on its two halves.
 DEEPTAM_VBMI void sample_row16(const CostVolumeRowArgs& g) {
   const int32_t w = g.width, h = g.height, n = g.labels, y = g.y;
-  const bool narrow = g.base_row != nullptr;
   const size_t W = static_cast<size_t>(w);
   alignas(16) uint8_t tiny[16] = {};
   const Frame f = make_frame(g, tiny);
@@ -216,15 +215,9 @@ DEEPTAM_VBMI void sample_row16(const CostVolumeRowArgs& g) {
     const int32_t rem = w - x0 < kLanes16 ? w - x0 : kLanes16;
     const __m512i xs = _mm512_add_epi32(_mm512_set1_epi32(x0), lane);
     const __mmask16 active = _mm512_cmpgt_epi32_mask(_mm512_set1_epi32(w), xs);
-    alignas(64) int32_t kq[3][kLanes16] = {};
+    alignas(64) int32_t kq[3][kLanes16];
     alignas(64) float bq[kLanes16];
-    for (int j = 0; j < kLanes16; ++j) {
-      bq[j] = 1.0f;
-      if (j >= rem) continue;
-      const uint8_t* kp = g.key_row + 3 * (static_cast<size_t>(x0) + static_cast<size_t>(j));
-      for (int c = 0; c < 3; ++c) kq[c][j] = (2 * int32_t{kp[c]} - 255) * 1024;
-      if (narrow) bq[j] = g.base_row[x0 + j];
-    }
+    key_block(g, x0, rem, kq, bq);
     __m512i k[3];
     __m256i k8[2][3];
     for (int c = 0; c < 3; ++c) {

@@ -344,9 +344,24 @@ inline __m256i label_difference(const Positions& p, const Warp& wp, const Frame&
                                 : weighted_difference(p, border_taps(p, f), f, k);
 }
 
+// The key row of pixels x0 .. x0 + rem − 1 of an L-pixel block in Q10 of v per channel (0 past
+// rem; scalar deinterleave, reused by every label) and the narrow band's base (1 past rem and
+// for the fixed band).
+template <int L>
+inline void key_block(const CostVolumeRowArgs& g, int32_t x0, int32_t rem, int32_t (&kq)[3][L],
+                      float (&bq)[L]) {
+  for (int j = 0; j < L; ++j) {
+    bq[j] = 1.0f;
+    kq[0][j] = kq[1][j] = kq[2][j] = 0;
+    if (j >= rem) continue;
+    const uint8_t* kp = g.key_row + 3 * (static_cast<size_t>(x0) + static_cast<size_t>(j));
+    for (int c = 0; c < 3; ++c) kq[c][j] = (2 * int32_t{kp[c]} - 255) * 1024;
+    if (g.base_row != nullptr) bq[j] = g.base_row[x0 + j];
+  }
+}
+
 void sample_row(const CostVolumeRowArgs& g) {
   const int32_t w = g.width, h = g.height, n = g.labels, y = g.y;
-  const bool narrow = g.base_row != nullptr;
   const size_t W = static_cast<size_t>(w);
   alignas(16) uint8_t tiny[16] = {};
   const Frame f = make_frame(g, tiny);
@@ -362,16 +377,9 @@ void sample_row(const CostVolumeRowArgs& g) {
     const int32_t rem = w - x0 < kLanes ? w - x0 : kLanes;
     const __m256i xs = _mm256_add_epi32(_mm256_set1_epi32(x0), lane);
     const __m256i active = _mm256_cmpgt_epi32(_mm256_set1_epi32(w), xs);
-    // Key row in Q10 of v, per channel (scalar deinterleave; reused by every label).
-    alignas(32) int32_t kq[3][kLanes] = {};
+    alignas(32) int32_t kq[3][kLanes];
     alignas(32) float bq[kLanes];
-    for (int j = 0; j < kLanes; ++j) {
-      bq[j] = 1.0f;
-      if (j >= rem) continue;
-      const uint8_t* kp = g.key_row + 3 * (static_cast<size_t>(x0) + static_cast<size_t>(j));
-      for (int c = 0; c < 3; ++c) kq[c][j] = (2 * int32_t{kp[c]} - 255) * 1024;
-      if (narrow) bq[j] = g.base_row[x0 + j];
-    }
+    key_block(g, x0, rem, kq, bq);
     __m256i k[3];
     for (int c = 0; c < 3; ++c) k[c] = _mm256_load_si256(reinterpret_cast<const __m256i*>(kq[c]));
     const __m256 b = _mm256_load_ps(bq);
