@@ -347,16 +347,17 @@ inline __m256i label_difference(const Positions& p, const Warp& wp, const Frame&
 // The key row of pixels x0 .. x0 + rem − 1 of an L-pixel block in Q10 of v per channel (0 past
 // rem; scalar deinterleave, reused by every label) and the narrow band's base (1 past rem and
 // for the fixed band).
-template <int L>
+template <size_t L>
 inline void key_block(const CostVolumeRowArgs& g, int32_t x0, int32_t rem, int32_t (&kq)[3][L],
                       float (&bq)[L]) {
-  for (int j = 0; j < L; ++j) {
+  for (size_t j = 0; j < L; ++j) {
     bq[j] = 1.0f;
     kq[0][j] = kq[1][j] = kq[2][j] = 0;
-    if (j >= rem) continue;
-    const uint8_t* kp = g.key_row + 3 * (static_cast<size_t>(x0) + static_cast<size_t>(j));
+    if (j >= static_cast<size_t>(rem)) continue;
+    const size_t x = static_cast<size_t>(x0) + j;
+    const uint8_t* kp = g.key_row + 3 * x;
     for (int c = 0; c < 3; ++c) kq[c][j] = (2 * int32_t{kp[c]} - 255) * 1024;
-    if (g.base_row != nullptr) bq[j] = g.base_row[x0 + j];
+    if (g.base_row != nullptr) bq[j] = g.base_row[x];
   }
 }
 
