@@ -98,9 +98,7 @@ namespace {
 void pack_conv(const KernelCall& call, const ConvGeometry& g, const ConvLayout& l, uint8_t* dst) {
   const TensorView& x = call.inputs[0];
   uint8_t* zpu = dst + l.zpu;
-  for (int32_t c = 0; c < l.ic.cin4; ++c) {
-    zpu[c] = static_cast<uint8_t>(c < g.in_c ? zpu_of(x, c) : 0);
-  }
+  pack_zero_points(x, l.ic, zpu);
   const int32_t taps = g.kernel_h * g.kernel_w;
   PackSpec ps;
   ps.w = call.inputs[1].as<const int8_t>();
@@ -143,17 +141,8 @@ Status conv2d_s8_6x64c4_avx512vnni(const KernelCall& call) {
   const uint8_t* zpu = pk + l.zpu;
   const int32_t taps = g.kernel_h * g.kernel_w;
 
-  RowCache rc;
-  rc.base = ws + l.rows;
-  rc.row_bytes = static_cast<int64_t>(l.row_bytes);
-  rc.slots = l.slots;
-  rc.src_pix_stride = x.pixel_stride;
-  rc.src_row_stride = int64_t{x.w} * x.pixel_stride;
-  rc.in_h = g.in_h;
-  rc.in_w = g.in_w;
-  rc.left = g.pad_left;
-  rc.ic = l.ic;
-  init_rows(&rc, zpu, l.wp);
+  RowCache rc = make_row_cache(ws + l.rows, l.row_bytes, l.slots, x, g.in_h, g.in_w, g.pad_left,
+                               l.ic, zpu, l.wp);
 
   TileArgs t;
   t.th = g.kernel_h;

@@ -77,7 +77,7 @@ void cout4_pack(const KernelCall& call, const ConvGeometry& g, const Cout4Layout
   const int32_t cout = g.out_c, kh = g.kernel_h, kw = g.kernel_w, cin = g.in_c;
   const int32_t cin4 = l.ic.cin4;
   uint8_t* zpu = dst + l.zpu;
-  for (int32_t c = 0; c < cin4; ++c) zpu[c] = static_cast<uint8_t>(c < cin ? zpu_of(x, c) : 0);
+  pack_zero_points(x, l.ic, zpu);
   int8_t* wd = reinterpret_cast<int8_t*>(dst + l.weights);
   for (int32_t u = 0; u < kh; ++u) {
     for (int32_t t = 0; t < l.nv; ++t) {
@@ -94,15 +94,20 @@ void cout4_pack(const KernelCall& call, const ConvGeometry& g, const Cout4Layout
   const int32_t* bias = call.inputs[2].as<const int32_t>();
   const int32_t* table = call.inputs[3].as<const int32_t>();
   int32_t* bd = reinterpret_cast<int32_t*>(dst + l.bias);
+  uint32_t corrected[4];  // bias − sum of w * zpu over every tap, modulo 2^32, per channel
+  const int64_t taps_cin = int64_t{kh} * kw * cin;
+  for (int32_t o = 0; o < cout; ++o) {
+    uint32_t corr = 0;
+    for (int64_t i = 0; i < taps_cin; ++i) {
+      corr += static_cast<uint32_t>(w[o * taps_cin + i] * zpu[i % cin]);
+    }
+    corrected[o] = static_cast<uint32_t>(bias[o]) - corr;
+  }
   int32_t lane_table[4 * kLanes];
   for (int32_t j = 0; j < kLanes; ++j) {
     const bool live = j < l.mr * cout;
     const int32_t o = live ? j % cout : 0;
-    uint32_t corr = 0;  // sum of w * zpu over every tap, modulo 2^32
-    for (int64_t i = 0; i < int64_t{kh} * kw * cin; ++i) {
-      corr += static_cast<uint32_t>(w[int64_t{o} * kh * kw * cin + i] * zpu[i % cin]);
-    }
-    bd[j] = live ? static_cast<int32_t>(static_cast<uint32_t>(bias[o]) - corr) : 0;
+    bd[j] = live ? static_cast<int32_t>(corrected[o]) : 0;
     for (int32_t k = 0; k < 4; ++k) lane_table[4 * j + k] = table[4 * o + k];
   }
   pack_requant(lane_table, kLanes, reinterpret_cast<RequantBlock*>(dst + l.rq));
@@ -165,7 +170,7 @@ template <int C, bool kMax>
 void cout4_group(const Cout4Args& a, int32_t ox0, int32_t n) {
   constexpr int kMr = kLanes / pow2_ceil4(C);
   constexpr int kAcc = kMr * C;
-  __m512i acc[kAcc];
+  __m512i acc[static_cast<size_t>(kAcc)];
 #pragma GCC unroll 16
   for (int j = 0; j < kAcc; ++j) acc[j] = _mm512_setzero_si512();
   const int8_t* wp = a.weights;
@@ -259,23 +264,14 @@ Status conv2d_s8_cout4_avx512vnni(const KernelCall& call) {
     cout4_pack(call, g, l, ws);
     pk = ws;
   }
-  RowCache rc;
-  rc.base = ws + l.rows;
-  rc.row_bytes = static_cast<int64_t>(l.row_bytes);
-  rc.slots = g.kernel_h;
-  rc.src_pix_stride = x.pixel_stride;
-  rc.src_row_stride = int64_t{x.w} * x.pixel_stride;
-  rc.in_h = g.in_h;
-  rc.in_w = g.in_w;
-  rc.left = g.pad_left;
-  rc.ic = l.ic;
+  RowCache rc = make_row_cache(ws + l.rows, l.row_bytes, g.kernel_h, x, g.in_h, g.in_w, g.pad_left,
+                               l.ic, pk + l.zpu, l.wp);
   // The slack after each row's Wp pixels is read (by pixels that are not stored, and by the
   // run tail against zero weights): zero it so that every byte read is defined.
   const size_t pixels = static_cast<size_t>(int64_t{l.wp} * l.ic.cin4);
   for (int32_t s = 0; s <= g.kernel_h; ++s) {
     std::memset(rc.base + s * rc.row_bytes + pixels, 0, l.row_bytes - pixels);
   }
-  init_rows(&rc, pk + l.zpu, l.wp);
 
   Cout4Args a;
   a.kh = g.kernel_h;

@@ -74,6 +74,13 @@ static inline int32_t zpu_of(const TensorView& x, int32_t c) {
   return x.dtype == DType::kS8 ? zp + 128 : zp;
 }
 
+/// The u8 value of a padded tap per input channel (zpu_of), 0 for the channels beyond in_c.
+static inline void pack_zero_points(const TensorView& x, const InputCoding& ic, uint8_t* zpu) {
+  for (int32_t c = 0; c < ic.cin4; ++c) {
+    zpu[c] = static_cast<uint8_t>(c < ic.cin ? zpu_of(x, c) : 0);
+  }
+}
+
 /// s8/u8 input with per-tensor or per-channel zero points whose u8 form fits a byte.
 static inline bool input_zero_points_ok(const TensorView& x) {
   if (x.dtype != DType::kS8 && x.dtype != DType::kU8) return false;
@@ -301,6 +308,25 @@ static inline void init_rows(RowCache* rc, const uint8_t* zpu, int32_t wp) {
     const int32_t right = wp - rc->left - rc->in_w;
     fill_pad_pixels(zpu, rc->ic.cin4, right, r + int64_t{rc->left + rc->in_w} * rc->ic.cin4);
   }
+}
+
+/// The row cache of a call over input x: `slots` rows of `row_bytes` at `base` (the pad row
+/// after them), `left` padded pixels before each row's in_w and wp pixels in all, pads set up.
+static inline RowCache make_row_cache(uint8_t* base, size_t row_bytes, int32_t slots,
+                                      const TensorView& x, int32_t in_h, int32_t in_w, int32_t left,
+                                      const InputCoding& ic, const uint8_t* zpu, int32_t wp) {
+  RowCache rc;
+  rc.base = base;
+  rc.row_bytes = static_cast<int64_t>(row_bytes);
+  rc.slots = slots;
+  rc.src_pix_stride = x.pixel_stride;
+  rc.src_row_stride = int64_t{x.w} * x.pixel_stride;
+  rc.in_h = in_h;
+  rc.in_w = in_w;
+  rc.left = left;
+  rc.ic = ic;
+  init_rows(&rc, zpu, wp);
+  return rc;
 }
 
 // ---------------------------------------------------------------------------------------------

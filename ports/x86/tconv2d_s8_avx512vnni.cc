@@ -93,9 +93,7 @@ void pack_tconv(const KernelCall& call, const ConvGeometry& g, const TconvLayout
   int8_t* packed = reinterpret_cast<int8_t*>(dst + l.weights);
   int32_t* bias = reinterpret_cast<int32_t*>(dst + l.bias);
   uint8_t* zpu = dst + l.zpu;
-  for (int32_t c = 0; c < l.ic.cin4; ++c) {
-    zpu[c] = static_cast<uint8_t>(c < g.in_c ? zpu_of(x, c) : 0);
-  }
+  pack_zero_points(x, l.ic, zpu);
   // One sub-kernel per phase class.
   int32_t src_tap[4096];
   PackSpec ps;
@@ -151,17 +149,8 @@ Status tconv2d_s8_avx512vnni(const KernelCall& call) {
   const RequantBlock* rq = reinterpret_cast<const RequantBlock*>(pk + l.rq);
   const uint8_t* zpu = pk + l.zpu;
 
-  RowCache rc;
-  rc.base = ws + l.rows;
-  rc.row_bytes = static_cast<int64_t>(l.row_bytes);
-  rc.slots = l.jh;
-  rc.src_pix_stride = x.pixel_stride;
-  rc.src_row_stride = int64_t{x.w} * x.pixel_stride;
-  rc.in_h = g.in_h;
-  rc.in_w = g.in_w;
-  rc.left = l.left;
-  rc.ic = l.ic;
-  init_rows(&rc, zpu, l.wp);
+  RowCache rc =
+      make_row_cache(ws + l.rows, l.row_bytes, l.jh, x, g.in_h, g.in_w, l.left, l.ic, zpu, l.wp);
 
   TileArgs t;
   t.th = l.jh;
