@@ -5,6 +5,7 @@
 #include <cstdlib>
 
 #include "deeptam/dispatch.h"
+#include "ports/cpu/port_kernels.h"
 
 #if defined(__x86_64__) || defined(__i386__)
 #include <cpuid.h>
@@ -21,6 +22,12 @@ uint64_t read_xcr0() {
   uint32_t eax = 0, edx = 0;
   __asm__ volatile("xgetbv" : "=a"(eax), "=d"(edx) : "c"(0));
   return (uint64_t{edx} << 32) | eax;
+}
+
+bool detect_avx512vbmi() {
+  unsigned a7 = 0, b7 = 0, c7 = 0, d7 = 0;
+  return host_isa().contains(Isa::kAvx512Vnni) && __get_cpuid_count(7, 0, &a7, &b7, &c7, &d7) &&
+         (c7 & (1u << 1)) != 0;
 }
 
 IsaSet detect() {
@@ -69,6 +76,15 @@ IsaSet detect() { return IsaSet::of(Isa::kReference); }
 IsaSet host_isa() {
   static const IsaSet kHost = detect();
   return kHost;
+}
+
+bool ports::host_has_avx512vbmi() {
+#if defined(__x86_64__) || defined(__i386__)
+  static const bool kVbmi = detect_avx512vbmi();
+  return kVbmi;
+#else
+  return false;
+#endif
 }
 
 Status isa_options_from_env(EngineOptions* options, char* why, int why_bytes) {

@@ -18,6 +18,11 @@ KernelList sse41_kernels(OpType op, KernelDomain domain);
 KernelList neon_dot_kernels(OpType op, KernelDomain domain);
 KernelList neon_kernels(OpType op, KernelDomain domain);
 
+/// Whether the CPU (and the OS's AVX-512 state) has AVX-512 VBMI: a feature inside the
+/// avx512vnni path (cost_volume_row_avx512vnni's window path), not a kernel path of its own.
+/// Detected once with the ISA set (cpu_features.cc); false off x86.
+bool host_has_avx512vbmi();
+
 /// Stage kernels of one ISA (deeptam/kernel_abi.h StageKernel), in preference order; only the
 /// ISAs that have some define this hook.
 KernelList avx512vnni_stage_kernels(StageKernel stage);

@@ -15,6 +15,7 @@
 // other label vector (border taps, wide spans) and every row on a CPU without VBMI runs the
 // AVX2 paths, 8 lanes at a time, on the same positions. Workspace: none (stack only).
 #define DEEPTAM_CV_NS avx512vnni
+#include "ports/cpu/port_kernels.h"
 #include "ports/x86/cost_volume_row_core_avx2.h"
 
 namespace deeptam {
@@ -25,11 +26,6 @@ namespace {
 #define DEEPTAM_VBMI __attribute__((target("avx512vbmi")))
 
 constexpr int kLanes16 = 16;
-
-bool host_has_vbmi() {
-  static const bool has = __builtin_cpu_supports("avx512vbmi") != 0;
-  return has;
-}
 
 // Q15 sample positions of one label's 16 pixels (positions() of the AVX2 path on 16 lanes).
 struct Positions16 {
@@ -42,20 +38,23 @@ struct Warp16 {
   __m512i hi_x, hi_y, inside_y;
 };
 
-// The warp's vector constants of make_warp(), 16 lanes.
-Warp16 widen(const CostVolumeRowArgs& g, const Warp& w8) {
+// make_warp()'s vector constants in 16 lanes (each 8-lane vector holds one value).
+Warp16 widen(const Warp& w8) {
+  const auto f = [](__m256 v) {
+    return _mm512_castsi512_ps(_mm512_broadcast_i64x4(_mm256_castps_si256(v)));
+  };
   Warp16 w;
-  w.eu3 = _mm512_set1_ps(g.eu[3]);
-  w.ev3 = _mm512_set1_ps(g.ev[3]);
-  w.ed3 = _mm512_set1_ps(g.ed[3]);
-  w.vru = _mm512_set1_ps(w8.ru);
-  w.vrv = _mm512_set1_ps(w8.rv);
-  w.vrd = _mm512_set1_ps(w8.rd);
-  w.fW = _mm512_set1_ps(static_cast<float>(g.width));
-  w.fH = _mm512_set1_ps(static_cast<float>(g.height));
-  w.hi_x = _mm512_set1_epi32((g.width - 2) * (1 << 15));
-  w.hi_y = _mm512_set1_epi32((g.height - 2) * (1 << 15));
-  w.inside_y = _mm512_set1_epi32((g.height - 1) * (1 << 15));
+  w.eu3 = f(w8.eu3);
+  w.ev3 = f(w8.ev3);
+  w.ed3 = f(w8.ed3);
+  w.vru = f(w8.vru);
+  w.vrv = f(w8.vrv);
+  w.vrd = f(w8.vrd);
+  w.fW = f(w8.fW);
+  w.fH = f(w8.fH);
+  w.hi_x = _mm512_broadcast_i64x4(w8.hi_x);
+  w.hi_y = _mm512_broadcast_i64x4(w8.hi_y);
+  w.inside_y = _mm512_broadcast_i64x4(w8.inside_y);
   return w;
 }
 
@@ -204,7 +203,7 @@ DEEPTAM_VBMI void sample_row16(const CostVolumeRowArgs& g) {
   alignas(16) uint8_t tiny[16] = {};
   const Frame f = make_frame(g, tiny);
   const Warp w8 = make_warp(g);
-  const Warp16 wp = widen(g, w8);
+  const Warp16 wp = widen(w8);
   const __m512 eu1 = _mm512_set1_ps(g.eu[1]), ev1 = _mm512_set1_ps(g.ev[1]),
                ed1 = _mm512_set1_ps(g.ed[1]);
   const bool row_interior = y >= 2 && y <= h - 3;
@@ -258,7 +257,7 @@ DEEPTAM_VBMI void sample_row16(const CostVolumeRowArgs& g) {
 Status cost_volume_row_avx512vnni(const KernelCall& call) {
   const CostVolumeRowArgs& g = cost_volume_row_args(call);
   if (g.a != nullptr) {
-    if (host_has_vbmi()) {
+    if (host_has_avx512vbmi()) {
       sample_row16(g);
     } else {
       sample_row(g);
