@@ -17,17 +17,28 @@ namespace {
 // with; -O2 leaves the per-pixel loops rolled and keeps the accumulators in memory, 3x slower) of
 // ports/arm/conv2d_s8_neon_dot.cc (-march=armv8.2-a+dotprod), conv2d_s8_neon.cc,
 // fc_s8_neon_dot.cc and fc_s8_neon.cc (-march=armv8-a). The loop bodies are taken from the .s
-// with the .s script of docs/performance-arm.md; the epilogue is store_pixel() of
-// ports/arm/conv_s8_core_neon{,_dot}.h compiled alone (its per-pixel loop).
+// with the .s script of docs/performance-arm.md. The plain NEON epilogue is store_pixel() of
+// ports/arm/conv_s8_core_neon.h compiled alone (its per-pixel loop); the dot-product one is
+// requant_tile<kLeaky, g>() + store_pixel<g>() of ports/arm/conv_s8_core_neon_dot.h for one
+// tile of 4 pixels in a wrapper (straight-line code, Total Cycles / 200 / 4 per pixel). kLeaky
+// is what every DeepTAM layer but the heads needs (leaky ReLU; no shift >= 0: counted on the
+// shipped model); the heads' plain kind (12.2 / 36.3 cycles per pixel at g = 4) is priced the
+// same. The dot-product kernel computes only the live 4-channel groups g of a layer's last
+// block (Cout not a multiple of 16), so its loops are timed per g = 1, 2, 3, 4:
 //
 //   loop (MACs / iteration)                       instr  neoverse-n1  cortex-a72  cortex-a55
-//   neon_dot main: 64 SDOT, 4 px x 16 oc x 16 K     84       34.1          -         169.0
+//   neon_dot main: 64 SDOT, 4 px x 16 oc x 16 K     84       34.1          -         168.0
 //   neon_dot tail: 16 SDOT, 4 px x 16 oc x 4 K      30       10.0          -          35.0
-//   neon_dot epilogue, 1 px x 16 oc                 75       30.6          -         128.0
+//   neon_dot epilogue, 1 px x 16 oc (per tile / 4)  50       22.0          -          62.5
 //   neon main: 64 SMLAL, 8 px x 8 oc x 4 K          86-94    64.1        64.1        99-125
 //   neon epilogue, 1 px x 8 oc                      40       15.6        23.2         78.0
 //   fc neon_dot: 8 SDOT, 16 in x 4 rows             17        4.06         -          29.0
 //   fc neon: 16 SMLAL, 16 in x 4 rows               33       16.1        16.1         38.0
+//
+// and for a last block of g = 1, 2, 3 groups (4, 8, 12 channels), neoverse-n1 / cortex-a55:
+//   neon_dot main (16g SDOT)      8.07 19.6 26.1 / 57.0 116.0 97.0
+//   neon_dot tail (4g SDOT)       4.05 6.05 8.05 / 20.0 25.0 31.0
+//   neon_dot epilogue, 1 px       7.78 11.7 16.8 / 19.0 32.5 47.8
 //
 // The cost volume's sampling row (ports/arm/cost_volume_row_neon.cc, -march=armv8-a, 4 label-
 // pixels per iteration of the label loop): the path of a label whose 4 pixels all sample inside
@@ -43,9 +54,16 @@ namespace {
 //
 // Cortex-A76 uses the neoverse-n1 model (the same core design; LLVM's cortex-a76 target
 // schedules with an older, coarser model). Cortex-A72 has no dot product, so it runs neon.
-constexpr LoopTiming kDotN1{Isa::kNeonDot, 4, 16, 16, 34.1, 4, 10.0, 30.6, 16, 4, 4.06};
-constexpr LoopTiming kDotA55{Isa::kNeonDot, 4, 16, 16, 169.0, 4, 35.0, 128.0, 16, 4, 29.0};
-constexpr LoopTiming kNeonA72{Isa::kNeon, 8, 8, 4, 64.1, 4, 64.1, 23.2, 16, 4, 16.1};
+// Fields: isa, tile px, tile oc, oc per group, K main, K tail, then per g = 1..4 groups the main,
+// tail and epilogue cycles, then the fc loop (inputs, rows, cycles).
+// One row per loop table reads better than wrapped initializers.
+// clang-format off
+constexpr LoopTiming kDotN1{Isa::kNeonDot, 4, 16, 4, 16, 4, {8.07, 19.6, 26.1, 34.1},
+                            {4.05, 6.05, 8.05, 10.0}, {7.78, 11.7, 16.8, 22.0}, 16, 4, 4.06};
+constexpr LoopTiming kDotA55{Isa::kNeonDot, 4, 16, 4, 16, 4, {57.0, 116.0, 97.0, 168.0},
+                             {20.0, 25.0, 31.0, 35.0}, {19.0, 32.5, 47.8, 62.5}, 16, 4, 29.0};
+constexpr LoopTiming kNeonA72{Isa::kNeon, 8, 8, 0, 4, 4, {64.1}, {64.1}, {23.2}, 16, 4, 16.1};
+// clang-format on
 
 std::vector<Board> make_boards() {
   std::vector<Board> b(3);
@@ -118,12 +136,21 @@ double conv_cycles(const LoopTiming& t, int64_t ho, int64_t wo, int64_t kh, int6
   const int64_t kp = ceil_div(kdim, 4) * 4;  // every kernel row padded to a multiple of 4
   const int64_t n_main = kp / t.k_main;
   const int64_t n_tail = (kp % t.k_main) / t.k_tail;
-  const int64_t tiles = ho * ceil_div(wo, t.tile_px) * ceil_div(cout, t.tile_oc);
-  const double per_tile = static_cast<double>(kh) * (static_cast<double>(n_main) * t.main_cycles +
-                                                     static_cast<double>(n_tail) * t.tail_cycles) +
-                          t.tile_px * t.epilogue_cycles_px;
-  *tile_macs += tiles * t.tile_px * t.tile_oc * kh * kp;
-  return static_cast<double>(tiles) * per_tile;
+  const int64_t pixel_tiles = ho * ceil_div(wo, t.tile_px);
+  const int64_t groups = t.oc_group > 0 ? t.tile_oc / t.oc_group : 1;
+  // One tile of a block of g groups (g - 1 indexes the loop table).
+  auto tile = [&](int64_t g) {
+    return static_cast<double>(kh) * (static_cast<double>(n_main) * t.main_cycles[g - 1] +
+                                      static_cast<double>(n_tail) * t.tail_cycles[g - 1]) +
+           t.tile_px * t.epilogue_cycles_px[g - 1];
+  };
+  const int64_t full = cout / t.tile_oc, rest = cout % t.tile_oc;
+  const int64_t rest_groups =
+      rest == 0 ? 0 : (t.oc_group > 0 ? ceil_div(rest, t.oc_group) : groups);
+  const int64_t computed_oc = full * t.tile_oc + rest_groups * (t.tile_oc / groups);
+  *tile_macs += pixel_tiles * t.tile_px * computed_oc * kh * kp;
+  return static_cast<double>(pixel_tiles) *
+         (static_cast<double>(full) * tile(groups) + (rest_groups > 0 ? tile(rest_groups) : 0.0));
 }
 
 double ms_of(double cycles, const Board& b) { return cycles / (b.ghz * 1e6); }

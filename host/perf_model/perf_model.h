@@ -35,11 +35,16 @@ struct LoopTiming {
   Isa isa = Isa::kReference;  ///< kNeonDot or kNeon: the path the board runs
   int32_t tile_px = 0;        ///< output pixels per register tile
   int32_t tile_oc = 0;        ///< output channels per register tile
-  int32_t k_main = 0;         ///< K elements per main-loop iteration
-  double main_cycles = 0;     ///< cycles per main-loop iteration (whole tile)
-  int32_t k_tail = 0;         ///< K elements per tail iteration (K % k_main, in steps of k_tail)
-  double tail_cycles = 0;     ///< cycles per tail iteration (whole tile)
-  double epilogue_cycles_px = 0;       ///< requantize + store one pixel of tile_oc channels
+  /// Channels per group where a block computes only its live groups (the last block of a layer
+  /// whose Cout is not a multiple of tile_oc); 0: every block computes tile_oc channels.
+  int32_t oc_group = 0;
+  int32_t k_main = 0;  ///< K elements per main-loop iteration
+  int32_t k_tail = 0;  ///< K elements per tail iteration (K % k_main, in steps of k_tail)
+  /// Per block of g groups, at [g - 1] (oc_group == 0: [0] only, the whole tile): cycles per
+  /// main-loop and tail iteration, and to requantize and store one pixel.
+  double main_cycles[4] = {};
+  double tail_cycles[4] = {};
+  double epilogue_cycles_px[4] = {};
   int32_t fc_inputs = 0, fc_rows = 0;  ///< fc iteration: inputs x output rows
   double fc_cycles = 0;                ///< cycles per fc iteration
 };

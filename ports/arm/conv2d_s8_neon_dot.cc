@@ -13,12 +13,12 @@
 // supports(): conv2d_s8_reference's contract, with zero points present at plan time and in range
 // (s8 [-128, 127], u8 [0, 255]).
 // Packed (pack_bytes(), filled once by pack() at init): ceil(Cout/16) * kh * Kp * 16 bytes of
-// weights (Kp = round_up(kw * Cin, 4)), then 5 * ceil(Cout/16) * 64 bytes of bias and requant
-// arrays, each 64-aligned. Workspace: zero-point pixel (Cin bytes) and row buffer
-// (kh * ((out_w - 1) * sw + kw) * Cin + 64 bytes), 64-aligned, plus the packed size again so
-// that run() can pack into the workspace itself when call.packed is null.
-// Requantization matches lib/kernels/requant.h (SRSHL: exact round half toward +inf of the
-// 64-bit product, then saturate, add zp_out, clamp).
+// weights (Kp = round_up(kw * Cin, 4)), then 7 * ceil(Cout/16) * 64 bytes of bias and requant
+// arrays (pack_requant's six) and the layer's RequantKind, 64-aligned. Workspace: zero-point pixel
+// (Cin bytes) and row buffer (kh * ((out_w - 1) * sw + kw) * Cin + 64 bytes), 64-aligned, plus the
+// packed size again so that run() can pack into the workspace itself when call.packed is null.
+// Requantization matches lib/kernels/requant.h (requant_tile: SQDMULH and SRSHL, exact round
+// half toward +inf of the 64-bit product, then saturate, add zp_out, clamp).
 #include <arm_neon.h>
 
 #include <cstddef>
@@ -54,7 +54,8 @@ Layout layout(const ConvGeometry& g) {
   l.blocks = (g.out_c + kNr - 1) / kNr;
   l.row_w = (g.out_w - 1) * g.stride_w + g.kernel_w;
   const size_t w_bytes = size_t(l.blocks) * size_t(g.kernel_h) * size_t(l.kpad) * kNr;
-  const size_t p_bytes = size_t{5} * size_t(l.blocks) * kNr * sizeof(int32_t);
+  const size_t p_bytes =
+      (size_t{1 + kRequantArrays} * size_t(l.blocks) * kNr + 1) * sizeof(int32_t);
   const size_t row_bytes = size_t(g.kernel_h) * size_t(l.row_w) * size_t(g.in_c) + 64;
   l.weights = 0;
   l.params = align64(l.weights + w_bytes);
@@ -85,9 +86,10 @@ void pack(const KernelCall& call, const ConvGeometry& g, const Layout& l, uint8_
   int8_t* pw = reinterpret_cast<int8_t*>(ws + l.weights);
   const int64_t row = l.kdim;  // OHWI: (o, u) row of kw * Cin contiguous weights
   for (int32_t ob = 0; ob < l.blocks; ++ob) {
+    const int32_t width = block_width(g.out_c, ob);  // the live 4-channel groups
     for (int32_t u = 0; u < g.kernel_h; ++u) {
       for (int32_t k0 = 0; k0 < l.kpad; k0 += 4) {
-        for (int32_t j = 0; j < kNr; ++j) {
+        for (int32_t j = 0; j < width; ++j) {
           const int32_t o = ob * kNr + j;
           const int8_t* src = w + (int64_t{o} * g.kernel_h + u) * row;
           for (int32_t kk = 0; kk < 4; ++kk) {
@@ -99,14 +101,11 @@ void pack(const KernelCall& call, const ConvGeometry& g, const Layout& l, uint8_
     }
   }
   const int32_t n = l.blocks * kNr;
-  int32_t* p = reinterpret_cast<int32_t*>(ws + l.params);
-  int32_t *pb = p, *pmp = p + n, *psp = p + 2 * n, *pmn = p + 3 * n, *psn = p + 4 * n;
+  int32_t* pb = reinterpret_cast<int32_t*>(ws + l.params);
   const int64_t taps = int64_t{g.kernel_h} * g.kernel_w;
   for (int32_t o = 0; o < n; ++o) {
     if (o >= g.out_c) {
       pb[o] = 0;
-      pmp[o] = pmn[o] = 0;
-      psp[o] = psn[o] = -1;
       continue;
     }
     int64_t corr = 0;  // sum_k w[o,k] * zp[k]: what the zero-point-filled pads and x add
@@ -116,12 +115,8 @@ void pack(const KernelCall& call, const ConvGeometry& g, const Layout& l, uint8_
         corr += int32_t{src[t * g.in_c + c]} * zp_s8(call.inputs[0], c);
     }
     pb[o] = wrap_s32(int64_t{bias[o]} - corr);
-    const RequantChannel rc = requant_channel(table, o);
-    pmp[o] = rc.mult_pos;
-    psp[o] = rc.shift_pos - 31;
-    pmn[o] = rc.mult_neg;
-    psn[o] = rc.shift_neg - 31;
   }
+  pb[(1 + kRequantArrays) * n] = pack_requant(table, g.out_c, n, pb + n);
 }
 
 template <typename T>
@@ -157,12 +152,17 @@ void run_typed(const KernelCall& call, const ConvGeometry& g, const Layout& l, c
   const int32_t n = l.blocks * kNr;
   const int32_t* p = reinterpret_cast<const int32_t*>(pk + l.params);
   int8_t* rows = reinterpret_cast<int8_t*>(ws + l.rows);
-  const size_t row_step = size_t(l.row_w) * size_t(g.in_c);
   const size_t wblock = size_t(g.kernel_h) * size_t(l.kpad) * kNr;
   const int32_t zp_out = y.zero_point();
-  const int32x4_t vzp = vdupq_n_s32(zp_out);
-  const int32x4_t vqmin = vdupq_n_s32(activation_qmin(g.activation, zp_out));
-  const int32x4_t vqmax = vdupq_n_s32(127);
+  Block blk;
+  blk.q = p + n;
+  blk.n = n;
+  blk.kind = p[(1 + kRequantArrays) * n];
+  blk.kh = g.kernel_h;
+  blk.kpad = l.kpad;
+  blk.row_step = size_t(l.row_w) * size_t(g.in_c);
+  blk.zp = vdupq_n_s16(static_cast<int16_t>(zp_out));
+  blk.qmin = vdupq_n_s8(static_cast<int8_t>(activation_qmin(g.activation, zp_out)));
   for (int32_t b = 0; b < g.batch; ++b) {
     int32_t y0 = 0, y1 = 0;
     if (!tile_rows(call, b, g.out_h, &y0, &y1)) continue;
@@ -170,20 +170,21 @@ void run_typed(const KernelCall& call, const ConvGeometry& g, const Layout& l, c
       fill_rows<T>(x, g, l, b, oy, zp8, rows);
       for (int32_t ob = 0; ob < l.blocks; ++ob) {
         const int32_t c0 = ob * kNr;
-        const int32_t nc = g.out_c - c0 < kNr ? g.out_c - c0 : kNr;
+        Block b_ob = blk;
+        b_ob.weights = pw + size_t(ob) * wblock;
+        b_ob.bias = p + c0;
+        b_ob.q += c0;
+        b_ob.nc = block_channels(g.out_c, ob);
         for (int32_t ox0 = 0; ox0 < g.out_w; ox0 += kMr) {
           const int32_t mr = g.out_w - ox0 < kMr ? g.out_w - ox0 : kMr;
           const int8_t* xp0[kMr];
+          int8_t* dst[kMr];
           for (int m = 0; m < kMr; ++m) {
             const int32_t ox = ox0 + (m < mr ? m : mr - 1);
             xp0[m] = rows + size_t(ox) * size_t(g.stride_w) * size_t(g.in_c);
+            dst[m] = y.pixel<int8_t>(b, oy, ox) + c0;
           }
-          int32x4_t acc[kMr][4];
-          tile(xp0, row_step, pw + size_t(ob) * wblock, g.kernel_h, l.kpad, p + c0, acc);
-          for (int m = 0; m < mr; ++m) {
-            store_pixel(acc[m], p + n + c0, n, vzp, vqmin, vqmax,
-                        y.pixel<int8_t>(b, oy, ox0 + m) + c0, nc);
-          }
+          compute_tile(b_ob, xp0, dst, mr);
         }
       }
     }

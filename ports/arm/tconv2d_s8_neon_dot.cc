@@ -15,10 +15,11 @@
 // supports(): tconv2d_s8_reference's contract, with zero points present at plan time and in range.
 // Packed (pack_bytes(), filled once by pack() at init): ceil(Cout/16) * 16 * (sum_ry nu(ry)) *
 // (sum_rx Kp(rx)) bytes of weights (nu(r) = ceil((kh - r) / sh), Kp = round_up(nv * Cin, 4)),
-// then (sh * sw + 4) * ceil(Cout/16) * 64 bytes of per-phase biases and requant arrays.
+// then (sh * sw + 6) * ceil(Cout/16) * 64 bytes of per-phase biases and requant arrays
+// (pack_requant's six) and the layer's RequantKind.
 // Workspace: zero-point pixel (Cin bytes) and row buffer (ceil(kh / sh) * row_w * Cin + 64
 // bytes), plus the packed size again so that run() can pack itself when call.packed is null.
-// Requantization matches lib/kernels/requant.h (SRSHL: exact round half toward +inf).
+// Requantization matches lib/kernels/requant.h (requant_tile: exact round half toward +inf).
 #include <arm_neon.h>
 
 #include <cstddef>
@@ -64,7 +65,8 @@ Layout layout(const ConvGeometry& g) {
   l.row_w = (g.out_w - 1 + g.pad_left) / g.stride_w - l.ix0 + 1;
   const size_t w_bytes = size_t(l.blocks) * kNr * size_t(l.nu_total) * size_t(l.kp_total);
   const size_t p_bytes =
-      size_t(g.stride_h * g.stride_w + 4) * size_t(l.blocks) * kNr * sizeof(int32_t);
+      (size_t(g.stride_h * g.stride_w + kRequantArrays) * size_t(l.blocks) * kNr + 1) *
+      sizeof(int32_t);
   const size_t row_bytes = size_t(l.nu_max) * size_t(l.row_w) * size_t(g.in_c) + 64;
   l.weights = 0;
   l.params = align64(l.weights + w_bytes);
@@ -117,10 +119,11 @@ void pack(const KernelCall& call, const ConvGeometry& g, const Layout& l, uint8_
       const int32_t kdim = nv * cin, kp = round4(kdim);
       int8_t* pw = reinterpret_cast<int8_t*>(ws + l.weights + phase_offset(g, l, ry, rx));
       for (int32_t ob = 0; ob < l.blocks; ++ob) {
+        const int32_t width = block_width(g.out_c, ob);  // the live 4-channel groups
         for (int32_t t = 0; t < nu; ++t) {
           const int32_t u = ry + g.stride_h * t;
           for (int32_t k0 = 0; k0 < kp; k0 += 4) {
-            for (int32_t j = 0; j < kNr; ++j) {
+            for (int32_t j = 0; j < width; ++j) {
               const int32_t o = ob * kNr + j;
               for (int32_t k = k0; k < k0 + 4; ++k) {
                 if (o >= g.out_c || k >= kdim) {
@@ -154,14 +157,7 @@ void pack(const KernelCall& call, const ConvGeometry& g, const Layout& l, uint8_
     }
   }
   int32_t* q = p + g.stride_h * g.stride_w * n;
-  for (int32_t o = 0; o < n; ++o) {
-    const bool live = o < g.out_c;
-    const RequantChannel rc = live ? requant_channel(table, o) : RequantChannel{0, 31, 0, 31};
-    q[o] = rc.mult_pos;
-    q[n + o] = rc.shift_pos - 31;
-    q[2 * n + o] = rc.mult_neg;
-    q[3 * n + o] = rc.shift_neg - 31;
-  }
+  q[kRequantArrays * n] = pack_requant(table, g.out_c, n, q);
 }
 
 template <typename T>
@@ -198,11 +194,14 @@ void run_typed(const KernelCall& call, const ConvGeometry& g, const Layout& l, c
   const int32_t* q = p + g.stride_h * g.stride_w * n;
   int8_t* rows = reinterpret_cast<int8_t*>(ws + l.rows);
   const size_t cin = size_t(g.in_c);
-  const size_t row_step = size_t(l.row_w) * cin;
   const int32_t zp_out = y.zero_point();
-  const int32x4_t vzp = vdupq_n_s32(zp_out);
-  const int32x4_t vqmin = vdupq_n_s32(activation_qmin(g.activation, zp_out));
-  const int32x4_t vqmax = vdupq_n_s32(127);
+  Block blk;
+  blk.q = q;
+  blk.n = n;
+  blk.kind = q[kRequantArrays * n];
+  blk.row_step = size_t(l.row_w) * cin;
+  blk.zp = vdupq_n_s16(static_cast<int16_t>(zp_out));
+  blk.qmin = vdupq_n_s8(static_cast<int8_t>(activation_qmin(g.activation, zp_out)));
   for (int32_t b = 0; b < g.batch; ++b) {
     int32_t y0 = 0, y1 = 0;
     if (!tile_rows(call, b, g.out_h, &y0, &y1)) continue;
@@ -221,22 +220,24 @@ void run_typed(const KernelCall& call, const ConvGeometry& g, const Layout& l, c
         const int32_t* pb = p + (ry * g.stride_w + rx) * n;
         for (int32_t ob = 0; ob < l.blocks; ++ob) {
           const int32_t c0 = ob * kNr;
-          const int32_t nc = g.out_c - c0 < kNr ? g.out_c - c0 : kNr;
+          Block b_ob = blk;
+          b_ob.weights = pw + size_t(ob) * size_t(nu) * size_t(kp) * kNr;
+          b_ob.bias = pb + c0;
+          b_ob.q += c0;
+          b_ob.kh = nu;
+          b_ob.kpad = kp;
+          b_ob.nc = block_channels(g.out_c, ob);
           for (int32_t i0 = 0; i0 < count; i0 += kMr) {
             const int32_t mr = count - i0 < kMr ? count - i0 : kMr;
             const int8_t* xp0[kMr];
+            int8_t* dst[kMr];
             for (int m = 0; m < kMr; ++m) {
               const int32_t ox = x_first + g.stride_w * (i0 + (m < mr ? m : mr - 1));
               const int32_t start = (ox + g.pad_left) / g.stride_w - nv + 1 - l.ix0;
               xp0[m] = rows + size_t(start) * cin;
+              dst[m] = y.pixel<int8_t>(b, oy, ox) + c0;
             }
-            int32x4_t acc[kMr][4];
-            tile(xp0, row_step, pw + size_t(ob) * size_t(nu) * size_t(kp) * kNr, nu, kp, pb + c0,
-                 acc);
-            for (int m = 0; m < mr; ++m) {
-              store_pixel(acc[m], q + c0, n, vzp, vqmin, vqmax,
-                          y.pixel<int8_t>(b, oy, x_first + g.stride_w * (i0 + m)) + c0, nc);
-            }
+            compute_tile(b_ob, xp0, dst, mr);
           }
         }
       }

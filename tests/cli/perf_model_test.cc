@@ -49,19 +49,30 @@ LayerShape small_conv() {
   return l;
 }
 
-// conv 3x3 s1, 8x8x3 -> 8x8x4 on cortex-a76 (neon_dot, tile 4 px x 16 oc), by hand:
-// tiles = 8 rows x ceil(8/4) x ceil(4/16) = 16; K = 3*3 = 9 -> Kp = 12: 0 main + 3 tail
-// iterations per kernel row; per tile 3 rows x 3 x 10.0 + 4 px x 30.6 = 212.4 cycles;
-// row copies 8 rows x 3 x (7 + 3) x 3 bytes / 16 = 45 cycles. 16 x 212.4 + 45 = 3443.4 cycles
-// at 2.4 GHz. Bytes: 192 in + 256 out + 188 weights = 636 B at 8 GB/s = 7.95e-5 ms.
+// conv 3x3 s1, 8x8x3 -> 8x8x4 on cortex-a76 (neon_dot, tile 4 px x 16 oc, a block computes only
+// its live 4-channel groups), by hand: pixel tiles = 8 rows x ceil(8/4) = 16, one block of 1
+// group; K = 3*3 = 9 -> Kp = 12: 0 main + 3 tail iterations per kernel row; per tile 3 rows x 3
+// x 4.05 + 4 px x 7.78 = 67.57 cycles; row copies 8 rows x 3 x (7 + 3) x 3 bytes / 16 = 45
+// cycles. 16 x 67.57 + 45 = 1126.12 cycles at 2.4 GHz. Bytes: 192 in + 256 out + 188 weights =
+// 636 B at 8 GB/s = 7.95e-5 ms.
 TEST(PerfModel, ConvMatchesHandComputation) {
   const LayerShape l = small_conv();
   const OpProjection p = project_layer(l, a76());
   EXPECT_EQ(p.macs, 8 * 8 * 9 * 3 * 4);
-  EXPECT_EQ(p.tile_macs, 16 * 4 * 16 * 3 * 12);
-  EXPECT_NEAR(p.compute_ms, 3443.4 / 2.4e6, 1e-12);
+  EXPECT_EQ(p.tile_macs, 16 * 4 * 4 * 3 * 12);
+  EXPECT_NEAR(p.compute_ms, 1126.12 / 2.4e6, 1e-12);
   EXPECT_NEAR(p.memory_ms, 636.0 / 8e6, 1e-12);
   EXPECT_DOUBLE_EQ(p.ms, p.compute_ms);
+  // 20 channels: a full block (3 x 3 x 10.0 + 4 x 22.0 = 178 per tile) and one of 1 group
+  // (67.57): 16 x 245.57 + 45 = 3974.12 cycles.
+  LayerShape l20 = l;
+  l20.cout = 20;
+  const OpProjection p20 = project_layer(l20, a76());
+  EXPECT_EQ(p20.tile_macs, 16 * 4 * (16 + 4) * 3 * 12);
+  EXPECT_NEAR(p20.compute_ms, 3974.12 / 2.4e6, 1e-12);
+  // The plain NEON path (A72: tile 8 px x 8 oc) computes whole blocks: 20 -> 24 channels.
+  const OpProjection p72 = project_layer(l20, *find_board("cortex-a72"));
+  EXPECT_EQ(p72.tile_macs, 8 * 8 * 24 * 3 * 12);  // 8 pixel tiles of 8 px
 }
 
 // The pool: the same conv at 3 threads splits its 8 output rows 2/3/3, so the slowest worker
@@ -74,7 +85,7 @@ TEST(PerfModel, ThreadsSplitRowsAndShareBandwidth) {
   EXPECT_EQ(b.cores, 4);
   b.threads = 3;
   const OpProjection p = project_layer(l, b);
-  EXPECT_NEAR(p.compute_ms, 3443.4 / 2.4e6 * 3.0 / 8.0, 1e-12);
+  EXPECT_NEAR(p.compute_ms, 1126.12 / 2.4e6 * 3.0 / 8.0, 1e-12);
   EXPECT_NEAR(p.memory_ms, 636.0 / (std::min(3 * 8.0, b.dram_total_gbs) * 1e6), 1e-12);
   EXPECT_NEAR(p.ms, p.compute_ms + b.barrier_us * 1e-3, 1e-12);
   LayerShape add;
@@ -98,8 +109,8 @@ TEST(PerfModel, ThreadsSplitRowsAndShareBandwidth) {
 }
 
 // tconv 4x4 s2, 4x4x8 -> 8x8x4: 4 phases of 4x4 pixels with 2x2 taps, K = 2*8 = 16 = one main
-// iteration per tap row; per phase 4 tiles x (2 x 34.1 + 4 x 30.6) = 762.4 cycles plus copies
-// 4 x 2 x (4 + 2) x 8 / 16 = 24; 4 x 786.4 = 3145.6 cycles.
+// iteration per tap row, one block of 1 group; per phase 4 tiles x (2 x 8.07 + 4 x 7.78) =
+// 189.04 cycles plus copies 4 x 2 x (4 + 2) x 8 / 16 = 24; 4 x 213.04 = 852.16 cycles.
 TEST(PerfModel, TransposedConvMatchesHandComputation) {
   LayerShape l;
   l.op = OpType::kTConv2d;
@@ -110,7 +121,7 @@ TEST(PerfModel, TransposedConvMatchesHandComputation) {
   l.kh = l.kw = 4;
   l.sh = l.sw = 2;
   const OpProjection p = project_layer(l, a76());
-  EXPECT_NEAR(p.compute_ms, 3145.6 / 2.4e6, 1e-12);
+  EXPECT_NEAR(p.compute_ms, 852.16 / 2.4e6, 1e-12);
 }
 
 // fc 512 -> 10: ceil(10/4) x ceil(512/16) = 96 iterations x 4.06 = 389.76 cycles (1.624e-4 ms),
@@ -147,7 +158,7 @@ TEST(PerfModel, ModelShapesAndTotal) {
   EXPECT_EQ(conv->shape.cout, 4);
   EXPECT_EQ(conv->shape.kh, 3);
   EXPECT_EQ(conv->shape.kw, 3);
-  EXPECT_NEAR(conv->compute_ms, 3443.4 / 2.4e6, 1e-12);
+  EXPECT_NEAR(conv->compute_ms, 1126.12 / 2.4e6, 1e-12);
   EXPECT_NEAR(n.ms, sum, 1e-12);
   EXPECT_GT(n.ms, conv->ms);  // the other ops cost something
 }
