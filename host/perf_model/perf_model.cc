@@ -40,12 +40,14 @@ namespace {
 //   neon_dot tail (4g SDOT)       4.05 6.05 8.05 / 20.0 25.0 31.0
 //   neon_dot epilogue, 1 px       7.78 11.7 16.8 / 19.0 32.5 47.8
 //
-// The cost volume's sampling row (ports/arm/cost_volume_row_neon.cc, -march=armv8-a, 4 label-
-// pixels per iteration of the label loop): the path of a label whose 4 pixels all sample inside
-// the image (both `any()` branches taken), its blocks concatenated in execution order from the
-// .s (internal branches dropped). Per iteration:
-//   row, narrow band (3 FDIV)                      380      187.1       322.2        468.0
-//   row, fixed band (2 FDIV)                       371      179.1       299.1        443.0
+// The cost volume's sampling row (ports/arm/cost_volume_row_neon.cc, -march=armv8-a
+// -ffp-contract=off, 4 label-pixels per iteration of the label loop, the warp stepped along the
+// row with one FDIV): the path of a label whose 4 pixels all sample inside the image (both
+// `any()` branches taken), its blocks concatenated in execution order from the .s (internal
+// branches dropped). Per iteration:
+//   row, narrow band                               318      152.1       221.2        341.0
+//   row, fixed band                                318      154.1       215.2        341.0
+// (the row before issue #25, a 3-D transform per sample and 2-3 FDIV: 187.1 / 322.2 / 468.0).
 // The model prices every cost volume at the narrow-band figure / 4 per label-pixel (6 of the 7
 // cost volumes of a keyframe are narrow band). The rest of cost_volume_s8 (3x3 box, confidence,
 // aggregation, requantization) is scalar; it took 10 % of the scalar fast path's time on the
@@ -77,7 +79,7 @@ std::vector<Board> make_boards() {
   b[0].ram_mb = 4096;
   b[0].budget_mb = 1024;
   b[0].loops = kDotN1;
-  b[0].cost_volume_row_cycles = 187.1 / 4;
+  b[0].cost_volume_row_cycles = 152.1 / 4;
   b[0].cost_volume_rest_cycles = 10.2;
   // Tracking inputs: 212 ns per level pixel on the x86 host at 2.45 GHz (one pass, the three
   // levels, bench/tracking_input_bench.cc, before pass 2 of the renderings reused pass 1's
@@ -99,7 +101,7 @@ std::vector<Board> make_boards() {
   b[1].ram_mb = 4096;
   b[1].budget_mb = 1024;
   b[1].loops = kNeonA72;
-  b[1].cost_volume_row_cycles = 322.2 / 4;
+  b[1].cost_volume_row_cycles = 221.2 / 4;
   b[1].cost_volume_rest_cycles = 13.6;
   b[1].tracking_input_cycles = 270;
   b[1].cores = 4;
@@ -117,7 +119,7 @@ std::vector<Board> make_boards() {
   b[2].bytes_per_cycle = 8;  // in-order: a q load + store every second cycle
   b[2].elementwise_cycles = 2;
   b[2].softmax_cycles = 16;
-  b[2].cost_volume_row_cycles = 468.0 / 4;
+  b[2].cost_volume_row_cycles = 341.0 / 4;
   b[2].cost_volume_rest_cycles = 20.4;
   b[2].tracking_input_cycles = 404;
   b[2].cores = 4;
