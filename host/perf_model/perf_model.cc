@@ -17,10 +17,11 @@ namespace {
 // with; -O2 leaves the per-pixel loops rolled and keeps the accumulators in memory, 3x slower) of
 // ports/arm/conv2d_s8_neon_dot.cc (-march=armv8.2-a+dotprod), conv2d_s8_neon.cc,
 // fc_s8_neon_dot.cc and fc_s8_neon.cc (-march=armv8-a). The loop bodies are taken from the .s
-// with the .s script of docs/performance-arm.md. The plain NEON epilogue is store_pixel() of
-// ports/arm/conv_s8_core_neon.h compiled alone (its per-pixel loop); the dot-product one is
-// requant_tile<kLeaky, g>() + store_pixel<g>() of ports/arm/conv_s8_core_neon_dot.h for one
-// tile of 4 pixels in a wrapper (straight-line code, Total Cycles / 200 / 4 per pixel). kLeaky
+// with the .s script of docs/performance-arm.md. The epilogues are requant_tile<kLeaky, g>()
+// (ports/arm/requant_neon.h) and the store_pixel() of ports/arm/conv_s8_core_neon{,_dot}.h for
+// one tile (8 or 4 pixels) in a wrapper: straight-line code, Total Cycles / 200 per pixel (the
+// former 64-bit epilogue, timed as a per-pixel loop the same way: 16.4 / 23.2 / 68.0 plain NEON,
+// 30.6 / - / 107.0 dot product). kLeaky
 // is what every DeepTAM layer but the heads needs (leaky ReLU; no shift >= 0: counted on the
 // shipped model); the heads' plain kind (12.2 / 36.3 cycles per pixel at g = 4) is priced the
 // same. The dot-product kernel computes only the live 4-channel groups g of a layer's last
@@ -31,7 +32,7 @@ namespace {
 //   neon_dot tail: 16 SDOT, 4 px x 16 oc x 4 K      30       10.0          -          35.0
 //   neon_dot epilogue, 1 px x 16 oc (per tile / 4)  50       22.0          -          62.5
 //   neon main: 64 SMLAL, 8 px x 8 oc x 4 K          86-94    64.1        64.1        99-125
-//   neon epilogue, 1 px x 8 oc                      40       15.6        23.2         78.0
+//   neon epilogue, 1 px x 8 oc (per tile / 8)       23       10.6        13.4         29.4
 //   fc neon_dot: 8 SDOT, 16 in x 4 rows             17        4.06         -          29.0
 //   fc neon: 16 SMLAL, 16 in x 4 rows               33       16.1        16.1         38.0
 //
@@ -64,7 +65,7 @@ constexpr LoopTiming kDotN1{Isa::kNeonDot, 4, 16, 4, 16, 4, {8.07, 19.6, 26.1, 3
                             {4.05, 6.05, 8.05, 10.0}, {7.78, 11.7, 16.8, 22.0}, 16, 4, 4.06};
 constexpr LoopTiming kDotA55{Isa::kNeonDot, 4, 16, 4, 16, 4, {57.0, 116.0, 97.0, 168.0},
                              {20.0, 25.0, 31.0, 35.0}, {19.0, 32.5, 47.8, 62.5}, 16, 4, 29.0};
-constexpr LoopTiming kNeonA72{Isa::kNeon, 8, 8, 0, 4, 4, {64.1}, {64.1}, {23.2}, 16, 4, 16.1};
+constexpr LoopTiming kNeonA72{Isa::kNeon, 8, 8, 0, 4, 4, {64.1}, {64.1}, {13.4}, 16, 4, 16.1};
 // clang-format on
 
 std::vector<Board> make_boards() {

@@ -11,7 +11,7 @@
 // run chunks against weights packed in run order ([kh][Kp/8][Cout][8] int16, Kp = round_up(K,
 // 8), zero beyond K: the over-read tail meets zero weights), then 4 accumulators are summed
 // pairwise into one int32x4 whose lane j is pixel j / Cout, channel j % Cout (Cout 3: 3 lanes),
-// plus the lane bias, requantized by conv2d_s8_neon's requant4 with per-lane constants.
+// plus the lane bias, requantized by arm_requant::requant_lanes with per-lane constants.
 // Products are int16 x int16 -> int32 (|w * (x - zp)| <= 128 * 255), never a saturating int16
 // sum.
 // supports(): conv2d_s8_neon's contract with Cout <= 4. Packed (pack hook): weights
@@ -60,7 +60,7 @@ Layout layout(const ConvGeometry& g) {
   const size_t row_bytes = (size_t(g.kernel_h) * size_t(l.row_w) * size_t(g.in_c) + kSlack) * 2;
   l.weights = 0;
   l.params = align64(w_bytes);
-  l.packed = align64(l.params + 5 * 4 * sizeof(int32_t));
+  l.packed = align64(l.params + (1 + arm_requant::kRequantArrays) * 4 * sizeof(int32_t));
   l.zp = 0;
   l.rows = align64(size_t(g.in_c) * 2);
   l.scratch = align64(l.rows + row_bytes);
@@ -96,15 +96,13 @@ void pack(const KernelCall& call, const ConvGeometry& g, const Layout& l, uint8_
   }
   // Lane j: channel j % Cout (Cout 3: lane 3 repeats channel 0 and is never stored).
   int32_t* p = reinterpret_cast<int32_t*>(ws + l.params);
+  int32_t lanes[4 * 4];
   for (int32_t j = 0; j < 4; ++j) {
     const int32_t o = j % cout;
-    const RequantChannel rc = requant_channel(table, o);
     p[j] = bias[o];
-    p[4 + j] = rc.mult_pos;
-    p[8 + j] = rc.shift_pos - 31;
-    p[12 + j] = rc.mult_neg;
-    p[16 + j] = rc.shift_neg - 31;
+    for (int32_t e = 0; e < 4; ++e) lanes[4 * j + e] = table[4 * o + e];
   }
+  arm_requant::pack_requant(lanes, 4, 4, p + 4);
 }
 
 template <typename T>
@@ -186,7 +184,8 @@ void group(const RowArgs& a, int32_t ox0, int32_t n) {
       l[j] = j < kPpv * C ? acc[i][o] : vdupq_n_s32(0);
     }
     int32x4_t s = vaddq_s32(reduce4(l[0], l[1], l[2], l[3]), vld1q_s32(p));
-    s = requant4(s, p + 4, p + 8, p + 12, p + 16, a.zp, a.qmin, a.qmax);
+    s = arm_requant::requant_lanes(s, p + 4, 4);
+    s = vminq_s32(vmaxq_s32(vqaddq_s32(s, a.zp), a.qmin), a.qmax);
     int32_t q[4];
     vst1q_s32(q, s);
     for (int j = 0; j < kPpv * C; ++j) {

@@ -12,12 +12,13 @@
 // supports(): conv2d_s8_reference's contract, with zero points present at plan time and in range
 // (s8 [-128, 127], u8 [0, 255]).
 // Packed (pack_bytes(), filled once by pack() at init): ceil(Cout/8) * kh * Kp * 8 * 2 bytes of
-// int16 weights (Kp = round_up(kw * Cin, 4)), then 5 * ceil(Cout/8) * 32 bytes of bias and
-// requant arrays, each 64-aligned. Workspace: zero points (Cin * 2 bytes) and row buffer
+// int16 weights (Kp = round_up(kw * Cin, 4)), then 7 * ceil(Cout/8) * 32 bytes of bias and
+// requant arrays (arm_requant::pack_requant's six) and the layer's kind, 64-aligned. Workspace:
+// zero points (Cin * 2 bytes) and row buffer
 // ((kh * ((out_w - 1) * sw + kw) * Cin + 16) * 2 bytes), 64-aligned, plus the packed size again
 // so that run() can pack into the workspace itself when call.packed is null.
-// Requantization matches lib/kernels/requant.h (VRSHL/SRSHL: exact round half toward +inf of the
-// 64-bit product, then saturate, add zp_out, clamp).
+// Requantization matches lib/kernels/requant.h (ports/arm/requant_neon.h: exact round half toward
+// +inf of the 64-bit product in 32-bit lanes, then saturate, add zp_out, clamp).
 #include <arm_neon.h>
 
 #include <cstddef>
@@ -53,7 +54,8 @@ Layout layout(const ConvGeometry& g) {
   l.blocks = (g.out_c + kNr - 1) / kNr;
   l.row_w = (g.out_w - 1) * g.stride_w + g.kernel_w;
   const size_t w_bytes = size_t(l.blocks) * size_t(g.kernel_h) * size_t(l.kpad) * kNr * 2;
-  const size_t p_bytes = size_t{5} * size_t(l.blocks) * kNr * sizeof(int32_t);
+  const size_t p_bytes =
+      (size_t{1 + kRequantArrays} * size_t(l.blocks) * kNr + 1) * sizeof(int32_t);
   const size_t row_bytes = (size_t(g.kernel_h) * size_t(l.row_w) * size_t(g.in_c) + kSlack) * 2;
   l.weights = 0;
   l.params = align64(l.weights + w_bytes);
@@ -91,15 +93,8 @@ void pack(const KernelCall& call, const ConvGeometry& g, const Layout& l, uint8_
   }
   const int32_t n = l.blocks * kNr;
   int32_t* p = reinterpret_cast<int32_t*>(ws + l.params);
-  for (int32_t o = 0; o < n; ++o) {
-    const bool live = o < g.out_c;
-    const RequantChannel rc = live ? requant_channel(table, o) : RequantChannel{0, 0, 0, 0};
-    p[o] = live ? bias[o] : 0;
-    p[n + o] = rc.mult_pos;
-    p[2 * n + o] = rc.shift_pos - 31;
-    p[3 * n + o] = rc.mult_neg;
-    p[4 * n + o] = rc.shift_neg - 31;
-  }
+  for (int32_t o = 0; o < n; ++o) p[o] = o < g.out_c ? bias[o] : 0;
+  p[(1 + kRequantArrays) * n] = pack_requant(table, g.out_c, n, p + n);
 }
 
 template <typename T>
@@ -134,10 +129,10 @@ void run_typed(const KernelCall& call, const ConvGeometry& g, const Layout& l, c
   int16_t* rows = reinterpret_cast<int16_t*>(ws + l.rows);
   const size_t row_step = size_t(l.row_w) * size_t(g.in_c);
   const size_t wblock = size_t(g.kernel_h) * size_t(l.kpad) * kNr;
+  const int32_t kind = p[(1 + kRequantArrays) * n];
   const int32_t zp_out = y.zero_point();
-  const int32x4_t vzp = vdupq_n_s32(zp_out);
-  const int32x4_t vqmin = vdupq_n_s32(activation_qmin(g.activation, zp_out));
-  const int32x4_t vqmax = vdupq_n_s32(127);
+  const int16x8_t vzp = vdupq_n_s16(static_cast<int16_t>(zp_out));
+  const int8x8_t vqmin = vdup_n_s8(static_cast<int8_t>(activation_qmin(g.activation, zp_out)));
   for (int32_t b = 0; b < g.batch; ++b) {
     int32_t y0 = 0, y1 = 0;
     if (!tile_rows(call, b, g.out_h, &y0, &y1)) continue;
@@ -155,10 +150,10 @@ void run_typed(const KernelCall& call, const ConvGeometry& g, const Layout& l, c
           }
           int32x4_t acc[kMr][2];
           tile(xp0, row_step, pw + size_t(ob) * wblock, g.kernel_h, l.kpad, p + c0, acc);
-          for (int m = 0; m < mr; ++m) {
-            store_pixel(acc[m], p + n + c0, n, vzp, vqmin, vqmax,
-                        y.pixel<int8_t>(b, oy, ox0 + m) + c0, nc);
-          }
+          int8_t* dst[kMr];
+          for (int m = 0; m < kMr; ++m)
+            dst[m] = y.pixel<int8_t>(b, oy, ox0 + (m < mr ? m : 0)) + c0;
+          store_tile(acc, p + n + c0, n, kind, vzp, vqmin, dst, mr, nc);
         }
       }
     }

@@ -1,6 +1,6 @@
 // Shared core of conv2d_s8_neon and tconv2d_s8_neon: tile sizes, the int16 row-buffer widening
-// of one input pixel, the VMLAL-by-lane register tile, and the VRSHL requantization epilogue
-// (matches lib/kernels/requant.h bit for bit).
+// of one input pixel, the VMLAL-by-lane register tile, and the epilogue (ports/arm/requant_neon.h
+// in 32-bit lanes, then zp_out, the clamp and the store).
 //
 // Included only by the *_neon.cc TUs (plain NEON: aarch64 ASIMD, or armv7 with -mfpu=neon on
 // those objects only). Everything here has internal linkage (anonymous namespace), so no copy
@@ -15,10 +15,16 @@
 #include <cstring>
 #include <type_traits>
 
+#include "ports/arm/requant_neon.h"
+
 namespace deeptam {
 namespace ports {
 namespace neon {
 namespace {
+
+using arm_requant::kRequantArrays;
+using arm_requant::pack_requant;
+using arm_requant::requant_tile_of_kind;
 
 constexpr int32_t kNr = 8;  // output channels per block
 #if defined(__aarch64__)
@@ -27,25 +33,6 @@ constexpr int32_t kMr = 8;  // output pixels per tile (32 vector registers)
 constexpr int32_t kMr = 4;  // 16 quad registers on armv7
 #endif
 constexpr int32_t kSlack = 16;  // int16 elements after the row buffer (Kp over-read is <= 3)
-
-// Requantizes 4 accumulators; sp/sn hold shift - 31 (a right shift by 31 -
-// shift in VRSHL).
-__attribute__((always_inline)) inline int32x4_t requant4(int32x4_t acc, const int32_t* mp,
-                                                         const int32_t* sp, const int32_t* mn,
-                                                         const int32_t* sn, int32x4_t zp,
-                                                         int32x4_t qmin, int32x4_t qmax) {
-  const uint32x4_t neg = vcltq_s32(acc, vdupq_n_s32(0));
-  const int32x4_t m = vbslq_s32(neg, vld1q_s32(mn), vld1q_s32(mp));
-  const int32x4_t s = vbslq_s32(neg, vld1q_s32(sn), vld1q_s32(sp));
-  const int64x2_t lo =
-      vrshlq_s64(vmull_s32(vget_low_s32(acc), vget_low_s32(m)), vmovl_s32(vget_low_s32(s)));
-  const int64x2_t hi =
-      vrshlq_s64(vmull_s32(vget_high_s32(acc), vget_high_s32(m)), vmovl_s32(vget_high_s32(s)));
-  // Saturating to int32 first is exact: zp is in [-128, 127] and the clamp is
-  // within int8.
-  const int32x4_t q = vqaddq_s32(vcombine_s32(vqmovn_s64(lo), vqmovn_s64(hi)), zp);
-  return vminq_s32(vmaxq_s32(q, qmin), qmax);
-}
 
 // One input pixel into the row buffer as int16 x - zp (zp per channel).
 template <typename T>
@@ -64,15 +51,13 @@ __attribute__((always_inline)) inline void widen_pixel(const T* src, const int16
   for (; c < cin; ++c) dst[c] = static_cast<int16_t>(int32_t{src[c]} - int32_t{zp[c]});
 }
 
-// Requantizes the kNr accumulators of one pixel and stores its nc (<= kNr) channels. rq points
-// at the block's mult_pos; shift_pos, mult_neg and shift_neg follow at strides of n.
-__attribute__((always_inline)) inline void store_pixel(const int32x4_t* acc, const int32_t* rq,
-                                                       int32_t n, int32x4_t vzp, int32x4_t vqmin,
-                                                       int32x4_t vqmax, int8_t* dst, int32_t nc) {
-  const int32x4_t q0 = requant4(acc[0], rq, rq + n, rq + 2 * n, rq + 3 * n, vzp, vqmin, vqmax);
-  const int32x4_t q1 =
-      requant4(acc[1], rq + 4, rq + n + 4, rq + 2 * n + 4, rq + 3 * n + 4, vzp, vqmin, vqmax);
-  const int8x8_t v = vmovn_s16(vcombine_s16(vmovn_s32(q0), vmovn_s32(q1)));
+// Adds zp_out, clamps to [qmin, 127] and stores nc (<= kNr) channels of one pixel of int32 q.
+// Saturating to int16 and int8 on the way is exact: zp_out is in [-128, 127] and the clamp
+// within int8.
+__attribute__((always_inline)) inline void store_pixel(const int32x4_t* r, int16x8_t zp,
+                                                       int8x8_t qmin, int8_t* dst, int32_t nc) {
+  const int16x8_t h = vqaddq_s16(vcombine_s16(vqmovn_s32(r[0]), vqmovn_s32(r[1])), zp);
+  const int8x8_t v = vmax_s8(vqmovn_s16(h), qmin);
   if (nc == kNr) {
     vst1_s8(dst, v);
   } else {
@@ -80,6 +65,20 @@ __attribute__((always_inline)) inline void store_pixel(const int32x4_t* acc, con
     vst1_s8(tmp, v);
     std::memcpy(dst, tmp, size_t(nc));
   }
+}
+
+// Requantizes one tile (kind: arm_requant::pack_requant's; q: the block's first mult, the other
+// arrays at strides of n) and stores its mr pixels' nc channels at dst[m].
+__attribute__((always_inline)) inline void store_tile(int32x4_t (&acc)[kMr][2], const int32_t* q,
+                                                      int32_t n, int32_t kind, int16x8_t zp,
+                                                      int8x8_t qmin, int8_t* const* dst, int32_t mr,
+                                                      int32_t nc) {
+  if (nc <= 4) {
+    requant_tile_of_kind<1>(kind, acc, q, n);
+  } else {
+    requant_tile_of_kind<2>(kind, acc, q, n);
+  }
+  for (int m = 0; m < mr; ++m) store_pixel(acc[m], zp, qmin, dst[m], nc);
 }
 
 #define DEEPTAM_MLAL_LANE(L)                                       \

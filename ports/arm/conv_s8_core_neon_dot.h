@@ -1,6 +1,6 @@
 // Shared core of conv2d_s8_neon_dot and tconv2d_s8_neon_dot: tile sizes, the s8 row-buffer copy
-// of one input pixel (u8 flipped by -128), the SDOT-by-lane register tile, and the SQDMULH + SRSHL
-// requantization epilogue (matches lib/kernels/requant.h bit for bit).
+// of one input pixel (u8 flipped by -128), the SDOT-by-lane register tile, and the epilogue
+// (ports/arm/requant_neon.h in 32-bit lanes, then zp_out, the clamp and the store).
 //
 // Included only by the *_neon_dot.cc TUs (-march=armv8.2-a+dotprod on those objects only, chosen
 // only when HWCAP_ASIMDDP is set). Everything here has internal linkage (anonymous namespace),
@@ -15,13 +15,16 @@
 #include <cstring>
 #include <type_traits>
 
-#include "lib/kernels/params/conv.h"
-#include "lib/kernels/requant.h"
+#include "ports/arm/requant_neon.h"
 
 namespace deeptam {
 namespace ports {
 namespace neon_dot {
 namespace {
+
+using arm_requant::kRequantArrays;
+using arm_requant::pack_requant;
+using arm_requant::requant_tile_of_kind;
 
 constexpr int32_t kNr = 16;  // output channels per block
 constexpr int32_t kMr = 4;   // output pixels per tile
@@ -33,74 +36,6 @@ inline int32_t block_channels(int32_t out_c, int32_t ob) {
 }
 inline int32_t block_width(int32_t out_c, int32_t ob) {
   return (block_channels(out_c, ob) + 3) & ~3;
-}
-
-// Requantization in 32-bit lanes, bit for bit lib/kernels/requant.h (round half toward +inf of the
-// exact 64-bit product acc * mult by total = 31 - shift bits). With P = acc * mult = H * 2^31 + L
-// (0 <= L < 2^31), SQDMULH gives H exactly, and for shift <= -1 rounding H by -shift bits (SRSHL)
-// equals rounding P by total bits: the dropped L lies below the rounding point. For shift >= 0,
-// acc is first shifted left by shift + 1 (SQSHL) and H rounded by 1 bit, the same identity; where
-// that left shift saturates, |q| >= 2^29 and both sides clamp to the same int8. Three packed
-// arrays per sign: mult, the left shift (0 or shift + 1) and the SRSHL amount (shift or -1).
-constexpr int32_t kRequantArrays = 6;  // mult, left, right for acc >= 0, then for acc < 0
-
-// What a layer's requant arrays need: a left shift anywhere (some shift >= 0), and a second pair
-// for acc < 0 (leaky ReLU). A layer with neither takes 2 ops per 4 channels. (Computing both pairs
-// and taking max(q_pos, q_neg), exact for alpha <= 1, costs as much on N1: Q-form SQDMULH is two
-// V0 uops, so a second multiply outweighs the selects.)
-enum RequantKind : int32_t { kPlain = 0, kLeft = 1, kLeaky = 2 };
-
-// Fills the kRequantArrays arrays of n channels (the first out_c live, the rest dead: output zp)
-// at q, and returns the layer's RequantKind bits.
-inline int32_t pack_requant(const int32_t* table, int32_t out_c, int32_t n, int32_t* q) {
-  int32_t kind = kPlain;
-  for (int32_t o = 0; o < n; ++o) {
-    const RequantChannel rc = o < out_c ? requant_channel(table, o) : RequantChannel{0, -1, 0, -1};
-    const int32_t pair[2][2] = {{rc.mult_pos, rc.shift_pos}, {rc.mult_neg, rc.shift_neg}};
-    for (int s = 0; s < 2; ++s) {
-      const int32_t shift = pair[s][1];
-      q[(3 * s) * n + o] = pair[s][0];
-      q[(3 * s + 1) * n + o] = shift >= 0 ? shift + 1 : 0;
-      q[(3 * s + 2) * n + o] = shift >= 0 ? -1 : shift;
-      if (shift >= 0) kind |= kLeft;
-    }
-    if (rc.mult_pos != rc.mult_neg || rc.shift_pos != rc.shift_neg) kind |= kLeaky;
-  }
-  return kind;
-}
-
-// round(a * M) of one pair (pack_requant's arrays: mult m, left shift l, SRSHL amount r).
-template <bool kHasLeft>
-__attribute__((always_inline)) inline int32x4_t requant_pair(int32x4_t a, int32x4_t m, int32x4_t l,
-                                                             int32x4_t r) {
-  if (kHasLeft) a = vqshlq_s32(a, l);
-  return vrshlq_s32(vqdmulhq_s32(a, m), r);
-}
-
-// Requantizes the tile's kNq live 4-channel groups in place to int32 q (before zp_out and the
-// clamp), one group at a time so that its constants are loaded once for the kMr pixels. q points
-// at the block's first mult; the other arrays follow at strides of n.
-template <int32_t kKind, int kNq>
-__attribute__((always_inline)) inline void requant_tile(int32x4_t acc[kMr][4], const int32_t* q,
-                                                        int32_t n) {
-  constexpr bool kHasLeft = (kKind & kLeft) != 0;
-  for (int j = 0; j < kNq; ++j) {
-    const int32_t* c = q + 4 * j;
-    const int32x4_t mp = vld1q_s32(c), rp = vld1q_s32(c + 2 * n);
-    const int32x4_t lp = kHasLeft ? vld1q_s32(c + n) : vdupq_n_s32(0);
-    if (!(kKind & kLeaky)) {
-      for (int m = 0; m < kMr; ++m) acc[m][j] = requant_pair<kHasLeft>(acc[m][j], mp, lp, rp);
-      continue;
-    }
-    const int32x4_t mn = vld1q_s32(c + 3 * n), rn = vld1q_s32(c + 5 * n);
-    const int32x4_t ln = kHasLeft ? vld1q_s32(c + 4 * n) : lp;
-    for (int m = 0; m < kMr; ++m) {
-      const int32x4_t a = acc[m][j];
-      const uint32x4_t neg = vcltzq_s32(a);
-      acc[m][j] = requant_pair<kHasLeft>(a, vbslq_s32(neg, mn, mp), vbslq_s32(neg, ln, lp),
-                                         vbslq_s32(neg, rn, rp));
-    }
-  }
 }
 
 // Adds zp_out, clamps to [qmin, 127] and stores nc (<= 4 * kNq) channels of one pixel. Saturating
@@ -206,20 +141,7 @@ __attribute__((always_inline)) inline void compute_tile_nq(const Block& b, const
                                                            int8_t* const* dst, int32_t mr) {
   int32x4_t acc[kMr][4];
   tile<kNq>(xp0, b.row_step, b.weights, b.kh, b.kpad, b.bias, acc);
-  switch (b.kind) {
-    case kPlain:
-      requant_tile<kPlain, kNq>(acc, b.q, b.n);
-      break;
-    case kLeft:
-      requant_tile<kLeft, kNq>(acc, b.q, b.n);
-      break;
-    case kLeaky:
-      requant_tile<kLeaky, kNq>(acc, b.q, b.n);
-      break;
-    default:
-      requant_tile<kLeaky | kLeft, kNq>(acc, b.q, b.n);
-      break;
-  }
+  requant_tile_of_kind<kNq>(b.kind, acc, b.q, b.n);
   for (int m = 0; m < mr; ++m) store_pixel<kNq>(acc[m], b.zp, b.qmin, dst[m], b.nc);
 }
 

@@ -15,10 +15,11 @@
 // supports(): tconv2d_s8_reference's contract, with zero points present at plan time and in range.
 // Packed (pack_bytes(), filled once by pack() at init): ceil(Cout/8) * 8 * (sum_ry nu(ry)) *
 // (sum_rx Kp(rx)) * 2 bytes of int16 weights (nu(r) = ceil((kh - r) / sh), Kp = round_up(nv *
-// Cin, 4)), then 5 * ceil(Cout/8) * 32 bytes of bias and requant arrays. Workspace: zero points
-// (Cin * 2 bytes) and row buffer ((ceil(kh / sh) * row_w * Cin + 16) * 2 bytes), plus the packed
-// size again so that run() can pack itself when call.packed is null.
-// Requantization matches lib/kernels/requant.h (VRSHL/SRSHL: exact round half toward +inf).
+// Cin, 4)), then 7 * ceil(Cout/8) * 32 bytes of bias and requant arrays and the layer's kind.
+// Workspace: zero points (Cin * 2 bytes) and row buffer ((ceil(kh / sh) * row_w * Cin + 16) * 2
+// bytes), plus the packed size again so that run() can pack itself when call.packed is null.
+// Requantization matches lib/kernels/requant.h (ports/arm/requant_neon.h: exact round half toward
+// +inf).
 #include <arm_neon.h>
 
 #include <cstddef>
@@ -63,7 +64,8 @@ Layout layout(const ConvGeometry& g) {
   l.ix0 = g.pad_left / g.stride_w - l.nv_max + 1;
   l.row_w = (g.out_w - 1 + g.pad_left) / g.stride_w - l.ix0 + 1;
   const size_t w_bytes = size_t(l.blocks) * kNr * size_t(l.nu_total) * size_t(l.kp_total) * 2;
-  const size_t p_bytes = size_t{5} * size_t(l.blocks) * kNr * sizeof(int32_t);
+  const size_t p_bytes =
+      (size_t{1 + kRequantArrays} * size_t(l.blocks) * kNr + 1) * sizeof(int32_t);
   const size_t row_bytes = (size_t(l.nu_max) * size_t(l.row_w) * size_t(g.in_c) + kSlack) * 2;
   l.weights = 0;
   l.params = align64(l.weights + w_bytes);
@@ -129,15 +131,8 @@ void pack(const KernelCall& call, const ConvGeometry& g, const Layout& l, uint8_
   }
   const int32_t n = l.blocks * kNr;
   int32_t* p = reinterpret_cast<int32_t*>(ws + l.params);
-  for (int32_t o = 0; o < n; ++o) {
-    const bool live = o < g.out_c;
-    const RequantChannel rc = live ? requant_channel(table, o) : RequantChannel{0, 0, 0, 0};
-    p[o] = live ? bias[o] : 0;
-    p[n + o] = rc.mult_pos;
-    p[2 * n + o] = rc.shift_pos - 31;
-    p[3 * n + o] = rc.mult_neg;
-    p[4 * n + o] = rc.shift_neg - 31;
-  }
+  for (int32_t o = 0; o < n; ++o) p[o] = o < g.out_c ? bias[o] : 0;
+  p[(1 + kRequantArrays) * n] = pack_requant(table, g.out_c, n, p + n);
 }
 
 template <typename T>
@@ -173,9 +168,9 @@ void run_typed(const KernelCall& call, const ConvGeometry& g, const Layout& l, c
   const size_t cin = size_t(g.in_c);
   const size_t row_step = size_t(l.row_w) * cin;
   const int32_t zp_out = y.zero_point();
-  const int32x4_t vzp = vdupq_n_s32(zp_out);
-  const int32x4_t vqmin = vdupq_n_s32(activation_qmin(g.activation, zp_out));
-  const int32x4_t vqmax = vdupq_n_s32(127);
+  const int32_t kind = p[(1 + kRequantArrays) * n];
+  const int16x8_t vzp = vdupq_n_s16(static_cast<int16_t>(zp_out));
+  const int8x8_t vqmin = vdup_n_s8(static_cast<int8_t>(activation_qmin(g.activation, zp_out)));
   for (int32_t b = 0; b < g.batch; ++b) {
     int32_t y0 = 0, y1 = 0;
     if (!tile_rows(call, b, g.out_h, &y0, &y1)) continue;
@@ -204,10 +199,11 @@ void run_typed(const KernelCall& call, const ConvGeometry& g, const Layout& l, c
             int32x4_t acc[kMr][2];
             tile(xp0, row_step, pw + size_t(ob) * size_t(nu) * size_t(kp) * kNr, nu, kp, p + c0,
                  acc);
-            for (int m = 0; m < mr; ++m) {
-              store_pixel(acc[m], p + n + c0, n, vzp, vqmin, vqmax,
-                          y.pixel<int8_t>(b, oy, x_first + g.stride_w * (i0 + m)) + c0, nc);
+            int8_t* dst[kMr];
+            for (int m = 0; m < kMr; ++m) {
+              dst[m] = y.pixel<int8_t>(b, oy, x_first + g.stride_w * (i0 + (m < mr ? m : 0))) + c0;
             }
+            store_tile(acc, p + n + c0, n, kind, vzp, vqmin, dst, mr, nc);
           }
         }
       }
