@@ -45,10 +45,15 @@ namespace {
 // -ffp-contract=off, 4 label-pixels per iteration of the label loop, the warp stepped along the
 // row with one FDIV): the path of a label whose 4 pixels all sample inside the image (both
 // `any()` branches taken), its blocks concatenated in execution order from the .s (internal
-// branches dropped). Per iteration:
-//   row, narrow band                               318      152.1       221.2        341.0
-//   row, fixed band                                318      154.1       215.2        341.0
-// (the row before issue #25, a 3-D transform per sample and 2-3 FDIV: 187.1 / 322.2 / 468.0).
+// branches dropped). The window path (all taps inside, one floor row, floor columns within 8
+// px: 12 TBL from two 32-byte row windows) took 94.9 % of those label vectors on 7-Scenes
+// 400-429 and 92.6 % on SUN3D frag1 0-29 (counted under qemu); the model takes 93 %. Per
+// iteration:
+//   row, narrow band, window path                  243      109.2       180.2        325.0
+//   row, narrow band, 4 scalar loads per tap       346      148.2       214.3        404.0
+//   priced (93 % window)                                    111.9       182.6        330.5
+// (the row before issue #25, a 3-D transform per sample and 2-3 FDIV: 187.1 / 322.2 / 468.0;
+// the #25 row before the window path: 152.1 / 221.2 / 341.0).
 // The model prices every cost volume at the narrow-band figure / 4 per label-pixel (6 of the 7
 // cost volumes of a keyframe are narrow band). The rest of cost_volume_s8 (3x3 box, confidence,
 // aggregation, requantization) is scalar; it took 10 % of the scalar fast path's time on the
@@ -80,7 +85,7 @@ std::vector<Board> make_boards() {
   b[0].ram_mb = 4096;
   b[0].budget_mb = 1024;
   b[0].loops = kDotN1;
-  b[0].cost_volume_row_cycles = 152.1 / 4;
+  b[0].cost_volume_row_cycles = 111.9 / 4;
   b[0].cost_volume_rest_cycles = 10.2;
   // Tracking inputs: 212 ns per level pixel on the x86 host at 2.45 GHz (one pass, the three
   // levels, bench/tracking_input_bench.cc, before pass 2 of the renderings reused pass 1's
@@ -102,7 +107,7 @@ std::vector<Board> make_boards() {
   b[1].ram_mb = 4096;
   b[1].budget_mb = 1024;
   b[1].loops = kNeonA72;
-  b[1].cost_volume_row_cycles = 221.2 / 4;
+  b[1].cost_volume_row_cycles = 182.6 / 4;
   b[1].cost_volume_rest_cycles = 13.6;
   b[1].tracking_input_cycles = 270;
   b[1].cores = 4;
@@ -120,7 +125,7 @@ std::vector<Board> make_boards() {
   b[2].bytes_per_cycle = 8;  // in-order: a q load + store every second cycle
   b[2].elementwise_cycles = 2;
   b[2].softmax_cycles = 16;
-  b[2].cost_volume_row_cycles = 341.0 / 4;
+  b[2].cost_volume_row_cycles = 330.5 / 4;
   b[2].cost_volume_rest_cycles = 20.4;
   b[2].tracking_input_cycles = 404;
   b[2].cores = 4;

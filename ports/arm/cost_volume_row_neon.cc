@@ -33,15 +33,24 @@ inline uint32x4_t in_range(int32x4_t v, int32_t lo, int32_t hi) {  // lo <= v <=
 inline bool any(uint32x4_t m) { return vmaxvq_u32(m) != 0; }
 
 // Q10 of one channel: ((wy·(top7 − bot7) + 2^15·bot7) + 2048) >> 12 with top7, bot7 the
-// rounded Q7 horizontal passes.
+// rounded Q7 horizontal passes, of the taps v = 2·u8 − 255 (kBytes false) or, with all four taps
+// inside the image, of the bytes u8 themselves (kBytes true): with T = (u_cf << 15) + wx·(u_ff −
+// u_cf), the Q7 pass (2T − 255·2^15 + 128) >> 8 is ((T + 64) >> 7) − 32640 exactly (255·2^15 is
+// a multiple of 256), and the vertical pass carries the constant through as −32640·2^15, i.e.
+// −261120 after the final >> 12. No intermediate leaves int32: the byte form peaks at
+// 65280·2^15 + 2048 < 2^31.
+template <bool kBytes>
 inline int32x4_t lerp_q10(int32x4_t wx, int32x4_t wy, int32x4_t ff, int32x4_t cf, int32x4_t fc,
                           int32x4_t cc) {
+  constexpr int kQ7 = kBytes ? 7 : 8;
+  const int32x4_t round = vdupq_n_s32(1 << (kQ7 - 1));
   const int32x4_t top = vmlaq_s32(vshlq_n_s32(cf, 15), wx, vsubq_s32(ff, cf));
   const int32x4_t bot = vmlaq_s32(vshlq_n_s32(cc, 15), wx, vsubq_s32(fc, cc));
-  const int32x4_t top7 = vshrq_n_s32(vaddq_s32(top, vdupq_n_s32(128)), 8);
-  const int32x4_t bot7 = vshrq_n_s32(vaddq_s32(bot, vdupq_n_s32(128)), 8);
+  const int32x4_t top7 = vshrq_n_s32(vaddq_s32(top, round), kQ7);
+  const int32x4_t bot7 = vshrq_n_s32(vaddq_s32(bot, round), kQ7);
   const int32x4_t v = vmlaq_s32(vshlq_n_s32(bot7, 15), wy, vsubq_s32(top7, bot7));
-  return vshrq_n_s32(vaddq_s32(v, vdupq_n_s32(2048)), 12);
+  const int32x4_t q10 = vshrq_n_s32(vaddq_s32(v, vdupq_n_s32(2048)), 12);
+  return kBytes ? vsubq_s32(q10, vdupq_n_s32(261120)) : q10;
 }
 
 // 32 bits at byte 3·idx of the frame for the lanes of `in` (byte 0 elsewhere, masked by the
@@ -64,6 +73,45 @@ inline int32x4_t tap(uint32x4_t px, int c, uint32x4_t in) {
   const uint32x4_t u = vandq_u32(vshlq_u32(px, vdupq_n_s32(-8 * c)), vdupq_n_u32(0xff));
   const int32x4_t v = vsubq_s32(vreinterpretq_s32_u32(vaddq_u32(u, u)), vdupq_n_s32(255));
   return vreinterpretq_s32_u32(vandq_u32(vreinterpretq_u32_s32(v), in));
+}
+
+// The window path of a label vector: every lane inside (inb), all four taps of every lane inside
+// the image, one floor row iy for all lanes and floor columns within 8 pixels, so that each
+// channel of each tap is one TBL from two 32-byte windows (rows iy and iy + 1, from the leftmost
+// floor column) instead of four 32-bit loads per tap and the byte extraction. Returns false (and
+// changes nothing) where the vector does not qualify; the general path then samples it.
+inline bool sample_window(const uint8_t* frame, int32_t w, int32_t h, int32x4_t ix, int32x4_t iy,
+                          uint32x4_t inb, int32x4_t wx, int32x4_t wy, int32x4_t* i0, int32x4_t* i1,
+                          int32x4_t* i2) {
+  if (vminvq_u32(inb) == 0) return false;
+  const int32_t x_lo = vminvq_s32(ix), x_hi = vmaxvq_s32(ix), y_row = vminvq_s32(iy);
+  if (y_row != vmaxvq_s32(iy) || x_hi - x_lo > 8 || x_lo < 0 || x_hi + 1 >= w || y_row < 0 ||
+      y_row + 1 >= h) {
+    return false;
+  }
+  const size_t top = (static_cast<size_t>(y_row) * size_t(w) + size_t(x_lo)) * 3;
+  const size_t bottom = top + size_t(w) * 3;
+  if (bottom + 32 > static_cast<size_t>(w) * size_t(h) * 3) return false;  // stay in the image
+  const uint8x16x2_t rt = {{vld1q_u8(frame + top), vld1q_u8(frame + top + 16)}};
+  const uint8x16x2_t rb = {{vld1q_u8(frame + bottom), vld1q_u8(frame + bottom + 16)}};
+  // Byte 0 of each lane indexes the window (<= 8 * 3 + 5 < 32), bytes 1-3 are out of range, so
+  // TBL zero-extends the picked byte into the 32-bit lane.
+  const uint32x4_t base =
+      vorrq_u32(vreinterpretq_u32_s32(vmulq_n_s32(vsubq_s32(ix, vdupq_n_s32(x_lo)), 3)),
+                vdupq_n_u32(0xffffff00u));
+  int32x4_t out[3];
+  for (int c = 0; c < 3; ++c) {
+    const uint8x16_t at_f = vreinterpretq_u8_u32(vaddq_u32(base, vdupq_n_u32(uint32_t(c))));
+    const uint8x16_t at_c = vreinterpretq_u8_u32(vaddq_u32(base, vdupq_n_u32(uint32_t(c + 3))));
+    out[c] = lerp_q10<true>(wx, wy, vreinterpretq_s32_u8(vqtbl2q_u8(rt, at_f)),
+                            vreinterpretq_s32_u8(vqtbl2q_u8(rt, at_c)),
+                            vreinterpretq_s32_u8(vqtbl2q_u8(rb, at_f)),
+                            vreinterpretq_s32_u8(vqtbl2q_u8(rb, at_c)));
+  }
+  *i0 = out[0];
+  *i1 = out[1];
+  *i2 = out[2];
+  return true;
 }
 
 void sample_row(const CostVolumeRowArgs& g) {
@@ -163,25 +211,27 @@ void sample_row(const CostVolumeRowArgs& g) {
           valid = vandq_u32(inb, vandq_u32(in_x, in_y));
           const int32x4_t wx = vsubq_s32(one_q15, vandq_s32(px, frac_mask));
           const int32x4_t wy = vsubq_s32(one_q15, vandq_s32(py, frac_mask));
-          const uint32x4_t in_ff = vandq_u32(inb, vandq_u32(fx_in, fy_in));
-          const uint32x4_t in_cf = vandq_u32(inb, vandq_u32(cx_in, fy_in));
-          const uint32x4_t in_fc = vandq_u32(inb, vandq_u32(fx_in, cy_in));
-          const uint32x4_t in_cc = vandq_u32(inb, vandq_u32(cx_in, cy_in));
-          const int32x4_t rf = vmulq_s32(iy, vw), rc = vaddq_s32(rf, vw);
-          const uint32x4_t p_ff = load_px(frame, vaddq_s32(rf, ix), in_ff, last);
-          const uint32x4_t p_cf = load_px(frame, vaddq_s32(rf, ixc), in_cf, last);
-          const uint32x4_t p_fc = load_px(frame, vaddq_s32(rc, ix), in_fc, last);
-          const uint32x4_t p_cc = load_px(frame, vaddq_s32(rc, ixc), in_cc, last);
-          i0 = lerp_q10(wx, wy, tap(p_ff, 0, in_ff), tap(p_cf, 0, in_cf), tap(p_fc, 0, in_fc),
-                        tap(p_cc, 0, in_cc));
-          i1 = lerp_q10(wx, wy, tap(p_ff, 1, in_ff), tap(p_cf, 1, in_cf), tap(p_fc, 1, in_fc),
-                        tap(p_cc, 1, in_cc));
-          i2 = lerp_q10(wx, wy, tap(p_ff, 2, in_ff), tap(p_cf, 2, in_cf), tap(p_fc, 2, in_fc),
-                        tap(p_cc, 2, in_cc));
-          // Lanes without inb sampled nothing: their Ĩ is 0, as in the reference.
-          i0 = vreinterpretq_s32_u32(vandq_u32(vreinterpretq_u32_s32(i0), inb));
-          i1 = vreinterpretq_s32_u32(vandq_u32(vreinterpretq_u32_s32(i1), inb));
-          i2 = vreinterpretq_s32_u32(vandq_u32(vreinterpretq_u32_s32(i2), inb));
+          if (!sample_window(frame, w, h, ix, iy, inb, wx, wy, &i0, &i1, &i2)) {
+            const uint32x4_t in_ff = vandq_u32(inb, vandq_u32(fx_in, fy_in));
+            const uint32x4_t in_cf = vandq_u32(inb, vandq_u32(cx_in, fy_in));
+            const uint32x4_t in_fc = vandq_u32(inb, vandq_u32(fx_in, cy_in));
+            const uint32x4_t in_cc = vandq_u32(inb, vandq_u32(cx_in, cy_in));
+            const int32x4_t rf = vmulq_s32(iy, vw), rc = vaddq_s32(rf, vw);
+            const uint32x4_t p_ff = load_px(frame, vaddq_s32(rf, ix), in_ff, last);
+            const uint32x4_t p_cf = load_px(frame, vaddq_s32(rf, ixc), in_cf, last);
+            const uint32x4_t p_fc = load_px(frame, vaddq_s32(rc, ix), in_fc, last);
+            const uint32x4_t p_cc = load_px(frame, vaddq_s32(rc, ixc), in_cc, last);
+            i0 = lerp_q10<false>(wx, wy, tap(p_ff, 0, in_ff), tap(p_cf, 0, in_cf),
+                                 tap(p_fc, 0, in_fc), tap(p_cc, 0, in_cc));
+            i1 = lerp_q10<false>(wx, wy, tap(p_ff, 1, in_ff), tap(p_cf, 1, in_cf),
+                                 tap(p_fc, 1, in_fc), tap(p_cc, 1, in_cc));
+            i2 = lerp_q10<false>(wx, wy, tap(p_ff, 2, in_ff), tap(p_cf, 2, in_cf),
+                                 tap(p_fc, 2, in_fc), tap(p_cc, 2, in_cc));
+            // Lanes without inb sampled nothing: their Ĩ is 0, as in the reference.
+            i0 = vreinterpretq_s32_u32(vandq_u32(vreinterpretq_u32_s32(i0), inb));
+            i1 = vreinterpretq_s32_u32(vandq_u32(vreinterpretq_u32_s32(i1), inb));
+            i2 = vreinterpretq_s32_u32(vandq_u32(vreinterpretq_u32_s32(i2), inb));
+          }
         }
       }
       all_valid = vandq_u32(all_valid, valid);
