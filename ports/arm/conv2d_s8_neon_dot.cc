@@ -12,13 +12,14 @@
 // (16 int32x4 accumulators), K in groups of 4 (SDOT by lane), weights zero-padded to Kp.
 // supports(): conv2d_s8_reference's contract, with zero points present at plan time and in range
 // (s8 [-128, 127], u8 [0, 255]).
-// Packed (pack_bytes(), filled once by pack() at init): ceil(Cout/16) * kh * Kp * 16 bytes of
-// weights (Kp = round_up(kw * Cin, 4)), then 7 * ceil(Cout/16) * 64 bytes of bias and requant
-// arrays (pack_requant's six) and the layer's RequantKind, 64-aligned. Workspace: zero-point pixel
-// (Cin bytes) and row buffer (kh * ((out_w - 1) * sw + kw) * Cin + 64 bytes), 64-aligned, plus the
-// packed size again so that run() can pack into the workspace itself when call.packed is null.
-// Requantization matches lib/kernels/requant.h (requant_tile: SQDMULH and SRSHL, exact round
-// half toward +inf of the 64-bit product, then saturate, add zp_out, clamp).
+// Packed (pack_bytes(), filled once by pack() at init): kh * Kp * round_up(Cout, 4) bytes of
+// weights (Kp = round_up(kw * Cin, 4); blocks of 16 channels, the last one its live groups), then 7
+// * ceil(Cout/16) * 64 bytes of bias and requant arrays (pack_requant's six) and the layer's
+// RequantKind, 64-aligned. Workspace: zero-point pixel (Cin bytes) and row buffer (kh * ((out_w -
+// 1) * sw + kw) * Cin + 64 bytes), 64-aligned, plus the packed size again so that run() can pack
+// into the workspace itself when call.packed is null. Requantization matches lib/kernels/requant.h
+// (requant_tile: SQDMULH and SRSHL, exact round half toward +inf of the 64-bit product, then
+// saturate, add zp_out, clamp).
 #include <arm_neon.h>
 
 #include <cstddef>
@@ -53,7 +54,7 @@ Layout layout(const ConvGeometry& g) {
   l.kpad = (l.kdim + 3) & ~3;
   l.blocks = (g.out_c + kNr - 1) / kNr;
   l.row_w = (g.out_w - 1) * g.stride_w + g.kernel_w;
-  const size_t w_bytes = size_t(l.blocks) * size_t(g.kernel_h) * size_t(l.kpad) * kNr;
+  const size_t w_bytes = size_t(g.kernel_h) * size_t(l.kpad) * packed_channels(g.out_c);
   const size_t p_bytes =
       (size_t{1 + kRequantArrays} * size_t(l.blocks) * kNr + 1) * sizeof(int32_t);
   const size_t row_bytes = size_t(g.kernel_h) * size_t(l.row_w) * size_t(g.in_c) + 64;

@@ -37,6 +37,8 @@ inline int32_t block_channels(int32_t out_c, int32_t ob) {
 inline int32_t block_width(int32_t out_c, int32_t ob) {
   return (block_channels(out_c, ob) + 3) & ~3;
 }
+// Channels per group of 4 K over all blocks of the packed weights (every block but the last full).
+inline size_t packed_channels(int32_t out_c) { return size_t((out_c + 3) & ~3); }
 
 // Adds zp_out, clamps to [qmin, 127] and stores nc (<= 4 * kNq) channels of one pixel. Saturating
 // to int16 and int8 on the way is exact: zp_out is in [-128, 127] and the clamp within int8.

@@ -13,7 +13,7 @@
 // the packed biases) makes them contribute nothing. u8 inputs are flipped to s8.
 // Register tile: 4 output pixels of one phase x 16 output channels, SDOT by lane.
 // supports(): tconv2d_s8_reference's contract, with zero points present at plan time and in range.
-// Packed (pack_bytes(), filled once by pack() at init): ceil(Cout/16) * 16 * (sum_ry nu(ry)) *
+// Packed (pack_bytes(), filled once by pack() at init): round_up(Cout, 4) * (sum_ry nu(ry)) *
 // (sum_rx Kp(rx)) bytes of weights (nu(r) = ceil((kh - r) / sh), Kp = round_up(nv * Cin, 4)),
 // then (sh * sw + 6) * ceil(Cout/16) * 64 bytes of per-phase biases and requant arrays
 // (pack_requant's six) and the layer's RequantKind.
@@ -63,7 +63,7 @@ Layout layout(const ConvGeometry& g) {
   l.nv_max = phase_taps(0, g.kernel_w, g.stride_w);
   l.ix0 = g.pad_left / g.stride_w - l.nv_max + 1;
   l.row_w = (g.out_w - 1 + g.pad_left) / g.stride_w - l.ix0 + 1;
-  const size_t w_bytes = size_t(l.blocks) * kNr * size_t(l.nu_total) * size_t(l.kp_total);
+  const size_t w_bytes = packed_channels(g.out_c) * size_t(l.nu_total) * size_t(l.kp_total);
   const size_t p_bytes =
       (size_t(g.stride_h * g.stride_w + kRequantArrays) * size_t(l.blocks) * kNr + 1) *
       sizeof(int32_t);
@@ -79,14 +79,14 @@ Layout layout(const ConvGeometry& g) {
 }
 
 // Byte offset of phase (ry, rx) in the packed weights:
-// [ry][rx][block][t][Kp(rx)][16].
+// [ry][rx][block][t][Kp(rx)][16, the last block its live groups].
 size_t phase_offset(const ConvGeometry& g, const Layout& l, int32_t ry, int32_t rx) {
   int32_t nu_before = 0, kp_before = 0;
   for (int32_t r = 0; r < ry; ++r) nu_before += phase_taps(r, g.kernel_h, g.stride_h);
   for (int32_t r = 0; r < rx; ++r)
     kp_before += round4(phase_taps(r, g.kernel_w, g.stride_w) * g.in_c);
   const int32_t nu = phase_taps(ry, g.kernel_h, g.stride_h);
-  return size_t(l.blocks) * kNr *
+  return packed_channels(g.out_c) *
          (size_t(nu_before) * size_t(l.kp_total) + size_t(nu) * size_t(kp_before));
 }
 
